@@ -241,11 +241,11 @@ class Estimator(_Section):
 
     SECTION: ClassVar[str] = "estimator"
     heading_model: str = "paper"
-    h_update: str = "literal"
+    h_update: str = "match"
 
     def __post_init__(self) -> None:
         self._choice("heading_model", ("paper", "zero"))
-        self._choice("h_update", ("literal", "match"))
+        self._choice("h_update", ("match", "increment"))
 
 
 ATTACK_KINDS = ("sinusoid", "piecewise", "none")

@@ -1,0 +1,98 @@
+"""Barrier functions b(x) >= 0 of eq2 (speed), eq3 (lane) and eq4 (speed-dependent ellipse).
+
+Pure functions of arrays with analytic gradients, broadcasting over leading axes. The ellipse
+of eq4 is centred on the CAV i and scaled by its own speed:
+
+    b_ij = (x_j - x_i)^2 / (a_i v_i)^2 + (y_j - y_i)^2 / (b_i v_i)^2 - 1,
+
+so b_ij >= -1 always (it is -1 only when the two vehicles coincide): the paper's reported
+b_BH of about -140 cannot come from eq4 as written (see docs/REPRODUCTION.md).
+
+Example
+-------
+>>> import numpy as np
+>>> xb, xh = np.array([20.0, 0.0, 0.0, 25.0]), np.array([10.0, 4.0, 0.0, 28.0])
+>>> round(float(ellipse(xb, xh, 0.6, 0.1)), 6)   # b_BH at t0 of the paper's scenario
+2.004444
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scenario import Scenario
+
+Array = np.ndarray
+CAVS = ("A", "B")
+#: Ordered pair names (i, j): the ellipse of CAV i around vehicle j (eq4).
+PAIRS = (("A", "B"), ("A", "U"), ("A", "H"), ("B", "A"), ("B", "U"), ("B", "H"))
+VEHICLE_INDEX = {"A": 0, "B": 1, "H": 2, "U": 3}
+
+
+def ellipse(xi: Array, xj: Array, a: float, b: float) -> Array:
+    """b_ij of eq4 for states ``(..., 4)``."""
+    dx = xj[..., 0] - xi[..., 0]
+    dy = xj[..., 1] - xi[..., 1]
+    v = xi[..., 3]
+    return dx * dx / (a * v) ** 2 + dy * dy / (b * v) ** 2 - 1.0
+
+
+def ellipse_grad(xi: Array, xj: Array, a: float, b: float) -> tuple[Array, Array]:
+    """Gradients of b_ij with respect to x_i and x_j, each ``(..., 4)``."""
+    dx = xj[..., 0] - xi[..., 0]
+    dy = xj[..., 1] - xi[..., 1]
+    v = xi[..., 3]
+    ddx = 2.0 * dx / (a * v) ** 2
+    ddy = 2.0 * dy / (b * v) ** 2
+    dv = -2.0 * (dx * dx / (a * a) + dy * dy / (b * b)) / v**3
+    gi = np.zeros(np.broadcast_shapes(xi.shape, xj.shape))
+    gj = np.zeros_like(gi)
+    gi[..., 0], gi[..., 1], gi[..., 3] = -ddx, -ddy, dv
+    gj[..., 0], gj[..., 1] = ddx, ddy
+    return gi, gj
+
+
+def lane_lower(x: Array, lane_width_m: float) -> Array:
+    """eq3 lower bound y + l/2 >= 0."""
+    return x[..., 1] + lane_width_m / 2
+
+
+def lane_upper(x: Array, lane_width_m: float) -> Array:
+    """eq3 upper bound 3l/2 - y >= 0."""
+    return 1.5 * lane_width_m - x[..., 1]
+
+
+def speed_lower(x: Array, v_min: float) -> Array:
+    """eq2 lower speed bound v - v_min >= 0."""
+    return x[..., 3] - v_min
+
+
+def speed_upper(x: Array, v_max: float) -> Array:
+    """eq2 upper speed bound v_max - v >= 0."""
+    return v_max - x[..., 3]
+
+
+def barrier_names() -> tuple[str, ...]:
+    """Names of every state constraint, in a fixed order (ellipse pairs first)."""
+    names = [f"{i}-{j}" for i, j in PAIRS]
+    for i in CAVS:
+        names += [f"lane_lo_{i}", f"lane_hi_{i}", f"v_min_{i}", f"v_max_{i}"]
+    return tuple(names)
+
+
+def all_barriers(x: Array, scenario: Scenario) -> dict[str, Array]:
+    """Every barrier of eq2-eq4 on stacked states ``x`` of shape ``(..., 4 vehicles, 4)``."""
+    cav = scenario.cav
+    out: dict[str, Array] = {}
+    for i, j in PAIRS:
+        k = VEHICLE_INDEX[i]
+        out[f"{i}-{j}"] = ellipse(x[..., k, :], x[..., VEHICLE_INDEX[j], :],
+                                  cav.ellipse_a[k], cav.ellipse_b[k])
+    lw = scenario.road.lane_width_m
+    for i in CAVS:
+        xi = x[..., VEHICLE_INDEX[i], :]
+        out[f"lane_lo_{i}"] = lane_lower(xi, lw)
+        out[f"lane_hi_{i}"] = lane_upper(xi, lw)
+        out[f"v_min_{i}"] = speed_lower(xi, cav.v_min)
+        out[f"v_max_{i}"] = speed_upper(xi, cav.v_max)
+    return out

@@ -1,0 +1,8 @@
+"""Controllers: the paper's EDSR, its baseline, and the interface for your own."""
+
+from .base import CONTROLLERS as CONTROLLERS
+from .base import Command as Command
+from .base import Controller as Controller
+from .base import Observation as Observation
+from .base import SampleRecord as SampleRecord
+from .base import make_controller as make_controller

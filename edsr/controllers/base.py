@@ -1,0 +1,95 @@
+"""The controller interface and registry: what the simulator asks a controller at each sample.
+
+A controller has two parts, matching the paper's structure: ``on_sample`` runs at every
+sampling instant t_k = k Ts and returns the input held until the next sample (EDSR: trigger,
+HDV estimator and QP); ``compensation`` runs inside the plant integration and returns
+gamma_hat and rho_hat' (EDSR: eq24, eq25; a controller without compensation returns zeros).
+
+To plug in your own, write a class with these methods (no need to inherit) and register it:
+``CONTROLLERS["mine"] = "mypackage.mymodule:MyController"`` or pass an instance to
+:func:`edsr.simulator.simulate`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..errors import UnknownName
+from ..scenario import Scenario
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Observation:
+    """What the CAVs measure at t_k (all true values: the paper assumes perfect sensing)."""
+
+    t: float
+    k: int
+    x: np.ndarray          # (4, 4) states of A, B, H, U
+    xdot_h: np.ndarray     # (4,) HDV state derivative at t_k
+    xbar_h: np.ndarray     # (4,) HDV estimate just before t_k (integrated by eq14)
+    rho_hat: np.ndarray    # (2,) adaptive gains
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Command:
+    """Input held over one sample, and the HDV model to integrate over it."""
+
+    u_s: np.ndarray        # (2,) nominal accelerations u_A^s, u_B^s (m/s^2)
+    phi: np.ndarray        # (2,) steering angles (rad)
+    xbar_h: np.ndarray     # (4,) HDV estimate at t_k+ (reset at an event)
+    h: np.ndarray          # (4,) adaptive terms of eq14
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SampleRecord:
+    """What happened at one sample: the trigger, the QP and its outcome."""
+
+    triggered: bool
+    reasons: tuple[str, ...] = ()
+    status: str = "held"
+    solve_s: float = 0.0
+    delta: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    e: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    e_dot: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    min_margin: float = np.nan   # min over CBF rows of eq19's left side at the applied input
+    stop: bool = False           # the controller asks to end the run (e.g. infeasible QP)
+
+
+class Controller(Protocol):
+    """Anything the simulator can drive."""
+
+    name: str
+
+    def start(self, scenario: Scenario, x0: np.ndarray) -> Any:
+        """Memory before t0."""
+        ...
+
+    def on_sample(self, obs: Observation, memory: Any) -> tuple[Command, Any, SampleRecord]:
+        ...
+
+    def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
+                     rho_b: float) -> tuple[float, float, float, float]:
+        """(gamma_hat_A, gamma_hat_B, rho_hat_A', rho_hat_B') at time t."""
+        ...
+
+
+#: Registered controllers: name -> "module:Class", loaded lazily.
+CONTROLLERS: dict[str, str] = {
+    "edsr": "edsr.controllers.event_qp:EdsrController",
+    "baseline": "edsr.controllers.event_qp:BaselineController",
+}
+
+
+def make_controller(name: str, scenario: Scenario) -> Controller:
+    """Instantiate the registered controller ``name`` for a scenario."""
+    if name not in CONTROLLERS:
+        raise UnknownName(
+            f"unknown controller {name!r}; use one of {', '.join(CONTROLLERS)} "
+            "(or register yours in edsr.controllers.CONTROLLERS)"
+        )
+    module, _, cls = CONTROLLERS[name].partition(":")
+    return getattr(importlib.import_module(module), cls)(scenario)  # type: ignore[no-any-return]

@@ -1,0 +1,123 @@
+"""The event-driven CBF-CLF QP controller (eq18-eq21) with and without compensation (eq23-25).
+
+:class:`EdsrController` is the paper's EDSR; :class:`BaselineController` is the same
+event-driven QP without attack compensation (the paper's comparison, Xiao et al. 2022).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import estimator, trigger
+from ..compensator import gamma_hat, rho_hat_rate
+from ..qp.problem import get_backend
+from ..robust import robust_rows
+from ..safety_qp import assemble, robust_margin
+from ..scenario import Scenario
+from .base import Command, Observation, SampleRecord
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class QpMemory:
+    """Controller state between samples."""
+
+    x_event: np.ndarray      # (4, 4) states at the last event
+    xbar_event: np.ndarray   # (4,) HDV estimate right after the last event
+    h: np.ndarray            # (4,) adaptive terms of eq14
+    xi: np.ndarray           # (4,) input in force [u_A^s, phi_A, u_B^s, phi_B]
+    n_events: int = 0
+
+
+class EventDrivenQp:
+    """Trigger (eq21), HDV estimator (eq13, eq14) and QP (eq20) at the sampling instants."""
+
+    name = "event_qp"
+    compensates = False
+
+    def __init__(self, scenario: Scenario) -> None:
+        self._sc = scenario
+        self._backend = get_backend(scenario.qp.backend)
+
+    def start(self, scenario: Scenario, x0: np.ndarray) -> QpMemory:
+        return QpMemory(x_event=x0.copy(), xbar_event=x0[2].copy(), h=np.zeros(4),
+                        xi=np.zeros(4))
+
+    def on_sample(self, obs: Observation,
+                  memory: QpMemory) -> tuple[Command, QpMemory, SampleRecord]:
+        sc = self._sc
+        lw = sc.cav.wheelbase_m
+        x_h = obs.x[2]
+        e, e_dot = estimator.errors(x_h, obs.xdot_h, obs.xbar_h, memory.h, sc.estimator, lw)
+        mode = sc.trigger.mode
+        if obs.k == 0:
+            reasons: tuple[str, ...] = ("initial",)
+        elif mode == "every_sample":
+            reasons = ("sample",)
+        elif mode == "never":
+            reasons = ()
+        else:
+            reasons = trigger.reasons(e, e_dot, obs.x[:2], memory.x_event[:2], obs.xbar_h,
+                                      memory.xbar_event, sc.trigger)
+        if not reasons:
+            cmd = Command(u_s=memory.xi[[0, 2]], phi=memory.xi[[1, 3]], xbar_h=obs.xbar_h,
+                          h=memory.h)
+            return cmd, memory, SampleRecord(triggered=False, e=e, e_dot=e_dot)
+        if obs.k == 0:  # Section IV: xbar_H(t0) = x_H(t0), h(t0) = 0; eq13 applies for k >= 1
+            xbar, h = x_h.copy(), np.zeros(4)
+        else:
+            xbar, h = estimator.reset(x_h, obs.xdot_h, obs.xbar_h, memory.h, sc.estimator, lw)
+        x_model = obs.x.copy()
+        rows = robust_rows(x_model, xbar, h, sc)
+        qp = assemble(rows, x_model, sc, memory.xi)
+        res = self._backend.solve(qp.problem)
+        stop = False
+        if res.status.usable:
+            xi = res.z[:4].copy()
+            delta = res.z[4:8].copy()
+        else:
+            delta = np.full(4, np.nan)
+            fallback = sc.qp.on_infeasible
+            if fallback == "brake":
+                xi = np.array([sc.cav.u_min, 0.0, sc.cav.u_min, 0.0])
+            else:
+                xi = memory.xi.copy()
+                stop = fallback == "terminate"
+        margin = min((robust_margin(r, xi) for r in rows), default=np.nan)
+        cmd = Command(u_s=xi[[0, 2]], phi=xi[[1, 3]], xbar_h=xbar, h=h)
+        mem = replace(memory, x_event=obs.x.copy(), xbar_event=xbar.copy(), h=h, xi=xi,
+                      n_events=memory.n_events + 1)
+        rec = SampleRecord(triggered=True, reasons=reasons, status=res.status.value,
+                           solve_s=res.solve_s, delta=delta, e=e, e_dot=e_dot,
+                           min_margin=margin, stop=stop)
+        return cmd, mem, rec
+
+    def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
+                     rho_b: float) -> tuple[float, float, float, float]:
+        return 0.0, 0.0, 0.0, 0.0
+
+
+class BaselineController(EventDrivenQp):
+    """The paper's comparison: the event-driven CBF-CLF QP, no attack compensation."""
+
+    name = "baseline"
+
+
+class EdsrController(EventDrivenQp):
+    """The paper's EDSR: the event-driven QP plus the compensator u = u^s - gamma_hat (eq23)."""
+
+    name = "edsr"
+    compensates = True
+
+    def __init__(self, scenario: Scenario) -> None:
+        super().__init__(scenario)
+        comp = scenario.compensator
+        self._c = comp.c
+        self._alpha = comp.alpha
+
+    def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
+                     rho_b: float) -> tuple[float, float, float, float]:
+        c, al = self._c, self._alpha
+        return (gamma_hat(t, eps_a, rho_a, c[0]), gamma_hat(t, eps_b, rho_b, c[1]),
+                rho_hat_rate(eps_a, al[0]), rho_hat_rate(eps_b, al[1]))

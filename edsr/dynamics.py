@@ -1,0 +1,58 @@
+"""Vehicle dynamics of eq1 (kinematic unicycle with steering) as plain functions of arrays.
+
+A vehicle state is ``[x_m, y_m, theta_rad, v_mps]`` and its input ``xi = [u_mps2, phi_rad]``:
+
+    xdot = f(x) + g(x) xi,  f = [v cos th, v sin th, 0, 0],
+    g = [[0, -v sin th], [0, v cos th], [0, v / L_w], [1, 0]].
+
+Example
+-------
+>>> import numpy as np
+>>> f(np.array([0.0, 0.0, 0.0, 10.0]))
+array([10.,  0.,  0.,  0.])
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: Row order of the stacked plant state: the four vehicles.
+VEHICLES = ("A", "B", "H", "U")
+IX, IY, ITH, IV = 0, 1, 2, 3
+
+
+def f(x: Array) -> Array:
+    """Drift f(x) of eq1 for one vehicle state (or a stack with the state on the last axis)."""
+    v, th = x[..., IV], x[..., ITH]
+    out = np.zeros_like(x)
+    out[..., IX] = v * np.cos(th)
+    out[..., IY] = v * np.sin(th)
+    return out
+
+
+def g(x: Array, wheelbase_m: float) -> Array:
+    """Input matrix g(x) of eq1, shape ``(..., 4, 2)``."""
+    v, th = x[..., IV], x[..., ITH]
+    out = np.zeros((*x.shape[:-1], 4, 2))
+    out[..., IX, 1] = -v * np.sin(th)
+    out[..., IY, 1] = v * np.cos(th)
+    out[..., ITH, 1] = v / wheelbase_m
+    out[..., IV, 0] = 1.0
+    return out
+
+
+def xdot(x: Array, xi: Array, wheelbase_m: float) -> Array:
+    """Full eq1 right-hand side f(x) + g(x) xi for one vehicle."""
+    return f(x) + g(x, wheelbase_m) @ xi
+
+
+def unicycle_rates(v: float, th: float, u: float, phi: float,
+                   wheelbase_m: float) -> tuple[float, float, float, float]:
+    """eq1 for scalars, without array overhead: (xdot, ydot, thetadot, vdot)."""
+    c, s = math.cos(th), math.sin(th)
+    return (v * c - v * s * phi, v * s + v * c * phi, v / wheelbase_m * phi, u)

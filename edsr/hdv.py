@@ -1,0 +1,77 @@
+"""The HDV's true behaviour (Section IV): eq1 plus bounded uniform disturbances and a policy.
+
+The CAVs never see this model; they see the HDV's measured state and its derivative. Random
+draws come from one ``numpy.random.Generator`` per stream, made from the run's SeedSequence,
+and are drawn for the whole horizon up front so that a run is a pure function of its seed.
+
+Example
+-------
+>>> import numpy as np
+>>> from edsr.scenario import Hdv
+>>> drv = HdvDriver(Hdv(), n_samples=3, ts_s=0.05, seed=np.random.SeedSequence(0))
+>>> drv.inputs(0, np.array([10.0, 4.0, 0.0, 28.0])).shape
+(2,)
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+
+import numpy as np
+
+from .scenario import Hdv
+
+
+class HdvDriver:
+    """The HDV's input u_H, phi_H and disturbance eps_1..4, held constant over each sample k."""
+
+    __slots__ = ("_disturbance", "_noise", "_spec", "_ts")
+
+    def __init__(self, spec: Hdv, *, n_samples: int, ts_s: float,
+                 seed: np.random.SeedSequence) -> None:
+        self._spec = spec
+        self._ts = ts_s
+        policy_ss, dist_ss = seed.spawn(2)
+        pol = np.random.default_rng(policy_ss)
+        dist = np.random.default_rng(dist_ss)
+        # Unit uniforms; scaled to the ranges when used, so a range change keeps the stream.
+        self._noise = pol.random((n_samples + 1, 2))
+        bound = np.asarray(spec.disturbance_bound)
+        raw = dist.random((n_samples + 1, 4))
+        if spec.disturbance_hold == "none":
+            raw[:] = 0.5
+        self._disturbance = (2.0 * raw - 1.0) * bound
+
+    def disturbance(self, k: int) -> np.ndarray:
+        """eps_1..eps_4 of the true HDV model over sample k (uniform in +-disturbance_bound)."""
+        return self._disturbance[min(k, len(self._disturbance) - 1)]
+
+    def inputs(self, k: int, x_h: np.ndarray) -> np.ndarray:
+        """[u_H, phi_H] over sample k, given the HDV's state at t_k."""
+        sp = self._spec
+        n = self._noise[min(k, len(self._noise) - 1)]
+        (ulo, uhi), (plo, phi_hi) = sp.u_range, sp.phi_range
+        u_rand = ulo + (uhi - ulo) * n[0]
+        phi_rand = plo + (phi_hi - plo) * n[1]
+        if sp.policy == "literal":
+            return np.array([u_rand, phi_rand])
+        if sp.policy == "constant":
+            return np.zeros(2)
+        if sp.policy == "drivable":
+            steer = (-sp.drivable_k_y * (x_h[1] - sp.lane_y_m) - sp.drivable_k_theta * x_h[2]
+                     + sp.drivable_noise * phi_rand)
+            return np.array([u_rand, min(max(steer, plo), phi_hi)])
+        t = k * self._ts
+        j = max(0, bisect.bisect_right(sp.script_knots_s, t + 1e-12) - 1)
+        return np.array([sp.script_u[j], sp.script_phi[j]])
+
+
+def hdv_rates(x_h: np.ndarray, xi_h: np.ndarray, d: np.ndarray,
+              wheelbase_m: float) -> tuple[float, float, float, float]:
+    """True HDV derivative: eq1 with the HDV's input plus the disturbance (Section IV)."""
+    v, th = float(x_h[3]), float(x_h[2])
+    u, phi = float(xi_h[0]), float(xi_h[1])
+    c, s = math.cos(th), math.sin(th)
+    return (v * c - v * s * phi + d[0], v * s + v * c * phi + d[1],
+            v / wheelbase_m * phi + d[2], u + d[3])

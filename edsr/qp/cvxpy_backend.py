@@ -1,0 +1,60 @@
+"""The readable reference QP backend: eq20 written in cvxpy, solved by Clarabel through it."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .problem import QpProblem, QpResult, QpStatus, failed
+
+STATUS_MAP = {
+    "optimal": QpStatus.OPTIMAL,
+    "optimal_inaccurate": QpStatus.OPTIMAL_INACCURATE,
+    "infeasible": QpStatus.INFEASIBLE,
+    "infeasible_inaccurate": QpStatus.INFEASIBLE_INACCURATE,
+    "unbounded": QpStatus.UNBOUNDED,
+    "unbounded_inaccurate": QpStatus.UNBOUNDED,
+    "user_limit": QpStatus.MAX_ITER,
+    "solver_error": QpStatus.NUMERICAL_ERROR,
+}
+
+
+class CvxpyBackend:
+    """cvxpy modelling layer over Clarabel; slow but obviously the problem as written."""
+
+    name = "cvxpy"
+
+    def __init__(self, solver: str = "CLARABEL") -> None:
+        import cvxpy
+
+        self._cp = cvxpy
+        self._solver = solver
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        if not problem.is_finite():
+            return failed(QpStatus.INVALID_INPUT, problem.n)
+        cp = self._cp
+        z = cp.Variable(problem.n)
+        cost = 0.5 * cp.quad_form(z, cp.psd_wrap(problem.P)) + problem.q @ z
+        cons = []
+        if problem.G.shape[0]:
+            cons.append(problem.G @ z <= problem.h)
+        lo, hi = np.isfinite(problem.lb), np.isfinite(problem.ub)
+        if lo.any():
+            cons.append(z[np.flatnonzero(lo)] >= problem.lb[lo])
+        if hi.any():
+            cons.append(z[np.flatnonzero(hi)] <= problem.ub[hi])
+        prob = cp.Problem(cp.Minimize(cost), cons)
+        t0 = time.perf_counter()
+        try:
+            prob.solve(solver=self._solver)
+        except cp.error.SolverError:
+            return failed(QpStatus.NUMERICAL_ERROR, problem.n, time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
+        status = STATUS_MAP.get(prob.status, QpStatus.NUMERICAL_ERROR)
+        if not status.usable or z.value is None:
+            return failed(status if not status.usable else QpStatus.NUMERICAL_ERROR,
+                          problem.n, dt)
+        return QpResult(status=status, z=np.asarray(z.value, dtype=float),
+                        objective=float(prob.value), solve_s=dt)

@@ -1,0 +1,143 @@
+"""QP data, solver statuses and the backend interface shared by every QP backend.
+
+A problem is  min 1/2 z'Pz + q'z  s.t.  G z <= h,  lb <= z <= ub  (bounds may be +-inf).
+A backend is any object with ``name`` and ``solve(problem) -> QpResult``; backends are listed
+as import-path strings in :data:`BACKENDS` and loaded only when asked for.
+
+Example
+-------
+>>> import numpy as np
+>>> p = QpProblem(P=np.eye(1), q=np.array([-1.0]), G=np.zeros((0, 1)), h=np.zeros(0),
+...               lb=np.array([-np.inf]), ub=np.array([0.5]))
+>>> get_backend("clarabel").solve(p).status
+<QpStatus.OPTIMAL: 'optimal'>
+"""
+
+from __future__ import annotations
+
+import enum
+import importlib
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..errors import UnknownName
+
+
+class QpStatus(enum.Enum):
+    """Outcome of one QP solve; ``usable`` ones give a solution the controller may apply."""
+
+    OPTIMAL = "optimal"
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    INFEASIBLE = "infeasible"
+    INFEASIBLE_INACCURATE = "infeasible_inaccurate"
+    UNBOUNDED = "unbounded"
+    MAX_ITER = "max_iter"
+    NUMERICAL_ERROR = "numerical_error"
+    INVALID_INPUT = "invalid_input"
+
+    @property
+    def usable(self) -> bool:
+        return self in (QpStatus.OPTIMAL, QpStatus.OPTIMAL_INACCURATE)
+
+    @property
+    def infeasible(self) -> bool:
+        return self in (QpStatus.INFEASIBLE, QpStatus.INFEASIBLE_INACCURATE)
+
+    @property
+    def message(self) -> str:
+        return _MESSAGES[self]
+
+
+_MESSAGES = {
+    QpStatus.OPTIMAL: "solved to tolerance",
+    QpStatus.OPTIMAL_INACCURATE: "solved to reduced accuracy; the solution is applied",
+    QpStatus.INFEASIBLE: "no input satisfies every CBF row; see [qp] on_infeasible for the "
+                         "fallback, or relax the robust set (trigger s, w, nu)",
+    QpStatus.INFEASIBLE_INACCURATE: "probably infeasible (reduced accuracy); treated as "
+                                    "infeasible",
+    QpStatus.UNBOUNDED: "the QP is unbounded: a weight in [qp] is zero where it must not be",
+    QpStatus.MAX_ITER: "the solver hit its iteration limit; the problem is likely "
+                       "ill-conditioned (huge barrier gradients near v = 0)",
+    QpStatus.NUMERICAL_ERROR: "the solver failed numerically; check the state for huge values",
+    QpStatus.INVALID_INPUT: "the QP data contain NaN or inf (the state has diverged)",
+}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class QpProblem:
+    """Dense QP data; P symmetric positive semidefinite."""
+
+    P: np.ndarray
+    q: np.ndarray
+    G: np.ndarray
+    h: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.q.shape[0]
+
+    def is_finite(self) -> bool:
+        """No NaN anywhere and no inf outside the bounds."""
+        data = (self.P, self.q, self.G, self.h)
+        return (all(np.all(np.isfinite(a)) for a in data)
+                and not np.any(np.isnan(self.lb)) and not np.any(np.isnan(self.ub)))
+
+    def violation(self, z: np.ndarray) -> float:
+        """Largest constraint violation of z (0 when feasible)."""
+        parts = [np.zeros(1), self.lb - z, z - self.ub]
+        if self.G.shape[0]:
+            parts.append(self.G @ z - self.h)
+        return float(max(np.max(np.nan_to_num(p, nan=np.inf, neginf=0.0)) for p in parts))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class QpResult:
+    """A solve's status, solution (NaN when not usable), objective and wall time."""
+
+    status: QpStatus
+    z: np.ndarray
+    objective: float
+    solve_s: float
+    iterations: int = 0
+
+
+class QpBackend(Protocol):
+    name: str
+
+    def solve(self, problem: QpProblem) -> QpResult: ...
+
+
+#: Registered backends, loaded lazily: name -> "module:Class".
+BACKENDS: dict[str, str] = {
+    "clarabel": "edsr.qp.clarabel_backend:ClarabelBackend",
+    "cvxpy": "edsr.qp.cvxpy_backend:CvxpyBackend",
+}
+
+_CACHE: dict[str, QpBackend] = {}
+
+
+def get_backend(name: str) -> QpBackend:
+    """The backend registered under ``name`` (created once per process)."""
+    if name not in _CACHE:
+        if name not in BACKENDS:
+            raise UnknownName(
+                f"unknown QP backend {name!r}; set [qp] backend to one of {', '.join(BACKENDS)}"
+            )
+        module, _, cls = BACKENDS[name].partition(":")
+        try:
+            _CACHE[name] = getattr(importlib.import_module(module), cls)()
+        except ImportError as exc:
+            raise UnknownName(
+                f"QP backend {name!r} needs a module that is not installed ({exc.name}); "
+                f"install it or pick another backend"
+            ) from None
+    return _CACHE[name]
+
+
+def failed(status: QpStatus, n: int, solve_s: float = 0.0) -> QpResult:
+    """A result carrying no solution."""
+    return QpResult(status=status, z=np.full(n, np.nan), objective=np.nan, solve_s=solve_s)

@@ -1,0 +1,86 @@
+"""Robust CBF rows of eq19: min over the set R(t_k) of L_f b + alpha(b), and L_g b bounds.
+
+R(t_k) is the box the trigger (eq21) keeps the states in until the next event: each CAV and U
+within s_i of its state at t_k, the HDV estimate within s_H, and the estimation error within
+eq18's bounds, |e| <= w and |e_dot| <= nu. In the robust variable space of :mod:`edsr.cbf` the
+HDV position box is xbar_H(t_k) +- (s_H + w) (x_H = xbar_H + e).
+
+``corners`` (the reference): evaluate every corner of the box over the coordinates a constraint
+depends on, take the min of L_f b + alpha(b) and the min/max of each L_g b column. The terms
+are not multilinear, so this is the literal recipe, not a rigorous bound (MODEL_CHOICES.md).
+
+Example
+-------
+>>> import numpy as np
+>>> corner_matrix(2).tolist()
+[[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]]
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import cbf
+from .scenario import Scenario
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RobustRow:
+    """One robust CBF constraint: c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 (eq19)."""
+
+    name: str
+    b: float          # barrier value at the centre of R(t_k)
+    c: float          # min over R(t_k) of L_f b + alpha(b)
+    gmin: Array       # (4,) min over R(t_k) of each L_g b column
+    gmax: Array       # (4,) max over R(t_k)
+
+
+@functools.cache
+def corner_matrix(d: int) -> Array:
+    """All 2^d corners of the unit box, shape (2^d, d)."""
+    return np.array(list(itertools.product((0.0, 1.0), repeat=d)), dtype=float).reshape(-1, d)
+
+
+def robust_box(x: Array, xbar_h: Array, scenario: Scenario) -> tuple[Array, Array]:
+    """Centre and half-widths of R(t_k) in the robust variable space (20,).
+
+    ``x`` is the (4, 4) stacked measured state [A, B, H, U]; ``xbar_h`` the HDV estimate after
+    the event reset. With ``[cbf] robust = false`` the half-widths are zero (nominal CBF).
+    """
+    tr = scenario.trigger
+    centre = np.zeros(cbf.N_R)
+    centre[0:4], centre[4:8], centre[12:16] = x[0], x[1], x[3]
+    centre[8:12] = xbar_h
+    half = np.zeros(cbf.N_R)
+    if scenario.cbf.robust:
+        half[0:4], half[4:8], half[12:16] = tr.s_A, tr.s_B, tr.s_U
+        half[8:12] = tr.s_H
+        half[8:10] += np.asarray(tr.w[:2])
+        half[16:20] = tr.nu
+    return centre, half
+
+
+def robust_row(name: str, centre: Array, half: Array, h: Array,
+               scenario: Scenario) -> RobustRow:
+    """Corner-enumeration reference for one constraint's eq19 row."""
+    deps = [d for d in cbf.dependencies(name) if half[d] > 0]
+    corners = corner_matrix(len(deps))
+    pts = np.repeat(centre[None, :], corners.shape[0] + 1, axis=0)
+    if deps:
+        lo = centre[deps] - half[deps]
+        pts[1:, deps] = lo + 2.0 * half[deps] * corners
+    b, lf, lg = cbf.constraint_terms(name, pts, h, scenario)
+    return RobustRow(name=name, b=float(b[0]), c=float(lf.min()), gmin=lg.min(axis=0),
+                     gmax=lg.max(axis=0))
+
+
+def robust_rows(x: Array, xbar_h: Array, h: Array, scenario: Scenario) -> list[RobustRow]:
+    """Every CBF row of the QP at an event, per eq19."""
+    centre, half = robust_box(x, xbar_h, scenario)
+    return [robust_row(n, centre, half, h, scenario) for n in cbf.constraint_names(scenario)]

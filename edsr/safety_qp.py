@@ -1,0 +1,101 @@
+"""Assembly of the event-time QP of eq20 from robust CBF rows (eq19) and CLF rows (eq16).
+
+Decision vector z = [u_A^s, phi_A, u_B^s, phi_B, delta_1..delta_4, t_1..t_m]. The cost is
+alpha_u (u_A^2 + u_B^2) + sum_j p_j delta_j^2 (eq20) plus ``steer_weight`` (phi_A^2 + phi_B^2),
+a tie-break eq20 lacks (it leaves phi undetermined; MODEL_CHOICES.md). Input bounds (eq2) box
+u^s and phi.
+
+Each robust CBF row asks c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0. With ``lg_sign =
+'exact'`` every uncertain column k gets an epigraph variable t_k <= gmin_k xi_k,
+t_k <= gmax_k xi_k, which is exactly "L_g b by the sign of each control direction" without
+guessing the sign; ``previous`` picks gmin or gmax by the sign of the previous input instead.
+
+Example
+-------
+>>> import numpy as np
+>>> from edsr.scenario import Scenario
+>>> from edsr.robust import robust_rows
+>>> x = np.array([[50, 4, 0, 29], [20, 0, 0, 25], [10, 4, 0, 28], [60, 0, 0, 20]], float)
+>>> qp = assemble(robust_rows(x, x[2], np.zeros(4), Scenario()), x, Scenario(), np.zeros(4))
+>>> qp.problem.n >= 8
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .clf import clf_rows
+from .qp.problem import QpProblem
+from .robust import RobustRow
+from .scenario import Scenario
+
+N_XI = 4
+N_MAIN = 8  # xi (4) + delta (4)
+UNCERTAIN_TOL = 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AssembledQp:
+    """The QP and what its rows are (for recording and for checking a solution)."""
+
+    problem: QpProblem
+    cbf_rows: tuple[str, ...]
+    n_cbf_inequalities: int
+
+
+def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
+             xi_prev: np.ndarray) -> AssembledQp:
+    """eq20 at one event from its CBF rows, the state x (4, 4) and the previous input."""
+    qp, cav = scenario.qp, scenario.cav
+    exact = scenario.cbf.lg_sign == "exact"
+    n_aux = 0
+    if exact:
+        n_aux = sum(int(np.count_nonzero(r.gmax - r.gmin > UNCERTAIN_TOL)) for r in rows)
+    n = N_MAIN + n_aux
+    G_rows: list[np.ndarray] = []
+    h_vals: list[float] = []
+    aux = N_MAIN
+    for r in rows:
+        row = np.zeros(n)
+        if exact:
+            for k in range(N_XI):
+                if r.gmax[k] - r.gmin[k] > UNCERTAIN_TOL:
+                    row[aux] = -1.0
+                    for g in (r.gmin[k], r.gmax[k]):  # t_k - g xi_k <= 0
+                        e = np.zeros(n)
+                        e[aux], e[k] = 1.0, -g
+                        G_rows.append(e)
+                        h_vals.append(0.0)
+                    aux += 1
+                else:
+                    row[k] = -r.gmin[k]
+        else:
+            row[:N_XI] = -np.where(xi_prev >= 0, r.gmin, r.gmax)
+        G_rows.append(row)
+        h_vals.append(r.c)
+    for c in clf_rows(x, scenario):
+        row = np.zeros(n)
+        row[c.column] = c.lg
+        row[N_XI + c.j - 1] = -1.0
+        G_rows.append(row)
+        h_vals.append(c.rhs)
+    P = np.zeros((n, n))
+    w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]
+    P[np.arange(N_MAIN), np.arange(N_MAIN)] = 2.0 * np.asarray(w)
+    lb = np.full(n, -np.inf)
+    ub = np.full(n, np.inf)
+    lb[[0, 2]], ub[[0, 2]] = cav.u_min, cav.u_max
+    lb[[1, 3]], ub[[1, 3]] = cav.phi_min, cav.phi_max
+    problem = QpProblem(P=P, q=np.zeros(n), G=np.array(G_rows).reshape(-1, n),
+                        h=np.array(h_vals), lb=lb, ub=ub)
+    return AssembledQp(problem=problem, cbf_rows=tuple(r.name for r in rows),
+                       n_cbf_inequalities=len(rows))
+
+
+def robust_margin(row: RobustRow, xi: np.ndarray) -> float:
+    """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds)."""
+    return float(row.c + np.minimum(row.gmin * xi, row.gmax * xi).sum())

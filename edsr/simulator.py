@@ -1,0 +1,265 @@
+"""The sampled-data closed loop: controller at t_k = k Ts, plant integrated on a finer grid.
+
+Between samples the QP input u^s, phi, the HDV's input and disturbance, and the adaptive
+terms h are held; the attack gamma(t) and (by default) the compensator gamma_hat(t) vary
+continuously and are evaluated at every integration stage. The run stops when B completes the
+lane change (|y_B - l| <= sigma at a sample), at T_f, when the controller asks (infeasible QP
+with ``on_infeasible = 'terminate'``), or when the state diverges (|v| > 1e6 m/s, rho_hat >
+600, or a non-finite value).
+
+Example
+-------
+>>> from edsr.scenario import load_scenario
+>>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.1"]), "edsr", seed=0)
+>>> traj.steps
+2
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from .attacks import AttackSignal
+from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
+from .hdv import HdvDriver, hdv_rates
+from .scenario import Scenario
+from .trajectory import Trajectory
+
+N_Y = 22  # [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]
+V_DIVERGE = 1e6
+RHO_DIVERGE = 600.0
+
+
+class _Diverged(Exception):
+    pass
+
+
+def _make_rhs(scenario: Scenario, controller: Controller, attack: AttackSignal) -> Any:
+    """The closed-loop right-hand side, specialised to one scenario (plain floats, no numpy)."""
+    lw = scenario.cav.wheelbase_m
+    vd = scenario.cav.v_desired_mps
+    saturate = scenario.qp.input_bounds == "saturate_applied"
+    u_lo, u_hi = scenario.cav.u_min, scenario.cav.u_max
+    paper_heading = scenario.estimator.heading_model == "paper"
+    gamma = attack.gamma
+    comp = controller.compensation
+    cos, sin = math.cos, math.sin
+
+    def rhs(t: float, y: list[float], held: tuple[float, ...],
+            comp_held: tuple[float, float, float, float] | None) -> list[float]:
+        (ua_s, phia, ub_s, phib, uh, phih, d0, d1, d2, d3, h0, h1, h2, h3) = held
+        ga_hat, gb_hat, ra, rb = (comp_held if comp_held is not None
+                                  else comp(t, y[3] - vd, y[7] - vd, y[20], y[21]))
+        ua, ub = ua_s - ga_hat, ub_s - gb_hat
+        if saturate:
+            ua = min(max(ua, u_lo), u_hi)
+            ub = min(max(ub, u_lo), u_hi)
+        ua += gamma(0, t)
+        ub += gamma(1, t)
+        out = [0.0] * N_Y
+        for base, u, phi in ((0, ua, phia), (4, ub, phib)):
+            v, th = y[base + 3], y[base + 2]
+            c, s = cos(th), sin(th)
+            out[base] = v * c - v * s * phi
+            out[base + 1] = v * s + v * c * phi
+            out[base + 2] = v / lw * phi
+            out[base + 3] = u
+        v, th = y[11], y[10]
+        c, s = cos(th), sin(th)
+        out[8] = v * c - v * s * phih + d0
+        out[9] = v * s + v * c * phih + d1
+        out[10] = v / lw * phih + d2
+        out[11] = uh + d3
+        v, th = y[15], y[14]
+        out[12], out[13] = v * cos(th), v * sin(th)
+        v, th = y[19], y[18]
+        out[16] = v * cos(th) + h0
+        out[17] = v * sin(th) + h1
+        out[18] = (v / lw if paper_heading else 0.0) + h2
+        out[19] = h3
+        out[20], out[21] = ra, rb
+        return out
+
+    return rhs
+
+
+def _step(rhs: Any, scheme: str, t: float, y: list[float], dt: float, held: tuple[float, ...],
+          comp_held: Any) -> list[float]:
+    if scheme == "euler":
+        k1 = rhs(t, y, held, comp_held)
+        return [a + dt * b for a, b in zip(y, k1, strict=True)]
+    h2 = 0.5 * dt
+    k1 = rhs(t, y, held, comp_held)
+    k2 = rhs(t + h2, [a + h2 * b for a, b in zip(y, k1, strict=True)], held, comp_held)
+    k3 = rhs(t + h2, [a + h2 * b for a, b in zip(y, k2, strict=True)], held, comp_held)
+    k4 = rhs(t + dt, [a + dt * b for a, b in zip(y, k3, strict=True)], held, comp_held)
+    return [a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4, strict=True)]
+
+
+def _diverged(y: list[float]) -> bool:
+    return (not all(map(math.isfinite, y)) or abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE
+            or y[20] > RHO_DIVERGE or y[21] > RHO_DIVERGE)
+
+
+def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed: int = 0,
+             recorder: Any = None) -> Trajectory:
+    """Run the closed loop once.
+
+    Parameters
+    ----------
+    scenario
+        A validated scenario (:func:`edsr.scenario.load_scenario`).
+    controller
+        A registered controller name (``"edsr"``, ``"baseline"``) or a controller object.
+    seed
+        Seeds the HDV policy and disturbance streams (``numpy.random.SeedSequence(seed)``).
+    recorder
+        Optional object with ``write(trajectory)``, called once with the finished run.
+
+    Returns
+    -------
+    Trajectory
+    """
+    wall0 = time.perf_counter()
+    ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
+    sim = scenario.sim
+    lw = scenario.cav.wheelbase_m
+    K, M, dt, ts = sim.n_samples, sim.inner_steps, sim.inner_dt_s, sim.ts_s
+    attack = AttackSignal(scenario.attack)
+    driver = HdvDriver(scenario.hdv, n_samples=K, ts_s=ts, seed=np.random.SeedSequence(seed))
+    rhs = _make_rhs(scenario, ctrl, attack)
+    veh = scenario.vehicles
+    x0 = np.array([veh.A, veh.B, veh.H, veh.U], dtype=float)
+    y = [*x0.ravel().tolist(), *veh.H, *scenario.compensator.rho0]
+    memory = ctrl.start(scenario, x0)
+    hold_comp = scenario.compensator.evaluation == "hold"
+    vd = scenario.cav.v_desired_mps
+
+    grid: list[list[float]] = []
+    rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]] = []
+    comp_rec: list[tuple[float, float, float, float] | None] = []
+    termination, t_complete = "horizon", None
+    k = 0
+    t_k = 0.0
+    while k < K:
+        t_k = k * ts
+        yb = y[5]
+        if sim.stop_on_completion and k > 0 and abs(yb - scenario.road.lane_width_m) <= \
+                sim.sigma_m:
+            termination, t_complete = "completed", t_k
+            break
+        x_now = np.array(y[:16]).reshape(4, 4)
+        xi_h = driver.inputs(k, x_now[2])
+        d = driver.disturbance(k)
+        xdot_h = np.array(hdv_rates(x_now[2], xi_h, d, lw))
+        obs = Observation(t=t_k, k=k, x=x_now, xdot_h=xdot_h, xbar_h=np.array(y[16:20]),
+                          rho_hat=np.array(y[20:22]))
+        cmd, memory, rec = ctrl.on_sample(obs, memory)
+        rec_k.append((cmd, rec, xi_h, d))
+        if rec.stop:
+            termination = "qp_infeasible"
+            break
+        y[16:20] = [float(v) for v in cmd.xbar_h]
+        held = (float(cmd.u_s[0]), float(cmd.phi[0]), float(cmd.u_s[1]), float(cmd.phi[1]),
+                float(xi_h[0]), float(xi_h[1]), *map(float, d), *map(float, cmd.h))
+        comp_held = (ctrl.compensation(t_k, y[3] - vd, y[7] - vd, y[20], y[21])
+                     if hold_comp else None)
+        comp_rec.append(comp_held)
+        try:
+            for m in range(M):
+                grid.append(y)
+                y = _step(rhs, sim.integrator, t_k + m * dt, y, dt, held, comp_held)
+                if _diverged(y):
+                    raise _Diverged
+        except (_Diverged, ValueError, OverflowError, ZeroDivisionError):
+            termination = "diverged"
+            break
+        k += 1
+    else:
+        t_k = K * ts
+    if termination in ("horizon", "completed"):
+        grid.append(y)
+    if not grid:  # stopped before the first step: keep the initial point
+        grid.append(y)
+    traj = _assemble(scenario, ctrl, seed, grid, rec_k, comp_rec, termination, t_complete,
+                     wall0, dt, M)
+    if recorder is not None:
+        recorder.write(traj)
+    return traj
+
+
+def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[float]],
+              rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]],
+              comp_rec: list[Any], termination: str, t_complete: float | None,
+              wall0: float, dt: float, M: int) -> Trajectory:
+    Y = np.array(grid, dtype=float)
+    N = Y.shape[0]
+    t = np.arange(N) * dt
+    x = Y[:, :16].reshape(N, 4, 4)
+    xbar = Y[:, 16:20]
+    rho = Y[:, 20:22]
+    Kr = len(rec_k)
+    k_of_n = np.minimum(np.arange(N) // M, max(Kr - 1, 0))
+    u_s = np.array([c.u_s for c, *_ in rec_k]).reshape(Kr, 2)
+    phi = np.array([c.phi for c, *_ in rec_k]).reshape(Kr, 2)
+    h = np.array([c.h for c, *_ in rec_k]).reshape(Kr, 4)
+    xi_h = np.array([r[2] for r in rec_k]).reshape(Kr, 2)
+    dist = np.array([r[3] for r in rec_k]).reshape(Kr, 4)
+    attack = AttackSignal(scenario.attack)
+    gamma = attack.sample(t)
+    vd = scenario.cav.v_desired_mps
+    eps = x[:, :2, 3] - vd
+    if scenario.compensator.evaluation == "hold" and comp_rec and comp_rec[0] is not None:
+        held = np.array([c[:2] for c in comp_rec]).reshape(-1, 2)
+        ghat = held[np.minimum(k_of_n, len(held) - 1)]
+    else:
+        ghat = np.array([ctrl.compensation(float(tn), float(ea), float(eb), float(ra),
+                                           float(rb))[:2]
+                         for tn, (ea, eb), (ra, rb) in zip(t, eps, rho, strict=True)])
+        ghat = ghat.reshape(N, 2)
+    if Kr:
+        u_app = u_s[k_of_n] - ghat
+        if scenario.qp.input_bounds == "saturate_applied":
+            u_app = np.clip(u_app, scenario.cav.u_min, scenario.cav.u_max)
+        lw = scenario.cav.wheelbase_m
+        xh = x[:, 2]
+        xih = xi_h[k_of_n]
+        dd = dist[k_of_n]
+        c, s = np.cos(xh[:, 2]), np.sin(xh[:, 2])
+        v = xh[:, 3]
+        xdot_h = np.stack([v * c - v * s * xih[:, 1] + dd[:, 0],
+                           v * s + v * c * xih[:, 1] + dd[:, 1],
+                           v / lw * xih[:, 1] + dd[:, 2], xih[:, 0] + dd[:, 3]], axis=1)
+        hh = h[k_of_n]
+        vb, thb = xbar[:, 3], xbar[:, 2]
+        head = vb / lw if scenario.estimator.heading_model == "paper" else 0.0 * vb
+        fa = np.stack([vb * np.cos(thb) + hh[:, 0], vb * np.sin(thb) + hh[:, 1],
+                       head + hh[:, 2], hh[:, 3]], axis=1)
+        e_dot = xdot_h - fa
+    else:
+        u_app = np.zeros((N, 2))
+        e_dot = np.zeros((N, 4))
+    recs = [r[1] for r in rec_k]
+    t_end = float(t[-1])
+    return Trajectory(
+        scenario=scenario, controller=getattr(ctrl, "name", type(ctrl).__name__), seed=seed,
+        t=t, x=x, xbar_h=xbar, rho_hat=rho, gamma=gamma, gamma_hat=ghat, u_applied=u_app,
+        e=x[:, 2] - xbar, e_dot=e_dot,
+        sample_t=np.arange(Kr) * scenario.sim.ts_s, u_s=u_s, phi=phi,
+        delta=np.array([r.delta for r in recs]).reshape(Kr, 4), h=h, xi_h=xi_h,
+        disturbance=dist, triggered=np.array([r.triggered for r in recs], dtype=bool),
+        reasons=tuple(",".join(r.reasons) for r in recs),
+        qp_status=tuple(r.status for r in recs),
+        solve_s=np.array([r.solve_s for r in recs], dtype=float),
+        e_pre=np.array([r.e for r in recs]).reshape(Kr, 4),
+        e_dot_pre=np.array([r.e_dot for r in recs]).reshape(Kr, 4),
+        min_margin=np.array([r.min_margin for r in recs], dtype=float),
+        termination=termination, t_complete=t_complete, t_end=t_end,
+        wall_s=time.perf_counter() - wall0,
+    )
+

@@ -1,0 +1,138 @@
+"""The result of a run: every signal on the integration grid and every sample's record.
+
+Grid arrays have one row per inner integration point t_n = n dt (n = 0..N-1); sample arrays
+one row per sampling instant t_k = k Ts actually executed. The value at t_k is taken right
+after the controller acted (the HDV estimate is already reset there).
+
+Example
+-------
+>>> from edsr.simulator import simulate
+>>> from edsr.scenario import load_scenario
+>>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.2"]), "baseline", seed=0)
+>>> traj.x.shape[1:], traj.termination
+((4, 4), 'horizon')
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .barriers import PAIRS, all_barriers
+from .scenario import Scenario
+
+TERMINATIONS = ("completed", "horizon", "qp_infeasible", "diverged", "stopped")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Trajectory:
+    """A closed-loop run (grid signals, sample records, outcome)."""
+
+    scenario: Scenario
+    controller: str
+    seed: int
+    # integration grid, N points
+    t: np.ndarray            # (N,) s
+    x: np.ndarray            # (N, 4, 4) states of A, B, H, U: [x_m, y_m, theta_rad, v_mps]
+    xbar_h: np.ndarray       # (N, 4) HDV estimate
+    rho_hat: np.ndarray      # (N, 2)
+    gamma: np.ndarray        # (N, 2) attack, m/s^2
+    gamma_hat: np.ndarray    # (N, 2) compensation, m/s^2
+    u_applied: np.ndarray    # (N, 2) u = u^s - gamma_hat (after saturation if enabled)
+    e: np.ndarray            # (N, 4) HDV estimation error x_H - xbar_H
+    e_dot: np.ndarray        # (N, 4)
+    # samples, K points
+    sample_t: np.ndarray     # (K,)
+    u_s: np.ndarray          # (K, 2) QP accelerations held over each sample
+    phi: np.ndarray          # (K, 2) steering held over each sample
+    delta: np.ndarray        # (K, 4) CLF slacks (NaN when no solve)
+    h: np.ndarray            # (K, 4) adaptive terms of eq14 over each sample
+    xi_h: np.ndarray         # (K, 2) HDV inputs u_H, phi_H
+    disturbance: np.ndarray  # (K, 4) HDV disturbances
+    triggered: np.ndarray    # (K,) bool
+    reasons: tuple[str, ...]     # (K,) comma-joined trigger reasons ('' when none)
+    qp_status: tuple[str, ...]   # (K,) QpStatus value, or 'held'
+    solve_s: np.ndarray      # (K,)
+    e_pre: np.ndarray        # (K, 4) e at t_k before the reset (what the trigger saw)
+    e_dot_pre: np.ndarray    # (K, 4)
+    min_margin: np.ndarray   # (K,) min eq19 left side at the applied input (NaN: no solve)
+    # outcome
+    termination: str
+    t_complete: float | None
+    t_end: float
+    wall_s: float
+
+    @property
+    def eps(self) -> np.ndarray:
+        """Speed errors eps_A, eps_B = v - v_d (eq22), (N, 2)."""
+        return self.x[:, :2, 3] - self.scenario.cav.v_desired_mps
+
+    @property
+    def completed(self) -> bool:
+        return self.termination == "completed"
+
+    @property
+    def steps(self) -> int:
+        return int(self.sample_t.shape[0])
+
+    @property
+    def qp_solves(self) -> int:
+        return int(np.count_nonzero(self.triggered))
+
+    @property
+    def qp_infeasible(self) -> int:
+        return sum(1 for s in self.qp_status if s.startswith("infeasible"))
+
+    @property
+    def qp_failures(self) -> int:
+        return sum(1 for s in self.qp_status if s not in ("held", "optimal",
+                                                          "optimal_inaccurate"))
+
+    def barriers(self) -> dict[str, np.ndarray]:
+        """Every barrier of eq2-eq4 on the grid (name -> (N,))."""
+        return all_barriers(self.x, self.scenario)
+
+
+def unsafe_intervals(t: np.ndarray, b: np.ndarray) -> list[list[float]]:
+    """Maximal grid intervals [t0, t1] on which b < 0."""
+    neg = b < 0
+    if not neg.any():
+        return []
+    edges = np.diff(neg.astype(np.int8))
+    starts = list(np.flatnonzero(edges == 1) + 1)
+    ends = list(np.flatnonzero(edges == -1))
+    if neg[0]:
+        starts.insert(0, 0)
+    if neg[-1]:
+        ends.append(len(b) - 1)
+    return [[float(t[s]), float(t[e])] for s, e in zip(starts, ends, strict=True)]
+
+
+def summary(traj: Trajectory) -> dict[str, object]:
+    """The JSON contract of ``edsr simulate`` (DESIGN.md)."""
+    bars = traj.barriers()
+    pairs = [f"{i}-{j}" for i, j in PAIRS]
+    eps = traj.eps
+    return {
+        "scenario": traj.scenario.name,
+        "controller": traj.controller,
+        "seed": traj.seed,
+        "completed": traj.completed,
+        "termination": traj.termination,
+        "t_complete": traj.t_complete,
+        "t_end": traj.t_end,
+        "steps": traj.steps,
+        "qp_solves": traj.qp_solves,
+        "qp_infeasible": traj.qp_infeasible,
+        "qp_failures": traj.qp_failures,
+        "min_barrier": float(min(v.min() for v in bars.values())),
+        "min_barrier_by_pair": {p: float(bars[p].min()) for p in pairs},
+        "min_barrier_other": {k: float(v.min()) for k, v in bars.items() if k not in pairs},
+        "unsafe_intervals": {p: unsafe_intervals(traj.t, bars[p]) for p in pairs
+                             if (bars[p] < 0).any()},
+        "eps_range": {"A": [float(eps[:, 0].min()), float(eps[:, 0].max())],
+                      "B": [float(eps[:, 1].min()), float(eps[:, 1].max())]},
+        "rho_hat_max": [float(traj.rho_hat[:, 0].max()), float(traj.rho_hat[:, 1].max())],
+        "wall_s": traj.wall_s,
+    }
