@@ -1,0 +1,278 @@
+"""Campaigns: R independent falsification runs with spawned seeds, measured like ARCH-COMP.
+
+Run ``r`` uses ``SeedSequence(seed, spawn_key=(r,))``: its child 0 drives the optimizer, its
+child 1 gives the simulation seed (the HDV's random policy). Each run stops at its first
+counterexample (robustness < 0) or at the budget. The result reports the falsification rate
+and the mean and median number of simulations to the first counterexample over falsified runs
+(the index of the first falsifying simulation + 1; a batch optimizer may have run the rest of
+that batch, counted in ``sims_total``).
+
+Example
+-------
+>>> from edsr.scenario import load_scenario
+>>> from falsification.spaces import get_space
+>>> base = load_scenario("paper")
+>>> c = Campaign(scenario=base, space=get_space("eq30").bind(base), controller="edsr",
+...              optimizer="random", objective="falsification.synthetic:safe", budget=20, runs=2)
+>>> run_campaign(c).falsified_runs
+0
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor, ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from edsr.scenario import Scenario
+
+from .errors import InvalidCampaign
+from .executors import Outcome, SerialExecutor, concurrency, evaluate_all
+from .ledger import Ledger
+from .objectives import make_objective
+from .optimizers import StopSearch, get_optimizer
+from .sinks import CounterexampleSink
+from .spaces import SearchSpace
+
+#: What an optimizer sees for a simulation that failed (robustness NaN): bad, but finite.
+FAILED_PENALTY = 1e12
+
+Progress = Callable[[int, int, float], None]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Campaign:
+    """Everything that determines a campaign's result (the executor does not)."""
+
+    scenario: Scenario
+    space: SearchSpace
+    controller: str
+    optimizer: str = "cmaes"
+    objective: str = "safety"
+    budget: int = 300
+    runs: int = 1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("budget", "runs"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InvalidCampaign(f"--{name} must be an integer >= 1, got --{name}={v!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InvalidCampaign(f"--seed must be an integer >= 0, got --seed={self.seed!r}")
+        if not self.space.is_bound:
+            raise InvalidCampaign(f"space {self.space.name!r} is not bound to the scenario; "
+                                  "call space.bind(scenario)")
+
+    def fingerprint(self) -> dict[str, Any]:
+        """JSON-able identity of the campaign, stored in the ledger to guard ``--resume``."""
+        return {"scenario": self.scenario.to_dict(), "space": self.space.to_dict(),
+                "controller": self.controller, "optimizer": self.optimizer,
+                "objective": self.objective, "budget": self.budget, "runs": self.runs,
+                "seed": self.seed}
+
+    def run_seeds(self, run: int) -> tuple[np.random.SeedSequence, int]:
+        """(optimizer seed, simulation seed) of run ``run``."""
+        ss = np.random.SeedSequence(self.seed, spawn_key=(run,))
+        opt, sim = ss.spawn(2)
+        return opt, int(sim.generate_state(1)[0])
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunResult:
+    """One run: ``sims_to_falsify`` is None when the run was not falsified."""
+
+    run: int
+    sim_seed: int
+    sims: int
+    falsified: bool
+    sims_to_falsify: int | None
+    best_robustness: float
+    best_point: dict[str, float]
+    failed_sims: int
+    counterexample: str | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CampaignResult:
+    """The campaign's figures; :meth:`to_json` gives the CLI's JSON object."""
+
+    controller: str
+    space: str
+    optimizer: str
+    objective: str
+    scenario: str
+    budget: int
+    runs: int
+    seed: int
+    falsified_runs: int
+    falsification_rate: float
+    sims_mean: float | None
+    sims_median: float | None
+    sims_total: int
+    failed_sims: int
+    best_robustness: float
+    counterexamples: tuple[str, ...]
+    run_results: tuple[RunResult, ...]
+    wall_s: float = field(default=0.0, compare=False)
+
+    def to_json(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["counterexamples"] = list(self.counterexamples)
+        out["runs_detail"] = out.pop("run_results")
+        return _finite(out)
+
+
+def _finite(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite(x) for x in v]
+    return v
+
+
+class _RunEvaluator:
+    """The ``evaluate`` an optimizer calls: budget, ledger replay, stop at first falsification."""
+
+    def __init__(self, c: Campaign, run: int, objective: Any, sim_seed: int, executor: Executor,
+                 ledger: Ledger | None, progress: Progress | None) -> None:
+        self.c, self.run, self.objective, self.sim_seed = c, run, objective, sim_seed
+        self.executor, self.ledger, self.progress = executor, ledger, progress
+        self.cached = ledger.sims(run) if ledger else {}
+        self.points: list[tuple[float, ...]] = []
+        self.outcomes: list[Outcome] = []
+        self.stopped = False
+
+    def __call__(self, batch: np.ndarray) -> np.ndarray:
+        if self.stopped:
+            raise StopSearch
+        batch = np.atleast_2d(np.asarray(batch, dtype=float))
+        n0 = len(self.points)
+        k = min(len(batch), self.c.budget - n0)
+        points = [self.c.space.from_unit(u) for u in batch[:k]]
+        keys = [json.dumps(p) for p in points]
+        outcomes: list[Outcome | None] = [None] * k
+        todo = []
+        for j, key in enumerate(keys):
+            hit = self.cached.get(n0 + j)
+            if hit is None:
+                todo.append(j)
+                continue
+            if hit[0] != key:
+                raise InvalidCampaign(
+                    f"--resume: run {self.run} simulation {n0 + j} was {hit[0]} in the ledger "
+                    f"but is {key} now; the optimizer or its options changed, start a new --out")
+            outcomes[j] = hit[1]
+            self._tick(hit[1])
+
+        def done(i: int, out: Outcome) -> None:
+            j = todo[i]
+            outcomes[j] = out
+            if self.ledger is not None:
+                self.ledger.record(self.run, n0 + j, keys[j], out)
+            self._tick(out)
+
+        evaluate_all(self.executor, [(self.objective, points[j], self.sim_seed) for j in todo],
+                     done)
+        self.points += points
+        self.outcomes += outcomes  # type: ignore[arg-type]
+        values = np.array([o.robustness for o in outcomes], dtype=float)  # type: ignore[union-attr]
+        if len(self.points) >= self.c.budget or bool(np.any(values < 0)):
+            self.stopped = True
+            raise StopSearch
+        return np.where(np.isfinite(values), values, FAILED_PENALTY)
+
+    def _tick(self, out: Outcome) -> None:
+        if self.progress is not None:
+            self.progress(self.run, len(self.points), out.robustness)
+
+
+def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: Ledger | None,
+             sink: CounterexampleSink | None, progress: Progress | None) -> RunResult:
+    opt_seed, sim_seed = c.run_seeds(run)
+    ev = _RunEvaluator(c, run, objective, sim_seed, executor, ledger, progress)
+    try:
+        get_optimizer(c.optimizer).minimize(ev, c.space.dim, budget=c.budget, seed=opt_seed)
+    except StopSearch:
+        pass
+    values = np.array([o.robustness for o in ev.outcomes], dtype=float)
+    finite = np.where(np.isfinite(values), values, np.inf)
+    best = int(np.argmin(finite)) if len(values) else -1
+    falsifying = np.flatnonzero(finite < 0)
+    first = int(falsifying[0]) if len(falsifying) else None
+    path = None
+    if first is not None and sink is not None:
+        known = ledger.counterexample(run) if ledger else None
+        if known is not None and known[0] == first and Path(known[1]).exists():
+            path = known[1]
+        else:
+            point = ev.points[first]
+            path = str(sink.write(c.space.as_dict(point), c.space.scenario_at(point, c.scenario),
+                                  c.controller, sim_seed, float(values[first])))
+            if ledger is not None:
+                ledger.set_counterexample(run, first, path)
+    return RunResult(
+        run=run, sim_seed=sim_seed, sims=len(values), falsified=first is not None,
+        sims_to_falsify=None if first is None else first + 1,
+        best_robustness=float(finite[best]) if best >= 0 else math.inf,
+        best_point=c.space.as_dict(ev.points[best]) if best >= 0 else {},
+        failed_sims=int(sum(o.status != "ok" for o in ev.outcomes)), counterexample=path)
+
+
+def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int = 1,
+                 ledger: Ledger | None = None, sink: CounterexampleSink | None = None,
+                 progress: Progress | None = None) -> CampaignResult:
+    """Run the campaign; same :class:`Campaign` gives the same result on any executor.
+
+    Parameters
+    ----------
+    c : Campaign
+        What to run.
+    executor : concurrent.futures.Executor, optional
+        Where simulations run (default: serially in this thread).
+    workers : int
+        Size of the executor's pool; sets how many runs are driven at once.
+    ledger : Ledger, optional
+        Commit every simulation; on a ledger that already holds some, replay them.
+    sink : CounterexampleSink, optional
+        Where each run's first counterexample is written.
+    progress : callable, optional
+        ``progress(run, sims_done_in_run, robustness)`` after each simulation.
+    """
+    t0 = time.perf_counter()
+    executor = executor or SerialExecutor()
+    objective = make_objective(c.objective, space=c.space, scenario=c.scenario,
+                               controller=c.controller)
+    if ledger is not None:
+        ledger.check_config(c.fingerprint())
+    drivers = min(c.runs, concurrency(executor, workers))
+
+    def one(r: int) -> RunResult:
+        return _run_one(c, r, objective, executor, ledger, sink, progress)
+
+    if drivers == 1:
+        results = [one(r) for r in range(c.runs)]
+    else:
+        with ThreadPoolExecutor(drivers, thread_name_prefix="falsify-run") as pool:
+            results = list(pool.map(one, range(c.runs)))
+    hits = [r.sims_to_falsify for r in results if r.sims_to_falsify is not None]
+    return CampaignResult(
+        controller=c.controller, space=c.space.name, optimizer=c.optimizer,
+        objective=c.objective, scenario=c.scenario.name, budget=c.budget, runs=c.runs,
+        seed=c.seed, falsified_runs=len(hits), falsification_rate=len(hits) / c.runs,
+        sims_mean=float(statistics.fmean(hits)) if hits else None,
+        sims_median=float(statistics.median(hits)) if hits else None,
+        sims_total=sum(r.sims for r in results), failed_sims=sum(r.failed_sims for r in results),
+        best_robustness=min(r.best_robustness for r in results),
+        counterexamples=tuple(r.counterexample for r in results if r.counterexample),
+        run_results=tuple(results), wall_s=time.perf_counter() - t0)

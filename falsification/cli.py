@@ -1,0 +1,167 @@
+"""``edsr falsify``: run a falsification campaign from the command line.
+
+Exit codes: 0 nothing falsified, 1 a counterexample was found, 2 bad input, 3 internal error.
+With ``--json``, one JSON object on stdout and nothing else; the progress bar is on stderr.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from edsr.scenario import load_scenario
+
+from .campaign import Campaign, CampaignResult, run_campaign
+from .executors import open_executor
+from .ledger import LEDGER_NAME, Ledger
+from .optimizers import OPTIMIZERS
+from .sinks import default_sink
+from .spaces import BUILTIN_SPACES, get_space
+
+#: Parameters a ``--resume`` takes from the ledger when they are not given again.
+_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "budget", "runs",
+                  "seed", "overrides")
+
+
+@click.command(name="falsify")
+@click.argument("scenario", required=False, default="paper")
+@click.option("--controller", default=None, help="Controller to falsify: edsr, baseline, ...")
+@click.option("--space", default="eq30", show_default=True,
+              help=f"Search space: a built-in ({', '.join(BUILTIN_SPACES)}) or a TOML file.")
+@click.option("--optimizer", default="cmaes", show_default=True,
+              help=f"One of {', '.join(OPTIMIZERS)}, or pkg.module:Class.")
+@click.option("--objective", default="safety", show_default=True,
+              help="Robustness: safety, uub(bound=5,t_settle=10), feasible, "
+                   "pkg.mod:factory(...); join with + for the minimum.")
+@click.option("--budget", default=300, show_default=True, type=click.IntRange(min=1),
+              help="Simulations per run.")
+@click.option("--runs", default=1, show_default=True, type=click.IntRange(min=1),
+              help="Independent runs (spawned seeds).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0),
+              help="Campaign seed.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1),
+              help="Local worker processes (1: serial).")
+@click.option("--executor", "address", default=None, metavar="URL",
+              help="dask.distributed scheduler, e.g. tcp://host:8786.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a field of the base scenario, e.g. --set hdv.policy=drivable.")
+@click.option("--out", default=None, type=click.Path(file_okay=False),
+              help="Campaign directory (ledger and counterexamples); default falsify-out/<...>.")
+@click.option("--resume", is_flag=True, help="Continue the campaign in --out.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@click.pass_context
+@guarded
+def falsify(ctx: click.Context, **args: Any) -> int:
+    """Search SCENARIO (default: paper) for an attack or HDV behaviour that defeats a controller."""
+    t0 = time.perf_counter()
+    if args["address"] and ctx.get_parameter_source("workers") != click.core.ParameterSource.DEFAULT:
+        raise click.BadParameter("give either --workers or --executor, not both",
+                                 param_hint="--workers")
+    out = _out_dir(args)
+    ledger_path = out / LEDGER_NAME
+    if args["resume"]:
+        if not ledger_path.is_file():
+            raise click.BadParameter(f"{out} holds no campaign ledger ({LEDGER_NAME}); "
+                                     "check the path, or drop --resume to start one",
+                                     param_hint="--out")
+    elif ledger_path.exists():
+        raise click.BadParameter(f"{out} already holds a campaign; pass --resume to continue "
+                                 "it or choose another --out", param_hint="--out")
+    out.mkdir(parents=True, exist_ok=True)
+    ledger = Ledger(ledger_path)
+    try:
+        if args["resume"]:
+            stored = ledger.get_meta("args") or {}
+            for name in _CAMPAIGN_ARGS:
+                source = ctx.get_parameter_source(name)
+                if source == click.core.ParameterSource.DEFAULT and name in stored:
+                    args[name] = tuple(stored[name]) if name == "overrides" else stored[name]
+        if not args["controller"]:
+            raise click.UsageError("Missing option '--controller' (the controller to falsify, "
+                                   "e.g. --controller baseline).")
+        campaign = _campaign(args)
+        ledger.set_meta("args", {k: list(v) if k == "overrides" else v
+                                 for k, v in args.items() if k in _CAMPAIGN_ARGS})
+        with open_executor(workers=args["workers"], address=args["address"]) as executor, \
+                _progress(campaign, enabled=True) as tick:
+            result = run_campaign(campaign, executor=executor, workers=args["workers"],
+                                  ledger=ledger, sink=default_sink(out), progress=tick)
+    finally:
+        ledger.close()
+    _report(result, args, out, time.perf_counter() - t0)
+    return EXIT_VIOLATED if result.falsified_runs else EXIT_OK
+
+
+def _out_dir(args: dict[str, Any]) -> Path:
+    if args["out"]:
+        return Path(args["out"])
+    if args["resume"]:
+        raise click.BadParameter("--resume needs the campaign directory: pass --out DIR",
+                                 param_hint="--out")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    name = f"{args['controller'] or 'none'}-{Path(args['space']).stem}-{args['optimizer']}"
+    return Path("falsify-out") / f"{name}-seed{args['seed']}-{stamp}"
+
+
+def _campaign(args: dict[str, Any]) -> Campaign:
+    base = load_scenario(args["scenario"], overrides=args["overrides"])
+    space = get_space(args["space"]).bind(base)
+    if args["optimizer"] not in OPTIMIZERS and ":" not in args["optimizer"]:
+        raise click.BadParameter(f"unknown optimizer {args['optimizer']!r}; use one of "
+                                 f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
+                                 param_hint="--optimizer")
+    return Campaign(scenario=base, space=space, controller=args["controller"],
+                    optimizer=args["optimizer"], objective=args["objective"],
+                    budget=args["budget"], runs=args["runs"], seed=args["seed"])
+
+
+class _progress:  # noqa: N801 - used like a function
+    """A rich progress bar on stderr: simulations done, best robustness, elapsed."""
+
+    def __init__(self, campaign: Campaign, *, enabled: bool) -> None:
+        self.console = Console(stderr=True)
+        self.bar = Progress(TextColumn("falsify"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("sims  best {task.fields[best]}"), TimeElapsedColumn(),
+                            console=self.console,
+                            disable=not (enabled and self.console.is_terminal))
+        self.task = self.bar.add_task("sims", total=campaign.runs * campaign.budget, best="-")
+        self.best = float("inf")
+        self.lock = threading.Lock()
+
+    def __enter__(self) -> Any:
+        self.bar.start()
+
+        def tick(run: int, sims: int, robustness: float) -> None:
+            with self.lock:
+                if robustness == robustness and robustness < self.best:
+                    self.best = robustness
+                self.bar.update(self.task, advance=1, best=f"{self.best:.4g}")
+
+        return tick
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.stop()
+
+
+def _report(result: CampaignResult, args: dict[str, Any], out: Path, wall_s: float) -> None:
+    data = result.to_json()
+    data["wall_s"] = wall_s
+    data["out"] = str(out)
+    data["executor"] = args["address"] or ("serial" if args["workers"] == 1 else
+                                           f"process_pool({args['workers']})")
+    if args["as_json"]:
+        emit_json(data)
+        return
+    click.echo(f"{result.controller} on {result.space} with {result.optimizer}: falsified "
+               f"{result.falsified_runs}/{result.runs} runs (FR {result.falsification_rate:.2f}), "
+               f"sims to falsify mean {data['sims_mean']} median {data['sims_median']}, best "
+               f"robustness {result.best_robustness:.4g}, {wall_s:.1f} s")
+    for path in result.counterexamples:
+        click.echo(f"  counterexample: {path}")

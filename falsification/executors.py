@@ -1,0 +1,159 @@
+"""Executors: serial, a local process pool and dask.distributed, all ``concurrent.futures``.
+
+Every simulation is one task ``run_task(objective, point, seed)``. Results are keyed by
+simulation index, never by completion order, so the executor cannot change a campaign's
+result. A task whose worker dies (``BrokenProcessPool``, dask's ``KilledWorker``, a lost
+connection) is retried once; if it fails again it is reported as a failed simulation
+(robustness NaN) and the campaign goes on. An exception raised by the objective itself is
+deterministic, so it is reported at once, not retried.
+
+dask is optional and imported only here, only when ``--executor tcp://...`` asks for it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import multiprocessing
+import threading
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import InvalidCampaign
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Outcome:
+    """One simulation's result: ``status`` is ``ok``, ``error`` (objective raised) or
+    ``failed`` (the worker died twice)."""
+
+    robustness: float
+    status: str = "ok"
+    error: str = ""
+
+
+def run_task(objective: Any, point: tuple[float, ...], seed: int) -> Outcome:
+    """Evaluate one point (runs in the worker)."""
+    try:
+        value = float(objective(point, seed=seed))
+    except Exception as exc:
+        return Outcome(robustness=math.nan, status="error",
+                       error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}")
+    return Outcome(robustness=value)
+
+
+Task = tuple[Any, tuple[float, ...], int]
+
+
+def evaluate_all(executor: Executor, tasks: Sequence[Task],
+                 on_done: Callable[[int, Outcome], None]) -> list[Outcome]:
+    """Run ``tasks``; call ``on_done(i, outcome)`` as each finishes; return outcomes in order."""
+    results: list[Outcome | None] = [None] * len(tasks)
+    retry: list[int] = []
+    futures = {executor.submit(run_task, *t): i for i, t in enumerate(tasks)}
+    for fut in as_completed(futures):
+        i = futures[fut]
+        try:
+            results[i] = fut.result()
+        except Exception:
+            retry.append(i)
+            continue
+        on_done(i, results[i])  # type: ignore[arg-type]
+    if retry:
+        futures = {executor.submit(run_task, *tasks[i]): i for i in sorted(retry)}
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:
+                results[i] = Outcome(robustness=math.nan, status="failed",
+                                     error=f"worker died twice: {type(exc).__name__}: {exc}")
+            on_done(i, results[i])  # type: ignore[arg-type]
+    return results  # type: ignore[return-value]
+
+
+class SerialExecutor(Executor):
+    """Runs each task at submit time, in the calling thread."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        fut: Future[Any] = Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            fut.set_exception(exc)
+        return fut
+
+
+class ResilientProcessPool(Executor):
+    """A spawn-context ``ProcessPoolExecutor`` that replaces itself when a worker dies.
+
+    A dead worker breaks every pending future of a ``ProcessPoolExecutor``; those tasks come
+    back to :func:`evaluate_all` as failures and are retried on the fresh pool.
+    """
+
+    def __init__(self, workers: int) -> None:
+        self._workers = workers
+        self._lock = threading.Lock()
+        self._pool = self._new()
+
+    def _new(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        with self._lock:
+            try:
+                return self._pool.submit(fn, *args, **kwargs)
+            except BrokenProcessPool:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new()
+                return self._pool.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+@contextlib.contextmanager
+def _dask_executor(address: str) -> Iterator[Executor]:
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InvalidCampaign(f"--executor {address!r} needs dask.distributed, which is not "
+                              "installed; pip install 'edsr-suite[dask]' or use --workers") from None
+    try:
+        client = Client(address, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise InvalidCampaign(f"--executor {address!r}: cannot reach a dask scheduler ({exc}); "
+                              "check the address (tcp://host:8786) and that it is running") from None
+    try:
+        yield client.get_executor(pure=False)
+    finally:
+        client.close()
+
+
+@contextlib.contextmanager
+def open_executor(*, workers: int = 1, address: str | None = None) -> Iterator[Executor]:
+    """The executor for ``--workers W`` / ``--executor URL`` (serial when ``W == 1``)."""
+    if address:
+        if "://" not in address:
+            raise InvalidCampaign(f"--executor {address!r} must be a dask scheduler URL such as "
+                                  "tcp://host:8786")
+        with _dask_executor(address) as ex:
+            yield ex
+        return
+    if workers < 1:
+        raise InvalidCampaign(f"--workers must be >= 1, got --workers={workers}")
+    ex: Executor = SerialExecutor() if workers == 1 else ResilientProcessPool(workers)
+    try:
+        yield ex
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def concurrency(executor: Executor, workers: int) -> int:
+    """How many runs a campaign should drive at once on ``executor``."""
+    return 1 if isinstance(executor, SerialExecutor) else max(2, 2 * workers)

@@ -1,0 +1,105 @@
+"""The campaign ledger: a small sqlite file that makes ``--resume`` lose nothing.
+
+Every finished simulation (run, sim index, point, robustness) is committed as it completes,
+so a campaign killed at any moment resumes without redoing or losing finished simulations.
+The optimizers are deterministic in their seed, so a resumed run re-asks the same points and
+the ledger answers them; a point that does not match its stored value means the campaign was
+started differently, and is an error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+import threading
+from pathlib import Path
+from typing import Any
+
+from .errors import InvalidCampaign
+from .executors import Outcome
+
+LEDGER_NAME = "ledger.sqlite"
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS sims (run INTEGER, sim INTEGER, point TEXT NOT NULL,
+    robustness REAL, status TEXT NOT NULL, error TEXT NOT NULL, PRIMARY KEY (run, sim));
+CREATE TABLE IF NOT EXISTS counterexamples (run INTEGER PRIMARY KEY, sim INTEGER,
+    path TEXT NOT NULL);
+"""
+
+
+class Ledger:
+    """Thread-safe access to ``DIR/ledger.sqlite``; each write is its own transaction."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._lock = threading.Lock()
+        self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a killed process
+        self._db.executescript(_SCHEMA)
+
+    def close(self) -> None:
+        with self._lock:
+            self._db.close()
+
+    # -- configuration ---------------------------------------------------------------------
+    def get_meta(self, key: str) -> Any:
+        with self._lock:
+            row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def set_meta(self, key: str, value: Any) -> None:
+        with self._lock:
+            self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                             (key, json.dumps(value, sort_keys=True)))
+
+    def check_config(self, config: dict[str, Any]) -> None:
+        """Store ``config`` on first use; afterwards refuse a different one, naming the key."""
+        stored = self.get_meta("config")
+        if stored is None:
+            self.set_meta("config", config)
+            return
+        fresh = json.loads(json.dumps(config, sort_keys=True))
+        for key in sorted(set(stored) | set(fresh)):
+            if stored.get(key) != fresh.get(key):
+                raise InvalidCampaign(
+                    f"--resume: the campaign in {self.path.parent} was started with a different "
+                    f"{key} ({_short(stored.get(key))} there, {_short(fresh.get(key))} now); "
+                    "resume with the original arguments or pick a new --out")
+
+    # -- simulations -----------------------------------------------------------------------
+    def sims(self, run: int) -> dict[int, tuple[str, Outcome]]:
+        with self._lock:
+            rows = self._db.execute("SELECT sim, point, robustness, status, error FROM sims "
+                                    "WHERE run = ?", (run,)).fetchall()
+        return {s: (p, Outcome(robustness=math.nan if r is None else r, status=st, error=e))
+                for s, p, r, st, e in rows}
+
+    def record(self, run: int, sim: int, point_key: str, outcome: Outcome) -> None:
+        r = outcome.robustness if math.isfinite(outcome.robustness) else None
+        with self._lock:
+            self._db.execute("INSERT OR REPLACE INTO sims VALUES (?, ?, ?, ?, ?, ?)",
+                             (run, sim, point_key, r, outcome.status, outcome.error))
+
+    def count(self) -> int:
+        with self._lock:
+            return int(self._db.execute("SELECT COUNT(*) FROM sims").fetchone()[0])
+
+    # -- counterexamples -------------------------------------------------------------------
+    def counterexample(self, run: int) -> tuple[int, str] | None:
+        with self._lock:
+            row = self._db.execute("SELECT sim, path FROM counterexamples WHERE run = ?",
+                                   (run,)).fetchone()
+        return None if row is None else (int(row[0]), str(row[1]))
+
+    def set_counterexample(self, run: int, sim: int, path: str) -> None:
+        with self._lock:
+            self._db.execute("INSERT OR REPLACE INTO counterexamples VALUES (?, ?, ?)",
+                             (run, sim, path))
+
+
+def _short(v: Any) -> str:
+    text = json.dumps(v, sort_keys=True)
+    return text if len(text) <= 60 else text[:57] + "..."

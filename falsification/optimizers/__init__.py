@@ -1,0 +1,68 @@
+"""Optimizers: one small interface, a registry of import-path strings loaded lazily.
+
+An optimizer minimises robustness over the unit cube ``[0, 1]^dim``; the campaign maps unit
+points to the search space. It calls ``evaluate(batch)`` with a ``(k, dim)`` array and gets the
+``k`` robustness values back; ``evaluate`` raises :class:`StopSearch` once a counterexample has
+been found or the budget is spent, which ends :meth:`Optimizer.minimize`. All randomness comes
+from the ``seed`` (a :class:`numpy.random.SeedSequence`), so the same seed re-asks the same
+points: that is what lets a campaign replay a run from its ledger.
+
+A third party adds an optimizer by writing a class with ``minimize`` and passing its import
+path (``--optimizer pkg.mod:Class``), or by adding it to :data:`OPTIMIZERS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import itertools
+from collections.abc import Callable, Iterator
+from typing import Protocol
+
+import numpy as np
+
+from ..errors import InvalidCampaign
+
+BatchEvaluate = Callable[[np.ndarray], np.ndarray]
+
+
+class StopSearch(Exception):  # noqa: N818 - control flow, not an error
+    """Raised by the evaluator: falsified or budget spent. Optimizers let it propagate."""
+
+
+class Optimizer(Protocol):
+    """What the campaign needs from an optimizer."""
+
+    def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
+                 seed: np.random.SeedSequence) -> None:
+        """Call ``evaluate`` on unit-cube batches until it raises :class:`StopSearch`."""
+        ...
+
+
+def restarts(seed: np.random.SeedSequence) -> Iterator[np.random.SeedSequence]:
+    """Endless child seeds of ``seed`` (like ``seed.spawn`` but without mutating it)."""
+    for i in itertools.count():
+        yield np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, i))
+
+
+OPTIMIZERS: dict[str, str] = {
+    "random": "falsification.optimizers.random_search:UniformRandom",
+    "cmaes": "falsification.optimizers.cmaes:CmaEs",
+    "de": "falsification.optimizers.scipy_de:DifferentialEvolution",
+    "dual_annealing": "falsification.optimizers.scipy_da:DualAnnealing",
+    "nelder_mead": "falsification.optimizers.nelder_mead:RestartNelderMead",
+}
+
+
+def get_optimizer(name: str) -> Optimizer:
+    """Instantiate a registered optimizer by name, or a class given as ``pkg.mod:Class``."""
+    path = OPTIMIZERS.get(name, name)
+    if ":" not in path:
+        raise InvalidCampaign(f"--optimizer {name!r} is unknown; use one of "
+                              f"{', '.join(OPTIMIZERS)} or pkg.module:Class")
+    mod, _, attr = path.partition(":")
+    try:
+        cls = getattr(importlib.import_module(mod), attr)
+    except (ImportError, AttributeError) as exc:
+        raise InvalidCampaign(f"--optimizer {name!r} cannot be loaded ({exc}); "
+                              "check the import path") from None
+    return cls()  # type: ignore[no-any-return]

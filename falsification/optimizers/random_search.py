@@ -1,0 +1,23 @@
+"""Uniform random search: the baseline every falsifier must beat."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import BatchEvaluate
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class UniformRandom:
+    """Sample the unit cube uniformly in batches of ``batch`` (fixed, so results never depend
+    on the number of workers)."""
+
+    batch: int = 16
+
+    def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
+                 seed: np.random.SeedSequence) -> None:
+        rng = np.random.default_rng(seed)
+        while True:
+            evaluate(rng.random((self.batch, dim)))

@@ -1,0 +1,93 @@
+"""Counterexample sinks: where a falsifying run is written.
+
+A sink is anything with ``write(point, scenario, controller, seed, robustness) -> path``.
+:class:`JsonSink` writes the scenario (as :meth:`Scenario.to_dict`), controller, seed, the
+search point and its robustness, which is everything needed to re-simulate. :class:`McapSink`
+re-simulates with ``edsr.recording`` and writes an MCAP run file (plus the JSON beside it);
+:func:`default_sink` picks it when ``edsr.recording`` exists. Files are named by a hash of
+their content, so a resumed campaign rewrites the same name, and are written to a temporary
+name and renamed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Protocol
+
+from edsr.scenario import Scenario
+
+
+class CounterexampleSink(Protocol):
+    """Writes one counterexample and returns the file's path."""
+
+    def write(self, point: Mapping[str, float], scenario: Scenario, controller: str, seed: int,
+              robustness: float) -> Path: ...
+
+
+def _record(point: Mapping[str, float], scenario: Scenario, controller: str, seed: int,
+            robustness: float) -> dict[str, Any]:
+    return {"kind": "edsr-falsification-counterexample", "controller": controller,
+            "seed": int(seed), "robustness": float(robustness),
+            "point": {k: float(v) for k, v in point.items()}, "scenario": scenario.to_dict()}
+
+
+def _stem(record: dict[str, Any]) -> str:
+    digest = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
+    return f"cx_{record['controller']}_{digest}"
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+class JsonSink:
+    """Writes ``cx_<controller>_<hash>.json`` into ``out_dir``."""
+
+    def __init__(self, out_dir: str | Path) -> None:
+        self.out_dir = Path(out_dir)
+
+    def write(self, point: Mapping[str, float], scenario: Scenario, controller: str, seed: int,
+              robustness: float) -> Path:
+        rec = _record(point, scenario, controller, seed, robustness)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        path = self.out_dir / (_stem(rec) + ".json")
+        _atomic_write(path, json.dumps(rec, indent=1, sort_keys=True) + "\n")
+        return path
+
+
+class McapSink:
+    """Re-simulates the counterexample into an MCAP run file via ``edsr.recording``.
+
+    Expects ``edsr.recording.write_run_file(path, scenario, controller, *, seed, metadata)``;
+    the search point and robustness go into the file's metadata.
+    """
+
+    def __init__(self, out_dir: str | Path) -> None:
+        self.out_dir = Path(out_dir)
+        self._json = JsonSink(out_dir)
+
+    def write(self, point: Mapping[str, float], scenario: Scenario, controller: str, seed: int,
+              robustness: float) -> Path:
+        recording = importlib.import_module("edsr.recording")
+        side = self._json.write(point, scenario, controller, seed, robustness)
+        path = side.with_suffix(".mcap")
+        recording.write_run_file(path, scenario, controller, seed=seed,
+                                 metadata={"falsification_point": json.dumps(dict(point)),
+                                           "falsification_robustness": repr(float(robustness))})
+        return path
+
+
+def default_sink(out_dir: str | Path) -> CounterexampleSink:
+    """MCAP when ``edsr.recording`` provides ``write_run_file``, JSON otherwise."""
+    try:
+        recording = importlib.import_module("edsr.recording")
+    except ImportError:
+        return JsonSink(out_dir)
+    return McapSink(out_dir) if hasattr(recording, "write_run_file") else JsonSink(out_dir)

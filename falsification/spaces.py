@@ -1,0 +1,453 @@
+"""Search spaces: named, bounded boxes whose points map to scenario overrides.
+
+A :class:`SearchSpace` is data. Each dimension has a name and bounds; a bound is a number or a
+reference to a scenario field (``"attack.eta_bar"``, ``"-attack.eta_bar"``,
+``"3*attack.kappa_bar"``, ``"hdv.u_range[1]"``), resolved by :meth:`SearchSpace.bind` against
+the campaign's base scenario. A point maps to ``KEY=VALUE`` override strings through templates
+(``"attack.eta=[{eta_A},{eta_B}]"``); a template without placeholders is a fixed override.
+Optionally, ``builder = "pkg.mod:func"`` names a function ``func(point, scenario) -> Scenario``
+applied after the overrides. The TOML format is in ``docs/FALSIFICATION.md``.
+
+Example
+-------
+>>> from edsr.scenario import load_scenario
+>>> base = load_scenario("paper")
+>>> space = get_space("eq30").bind(base)
+>>> space.names[:2], space.highs[:2]
+(('eta_A', 'eta_B'), (5.0, 5.0))
+>>> space.scenario_at(space.from_unit([0.5] * space.dim), base).attack.eta
+(2.5, 2.5)
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import re
+import string
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from edsr.errors import EdsrError
+from edsr.scenario import Scenario
+
+from .errors import InvalidSpace
+
+Bound = float | str
+
+_REF = re.compile(
+    r"^\s*(?P<sign>-)?\s*(?:(?P<k>\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)\s*\*\s*)?"
+    r"(?P<sec>[a-z_]+)\.(?P<field>[A-Za-z_][A-Za-z_0-9]*)(?:\[(?P<i>\d+)\])?\s*$"
+)
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z_0-9]*$")
+_TOP_KEYS = ("name", "description", "dims", "overrides", "builder")
+_DIM_KEYS = ("low", "high", "step")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Dim:
+    """One coordinate of a search space: ``low <= x <= high``, optionally on a grid of ``step``."""
+
+    name: str
+    low: Bound
+    high: Bound
+    step: Bound = 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SearchSpace:
+    """A named box of :class:`Dim` plus the map from a point to a scenario.
+
+    Parameters
+    ----------
+    name : str
+        Name shown in reports (``eq30``, or the TOML file's ``name``).
+    dims : tuple of Dim
+        The coordinates, in order; a point is a tuple of floats in this order.
+    overrides : tuple of str
+        ``KEY=VALUE`` templates with ``{dim}`` placeholders, applied in order.
+    builder : str
+        Optional ``"pkg.mod:func"``; ``func(point: dict, scenario) -> Scenario``.
+    description : str
+        One line for humans.
+    """
+
+    name: str
+    dims: tuple[Dim, ...]
+    overrides: tuple[str, ...] = ()
+    builder: str = ""
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        src = f"space {self.name!r}"
+        if not self.dims:
+            raise InvalidSpace(f"dims must not be empty (in {src}); give at least one [dims.NAME]")
+        seen: set[str] = set()
+        for d in self.dims:
+            if not _NAME.match(d.name):
+                raise InvalidSpace(f"dims name {d.name!r} must be an identifier (in {src}); "
+                                   "use letters, digits and _")
+            if d.name in seen:
+                raise InvalidSpace(f"dims name {d.name!r} appears twice (in {src}); rename one")
+            seen.add(d.name)
+            for key in _DIM_KEYS:
+                _check_bound(getattr(d, key), f"[dims.{d.name}] {key}", src)
+        used: set[str] = set()
+        for text in self.overrides:
+            if not isinstance(text, str) or "=" not in text:
+                raise InvalidSpace(f"overrides entry {text!r} must be a 'section.field=VALUE' "
+                                   f"string (in {src}); e.g. \"attack.eta=[{{eta_A}},{{eta_B}}]\"")
+            for ref in _placeholders(text, src):
+                if ref not in seen:
+                    raise InvalidSpace(f"overrides entry {text!r} uses {{{ref}}}, which is not a "
+                                       f"dimension (in {src}); dims are {', '.join(self.names)}")
+                used.add(ref)
+        if self.builder and not re.match(r"^[\w.]+:[\w.]+$", self.builder):
+            raise InvalidSpace(f"builder must be 'package.module:function', got "
+                               f"builder={self.builder!r} (in {src})")
+        if self.overrides and not self.builder:
+            unused = [n for n in self.names if n not in used]
+            if unused:
+                raise InvalidSpace(f"dims {unused[0]!r} is not used by any overrides entry (in "
+                                   f"{src}); add {{{unused[0]}}} to an override or remove the dim")
+
+    # -- the box ---------------------------------------------------------------------------
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(d.name for d in self.dims)
+
+    @property
+    def lows(self) -> tuple[float, ...]:
+        return tuple(self._num(d.low, d.name) for d in self.dims)
+
+    @property
+    def highs(self) -> tuple[float, ...]:
+        return tuple(self._num(d.high, d.name) for d in self.dims)
+
+    @property
+    def dim(self) -> int:
+        return len(self.dims)
+
+    @property
+    def is_bound(self) -> bool:
+        """True when every bound is a number (see :meth:`bind`)."""
+        return all(isinstance(getattr(d, k), float | int) for d in self.dims for k in _DIM_KEYS)
+
+    def _num(self, v: Bound, name: str) -> float:
+        if isinstance(v, str):
+            raise InvalidSpace(f"space {self.name!r} dimension {name!r} has an unresolved bound "
+                               f"{v!r}; call SearchSpace.bind(scenario) first")
+        return float(v)
+
+    def bind(self, scenario: Scenario) -> SearchSpace:
+        """Resolve scenario references in the bounds and check the box and its overrides.
+
+        Raises
+        ------
+        InvalidSpace
+            A reference names no scenario field, a box is empty, or an override at the centre,
+            the lower or the upper corner gives an invalid scenario.
+        """
+        src = f"space {self.name!r}"
+        dims = []
+        for d in self.dims:
+            low, high, step = (_resolve(getattr(d, k), scenario, f"[dims.{d.name}] {k}", src)
+                               for k in _DIM_KEYS)
+            if not low < high:
+                raise InvalidSpace(f"[dims.{d.name}] low must be < high, got low={low!r}, "
+                                   f"high={high!r} (in {src}); widen the interval")
+            if step < 0:
+                raise InvalidSpace(f"[dims.{d.name}] step must be >= 0, got step={step!r} "
+                                   f"(in {src}); use 0 for a continuous dimension")
+            dims.append(Dim(name=d.name, low=low, high=high, step=step))
+        bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=self.overrides,
+                            builder=self.builder, description=self.description)
+        for label, u in (("centre", 0.5), ("lower corner", 0.0), ("upper corner", 1.0)):
+            point = bound.from_unit([u] * bound.dim)
+            try:
+                bound.scenario_at(point, scenario)
+            except EdsrError as exc:
+                raise InvalidSpace(f"{src} gives an invalid scenario at its {label} "
+                                   f"{bound.as_dict(point)}: {exc}") from None
+        return bound
+
+    # -- coordinates -----------------------------------------------------------------------
+    def from_unit(self, u: Sequence[float]) -> tuple[float, ...]:
+        """Map a point of [0, 1]^dim (clipped) to the box, snapping stepped dimensions."""
+        out = []
+        for d, ui in zip(self.dims, u, strict=True):
+            lo, hi, step = float(d.low), float(d.high), float(d.step)  # type: ignore[arg-type]
+            x = lo + min(1.0, max(0.0, float(ui))) * (hi - lo)
+            if step > 0:
+                x = min(hi, lo + round((x - lo) / step) * step)
+                x = round(x, 12)
+            out.append(float(x))
+        return tuple(out)
+
+    def to_unit(self, point: Sequence[float]) -> tuple[float, ...]:
+        """Inverse of :meth:`from_unit` (up to snapping)."""
+        return tuple((float(x) - lo) / (hi - lo)
+                     for x, lo, hi in zip(point, self.lows, self.highs, strict=True))
+
+    def as_dict(self, point: Sequence[float]) -> dict[str, float]:
+        return {n: float(x) for n, x in zip(self.names, point, strict=True)}
+
+    # -- the map to a scenario -------------------------------------------------------------
+    def overrides_at(self, point: Sequence[float]) -> list[str]:
+        """The ``KEY=VALUE`` strings for ``point`` (floats written with ``repr``: exact)."""
+        values = {n: repr(float(x)) for n, x in zip(self.names, point, strict=True)}
+        return [text.format(**values) for text in self.overrides]
+
+    def scenario_at(self, point: Sequence[float], base: Scenario) -> Scenario:
+        """The validated scenario that ``point`` stands for."""
+        sc = base.with_overrides(self.overrides_at(point)) if self.overrides else base
+        if self.builder:
+            sc = _load_builder(self.builder)(self.as_dict(point), sc)
+        return sc
+
+    def to_dict(self) -> dict[str, Any]:
+        """TOML layout (see :func:`space_from_dict`)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description,
+                               "overrides": list(self.overrides),
+                               "dims": {d.name: {"low": d.low, "high": d.high, "step": d.step}
+                                        for d in self.dims}}
+        if self.builder:
+            out["builder"] = self.builder
+        return out
+
+
+def _placeholders(text: str, src: str) -> list[str]:
+    try:
+        return [f for _, f, spec, _ in string.Formatter().parse(text) if f is not None]
+    except ValueError as exc:
+        raise InvalidSpace(f"overrides entry {text!r} is not a valid template ({exc}) (in {src}); "
+                           "write placeholders as {dim_name}") from None
+
+
+def _check_bound(v: object, where: str, src: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float | str):
+        raise InvalidSpace(f"{where} must be a number or a scenario reference like "
+                           f"\"attack.eta_bar\", got {v!r} (in {src})")
+    if isinstance(v, str) and not _REF.match(v):
+        raise InvalidSpace(f"{where} = {v!r} is not a scenario reference (in {src}); write "
+                           "section.field, -section.field, K*section.field or section.field[i]")
+    if isinstance(v, int | float) and not math.isfinite(v):
+        raise InvalidSpace(f"{where} must be finite, got {v!r} (in {src})")
+
+
+def _resolve(v: Bound, scenario: Scenario, where: str, src: str) -> float:
+    if not isinstance(v, str):
+        return float(v)
+    m = _REF.match(v)
+    assert m is not None  # checked in __post_init__
+    section = getattr(scenario, m["sec"], None)
+    if section is None or m["sec"] in ("name", "description"):
+        raise InvalidSpace(f"{where} = {v!r}: the scenario has no section {m['sec']!r} (in {src})")
+    if not hasattr(section, m["field"]):
+        raise InvalidSpace(f"{where} = {v!r}: [{m['sec']}] has no field {m['field']!r} (in {src})")
+    value = getattr(section, m["field"])
+    if m["i"] is not None:
+        if not isinstance(value, tuple) or int(m["i"]) >= len(value):
+            raise InvalidSpace(f"{where} = {v!r}: {m['sec']}.{m['field']}={value!r} has no entry "
+                               f"[{m['i']}] (in {src})")
+        value = value[int(m["i"])]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidSpace(f"{where} = {v!r}: {m['sec']}.{m['field']}={value!r} is not a number "
+                           f"(in {src}); reference a numeric field")
+    k = float(m["k"]) if m["k"] else 1.0
+    return (-k if m["sign"] else k) * float(value)
+
+
+def _load_builder(path: str) -> Callable[[dict[str, float], Scenario], Scenario]:
+    mod, _, attr = path.partition(":")
+    try:
+        obj: Any = importlib.import_module(mod)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as exc:
+        raise InvalidSpace(f"builder={path!r} cannot be imported ({exc}); check the module path")
+    return obj  # type: ignore[no-any-return]
+
+
+# -- loading -------------------------------------------------------------------------------
+def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> SearchSpace:
+    """Build a :class:`SearchSpace` from the TOML layout, naming the field on any error."""
+    unknown = sorted(set(data) - set(_TOP_KEYS))
+    if unknown:
+        raise InvalidSpace(f"unknown key {unknown[0]!r} (in {source}); a space file has "
+                           f"{', '.join(_TOP_KEYS)}")
+    name = data.get("name", Path(source).stem)
+    desc = data.get("description", "")
+    builder = data.get("builder", "")
+    for key, val in (("name", name), ("description", desc), ("builder", builder)):
+        if not isinstance(val, str):
+            raise InvalidSpace(f"{key} must be a string, got {key}={val!r} (in {source}); quote it")
+    raw_dims = data.get("dims")
+    if not isinstance(raw_dims, Mapping) or not raw_dims:
+        raise InvalidSpace(f"dims must be a non-empty table, got dims={raw_dims!r} (in {source}); "
+                           "add [dims.NAME] tables with low and high")
+    dims = []
+    for dname, spec in raw_dims.items():
+        where = f"[dims.{dname}]"
+        if isinstance(spec, list):
+            if len(spec) != 2:
+                raise InvalidSpace(f"{where} as a list must be [low, high], got {spec!r} "
+                                   f"(in {source})")
+            spec = {"low": spec[0], "high": spec[1]}
+        if not isinstance(spec, Mapping):
+            raise InvalidSpace(f"{where} must be a table with low and high, got {spec!r} "
+                               f"(in {source})")
+        extra = sorted(set(spec) - set(_DIM_KEYS))
+        if extra:
+            raise InvalidSpace(f"{where} has no field {extra[0]!r} (in {source}); its fields are "
+                               f"{', '.join(_DIM_KEYS)}")
+        for key in ("low", "high"):
+            if key not in spec:
+                raise InvalidSpace(f"{where} {key} is missing (in {source}); give {key} = number "
+                                   "or a scenario reference")
+        dims.append(Dim(name=str(dname), low=spec["low"], high=spec["high"],
+                        step=spec.get("step", 0.0)))
+    overrides = data.get("overrides", [])
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise InvalidSpace(f"overrides must be a list of strings, got overrides={overrides!r} "
+                           f"(in {source})")
+    try:
+        return SearchSpace(name=name, dims=tuple(dims), overrides=tuple(overrides),
+                           builder=builder, description=desc)
+    except InvalidSpace as exc:
+        raise InvalidSpace(str(exc).replace(f"space {name!r}", source)) from None
+
+
+def load_space_file(path: str | Path) -> SearchSpace:
+    """Read a space from a TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidSpace(f"space file {str(path)!r} does not exist; check the --space path")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidSpace(f"space file {path.name} is not valid TOML: {exc}") from None
+    return space_from_dict(data, source=path.name)
+
+
+def get_space(name_or_path: str) -> SearchSpace:
+    """A built-in space by name, or a TOML file by path."""
+    if name_or_path in BUILTIN_SPACES:
+        return space_from_dict(BUILTIN_SPACES[name_or_path](), source=f"built-in {name_or_path}")
+    if name_or_path.endswith(".toml") or Path(name_or_path).exists():
+        return load_space_file(name_or_path)
+    raise InvalidSpace(f"unknown space {name_or_path!r}: not a file and not a built-in "
+                       f"(built-ins: {', '.join(BUILTIN_SPACES)}); pass a .toml path or a name")
+
+
+# -- built-ins (written in the TOML layout, so they double as examples) -----------------------
+def _pair(sec_field: str, name: str) -> str:
+    return f"{sec_field}=[{{{name}_A}},{{{name}_B}}]"
+
+
+def _eq30(kappa: tuple[Bound, Bound] = (0.0, "attack.kappa_bar")) -> dict[str, Any]:
+    dims: dict[str, Any] = {}
+    for cav in ("A", "B"):
+        dims[f"eta_{cav}"] = {"low": 0.0, "high": "attack.eta_bar"}
+    for cav in ("A", "B"):
+        dims[f"kappa_{cav}"] = {"low": kappa[0], "high": kappa[1]}
+    for cav in ("A", "B"):
+        dims[f"omega_{cav}"] = {"low": 0.0, "high": 10.0}
+    for cav in ("A", "B"):
+        dims[f"phase_{cav}"] = {"low": 0.0, "high": 2 * math.pi}
+    for cav in ("A", "B"):
+        dims[f"onset_{cav}"] = {"low": 0.0, "high": 10.0}
+    return {
+        "name": "eq30",
+        "description": "eq30 family: gamma_i = eta_i exp(kappa_i t) sin(omega_i t + phase_i), "
+                       "t >= onset_i, within Assumption 1",
+        "dims": dims,
+        "overrides": ['attack.kind="sinusoid"', _pair("attack.eta", "eta"),
+                      _pair("attack.kappa", "kappa"), _pair("attack.omega", "omega"),
+                      _pair("attack.phase", "phase"), _pair("attack.onset_s", "onset")],
+    }
+
+
+def _amp_rate(name: str, desc: str, kappa: tuple[Bound, Bound]) -> dict[str, Any]:
+    dims = {f"eta_{c}": {"low": 0.0, "high": "attack.eta_bar"} for c in "AB"}
+    dims |= {f"kappa_{c}": {"low": kappa[0], "high": kappa[1]} for c in "AB"}
+    return {"name": name, "description": desc, "dims": dims,
+            "overrides": ['attack.kind="sinusoid"', _pair("attack.eta", "eta"),
+                          _pair("attack.kappa", "kappa")]}
+
+
+PIECEWISE_KNOTS_S = (0.0, 3.75, 7.5, 11.25)
+HDV_KNOTS_S = (0.0, 2.5, 5.0, 7.5, 10.0, 12.5)
+
+
+def _piecewise_attack() -> dict[str, Any]:
+    n = len(PIECEWISE_KNOTS_S)
+    dims: dict[str, Any] = {}
+    overrides = ['attack.kind="piecewise"', f"attack.knots_s={list(PIECEWISE_KNOTS_S)}"]
+    for param, bar in (("eta", "attack.eta_bar"), ("kappa", "attack.kappa_bar")):
+        for cav in "AB":
+            names = [f"{param}_{cav}{k}" for k in range(n)]
+            dims |= {nm: {"low": f"-{bar}", "high": bar} for nm in names}
+            overrides.append(f"attack.{param}_values_{cav}=[" + ",".join(
+                "{" + nm + "}" for nm in names) + "]")
+    return {"name": "piecewise_attack",
+            "description": f"piecewise-constant eta_i(t), kappa_i(t) on knots {PIECEWISE_KNOTS_S}"
+                           " s, |eta| <= eta_bar, |kappa| <= kappa_bar (Assumption 1)",
+            "dims": dims, "overrides": overrides}
+
+
+def _hdv_adversarial() -> dict[str, Any]:
+    n = len(HDV_KNOTS_S)
+    dims = {f"u_H{k}": {"low": "hdv.u_range[0]", "high": "hdv.u_range[1]"} for k in range(n)}
+    dims |= {f"phi_H{k}": {"low": "hdv.phi_range[0]", "high": "hdv.phi_range[1]"}
+             for k in range(n)}
+    return {"name": "hdv_adversarial",
+            "description": f"scripted HDV: u_H, phi_H piecewise constant on knots {HDV_KNOTS_S} s"
+                           " within hdv.u_range and hdv.phi_range",
+            "dims": dims,
+            "overrides": ['hdv.policy="scripted"', f"hdv.script_knots_s={list(HDV_KNOTS_S)}",
+                          "hdv.script_u=[" + ",".join(f"{{u_H{k}}}" for k in range(n)) + "]",
+                          "hdv.script_phi=[" + ",".join(f"{{phi_H{k}}}" for k in range(n)) + "]"]}
+
+
+def _kappa_above_bar() -> dict[str, Any]:
+    return _amp_rate("kappa_above_bar", "assumption-breaking: kappa_i in [kappa_bar, 3 kappa_bar]",
+                     ("attack.kappa_bar", "3*attack.kappa_bar"))
+
+
+def _saturation() -> dict[str, Any]:
+    d = _eq30()
+    d["name"] = "saturation"
+    d["description"] = "eq30 family with eq2's box saturating the applied input u = u_s - gamma_hat"
+    d["overrides"].append('qp.input_bounds="saturate_applied"')
+    return d
+
+
+def _long_horizon() -> dict[str, Any]:
+    d = _amp_rate("long_horizon", "assumption-breaking: horizon T_f in [T_f, 4 T_f], no stop at "
+                  "lane-change completion", (0.0, "attack.kappa_bar"))
+    d["dims"]["t_final_s"] = {"low": "sim.t_final_s", "high": "4*sim.t_final_s"}
+    d["overrides"] += ["sim.stop_on_completion=false", "sim.t_final_s={t_final_s}"]
+    return d
+
+
+def _large_ts() -> dict[str, Any]:
+    d = _amp_rate("large_ts", "assumption-breaking: sampling period Ts in [0.05, 0.2] s on the "
+                  "inner_dt_s grid", (0.0, "attack.kappa_bar"))
+    d["dims"]["ts_s"] = {"low": 0.05, "high": 0.2, "step": "sim.inner_dt_s"}
+    d["overrides"].append("sim.ts_s={ts_s}")
+    return d
+
+
+BUILTIN_SPACES: dict[str, Callable[[], dict[str, Any]]] = {
+    "eq30": _eq30,
+    "piecewise_attack": _piecewise_attack,
+    "hdv_adversarial": _hdv_adversarial,
+    "kappa_above_bar": _kappa_above_bar,
+    "saturation": _saturation,
+    "long_horizon": _long_horizon,
+    "large_ts": _large_ts,
+}

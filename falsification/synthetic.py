@@ -1,0 +1,70 @@
+"""Synthetic objectives with known falsifying regions, for tests and optimizer benchmarks.
+
+They ignore the scenario and compute robustness from the point alone, in the space's natural
+coordinates, so a campaign over them takes milliseconds. Used through the objective spec
+``falsification.synthetic:ball(radius=0.1)``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .spaces import SearchSpace
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Ball:
+    """Robustness = normalised distance to ``centre`` minus ``radius``: falsified inside the ball.
+
+    A decoy basin (a shallow local minimum at the opposite corner, robustness
+    ``decoy_depth``) keeps pure local search honest. ``delay_s`` sleeps per call, and ``log``
+    appends each evaluated point to a file (used by the resume tests).
+    """
+
+    lows: tuple[float, ...]
+    highs: tuple[float, ...]
+    centre: tuple[float, ...]
+    radius: float
+    decoy_depth: float = 0.05
+    delay_s: float = 0.0
+    log: str = ""
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
+        d = math.dist(u, self.centre) - self.radius
+        decoy = [1.0 - c for c in self.centre]
+        d_decoy = self.decoy_depth + 0.5 * math.dist(u, decoy)
+        if self.delay_s:
+            time.sleep(self.delay_s)
+        if self.log:
+            with Path(self.log).open("a") as fh:
+                fh.write(repr(tuple(point)) + "\n")
+        return min(d, d_decoy)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Safe:
+    """Safe by construction: robustness ``1 + |u|^2 > 0`` everywhere."""
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        return 1.0 + sum(float(x) ** 2 for x in point)
+
+
+def ball(*, space: SearchSpace, radius: float = 0.12, centre: float | str = "",
+         decoy_depth: float = 0.05, delay_s: float = 0.0, log: str = "", **_: Any) -> Ball:
+    """Factory for :class:`Ball`; the default centre is (0.8, 0.2, 0.8, ...) in unit coordinates."""
+    c = tuple(0.8 if i % 2 == 0 else 0.2 for i in range(space.dim))
+    if centre not in ("", None):
+        c = (float(centre),) * space.dim
+    return Ball(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
+                decoy_depth=float(decoy_depth), delay_s=float(delay_s), log=str(log))
+
+
+def safe(**_: Any) -> Safe:
+    """Factory for :class:`Safe`."""
+    return Safe()
