@@ -1,0 +1,429 @@
+"""The proof of Theorem 1 (eq27-eq29 and the paragraph after them) as a list of formal claims.
+
+Each :class:`~verification.spec.Claim` is one step, from the first line of eq27 to the UUB
+conclusion, including the final step as the paper literally states it. Pointwise steps are
+polynomial inequalities after an explicit polynomialization; trajectory-level steps (the
+existence of t1, UUB) name the :mod:`verification.conditions` predicate the audit checks.
+
+Polynomial variables used throughout (CAV index i dropped):
+
+- ``r = |eps|`` >= 0, the speed error magnitude (eq22);
+- ``w = sign(eps) u_s`` and ``q = sign(eps) gamma``: with eps = sign(eps) r these make every
+  product of eps with u_s or gamma a polynomial (eps u_s = r w, eps gamma = r q), and
+  eps gamma_hat = r^2 z / (r + s) exactly; |q| <= g;
+- ``g = |gamma|`` >= 0 (eq5); ``s = exp(-c t^2)`` in (0, 1] (eq24); ``z = exp(rho_hat)`` >= 1
+  (eq25 with rho_hat(0) = 0 makes rho_hat >= 0); ``delta`` the CLF slack (eq16).
+
+Soundness rule: a polynomialization may only forget relations between the new variables (for
+example that s and e are both functions of t): the polynomial hypotheses then describe a
+superset of the original points, so a certificate proves the original step, while a
+polynomial counterexample proves nothing until it is re-checked in the original expressions.
+Strict inequalities are relaxed to their closure for the same reason.
+
+Example
+-------
+>>> from verification.claims import CLAIMS, claim_named
+>>> claim_named("eq29_drop_clf_terms").equation
+'eq29, 2nd inequality'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from fractions import Fraction
+from typing import Any
+
+from edsr.errors import UnknownName
+from edsr.scenario import Scenario
+
+from .poly import var
+from .precision import Num
+from .spec import Claim, Hypothesis, OriginalCondition, Variable
+
+F = Fraction
+
+
+def _q(x: float) -> Fraction:
+    return Fraction(str(x))
+
+
+def paper_parameters(scenario: Scenario | None = None) -> dict[str, Fraction]:
+    """Exact parameters of the claims, from a scenario's defaults (CAV B, the larger attack).
+
+    Keys: ``c3`` (eq16), ``c`` (eq24), ``alpha`` (eq25), ``kappa`` (attack rate and radius of
+    Upsilon), ``eta_bar``, ``kappa_bar`` (Assumption 1), ``p`` (eq20 weight of the speed CLF
+    slack), ``delta_bar`` = c3 / (4 p), the largest slack the speed-only QP produces.
+    """
+    sc = scenario if scenario is not None else Scenario()
+    p = _q(sc.qp.p[0])
+    c3 = _q(sc.clf.c3)
+    return {
+        "c3": c3,
+        "c": _q(sc.compensator.c[1]),
+        "alpha": _q(sc.compensator.alpha[1]),
+        "kappa": _q(sc.attack.kappa[1]),
+        "eta_bar": _q(sc.attack.eta_bar),
+        "kappa_bar": _q(sc.attack.kappa_bar),
+        "p": p,
+        "delta_bar": c3 / (4 * p),
+    }
+
+
+P = paper_parameters()
+
+r, w, q, g, s, z, delta = var("r", "w", "q", "g", "s", "z", "delta")
+e, t, k = var("e", "t", "k")
+v, vd, vdot, eps, u_s, gh, gm = var("v", "vd", "vdot", "eps", "u_s", "gh", "gm")
+
+# ---- variables ------------------------------------------------------------------------------
+
+V_R = Variable(name="r", meaning="|eps|, speed error magnitude (m/s), eq22", domain="r >= 0")
+V_W = Variable(name="w", meaning="sign(eps) * u_s, nominal input along eps (m/s^2), eq16",
+               domain="real")
+V_Q = Variable(name="q", meaning="sign(eps) * gamma, attack along eps (m/s^2), eq5",
+               domain="-g <= q <= g")
+V_G = Variable(name="g", meaning="|gamma|, attack magnitude (m/s^2), eq5", domain="g >= 0")
+V_S = Variable(name="s", meaning="exp(-c t^2), eq24 denominator term", domain="0 < s <= 1")
+V_Z = Variable(name="z", meaning="exp(rho_hat), eq24-eq25 adaptive gain", domain="z >= 1")
+V_D = Variable(name="delta", meaning="CLF slack delta_i(t) of eq16 (m^2/s^3)",
+               domain="real (>= 0 where sqrt(delta/c3) is used)")
+V_E = Variable(name="e", meaning="exp(kappa_bar t), Assumption 1 envelope", domain="e >= 1")
+V_T = Variable(name="t", meaning="time (s)", domain="t >= 0")
+V_K = Variable(name="k", meaning="kappa_i(t), attack growth rate at time t (1/s)",
+               domain="|k| <= kappa_bar")
+
+# ---- original variables (search boxes for refutations) -------------------------------------
+
+O_EPS = Variable(name="eps", meaning="speed error v - v_d (m/s), eq22", domain="real",
+                 lower=F(-10), upper=F(10))
+O_US = Variable(name="u_s", meaning="nominal QP input (m/s^2), eq20", domain="real",
+                lower=F(-10), upper=F(10))
+O_DELTA = Variable(name="delta", meaning="CLF slack (eq16)", domain="delta >= 0",
+                   lower=F(0), upper=F(20))
+O_GAMMA = Variable(name="gamma", meaning="attack value (m/s^2), eq5", domain="real",
+                   lower=F(-20), upper=F(20))
+O_RHO = Variable(name="rho_hat", meaning="adaptive exponent (eq25)", domain="rho_hat >= 0",
+                 lower=F(0), upper=F(3))
+O_T = Variable(name="t", meaning="time (s)", domain="t >= 0", lower=F(0), upper=F(4))
+O_ETA = Variable(name="eta", meaning="eta_i(t) of Assumption 1", domain="|eta| <= eta_bar",
+                 lower=-P["eta_bar"], upper=P["eta_bar"])
+O_K = Variable(name="k", meaning="kappa_i(t) of Assumption 1", domain="|k| <= kappa_bar",
+               lower=-P["kappa_bar"], upper=P["kappa_bar"])
+
+
+def _n(m: Num, name: str) -> Any:
+    return m.num(P[name])
+
+
+def gamma_hat_original(x: Mapping[str, Any], m: Num) -> Any:
+    """eq24: eps / (|eps| + exp(-c t^2)) * exp(rho_hat), in backend ``m``."""
+    s_ = m.exp(-_n(m, "c") * x["t"] * x["t"])
+    return x["eps"] / (m.abs(x["eps"]) + s_) * m.exp(x["rho_hat"])
+
+
+def vdot_original(x: Mapping[str, Any], m: Num) -> Any:
+    """eq27: 2 eps (u_s - gamma_hat + gamma)."""
+    return 2 * x["eps"] * (x["u_s"] - gamma_hat_original(x, m) + x["gamma"])
+
+
+def _eq29_lines(x: Mapping[str, Any], m: Num) -> tuple[Any, Any, Any]:
+    rr = m.abs(x["eps"])
+    gg = m.abs(x["gamma"])
+    s_ = m.exp(-_n(m, "c") * x["t"] * x["t"])
+    zz = m.exp(x["rho_hat"])
+    comp = 2 * rr * rr / (rr + s_) * zz
+    line2 = -_n(m, "c3") * x["eps"] * x["eps"] + x["delta"] - comp + 2 * rr * gg
+    line3 = 2 * rr * gg - comp
+    line4 = 2 * rr * (rr * gg + s_ * gg - rr * zz) / (rr + s_)
+    return line2, line3, line4
+
+
+def _h(name: str, fn: Any, strict: bool = False) -> OriginalCondition:
+    return OriginalCondition(name=name, margin=fn, strict=strict)
+
+
+H_CLF = _h("eq16: 2 eps u_s <= -c3 eps^2 + delta",
+           lambda x, m: x["delta"] - _n(m, "c3") * x["eps"] ** 2 - 2 * x["eps"] * x["u_s"])
+H_DELTA_NN = _h("delta >= 0", lambda x, m: x["delta"])
+H_CHOICE = _h("choice |eps| >= sqrt(delta / c3)",
+              lambda x, m: m.abs(x["eps"]) - m.sqrt(x["delta"] / _n(m, "c3")))
+H_RHO_NN = _h("rho_hat >= 0 (eq25, rho_hat(0) = 0)", lambda x, m: x["rho_hat"])
+H_T_NN = _h("t >= 0", lambda x, m: x["t"])
+H_OUTSIDE = _h("outside Upsilon: |eps| > kappa",
+               lambda x, m: m.abs(x["eps"]) - _n(m, "kappa"), strict=True)
+H_ASSUMPTION1 = _h("Assumption 1: |gamma| <= eta_bar exp(kappa_bar t)",
+                   lambda x, m: _n(m, "eta_bar") * m.exp(_n(m, "kappa_bar") * x["t"])
+                   - m.abs(x["gamma"]))
+H_T1 = _h("t1 step: |eps||gamma| - |eps| exp(rho_hat) <= 0",
+          lambda x, m: m.abs(x["eps"]) * m.exp(x["rho_hat"]) - m.abs(x["eps"]) * m.abs(x["gamma"]))
+
+# ---- polynomial hypotheses -------------------------------------------------------------------
+
+Y_R = Hypothesis(name="r >= 0", poly=r, source="r = |eps|")
+Y_GQ1 = Hypothesis(name="g - q >= 0", poly=g - q, source="q = sign(eps) gamma, |q| = g")
+Y_GQ2 = Hypothesis(name="g + q >= 0", poly=g + q, source="q = sign(eps) gamma, |q| = g")
+Y_S = Hypothesis(name="s > 0", poly=s, source="s = exp(-c t^2)", strict=True)
+Y_S1 = Hypothesis(name="1 - s >= 0", poly=1 - s, source="s = exp(-c t^2), t >= 0")
+Y_Z = Hypothesis(name="z - 1 >= 0", poly=z - 1, source="z = exp(rho_hat), rho_hat >= 0 (eq25)")
+Y_CLF = Hypothesis(name="eq16 speed CLF", poly=delta - P["c3"] * r**2 - 2 * r * w,
+                   source="eq16 with L_f V = 0, L_g V = 2 eps: 2 eps u_s <= -c3 eps^2 + delta")
+Y_CHOICE = Hypothesis(name="choice |eps| >= sqrt(delta/c3)", poly=P["c3"] * r**2 - delta,
+                      source="text before eq29; squared (both sides >= 0)")
+Y_DELTA = Hypothesis(name="delta >= 0", poly=delta, source="sqrt(delta/c3) must be real")
+Y_OUT = Hypothesis(name="outside Upsilon: r > kappa", poly=r - P["kappa"],
+                   source="paragraph after eq29", strict=True)
+Y_T1 = Hypothesis(name="t1 step: r z - r g >= 0", poly=r * z - r * g,
+                  source="paragraph after eq29 (assumed here)")
+
+VDOT_NUM = (r + s) * (2 * r * w + 2 * r * q) - 2 * r**2 * z  # (r + s) * Vdot, eq27
+
+_SIGN_TRICK = ("eps = sign(eps) r with r = |eps|, and w = sign(eps) u_s, q = sign(eps) gamma "
+               "(a bijection for fixed sign; at eps = 0 take sign = +1): eps u_s = r w, "
+               "eps gamma = r q, eps gamma_hat = r^2 z / (r + s) exactly, and |q| = g gives "
+               "-g <= q <= g (the equality |q| = g is relaxed to the two inequalities, which "
+               "only enlarges the set). s = exp(-c t^2) > 0 and z = exp(rho_hat) >= 1 are "
+               "treated as free variables in (0, 1] and [1, inf): their link to t and rho_hat "
+               "is forgotten (a relaxation). ")
+
+
+def _claims() -> tuple[Claim, ...]:
+    c3, kb, c_, eta_bar = P["c3"], P["kappa_bar"], P["c"], P["eta_bar"]
+    params = tuple(sorted(P.items()))
+    V_SPEED = (
+        Variable(name="v", meaning="speed v_i (m/s), eq1", domain="real"),
+        Variable(name="vd", meaning="desired speed v_d (m/s)", domain="real"),
+        Variable(name="vdot", meaning="dv_i/dt (m/s^2)", domain="real"),
+    )
+    V_EQ27 = (
+        Variable(name="eps", meaning="speed error (m/s)", domain="real"),
+        Variable(name="u_s", meaning="nominal input (m/s^2)", domain="real"),
+        Variable(name="gh", meaning="gamma_hat, eq24 (m/s^2)", domain="real"),
+        Variable(name="gm", meaning="gamma, eq5 (m/s^2)", domain="real"),
+    )
+    big = ("Multiplied through by r + s, which is > 0 on the original domain because "
+           "s = exp(-c t^2) > 0 (so no sign flip and no division by zero).")
+    lyap = (v - vd) ** 2
+    lie_f = lyap.diff("v") * 0  # eq1: the speed row of f is 0
+    lie_g = lyap.diff("v") * 1  # eq1: the speed row of g is [1, 0]; u_s on the speed channel
+    u_applied = u_s - gh  # eq23
+    line2 = (r + s) * (-c3 * r**2 + delta + 2 * r * g) - 2 * r**2 * z
+    line3 = (r + s) * (2 * r * g) - 2 * r**2 * z
+    line4 = 2 * r * (r * g + s * g - r * z)
+    return (
+        Claim(
+            name="eq27_chain_rule", equation="eq27, 1st line",
+            statement="V = (v - v_d)^2 gives dV/dt = 2 (v - v_d) dv/dt",
+            variables=V_SPEED, relation="==",
+            target=lyap.diff("v") * vdot - 2 * (v - vd) * vdot,
+            polynomialization="V is a polynomial in v; along an absolutely continuous v(t) the "
+                              "chain rule gives dV/dt = (dV/dv) dv/dt; dV/dv is checked by exact "
+                              "formal differentiation.",
+            parameters=params,
+        ),
+        Claim(
+            name="eq27_substitution", equation="eq27, 2nd-3rd lines (eq5, eq23)",
+            statement="2 eps dv/dt = 2 eps u_bar = 2 eps (u_s - gamma_hat + gamma)",
+            variables=V_EQ27, relation="==",
+            target=2 * eps * (u_applied + gm) - 2 * eps * (u_s - gh + gm),
+            polynomialization="eq5 dv/dt = u + gamma and eq23 u = u_s - gamma_hat substituted "
+                              "as polynomial definitions; exact expansion.",
+            parameters=params,
+        ),
+        Claim(
+            name="eq29_expansion", equation="eq29, 1st line",
+            statement="2 eps (u_s - gamma_hat + gamma) = 2 eps u_s - 2 eps gamma_hat + 2 eps gamma",
+            variables=V_EQ27, relation="==",
+            target=2 * eps * (u_s - gh + gm) - (2 * eps * u_s - 2 * eps * gh + 2 * eps * gm),
+            polynomialization="distributivity; exact expansion.", parameters=params,
+        ),
+        Claim(
+            name="eq16_speed_clf", equation="eq16 with V = eps^2 (text after eq27)",
+            statement="L_f V = 0 and L_g V = 2 eps in eq16 give 2 eps u_s <= -c3 eps^2 + delta",
+            variables=(*V_SPEED[:2], Variable(name="u_s", meaning="nominal input", domain="real"),
+                       V_D),
+            hypotheses=(Hypothesis(name="eq16 longitudinal row",
+                                   poly=delta - (lie_f + lie_g * u_s + c3 * lyap),
+                                   source="eq16 with eq1's f and g"),),
+            target=-c3 * (v - vd) ** 2 + delta - 2 * (v - vd) * u_s,
+            polynomialization="L_f V and L_g V computed by exact formal differentiation of "
+                              "V = (v - v_d)^2 against eq1's speed row (f_v = 0, g_v = [1, 0]); "
+                              "no relaxation.",
+            parameters=params,
+        ),
+        Claim(
+            name="eq29_compensator_and_attack", equation="eq29, 1st inequality",
+            statement="2 eps u_s - 2 eps gamma_hat + 2 eps gamma <= -c3 eps^2 + delta "
+                      "- 2 |eps|^2 exp(rho_hat) / (|eps| + exp(-c t^2)) + 2 |eps| |gamma|",
+            variables=(V_R, V_W, V_Q, V_G, V_S, V_Z, V_D),
+            hypotheses=(Y_R, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z, Y_CLF),
+            target=line2 - VDOT_NUM,
+            polynomialization=_SIGN_TRICK + big,
+            parameters=params,
+            original_variables=(O_EPS, O_US, O_DELTA, O_GAMMA, O_RHO, O_T),
+            original_hypotheses=(H_CLF, H_RHO_NN, H_T_NN),
+            original_target=_h("line2 - Vdot >= 0",
+                               lambda x, m: _eq29_lines(x, m)[0] - vdot_original(x, m)),
+        ),
+        Claim(
+            name="eq29_drop_clf_terms", equation="eq29, 2nd inequality",
+            statement="with |eps| >= sqrt(delta/c3), dropping -c3 eps^2 + delta is an upper bound",
+            variables=(V_R, V_G, V_S, V_Z, V_D),
+            hypotheses=(Y_R, Y_S, Y_S1, Y_Z, Y_DELTA, Y_CHOICE),
+            target=line3 - line2,
+            polynomialization="r = |eps|, g = |gamma|, s, z as above. The choice "
+                              "|eps| >= sqrt(delta/c3) with delta >= 0 is equivalent to "
+                              "c3 r^2 - delta >= 0 (both sides >= 0, squaring is monotone). "
+                              + big,
+            parameters=params,
+            original_variables=(O_EPS, O_DELTA, O_GAMMA, O_RHO, O_T),
+            original_hypotheses=(H_DELTA_NN, H_CHOICE, H_RHO_NN, H_T_NN),
+            original_target=_h("line3 - line2 >= 0",
+                               lambda x, m: _eq29_lines(x, m)[1] - _eq29_lines(x, m)[0]),
+            note="Holds, but only on {|eps| >= sqrt(delta/c3)}: the slack delta(t) of the QP "
+                 "enters the ultimate bound. The proof never bounds delta; the speed-only QP "
+                 "gives delta = c3 eps^2 / (1 + 4 p eps^2) <= c3 / (4 p), but active CBF rows "
+                 "can force larger slacks.",
+        ),
+        Claim(
+            name="eq29_common_fraction", equation="eq29, 3rd inequality",
+            statement="2|eps||gamma| - 2|eps|^2 e^rho/(|eps|+s) <= "
+                      "2|eps| (|eps||gamma| + s|gamma| - |eps| e^rho)/(|eps|+s)",
+            variables=(V_R, V_G, V_S, V_Z), relation="==",
+            target=line3 - line4,
+            polynomialization="both sides multiplied by r + s > 0 (s = exp(-c t^2) > 0); the "
+                              "paper's <= is in fact an equality, checked by exact expansion.",
+            parameters=params,
+        ),
+        Claim(
+            name="eq25_integral_solution", equation="paragraph after eq29 (eq25)",
+            statement="exp(rho_hat(t)) = exp(rho_hat(0)) exp(alpha int_0^t |eps|), rho_hat(0)=0",
+            trajectory=True, condition="rho_hat_integral", parameters=params,
+            note="True for the exact solution of eq25 (fundamental theorem of calculus). It is a "
+                 "property of how the simulator integrates rho_hat (held eps, step size), so the "
+                 "audit checks it along runs.",
+        ),
+        Claim(
+            name="attack_term_vanishes", equation="paragraph after eq29 (Assumption 1)",
+            statement="lim_{t->inf} exp(-c t^2) |gamma(t)| = 0",
+            variables=(V_T, V_K),
+            hypotheses=(Hypothesis(name="t >= 0", poly=t, source="time"),
+                        Hypothesis(name="kappa_bar - k >= 0", poly=kb - k, source="Assumption 1"),
+                        Hypothesis(name="kappa_bar + k >= 0", poly=kb + k,
+                                   source="Assumption 1")),
+            target=(kb**2 / c_ - c_ / 2 * t**2) - (-c_ * t**2 + k * t),
+            polynomialization="log space: log(exp(-c t^2)|gamma|) = -c t^2 + log|eta(t)| "
+                              "+ k t with |eta| <= eta_bar, |k| <= kappa_bar (Assumption 1). The "
+                              "claim -c t^2 + k t <= kappa_bar^2/c - c t^2/2 is equivalent (exp "
+                              "is increasing) to exp(-c t^2)|gamma| <= eta_bar "
+                              "exp(kappa_bar^2/c) exp(-c t^2/2), which tends to 0. No relaxation.",
+            parameters=params,
+            original_variables=(O_T, O_ETA, O_K),
+            original_hypotheses=(H_T_NN,),
+            original_target=_h("envelope - exp(-c t^2)|eta| exp(k t) >= 0",
+                               lambda x, m: _n(m, "eta_bar") * m.exp(kb**2 / c_ * m.num(1))
+                               * m.exp(-_n(m, "c") * x["t"] ** 2 / 2)
+                               - m.exp(-_n(m, "c") * x["t"] ** 2) * m.abs(x["eta"])
+                               * m.exp(x["k"] * x["t"])),
+            note="True, but not enough: the term is > 0 at every finite t, so it cannot make "
+                 "Vdot <= 0 (see vdot_nonpositive_outside_upsilon).",
+        ),
+        Claim(
+            name="t1_dominance_pointwise", equation="paragraph after eq29",
+            statement="outside Upsilon (|eps| > kappa): |eps||gamma| - |eps| exp(rho_hat) <= 0, "
+                      "from what the proof knows at a time t (rho_hat >= 0, Assumption 1)",
+            variables=(V_R, V_G, V_Z, V_E),
+            hypotheses=(Y_OUT, Y_Z, Hypothesis(name="g >= 0", poly=g, source="g = |gamma|"),
+                        Hypothesis(name="Assumption 1: eta_bar e - g >= 0",
+                                   poly=eta_bar * e - g, source="Assumption 1, e = exp(kb t)"),
+                        Hypothesis(name="e - 1 >= 0", poly=e - 1, source="t >= 0")),
+            target=r * z - r * g,
+            polynomialization="r = |eps|, g = |gamma|, z = exp(rho_hat), e = exp(kappa_bar t): "
+                              "links to t and rho_hat forgotten (relaxation).",
+            parameters=params,
+            original_variables=(O_EPS, O_GAMMA, O_RHO, O_T),
+            original_hypotheses=(H_OUTSIDE, H_RHO_NN, H_T_NN, H_ASSUMPTION1),
+            original_target=_h("|eps| exp(rho_hat) - |eps||gamma| >= 0",
+                               lambda x, m: m.abs(x["eps"]) * m.exp(x["rho_hat"])
+                               - m.abs(x["eps"]) * m.abs(x["gamma"])),
+            note="False pointwise: nothing at time t ties exp(rho_hat) to |gamma|. The paper "
+                 "needs a trajectory argument (t1_dominance_exists).",
+        ),
+        Claim(
+            name="t1_dominance_exists", equation="paragraph after eq29",
+            statement="outside Upsilon there is t1 with |eps||gamma| - |eps| exp(rho_hat) <= 0 "
+                      "for all t >= t1 (from eq25's integral solution and Assumption 1)",
+            trajectory=True, condition="t1_dominance", parameters=params,
+            note="Needs alpha int_0^t |eps| to outgrow kappa t + log eta. A trajectory that "
+                 "spends most of each period inside Upsilon keeps rho_hat ~ alpha * (time "
+                 "outside) * |eps| below kappa t, so no t1 exists. The audit checks the "
+                 "condition along runs.",
+        ),
+        Claim(
+            name="vdot_nonpositive_outside_upsilon", equation="paragraph after eq29",
+            statement="outside Upsilon, for t >= t1 (t1 step holding), Vdot <= 0",
+            variables=(V_R, V_W, V_Q, V_G, V_S, V_Z, V_D),
+            hypotheses=(Y_R, Y_OUT, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z, Y_CLF, Y_DELTA, Y_CHOICE,
+                        Y_T1),
+            target=-VDOT_NUM,
+            polynomialization=_SIGN_TRICK + big,
+            parameters=params,
+            original_variables=(O_EPS, O_US, O_DELTA, O_GAMMA, O_RHO, O_T),
+            original_hypotheses=(H_CLF, H_DELTA_NN, H_CHOICE, H_OUTSIDE, H_T1, H_RHO_NN, H_T_NN,
+                                 H_ASSUMPTION1),
+            original_target=_h("-Vdot >= 0", lambda x, m: -vdot_original(x, m)),
+            note="False: eq29's bound keeps + 2 |eps| exp(-c t^2) |gamma| / (|eps| + exp(-c t^2)) "
+                 "> 0, and lim exp(-c t^2)|gamma| = 0 does not make it <= 0 at any finite t.",
+        ),
+        Claim(
+            name="vdot_nonpositive_repaired", equation="repair of the paragraph after eq29",
+            statement="outside Upsilon, if exp(rho_hat) >= |gamma| (1 + exp(-c t^2)/|eps|), "
+                      "then Vdot <= 0",
+            variables=(V_R, V_W, V_Q, V_G, V_S, V_Z, V_D),
+            hypotheses=(Y_R, Y_OUT, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z, Y_CLF, Y_DELTA, Y_CHOICE,
+                        Hypothesis(name="strong dominance: r z - g (r + s) >= 0",
+                                   poly=r * z - g * (r + s),
+                                   source="repair: multiplied by r > 0")),
+            target=-VDOT_NUM,
+            polynomialization=_SIGN_TRICK + big,
+            parameters=params,
+        ),
+        Claim(
+            name="vdot_decrease_repaired", equation="repair (for a UUB theorem)",
+            statement="if delta <= delta_bar and exp(rho_hat) >= |gamma|(1 + exp(-c t^2)/|eps|), "
+                      "then Vdot <= -(c3 eps^2 - delta_bar)",
+            variables=(V_R, V_W, V_Q, V_G, V_S, V_Z, V_D),
+            hypotheses=(Y_R, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z, Y_CLF,
+                        Hypothesis(name="slack bound delta_bar - delta >= 0",
+                                   poly=P["delta_bar"] - delta, source="repair"),
+                        Hypothesis(name="strong dominance: r z - g (r + s) >= 0",
+                                   poly=r * z - g * (r + s), source="repair")),
+            target=-VDOT_NUM - (r + s) * (c3 * r**2 - P["delta_bar"]),
+            polynomialization=_SIGN_TRICK + big,
+            parameters=params,
+            note="With this, Vdot <= -c3 eps^2 + delta_bar; if both hypotheses hold for "
+                 "t >= t1 with t1 uniform in the initial state, Khalil's Thm 4.18 gives UUB "
+                 "with bound sqrt(delta_bar / c3).",
+        ),
+        Claim(
+            name="uub_conclusion", equation="last sentence of the proof (Definition 1)",
+            statement="by LaSalle's invariance principle, eps_i(t) is UUB",
+            trajectory=True, condition="uub", parameters=params,
+            note="Does not follow: LaSalle needs an autonomous (or periodic) system, and this "
+                 "one is time-varying (gamma(t), exp(-c t^2)); Vdot <= 0 (not < 0) outside "
+                 "Upsilon for t >= t1 with a trajectory-dependent t1 bounds nothing uniformly "
+                 "(Definition 1 needs t1 independent of t0 and a bound b fixed in advance), and "
+                 "|eps| may grow without bound before t1. The audit checks UUB along runs.",
+        ),
+    )
+
+
+#: Every claim of the proof of Theorem 1, in the order of the proof.
+CLAIMS: tuple[Claim, ...] = _claims()
+
+
+def claim_named(name: str) -> Claim:
+    """The claim called ``name``; raises :class:`edsr.errors.UnknownName` with the choices."""
+    for c in CLAIMS:
+        if c.name == name:
+            return c
+    raise UnknownName(f"unknown claim {name!r}; claims are: {', '.join(c.name for c in CLAIMS)}")
