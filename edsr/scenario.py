@@ -76,7 +76,8 @@ class _Section:
     def _ordered(self, lo: str, hi: str) -> None:
         a, b = getattr(self, lo), getattr(self, hi)
         if not a < b:
-            raise _fail(self.SECTION, lo, a, f"must be < {hi}={b!r}", f"make {lo} smaller than {hi}")
+            raise _fail(self.SECTION, lo, a, f"must be < {hi}={b!r}",
+                        f"make {lo} smaller than {hi}")
 
 
 def _as_tuple(v: object) -> tuple[float, ...]:

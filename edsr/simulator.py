@@ -182,7 +182,7 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
         k += 1
     else:
         t_k = K * ts
-    if termination in ("horizon", "completed"):
+    if termination != "diverged":  # the state reached at the last sample (or T_f)
         grid.append(y)
     if not grid:  # stopped before the first step: keep the initial point
         grid.append(y)

@@ -23,6 +23,10 @@ from .barriers import PAIRS, all_barriers
 from .scenario import Scenario
 
 TERMINATIONS = ("completed", "horizon", "qp_infeasible", "diverged", "stopped")
+#: Keys ``edsr simulate --json`` promises (DESIGN.md); :func:`summary` adds a few more.
+CONTRACT_KEYS = ("scenario", "controller", "seed", "completed", "t_complete", "t_end", "steps",
+                 "qp_solves", "qp_infeasible", "min_barrier", "min_barrier_by_pair",
+                 "unsafe_intervals", "eps_range", "wall_s")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

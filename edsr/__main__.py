@@ -1,0 +1,5 @@
+"""``python -m edsr`` is the ``edsr`` command."""
+
+from .cli import main
+
+main()

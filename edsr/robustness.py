@@ -1,0 +1,59 @@
+"""Quantitative verdicts of a run: safety robustness and UUB robustness (DESIGN.md).
+
+Both are plain functions of a :class:`~edsr.trajectory.Trajectory`, evaluated on the
+integration grid (a violation between samples is a violation), negative when violated. The
+property tests, the falsifier, the audit and the CI gate all use these.
+
+Example
+-------
+>>> from edsr.scenario import load_scenario
+>>> from edsr.simulator import simulate
+>>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.1"]), "edsr")
+>>> safety_robustness(traj) > 0
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .trajectory import Trajectory
+
+
+def barrier_minima(traj: Trajectory) -> dict[str, float]:
+    """Min over the grid of every barrier (b_ij, lane and speed bounds)."""
+    return {k: float(v.min()) for k, v in traj.barriers().items()}
+
+
+def safety_robustness(traj: Trajectory, *, names: tuple[str, ...] | None = None) -> float:
+    """Min over time and over the chosen constraints (default: all) of the barrier values.
+
+    Units mix (b_ij is dimensionless, lane bounds in m, speed bounds in m/s); only the sign
+    and the ordering within one constraint are meaningful.
+    """
+    mins = barrier_minima(traj)
+    keys = names if names is not None else tuple(mins)
+    return min(mins[k] for k in keys)
+
+
+def first_violation(traj: Trajectory) -> tuple[str, float] | None:
+    """(constraint, time) of the earliest barrier violation on the grid, or None."""
+    best: tuple[str, float] | None = None
+    for name, b in traj.barriers().items():
+        neg = np.flatnonzero(b < 0)
+        if neg.size and (best is None or traj.t[neg[0]] < best[1]):
+            best = (name, float(traj.t[neg[0]]))
+    return best
+
+
+def uub_robustness(traj: Trajectory, *, bound: float, t_settle: float) -> float:
+    """bound - max |eps_i(t)| over t >= t_settle and both CAVs (eq22).
+
+    Returns +inf when the run ended before ``t_settle`` (nothing to check: vacuous).
+    """
+    mask = traj.t >= t_settle
+    if not mask.any():
+        return math.inf
+    return float(bound - np.abs(traj.eps[mask]).max())

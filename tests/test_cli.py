@@ -1,0 +1,66 @@
+"""The ``edsr`` CLI: JSON contract and exit codes (0 ok, 1 violated, 2 bad input)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from edsr.trajectory import CONTRACT_KEYS as CONTRACT
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "edsr", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize("controller", ["edsr", "baseline"])
+def test_simulate_json_prints_every_contract_key(controller):
+    proc = run("simulate", "--controller", controller, "--json")
+    assert proc.returncode in (0, 1), proc.stderr
+    out = json.loads(proc.stdout)  # exactly one JSON object on stdout
+    for key in CONTRACT:
+        assert key in out, key
+    assert out["controller"] == controller
+    assert (proc.returncode == 0) == (out["min_barrier"] >= 0)
+
+
+def test_unsafe_run_exits_1():
+    proc = run("simulate", "--controller", "baseline", "--json", "--set",
+               "qp.on_infeasible='hold'")
+    out = json.loads(proc.stdout)
+    assert out["min_barrier"] < 0
+    assert proc.returncode == 1
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("simulate", "no-such-scenario"), "no-such-scenario"),
+        (("simulate", "--set", "vehicles.B=[20, 0, 0, nan]"), "B"),
+        (("simulate", "--set", "vehicles.A=[50, 4, 0, -29]"), "A"),
+        (("simulate", "--set", "cav.v_min=0"), "v_min"),
+        (("simulate", "--set", "cav.v_min=-5"), "v_min"),
+        (("simulate", "--controller", "mpc"), "controller"),
+        (("simulate", "--set", "attack.kappa"), "KEY=VALUE"),
+        (("simulate", "--set", "=3"), "empty key"),
+        (("simulate", "--set", "attack.nope=3"), "nope"),
+        (("simulate", "--seed", "abc"), "seed"),
+    ],
+)
+def test_bad_input_exits_2_naming_the_field(args, needle):
+    proc = run(*args)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    assert needle in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""
+
+
+def test_scenario_file_path(tmp_path):
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[cav]\nv_min = 'fast'\n")
+    proc = run("simulate", str(bad))
+    assert proc.returncode == 2
+    assert "v_min" in proc.stderr and "broken.toml" in proc.stderr

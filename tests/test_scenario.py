@@ -1,0 +1,77 @@
+"""Scenario loading, overrides and validation: every invalid field names itself."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from edsr.errors import InvalidScenario
+from edsr.scenario import SECTIONS, Scenario, load_scenario
+
+
+def test_paper_toml_holds_section_iv(paper):
+    assert paper.vehicles.A == (50.0, 4.0, 0.0, 29.0)
+    assert paper.vehicles.B == (20.0, 0.0, 0.0, 25.0)
+    assert paper.vehicles.H == (10.0, 4.0, 0.0, 28.0)
+    assert paper.vehicles.U == (60.0, 0.0, 0.0, 20.0)
+    assert (paper.cav.v_min, paper.cav.v_max, paper.cav.u_min, paper.cav.u_max) == \
+        (15.0, 35.0, -7.0, 3.3)
+    assert paper.cav.ellipse_a == (0.6, 0.6) and paper.cav.ellipse_b == (0.1, 0.1)
+    assert paper.sim.ts_s == 0.05 and paper.sim.t_final_s == 15.0 and paper.sim.sigma_m == 0.3
+    assert paper.trigger.w == (0.2, 0.1, 0.1, 1.0) and paper.trigger.nu == (0.5, 0.2, 0.1, 1.0)
+    assert paper.qp.p == (1.0, 1.0, 100.0, 1.0)
+    assert paper.hdv.u_range == (-1.7, 1.7)
+
+
+def test_paper_toml_matches_dataclass_defaults(paper):
+    """The TOML states every field, and the built-in defaults are the same numbers."""
+    assert dataclasses.replace(paper, name="paper", description=paper.description) == \
+        Scenario(name="paper", description=paper.description)
+
+
+def test_round_trip_through_dict(paper):
+    from edsr.scenario import scenario_from_dict
+
+    assert scenario_from_dict(paper.to_dict()) == paper
+
+
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [
+        ("cav.v_min=0", "v_min"),
+        ("cav.v_min=-3", "v_min"),
+        ("cav.v_max=10", "v_min"),
+        ("vehicles.B=[20, 0, 0, -1]", "B"),
+        ("vehicles.A=[50, 4, 0, nan]", "A"),
+        ("sim.ts_s=0", "ts_s"),
+        ("sim.inner_dt_s=0.003", "inner_dt_s"),
+        ("sim.integrator='leapfrog'", "integrator"),
+        ("qp.on_infeasible='explode'", "on_infeasible"),
+        ("attack.kind='laser'", "kind"),
+        ("attack.knots_s=[0, 1]", "eta_values_A"),
+        ("trigger.w=[0.1, 0.1, 0.1]", "w"),
+        ("compensator.alpha=0", "alpha"),
+        ("hdv.u_range=[2, 1]", "u_range"),
+        ("cav.wheelbase_m='long'", "wheelbase_m"),
+        ("cav.nonsense=1", "nonsense"),
+        ("nosection.x=1", "nosection"),
+    ],
+)
+def test_invalid_fields_are_named(paper, override, field):
+    with pytest.raises(InvalidScenario, match=field):
+        paper.with_overrides([override])
+
+
+def test_every_section_is_documented():
+    for cls in SECTIONS.values():
+        assert cls.__doc__ and cls.__doc__.strip(), cls
+
+
+def test_unknown_scenario_name():
+    with pytest.raises(InvalidScenario, match="built-in"):
+        load_scenario("does-not-exist")
+
+
+def test_scalar_broadcasts_to_pair(paper):
+    assert paper.with_overrides(["attack.kappa=0.25"]).attack.kappa == (0.25, 0.25)
