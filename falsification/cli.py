@@ -61,7 +61,8 @@ _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "
 def falsify(ctx: click.Context, **args: Any) -> int:
     """Search SCENARIO (default: paper) for an attack or HDV behaviour that defeats a controller."""
     t0 = time.perf_counter()
-    if args["address"] and ctx.get_parameter_source("workers") != click.core.ParameterSource.DEFAULT:
+    given = ctx.get_parameter_source("workers") != click.core.ParameterSource.DEFAULT
+    if args["address"] and given:
         raise click.BadParameter("give either --workers or --executor, not both",
                                  param_hint="--workers")
     out = _out_dir(args)
@@ -122,7 +123,7 @@ def _campaign(args: dict[str, Any]) -> Campaign:
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
 
 
-class _progress:  # noqa: N801 - used like a function
+class _progress:
     """A rich progress bar on stderr: simulations done, best robustness, elapsed."""
 
     def __init__(self, campaign: Campaign, *, enabled: bool) -> None:

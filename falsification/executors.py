@@ -63,16 +63,14 @@ def evaluate_all(executor: Executor, tasks: Sequence[Task],
             retry.append(i)
             continue
         on_done(i, results[i])  # type: ignore[arg-type]
-    if retry:
-        futures = {executor.submit(run_task, *tasks[i]): i for i in sorted(retry)}
-        for fut in as_completed(futures):
-            i = futures[fut]
-            try:
-                results[i] = fut.result()
-            except Exception as exc:
-                results[i] = Outcome(robustness=math.nan, status="failed",
-                                     error=f"worker died twice: {type(exc).__name__}: {exc}")
-            on_done(i, results[i])  # type: ignore[arg-type]
+    # One at a time: a task that kills its worker again then takes no innocent task with it.
+    for i in sorted(retry):
+        try:
+            results[i] = executor.submit(run_task, *tasks[i]).result()
+        except Exception as exc:
+            results[i] = Outcome(robustness=math.nan, status="failed",
+                                 error=f"worker died twice: {type(exc).__name__}: {exc}")
+        on_done(i, results[i])  # type: ignore[arg-type]
     return results  # type: ignore[return-value]
 
 
@@ -123,12 +121,14 @@ def _dask_executor(address: str) -> Iterator[Executor]:
         from distributed import Client
     except ImportError:
         raise InvalidCampaign(f"--executor {address!r} needs dask.distributed, which is not "
-                              "installed; pip install 'edsr-suite[dask]' or use --workers") from None
+                              "installed; pip install 'edsr-suite[dask]' or use --workers"
+                              ) from None
     try:
         client = Client(address, timeout="10s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise InvalidCampaign(f"--executor {address!r}: cannot reach a dask scheduler ({exc}); "
-                              "check the address (tcp://host:8786) and that it is running") from None
+                              "check the address (tcp://host:8786) and that it is running"
+                              ) from None
     try:
         yield client.get_executor(pure=False)
     finally:

@@ -138,8 +138,8 @@ def parse_spec(spec: str) -> list[tuple[str, dict[str, Any]]]:
         name = m["name"]
         if ":" not in name:
             if name not in _BUILTIN_PARAMS:
-                raise InvalidCampaign(f"--objective {name!r} is unknown; use safety, uub, feasible or "
-                                      "pkg.module:factory")
+                raise InvalidCampaign(f"--objective {name!r} is unknown; use safety, uub, "
+                                      "feasible or pkg.module:factory")
             bad = sorted(set(params) - set(_BUILTIN_PARAMS[name]))
             if bad:
                 raise InvalidCampaign(f"--objective {name}: unknown parameter {bad[0]!r}; "

@@ -268,7 +268,8 @@ def _load_builder(path: str) -> Callable[[dict[str, float], Scenario], Scenario]
         for part in attr.split("."):
             obj = getattr(obj, part)
     except (ImportError, AttributeError) as exc:
-        raise InvalidSpace(f"builder={path!r} cannot be imported ({exc}); check the module path")
+        raise InvalidSpace(f"builder={path!r} cannot be imported ({exc}); check the module path"
+                           ) from None
     return obj  # type: ignore[no-any-return]
 
 

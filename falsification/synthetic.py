@@ -8,6 +8,7 @@ coordinates, so a campaign over them takes milliseconds. Used through the object
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,12 +39,12 @@ class Ball:
         u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
         d = math.dist(u, self.centre) - self.radius
         decoy = [1.0 - c for c in self.centre]
-        d_decoy = self.decoy_depth + 0.5 * math.dist(u, decoy)
+        d_decoy = self.decoy_depth + math.dist(u, decoy)
         if self.delay_s:
             time.sleep(self.delay_s)
         if self.log:
             with Path(self.log).open("a") as fh:
-                fh.write(repr(tuple(point)) + "\n")
+                fh.write(f"{os.getpid()} {tuple(point)!r}\n")
         return min(d, d_decoy)
 
 
@@ -68,3 +69,31 @@ def ball(*, space: SearchSpace, radius: float = 0.12, centre: float | str = "",
 def safe(**_: Any) -> Safe:
     """Factory for :class:`Safe`."""
     return Safe()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Crash:
+    """Kills its worker process (``os._exit``) when the first unit coordinate exceeds
+    ``above``: every time, or only the first time when ``once`` names a marker file.
+    Otherwise it is :class:`Ball`. Only for executor tests: in a serial campaign it would
+    kill the campaign itself."""
+
+    inner: Ball
+    above: float
+    once: str = ""
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        u0 = (point[0] - self.inner.lows[0]) / (self.inner.highs[0] - self.inner.lows[0])
+        if u0 > self.above:
+            if not self.once:
+                os._exit(13)
+            marker = Path(self.once)
+            if not marker.exists():
+                marker.write_text("crashed\n")
+                os._exit(13)
+        return self.inner(point, seed=seed)
+
+
+def crash(*, space: SearchSpace, above: float = 0.9, once: str = "", **kw: Any) -> Crash:
+    """Factory for :class:`Crash` around a default :func:`ball`."""
+    return Crash(inner=ball(space=space, **kw), above=float(above), once=str(once))

@@ -25,7 +25,7 @@ from ..errors import InvalidCampaign
 BatchEvaluate = Callable[[np.ndarray], np.ndarray]
 
 
-class StopSearch(Exception):  # noqa: N818 - control flow, not an error
+class StopSearch(Exception):
     """Raised by the evaluator: falsified or budget spent. Optimizers let it propagate."""
 
 

@@ -16,10 +16,16 @@ from . import BatchEvaluate
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CmaEs:
-    """CMA-ES from a random start; on convergence restart with twice the population."""
+    """CMA-ES from a random start; on convergence restart with twice the population (IPOP).
+
+    ``tolx`` is in unit coordinates: finer steps than 1e-2 of a dimension's range do not help a
+    falsifier, and stopping there leaves budget for restarts out of a local minimum.
+    """
 
     sigma0: float = 0.3
     popsize: int = 0  # 0: cma's default 4 + floor(3 ln dim)
+    tolx: float = 1e-2
+    tolfun: float = 1e-4
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:
@@ -32,7 +38,7 @@ class CmaEs:
             opts.set({"bounds": [0.0, 1.0], "popsize": popsize, "seed": math.nan,
                       "randn": lambda *shape: rng.standard_normal(shape),
                       "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_filenameprefix": "",
-                      "maxfevals": budget, "tolfun": 1e-9, "tolx": 1e-9})
+                      "maxfevals": budget, "tolfun": self.tolfun, "tolx": self.tolx})
             x0 = rng.random(dim)
             es = cma.CMAEvolutionStrategy(x0, self.sigma0, opts)
             while not es.stop():

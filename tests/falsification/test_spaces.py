@@ -1,0 +1,119 @@
+"""Search spaces: built-ins bind to the paper scenario, files load, bad files name the field."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from falsification.errors import InvalidSpace
+from falsification.spaces import BUILTIN_SPACES, get_space, load_space_file, space_from_dict
+
+
+@pytest.mark.parametrize("name", list(BUILTIN_SPACES))
+def test_builtin_spaces_give_valid_scenarios_across_the_box(name: str, paper) -> None:
+    space = get_space(name).bind(paper)
+    rng = np.random.default_rng(0)
+    for u in [np.zeros(space.dim), np.ones(space.dim), *rng.random((5, space.dim))]:
+        point = space.from_unit(u)
+        assert all(lo <= x <= hi for x, lo, hi in zip(point, space.lows, space.highs, strict=True))
+        space.scenario_at(point, paper)  # validates
+
+
+def test_eq30_point_maps_to_the_attack_fields(paper) -> None:
+    space = get_space("eq30").bind(paper)
+    point = space.from_unit([0.2] * space.dim)
+    sc = space.scenario_at(point, paper)
+    assert sc.attack.kind == "sinusoid"
+    assert sc.attack.eta == (1.0, 1.0)
+    assert sc.attack.kappa == (0.1, 0.1)
+    assert sc.attack.phase == (0.4 * math.pi, 0.4 * math.pi)
+
+
+def test_piecewise_attack_stays_within_assumption_1(paper) -> None:
+    space = get_space("piecewise_attack").bind(paper)
+    a = paper.attack
+    for u in (np.zeros(space.dim), np.ones(space.dim)):
+        sc = space.scenario_at(space.from_unit(u), paper)
+        assert sc.attack.kind == "piecewise"
+        for vals in (sc.attack.eta_values_A, sc.attack.eta_values_B):
+            assert max(abs(v) for v in vals) <= a.eta_bar
+        for vals in (sc.attack.kappa_values_A, sc.attack.kappa_values_B):
+            assert max(abs(v) for v in vals) <= a.kappa_bar
+
+
+def test_hdv_adversarial_within_the_hdv_ranges(paper) -> None:
+    space = get_space("hdv_adversarial").bind(paper)
+    sc = space.scenario_at(space.from_unit([1.0] * space.dim), paper)
+    assert sc.hdv.policy == "scripted"
+    assert max(sc.hdv.script_u) == paper.hdv.u_range[1]
+    assert max(sc.hdv.script_phi) == paper.hdv.phi_range[1]
+
+
+def test_assumption_breaking_spaces(paper) -> None:
+    kab = get_space("kappa_above_bar").bind(paper)
+    assert kab.lows[2:] == (0.5, 0.5) and kab.highs[2:] == (1.5, 1.5)
+    sat = get_space("saturation").bind(paper)
+    assert sat.scenario_at(sat.from_unit([0.5] * sat.dim), paper).qp.input_bounds == \
+        "saturate_applied"
+    lh = get_space("long_horizon").bind(paper)
+    sc = lh.scenario_at(lh.from_unit([1.0] * lh.dim), paper)
+    assert sc.sim.t_final_s == 60.0 and sc.sim.stop_on_completion is False
+
+
+@pytest.mark.parametrize("u", [0.0, 0.1234, 0.5, 0.77777, 1.0])
+def test_large_ts_keeps_inner_dt_dividing_ts(u: float, paper) -> None:
+    space = get_space("large_ts").bind(paper)
+    sc = space.scenario_at(space.from_unit([u] * space.dim), paper)
+    assert 0.05 <= sc.sim.ts_s <= 0.2
+    n = sc.sim.ts_s / sc.sim.inner_dt_s
+    assert abs(n - round(n)) < 1e-9
+
+
+def test_space_file_round_trip(tmp_path: Path, paper) -> None:
+    path = tmp_path / "mine.toml"
+    path.write_text("""
+name = "mine"
+overrides = ['attack.kind="sinusoid"', "attack.eta=[{a},{b}]"]
+[dims]
+a = [0.0, "attack.eta_bar"]
+b = {low = "-attack.eta_bar", high = 1.0, step = 0.5}
+""")
+    space = load_space_file(path).bind(paper)
+    assert space.names == ("a", "b") and space.lows == (0.0, -5.0) and space.highs == (5.0, 1.0)
+    assert space.from_unit([0.5, 0.55]) == (2.5, -1.5)
+    assert space_from_dict(space.to_dict()).bind(paper) == space
+
+
+BAD_FILES = [
+    ("colour = 1\n[dims.a]\nlow = 0\nhigh = 1\n", "colour"),
+    ("[dims.a]\nlow = 0\n", "high"),
+    ("[dims.a]\nlow = 0\nhigh = 1\nwidth = 3\n", "width"),
+    ("[dims.a]\nlow = 0\nhigh = 'attack.no_such_field'\n", "no_such_field"),
+    ("[dims.a]\nlow = 0\nhigh = 'not a reference'\n", "[dims.a] high"),
+    ("overrides = ['attack.eta=[{a},{zz}]']\n[dims.a]\nlow = 0\nhigh = 1\n", "{zz}"),
+    ("overrides = ['attack.eta=[{a},{a}]']\n[dims.a]\nlow = 0\nhigh = 1\n[dims.b]\nlow = 0\n"
+     "high = 1\n", "'b'"),
+    ("[dims.a]\nlow = 2\nhigh = 1\n", "low must be < high"),
+    ("overrides = ['attack.eta={a}', 'attack.nope=1']\n[dims.a]\nlow = 0\nhigh = 1\n", "nope"),
+    ("overrides = ['sim.ts_s={a}']\n[dims.a]\nlow = -9\nhigh = 1\n", "ts_s"),
+    ("dims = 3\n", "dims"),
+    ("[dims.a\n", "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize(("text", "field"), BAD_FILES)
+def test_malformed_space_file_names_the_field(tmp_path: Path, text: str, field: str,
+                                              paper) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InvalidSpace) as info:
+        load_space_file(path).bind(paper)
+    assert field in str(info.value)
+
+
+def test_unknown_space_lists_the_builtins() -> None:
+    with pytest.raises(InvalidSpace, match="eq30"):
+        get_space("no_such_space")
