@@ -39,7 +39,7 @@ class HdvDriver:
         self._noise = pol.random((n_samples + 1, 2))
         bound = np.asarray(spec.disturbance_bound)
         raw = dist.random((n_samples + 1, 4))
-        if spec.disturbance_hold == "none":
+        if spec.disturbance_hold == "zero":
             raw[:] = 0.5
         self._disturbance = (2.0 * raw - 1.0) * bound
 

@@ -213,7 +213,7 @@ class Hdv(_Section):
 
     def __post_init__(self) -> None:
         self._choice("policy", HDV_POLICIES)
-        self._choice("disturbance_hold", ("sample", "none"))
+        self._choice("disturbance_hold", ("sample", "zero"))
         self._finite("u_range", "phi_range", "lane_y_m", "script_knots_s", "script_u",
                      "script_phi")
         self._nonnegative("disturbance_bound", "drivable_k_y", "drivable_k_theta",

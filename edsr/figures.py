@@ -1,0 +1,156 @@
+"""The paper's figures 2-11 for EDSR and the baseline, as PNG (the one module using matplotlib).
+
+EDSR: fig 2 (snapshots at t0 and t_f), 3 (attack), 4 (lateral position and speed),
+5 (barriers b_ij), 6 (speed errors). Baseline: fig 7 (attack), 8 (snapshots at 1.50 s and
+3.69 s, or the last time reached), 9 (lateral position and speed), 10 (speed errors),
+11 (barriers). Each title states how the run ended, so a short run is never mistaken for the
+paper's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .barriers import PAIRS, VEHICLE_INDEX
+from .scenario import Scenario
+from .simulator import simulate
+from .trajectory import Trajectory
+
+COLORS = {"A": "tab:green", "B": "tab:olive", "H": "gold", "U": "grey"}
+
+
+def _plt():  # type: ignore[no-untyped-def]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _plt().close(fig)
+
+
+def _outcome(traj: Trajectory) -> str:
+    return f"{traj.controller}: {traj.termination} at t={traj.t_end:.2f} s"
+
+
+def _attack(traj: Trajectory, path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot(traj.t, traj.gamma[:, 0], label=r"$\gamma_A$")
+    ax.plot(traj.t, traj.gamma[:, 1], label=r"$\gamma_B$")
+    ax.set(xlabel="t [s]", ylabel=r"attack [m/s$^2$]", title=f"EU-FDI attack ({_outcome(traj)})")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def _lateral_speed(traj: Trajectory, path: Path) -> None:
+    plt = _plt()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+    for name, k in VEHICLE_INDEX.items():
+        ax1.plot(traj.t, traj.x[:, k, 1], label=name, color=COLORS[name])
+        ax2.plot(traj.t, traj.x[:, k, 3], label=name, color=COLORS[name])
+    sc = traj.scenario
+    ax1.axhline(sc.road.lane_width_m, ls=":", color="k", lw=0.8)
+    ax2.axhspan(sc.cav.v_min, sc.cav.v_max, color="green", alpha=0.06, label="eq2 range")
+    ax1.set(ylabel="y [m]", title=f"lateral position and speed ({_outcome(traj)})")
+    ax2.set(xlabel="t [s]", ylabel="v [m/s]")
+    ax1.legend(ncol=4, fontsize=8)
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def _barriers(traj: Trajectory, path: Path) -> None:
+    plt = _plt()
+    bars = traj.barriers()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for i, j in PAIRS:
+        ax.plot(traj.t, bars[f"{i}-{j}"], label=f"$b_{{{i},{j}}}$")
+    ax.axhline(0.0, color="r", lw=0.8)
+    lo = min(float(bars[f"{i}-{j}"].min()) for i, j in PAIRS)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set(xlabel="t [s]", ylabel="b (symlog)",
+           title=f"safety constraints, min {lo:.3f} ({_outcome(traj)})")
+    ax.legend(ncol=3, fontsize=8)
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def _speed_error(traj: Trajectory, path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot(traj.t, traj.eps[:, 0], label=r"$\varepsilon_A$", color=COLORS["A"])
+    ax.plot(traj.t, traj.eps[:, 1], label=r"$\varepsilon_B$", color=COLORS["B"])
+    ax.set(xlabel="t [s]", ylabel=r"$v - v_d$ [m/s]",
+           title=f"speed tracking error ({_outcome(traj)})")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def _snapshots(traj: Trajectory, times: tuple[float, float], path: Path) -> None:
+    plt = _plt()
+    sc = traj.scenario
+    fig, axes = plt.subplots(2, 1, figsize=(8, 4.5))
+    for ax, t_req in zip(axes, times, strict=True):
+        n = int(np.argmin(np.abs(traj.t - min(t_req, traj.t[-1]))))
+        x = traj.x[n]
+        lw = sc.road.lane_width_m
+        for yline in (-lw / 2, lw / 2, 1.5 * lw):
+            ax.axhline(yline, color="k", lw=0.8, ls="-" if yline != lw / 2 else "--")
+        for name, k in VEHICLE_INDEX.items():
+            ax.add_patch(plt.Rectangle((x[k, 0] - 2.4, x[k, 1] - 0.9), 4.8, 1.8,
+                                       angle=np.degrees(x[k, 2]), rotation_point="center",
+                                       color=COLORS[name], alpha=0.9))
+            ax.annotate(name, (x[k, 0], x[k, 1]), ha="center", va="center", fontsize=8)
+        for name in ("A", "B"):
+            k = VEHICLE_INDEX[name]
+            th = np.linspace(0, 2 * np.pi, 200)
+            a = sc.cav.ellipse_a[k] * x[k, 3]
+            b = sc.cav.ellipse_b[k] * x[k, 3]
+            ax.plot(x[k, 0] + a * np.cos(th), x[k, 1] + b * np.sin(th), color=COLORS[name],
+                    lw=1)
+        cav_x = x[:2, 0]
+        xlim = (cav_x.min() - 40, cav_x.max() + 40)
+        off = [f"{name} at ({x[k, 0]:.0f}, {x[k, 1]:.0f}) m" for name, k in VEHICLE_INDEX.items()
+               if not (xlim[0] <= x[k, 0] <= xlim[1] and -lw <= x[k, 1] <= 2 * lw)]
+        note = f"; off-screen: {', '.join(off)}" if off else ""
+        ax.set(xlim=xlim, ylim=(-lw, 2 * lw), ylabel="y [m]",
+               title=f"t = {traj.t[n]:.2f} s{note}")
+    axes[-1].set_xlabel("x [m]")
+    fig.suptitle(f"snapshots with eq4 ellipses ({_outcome(traj)})", fontsize=10)
+    _save(fig, path)
+
+
+def write_figures(scenario: Scenario, out_dir: str | Path, *, seed: int = 0) -> list[Path]:
+    """Simulate both controllers on ``scenario`` and write figures 2-11; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    edsr = simulate(scenario, "edsr", seed=seed)
+    base = simulate(scenario, "baseline", seed=seed)
+    plan = [
+        ("fig02_edsr_snapshots.png", lambda p: _snapshots(edsr, (0.0, edsr.t[-1]), p)),
+        ("fig03_edsr_attack.png", lambda p: _attack(edsr, p)),
+        ("fig04_edsr_lateral_speed.png", lambda p: _lateral_speed(edsr, p)),
+        ("fig05_edsr_barriers.png", lambda p: _barriers(edsr, p)),
+        ("fig06_edsr_speed_error.png", lambda p: _speed_error(edsr, p)),
+        ("fig07_baseline_attack.png", lambda p: _attack(base, p)),
+        ("fig08_baseline_snapshots.png", lambda p: _snapshots(base, (1.50, 3.69), p)),
+        ("fig09_baseline_lateral_speed.png", lambda p: _lateral_speed(base, p)),
+        ("fig10_baseline_speed_error.png", lambda p: _speed_error(base, p)),
+        ("fig11_baseline_barriers.png", lambda p: _barriers(base, p)),
+    ]
+    paths = []
+    for name, draw in plan:
+        path = out / name
+        draw(path)
+        paths.append(path)
+    return paths
