@@ -352,7 +352,7 @@ def _claims() -> tuple[Claim, ...]:
             name="t1_dominance_exists", equation="paragraph after eq29",
             statement="outside Upsilon there is t1 with |eps||gamma| - |eps| exp(rho_hat) <= 0 "
                       "for all t >= t1 (from eq25's integral solution and Assumption 1)",
-            trajectory=True, condition="t1_dominance", parameters=params,
+            trajectory=True, condition="t1_dominance", refuter="pulse_train", parameters=params,
             note="Needs alpha int_0^t |eps| to outgrow kappa t + log eta. A trajectory that "
                  "spends most of each period inside Upsilon keeps rho_hat ~ alpha * (time "
                  "outside) * |eps| below kappa t, so no t1 exists. The audit checks the "

@@ -96,6 +96,8 @@ class Claim:
         The step is about a whole trajectory (existence of t1, UUB), not a point.
     condition : str or None
         Name of the :mod:`verification.conditions` predicate the audit checks along runs.
+    refuter : str or None
+        Name of a trajectory-level refutation builder (``"pulse_train"``), if there is one.
     note : str
         What is wrong with the step as stated, if anything, and what would repair it.
     """
@@ -114,6 +116,7 @@ class Claim:
     original_target: OriginalCondition | None = None
     trajectory: bool = False
     condition: str | None = None
+    refuter: str | None = None
     note: str = ""
 
     def __post_init__(self) -> None:
