@@ -119,7 +119,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     seed
         Seeds the HDV policy and disturbance streams (``numpy.random.SeedSequence(seed)``).
     recorder
-        Optional object with ``write(trajectory)``, called once with the finished run.
+        Optional object with ``write(trajectory)``, called once with the finished run. If it
+        also has ``stop_requested() -> bool`` (polled every sample), True ends the run early
+        with termination ``"stopped"`` (:class:`edsr.recording.McapRecorder` on SIGTERM).
 
     Returns
     -------
@@ -144,6 +146,7 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]] = []
     comp_rec: list[tuple[float, float, float, float] | None] = []
     termination, t_complete = "horizon", None
+    stop_requested = getattr(recorder, "stop_requested", None)
     k = 0
     t_k = 0.0
     while k < K:
@@ -152,6 +155,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
         if sim.stop_on_completion and k > 0 and abs(yb - scenario.road.lane_width_m) <= \
                 sim.sigma_m:
             termination, t_complete = "completed", t_k
+            break
+        if stop_requested is not None and stop_requested():
+            termination = "stopped"
             break
         x_now = np.array(y[:16]).reshape(4, 4)
         xi_h = driver.inputs(k, x_now[2])
