@@ -43,7 +43,9 @@ class RobustRow:
 
 @functools.cache
 def corner_matrix(d: int) -> Array:
-    """All 2^d corners of the unit box, shape (2^d, d)."""
+    """All 2^d corners of the unit box, shape (2^d, d); no rows when d = 0 (nothing varies)."""
+    if d == 0:
+        return np.zeros((0, 0))
     return np.array(list(itertools.product((0.0, 1.0), repeat=d)), dtype=float).reshape(-1, d)
 
 
