@@ -352,7 +352,7 @@ class McapRecorder:
     def __init__(self, path: str | os.PathLike[str], *,
                  extra_metadata: Mapping[str, Any] | None = None,
                  display_dt_s: float = 0.01, scene_dt_s: float = 0.02,
-                 flush_every_s: float = 1.0) -> None:
+                 flush_every_s: float = 0.25) -> None:
         self.path = os.fspath(path)
         self.tmp_path = self.path + ".tmp"
         self.extra_metadata = dict(extra_metadata or {})
@@ -767,6 +767,9 @@ def _decode(p: str, scan: _Scan, *, allow_partial: bool) -> RunFile:
         elif topic == "/outcome":
             outcome = m
     salvage_meta = meta.get("edsr.salvage")
+    if not records:
+        raise RunFileError(f"{p!r} holds no complete sample record ({_last_good(scan)}): "
+                           "nothing of the run survived; re-run it")
     partial = outcome is None
     if partial and not allow_partial:
         raise RunFileError(f"{p!r} holds only part of a run ({_last_good(scan)}, no /outcome "
