@@ -15,7 +15,9 @@ from __future__ import annotations
 import contextlib
 import math
 import multiprocessing
+import os
 import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
@@ -86,6 +88,18 @@ class SerialExecutor(Executor):
         return fut
 
 
+def _exit_with_parent(parent_pid: int) -> None:
+    """Worker initializer: leave when the campaign process dies (say, SIGKILLed), instead of
+    lingering as an orphan."""
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="falsify-parent-watch", daemon=True).start()
+
+
 class ResilientProcessPool(Executor):
     """A spawn-context ``ProcessPoolExecutor`` that replaces itself when a worker dies.
 
@@ -99,7 +113,8 @@ class ResilientProcessPool(Executor):
         self._pool = self._new()
 
     def _new(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("spawn"))
+        return ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_exit_with_parent, initargs=(os.getpid(),))
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
         with self._lock:

@@ -13,7 +13,6 @@ if importlib.util.find_spec("falsification") is None:  # not installed: run from
     sys.path.insert(0, str(ROOT))
 
 from edsr.scenario import load_scenario  # noqa: E402
-
 from falsification.campaign import Campaign  # noqa: E402
 from falsification.spaces import load_space_file  # noqa: E402
 

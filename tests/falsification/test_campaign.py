@@ -6,13 +6,12 @@ import json
 from pathlib import Path
 
 import pytest
+from _falsification_support import OPTIMIZER_NAMES
 
 from falsification.campaign import run_campaign
 from falsification.errors import InvalidCampaign
 from falsification.ledger import Ledger
 from falsification.sinks import JsonSink
-
-from _falsification_support import OPTIMIZER_NAMES
 
 
 @pytest.mark.parametrize("name", OPTIMIZER_NAMES)

@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from _falsification_support import OPTIMIZER_NAMES
 
 from falsification.campaign import run_campaign
 from falsification.errors import InvalidCampaign
 from falsification.optimizers import OPTIMIZERS, StopSearch, get_optimizer
-
-from _falsification_support import OPTIMIZER_NAMES
 
 
 def test_registry_lists_every_optimizer() -> None:
@@ -38,7 +37,7 @@ def test_optimizer_finds_the_falsifying_ball(name: str, make_campaign) -> None:
 @pytest.mark.parametrize("name", OPTIMIZER_NAMES)
 def test_optimizer_is_deterministic_and_ignores_global_state(name: str) -> None:
     def trace(global_seed: int) -> list[list[float]]:
-        np.random.seed(global_seed)
+        np.random.seed(global_seed)  # noqa: NPY002 - the legacy global state is under test
         asked: list[list[float]] = []
 
         def evaluate(batch: np.ndarray) -> np.ndarray:
@@ -47,11 +46,11 @@ def test_optimizer_is_deterministic_and_ignores_global_state(name: str) -> None:
                 raise StopSearch
             return np.linalg.norm(np.asarray(batch) - 0.3, axis=1)
 
-        state = np.random.get_state()[1].copy()
+        state = np.random.get_state()[1].copy()  # noqa: NPY002
         with pytest.raises(StopSearch):
             get_optimizer(name).minimize(evaluate, 4, budget=60,
                                          seed=np.random.SeedSequence(5))
-        assert np.array_equal(np.random.get_state()[1], state), "touched numpy's global RNG"
+        assert np.array_equal(np.random.get_state()[1], state), "touched global RNG"  # noqa: NPY002
         return asked
 
     first = trace(1)

@@ -1,0 +1,88 @@
+"""``falsify`` CLI: JSON contract, exit codes, bad input exits 2 naming the field."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from falsification.cli import falsify
+
+CONTRACT_KEYS = {"controller", "space", "optimizer", "budget", "runs", "falsified_runs",
+                 "falsification_rate", "sims_mean", "sims_median", "best_robustness",
+                 "counterexamples", "wall_s"}
+
+
+def _run(args: list[str]):  # type: ignore[no-untyped-def]
+    return CliRunner().invoke(falsify, args, catch_exceptions=False)
+
+
+def _synthetic(box_file: Path, out: Path, objective: str, *extra: str) -> list[str]:
+    return ["--controller", "edsr", "--space", str(box_file), "--objective", objective,
+            "--out", str(out), "--json", *extra]
+
+
+def test_json_contract_and_exit_1_when_falsified(box_file: Path, tmp_path: Path) -> None:
+    res = _run(_synthetic(box_file, tmp_path / "c", "falsification.synthetic:ball(radius=0.2)",
+                          "--optimizer", "random", "--budget", "100", "--runs", "3"))
+    assert res.exit_code == 1, res.stderr
+    data = json.loads(res.stdout)  # exactly one JSON object on stdout
+    assert CONTRACT_KEYS <= set(data)
+    assert data["falsified_runs"] == 3 and data["falsification_rate"] == 1.0
+    assert len(data["counterexamples"]) == 3
+    assert all(Path(p).is_file() for p in data["counterexamples"])
+
+
+def test_exit_0_when_nothing_falsified(box_file: Path, tmp_path: Path) -> None:
+    res = _run(_synthetic(box_file, tmp_path / "s", "falsification.synthetic:safe",
+                          "--optimizer", "cmaes", "--budget", "30", "--runs", "2"))
+    assert res.exit_code == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["falsified_runs"] == 0 and data["sims_mean"] is None
+    assert data["counterexamples"] == []
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    (["--budget", "0"], "--budget"),
+    (["--runs", "x"], "--runs"),
+    (["--optimizer", "simplex"], "--optimizer"),
+    (["--space", "nowhere"], "nowhere"),
+    (["--objective", "safty"], "safty"),
+    (["--set", "attack.nope=1"], "nope"),
+    (["--executor", "tcp://127.0.0.1:1", "--workers", "2"], "--workers"),
+    (["--executor", "localhost"], "--executor"),
+    (["--frobnicate"], "--frobnicate"),
+])
+def test_bad_flags_exit_2_naming_the_field(args: list[str], field: str, tmp_path: Path) -> None:
+    res = _run(["--controller", "edsr", "--out", str(tmp_path / "o"), "--json", *args])
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    assert field in res.stderr
+    assert "Traceback" not in res.stderr and res.stdout == ""
+
+
+def test_missing_controller_exits_2(tmp_path: Path) -> None:
+    res = _run(["--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 2 and "--controller" in res.stderr
+
+
+def test_malformed_space_file_exits_2_naming_the_field(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[dims.eta_A]\nlow = 0.0\nhihg = 5.0\n")
+    res = _run(["--controller", "edsr", "--space", str(bad), "--out", str(tmp_path / "o"),
+                "--json"])
+    assert res.exit_code == 2
+    assert "hihg" in res.stderr and "bad.toml" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_existing_campaign_needs_resume(box_file: Path, tmp_path: Path) -> None:
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5")
+    assert _run(args).exit_code == 0
+    again = _run(args)
+    assert again.exit_code == 2 and "--resume" in again.stderr
+    assert _run([*args, "--resume"]).exit_code == 0
+    changed = _run([*args, "--resume", "--budget", "6"])
+    assert changed.exit_code == 2 and "budget" in changed.stderr
+    missing = _run(["--controller", "edsr", "--out", str(tmp_path / "none"), "--resume"])
+    assert missing.exit_code == 2 and "ledger" in missing.stderr

@@ -1,0 +1,76 @@
+"""Same seed, same campaign result: serially, in a process pool and on dask; dead workers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from falsification.campaign import run_campaign
+from falsification.executors import ResilientProcessPool, SerialExecutor, open_executor
+
+CASES = [("cmaes", 120), ("de", 100), ("nelder_mead", 80)]
+
+
+def _results(make_campaign, executor, workers: int) -> list:
+    out = []
+    for optimizer, budget in CASES:
+        c = make_campaign("falsification.synthetic:ball(radius=0.1)", optimizer=optimizer,
+                          budget=budget, runs=3, seed=7)
+        out.append(run_campaign(c, executor=executor, workers=workers))
+    return out
+
+
+@pytest.fixture(scope="module")
+def serial_results(box_file, paper):  # type: ignore[no-untyped-def]
+    from falsification.campaign import Campaign
+    from falsification.spaces import load_space_file
+
+    def make(objective, **kw):  # type: ignore[no-untyped-def]
+        return Campaign(scenario=paper, space=load_space_file(box_file).bind(paper),
+                        controller="edsr", objective=objective, **kw)
+
+    return _results(make, SerialExecutor(), 1)
+
+
+def test_process_pool_matches_serial(make_campaign, serial_results) -> None:
+    with open_executor(workers=2) as ex:
+        assert isinstance(ex, ResilientProcessPool)
+        assert _results(make_campaign, ex, 2) == serial_results
+
+
+def test_dask_matches_serial(make_campaign, serial_results, monkeypatch) -> None:
+    distributed = pytest.importorskip("distributed")
+    from _falsification_support import ROOT
+
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # spawned dask workers import the checkout
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            open_executor(address=cluster.scheduler_address) as ex:
+        assert _results(make_campaign, ex, 2) == serial_results
+
+
+def test_a_worker_that_dies_once_costs_only_a_retry(tmp_path: Path, make_campaign) -> None:
+    once = tmp_path / "crashed-once"
+    spec = f"falsification.synthetic:crash(above=0.7,once={once},radius=0.1)"
+    with open_executor(workers=2) as ex:
+        result = run_campaign(make_campaign(spec, optimizer="random", budget=64, runs=2, seed=1),
+                              executor=ex, workers=2)
+    assert once.exists()  # it did crash a worker
+    assert result.failed_sims == 0
+    reference = run_campaign(make_campaign("falsification.synthetic:ball(radius=0.1)",
+                                           optimizer="random", budget=64, runs=2, seed=1))
+    assert result.run_results == reference.run_results
+
+
+def test_a_task_that_always_kills_its_worker_is_reported(make_campaign) -> None:
+    spec = "falsification.synthetic:crash(above=0.9,radius=0.01)"
+    with open_executor(workers=2) as ex:
+        result = run_campaign(make_campaign(spec, optimizer="random", budget=32, runs=1, seed=3),
+                              executor=ex, workers=2)
+    reference = run_campaign(make_campaign("falsification.synthetic:ball(radius=0.01)",
+                                           optimizer="random", budget=32, runs=1, seed=3))
+    run, ref = result.run_results[0], reference.run_results[0]
+    assert run.sims == ref.sims == 32
+    assert 0 < run.failed_sims < 32  # only the killing tasks fail, the rest are answered
+    assert run.best_robustness >= ref.best_robustness
