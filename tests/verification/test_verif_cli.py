@@ -1,0 +1,33 @@
+"""edsr certify: one JSON object on stdout, pinned statuses, exit codes."""
+
+import json
+
+from click.testing import CliRunner
+
+from verification.cli import certify
+
+KEYS = {"name", "equation", "status", "kind", "residual", "min_eig", "solve_s", "check_s",
+        "refutation"}
+
+
+def test_certify_json_subset():
+    res = CliRunner().invoke(certify, ["--json", "--claim", "eq16_speed_clf",
+                                       "--claim", "t1_dominance_exists"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert [c["name"] for c in data["claims"]] == ["eq16_speed_clf", "t1_dominance_exists"]
+    assert all(set(c) == KEYS for c in data["claims"])
+    assert data["claims"][1]["status"] == "refuted"
+    assert data["claims"][1]["refutation"]
+
+
+def test_certify_bad_claim_exits_2():
+    res = CliRunner().invoke(certify, ["--claim", "no_such_claim"])
+    assert res.exit_code == 2
+    assert "no_such_claim" in res.output
+
+
+def test_certify_everything_matches_pins():
+    res = CliRunner().invoke(certify, ["--json"])
+    assert res.exit_code == 0, res.output
+    assert len(json.loads(res.stdout)["claims"]) == 15

@@ -1,0 +1,52 @@
+"""Sampled-data analysis: the linear part, the blow-up mechanism, and the simulator check."""
+
+import math
+
+import pytest
+
+from verification.sampled import (
+    attack_limited_horizon_s,
+    chatter_onset_s,
+    clf_qp_input,
+    compare_with_simulator,
+    linear_speed_loop,
+    predict,
+    scenario_for,
+    simulator_available,
+)
+
+
+def test_linear_part_stable_at_paper_ts_and_unstable_past_critical():
+    lp = linear_speed_loop(c3=1.0, ts_s=0.05)
+    assert lp.stable and lp.a_d == pytest.approx(0.975)
+    assert lp.lyapunov_p == pytest.approx(1 / (1 - 0.975**2))
+    assert not linear_speed_loop(c3=1.0, ts_s=4.5).stable
+
+
+def test_clf_qp_input_gain():
+    assert clf_qp_input(100.0) == pytest.approx(-50.0, rel=1e-3)  # about -(c3/2) eps
+    assert abs(clf_qp_input(1e-3)) < 1e-8  # no linear gain at the origin
+
+
+def test_formulas():
+    assert chatter_onset_s(step_s=0.05) == pytest.approx(math.sqrt(math.log(40)))
+    assert attack_limited_horizon_s(step_s=0.05, eta=5, kappa=0.5, bound=1.0) == \
+        pytest.approx(2 * math.log(8))
+    assert attack_limited_horizon_s(step_s=0.05, eta=0, kappa=0.5, bound=1.0) == math.inf
+
+
+def test_held_compensator_escapes_without_attack():
+    pred = predict(scenario_for(0.05, "hold", 15.0, 0.0, 0.0))
+    assert pred.t_escape_s is not None and pred.t_escape_s < 15.0 and not pred.survives
+
+
+def test_continuous_compensator_survives_slow_attack():
+    pred = predict(scenario_for(0.05, "continuous", 15.0, 5.0, 0.1))
+    assert pred.survives
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not simulator_available(), reason="edsr.simulator not importable yet")
+def test_prediction_agrees_with_simulator():
+    cmp = compare_with_simulator((0.05, "hold", 15.0, 0.0, 0.0))
+    assert cmp.agrees
