@@ -36,6 +36,13 @@ def _save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
     _plt().close(fig)
 
 
+def _symlog_if_huge(ax, values: np.ndarray, limit: float) -> None:  # type: ignore[no-untyped-def]
+    """A diverging run would flatten the interesting part of the plot: switch to symlog."""
+    if np.nanmax(np.abs(values)) > limit:
+        ax.set_yscale("symlog", linthresh=limit / 10)
+        ax.set_ylabel(ax.get_ylabel() + " (symlog)")
+
+
 def _outcome(traj: Trajectory) -> str:
     return f"{traj.controller}: {traj.termination} at t={traj.t_end:.2f} s"
 
@@ -62,6 +69,8 @@ def _lateral_speed(traj: Trajectory, path: Path) -> None:
     ax2.axhspan(sc.cav.v_min, sc.cav.v_max, color="green", alpha=0.06, label="eq2 range")
     ax1.set(ylabel="y [m]", title=f"lateral position and speed ({_outcome(traj)})")
     ax2.set(xlabel="t [s]", ylabel="v [m/s]")
+    _symlog_if_huge(ax1, traj.x[:, :, 1], 50.0)
+    _symlog_if_huge(ax2, traj.x[:, :, 3], 200.0)
     ax1.legend(ncol=4, fontsize=8)
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
@@ -91,6 +100,7 @@ def _speed_error(traj: Trajectory, path: Path) -> None:
     ax.plot(traj.t, traj.eps[:, 1], label=r"$\varepsilon_B$", color=COLORS["B"])
     ax.set(xlabel="t [s]", ylabel=r"$v - v_d$ [m/s]",
            title=f"speed tracking error ({_outcome(traj)})")
+    _symlog_if_huge(ax, traj.eps, 100.0)
     ax.legend()
     ax.grid(alpha=0.3)
     _save(fig, path)
