@@ -1,0 +1,105 @@
+"""``edsr replay``: bit-exact reproduction, tampered metadata, bad input, backend override."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from _recording_support import VARIANTS, invoke, record
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from edsr.trajectory import Trajectory
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("controller", ["edsr", "baseline"])
+def test_replay_reproduces(tmp_path: Path, controller: str, variant: str, seed: int) -> None:
+    path = tmp_path / "run.mcap"
+    traj = record(path, variant, controller, seed=seed)
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 0, err
+    assert out is not None
+    assert out["reproduced"] is True and out["bit_exact"] is True
+    assert out["max_abs_state_diff"] == 0.0
+    assert out["controller"] == controller and out["seed"] == seed
+    assert out["compared_points"] == traj.t.shape[0]
+    assert out["min_barrier"] == out["min_barrier_recorded"]
+
+
+def rewrite(src: Path, dst: Path, **run_meta: str) -> None:
+    """Copy a run file record by record, overriding fields of its edsr.run metadata."""
+    with open(src, "rb") as f, open(dst, "wb") as g:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        w = Writer(g)
+        w.start()
+        for m in reader.iter_metadata():
+            data = dict(m.metadata)
+            if m.name == "edsr.run":
+                data.update(run_meta)
+            w.add_metadata(m.name, data)
+        for a in reader.iter_attachments():
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
+                for sid, s in summary.schemas.items()}
+        cids = {cid: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+                for cid, c in summary.channels.items()}
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            w.add_message(cids[channel.id], message.log_time, message.data,
+                          message.publish_time)
+        w.finish()
+
+
+def test_tampered_seed_fails_replay(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    src, _ = recorded
+    same, tampered = tmp_path / "same.mcap", tmp_path / "tampered.mcap"
+    rewrite(src, same)
+    rewrite(src, tampered, seed="1")
+    assert invoke("replay", str(same), "--json")[0] == 0
+    code, out, _ = invoke("replay", str(tampered), "--json")
+    assert code == 1
+    assert out is not None and out["reproduced"] is False and out["seed"] == 1
+    assert out["max_abs_state_diff"] > 0 and "x" in out["mismatched"]
+
+
+def test_tampered_controller_fails_replay(recorded: tuple[Path, Trajectory],
+                                          tmp_path: Path) -> None:
+    tampered = tmp_path / "baseline.mcap"
+    rewrite(recorded[0], tampered, controller="baseline")
+    code, out, _ = invoke("replay", str(tampered), "--json")
+    assert code == 1 and out is not None and out["reproduced"] is False
+
+
+def test_replay_bad_input_exits_2(tmp_path: Path) -> None:
+    code, out, err = invoke("replay", str(tmp_path / "missing.mcap"), "--json")
+    assert code == 2 and out is None and "does not exist" in err
+    (tmp_path / "junk.mcap").write_bytes(b"\x00" * 100)
+    code, _, err = invoke("replay", str(tmp_path / "junk.mcap"), "--json")
+    assert code == 2 and "not an MCAP file" in err and "Traceback" not in err
+
+
+def test_replay_unknown_controller_exits_2(recorded: tuple[Path, Trajectory],
+                                           tmp_path: Path) -> None:
+    tampered = tmp_path / "mine.mcap"
+    rewrite(recorded[0], tampered, controller="my_controller")
+    code, _, err = invoke("replay", str(tampered), "--json")
+    assert code == 2 and "my_controller" in err
+
+
+def test_replay_with_other_backend_states_backend_and_tolerance(tmp_path: Path) -> None:
+    path = tmp_path / "short.mcap"
+    record(path, "literal")
+    code, out, _ = invoke("replay", str(path), "--backend", "cvxpy", "--tolerance", "1e-6",
+                          "--json")
+    assert out is not None
+    assert out["backend"] == "cvxpy" and out["recorded_backend"] == "clarabel"
+    assert out["comparison"] == "tolerance" and out["tolerance"] == 1e-6
+    assert code == (0 if out["max_abs_state_diff"] <= 1e-6 else 1)
+
+
+def test_replay_human_output(recorded: tuple[Path, Trajectory]) -> None:
+    code, _, _ = invoke("replay", str(recorded[0]))
+    assert code == 0

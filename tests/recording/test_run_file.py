@@ -1,0 +1,146 @@
+"""Round trip, metadata, attachment and the mcap library's own view of a run file."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import pytest
+from _recording_support import VARIANTS, assert_same_trajectory, record
+from mcap.reader import make_reader
+
+from edsr.errors import RunFileError
+from edsr.recording import (
+    McapRecorder,
+    barrier_field,
+    channel_schemas,
+    load_run,
+    scenario_toml,
+)
+from edsr.scenario import load_scenario, scenario_from_dict
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("controller", ["edsr", "baseline"])
+def test_round_trip_is_exact(tmp_path: Path, controller: str, variant: str) -> None:
+    path = tmp_path / "run.mcap"
+    traj = record(path, variant, controller, seed=3)
+    run = load_run(path)
+    assert run.complete
+    assert_same_trajectory(traj, run.trajectory)
+    assert not Path(str(path) + ".tmp").exists()
+
+
+def test_round_trip_stopped_at_first_sample(tmp_path: Path) -> None:
+    class StopNow(McapRecorder):
+        def stop_requested(self) -> bool:
+            return True
+
+    path = tmp_path / "stopped.mcap"
+    traj = simulate(load_scenario("paper"), "edsr", recorder=StopNow(path))
+    assert traj.termination == "stopped" and traj.steps == 0
+    assert_same_trajectory(traj, load_run(path).trajectory)
+
+
+def test_metadata_and_attachment(recorded: tuple[Path, Trajectory]) -> None:
+    path, traj = recorded
+    run = load_run(path)
+    assert run.metadata["controller"] == "edsr"
+    assert run.metadata["seed"] == "0"
+    assert run.metadata["package_version"]
+    assert scenario_from_dict(json.loads(run.metadata["scenario"])) == traj.scenario
+    assert run.extra == {"point": {"kappa": 0.5}, "robustness": -0.25}
+    assert run.scenario_toml is not None
+    assert scenario_from_dict(tomllib.loads(run.scenario_toml)) == traj.scenario
+
+
+def test_scenario_toml_round_trips_odd_values() -> None:
+    sc = load_scenario("paper", ["description=\"quote \\\" and ünïcode\\n\"",
+                                 "qp.steer_weight=1e-12", "cbf.enabled=['lane']"])
+    assert scenario_from_dict(tomllib.loads(scenario_toml(sc))) == sc
+
+
+def test_mcap_reader_lists_channels_schemas_and_counts(
+        recorded: tuple[Path, Trajectory]) -> None:
+    path, traj = recorded
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        topics = {ch.topic: cid for cid, ch in summary.channels.items()}
+        expected = set(channel_schemas(tuple(traj.barriers())))
+        assert set(topics) == expected
+        for ch in summary.channels.values():
+            schema = summary.schemas[ch.schema_id]
+            assert ch.message_encoding == "json" and schema.encoding == "jsonschema"
+            json.loads(schema.data)
+        assert summary.schemas[summary.channels[topics["/scene"]].schema_id].name == \
+            "foxglove.SceneUpdate"
+        counts = summary.statistics.channel_message_counts
+        assert counts[topics["/replay/record"]] == traj.steps
+        assert counts[topics["/outcome"]] == 1
+        n_events = sum(1 for trig, st in zip(traj.triggered, traj.qp_status, strict=True)
+                       if trig or st != "held")
+        assert counts[topics["/events"]] == n_events
+        assert counts[topics["/vehicle/A"]] == counts[topics["/barriers"]] > 0
+        assert summary.chunk_indexes
+        # counts in the summary agree with the messages actually present
+        seen: dict[int, int] = {}
+        for _, channel, message in reader.iter_messages():
+            seen[channel.id] = seen.get(channel.id, 0) + 1
+            if channel.topic == "/barriers":
+                msg = json.loads(message.data)
+                assert set(msg) == {"t_s", "min", *map(barrier_field, traj.barriers())}
+        assert seen == dict(counts)
+
+
+def test_log_time_is_simulation_time(recorded: tuple[Path, Trajectory]) -> None:
+    path, traj = recorded
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_start_time == 0
+    assert summary.statistics.message_end_time == round(traj.t_end * 1e9)
+
+
+def test_json_messages_are_strict_json(recorded: tuple[Path, Trajectory]) -> None:
+    path, _ = recorded
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            json.loads(message.data, parse_constant=_reject)   # no NaN/Infinity literals
+            assert channel.topic
+
+
+def _reject(name: str) -> None:
+    raise AssertionError(f"non-JSON constant {name}")
+
+
+def test_load_run_rejects_missing_foreign_and_non_mcap(tmp_path: Path) -> None:
+    with pytest.raises(RunFileError, match="does not exist"):
+        load_run(tmp_path / "nope.mcap")
+    (tmp_path / "text.mcap").write_text("hello")
+    with pytest.raises(RunFileError, match="not an MCAP file"):
+        load_run(tmp_path / "text.mcap")
+    from mcap.writer import Writer
+
+    with open(tmp_path / "foreign.mcap", "wb") as f:
+        w = Writer(f)
+        w.start()
+        w.finish()
+    with pytest.raises(RunFileError, match="not an edsr run file"):
+        load_run(tmp_path / "foreign.mcap")
+
+
+def test_unwritable_destination_is_a_run_file_error(tmp_path: Path) -> None:
+    with pytest.raises(RunFileError, match="cannot create"):
+        McapRecorder(tmp_path / "no" / "such" / "dir.mcap")
+
+
+def test_close_abandons_the_temporary_file(tmp_path: Path) -> None:
+    path = tmp_path / "x.mcap"
+    with McapRecorder(path) as rec:
+        assert Path(rec.tmp_path).exists()
+    assert not Path(rec.tmp_path).exists() and not path.exists()
