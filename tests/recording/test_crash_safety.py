@@ -1,0 +1,197 @@
+"""Crash safety: truncation, salvage, SIGKILL, SIGTERM and Ctrl-C while recording."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from _recording_support import DRIVABLE_FULL, assert_same_trajectory, invoke, record
+from mcap.reader import make_reader
+
+from edsr.controllers import make_controller
+from edsr.errors import RunFileError
+from edsr.recording import McapRecorder, load_run, salvage
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+
+GRID = ("t", "x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
+SAMPLES = ("sample_t", "u_s", "phi", "delta", "h", "xi_h", "disturbance", "triggered",
+           "solve_s", "e_pre", "e_dot_pre", "min_margin")
+
+
+def assert_prefix(part: Trajectory, full: Trajectory) -> None:
+    n, k = part.t.shape[0], part.sample_t.shape[0]
+    assert 0 < n <= full.t.shape[0] and k <= full.sample_t.shape[0]
+    for name in GRID:
+        assert getattr(part, name).tobytes() == getattr(full, name)[:n].tobytes(), name
+    for name in SAMPLES:
+        assert getattr(part, name).tobytes() == getattr(full, name)[:k].tobytes(), name
+    assert part.reasons == full.reasons[:k] and part.qp_status == full.qp_status[:k]
+
+
+def test_truncation_at_random_offsets(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    src, full = recorded
+    data = src.read_bytes()
+    rng = np.random.default_rng(2024)
+    offsets = sorted({0, 1, 7, 8, 9, 40, len(data) - 1, len(data) - 8, len(data) - 9,
+                      *rng.integers(0, len(data), 60).tolist()})
+    cut, fixed = tmp_path / "cut.mcap", tmp_path / "fixed.mcap"
+    recovered_before = -1
+    for off in offsets:
+        cut.write_bytes(data[:off])
+        t0 = time.perf_counter()
+        with pytest.raises(RunFileError, match=r"truncated|not an MCAP") as info:
+            load_run(cut)
+        assert time.perf_counter() - t0 < 10.0
+        if off >= 8:
+            assert "last good timestamp" in str(info.value) or "no complete message" in \
+                str(info.value)
+        try:
+            rep = salvage(cut, fixed)
+        except RunFileError:
+            assert off < 8  # not even the magic bytes survived
+            continue
+        assert not rep.source_complete
+        assert rep.messages >= recovered_before  # more bytes never recover less
+        recovered_before = rep.messages
+        with open(fixed, "rb") as f:  # the repaired file is valid and indexed
+            summary = make_reader(f).get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == rep.messages
+        try:
+            part = load_run(fixed, allow_partial=True)
+        except RunFileError as exc:
+            assert "no complete sample record" in str(exc) or "not an edsr run" in str(exc)
+            continue
+        assert_prefix(part.trajectory, full)
+        if rep.has_outcome:  # cut inside the summary section: the whole run survived
+            assert_same_trajectory(load_run(fixed).trajectory, full)
+        else:
+            assert not part.complete and part.trajectory.termination == "stopped"
+            with pytest.raises(RunFileError, match="holds only part of a run"):
+                load_run(fixed)
+    assert recovered_before > 0
+
+
+def test_salvage_cli(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    src, _ = recorded
+    data = src.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    code, out, err = invoke("salvage", str(cut), "-o", str(tmp_path / "fixed.mcap"), "--json")
+    assert code == 0, err
+    assert out is not None and out["messages"] > 0 and out["last_good_t"] > 0
+    code, out, _ = invoke("replay", str(tmp_path / "fixed.mcap"), "--json")
+    assert code == 0 and out is not None and out["reproduced"] and out["prefix"]
+    code, _, err = invoke("salvage", str(tmp_path / "none.mcap"), "-o", str(tmp_path / "o"))
+    assert code == 2 and "does not exist" in err
+
+
+def _start_recording(path: Path) -> subprocess.Popen[bytes]:
+    args = ["simulate", *(a for s in DRIVABLE_FULL for a in ("--set", s)), "--mcap", str(path),
+            "--json"]
+    code = "import sys; from edsr.cli import main; main(prog_name='edsr')"
+    proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    tmp = Path(str(path) + ".tmp")
+    deadline = time.monotonic() + 120
+    while not tmp.exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    time.sleep(0.5)  # well inside the simulation (a full run takes seconds)
+    assert proc.poll() is None
+    return proc
+
+
+def test_sigkill_mid_run_leaves_no_file_under_final_name(tmp_path: Path) -> None:
+    path = tmp_path / "killed.mcap"
+    proc = _start_recording(path)
+    proc.kill()
+    proc.communicate()
+    assert proc.returncode == -signal.SIGKILL
+    assert not path.exists()
+    tmp = Path(str(path) + ".tmp")
+    if tmp.exists():
+        with pytest.raises(RunFileError):
+            load_run(tmp)
+
+
+def test_sigterm_mid_run_leaves_complete_indexed_file(tmp_path: Path) -> None:
+    path = tmp_path / "terminated.mcap"
+    proc = _start_recording(path)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=120)
+    assert proc.returncode == -signal.SIGTERM  # re-delivered once the file was finished
+    assert path.exists() and not Path(str(path) + ".tmp").exists()
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None and summary.chunk_indexes
+    run = load_run(path)
+    assert run.complete and run.trajectory.termination == "stopped"
+    assert 0 < run.trajectory.t_end < 13.0
+    code, out, _ = invoke("replay", str(path), "--json")
+    assert code == 0 and out is not None and out["reproduced"] and out["prefix"]
+
+
+class _Raiser:
+    """The EDSR controller, raising a signal at itself at sample ``k``."""
+
+    def __init__(self, scenario: Any, sig: int, k: int) -> None:
+        self._inner = make_controller("edsr", scenario)
+        self.name = "edsr"
+        self.compensation = self._inner.compensation
+        self._sig, self._k = sig, k
+
+    def start(self, scenario: Any, x0: Any) -> Any:
+        return self._inner.start(scenario, x0)
+
+    def on_sample(self, obs: Any, memory: Any) -> Any:
+        if obs.k == self._k:
+            signal.raise_signal(self._sig)
+        return self._inner.on_sample(obs, memory)
+
+
+def test_sigterm_is_redelivered_to_the_previous_handler(tmp_path: Path) -> None:
+    got: list[int] = []
+    previous = signal.signal(signal.SIGTERM, lambda s, f: got.append(s))
+    try:
+        sc = load_scenario("paper", DRIVABLE_FULL)
+        path = tmp_path / "term.mcap"
+        traj = simulate(sc, _Raiser(sc, signal.SIGTERM, 3), recorder=McapRecorder(path))
+        assert got == [signal.SIGTERM]
+        assert traj.termination == "stopped" and traj.steps == 4
+        assert_same_trajectory(load_run(path).trajectory, traj)
+        assert signal.getsignal(signal.SIGTERM) is not None
+        assert signal.getsignal(signal.SIGTERM) not in (signal.SIG_DFL, signal.SIG_IGN)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def test_keyboard_interrupt_finishes_the_file(tmp_path: Path) -> None:
+    sc = load_scenario("paper", DRIVABLE_FULL)
+    path = tmp_path / "int.mcap"
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        simulate(sc, _Raiser(sc, signal.SIGINT, 2), recorder=McapRecorder(path))
+    assert signal.getsignal(signal.SIGINT) is before
+    run = load_run(path)
+    assert run.trajectory.termination == "stopped" and run.trajectory.steps == 3
+
+
+def test_temporary_name_until_finished(tmp_path: Path) -> None:
+    path = tmp_path / "r.mcap"
+    rec = McapRecorder(path)
+    assert Path(rec.tmp_path).exists() and not path.exists()
+    record_path = tmp_path / "other.mcap"
+    record(record_path, "literal")
+    rec.close()
+    assert not Path(rec.tmp_path).exists() and os.path.exists(record_path)
