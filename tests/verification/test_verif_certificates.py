@@ -104,3 +104,14 @@ def test_pulse_train_refutes_t1_and_tampering_fails():
     assert check(claim, too_long).status is Status.INCONCLUSIVE
     wrong_alpha = dataclasses.replace(ref, alpha=Fraction(2))
     assert check(claim, wrong_alpha).status is Status.INCONCLUSIVE
+
+
+def test_final_step_fails_at_large_t_too():
+    """lim exp(-c t^2)|gamma| = 0 does not rescue Vdot <= 0: a checked point at t = 3 s."""
+    claim = claim_named(FALSE)
+    pt = PointRefutation(claim=claim.name, point=(
+        ("eps", Fraction(1)), ("u_s", Fraction(-1, 10**7)), ("delta", 1 - Fraction(1, 10**7)),
+        ("gamma", 1 - Fraction(1, 10**6)), ("rho_hat", Fraction(1, 10**9)), ("t", Fraction(3))))
+    res = check(claim, pt)
+    assert res.status is Status.REFUTED
+    assert res.refutation["target_margin"] < -2e-4
