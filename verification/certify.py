@@ -129,10 +129,10 @@ def certify_claim(claim: Claim, *, backends: Sequence[str] | None = None,
     from .refute import search_point
 
     t0 = time.perf_counter()
-    ref = search_point(claim, seed=seed)
+    point = search_point(claim, seed=seed)
     solve_s += time.perf_counter() - t0
-    if ref is not None:
-        res = check(claim, ref)
+    if point is not None:
+        res = check(claim, point)
         return _report(claim, "refutation", res, solve_s, " after " + "; ".join(notes))
     return ClaimReport(name=claim.name, equation=claim.equation, status=Status.INCONCLUSIVE,
                        kind="sos" if tried_sos else "lp", solve_s=solve_s,

@@ -107,8 +107,8 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
                 total = total + pr * lam
         exact_ok = (claim.target - total).is_zero()
     acc: dict[Monomial, float] = {}
-    for lam, pr in zip(cert.float_multipliers, prods, strict=True):
-        _add_float(acc, pr, float(lam))
+    for lam_f, pr in zip(cert.float_multipliers, prods, strict=True):
+        _add_float(acc, pr, float(lam_f))
     resid = _float_residual(claim.target, acc)
     min_lam = min(cert.float_multipliers, default=0.0)
     if exact_ok:

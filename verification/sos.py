@@ -14,6 +14,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
@@ -119,8 +120,8 @@ def _solve_sdp(claim: Claim, blocks: list[tuple[int, tuple[Monomial, ...]]], bac
             mat = sp.csr_matrix((vals, (ri, ci)), shape=(len(monos), n * n))
             lhs = lhs + mat @ cp.vec(grams[bi], order="F")
     rhs = np.array([float(claim.target.coefficient(m)) for m in monos])
-    cons = [lhs == rhs]
-    objective = cp.Minimize(0)
+    cons: list[Any] = [lhs == rhs]
+    objective: Any = cp.Minimize(0)
     if center:
         # push the Gram matrices into the interior of the PSD cone so rounding keeps them PSD
         lam = cp.Variable()
