@@ -10,6 +10,7 @@ paper's.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from .trajectory import Trajectory
 COLORS = {"A": "tab:green", "B": "tab:olive", "H": "gold", "U": "grey"}
 
 
-def _plt():  # type: ignore[no-untyped-def]
+def _plt() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -30,13 +31,13 @@ def _plt():  # type: ignore[no-untyped-def]
     return plt
 
 
-def _save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
+def _save(fig: Any, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     _plt().close(fig)
 
 
-def _symlog_if_huge(ax, values: np.ndarray, limit: float) -> None:  # type: ignore[no-untyped-def]
+def _symlog_if_huge(ax: Any, values: np.ndarray, limit: float) -> None:
     """A diverging run would flatten the interesting part of the plot: switch to symlog."""
     if np.nanmax(np.abs(values)) > limit:
         ax.set_yscale("symlog", linthresh=limit / 10)

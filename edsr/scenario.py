@@ -152,7 +152,12 @@ class Vehicles(_Section):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Sim(_Section):
-    """Sampled-data loop: sampling period Ts, horizon T_f, plant integration, termination sigma."""
+    """Sampled-data loop: sampling period Ts, horizon T_f, plant integration, termination sigma.
+
+    ``kernel`` picks the implementation, not the model: ``fast`` (compiled plant, exact corner
+    minimum by decomposition, vertex-form QP; :mod:`edsr.fast_loop`) or ``reference`` (the
+    readable Python loop of :func:`edsr.simulator.simulate_reference`).
+    """
 
     SECTION: ClassVar[str] = "sim"
     ts_s: float = 0.05
@@ -161,10 +166,12 @@ class Sim(_Section):
     integrator: str = "rk4"
     sigma_m: float = 0.3
     stop_on_completion: bool = True
+    kernel: str = "fast"
 
     def __post_init__(self) -> None:
         self._positive("ts_s", "t_final_s", "inner_dt_s", "sigma_m")
         self._choice("integrator", ("rk4", "euler"))
+        self._choice("kernel", ("fast", "reference"))
         if self.inner_dt_s > self.ts_s:
             raise _fail(self.SECTION, "inner_dt_s", self.inner_dt_s, f"must be <= ts_s={self.ts_s}",
                         "use an inner step no longer than the sampling period")
@@ -473,7 +480,7 @@ def set_path(data: dict[str, Any], key: str, value: Any) -> None:
         raise InvalidScenario(
             f"--set key {key!r}: unknown section {sec!r}; sections are {', '.join(SECTIONS)}"
         )
-    names = [f.name for f in dataclasses.fields(SECTIONS[sec])]
+    names = [f.name for f in dataclasses.fields(typing.cast(Any, SECTIONS[sec]))]
     if name not in names:
         raise InvalidScenario(
             f"--set key {key!r}: [{sec}] has no field {name!r}; its fields are {', '.join(names)}"

@@ -16,6 +16,7 @@ Example
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -104,8 +105,8 @@ def unsafe_intervals(t: np.ndarray, b: np.ndarray) -> list[list[float]]:
     if not neg.any():
         return []
     edges = np.diff(neg.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1))
+    starts = [int(i) for i in np.flatnonzero(edges == 1) + 1]
+    ends = [int(i) for i in np.flatnonzero(edges == -1)]
     if neg[0]:
         starts.insert(0, 0)
     if neg[-1]:
@@ -113,7 +114,7 @@ def unsafe_intervals(t: np.ndarray, b: np.ndarray) -> list[list[float]]:
     return [[float(t[s]), float(t[e])] for s, e in zip(starts, ends, strict=True)]
 
 
-def summary(traj: Trajectory) -> dict[str, object]:
+def summary(traj: Trajectory) -> dict[str, Any]:
     """The JSON contract of ``edsr simulate`` (DESIGN.md)."""
     bars = traj.barriers()
     pairs = [f"{i}-{j}" for i, j in PAIRS]

@@ -92,4 +92,4 @@ def make_controller(name: str, scenario: Scenario) -> Controller:
             "(or register yours in edsr.controllers.CONTROLLERS)"
         )
     module, _, cls = CONTROLLERS[name].partition(":")
-    return getattr(importlib.import_module(module), cls)(scenario)  # type: ignore[no-any-return]
+    return getattr(importlib.import_module(module), cls)(scenario)  # type: ignore[no-any-return,unused-ignore]
