@@ -1,10 +1,18 @@
-"""The ``edsr certify`` subcommand (loaded by ``edsr`` through the ``edsr.commands`` entry point).
+"""The ``edsr certify`` and ``edsr audit`` subcommands (loaded through ``edsr.commands``).
 
 ``edsr certify [--json] [--claim NAME]... [--backend NAME]``: decide every claim of the proof of
 Theorem 1 and compare with the pinned table in :mod:`verification.expected`. With ``--json``
 stdout carries exactly one JSON object ``{"claims": [...]}``; the human table goes to stderr.
 Exit 0 when every claim has its pinned status and kind, 1 otherwise, 2 on bad input, 3 on an
 internal error.
+
+``edsr audit RUN.mcap [--json]``: each hypothesis of Theorem 1, the proof's extra conditions and
+the conclusions along a recorded run (:mod:`verification.audit`), and a verdict. With ``--json``
+stdout carries one object ``{"verdict", "violated", "hypotheses", "proof_conditions",
+"conclusions", ...}``, each row ``{"name", "held", "first_violation_t", "detail", ...}``;
+otherwise rich tables go to stderr. Exit 0 when the verdict is ``consistent``, 1 for
+``theorem_counterexample`` or ``assumption_violated``, 2 for a missing, truncated or foreign run
+file (the message names the file and the fix), 3 on an internal error.
 """
 
 from __future__ import annotations
@@ -12,10 +20,15 @@ from __future__ import annotations
 import json
 import sys
 import traceback
+from typing import TYPE_CHECKING
 
 import click
 
+from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
 from edsr.errors import EdsrError
+
+if TYPE_CHECKING:
+    from .audit import AuditReport
 
 
 def _table(reports: list, expected: dict) -> None:
@@ -75,3 +88,67 @@ def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...]) ->
     _table(reports, EXPECTED)
     ok = all(EXPECTED.get(r.name) == (r.status, r.kind) for r in reports)
     sys.exit(0 if ok else 1)
+
+
+def _audit_table(report: AuditReport, path: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console(stderr=True, width=160)
+    colour = {"consistent": "green", "theorem_counterexample": "red",
+              "assumption_violated": "yellow"}[report.verdict]
+    con.print(f"[bold]{path}[/bold]: {report.controller} on {report.scenario} "
+              f"(seed {report.seed}), {report.termination} at t={report.t_end:.3f} s")
+    for title, rows in (("hypotheses (decide the verdict)", report.hypotheses),
+                        ("proof conditions (do not change the verdict)",
+                         report.proof_conditions),
+                        ("conclusions", report.conclusions),
+                        ("implementation checks", report.implementation)):
+        table = Table(title=title, title_justify="left")
+        for col in ("check", "held", "first violation s", "detail"):
+            table.add_column(col, no_wrap=col != "detail")
+        for c in rows:
+            held = ("[green]held[/green]" + (" (vacuous)" if c.vacuous else "") if c.held
+                    else "[red]violated[/red]")
+            table.add_row(c.name, held, "" if c.first_violation_t is None
+                          else f"{c.first_violation_t:.3f}", c.detail)
+        con.print(table)
+    tail = f" ({', '.join(report.violated)})" if report.violated else ""
+    con.print(f"verdict: [bold {colour}]{report.verdict}[/bold {colour}]{tail}")
+    for note in report.notes:
+        con.print(f"note: {note}")
+
+
+@click.command("audit")
+@click.argument("run_file", metavar="RUN.mcap")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout.")
+@click.option("--delta-bar", "delta_bar", type=float, default=None, metavar="X",
+              help="Bound on the speed-CLF slack for the proof condition slack_bound "
+                   "(default c3 alpha_u / (4 p), 0.25 for the paper).")
+@click.option("--strict-eq18", is_flag=True,
+              help="Also require eq18 at the pre-reset values of event samples.")
+@click.option("--partial", is_flag=True,
+              help="Accept a salvaged file holding only a prefix of a run.")
+@guarded
+def audit(run_file: str, as_json: bool, delta_bar: float | None, strict_eq18: bool,
+          partial: bool) -> int:
+    """Audit Theorem 1 along a recorded run: each hypothesis and conclusion, and a verdict.
+
+    Exit 0 when the verdict is consistent, 1 for theorem_counterexample or
+    assumption_violated, 2 for a missing, damaged or foreign file, 3 on an internal error.
+    """
+    from edsr.recording import load_run
+
+    from .audit import audit_trajectory
+
+    run = load_run(run_file, allow_partial=partial)
+    report = audit_trajectory(run.trajectory, strict_eq18=strict_eq18,
+                              delta_bar=None if delta_bar is None else (delta_bar, delta_bar))
+    if as_json:
+        out = report.to_json()
+        out["run"]["path"] = run.path
+        out["run"]["complete"] = run.complete
+        emit_json(out)
+    else:
+        _audit_table(report, run.path)
+    return EXIT_OK if report.verdict == "consistent" else EXIT_VIOLATED

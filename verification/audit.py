@@ -1,0 +1,552 @@
+"""Audit of Theorem 1 along one run: which hypotheses held, which conclusions, and a verdict.
+
+Theorem 1 states: if the initial state is safe, the HDV estimation errors stay within eq18's
+bounds and the QP of eq20 is feasible at every event, then the safe set is forward invariant
+and the speed errors are uniformly ultimately bounded, for every attack of Assumption 1 with
+the inputs of eq2. :func:`audit_trajectory` checks each of these along a recorded
+:class:`~edsr.trajectory.Trajectory` and separates three lists:
+
+``hypotheses``
+    what the theorem states or its setting assumes (initial state safe, eq18, QP feasibility,
+    Assumption 1 for the applied attack, eq2 on the applied input and on the QP's output).
+    These alone decide the verdict.
+``proof_conditions``
+    the extra conditions the proof needs but the theorem does not state (a bounded CLF slack,
+    the existence of t1, the repaired dominance, eq25's integral, ...; see docs/AUDIT.md and
+    :mod:`verification.conditions`). They never change the verdict: a run on which every stated
+    hypothesis holds and a conclusion fails is a counterexample to the theorem *as stated*,
+    whether or not the proof's extra conditions held (they say where the proof breaks).
+``conclusions``
+    forward invariance (:func:`edsr.properties.forward_invariance`) and UUB
+    (:func:`edsr.properties.speed_error_uub`, with the bound of :func:`edsr.properties.uub_bound`).
+
+Verdict: ``assumption_violated`` when any hypothesis failed (``violated`` names them, earliest
+first), else ``theorem_counterexample`` when a conclusion failed, else ``consistent``.
+
+Example
+-------
+>>> from edsr.scenario import load_scenario
+>>> from edsr.simulator import simulate
+>>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.2"]), "edsr")
+>>> report = audit_trajectory(traj)
+>>> report.verdict, report.violated[0]
+('assumption_violated', 'eq18_error_bounds')
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from edsr.attacks import EXP_MAX, AttackSignal
+from edsr.properties import (
+    PropertyResult,
+    compensator_sanity,
+    forward_invariance,
+    qp_feasibility,
+    qp_solutions_valid,
+    speed_error_uub,
+    trigger_promise,
+    uub_bound,
+)
+from edsr.trajectory import Trajectory
+
+from . import conditions as cond
+from .errors import InvalidTrajectory
+
+VERDICTS = ("consistent", "theorem_counterexample", "assumption_violated")
+CAVS = ("A", "B")
+#: Column of delta (eq16's V1..V4) holding each CAV's speed-CLF slack: V1 is B's, V2 is A's.
+SPEED_SLACK_COLUMN = {"A": 1, "B": 0}
+#: Relative slack on the attack envelope and on recorded-vs-specified gamma (float rounding).
+_RTOL = 1e-9
+#: Absolute slack on eq2's input box (the QP solver's feasibility tolerance is ~1e-8).
+INPUT_TOL = 1e-7
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Check:
+    """One hypothesis, proof condition or conclusion along one run.
+
+    Attributes
+    ----------
+    name
+        Stable identifier (``initial_safe``, ``eq18_error_bounds``, ``t1_dominance_B``, ...).
+    held
+        True when it holds on the whole recorded run (vacuous passes say so in ``detail``).
+    first_violation_t
+        Earliest time (s) at which it failed, or None.
+    source
+        The equation or statement of the paper it comes from.
+    detail
+        One line for a human: the worst value, the parameters used.
+    vacuous
+        True when nothing could be checked (e.g. the run ended before the settling time).
+    """
+
+    name: str
+    held: bool
+    first_violation_t: float | None
+    source: str
+    detail: str = ""
+    vacuous: bool = False
+
+    def __post_init__(self) -> None:
+        if self.held != (self.first_violation_t is None):
+            raise ValueError(f"{self.name}: held={self.held!r} needs first_violation_t None, "
+                             f"and a violation needs a time; got {self.first_violation_t!r}")
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON row of ``edsr audit --json``."""
+        return {"name": self.name, "held": self.held,
+                "first_violation_t": self.first_violation_t, "source": self.source,
+                "detail": self.detail, "vacuous": self.vacuous}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AuditParameters:
+    """The numbers the audit had to choose, stated so a reader can check them.
+
+    Attributes
+    ----------
+    delta_bar
+        Bound on each CAV's speed-CLF slack, (A, B). Default c3 alpha_u / (4 p_j): the largest
+        slack the speed-only QP ever returns (docs/AUDIT.md, step 6), the value the verified
+        repair ``vdot_decrease_repaired`` uses.
+    upsilon_radius_mps
+        Radius of Upsilon_i = {|eps_i| <= kappa} in the paper's final step; the paper uses the
+        attack's rate kappa (1/s) as a speed error, we take kappa_bar.
+    t1_s
+        The time from which the dominance conditions are required: the UUB settling time of
+        :func:`edsr.properties.uub_bound` (UUB is checked from there, so that is where the
+        proof needs them).
+    uub_bound_mps, t_settle_s
+        The UUB conclusion's bound (A, B) and settling time (:func:`edsr.properties.uub_bound`).
+    attack_envelope
+        eta_bar exp(kappa_bar^2 / c_i) exp(-c_i t1^2 / 2), (A, B): the SOS-verified bound on
+        exp(-c t^2)|gamma| at t >= t1 (claim ``attack_term_vanishes``).
+    strict_eq18
+        Whether eq18 was also required at the pre-reset values of event samples.
+    """
+
+    delta_bar: tuple[float, float]
+    upsilon_radius_mps: float
+    t1_s: float
+    uub_bound_mps: tuple[float, float]
+    t_settle_s: float
+    attack_envelope: tuple[float, float]
+    strict_eq18: bool
+
+    def to_json(self) -> dict[str, Any]:
+        return {"delta_bar": list(self.delta_bar), "upsilon_radius_mps": self.upsilon_radius_mps,
+                "t1_s": self.t1_s, "uub_bound_mps": list(self.uub_bound_mps),
+                "t_settle_s": self.t_settle_s, "attack_envelope": list(self.attack_envelope),
+                "strict_eq18": self.strict_eq18}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AuditReport:
+    """The audit of Theorem 1 along one run.
+
+    Attributes
+    ----------
+    verdict
+        ``consistent``, ``theorem_counterexample`` or ``assumption_violated``.
+    violated
+        Names of the failed hypotheses, earliest first violation first.
+    hypotheses, proof_conditions, conclusions, implementation
+        The checks; ``implementation`` holds sanity checks of the simulator and QP
+        (:func:`edsr.properties.compensator_sanity`, :func:`edsr.properties.qp_solutions_valid`)
+        that tell a bug in our code apart from one in the paper; they do not affect the verdict.
+    conclusion_failed_first
+        Conclusions that failed strictly before the first hypothesis violation: on the prefix
+        up to that time every stated hypothesis held, which is worth a look even when the
+        verdict is ``assumption_violated``.
+    controller, scenario, seed, termination, t_end
+        The run.
+    parameters
+        The numbers the audit chose (:class:`AuditParameters`).
+    notes
+        Remarks that qualify the verdict (e.g. the theorem covers EDSR only).
+    """
+
+    verdict: str
+    violated: tuple[str, ...]
+    hypotheses: tuple[Check, ...]
+    proof_conditions: tuple[Check, ...]
+    conclusions: tuple[Check, ...]
+    implementation: tuple[Check, ...]
+    conclusion_failed_first: tuple[str, ...]
+    controller: str
+    scenario: str
+    seed: int
+    termination: str
+    t_end: float
+    parameters: AuditParameters
+    notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got verdict={self.verdict!r}")
+
+    def check(self, name: str) -> Check:
+        """The check called ``name`` in any of the lists."""
+        for c in (*self.hypotheses, *self.proof_conditions, *self.conclusions,
+                  *self.implementation):
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def to_json(self) -> dict[str, Any]:
+        """The object ``edsr audit --json`` prints."""
+        return {
+            "verdict": self.verdict,
+            "violated": list(self.violated),
+            "hypotheses": [c.to_json() for c in self.hypotheses],
+            "proof_conditions": [c.to_json() for c in self.proof_conditions],
+            "conclusions": [c.to_json() for c in self.conclusions],
+            "implementation": [c.to_json() for c in self.implementation],
+            "conclusion_failed_first": list(self.conclusion_failed_first),
+            "run": {"controller": self.controller, "scenario": self.scenario,
+                    "seed": self.seed, "termination": self.termination, "t_end": self.t_end},
+            "parameters": self.parameters.to_json(),
+            "notes": list(self.notes),
+        }
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _first(t: np.ndarray, bad: np.ndarray) -> float | None:
+    idx = np.flatnonzero(bad)
+    return float(t[idx[0]]) if idx.size else None
+
+
+def _from_property(p: PropertyResult, *, name: str, source: str) -> Check:
+    return Check(name=name, held=p.held, first_violation_t=p.first_violation_t, source=source,
+                 detail=p.detail, vacuous=p.held and p.detail.startswith("vacuous"))
+
+
+def _min_time(*ts: float | None) -> float | None:
+    vals = [t for t in ts if t is not None]
+    return min(vals) if vals else None
+
+
+# --------------------------------------------------------------------------- hypotheses
+
+
+def initial_safe(traj: Trajectory) -> Check:
+    """Every barrier of eq2-eq4 is >= 0 at the first grid point."""
+    with np.errstate(all="ignore"):
+        start = {k: float(v[0]) for k, v in traj.barriers().items()}
+    bad = {k: v for k, v in start.items() if not v >= 0}
+    t0 = float(traj.t[0])
+    if not bad:
+        worst = min(start, key=lambda k: start[k])
+        return Check(name="initial_safe", held=True, first_violation_t=None,
+                     source="Theorem 1 (x(t0) in the safe set)",
+                     detail=f"min barrier at t0: {worst}={start[worst]:.4g}")
+    return Check(name="initial_safe", held=False, first_violation_t=t0,
+                 source="Theorem 1 (x(t0) in the safe set)",
+                 detail="outside the safe set at t0: "
+                        + ", ".join(f"{k}={v:.4g}" for k, v in sorted(bad.items())))
+
+
+def assumption1(traj: Trajectory) -> Check:
+    """Assumption 1 for the applied attack: |eta(t)| <= eta_bar, |kappa(t)| <= kappa_bar.
+
+    The factors (eta, kappa) come from the scenario's attack (:class:`edsr.attacks.AttackSignal`)
+    on the grid; kappa is irrelevant (and ignored) where eta = 0. The recorded gamma is also
+    required to lie in the envelope |gamma(t)| <= eta_bar exp(kappa_bar t) that Assumption 1
+    implies, which catches a recorded attack that is not the scenario's.
+    """
+    spec = traj.scenario.attack
+    sig = AttackSignal(spec)
+    t = traj.t
+    eta = np.array([[sig.eta_kappa(i, float(s))[0] for i in (0, 1)] for s in t])
+    kap = np.array([[sig.eta_kappa(i, float(s))[1] for i in (0, 1)] for s in t])
+    kap = np.where(eta != 0.0, kap, 0.0)
+    with np.errstate(all="ignore"):
+        envelope = spec.eta_bar * np.exp(np.minimum(spec.kappa_bar * t, EXP_MAX))
+        g = np.abs(traj.gamma)
+        over_env = ~(g <= envelope[:, None] * (1 + _RTOL))
+    over_eta = np.abs(eta) > spec.eta_bar * (1 + _RTOL)
+    over_kap = np.abs(kap) > spec.kappa_bar * (1 + _RTOL)
+    bad = (over_env | over_eta | over_kap).any(axis=1)
+    parts = [f"max |eta| = {np.abs(eta).max(initial=0.0):.4g} (eta_bar {spec.eta_bar:.4g})",
+             f"max |kappa| = {np.abs(kap).max(initial=0.0):.4g} (kappa_bar "
+             f"{spec.kappa_bar:.4g})"]
+    if over_env.any():
+        n, i = np.argwhere(over_env)[0]
+        parts.append(f"|gamma_{CAVS[i]}| = {g[n, i]:.4g} > eta_bar exp(kappa_bar t) = "
+                     f"{envelope[n]:.4g} at t={t[n]:.3f}s")
+    with np.errstate(all="ignore"):
+        spec_gamma = sig.sample(t)
+        dev = float(np.nanmax(np.abs(traj.gamma - spec_gamma) / (1.0 + np.abs(spec_gamma)),
+                              initial=0.0))
+    if dev > _RTOL:
+        parts.append(f"recorded gamma differs from the scenario's attack by up to {dev:.3g} "
+                     "(relative); judged on the envelope")
+    first = _first(t, bad)
+    return Check(name="assumption1", held=first is None, first_violation_t=first,
+                 source="Assumption 1 (eq5)", detail="; ".join(parts))
+
+
+def eq2_applied_input(traj: Trajectory, *, tol: float = INPUT_TOL) -> Check:
+    """eq2's input box on what the plant receives: u = u^s - gamma_hat (eq23) in
+    [u_min, u_max] on the grid and the steering phi in [phi_min, phi_max] at every sample."""
+    cav = traj.scenario.cav
+    with np.errstate(all="ignore"):
+        u = traj.u_applied
+        bad_u = ~((u >= cav.u_min - tol) & (u <= cav.u_max + tol))
+        ph = traj.phi
+        bad_p = ~((ph >= cav.phi_min - tol) & (ph <= cav.phi_max + tol))
+    first = _min_time(_first(traj.t, bad_u.any(axis=1)),
+                      _first(traj.sample_t, bad_p.any(axis=1)))
+    with np.errstate(all="ignore"):
+        lo, hi = np.nanmin(u, axis=0, initial=np.inf), np.nanmax(u, axis=0, initial=-np.inf)
+    detail = (f"applied u in A [{lo[0]:.4g}, {hi[0]:.4g}], B [{lo[1]:.4g}, {hi[1]:.4g}] vs "
+              f"[{cav.u_min:.4g}, {cav.u_max:.4g}] m/s^2 (qp.input_bounds="
+              f"{traj.scenario.qp.input_bounds!r})")
+    if bad_p.any():
+        detail += "; steering outside [phi_min, phi_max]"
+    return Check(name="eq2_applied_input", held=first is None, first_violation_t=first,
+                 source="eq2 on u = u^s - gamma_hat (eq23)", detail=detail)
+
+
+def eq2_qp_input(traj: Trajectory, *, tol: float = INPUT_TOL) -> Check:
+    """eq2's input box on the QP's output (u^s, phi) held over each sample."""
+    cav = traj.scenario.cav
+    with np.errstate(all="ignore"):
+        u, ph = traj.u_s, traj.phi
+        bad = ~((u >= cav.u_min - tol) & (u <= cav.u_max + tol)
+                & (ph >= cav.phi_min - tol) & (ph <= cav.phi_max + tol))
+        lo, hi = np.nanmin(u, initial=np.inf), np.nanmax(u, initial=-np.inf)
+    first = _first(traj.sample_t, bad.any(axis=1))
+    return Check(name="eq2_qp_input", held=first is None, first_violation_t=first,
+                 source="eq2 on u^s (eq20's output)",
+                 detail=f"u^s in [{lo:.4g}, {hi:.4g}] vs [{cav.u_min:.4g}, {cav.u_max:.4g}]")
+
+
+def _eq18_first(traj: Trajectory) -> str:
+    """Which components of eq18 fail at the first violating grid point (for the detail)."""
+    sc = traj.scenario.trigger
+    labels = ("x", "y", "theta", "v")
+    with np.errstate(all="ignore"):
+        over = np.concatenate([~(np.abs(traj.e) <= np.asarray(sc.w)),
+                               ~(np.abs(traj.e_dot) <= np.asarray(sc.nu))], axis=1)
+    rows = np.flatnonzero(over.any(axis=1))
+    if not rows.size:
+        return "on the grid eq18 holds; it fails at a pre-reset sample value"
+    n = int(rows[0])
+    names = [("e_" if j < 4 else "e_dot_") + labels[j % 4] for j in np.flatnonzero(over[n])]
+    return f"first on the grid at t={traj.t[n]:.3f}s: {', '.join(names)}"
+
+
+def hypotheses(traj: Trajectory, *, strict_eq18: bool = False) -> tuple[Check, ...]:
+    """Theorem 1's stated hypotheses and the setting's assumptions, in a fixed order."""
+    eq18 = trigger_promise(traj, include_event_samples=strict_eq18)
+    eq18_check = _from_property(eq18, name="eq18_error_bounds",
+                                source="eq18 (|e| <= w, |e_dot| <= nu between events; eq21)")
+    if not eq18.held:
+        eq18_check = replace(eq18_check, detail=_eq18_first(traj) + "; " + eq18.detail)
+    return (
+        initial_safe(traj),
+        eq18_check,
+        _from_property(qp_feasibility(traj), name="qp_feasible",
+                       source="Theorem 1 (eq20 feasible at every event)"),
+        assumption1(traj),
+        eq2_applied_input(traj),
+        eq2_qp_input(traj),
+    )
+
+
+# --------------------------------------------------------------------------- proof conditions
+
+
+def default_delta_bar(traj: Trajectory) -> tuple[float, float]:
+    """c3 alpha_u,i / (4 p_j) per CAV: the sup of the speed-only QP's slack (docs/AUDIT.md)."""
+    sc = traj.scenario
+    out = []
+    for i, name in enumerate(CAVS):
+        out.append(sc.clf.c3 * sc.qp.alpha_u[i] / (4.0 * sc.qp.p[SPEED_SLACK_COLUMN[name]]))
+    return out[0], out[1]
+
+
+def slack_bound(traj: Trajectory, i: int, delta_bar: float) -> Check:
+    """CAV i's speed-CLF slack delta <= delta_bar at every solve (repair, step 6 and 14)."""
+    name = CAVS[i]
+    d = traj.delta[:, SPEED_SLACK_COLUMN[name]]
+    solved = np.isfinite(d)
+    bad = solved & (d > delta_bar)
+    first = _first(traj.sample_t, bad)
+    dmax = float(d[solved].max()) if solved.any() else math.nan
+    return Check(name=f"slack_bound_{name}", held=first is None, first_violation_t=first,
+                 source="eq16 slack; repair vdot_decrease_repaired",
+                 detail=f"max delta = {dmax:.4g} vs delta_bar = {delta_bar:.4g} over "
+                        f"{int(solved.sum())} solves",
+                 vacuous=not solved.any())
+
+
+def _finite_prefix(traj: Trajectory, i: int) -> tuple[np.ndarray, ...]:
+    t, eps = traj.t, traj.eps[:, i]
+    rho, gam = traj.rho_hat[:, i], traj.gamma[:, i]
+    ok = np.isfinite(t) & np.isfinite(eps) & np.isfinite(rho) & np.isfinite(gam)
+    n = int(np.argmin(ok)) if not ok.all() else t.size
+    return t[:n], eps[:n], rho[:n], gam[:n]
+
+
+def _from_condition(res: cond.ConditionResult, *, name: str, source: str, cut_note: str,
+                    vacuous: bool = False) -> Check:
+    return Check(name=name, held=res.held, first_violation_t=res.first_violation_t,
+                 source=source, detail=res.detail + cut_note, vacuous=vacuous)
+
+
+def proof_conditions(traj: Trajectory, params: AuditParameters) -> tuple[Check, ...]:
+    """The proof's extra conditions for each CAV (they never change the verdict)."""
+    sc = traj.scenario
+    out: list[Check] = []
+    for i in range(len(CAVS)):
+        out.append(slack_bound(traj, i, params.delta_bar[i]))
+    for i, name in enumerate(CAVS):
+        t, eps, rho, gam = _finite_prefix(traj, i)
+        cut = "" if t.size == traj.t.size else f"; checked up to t={t[-1]:.3f}s (then non-finite)"
+        if t.size < 2:
+            raise InvalidTrajectory(f"CAV {name}: fewer than two finite grid points; nothing to "
+                                    "audit")
+        c_i, alpha_i, rho0 = sc.compensator.c[i], sc.compensator.alpha[i], sc.compensator.rho0[i]
+        k, t1 = params.upsilon_radius_mps, params.t1_s
+        tail = bool(t[-1] >= t1)
+        onset = cond.dominance_onset(t, eps, rho, gam, kappa=k)
+        onset_txt = (f"; dominance holds from t={onset:.3f}s on" if onset is not None
+                     else "; dominance fails at the last grid point")
+        frozen = "; rho_hat stays constant (no adaptation)" if np.ptp(rho) == 0 else ""
+        out.append(_from_condition(
+            cond.rho_hat_integral(t, eps, rho, gam, alpha=alpha_i, rho0=rho0),
+            name=f"rho_hat_integral_{name}", source="eq25 integral (claim eq25_integral_solution)",
+            cut_note=cut + frozen))
+        out.append(_from_condition(
+            cond.t1_dominance(t, eps, rho, gam, kappa=k, t1_s=t1),
+            name=f"t1_dominance_{name}", source="after eq29 (claim t1_dominance_exists)",
+            cut_note=cut + onset_txt + ("" if tail else "; vacuous: run ended before t1"),
+            vacuous=not tail))
+        out.append(_from_condition(
+            cond.strong_dominance(t, eps, rho, gam, kappa=k, c=c_i, t1_s=t1),
+            name=f"strong_dominance_{name}", source="repair (claim vdot_nonpositive_repaired)",
+            cut_note=cut, vacuous=not tail))
+        out.append(_from_condition(
+            cond.vdot_nonpositive_outside(t, eps, rho, gam, kappa=k, t1_s=t1),
+            name=f"vdot_nonpositive_outside_{name}",
+            source="after eq29 (claim vdot_nonpositive_outside_upsilon)", cut_note=cut,
+            vacuous=not tail))
+        out.append(_from_condition(
+            cond.attack_term_decay(t, eps, rho, gam, c=c_i, t_from_s=t1,
+                                   bound=params.attack_envelope[i]),
+            name=f"attack_term_decay_{name}", source="claim attack_term_vanishes (verified)",
+            cut_note=cut, vacuous=not tail))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------- the audit
+
+
+def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None = None,
+                     upsilon_radius_mps: float | None = None,
+                     strict_eq18: bool = False) -> AuditParameters:
+    """The audit's numbers for this run's scenario (see :class:`AuditParameters`)."""
+    sc = traj.scenario
+    ub = uub_bound(sc)
+    att = sc.attack
+    env = tuple(att.eta_bar * math.exp(min(att.kappa_bar**2 / c - c * ub.t_settle_s**2 / 2,
+                                           EXP_MAX))
+                for c in sc.compensator.c)
+    db = default_delta_bar(traj) if delta_bar is None else delta_bar
+    if any(not (d >= 0) for d in db):
+        raise InvalidTrajectory(f"delta_bar must be >= 0 for both CAVs, got delta_bar={db!r}")
+    return AuditParameters(
+        delta_bar=(float(db[0]), float(db[1])),
+        upsilon_radius_mps=float(att.kappa_bar if upsilon_radius_mps is None
+                                 else upsilon_radius_mps),
+        t1_s=ub.t_settle_s, uub_bound_mps=ub.bound_mps, t_settle_s=ub.t_settle_s,
+        attack_envelope=(env[0], env[1]), strict_eq18=strict_eq18)
+
+
+def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None = None,
+                     upsilon_radius_mps: float | None = None,
+                     strict_eq18: bool = False) -> AuditReport:
+    """Audit Theorem 1 along one run.
+
+    Parameters
+    ----------
+    traj
+        The run (from :func:`edsr.simulator.simulate` or :func:`edsr.recording.load_run`).
+    delta_bar
+        Slack bound per CAV (A, B) for the ``slack_bound_*`` proof conditions; default
+        :func:`default_delta_bar`.
+    upsilon_radius_mps
+        Radius of Upsilon in the dominance conditions; default the attack's kappa_bar.
+    strict_eq18
+        Also require eq18 at the pre-reset values of event samples (see
+        :func:`edsr.properties.trigger_promise`).
+
+    Returns
+    -------
+    AuditReport
+
+    Raises
+    ------
+    verification.errors.InvalidTrajectory
+        The run has fewer than two finite grid points, or ``delta_bar`` is negative.
+    """
+    params = audit_parameters(traj, delta_bar=delta_bar, upsilon_radius_mps=upsilon_radius_mps,
+                              strict_eq18=strict_eq18)
+    hyps = hypotheses(traj, strict_eq18=strict_eq18)
+    proof = proof_conditions(traj, params)
+    concl = (
+        _from_property(forward_invariance(traj), name="forward_invariance",
+                       source="Theorem 1 (b >= 0 for all t; eq2-eq4)"),
+        _from_property(speed_error_uub(traj), name="uub",
+                       source="Theorem 1 (eps_i UUB; Definition 1, eq22)"),
+    )
+    impl = (
+        _from_property(compensator_sanity(traj), name="compensator_sanity", source="eq24-eq25"),
+        _from_property(qp_solutions_valid(traj), name="qp_solutions_valid", source="eq19-eq20"),
+    )
+    failed = sorted((c for c in hyps if not c.held),
+                    key=lambda c: (c.first_violation_t if c.first_violation_t is not None
+                                   else math.inf))
+    violated = tuple(c.name for c in failed)
+    if violated:
+        verdict = "assumption_violated"
+    elif any(not c.held for c in concl):
+        verdict = "theorem_counterexample"
+    else:
+        verdict = "consistent"
+    early: tuple[str, ...] = ()
+    t_hyp = failed[0].first_violation_t if failed else None
+    if t_hyp is not None:
+        early = tuple(c.name for c in concl
+                      if c.first_violation_t is not None and c.first_violation_t < t_hyp)
+    notes: list[str] = []
+    if traj.controller != "edsr":
+        notes.append(f"Theorem 1 is about EDSR; for controller {traj.controller!r} the audit "
+                     "reports the same hypotheses and conclusions, but a failed conclusion "
+                     "shows what the compensation is for, not a flaw of the theorem.")
+    if any(c.vacuous for c in concl):
+        notes.append("a conclusion holds only vacuously (the run ended before it could be "
+                     "checked): 'consistent' says nothing about it.")
+    if early and t_hyp is not None:
+        t_c = min(c.first_violation_t for c in concl
+                  if c.name in early and c.first_violation_t is not None)
+        notes.append(f"{', '.join(early)} failed at t={t_c:.3f}s, before the first hypothesis "
+                     f"violation ({violated[0]} at t={t_hyp:.3f}s): on that prefix every stated "
+                     "hypothesis held.")
+    return AuditReport(
+        verdict=verdict, violated=violated, hypotheses=hyps, proof_conditions=proof,
+        conclusions=concl, implementation=impl, conclusion_failed_first=early,
+        controller=traj.controller, scenario=traj.scenario.name, seed=traj.seed,
+        termination=traj.termination, t_end=float(traj.t_end), parameters=params,
+        notes=tuple(notes))
