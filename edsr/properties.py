@@ -1,0 +1,508 @@
+"""The promises a controller makes, as plain functions of a :class:`~edsr.trajectory.Trajectory`.
+
+Each function checks one claim of the paper along one run and returns a
+:class:`PropertyResult` (held, a signed margin, the first violation time, a one-line detail).
+They are shared by the property tests (``property_tests/``), the falsifier, the audit and the
+CI gate, so they take only the trajectory and keyword options, never raise on a numerically
+broken run (a NaN or an overflow is a violation, reported as data) and import nothing beyond
+``edsr`` and numpy.
+
+=======================  ==========================================================  =========
+property                 claim                                                       paper
+=======================  ==========================================================  =========
+forward_invariance       every b_ij, lane and speed bound >= 0 on the grid           eq2-4
+speed_error_uub          |eps_i| <= B_i for t >= t_settle (B_i from :func:`uub_bound`) eq22, Th1
+trigger_promise          |e| <= w and |e_dot| <= nu between events                   eq18, eq21
+compensator_sanity       rho_hat non-decreasing, |gamma_hat| <= exp(rho_hat), finite eq24-25
+qp_solutions_valid       an ``optimal`` solve satisfies its own rows and input box    eq19-20
+qp_feasibility           every solve at an event is usable (Theorem 1's hypothesis)  Th1
+=======================  ==========================================================  =========
+
+Example
+-------
+>>> from edsr.scenario import load_scenario
+>>> from edsr.simulator import simulate
+>>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.1", "hdv.policy=constant"]),
+...                 "edsr")
+>>> r = forward_invariance(traj)
+>>> r.held, r.first_violation_t
+(True, None)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .robustness import safety_robustness
+from .scenario import Scenario
+from .trajectory import Trajectory
+
+#: qp_status values of a solve whose solution the controller applied as optimal.
+OPTIMAL_STATUSES = ("optimal",)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PropertyResult:
+    """The verdict of one property on one run.
+
+    Attributes
+    ----------
+    name
+        The property's name (a key of :data:`PROPERTIES`).
+    held
+        True when the claim holds on the whole run (vacuous passes say so in ``detail``).
+    margin
+        Signed robustness: >= 0 when held, < 0 when violated, ``inf`` when vacuous. The unit
+        is the property's own (see each function); compare margins of one property only.
+    first_violation_t
+        Earliest time (s) at which the claim fails, or None.
+    detail
+        One line for a human: which constraint or component, and by how much.
+    """
+
+    name: str
+    held: bool
+    margin: float
+    first_violation_t: float | None
+    detail: str
+
+    def __post_init__(self) -> None:
+        if self.held and self.margin < 0:
+            raise ValueError(f"a held property must have margin >= 0, got margin={self.margin!r}")
+
+
+def _run_note(traj: Trajectory) -> str:
+    return f"run {traj.termination} at t_end={traj.t_end:.3f}s"
+
+
+# --------------------------------------------------------------------------- safety (eq2-eq4)
+
+
+def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None,
+                       tol: float = 0.0) -> PropertyResult:
+    """Forward invariance of the safe set: every barrier b >= -tol at every grid point.
+
+    The barriers are eq4's b_ij for the six ordered pairs, eq3's lane bounds and eq2's speed
+    bounds of A and B (:func:`edsr.barriers.all_barriers`), evaluated on the integration grid,
+    so a violation between two samples counts. Forward invariance is a claim about runs that
+    start in the safe set; a run that starts outside it passes vacuously (margin ``inf``).
+
+    Parameters
+    ----------
+    traj
+        The run.
+    names
+        Restrict to these barrier names (default: all).
+    tol
+        Allowed undershoot (same units as each barrier).
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` is :func:`edsr.robustness.safety_robustness` (mixed units: b_ij is
+        dimensionless, lanes in m, speeds in m/s; only its sign is comparable across rows).
+    """
+    with np.errstate(all="ignore"):
+        bars = traj.barriers()
+        keys = tuple(bars) if names is None else names
+        start = {k: float(bars[k][0]) for k in keys}
+        if any(not (v >= 0) for v in start.values()):
+            bad = min(start, key=lambda k: start[k] if math.isfinite(start[k]) else -math.inf)
+            return PropertyResult(name="forward_invariance", held=True, margin=math.inf,
+                                  first_violation_t=None,
+                                  detail=f"vacuous: initial state outside the safe set "
+                                         f"({bad}={start[bad]:.4g} at t=0)")
+        margin = safety_robustness(traj, names=keys)
+        # NaN (a diverged state) compares false: it is a violation, not a pass
+        below = {k: np.flatnonzero(~(bars[k] >= -tol)) for k in keys}
+    if not math.isfinite(margin) and margin != math.inf:
+        margin = -math.inf
+    broken = {k: float(traj.t[v[0]]) for k, v in below.items() if v.size}
+    mins = {k: float(np.nanmin(bars[k])) if np.isfinite(bars[k]).any() else -math.inf
+            for k in keys}
+    worst = min(mins, key=lambda k: mins[k])
+    if not broken:
+        return PropertyResult(name="forward_invariance", held=True, margin=max(margin, 0.0),
+                              first_violation_t=None,
+                              detail=f"min barrier {worst}={mins[worst]:.4g}; {_run_note(traj)}")
+    first = min(broken, key=lambda k: broken[k])
+    return PropertyResult(name="forward_invariance", held=False, margin=min(margin, -tol),
+                          first_violation_t=broken[first],
+                          detail=f"{first} < 0 first at t={broken[first]:.3f}s; worst "
+                                 f"{worst}={mins[worst]:.4g}; violated: "
+                                 f"{', '.join(sorted(broken))}; {_run_note(traj)}")
+
+
+# --------------------------------------------------------------------------- UUB (eq22, Th. 1)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class UubBound:
+    """The ultimate bound on |eps_i| and the settling time after which it is checked.
+
+    Attributes
+    ----------
+    bound_mps
+        (B_A, B_B): the engineering ultimate bound, m/s.
+    necessary_mps
+        (kappa_bar / alpha_A, kappa_bar / alpha_B): no smaller ultimate bound can hold against
+        every attack of Assumption 1 (see :func:`uub_bound`).
+    t_settle_s
+        Time after which |eps_i| <= B_i is required.
+    rationale
+        How the numbers were obtained (printed in reports).
+    """
+
+    bound_mps: tuple[float, float]
+    necessary_mps: tuple[float, float]
+    t_settle_s: float
+    rationale: str
+
+
+def uub_bound(scenario: Scenario) -> UubBound:
+    """Ultimate bound and settling time of the speed error, from the scenario's parameters.
+
+    What the paper's argument gives. Theorem 1's proof bounds
+    ``V' = 2 eps (u^s - gamma_hat + gamma)`` with the CLF row of eq16,
+    ``2 eps u^s <= -c3 eps^2 + delta``, which only yields ``|eps| <= sqrt(delta(t)/c3)``
+    pointwise, with delta the QP's own slack (not bounded a priori: the QP raises it whenever
+    a CBF row forces braking); it then argues that exp(rho_hat) eventually dominates
+    |gamma| outside Upsilon_i = {|eps| <= kappa_i} with a t_1 that depends on the attack's
+    realisation. No finite, parameter-only bound follows, so we use an engineering bound.
+
+    A necessary level. By eq25, rho_hat_i' = alpha_i |eps_i|. Take the constant-sign attack
+    gamma_i = eta_bar exp(kappa_bar t) (allowed by Assumption 1). If |eps_i| <= E for all
+    t >= t_1, then exp(rho_hat_i) grows no faster than exp(alpha_i E t), while u^s is boxed
+    by eq2; for E < kappa_bar / alpha_i the attack outgrows the compensation and the net
+    acceleration diverges, contradicting |eps_i| <= E. So no ultimate bound below
+    ``kappa_bar / alpha_i`` can hold for every admissible attack; in steady state the *mean*
+    of |eps_i| must equal kappa_bar / alpha_i (measured: 0.50 m/s for the paper's values
+    under that attack, with peaks near 1.0). This matches the paper's Upsilon_i radius if its
+    kappa_i is read as kappa_bar / alpha_i.
+
+    The engineering bound. The error chatters between ~0 and a peak; a triangular profile
+    with mean kappa_bar / alpha_i peaks at twice the mean. We add the trigger's speed tolerance
+    w_v (the model mismatch the paper's design accepts in eq18):
+
+        B_i = 2 kappa_bar / alpha_i + w_v          (paper: 2 * 0.5 / 1 + 1 = 2 m/s)
+
+    The settling time allows each CAV to reach v_d from its initial speed at the input bound
+    and the compensator to catch up with the largest net disturbance eta_bar + max|u| at the
+    rate alpha_i B_i:
+
+        t_settle = max_i [ |eps_i(0)| / u_dir + ln(eta_bar + max(|u_min|, u_max)) / (alpha_i B_i) ]
+
+    with u_dir = u_max for eps_i(0) < 0 and |u_min| otherwise (paper: 5/3.3 + ln 12/2 = 2.76 s).
+
+    Parameters
+    ----------
+    scenario
+        The run's scenario.
+
+    Returns
+    -------
+    UubBound
+    """
+    att, cav, comp = scenario.attack, scenario.cav, scenario.compensator
+    w_v = scenario.trigger.w[3]
+    u_abs = max(abs(cav.u_min), abs(cav.u_max))
+    necessary = tuple(att.kappa_bar / a for a in comp.alpha)
+    bound = tuple(2.0 * n + w_v for n in necessary)
+    t_settle = 0.0
+    for i, v0 in enumerate((scenario.vehicles.A[3], scenario.vehicles.B[3])):
+        eps0 = v0 - cav.v_desired_mps
+        u_dir = cav.u_max if eps0 < 0 else abs(cav.u_min)
+        reach = abs(eps0) / u_dir if u_dir > 0 else math.inf
+        catch = math.log(max(att.eta_bar + u_abs, 1.0)) / (comp.alpha[i] * bound[i])
+        t_settle = max(t_settle, reach + catch)
+    return UubBound(bound_mps=(bound[0], bound[1]), necessary_mps=(necessary[0], necessary[1]),
+                    t_settle_s=t_settle,
+                    rationale="B_i = 2 kappa_bar/alpha_i + w_v; t_settle = reach v_d at the "
+                              "input bound + ln(eta_bar + max|u|)/(alpha_i B_i) "
+                              "(edsr.properties.uub_bound)")
+
+
+def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None = None,
+                    t_settle_s: float | None = None) -> PropertyResult:
+    """UUB of the speed error: |eps_i(t)| <= B_i for every grid t >= t_settle, i in {A, B}.
+
+    Parameters
+    ----------
+    traj
+        The run.
+    bound_mps, t_settle_s
+        Override the defaults of :func:`uub_bound` (derived from the scenario).
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` = min_i (B_i - max_{t >= t_settle} |eps_i|) in m/s; ``inf`` (vacuous) when
+        the run ended before t_settle.
+    """
+    ub = uub_bound(traj.scenario)
+    bound = ub.bound_mps if bound_mps is None else bound_mps
+    t_settle = ub.t_settle_s if t_settle_s is None else t_settle_s
+    mask = traj.t >= t_settle
+    if not mask.any():
+        return PropertyResult(name="speed_error_uub", held=True, margin=math.inf,
+                              first_violation_t=None,
+                              detail=f"vacuous: {_run_note(traj)} before t_settle="
+                                     f"{t_settle:.3f}s")
+    with np.errstate(all="ignore"):
+        eps = np.abs(traj.eps[mask])
+        eps = np.where(np.isfinite(eps), eps, np.inf)
+        excess = eps - np.asarray(bound)
+        worst = excess.max(axis=0)
+    i = int(np.argmax(worst))
+    margin = float(-worst[i])
+    if margin >= 0:
+        return PropertyResult(name="speed_error_uub", held=True, margin=margin,
+                              first_violation_t=None,
+                              detail=f"max |eps| after {t_settle:.2f}s = "
+                                     f"{eps.max(axis=0).round(3).tolist()} <= "
+                                     f"{[round(b, 3) for b in bound]}; {_run_note(traj)}")
+    tm = traj.t[mask]
+    n = int(np.flatnonzero((excess > 0).any(axis=1))[0])
+    return PropertyResult(name="speed_error_uub", held=False, margin=margin,
+                          first_violation_t=float(tm[n]),
+                          detail=f"|eps_{'AB'[i]}| reaches {float(eps[:, i].max()):.4g} m/s > "
+                                 f"B={bound[i]:.3g} (first excess at t={float(tm[n]):.3f}s, "
+                                 f"t_settle={t_settle:.2f}s); {_run_note(traj)}")
+
+
+# --------------------------------------------------------------------------- trigger (eq18, eq21)
+
+
+def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
+                    rtol: float = 0.0) -> PropertyResult:
+    """Between events, |e_j| <= w_j and |e_dot_j| <= nu_j (eq18), which eq21 is meant to ensure.
+
+    Checked on every integration grid point (which includes the value right after each reset
+    and the value one step before each sample) and at the pre-reset values ``e_pre``,
+    ``e_dot_pre`` of every sample at which no event fired (if the bounds are exceeded there,
+    the trigger should have fired). At an event sample the pre-reset value is what the
+    trigger reacted to; for e it equals the left limit (already on the grid), for e_dot it also
+    contains the jump of the HDV's new input at t_k, which lasts no time before the reset.
+    ``include_event_samples=True`` counts those too (the strictest reading).
+
+    Parameters
+    ----------
+    traj
+        The run.
+    include_event_samples
+        Also require the bounds at the pre-reset values of event samples.
+    rtol
+        Relative slack: the bound checked is (1 + rtol) w_j, (1 + rtol) nu_j.
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` = min over components and times of 1 - |e_j| / w_j and 1 - |e_dot_j| / nu_j
+        (dimensionless: -0.5 means 50 % over the bound).
+    """
+    sc = traj.scenario.trigger
+    w = np.asarray(sc.w, dtype=float) * (1.0 + rtol)
+    nu = np.asarray(sc.nu, dtype=float) * (1.0 + rtol)
+    wd, nud = np.where(w > 0, w, 1.0), np.where(nu > 0, nu, 1.0)
+    labels = ("x", "y", "theta", "v")
+    checks: list[tuple[str, np.ndarray, np.ndarray]] = []  # (where, times, ratios (n, 8))
+    with np.errstate(all="ignore"):
+        grid = np.concatenate([1.0 - np.abs(traj.e) / wd, 1.0 - np.abs(traj.e_dot) / nud], axis=1)
+        checks.append(("between samples", traj.t, grid))
+        sel = np.ones(traj.steps, dtype=bool) if include_event_samples else ~traj.triggered
+        if sel.any():
+            pre = np.concatenate([1.0 - np.abs(traj.e_pre[sel]) / wd,
+                                  1.0 - np.abs(traj.e_dot_pre[sel]) / nud], axis=1)
+            checks.append(("at a sample", traj.sample_t[sel], pre))
+    best: tuple[float, float, str, int] | None = None  # (margin, t, where, component)
+    first_t: float | None = None
+    for where, times, ratios in checks:
+        ratios = np.where(np.isfinite(ratios), ratios, -np.inf)
+        flat = int(np.argmin(ratios))
+        n, j = divmod(flat, ratios.shape[1])
+        m = float(ratios[n, j])
+        if best is None or m < best[0]:
+            best = (m, float(times[n]), where, j)
+        bad = np.flatnonzero((ratios < 0).any(axis=1))
+        if bad.size:
+            t_bad = float(times[bad[0]])
+            first_t = t_bad if first_t is None else min(first_t, t_bad)
+    assert best is not None
+    m, t_m, where, j = best
+    name = ("e_" if j < 4 else "e_dot_") + labels[j % 4]
+    bound = (w if j < 4 else nu)[j % 4]
+    events = int(np.count_nonzero(traj.triggered))
+    text = (f"worst {name} at t={t_m:.3f}s ({where}): {1.0 - m:.3g} x its bound "
+            f"{bound:.3g}; {events} events in {traj.steps} samples; {_run_note(traj)}")
+    if m >= 0:
+        return PropertyResult(name="trigger_promise", held=True, margin=m, first_violation_t=None,
+                              detail=text)
+    return PropertyResult(name="trigger_promise", held=False, margin=m, first_violation_t=first_t,
+                          detail=text)
+
+
+# --------------------------------------------------------------------------- compensator (eq24, 25)
+
+
+def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult:
+    """The compensator behaves as eq24-eq25 say: rho_hat never decreases, |gamma_hat| <=
+    exp(rho_hat), and no state, gain or input is NaN, infinite or diverged.
+
+    eq25 makes rho_hat' = alpha |eps| >= 0, and eq24's factor |eps| / (|eps| + exp(-c t^2))
+    is < 1, so both inequalities hold exactly for the paper's compensator (with ``hold``
+    evaluation gamma_hat is bounded by exp(rho_hat(t_k)) <= exp(rho_hat(t))). A controller
+    without compensation (gamma_hat = 0, rho_hat = rho0) passes trivially except for the
+    finiteness part.
+
+    Parameters
+    ----------
+    traj
+        The run.
+    tol
+        Absolute slack on both inequalities.
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` = min(min_t rho_hat', min_t (1 - |gamma_hat| / exp(rho_hat))) with rho_hat'
+        the grid difference quotient (1/s); 0 means held with equality (a constant gain);
+        -inf on a non-finite value or a diverged run.
+    """
+    signals = {"x": traj.x, "rho_hat": traj.rho_hat, "gamma_hat": traj.gamma_hat,
+               "u_applied": traj.u_applied}
+    for label, arr in signals.items():
+        bad = ~np.isfinite(arr).reshape(arr.shape[0], -1).all(axis=1)
+        if bad.any():
+            t_bad = float(traj.t[int(np.flatnonzero(bad)[0])])
+            return PropertyResult(name="compensator_sanity", held=False, margin=-math.inf,
+                                  first_violation_t=t_bad,
+                                  detail=f"{label} is not finite from t={t_bad:.3f}s; "
+                                         f"{_run_note(traj)}")
+    if traj.termination == "diverged":
+        return PropertyResult(name="compensator_sanity", held=False, margin=-math.inf,
+                              first_violation_t=traj.t_end,
+                              detail=f"the state diverged (|v| > 1e6 m/s or rho_hat > 600); "
+                                     f"{_run_note(traj)}")
+    with np.errstate(all="ignore"):
+        dt = np.diff(traj.t)
+        rate = np.diff(traj.rho_hat, axis=0) / dt[:, None] if dt.size else np.zeros((0, 2))
+        cap = np.exp(np.minimum(traj.rho_hat, 700.0))
+        ratio = 1.0 - np.abs(traj.gamma_hat) / cap
+        over = np.abs(traj.gamma_hat) - cap
+    m_rate = float(rate.min()) if rate.size else 0.0
+    m_ratio = float(ratio.min())
+    margin = min(m_rate, m_ratio)
+    dec = np.flatnonzero((np.diff(traj.rho_hat, axis=0) < -tol).any(axis=1))
+    exc = np.flatnonzero((over > tol).any(axis=1))
+    if not dec.size and not exc.size:
+        return PropertyResult(name="compensator_sanity", held=True, margin=max(margin, 0.0),
+                              first_violation_t=None,
+                              detail=f"rho_hat in [{traj.rho_hat.min():.3g}, "
+                                     f"{traj.rho_hat.max():.3g}], max |gamma_hat|/exp(rho_hat)"
+                                     f" = {1.0 - m_ratio:.3g}; {_run_note(traj)}")
+    parts = []
+    times = []
+    if dec.size:
+        times.append(float(traj.t[dec[0] + 1]))
+        parts.append(f"rho_hat decreases at t={times[-1]:.3f}s (min rate {m_rate:.3g}/s)")
+    if exc.size:
+        times.append(float(traj.t[exc[0]]))
+        parts.append(f"|gamma_hat| > exp(rho_hat) at t={times[-1]:.3f}s")
+    margin = margin if margin < 0 else -max(tol, 1e-300)
+    return PropertyResult(name="compensator_sanity", held=False, margin=margin,
+                          first_violation_t=min(times),
+                          detail="; ".join(parts) + f"; {_run_note(traj)}")
+
+
+# --------------------------------------------------------------------------- QP (eq19, eq20)
+
+
+def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6) -> PropertyResult:
+    """Every solve reported ``optimal`` satisfies its own constraints: each robust CBF row
+    (eq19, ``traj.min_margin``, the smallest left side at the applied input) is >= -tol, and
+    the input lies in eq2's box [u_min, u_max] x [phi_min, phi_max] up to tol.
+
+    A failure here is a solver or assembly bug (or a status map that calls a bad answer
+    optimal), not a control-theoretic finding.
+
+    Parameters
+    ----------
+    traj
+        The run.
+    tol
+        Absolute slack on the row values and the box.
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` = min over optimal solves of min(min_margin, box slack); ``inf`` when there
+        was no optimal solve.
+    """
+    cav = traj.scenario.cav
+    idx = np.array([s in OPTIMAL_STATUSES for s in traj.qp_status], dtype=bool)
+    if not idx.any():
+        return PropertyResult(name="qp_solutions_valid", held=True, margin=math.inf,
+                              first_violation_t=None,
+                              detail=f"vacuous: no optimal solve in {traj.steps} samples")
+    with np.errstate(all="ignore"):
+        rows = np.where(np.isnan(traj.min_margin[idx]), math.inf, traj.min_margin[idx])
+        u, ph = traj.u_s[idx], traj.phi[idx]
+        box = np.minimum.reduce([(u - cav.u_min).min(axis=1), (cav.u_max - u).min(axis=1),
+                                 (ph - cav.phi_min).min(axis=1), (cav.phi_max - ph).min(axis=1)])
+    per = np.minimum(rows, box)
+    per = np.where(np.isnan(per), -math.inf, per)
+    margin = float(per.min())
+    times = traj.sample_t[idx]
+    n_opt = int(np.count_nonzero(idx))
+    if margin >= -tol:
+        return PropertyResult(name="qp_solutions_valid", held=True, margin=max(margin, 0.0),
+                              first_violation_t=None,
+                              detail=f"{n_opt} optimal solves, min row/box value {margin:.3g}")
+    bad = int(np.flatnonzero(per < -tol)[0])
+    which = "a CBF row" if rows[bad] < -tol else "the input box"
+    return PropertyResult(name="qp_solutions_valid", held=False, margin=margin,
+                          first_violation_t=float(times[bad]),
+                          detail=f"optimal solve at t={float(times[bad]):.3f}s violates {which} "
+                                 f"by {-float(per[bad]):.3g}; {n_opt} optimal solves")
+
+
+def qp_feasibility(traj: Trajectory) -> PropertyResult:
+    """Theorem 1's hypothesis: the QP of eq20 is feasible (``optimal`` or
+    ``optimal_inaccurate``) at every event.
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` = 0 when held, -(number of unusable solves) when violated.
+    """
+    bad = [k for k, s in enumerate(traj.qp_status)
+           if traj.triggered[k] and s not in ("optimal", "optimal_inaccurate")]
+    if not bad:
+        return PropertyResult(name="qp_feasibility", held=True, margin=0.0,
+                              first_violation_t=None,
+                              detail=f"{traj.qp_solves} solves, all usable")
+    t0 = float(traj.sample_t[bad[0]])
+    return PropertyResult(name="qp_feasibility", held=False, margin=-float(len(bad)),
+                          first_violation_t=t0,
+                          detail=f"{len(bad)} of {traj.qp_solves} solves unusable, first at "
+                                 f"t={t0:.3f}s ({traj.qp_status[bad[0]]})")
+
+
+#: Every property by name, each ``f(traj) -> PropertyResult`` with default options.
+PROPERTIES: dict[str, Callable[[Trajectory], PropertyResult]] = {
+    "forward_invariance": forward_invariance,
+    "speed_error_uub": speed_error_uub,
+    "trigger_promise": trigger_promise,
+    "compensator_sanity": compensator_sanity,
+    "qp_solutions_valid": qp_solutions_valid,
+    "qp_feasibility": qp_feasibility,
+}
+
+
+def check_all(traj: Trajectory) -> dict[str, PropertyResult]:
+    """Every property of :data:`PROPERTIES` on one run, with default options."""
+    return {name: fn(traj) for name, fn in PROPERTIES.items()}

@@ -1,0 +1,44 @@
+"""Hypothesis profiles for the property suite, chosen with ``HYPOTHESIS_PROFILE``.
+
+``dev`` (default on a workstation): few examples, the example database on, shrinking on, so a
+failure is replayed first next time. ``ci`` (default when ``CI`` is set): derandomized, bounded
+example counts, no shrinking (a shrunk counterexample of every known finding is pinned as an
+explicit ``@example``; an unexpected failure is reported unshrunk with its ``edsr simulate``
+command), no database. ``deep``: thousands of examples with shrinking, for campaigns.
+
+Budget (ci, one closed-loop run ~0.3-2 s at the reference speed): the main suite shares runs
+between properties (see ``property_tests/runs.py``), so it costs about
+2 controllers x (CI_EXAMPLES + explicit examples) runs of 5 s horizon; each quality test at most
+``QUALITY_EXAMPLES`` runs of 4 s. ``HYPOTHESIS_PROFILE=ci pytest property_tests`` stays well
+under 10 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, Phase, settings
+from hypothesis.database import DirectoryBasedExampleDatabase
+
+#: Examples per property test under ci (shared across properties: see runs.py).
+CI_EXAMPLES = 20
+#: Budget of each quality test's search for a falsifying example under ci.
+QUALITY_EXAMPLES = 15
+
+_SLOW = [HealthCheck.too_slow, HealthCheck.data_too_large]
+
+settings.register_profile(
+    "dev", max_examples=10, deadline=None, suppress_health_check=_SLOW,
+    database=DirectoryBasedExampleDatabase(".hypothesis/examples"),
+)
+settings.register_profile(
+    "ci", max_examples=CI_EXAMPLES, deadline=None, derandomize=True, database=None,
+    suppress_health_check=_SLOW, print_blob=True,
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),
+)
+settings.register_profile(
+    "deep", max_examples=2000, deadline=None, database=None, suppress_health_check=_SLOW,
+)
+
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI")
+                                     else "dev"))

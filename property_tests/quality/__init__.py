@@ -1,0 +1,1 @@
+"""Quality tests: deliberately broken controllers that the property suite must catch."""

@@ -1,0 +1,91 @@
+"""Known-bad controllers ARE caught: a property suite that cannot fail is worthless.
+
+Each test searches, with Hypothesis and within the ci budget (``QUALITY_EXAMPLES``), for a case
+on which the broken controller violates a property *and the unbroken reference controller
+satisfies it*, so the catch is the breakage's doing, not a finding the reference shares.
+The regime is attack-free (the baseline holds forward invariance there, see FINDINGS.md) with a
+3 s horizon.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, Phase, find, settings
+from hypothesis import strategies as st
+
+from edsr.properties import PROPERTIES, PropertyResult, forward_invariance
+from edsr.scenario import Scenario
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+from property_tests.conftest import QUALITY_EXAMPLES
+from property_tests.quality.broken import NominalCbfBaseline, SignFlippedEdsr
+from property_tests.strategies import (
+    BASE,
+    Case,
+    cases,
+    hdv_behaviours,
+    no_attack,
+    worst_case_disturbance_hdv,
+)
+
+QUALITY_BASE = (*BASE[:-1], "sim.t_final_s=3.0")
+
+Factory = Callable[[Scenario], Any] | str
+
+
+def hdv_pair_invariance(traj: Trajectory) -> PropertyResult:
+    """Forward invariance of the two HDV ellipses b_AH, b_BH: the rows eq19's robust margin
+    protects (the HDV is the uncertain vehicle)."""
+    return forward_invariance(traj, names=("A-H", "B-H"))
+
+
+CHECKS: dict[str, Callable[[Trajectory], PropertyResult]] = {
+    **PROPERTIES, "hdv_pair_invariance": hdv_pair_invariance}
+
+
+def _run(case: Case, controller: Factory, extra: tuple[str, ...], prop: str) -> PropertyResult:
+    sc = case.scenario().with_overrides(extra) if extra else case.scenario()
+    ctrl = controller if isinstance(controller, str) else controller(sc)
+    return CHECKS[prop](simulate(sc, ctrl, seed=case.seed))
+
+
+def _caught(broken: Factory, extra: tuple[str, ...], reference: str, prop: str,
+            hdv: st.SearchStrategy[tuple[str, ...]]) -> Case:
+    """The first case where ``broken`` (with overrides ``extra``) violates ``prop`` and
+    ``reference`` (without them) satisfies it; raises if none within the budget."""
+
+    def discriminates(case: Case) -> bool:
+        if not _run(case, broken, extra, prop).held:
+            return _run(case, reference, (), prop).held
+        return False
+
+    return find(cases(attack=no_attack(), hdv=hdv, base=QUALITY_BASE,
+                      t_max_s=3.0),
+                discriminates,
+                settings=settings(max_examples=QUALITY_EXAMPLES, derandomize=True,
+                                  database=None, deadline=None, phases=[Phase.generate],
+                                  suppress_health_check=[HealthCheck.too_slow]))
+
+
+ANY_HDV = hdv_behaviours(t_max_s=3.0)
+BROKEN = [
+    pytest.param("baseline", ('cbf.enabled=["speed"]',), "baseline", "forward_invariance",
+                 ANY_HDV, id="cbf-rows-dropped"),
+    pytest.param(SignFlippedEdsr, (), "edsr", "compensator_sanity", ANY_HDV,
+                 id="compensator-sign-flipped"),
+    pytest.param("baseline", ("trigger.mode=never",), "baseline", "forward_invariance",
+                 ANY_HDV, id="trigger-never-fires"),
+    # the robust margin is there for HDV uncertainty: search where the disturbance is largest
+    pytest.param(NominalCbfBaseline, (), "baseline", "hdv_pair_invariance",
+                 worst_case_disturbance_hdv(), id="robust-margin-removed"),
+]
+
+
+@pytest.mark.parametrize(("broken", "extra", "reference", "prop", "hdv"), BROKEN)
+def test_broken_controller_is_caught(broken: Factory, extra: tuple[str, ...], reference: str,
+                                     prop: str, hdv: st.SearchStrategy[tuple[str, ...]]) -> None:
+    case = _caught(broken, extra, reference, prop, hdv)
+    assert not _run(case, broken, extra, prop).held
