@@ -21,6 +21,7 @@ from edsr.scenario import load_scenario
 from .campaign import Campaign, CampaignResult, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
+from .objectives import parse_spec
 from .optimizers import OPTIMIZERS
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
@@ -90,14 +91,19 @@ def falsify(ctx: click.Context, **args: Any) -> int:
         campaign = _campaign(args)
         ledger.set_meta("args", {k: list(v) if k == "overrides" else v
                                  for k, v in args.items() if k in _CAMPAIGN_ARGS})
+        sink = default_sink(out, simulated=_simulated(campaign))
         with open_executor(workers=args["workers"], address=args["address"]) as executor, \
                 _progress(campaign, enabled=True) as tick:
             result = run_campaign(campaign, executor=executor, workers=args["workers"],
-                                  ledger=ledger, sink=default_sink(out), progress=tick)
+                                  ledger=ledger, sink=sink, progress=tick)
     finally:
         ledger.close()
     _report(result, args, out, time.perf_counter() - t0)
     return EXIT_VIOLATED if result.falsified_runs else EXIT_OK
+
+
+def _simulated(campaign: Campaign) -> bool:
+    return any(":" not in name for name, _ in parse_spec(campaign.objective))
 
 
 def _out_dir(args: dict[str, Any]) -> Path:

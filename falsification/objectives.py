@@ -108,6 +108,16 @@ def _simulator() -> tuple[Callable[..., Any], Callable[..., float], Callable[...
     return simulate, safety_robustness, uub_robustness
 
 
+def record_run(path: str, scenario: Scenario, controller: str, *, seed: int,
+               extra_metadata: dict[str, Any]) -> None:
+    """Re-simulate one run into an MCAP run file (``edsr.recording.McapRecorder``)."""
+    simulate, _, _ = _simulator()
+    from edsr.recording import McapRecorder
+
+    simulate(scenario, controller, seed=seed,
+             recorder=McapRecorder(path, extra_metadata=extra_metadata))
+
+
 def simulator_available() -> bool:
     """True when ``edsr.simulator`` and ``edsr.robustness`` import."""
     try:

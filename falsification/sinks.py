@@ -4,9 +4,9 @@ A sink is anything with ``write(point, scenario, controller, seed, robustness) -
 :class:`JsonSink` writes the scenario (as :meth:`Scenario.to_dict`), controller, seed, the
 search point and its robustness, which is everything needed to re-simulate. :class:`McapSink`
 re-simulates with ``edsr.recording`` and writes an MCAP run file (plus the JSON beside it);
-:func:`default_sink` picks it when ``edsr.recording`` exists. Files are named by a hash of
-their content, so a resumed campaign rewrites the same name, and are written to a temporary
-name and renamed.
+:func:`default_sink` picks it for simulated objectives when ``edsr.recording`` imports.
+Files are named by a hash of their content, so a resumed campaign rewrites the same name, and
+are written to a temporary name and renamed.
 """
 
 from __future__ import annotations
@@ -63,11 +63,9 @@ class JsonSink:
 
 
 class McapSink:
-    """Re-simulates the counterexample into an MCAP run file via ``edsr.recording``.
-
-    Expects ``edsr.recording.write_run_file(path, scenario, controller, *, seed, metadata)``;
-    the search point and robustness go into the file's metadata.
-    """
+    """Re-simulates the counterexample into an MCAP run file (``edsr.recording.McapRecorder``)
+    that ``edsr replay`` reproduces; the search point and robustness go into its ``edsr.extra``
+    metadata, and the JSON record is written beside it."""
 
     def __init__(self, out_dir: str | Path) -> None:
         self.out_dir = Path(out_dir)
@@ -75,19 +73,23 @@ class McapSink:
 
     def write(self, point: Mapping[str, float], scenario: Scenario, controller: str, seed: int,
               robustness: float) -> Path:
-        recording = importlib.import_module("edsr.recording")
+        from .objectives import record_run
+
         side = self._json.write(point, scenario, controller, seed, robustness)
         path = side.with_suffix(".mcap")
-        recording.write_run_file(path, scenario, controller, seed=seed,
-                                 metadata={"falsification_point": json.dumps(dict(point)),
-                                           "falsification_robustness": repr(float(robustness))})
+        record_run(str(path), scenario, controller, seed=seed,
+                   extra_metadata={"point": {k: float(v) for k, v in point.items()},
+                                   "robustness": float(robustness)})
         return path
 
 
-def default_sink(out_dir: str | Path) -> CounterexampleSink:
-    """MCAP when ``edsr.recording`` provides ``write_run_file``, JSON otherwise."""
+def default_sink(out_dir: str | Path, *, simulated: bool = True) -> CounterexampleSink:
+    """MCAP (plus JSON) for simulated objectives when ``edsr.recording`` imports; JSON for
+    synthetic objectives or when it does not."""
+    if not simulated:
+        return JsonSink(out_dir)
     try:
-        recording = importlib.import_module("edsr.recording")
+        importlib.import_module("edsr.recording")
     except ImportError:
         return JsonSink(out_dir)
-    return McapSink(out_dir) if hasattr(recording, "write_run_file") else JsonSink(out_dir)
+    return McapSink(out_dir)

@@ -61,3 +61,15 @@ def test_cli_campaign_on_the_paper_scenario(tmp_path) -> None:
                                        str(tmp_path / "c"), "--json"])
     assert res.exit_code in (0, 1), res.stderr
     assert json.loads(res.stdout)["sims_total"] >= 1
+
+
+def test_mcap_sink_writes_a_run_file_with_the_point(tmp_path, paper) -> None:
+    recording = pytest.importorskip("edsr.recording")
+    from falsification.sinks import McapSink, default_sink
+
+    assert isinstance(default_sink(tmp_path), McapSink)
+    sc = paper.with_overrides(["sim.t_final_s=0.1"])
+    path = McapSink(tmp_path).write({"eta_A": 1.5}, sc, "baseline", 7, -0.25)
+    run = recording.load_run(path)
+    assert run.metadata["controller"] == "baseline" and int(run.metadata["seed"]) == 7
+    assert path.with_suffix(".json").is_file()
