@@ -157,7 +157,8 @@ def _obj(props: Mapping[str, Any], title: str | None = None, desc: str | None = 
 
 
 _NUM = {"type": "number"}
-_NUM_OR_NULL = {"type": ["number", "null"]}
+# Foxglove's schema parser takes one type per field: "may be null" is said in the description.
+_NUM_OR_NULL = {"type": "number", "description": "null when there is no value"}
 _INT = {"type": "integer"}
 _STR = {"type": "string"}
 _BOOL = {"type": "boolean"}
@@ -193,8 +194,9 @@ def scene_update_schema() -> dict[str, Any]:
     cube = _obj({"pose": _fox_pose(), "size": _fox_xyz("foxglove.Vector3"),
                  "color": _fox_color()}, title="foxglove.CubePrimitive")
     line = _obj({
-        "type": {"title": "foxglove.LineType", "description": "0 LINE_STRIP, 1 LINE_LOOP, "
-                 "2 LINE_LIST", "enum": [0, 1, 2]},
+        "type": {"title": "foxglove.LineType", "description": "Drawing primitive to use",
+                 "oneOf": [{"title": t, "const": i}
+                           for i, t in enumerate(("LINE_STRIP", "LINE_LOOP", "LINE_LIST"))]},
         "pose": _fox_pose(), "thickness": _NUM, "scale_invariant": _BOOL,
         "points": {"type": "array", "items": _fox_xyz("foxglove.Point3")},
         "color": _fox_color(), "colors": {"type": "array", "items": _fox_color()},
@@ -216,7 +218,11 @@ def scene_update_schema() -> dict[str, Any]:
         "lines": {"type": "array", "items": line},
         "texts": {"type": "array", "items": text},
     }, title="foxglove.SceneEntity", required=False)
-    deletion = _obj({"timestamp": _fox_time(), "type": {"enum": [0, 1]}, "id": _STR},
+    deletion = _obj({"timestamp": _fox_time(),
+                     "type": {"title": "foxglove.SceneEntityDeletionType",
+                              "oneOf": [{"title": "MATCHING_ID", "const": 0},
+                                        {"title": "ALL", "const": 1}]},
+                     "id": _STR},
                     title="foxglove.SceneEntityDeletion")
     return _obj({"deletions": {"type": "array", "items": deletion},
                  "entities": {"type": "array", "items": entity}},
@@ -257,8 +263,9 @@ def channel_schemas(barrier_names: tuple[str, ...]) -> dict[str, tuple[str, dict
                    "grid": {"type": "string", "contentEncoding": "base64",
                             "description": "float64 little-endian rows of "
                             + ", ".join(f"{n}[{w}]" for n, w in GRID_COLUMNS)},
-                   "sample": {"type": ["string", "null"], "contentEncoding": "base64",
-                              "description": "float64 little-endian row of "
+                   "sample": {"type": "string", "contentEncoding": "base64",
+                              "description": "(empty when the run has no sample) "
+                              "float64 little-endian row of "
                               + ", ".join(f"{n}[{w}]" for n, w in SAMPLE_COLUMNS)},
                    "triggered": _BOOL, "reasons": _STR, "qp_status": _STR},
                   title="edsr.ReplayRecord",
@@ -508,7 +515,7 @@ def _write_run(stream: IO[bytes], traj: Trajectory, extra: Mapping[str, Any],
         log_k = _ns(t_k)
         out.msg("/replay/record", log_k, {
             "k": k, "t_s": t_k, "n0": n0, "rows": n1 - n0, "grid": _b64(grid[n0:n1]),
-            "sample": _b64(samples[k]) if K else None,
+            "sample": _b64(samples[k]) if K else "",
             "triggered": bool(traj.triggered[k]) if K else False,
             "reasons": traj.reasons[k] if K else "",
             "qp_status": traj.qp_status[k] if K else "",
@@ -799,7 +806,7 @@ def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Messa
             raise ValueError(f"record k={i} declares {r['rows']} rows, holds {g.shape[0]}")
         grids.append(g)
         n_expected += g.shape[0]
-        if r["sample"] is not None:
+        if r["sample"]:
             samples.append(_unb64(r["sample"], SAMPLE_WIDTH))
             trig.append(bool(r["triggered"]))
             reasons.append(str(r["reasons"]))

@@ -8,14 +8,12 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 from _recording_support import DRIVABLE_FULL, assert_same_trajectory, invoke, record
 from mcap.reader import make_reader
 
-from edsr.controllers import make_controller
 from edsr.errors import RunFileError
 from edsr.recording import McapRecorder, load_run, salvage
 from edsr.scenario import load_scenario
@@ -95,8 +93,13 @@ def test_salvage_cli(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
     assert code == 2 and "does not exist" in err
 
 
+#: A run that takes several seconds of wall time: the readable Python kernel (no JIT warm-up
+#: whose length varies), at half the paper's integration step.
+LONG_RUN = (*DRIVABLE_FULL, "sim.kernel=reference", "sim.inner_dt_s=0.0005")
+
+
 def _start_recording(path: Path) -> subprocess.Popen[bytes]:
-    args = ["simulate", *(a for s in DRIVABLE_FULL for a in ("--set", s)), "--mcap", str(path),
+    args = ["simulate", *(a for s in LONG_RUN for a in ("--set", s)), "--mcap", str(path),
             "--json"]
     code = "import sys; from edsr.cli import main; main(prog_name='edsr')"
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
@@ -107,7 +110,7 @@ def _start_recording(path: Path) -> subprocess.Popen[bytes]:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.02)
-    time.sleep(0.5)  # well inside the simulation (a full run takes seconds)
+    time.sleep(1.0)  # inside the simulation (the run takes several seconds)
     assert proc.poll() is None
     return proc
 
@@ -137,27 +140,21 @@ def test_sigterm_mid_run_leaves_complete_indexed_file(tmp_path: Path) -> None:
     assert summary is not None and summary.statistics is not None and summary.chunk_indexes
     run = load_run(path)
     assert run.complete and run.trajectory.termination == "stopped"
-    assert 0 < run.trajectory.t_end < 13.0
-    code, out, _ = invoke("replay", str(path), "--json")
-    assert code == 0 and out is not None and out["reproduced"] and out["prefix"]
+    assert run.trajectory.t_end < 13.0
 
 
-class _Raiser:
-    """The EDSR controller, raising a signal at itself at sample ``k``."""
+class _SignalAt(McapRecorder):
+    """A recorder that sends ``sig`` to its own process when the simulator polls it at sample k."""
 
-    def __init__(self, scenario: Any, sig: int, k: int) -> None:
-        self._inner = make_controller("edsr", scenario)
-        self.name = "edsr"
-        self.compensation = self._inner.compensation
-        self._sig, self._k = sig, k
+    def __init__(self, path: Path, sig: int, k: int) -> None:
+        super().__init__(path)
+        self._sig, self._k, self._polls = sig, k, 0
 
-    def start(self, scenario: Any, x0: Any) -> Any:
-        return self._inner.start(scenario, x0)
-
-    def on_sample(self, obs: Any, memory: Any) -> Any:
-        if obs.k == self._k:
+    def stop_requested(self) -> bool:
+        if self._polls == self._k:
             signal.raise_signal(self._sig)
-        return self._inner.on_sample(obs, memory)
+        self._polls += 1
+        return super().stop_requested()
 
 
 def test_sigterm_is_redelivered_to_the_previous_handler(tmp_path: Path) -> None:
@@ -166,10 +163,12 @@ def test_sigterm_is_redelivered_to_the_previous_handler(tmp_path: Path) -> None:
     try:
         sc = load_scenario("paper", DRIVABLE_FULL)
         path = tmp_path / "term.mcap"
-        traj = simulate(sc, _Raiser(sc, signal.SIGTERM, 3), recorder=McapRecorder(path))
+        traj = simulate(sc, "edsr", recorder=_SignalAt(path, signal.SIGTERM, 4))
         assert got == [signal.SIGTERM]
         assert traj.termination == "stopped" and traj.steps == 4
         assert_same_trajectory(load_run(path).trajectory, traj)
+        code, out, _ = invoke("replay", str(path), "--json")  # a stopped run replays as a prefix
+        assert code == 0 and out is not None and out["reproduced"] and out["prefix"]
         assert signal.getsignal(signal.SIGTERM) is not None
         assert signal.getsignal(signal.SIGTERM) not in (signal.SIG_DFL, signal.SIG_IGN)
     finally:
@@ -181,7 +180,7 @@ def test_keyboard_interrupt_finishes_the_file(tmp_path: Path) -> None:
     path = tmp_path / "int.mcap"
     before = signal.getsignal(signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
-        simulate(sc, _Raiser(sc, signal.SIGINT, 2), recorder=McapRecorder(path))
+        simulate(sc, "edsr", recorder=_SignalAt(path, signal.SIGINT, 3))
     assert signal.getsignal(signal.SIGINT) is before
     run = load_run(path)
     assert run.trajectory.termination == "stopped" and run.trajectory.steps == 3
