@@ -108,7 +108,12 @@ def _diverged(y: list[float]) -> bool:
 
 def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed: int = 0,
              recorder: Any = None) -> Trajectory:
-    """Run the closed loop once.
+    """Run the closed loop once, on the kernel that ``scenario.sim.kernel`` names.
+
+    ``"fast"`` (default) runs :func:`edsr.fast_loop.simulate_fast` for the registered ``edsr``
+    and ``baseline`` controllers (any other controller object runs on the reference kernel);
+    ``"reference"`` runs :func:`simulate_reference`, the readable loop. Both give the same
+    outcome (``python -m benchmarks``, ``tests/test_fast_loop.py``).
 
     Parameters
     ----------
@@ -129,6 +134,34 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """
     wall0 = time.perf_counter()
     ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
+    stop_requested = getattr(recorder, "stop_requested", None)
+    if scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers():
+        from .fast_loop import simulate_fast
+
+        run = simulate_fast(scenario, bool(getattr(ctrl, "compensates", False)), seed=seed,
+                            stop_requested=stop_requested)
+        traj = build_fast(scenario, ctrl, seed, run, wall0)
+    else:
+        traj = simulate_reference(scenario, ctrl, seed=seed, wall0=wall0,
+                                  stop_requested=stop_requested)
+    if recorder is not None:
+        recorder.write(traj)
+    return traj
+
+
+def _fast_controllers() -> tuple[type, ...]:
+    from .controllers.event_qp import BaselineController, EdsrController
+
+    return (BaselineController, EdsrController)
+
+
+def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
+                       wall0: float | None = None, stop_requested: Any = None) -> Trajectory:
+    """The readable reference loop: Python RK4 over closures, controller objects per sample.
+
+    Parameters and result as :func:`simulate` (``stop_requested`` is the recorder's hook).
+    """
+    wall0 = time.perf_counter() if wall0 is None else wall0
     sim = scenario.sim
     lw = scenario.cav.wheelbase_m
     K, M, dt, ts = sim.n_samples, sim.inner_steps, sim.inner_dt_s, sim.ts_s
@@ -146,7 +179,6 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]] = []
     comp_rec: list[tuple[float, float, float, float] | None] = []
     termination, t_complete = "horizon", None
-    stop_requested = getattr(recorder, "stop_requested", None)
     k = 0
     t_k = 0.0
     while k < K:
@@ -192,11 +224,8 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
         grid.append(y)
     if not grid:  # stopped before the first step: keep the initial point
         grid.append(y)
-    traj = _assemble(scenario, ctrl, seed, grid, rec_k, comp_rec, termination, t_complete,
+    return _assemble(scenario, ctrl, seed, grid, rec_k, comp_rec, termination, t_complete,
                      wall0, dt, M)
-    if recorder is not None:
-        recorder.write(traj)
-    return traj
 
 
 def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[float]],
@@ -207,15 +236,9 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
     N = Y.shape[0]
     t = np.arange(N) * dt
     x = Y[:, :16].reshape(N, 4, 4)
-    xbar = Y[:, 16:20]
     rho = Y[:, 20:22]
     Kr = len(rec_k)
     k_of_n = np.minimum(np.arange(N) // M, max(Kr - 1, 0))
-    u_s = np.array([c.u_s for c, *_ in rec_k]).reshape(Kr, 2)
-    phi = np.array([c.phi for c, *_ in rec_k]).reshape(Kr, 2)
-    h = np.array([c.h for c, *_ in rec_k]).reshape(Kr, 4)
-    xi_h = np.array([r[2] for r in rec_k]).reshape(Kr, 2)
-    dist = np.array([r[3] for r in rec_k]).reshape(Kr, 4)
     attack = AttackSignal(scenario.attack)
     gamma = attack.sample(t)
     vd = scenario.cav.v_desired_mps
@@ -228,6 +251,83 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
                                            float(rb))[:2]
                          for tn, (ea, eb), (ra, rb) in zip(t, eps, rho, strict=True)])
         ghat = ghat.reshape(N, 2)
+    recs = [r[1] for r in rec_k]
+    samples = {
+        "u_s": np.array([c.u_s for c, *_ in rec_k]).reshape(Kr, 2),
+        "phi": np.array([c.phi for c, *_ in rec_k]).reshape(Kr, 2),
+        "h": np.array([c.h for c, *_ in rec_k]).reshape(Kr, 4),
+        "xi_h": np.array([r[2] for r in rec_k]).reshape(Kr, 2),
+        "disturbance": np.array([r[3] for r in rec_k]).reshape(Kr, 4),
+        "delta": np.array([r.delta for r in recs]).reshape(Kr, 4),
+        "triggered": np.array([r.triggered for r in recs], dtype=bool),
+        "reasons": tuple(",".join(r.reasons) for r in recs),
+        "qp_status": tuple(r.status for r in recs),
+        "solve_s": np.array([r.solve_s for r in recs], dtype=float),
+        "e_pre": np.array([r.e for r in recs]).reshape(Kr, 4),
+        "e_dot_pre": np.array([r.e_dot for r in recs]).reshape(Kr, 4),
+        "min_margin": np.array([r.min_margin for r in recs], dtype=float),
+    }
+    return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
+                 gamma, ghat, termination, t_complete, wall0)
+
+
+def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
+               wall0: float) -> Trajectory:
+    """Trajectory of a :class:`edsr.fast_loop.FastRun` (grid signals computed compiled)."""
+    from . import fast_loop as fl
+    from .integrate import grid_signals, plant_params
+
+    Y = run.grid
+    N = Y.shape[0]
+    dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
+    t = np.arange(N) * dt
+    rec = run.rec
+    Kr = rec.shape[0]
+    prm, iprm, knots, vals = plant_params(scenario, bool(getattr(ctrl, "compensates", False)))
+    gamma, ghat = np.empty((N, 2)), np.empty((N, 2))
+    grid_signals(t, np.ascontiguousarray(Y[:, 3]), np.ascontiguousarray(Y[:, 7]),
+                 np.ascontiguousarray(Y[:, 20:22]), prm, iprm, knots, vals, gamma, ghat)
+    if scenario.compensator.evaluation == "hold" and Kr:
+        k_of_n = np.minimum(np.arange(N) // M, Kr - 1)
+        vd = scenario.cav.v_desired_mps
+        starts = Y[np.minimum(np.arange(Kr) * M, N - 1)]
+        held = np.array([ctrl.compensation(k * scenario.sim.ts_s, float(s[3] - vd),
+                                           float(s[7] - vd), float(s[20]), float(s[21]))[:2]
+                         for k, s in enumerate(starts)]).reshape(Kr, 2)
+        ghat = held[k_of_n]
+    masks = rec[:, fl.R_REASONS].astype(int)
+    samples = {
+        "u_s": rec[:, fl.R_US:fl.R_US + 2].copy(),
+        "phi": rec[:, fl.R_PHI:fl.R_PHI + 2].copy(),
+        "h": rec[:, fl.R_H:fl.R_H + 4].copy(),
+        "xi_h": rec[:, fl.R_XIH:fl.R_XIH + 2].copy(),
+        "disturbance": rec[:, fl.R_D:fl.R_D + 4].copy(),
+        "delta": rec[:, fl.R_DELTA:fl.R_DELTA + 4].copy(),
+        "triggered": rec[:, fl.R_TRIG] > 0,
+        "reasons": tuple(fl.reasons_text(int(m)) for m in masks),
+        "qp_status": tuple(fl.status_text(c) for c in rec[:, fl.R_STATUS]),
+        "solve_s": run.solve_s.copy(),
+        "e_pre": rec[:, fl.R_E:fl.R_E + 4].copy(),
+        "e_dot_pre": rec[:, fl.R_EDOT:fl.R_EDOT + 4].copy(),
+        "min_margin": rec[:, fl.R_MARGIN].copy(),
+    }
+    return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
+                 gamma, ghat, run.termination, run.t_complete, wall0)
+
+
+def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
+          samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: str,
+          t_complete: float | None, wall0: float) -> Trajectory:
+    """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel)."""
+    dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
+    N = Y.shape[0]
+    t = np.arange(N) * dt
+    x = Y[:, :16].reshape(N, 4, 4)
+    xbar = Y[:, 16:20]
+    rho = Y[:, 20:22]
+    u_s, h, xi_h, dist = samples["u_s"], samples["h"], samples["xi_h"], samples["disturbance"]
+    Kr = u_s.shape[0]
+    k_of_n = np.minimum(np.arange(N) // M, max(Kr - 1, 0))
     if Kr:
         u_app = u_s[k_of_n] - ghat
         if scenario.qp.input_bounds == "saturate_applied":
@@ -250,22 +350,16 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
     else:
         u_app = np.zeros((N, 2))
         e_dot = np.zeros((N, 4))
-    recs = [r[1] for r in rec_k]
-    t_end = float(t[-1])
     return Trajectory(
-        scenario=scenario, controller=getattr(ctrl, "name", type(ctrl).__name__), seed=seed,
+        scenario=scenario, controller=controller, seed=seed,
         t=t, x=x, xbar_h=xbar, rho_hat=rho, gamma=gamma, gamma_hat=ghat, u_applied=u_app,
         e=x[:, 2] - xbar, e_dot=e_dot,
-        sample_t=np.arange(Kr) * scenario.sim.ts_s, u_s=u_s, phi=phi,
-        delta=np.array([r.delta for r in recs]).reshape(Kr, 4), h=h, xi_h=xi_h,
-        disturbance=dist, triggered=np.array([r.triggered for r in recs], dtype=bool),
-        reasons=tuple(",".join(r.reasons) for r in recs),
-        qp_status=tuple(r.status for r in recs),
-        solve_s=np.array([r.solve_s for r in recs], dtype=float),
-        e_pre=np.array([r.e for r in recs]).reshape(Kr, 4),
-        e_dot_pre=np.array([r.e_dot for r in recs]).reshape(Kr, 4),
-        min_margin=np.array([r.min_margin for r in recs], dtype=float),
-        termination=termination, t_complete=t_complete, t_end=t_end,
+        sample_t=np.arange(Kr) * scenario.sim.ts_s, u_s=u_s, phi=samples["phi"],
+        delta=samples["delta"], h=h, xi_h=xi_h, disturbance=dist,
+        triggered=samples["triggered"], reasons=samples["reasons"],
+        qp_status=samples["qp_status"], solve_s=samples["solve_s"],
+        e_pre=samples["e_pre"], e_dot_pre=samples["e_dot_pre"],
+        min_margin=samples["min_margin"],
+        termination=termination, t_complete=t_complete, t_end=float(t[-1]),
         wall_s=time.perf_counter() - wall0,
     )
-

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from scipy import sparse
@@ -25,6 +26,24 @@ STATUS_MAP = {
 }
 
 
+#: Interior-point tolerances tight enough to pin eq20's steering inputs. Their cost weight
+#: (``qp.steer_weight`` = 1e-4) makes them worth ~1e-9 of an objective of ~1e4, so at
+#: Clarabel's default gap tolerance (1e-8 relative) phi was only determined to ~1e-2 rad and
+#: the closed loop followed solver noise. At 1e-12 phi agrees with an exact active-set
+#: solution to ~1e-5 rad (tests/qp/test_conformance.py states the tolerances).
+ACCURATE_TOLERANCES = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12,
+                       "tol_ktratio": 1e-10, "max_iter": 400}
+
+
+def accurate_settings(clarabel: Any) -> Any:
+    """A ``clarabel.DefaultSettings`` with :data:`ACCURATE_TOLERANCES`, quiet."""
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    for key, value in ACCURATE_TOLERANCES.items():
+        setattr(st, key, value)
+    return st
+
+
 def stack_inequalities(p: QpProblem) -> tuple[np.ndarray, np.ndarray]:
     """G z <= h together with the finite bounds as rows: (A, b) with A z <= b."""
     n = p.n
@@ -45,10 +64,7 @@ class ClarabelBackend:
         import clarabel
 
         self._clarabel = clarabel
-        st = clarabel.DefaultSettings()
-        st.verbose = False
-        st.max_iter = 200
-        self._settings = st
+        self._settings = accurate_settings(clarabel)
 
     def solve(self, problem: QpProblem) -> QpResult:
         if not problem.is_finite():

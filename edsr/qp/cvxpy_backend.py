@@ -1,4 +1,8 @@
-"""The readable reference QP backend: eq20 written in cvxpy, solved by Clarabel through it."""
+"""The readable reference QP backend: eq20 written in cvxpy, solved by Clarabel through it.
+
+Clarabel runs with :data:`edsr.qp.clarabel_backend.ACCURATE_TOLERANCES` (gap 1e-12): at its
+default tolerance the steering inputs, whose weight is 1e-4, are solver noise (~1e-2 rad).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,7 @@ import time
 
 import numpy as np
 
+from .clarabel_backend import ACCURATE_TOLERANCES
 from .problem import QpProblem, QpResult, QpStatus, failed
 
 STATUS_MAP = {
@@ -48,7 +53,8 @@ class CvxpyBackend:
         prob = cp.Problem(cp.Minimize(cost), cons)
         t0 = time.perf_counter()
         try:
-            prob.solve(solver=self._solver)
+            opts = ACCURATE_TOLERANCES if self._solver == "CLARABEL" else {}
+            prob.solve(solver=self._solver, **opts)
         except cp.error.SolverError:
             return failed(QpStatus.NUMERICAL_ERROR, problem.n, time.perf_counter() - t0)
         dt = time.perf_counter() - t0

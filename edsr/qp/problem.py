@@ -115,6 +115,7 @@ class QpBackend(Protocol):
 BACKENDS: dict[str, str] = {
     "clarabel": "edsr.qp.clarabel_backend:ClarabelBackend",
     "cvxpy": "edsr.qp.cvxpy_backend:CvxpyBackend",
+    "daqp": "edsr.qp.daqp_backend:DaqpBackend",
 }
 
 _CACHE: dict[str, QpBackend] = {}

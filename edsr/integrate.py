@@ -1,0 +1,278 @@
+"""Compiled plant integration between samples: eq1 for A, B, H, U, eq14 for xbar_H, eq25 for rho.
+
+The same closed-loop right-hand side and RK4/Euler steps as :mod:`edsr.simulator`'s readable
+Python loop (``sim.kernel = "reference"``), written over float arrays and compiled by numba
+(:mod:`edsr.jit`) so that one sample's ``inner_steps`` steps cost no Python overhead. Every
+floating-point operation is done in the reference's order and with the same libm calls, so
+given the same held inputs both kernels produce bit-identical states
+(``tests/test_fast_integrate.py``).
+
+What varies only with time (the attack gamma_i(t) of eq5/eq30, exp(-c_i t^2) of eq24) is
+tabulated once per scenario at every stage time (:func:`time_table`, kept across runs). U keeps its
+heading and speed (its rows of the right-hand side are 0), so its velocity is formed once
+per sample.
+
+State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``held`` (14,):
+[u_A^s, phi_A, u_B^s, phi_B, u_H, phi_H, d_1..d_4, h_1..h_4]. Parameter vector: see
+:func:`plant_params`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .jit import njit
+from .scenario import Scenario
+
+N_Y = 22
+V_DIVERGE = 1e6
+RHO_DIVERGE = 600.0
+EXP_MAX = 700.0
+
+# indices into the float parameter vector
+P_LW, P_VD, P_ULO, P_UHI, P_CA, P_CB, P_ALA, P_ALB = range(8)
+P_ETA, P_KAPPA, P_OMEGA, P_PHASE, P_ONSET = 8, 10, 12, 14, 16
+N_PRM = 18
+# indices into the int parameter vector
+I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK = range(6)
+N_IPRM = 6
+ATTACK_CODES = {"sinusoid": 0, "piecewise": 1, "none": 2}
+
+
+def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.ndarray,
+                                                                np.ndarray, np.ndarray]:
+    """(float params, int params, knots, [eta_A, eta_B, kappa_A, kappa_B] values) of a run."""
+    cav, att, comp = scenario.cav, scenario.attack, scenario.compensator
+    prm = np.zeros(N_PRM)
+    prm[P_LW], prm[P_VD] = cav.wheelbase_m, cav.v_desired_mps
+    prm[P_ULO], prm[P_UHI] = cav.u_min, cav.u_max
+    prm[P_CA], prm[P_CB] = comp.c
+    prm[P_ALA], prm[P_ALB] = comp.alpha
+    prm[P_ETA:P_ETA + 2] = att.eta
+    prm[P_KAPPA:P_KAPPA + 2] = att.kappa
+    prm[P_OMEGA:P_OMEGA + 2] = att.omega
+    prm[P_PHASE:P_PHASE + 2] = att.phase
+    prm[P_ONSET:P_ONSET + 2] = att.onset_s
+    iprm = np.zeros(N_IPRM, dtype=np.int64)
+    iprm[I_SATURATE] = scenario.qp.input_bounds == "saturate_applied"
+    iprm[I_PAPER_HEADING] = scenario.estimator.heading_model == "paper"
+    iprm[I_COMPENSATES] = bool(compensates)
+    iprm[I_HOLD_COMP] = scenario.compensator.evaluation == "hold"
+    iprm[I_SCHEME] = 0 if scenario.sim.integrator == "rk4" else 1
+    iprm[I_ATTACK] = ATTACK_CODES[att.kind]
+    knots = np.array(att.knots_s, dtype=float)
+    vals = np.array([att.eta_values_A, att.eta_values_B, att.kappa_values_A,
+                     att.kappa_values_B], dtype=float).reshape(4, len(att.knots_s))
+    return prm, iprm, knots, vals
+
+
+@njit
+def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
+          vals: np.ndarray) -> float:
+    """gamma_i(t) (eq5), as :meth:`edsr.attacks.AttackSignal.gamma`."""
+    kind = iprm[I_ATTACK]
+    if kind == 2:
+        return 0.0
+    if kind == 0:
+        if t < prm[P_ONSET + i]:
+            return 0.0
+        eta = prm[P_ETA + i] * math.sin(prm[P_OMEGA + i] * t + prm[P_PHASE + i])
+        kappa = prm[P_KAPPA + i]
+    else:
+        k = np.searchsorted(knots, t, side="right") - 1
+        if k < 0:
+            return 0.0
+        eta = vals[i, k]
+        kappa = vals[2 + i, k]
+    if eta == 0.0:
+        return 0.0
+    arg = kappa * t
+    if EXP_MAX < arg:
+        arg = EXP_MAX
+    return eta * math.exp(arg)
+
+
+@njit
+def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
+    """eq24, as :func:`edsr.compensator.gamma_hat`."""
+    r = rho_hat
+    if EXP_MAX < r:
+        r = EXP_MAX
+    return eps / (abs(eps) + math.exp(-c * t * t)) * math.exp(r)
+
+
+@njit
+def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
+               vals: np.ndarray, out: np.ndarray) -> None:
+    """[gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)] at t."""
+    out[0] = gamma(0, t, prm, iprm, knots, vals)
+    out[1] = gamma(1, t, prm, iprm, knots, vals)
+    out[2] = math.exp(-prm[P_CA] * t * t)
+    out[3] = math.exp(-prm[P_CB] * t * t)
+
+
+@njit
+def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, comp: np.ndarray, use_held: bool,
+         fu: np.ndarray, prm: np.ndarray, iprm: np.ndarray, out: np.ndarray) -> None:
+    lw, vd = prm[P_LW], prm[P_VD]
+    if use_held:
+        ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
+    elif iprm[I_COMPENSATES] == 1:
+        ea, eb = y[3] - vd, y[7] - vd
+        rA, rB = y[20], y[21]
+        if EXP_MAX < rA:
+            rA = EXP_MAX
+        if EXP_MAX < rB:
+            rB = EXP_MAX
+        ga = ea / (abs(ea) + tp[2]) * math.exp(rA)
+        gb = eb / (abs(eb) + tp[3]) * math.exp(rB)
+        ra, rb = prm[P_ALA] * abs(ea), prm[P_ALB] * abs(eb)
+    else:
+        ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
+    ua = held[0] - ga
+    ub = held[2] - gb
+    if iprm[I_SATURATE] == 1:
+        ua = min(max(ua, prm[P_ULO]), prm[P_UHI])
+        ub = min(max(ub, prm[P_ULO]), prm[P_UHI])
+    ua += tp[0]
+    ub += tp[1]
+    for base in (0, 4):
+        u = ua if base == 0 else ub
+        phi = held[1] if base == 0 else held[3]
+        v, th = y[base + 3], y[base + 2]
+        c, s = math.cos(th), math.sin(th)
+        out[base] = v * c - v * s * phi
+        out[base + 1] = v * s + v * c * phi
+        out[base + 2] = v / lw * phi
+        out[base + 3] = u
+    v, th = y[11], y[10]
+    c, s = math.cos(th), math.sin(th)
+    phih = held[5]
+    out[8] = v * c - v * s * phih + held[6]
+    out[9] = v * s + v * c * phih + held[7]
+    out[10] = v / lw * phih + held[8]
+    out[11] = held[4] + held[9]
+    out[12], out[13], out[14], out[15] = fu[0], fu[1], 0.0, 0.0
+    v, th = y[19], y[18]
+    out[16] = v * math.cos(th) + held[10]
+    out[17] = v * math.sin(th) + held[11]
+    out[18] = (v / lw if iprm[I_PAPER_HEADING] == 1 else 0.0) + held[12]
+    out[19] = held[13]
+    out[20], out[21] = ra, rb
+
+
+@njit
+def _diverged(y: np.ndarray) -> bool:
+    for i in range(N_Y):
+        if not math.isfinite(y[i]):
+            return True
+    return (abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE or y[20] > RHO_DIVERGE
+            or y[21] > RHO_DIVERGE)
+
+
+_TABLES: dict[tuple[Any, ...], np.ndarray] = {}
+_TABLES_MAX = 8
+
+
+def time_table(scenario: Scenario, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
+               vals: np.ndarray) -> np.ndarray:
+    """The time-only parts of the right-hand side at every RK4 stage time of a run.
+
+    Shape (K * M, 12): for step n = k M + m at t = k Ts + m dt, columns 0:4 at t, 4:8 at
+    t + dt/2 and 8:12 at t + dt hold [gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)].
+    They depend on the scenario only (not on the seed or the state), so the table is computed
+    once per (attack, compensator, time grid) and kept for the next runs of the process.
+    """
+    sim = scenario.sim
+    key = (prm.tobytes(), iprm.tobytes(), knots.tobytes(), vals.tobytes(), sim.n_samples,
+           sim.inner_steps, sim.ts_s, sim.inner_dt_s)
+    tab = _TABLES.get(key)
+    if tab is None:
+        tab = np.empty((sim.n_samples * sim.inner_steps, 12))
+        _fill_time_table(sim.n_samples, sim.inner_steps, sim.ts_s, sim.inner_dt_s, prm, iprm,
+                         knots, vals, tab)
+        tab.setflags(write=False)
+        if len(_TABLES) >= _TABLES_MAX:
+            _TABLES.pop(next(iter(_TABLES)))
+        _TABLES[key] = tab
+    return tab
+
+
+@njit
+def _fill_time_table(K: int, M: int, ts: float, dt: float, prm: np.ndarray, iprm: np.ndarray,
+                     knots: np.ndarray, vals: np.ndarray, out: np.ndarray) -> None:
+    h2 = 0.5 * dt
+    for k in range(K):
+        t_k = k * ts
+        for m in range(M):
+            t = t_k + m * dt
+            n = k * M + m
+            _time_part(t, prm, iprm, knots, vals, out[n, 0:4])
+            _time_part(t + h2, prm, iprm, knots, vals, out[n, 4:8])
+            _time_part(t + dt, prm, iprm, knots, vals, out[n, 8:12])
+
+
+@njit
+def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
+                     comp: np.ndarray, use_held: bool, prm: np.ndarray, iprm: np.ndarray,
+                     ttab: np.ndarray, grid: np.ndarray, n0: int, work: np.ndarray) -> int:
+    """Integrate one sample in place; grid[n0 + m] gets y before step m.
+
+    ``ttab`` is :func:`time_table` and ``n0`` the global index of the sample's first step.
+    Returns the number of steps taken; fewer than ``n_steps`` means the state diverged
+    (non-finite, |v| > 1e6 or rho_hat > 600) and ``y`` is left at the last good point.
+
+    ``work`` is a (9, 22) scratch array: k1..k4, the stage state and U's velocity.
+    """
+    k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
+    fu = work[8, :2]
+    vu, thu = y[15], y[14]
+    fu[0], fu[1] = vu * math.cos(thu), vu * math.sin(thu)
+    rk4 = iprm[I_SCHEME] == 0
+    h2 = 0.5 * dt
+    sixth = dt / 6.0
+    for m in range(n_steps):
+        grid[n0 + m, :] = y
+        tp = ttab[n0 + m]
+        _rhs(y, held, tp[0:4], comp, use_held, fu, prm, iprm, k1)
+        if not rk4:
+            for i in range(N_Y):
+                ys[i] = y[i] + dt * k1[i]
+        else:
+            for i in range(N_Y):
+                ys[i] = y[i] + h2 * k1[i]
+            _rhs(ys, held, tp[4:8], comp, use_held, fu, prm, iprm, k2)
+            for i in range(N_Y):
+                ys[i] = y[i] + h2 * k2[i]
+            _rhs(ys, held, tp[4:8], comp, use_held, fu, prm, iprm, k3)
+            for i in range(N_Y):
+                ys[i] = y[i] + dt * k3[i]
+            _rhs(ys, held, tp[8:12], comp, use_held, fu, prm, iprm, k4)
+            for i in range(N_Y):
+                ys[i] = y[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if _diverged(ys):
+            return m
+        y[:] = ys
+    return n_steps
+
+
+@njit
+def grid_signals(t: np.ndarray, x_a_v: np.ndarray, x_b_v: np.ndarray, rho: np.ndarray,
+                 prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray, vals: np.ndarray,
+                 gam: np.ndarray, ghat: np.ndarray) -> None:
+    """gamma (eq5) and continuous gamma_hat (eq24) on the grid t, as the reference's loop."""
+    vd = prm[P_VD]
+    comp = iprm[I_COMPENSATES] == 1
+    for n in range(t.shape[0]):
+        tn = t[n]
+        gam[n, 0] = gamma(0, tn, prm, iprm, knots, vals)
+        gam[n, 1] = gamma(1, tn, prm, iprm, knots, vals)
+        if comp:
+            ghat[n, 0] = gamma_hat(tn, x_a_v[n] - vd, rho[n, 0], prm[P_CA])
+            ghat[n, 1] = gamma_hat(tn, x_b_v[n] - vd, rho[n, 1], prm[P_CB])
+        else:
+            ghat[n, 0] = 0.0
+            ghat[n, 1] = 0.0
