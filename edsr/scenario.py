@@ -364,7 +364,7 @@ class Qp(_Section):
     alpha_u: Pair = (1.0, 1.0)
     p: Vec4 = (1.0, 1.0, 100.0, 1.0)
     steer_weight: float = 1e-4
-    backend: str = "daqp"
+    backend: str = "quadprog"
     on_infeasible: str = "terminate"
     input_bounds: str = "u_s"
 
@@ -375,7 +375,7 @@ class Qp(_Section):
         self._choice("input_bounds", ("u_s", "saturate_applied"))
         if not self.backend or not isinstance(self.backend, str):
             raise _fail(self.SECTION, "backend", self.backend, "must be a backend name",
-                        "use daqp, clarabel or cvxpy")
+                        "use quadprog, daqp, clarabel or cvxpy")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

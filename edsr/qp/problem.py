@@ -116,6 +116,7 @@ BACKENDS: dict[str, str] = {
     "clarabel": "edsr.qp.clarabel_backend:ClarabelBackend",
     "cvxpy": "edsr.qp.cvxpy_backend:CvxpyBackend",
     "daqp": "edsr.qp.daqp_backend:DaqpBackend",
+    "quadprog": "edsr.qp.quadprog_backend:QuadprogBackend",
 }
 
 _CACHE: dict[str, QpBackend] = {}
