@@ -4,7 +4,8 @@ Each test searches, with Hypothesis and within the ci budget (``QUALITY_EXAMPLES
 on which the broken controller violates a property *and the unbroken reference controller
 satisfies it*, so the catch is the breakage's doing, not a finding the reference shares.
 The regime is attack-free (the baseline holds forward invariance there, see FINDINGS.md) with a
-3 s horizon.
+3 s horizon; the robust-margin search uses the paper's full HDV disturbance bounds and the HDV
+ellipses b_AH, b_BH, the rows that margin protects.
 """
 
 from __future__ import annotations
