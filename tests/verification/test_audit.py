@@ -1,0 +1,252 @@
+"""The Theorem 1 audit on hand-built runs: each verdict, each hypothesis, the proof conditions.
+
+Runs are short simulations edited with ``dataclasses.replace``: one change per test, so the
+check that must fail is the only one that does.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from edsr.properties import check_all
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+from verification.audit import (
+    AuditReport,
+    Check,
+    audit_trajectory,
+    default_delta_bar,
+)
+from verification.errors import InvalidTrajectory
+
+#: An HDV the estimator models exactly, no attack, a 0.5 s horizon: every hypothesis holds.
+IDEAL = ("hdv.policy=constant", "hdv.disturbance_hold=zero", "estimator.heading_model=zero",
+         "attack.kind=none", "qp.backend=clarabel", "sim.t_final_s=0.5")
+HYPOTHESES = ("initial_safe", "eq18_error_bounds", "qp_feasible", "assumption1",
+              "eq2_applied_input", "eq2_qp_input")
+
+
+def _failed(report: AuditReport) -> list[str]:
+    return [c.name for c in (*report.hypotheses, *report.conclusions) if not c.held]
+
+
+@pytest.fixture(scope="module")
+def clean() -> Trajectory:
+    traj = simulate(load_scenario("paper", list(IDEAL)), "baseline", seed=0)
+    report = audit_trajectory(traj)
+    assert report.verdict == "consistent", _failed(report)
+    return traj
+
+
+def test_consistent_run(clean):
+    report = audit_trajectory(clean)
+    assert report.verdict == "consistent"
+    assert report.violated == ()
+    assert tuple(c.name for c in report.hypotheses) == HYPOTHESES
+    assert {c.name for c in report.conclusions} == {"forward_invariance", "uub"}
+    assert all(c.held and c.first_violation_t is None for c in report.hypotheses)
+    # the run ends before the UUB settling time: UUB holds only vacuously, and the report says so
+    assert report.check("uub").vacuous
+    assert any("vacuous" in n for n in report.notes)
+
+
+def test_proof_conditions_do_not_change_the_verdict(clean):
+    """CAV B starts 5 m/s slow behind U: the CBF forces a CLF slack far above delta_bar, the
+    proof's extra condition fails, and the verdict stays with the stated hypotheses."""
+    report = audit_trajectory(clean)
+    slack = report.check("slack_bound_B")
+    assert not slack.held and slack.first_violation_t == pytest.approx(0.0)
+    assert report.verdict == "consistent"
+    # the baseline has no compensator: eq25's integral fails by construction, and says why
+    assert "no adaptation" in report.check("rho_hat_integral_B").detail
+    assert any("Theorem 1 is about EDSR" in n for n in report.notes)
+
+
+def test_infeasible_qp_is_assumption_violated(clean):
+    k = 4
+    assert clean.triggered[k]
+    status = list(clean.qp_status)
+    status[k] = "infeasible"
+    report = audit_trajectory(dataclasses.replace(clean, qp_status=tuple(status)))
+    assert report.verdict == "assumption_violated"
+    assert report.violated == ("qp_feasible",)
+    assert report.check("qp_feasible").first_violation_t == pytest.approx(clean.sample_t[k])
+
+
+def test_negative_barrier_with_hypotheses_held_is_a_counterexample(clean):
+    n0 = 300
+    x = clean.x.copy()
+    x[n0:, 1, 1] = -clean.scenario.road.lane_width_m  # B leaves the road below the lane bound
+    report = audit_trajectory(dataclasses.replace(clean, x=x))
+    assert report.verdict == "theorem_counterexample"
+    assert report.violated == ()
+    fi = report.check("forward_invariance")
+    assert not fi.held and fi.first_violation_t == pytest.approx(clean.t[n0])
+    assert "lane_lo_B" in fi.detail
+
+
+def test_uub_failure_with_hypotheses_held_is_a_counterexample(clean):
+    """Shorten the settling time (fast compensator gain, CAVs starting at v_d) so the 0.5 s run
+    reaches it, put both CAVs at v_d after it, then push v_B 3 m/s above v_d: only UUB fails."""
+    sc = clean.scenario
+    vd = sc.cav.v_desired_mps
+    veh = dataclasses.replace(sc.vehicles, A=(*sc.vehicles.A[:3], vd), B=(*sc.vehicles.B[:3], vd))
+    sc2 = dataclasses.replace(sc, vehicles=veh,
+                              compensator=dataclasses.replace(sc.compensator, alpha=(20.0, 20.0)))
+    report0 = audit_trajectory(dataclasses.replace(clean, scenario=sc2))
+    t_settle = report0.parameters.t_settle_s
+    assert t_settle < 0.3
+    x = clean.x.copy()
+    x[clean.t >= t_settle, :2, 3] = vd  # both CAVs on target once settled ...
+    n0 = int(np.searchsorted(clean.t, 0.4))
+    x[n0:, 1, 3] = vd + 3.0  # ... until B runs 3 m/s fast
+    report = audit_trajectory(dataclasses.replace(clean, scenario=sc2, x=x))
+    assert report.verdict == "theorem_counterexample", _failed(report)
+    uub = report.check("uub")
+    assert not uub.held and uub.first_violation_t == pytest.approx(clean.t[n0])
+    assert report.check("forward_invariance").held
+
+
+def test_initial_state_outside_the_safe_set(clean):
+    x = clean.x.copy()
+    x[0, 0, 3] = clean.scenario.cav.v_max + 1.0  # A starts above its speed bound
+    report = audit_trajectory(dataclasses.replace(clean, x=x))
+    assert report.verdict == "assumption_violated"
+    assert report.violated[0] == "initial_safe"
+    assert report.check("initial_safe").first_violation_t == pytest.approx(0.0)
+    assert "v_max_A" in report.check("initial_safe").detail
+
+
+def test_eq18_between_samples_is_checked_on_the_grid(clean):
+    n = 127  # strictly between two samples (Ts = 50 grid steps)
+    assert n % clean.scenario.sim.inner_steps
+    e_dot = clean.e_dot.copy()
+    e_dot[n, 3] = 2.0 * clean.scenario.trigger.nu[3]
+    report = audit_trajectory(dataclasses.replace(clean, e_dot=e_dot))
+    assert report.violated == ("eq18_error_bounds",)
+    c = report.check("eq18_error_bounds")
+    assert c.first_violation_t == pytest.approx(clean.t[n])
+    assert "e_dot_v" in c.detail
+
+
+def test_eq18_pre_reset_values_at_samples(clean):
+    """A pre-reset error at a sample without an event (the trigger missed it) is a violation;
+    at an event sample it counts only with strict_eq18."""
+    k_event = 3
+    assert clean.triggered[k_event]
+    e_pre = clean.e_pre.copy()
+    e_pre[k_event, 0] = 2.0 * clean.scenario.trigger.w[0]
+    traj = dataclasses.replace(clean, e_pre=e_pre)
+    assert audit_trajectory(traj).check("eq18_error_bounds").held
+    strict = audit_trajectory(traj, strict_eq18=True)
+    assert strict.violated == ("eq18_error_bounds",)
+    assert strict.check("eq18_error_bounds").first_violation_t == pytest.approx(
+        clean.sample_t[k_event])
+    assert strict.parameters.strict_eq18
+
+
+def test_assumption1_on_the_recorded_attack(clean):
+    n = 200
+    gamma = clean.gamma.copy()
+    gamma[n:, 1] = 2.0 * clean.scenario.attack.eta_bar  # above eta_bar exp(kappa_bar t) at t=0.2
+    report = audit_trajectory(dataclasses.replace(clean, gamma=gamma))
+    assert report.violated == ("assumption1",)
+    c = report.check("assumption1")
+    assert c.first_violation_t == pytest.approx(clean.t[n])
+    assert "differs from the scenario's attack" in c.detail
+
+
+def test_assumption1_on_the_attack_factors():
+    """eq30's eta_B = 5 against eta_bar = 4: violated at once (eta_B(0) = 5 cos 0)."""
+    sc = load_scenario("paper", ["sim.t_final_s=0.1", "attack.eta_bar=4.0"])
+    traj = simulate(sc, "baseline", seed=0)
+    c = audit_trajectory(traj).check("assumption1")
+    assert not c.held and c.first_violation_t == pytest.approx(0.0)
+    assert "max |eta| = 5" in c.detail
+
+
+def test_eq2_on_the_applied_input(clean):
+    n = 222
+    u = clean.u_applied.copy()
+    u[n, 0] = clean.scenario.cav.u_max + 0.5
+    report = audit_trajectory(dataclasses.replace(clean, u_applied=u))
+    assert report.violated == ("eq2_applied_input",)
+    assert report.check("eq2_applied_input").first_violation_t == pytest.approx(clean.t[n])
+    assert report.check("eq2_qp_input").held
+
+
+def test_eq2_on_the_qp_output(clean):
+    phi = clean.phi.copy()
+    phi[2, 1] = clean.scenario.cav.phi_max + 0.1
+    report = audit_trajectory(dataclasses.replace(clean, phi=phi))
+    assert "eq2_qp_input" in report.violated
+    assert report.check("eq2_qp_input").first_violation_t == pytest.approx(clean.sample_t[2])
+
+
+def test_violated_is_ordered_by_first_violation_and_early_conclusions_noted(clean):
+    """A barrier fails at 0.1 s, the QP at 0.4 s: the verdict is assumption_violated, and the
+    report notes that the conclusion failed while every hypothesis still held."""
+    x = clean.x.copy()
+    x[100:, 1, 1] = -clean.scenario.road.lane_width_m
+    status = list(clean.qp_status)
+    status[8] = "infeasible"
+    u = clean.u_applied.copy()
+    u[450, 1] = clean.scenario.cav.u_min - 1.0
+    report = audit_trajectory(dataclasses.replace(clean, x=x, qp_status=tuple(status),
+                                                  u_applied=u))
+    assert report.verdict == "assumption_violated"
+    assert report.violated == ("qp_feasible", "eq2_applied_input")
+    assert report.conclusion_failed_first == ("forward_invariance",)
+    assert any("before the first hypothesis violation" in n for n in report.notes)
+
+
+def test_diverged_run_is_cut_not_raised(clean):
+    x = clean.x.copy()
+    x[400:, 1, 3] = np.nan
+    report = audit_trajectory(dataclasses.replace(clean, x=x, termination="diverged"))
+    assert report.verdict == "theorem_counterexample"  # NaN barriers are violations
+    assert not report.check("forward_invariance").held
+    assert "then non-finite" in report.check("t1_dominance_B").detail
+
+
+def test_matches_property_functions(clean):
+    props = check_all(clean)
+    report = audit_trajectory(clean)
+    pairs = {"eq18_error_bounds": "trigger_promise", "qp_feasible": "qp_feasibility",
+             "forward_invariance": "forward_invariance", "uub": "speed_error_uub"}
+    for mine, theirs in pairs.items():
+        assert report.check(mine).held == props[theirs].held
+        assert report.check(mine).first_violation_t == props[theirs].first_violation_t
+
+
+def test_parameters_are_stated(clean):
+    p = audit_trajectory(clean).parameters
+    assert p.delta_bar == default_delta_bar(clean) == (0.25, 0.25)  # c3 alpha_u / (4 p)
+    assert p.upsilon_radius_mps == clean.scenario.attack.kappa_bar
+    assert p.t1_s == p.t_settle_s
+    assert p.uub_bound_mps == (2.0, 2.0)
+    custom = audit_trajectory(clean, delta_bar=(100.0, 100.0))
+    assert custom.check("slack_bound_B").held
+    with pytest.raises(InvalidTrajectory, match="delta_bar"):
+        audit_trajectory(clean, delta_bar=(-1.0, 0.0))
+
+
+def test_report_json_shape(clean):
+    out = audit_trajectory(clean).to_json()
+    assert {"verdict", "hypotheses", "conclusions", "proof_conditions"} <= set(out)
+    for key in ("hypotheses", "conclusions", "proof_conditions"):
+        for row in out[key]:
+            assert {"name", "held", "first_violation_t"} <= set(row)
+    assert out["verdict"] == "consistent"
+
+
+def test_check_and_report_validate_themselves():
+    with pytest.raises(ValueError, match="first_violation_t"):
+        Check(name="x", held=False, first_violation_t=None, source="")
+    with pytest.raises(ValueError, match="first_violation_t"):
+        Check(name="x", held=True, first_violation_t=1.0, source="")
+    c = Check(name="x", held=True, first_violation_t=None, source="")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.held = False  # type: ignore[misc]
