@@ -220,7 +220,7 @@ class AuditReport:
 # --------------------------------------------------------------------------- helpers
 
 
-def _first(t: np.ndarray, bad: np.ndarray) -> float | None:
+def _first(t: np.ndarray, bad: Any) -> float | None:
     idx = np.flatnonzero(bad)
     return float(t[idx[0]]) if idx.size else None
 
