@@ -824,7 +824,7 @@ def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Messa
             c += w
         return out
 
-    g, s = cols(G, GRID_COLUMNS), cols(S, SAMPLE_COLUMNS)
+    gc, sc_ = cols(G, GRID_COLUMNS), cols(S, SAMPLE_COLUMNS)
     if outcome is not None:
         o = json.loads(outcome.data)
         if o["grid_points"] != N or o["samples"] != S.shape[0]:
@@ -837,16 +837,17 @@ def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Messa
     K = S.shape[0]
     return Trajectory(
         scenario=scenario, controller=controller, seed=seed,
-        t=np.ascontiguousarray(g["t"]), x=np.ascontiguousarray(g["x"]).reshape(N, 4, 4),
-        xbar_h=g["xbar_h"].copy(), rho_hat=g["rho_hat"].copy(), gamma=g["gamma"].copy(),
-        gamma_hat=g["gamma_hat"].copy(), u_applied=g["u_applied"].copy(), e=g["e"].copy(),
-        e_dot=g["e_dot"].copy(),
-        sample_t=np.ascontiguousarray(s["sample_t"]), u_s=s["u_s"].copy(),
-        phi=s["phi"].copy(), delta=s["delta"].copy(), h=s["h"].copy(), xi_h=s["xi_h"].copy(),
-        disturbance=s["disturbance"].copy(), triggered=np.array(trig, dtype=bool).reshape(K),
+        t=np.ascontiguousarray(gc["t"]), x=np.ascontiguousarray(gc["x"]).reshape(N, 4, 4),
+        xbar_h=gc["xbar_h"].copy(), rho_hat=gc["rho_hat"].copy(), gamma=gc["gamma"].copy(),
+        gamma_hat=gc["gamma_hat"].copy(), u_applied=gc["u_applied"].copy(), e=gc["e"].copy(),
+        e_dot=gc["e_dot"].copy(),
+        sample_t=np.ascontiguousarray(sc_["sample_t"]), u_s=sc_["u_s"].copy(),
+        phi=sc_["phi"].copy(), delta=sc_["delta"].copy(), h=sc_["h"].copy(),
+        xi_h=sc_["xi_h"].copy(),
+        disturbance=sc_["disturbance"].copy(), triggered=np.array(trig, dtype=bool).reshape(K),
         reasons=tuple(reasons), qp_status=tuple(status),
-        solve_s=np.ascontiguousarray(s["solve_s"]), e_pre=s["e_pre"].copy(),
-        e_dot_pre=s["e_dot_pre"].copy(), min_margin=np.ascontiguousarray(s["min_margin"]),
+        solve_s=np.ascontiguousarray(sc_["solve_s"]), e_pre=sc_["e_pre"].copy(),
+        e_dot_pre=sc_["e_dot_pre"].copy(), min_margin=np.ascontiguousarray(sc_["min_margin"]),
         termination=termination, t_complete=t_complete, t_end=t_end, wall_s=wall_s,
     )
 
@@ -924,12 +925,12 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
                                        schema_id=sid.get(ch.schema_id, 0),
                                        metadata=dict(ch.metadata))
                for old, ch in sorted(scan.channels.items())}
-        for m in scan.messages:
-            if m.channel_id not in cid:
+        for msg in scan.messages:
+            if msg.channel_id not in cid:
                 continue
-            w.add_message(cid[m.channel_id], log_time=m.log_time, publish_time=m.publish_time,
-                          data=m.data, sequence=m.sequence)
-            topic = scan.channels[m.channel_id].topic
+            w.add_message(cid[msg.channel_id], log_time=msg.log_time,
+                          publish_time=msg.publish_time, data=msg.data, sequence=msg.sequence)
+            topic = scan.channels[msg.channel_id].topic
             counts[topic] = counts.get(topic, 0) + 1
         w.finish()
         stream.flush()

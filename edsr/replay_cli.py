@@ -137,7 +137,7 @@ def replay(run: str, backend: str | None, tolerance: float, as_json: bool) -> in
     sc = rec.scenario
     recorded_backend = sc.qp.backend
     exact = backend is None or backend == recorded_backend
-    if not exact:
+    if backend is not None and not exact:
         sc = sc.replace(qp=dataclasses.replace(sc.qp, backend=backend))
     new = simulate(sc, rec.controller, seed=rec.seed)
     prefix = (not rf.complete) or rec.termination == "stopped"

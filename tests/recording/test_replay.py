@@ -91,11 +91,12 @@ def test_replay_unknown_controller_exits_2(recorded: tuple[Path, Trajectory],
 
 def test_replay_with_other_backend_states_backend_and_tolerance(tmp_path: Path) -> None:
     path = tmp_path / "short.mcap"
-    record(path, "literal")
-    code, out, _ = invoke("replay", str(path), "--backend", "cvxpy", "--tolerance", "1e-6",
+    recorded_backend = record(path, "literal").scenario.qp.backend
+    other = "cvxpy" if recorded_backend != "cvxpy" else "clarabel"
+    code, out, _ = invoke("replay", str(path), "--backend", other, "--tolerance", "1e-6",
                           "--json")
     assert out is not None
-    assert out["backend"] == "cvxpy" and out["recorded_backend"] == "clarabel"
+    assert out["backend"] == other and out["recorded_backend"] == recorded_backend
     assert out["comparison"] == "tolerance" and out["tolerance"] == 1e-6
     assert code == (0 if out["max_abs_state_diff"] <= 1e-6 else 1)
 
