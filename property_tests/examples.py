@@ -57,9 +57,15 @@ BASELINE_INFEASIBLE = Case(
                   "cav.v_desired_mps=31.24"),
     seed=82)
 
+#: F10 (Hypothesis-shrunk from a forward_invariance-baseline failure, 337 calls): no attack,
+#: only an HDV heading-rate disturbance; DAQP reports numerical_error from t = 1.25 s and the
+#: held input leaves the road, where Clarabel stays safe (but has 10 infeasible solves from 2.2 s).
+DAQP_NUMERICAL = Case(hdv=("hdv.policy=constant", "hdv.disturbance_bound=[0.0, 0.0, 0.455, 0.0]"))
+
 #: F9: the paper's literal HDV policy (i.i.d. phi_H in +-0.2 pi every Ts), paper's termination.
 LITERAL = Case(hdv=("hdv.policy=literal",),
                base=("sim.t_final_s=1.0", "sim.stop_on_completion=false"))
 
 ALL = {"MINIMAL": MINIMAL, "BASELINE_UNSAFE": BASELINE_UNSAFE, "EDSR_UUB": EDSR_UUB,
-       "BASELINE_INFEASIBLE": BASELINE_INFEASIBLE, "LITERAL": LITERAL}
+       "BASELINE_INFEASIBLE": BASELINE_INFEASIBLE, "DAQP_NUMERICAL": DAQP_NUMERICAL,
+       "LITERAL": LITERAL}

@@ -58,6 +58,7 @@ def _params() -> list[object]:
 @example(case=E.BASELINE_UNSAFE)
 @example(case=E.EDSR_UUB)
 @example(case=E.BASELINE_INFEASIBLE)
+@example(case=E.DAQP_NUMERICAL)
 def test_property(prop: str, controller: str, case: Case) -> None:
     result = results(case, controller)[prop]
     note(f"{controller}: {result}")
