@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
 
 from .attacks import AttackSignal
 from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
+from .errors import InvalidScenario
 from .hdv import HdvDriver, hdv_rates
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -363,3 +365,56 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         termination=termination, t_complete=t_complete, t_end=float(t[-1]),
         wall_s=time.perf_counter() - wall0,
     )
+
+
+def _run_one(job: tuple[Scenario, str, int, Any]) -> Any:
+    scenario, controller, seed, reduce = job
+    traj = simulate(scenario, controller, seed=seed)
+    return traj if reduce is None else reduce(traj)
+
+
+def simulate_many(pairs: Iterable[tuple[Scenario, int]], *, controller: str = "edsr",
+                  workers: int = 1, reduce: Callable[[Trajectory], Any] | None = None,
+                  chunksize: int | None = None) -> list[Any]:
+    """Run many (scenario, seed) pairs, in this process or across ``workers`` processes.
+
+    Each run is exactly :func:`simulate` (``simulate(scenario, controller, seed=seed)``): a
+    run's result depends on its pair only, so the list is identical, entry by entry and bit by
+    bit (timings ``wall_s``/``solve_s`` aside), to one-by-one runs, whatever ``workers`` is.
+
+    Parameters
+    ----------
+    pairs
+        (scenario, seed) pairs, in the order the results are returned.
+    controller
+        A registered controller name (a name, so that it can be sent to worker processes).
+    workers
+        1 runs in-process; more uses a ``concurrent.futures.ProcessPoolExecutor``.
+    reduce
+        Optional picklable function applied to each Trajectory inside the worker (for example
+        :func:`edsr.trajectory.summary`), to send back less than the whole trajectory.
+    chunksize
+        Runs sent to a worker at a time (default: spread the pairs in ~4 chunks per worker).
+
+    Returns
+    -------
+    list
+        One Trajectory (or ``reduce(trajectory)``) per pair.
+
+    Examples
+    --------
+    >>> from edsr.scenario import load_scenario
+    >>> sc = load_scenario("paper", ["sim.t_final_s=0.1"])
+    >>> [t.steps for t in simulate_many([(sc, 0), (sc, 1)], controller="baseline")]
+    [2, 2]
+    """
+    jobs = [(sc, controller, int(seed), reduce) for sc, seed in pairs]
+    if workers < 1:
+        raise InvalidScenario(f"workers must be >= 1, got workers={workers!r}")
+    if workers == 1 or len(jobs) <= 1:
+        return [_run_one(job) for job in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunk = chunksize or max(1, math.ceil(len(jobs) / (4 * workers)))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_run_one, jobs, chunksize=chunk))

@@ -1,4 +1,4 @@
-"""QP backend calling Clarabel through its own Python API (the default)."""
+"""QP backend calling Clarabel through its own Python API, with in-place data updates."""
 
 from __future__ import annotations
 
@@ -56,7 +56,18 @@ def stack_inequalities(p: QpProblem) -> tuple[np.ndarray, np.ndarray]:
 
 
 class ClarabelBackend:
-    """Clarabel interior-point solver; statuses mapped by :data:`STATUS_MAP`."""
+    """Clarabel interior-point solver, built once per problem structure and updated in place.
+
+    The first solve of a structure (n, number of rows, which bounds are finite) builds a
+    ``clarabel.DefaultSolver`` whose P (upper triangle) and A carry *every* entry of their dense
+    pattern as an explicit nonzero (``input_sparse_dropzeros = False``, presolve off, so that
+    Clarabel allows updates). Later solves of the same structure only write the new values
+    through ``solver.update(P=..., q=..., A=..., b=...)``; no sparsity analysis or allocation.
+    Equilibration is off: Clarabel would keep the scaling of the problem a solver was built
+    with, making a result depend on the solver's history; without it a solve depends on its
+    problem only, so runs stay reproducible whatever ran before them in the process.
+    Statuses are mapped by :data:`STATUS_MAP`.
+    """
 
     name = "clarabel"
 
@@ -65,16 +76,37 @@ class ClarabelBackend:
 
         self._clarabel = clarabel
         self._settings = accurate_settings(clarabel)
+        self._settings.presolve_enable = False
+        self._settings.input_sparse_dropzeros = False
+        self._settings.equilibrate_enable = False
+        self._solvers: dict[tuple[Any, ...], Any] = {}
 
     def solve(self, problem: QpProblem) -> QpResult:
         if not problem.is_finite():
             return failed(QpStatus.INVALID_INPUT, problem.n)
-        cl = self._clarabel
         A, b = stack_inequalities(problem)
+        n = problem.n
+        key = (n, A.shape[0], np.isfinite(problem.lb).tobytes(),
+               np.isfinite(problem.ub).tobytes())
         t0 = time.perf_counter()
-        P = sparse.triu(sparse.csc_matrix(problem.P), format="csc")
-        solver = cl.DefaultSolver(P, problem.q, sparse.csc_matrix(A), b,
-                                  [cl.NonnegativeConeT(A.shape[0])], self._settings)
+        solver = self._solvers.get(key)
+        # dense patterns in CSC order: P's upper triangle column by column, A column-major
+        p_data = problem.P.T[np.tril_indices(n)] if n else np.zeros(0)
+        a_data = A.T.ravel()
+        if solver is None:
+            cols_p = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
+            rows_p = np.concatenate([np.arange(j + 1) for j in range(n)]) if n else \
+                np.zeros(0, dtype=int)
+            P = sparse.csc_matrix((p_data, rows_p, cols_p), shape=(n, n))
+            m = A.shape[0]
+            Ac = sparse.csc_matrix((a_data, np.tile(np.arange(m), n),
+                                    np.arange(0, m * n + 1, m)), shape=(m, n))
+            cl = self._clarabel
+            solver = cl.DefaultSolver(P, problem.q, Ac, b, [cl.NonnegativeConeT(m)],
+                                      self._settings)
+            self._solvers[key] = solver
+        else:
+            solver.update(P=p_data, q=problem.q, A=a_data, b=b)
         sol = solver.solve()
         dt = time.perf_counter() - t0
         status = STATUS_MAP.get(str(sol.status).split(".")[-1], QpStatus.NUMERICAL_ERROR)

@@ -7,6 +7,7 @@ default tolerance the steering inputs, whose weight is 1e-4, are solver noise (~
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
@@ -54,7 +55,9 @@ class CvxpyBackend:
         t0 = time.perf_counter()
         try:
             opts = ACCURATE_TOLERANCES if self._solver == "CLARABEL" else {}
-            prob.solve(solver=self._solver, **opts)
+            with warnings.catch_warnings():  # "may be inaccurate": the status says so
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=self._solver, **opts)
         except cp.error.SolverError:
             return failed(QpStatus.NUMERICAL_ERROR, problem.n, time.perf_counter() - t0)
         dt = time.perf_counter() - t0
