@@ -1,0 +1,31 @@
+"""``python -m benchmarks [--json] [--quick]``: QP, closed-loop and throughput timings.
+
+Figures are printed, never asserted. See :mod:`benchmarks.closed_loop` for what is measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .closed_loop import run_all
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks; one JSON object on stdout with ``--json``, a table otherwise."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ap.add_argument("--quick", action="store_true",
+                    help="fewer seeds and repeats (a smoke run, not for the record)")
+    args = ap.parse_args(argv)
+    out = run_all(quick=args.quick, log=lambda msg: print(msg, file=sys.stderr, flush=True))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,155 @@
+"""The throughput benchmark of the fast closed loop against the reference path.
+
+Measured, in one process, side by side:
+
+* ``qp_us``: median microseconds per solve for every installed backend on the logged QPs
+  (``tests/qp/logged_qps.npz``, vertex form, from real runs);
+* ``run_ms``: median milliseconds per full 15 s run of the paper scenario
+  (:data:`BENCH_OVERRIDES`: ``qp.on_infeasible=hold``, ``sim.stop_on_completion=false``, so
+  that every run lasts T_f unless it diverges), per controller, on the fast path (default
+  scenario: ``sim.kernel=fast``, ``qp.backend=quadprog``) and on the reference path
+  (:data:`REFERENCE_OVERRIDES`: the Python loop, corner enumeration, epigraph QP, cvxpy);
+* ``ratio``: reference / fast medians;
+* ``runs_per_s``: fast-path runs per second with :func:`edsr.simulator.simulate_many` and 1
+  or 2 worker processes;
+* ``agreement``: per controller, whether both paths give the same outcome on seeds 0-9 —
+  same termination, steps (completion step), QP solve and infeasibility counts, and min
+  barrier within 1e-3 * max(1, |min barrier|) — on the benchmark runs; ``agreement_default``
+  the same on the unmodified paper scenario (the ``edsr simulate`` default);
+* ``first_run_s``: the first fast run of the process (numba compiling, or loading its cache).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+from edsr.qp.problem import BACKENDS, get_backend
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate, simulate_many
+from edsr.trajectory import summary
+
+BENCH_OVERRIDES = ("qp.on_infeasible=hold", "sim.stop_on_completion=false")
+REFERENCE_OVERRIDES = ("qp.backend=cvxpy", "sim.kernel=reference")
+CONTROLLERS = ("edsr", "baseline")
+MIN_BARRIER_TOL = 1e-3
+
+
+def _outcome(traj: Any) -> dict[str, Any]:
+    s = summary(traj)
+    return {"termination": s["termination"], "steps": s["steps"], "qp_solves": s["qp_solves"],
+            "qp_infeasible": s["qp_infeasible"], "qp_failures": s["qp_failures"],
+            "min_barrier": s["min_barrier"]}
+
+
+def same_outcome(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Outcome agreement as the issue states it (min barrier within 1e-3, relative if large)."""
+    keys = ("termination", "steps", "qp_solves", "qp_infeasible", "qp_failures")
+    if any(a[k] != b[k] for k in keys):
+        return False
+    ma, mb = a["min_barrier"], b["min_barrier"]
+    return bool(abs(ma - mb) <= MIN_BARRIER_TOL * max(1.0, abs(mb)))
+
+
+def qp_timings(log: Callable[[str], None], quick: bool) -> dict[str, float]:
+    """Median microseconds per solve over the logged QPs, per installed backend."""
+    from .qp_log import load_fixture
+
+    problems = load_fixture()
+    out: dict[str, float] = {}
+    for name in BACKENDS:
+        try:
+            backend = get_backend(name)
+        except KeyError:
+            continue
+        probs = problems[: 30 if name == "cvxpy" or quick else len(problems)]
+        for p in probs[:3]:
+            backend.solve(p)
+        times = []
+        for p in probs:
+            t0 = time.perf_counter()
+            backend.solve(p)
+            times.append(time.perf_counter() - t0)
+        out[name] = statistics.median(times) * 1e6
+        log(f"qp {name:9s} median {out[name]:9.1f} us over {len(probs)} QPs")
+    return out
+
+
+def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Every figure of the module docstring, as the JSON object ``--json`` prints."""
+    seeds = list(range(3 if quick else 10))
+    ref_seeds = seeds[:1] if quick else seeds
+    bench = load_scenario("paper", BENCH_OVERRIDES)
+    ref = load_scenario("paper", BENCH_OVERRIDES + REFERENCE_OVERRIDES)
+    t0 = time.perf_counter()
+    simulate(bench, "edsr", seed=0)
+    first_run_s = time.perf_counter() - t0
+    log(f"first fast run (compile or cache load): {first_run_s:.2f} s")
+    simulate(bench, "baseline", seed=0)
+    out: dict[str, Any] = {"qp_us": qp_timings(log, quick), "first_run_s": first_run_s}
+    run_ms: dict[str, dict[str, float]] = {"fast": {}, "reference": {}}
+    agreement: dict[str, bool] = {}
+    detail: dict[str, list[Any]] = {}
+    for ctrl in CONTROLLERS:
+        fast_ms, ref_ms, rows = [], [], []
+        for seed in ref_seeds:
+            t = time.perf_counter()
+            tf = simulate(bench, ctrl, seed=seed)
+            fast_ms.append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            tr = simulate(ref, ctrl, seed=seed)
+            ref_ms.append((time.perf_counter() - t) * 1e3)
+            of, orf = _outcome(tf), _outcome(tr)
+            rows.append({"seed": seed, "fast": of, "reference": orf,
+                         "same": same_outcome(of, orf)})
+            log(f"{ctrl:8s} seed {seed}: fast {fast_ms[-1]:8.1f} ms  reference "
+                f"{ref_ms[-1]:8.1f} ms  same={rows[-1]['same']}  "
+                f"({of['termination']} {of['steps']} vs {orf['termination']} {orf['steps']}, "
+                f"min b {of['min_barrier']:.6g} vs {orf['min_barrier']:.6g})")
+        for seed in seeds[len(ref_seeds):]:
+            t = time.perf_counter()
+            simulate(bench, ctrl, seed=seed)
+            fast_ms.append((time.perf_counter() - t) * 1e3)
+        run_ms["fast"][ctrl] = statistics.median(fast_ms)
+        run_ms["reference"][ctrl] = statistics.median(ref_ms)
+        agreement[ctrl] = all(r["same"] for r in rows)
+        detail[ctrl] = rows
+    out["run_ms"] = run_ms
+    out["ratio"] = {c: run_ms["reference"][c] / run_ms["fast"][c] for c in CONTROLLERS}
+    out["agreement"] = agreement
+    default = load_scenario("paper")
+    default_ref = load_scenario("paper", REFERENCE_OVERRIDES)
+    out["agreement_default"] = {
+        c: all(same_outcome(_outcome(simulate(default, c, seed=s)),
+                            _outcome(simulate(default_ref, c, seed=s))) for s in seeds)
+        for c in CONTROLLERS}
+    log(f"agreement on the unmodified paper scenario: {out['agreement_default']}")
+    pairs = [(bench, s) for s in range(8 if quick else 24)]
+    rps: dict[str, float] = {}
+    for workers in (1, 2):
+        simulate_many(pairs[:2], controller="edsr", workers=workers, reduce=_steps)
+        t = time.perf_counter()
+        simulate_many(pairs, controller="edsr", workers=workers, reduce=_steps)
+        rps[str(workers)] = len(pairs) / (time.perf_counter() - t)
+        log(f"runs/s with {workers} worker(s): {rps[str(workers)]:.1f}")
+    out["runs_per_s"] = rps
+    out["agreement_detail"] = detail
+    out["scenario_overrides"] = list(BENCH_OVERRIDES)
+    out["cpu_count"] = _cpus()
+    return out
+
+
+def _steps(traj: Any) -> int:
+    return int(traj.steps)
+
+
+def _cpus() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
+
+
+
