@@ -1,0 +1,46 @@
+"""The compiled plant step (edsr.integrate) is bit-identical to the reference Python step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from edsr.attacks import AttackSignal
+from edsr.controllers.event_qp import BaselineController, EdsrController
+from edsr.integrate import integrate_sample, plant_params, time_table
+from edsr.scenario import load_scenario
+from edsr.simulator import _make_rhs, _step
+
+
+@pytest.mark.parametrize("overrides", [
+    [], ["sim.integrator=euler"], ["qp.input_bounds=saturate_applied"],
+    ["attack.kind=piecewise", "attack.knots_s=[0.0, 0.02]", "attack.eta_values_A=[1.0, -2.0]",
+     "attack.eta_values_B=[0.5, 3.0]", "attack.kappa_values_A=[0.1, 0.4]",
+     "attack.kappa_values_B=[0.0, 0.5]"],
+    ["attack.kind=none", "estimator.heading_model=zero"],
+])
+@pytest.mark.parametrize("ctrl_cls", [EdsrController, BaselineController])
+def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
+    sc = load_scenario("paper", ["sim.t_final_s=0.2", *overrides])
+    ctrl = ctrl_cls(sc)
+    rng = np.random.default_rng(3)
+    y0 = [50, 4, 0.01, 29, 20, 0, -0.02, 25, 10, 4, 0.03, 28, 60, 0, 0.001, 20,
+          10.1, 4.02, 0.02, 27.9, 0.3, 0.1]
+    held = tuple(float(v) for v in rng.normal(size=14) * 0.3)
+    k, M, dt = 2, sc.sim.inner_steps, sc.sim.inner_dt_s
+    t_k = k * sc.sim.ts_s
+    rhs = _make_rhs(sc, ctrl, AttackSignal(sc.attack))
+    ref = [list(map(float, y0))]
+    y = list(map(float, y0))
+    for m in range(M):
+        y = _step(rhs, sc.sim.integrator, t_k + m * dt, y, dt, held, None)
+        ref.append(y)
+    prm, iprm, knots, vals = plant_params(sc, ctrl_cls is EdsrController)
+    tab = time_table(sc, prm, iprm, knots, vals)
+    yf = np.array(y0, dtype=float)
+    grid = np.zeros((sc.sim.n_samples * M, 22))
+    done = integrate_sample(yf, dt, M, np.array(held), np.zeros(4), False, prm, iprm, tab,
+                            grid, k * M, np.zeros((9, 22)))
+    assert done == M
+    np.testing.assert_array_equal(grid[k * M:(k + 1) * M], np.array(ref[:-1]))
+    np.testing.assert_array_equal(yf, np.array(ref[-1]))

@@ -1,0 +1,99 @@
+"""The fast kernel against the reference kernel; determinism; the batch API."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate, simulate_many
+from edsr.trajectory import summary
+
+FULL = ["qp.on_infeasible=hold", "sim.stop_on_completion=false", "sim.t_final_s=2.0"]
+GRID_FIELDS = ("t", "x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
+SAMPLE_FIELDS = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "triggered", "e_pre",
+                 "e_dot_pre", "min_margin")
+
+
+def _same_bits(a: object, b: object) -> None:
+    for f in GRID_FIELDS + SAMPLE_FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    for f in ("reasons", "qp_status", "termination", "t_complete", "t_end"):
+        assert getattr(a, f) == getattr(b, f), f
+
+
+@pytest.mark.parametrize("controller", ["edsr", "baseline"])
+@pytest.mark.parametrize("overrides", [
+    [], FULL, ["trigger.mode=every_sample", *FULL],
+    ["cbf.lg_sign=previous", *FULL], ["clf.channels=both", *FULL],
+    ["compensator.evaluation=hold", *FULL], ["qp.on_infeasible=brake", "sim.t_final_s=2.0"],
+    ["estimator.h_update=increment", *FULL],
+])
+def test_fast_kernel_matches_reference_kernel(controller: str, overrides: list[str]) -> None:
+    """Same (exact, active-set) backend on both kernels: the only differences are rounding
+    (vertex vs epigraph QP form, corner-min decomposition). quadprog needs P > 0, which the
+    reference's epigraph form is not, so both use daqp here."""
+    ov = [*overrides, "qp.backend=daqp"]
+    fast = simulate(load_scenario("paper", ov), controller, seed=1)
+    ref = simulate(load_scenario("paper", [*ov, "sim.kernel=reference"]), controller, seed=1)
+    assert fast.termination == ref.termination
+    assert fast.steps == ref.steps and fast.t_end == ref.t_end
+    assert fast.qp_status == ref.qp_status and fast.reasons == ref.reasons
+    # daqp's proximal iteration on the epigraph form (semidefinite P) pins phi to ~1e-4 rad
+    np.testing.assert_allclose(fast.x, ref.x, rtol=1e-3, atol=1e-3)
+    np.testing.assert_allclose(fast.u_s, ref.u_s, rtol=1e-3, atol=1e-3)
+    sf, sr = summary(fast), summary(ref)
+    assert abs(sf["min_barrier"] - sr["min_barrier"]) <= 1e-3 * max(1, abs(sr["min_barrier"]))
+
+
+@pytest.mark.parametrize("controller", ["edsr", "baseline"])
+@pytest.mark.parametrize("overrides", [[], ["hdv.policy=drivable"]])
+def test_default_matches_cvxpy_reference_path(controller: str, overrides: list[str]) -> None:
+    """The acceptance check: default `edsr simulate` vs cvxpy + corners + Python loop."""
+    for seed in (0, 3):
+        fast = summary(simulate(load_scenario("paper", overrides), controller, seed=seed))
+        ref = summary(simulate(load_scenario("paper", [*overrides, "qp.backend=cvxpy",
+                                                       "sim.kernel=reference"]),
+                               controller, seed=seed))
+        for key in ("termination", "steps", "qp_solves", "qp_infeasible", "completed"):
+            assert fast[key] == ref[key], key
+        assert abs(fast["min_barrier"] - ref["min_barrier"]) <= 1e-3
+
+
+def test_repeatable_bit_for_bit() -> None:
+    sc = load_scenario("paper", FULL)
+    _same_bits(simulate(sc, "edsr", seed=4), simulate(sc, "edsr", seed=4))
+
+
+def test_simulate_many_matches_one_by_one_serial_and_in_a_pool() -> None:
+    sc = load_scenario("paper", FULL)
+    pairs = [(sc, s) for s in (0, 1, 2)]
+    one = [simulate(sc, "edsr", seed=s) for _, s in pairs]
+    serial = simulate_many(pairs, controller="edsr")
+    pooled = simulate_many(pairs, controller="edsr", workers=2)
+    for a, b, c in zip(one, serial, pooled, strict=True):
+        _same_bits(a, b)
+        _same_bits(a, c)
+
+
+def test_simulate_many_rejects_zero_workers() -> None:
+    with pytest.raises(ValueError, match="workers"):
+        simulate_many([], workers=0)
+
+
+def test_recorder_stop_hook_on_fast_kernel() -> None:
+    class Stopper:
+        def __init__(self) -> None:
+            self.calls = 0
+            self.traj = None
+
+        def stop_requested(self) -> bool:
+            self.calls += 1
+            return self.calls > 3
+
+        def write(self, traj: object) -> None:
+            self.traj = traj
+
+    rec = Stopper()
+    traj = simulate(load_scenario("paper", FULL), "edsr", seed=0, recorder=rec)
+    assert traj.termination == "stopped" and traj.steps == 3 and rec.traj is traj
