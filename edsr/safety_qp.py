@@ -1,14 +1,18 @@
 """Assembly of the event-time QP of eq20 from robust CBF rows (eq19) and CLF rows (eq16).
 
-Decision vector z = [u_A^s, phi_A, u_B^s, phi_B, delta_1..delta_4, t_1..t_m]. The cost is
+Decision vector z = [u_A^s, phi_A, u_B^s, phi_B, delta_1..delta_4]. The cost is
 alpha_u (u_A^2 + u_B^2) + sum_j p_j delta_j^2 (eq20) plus ``steer_weight`` (phi_A^2 + phi_B^2),
 a tie-break eq20 lacks (it leaves phi undetermined; MODEL_CHOICES.md). Input bounds (eq2) box
 u^s and phi.
 
 Each robust CBF row asks c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0. With ``lg_sign =
-'exact'`` every uncertain column k gets an epigraph variable t_k <= gmin_k xi_k,
-t_k <= gmax_k xi_k, which is exactly "L_g b by the sign of each control direction" without
-guessing the sign; ``previous`` picks gmin or gmax by the sign of the previous input instead.
+'exact'`` this is written in *vertex form*: one linear row c + sum_k g_k xi_k >= 0 for every
+choice g_k in {gmin_k, gmax_k} over the row's uncertain columns (gmin_k < gmax_k). A sum of
+independent minima is the minimum over these choices, so the rows are exactly "L_g b by the
+sign of each control direction" without guessing the sign, and the QP keeps its 8 variables
+(P positive definite when ``steer_weight > 0``, which active-set solvers need). ``previous``
+picks gmin or gmax by the sign of the previous input instead (one row per constraint).
+The fast kernel (:mod:`edsr.fast_loop`) builds the same vertex rows in compiled code.
 
 Example
 -------
@@ -23,6 +27,7 @@ True
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -52,40 +57,35 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
     """eq20 at one event from its CBF rows, the state x (4, 4) and the previous input."""
     qp, cav = scenario.qp, scenario.cav
     exact = scenario.cbf.lg_sign == "exact"
-    n_aux = 0
-    if exact:
-        n_aux = sum(int(np.count_nonzero(r.gmax - r.gmin > UNCERTAIN_TOL)) for r in rows)
-    n = N_MAIN + n_aux
+    n = N_MAIN
     G_rows: list[np.ndarray] = []
     h_vals: list[float] = []
-    aux = N_MAIN
     for r in rows:
-        row = np.zeros(n)
         if exact:
-            for k in range(N_XI):
-                if r.gmax[k] - r.gmin[k] > UNCERTAIN_TOL:
-                    row[aux] = -1.0
-                    for g in (r.gmin[k], r.gmax[k]):  # t_k - g xi_k <= 0
-                        e = np.zeros(n)
-                        e[aux], e[k] = 1.0, -g
-                        G_rows.append(e)
-                        h_vals.append(0.0)
-                    aux += 1
-                else:
-                    row[k] = -r.gmin[k]
+            uncertain = [k for k in range(N_XI) if r.gmax[k] - r.gmin[k] > UNCERTAIN_TOL]
+            for choice in itertools.product((0, 1), repeat=len(uncertain)):
+                g = r.gmin.copy()
+                for k, pick in zip(uncertain, choice, strict=True):
+                    if pick:
+                        g[k] = r.gmax[k]
+                row = np.zeros(n)
+                row[:N_XI] = -g
+                G_rows.append(row)
+                h_vals.append(r.c)
         else:
+            row = np.zeros(n)
             row[:N_XI] = -np.where(xi_prev >= 0, r.gmin, r.gmax)
-        G_rows.append(row)
-        h_vals.append(r.c)
+            G_rows.append(row)
+            h_vals.append(r.c)
+    n_cbf = len(G_rows)
     for c in clf_rows(x, scenario):
         row = np.zeros(n)
         row[c.column] = c.lg
         row[N_XI + c.j - 1] = -1.0
         G_rows.append(row)
         h_vals.append(c.rhs)
-    P = np.zeros((n, n))
     w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]
-    P[np.arange(N_MAIN), np.arange(N_MAIN)] = 2.0 * np.asarray(w)
+    P = np.diag(2.0 * np.asarray(w, dtype=float))
     lb = np.full(n, -np.inf)
     ub = np.full(n, np.inf)
     lb[[0, 2]], ub[[0, 2]] = cav.u_min, cav.u_max
@@ -93,7 +93,7 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
     problem = QpProblem(P=P, q=np.zeros(n), G=np.array(G_rows).reshape(-1, n),
                         h=np.array(h_vals), lb=lb, ub=ub)
     return AssembledQp(problem=problem, cbf_rows=tuple(r.name for r in rows),
-                       n_cbf_inequalities=len(rows))
+                       n_cbf_inequalities=n_cbf)
 
 
 def robust_margin(row: RobustRow, xi: np.ndarray) -> float:

@@ -420,6 +420,14 @@ class Scenario:
     qp: Qp = field(default_factory=Qp)
     compensator: Compensator = field(default_factory=Compensator)
 
+    def __post_init__(self) -> None:
+        if self.qp.backend in ("quadprog", "daqp") and self.qp.steer_weight == 0:
+            raise InvalidScenario(
+                f"[qp] steer_weight=0 (eq20 as printed) leaves the steering without cost, and "
+                f"backend={self.qp.backend!r} needs a strictly convex QP; set "
+                "qp.backend='clarabel' or 'cvxpy', or a positive steer_weight"
+            )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (lists for tuples) that :func:`scenario_from_dict` reads back."""
         out: dict[str, Any] = {"name": self.name, "description": self.description}

@@ -3,9 +3,8 @@
 An active-set method ends on an exact vertex of its working set, so on eq20's vertex-form QP
 (8 variables, ~50 rows; :mod:`edsr.fast_loop`) it is fast and exact: the steering inputs, whose
 weight ``qp.steer_weight`` is 1e-4, come out to ~1e-9 where an interior-point method stops at
-its gap tolerance. quadprog needs P positive definite: a semidefinite P (the reference's
-epigraph variables carry no cost) gives ``NUMERICAL_ERROR``: the reference kernel
-(``sim.kernel = "reference"``) needs ``qp.backend`` = ``cvxpy``, ``clarabel`` or ``daqp``.
+its gap tolerance. quadprog needs P positive definite: a semidefinite P (eq20 with
+``qp.steer_weight = 0``) gives ``NUMERICAL_ERROR``; the scenario refuses that combination.
 
 Example
 -------
