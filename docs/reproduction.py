@@ -93,7 +93,7 @@ def main() -> int:
             a = aggregate(rows)
             print(f"| {name} | {ctrl} | {a['ends']} | {a['t_end']} | {a['pairs_safe']} | "
                   f"{a['min_bBH']} | {a['epsA_max']} | {a['epsB_min']} | {a['infeasible']} |")
-    print("\nCells: median [min, max] over seeds 0-%d." % (args.seeds - 1))
+    print(f"\nCells: median [min, max] over seeds 0-{args.seeds - 1}.")
     return 0
 
 
