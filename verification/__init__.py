@@ -6,6 +6,8 @@ The solver-free public surface is re-exported here; the solver-backed modules
 the checker) never loads cvxpy or scipy.optimize.
 """
 
+from .audit import AuditReport as AuditReport
+from .audit import audit_trajectory as audit_trajectory
 from .checker import CheckResult as CheckResult
 from .checker import check as check
 from .claims import CLAIMS as CLAIMS
