@@ -6,7 +6,8 @@ example counts, no shrinking (a shrunk counterexample of every known finding is 
 explicit ``@example``; an unexpected failure is reported unshrunk with its ``edsr simulate``
 command), no database. ``deep``: thousands of examples with shrinking, for campaigns.
 
-Budget (ci, one closed-loop run ~0.3-2 s at the reference speed): the main suite shares runs
+Budget (ci; one closed-loop run costs ~10-70 ms on the fast kernel, ~0.3-2 s for the
+broken subclass controllers, which run on the reference kernel): the main suite shares runs
 between properties (see ``property_tests/runs.py``), so it costs about
 2 controllers x (CI_EXAMPLES + explicit examples) runs of 5 s horizon; each quality test at most
 ``QUALITY_EXAMPLES`` runs of 4 s. ``HYPOTHESIS_PROFILE=ci pytest property_tests`` stays well
@@ -21,7 +22,7 @@ from hypothesis import HealthCheck, Phase, settings
 from hypothesis.database import DirectoryBasedExampleDatabase
 
 #: Examples per property test under ci (shared across properties: see runs.py).
-CI_EXAMPLES = 20
+CI_EXAMPLES = 100
 #: Budget of each quality test's search for a falsifying example under ci.
 QUALITY_EXAMPLES = 15
 
