@@ -6,24 +6,18 @@ that at least one property of :mod:`edsr.properties` catches it within the ci bu
 * CBF rows dropped: ``cbf.enabled=["speed"]`` (no lane or ellipse rows; a scenario switch);
 * trigger that never fires: ``trigger.mode=never`` (the t0 solve is the only one);
 * compensator sign flipped: :class:`SignFlippedEdsr` (u = u^s + gamma_hat);
-* robust margin removed: :class:`NominalCbfBaseline` (eq19 evaluated at the centre of R(t_k)
-  only). This is what ``cbf.robust=false`` means, but that switch currently crashes in
-  ``edsr.robust.corner_matrix(0)`` (reshape of an empty corner array), so the rows are built
-  here from :func:`edsr.cbf.constraint_terms` at the centre of the box instead.
+* QP solver that ignores the CBF/CLF rows but reports ``optimal``: :class:`RowBlindBackend`
+  (``qp.backend="row-blind"``, registered on import);
+* robust margin removed: ``cbf.robust=false`` (eq19 evaluated at the centre of R(t_k) only:
+  the nominal CBF of eq15; a scenario switch).
 """
 
 from __future__ import annotations
 
-from typing import Any
-from unittest import mock
-
 import numpy as np
 
-from edsr import cbf
-from edsr.controllers import event_qp
-from edsr.controllers.event_qp import BaselineController, EdsrController
-from edsr.robust import RobustRow, robust_box
-from edsr.scenario import Scenario
+from edsr.controllers.event_qp import EdsrController
+from edsr.qp.problem import BACKENDS, QpProblem, QpResult, get_backend
 
 
 class SignFlippedEdsr(EdsrController):
@@ -37,32 +31,17 @@ class SignFlippedEdsr(EdsrController):
         return -ga, -gb, ra, rb
 
 
-def nominal_rows(x: np.ndarray, xbar_h: np.ndarray, h: np.ndarray,
-                 scenario: Scenario) -> list[RobustRow]:
-    """eq19's rows at the centre of R(t_k): the nominal CBF, no robust margin."""
-    centre, _ = robust_box(x, xbar_h, scenario)
-    rows = []
-    for name in cbf.constraint_names(scenario):
-        b, lf, lg = cbf.constraint_terms(name, centre[None, :], h, scenario)
-        rows.append(RobustRow(name=name, b=float(b[0]), c=float(lf[0]), gmin=lg[0], gmax=lg[0]))
-    return rows
+class RowBlindBackend:
+    """A QP backend that drops every inequality row (keeps only eq2's box) and still reports
+    ``optimal``: a solver or status map that calls a bad answer optimal."""
+
+    name = "row-blind"
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        inner = get_backend("quadprog")
+        blind = QpProblem(P=problem.P, q=problem.q, G=np.zeros((0, problem.n)),
+                          h=np.zeros(0), lb=problem.lb, ub=problem.ub)
+        return inner.solve(blind)
 
 
-class NominalCbfBaseline(BaselineController):
-    """The baseline with the robust margin of eq19 removed (nominal CBF rows)."""
-
-    name = "baseline-nominal-cbf"
-
-    def on_sample(self, obs: Any, memory: Any) -> Any:
-        with mock.patch.object(event_qp, "robust_rows", nominal_rows):
-            return super().on_sample(obs, memory)
-
-
-class NominalCbfEdsr(EdsrController):
-    """EDSR with the robust margin of eq19 removed (nominal CBF rows)."""
-
-    name = "edsr-nominal-cbf"
-
-    def on_sample(self, obs: Any, memory: Any) -> Any:
-        with mock.patch.object(event_qp, "robust_rows", nominal_rows):
-            return super().on_sample(obs, memory)
+BACKENDS.setdefault("row-blind", "property_tests.quality.broken:RowBlindBackend")

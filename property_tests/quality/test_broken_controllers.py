@@ -22,7 +22,7 @@ from edsr.scenario import Scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
 from property_tests.conftest import QUALITY_EXAMPLES
-from property_tests.quality.broken import NominalCbfBaseline, SignFlippedEdsr
+from property_tests.quality.broken import SignFlippedEdsr  # registers RowBlindBackend
 from property_tests.strategies import (
     BASE,
     Case,
@@ -79,8 +79,10 @@ BROKEN = [
                  id="compensator-sign-flipped"),
     pytest.param("baseline", ("trigger.mode=never",), "baseline", "forward_invariance",
                  ANY_HDV, id="trigger-never-fires"),
+    pytest.param("baseline", ("qp.backend='row-blind'",), "baseline", "qp_solutions_valid",
+                 ANY_HDV, id="solver-ignores-rows"),
     # the robust margin is there for HDV uncertainty: search where the disturbance is largest
-    pytest.param(NominalCbfBaseline, (), "baseline", "hdv_pair_invariance",
+    pytest.param("baseline", ("cbf.robust=false",), "baseline", "hdv_pair_invariance",
                  worst_case_disturbance_hdv(), id="robust-margin-removed"),
 ]
 
