@@ -198,8 +198,9 @@ class Hdv(_Section):
     """HDV truth model (Section IV): eq1 plus uniform disturbances, and its driver policy.
 
     ``literal`` draws u_H, phi_H i.i.d. uniform in the ranges every Ts, as the paper says.
-    ``drivable`` adds lane keeping (phi_H = -k_y (y_H - lane_y_m) - k_theta theta_H, clipped)
-    on top of a random phi offset scaled by ``drivable_noise``. ``scripted`` plays control points
+    ``drivable`` adds lane keeping (phi_H = -drivable_k_y (y_H - lane_y_m)
+    - drivable_k_theta theta_H, clipped) on top of a random phi offset scaled by
+    ``drivable_noise``. ``scripted`` plays control points
     ``script_u``/``script_phi`` (piecewise constant over ``script_knots_s``), the falsifier's hook.
     ``constant`` holds u_H = phi_H = 0.
     """
@@ -266,7 +267,8 @@ class Attack(_Section):
     ``sinusoid``: gamma_i(t) = eta_i exp(kappa_i t) sin(omega_i t + phase_i) for t >= onset_i,
     which is eq30 with eta=(2, 5), omega=(5, 5), phase=(0, pi/2).
     ``piecewise``: gamma_i(t) = eta_i(t) exp(kappa_i(t) t) with eta_i(t), kappa_i(t) piecewise
-    constant on ``knots_s`` (values ``eta_values_A``/``_B``, ``kappa_values_A``/``_B``).
+    constant on ``knots_s`` (values ``eta_values_A``, ``eta_values_B``, ``kappa_values_A``,
+    ``kappa_values_B``).
     ``eta_bar``/``kappa_bar`` are Assumption 1's bounds, checked by the audit, not enforced.
     """
 
@@ -324,7 +326,11 @@ class Trigger(_Section):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Cbf(_Section):
-    """CBF constraints (eq9, eq12, eq15, eq19): class-K gain and how the robust min is formed."""
+    """CBF constraints (eq9, eq12, eq15, eq19): class-K gain and how the robust min is formed.
+
+    ``enabled`` lists the constraint families the QP carries (``speed`` eq2, ``lane`` eq3,
+    ``ellipse`` eq4); dropping one is a deliberately broken controller for the quality tests.
+    """
 
     SECTION: ClassVar[str] = "cbf"
     alpha_gain: float = 1.0

@@ -68,6 +68,20 @@ def test_every_section_is_documented():
         assert cls.__doc__ and cls.__doc__.strip(), cls
 
 
+def test_every_field_is_documented():
+    """Each field is named in its section's docstring, in paper.toml or in MODEL_CHOICES.md."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    text = (root / "docs" / "MODEL_CHOICES.md").read_text() + \
+        (root / "scenarios" / "paper.toml").read_text()
+    missing = [f"{sec}.{f.name}" for sec, cls in SECTIONS.items()
+               for f in dataclasses.fields(cls)
+               if f.name not in (cls.__doc__ or "") and f"{sec}.{f.name}" not in text
+               and f"{f.name} =" not in text]
+    assert missing == []
+
+
 def test_unknown_scenario_name():
     with pytest.raises(InvalidScenario, match="built-in"):
         load_scenario("does-not-exist")
