@@ -176,7 +176,7 @@ def _print_summary(out: dict[str, Any]) -> None:
 @guarded
 def figures(scenario: str, out_dir: str, seed: int, overrides: tuple[str, ...],
             as_json: bool) -> int:
-    """Write the paper's figures 3-11 for EDSR and the baseline as PNG."""
+    """Write the paper's figures 2-11 for EDSR and the baseline as PNG."""
     from .figures import write_figures
     from .scenario import load_scenario
 
