@@ -1,0 +1,149 @@
+"""Outcome metrics of a run and the baselines file that stores them (``ci/baselines.json``).
+
+:func:`outcome` reduces a :class:`~edsr.trajectory.Trajectory` to the numbers the gate
+compares (it runs inside :func:`edsr.simulator.simulate_many`'s workers, so it is a plain
+module-level function). :func:`write_baselines` stores one outcome per (case, seed) together
+with the case's definition; the file is deterministic (no timestamps, keys in config order), so
+``edsr gate --update`` on an unchanged tree rewrites it byte for byte. Non-finite floats
+(``inf`` margins of vacuous properties, ``-inf`` of a NaN run) are stored as the strings
+``"inf"``, ``"-inf"``, ``"nan"`` so that the file stays strict JSON.
+
+Example
+-------
+>>> from edsr import load_scenario, simulate
+>>> out = outcome(simulate(load_scenario("safe"), "edsr", seed=0))
+>>> out["termination"], out["safety_robustness"], out["properties"]["forward_invariance"]["held"]
+('completed', 2.0, True)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from edsr.properties import check_all
+from edsr.robustness import safety_robustness
+from edsr.trajectory import Trajectory, summary
+
+from .errors import BaselineError
+
+FORMAT = "edsr-gate-baselines/1"
+
+#: Keys of :func:`summary` kept in a baseline (wall_s and unsafe_intervals are not).
+SUMMARY_KEYS = ("termination", "completed", "t_complete", "t_end", "steps", "qp_solves",
+                "qp_infeasible", "qp_failures", "min_barrier", "min_barrier_by_pair",
+                "min_barrier_other", "eps_range")
+
+
+def outcome(traj: Trajectory) -> dict[str, Any]:
+    """The metrics of one run that the gate stores and compares.
+
+    Parameters
+    ----------
+    traj
+        A finished run.
+
+    Returns
+    -------
+    dict
+        The :data:`SUMMARY_KEYS` of :func:`edsr.trajectory.summary` (termination, steps,
+        t_complete, min_barrier, min_barrier_by_pair, qp_infeasible, eps_range, ...),
+        ``safety_robustness`` (:func:`edsr.robustness.safety_robustness`, NaN mapped to -inf)
+        and ``properties``: for each property of :data:`edsr.properties.PROPERTIES`,
+        ``{"held", "margin", "detail"}`` (the detail is reported, not stored).
+    """
+    s = summary(traj)
+    out = {k: s[k] for k in SUMMARY_KEYS}
+    r = safety_robustness(traj)
+    out["safety_robustness"] = -math.inf if math.isnan(r) else float(r)
+    out["properties"] = {name: {"held": res.held, "margin": float(res.margin),
+                                "detail": res.detail}
+                         for name, res in check_all(traj).items()}
+    return out
+
+
+def stored(metrics: dict[str, Any]) -> dict[str, Any]:
+    """The part of an :func:`outcome` that goes into the baselines file (no detail text)."""
+    out = {k: v for k, v in metrics.items() if k != "properties"}
+    out["properties"] = {name: {"held": p["held"], "margin": p["margin"]}
+                         for name, p in metrics["properties"].items()}
+    return out
+
+
+def _encode(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if isinstance(obj, dict):
+        return {str(k): _encode(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_encode(v) for v in obj]
+    return obj
+
+
+_SPECIAL = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
+
+
+def _decode(obj: Any) -> Any:
+    if isinstance(obj, str) and obj in _SPECIAL:
+        return _SPECIAL[obj]
+    if isinstance(obj, dict):
+        return {k: _decode(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v) for v in obj]
+    return obj
+
+
+def read_baselines(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a baselines file.
+
+    Returns
+    -------
+    dict
+        ``{case name: {"spec": {...}, "seeds": {seed (int): stored outcome}}}``.
+
+    Raises
+    ------
+    BaselineError
+        Missing, not JSON, or not a baselines file (the message says to run ``--update``).
+    """
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise BaselineError(f"baselines file {str(p)!r} does not exist; create it with "
+                            "`edsr gate --update` and commit it") from None
+    except (OSError, ValueError) as exc:
+        raise BaselineError(f"baselines file {str(p)!r} is unreadable ({exc}); regenerate it "
+                            "with `edsr gate --update` (or restore it from git)") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(
+            data.get("cases"), dict):
+        raise BaselineError(f"{str(p)!r} is not a gate baselines file (format {FORMAT!r}); "
+                            "regenerate it with `edsr gate --update`")
+    cases: dict[str, Any] = {}
+    try:
+        for name, entry in data["cases"].items():
+            cases[name] = {"spec": entry["spec"],
+                           "seeds": {int(s): _decode(m) for s, m in entry["seeds"].items()}}
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise BaselineError(f"{str(p)!r} has a malformed case entry ({exc!r}); regenerate it "
+                            "with `edsr gate --update`") from None
+    return cases
+
+
+def write_baselines(path: str | os.PathLike[str], cases: dict[str, Any]) -> None:
+    """Write ``{case: {"spec", "seeds": {seed: outcome}}}`` atomically (temp file + rename)."""
+    p = Path(path)
+    doc = {"format": FORMAT,
+           "written_by": "edsr gate --update (docs/GATE.md); do not edit by hand",
+           "cases": {name: {"spec": entry["spec"],
+                            "seeds": {str(s): stored(m) for s, m in sorted(
+                                entry["seeds"].items())}}
+                     for name, entry in cases.items()}}
+    text = json.dumps(_encode(doc), indent=1, allow_nan=False) + "\n"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, p)

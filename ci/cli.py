@@ -1,0 +1,98 @@
+"""``edsr gate``: the CI safety regression gate (loaded through the ``edsr.commands`` entry point).
+
+``edsr gate [--config PATH] [--update] [--json] [--verbose]`` runs :func:`ci.gate.run_gate`.
+Exit 0 when no check failed (improvements are reported, not failing), 1 on any regression,
+2 for a bad config or baselines file (the message names the field), 3 for an internal error.
+With ``--json`` one object ``{"verdict", "checks", "improved", "failed", "wall_s", ...}`` goes
+to stdout; otherwise a table goes to stderr.
+
+Example
+-------
+``edsr gate --json | jq .verdict`` prints ``"pass"`` on a tree whose safety is unchanged.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import click
+
+from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+
+_STYLE = {"pass": "green", "fail": "bold red", "improved": "cyan", "changed": "yellow"}
+
+
+def _val(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.5g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}={v[k]}" for k in v)
+    return "" if v is None else str(v)
+
+
+def _print_report(report: Any, *, verbose: bool) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    con = Console(stderr=True)
+    if not con.is_terminal:  # a CI log: do not fold check names at 80 columns
+        con = Console(stderr=True, width=200)
+    cases: dict[str, Counter[str]] = {}
+    for c in report.checks:
+        if c.kind == "case":
+            cases.setdefault(c.case, Counter())[c.status] += 1
+    overview = Table("case", "pass", "improved", "changed", "fail",
+                     title="edsr gate" + (" --update" if report.updated else ""))
+    for name, cnt in cases.items():
+        overview.add_row(escape(name), *(str(cnt[s]) if cnt[s] else "" for s in
+                                 ("pass", "improved", "changed", "fail")),
+                         style="red" if cnt["fail"] else None)
+    corpus = Counter(c.status for c in report.checks if c.kind == "corpus")
+    if corpus:
+        overview.add_row("corpus replays", *(str(corpus[s]) if corpus[s] else "" for s in
+                                             ("pass", "improved", "changed", "fail")),
+                         style="red" if corpus["fail"] else None)
+    con.print(overview)
+    shown = [c for c in report.checks if verbose or c.status != "pass"]
+    if shown:
+        tab = Table("status", "check", "old", "new", "detail")
+        tab.columns[1].no_wrap = True
+        for c in shown:
+            tab.add_row(f"[{_STYLE[c.status]}]{c.status}[/]", escape(c.name),
+                        escape(_val(c.old)), escape(_val(c.new)), escape(c.detail))
+        con.print(tab)
+    if report.stale:
+        con.print(f"[yellow]note[/]: the baselines also hold {len(report.stale)} case(s) that "
+                  f"this config does not list (not checked): {escape(', '.join(report.stale))}")
+    colour = "red" if report.verdict == "fail" else "green"
+    con.print(f"[bold {colour}]{report.verdict.upper()}[/]: {report.failed} failed, "
+              f"{report.improved} improved, {report.count('changed')} changed, "
+              f"{report.count('pass')} passed; {report.runs} runs in {report.wall_s:.1f} s"
+              + ("; baselines written to " + report.baselines if report.updated else ""))
+    hint = report.hint()
+    if hint:
+        con.print(escape(hint))
+
+
+@click.command()
+@click.option("--config", "config_path", default=None, type=click.Path(dir_okay=False),
+              help="Gate configuration (default: ci/gate.toml of the installed package).")
+@click.option("--update", is_flag=True,
+              help="Rewrite the baselines from this run (review and commit the diff).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@click.option("-v", "--verbose", is_flag=True, help="List every check, not only the non-pass.")
+@guarded
+def gate(config_path: str | None, update: bool, as_json: bool, verbose: bool) -> int:
+    """Did a change make safety worse? Replay the pinned cases and the MCAP corpus."""
+    from .config import DEFAULT_CONFIG, load_config
+    from .gate import run_gate
+
+    cfg = load_config(config_path or DEFAULT_CONFIG)
+    report = run_gate(cfg, update=update)
+    if as_json:
+        emit_json(report.to_dict())
+    else:
+        _print_report(report, verbose=verbose)
+    return EXIT_OK if report.verdict == "pass" else EXIT_VIOLATED

@@ -1,0 +1,550 @@
+"""The CI safety regression gate: did a change make safety worse?
+
+Two kinds of checks, both plain functions of runs:
+
+* **Pinned cases** (``[[case]]`` of ``ci/gate.toml``): every (case, seed) is simulated
+  (:func:`edsr.simulator.simulate_many`) and its :func:`ci.baselines.outcome` is compared with
+  the stored one. ``fail`` when the safety robustness dropped by more than the tolerance, a safe
+  run became unsafe, a completed run no longer completes, a property of
+  :mod:`edsr.properties` that held now fails, or there are more infeasible QPs; ``improved``
+  for the reverse (reported, never failing: record it with ``edsr gate --update``).
+* **Corpus replays** (``[corpus] dirs``): every MCAP counterexample is re-simulated from its
+  own metadata and compared bit for bit, exactly as ``edsr replay`` does
+  (:func:`edsr.replay_cli.compare_runs`). Bit-exact: ``pass``. Otherwise its safety robustness
+  on the re-run is compared with the recorded one: ``fail`` only if worse (a counterexample that
+  still fails is not a regression), ``improved`` if better, ``changed`` if the run moved but its
+  safety did not (re-record the file).
+
+Example
+-------
+>>> from ci.config import load_config
+>>> report = run_gate(load_config())          # doctest: +SKIP
+>>> report.verdict, report.failed             # doctest: +SKIP
+('pass', 0)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from edsr.errors import EdsrError
+from edsr.properties import PROPERTIES
+from edsr.simulator import simulate, simulate_many
+
+from .baselines import outcome, read_baselines, write_baselines
+from .config import Case, GateConfig, Tolerances
+from .errors import BaselineError
+
+STATUSES = ("pass", "fail", "improved", "changed")
+UPDATE_HINT = ("if the change is intended, record it with `edsr gate --update` and commit "
+               "ci/baselines.json (docs/GATE.md)")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Check:
+    """One line of the gate's report.
+
+    Attributes
+    ----------
+    name
+        ``<case>[seed=<s>].<metric>`` for a pinned run, ``<case>.definition`` for a case's
+        definition, the file's path (relative to the gate's root) for a replayed MCAP file.
+    status
+        ``pass``, ``fail`` (a regression: the gate fails), ``improved`` (better than the
+        baseline: reported, passes) or ``changed`` (a corpus file no longer reproduces but its
+        safety robustness is the same: reported, passes).
+    old, new
+        The baseline (or recorded) value and the value now.
+    detail
+        One line for a human: what changed and by how much.
+    kind
+        ``"case"`` or ``"corpus"``.
+    case, seed, metric
+        Which pinned run and metric (None for corpus checks).
+    """
+
+    name: str
+    status: str
+    old: Any = None
+    new: Any = None
+    detail: str = ""
+    kind: str = "case"
+    case: str | None = None
+    seed: int | None = None
+    metric: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got status={self.status!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for ``--json``."""
+        return {"name": self.name, "status": self.status, "old": self.old, "new": self.new,
+                "detail": self.detail, "kind": self.kind, "case": self.case,
+                "seed": self.seed, "metric": self.metric}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GateReport:
+    """Every check of one gate run and its verdict.
+
+    Attributes
+    ----------
+    checks
+        In order: pinned cases (config order, seeds ascending), then corpus files.
+    wall_s
+        Wall time of the whole gate.
+    config, baselines
+        The files used.
+    updated
+        True when ``--update`` rewrote the baselines.
+    stale
+        Case names in the baselines that the config no longer lists (reported, not failing).
+    runs
+        Closed-loop runs simulated (pinned runs plus corpus replays).
+    """
+
+    checks: tuple[Check, ...]
+    wall_s: float
+    config: str
+    baselines: str
+    updated: bool = False
+    stale: tuple[str, ...] = ()
+    runs: int = 0
+
+    def count(self, status: str) -> int:
+        """Number of checks with this status."""
+        return sum(1 for c in self.checks if c.status == status)
+
+    @property
+    def failed(self) -> int:
+        return self.count("fail")
+
+    @property
+    def improved(self) -> int:
+        return self.count("improved")
+
+    @property
+    def verdict(self) -> str:
+        """``"fail"`` when any check failed, else ``"pass"``."""
+        return "fail" if self.failed else "pass"
+
+    def hint(self) -> str | None:
+        """What to do next (None when everything simply passed)."""
+        if self.failed:
+            return ("a regression: fix the change, or, if the new behaviour is intended and "
+                    "reviewed, " + UPDATE_HINT.removeprefix("if the change is intended, "))
+        if self.improved or self.count("changed"):
+            return f"{self.improved + self.count('changed')} check(s) moved without failing: "\
+                   + UPDATE_HINT
+        return None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``edsr gate --json`` object."""
+        return {"verdict": self.verdict, "checks": [c.to_dict() for c in self.checks],
+                "improved": self.improved, "failed": self.failed,
+                "changed": self.count("changed"), "passed": self.count("pass"),
+                "runs": self.runs, "wall_s": self.wall_s, "config": self.config,
+                "baselines": self.baselines, "updated": self.updated,
+                "stale_baselines": list(self.stale), "hint": self.hint()}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunFailure:
+    """A pinned run that raised instead of returning a trajectory (a regression)."""
+
+    message: str
+
+
+# --------------------------------------------------------------------------- running the cases
+
+
+def _one(case: Case, seed: int) -> dict[str, Any] | RunFailure:
+    try:
+        return simulate_many([(case.resolved, seed)], controller=case.controller,
+                             reduce=outcome)[0]
+    except Exception as exc:  # a controller that crashes is a finding, not a gate error
+        return RunFailure(message=f"{type(exc).__name__}: {exc}")
+
+
+def run_cases(cases: Sequence[Case], *, workers: int = 1
+              ) -> dict[str, dict[int, dict[str, Any] | RunFailure]]:
+    """Simulate every (case, seed) and reduce each run to its :func:`ci.baselines.outcome`.
+
+    Cases that share a controller go through one :func:`edsr.simulator.simulate_many` call (one
+    process pool when ``workers > 1``). If that call raises, the group is re-run one run at a
+    time so that only the runs that fail become :class:`RunFailure` entries.
+
+    Returns
+    -------
+    dict
+        ``{case name: {seed: outcome dict or RunFailure}}``.
+    """
+    out: dict[str, dict[int, dict[str, Any] | RunFailure]] = {c.name: {} for c in cases}
+    groups: dict[str, list[Case]] = {}
+    for c in cases:
+        groups.setdefault(c.controller, []).append(c)
+    for controller, group in groups.items():
+        jobs = [(c, s) for c in group for s in c.seeds]
+        try:
+            results: list[Any] = simulate_many([(c.resolved, s) for c, s in jobs],
+                                               controller=controller, workers=workers,
+                                               reduce=outcome)
+        except Exception:
+            results = [_one(c, s) for c, s in jobs]
+        for (c, s), res in zip(jobs, results, strict=True):
+            out[c.name][s] = res
+    return out
+
+
+# --------------------------------------------------------------------------- comparing outcomes
+
+
+def _worst(m: dict[str, Any]) -> tuple[str, float]:
+    mins = {f"b_{k}": v for k, v in m["min_barrier_by_pair"].items()}
+    mins |= m["min_barrier_other"]
+    name = min(mins, key=lambda k: mins[k] if not math.isnan(mins[k]) else -math.inf)
+    return name, mins[name]
+
+
+def _moved(old: dict[str, Any], new: dict[str, Any], tol: Tolerances, *,
+           down: bool) -> list[str]:
+    """Constraints whose minimum dropped (``down``) or rose by more than the tolerance."""
+    def flat(m: dict[str, Any]) -> dict[str, float]:
+        return {f"b_{k}": v for k, v in m["min_barrier_by_pair"].items()} | \
+            dict(m["min_barrier_other"])
+
+    o, n = flat(old), flat(new)
+    rows = []
+    for k in o:
+        if k not in n:
+            continue
+        d = n[k] - o[k]
+        if math.isnan(d) or (d < -tol.allowed(o[k]) if down else d > tol.allowed(o[k])):
+            rows.append((d if not math.isnan(d) else -math.inf, k))
+    rows.sort(reverse=not down)
+    return [f"{k} {o[k]:.5g}->{n[k]:.5g}" for _, k in rows[:4]]
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.6g}"
+
+
+def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, Any],
+                    tol: Tolerances) -> list[Check]:
+    """The checks of one pinned run against its baseline.
+
+    Parameters
+    ----------
+    case, seed
+        Which run (for the check names).
+    old, new
+        The stored and the current :func:`ci.baselines.outcome`.
+    tol
+        Tolerances on the safety robustness.
+
+    Returns
+    -------
+    list of Check
+        ``safety_robustness``, ``safe``, ``completed``, ``qp_infeasible`` and one
+        ``property:<name>`` per property.
+    """
+    label = f"{case}[seed={seed}]"
+
+    def check(metric: str, status: str, o: Any, n: Any, detail: str) -> Check:
+        return Check(name=f"{label}.{metric}", status=status, old=o, new=n, detail=detail,
+                     case=case, seed=seed, metric=metric)
+
+    checks: list[Check] = []
+    r0, r1 = old["safety_robustness"], new["safety_robustness"]
+    allowed = tol.allowed(r0)
+    (w0, v0), (w1, v1) = _worst(old), _worst(new)
+    down, up = _moved(old, new, tol, down=True), _moved(old, new, tol, down=False)
+    if math.isnan(r1) or r1 < r0 - allowed:
+        checks.append(check("safety_robustness", "fail", r0, r1,
+                            f"decreased by {r0 - r1:.4g} (tolerance {allowed:.2g}): worst "
+                            f"{w1}={v1:.4g}, was {w0}={v0:.4g}"
+                            + (f"; lower: {', '.join(down)}" if down else "")))
+    elif r1 > r0 + allowed:
+        checks.append(check("safety_robustness", "improved", r0, r1,
+                            f"increased by {r1 - r0:.4g}: worst {w1}={v1:.4g}, was "
+                            f"{w0}={v0:.4g}" + (f"; higher: {', '.join(up)}" if up else "")))
+    else:
+        checks.append(check("safety_robustness", "pass", r0, r1,
+                            f"{_fmt(r1)} within {allowed:.2g} of the baseline (worst {w1})"
+                            + (f"; other constraints lower: {', '.join(down)}" if down else "")))
+
+    safe0, safe1 = r0 >= 0, r1 >= 0
+    fi = new["properties"].get("forward_invariance", {}).get("detail", "")
+    if safe0 and not safe1:
+        checks.append(check("safe", "fail", True, False,
+                            f"was safe (min barrier {r0:.4g}), now unsafe: {fi}"))
+    elif safe1 and not safe0:
+        checks.append(check("safe", "improved", False, True,
+                            f"was unsafe (min barrier {r0:.4g}), now safe ({r1:.4g})"))
+    else:
+        checks.append(check("safe", "pass", safe0, safe1,
+                            "safe" if safe1 else f"still unsafe, as in the baseline ({w1})"))
+
+    c0, c1 = old["completed"], new["completed"]
+    how = (f"was {old['termination']} at t={old['t_end']:.3f}s, now {new['termination']} at "
+           f"t={new['t_end']:.3f}s")
+    if c0 and not c1:
+        checks.append(check("completed", "fail", True, False, f"no longer completes: {how}"))
+    elif c1 and not c0:
+        checks.append(check("completed", "improved", False, True, f"now completes: {how}"))
+    else:
+        checks.append(check("completed", "pass", c0, c1, f"{new['termination']} (as before)"
+                            if old["termination"] == new["termination"] else how))
+
+    q0, q1 = old["qp_infeasible"], new["qp_infeasible"]
+    if q1 > q0:
+        checks.append(check("qp_infeasible", "fail", q0, q1,
+                            f"{q1} infeasible QPs, baseline {q0} ({new['qp_solves']} solves)"))
+    elif q1 < q0:
+        checks.append(check("qp_infeasible", "improved", q0, q1,
+                            f"{q1} infeasible QPs, baseline {q0} ({new['qp_solves']} solves)"))
+    else:
+        checks.append(check("qp_infeasible", "pass", q0, q1, f"{q1} infeasible QPs"))
+
+    for name in (*PROPERTIES, *(k for k in new["properties"] if k not in PROPERTIES)):
+        if name not in new["properties"]:
+            continue
+        p1 = new["properties"][name]
+        p0 = old["properties"].get(name)
+        metric = f"property:{name}"
+        if p0 is None:
+            checks.append(check(metric, "pass", None, p1["held"],
+                                "not in the baseline (pin it with `edsr gate --update`)"))
+        elif p0["held"] and not p1["held"]:
+            checks.append(check(metric, "fail", True, False, f"held, now violated: "
+                                                             f"{p1['detail']}"))
+        elif p1["held"] and not p0["held"]:
+            checks.append(check(metric, "improved", False, True,
+                                f"was violated, now holds: {p1['detail']}"))
+        else:
+            checks.append(check(metric, "pass", p0["held"], p1["held"],
+                                ("holds" if p1["held"] else "violated, as in the baseline")
+                                + f" (margin {p1['margin']:.4g})"))
+    return checks
+
+
+def compare_case(case: Case, baseline: dict[str, Any] | None,
+                 results: dict[int, dict[str, Any] | RunFailure],
+                 tol: Tolerances) -> list[Check]:
+    """Every check of one pinned case: its definition, then each seed's run."""
+    if baseline is None:
+        return [Check(name=f"{case.name}.baseline", status="fail", case=case.name,
+                      metric="baseline",
+                      detail=f"no baseline for case {case.name!r}; a new case needs "
+                             "`edsr gate --update` (then commit ci/baselines.json)")]
+    checks: list[Check] = []
+    spec = case.spec()
+    if baseline["spec"] != spec:
+        checks.append(Check(name=f"{case.name}.definition", status="fail",
+                            old=baseline["spec"], new=spec, case=case.name,
+                            metric="definition",
+                            detail="the case's scenario/controller/overrides differ from the "
+                                   "ones its baselines were written for; "
+                                   + UPDATE_HINT))
+    for seed in case.seeds:
+        res = results[seed]
+        base = baseline["seeds"].get(seed)
+        if isinstance(res, RunFailure):
+            checks.append(Check(name=f"{case.name}[seed={seed}].run", status="fail",
+                                case=case.name, seed=seed, metric="run",
+                                detail=f"the run raised: {res.message}"))
+        elif base is None:
+            checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status="fail",
+                                case=case.name, seed=seed, metric="baseline",
+                                new=res["safety_robustness"],
+                                detail="no baseline for this seed; " + UPDATE_HINT))
+        else:
+            checks.extend(compare_outcome(case.name, seed, base, res, tol))
+    return checks
+
+
+# --------------------------------------------------------------------------- corpus replays
+
+
+def _robustness_upto(traj: Any, n: int | None) -> float:
+    """Safety robustness over the first ``n`` grid points (all when None), NaN as -inf."""
+    vals = [float(b[:n].min()) if b[:n].size else math.inf for b in traj.barriers().values()]
+    r = min(vals)
+    return -math.inf if any(math.isnan(v) for v in vals) else r
+
+
+def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Check:
+    """Replay one corpus MCAP file (as ``edsr replay``) and judge it.
+
+    The scenario, controller and seed come from the file's ``edsr.run`` metadata; the re-run is
+    compared bit for bit with :func:`edsr.replay_cli.compare_runs` (a salvaged or stopped file
+    is compared as a prefix). When it does not reproduce, the safety robustness of the re-run
+    (over the recorded horizon) is compared with the recorded one.
+
+    Parameters
+    ----------
+    path
+        The MCAP file.
+    tol
+        Tolerances on the safety robustness.
+    name
+        The check's name (default: the path).
+
+    Before the robustness comparison, the HDV disturbance samples of the two runs are compared:
+    they are a pure function of the seed and the ``[hdv]`` section (drawn up front by
+    :class:`edsr.hdv.HdvDriver`), so a difference there means the metadata does not describe the
+    records (edited metadata, or changed random streams) and the file fails as inconsistent.
+
+    Returns
+    -------
+    Check
+        ``pass`` (bit-exact), ``fail`` (unreadable, inconsistent, or safety worse than recorded),
+        ``improved`` (safer than recorded) or ``changed`` (moved, as safe as recorded).
+    """
+    from edsr.recording import load_run
+    from edsr.replay_cli import compare_runs
+
+    label = name or str(path)
+
+    def check(status: str, old: Any, new: Any, detail: str) -> Check:
+        return Check(name=label, status=status, old=old, new=new, detail=detail,
+                     kind="corpus", metric="replay")
+
+    try:
+        rf = load_run(path, allow_partial=True)
+    except EdsrError as exc:
+        return check("fail", None, None, f"cannot be read: {exc}")
+    rec = rf.trajectory
+    prefix = (not rf.complete) or rec.termination == "stopped"
+    n_rec = rec.t.shape[0] if prefix else None
+    r_rec = _robustness_upto(rec, None)
+    what = f"{rec.controller} seed {rec.seed}"
+    if "example" in rf.extra:
+        what = f"{rf.extra['example']}, {what}"
+    try:
+        new = simulate(rec.scenario, rec.controller, seed=rec.seed)
+    except Exception as exc:  # an unknown controller or a crash is a regression of the corpus
+        return check("fail", r_rec, None, f"{what}: re-simulation raised "
+                                          f"{type(exc).__name__}: {exc}")
+    cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
+                       tolerance=None)
+    verdict = "unsafe" if r_rec < 0 else "safe"
+    if cmp["reproduced"]:
+        return check("pass", r_rec, r_rec,
+                     f"{what}: reproduced bit-exactly ({cmp['compared_points']} grid points); "
+                     f"safety robustness {_fmt(r_rec)} ({verdict}, as recorded)")
+    k = min(rec.steps, new.steps)
+    drawn = np.flatnonzero((rec.disturbance[:k] != new.disturbance[:k]).any(axis=1))
+    if drawn.size:  # a pure function of (seed, [hdv]): the dynamics cannot explain it
+        return check("fail", r_rec, None,
+                     f"{what}: the file's metadata does not match its records: the HDV "
+                     f"disturbance drawn for seed {rec.seed} differs from the recorded one from "
+                     f"sample k={int(drawn[0])} (the seed or [hdv] section was edited, or the "
+                     "random streams changed); re-record or remove the file (docs/GATE.md)")
+    r_new = _robustness_upto(new, n_rec)
+    allowed = tol.allowed(r_rec)
+    where = (f"differs in {', '.join(cmp['mismatched']) or 'length'}"
+             + (f", first state difference at t={cmp['first_diff_t']:.3f}s"
+                if cmp["first_diff_t"] is not None else "")
+             + f", max |state diff| {cmp['max_abs_state_diff']:.3g}")
+    head = f"{what}: no longer reproduces ({where}); safety robustness {_fmt(r_rec)} -> " \
+           f"{_fmt(r_new)}"
+    if math.isnan(r_new) or r_new < r_rec - allowed:
+        return check("fail", r_rec, r_new, f"{head}: worse than recorded (tolerance "
+                                           f"{allowed:.2g})")
+    if r_new > r_rec + allowed:
+        fixed = " - the counterexample no longer fails" if r_rec < 0 <= r_new else ""
+        return check("improved", r_rec, r_new, f"{head}: safer than recorded{fixed}; re-record "
+                                               "or retire the file (docs/GATE.md)")
+    return check("changed", r_rec, r_new, f"{head}: as safe as recorded; re-record the file "
+                                          "(docs/GATE.md)")
+
+
+# --------------------------------------------------------------------------- the gate
+
+
+def _update_checks(cases: Iterable[Case], old: dict[str, Any],
+                   results: dict[str, dict[int, Any]], tol: Tolerances) -> list[Check]:
+    checks = []
+    for case in cases:
+        prev = old.get(case.name)
+        for seed in case.seeds:
+            res = results[case.name][seed]
+            base = None if prev is None else prev["seeds"].get(seed)
+            if base is None:
+                note = "new baseline"
+            else:
+                moved = [c for c in compare_outcome(case.name, seed, base, res, tol)
+                         if c.status != "pass"]
+                note = ("unchanged" if not moved else "replaces the previous baseline: "
+                        + ", ".join(f"{c.metric} {c.status}" for c in moved))
+            checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status="pass",
+                                old=None if base is None else base["safety_robustness"],
+                                new=res["safety_robustness"], case=case.name, seed=seed,
+                                metric="baseline", detail=f"written: {note}"))
+    return checks
+
+
+def run_gate(config: GateConfig, *, update: bool = False) -> GateReport:
+    """Run the whole gate: pinned cases against their baselines, then the corpus replays.
+
+    Parameters
+    ----------
+    config
+        From :func:`ci.config.load_config`.
+    update
+        Rewrite ``config.baselines`` from this run instead of comparing (refused, with failing
+        checks, if a pinned run raised). Corpus files are replayed and judged either way.
+
+    Returns
+    -------
+    GateReport
+
+    Raises
+    ------
+    BaselineError
+        ``update`` is False and the baselines file is missing or unreadable.
+    """
+    wall0 = time.perf_counter()
+    if update:
+        try:
+            old = read_baselines(config.baselines)
+        except BaselineError:
+            old = {}
+    else:
+        old = read_baselines(config.baselines)
+    results = run_cases(config.cases, workers=config.workers)
+    runs = sum(len(c.seeds) for c in config.cases)
+    checks: list[Check] = []
+    crashed = [Check(name=f"{c.name}[seed={s}].run", status="fail", case=c.name, seed=s,
+                     metric="run", detail=f"the run raised: {r.message}")
+               for c in config.cases for s, r in results[c.name].items()
+               if isinstance(r, RunFailure)]
+    written = False
+    if update and crashed:
+        checks.extend(crashed)
+    elif update:
+        write_baselines(config.baselines,
+                        {c.name: {"spec": c.spec(), "seeds": results[c.name]}
+                         for c in config.cases})
+        written = True
+        checks.extend(_update_checks(config.cases, old, results, config.tolerances))
+    else:
+        for c in config.cases:
+            checks.extend(compare_case(c, old.get(c.name), results[c.name], config.tolerances))
+    for path in config.corpus_files():
+        checks.append(replay_check(path, config.tolerances, name=config.relative(path)))
+        runs += 1
+    names = {c.name for c in config.cases}
+    stale = () if written else tuple(n for n in old if n not in names)
+    return GateReport(checks=tuple(checks), wall_s=time.perf_counter() - wall0,
+                      config=str(config.path), baselines=str(config.baselines),
+                      updated=written, stale=stale, runs=runs)

@@ -1,0 +1,63 @@
+"""Bad gate configs and baselines exit 2 with a message that names the field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from _gate_support import COMMITTED_BASELINES, ROOT, run
+
+from ci.config import load_config
+from ci.errors import GateConfigError
+
+GOOD_CASE = '[[case]]\nname = "safe-edsr"\nscenario = "safe"\ncontroller = "edsr"\nseeds = [0]\n'
+HEAD = f'[gate]\nroot = "{ROOT}"\nbaselines = "{COMMITTED_BASELINES}"\n'
+
+
+@pytest.mark.parametrize(("text", "needle"), [
+    (HEAD + GOOD_CASE.replace("seeds = [0]", 'seeds = "0"'), "seeds="),
+    (HEAD + GOOD_CASE.replace("seeds = [0]", "seeds = []"), "seeds="),
+    (HEAD + GOOD_CASE.replace("seeds = [0]", "seeds = [-1]"), "seeds="),
+    (HEAD + GOOD_CASE.replace('"edsr"', '"nope"'), "controller='nope'"),
+    (HEAD + GOOD_CASE + "sedes = [1]\n", "'sedes'"),
+    (HEAD + GOOD_CASE.replace('"safe"', '"no_such_scenario"'), "no_such_scenario"),
+    (HEAD + GOOD_CASE + 'overrides = ["attack.nope=1"]\n', "nope"),
+    (HEAD + GOOD_CASE + 'overrides = "attack.kappa=1"\n', "overrides="),
+    (HEAD + GOOD_CASE.replace('name = "safe-edsr"', 'name = "has space"'), "name="),
+    (HEAD + GOOD_CASE + GOOD_CASE, "used twice"),
+    (HEAD, "no [[case]]"),
+    (HEAD + "workers = 0\n" + GOOD_CASE, "workers=0"),
+    (HEAD + "[tolerances]\nsafety_robustness_abs = -1\n" + GOOD_CASE, "safety_robustness_abs"),
+    (HEAD + "[tolerances]\nrobustness = 1\n" + GOOD_CASE, "'robustness'"),
+    (HEAD + '[corpus]\ndirs = ["no/such/dir"]\n' + GOOD_CASE, "no/such/dir"),
+    (HEAD + "[extra]\n" + GOOD_CASE, "'extra'"),
+    (HEAD + "this is = not toml [\n", "not valid TOML"),
+])
+def test_bad_config_exits_2_naming_the_field(tmp_path: Path, text: str, needle: str) -> None:
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text(text)
+    with pytest.raises(GateConfigError, match=None) as info:
+        load_config(cfg)
+    assert needle in str(info.value)
+    res = run("--config", str(cfg), "--json")
+    assert res.exit_code == 2
+    assert res.stdout == ""
+    assert needle in res.stderr and "Traceback" not in res.stderr
+
+
+def test_missing_config_exits_2(tmp_path: Path) -> None:
+    res = run("--config", str(tmp_path / "absent.toml"))
+    assert res.exit_code == 2 and "does not exist" in res.stderr
+
+
+@pytest.mark.parametrize("content", [None, "{not json", '{"format": "other"}',
+                                     '{"format": "edsr-gate-baselines/1", "cases": {"x": 1}}'])
+def test_missing_or_broken_baselines_exit_2_and_say_update(tmp_path: Path,
+                                                           content: str | None) -> None:
+    base = tmp_path / "baselines.json"
+    if content is not None:
+        base.write_text(content)
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text(f'[gate]\nroot = "{ROOT}"\nbaselines = "{base}"\n' + GOOD_CASE)
+    res = run("--config", str(cfg))
+    assert res.exit_code == 2 and "--update" in res.stderr

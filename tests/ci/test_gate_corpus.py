@@ -1,0 +1,105 @@
+"""Corpus replays: bit-exact files pass; tampered, worse, fixed and unreadable files are caught."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+from _gate_support import (
+    COMMITTED_BASELINES,
+    FlippedCompensator,
+    NoEllipseRows,
+    import_path,
+    run_json,
+    write_config,
+)
+
+from ci.config import Tolerances
+from ci.gate import replay_check
+from edsr.controllers import CONTROLLERS
+from edsr.recording import McapRecorder
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+
+SCENARIO = load_scenario("paper_drivable", ["sim.t_final_s=3.0"])
+TOL = Tolerances()
+
+
+def _record(path: Path, traj) -> Path:
+    McapRecorder(path).write(traj)
+    return path
+
+
+def _gate_on(tmp_path: Path, corpus: Path) -> tuple[int, dict]:
+    cfg = write_config(tmp_path / "gate.toml",
+                       [{"name": "safe-edsr", "scenario": "safe", "controller": "edsr",
+                         "seeds": [0]}], baselines=COMMITTED_BASELINES, corpus=[corpus])
+    return run_json("--config", str(cfg))
+
+
+@pytest.fixture
+def corpus(tmp_path: Path) -> Path:
+    d = tmp_path / "corpus"
+    d.mkdir()
+    return d
+
+
+def test_a_faithful_file_replays_bit_exactly(corpus) -> None:
+    path = _record(corpus / "run.mcap", simulate(SCENARIO, "edsr", seed=0))
+    chk = replay_check(path, TOL)
+    assert chk.status == "pass" and "bit-exactly" in chk.detail and chk.old == chk.new
+
+
+def test_a_tampered_seed_is_detected(tmp_path, corpus) -> None:
+    traj = simulate(SCENARIO, "edsr", seed=0)
+    # same records, but the metadata now claims seed 7
+    _record(corpus / "tampered.mcap", dataclasses.replace(traj, seed=7))
+    code, rep = _gate_on(tmp_path, corpus)
+    chk = next(c for c in rep["checks"] if c["kind"] == "corpus")
+    assert code == 1 and chk["status"] == "fail"
+    assert "seed 7" in chk["detail"] and "does not match its records" in chk["detail"]
+
+
+def test_a_tampered_scenario_that_makes_the_run_less_safe_fails(tmp_path, corpus) -> None:
+    traj = simulate(SCENARIO, "edsr", seed=0)
+    worse = SCENARIO.with_overrides(['cbf.enabled=["speed"]'])
+    _record(corpus / "tampered.mcap", dataclasses.replace(traj, scenario=worse))
+    code, rep = _gate_on(tmp_path, corpus)
+    chk = next(c for c in rep["checks"] if c["kind"] == "corpus")
+    assert code == 1 and chk["status"] == "fail" and "worse than recorded" in chk["detail"]
+    assert chk["new"] < chk["old"]
+
+
+def test_a_counterexample_that_gets_worse_fails(tmp_path, corpus, monkeypatch) -> None:
+    _record(corpus / "cx.mcap", simulate(SCENARIO, "edsr", seed=1))
+    monkeypatch.setitem(CONTROLLERS, "edsr", import_path(FlippedCompensator))
+    chk = replay_check(corpus / "cx.mcap", TOL)
+    assert chk.status == "fail" and chk.new < chk.old
+
+
+def test_a_known_counterexample_that_no_longer_fails_is_an_improvement(tmp_path,
+                                                                        corpus) -> None:
+    # recorded with a broken `edsr` (no ellipse rows): unsafe; today's edsr is safe on it
+    broken = simulate(SCENARIO, NoEllipseRows(SCENARIO), seed=0)
+    assert broken.controller == "edsr"
+    _record(corpus / "cx.mcap", broken)
+    code, rep = _gate_on(tmp_path, corpus)
+    chk = next(c for c in rep["checks"] if c["kind"] == "corpus")
+    assert code == 0 and rep["verdict"] == "pass"
+    assert chk["status"] == "improved" and "no longer fails" in chk["detail"]
+    assert chk["old"] < 0 <= chk["new"]
+
+
+def test_an_unreadable_corpus_file_fails(tmp_path, corpus) -> None:
+    (corpus / "junk.mcap").write_bytes(b"not an mcap file")
+    good = simulate(SCENARIO, "edsr", seed=0)
+    data = _record(corpus / "cut.mcap", good).read_bytes()
+    (corpus / "cut.mcap").write_bytes(data[: len(data) // 2])  # truncated
+    code, rep = _gate_on(tmp_path, corpus)
+    corpus_checks = {Path(c["name"]).name: c for c in rep["checks"] if c["kind"] == "corpus"}
+    assert code == 1
+    assert corpus_checks["junk.mcap"]["status"] == "fail"
+    assert "not an MCAP file" in corpus_checks["junk.mcap"]["detail"]
+    assert corpus_checks["cut.mcap"]["status"] == "fail"
+    assert "truncated" in corpus_checks["cut.mcap"]["detail"]

@@ -1,0 +1,143 @@
+"""The gate fails on deliberately broken controllers and scenarios, and reports improvements."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from _gate_support import (
+    COMMITTED_BASELINES,
+    ROOT,
+    Crashing,
+    FlippedCompensator,
+    NoEllipseRows,
+    by_status,
+    import_path,
+    run,
+    run_json,
+    write_config,
+)
+
+from edsr.controllers import CONTROLLERS
+
+CASES = [{"name": "safe-edsr", "scenario": "safe", "controller": "edsr", "seeds": [0]},
+         {"name": "paper_drivable-edsr", "scenario": "paper_drivable", "controller": "edsr",
+          "seeds": [0, 1]}]
+
+
+def test_gate_fails_when_the_compensator_sign_is_flipped(tmp_path, monkeypatch) -> None:
+    # The change under test: `edsr` now resolves to a controller with eq23's sign flipped.
+    monkeypatch.setitem(CONTROLLERS, "edsr", import_path(FlippedCompensator))
+    cfg = write_config(tmp_path / "gate.toml", CASES, baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1 and rep["verdict"] == "fail"
+    fails = by_status(rep, "fail")
+    for name in ("safe-edsr[seed=0].safety_robustness", "safe-edsr[seed=0].safe",
+                 "safe-edsr[seed=0].completed", "safe-edsr[seed=0].qp_infeasible",
+                 "safe-edsr[seed=0].property:forward_invariance",
+                 "paper_drivable-edsr[seed=0].safety_robustness",
+                 "paper_drivable-edsr[seed=1].safe"):
+        assert name in fails, sorted(fails)
+    sr = fails["safe-edsr[seed=0].safety_robustness"]
+    assert sr["case"] == "safe-edsr" and sr["metric"] == "safety_robustness"
+    assert sr["old"] == 2.0 and sr["new"] < 0 and "decreased by" in sr["detail"]
+    assert "now unsafe" in fails["safe-edsr[seed=0].safe"]["detail"]
+    assert rep["failed"] == len(fails)
+    # the human report names the case and the metric too
+    res = run("--config", str(cfg))
+    assert res.exit_code == 1
+    assert "safe-edsr[seed=0].safety_robustness" in res.stderr.replace("\n", "")
+    assert res.stdout == ""
+
+
+def test_gate_fails_when_a_case_is_pointed_at_a_controller_without_ellipse_rows(
+        tmp_path, monkeypatch) -> None:
+    monkeypatch.setitem(CONTROLLERS, "gate_test_no_ellipse", import_path(NoEllipseRows))
+    cases = [dict(CASES[1], controller="gate_test_no_ellipse")]
+    cfg = write_config(tmp_path / "gate.toml", cases, baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1
+    fails = by_status(rep, "fail")
+    assert "paper_drivable-edsr.definition" in fails  # the edit itself is flagged
+    for seed in (0, 1):
+        assert f"paper_drivable-edsr[seed={seed}].safety_robustness" in fails
+        assert f"paper_drivable-edsr[seed={seed}].property:forward_invariance" in fails
+        assert "b_" in fails[f"paper_drivable-edsr[seed={seed}].safety_robustness"]["detail"]
+    # dropping the rows also removes the infeasible QP: reported as an improvement, not hidden
+    assert "paper_drivable-edsr[seed=0].qp_infeasible" in by_status(rep, "improved")
+
+
+def _scenario_case(tmp_path: Path, text: str) -> Path:
+    sc = tmp_path / "drivable_copy.toml"
+    sc.write_text(text)
+    return write_config(tmp_path / "gate.toml",
+                        [{"name": "copy-edsr", "scenario": str(sc), "controller": "edsr",
+                          "seeds": [0, 1]}], baselines=tmp_path / "baselines.json")
+
+
+DRIVABLE = (ROOT / "scenarios" / "paper_drivable.toml").read_text()
+NO_ELLIPSE = DRIVABLE + '\n[cbf]\nenabled = ["speed"]\n'
+
+
+def test_gate_fails_when_the_scenario_drops_the_ellipse_rows(tmp_path) -> None:
+    cfg = _scenario_case(tmp_path, DRIVABLE)
+    assert run("--config", str(cfg), "--update").exit_code == 0
+    (tmp_path / "drivable_copy.toml").write_text(NO_ELLIPSE)  # the regression
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1
+    fails = by_status(rep, "fail")
+    assert {"copy-edsr[seed=0].safety_robustness", "copy-edsr[seed=0].safe",
+            "copy-edsr[seed=1].property:forward_invariance"} <= set(fails)
+    assert "copy-edsr.definition" not in fails  # the case is the same; the model changed
+
+
+def test_improvement_is_reported_but_passes(tmp_path, monkeypatch) -> None:
+    base = tmp_path / "baselines.json"
+    cfg = write_config(tmp_path / "gate.toml", CASES, baselines=base)
+    with monkeypatch.context() as m:  # baselines written while `edsr` was broken
+        m.setitem(CONTROLLERS, "edsr", import_path(FlippedCompensator))
+        assert run("--config", str(cfg), "--update").exit_code == 0
+    code, rep = run_json("--config", str(cfg))  # the fix
+    assert code == 0 and rep["verdict"] == "pass" and rep["failed"] == 0
+    improved = by_status(rep, "improved")
+    assert rep["improved"] == len(improved) > 0
+    assert {"safe-edsr[seed=0].safety_robustness", "safe-edsr[seed=0].safe",
+            "safe-edsr[seed=0].completed", "safe-edsr[seed=0].qp_infeasible",
+            "safe-edsr[seed=0].property:forward_invariance",
+            "paper_drivable-edsr[seed=1].safe"} <= set(improved)
+    assert "--update" in rep["hint"]
+    res = run("--config", str(cfg))
+    assert res.exit_code == 0 and "--update" in res.stderr
+    assert "safe-edsr[seed=0].safety_robustness" in res.stderr
+
+
+def test_a_crashing_controller_is_a_regression_not_an_internal_error(tmp_path,
+                                                                     monkeypatch) -> None:
+    monkeypatch.setitem(CONTROLLERS, "edsr", import_path(Crashing))
+    cfg = write_config(tmp_path / "gate.toml", CASES[:1], baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1
+    run_fail = by_status(rep, "fail")["safe-edsr[seed=0].run"]
+    assert "controller bug at k=2" in run_fail["detail"]
+
+
+def test_update_refuses_to_write_when_a_run_crashes(tmp_path, monkeypatch) -> None:
+    monkeypatch.setitem(CONTROLLERS, "edsr", import_path(Crashing))
+    base = tmp_path / "baselines.json"
+    cfg = write_config(tmp_path / "gate.toml", CASES[:1], baselines=base)
+    code, rep = run_json("--config", str(cfg), "--update")
+    assert code == 1 and not base.exists() and rep["updated"] is False
+
+
+@pytest.mark.parametrize("missing", ["case", "seed"])
+def test_a_case_or_seed_without_baseline_fails(tmp_path, missing) -> None:
+    case = dict(CASES[0])
+    if missing == "case":
+        case["name"] = "brand-new"
+    else:
+        case["seeds"] = [0, 99]
+    cfg = write_config(tmp_path / "gate.toml", [case], baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1
+    fails = by_status(rep, "fail")
+    assert len(fails) == 1 and "--update" in next(iter(fails.values()))["detail"]
