@@ -82,9 +82,10 @@ class QpProblem:
 
     def is_finite(self) -> bool:
         """No NaN anywhere and no inf outside the bounds."""
-        data = (self.P, self.q, self.G, self.h)
-        return (all(np.all(np.isfinite(a)) for a in data)
-                and not np.any(np.isnan(self.lb)) and not np.any(np.isnan(self.ub)))
+        # ndarray methods, not np.all(...): this runs before every solve of a campaign.
+        return bool(np.isfinite(self.P).all() and np.isfinite(self.q).all()
+                    and np.isfinite(self.G).all() and np.isfinite(self.h).all()
+                    and not np.isnan(self.lb).any() and not np.isnan(self.ub).any())
 
     def violation(self, z: np.ndarray) -> float:
         """Largest constraint violation of z (0 when feasible)."""
