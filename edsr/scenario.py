@@ -600,7 +600,9 @@ def load_scenario(name_or_path: str | os.PathLike[str] = "paper",
     """Load a built-in scenario by name or a TOML file by path, then apply overrides."""
     text = str(name_or_path)
     path = Path(text)
-    if not (path.suffix == ".toml" or path.exists()):
+    # A path only when it names a file or a .toml: a directory called "paper" must not shadow
+    # the built-in scenario of that name.
+    if not (path.suffix == ".toml" or path.is_file()):
         table = builtin_scenarios()
         if text not in table:
             raise InvalidScenario(

@@ -82,6 +82,12 @@ def test_every_field_is_documented():
     assert missing == []
 
 
+def test_a_directory_does_not_shadow_a_builtin(tmp_path, monkeypatch):
+    (tmp_path / "paper").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario("paper").name == "paper"
+
+
 def test_unknown_scenario_name():
     with pytest.raises(InvalidScenario, match="built-in"):
         load_scenario("does-not-exist")
