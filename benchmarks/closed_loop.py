@@ -8,8 +8,9 @@ Measured, in one process, side by side:
   (:data:`BENCH_OVERRIDES`: ``qp.on_infeasible=hold``, ``sim.stop_on_completion=false``, so
   that every run lasts T_f unless it diverges), per controller, on the fast path (default
   scenario: ``sim.kernel=fast``, ``qp.backend=quadprog``) and on the reference path
-  (:data:`REFERENCE_OVERRIDES`: the Python loop, corner enumeration, epigraph QP, cvxpy);
+  (:data:`REFERENCE_OVERRIDES`: the Python loop, corner enumeration, cvxpy);
 * ``ratio``: reference / fast medians;
+* ``pool_start_s``: seconds to start a pool and warm every worker (imports, numba cache load).
 * ``runs_per_s``: fast-path runs per second with :func:`edsr.simulator.simulate_many` and 1
   or 2 worker processes;
 * ``agreement``: per controller, whether both paths give the same outcome on seeds 0-9 —
@@ -128,13 +129,25 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     log(f"agreement on the unmodified paper scenario: {out['agreement_default']}")
     pairs = [(bench, s) for s in range(8 if quick else 24)]
     rps: dict[str, float] = {}
+    from concurrent.futures import ProcessPoolExecutor
+
+    start_s: dict[str, float] = {}
     for workers in (1, 2):
-        simulate_many(pairs[:2], controller="edsr", workers=workers, reduce=_steps)
+        # Steady-state throughput of warm workers, as a campaign sees it; the start-up of a
+        # pool (spawn, imports, numba cache load per worker) is reported apart.
         t = time.perf_counter()
-        simulate_many(pairs, controller="edsr", workers=workers, reduce=_steps)
-        rps[str(workers)] = len(pairs) / (time.perf_counter() - t)
-        log(f"runs/s with {workers} worker(s): {rps[str(workers)]:.1f}")
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            simulate_many(pairs[:2 * workers], controller="edsr", workers=workers,
+                          reduce=_steps, executor=pool, chunksize=1)
+            start_s[str(workers)] = time.perf_counter() - t
+            t = time.perf_counter()
+            simulate_many(pairs, controller="edsr", workers=workers, reduce=_steps,
+                          executor=pool)
+            rps[str(workers)] = len(pairs) / (time.perf_counter() - t)
+        log(f"runs/s with {workers} warm worker(s): {rps[str(workers)]:.1f} "
+            f"(pool start-up {start_s[str(workers)]:.2f} s)")
     out["runs_per_s"] = rps
+    out["pool_start_s"] = start_s
     out["agreement_detail"] = detail
     out["scenario_overrides"] = list(BENCH_OVERRIDES)
     out["cpu_count"] = _cpus()

@@ -375,7 +375,7 @@ def _run_one(job: tuple[Scenario, str, int, Any]) -> Any:
 
 def simulate_many(pairs: Iterable[tuple[Scenario, int]], *, controller: str = "edsr",
                   workers: int = 1, reduce: Callable[[Trajectory], Any] | None = None,
-                  chunksize: int | None = None) -> list[Any]:
+                  chunksize: int | None = None, executor: Any = None) -> list[Any]:
     """Run many (scenario, seed) pairs, in this process or across ``workers`` processes.
 
     Each run is exactly :func:`simulate` (``simulate(scenario, controller, seed=seed)``): a
@@ -395,6 +395,10 @@ def simulate_many(pairs: Iterable[tuple[Scenario, int]], *, controller: str = "e
         :func:`edsr.trajectory.summary`), to send back less than the whole trajectory.
     chunksize
         Runs sent to a worker at a time (default: spread the pairs in ~4 chunks per worker).
+    executor
+        An open ``concurrent.futures.Executor`` to run on instead of a new process pool (kept
+        open: a campaign reuses its warm workers, which have paid their imports and the numba
+        cache load once). ``workers`` then only sets the default chunk size.
 
     Returns
     -------
@@ -411,10 +415,12 @@ def simulate_many(pairs: Iterable[tuple[Scenario, int]], *, controller: str = "e
     jobs = [(sc, controller, int(seed), reduce) for sc, seed in pairs]
     if workers < 1:
         raise InvalidScenario(f"workers must be >= 1, got workers={workers!r}")
+    chunk = chunksize or max(1, math.ceil(len(jobs) / (4 * workers)))
+    if executor is not None:
+        return list(executor.map(_run_one, jobs, chunksize=chunk))
     if workers == 1 or len(jobs) <= 1:
         return [_run_one(job) for job in jobs]
     from concurrent.futures import ProcessPoolExecutor
 
-    chunk = chunksize or max(1, math.ceil(len(jobs) / (4 * workers)))
     with ProcessPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(_run_one, jobs, chunksize=chunk))
