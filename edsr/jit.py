@@ -23,9 +23,10 @@ from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+_numba: Any
 try:
     import numba as _numba
-except ImportError:  # pragma: no cover - exercised only without the extra
+except ImportError:  # pragma: no cover - exercised only without numba
     _numba = None
 
 #: True when numba is importable (kernels are compiled).
@@ -36,5 +37,6 @@ def njit(fn: F) -> F:
     """Compile ``fn`` with numba (nopython, cached, no fastmath) when available."""
     if _numba is None:  # pragma: no cover
         return fn
-    return _numba.njit(cache=True, fastmath=False, nogil=True,  # type: ignore[no-any-return]
-                       error_model="numpy")(fn)
+    compiled: F = _numba.njit(cache=True, fastmath=False, nogil=True,
+                              error_model="numpy")(fn)
+    return compiled

@@ -186,8 +186,8 @@ class _RunEvaluator:
                      done)
         self.points += points
         self.outcomes += outcomes  # type: ignore[arg-type]
-        values = np.array([o.robustness for o in outcomes], dtype=float)  # type: ignore[union-attr]
-        if len(self.points) >= self.c.budget or bool(np.any(values < 0)):
+        values = [float(o.robustness) for o in outcomes]  # type: ignore[union-attr]
+        if len(self.points) >= self.c.budget or any(v < 0 for v in values):
             self.stopped = True
             raise StopSearch
         return np.where(np.isfinite(values), values, FAILED_PENALTY)

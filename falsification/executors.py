@@ -157,8 +157,8 @@ def open_executor(*, workers: int = 1, address: str | None = None) -> Iterator[E
         if "://" not in address:
             raise InvalidCampaign(f"--executor {address!r} must be a dask scheduler URL such as "
                                   "tcp://host:8786")
-        with _dask_executor(address) as ex:
-            yield ex
+        with _dask_executor(address) as dask_ex:
+            yield dask_ex
         return
     if workers < 1:
         raise InvalidCampaign(f"--workers must be >= 1, got --workers={workers}")

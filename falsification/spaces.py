@@ -179,7 +179,7 @@ class SearchSpace:
         """Map a point of [0, 1]^dim (clipped) to the box, snapping stepped dimensions."""
         out = []
         for d, ui in zip(self.dims, u, strict=True):
-            lo, hi, step = float(d.low), float(d.high), float(d.step)  # type: ignore[arg-type]
+            lo, hi, step = float(d.low), float(d.high), float(d.step)
             x = lo + min(1.0, max(0.0, float(ui))) * (hi - lo)
             if step > 0:
                 x = min(hi, lo + round((x - lo) / step) * step)
@@ -270,7 +270,7 @@ def _load_builder(path: str) -> Callable[[dict[str, float], Scenario], Scenario]
     except (ImportError, AttributeError) as exc:
         raise InvalidSpace(f"builder={path!r} cannot be imported ({exc}); check the module path"
                            ) from None
-    return obj  # type: ignore[no-any-return]
+    return obj  # type: ignore[no-any-return,unused-ignore]
 
 
 # -- loading -------------------------------------------------------------------------------

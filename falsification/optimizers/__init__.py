@@ -65,4 +65,4 @@ def get_optimizer(name: str) -> Optimizer:
     except (ImportError, AttributeError) as exc:
         raise InvalidCampaign(f"--optimizer {name!r} cannot be loaded ({exc}); "
                               "check the import path") from None
-    return cls()  # type: ignore[no-any-return]
+    return cls()  # type: ignore[no-any-return,unused-ignore]
