@@ -10,7 +10,7 @@ Two kinds of checks, both plain functions of runs:
   for the reverse (reported, never failing: record it with ``edsr gate --update``).
 * **Corpus replays** (``[corpus] dirs``): every MCAP counterexample is re-simulated from its
   own metadata and compared bit for bit, exactly as ``edsr replay`` does
-  (:func:`edsr.replay_cli.compare_runs`). Bit-exact: ``pass``. Otherwise its safety robustness
+  (:func:`edsr.replay_cli.rerun`). Bit-exact: ``pass``. Otherwise its safety robustness
   on the re-run is compared with the recorded one: ``fail`` only if worse (a counterexample that
   still fails is not a regression), ``improved`` if better, ``changed`` if the run moved but its
   safety did not (re-record the file).
@@ -36,7 +36,7 @@ import numpy as np
 
 from edsr.errors import EdsrError
 from edsr.properties import PROPERTIES
-from edsr.simulator import simulate, simulate_many
+from edsr.simulator import simulate_many
 
 from .baselines import outcome, read_baselines, write_baselines
 from .config import Case, GateConfig, Tolerances
@@ -385,7 +385,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     """Replay one corpus MCAP file (as ``edsr replay``) and judge it.
 
     The scenario, controller and seed come from the file's ``edsr.run`` metadata; the re-run is
-    compared bit for bit with :func:`edsr.replay_cli.compare_runs` (a salvaged or stopped file
+    compared bit for bit by :func:`edsr.replay_cli.rerun` (a salvaged or stopped file
     is compared as a prefix). When it does not reproduce, the safety robustness of the re-run
     (over the recorded horizon) is compared with the recorded one.
 
@@ -410,7 +410,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
         ``improved`` (safer than recorded) or ``changed`` (moved, as safe as recorded).
     """
     from edsr.recording import load_run
-    from edsr.replay_cli import compare_runs
+    from edsr.replay_cli import rerun
 
     label = name or str(path)
 
@@ -430,12 +430,10 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     if "example" in rf.extra:
         what = f"{rf.extra['example']}, {what}"
     try:
-        new = simulate(rec.scenario, rec.controller, seed=rec.seed)
+        new, cmp, _ = rerun(rf)
     except Exception as exc:  # an unknown controller or a crash is a regression of the corpus
         return check("fail", r_rec, None, f"{what}: re-simulation raised "
                                           f"{type(exc).__name__}: {exc}")
-    cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
-                       tolerance=None)
     verdict = "unsafe" if r_rec < 0 else "safe"
     if cmp["reproduced"]:
         return check("pass", r_rec, r_rec,

@@ -116,6 +116,33 @@ def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool =
     }
 
 
+def rerun(rf: Any, *, backend: str | None = None,
+          tolerance: float = 1e-6) -> tuple[Any, dict[str, Any], bool]:
+    """Re-simulate a loaded run file and compare it with its records.
+
+    The one place that knows how a recorded run is re-run (used by ``edsr replay`` and the CI
+    gate): same scenario, controller and seed; a salvaged or stopped file is compared as a
+    prefix. Bit-exact unless ``backend`` swaps the QP backend, then within ``tolerance``.
+
+    Returns
+    -------
+    (Trajectory, dict, bool)
+        The re-run, :func:`compare_runs`'s report, and whether it was compared as a prefix.
+    """
+    from .simulator import simulate
+
+    rec = rf.trajectory
+    sc = rec.scenario
+    exact = backend is None or backend == sc.qp.backend
+    if not exact:
+        sc = sc.replace(qp=dataclasses.replace(sc.qp, backend=backend))
+    new = simulate(sc, rec.controller, seed=rec.seed)
+    prefix = (not rf.complete) or rec.termination == "stopped"
+    cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
+                       tolerance=None if exact else tolerance)
+    return new, cmp, prefix
+
+
 @click.command()
 @click.argument("run", metavar="RUN.mcap", type=click.Path(dir_okay=False))
 @click.option("--backend", default=None,
@@ -129,20 +156,14 @@ def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool =
 def replay(run: str, backend: str | None, tolerance: float, as_json: bool) -> int:
     """Re-simulate RUN.mcap from its own metadata; exit 0 only if it reproduces."""
     from .recording import load_run, package_version
-    from .simulator import simulate
     from .trajectory import summary
 
     rf = load_run(run, allow_partial=True)
     rec = rf.trajectory
-    sc = rec.scenario
-    recorded_backend = sc.qp.backend
+    recorded_backend = rec.scenario.qp.backend
     exact = backend is None or backend == recorded_backend
-    if backend is not None and not exact:
-        sc = sc.replace(qp=dataclasses.replace(sc.qp, backend=backend))
-    new = simulate(sc, rec.controller, seed=rec.seed)
-    prefix = (not rf.complete) or rec.termination == "stopped"
-    cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
-                       tolerance=None if exact else tolerance)
+    new, cmp, prefix = rerun(rf, backend=backend, tolerance=tolerance)
+    sc = new.scenario
     out: dict[str, Any] = {
         "reproduced": cmp.pop("reproduced"),
         "max_abs_state_diff": cmp.pop("max_abs_state_diff"),
