@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import barriers
+from . import barriers, dynamics
 from .scenario import Scenario
 
 Array = np.ndarray
@@ -64,17 +64,6 @@ def dependencies(name: str) -> tuple[int, ...]:
     return tuple(deps)
 
 
-def _cav_flow(x: Array, wheelbase_m: float) -> tuple[Array, Array]:
-    """eq1 drift f (n, 4) and input matrix g (n, 4, 2) for stacked CAV states."""
-    v, th = x[:, 3], x[:, 2]
-    c, s = np.cos(th), np.sin(th)
-    f = np.zeros_like(x)
-    f[:, 0], f[:, 1] = v * c, v * s
-    g = np.zeros((x.shape[0], 4, 2))
-    g[:, 0, 1], g[:, 1, 1], g[:, 2, 1], g[:, 3, 0] = -v * s, v * c, v / wheelbase_m, 1.0
-    return f, g
-
-
 def constraint_terms(name: str, r: Array, h: Array,
                      scenario: Scenario) -> tuple[Array, Array, Array]:
     """(b, L_f b + alpha(b), L_g b) of one constraint at the points r, shapes (n,), (n,), (n, 4).
@@ -109,11 +98,11 @@ def constraint_terms(name: str, r: Array, h: Array,
     a_i, b_i = cav.ellipse_a[k], cav.ellipse_b[k]
     b = barriers.ellipse(xi, xj, a_i, b_i)
     gi, gj = barriers.ellipse_grad(xi, xj, a_i, b_i)
-    fi, Gi = _cav_flow(xi, lw)
+    fi, Gi = dynamics.f(xi), dynamics.g(xi, lw)
     lf = np.einsum("nk,nk->n", gi, fi) + k_alpha * b
     lg[:, INPUT[i][0]:INPUT[i][1] + 1] = np.einsum("nk,nkm->nm", gi, Gi)
     if j in INPUT:
-        fj, Gj = _cav_flow(xj, lw)
+        fj, Gj = dynamics.f(xj), dynamics.g(xj, lw)
         lf += np.einsum("nk,nk->n", gj, fj)
         lg[:, INPUT[j][0]:INPUT[j][1] + 1] += np.einsum("nk,nkm->nm", gj, Gj)
     elif j == "H":

@@ -46,11 +46,6 @@ def g(x: Array, wheelbase_m: float) -> Array:
     return out
 
 
-def xdot(x: Array, xi: Array, wheelbase_m: float) -> Array:
-    """Full eq1 right-hand side f(x) + g(x) xi for one vehicle."""
-    return f(x) + g(x, wheelbase_m) @ xi
-
-
 def unicycle_rates(v: float, th: float, u: float, phi: float,
                    wheelbase_m: float) -> tuple[float, float, float, float]:
     """eq1 for scalars, without array overhead: (xdot, ydot, thetadot, vdot)."""

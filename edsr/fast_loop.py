@@ -10,9 +10,9 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   rows of eq19 (:mod:`edsr.robust_bounds`, the exact corner minimum) and the QP;
 * the QP of eq20 is written in **vertex form**: each robust row
   c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 becomes one linear row per choice of gmin/gmax
-  on its uncertain columns (2, 4 or 8 rows). That is the same feasible set in (xi, delta) as the
-  reference's epigraph variables (min of a sum of independent mins = min over the choices), with
-  8 variables only, so P is positive definite and the optimum (xi, delta) is the reference's.
+  on its uncertain columns (2, 4 or 8 rows), exactly as :func:`edsr.safety_qp.assemble` does
+  for the reference kernel (a min of a sum of independent mins is the min over the choices),
+  with 8 variables only, so P is positive definite.
   The shape is fixed per scenario: a row whose choice picks gmax on a column that happens to be
   certain (gmax = gmin) is written as the inert row 0 <= 1;
 * HDV draws and disturbances for the whole horizon are taken from :class:`edsr.hdv.HdvDriver`

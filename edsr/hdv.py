@@ -16,10 +16,10 @@ Example
 from __future__ import annotations
 
 import bisect
-import math
 
 import numpy as np
 
+from .dynamics import unicycle_rates
 from .scenario import Hdv
 
 
@@ -70,8 +70,6 @@ class HdvDriver:
 def hdv_rates(x_h: np.ndarray, xi_h: np.ndarray, d: np.ndarray,
               wheelbase_m: float) -> tuple[float, float, float, float]:
     """True HDV derivative: eq1 with the HDV's input plus the disturbance (Section IV)."""
-    v, th = float(x_h[3]), float(x_h[2])
-    u, phi = float(xi_h[0]), float(xi_h[1])
-    c, s = math.cos(th), math.sin(th)
-    return (v * c - v * s * phi + d[0], v * s + v * c * phi + d[1],
-            v / wheelbase_m * phi + d[2], u + d[3])
+    rates = unicycle_rates(float(x_h[3]), float(x_h[2]), float(xi_h[0]), float(xi_h[1]),
+                           wheelbase_m)
+    return (rates[0] + d[0], rates[1] + d[1], rates[2] + d[2], rates[3] + d[3])

@@ -40,7 +40,7 @@ import platform
 import signal
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
 from io import BytesIO
@@ -941,19 +941,3 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
         messages_by_topic=counts, last_good_t=None if last is None else last / NS,
         recovered_bytes=scan.good_bytes, source_bytes=len(data),
         has_outcome=counts.get("/outcome", 0) > 0, error=scan.error)
-
-
-def iter_channel_summary(path: str | os.PathLike[str]) -> Iterator[tuple[str, str, int]]:
-    """(topic, schema name, message count) per channel, from the file's own summary section."""
-    from mcap.reader import make_reader
-
-    p = os.fspath(path)
-    _read_bytes(p)
-    with open(p, "rb") as f:
-        summary = make_reader(f).get_summary()
-    if summary is None or summary.statistics is None:
-        raise RunFileError(f"{p!r} has no summary section; run `edsr salvage` on it")
-    for cid, ch in sorted(summary.channels.items()):
-        sc = summary.schemas.get(ch.schema_id)
-        yield ch.topic, sc.name if sc else "", summary.statistics.channel_message_counts.get(cid, 0)
-

@@ -38,16 +38,6 @@ def safety_robustness(traj: Trajectory, *, names: tuple[str, ...] | None = None)
     return min(mins[k] for k in keys)
 
 
-def first_violation(traj: Trajectory) -> tuple[str, float] | None:
-    """(constraint, time) of the earliest barrier violation on the grid, or None."""
-    best: tuple[str, float] | None = None
-    for name, b in traj.barriers().items():
-        neg = np.flatnonzero(b < 0)
-        if neg.size and (best is None or traj.t[neg[0]] < best[1]):
-            best = (name, float(traj.t[neg[0]]))
-    return best
-
-
 def uub_robustness(traj: Trajectory, *, bound: float, t_settle: float) -> float:
     """bound - max |eps_i(t)| over t >= t_settle and both CAVs (eq22).
 

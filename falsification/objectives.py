@@ -28,13 +28,13 @@ Example
 
 from __future__ import annotations
 
-import importlib
 import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from edsr.plugins import load_object
 from edsr.scenario import Scenario
 
 from .errors import InvalidCampaign, ObjectiveUnavailable
@@ -174,10 +174,9 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
     custom: list[Any] = []
     for name, params in parse_spec(spec):
         if ":" in name:
-            mod, _, attr = name.partition(":")
             try:
-                factory = getattr(importlib.import_module(mod), attr)
-            except (ImportError, AttributeError) as exc:
+                factory = load_object(name)
+            except (ImportError, AttributeError, ValueError) as exc:
                 raise InvalidCampaign(f"--objective {name!r} cannot be imported ({exc}); check "
                                       "the module path") from None
             try:

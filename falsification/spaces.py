@@ -21,7 +21,6 @@ Example
 
 from __future__ import annotations
 
-import importlib
 import math
 import re
 import string
@@ -32,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.errors import EdsrError
+from edsr.plugins import load_object
 from edsr.scenario import Scenario
 
 from .errors import InvalidSpace
@@ -262,12 +262,9 @@ def _resolve(v: Bound, scenario: Scenario, where: str, src: str) -> float:
 
 
 def _load_builder(path: str) -> Callable[[dict[str, float], Scenario], Scenario]:
-    mod, _, attr = path.partition(":")
     try:
-        obj: Any = importlib.import_module(mod)
-        for part in attr.split("."):
-            obj = getattr(obj, part)
-    except (ImportError, AttributeError) as exc:
+        obj = load_object(path)
+    except (ImportError, AttributeError, ValueError) as exc:
         raise InvalidSpace(f"builder={path!r} cannot be imported ({exc}); check the module path"
                            ) from None
     return obj  # type: ignore[no-any-return,unused-ignore]

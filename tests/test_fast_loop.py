@@ -30,16 +30,14 @@ def _same_bits(a: object, b: object) -> None:
     ["estimator.h_update=increment", *FULL],
 ])
 def test_fast_kernel_matches_reference_kernel(controller: str, overrides: list[str]) -> None:
-    """Same (exact, active-set) backend on both kernels: the only differences are rounding
-    (vertex vs epigraph QP form, corner-min decomposition). quadprog needs P > 0, which the
-    reference's epigraph form is not, so both use daqp here."""
-    ov = [*overrides, "qp.backend=daqp"]
+    """Same (exact, active-set) backend on both kernels, which build the same vertex-form QP:
+    the only differences are rounding (row order, corner-min decomposition)."""
+    ov = list(overrides)
     fast = simulate(load_scenario("paper", ov), controller, seed=1)
     ref = simulate(load_scenario("paper", [*ov, "sim.kernel=reference"]), controller, seed=1)
     assert fast.termination == ref.termination
     assert fast.steps == ref.steps and fast.t_end == ref.t_end
     assert fast.qp_status == ref.qp_status and fast.reasons == ref.reasons
-    # daqp's proximal iteration on the epigraph form (semidefinite P) pins phi to ~1e-4 rad
     np.testing.assert_allclose(fast.x, ref.x, rtol=1e-3, atol=1e-3)
     np.testing.assert_allclose(fast.u_s, ref.u_s, rtol=1e-3, atol=1e-3)
     sf, sr = summary(fast), summary(ref)

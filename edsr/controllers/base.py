@@ -12,13 +12,13 @@ To plug in your own, write a class with these methods (no need to inherit) and r
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 
 from ..errors import UnknownName
+from ..plugins import load_object
 from ..scenario import Scenario
 
 
@@ -91,5 +91,5 @@ def make_controller(name: str, scenario: Scenario) -> Controller:
             f"unknown controller {name!r}; use one of {', '.join(CONTROLLERS)} "
             "(or register yours in edsr.controllers.CONTROLLERS)"
         )
-    module, _, cls = CONTROLLERS[name].partition(":")
-    return getattr(importlib.import_module(module), cls)(scenario)  # type: ignore[no-any-return,unused-ignore]
+    controller: Controller = load_object(CONTROLLERS[name])(scenario)
+    return controller

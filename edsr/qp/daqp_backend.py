@@ -1,11 +1,11 @@
 """QP backend calling DAQP, a dual active-set solver for small dense QPs (optional extra ``fast``).
 
 An active-set method ends on an exact vertex of the working set, so on eq20's tiny problems
-(8-30 variables, 50 rows) it is both faster and more accurate than an interior-point method:
+(8 variables, ~50 rows) it is both faster and more accurate than an interior-point method:
 the steering variables, whose weight ``qp.steer_weight`` is 1e-4, come out to ~1e-9 instead of
 to the interior-point gap tolerance. DAQP wants a positive definite Hessian; for a semidefinite
-one (eq20's epigraph variables carry no cost) it switches on its proximal-point iteration
-(``eps_prox < 0``: automatic).
+one (a QP from outside eq20) it switches on its proximal-point iteration (``eps_prox < 0``:
+automatic).
 
 Example
 -------

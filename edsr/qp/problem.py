@@ -16,13 +16,13 @@ Example
 from __future__ import annotations
 
 import enum
-import importlib
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from ..errors import UnknownName
+from ..plugins import load_object
 
 
 class QpStatus(enum.Enum):
@@ -130,9 +130,8 @@ def get_backend(name: str) -> QpBackend:
             raise UnknownName(
                 f"unknown QP backend {name!r}; set [qp] backend to one of {', '.join(BACKENDS)}"
             )
-        module, _, cls = BACKENDS[name].partition(":")
         try:
-            _CACHE[name] = getattr(importlib.import_module(module), cls)()
+            _CACHE[name] = load_object(BACKENDS[name])()
         except ImportError as exc:
             raise UnknownName(
                 f"QP backend {name!r} needs a module that is not installed ({exc.name}); "

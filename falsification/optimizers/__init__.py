@@ -13,12 +13,13 @@ path (``--optimizer pkg.mod:Class``), or by adding it to :data:`OPTIMIZERS`.
 
 from __future__ import annotations
 
-import importlib
 import itertools
 from collections.abc import Callable, Iterator
 from typing import Protocol
 
 import numpy as np
+
+from edsr.plugins import load_object
 
 from ..errors import InvalidCampaign
 
@@ -59,10 +60,9 @@ def get_optimizer(name: str) -> Optimizer:
     if ":" not in path:
         raise InvalidCampaign(f"--optimizer {name!r} is unknown; use one of "
                               f"{', '.join(OPTIMIZERS)} or pkg.module:Class")
-    mod, _, attr = path.partition(":")
     try:
-        cls = getattr(importlib.import_module(mod), attr)
-    except (ImportError, AttributeError) as exc:
+        cls = load_object(path)
+    except (ImportError, AttributeError, ValueError) as exc:
         raise InvalidCampaign(f"--optimizer {name!r} cannot be loaded ({exc}); "
                               "check the import path") from None
     return cls()  # type: ignore[no-any-return,unused-ignore]
