@@ -69,11 +69,11 @@ def test_same_seed_same_trajectory_bit_for_bit():
 
 
 def test_infeasible_qp_is_recorded_not_raised(paper):
-    traj = simulate(paper, "edsr", seed=0)
-    assert traj.termination in ("qp_infeasible", "completed", "horizon")
-    if traj.termination == "qp_infeasible":
-        assert traj.qp_status[-1] == "infeasible"
-        assert traj.qp_infeasible >= 1
+    traj = simulate(paper, "edsr", seed=0)  # the literal scenario: infeasible at t = 0.05 s
+    assert traj.termination == "qp_infeasible"
+    assert traj.qp_status[-1] == "infeasible"
+    assert traj.qp_infeasible == 1
+    assert traj.t_end == pytest.approx(0.05)
 
 
 @pytest.mark.parametrize("fallback", ["hold", "brake"])
@@ -101,5 +101,6 @@ def test_diverging_run_stops_cleanly():
                                  "qp.on_infeasible='hold'", "sim.stop_on_completion=false",
                                  "sim.t_final_s=6"])
     traj = simulate(sc, "edsr", seed=0)
+    assert traj.termination == "diverged"
     assert np.all(np.isfinite(traj.x))
-    assert traj.termination in ("diverged", "horizon")
+    assert traj.t_end < 6.0
