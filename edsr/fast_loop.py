@@ -1,9 +1,14 @@
-"""The fast closed loop (``sim.kernel = "fast"``): one compiled call per sample plus the QP.
+"""The fast closed loop (``sim.kernel = "fast"``): the whole run in one compiled call.
 
 Same model, same order of operations as :func:`edsr.simulator.simulate_reference` and
 :class:`edsr.controllers.event_qp.EventDrivenQp`, restructured for speed:
 
-* per sample, a single numba call (:func:`_advance`) applies the QP outcome of sample k
+* with the default backend ``goldfarb_idnani`` the QP is solved inside the compiled loop
+  (:func:`_run_samples` calls :func:`edsr.qp.goldfarb_idnani.gi_solve`), so a run is one numba
+  call (one per sample when a recorder may ask the run to stop); any other backend is called
+  from Python once per triggered sample, between compiled calls. The in-loop solves are not
+  timed one by one (``solve_s`` is NaN for them);
+* per sample, :func:`_advance` applies the QP outcome of sample k
   (fallback of ``qp.on_infeasible``, the eq19 margin), integrates the plant over the sample
   (:func:`edsr.integrate.integrate_sample`), then prepares sample k+1: completion test, the HDV
   derivative, e and e_dot (eq11), the trigger (eq21), the estimator reset (eq13), the robust
@@ -17,7 +22,9 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   certain (gmax = gmin) is written as the inert row 0 <= 1;
 * HDV draws and disturbances for the whole horizon are taken from :class:`edsr.hdv.HdvDriver`
   up front (the drivable policy's feedback is applied inside the compiled call);
-* every buffer is allocated once per run.
+* every buffer is allocated once per run; the grid signals (gamma, gamma_hat, the applied u,
+  e_dot) are recorded during integration from each step's first stage
+  (:data:`edsr.integrate.SIGNALS`), not recomputed afterwards.
 
 Only the registered ``edsr`` and ``baseline`` controllers have a compiled form; other controller
 objects run on the reference kernel (:func:`edsr.simulator.simulate` decides).
@@ -33,8 +40,27 @@ import numpy as np
 
 from . import cbf
 from .hdv import HdvDriver
-from .integrate import integrate_sample, plant_params, time_table
+from .integrate import (
+    N_SIG,
+    N_WORK,
+    S_EDOT,
+    S_UAPP,
+    gamma_hat,
+    integrate_sample,
+    plant_params,
+    point_signals,
+    time_table,
+)
 from .jit import njit
+from .qp.goldfarb_idnani import (
+    GI_INFEASIBLE,
+    GI_MAX_ITER,
+    GI_OPTIMAL,
+    GoldfarbIdnaniBackend,
+    gi_factor,
+    gi_solve,
+    gi_workspace,
+)
 from .qp.problem import QpProblem, QpStatus, get_backend
 from .robust import robust_box
 from .robust_bounds import (
@@ -52,6 +78,13 @@ REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A"
                ("state_B", 32), ("estimate_H", 64))
 STATUS_CODES = tuple(QpStatus)
 HELD = -1
+S_OPTIMAL, S_INFEASIBLE, S_MAX_ITER, S_NUMERICAL, S_INVALID = (
+    STATUS_CODES.index(QpStatus.OPTIMAL), STATUS_CODES.index(QpStatus.INFEASIBLE),
+    STATUS_CODES.index(QpStatus.MAX_ITER), STATUS_CODES.index(QpStatus.NUMERICAL_ERROR),
+    STATUS_CODES.index(QpStatus.INVALID_INPUT))
+#: Samples per compiled call when a recorder may ask the run to stop (polled in between, so
+#: every sample, as on the reference kernel; a call costs a few microseconds).
+STOP_POLL_SAMPLES = 1
 
 # codes returned by _advance
 C_HOLD, C_SOLVE, C_COMPLETED, C_STOP, C_DIVERGED, C_HORIZON = range(6)
@@ -83,6 +116,7 @@ class FastRun:
     """Everything :func:`simulate_fast` produced, ready for :func:`edsr.simulator.build`."""
 
     grid: np.ndarray        # (N, 22)
+    sig: np.ndarray         # (N, N_SIG): :data:`edsr.integrate.SIGNALS`
     rec: np.ndarray         # (K, N_REC)
     solve_s: np.ndarray     # (K,)
     termination: str
@@ -149,7 +183,7 @@ def qp_constant_parts(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.nd
     return P, np.zeros(8), lb, ub
 
 
-@njit
+@njit(inline=True)
 def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.ndarray,
                 out: np.ndarray) -> None:
     if j[J_DRIVABLE] == 1:
@@ -308,8 +342,8 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
              j: np.ndarray, spec: np.ndarray, bprm: np.ndarray, half: np.ndarray,
              cols: np.ndarray, rows: np.ndarray, G: np.ndarray, hq: np.ndarray,
              centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray, piprm: np.ndarray,
-             ttab: np.ndarray, grid: np.ndarray, n_grid: np.ndarray, work: np.ndarray,
-             held: np.ndarray) -> int:
+             ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
+             work: np.ndarray, held: np.ndarray) -> int:
     """Finish sample k (``outcome``: -2 no QP, -1 QP unusable, 1 usable with solution z),
     integrate it, and prepare sample k+1. Returns the code of what happens next."""
     xi = mem[M_XI:M_XI + 4]
@@ -356,16 +390,16 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
         vd = f[F_VD]
         if piprm[2] == 1:
             ea, eb = y[3] - vd, y[7] - vd
-            from_a = _gh(t_k, ea, y[20], pprm[4])
-            from_b = _gh(t_k, eb, y[21], pprm[5])
+            from_a = gamma_hat(t_k, ea, y[20], pprm[4])
+            from_b = gamma_hat(t_k, eb, y[21], pprm[5])
             comp[0], comp[1] = from_a, from_b
             comp[2], comp[3] = pprm[6] * abs(ea), pprm[7] * abs(eb)
         else:
             comp[:] = 0.0
     n0 = n_grid[0]
     M = j[J_M]
-    done = integrate_sample(y, f[F_DT], M, held, comp, use_held, pprm, piprm, ttab, grid, n0,
-                            work)
+    done = integrate_sample(y, f[F_DT], M, held, comp, use_held, pprm, piprm, ttab, grid, sig,
+                            n0, work)
     if done < M:
         n_grid[0] = n0 + done + 1
         return C_DIVERGED
@@ -377,24 +411,65 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
 
 
 @njit
-def _gh(t: float, eps: float, rho: float, c: float) -> float:
-    r = rho
-    if 700.0 < r:
-        r = 700.0
-    return eps / (abs(eps) + math.exp(-c * t * t)) * math.exp(r)
+def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
+                 gi_work: np.ndarray, gi_active: np.ndarray, gi_aux: np.ndarray,
+                 z_full: np.ndarray,
+                 lb: np.ndarray, ub: np.ndarray, z: np.ndarray, y: np.ndarray,
+                 mem: np.ndarray, rec: np.ndarray, draws: np.ndarray, dist: np.ndarray,
+                 f: np.ndarray, j: np.ndarray, spec: np.ndarray, bprm: np.ndarray,
+                 half: np.ndarray, cols: np.ndarray, rows: np.ndarray, G: np.ndarray,
+                 hq: np.ndarray, centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray,
+                 piprm: np.ndarray, ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray,
+                 n_grid: np.ndarray, work: np.ndarray, held: np.ndarray,
+                 out: np.ndarray) -> None:
+    """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
+    :func:`edsr.qp.goldfarb_idnani.gi_solve`: no Python between samples.
+
+    ``code`` is what :func:`_prepare` returned for sample k. On return out[0] is the code of
+    what happens next and out[1] the next sample index (C_COMPLETED at sample out[1]; a
+    prepared sample out[1] when the run reached ``k_end``; C_STOP, C_DIVERGED or C_HORIZON
+    after sample out[1] - 1).
+    """
+    while True:
+        if code == C_COMPLETED or k >= k_end:
+            break
+        outcome = -2
+        if code == C_SOLVE:
+            finite = True
+            for r in range(G.shape[0]):
+                if not math.isfinite(hq[r]):
+                    finite = False
+                for c in range(G.shape[1]):
+                    if not math.isfinite(G[r, c]):
+                        finite = False
+            if not finite:
+                rec[k, R_STATUS] = S_INVALID
+                outcome = -1
+            else:
+                gi = gi_solve(J0, z0, G, hq, lb, ub, z_full, gi_work, gi_active, gi_aux)
+                if gi == GI_OPTIMAL:
+                    rec[k, R_STATUS] = S_OPTIMAL
+                    for i in range(8):
+                        z[i] = z_full[i]
+                    outcome = 1
+                else:
+                    rec[k, R_STATUS] = (S_INFEASIBLE if gi == GI_INFEASIBLE else
+                                        S_MAX_ITER if gi == GI_MAX_ITER else S_NUMERICAL)
+                    outcome = -1
+        code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
+                        rows, G, hq, centre, comp, pprm, piprm, ttab, grid, sig, n_grid, work,
+                        held)
+        k += 1
+        if code == C_STOP or code == C_DIVERGED or code == C_HORIZON:
+            break
+    out[0], out[1] = code, k
 
 
 def _hdv_tables(scenario: Scenario, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """HDV (u, phi) per sample (literal draws for ``drivable``) and disturbances, (K+1, .)."""
-    K, ts = scenario.sim.n_samples, scenario.sim.ts_s
-    spec = scenario.hdv
-    if spec.policy == "drivable":
-        spec = dataclasses.replace(spec, policy="literal")
-    driver = HdvDriver(spec, n_samples=K, ts_s=ts, seed=np.random.SeedSequence(seed))
-    dummy = np.zeros(4)
-    draws = np.array([driver.inputs(k, dummy) for k in range(K + 1)], dtype=float)
-    dist = np.array([driver.disturbance(k) for k in range(K + 1)], dtype=float)
-    return draws.reshape(K + 1, 2), dist.reshape(K + 1, 4)
+    driver = HdvDriver(scenario.hdv, n_samples=scenario.sim.n_samples,
+                       ts_s=scenario.sim.ts_s, seed=np.random.SeedSequence(seed))
+    return driver.tables()
 
 
 def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
@@ -427,8 +502,9 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     centre = np.zeros(cbf.N_R)
     comp = np.zeros(4)
     grid = np.empty((K * M + 1, 22))
+    sig = np.empty((K * M + 1, N_SIG))
     n_grid = np.zeros(1, dtype=np.int64)
-    work = np.zeros((9, 22))
+    work = np.zeros((5, N_WORK))
     held = np.zeros(14)
     z = np.zeros(8)
     problem = QpProblem(P=P, q=q, G=G, h=hq, lb=lb, ub=ub)
@@ -436,6 +512,34 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     code = _prepare(0, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
                     centre)
     k = 0
+    if isinstance(backend, GoldfarbIdnaniBackend):
+        # the QP solved inside the compiled loop: one call per run (or per STOP_POLL_SAMPLES
+        # samples when a recorder may ask to stop); solve_s is not timed per solve (NaN)
+        J0, z0 = np.empty((8, 8)), np.empty(8)
+        if gi_factor(P, q, J0, z0) != GI_OPTIMAL:
+            raise ValueError("eq20's P is not positive definite; see [qp] steer_weight")
+        gi_work, gi_active, gi_aux = gi_workspace(8, G.shape[0])
+        z_full, out = np.empty(8), np.zeros(2, dtype=np.int64)
+        ends = {C_STOP: "qp_infeasible", C_DIVERGED: "diverged", C_HORIZON: "horizon"}
+        while True:
+            if code == C_COMPLETED:
+                termination, t_complete = "completed", k * sc.sim.ts_s
+                break
+            if code in ends:
+                termination = ends[code]
+                break
+            if stop_requested is not None and stop_requested():
+                termination = "stopped"
+                break
+            k_end = K + 1 if stop_requested is None else k + STOP_POLL_SAMPLES
+            _run_samples(k, code, k_end, J0, z0, gi_work, gi_active, gi_aux, z_full, lb, ub, z, y,
+                         mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
+                         centre, comp, pprm, piprm, ttab, grid, sig, n_grid, work, held, out)
+            code, k_next = int(out[0]), int(out[1])
+            solve_s[k:k_next][rec[k:k_next, R_STATUS] != HELD] = math.nan
+            k = k_next
+        return _finish(sc, grid, sig, n_grid, y, rec, solve_s, k, termination, t_complete,
+                       (comp, pprm, piprm, knots, vals, work))
     status_index = {s: i for i, s in enumerate(STATUS_CODES)}
     while True:
         if code == C_COMPLETED:
@@ -455,7 +559,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             else:
                 outcome = -1
         code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, grid, n_grid, work,
+                        rows, G, hq, centre, comp, pprm, piprm, ttab, grid, sig, n_grid, work,
                         held)
         k += 1
         if code == C_STOP:
@@ -466,12 +570,44 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             break
         if code == C_HORIZON:
             break
+    return _finish(sc, grid, sig, n_grid, y, rec, solve_s, k, termination, t_complete,
+                   (comp, pprm, piprm, knots, vals, work))
+
+
+def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
+            y: np.ndarray, rec: np.ndarray, solve_s: np.ndarray, k: int, termination: str,
+            t_complete: float | None, plant: tuple[np.ndarray, ...]) -> FastRun:
+    """The FastRun, with the end state appended to the grid (unless the run diverged).
+
+    The end point's signals use the inputs of the last recorded sample, as at every other
+    grid point (its gamma_hat, when held over Ts, is the one of that sample).
+    """
+    comp, pprm, piprm, knots, vals, work = plant
     n = int(n_grid[0])
     if termination != "diverged" or n == 0:
         grid[n] = y
+        use_held = piprm[3] == 1
+        if use_held and termination == "qp_infeasible" and piprm[2] == 1:
+            # the stopping sample k - 1 starts here: its held gamma_hat is taken at this point
+            t_k, vd = (k - 1) * sc.sim.ts_s, sc.cav.v_desired_mps
+            comp[0] = gamma_hat(t_k, y[3] - vd, y[20], pprm[4])
+            comp[1] = gamma_hat(t_k, y[7] - vd, y[21], pprm[5])
+        held = np.zeros(14)
+        if k:
+            last = rec[k - 1]
+            held[0], held[1] = last[R_US], last[R_PHI]
+            held[2], held[3] = last[R_US + 1], last[R_PHI + 1]
+            held[4:6], held[6:10] = last[R_XIH:R_XIH + 2], last[R_D:R_D + 4]
+            held[10:14] = last[R_H:R_H + 4]
+        M = sc.sim.inner_steps
+        t_n = (n // M) * sc.sim.ts_s + (n % M) * sc.sim.inner_dt_s  # as the time table's
+        point_signals(y, t_n, held, comp, use_held, pprm, piprm, knots, vals, sig[n], work)
+        if not k:  # nothing was applied yet
+            sig[n, S_UAPP:S_UAPP + 2] = 0.0
+            sig[n, S_EDOT:S_EDOT + 4] = 0.0
         n += 1
-    return FastRun(grid=grid[:n], rec=rec[:k], solve_s=solve_s[:k], termination=termination,
-                   t_complete=t_complete)
+    return FastRun(grid=grid[:n], sig=sig[:n], rec=rec[:k], solve_s=solve_s[:k],
+                   termination=termination, t_complete=t_complete)
 
 
 def reasons_text(mask: int) -> str:

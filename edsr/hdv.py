@@ -47,6 +47,27 @@ class HdvDriver:
         """eps_1..eps_4 of the true HDV model over sample k (uniform in +-disturbance_bound)."""
         return self._disturbance[min(k, len(self._disturbance) - 1)]
 
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(inputs, disturbances) for every sample, (K + 1, 2) and (K + 1, 4), in one go.
+
+        Row k of ``inputs`` is :meth:`inputs` (k, .) for the open-loop policies; for
+        ``drivable``, whose input depends on the state, it is the literal draw
+        [u_rand, phi_rand] that the feedback adds to (the fast kernel applies the feedback).
+        The same elementwise arithmetic as :meth:`inputs`, so the values are identical.
+        """
+        sp = self._spec
+        (ulo, uhi), (plo, phi_hi) = sp.u_range, sp.phi_range
+        if sp.policy in ("literal", "drivable"):
+            table = np.empty_like(self._noise)
+            table[:, 0] = ulo + (uhi - ulo) * self._noise[:, 0]
+            table[:, 1] = plo + (phi_hi - plo) * self._noise[:, 1]
+        elif sp.policy == "constant":
+            table = np.zeros_like(self._noise)
+        else:
+            dummy = np.zeros(4)
+            table = np.array([self.inputs(k, dummy) for k in range(len(self._noise))])
+        return table, self._disturbance.copy()
+
     def inputs(self, k: int, x_h: np.ndarray) -> np.ndarray:
         """[u_H, phi_H] over sample k, given the HDV's state at t_k."""
         sp = self._spec

@@ -28,6 +28,12 @@ from .jit import njit
 from .scenario import Scenario
 
 N_Y = 22
+#: Grid signals recorded at every integration point from the step's first stage (``sig``):
+#: gamma (eq5), gamma_hat (eq24), the applied u = u^s - gamma_hat, and e_dot = xdot_H - f_a.
+SIGNALS = ("gamma", "gamma_hat", "u_applied", "e_dot")
+S_GAMMA, S_GHAT, S_UAPP, S_EDOT = 0, 2, 4, 6
+N_SIG = 10
+N_WORK = N_Y + 6
 V_DIVERGE = 1e6
 RHO_DIVERGE = 600.0
 EXP_MAX = 700.0
@@ -95,7 +101,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
     return eta * math.exp(arg)
 
 
-@njit
+@njit(inline=True)
 def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
     """eq24, as :func:`edsr.compensator.gamma_hat`."""
     r = rho_hat
@@ -114,40 +120,58 @@ def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
     out[3] = math.exp(-prm[P_CB] * t * t)
 
 
-@njit
-def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, comp: np.ndarray, use_held: bool,
-         fu: np.ndarray, prm: np.ndarray, iprm: np.ndarray, out: np.ndarray) -> None:
-    lw, vd = prm[P_LW], prm[P_VD]
+@njit(inline=True)
+def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarray,
+         use_held: bool, fu0: float, fu1: float, lw: float, vd: float, al_a: float,
+         al_b: float, u_lo: float, u_hi: float, saturate: bool, paper_heading: bool,
+         compensates: bool, out: np.ndarray) -> None:
+    """The closed-loop right-hand side into out[:22]; tp[o:o + 4] is the stage's time part.
+
+    out[22:28] gets the stage's gamma, gamma_hat and applied u^s - gamma_hat (the grid
+    signals of :data:`SIGNALS`).
+
+    Scalar parameters and unrolled vehicles (not loops over views): inlined into
+    :func:`integrate_sample`, this is what makes a step cheap. The arithmetic is the
+    reference's (:func:`edsr.simulator._make_rhs`), operation for operation.
+    """
     if use_held:
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
-    elif iprm[I_COMPENSATES] == 1:
+    elif compensates:
         ea, eb = y[3] - vd, y[7] - vd
-        rA, rB = y[20], y[21]
-        if EXP_MAX < rA:
-            rA = EXP_MAX
-        if EXP_MAX < rB:
-            rB = EXP_MAX
-        ga = ea / (abs(ea) + tp[2]) * math.exp(rA)
-        gb = eb / (abs(eb) + tp[3]) * math.exp(rB)
-        ra, rb = prm[P_ALA] * abs(ea), prm[P_ALB] * abs(eb)
+        r_a, r_b = y[20], y[21]
+        if EXP_MAX < r_a:
+            r_a = EXP_MAX
+        if EXP_MAX < r_b:
+            r_b = EXP_MAX
+        ga = ea / (abs(ea) + tp[o + 2]) * math.exp(r_a)
+        gb = eb / (abs(eb) + tp[o + 3]) * math.exp(r_b)
+        ra, rb = al_a * abs(ea), al_b * abs(eb)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
     ua = held[0] - ga
     ub = held[2] - gb
-    if iprm[I_SATURATE] == 1:
-        ua = min(max(ua, prm[P_ULO]), prm[P_UHI])
-        ub = min(max(ub, prm[P_ULO]), prm[P_UHI])
-    ua += tp[0]
-    ub += tp[1]
-    for base in (0, 4):
-        u = ua if base == 0 else ub
-        phi = held[1] if base == 0 else held[3]
-        v, th = y[base + 3], y[base + 2]
-        c, s = math.cos(th), math.sin(th)
-        out[base] = v * c - v * s * phi
-        out[base + 1] = v * s + v * c * phi
-        out[base + 2] = v / lw * phi
-        out[base + 3] = u
+    if saturate:
+        ua = min(max(ua, u_lo), u_hi)
+        ub = min(max(ub, u_lo), u_hi)
+    out[N_Y + S_GAMMA], out[N_Y + S_GAMMA + 1] = tp[o], tp[o + 1]
+    out[N_Y + S_GHAT], out[N_Y + S_GHAT + 1] = ga, gb
+    out[N_Y + S_UAPP], out[N_Y + S_UAPP + 1] = ua, ub
+    ua += tp[o]
+    ub += tp[o + 1]
+    phi = held[1]
+    v, th = y[3], y[2]
+    c, s = math.cos(th), math.sin(th)
+    out[0] = v * c - v * s * phi
+    out[1] = v * s + v * c * phi
+    out[2] = v / lw * phi
+    out[3] = ua
+    phi = held[3]
+    v, th = y[7], y[6]
+    c, s = math.cos(th), math.sin(th)
+    out[4] = v * c - v * s * phi
+    out[5] = v * s + v * c * phi
+    out[6] = v / lw * phi
+    out[7] = ub
     v, th = y[11], y[10]
     c, s = math.cos(th), math.sin(th)
     phih = held[5]
@@ -155,16 +179,16 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, comp: np.ndarray, use_
     out[9] = v * s + v * c * phih + held[7]
     out[10] = v / lw * phih + held[8]
     out[11] = held[4] + held[9]
-    out[12], out[13], out[14], out[15] = fu[0], fu[1], 0.0, 0.0
+    out[12], out[13], out[14], out[15] = fu0, fu1, 0.0, 0.0
     v, th = y[19], y[18]
     out[16] = v * math.cos(th) + held[10]
     out[17] = v * math.sin(th) + held[11]
-    out[18] = (v / lw if iprm[I_PAPER_HEADING] == 1 else 0.0) + held[12]
+    out[18] = (v / lw if paper_heading else 0.0) + held[12]
     out[19] = held[13]
     out[20], out[21] = ra, rb
 
 
-@njit
+@njit(inline=True)
 def _diverged(y: np.ndarray) -> bool:
     for i in range(N_Y):
         if not math.isfinite(y[i]):
@@ -218,61 +242,77 @@ def _fill_time_table(K: int, M: int, ts: float, dt: float, prm: np.ndarray, iprm
 @njit
 def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
                      comp: np.ndarray, use_held: bool, prm: np.ndarray, iprm: np.ndarray,
-                     ttab: np.ndarray, grid: np.ndarray, n0: int, work: np.ndarray) -> int:
-    """Integrate one sample in place; grid[n0 + m] gets y before step m.
+                     ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray, n0: int,
+                     work: np.ndarray) -> int:
+    """Integrate one sample in place; grid[n0 + m] gets y before step m, sig[n0 + m] the
+    :data:`SIGNALS` there (from the step's first stage, so at no extra cost).
 
     ``ttab`` is :func:`time_table` and ``n0`` the global index of the sample's first step.
     Returns the number of steps taken; fewer than ``n_steps`` means the state diverged
     (non-finite, |v| > 1e6 or rho_hat > 600) and ``y`` is left at the last good point.
 
-    ``work`` is a (9, 22) scratch array: k1..k4, the stage state and U's velocity.
+    ``work`` is a (5, N_WORK) scratch array (k1..k4 and the stage state).
     """
     k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
-    fu = work[8, :2]
     vu, thu = y[15], y[14]
-    fu[0], fu[1] = vu * math.cos(thu), vu * math.sin(thu)
+    fu0, fu1 = vu * math.cos(thu), vu * math.sin(thu)
     rk4 = iprm[I_SCHEME] == 0
+    lw, vd, al_a, al_b = prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB]
+    u_lo, u_hi = prm[P_ULO], prm[P_UHI]
+    sat = iprm[I_SATURATE] == 1
+    paper = iprm[I_PAPER_HEADING] == 1
+    compensates = iprm[I_COMPENSATES] == 1
     h2 = 0.5 * dt
     sixth = dt / 6.0
     for m in range(n_steps):
-        grid[n0 + m, :] = y
-        tp = ttab[n0 + m]
-        _rhs(y, held, tp[0:4], comp, use_held, fu, prm, iprm, k1)
+        n = n0 + m
+        for i in range(N_Y):
+            grid[n, i] = y[i]
+        tp = ttab[n]
+        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi, sat,
+             paper, compensates, k1)
+        for i in range(6):
+            sig[n, i] = k1[N_Y + i]
+        for i in range(4):
+            sig[n, S_EDOT + i] = k1[8 + i] - k1[16 + i]
         if not rk4:
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k1[i]
         else:
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k1[i]
-            _rhs(ys, held, tp[4:8], comp, use_held, fu, prm, iprm, k2)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
+                 sat, paper, compensates, k2)
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k2[i]
-            _rhs(ys, held, tp[4:8], comp, use_held, fu, prm, iprm, k3)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
+                 sat, paper, compensates, k3)
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k3[i]
-            _rhs(ys, held, tp[8:12], comp, use_held, fu, prm, iprm, k4)
+            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
+                 sat, paper, compensates, k4)
             for i in range(N_Y):
                 ys[i] = y[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if _diverged(ys):
             return m
-        y[:] = ys
+        for i in range(N_Y):
+            y[i] = ys[i]
     return n_steps
 
 
 @njit
-def grid_signals(t: np.ndarray, x_a_v: np.ndarray, x_b_v: np.ndarray, rho: np.ndarray,
-                 prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray, vals: np.ndarray,
-                 gam: np.ndarray, ghat: np.ndarray) -> None:
-    """gamma (eq5) and continuous gamma_hat (eq24) on the grid t, as the reference's loop."""
-    vd = prm[P_VD]
-    comp = iprm[I_COMPENSATES] == 1
-    for n in range(t.shape[0]):
-        tn = t[n]
-        gam[n, 0] = gamma(0, tn, prm, iprm, knots, vals)
-        gam[n, 1] = gamma(1, tn, prm, iprm, knots, vals)
-        if comp:
-            ghat[n, 0] = gamma_hat(tn, x_a_v[n] - vd, rho[n, 0], prm[P_CA])
-            ghat[n, 1] = gamma_hat(tn, x_b_v[n] - vd, rho[n, 1], prm[P_CB])
-        else:
-            ghat[n, 0] = 0.0
-            ghat[n, 1] = 0.0
+def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
+                  use_held: bool, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
+                  vals: np.ndarray, sig_row: np.ndarray, work: np.ndarray) -> None:
+    """The :data:`SIGNALS` at one point (a run's last, where no step starts)."""
+    tp = np.empty(4)
+    _time_part(t, prm, iprm, knots, vals, tp)
+    vu, thu = y[15], y[14]
+    out = work[0]
+    _rhs(y, held, tp, 0, comp, use_held, vu * math.cos(thu), vu * math.sin(thu), prm[P_LW],
+         prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI], iprm[I_SATURATE] == 1,
+         iprm[I_PAPER_HEADING] == 1, iprm[I_COMPENSATES] == 1, out)
+    for i in range(6):
+        sig_row[i] = out[N_Y + i]
+    for i in range(4):
+        sig_row[S_EDOT + i] = out[8 + i] - out[16 + i]

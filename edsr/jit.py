@@ -19,7 +19,7 @@ Example
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -33,10 +33,27 @@ except ImportError:  # pragma: no cover - exercised only without numba
 AVAILABLE: bool = _numba is not None
 
 
-def njit(fn: F) -> F:
-    """Compile ``fn`` with numba (nopython, cached, no fastmath) when available."""
+@overload
+def njit(fn: F, *, inline: bool = ...) -> F: ...
+
+
+@overload
+def njit(fn: None = ..., *, inline: bool = ...) -> Callable[[F], F]: ...
+
+
+def njit(fn: F | None = None, *, inline: bool = False) -> F | Callable[[F], F]:
+    """Compile ``fn`` with numba (nopython, cached, no fastmath) when available.
+
+    ``@njit(inline=True)`` marks a small helper to be inlined into its compiled callers at
+    numba's IR level (``inline="always"``). Numba otherwise compiles every function apart and
+    calls it through its own calling convention, which costs more than the body of a
+    right-hand side or a Givens rotation: inlining the plant's right-hand side alone makes an
+    RK4 step 3x faster, with bit-identical results.
+    """
+    if fn is None:
+        return lambda f: njit(f, inline=inline)
     if _numba is None:  # pragma: no cover
         return fn
-    compiled: F = _numba.njit(cache=True, fastmath=False, nogil=True,
-                              error_model="numpy")(fn)
+    compiled: F = _numba.njit(cache=True, fastmath=False, nogil=True, error_model="numpy",
+                              inline="always" if inline else "never")(fn)
     return compiled

@@ -250,7 +250,10 @@ def channel_schemas(barrier_names: tuple[str, ...]) -> dict[str, tuple[str, dict
                 "e": _vec4("estimation error x_H - xbar_H"), "e_dot": _vec4("its derivative")},
                title="edsr.HdvEstimate")
     events = _obj({"t_s": _NUM, "k": _INT, "reasons": {"type": "array", "items": _STR},
-                   "qp_status": _STR, "solve_s": _NUM,
+                   "qp_status": _STR,
+                   "solve_s": {"type": "number",
+                               "description": "QP wall time; null when not timed per solve "
+                                              "(the fast kernel's in-loop solver)"},
                    "delta": _obj({f"delta_{j}": _NUM_OR_NULL for j in range(1, 5)},
                                  desc="CLF slacks of eq16 (null when no solve)"),
                    "min_margin": _NUM_OR_NULL},
@@ -525,7 +528,7 @@ def _write_run(stream: IO[bytes], traj: Trajectory, extra: Mapping[str, Any],
             out.msg("/events", log_k, {
                 "t_s": t_k, "k": k,
                 "reasons": [r for r in traj.reasons[k].split(",") if r],
-                "qp_status": traj.qp_status[k], "solve_s": float(traj.solve_s[k]),
+                "qp_status": traj.qp_status[k], "solve_s": _num(float(traj.solve_s[k])),
                 "delta": {f"delta_{j + 1}": _num(v) for j, v in enumerate(d)},
                 "min_margin": _num(float(traj.min_margin[k])),
             })

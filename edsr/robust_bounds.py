@@ -121,6 +121,7 @@ def rows_kernel(centre: np.ndarray, half: np.ndarray, h: np.ndarray, prm: np.nda
                 spec: np.ndarray, out_b: np.ndarray, out_c: np.ndarray, out_gmin: np.ndarray,
                 out_gmax: np.ndarray) -> None:
     """Fill (b, c, gmin, gmax) for every row of ``spec``; see the module docstring."""
+    scratch = np.empty((6, 4))  # the ellipse rows' corner tables, allocated once per call
     for r in range(spec.shape[0]):
         kind, i, j = spec[r, 0], spec[r, 1], spec[r, 2]
         for col in range(4):
@@ -131,7 +132,8 @@ def rows_kernel(centre: np.ndarray, half: np.ndarray, h: np.ndarray, prm: np.nda
         elif kind == K_LANE_LO or kind == K_LANE_HI:
             _lane_row(r, kind, i, centre, half, prm, out_b, out_c, out_gmin, out_gmax)
         else:
-            _ellipse_row(r, i, j, centre, half, h, prm, out_b, out_c, out_gmin, out_gmax)
+            _ellipse_row(r, i, j, centre, half, h, prm, out_b, out_c, out_gmin, out_gmax,
+                         scratch)
 
 
 @njit
@@ -191,7 +193,7 @@ def _lane_row(r: int, kind: int, i: int, centre: np.ndarray, half: np.ndarray,
 @njit
 def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h: np.ndarray,
                  prm: np.ndarray, out_b: np.ndarray, out_c: np.ndarray, out_gmin: np.ndarray,
-                 out_gmax: np.ndarray) -> None:
+                 out_gmax: np.ndarray, scratch: np.ndarray) -> None:
     k_alpha, lw = prm[0], prm[1]
     a = prm[5] if i == 0 else prm[7]
     bb = prm[6] if i == 0 else prm[8]
@@ -212,8 +214,8 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
                                                 h, a, bb, k_alpha, lw, is_h, is_cav)
     nan = lf0 != lf0 or gu0 != gu0 or gpi0 != gpi0 or gpj0 != gpj0
     # --- corner values of each dependency dim ---
-    dxs = np.empty(4)
-    dys = np.empty(4)
+    dxs, dys, ddxs, ddys, kxs, kys = (scratch[0], scratch[1], scratch[2], scratch[3],
+                                      scratch[4], scratch[5])
     xil, xih = _lo_hi(centre, half, si)
     xjl, xjh = _lo_hi(centre, half, sj)
     yil, yih = _lo_hi(centre, half, si + 1)
@@ -232,10 +234,12 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
     n_e = 2 if is_h else 1
     c_min, c_mag = lf0, mag0
     # L_g columns: u_i = dv (index 0), phi_i (1), phi_j (2)
-    gmn = np.array([gu0, gpi0, gpj0])
-    gmx = gmn.copy()
-    gmag_mn = np.array([abs(gu0), abs(gpi0), abs(gpj0)])
-    gmag_mx = gmag_mn.copy()
+    gmn0, gmn1, gmn2 = gu0, gpi0, gpj0
+    gmx0, gmx1, gmx2 = gu0, gpi0, gpj0
+    gmag_mn0, gmag_mn1, gmag_mn2 = abs(gu0), abs(gpi0), abs(gpj0)
+    gmag_mx0, gmag_mx1, gmag_mx2 = gmag_mn0, gmag_mn1, gmag_mn2
+    # cos/sin of theta_j's two corner values, once per row (not once per outer corner)
+    cj_lo, sj_lo, cj_hi, sj_hi = math.cos(tjl), math.sin(tjl), math.cos(tjh), math.sin(tjh)
     a2, b2 = a * a, bb * bb
     # squares of dx, dy for the u_i column
     qx_lo, qx_hi = math.inf, -math.inf
@@ -246,10 +250,6 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
         qx_lo, qx_hi = min(qx_lo, qx), max(qx_hi, qx)
         qy_lo, qy_hi = min(qy_lo, qy), max(qy_hi, qy)
         nan = nan or qx != qx or qy != qy
-    ddxs = np.empty(4)
-    ddys = np.empty(4)
-    kxs = np.empty(4)
-    kys = np.empty(4)
     for vi in (vil, vih):
         av2 = (a * vi) ** 2
         bv2 = (bb * vi) ** 2
@@ -262,10 +262,10 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
         for Q in (qx_lo + qy_lo, qx_hi + qy_hi):
             g = -2.0 * Q / v3
             mag = abs(g)
-            if g < gmn[0]:
-                gmn[0], gmag_mn[0] = g, mag
-            if g > gmx[0]:
-                gmx[0], gmag_mx[0] = g, mag
+            if g < gmn0:
+                gmn0, gmag_mn0 = g, mag
+            if g > gmx0:
+                gmx0, gmag_mx0 = g, mag
             nan = nan or g != g
         for thi in (til, tih):
             ci, sn_i = math.cos(thi), math.sin(thi)
@@ -278,14 +278,13 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
                 py_lo, py_hi = min(py_lo, py), max(py_hi, py)
                 nan = nan or px != px or py != py
             g = px_lo + py_lo
-            if g < gmn[1]:
-                gmn[1], gmag_mn[1] = g, abs(px_lo) + abs(py_lo)
+            if g < gmn1:
+                gmn1, gmag_mn1 = g, abs(px_lo) + abs(py_lo)
             g = px_hi + py_hi
-            if g > gmx[1]:
-                gmx[1], gmag_mx[1] = g, abs(px_hi) + abs(py_hi)
+            if g > gmx1:
+                gmx1, gmag_mx1 = g, abs(px_hi) + abs(py_hi)
             for vj in (vjl, vjh):
-                for thj in (tjl, tjh):
-                    cj, sj_ = math.cos(thj), math.sin(thj)
+                for cj, sj_ in ((cj_lo, sj_lo), (cj_hi, sj_hi)):
                     if is_h:
                         fjx0 = vj * cj + h[0]
                         fjy0 = vj * sj_ + h[1]
@@ -327,11 +326,11 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
                             jy_lo, jy_hi = min(jy_lo, jy), max(jy_hi, jy)
                         nan = nan or jx_lo != jx_lo or jy_lo != jy_lo
                         g = jx_lo + jy_lo
-                        if g < gmn[2]:
-                            gmn[2], gmag_mn[2] = g, abs(jx_lo) + abs(jy_lo)
+                        if g < gmn2:
+                            gmn2, gmag_mn2 = g, abs(jx_lo) + abs(jy_lo)
                         g = jx_hi + jy_hi
-                        if g > gmx[2]:
-                            gmx[2], gmag_mx[2] = g, abs(jx_hi) + abs(jy_hi)
+                        if g > gmx2:
+                            gmx2, gmag_mx2 = g, abs(jx_hi) + abs(jy_hi)
     if nan:
         out_c[r] = math.nan
         for col in range(4):
@@ -339,13 +338,13 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
             out_gmax[r, col] = math.nan
         return
     out_c[r] = _widen_min(c_min, c_mag)
-    out_gmin[r, 2 * i] = _widen_min(gmn[0], gmag_mn[0])
-    out_gmax[r, 2 * i] = _widen_max(gmx[0], gmag_mx[0])
-    out_gmin[r, 2 * i + 1] = _widen_min(gmn[1], gmag_mn[1])
-    out_gmax[r, 2 * i + 1] = _widen_max(gmx[1], gmag_mx[1])
+    out_gmin[r, 2 * i] = _widen_min(gmn0, gmag_mn0)
+    out_gmax[r, 2 * i] = _widen_max(gmx0, gmag_mx0)
+    out_gmin[r, 2 * i + 1] = _widen_min(gmn1, gmag_mn1)
+    out_gmax[r, 2 * i + 1] = _widen_max(gmx1, gmag_mx1)
     if is_cav:
-        out_gmin[r, 2 * j + 1] = _widen_min(gmn[2], gmag_mn[2])
-        out_gmax[r, 2 * j + 1] = _widen_max(gmx[2], gmag_mx[2])
+        out_gmin[r, 2 * j + 1] = _widen_min(gmn2, gmag_mn2)
+        out_gmax[r, 2 * j + 1] = _widen_max(gmx2, gmag_mx2)
 
 
 @njit

@@ -370,7 +370,7 @@ class Qp(_Section):
     alpha_u: Pair = (1.0, 1.0)
     p: Vec4 = (1.0, 1.0, 100.0, 1.0)
     steer_weight: float = 1e-4
-    backend: str = "quadprog"
+    backend: str = "goldfarb_idnani"
     on_infeasible: str = "terminate"
     input_bounds: str = "u_s"
 
@@ -381,7 +381,7 @@ class Qp(_Section):
         self._choice("input_bounds", ("u_s", "saturate_applied"))
         if not self.backend or not isinstance(self.backend, str):
             raise _fail(self.SECTION, "backend", self.backend, "must be a backend name",
-                        "use quadprog, daqp, clarabel or cvxpy")
+                        "use goldfarb_idnani, quadprog, daqp, clarabel or cvxpy")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -427,7 +427,8 @@ class Scenario:
     compensator: Compensator = field(default_factory=Compensator)
 
     def __post_init__(self) -> None:
-        if self.qp.backend in ("quadprog", "daqp") and self.qp.steer_weight == 0:
+        if self.qp.backend in ("goldfarb_idnani", "quadprog", "daqp") and \
+                self.qp.steer_weight == 0:
             raise InvalidScenario(
                 f"[qp] steer_weight=0 (eq20 as printed) leaves the steering without cost, and "
                 f"backend={self.qp.backend!r} needs a strictly convex QP; set "

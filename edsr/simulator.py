@@ -236,11 +236,13 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
               wall0: float, dt: float, M: int) -> Trajectory:
     Y = np.array(grid, dtype=float)
     N = Y.shape[0]
-    t = np.arange(N) * dt
+    n = np.arange(N)
+    # gamma and gamma_hat at the times the integration evaluated them: t_k + m dt
+    t = (n // M) * scenario.sim.ts_s + (n % M) * dt
     x = Y[:, :16].reshape(N, 4, 4)
     rho = Y[:, 20:22]
     Kr = len(rec_k)
-    k_of_n = np.minimum(np.arange(N) // M, max(Kr - 1, 0))
+    k_of_n = np.minimum(n // M, max(Kr - 1, 0))
     attack = AttackSignal(scenario.attack)
     gamma = attack.sample(t)
     vd = scenario.cav.v_desired_mps
@@ -275,28 +277,13 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
 
 def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
                wall0: float) -> Trajectory:
-    """Trajectory of a :class:`edsr.fast_loop.FastRun` (grid signals computed compiled)."""
+    """Trajectory of a :class:`edsr.fast_loop.FastRun` (grid signals recorded compiled)."""
     from . import fast_loop as fl
-    from .integrate import grid_signals, plant_params
+    from .integrate import S_EDOT, S_GAMMA, S_GHAT, S_UAPP
 
     Y = run.grid
-    N = Y.shape[0]
-    dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
-    t = np.arange(N) * dt
     rec = run.rec
-    Kr = rec.shape[0]
-    prm, iprm, knots, vals = plant_params(scenario, bool(getattr(ctrl, "compensates", False)))
-    gamma, ghat = np.empty((N, 2)), np.empty((N, 2))
-    grid_signals(t, np.ascontiguousarray(Y[:, 3]), np.ascontiguousarray(Y[:, 7]),
-                 np.ascontiguousarray(Y[:, 20:22]), prm, iprm, knots, vals, gamma, ghat)
-    if scenario.compensator.evaluation == "hold" and Kr:
-        k_of_n = np.minimum(np.arange(N) // M, Kr - 1)
-        vd = scenario.cav.v_desired_mps
-        starts = Y[np.minimum(np.arange(Kr) * M, N - 1)]
-        held = np.array([ctrl.compensation(k * scenario.sim.ts_s, float(s[3] - vd),
-                                           float(s[7] - vd), float(s[20]), float(s[21]))[:2]
-                         for k, s in enumerate(starts)]).reshape(Kr, 2)
-        ghat = held[k_of_n]
+    sig = run.sig
     masks = rec[:, fl.R_REASONS].astype(int)
     samples = {
         "u_s": rec[:, fl.R_US:fl.R_US + 2].copy(),
@@ -314,13 +301,21 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
         "min_margin": rec[:, fl.R_MARGIN].copy(),
     }
     return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
-                 gamma, ghat, run.termination, run.t_complete, wall0)
+                 sig[:, S_GAMMA:S_GAMMA + 2], sig[:, S_GHAT:S_GHAT + 2], run.termination,
+                 run.t_complete, wall0, u_applied=sig[:, S_UAPP:S_UAPP + 2],
+                 e_dot=sig[:, S_EDOT:S_EDOT + 4])
 
 
 def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
           samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: str,
-          t_complete: float | None, wall0: float) -> Trajectory:
-    """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel)."""
+          t_complete: float | None, wall0: float, *, u_applied: np.ndarray | None = None,
+          e_dot: np.ndarray | None = None) -> Trajectory:
+    """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel).
+
+    The reference kernel leaves ``u_applied`` and ``e_dot`` to be computed here from the held
+    inputs; the fast kernel records them during integration (an independent implementation of
+    the same formulas, compared in ``tests/test_fast_loop.py``).
+    """
     dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
     N = Y.shape[0]
     t = np.arange(N) * dt
@@ -330,7 +325,9 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
     u_s, h, xi_h, dist = samples["u_s"], samples["h"], samples["xi_h"], samples["disturbance"]
     Kr = u_s.shape[0]
     k_of_n = np.minimum(np.arange(N) // M, max(Kr - 1, 0))
-    if Kr:
+    if u_applied is not None and e_dot is not None:
+        u_app = u_applied
+    elif Kr:
         u_app = u_s[k_of_n] - ghat
         if scenario.qp.input_bounds == "saturate_applied":
             u_app = np.clip(u_app, scenario.cav.u_min, scenario.cav.u_max)

@@ -58,7 +58,8 @@ class Trajectory:
     triggered: np.ndarray    # (K,) bool
     reasons: tuple[str, ...]     # (K,) comma-joined trigger reasons ('' when none)
     qp_status: tuple[str, ...]   # (K,) QpStatus value, or 'held'
-    solve_s: np.ndarray      # (K,)
+    solve_s: np.ndarray      # (K,) QP wall time; NaN where not timed per solve (the fast
+    #                          kernel's in-loop solver), 0 where no QP was solved
     e_pre: np.ndarray        # (K, 4) e at t_k before the reset (what the trigger saw)
     e_dot_pre: np.ndarray    # (K, 4)
     min_margin: np.ndarray   # (K,) min eq19 left side at the applied input (NaN: no solve)

@@ -7,7 +7,7 @@ import pytest
 
 from edsr.attacks import AttackSignal
 from edsr.controllers.event_qp import BaselineController, EdsrController
-from edsr.integrate import integrate_sample, plant_params, time_table
+from edsr.integrate import N_SIG, N_WORK, integrate_sample, plant_params, time_table
 from edsr.scenario import load_scenario
 from edsr.simulator import _make_rhs, _step
 
@@ -39,8 +39,9 @@ def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
     tab = time_table(sc, prm, iprm, knots, vals)
     yf = np.array(y0, dtype=float)
     grid = np.zeros((sc.sim.n_samples * M, 22))
+    sig = np.zeros((sc.sim.n_samples * M, N_SIG))
     done = integrate_sample(yf, dt, M, np.array(held), np.zeros(4), False, prm, iprm, tab,
-                            grid, k * M, np.zeros((9, 22)))
+                            grid, sig, k * M, np.zeros((5, N_WORK)))
     assert done == M
     np.testing.assert_array_equal(grid[k * M:(k + 1) * M], np.array(ref[:-1]))
     np.testing.assert_array_equal(yf, np.array(ref[-1]))

@@ -24,7 +24,8 @@ def _same_bits(a: object, b: object) -> None:
 
 @pytest.mark.parametrize("controller", ["edsr", "baseline"])
 @pytest.mark.parametrize("overrides", [
-    [], FULL, ["trigger.mode=every_sample", *FULL],
+    [], FULL, ["qp.backend=quadprog", *FULL], ["qp.input_bounds=saturate_applied", *FULL],
+    ["trigger.mode=every_sample", *FULL],
     ["cbf.lg_sign=previous", *FULL], ["clf.channels=both", *FULL],
     ["compensator.evaluation=hold", *FULL], ["qp.on_infeasible=brake", "sim.t_final_s=2.0"],
     ["estimator.h_update=increment", *FULL],
@@ -40,6 +41,10 @@ def test_fast_kernel_matches_reference_kernel(controller: str, overrides: list[s
     assert fast.qp_status == ref.qp_status and fast.reasons == ref.reasons
     np.testing.assert_allclose(fast.x, ref.x, rtol=1e-3, atol=1e-3)
     np.testing.assert_allclose(fast.u_s, ref.u_s, rtol=1e-3, atol=1e-3)
+    # recorded during the compiled integration vs computed from the held inputs afterwards
+    for f in ("gamma", "gamma_hat", "u_applied", "e_dot"):
+        np.testing.assert_allclose(getattr(fast, f), getattr(ref, f), rtol=1e-3, atol=1e-3,
+                                   err_msg=f)
     sf, sr = summary(fast), summary(ref)
     assert abs(sf["min_barrier"] - sr["min_barrier"]) <= 1e-3 * max(1, abs(sr["min_barrier"]))
 

@@ -117,6 +117,7 @@ BACKENDS: dict[str, str] = {
     "clarabel": "edsr.qp.clarabel_backend:ClarabelBackend",
     "cvxpy": "edsr.qp.cvxpy_backend:CvxpyBackend",
     "daqp": "edsr.qp.daqp_backend:DaqpBackend",
+    "goldfarb_idnani": "edsr.qp.goldfarb_idnani:GoldfarbIdnaniBackend",
     "quadprog": "edsr.qp.quadprog_backend:QuadprogBackend",
 }
 

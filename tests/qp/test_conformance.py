@@ -31,7 +31,7 @@ from edsr.qp.problem import BACKENDS, QpProblem, QpResult, QpStatus, get_backend
 SOL_TOL = 1e-5
 OBJ_TOL = 1e-5
 EXACT_TOL = 1e-9    # active-set backends against each other
-ACTIVE_SET = ("quadprog", "daqp")
+ACTIVE_SET = ("quadprog", "daqp", "goldfarb_idnani")
 
 
 def _installed() -> list[str]:
@@ -78,6 +78,14 @@ def kkt_residuals(p: QpProblem, r: QpResult) -> tuple[float, float]:
 
 
 def check_against(p: QpProblem, r: QpResult, ref: QpResult, tol: float = SOL_TOL) -> None:
+    if status_class(ref.status) == "failed":
+        # The reference itself gave up (cvxpy's Clarabel at its tight tolerance hits its
+        # iteration limit on a few random QPs): there is nothing to agree with, so a usable
+        # answer must stand on its own KKT residuals.
+        if r.status.usable:
+            viol, stat = kkt_residuals(p, r)
+            assert viol <= 1e-6 and stat <= 1e-5, (viol, stat)
+        return
     assert status_class(r.status) == status_class(ref.status), (r.status, ref.status)
     if not ref.status.usable:
         assert np.all(np.isnan(r.z))
