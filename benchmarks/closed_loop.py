@@ -17,11 +17,19 @@ Measured, in one process, side by side:
   same termination, steps (completion step), QP solve and infeasibility counts, and min
   barrier within 1e-3 * max(1, |min barrier|) — on the benchmark runs; ``agreement_default``
   the same on the unmodified paper scenario (the ``edsr simulate`` default);
+* ``agreement_count``: on how many of the seeds the two paths agree;
+* ``agreement_controls``: the same agreement count for pairs that differ in one thing only, to
+  tell an implementation error from the runs' own sensitivity. ``reference_exact_vs_cvxpy``:
+  the reference kernel with the exact active-set QP (``goldfarb_idnani``) against the reference
+  path (cvxpy), i.e. the QP solver alone; ``fast_vs_reference_exact``: the two kernels with the
+  same exact QP; ``fast_vs_fast_perturbed``: the fast path against itself with x_A(0) moved by
+  :data:`PERTURB_M`;
 * ``first_run_s``: the first fast run of the process (numba compiling, or loading its cache).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import time
 from collections.abc import Callable
@@ -36,6 +44,8 @@ BENCH_OVERRIDES = ("qp.on_infeasible=hold", "sim.stop_on_completion=false")
 REFERENCE_OVERRIDES = ("qp.backend=cvxpy", "sim.kernel=reference")
 CONTROLLERS = ("edsr", "baseline")
 MIN_BARRIER_TOL = 1e-3
+#: The initial-state perturbation of the ``fast_vs_fast_perturbed`` control, m (in x_A).
+PERTURB_M = 1e-9
 
 
 def _outcome(traj: Any) -> dict[str, Any]:
@@ -120,6 +130,8 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     out["run_ms"] = run_ms
     out["ratio"] = {c: run_ms["reference"][c] / run_ms["fast"][c] for c in CONTROLLERS}
     out["agreement"] = agreement
+    out["agreement_count"] = {c: sum(r["same"] for r in detail[c]) for c in CONTROLLERS}
+    out["agreement_controls"] = _controls(bench, ref_seeds, detail, log)
     default = load_scenario("paper")
     default_ref = load_scenario("paper", REFERENCE_OVERRIDES)
     out["agreement_default"] = {
@@ -151,6 +163,28 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     out["agreement_detail"] = detail
     out["scenario_overrides"] = list(BENCH_OVERRIDES)
     out["cpu_count"] = _cpus()
+    return out
+
+
+def _controls(bench: Any, seeds: list[int], detail: dict[str, list[Any]],
+              log: Callable[[str], None]) -> dict[str, dict[str, int]]:
+    """Agreement counts of the one-difference pairs (module docstring)."""
+    x_a = list(bench.vehicles.A)
+    x_a[0] += PERTURB_M
+    moved = bench.replace(vehicles=dataclasses.replace(bench.vehicles, A=tuple(x_a)))
+    ref_exact = load_scenario("paper", (*BENCH_OVERRIDES, "sim.kernel=reference"))
+    out: dict[str, dict[str, int]] = {}
+    for ctrl in CONTROLLERS:
+        counts = {"reference_exact_vs_cvxpy": 0, "fast_vs_reference_exact": 0,
+                  "fast_vs_fast_perturbed": 0}
+        for row, seed in zip(detail[ctrl], seeds, strict=True):
+            exact = _outcome(simulate(ref_exact, ctrl, seed=seed))
+            counts["reference_exact_vs_cvxpy"] += same_outcome(exact, row["reference"])
+            counts["fast_vs_reference_exact"] += same_outcome(row["fast"], exact)
+            counts["fast_vs_fast_perturbed"] += same_outcome(
+                row["fast"], _outcome(simulate(moved, ctrl, seed=seed)))
+        out[ctrl] = counts
+        log(f"{ctrl:8s} agreement controls over {len(seeds)} seeds: {counts}")
     return out
 
 

@@ -25,6 +25,7 @@ import click
 import numpy as np
 
 from .cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from .errors import RunFileError
 
 GRID_SIGNALS = ("x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
 SAMPLE_SIGNALS = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "triggered", "e_pre",
@@ -151,18 +152,29 @@ def rerun(rf: Any, *, backend: str | None = None,
 @click.option("--tolerance", default=1e-6, show_default=True, type=float,
               help="Largest absolute state difference accepted when --backend differs from "
                    "the recorded backend (ignored otherwise: replay is bit-exact).")
+@click.option("--rerecord", "rerecord", default=None, type=click.Path(dir_okay=False),
+              help="Write the re-run to this file, with the source's scenario, controller, seed "
+                   "and extra metadata (after an intended change; docs/GATE.md). Exit 0 once "
+                   "written, whether or not the source reproduced.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 @guarded
-def replay(run: str, backend: str | None, tolerance: float, as_json: bool) -> int:
+def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None,
+           as_json: bool) -> int:
     """Re-simulate RUN.mcap from its own metadata; exit 0 only if it reproduces."""
-    from .recording import load_run, package_version
+    from .recording import McapRecorder, load_run, package_version
     from .trajectory import summary
 
     rf = load_run(run, allow_partial=True)
     rec = rf.trajectory
     recorded_backend = rec.scenario.qp.backend
     exact = backend is None or backend == recorded_backend
+    if rerecord is not None and (not rf.complete or rec.termination == "stopped"):
+        raise RunFileError(f"{run} is a prefix (salvaged or stopped): its full run is not "
+                               "known, so it cannot be re-recorded; re-run the original "
+                               "command instead")
     new, cmp, prefix = rerun(rf, backend=backend, tolerance=tolerance)
+    if rerecord is not None:
+        McapRecorder(rerecord, extra_metadata=rf.extra).write(new)
     sc = new.scenario
     out: dict[str, Any] = {
         "reproduced": cmp.pop("reproduced"),
@@ -179,6 +191,7 @@ def replay(run: str, backend: str | None, tolerance: float, as_json: bool) -> in
         "package_version": package_version(),
         "package_version_recorded": rf.metadata.get("package_version"),
         "extra": rf.extra,
+        "rerecorded": rerecord,
         "wall_s": new.wall_s,
     }
     if as_json:
@@ -194,7 +207,9 @@ def replay(run: str, backend: str | None, tolerance: float, as_json: bool) -> in
         if out["mismatched"]:
             click.echo(f"differs in: {', '.join(out['mismatched'])}; first state difference at "
                        f"t={out['first_diff_t']}", err=True)
-    return EXIT_OK if out["reproduced"] else EXIT_VIOLATED
+        if rerecord is not None:
+            click.echo(f"re-recorded to {rerecord}")
+    return EXIT_OK if out["reproduced"] or rerecord is not None else EXIT_VIOLATED
 
 
 @click.command()

@@ -104,3 +104,17 @@ def test_replay_with_other_backend_states_backend_and_tolerance(tmp_path: Path) 
 def test_replay_human_output(recorded: tuple[Path, Trajectory]) -> None:
     code, _, _ = invoke("replay", str(recorded[0]))
     assert code == 0
+
+
+def test_rerecord_writes_a_file_that_reproduces(recorded: tuple[Path, Trajectory],
+                                               tmp_path: Path) -> None:
+    """After an intended change a file no longer reproduces; --rerecord refreshes it."""
+    tampered, fresh = tmp_path / "tampered.mcap", tmp_path / "fresh.mcap"
+    rewrite(recorded[0], tampered, seed="1")
+    code, out, _ = invoke("replay", str(tampered), "--rerecord", str(fresh), "--json")
+    assert code == 0
+    assert out is not None and out["reproduced"] is False and out["rerecorded"] == str(fresh)
+    code, again, _ = invoke("replay", str(fresh), "--json")
+    assert code == 0
+    assert again is not None and again["reproduced"] is True and again["bit_exact"] is True
+    assert again["seed"] == 1 and again["extra"] == out["extra"]
