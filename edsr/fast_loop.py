@@ -610,12 +610,19 @@ def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
                    termination=termination, t_complete=t_complete)
 
 
-def reasons_text(mask: int) -> str:
-    """Comma-joined trigger reasons of a bit mask (the reference's ``SampleRecord.reasons``)."""
-    return ",".join(name for name, bit in REASON_BITS if mask & bit)
+def reasons_texts(masks: np.ndarray) -> tuple[str, ...]:
+    """Comma-joined trigger reasons of every recorded bit mask (the reference's
+    ``SampleRecord.reasons``)."""
+    return tuple(map(_REASON_TEXT.__getitem__, masks.astype(int).tolist()))
 
 
-def status_text(code: float) -> str:
-    """QpStatus value of a recorded status code, or 'held'."""
-    return "held" if code == HELD else STATUS_CODES[int(code)].value
+def status_texts(codes: np.ndarray) -> tuple[str, ...]:
+    """QpStatus value of every recorded status code, or 'held'."""
+    return tuple(map(_STATUS_OR_HELD.__getitem__, codes.astype(int).tolist()))
 
+
+# every mask's text, built once (a run asks for one per sample)
+_REASON_TEXT = tuple(",".join(name for name, bit in REASON_BITS if mask & bit)
+                     for mask in range(2 ** len(REASON_BITS)))
+_STATUS_TEXT = tuple(s.value for s in STATUS_CODES)
+_STATUS_OR_HELD = {HELD: "held", **dict(enumerate(_STATUS_TEXT))}

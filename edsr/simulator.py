@@ -284,7 +284,6 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
     Y = run.grid
     rec = run.rec
     sig = run.sig
-    masks = rec[:, fl.R_REASONS].astype(int)
     samples = {
         "u_s": rec[:, fl.R_US:fl.R_US + 2].copy(),
         "phi": rec[:, fl.R_PHI:fl.R_PHI + 2].copy(),
@@ -293,8 +292,8 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
         "disturbance": rec[:, fl.R_D:fl.R_D + 4].copy(),
         "delta": rec[:, fl.R_DELTA:fl.R_DELTA + 4].copy(),
         "triggered": rec[:, fl.R_TRIG] > 0,
-        "reasons": tuple(fl.reasons_text(int(m)) for m in masks),
-        "qp_status": tuple(fl.status_text(c) for c in rec[:, fl.R_STATUS]),
+        "reasons": fl.reasons_texts(rec[:, fl.R_REASONS]),
+        "qp_status": fl.status_texts(rec[:, fl.R_STATUS]),
         "solve_s": run.solve_s.copy(),
         "e_pre": rec[:, fl.R_E:fl.R_E + 4].copy(),
         "e_dot_pre": rec[:, fl.R_EDOT:fl.R_EDOT + 4].copy(),
