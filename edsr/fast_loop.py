@@ -45,6 +45,7 @@ from .integrate import (
     N_WORK,
     S_EDOT,
     S_UAPP,
+    fill_time_rows,
     gamma_hat,
     integrate_sample,
     plant_params,
@@ -342,8 +343,9 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
              j: np.ndarray, spec: np.ndarray, bprm: np.ndarray, half: np.ndarray,
              cols: np.ndarray, rows: np.ndarray, G: np.ndarray, hq: np.ndarray,
              centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray, piprm: np.ndarray,
-             ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
-             work: np.ndarray, held: np.ndarray) -> int:
+             ttab: np.ndarray, tfill: np.ndarray, knots: np.ndarray, vals: np.ndarray,
+             grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray, work: np.ndarray,
+             held: np.ndarray) -> int:
     """Finish sample k (``outcome``: -2 no QP, -1 QP unusable, 1 usable with solution z),
     integrate it, and prepare sample k+1. Returns the code of what happens next."""
     xi = mem[M_XI:M_XI + 4]
@@ -398,6 +400,7 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
             comp[:] = 0.0
     n0 = n_grid[0]
     M = j[J_M]
+    fill_time_rows(k, f[F_TS], f[F_DT], M, pprm, piprm, knots, vals, ttab, tfill)
     done = integrate_sample(y, f[F_DT], M, held, comp, use_held, pprm, piprm, ttab, grid, sig,
                             n0, work)
     if done < M:
@@ -419,9 +422,9 @@ def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
                  f: np.ndarray, j: np.ndarray, spec: np.ndarray, bprm: np.ndarray,
                  half: np.ndarray, cols: np.ndarray, rows: np.ndarray, G: np.ndarray,
                  hq: np.ndarray, centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray,
-                 piprm: np.ndarray, ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray,
-                 n_grid: np.ndarray, work: np.ndarray, held: np.ndarray,
-                 out: np.ndarray) -> None:
+                 piprm: np.ndarray, ttab: np.ndarray, tfill: np.ndarray, knots: np.ndarray,
+                 vals: np.ndarray, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
+                 work: np.ndarray, held: np.ndarray, out: np.ndarray) -> None:
     """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
     :func:`edsr.qp.goldfarb_idnani.gi_solve`: no Python between samples.
 
@@ -457,8 +460,8 @@ def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
                                         S_MAX_ITER if gi == GI_MAX_ITER else S_NUMERICAL)
                     outcome = -1
         code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, grid, sig, n_grid, work,
-                        held)
+                        rows, G, hq, centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid,
+                        sig, n_grid, work, held)
         k += 1
         if code == C_STOP or code == C_DIVERGED or code == C_HORIZON:
             break
@@ -487,7 +490,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     cols, n_rows = qp_layout(sc)
     P, q, lb, ub = qp_constant_parts(sc)
     pprm, piprm, knots, vals = plant_params(sc, compensates)
-    ttab = time_table(sc, pprm, piprm, knots, vals)
+    ttab, tfill = time_table(sc, pprm, piprm, knots, vals)
     draws, dist = _hdv_tables(sc, seed)
     y = np.array([*x0.ravel(), *veh.H, *sc.compensator.rho0], dtype=float)
     mem = np.zeros(N_MEM)
@@ -534,7 +537,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             k_end = K + 1 if stop_requested is None else k + STOP_POLL_SAMPLES
             _run_samples(k, code, k_end, J0, z0, gi_work, gi_active, gi_aux, z_full, lb, ub, z, y,
                          mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
-                         centre, comp, pprm, piprm, ttab, grid, sig, n_grid, work, held, out)
+                         centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid, sig, n_grid,
+                         work, held, out)
             code, k_next = int(out[0]), int(out[1])
             solve_s[k:k_next][rec[k:k_next, R_STATUS] != HELD] = math.nan
             k = k_next
@@ -559,8 +563,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             else:
                 outcome = -1
         code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, grid, sig, n_grid, work,
-                        held)
+                        rows, G, hq, centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid,
+                        sig, n_grid, work, held)
         k += 1
         if code == C_STOP:
             termination = "qp_infeasible"

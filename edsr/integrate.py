@@ -8,7 +8,8 @@ given the same held inputs both kernels produce bit-identical states
 (``tests/test_fast_integrate.py``).
 
 What varies only with time (the attack gamma_i(t) of eq5/eq30, exp(-c_i t^2) of eq24) is
-tabulated once per scenario at every stage time (:func:`time_table`, kept across runs). U keeps its
+tabulated per scenario at every stage time, as runs reach it (:func:`time_table`, kept across
+runs). U keeps its
 heading and speed (its rows of the right-hand side are 0), so its velocity is formed once
 per sample.
 
@@ -75,7 +76,7 @@ def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.
     return prm, iprm, knots, vals
 
 
-@njit
+@njit(inline=True)
 def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
           vals: np.ndarray) -> float:
     """gamma_i(t) (eq5), as :meth:`edsr.attacks.AttackSignal.gamma`."""
@@ -110,14 +111,14 @@ def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
     return eps / (abs(eps) + math.exp(-c * t * t)) * math.exp(r)
 
 
-@njit
+@njit(inline=True)
 def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
-               vals: np.ndarray, out: np.ndarray) -> None:
-    """[gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)] at t."""
-    out[0] = gamma(0, t, prm, iprm, knots, vals)
-    out[1] = gamma(1, t, prm, iprm, knots, vals)
-    out[2] = math.exp(-prm[P_CA] * t * t)
-    out[3] = math.exp(-prm[P_CB] * t * t)
+               vals: np.ndarray, out: np.ndarray, n: int, o: int) -> None:
+    """out[n, o:o + 4] = [gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)] at t."""
+    out[n, o] = gamma(0, t, prm, iprm, knots, vals)
+    out[n, o + 1] = gamma(1, t, prm, iprm, knots, vals)
+    out[n, o + 2] = math.exp(-prm[P_CA] * t * t)
+    out[n, o + 3] = math.exp(-prm[P_CB] * t * t)
 
 
 @njit(inline=True)
@@ -197,46 +198,50 @@ def _diverged(y: np.ndarray) -> bool:
             or y[21] > RHO_DIVERGE)
 
 
-_TABLES: dict[tuple[Any, ...], np.ndarray] = {}
+_TABLES: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
 _TABLES_MAX = 8
 
 
 def time_table(scenario: Scenario, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
-               vals: np.ndarray) -> np.ndarray:
+               vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The time-only parts of the right-hand side at every RK4 stage time of a run.
 
-    Shape (K * M, 12): for step n = k M + m at t = k Ts + m dt, columns 0:4 at t, 4:8 at
-    t + dt/2 and 8:12 at t + dt hold [gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)].
-    They depend on the scenario only (not on the seed or the state), so the table is computed
-    once per (attack, compensator, time grid) and kept for the next runs of the process.
+    Returns ``(table, filled)``. ``table`` (K * M, 12): for step n = k M + m at t = k Ts + m dt,
+    columns 0:4 at t, 4:8 at t + dt/2 and 8:12 at t + dt hold [gamma_A, gamma_B,
+    exp(-c_A t^2), exp(-c_B t^2)]. Its rows are filled lazily, sample by sample, as runs reach
+    them (:func:`fill_time_rows`; ``filled[0]`` samples so far): a run that ends at 0.05 s, as
+    most falsification points of the paper scenario do, pays for 50 rows, not 15000. The values
+    depend on the scenario only (not on the seed or the state), so the table is kept per
+    (attack, compensator, time grid) for the next runs of the process.
     """
     sim = scenario.sim
     key = (prm.tobytes(), iprm.tobytes(), knots.tobytes(), vals.tobytes(), sim.n_samples,
            sim.inner_steps, sim.ts_s, sim.inner_dt_s)
-    tab = _TABLES.get(key)
-    if tab is None:
-        tab = np.empty((sim.n_samples * sim.inner_steps, 12))
-        _fill_time_table(sim.n_samples, sim.inner_steps, sim.ts_s, sim.inner_dt_s, prm, iprm,
-                         knots, vals, tab)
-        tab.setflags(write=False)
+    entry = _TABLES.get(key)
+    if entry is None:
+        entry = (np.empty((sim.n_samples * sim.inner_steps, 12)), np.zeros(1, dtype=np.int64))
         if len(_TABLES) >= _TABLES_MAX:
             _TABLES.pop(next(iter(_TABLES)))
-        _TABLES[key] = tab
-    return tab
+        _TABLES[key] = entry
+    return entry
 
 
 @njit
-def _fill_time_table(K: int, M: int, ts: float, dt: float, prm: np.ndarray, iprm: np.ndarray,
-                     knots: np.ndarray, vals: np.ndarray, out: np.ndarray) -> None:
+def fill_time_rows(k: int, ts: float, dt: float, M: int, prm: np.ndarray, iprm: np.ndarray,
+                   knots: np.ndarray, vals: np.ndarray, tab: np.ndarray,
+                   filled: np.ndarray) -> None:
+    """Make sure the :func:`time_table` rows of samples 0..k are filled (in order, once)."""
     h2 = 0.5 * dt
-    for k in range(K):
-        t_k = k * ts
+    while filled[0] <= k:
+        kk = filled[0]
+        t_k = kk * ts
         for m in range(M):
             t = t_k + m * dt
-            n = k * M + m
-            _time_part(t, prm, iprm, knots, vals, out[n, 0:4])
-            _time_part(t + h2, prm, iprm, knots, vals, out[n, 4:8])
-            _time_part(t + dt, prm, iprm, knots, vals, out[n, 8:12])
+            n = kk * M + m
+            _time_part(t, prm, iprm, knots, vals, tab, n, 0)
+            _time_part(t + h2, prm, iprm, knots, vals, tab, n, 4)
+            _time_part(t + dt, prm, iprm, knots, vals, tab, n, 8)
+        filled[0] = kk + 1   # after the rows: a reader that sees kk + 1 sees them
 
 
 @njit
@@ -305,8 +310,9 @@ def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
                   use_held: bool, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
                   vals: np.ndarray, sig_row: np.ndarray, work: np.ndarray) -> None:
     """The :data:`SIGNALS` at one point (a run's last, where no step starts)."""
-    tp = np.empty(4)
-    _time_part(t, prm, iprm, knots, vals, tp)
+    tp2 = np.empty((1, 4))
+    _time_part(t, prm, iprm, knots, vals, tp2, 0, 0)
+    tp = tp2[0]
     vu, thu = y[15], y[14]
     out = work[0]
     _rhs(y, held, tp, 0, comp, use_held, vu * math.cos(thu), vu * math.sin(thu), prm[P_LW],

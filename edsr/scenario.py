@@ -15,6 +15,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import tomllib
@@ -544,9 +545,16 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     raise TypeError(f"unsupported field type {tp}")
 
 
+@functools.cache
+def _field_types(cls: type[_Section]) -> tuple[dict[str, Any], frozenset[str]]:
+    """(type hints, field names) of a section class, resolved once: a falsification campaign
+    builds a scenario per search point, and ``typing.get_type_hints`` costs ~0.5 ms a call."""
+    names = frozenset(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+    return typing.get_type_hints(cls), names
+
+
 def _section_from_dict(cls: type[_Section], data: Mapping[str, Any], source: str) -> _Section:
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    hints, names = _field_types(cls)
     unknown = sorted(set(data) - names)
     if unknown:
         raise InvalidScenario(

@@ -7,7 +7,14 @@ import pytest
 
 from edsr.attacks import AttackSignal
 from edsr.controllers.event_qp import BaselineController, EdsrController
-from edsr.integrate import N_SIG, N_WORK, integrate_sample, plant_params, time_table
+from edsr.integrate import (
+    N_SIG,
+    N_WORK,
+    fill_time_rows,
+    integrate_sample,
+    plant_params,
+    time_table,
+)
 from edsr.scenario import load_scenario
 from edsr.simulator import _make_rhs, _step
 
@@ -36,7 +43,8 @@ def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
         y = _step(rhs, sc.sim.integrator, t_k + m * dt, y, dt, held, None)
         ref.append(y)
     prm, iprm, knots, vals = plant_params(sc, ctrl_cls is EdsrController)
-    tab = time_table(sc, prm, iprm, knots, vals)
+    tab, filled = time_table(sc, prm, iprm, knots, vals)
+    fill_time_rows(k, sc.sim.ts_s, dt, M, prm, iprm, knots, vals, tab, filled)
     yf = np.array(y0, dtype=float)
     grid = np.zeros((sc.sim.n_samples * M, 22))
     sig = np.zeros((sc.sim.n_samples * M, N_SIG))
