@@ -100,3 +100,17 @@ def test_recorder_stop_hook_on_fast_kernel() -> None:
     rec = Stopper()
     traj = simulate(load_scenario("paper", FULL), "edsr", seed=0, recorder=rec)
     assert traj.termination == "stopped" and traj.steps == 3 and rec.traj is traj
+
+
+def test_default_backend_solves_inside_the_compiled_loop() -> None:
+    """The default path never returns to Python per solve (its solves are not timed: NaN);
+    a Python-level backend on the same kernel is timed per solve."""
+    sc = load_scenario("paper", FULL)
+    assert sc.qp.backend == "goldfarb_idnani" and sc.sim.kernel == "fast"
+    inloop = simulate(sc, "edsr", seed=2)
+    solved = np.array([s != "held" for s in inloop.qp_status])
+    assert solved.sum() > 10
+    assert np.isnan(inloop.solve_s[solved]).all() and (inloop.solve_s[~solved] == 0).all()
+    python = simulate(load_scenario("paper", [*FULL, "qp.backend=quadprog"]), "edsr", seed=2)
+    assert (python.solve_s[solved] > 0).all()
+    np.testing.assert_allclose(inloop.x, python.x, rtol=0, atol=1e-9)
