@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -49,8 +50,9 @@ def log_qps(scenario: Scenario, controller: str, seeds: Iterable[int],
 
 def save_fixture(problems: Sequence[QpProblem], path: Path = FIXTURE) -> None:
     """Write problems of one shape to an .npz (arrays stacked along axis 0)."""
-    np.savez_compressed(path, **{k: np.stack([getattr(p, k) for p in problems])
-                                 for k in ("P", "q", "G", "h", "lb", "ub")})
+    arrays: dict[str, Any] = {k: np.stack([getattr(p, k) for p in problems])
+                              for k in ("P", "q", "G", "h", "lb", "ub")}
+    np.savez_compressed(path, **arrays)
 
 
 def load_fixture(path: Path = FIXTURE) -> list[QpProblem]:

@@ -15,7 +15,6 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import os
 import tomllib
@@ -545,12 +544,16 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     raise TypeError(f"unsupported field type {tp}")
 
 
-@functools.cache
+_FIELD_TYPES: dict[type, tuple[dict[str, Any], frozenset[str]]] = {}
+
+
 def _field_types(cls: type[_Section]) -> tuple[dict[str, Any], frozenset[str]]:
     """(type hints, field names) of a section class, resolved once: a falsification campaign
     builds a scenario per search point, and ``typing.get_type_hints`` costs ~0.5 ms a call."""
-    names = frozenset(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
-    return typing.get_type_hints(cls), names
+    if cls not in _FIELD_TYPES:
+        names = frozenset(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+        _FIELD_TYPES[cls] = (typing.get_type_hints(cls), names)
+    return _FIELD_TYPES[cls]
 
 
 def _section_from_dict(cls: type[_Section], data: Mapping[str, Any], source: str) -> _Section:
