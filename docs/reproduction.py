@@ -31,6 +31,10 @@ VARIANTS: dict[str, list[str]] = {
     "drivable + hold, no stop at completion": ["hdv.policy='drivable'",
                                                "qp.on_infeasible='hold'",
                                                "sim.stop_on_completion=false"],
+    # eq19 with a rigorous bound over R(t_k) (interval arithmetic; the reference kernel)
+    "drivable HDV, interval bound": ["hdv.policy='drivable'", "cbf.robust_min='interval'"],
+    "drivable + hold, interval bound": ["hdv.policy='drivable'", "qp.on_infeasible='hold'",
+                                        "cbf.robust_min='interval'"],
 }
 
 

@@ -45,7 +45,7 @@ def ellipse_grad(xi: Array, xj: Array, a: float, b: float) -> tuple[Array, Array
     ddx = 2.0 * dx / (a * v) ** 2
     ddy = 2.0 * dy / (b * v) ** 2
     dv = -2.0 * (dx * dx / (a * a) + dy * dy / (b * b)) / v**3
-    gi = np.zeros(np.broadcast_shapes(xi.shape, xj.shape))
+    gi = np.zeros(np.broadcast_shapes(xi.shape, xj.shape), dtype=np.result_type(xi, xj))
     gj = np.zeros_like(gi)
     gi[..., 0], gi[..., 1], gi[..., 3] = -ddx, -ddy, dv
     gj[..., 0], gj[..., 1] = ddx, ddy

@@ -74,7 +74,7 @@ def constraint_terms(name: str, r: Array, h: Array,
     k_alpha = scenario.cbf.alpha_gain
     lw = cav.wheelbase_m
     n = r.shape[0]
-    lg = np.zeros((n, 4))
+    lg = np.zeros((n, 4), dtype=r.dtype)  # object dtype: r holds intervals (edsr.interval)
     if name.startswith("v_"):
         i = name[-1]
         v = r[:, SLOT[i] + 3]

@@ -38,7 +38,7 @@ def f(x: Array) -> Array:
 def g(x: Array, wheelbase_m: float) -> Array:
     """Input matrix g(x) of eq1, shape ``(..., 4, 2)``."""
     v, th = x[..., IV], x[..., ITH]
-    out = np.zeros((*x.shape[:-1], 4, 2))
+    out = np.zeros((*x.shape[:-1], 4, 2), dtype=x.dtype)  # object dtype: interval bounds
     out[..., IX, 1] = -v * np.sin(th)
     out[..., IY, 1] = v * np.cos(th)
     out[..., ITH, 1] = v / wheelbase_m

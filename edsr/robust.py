@@ -70,7 +70,10 @@ def robust_box(x: Array, xbar_h: Array, scenario: Scenario) -> tuple[Array, Arra
 
 def robust_row(name: str, centre: Array, half: Array, h: Array,
                scenario: Scenario) -> RobustRow:
-    """Corner-enumeration reference for one constraint's eq19 row."""
+    """One constraint's eq19 row, by ``cbf.robust_min``: corner enumeration (``corners``) or
+    the rigorous interval enclosure (``interval``, :func:`interval_row`)."""
+    if scenario.cbf.robust_min == "interval":
+        return interval_row(name, centre, half, h, scenario)
     deps = [d for d in cbf.dependencies(name) if half[d] > 0]
     corners = corner_matrix(len(deps))
     pts = np.repeat(centre[None, :], corners.shape[0] + 1, axis=0)
@@ -80,6 +83,31 @@ def robust_row(name: str, centre: Array, half: Array, h: Array,
     b, lf, lg = cbf.constraint_terms(name, pts, h, scenario)
     return RobustRow(name=name, b=float(b[0]), c=float(lf.min()), gmin=lg.min(axis=0),
                      gmax=lg.max(axis=0))
+
+
+def interval_row(name: str, centre: Array, half: Array, h: Array,
+                 scenario: Scenario) -> RobustRow:
+    """eq19's row with a rigorous bound: :mod:`edsr.cbf`'s own formulas evaluated on intervals.
+
+    Each coordinate the row depends on ranges over [centre - half, centre + half]; c is the
+    lower end of the enclosure of L_f b + alpha b, and [gmin_k, gmax_k] encloses column k of
+    L_g b. Then c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 implies L_f b + alpha b + L_g b xi
+    >= 0 at *every* point of R(t_k), not only at the corners. b is the barrier at the centre.
+    """
+    from .interval import Interval
+
+    r = np.empty((1, cbf.N_R), dtype=object)
+    for d in range(cbf.N_R):
+        r[0, d] = Interval.of(float(centre[d]))
+    for d in cbf.dependencies(name):
+        if half[d] > 0:
+            lo = float(centre[d] - half[d])
+            r[0, d] = Interval(lo, float(lo + 2.0 * half[d]))
+    b, _, _ = cbf.constraint_terms(name, centre[None, :], h, scenario)
+    _, lf, lg = cbf.constraint_terms(name, r, h, scenario)
+    cols = [Interval.of(v) for v in lg[0]]
+    return RobustRow(name=name, b=float(b[0]), c=Interval.of(lf[0]).lo,
+                     gmin=np.array([c.lo for c in cols]), gmax=np.array([c.hi for c in cols]))
 
 
 def robust_rows(x: Array, xbar_h: Array, h: Array, scenario: Scenario) -> list[RobustRow]:

@@ -97,5 +97,10 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
 
 
 def robust_margin(row: RobustRow, xi: np.ndarray) -> float:
-    """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds)."""
-    return float(row.c + np.minimum(row.gmin * xi, row.gmax * xi).sum())
+    """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds).
+
+    NaN when a bound is infinite at a zero input (``cbf.robust_min = "interval"`` once a
+    speed's interval reaches 0: the eq4 terms divide by it and the enclosure is unbounded).
+    """
+    with np.errstate(invalid="ignore"):
+        return float(row.c + np.minimum(row.gmin * xi, row.gmax * xi).sum())

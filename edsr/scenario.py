@@ -328,6 +328,9 @@ class Trigger(_Section):
 class Cbf(_Section):
     """CBF constraints (eq9, eq12, eq15, eq19): class-K gain and how the robust min is formed.
 
+    ``robust_min`` is how eq19's min over R(t_k) is formed: ``corners`` (the box's corners and
+    centre, the literal recipe, not a rigorous bound) or ``interval`` (a rigorous enclosure by
+    interval arithmetic, :mod:`edsr.interval`; it runs on the reference kernel).
     ``enabled`` lists the constraint families the QP carries (``speed`` eq2, ``lane`` eq3,
     ``ellipse`` eq4); dropping one is a deliberately broken controller for the quality tests.
     """
@@ -341,7 +344,7 @@ class Cbf(_Section):
 
     def __post_init__(self) -> None:
         self._positive("alpha_gain")
-        self._choice("robust_min", ("corners",))
+        self._choice("robust_min", ("corners", "interval"))
         self._choice("lg_sign", ("exact", "previous"))
         for fam in self.enabled:
             if fam not in ("speed", "lane", "ellipse"):

@@ -113,7 +113,8 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """Run the closed loop once, on the kernel that ``scenario.sim.kernel`` names.
 
     ``"fast"`` (default) runs :func:`edsr.fast_loop.simulate_fast` for the registered ``edsr``
-    and ``baseline`` controllers (any other controller object runs on the reference kernel);
+    and ``baseline`` controllers with eq19's corner minimum (any other controller object, and
+    ``cbf.robust_min = "interval"``, runs on the reference kernel);
     ``"reference"`` runs :func:`simulate_reference`, the readable loop. Both give the same
     outcome (``python -m benchmarks``, ``tests/test_fast_loop.py``).
 
@@ -137,7 +138,8 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     wall0 = time.perf_counter()
     ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
     stop_requested = getattr(recorder, "stop_requested", None)
-    if scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers():
+    if (scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers()
+            and scenario.cbf.robust_min == "corners"):
         from .fast_loop import simulate_fast
 
         run = simulate_fast(scenario, bool(getattr(ctrl, "compensates", False)), seed=seed,

@@ -1,0 +1,139 @@
+"""Outward-rounded interval arithmetic, for a rigorous eq19 bound (``cbf.robust_min = "interval"``).
+
+An :class:`Interval` encloses every real value an expression can take when its inputs range
+over their intervals (the natural interval extension), with each operation's result widened
+outward by one ulp per endpoint (two for cos/sin, whose libm results are within 1 ulp), so that
+rounding can never make the enclosure too narrow. The CBF terms of :mod:`edsr.cbf` are written
+with arithmetic operators and ``np.cos``/``np.sin`` only, so the same code evaluates them on
+object arrays of intervals: numpy calls :meth:`Interval.cos` and :meth:`Interval.sin`
+elementwise.
+
+The enclosure is rigorous but not tight: an expression that uses a variable twice (dx * v
+and dx / v) is bounded as if the uses were independent. ``x * x`` of the *same* interval object
+is a square (never negative).
+
+Example
+-------
+>>> x = Interval(-1.0, 2.0)
+>>> y = x * x - 2.0 * x
+>>> y.lo <= -1.0 and y.hi >= 4.0     # x^2 - 2x is in [-1, 3]; the extension is wider
+True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _down(x: float, ulps: int = 1) -> float:
+    for _ in range(ulps):
+        x = math.nextafter(x, -math.inf)
+    return x
+
+
+def _up(x: float, ulps: int = 1) -> float:
+    for _ in range(ulps):
+        x = math.nextafter(x, math.inf)
+    return x
+
+
+@dataclass(frozen=True, slots=True)
+class Interval:
+    """The closed interval [lo, hi] (lo <= hi; NaN endpoints poison every result)."""
+
+    lo: float
+    hi: float
+
+    @staticmethod
+    def of(v: Any) -> Interval:
+        """An interval from an interval or a number (a point)."""
+        if isinstance(v, Interval):
+            return v
+        f = float(v)
+        return Interval(f, f)
+
+    @property
+    def width(self) -> float:
+        return self.hi - self.lo
+
+    def contains(self, v: float) -> bool:
+        return self.lo <= v <= self.hi
+
+    # --- arithmetic -------------------------------------------------------------------------
+
+    def __add__(self, other: Any) -> Interval:
+        o = Interval.of(other)
+        return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
+
+    __radd__ = __add__
+
+    def __neg__(self) -> Interval:
+        return Interval(-self.hi, -self.lo)
+
+    def __sub__(self, other: Any) -> Interval:
+        o = Interval.of(other)
+        return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
+
+    def __rsub__(self, other: Any) -> Interval:
+        return Interval.of(other) - self
+
+    def __mul__(self, other: Any) -> Interval:
+        if other is self:
+            return self.square()
+        o = Interval.of(other)
+        if (self.lo == self.hi == 0.0) or (o.lo == o.hi == 0.0):
+            return Interval(0.0, 0.0)  # 0 * [-inf, inf] is 0 here, not NaN
+        p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
+        return Interval(_down(min(p)), _up(max(p)))
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other: Any) -> Interval:
+        o = Interval.of(other)
+        if o.lo <= 0.0 <= o.hi:
+            return Interval(-math.inf, math.inf)
+        return self * Interval(_down(1.0 / o.hi), _up(1.0 / o.lo))
+
+    def __rtruediv__(self, other: Any) -> Interval:
+        return Interval.of(other) / self
+
+    def square(self) -> Interval:
+        a, b = abs(self.lo), abs(self.hi)
+        lo = 0.0 if self.lo <= 0.0 <= self.hi else min(a, b) ** 2
+        return Interval(_down(lo) if lo > 0 else 0.0, _up(max(a, b) ** 2))
+
+    def __pow__(self, n: int) -> Interval:
+        if n == 2:
+            return self.square()
+        if n == 3:
+            return Interval(_down(self.lo ** 3), _up(self.hi ** 3))  # monotone
+        raise ValueError(f"Interval ** {n}: only squares and cubes are needed here")
+
+    # --- the functions numpy calls on object arrays -------------------------------------------
+
+    def cos(self) -> Interval:
+        return _cos(self.lo, self.hi)
+
+    def sin(self) -> Interval:
+        # sin x = cos(x - pi/2); the shift is itself widened
+        return _cos(_down(self.lo - math.pi / 2), _up(self.hi - math.pi / 2))
+
+
+def _cos(lo: float, hi: float) -> Interval:
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi - lo >= _TWO_PI:
+        return Interval(-1.0, 1.0)
+    c_lo, c_hi = math.cos(lo), math.cos(hi)
+    out_lo, out_hi = min(c_lo, c_hi), max(c_lo, c_hi)
+    # a maximum (x = 2k pi) or a minimum (x = (2k + 1) pi) inside [lo, hi]?
+    k = math.ceil(lo / math.pi)
+    while k * math.pi <= hi:
+        if k % 2 == 0:
+            out_hi = 1.0
+        else:
+            out_lo = -1.0
+        k += 1
+    return Interval(max(-1.0, _down(out_lo, 2)), min(1.0, _up(out_hi, 2)))
