@@ -4,6 +4,9 @@ Measured, in one process, side by side:
 
 * ``qp_us``: median microseconds per solve for every installed backend on the logged QPs
   (``tests/qp/logged_qps.npz``, vertex form, from real runs);
+* ``qp_us_in_loop``: the same for ``goldfarb_idnani`` called as the fast loop calls it, from
+  compiled code (no Python call, no conversion), median over the logged QPs of the mean of
+  :data:`IN_LOOP_REPEATS` solves;
 * ``run_ms``: median milliseconds per full 15 s run of the paper scenario
   (:data:`BENCH_OVERRIDES`: ``qp.on_infeasible=hold``, ``sim.stop_on_completion=false``, so
   that every run lasts T_f unless it diverges), per controller, on the fast path (default
@@ -35,6 +38,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
+from edsr.jit import njit
+from edsr.qp.goldfarb_idnani import gi_factor, gi_solve, gi_workspace
 from edsr.qp.problem import BACKENDS, get_backend
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate, simulate_many
@@ -44,6 +51,7 @@ BENCH_OVERRIDES = ("qp.on_infeasible=hold", "sim.stop_on_completion=false")
 REFERENCE_OVERRIDES = ("qp.backend=cvxpy", "sim.kernel=reference")
 CONTROLLERS = ("edsr", "baseline")
 MIN_BARRIER_TOL = 1e-3
+IN_LOOP_REPEATS = 200
 #: The initial-state perturbation of the ``fast_vs_fast_perturbed`` control, m (in x_A).
 PERTURB_M = 1e-9
 
@@ -88,6 +96,37 @@ def qp_timings(log: Callable[[str], None], quick: bool) -> dict[str, float]:
     return out
 
 
+@njit
+def _repeat_solve(reps: int, J0: Any, z0: Any, G: Any, h: Any, lb: Any, ub: Any, z: Any,
+                  work: Any, active: Any, aux: Any) -> int:
+    code = 0
+    for _ in range(reps):
+        code = gi_solve(J0, z0, G, h, lb, ub, z, work, active, aux)
+    return code
+
+
+def qp_in_loop_us(log: Callable[[str], None]) -> float:
+    """Median microseconds per compiled in-loop solve over the logged QPs."""
+    from .qp_log import load_fixture
+
+    times = []
+    for p in load_fixture():
+        n = p.n
+        J0, z0 = np.empty((n, n)), np.empty(n)
+        gi_factor(p.P, p.q, J0, z0)
+        G = np.ascontiguousarray(p.G)
+        work, active, aux = gi_workspace(n, G.shape[0])
+        args = (J0, z0, G, p.h.copy(), p.lb.copy(), p.ub.copy(), np.empty(n), work, active,
+                aux)
+        _repeat_solve(1, *args)
+        t0 = time.perf_counter()
+        _repeat_solve(IN_LOOP_REPEATS, *args)
+        times.append((time.perf_counter() - t0) / IN_LOOP_REPEATS)
+    out = statistics.median(times) * 1e6
+    log(f"qp goldfarb_idnani in the compiled loop: median {out:.2f} us over {len(times)} QPs")
+    return out
+
+
 def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Every figure of the module docstring, as the JSON object ``--json`` prints."""
     seeds = list(range(3 if quick else 10))
@@ -99,7 +138,8 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     first_run_s = time.perf_counter() - t0
     log(f"first fast run (compile or cache load): {first_run_s:.2f} s")
     simulate(bench, "baseline", seed=0)
-    out: dict[str, Any] = {"qp_us": qp_timings(log, quick), "first_run_s": first_run_s}
+    out: dict[str, Any] = {"qp_us": qp_timings(log, quick), "qp_us_in_loop": qp_in_loop_us(log),
+                           "first_run_s": first_run_s}
     run_ms: dict[str, dict[str, float]] = {"fast": {}, "reference": {}}
     agreement: dict[str, bool] = {}
     detail: dict[str, list[Any]] = {}
