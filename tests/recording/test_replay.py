@@ -118,3 +118,13 @@ def test_rerecord_writes_a_file_that_reproduces(recorded: tuple[Path, Trajectory
     assert code == 0
     assert again is not None and again["reproduced"] is True and again["bit_exact"] is True
     assert again["seed"] == 1 and again["extra"] == out["extra"]
+
+
+def test_rerecord_refuses_a_prefix(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    """A truncated file holds only a prefix of its run: re-recording it would invent the rest."""
+    data = recorded[0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    code, _, err = invoke("replay", str(cut), "--rerecord", str(tmp_path / "new.mcap"))
+    assert code == 2 and "prefix" in err and "Traceback" not in err
+    assert not (tmp_path / "new.mcap").exists()
