@@ -10,7 +10,8 @@ Measured, in one process, side by side:
 * ``run_ms``: median milliseconds per full 15 s run of the paper scenario
   (:data:`BENCH_OVERRIDES`: ``qp.on_infeasible=hold``, ``sim.stop_on_completion=false``, so
   that every run lasts T_f unless it diverges), per controller, on the fast path (default
-  scenario: ``sim.kernel=fast``, ``qp.backend=quadprog``) and on the reference path
+  scenario: ``sim.kernel=fast``, ``qp.backend=goldfarb_idnani`` solved in the compiled loop) and
+  on the reference path
   (:data:`REFERENCE_OVERRIDES`: the Python loop, corner enumeration, cvxpy);
 * ``ratio``: reference / fast medians;
 * ``pool_start_s``: seconds to start a pool and warm every worker (imports, numba cache load).
