@@ -584,18 +584,14 @@ def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
     """The FastRun, with the end state appended to the grid (unless the run diverged).
 
     The end point's signals use the inputs of the last recorded sample, as at every other
-    grid point (its gamma_hat, when held over Ts, is the one of that sample).
+    grid point. A gamma_hat held over Ts is the last one applied (``comp``: a run stopped by
+    an infeasible QP applies nothing over its stopping sample), as on the reference kernel.
     """
     comp, pprm, piprm, knots, vals, work = plant
     n = int(n_grid[0])
     if termination != "diverged" or n == 0:
         grid[n] = y
         use_held = piprm[3] == 1
-        if use_held and termination == "qp_infeasible" and piprm[2] == 1:
-            # the stopping sample k - 1 starts here: its held gamma_hat is taken at this point
-            t_k, vd = (k - 1) * sc.sim.ts_s, sc.cav.v_desired_mps
-            comp[0] = gamma_hat(t_k, y[3] - vd, y[20], pprm[4])
-            comp[1] = gamma_hat(t_k, y[7] - vd, y[21], pprm[5])
         held = np.zeros(14)
         if k:
             last = rec[k - 1]

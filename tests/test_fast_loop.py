@@ -28,6 +28,8 @@ def _same_bits(a: object, b: object) -> None:
     ["trigger.mode=every_sample", *FULL],
     ["cbf.lg_sign=previous", *FULL], ["clf.channels=both", *FULL],
     ["compensator.evaluation=hold", *FULL], ["qp.on_infeasible=brake", "sim.t_final_s=2.0"],
+    # a run ended by an infeasible QP with gamma_hat held over Ts: the end point's gamma_hat
+    ["compensator.evaluation=hold"], ["compensator.evaluation=hold", "hdv.policy=drivable"],
     ["estimator.h_update=increment", *FULL],
 ])
 def test_fast_kernel_matches_reference_kernel(controller: str, overrides: list[str]) -> None:
