@@ -13,7 +13,9 @@ Measured, in one process, side by side:
   scenario: ``sim.kernel=fast``, ``qp.backend=goldfarb_idnani`` solved in the compiled loop) and
   on the reference path
   (:data:`REFERENCE_OVERRIDES`: the Python loop, corner enumeration, cvxpy);
-* ``ratio``: reference / fast medians;
+* ``run_cpu_ms``: the same runs in CPU time of the process (``time.process_time``), which
+  other tenants of a shared machine disturb less than the wall clock;
+* ``ratio``: reference / fast medians (wall);
 * ``pool_start_s``: seconds to start a pool and warm every worker (imports, numba cache load).
 * ``runs_per_s``: fast-path runs per second with :func:`edsr.simulator.simulate_many` and 1
   or 2 worker processes;
@@ -142,17 +144,18 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     out: dict[str, Any] = {"qp_us": qp_timings(log, quick), "qp_us_in_loop": qp_in_loop_us(log),
                            "first_run_s": first_run_s}
     run_ms: dict[str, dict[str, float]] = {"fast": {}, "reference": {}}
+    run_cpu_ms: dict[str, dict[str, float]] = {"fast": {}, "reference": {}}
     agreement: dict[str, bool] = {}
     detail: dict[str, list[Any]] = {}
     for ctrl in CONTROLLERS:
-        fast_ms, ref_ms, rows = [], [], []
+        fast_ms, ref_ms, fast_cpu, ref_cpu, rows = [], [], [], [], []
         for seed in ref_seeds:
-            t = time.perf_counter()
-            tf = simulate(bench, ctrl, seed=seed)
-            fast_ms.append((time.perf_counter() - t) * 1e3)
-            t = time.perf_counter()
-            tr = simulate(ref, ctrl, seed=seed)
-            ref_ms.append((time.perf_counter() - t) * 1e3)
+            tf, wall, cpu = _timed(simulate, bench, ctrl, seed=seed)
+            fast_ms.append(wall)
+            fast_cpu.append(cpu)
+            tr, wall, cpu = _timed(simulate, ref, ctrl, seed=seed)
+            ref_ms.append(wall)
+            ref_cpu.append(cpu)
             of, orf = _outcome(tf), _outcome(tr)
             rows.append({"seed": seed, "fast": of, "reference": orf,
                          "same": same_outcome(of, orf)})
@@ -161,13 +164,16 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
                 f"({of['termination']} {of['steps']} vs {orf['termination']} {orf['steps']}, "
                 f"min b {of['min_barrier']:.6g} vs {orf['min_barrier']:.6g})")
         for seed in seeds[len(ref_seeds):]:
-            t = time.perf_counter()
-            simulate(bench, ctrl, seed=seed)
-            fast_ms.append((time.perf_counter() - t) * 1e3)
+            _, wall, cpu = _timed(simulate, bench, ctrl, seed=seed)
+            fast_ms.append(wall)
+            fast_cpu.append(cpu)
         run_ms["fast"][ctrl] = statistics.median(fast_ms)
         run_ms["reference"][ctrl] = statistics.median(ref_ms)
+        run_cpu_ms["fast"][ctrl] = statistics.median(fast_cpu)
+        run_cpu_ms["reference"][ctrl] = statistics.median(ref_cpu)
         agreement[ctrl] = all(r["same"] for r in rows)
         detail[ctrl] = rows
+    out["run_cpu_ms"] = run_cpu_ms
     out["run_ms"] = run_ms
     out["ratio"] = {c: run_ms["reference"][c] / run_ms["fast"][c] for c in CONTROLLERS}
     out["agreement"] = agreement
@@ -227,6 +233,13 @@ def _controls(bench: Any, seeds: list[int], detail: dict[str, list[Any]],
         out[ctrl] = counts
         log(f"{ctrl:8s} agreement controls over {len(seeds)} seeds: {counts}")
     return out
+
+
+def _timed(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, float, float]:
+    """(result, wall ms, CPU ms of this process) of one call."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    res = fn(*args, **kwargs)
+    return res, (time.perf_counter() - w0) * 1e3, (time.process_time() - c0) * 1e3
 
 
 def _steps(traj: Any) -> int:
