@@ -61,7 +61,9 @@ _MESSAGES = {
     QpStatus.MAX_ITER: "the solver hit its iteration limit; the problem is likely "
                        "ill-conditioned (huge barrier gradients near v = 0)",
     QpStatus.NUMERICAL_ERROR: "the solver failed numerically; check the state for huge values",
-    QpStatus.INVALID_INPUT: "the QP data contain NaN or inf (the state has diverged)",
+    QpStatus.INVALID_INPUT: "the QP data contain NaN or inf (the state has diverged, or with "
+                            "cbf.robust_min='interval' a speed's interval reaches 0 and eq4's "
+                            "enclosure is unbounded)",
 }
 
 

@@ -127,3 +127,23 @@ def test_dense_qps_agree_with_quadprog(p: QpProblem) -> None:
     if ref.status.usable:
         d = r.z - ref.z
         assert 0.5 * d @ p.P @ d <= 1e-9 * (1 + abs(ref.objective))
+
+
+def test_iteration_limit_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The limit path, run as plain Python (the compiled kernel freezes MAX_ITER_FACTOR)."""
+    from edsr.qp import goldfarb_idnani as gi
+
+    k = 64
+    ang = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    G = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    P, q, h = np.eye(2), -np.array([30.0, 7.0]), np.ones(k)
+    J0, z0 = np.empty((2, 2)), np.empty(2)
+    gi.gi_factor(P, q, J0, z0)
+    lb, ub = np.full(2, -np.inf), np.full(2, np.inf)
+    work, active, aux = gi.gi_workspace(2, k)
+    z = np.empty(2)
+    core = getattr(gi._gi_core, "py_func", gi._gi_core)
+    assert core(J0, z0, G, h, lb, ub, z, work, active, aux) == gi.GI_OPTIMAL
+    monkeypatch.setattr(gi, "MAX_ITER_FACTOR", 0)   # max_iter = n = 2: fewer than needed
+    assert core(J0, z0, G, h, lb, ub, z, work, active, aux) == gi.GI_MAX_ITER
+    assert gi.STATUS_MAP[gi.GI_MAX_ITER] is QpStatus.MAX_ITER
