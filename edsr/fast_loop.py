@@ -337,6 +337,16 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
     return C_SOLVE
 
 
+@njit(inline=True)
+def _held_of(rec_row: np.ndarray, held: np.ndarray) -> None:
+    """The plant's held inputs (:mod:`edsr.integrate`'s ``held`` layout) of a sample record."""
+    held[0], held[1] = rec_row[R_US], rec_row[R_PHI]
+    held[2], held[3] = rec_row[R_US + 1], rec_row[R_PHI + 1]
+    held[4:6] = rec_row[R_XIH:R_XIH + 2]
+    held[6:10] = rec_row[R_D:R_D + 4]
+    held[10:14] = rec_row[R_H:R_H + 4]
+
+
 @njit
 def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray,
              rec: np.ndarray, draws: np.ndarray, dist: np.ndarray, f: np.ndarray,
@@ -370,22 +380,19 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
         mem[M_XEV:M_XEV + 16] = y[0:16]
         mem[M_XBEV:M_XBEV + 4] = mem[M_XBN:M_XBN + 4]
         mem[M_H:M_H + 4] = mem[M_HN:M_HN + 4]
-        if outcome != 1 and j[J_FALLBACK] == 0:
-            rec[k, R_US], rec[k, R_US + 1] = xi[0], xi[2]
-            rec[k, R_PHI], rec[k, R_PHI + 1] = xi[1], xi[3]
-            rec[k, R_H:R_H + 4] = mem[M_H:M_H + 4]
-            return C_STOP
-        y[16:20] = mem[M_XBEV:M_XBEV + 4]
+        stop = outcome != 1 and j[J_FALLBACK] == 0
+        if not stop:
+            y[16:20] = mem[M_XBEV:M_XBEV + 4]
     else:
+        stop = False
         rec[k, R_DELTA:R_DELTA + 4] = math.nan
         rec[k, R_MARGIN] = math.nan
     rec[k, R_US], rec[k, R_US + 1] = xi[0], xi[2]
     rec[k, R_PHI], rec[k, R_PHI + 1] = xi[1], xi[3]
     rec[k, R_H:R_H + 4] = mem[M_H:M_H + 4]
-    held[0], held[1], held[2], held[3] = xi[0], xi[1], xi[2], xi[3]
-    held[4], held[5] = rec[k, R_XIH], rec[k, R_XIH + 1]
-    held[6:10] = rec[k, R_D:R_D + 4]
-    held[10:14] = mem[M_H:M_H + 4]
+    if stop:
+        return C_STOP
+    _held_of(rec[k], held)
     t_k = k * f[F_TS]
     use_held = piprm[3] == 1
     if use_held:
@@ -594,11 +601,7 @@ def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
         use_held = piprm[3] == 1
         held = np.zeros(14)
         if k:
-            last = rec[k - 1]
-            held[0], held[1] = last[R_US], last[R_PHI]
-            held[2], held[3] = last[R_US + 1], last[R_PHI + 1]
-            held[4:6], held[6:10] = last[R_XIH:R_XIH + 2], last[R_D:R_D + 4]
-            held[10:14] = last[R_H:R_H + 4]
+            _held_of(rec[k - 1], held)
         M = sc.sim.inner_steps
         t_n = (n // M) * sc.sim.ts_s + (n % M) * sc.sim.inner_dt_s  # as the time table's
         point_signals(y, t_n, held, comp, use_held, pprm, piprm, knots, vals, sig[n], work)
@@ -624,5 +627,4 @@ def status_texts(codes: np.ndarray) -> tuple[str, ...]:
 # every mask's text, built once (a run asks for one per sample)
 _REASON_TEXT = tuple(",".join(name for name, bit in REASON_BITS if mask & bit)
                      for mask in range(2 ** len(REASON_BITS)))
-_STATUS_TEXT = tuple(s.value for s in STATUS_CODES)
-_STATUS_OR_HELD = {HELD: "held", **dict(enumerate(_STATUS_TEXT))}
+_STATUS_OR_HELD = {HELD: "held", **{i: s.value for i, s in enumerate(STATUS_CODES)}}

@@ -26,7 +26,7 @@ from .scenario import Hdv
 class HdvDriver:
     """The HDV's input u_H, phi_H and disturbance eps_1..4, held constant over each sample k."""
 
-    __slots__ = ("_disturbance", "_noise", "_spec", "_ts")
+    __slots__ = ("_disturbance", "_draws", "_spec", "_ts")
 
     def __init__(self, spec: Hdv, *, n_samples: int, ts_s: float,
                  seed: np.random.SeedSequence) -> None:
@@ -35,8 +35,13 @@ class HdvDriver:
         policy_ss, dist_ss = seed.spawn(2)
         pol = np.random.default_rng(policy_ss)
         dist = np.random.default_rng(dist_ss)
-        # Unit uniforms; scaled to the ranges when used, so a range change keeps the stream.
-        self._noise = pol.random((n_samples + 1, 2))
+        # Unit uniforms scaled to the ranges: a range change keeps the stream. Row k is the
+        # literal draw [u_rand, phi_rand] of sample k, which the drivable policy also uses.
+        noise = pol.random((n_samples + 1, 2))
+        (ulo, uhi), (plo, phi_hi) = spec.u_range, spec.phi_range
+        self._draws = np.empty_like(noise)
+        self._draws[:, 0] = ulo + (uhi - ulo) * noise[:, 0]
+        self._draws[:, 1] = plo + (phi_hi - plo) * noise[:, 1]
         bound = np.asarray(spec.disturbance_bound)
         raw = dist.random((n_samples + 1, 4))
         if spec.disturbance_hold == "zero":
@@ -53,28 +58,23 @@ class HdvDriver:
         Row k of ``inputs`` is :meth:`inputs` (k, .) for the open-loop policies; for
         ``drivable``, whose input depends on the state, it is the literal draw
         [u_rand, phi_rand] that the feedback adds to (the fast kernel applies the feedback).
-        The same elementwise arithmetic as :meth:`inputs`, so the values are identical.
+        Both read the same draws, so the values are identical.
         """
         sp = self._spec
-        (ulo, uhi), (plo, phi_hi) = sp.u_range, sp.phi_range
         if sp.policy in ("literal", "drivable"):
-            table = np.empty_like(self._noise)
-            table[:, 0] = ulo + (uhi - ulo) * self._noise[:, 0]
-            table[:, 1] = plo + (phi_hi - plo) * self._noise[:, 1]
+            table = self._draws.copy()
         elif sp.policy == "constant":
-            table = np.zeros_like(self._noise)
+            table = np.zeros_like(self._draws)
         else:
             dummy = np.zeros(4)
-            table = np.array([self.inputs(k, dummy) for k in range(len(self._noise))])
+            table = np.array([self.inputs(k, dummy) for k in range(len(self._draws))])
         return table, self._disturbance.copy()
 
     def inputs(self, k: int, x_h: np.ndarray) -> np.ndarray:
         """[u_H, phi_H] over sample k, given the HDV's state at t_k."""
         sp = self._spec
-        n = self._noise[min(k, len(self._noise) - 1)]
-        (ulo, uhi), (plo, phi_hi) = sp.u_range, sp.phi_range
-        u_rand = ulo + (uhi - ulo) * n[0]
-        phi_rand = plo + (phi_hi - plo) * n[1]
+        u_rand, phi_rand = self._draws[min(k, len(self._draws) - 1)]
+        plo, phi_hi = sp.phi_range
         if sp.policy == "literal":
             return np.array([u_rand, phi_rand])
         if sp.policy == "constant":

@@ -325,10 +325,10 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
     rho = Y[:, 20:22]
     u_s, h, xi_h, dist = samples["u_s"], samples["h"], samples["xi_h"], samples["disturbance"]
     Kr = u_s.shape[0]
-    k_of_n = np.minimum(np.arange(N) // M, max(Kr - 1, 0))
     if u_applied is not None and e_dot is not None:
         u_app = u_applied
     elif Kr:
+        k_of_n = np.minimum(np.arange(N) // M, Kr - 1)
         u_app = u_s[k_of_n] - ghat
         if scenario.qp.input_bounds == "saturate_applied":
             u_app = np.clip(u_app, scenario.cav.u_min, scenario.cav.u_max)

@@ -156,25 +156,6 @@ def gi_solve(J0: np.ndarray, z0: np.ndarray, G: np.ndarray, h: np.ndarray, lb: n
     starts from the unconstrained minimiser and an empty active set, so it depends on its
     problem only).
     """
-    return _gi_core(J0, z0, G, h, lb, ub, z, work, active, aux)
-
-
-def gi_workspace(n: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(work, active, aux) scratch arrays for :func:`gi_solve` on n variables and m rows.
-
-    ``work`` (2n + 4, n + 1): J (rows 0:n), R (rows n:2n, upper triangular, nact x nact), then
-    d = J'n_p, the primal step, the dual step and the multipliers (n + 1: the active ones and
-    the constraint being added). ``active``: indices of the active constraints. ``aux``
-    (2 (m + 2n)): 1 / ||n_c|| of every constraint, then an is-active flag per constraint.
-    """
-    return (np.zeros((2 * n + 4, n + 1)), np.zeros(n + 1, dtype=np.int64),
-            np.zeros(2 * (m + 2 * n)))
-
-
-@njit(inline=True)
-def _gi_core(J0: np.ndarray, z0: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray,
-             ub: np.ndarray, z: np.ndarray, work: np.ndarray, active: np.ndarray,
-             aux: np.ndarray) -> int:
     n, m = z0.shape[0], G.shape[0]
     n_con = m + 2 * n
     J = work[0:n]
@@ -314,6 +295,18 @@ def _gi_core(J0: np.ndarray, z0: np.ndarray, G: np.ndarray, h: np.ndarray, lb: n
                 R[a + 1, a] = 0.0
             for b in range(n):
                 R[nact, b] = 0.0
+
+
+def gi_workspace(n: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(work, active, aux) scratch arrays for :func:`gi_solve` on n variables and m rows.
+
+    ``work`` (2n + 4, n + 1): J (rows 0:n), R (rows n:2n, upper triangular, nact x nact), then
+    d = J'n_p, the primal step, the dual step and the multipliers (n + 1: the active ones and
+    the constraint being added). ``active``: indices of the active constraints. ``aux``
+    (2 (m + 2n)): 1 / ||n_c|| of every constraint, then an is-active flag per constraint.
+    """
+    return (np.zeros((2 * n + 4, n + 1)), np.zeros(n + 1, dtype=np.int64),
+            np.zeros(2 * (m + 2 * n)))
 
 
 class GoldfarbIdnaniBackend:

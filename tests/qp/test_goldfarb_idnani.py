@@ -142,7 +142,7 @@ def test_iteration_limit_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
     lb, ub = np.full(2, -np.inf), np.full(2, np.inf)
     work, active, aux = gi.gi_workspace(2, k)
     z = np.empty(2)
-    core = getattr(gi._gi_core, "py_func", gi._gi_core)
+    core = getattr(gi.gi_solve, "py_func", gi.gi_solve)
     assert core(J0, z0, G, h, lb, ub, z, work, active, aux) == gi.GI_OPTIMAL
     monkeypatch.setattr(gi, "MAX_ITER_FACTOR", 0)   # max_iter = n = 2: fewer than needed
     assert core(J0, z0, G, h, lb, ub, z, work, active, aux) == gi.GI_MAX_ITER
