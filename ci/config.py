@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ from typing import Any
 from edsr.controllers import CONTROLLERS
 from edsr.errors import EdsrError
 from edsr.scenario import Scenario, load_scenario
+from edsr.tomlfile import read_toml
 
 from .errors import GateConfigError
 
@@ -239,15 +239,10 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
     """
     p = Path(path)
     src = str(p)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
+    if not p.is_file():
         raise GateConfigError(f"gate config {src!r} does not exist; pass --config PATH or "
-                              "restore ci/gate.toml") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GateConfigError(f"cannot read gate config {src!r}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise GateConfigError(f"gate config {src!r} is not valid TOML: {exc}") from None
+                              "restore ci/gate.toml", field="--config")
+    data = read_toml(p, what="gate config", error=GateConfigError)
     _unknown(data, _TOP_KEYS, "the config", src)
     gate = _table(data, "gate", src)
     _unknown(gate, _GATE_KEYS, "[gate]", src)

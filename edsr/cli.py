@@ -1,7 +1,9 @@
 """The ``edsr`` command line: ``simulate`` and ``figures`` here, others from entry points.
 
-Exit codes (DESIGN.md): 0 ok; 1 a property was violated; 2 bad input; 3 internal error.
-Every subcommand takes ``--json``: exactly one JSON object on stdout, human output on stderr.
+Exit codes (DESIGN.md): 0 ok; 1 a property was violated; 2 bad input; 3 internal error;
+130 interrupted (Ctrl-C). Every subcommand takes ``--json``: exactly one JSON object on stdout,
+carrying :data:`SCHEMA_VERSION`, also on an error (``{"schema_version", "error": {"code",
+"message", "field"}}``); human output (tables, summaries, progress) goes to stderr.
 """
 
 from __future__ import annotations
@@ -9,9 +11,10 @@ from __future__ import annotations
 import functools
 import json
 import os
+import re
 import sys
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from importlib import metadata
 from typing import Any
 
@@ -20,11 +23,19 @@ import click
 from .errors import EdsrError
 
 EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+#: 128 + SIGINT, what a shell reports for a command stopped by Ctrl-C.
+EXIT_INTERRUPTED = 130
+
+#: Version of every ``--json`` object (docs/schemas/): bump it when a documented key is removed
+#: or changes type; adding keys does not change it.
+SCHEMA_VERSION = 1
 
 
 def emit_json(obj: Any) -> None:
-    """Write one JSON object to stdout (NaN/inf become null: stdout stays valid JSON)."""
-    click.echo(json.dumps(_json_safe(obj), sort_keys=False))
+    """Write one JSON object to stdout (NaN/inf become null: stdout stays valid JSON), with
+    ``schema_version`` first."""
+    out = {"schema_version": SCHEMA_VERSION, **obj}
+    click.echo(json.dumps(_json_safe(out), sort_keys=False))
 
 
 def _json_safe(obj: Any) -> Any:
@@ -37,19 +48,72 @@ def _json_safe(obj: Any) -> Any:
     return obj
 
 
+def emit_error(code: int, message: str, field: str | None) -> None:
+    """The ``--json`` form of an error: one object on stdout (the message also goes to stderr)."""
+    emit_json({"error": {"code": code, "message": message, "field": field}})
+
+
+#: How messages name a field, most specific first: "[attack] kappa ...", "--set key 'a.b'",
+#: "--budget", "builder='x'".
+_FIELD_PATTERNS = (
+    re.compile(r"\[(?P<f>[\w.]+\] \w+)"),
+    re.compile(r"--set key '(?P<f>[^']+)'"),
+    re.compile(r"(?P<f>--[a-z][\w-]*)"),
+    re.compile(r"\b(?P<f>[a-z_][\w.]*)=\S"),
+)
+
+
+def field_of(exc: BaseException) -> str | None:
+    """The input an error is about: its ``field`` if it names one, else read off the message
+    (``"[attack] kappa must be ..."`` -> ``"attack.kappa"``)."""
+    explicit = getattr(exc, "field", None)
+    if explicit:
+        return str(explicit)
+    if isinstance(exc, click.ClickException):
+        param = getattr(exc, "param", None)
+        hint = getattr(exc, "param_hint", None)
+        if param is not None and getattr(param, "opts", None):
+            return str(param.opts[0]) if param.param_type_name == "option" else str(param.name)
+        if isinstance(hint, str) and hint:
+            return hint.strip("'\"")
+        if isinstance(hint, Sequence) and hint:
+            return str(hint[0])
+        if isinstance(exc, click.NoSuchOption):
+            return exc.option_name
+    text = exc.format_message() if isinstance(exc, click.ClickException) else str(exc)
+    for pattern in _FIELD_PATTERNS:
+        m = pattern.search(text)
+        if m:
+            return m["f"].replace("] ", ".")
+    return None
+
+
 def guarded(fn: Callable[..., int | None]) -> Callable[..., None]:
-    """Map the suite's errors to exit codes: EdsrError -> 2 (message only), others -> 3."""
+    """Map the suite's errors to exit codes: EdsrError -> 2 (message only), Ctrl-C -> 130,
+    others -> 3; with ``--json`` each error is also one JSON object on stdout."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> None:
+        as_json = bool(kwargs.get("as_json"))
         try:
             code = fn(*args, **kwargs)
         except EdsrError as exc:
+            if as_json:
+                emit_error(EXIT_BAD_INPUT, str(exc), field_of(exc))
             click.echo(f"error: {exc}", err=True)
             sys.exit(EXIT_BAD_INPUT)
-        except (click.exceptions.Exit, click.ClickException, KeyboardInterrupt, SystemExit):
+        except KeyboardInterrupt:
+            interrupted(as_json)
+        except click.ClickException as exc:  # raised by the command body: a usage error
+            if as_json:
+                emit_error(exc.exit_code, exc.format_message(), field_of(exc))
+                exc.edsr_reported = True  # type: ignore[attr-defined]
+            raise
+        except (click.exceptions.Exit, click.exceptions.Abort, SystemExit):
             raise
         except Exception as exc:  # an internal error is a bug: say so, keep the trace optional
+            if as_json:
+                emit_error(EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}", None)
             click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
             if os.environ.get("EDSR_DEBUG"):
                 traceback.print_exc()
@@ -61,7 +125,49 @@ def guarded(fn: Callable[..., int | None]) -> Callable[..., None]:
     return wrapper
 
 
-class _LazyGroup(click.Group):
+def interrupted(as_json: bool) -> None:
+    """Ctrl-C: say so, exit 130 (never 1, which means "violated / falsified")."""
+    if as_json:
+        emit_error(EXIT_INTERRUPTED, "interrupted (SIGINT)", None)
+    click.echo("interrupted", err=True)
+    sys.exit(EXIT_INTERRUPTED)
+
+
+def run_standalone(main: Callable[..., Any], args: Sequence[str] | None,
+                   **extra: Any) -> None:
+    """Run a click command's ``main`` so that errors click raises while parsing the command
+    line also honour the contract: a JSON error object with ``--json``, Ctrl-C exit 130."""
+    argv = list(sys.argv[1:] if args is None else args)
+    try:
+        rv = main(argv, standalone_mode=False, **extra)
+    except click.ClickException as exc:
+        if "--json" in argv and not getattr(exc, "edsr_reported", False):
+            emit_error(exc.exit_code, exc.format_message(), field_of(exc))
+        exc.show()
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:  # click turns KeyboardInterrupt into Abort
+        interrupted("--json" in argv)
+    sys.exit(rv if isinstance(rv, int) else EXIT_OK)
+
+
+class _ContractMain:
+    """``main`` under the contract (see :func:`run_standalone`), for commands and groups."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True,
+             **extra: Any) -> Any:
+        sup = functools.partial(super().main,  # type: ignore[misc]
+                                prog_name=prog_name, complete_var=complete_var)
+        if not standalone_mode:
+            return sup(args, standalone_mode=False, **extra)
+        return run_standalone(sup, args, **extra)
+
+
+class ContractCommand(_ContractMain, click.Command):
+    """A command that is its own program (``python -m falsification``) under the contract."""
+
+
+class _LazyGroup(_ContractMain, click.Group):
     """Adds subcommands declared under the ``edsr.commands`` entry-point group on demand."""
 
     def _entry_points(self) -> dict[str, metadata.EntryPoint]:
@@ -149,7 +255,7 @@ def _print_summary(out: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    con = Console(stderr=False)
+    con = Console(stderr=True)
     verdict = "[green]safe[/green]" if out["min_barrier"] >= 0 else "[red]UNSAFE[/red]"
     con.print(f"[bold]{out['controller']}[/bold] on {out['scenario']} (seed {out['seed']}): "
               f"{out['termination']} at t={out['t_end']:.2f} s, {verdict}, "
@@ -186,5 +292,5 @@ def figures(scenario: str, out_dir: str, seed: int, overrides: tuple[str, ...],
         emit_json({"scenario": sc.name, "seed": seed, "figures": [str(p) for p in paths]})
     else:
         for p in paths:
-            click.echo(str(p))
+            click.echo(str(p), err=True)
     return EXIT_OK

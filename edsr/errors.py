@@ -4,7 +4,16 @@ from __future__ import annotations
 
 
 class EdsrError(Exception):
-    """Base class of every error the suite raises on purpose."""
+    """Base class of every error the suite raises on purpose.
+
+    ``field`` names the input that was wrong (``attack.kappa``, ``--optimizer``, a file), for
+    the ``"field"`` of the CLI's JSON error object; ``None`` lets the CLI read it off the
+    message.
+    """
+
+    def __init__(self, *args: object, field: str | None = None) -> None:
+        super().__init__(*args)
+        self.field = field
 
 
 class InvalidScenario(EdsrError, ValueError):
@@ -18,5 +27,11 @@ class UnknownName(EdsrError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class PluginError(EdsrError, TypeError):
+    """A ``pkg.mod:attr`` reference names something of the wrong kind (a function where a
+    class was expected, a callable of the wrong signature, a factory returning a wrong type)."""
+
+
 class RunFileError(EdsrError, OSError):
     """A run file (MCAP) is missing, truncated or inconsistent."""
+

@@ -2,18 +2,30 @@
 
 QP backends, controllers, optimizers, objectives and space builders are registered as
 import paths and imported only when used (STYLE.md, rule 4); each registry keeps its own error
-message and calls :func:`load_object`.
+message and calls :func:`load_object`. A reference typed by a user goes through
+:func:`load_callable`, which also checks that it is callable with the arguments the registry
+will pass, and :func:`check_plugin_result` checks what it returned: a reference of the wrong
+kind (``--optimizer os:getcwd``) is bad input, named with what was expected, never a crash in
+the middle of a run.
 
 Example
 -------
 >>> load_object("math:pi")
 3.141592653589793
+>>> load_callable("os:getcwd", role="builder", expected="f(x, sc)", args=2)  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+edsr.errors.PluginError: builder 'os:getcwd' is a function (), which cannot be called with 2 ...
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
+from collections.abc import Callable
 from typing import Any
+
+from .errors import PluginError
 
 
 def load_object(path: str) -> Any:
@@ -33,3 +45,69 @@ def load_object(path: str) -> Any:
     for part in attr.split("."):
         obj = getattr(obj, part)
     return obj
+
+
+def describe(obj: Any) -> str:
+    """A short phrase for what ``obj`` is: ``a function ()``, ``a str ('/tmp')``, ..."""
+    if inspect.isclass(obj):
+        return f"a class {obj.__qualname__}"
+    if inspect.isroutine(obj):
+        try:
+            sig = str(inspect.signature(obj))
+        except (TypeError, ValueError):
+            sig = "(...)"
+        return f"a function {sig}"
+    if inspect.ismodule(obj):
+        return f"a module {obj.__name__}"
+    return f"a {type(obj).__name__} ({obj!r:.40})"
+
+
+def load_callable(path: str, *, role: str, expected: str, args: int = 0,
+                  kwargs: tuple[str, ...] = ()) -> Callable[..., Any]:
+    """Load ``path`` and check it can be called with ``args`` positional and ``kwargs`` keyword
+    arguments (when its signature can be read).
+
+    Parameters
+    ----------
+    path
+        ``package.module:attribute``.
+    role
+        How the user gave it, for messages: ``--optimizer``, ``builder``.
+    expected
+        What it must be, for messages: ``a class with a minimize(...) method``.
+
+    Raises
+    ------
+    PluginError
+        It cannot be imported, is not callable, or does not take those arguments; the message
+        names ``path`` and ``expected``, ``field`` is ``role``.
+    """
+    try:
+        obj = load_object(path)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise PluginError(f"{role} {path!r} cannot be imported ({exc}); check the module path "
+                          f"(expected {expected})", field=role) from None
+    if not callable(obj):
+        raise PluginError(f"{role} {path!r} is {describe(obj)}, which is not callable; "
+                          f"expected {expected}", field=role)
+    try:
+        sig = inspect.signature(obj)
+    except (TypeError, ValueError):  # some builtins have none: nothing more to check
+        return obj
+    try:
+        sig.bind(*([None] * args), **dict.fromkeys(kwargs))
+    except TypeError:
+        how = f"{args} positional argument{'s' if args != 1 else ''}"
+        if kwargs:
+            how += f" and keyword argument(s) {', '.join(kwargs)}"
+        raise PluginError(f"{role} {path!r} is {describe(obj)}, which cannot be called with "
+                          f"{how}; expected {expected}", field=role) from None
+    return obj
+
+
+def check_plugin_result(path: str, result: Any, ok: bool, *, role: str, expected: str) -> Any:
+    """``result`` when ``ok``; else a :class:`PluginError` saying what ``path`` returned."""
+    if not ok:
+        raise PluginError(f"{role} {path!r} returned {describe(result)}; expected {expected}",
+                          field=role)
+    return result

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from .errors import InvalidScenario
+from .tomlfile import read_toml
 
 Pair = tuple[float, float]
 Vec4 = tuple[float, float, float, float]
@@ -622,15 +623,13 @@ def load_scenario(name_or_path: str | os.PathLike[str] = "paper",
         if text not in table:
             raise InvalidScenario(
                 f"unknown scenario {text!r}: not a file and not a built-in "
-                f"(built-ins: {', '.join(table) or 'none found'}); pass a .toml path or a name"
-            )
+                f"(built-ins: {', '.join(table) or 'none found'}); pass a .toml path or a name",
+                field="SCENARIO")
         path = table[text]
     if not path.is_file():
-        raise InvalidScenario(f"scenario file {str(path)!r} does not exist; check the path")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidScenario(f"scenario file {path.name} is not valid TOML: {exc}") from None
+        raise InvalidScenario(f"scenario file {str(path)!r} does not exist; check the path",
+                              field="SCENARIO")
+    data = read_toml(path, what="scenario file", error=InvalidScenario)
     data.setdefault("name", path.stem)
     sc = scenario_from_dict(data, source=path.name)
     overrides = list(overrides)

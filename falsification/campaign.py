@@ -42,8 +42,23 @@ from .optimizers import StopSearch, get_optimizer
 from .sinks import CounterexampleSink
 from .spaces import SearchSpace
 
-#: What an optimizer sees for a simulation that failed (robustness NaN): bad, but finite.
+#: What an optimizer sees for a simulation that failed (robustness NaN) or was infinitely
+#: robust (+inf): bad, but finite. -inf never reaches an optimizer: it falsifies, so the run
+#: stops first.
 FAILED_PENALTY = 1e12
+
+
+def rank(robustness: float) -> float:
+    """The order of robustness values, lower = more falsifying: -inf is the most falsifying
+    value, NaN (a failed simulation) ranks after every number and +inf (never a pass, never a
+    falsification)."""
+    return math.inf if math.isnan(robustness) else robustness
+
+
+def failed(out: Outcome) -> bool:
+    """A simulation that gave no robustness: the objective raised, the worker died, or the
+    value is NaN."""
+    return out.status != "ok" or math.isnan(out.robustness)
 
 Progress = Callable[[int, int, float], None]
 
@@ -99,6 +114,7 @@ class RunResult:
     best_point: dict[str, float]
     failed_sims: int
     counterexample: str | None = None
+    first_error: str | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -122,6 +138,7 @@ class CampaignResult:
     best_robustness: float
     counterexamples: tuple[str, ...]
     run_results: tuple[RunResult, ...]
+    first_error: str | None = None
     wall_s: float = field(default=0.0, compare=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -186,11 +203,11 @@ class _RunEvaluator:
                      done)
         self.points += points
         self.outcomes += outcomes  # type: ignore[arg-type]
-        values = [float(o.robustness) for o in outcomes]  # type: ignore[union-attr]
-        if len(self.points) >= self.c.budget or any(v < 0 for v in values):
+        values = np.array([rank(o.robustness) for o in outcomes], dtype=float)  # type: ignore[union-attr]
+        if len(self.points) >= self.c.budget or bool(np.any(values < 0)):
             self.stopped = True
             raise StopSearch
-        return np.where(np.isfinite(values), values, FAILED_PENALTY)
+        return np.minimum(values, FAILED_PENALTY)
 
     def _tick(self, out: Outcome) -> None:
         if self.progress is not None:
@@ -206,9 +223,9 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
     except StopSearch:
         pass
     values = np.array([o.robustness for o in ev.outcomes], dtype=float)
-    finite = np.where(np.isfinite(values), values, np.inf)
-    best = int(np.argmin(finite)) if len(values) else -1
-    falsifying = np.flatnonzero(finite < 0)
+    ranked = np.array([rank(v) for v in values], dtype=float)
+    best = int(np.argmin(ranked)) if len(values) else -1
+    falsifying = np.flatnonzero(ranked < 0)
     first = int(falsifying[0]) if len(falsifying) else None
     path = None
     if first is not None and sink is not None:
@@ -224,9 +241,14 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
     return RunResult(
         run=run, sim_seed=sim_seed, sims=len(values), falsified=first is not None,
         sims_to_falsify=None if first is None else first + 1,
-        best_robustness=float(finite[best]) if best >= 0 else math.inf,
+        best_robustness=float(values[best]) if best >= 0 else math.nan,
         best_point=c.space.as_dict(ev.points[best]) if best >= 0 else {},
-        failed_sims=int(sum(o.status != "ok" for o in ev.outcomes)), counterexample=path)
+        failed_sims=sum(map(failed, ev.outcomes)), counterexample=path,
+        first_error=next((_first_line(o) for o in ev.outcomes if failed(o)), None))
+
+
+def _first_line(out: Outcome) -> str:
+    return (out.error or f"robustness {out.robustness}").splitlines()[0]
 
 
 def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int = 1,
@@ -273,6 +295,7 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
         sims_mean=float(statistics.fmean(hits)) if hits else None,
         sims_median=float(statistics.median(hits)) if hits else None,
         sims_total=sum(r.sims for r in results), failed_sims=sum(r.failed_sims for r in results),
-        best_robustness=min(r.best_robustness for r in results),
+        best_robustness=min((r.best_robustness for r in results), key=rank),
+        first_error=next((r.first_error for r in results if r.first_error), None),
         counterexamples=tuple(r.counterexample for r in results if r.counterexample),
         run_results=tuple(results), wall_s=time.perf_counter() - t0)

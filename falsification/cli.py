@@ -1,11 +1,14 @@
 """``edsr falsify``: run a falsification campaign from the command line.
 
-Exit codes: 0 nothing falsified, 1 a counterexample was found, 2 bad input, 3 internal error.
-With ``--json``, one JSON object on stdout and nothing else; the progress bar is on stderr.
+Exit codes: 0 nothing falsified, 1 a counterexample was found, 2 bad input, 3 internal error
+or no simulation ran (every one failed: ``failed_sims == sims_total``), 130 interrupted. With
+``--json``, one JSON object on stdout and nothing else; the summary and the progress (a bar on
+a terminal, a plain line at least every 10 s otherwise) go to stderr.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from pathlib import Path
@@ -15,14 +18,15 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from edsr.cli import EXIT_INTERNAL, EXIT_OK, EXIT_VIOLATED, ContractCommand, emit_json, guarded
+from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import load_scenario
 
-from .campaign import Campaign, CampaignResult, run_campaign
+from .campaign import Campaign, CampaignResult, rank, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import parse_spec
-from .optimizers import OPTIMIZERS
+from .optimizers import OPTIMIZERS, get_optimizer
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
@@ -31,9 +35,11 @@ _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "
                   "seed", "overrides")
 
 
-@click.command(name="falsify")
+@click.command(name="falsify", cls=ContractCommand)
 @click.argument("scenario", required=False, default="paper")
-@click.option("--controller", default=None, help="Controller to falsify: edsr, baseline, ...")
+@click.option("--controller", default=None, metavar="NAME",
+              help="Controller to falsify: edsr, baseline, ...  [required; a --resume takes "
+                   "it from the ledger]")
 @click.option("--space", default="eq30", show_default=True,
               help=f"Search space: a built-in ({', '.join(BUILTIN_SPACES)}) or a TOML file.")
 @click.option("--optimizer", default="cmaes", show_default=True,
@@ -99,7 +105,14 @@ def falsify(ctx: click.Context, **args: Any) -> int:
     finally:
         ledger.close()
     _report(result, args, out, time.perf_counter() - t0)
-    return EXIT_VIOLATED if result.falsified_runs else EXIT_OK
+    if result.falsified_runs:
+        return EXIT_VIOLATED
+    return EXIT_INTERNAL if all_failed(result) else EXIT_OK
+
+
+def all_failed(result: CampaignResult) -> bool:
+    """No simulation gave a robustness: the campaign searched nothing (exit 3, not "safe")."""
+    return result.sims_total > 0 and result.failed_sims == result.sims_total
 
 
 def _simulated(campaign: Campaign) -> bool:
@@ -124,37 +137,54 @@ def _campaign(args: dict[str, Any]) -> Campaign:
         raise click.BadParameter(f"unknown optimizer {args['optimizer']!r}; use one of "
                                  f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
                                  param_hint="--optimizer")
+    get_optimizer(args["optimizer"])  # a reference of the wrong kind is bad input, now
     return Campaign(scenario=base, space=space, controller=args["controller"],
                     optimizer=args["optimizer"], objective=args["objective"],
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
 
 
 class _progress:
-    """A rich progress bar on stderr: simulations done, best robustness, elapsed."""
+    """Progress on stderr: a rich bar on a terminal, else a plain line at least every
+    ``EDSR_PROGRESS_S`` seconds (simulations done, falsified runs so far, best robustness)."""
 
     def __init__(self, campaign: Campaign, *, enabled: bool) -> None:
         self.console = Console(stderr=True)
+        terminal = stderr_is_terminal() and self.console.is_terminal
+        self.total = campaign.runs * campaign.budget
         self.bar = Progress(TextColumn("falsify"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("sims  best {task.fields[best]}"), TimeElapsedColumn(),
-                            console=self.console,
-                            disable=not (enabled and self.console.is_terminal))
-        self.task = self.bar.add_task("sims", total=campaign.runs * campaign.budget, best="-")
-        self.best = float("inf")
+                            console=self.console, disable=not (enabled and terminal))
+        self.task = self.bar.add_task("sims", total=self.total, best="-")
+        self.line = ProgressLine("falsify") if enabled and not terminal else None
+        self.best = math.nan
+        self.sims = 0
+        self.falsified: set[int] = set()
         self.lock = threading.Lock()
 
     def __enter__(self) -> Any:
         self.bar.start()
+        if self.line is not None:
+            self.line.__enter__()
 
         def tick(run: int, sims: int, robustness: float) -> None:
             with self.lock:
-                if robustness == robustness and robustness < self.best:
+                self.sims += 1
+                if rank(robustness) < rank(self.best):
                     self.best = robustness
+                if robustness < 0:
+                    self.falsified.add(run)
                 self.bar.update(self.task, advance=1, best=f"{self.best:.4g}")
+                status = (f"{self.sims}/{self.total} sims, {len(self.falsified)} run(s) "
+                          f"falsified, best robustness {self.best:.4g}")
+            if self.line is not None:
+                self.line.update(status)
 
         return tick
 
     def __exit__(self, *exc: object) -> None:
         self.bar.stop()
+        if self.line is not None:
+            self.line.__exit__(*exc)
 
 
 def _report(result: CampaignResult, args: dict[str, Any], out: Path, wall_s: float) -> None:
@@ -165,10 +195,28 @@ def _report(result: CampaignResult, args: dict[str, Any], out: Path, wall_s: flo
                                            f"process_pool({args['workers']})")
     if args["as_json"]:
         emit_json(data)
-        return
-    click.echo(f"{result.controller} on {result.space} with {result.optimizer}: falsified "
-               f"{result.falsified_runs}/{result.runs} runs (FR {result.falsification_rate:.2f}), "
-               f"sims to falsify mean {data['sims_mean']} median {data['sims_median']}, best "
-               f"robustness {result.best_robustness:.4g}, {wall_s:.1f} s")
-    for path in result.counterexamples:
-        click.echo(f"  counterexample: {path}")
+    for line in summary_lines(result, wall_s):
+        click.echo(line, err=True)
+
+
+def summary_lines(result: CampaignResult, wall_s: float) -> list[str]:
+    """The human summary: what was falsified, how fast, and whether simulations failed."""
+    if result.falsified_runs:
+        speed = (f"sims to first counterexample: mean {result.sims_mean:.1f}, median "
+                 f"{result.sims_median:g}")
+    else:
+        speed = "no counterexample found"
+    lines = [f"{result.controller} on {result.space} with {result.optimizer}: falsified "
+             f"{result.falsified_runs}/{result.runs} runs (FR {result.falsification_rate:.2f}), "
+             f"{speed}; best robustness {result.best_robustness:.4g}; {result.sims_total} sims "
+             f"in {wall_s:.1f} s"]
+    if all_failed(result):
+        lines.append(f"FAILED: every simulation failed ({result.failed_sims} of "
+                     f"{result.sims_total}), so nothing was searched; first error: "
+                     f"{result.first_error}")
+    elif result.failed_sims:
+        lines.append(f"warning: {result.failed_sims} of {result.sims_total} simulations failed "
+                     f"(robustness NaN, never counted as a pass); first error: "
+                     f"{result.first_error}")
+    lines += [f"  counterexample: {path}" for path in result.counterexamples]
+    return lines

@@ -78,7 +78,8 @@ class Ledger:
                 for s, p, r, st, e in rows}
 
     def record(self, run: int, sim: int, point_key: str, outcome: Outcome) -> None:
-        r = outcome.robustness if math.isfinite(outcome.robustness) else None
+        # sqlite stores +-inf as REAL exactly; NaN can only be NULL, read back as NaN.
+        r = None if math.isnan(outcome.robustness) else outcome.robustness
         with self._lock:
             self._db.execute("INSERT OR REPLACE INTO sims VALUES (?, ?, ?, ?, ?, ?)",
                              (run, sim, point_key, r, outcome.status, outcome.error))

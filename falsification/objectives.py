@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from edsr.plugins import load_object
+from edsr.plugins import check_plugin_result, load_object
 from edsr.scenario import Scenario
 
 from .errors import InvalidCampaign, ObjectiveUnavailable
@@ -180,10 +180,11 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
                 raise InvalidCampaign(f"--objective {name!r} cannot be imported ({exc}); check "
                                       "the module path") from None
             try:
-                custom.append(factory(space=space, scenario=scenario, controller=controller,
-                                      **params))
+                made = factory(space=space, scenario=scenario, controller=controller, **params)
             except TypeError as exc:
                 raise InvalidCampaign(f"--objective {name!r}: {exc}") from None
+            custom.append(check_plugin_result(name, made, callable(made), role="--objective",
+                                              expected="a callable (point, *, seed) -> float"))
         else:
             builtin.append(Term(name=name, params=tuple(sorted(params.items()))))
     parts = list(custom)

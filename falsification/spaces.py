@@ -24,15 +24,15 @@ from __future__ import annotations
 import math
 import re
 import string
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from edsr.errors import EdsrError
-from edsr.plugins import load_object
+from edsr.plugins import check_plugin_result, load_callable
 from edsr.scenario import Scenario
+from edsr.tomlfile import read_toml
 
 from .errors import InvalidSpace
 
@@ -205,7 +205,9 @@ class SearchSpace:
         """The validated scenario that ``point`` stands for."""
         sc = base.with_overrides(self.overrides_at(point)) if self.overrides else base
         if self.builder:
-            sc = _load_builder(self.builder)(self.as_dict(point), sc)
+            built = _load_builder(self.builder)(self.as_dict(point), sc)
+            sc = check_plugin_result(self.builder, built, isinstance(built, Scenario),
+                                     role="builder", expected=_BUILDER_EXPECTED)
         return sc
 
     def to_dict(self) -> dict[str, Any]:
@@ -261,13 +263,11 @@ def _resolve(v: Bound, scenario: Scenario, where: str, src: str) -> float:
     return (-k if m["sign"] else k) * float(value)
 
 
+_BUILDER_EXPECTED = "a function (point: dict[str, float], scenario: Scenario) -> Scenario"
+
+
 def _load_builder(path: str) -> Callable[[dict[str, float], Scenario], Scenario]:
-    try:
-        obj = load_object(path)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise InvalidSpace(f"builder={path!r} cannot be imported ({exc}); check the module path"
-                           ) from None
-    return obj  # type: ignore[no-any-return,unused-ignore]
+    return load_callable(path, role="builder", expected=_BUILDER_EXPECTED, args=2)
 
 
 # -- loading -------------------------------------------------------------------------------
@@ -323,11 +323,9 @@ def load_space_file(path: str | Path) -> SearchSpace:
     """Read a space from a TOML file."""
     path = Path(path)
     if not path.is_file():
-        raise InvalidSpace(f"space file {str(path)!r} does not exist; check the --space path")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidSpace(f"space file {path.name} is not valid TOML: {exc}") from None
+        raise InvalidSpace(f"space file {str(path)!r} does not exist; check the --space path",
+                           field="--space")
+    data = read_toml(path, what="space file", error=InvalidSpace)
     return space_from_dict(data, source=path.name)
 
 
@@ -338,7 +336,8 @@ def get_space(name_or_path: str) -> SearchSpace:
     if name_or_path.endswith(".toml") or Path(name_or_path).exists():
         return load_space_file(name_or_path)
     raise InvalidSpace(f"unknown space {name_or_path!r}: not a file and not a built-in "
-                       f"(built-ins: {', '.join(BUILTIN_SPACES)}); pass a .toml path or a name")
+                       f"(built-ins: {', '.join(BUILTIN_SPACES)}); pass a .toml path or a name",
+                       field="--space")
 
 
 # -- built-ins (written in the TOML layout, so they double as examples) -----------------------

@@ -97,3 +97,25 @@ class Crash:
 def crash(*, space: SearchSpace, above: float = 0.9, once: str = "", **kw: Any) -> Crash:
     """Factory for :class:`Crash` around a default :func:`ball`."""
     return Crash(inner=ball(space=space, **kw), above=float(above), once=str(once))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Step:
+    """``value`` (any float, -inf, +inf or NaN) where the first unit coordinate is
+    >= ``above``, ``1 + u0`` elsewhere: non-finite robustness on demand, for the ordering tests
+    (``above=0`` gives ``value`` everywhere)."""
+
+    low: float
+    high: float
+    value: float
+    above: float
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        u0 = (point[0] - self.low) / (self.high - self.low)
+        return self.value if u0 >= self.above else 1.0 + u0
+
+
+def step(*, space: SearchSpace, value: float = -math.inf, above: float = 0.5,
+         **_: Any) -> Step:
+    """Factory for :class:`Step` (``step(value=nan,above=0)``: every simulation fails)."""
+    return Step(low=space.lows[0], high=space.highs[0], value=float(value), above=float(above))

@@ -17,9 +17,6 @@ file (the message names the file and the fix), 3 on an internal error.
 
 from __future__ import annotations
 
-import json
-import sys
-import traceback
 from typing import TYPE_CHECKING
 
 import click
@@ -57,37 +54,31 @@ def _table(reports: list, expected: dict) -> None:
               help="Only this claim (repeatable); default: every claim of the proof.")
 @click.option("--backend", "backends", multiple=True, type=click.Choice(["clarabel", "scs"]),
               help="SOS backend(s) to try in order; default: every installed one.")
-def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...]) -> None:
+@guarded
+def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...]) -> int:
     """Certify or refute each step of the proof of Theorem 1 (eq27-eq29 and after)."""
+    from .certify import certify_all
+    from .claims import CLAIMS, claim_named
+    from .expected import EXPECTED
+
     try:
-        from .certify import certify_all
-        from .claims import CLAIMS, claim_named
-        from .expected import EXPECTED
+        claims = [claim_named(n) for n in names] if names else list(CLAIMS)
+    except EdsrError as exc:
+        raise click.UsageError(f"--claim: {exc}") from None
+    if backends:
+        from .sos import installed_backends
 
-        try:
-            claims = [claim_named(n) for n in names] if names else list(CLAIMS)
-        except EdsrError as exc:
-            raise click.UsageError(f"--claim: {exc}") from None
-        if backends:
-            from .sos import installed_backends
-
-            missing = [b for b in backends if b not in installed_backends()]
-            if missing:
-                raise click.UsageError(f"--backend {missing[0]} is not installed; install its "
-                                       "package or pick one of "
-                                       f"{', '.join(installed_backends())}")
-        reports = list(certify_all(claims, backends=backends or None))
-    except click.UsageError:
-        raise
-    except Exception as exc:  # an internal error: report it, exit 3 (never a silent pass)
-        click.echo(f"edsr certify: internal error: {exc!r}", err=True)
-        traceback.print_exc(file=sys.stderr)
-        sys.exit(3)
+        missing = [b for b in backends if b not in installed_backends()]
+        if missing:
+            raise click.UsageError(f"--backend {missing[0]} is not installed; install its "
+                                   "package or pick one of "
+                                   f"{', '.join(installed_backends())}")
+    reports = list(certify_all(claims, backends=backends or None))
     if as_json:
-        click.echo(json.dumps({"claims": [r.to_json() for r in reports]}))
+        emit_json({"claims": [r.to_json() for r in reports]})
     _table(reports, EXPECTED)
     ok = all(EXPECTED.get(r.name) == (r.status, r.kind) for r in reports)
-    sys.exit(0 if ok else 1)
+    return EXIT_OK if ok else EXIT_VIOLATED
 
 
 def _audit_table(report: AuditReport, path: str) -> None:

@@ -19,7 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
-from edsr.plugins import load_object
+from edsr.plugins import check_plugin_result, load_callable
 
 from ..errors import InvalidCampaign
 
@@ -60,9 +60,8 @@ def get_optimizer(name: str) -> Optimizer:
     if ":" not in path:
         raise InvalidCampaign(f"--optimizer {name!r} is unknown; use one of "
                               f"{', '.join(OPTIMIZERS)} or pkg.module:Class")
-    try:
-        cls = load_object(path)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise InvalidCampaign(f"--optimizer {name!r} cannot be loaded ({exc}); "
-                              "check the import path") from None
-    return cls()  # type: ignore[no-any-return,unused-ignore]
+    expected = "a class with a minimize(evaluate, dim, *, budget, seed) method"
+    opt: Optimizer = load_callable(path, role="--optimizer", expected=expected)()
+    ok = callable(getattr(opt, "minimize", None))
+    check_plugin_result(path, opt, ok, role="--optimizer", expected=expected)
+    return opt

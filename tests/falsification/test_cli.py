@@ -59,7 +59,9 @@ def test_bad_flags_exit_2_naming_the_field(args: list[str], field: str, tmp_path
     res = _run(["--controller", "edsr", "--out", str(tmp_path / "o"), "--json", *args])
     assert res.exit_code == 2, (res.stdout, res.stderr)
     assert field in res.stderr
-    assert "Traceback" not in res.stderr and res.stdout == ""
+    assert "Traceback" not in res.stderr
+    error = json.loads(res.stdout)["error"]  # with --json, the error is one object on stdout
+    assert error["code"] == 2 and field in error["message"] and error["field"]
 
 
 def test_missing_controller_exits_2(tmp_path: Path) -> None:
