@@ -19,6 +19,7 @@ from typing import Any
 import click
 
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from edsr.progress import ProgressLine, stderr_is_terminal
 
 _STYLE = {"pass": "green", "fail": "bold red", "improved": "cyan", "changed": "yellow"}
 
@@ -90,7 +91,11 @@ def gate(config_path: str | None, update: bool, as_json: bool, verbose: bool) ->
     from .gate import run_gate
 
     cfg = load_config(config_path or DEFAULT_CONFIG)
-    report = run_gate(cfg, update=update)
+    if stderr_is_terminal():
+        report = run_gate(cfg, update=update)
+    else:  # a CI log: a plain line at least every EDSR_PROGRESS_S seconds
+        with ProgressLine("gate") as line:
+            report = run_gate(cfg, update=update, progress=line.update)
     if as_json:
         emit_json(report.to_dict())
     else:

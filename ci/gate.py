@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -491,7 +491,8 @@ def _update_checks(cases: Iterable[Case], old: dict[str, Any],
     return checks
 
 
-def run_gate(config: GateConfig, *, update: bool = False) -> GateReport:
+def run_gate(config: GateConfig, *, update: bool = False,
+             progress: Callable[[str], None] | None = None) -> GateReport:
     """Run the whole gate: pinned cases against their baselines, then the corpus replays.
 
     Parameters
@@ -501,6 +502,8 @@ def run_gate(config: GateConfig, *, update: bool = False) -> GateReport:
     update
         Rewrite ``config.baselines`` from this run instead of comparing (refused, with failing
         checks, if a pinned run raised). Corpus files are replayed and judged either way.
+    progress
+        Called with a one-line status as the gate moves on (for ``edsr gate``'s log lines).
 
     Returns
     -------
@@ -519,8 +522,10 @@ def run_gate(config: GateConfig, *, update: bool = False) -> GateReport:
             old = {}
     else:
         old = read_baselines(config.baselines)
-    results = run_cases(config.cases, workers=config.workers)
     runs = sum(len(c.seeds) for c in config.cases)
+    say = progress or (lambda status: None)
+    say(f"simulating {runs} pinned runs of {len(config.cases)} cases")
+    results = run_cases(config.cases, workers=config.workers)
     checks: list[Check] = []
     crashed = [Check(name=f"{c.name}[seed={s}].run", status="fail", case=c.name, seed=s,
                      metric="run", detail=f"the run raised: {r.message}")
@@ -538,7 +543,9 @@ def run_gate(config: GateConfig, *, update: bool = False) -> GateReport:
     else:
         for c in config.cases:
             checks.extend(compare_case(c, old.get(c.name), results[c.name], config.tolerances))
-    for path in config.corpus_files():
+    corpus = config.corpus_files()
+    for i, path in enumerate(corpus):
+        say(f"{runs} pinned runs done; replaying corpus file {i + 1}/{len(corpus)}")
         checks.append(replay_check(path, config.tolerances, name=config.relative(path)))
         runs += 1
     names = {c.name for c in config.cases}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import re
 import sys
@@ -150,6 +151,27 @@ def run_standalone(main: Callable[..., Any], args: Sequence[str] | None,
     sys.exit(rv if isinstance(rv, int) else EXIT_OK)
 
 
+class FiniteFloat(click.ParamType):
+    """A finite number (NaN and infinities are bad input), optionally ``>= min``."""
+
+    name = "number"
+
+    def __init__(self, min: float | None = None) -> None:
+        self.min = min
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> float:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(x):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        if self.min is not None and x < self.min:
+            self.fail(f"{value!r} is below the minimum {self.min:g}", param, ctx)
+        return x
+
+
 class _ContractMain:
     """``main`` under the contract (see :func:`run_standalone`), for commands and groups."""
 
@@ -219,7 +241,8 @@ json_option = click.option("--json", "as_json", is_flag=True,
 @scenario_argument
 @click.option("--controller", default="edsr", show_default=True,
               help="Registered controller: edsr or baseline.")
-@click.option("--seed", default=0, show_default=True, type=int, help="HDV random seed.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0),
+              help="HDV random seed.")
 @set_option
 @click.option("--mcap", "mcap_path", type=click.Path(dir_okay=False), default=None,
               help="Record the run to this MCAP file.")
@@ -276,7 +299,7 @@ def _print_summary(out: dict[str, Any]) -> None:
 @scenario_argument
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="Directory for the PNG files.")
-@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
 @set_option
 @json_option
 @guarded

@@ -24,7 +24,7 @@ from typing import Any
 import click
 import numpy as np
 
-from .cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from .cli import EXIT_OK, EXIT_VIOLATED, FiniteFloat, emit_json, guarded
 from .errors import RunFileError
 
 GRID_SIGNALS = ("x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
@@ -149,7 +149,7 @@ def rerun(rf: Any, *, backend: str | None = None,
 @click.option("--backend", default=None,
               help="Re-simulate with this QP backend (e.g. cvxpy) instead of the recorded one; "
                    "states are then compared within --tolerance.")
-@click.option("--tolerance", default=1e-6, show_default=True, type=float,
+@click.option("--tolerance", default=1e-6, show_default=True, type=FiniteFloat(min=0.0),
               help="Largest absolute state difference accepted when --backend differs from "
                    "the recorded backend (ignored otherwise: replay is bit-exact).")
 @click.option("--rerecord", "rerecord", default=None, type=click.Path(dir_okay=False),

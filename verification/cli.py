@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import click
 
-from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from edsr.cli import EXIT_OK, EXIT_VIOLATED, FiniteFloat, emit_json, guarded
 from edsr.errors import EdsrError
 
 if TYPE_CHECKING:
@@ -113,7 +113,7 @@ def _audit_table(report: AuditReport, path: str) -> None:
 @click.command("audit")
 @click.argument("run_file", metavar="RUN.mcap")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout.")
-@click.option("--delta-bar", "delta_bar", type=float, default=None, metavar="X",
+@click.option("--delta-bar", "delta_bar", type=FiniteFloat(min=0.0), default=None, metavar="X",
               help="Bound on the speed-CLF slack for the proof condition slack_bound "
                    "(default c3 alpha_u / (4 p), 0.25 for the paper).")
 @click.option("--strict-eq18", is_flag=True,
