@@ -48,11 +48,12 @@ from .spaces import SearchSpace
 FAILED_PENALTY = 1e12
 
 
-def rank(robustness: float) -> float:
-    """The order of robustness values, lower = more falsifying: -inf is the most falsifying
-    value, NaN (a failed simulation) ranks after every number and +inf (never a pass, never a
-    falsification)."""
-    return math.inf if math.isnan(robustness) else robustness
+def rank(robustness: float) -> tuple[float, bool]:
+    """Sort key of robustness values, most falsifying first: -inf first, then the numbers,
+    +inf, and NaN (a failed simulation: never a pass, never a falsification) last.
+    A value falsifies when ``robustness < 0``, which is False for NaN."""
+    nan = math.isnan(robustness)
+    return (math.inf if nan else robustness, nan)
 
 
 def failed(out: Outcome) -> bool:
@@ -203,11 +204,11 @@ class _RunEvaluator:
                      done)
         self.points += points
         self.outcomes += outcomes  # type: ignore[arg-type]
-        values = np.array([rank(o.robustness) for o in outcomes], dtype=float)  # type: ignore[union-attr]
+        values = np.array([float(o.robustness) for o in outcomes])  # type: ignore[union-attr]
         if len(self.points) >= self.c.budget or bool(np.any(values < 0)):
             self.stopped = True
             raise StopSearch
-        return np.minimum(values, FAILED_PENALTY)
+        return np.where(np.isnan(values), FAILED_PENALTY, np.minimum(values, FAILED_PENALTY))
 
     def _tick(self, out: Outcome) -> None:
         if self.progress is not None:
@@ -223,9 +224,8 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
     except StopSearch:
         pass
     values = np.array([o.robustness for o in ev.outcomes], dtype=float)
-    ranked = np.array([rank(v) for v in values], dtype=float)
-    best = int(np.argmin(ranked)) if len(values) else -1
-    falsifying = np.flatnonzero(ranked < 0)
+    best = min(range(len(values)), key=lambda i: rank(float(values[i])), default=-1)
+    falsifying = np.flatnonzero(values < 0)
     first = int(falsifying[0]) if len(falsifying) else None
     path = None
     if first is not None and sink is not None:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from edsr.errors import EdsrError
+from edsr.errors import EdsrError, PluginError
 from edsr.plugins import check_plugin_result, load_callable
 from edsr.scenario import Scenario
 from edsr.tomlfile import read_toml
@@ -205,7 +205,14 @@ class SearchSpace:
         """The validated scenario that ``point`` stands for."""
         sc = base.with_overrides(self.overrides_at(point)) if self.overrides else base
         if self.builder:
-            built = _load_builder(self.builder)(self.as_dict(point), sc)
+            try:
+                built = _load_builder(self.builder)(self.as_dict(point), sc)
+            except EdsrError:
+                raise
+            except Exception as exc:  # the user's builder is broken: bad input, named
+                raise PluginError(f"builder {self.builder!r} raised {type(exc).__name__}: "
+                                  f"{exc}; expected {_BUILDER_EXPECTED}", field="builder"
+                                  ) from None
             sc = check_plugin_result(self.builder, built, isinstance(built, Scenario),
                                      role="builder", expected=_BUILDER_EXPECTED)
         return sc

@@ -1,0 +1,329 @@
+"""The CLI contract across commands (docs/CLI.md): schema_version and the JSON Schemas of
+docs/schemas/ on real outputs, JSON error objects, exit 2 for bad input of every kind (files
+that are not UTF-8, plug-in references of the wrong kind, non-finite numbers), Ctrl-C exits
+130, human output on stderr, progress lines off a terminal."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import pytest
+from click.testing import CliRunner, Result
+
+from edsr.cli import SCHEMA_VERSION, main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMAS = ROOT / "docs" / "schemas"
+COMMANDS = ("simulate", "falsify", "certify", "audit", "gate", "replay", "salvage", "figures")
+BOX = '[dims.x]\nlow = 0.0\nhigh = 1.0\n[dims.y]\nlow = 0.0\nhigh = 1.0\n'
+
+
+def schema(name: str) -> dict[str, Any]:
+    return json.loads((SCHEMAS / f"{name}.schema.json").read_text())
+
+
+def invalid(name: str, obj: Any) -> list[str]:
+    """Messages of every way ``obj`` violates the schema of command ``name`` (empty: valid)."""
+    validator = jsonschema.Draft202012Validator(schema(name))
+    return [f"{'/'.join(map(str, e.path))}: {e.message}" for e in validator.iter_errors(obj)]
+
+
+def cli(*args: str, **env: str) -> Result:
+    return CliRunner(env=env or None).invoke(main, list(args))
+
+
+def one_json(res: Result) -> dict[str, Any]:
+    assert res.stdout.count("\n") == 1, res.stdout  # exactly one JSON object on stdout
+    out: dict[str, Any] = json.loads(res.stdout)
+    return out
+
+
+# -- schemas ---------------------------------------------------------------------------------
+def test_every_command_has_a_valid_schema_with_the_one_schema_version() -> None:
+    names = {p.name.removesuffix(".schema.json") for p in SCHEMAS.glob("*.schema.json")}
+    assert names == {*COMMANDS, "error"}
+    for name in names:
+        sch = schema(name)
+        jsonschema.Draft202012Validator.check_schema(sch)
+        assert sch["properties"]["schema_version"] == {
+            "const": SCHEMA_VERSION, "description": "edsr.cli.SCHEMA_VERSION"}, name
+        assert "schema_version" in sch["required"]
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    path = tmp_path_factory.mktemp("contract") / "run.mcap"
+    res = cli("simulate", "paper_drivable", "--set", "sim.t_final_s=3", "--mcap", str(path),
+               "--json")
+    assert res.exit_code in (0, 1), res.stderr
+    return path, one_json(res)
+
+
+def test_simulate_output_matches_its_schema(run_file: tuple[Path, dict[str, Any]]) -> None:
+    out = run_file[1]
+    assert out["schema_version"] == SCHEMA_VERSION
+    assert invalid("simulate", out) == []
+    # negative controls: a missing documented key and a wrong type are caught
+    assert invalid("simulate", {k: v for k, v in out.items() if k != "min_barrier"})
+    assert invalid("simulate", {**out, "qp_solves": "12"})
+    assert invalid("simulate", {k: v for k, v in out.items() if k != "schema_version"})
+    # "at least": an added key (another helper's `kernel`) does not break it
+    assert invalid("simulate", {**out, "kernel": "fast"}) == []
+
+
+def test_replay_salvage_audit_outputs_match_their_schemas(
+        run_file: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    path = run_file[0]
+    res = cli("replay", str(path), "--json")
+    assert res.exit_code == 0, res.stderr
+    assert invalid("replay", one_json(res)) == []
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: 2 * len(data) // 3])
+    res = cli("salvage", str(cut), "-o", str(tmp_path / "fixed.mcap"), "--json")
+    assert res.exit_code in (0, 1), res.stderr
+    assert invalid("salvage", one_json(res)) == []
+    res = cli("audit", str(path), "--json")
+    assert res.exit_code in (0, 1), res.stderr
+    out = one_json(res)
+    assert invalid("audit", out) == []
+    assert invalid("audit", {**out, "verdict": "fine"})  # negative control: not a verdict
+
+
+def test_certify_output_matches_its_schema() -> None:
+    res = cli("certify", "--claim", "eq27_chain_rule", "--json")
+    assert res.exit_code in (0, 1), res.stderr
+    out = one_json(res)
+    assert invalid("certify", out) == []
+    bad = {**out, "claims": [{**out["claims"][0], "status": "probably"}]}
+    assert invalid("certify", bad)
+
+
+def test_falsify_outputs_match_their_schema(tmp_path: Path) -> None:
+    space = tmp_path / "box.toml"
+    space.write_text(BOX)
+    synthetic = cli("falsify", "--controller", "edsr", "--space", str(space), "--optimizer",
+                     "random", "--budget", "30", "--objective",
+                     "falsification.synthetic:ball(radius=0.3)", "--out",
+                     str(tmp_path / "a"), "--json")
+    real = cli("falsify", "paper_drivable", "--controller", "baseline", "--budget", "2",
+                "--optimizer", "random", "--set", "sim.t_final_s=2", "--out",
+                str(tmp_path / "b"), "--json")
+    for res in (synthetic, real):
+        assert res.exit_code in (0, 1), res.stderr
+        out = one_json(res)
+        assert invalid("falsify", out) == [], out
+    assert invalid("falsify", {**out, "failed_sims": None})
+
+
+def test_gate_output_matches_its_schema_and_logs_progress(tmp_path: Path) -> None:
+    sys.path.insert(0, str(ROOT / "tests" / "ci"))
+    from _gate_support import write_config
+
+    cfg = write_config(tmp_path / "gate.toml", [{"name": "safe-edsr", "scenario": "safe",
+                                                  "controller": "edsr", "seeds": [0]}],
+                       baselines=tmp_path / "baselines.json")
+    assert cli("gate", "--config", str(cfg), "--update").exit_code == 0
+    res = cli("gate", "--config", str(cfg), "--json", EDSR_PROGRESS_S="0")
+    assert res.exit_code == 0, res.stderr
+    out = one_json(res)
+    assert invalid("gate", out) == []
+    assert invalid("gate", {**out, "verdict": "ok"})
+    assert "gate: simulating 1 pinned runs of 1 cases" in res.stderr  # stderr is not a TTY
+
+
+def test_figures_output_matches_its_schema(tmp_path: Path) -> None:
+    res = cli("figures", "safe", "--out", str(tmp_path), "--json")
+    assert res.exit_code == 0, res.stderr
+    out = one_json(res)
+    assert invalid("figures", out) == []
+    assert all(Path(p).is_file() for p in out["figures"])
+
+
+# -- errors ----------------------------------------------------------------------------------
+def _non_utf8(tmp_path: Path, name: str, text: str) -> tuple[Path, int]:
+    raw = text.encode()
+    at = raw.index(b"@")
+    path = tmp_path / name
+    path.write_bytes(raw.replace(b"@", b"\xff"))
+    return path, at
+
+
+ERROR_CASES: list[tuple[list[str], str]] = [
+    (["simulate", "--set", "attack.kappa=abc"], "attack.kappa"),
+    (["simulate", "--seed", "-1"], "--seed"),
+    (["simulate", "--frobnicate"], "--frobnicate"),
+    (["falsify", "--controller", "edsr", "--budget", "0"], "--budget"),
+    (["falsify", "--controller", "edsr", "--optimizer", "os:getcwd"], "--optimizer"),
+    (["falsify", "--controller", "edsr", "--objective", "builtins:dict"], "--objective"),
+    (["falsify", "--budget", "3"], "--controller"),
+    (["replay", "RUN", "--tolerance", "nan"], "--tolerance"),
+    (["replay", "RUN", "--tolerance", "-1"], "--tolerance"),
+    (["audit", "RUN", "--delta-bar", "inf"], "--delta-bar"),
+    (["certify", "--claim", "no_such_claim"], "--claim"),
+    (["gate", "--config", "no/such/gate.toml"], "--config"),
+    (["figures", "safe"], "--out"),
+    (["salvage", "RUN"], "-o"),
+]
+
+
+@pytest.mark.parametrize(("args", "field"), ERROR_CASES)
+def test_bad_input_is_exit_2_and_one_json_error_object(
+        args: list[str], field: str, run_file: tuple[Path, dict[str, Any]],
+        tmp_path: Path) -> None:
+    args = [str(run_file[0]) if a == "RUN" else a for a in args]
+    if args[0] == "falsify":
+        args += ["--out", str(tmp_path / "o")]
+    res = cli(*args, "--json")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr
+    out = one_json(res)
+    assert invalid("error", out) == []
+    assert out["error"]["code"] == 2 and out["error"]["field"] == field, out
+
+
+def test_non_utf8_files_are_exit_2_naming_the_file_and_byte_offset(tmp_path: Path) -> None:
+    scen, at = _non_utf8(tmp_path, "scen.toml", 'name = "caf@"\n')
+    res = cli("simulate", str(scen), "--json")
+    assert res.exit_code == 2 and "Traceback" not in res.stderr
+    assert f"{scen} is not UTF-8: byte 0xff at offset {at}" in res.stderr
+    assert one_json(res)["error"]["field"] == str(scen)
+    space, at = _non_utf8(tmp_path, "space.toml", 'description = "@"\n' + BOX)
+    res = cli("falsify", "--controller", "edsr", "--space", str(space), "--out",
+               str(tmp_path / "o"))
+    assert res.exit_code == 2 and f"{space} is not UTF-8: byte 0xff at offset {at}" in res.stderr
+    gate, at = _non_utf8(tmp_path, "gate.toml", "# @\n[gate]\n")
+    res = cli("gate", "--config", str(gate))
+    assert res.exit_code == 2 and f"{gate} is not UTF-8: byte 0xff at offset {at}" in res.stderr
+
+
+@pytest.mark.parametrize(("builder", "expected"), [
+    ("os:getcwd", "cannot be called with 2 positional arguments"),
+    ("os:sep", "not callable"),
+    ("operator:eq", "returned a bool"),      # callable with 2 arguments, returns no Scenario
+    ("builtins:max", "raised TypeError"),    # raises on (point, scenario)
+    ("no_such_module:f", "cannot be imported"),
+])
+def test_space_builder_of_the_wrong_kind_is_exit_2(builder: str, expected: str,
+                                                   tmp_path: Path) -> None:
+    space = tmp_path / "space.toml"
+    space.write_text(f'builder = "{builder}"\n' + BOX)
+    res = cli("falsify", "--controller", "edsr", "--space", str(space), "--out",
+               str(tmp_path / "o"), "--json")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    msg = one_json(res)["error"]["message"]
+    assert f"builder {builder!r}" in msg and expected in msg and "Scenario" in msg, msg
+
+
+def test_optimizer_of_the_wrong_kind_names_what_was_expected(tmp_path: Path) -> None:
+    res = cli("falsify", "--controller", "edsr", "--optimizer", "os:getcwd", "--out",
+               str(tmp_path / "o"))
+    assert res.exit_code == 2
+    assert "--optimizer 'os:getcwd' returned a str" in res.stderr
+    assert "expected a class with a minimize(" in res.stderr
+
+
+# -- Ctrl-C ----------------------------------------------------------------------------------
+_WORK = {  # where each command spends its time, to raise KeyboardInterrupt in
+    "simulate": ("edsr.simulator", "simulate"), "figures": ("edsr.figures", "write_figures"),
+    "replay": ("edsr.replay_cli", "rerun"), "salvage": ("edsr.recording", "salvage"),
+    "audit": ("verification.audit", "audit_trajectory"),
+    "certify": ("verification.certify", "certify_all"), "gate": ("ci.gate", "run_gate"),
+    "falsify": ("falsification.cli", "run_campaign"),
+}
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_ctrl_c_exits_130_in_every_command(command: str, monkeypatch: pytest.MonkeyPatch,
+                                           run_file: tuple[Path, dict[str, Any]],
+                                           tmp_path: Path) -> None:
+    import importlib
+
+    def interrupt(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt
+
+    module, name = _WORK[command]
+    monkeypatch.setattr(importlib.import_module(module), name, interrupt)
+    args = {"simulate": ["simulate", "safe"], "figures": ["figures", "--out", str(tmp_path)],
+            "replay": ["replay", str(run_file[0])],
+            "salvage": ["salvage", str(run_file[0]), "-o", str(tmp_path / "x.mcap")],
+            "audit": ["audit", str(run_file[0])], "certify": ["certify"], "gate": ["gate"],
+            "falsify": ["falsify", "--controller", "edsr", "--budget", "1", "--out",
+                        str(tmp_path / "o")]}[command]
+    res = cli(*args, "--json")
+    assert res.exit_code == 130, (res.stdout, res.stderr)
+    assert one_json(res)["error"]["code"] == 130 and "interrupted" in res.stderr
+
+
+def _interrupt_when(args: list[str], ready: str, cwd: Path) -> tuple[int, str]:
+    """Start ``python -m edsr ARGS``, send SIGINT once stderr shows ``ready``."""
+    env = {**os.environ, "EDSR_PROGRESS_S": "0", "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "edsr", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=cwd)
+    assert proc.stderr is not None
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if ready in line:
+            proc.send_signal(signal.SIGINT)
+            break
+    try:
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    return proc.returncode, "".join(seen) + err
+
+
+def test_sigint_to_a_running_campaign_exits_130(tmp_path: Path) -> None:
+    space = tmp_path / "box.toml"
+    space.write_text(BOX)
+    code, err = _interrupt_when(
+        ["falsify", "--controller", "edsr", "--space", str(space), "--optimizer", "random",
+         "--budget", "100000", "--objective",
+         "falsification.synthetic:ball(radius=0.0001,delay_s=0.05)", "--out",
+         str(tmp_path / "o")], ready="falsify: 2/", cwd=tmp_path)
+    assert code == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+
+
+def test_sigint_to_a_running_gate_exits_130(tmp_path: Path) -> None:
+    code, err = _interrupt_when(["gate"], ready="gate: simulating", cwd=tmp_path)
+    assert code == 130, err
+    assert "Traceback" not in err
+
+
+# -- human output ----------------------------------------------------------------------------
+def test_simulate_prints_its_table_on_stderr_like_every_command() -> None:
+    res = cli("simulate", "safe")
+    assert res.exit_code == 0
+    assert res.stdout == ""
+    assert "safe" in res.stderr and "b_B-H" in res.stderr
+
+
+def test_falsify_help_marks_controller_required() -> None:
+    res = cli("falsify", "--help")
+    line = res.stdout[res.stdout.index("--controller"):].split("--space")[0]
+    assert "[required" in " ".join(line.split())
+
+
+def test_falsify_summary_is_readable_and_progress_is_logged(tmp_path: Path) -> None:
+    space = tmp_path / "box.toml"
+    space.write_text(BOX)
+    base = ["falsify", "--controller", "edsr", "--space", str(space), "--optimizer", "random",
+            "--budget", "20"]
+    res = cli(*base, "--objective", "falsification.synthetic:safe", "--out",
+               str(tmp_path / "a"), EDSR_PROGRESS_S="0")
+    assert res.exit_code == 0
+    assert "None" not in res.stderr and "no counterexample found" in res.stderr
+    assert "falsify: 20/20 sims, 0 run(s) falsified, best robustness" in res.stderr
+    res = cli(*base, "--objective", "falsification.synthetic:ball(radius=0.3)", "--out",
+               str(tmp_path / "b"))
+    assert res.exit_code == 1
+    assert "sims to first counterexample: mean" in res.stderr and "None" not in res.stderr
