@@ -151,6 +151,11 @@ class Vehicles(_Section):
                             "must have a speed (4th entry) >= 0", "give a non-negative speed")
 
 
+#: Most integration steps of one run (t_final_s / inner_dt_s): 1e7 steps of the 12 states
+#: take ~1 GB per recorded array; the paper's run takes 15 000.
+MAX_GRID_POINTS = 10_000_000
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Sim(_Section):
     """Sampled-data loop: sampling period Ts, horizon T_f, plant integration, termination sigma.
@@ -181,6 +186,12 @@ class Sim(_Section):
             raise _fail(self.SECTION, "inner_dt_s", self.inner_dt_s,
                         f"must divide ts_s={self.ts_s} into a whole number of steps",
                         f"use ts_s/N, e.g. {self.ts_s / max(1, round(n))!r}")
+        grid = self.t_final_s / self.inner_dt_s
+        if grid > MAX_GRID_POINTS:  # a run's arrays must fit in memory: bad input, not a crash
+            name = "inner_dt_s" if n > 1e4 else "t_final_s"  # the one far from its default
+            raise _fail(self.SECTION, name, getattr(self, name),
+                        f"gives t_final_s/inner_dt_s = {grid:.3g} integration steps, more than "
+                        f"{MAX_GRID_POINTS:.0e}", "shorten t_final_s or lengthen inner_dt_s")
 
     @property
     def inner_steps(self) -> int:
@@ -566,7 +577,7 @@ def _section_from_dict(cls: type[_Section], data: Mapping[str, Any], source: str
     if unknown:
         raise InvalidScenario(
             f"[{cls.SECTION}] has no field {unknown[0]!r} (in {source}); "
-            f"its fields are {', '.join(sorted(names))}"
+            f"its fields are {', '.join(sorted(names))}", field=f"{cls.SECTION}.{unknown[0]}"
         )
     kwargs = {k: _coerce(v, hints[k], f"[{cls.SECTION}] {k} (in {source})")
               for k, v in data.items()}
@@ -582,18 +593,21 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Sc
     if unknown:
         raise InvalidScenario(
             f"unknown scenario section [{unknown[0]}] (in {source}); "
-            f"sections are {', '.join(SECTIONS)}"
+            f"sections are {', '.join(SECTIONS)}", field=str(unknown[0])
         )
     kwargs: dict[str, Any] = {}
     for sec, cls in SECTIONS.items():
         raw = data.get(sec, {})
         if not isinstance(raw, Mapping):
-            raise InvalidScenario(f"[{sec}] must be a table (in {source})")
+            raise InvalidScenario(f"[{sec}] must be a table of fields, got {sec}={raw!r} "
+                                  f"(in {source})", field=sec)
         kwargs[sec] = _section_from_dict(cls, raw, source)
     name = data.get("name", "custom")
     desc = data.get("description", "")
-    if not isinstance(name, str) or not isinstance(desc, str):
-        raise InvalidScenario(f"name and description must be strings (in {source})")
+    for key, val in (("name", name), ("description", desc)):
+        if not isinstance(val, str):
+            raise InvalidScenario(f"{key} must be a string, got {key}={val!r} (in {source}); "
+                                  "quote it", field=key)
     return Scenario(name=name, description=desc, **kwargs)
 
 
