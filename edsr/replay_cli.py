@@ -203,12 +203,13 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
                f"(recorded {recorded_backend})")
         click.echo(f"{run}: {verdict} ({how}); {rec.controller} seed {rec.seed}, "
                    f"{out['compared_points']} grid points compared, max |state diff| "
-                   f"{out['max_abs_state_diff']:.3g}, min barrier {out['min_barrier']:.4g}")
+                   f"{out['max_abs_state_diff']:.3g}, min barrier {out['min_barrier']:.4g}",
+                   err=True)
         if out["mismatched"]:
             click.echo(f"differs in: {', '.join(out['mismatched'])}; first state difference at "
                        f"t={out['first_diff_t']}", err=True)
         if rerecord is not None:
-            click.echo(f"re-recorded to {rerecord}")
+            click.echo(f"re-recorded to {rerecord}", err=True)
     return EXIT_OK if out["reproduced"] or rerecord is not None else EXIT_VIOLATED
 
 
@@ -232,5 +233,6 @@ def salvage(broken: str, output: str, as_json: bool) -> int:
         last = "none" if rep.last_good_t is None else f"t={rep.last_good_t} s"
         click.echo(f"{broken} {state}; wrote {output} with {rep.messages} messages "
                    f"(last good timestamp {last}"
-                   f"{'' if rep.has_outcome else ', run incomplete: replay checks the prefix'})")
+                   f"{'' if rep.has_outcome else ', run incomplete: replay checks the prefix'})",
+                   err=True)
     return EXIT_OK if rep.messages else EXIT_VIOLATED

@@ -307,6 +307,20 @@ def test_simulate_prints_its_table_on_stderr_like_every_command() -> None:
     assert "safe" in res.stderr and "b_B-H" in res.stderr
 
 
+@pytest.mark.parametrize("command", ["replay", "salvage", "audit", "falsify", "figures"])
+def test_human_output_is_on_stderr(command: str, run_file: tuple[Path, dict[str, Any]],
+                                   tmp_path: Path) -> None:
+    run = str(run_file[0])
+    args = {"replay": ["replay", run], "salvage": ["salvage", run, "-o", str(tmp_path / "s")],
+            "audit": ["audit", run], "figures": ["figures", "safe", "--out", str(tmp_path)],
+            "falsify": ["falsify", "--controller", "edsr", "--optimizer", "random", "--budget",
+                        "3", "--objective", "falsification.synthetic:safe", "--out",
+                        str(tmp_path / "o")]}[command]
+    res = cli(*args)
+    assert res.exit_code in (0, 1), res.stderr
+    assert res.stdout == "" and res.stderr.strip()
+
+
 def test_falsify_help_marks_controller_required() -> None:
     res = cli("falsify", "--help")
     line = res.stdout[res.stdout.index("--controller"):].split("--space")[0]
