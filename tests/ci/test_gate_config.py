@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -41,7 +42,8 @@ def test_bad_config_exits_2_naming_the_field(tmp_path: Path, text: str, needle: 
     assert needle in str(info.value)
     res = run("--config", str(cfg), "--json")
     assert res.exit_code == 2
-    assert res.stdout == ""
+    error = json.loads(res.stdout)["error"]  # with --json, the error is one object on stdout
+    assert error["code"] == 2 and needle in error["message"] and error["field"]
     assert needle in res.stderr and "Traceback" not in res.stderr
 
 

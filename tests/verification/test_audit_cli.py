@@ -114,7 +114,8 @@ def test_truncated_file_exits_2(runs, tmp_path):
     cut.write_bytes(data[: len(data) // 2])
     code, _, stdout, stderr = _audit(str(cut), "--json")
     assert code == 2
-    assert stdout == ""
+    error = json.loads(stdout)["error"]  # with --json, the error is one object on stdout
+    assert error["code"] == 2 and error["field"] == str(cut)
     assert "cut.mcap" in stderr and "edsr salvage" in stderr
     assert "Traceback" not in stderr
 
