@@ -352,3 +352,14 @@ def test_fuzz_space_files(raw: bytes, tmp_path_factory: pytest.TempPathFactory) 
     res = run(["falsify", "safe", *SHORT, "--controller", "edsr", "--space", str(path),
                "--optimizer", "random", "--budget", "2", "--out", str(tmp / "out"), "--json"])
     _count("space files", check(res, "falsify", FALSIFY))
+
+
+def test_known_divergence_finding_is_never_safe() -> None:
+    """Issue 11: eta = 1e300 diverges at t = 0 with a positive min_barrier; it must exit 1.
+    The divergence rule is the `kernel` branch's (it adds the JSON key ``diverged``); until it
+    is merged this input is skipped, not passed."""
+    res = run(["simulate", "paper_drivable", "--set", "attack.eta=[1e300,1e300]", "--set",
+               "attack.eta_bar=1e300", "--json"])
+    if "diverged" not in json.loads(res.stdout):
+        pytest.skip("the divergence rule (JSON key `diverged`, branch kernel) is not merged")
+    assert check(res, "simulate", SIMULATE) == "1"
