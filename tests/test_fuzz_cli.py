@@ -307,17 +307,27 @@ def check(res: Any, name: str, result_schema: jsonschema.Draft202012Validator) -
     return str(code)
 
 
-def _count(test: str, label: str) -> None:
-    COUNTS.setdefault(test, Counter())[label] += 1
+def checked(test: str, res: Any, name: str, schema: jsonschema.Draft202012Validator) -> str:
+    """:func:`check`, counted per test: the exit codes seen, and the inputs that broke the
+    contract (hypothesis retries a failing input while shrinking: each try counts)."""
+    counts = COUNTS.setdefault(test, Counter())
+    try:
+        label = check(res, name, schema)
+    except AssertionError:
+        counts["VIOLATION"] += 1
+        raise
+    counts[label] += 1
+    return label
 
 
 @pytest.fixture(autouse=True, scope="module")
 def _report_counts():  # type: ignore[no-untyped-def]
     yield
     for test, counts in COUNTS.items():
-        total = sum(counts.values())
+        bad = counts.pop("VIOLATION", 0)
         seen = ", ".join(f"exit {k}: {v}" for k, v in sorted(counts.items()))
-        print(f"\nfuzz {test} [{PROFILE}]: {total} inputs ({seen}); contract violations: 0")
+        print(f"\nfuzz {test} [{PROFILE}]: {sum(counts.values()) + bad} inputs ({seen}); "
+              f"contract violations: {bad}")
 
 
 def run(args: list[str]) -> Any:
@@ -331,7 +341,7 @@ def test_fuzz_set_values(base: str, sets: list[str]) -> None:
     for s in sets:
         args += ["--set", s]
     res = run([*args, "--json"])
-    _count("simulate --set", check(res, "simulate", SIMULATE))
+    checked("simulate --set", res, "simulate", SIMULATE)
 
 
 @FUZZ
@@ -340,7 +350,7 @@ def test_fuzz_scenario_files(raw: bytes, tmp_path_factory: pytest.TempPathFactor
     path = tmp_path_factory.mktemp("fz") / "scenario.toml"
     path.write_bytes(raw)
     res = run(["simulate", str(path), "--json"])
-    _count("scenario files", check(res, "simulate", SIMULATE))
+    checked("scenario files", res, "simulate", SIMULATE)
 
 
 @FUZZ
@@ -351,7 +361,7 @@ def test_fuzz_space_files(raw: bytes, tmp_path_factory: pytest.TempPathFactory) 
     path.write_bytes(raw)
     res = run(["falsify", "safe", *SHORT, "--controller", "edsr", "--space", str(path),
                "--optimizer", "random", "--budget", "2", "--out", str(tmp / "out"), "--json"])
-    _count("space files", check(res, "falsify", FALSIFY))
+    checked("space files", res, "falsify", FALSIFY)
 
 
 def test_known_divergence_finding_is_never_safe() -> None:
