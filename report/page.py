@@ -1,0 +1,217 @@
+"""The ``edsr report`` page: one self-contained HTML file from a :class:`report.Evidence`.
+
+Sections (their ``id`` in brackets): the header with the verdict, versions, the scenario's
+difference from the paper's and the commands (``header``), the run (``run``), the properties
+on a generated sample (``properties``), the falsification campaign (``falsification``), the
+certificates of Theorem 1's proof (``certificates``), the audit of the run (``audit``) and the
+files the page links (``files``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from edsr.trajectory import unsafe_intervals
+
+from . import draw
+from .evidence import Evidence
+from .html import code, esc, figure, link, num, status, table, versions, write_page
+from .verdict import overall, run_verdict, sentence
+
+SECTIONS = ("header", "run", "properties", "falsification", "certificates", "audit", "files")
+PAGE_NAME = "index.html"
+
+
+def scenario_diff(ev: Evidence) -> list[tuple[str, Any, Any]]:
+    """``(section.field, paper value, this scenario's value)`` for every field that differs."""
+    mine, paper = ev.scenario.to_dict(), ev.paper.to_dict()
+    rows = []
+    for sec, fields in mine.items():
+        if not isinstance(fields, dict):
+            continue
+        for name, value in fields.items():
+            if paper[sec].get(name) != value:
+                rows.append((f"{sec}.{name}", paper[sec].get(name), value))
+    return rows
+
+
+def _header(ev: Evidence) -> str:
+    diff = scenario_diff(ev)
+    diff_html = (table(("field", "paper (scenarios/paper.toml)", ev.scenario.name),
+                       [(code(k), code(repr(a)), code(repr(b))) for k, a, b in diff])
+                 if diff else "<p>Identical to the paper's Section IV scenario.</p>")
+    vers = table(("component", "version"), [(esc(k), code(v)) for k, v in versions().items()])
+    cmds = "\n".join(f"# {k}\n{v}" for k, v in ev.commands.items())
+    nav = " ".join(link(f"#{s}", s) for s in SECTIONS[1:])
+    wall = ", ".join(f"{k} {v:.1f} s" for k, v in ev.wall_s.items())
+    return (f'<header id="header"><h1>edsr report: {esc(ev.controller)} on '
+            f"{esc(ev.scenario.name)}</h1>"
+            f'<p class="verdict v-{overall(ev)}" id="verdict">{esc(sentence(ev))}</p>'
+            f"<nav>{nav}</nav>"
+            f"<p>Profile <b>{esc(ev.profile.name)}</b>: {ev.profile.property_cases} generated "
+            f"property cases, a campaign of {ev.profile.campaign_runs} runs x "
+            f"{ev.profile.campaign_budget} simulations ({esc(ev.profile.optimizer)} search on "
+            f"space {esc(ev.profile.space)}); seed {ev.seed}. Time spent: {esc(wall)}.</p>"
+            f"<h3>The scenario against the paper's defaults</h3>{diff_html}"
+            "<h3>Reproduce every number on this page</h3>"
+            "<p>Run from this page's directory (paths are relative to it); each section names "
+            f"its command.</p><pre>{esc(cmds)}</pre>"
+            f"<h3>Versions</h3>{vers}</header>")
+
+
+def _run(ev: Evidence) -> str:
+    s, traj = ev.run.summary, ev.run.trajectory
+    bars = traj.barriers()
+    rows = [(code(draw.label(k)), status(float(bars[k].min()) >= 0, num(float(bars[k].min())),
+                                         num(float(bars[k].min()))),
+             esc(", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in unsafe_intervals(traj.t, bars[k]))))
+            for k in draw.barrier_names(traj)]
+    ub = ev.run.uub
+    return (f'<section id="run"><h2>The run</h2>'
+            f"<p>{status(run_verdict(ev) == 'safe', 'safe', 'UNSAFE')}: "
+            f"{esc(s['termination'])} at t = {s['t_end']:.3f} s, {s['steps']} samples, "
+            f"{s['qp_solves']} QP solves, {s['qp_infeasible']} infeasible, min barrier "
+            f"{num(s['min_barrier'])}. Recorded as {link(ev.run.mcap)} "
+            f"(<code>edsr replay {esc(ev.run.mcap)}</code> re-simulates it bit-exactly).</p>"
+            f"<pre>{esc(ev.run.command)}</pre>"
+            + figure(draw.paths(traj), alt="paths of A, B, H and U in the road plane",
+                     caption="Paths of the four vehicles; dashed: the lane divider.")
+            + figure(draw.states(traj), alt="lateral position and speed over time")
+            + figure(draw.barriers(traj), alt="every barrier over time, unsafe intervals "
+                                              "shaded", caption="b_i-j: CAV i's eq4 ellipse "
+                                                                "around j; lane_*: eq3; v_*: "
+                                                                "eq2. Red: b < 0.")
+            + figure(draw.speed_errors(traj, ub), alt="speed errors against the UUB bound",
+                     caption=esc(f"UUB bound B = {[round(b, 3) for b in ub.bound_mps]} m/s "
+                                 f"from t_settle = {ub.t_settle_s:.2f} s: {ub.rationale}."))
+            + figure(draw.events(traj), alt="trigger events and QP status")
+            + table(("barrier", "min", "unsafe intervals [s]"), rows)
+            + "</section>")
+
+
+def _properties(ev: Evidence) -> str:
+    props = ev.properties
+    n = props[0].cases if props else 0
+    rows = []
+    for p in props:
+        t = p.worst.first_violation_t
+        rows.append((code(p.name), status(p.violated == 0, f"{p.held}/{p.cases} held",
+                                          f"{p.violated}/{p.cases} violated"),
+                     num(p.worst.margin), "-" if t is None else f"{t:.3f}",
+                     esc(p.worst.detail)))
+    parts = [f'<section id="properties"><h2>Properties on {n} generated cases</h2>'
+             f"<p>Cases drawn (derandomized) from <code>property_tests.strategies.cases()</code> "
+             f"on {esc(ev.scenario_arg)} with the property suite's base settings "
+             "(qp.on_infeasible=hold, no stop at the lane change, 5 s), each judged by "
+             "<code>edsr.properties</code>.</p>",
+             table(("property", "verdict", "worst margin", "first violation [s]",
+                    "worst case"), rows),
+             figure(draw.margins([p.name for p in props], [p.margins for p in props]),
+                    alt="margins of every property on every case")]
+    for p in props:
+        parts.append(f'<h3 id="worst-{esc(p.name)}">{esc(p.name)}: worst case</h3>'
+                     f"<p>{esc(p.worst.detail)}. Recorded as {link(p.worst_mcap)}; "
+                     "re-run with:</p>"
+                     f"<pre>{esc(p.worst_command)}</pre>")
+        parts.append(figure(draw.worst_case(p.name, p.worst_trajectory, ev.run.uub),
+                            alt=f"{p.name} on its worst case"))
+    parts.append("</section>")
+    return "".join(parts)
+
+
+def _falsification(ev: Evidence) -> str:
+    c = ev.campaign
+    res = c.result
+    rows = [(str(r.run), str(r.sims), status(not r.falsified, "not falsified",
+                                             f"falsified at simulation {r.sims_to_falsify}"),
+             num(r.best_robustness),
+             link(f"falsify/{Path(r.counterexample).name}") if r.counterexample else "-")
+            for r in res.run_results]
+    what = ("best counterexample" if c.best_is_counterexample
+            else "least robust point (no run was falsified: not a counterexample)")
+    mean = "-" if res.sims_mean is None else f"{res.sims_mean:.3g}"
+    return (f'<section id="falsification"><h2>Falsification</h2>'
+            f"<p>FR = {res.falsified_runs}/{res.runs} = {res.falsification_rate:.2f}; "
+            f"simulations to falsify: mean {mean}; best robustness "
+            f"{num(res.best_robustness)}; {res.sims_total} simulations, {res.failed_sims} "
+            f"failed. Objective <code>{esc(res.objective)}</code> (negative = falsified).</p>"
+            f"<pre>{esc(c.command)}</pre>"
+            + figure(draw.campaign(c.robustness, objective=res.objective),
+                     alt="robustness against simulations for each run")
+            + table(("run", "simulations", "verdict", "best robustness", "counterexample"),
+                    rows)
+            + f"<h3>The {esc(what)}: run {c.best_run}, robustness {num(c.best_robustness)}</h3>"
+            f"<p>{link(c.best_mcap)} (<code>edsr replay {esc(c.best_mcap)}</code>).</p>"
+            + figure(draw.barriers(c.best_trajectory, title=f"{what}: every barrier "
+                                                             f"(run {c.best_run})"),
+                     alt=f"barriers of the {what}")
+            + "</section>")
+
+
+def _certificates(ev: Evidence) -> str:
+    has_cross = any("cross_check" in cl for cl in ev.claims)
+    header = ["claim", "equation", "status", "kind", "pinned"]
+    if has_cross:
+        header.insert(4, "cross_check")
+    rows = []
+    for cl in ev.claims:
+        pinned = ev.claims_expected.get(cl["name"])
+        ok = pinned == (cl["status"], cl["kind"])
+        st = cl["status"]
+        cls = "good" if st == "verified" else ("bad" if st == "refuted" else "dim")
+        row = [code(cl["name"]), esc(cl["equation"]), f'<span class="{cls}">{esc(st)}</span>',
+               esc(cl["kind"]),
+               status(ok, "as pinned", f"pinned {pinned[0]}/{pinned[1]}" if pinned
+                      else "not pinned")]
+        if has_cross:
+            row.insert(4, esc(cl.get("cross_check", "-")))
+        rows.append(row)
+    return (f'<section id="certificates"><h2>Certificates of Theorem 1\'s proof</h2>'
+            f"<pre>{esc(ev.commands['certify'])}</pre>" + table(header, rows) + "</section>")
+
+
+def _audit(ev: Evidence) -> str:
+    a = ev.audit
+    groups = (("hypothesis", a.hypotheses), ("proof", a.proof_conditions),
+              ("conclusion", a.conclusions), ("implementation", a.implementation))
+    rows = [(esc(g), code(c.name), status(c.held, "held" + (" (vacuous)" if c.vacuous else ""),
+                                          "violated"),
+             "-" if c.first_violation_t is None else f"{c.first_violation_t:.3f}",
+             esc(c.source), esc(c.detail)) for g, checks in groups for c in checks]
+    notes = "".join(f"<p class=\"dim\">note: {esc(n)}</p>" for n in a.notes)
+    violated = f" ({', '.join(a.violated)})" if a.violated else ""
+    return (f'<section id="audit"><h2>Audit of the run</h2>'
+            f"<p>Verdict <b>{esc(a.verdict)}</b>{esc(violated)}.</p>"
+            f"<pre>{esc(ev.commands['audit'])}</pre>"
+            + figure(draw.audit_timeline(groups, a.t_end),
+                     alt="timeline of hypotheses and conclusions")
+            + notes
+            + table(("group", "check", "held", "first violation [s]", "source", "detail"),
+                    rows)
+            + "</section>")
+
+
+def linked_files(ev: Evidence) -> list[str]:
+    """Every file the page links (relative to the page)."""
+    files = [ev.run.mcap, *sorted({p.worst_mcap for p in ev.properties})]
+    files += [f"falsify/{Path(r.counterexample).name}" for r in ev.campaign.result.run_results
+              if r.counterexample]
+    if ev.campaign.best_mcap not in files:
+        files.append(ev.campaign.best_mcap)
+    return files
+
+
+def _files(ev: Evidence, out: Path) -> str:
+    rows = [(link(f), f"{(out / f).stat().st_size / 1024:.0f} KiB") for f in linked_files(ev)]
+    return ('<section id="files"><h2>Files</h2><p>MCAP run files (Foxglove opens them; '
+            "<code>edsr replay FILE</code> re-simulates each bit-exactly).</p>"
+            + table(("file", "size"), rows) + "</section>")
+
+
+def write_report(ev: Evidence, out: Path) -> Path:
+    """Write ``out/index.html`` and return its path."""
+    body = "".join((_header(ev), _run(ev), _properties(ev), _falsification(ev),
+                    _certificates(ev), _audit(ev), _files(ev, out)))
+    return write_page(out / PAGE_NAME, f"edsr report: {ev.controller} on {ev.scenario.name}",
+                      body)

@@ -1,0 +1,93 @@
+"""The report's verdicts: one per part, an overall one, and the sentence at the top of the page.
+
+Overall verdict:
+
+``unsafe``
+    a safety counterexample exists: the run left the safe set, forward invariance failed on a
+    generated case, or the falsifier found a counterexample (objective ``safety``).
+``not_established``
+    no safety counterexample, but something the safety argument needs did not hold: a property
+    failed on the sample, or the audit of the run is not ``consistent``.
+``consistent``
+    every part held. This is evidence on the sampled cases, not a proof.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .evidence import Evidence
+
+OVERALL = ("unsafe", "not_established", "consistent")
+
+
+def _fmt(v: float) -> str:
+    return "inf" if v == math.inf else ("-inf" if v == -math.inf else f"{v:.4g}")
+
+
+def run_verdict(ev: Evidence) -> str:
+    """``safe`` when every barrier stayed >= 0 on the run's grid, else ``unsafe``."""
+    return "safe" if ev.run.summary["min_barrier"] >= 0 else "unsafe"
+
+
+def verdicts(ev: Evidence) -> dict[str, Any]:
+    """Every part's verdict as plain data (the ``--json`` object's ``verdicts``)."""
+    res = ev.campaign.result
+    return {
+        "overall": overall(ev),
+        "run": {"verdict": run_verdict(ev), "termination": ev.run.summary["termination"],
+                "t_end": ev.run.summary["t_end"], "min_barrier": ev.run.summary["min_barrier"]},
+        "properties": {p.name: {"cases": p.cases, "held": p.held, "violated": p.violated,
+                                "worst_margin": p.worst.margin} for p in ev.properties},
+        "falsification": {"runs": res.runs, "falsified_runs": res.falsified_runs,
+                          "falsification_rate": res.falsification_rate,
+                          "best_robustness": res.best_robustness},
+        "certificates": {c["name"]: c["status"] for c in ev.claims},
+        "certificates_as_pinned": all(
+            ev.claims_expected.get(c["name"]) == (c["status"], c["kind"]) for c in ev.claims),
+        "audit": ev.audit.verdict,
+    }
+
+
+def overall(ev: Evidence) -> str:
+    """``unsafe``, ``not_established`` or ``consistent`` (module docstring)."""
+    fi = next(p for p in ev.properties if p.name == "forward_invariance")
+    if run_verdict(ev) == "unsafe" or fi.violated or ev.campaign.result.falsified_runs:
+        return "unsafe"
+    if any(p.violated for p in ev.properties) or ev.audit.verdict != "consistent":
+        return "not_established"
+    return "consistent"
+
+
+def _worst_barrier(summary: dict[str, Any]) -> tuple[str, float]:
+    mins = {f"b_{k}": v for k, v in summary["min_barrier_by_pair"].items()}
+    mins |= summary["min_barrier_other"]
+    name = min(mins, key=lambda k: mins[k] if mins[k] == mins[k] else -math.inf)
+    return name, mins[name]
+
+
+def sentence(ev: Evidence) -> str:
+    """The verdict in one sentence, each clause backed by a section of the page."""
+    s = ev.run.summary
+    name, value = _worst_barrier(s)
+    head = {"unsafe": "is UNSAFE", "not_established": "is NOT shown safe",
+            "consistent": "showed no violation"}[overall(ev)]
+    if run_verdict(ev) == "unsafe":
+        run = f"its run leaves the safe set ({name} = {_fmt(value)})"
+    else:
+        run = f"its run stays safe (min {name} = {_fmt(value)})"
+    run += f" and ends {s['termination']} at t = {s['t_end']:.2f} s"
+    failed = [p.name for p in ev.properties if p.violated]
+    n = ev.properties[0].cases if ev.properties else 0
+    props = (f"{len(failed)} of {len(ev.properties)} properties fail on {n} generated cases"
+             + (f" ({', '.join(failed)})" if failed else ""))
+    res = ev.campaign.result
+    fals = (f"the falsifier found a counterexample in {res.falsified_runs}/{res.runs} runs"
+            if res.falsified_runs else
+            f"the falsifier found no counterexample in {res.runs} runs x {res.budget} "
+            "simulations")
+    first = f", {ev.audit.violated[0]} first" if ev.audit.violated else ""
+    audit = f"the audit of the run says {ev.audit.verdict}{first}"
+    return (f"{ev.controller} on {ev.scenario.name} (seed {ev.seed}) {head}: {run}; {props}; "
+            f"{fals}; {audit}.")
