@@ -83,16 +83,28 @@ def _print_report(report: Any, *, verbose: bool) -> None:
               help="Rewrite the baselines from this run (review and commit the diff).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 @click.option("-v", "--verbose", is_flag=True, help="List every check, not only the non-pass.")
+@click.option("--report", "report_dir", default=None, type=click.Path(file_okay=False),
+              help="Also write DIR/index.html: each failing check with its run drawn.")
 @guarded
-def gate(config_path: str | None, update: bool, as_json: bool, verbose: bool) -> int:
+def gate(config_path: str | None, update: bool, as_json: bool, verbose: bool,
+         report_dir: str | None) -> int:
     """Did a change make safety worse? Replay the pinned cases and the MCAP corpus."""
     from .config import DEFAULT_CONFIG, load_config
     from .gate import run_gate
 
     cfg = load_config(config_path or DEFAULT_CONFIG)
     report = run_gate(cfg, update=update)
+    page = None
+    if report_dir is not None:  # the page lives in the report package (edsr report)
+        from pathlib import Path
+
+        from report.gate_page import write_gate_report
+
+        page = str(write_gate_report(report, cfg, Path(report_dir)))
     if as_json:
-        emit_json(report.to_dict())
+        emit_json(report.to_dict() | ({"report": page} if page else {}))
     else:
         _print_report(report, verbose=verbose)
+        if page:
+            click.echo(f"report: {page}", err=True)
     return EXIT_OK if report.verdict == "pass" else EXIT_VIOLATED

@@ -36,7 +36,7 @@ h1{font-size:1.5em;margin:0.2em 0}h2{border-bottom:2px solid #ddd;padding-bottom
 nav a{margin-right:12px}
 table{border-collapse:collapse;width:100%;margin:6px 0 12px;font-size:0.88em}
 th,td{border:1px solid #ddd;padding:3px 6px;text-align:left;vertical-align:top;
- overflow-wrap:anywhere}
+ overflow-wrap:break-word}
 th{background:#f0f0f0}
 code,pre{font-family:ui-monospace,Menlo,Consolas,monospace;font-size:0.85em;overflow-wrap:anywhere}
 pre{white-space:pre-wrap;background:#f4f4f4;padding:8px;border-radius:4px}
