@@ -298,8 +298,8 @@ def campaign(curves: Sequence[Sequence[float]], *, objective: str) -> bytes:
         if bad.size:
             ax.plot(n[bad[0]], v[bad[0]], "X", color=line.get_color(), ms=9)
     ax.axhline(0.0, color="red", lw=0.8)
-    allv = np.concatenate([np.asarray(c, dtype=float) for c in curves]) if curves else []
-    _symlog_if_huge(ax, np.asarray(allv), 20.0)
+    allv = np.concatenate([np.asarray(c, dtype=float) for c in curves] or [np.zeros(0)])
+    _symlog_if_huge(ax, allv, 20.0)
     ax.set(xlabel="simulation", ylabel=f"robustness ({objective})",
            title="falsification: robustness against simulations spent (X = counterexample)")
     ax.legend(fontsize=7, ncol=min(len(curves), 5))

@@ -244,11 +244,12 @@ def gather_campaign(scenario: Scenario, scenario_arg: str, overrides: Sequence[s
            f"--objective {profile.objective} --budget {profile.campaign_budget} "
            f"--runs {profile.campaign_runs} --seed 0{_sets(overrides)} "
            f"--out {FALSIFY_DIR}-again --json")
-    falsified = [rr for rr in result.run_results if rr.counterexample]
-    if falsified:
-        values = {rr.run: curves[rr.run][rr.sims_to_falsify - 1] for rr in falsified}
-        best = min(falsified, key=lambda rr: (values[rr.run], rr.run))
-        path = Path(best.counterexample)
+    found = {rr.run: (rr, Path(rr.counterexample), rr.sims_to_falsify - 1)
+             for rr in result.run_results
+             if rr.counterexample is not None and rr.sims_to_falsify is not None}
+    if found:
+        values = {r: curves[r][k] for r, (_, _, k) in found.items()}
+        best, path, _ = found[min(values, key=lambda r: (values[r], r))]
         traj = load_run(path).trajectory
         return CampaignEvidence(result=result, robustness=tuple(curves), best_run=best.run,
                                 best_robustness=values[best.run], best_is_counterexample=True,

@@ -78,9 +78,9 @@ def sentence(ev: Evidence) -> str:
     else:
         run = f"its run stays safe (min {name} = {_fmt(value)})"
     run += f" and ends {s['termination']} at t = {s['t_end']:.2f} s"
-    failed = [p.name for p in ev.properties if p.violated]
+    failed = [f"{p.name} on {p.violated}" for p in ev.properties if p.violated]
     n = ev.properties[0].cases if ev.properties else 0
-    props = (f"{len(failed)} of {len(ev.properties)} properties fail on {n} generated cases"
+    props = (f"{len(failed)} of {len(ev.properties)} properties fail on the {n} generated cases"
              + (f" ({', '.join(failed)})" if failed else ""))
     res = ev.campaign.result
     fals = (f"the falsifier found a counterexample in {res.falsified_runs}/{res.runs} runs"
