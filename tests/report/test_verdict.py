@@ -1,0 +1,73 @@
+"""The overall verdict and its sentence: each part can make it worse, none can make it better.
+
+The real controllers always violate something on the generated sample (docs/FINDINGS.md), so
+the positive control is EDSR's evidence with every part replaced by a passing one; each test
+then plants one failing part back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from types import SimpleNamespace
+
+import pytest
+
+from report.evidence import sample_cases
+from report.verdict import overall, sentence, verdicts
+
+
+def _passing(ev):
+    props = tuple(dataclasses.replace(p, held=p.cases) for p in ev.properties)
+    audit = SimpleNamespace(verdict="consistent", violated=())
+    run = dataclasses.replace(ev.run, summary=ev.run.summary | {"min_barrier": 0.5})
+    campaign = dataclasses.replace(ev.campaign, result=dataclasses.replace(
+        ev.campaign.result, falsified_runs=0))
+    return dataclasses.replace(ev, properties=props, audit=audit, run=run, campaign=campaign)
+
+
+def test_every_part_passing_is_consistent(edsr_report) -> None:
+    ev = _passing(edsr_report[0])
+    assert overall(ev) == "consistent" and verdicts(ev)["overall"] == "consistent"
+    assert "showed no violation" in sentence(ev)
+    assert "0 of 6 properties fail" in sentence(ev)
+
+
+@pytest.mark.parametrize(("plant", "expected"), [
+    ("run_unsafe", "unsafe"), ("forward_invariance", "unsafe"), ("falsified", "unsafe"),
+    ("trigger_promise", "not_established"), ("audit", "not_established"),
+])
+def test_one_failing_part_decides(edsr_report, plant, expected) -> None:
+    ev = _passing(edsr_report[0])
+    if plant == "run_unsafe":
+        ev = dataclasses.replace(ev, run=dataclasses.replace(
+            ev.run, summary=ev.run.summary | {"min_barrier": -0.1}))
+    elif plant == "falsified":
+        ev = dataclasses.replace(ev, campaign=dataclasses.replace(
+            ev.campaign, result=dataclasses.replace(ev.campaign.result, falsified_runs=1)))
+    elif plant == "audit":
+        ev = dataclasses.replace(ev, audit=SimpleNamespace(verdict="assumption_violated",
+                                                           violated=("eq18_error_bounds",)))
+    else:
+        ev = dataclasses.replace(ev, properties=tuple(
+            dataclasses.replace(p, held=p.cases - 1) if p.name == plant else p
+            for p in ev.properties))
+    assert overall(ev) == expected
+    head = {"unsafe": "is UNSAFE", "not_established": "is NOT shown safe"}[expected]
+    assert head in sentence(ev)
+
+
+def test_the_sample_is_the_same_under_every_hypothesis_profile() -> None:
+    from hypothesis import settings
+
+    import property_tests.conftest  # noqa: F401  (registers dev and ci; loads one of them)
+
+    before = getattr(settings, "_current_profile", None) or "default"
+    try:
+        settings.load_profile("dev")
+        first = sample_cases(6, scenario_arg="paper_drivable", overrides=())
+        settings.load_profile("ci")
+        again = sample_cases(6, scenario_arg="paper_drivable", overrides=())
+    finally:
+        settings.load_profile(before)
+    assert first == again and len(set(first)) == 6
+    assert all(c.scenario_name == "paper_drivable" for c in first)
