@@ -125,7 +125,10 @@ def write_gate_report(report: Any, config: Any, out: Path) -> Path:
             f'<p class="verdict v-{verdict}" id="verdict">{esc(sentence)}</p>'
             + (f"<p>{esc(hint)}</p>" if hint else "")
             + f"<p>Config {code(report.config)}, baselines {code(report.baselines)}.</p>"
-            f"<pre>{esc('edsr gate --config ' + report.config + ' --json')}</pre></header>",
+            + (f"<p class=\"dim\">note: the baselines also hold {len(report.stale)} case(s) "
+               f"this config does not list (not checked): {esc(', '.join(report.stale))}</p>"
+               if report.stale else "")
+            + f"<pre>{esc('edsr gate --config ' + report.config + ' --json')}</pre></header>",
             '<section id="summary"><h2>Summary</h2>'
             + table(("case", *_STATUSES), _summary_rows(report)) + "</section>"]
     if failed:
