@@ -258,11 +258,13 @@ def worst_case(prop: str, traj: Trajectory, uub: UubBound) -> bytes:
         ax.set_yscale("log")
         ax.set(ylabel="ratio to bound")
     elif prop == "compensator_sanity":
+        cap = np.exp(np.minimum(traj.rho_hat, 700.0))  # eq24: |gamma_hat| <= exp(rho_hat)
         for i, name in enumerate("AB"):
-            ax.plot(traj.t, traj.rho_hat[:, i], color=COLORS[name], label=f"rho_hat_{name}")
+            ax.plot(traj.t, cap[:, i], color=COLORS[name], label=f"exp(rho_hat_{name})")
             ax.plot(traj.t, np.abs(traj.gamma_hat[:, i]), color=COLORS[name], ls="--",
                     label=f"|gamma_hat_{name}|")
-        _symlog_if_huge(ax, traj.rho_hat, 100.0)
+        _symlog_if_huge(ax, cap, 100.0)
+        ax.set(ylabel="m/s^2")
     else:  # forward_invariance and anything else: the smallest barrier at each time
         bars = traj.barriers()
         stack = np.vstack([bars[k] for k in bars])

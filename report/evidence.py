@@ -171,6 +171,7 @@ def gather_properties(cases: Sequence[Case], controller: str, out: Path
     from property_tests.runs import results
 
     verdicts = [results(c, controller) for c in cases]
+    _clean(out / PROPERTIES_DIR, ("case*.mcap",))
     (out / PROPERTIES_DIR).mkdir(parents=True, exist_ok=True)
     recorded: dict[Case, tuple[Trajectory, str]] = {}
     rows = []
@@ -197,11 +198,11 @@ def _order(margin: float) -> float:
 # --------------------------------------------------------------------------- falsification
 
 
-def _clean(directory: Path) -> None:
-    """Remove what an earlier report wrote into its campaign directory (ledger, cx files)."""
+def _clean(directory: Path, patterns: Sequence[str]) -> None:
+    """Remove what an earlier report wrote into ``directory`` (only files of ``patterns``)."""
     if not directory.is_dir():
         return
-    for pattern in ("ledger.sqlite*", "cx_*.mcap", "cx_*.json", "closest_*.mcap"):
+    for pattern in patterns:
         for p in directory.glob(pattern):
             p.unlink()
 
@@ -222,7 +223,7 @@ def gather_campaign(scenario: Scenario, scenario_arg: str, overrides: Sequence[s
     from falsification.ledger import LEDGER_NAME
 
     directory = out / FALSIFY_DIR
-    _clean(directory)
+    _clean(directory, ("ledger.sqlite*", "cx_*.mcap", "cx_*.json", "closest_*.mcap"))
     directory.mkdir(parents=True, exist_ok=True)
     campaign = Campaign(scenario=scenario, space=get_space(profile.space).bind(scenario),
                         controller=controller, optimizer=profile.optimizer,
