@@ -62,7 +62,7 @@ _FIELD_PATTERNS = (
     re.compile(r"--set key '(?P<f>[^']+)'"),
     re.compile(r"(?P<f>--[a-z][\w-]*)"),
     re.compile(r"\b(?P<f>[a-z_][\w.]*)=\S"),
-    re.compile(r"\b(?:key|field|section|dimension|space|scenario) '(?P<f>[^']+)'"),
+    re.compile(r"\b(?:key|field|section|dimension|space|scenario|command) '(?P<f>[^']+)'"),
     re.compile(r"\(in (?P<f>[^)]+)\)"),
     re.compile(r"'(?P<f>[^']+\.(?:mcap|toml|json))'"),
     re.compile(r"\[\[(?P<f>\w+)\]\]"),

@@ -171,6 +171,7 @@ ERROR_CASES: list[tuple[list[str], str]] = [
     (["gate", "--config", "no/such/gate.toml"], "--config"),
     (["figures", "safe"], "--out"),
     (["salvage", "RUN"], "-o"),
+    (["nosuchcmd"], "nosuchcmd"),
 ]
 
 
