@@ -8,14 +8,17 @@ carrying :data:`SCHEMA_VERSION`, also on an error (``{"schema_version", "error":
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
 import os
 import re
+import signal
 import sys
+import threading
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from importlib import metadata
 from typing import Any
 
@@ -103,7 +106,10 @@ def guarded(fn: Callable[..., int | None]) -> Callable[..., None]:
     def wrapper(*args: Any, **kwargs: Any) -> None:
         as_json = bool(kwargs.get("as_json"))
         try:
-            code = fn(*args, **kwargs)
+            with _noting_sigint() as sigint:
+                code = fn(*args, **kwargs)
+            if sigint.seen:  # a library swallowed the KeyboardInterrupt (numba while compiling)
+                raise KeyboardInterrupt
         except EdsrError as exc:
             if as_json:
                 emit_error(EXIT_BAD_INPUT, str(exc), field_of(exc))
@@ -130,6 +136,30 @@ def guarded(fn: Callable[..., int | None]) -> Callable[..., None]:
         sys.exit(code or EXIT_OK)
 
     return wrapper
+
+
+class _SigintSeen:
+    seen = False
+
+
+@contextlib.contextmanager
+def _noting_sigint() -> Iterator[_SigintSeen]:
+    """SIGINT raises KeyboardInterrupt as usual and is also noted, so that a command whose
+    interrupt was caught by a library still exits 130 once it returns."""
+    note = _SigintSeen()
+    if threading.current_thread() is not threading.main_thread():
+        yield note
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        note.seen = True
+        signal.default_int_handler(signum, frame)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield note
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def interrupted(as_json: bool) -> None:

@@ -82,9 +82,13 @@ class SerialExecutor(Executor):
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
         fut: Future[Any] = Future()
         try:
-            fut.set_result(fn(*args, **kwargs))
-        except BaseException as exc:
+            result = fn(*args, **kwargs)
+        except Exception as exc:
             fut.set_exception(exc)
+        else:
+            fut.set_result(result)
+        # KeyboardInterrupt and SystemExit propagate from here: inside a future that a signal
+        # left half-set, they would make as_completed() wait for ever instead of exiting 130.
         return fut
 
 

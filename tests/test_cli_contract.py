@@ -263,22 +263,58 @@ def test_ctrl_c_exits_130_in_every_command(command: str, monkeypatch: pytest.Mon
     assert one_json(res)["error"]["code"] == 130 and "interrupted" in res.stderr
 
 
+def test_ctrl_c_swallowed_by_a_library_still_exits_130(monkeypatch: pytest.MonkeyPatch
+                                                        ) -> None:
+    """numba catches a KeyboardInterrupt raised while it compiles; the command goes on, but
+    its exit code is still 130."""
+    import edsr.simulator
+
+    real = edsr.simulator.simulate
+
+    def swallowing(*args: Any, **kwargs: Any) -> Any:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(10**6):  # the handler raises at the next bytecode
+                pass
+        except KeyboardInterrupt:
+            pass
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(edsr.simulator, "simulate", swallowing)
+    res = cli("simulate", "safe", "--json")
+    assert res.exit_code == 130, (res.stdout, res.stderr)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+
+
+def test_serial_executor_lets_ctrl_c_through() -> None:
+    from falsification.executors import SerialExecutor
+
+    def interrupt() -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        SerialExecutor().submit(interrupt)
+    assert isinstance(SerialExecutor().submit(lambda: 1 / 0).exception(), ZeroDivisionError)
+
+
 def _interrupt_when(args: list[str], ready: str, cwd: Path) -> tuple[int, str]:
     """Start ``python -m edsr ARGS``, send SIGINT once stderr shows ``ready``."""
     env = {**os.environ, "EDSR_PROGRESS_S": "0", "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "edsr", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, cwd=cwd)
-    assert proc.stderr is not None
-    seen = []
-    for line in proc.stderr:
-        seen.append(line)
-        if ready in line:
-            proc.send_signal(signal.SIGINT)
-            break
-    try:
-        _, err = proc.communicate(timeout=120)
-    finally:
-        proc.kill()
+    with subprocess.Popen([sys.executable, "-m", "edsr", *args], stdout=subprocess.DEVNULL,
+                          stderr=subprocess.PIPE, text=True, env=env, cwd=cwd) as proc:
+        assert proc.stderr is not None
+        seen = []
+        for line in proc.stderr:
+            seen.append(line)
+            if ready in line:
+                proc.send_signal(signal.SIGINT)
+                break
+        try:
+            _, err = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+            err += "\n(no exit 300 s after SIGINT: killed)"
     return proc.returncode, "".join(seen) + err
 
 

@@ -75,7 +75,8 @@ def test_tampered_controller_fails_replay(recorded: tuple[Path, Trajectory],
 
 def test_replay_bad_input_exits_2(tmp_path: Path) -> None:
     code, out, err = invoke("replay", str(tmp_path / "missing.mcap"), "--json")
-    assert code == 2 and out is None and "does not exist" in err
+    assert code == 2 and "does not exist" in err
+    assert out is not None and out["error"]["code"] == 2  # with --json, one error object
     (tmp_path / "junk.mcap").write_bytes(b"\x00" * 100)
     code, _, err = invoke("replay", str(tmp_path / "junk.mcap"), "--json")
     assert code == 2 and "not an MCAP file" in err and "Traceback" not in err
