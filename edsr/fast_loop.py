@@ -483,8 +483,14 @@ def _hdv_tables(scenario: Scenario, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
-                  backend: Any = None, stop_requested: Any = None) -> FastRun:
-    """Run the closed loop on the fast kernel; see the module docstring."""
+                  backend: Any = None, stop_requested: Any = None,
+                  progress: Any = None) -> FastRun:
+    """Run the closed loop on the fast kernel; see the module docstring.
+
+    ``progress(k_done, window)``, when given, is called every sample (a recorder writing as
+    the run goes); ``window(k0, k1)`` is the FastRun of samples k0..k1-1 (views of the
+    buffers, whose rows of finished samples never change again).
+    """
     sc = scenario
     backend = backend if backend is not None else get_backend(sc.qp.backend)
     K, M = sc.sim.n_samples, sc.sim.inner_steps
@@ -519,6 +525,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     z = np.zeros(8)
     problem = QpProblem(P=P, q=q, G=G, h=hq, lb=lb, ub=ub)
     termination, t_complete = "horizon", None
+
+    def window(k0: int, k1: int) -> FastRun:
+        return FastRun(grid=grid[k0 * M:k1 * M], sig=sig[k0 * M:k1 * M], rec=rec[k0:k1],
+                       solve_s=solve_s[k0:k1], termination="stopped", t_complete=None)
+
     code = _prepare(0, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
                     centre)
     k = 0
@@ -538,10 +549,13 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             if code in ends:
                 termination = ends[code]
                 break
+            if progress is not None:
+                progress(k, window)
             if stop_requested is not None and stop_requested():
                 termination = "stopped"
                 break
-            k_end = K + 1 if stop_requested is None else k + STOP_POLL_SAMPLES
+            k_end = (K + 1 if stop_requested is None and progress is None
+                     else k + STOP_POLL_SAMPLES)
             _run_samples(k, code, k_end, J0, z0, gi_work, gi_active, gi_aux, z_full, lb, ub, z, y,
                          mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
                          centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid, sig, n_grid,
@@ -556,6 +570,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         if code == C_COMPLETED:
             termination, t_complete = "completed", k * sc.sim.ts_s
             break
+        if progress is not None:
+            progress(k, window)
         if stop_requested is not None and stop_requested():
             termination = "stopped"
             break

@@ -19,6 +19,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import click
@@ -26,11 +27,15 @@ import numpy as np
 
 from .cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
 from .errors import RunFileError
+from .trajectory import GRID_SIGNALS as _GRID
+from .trajectory import SAMPLE_LABELS as _LABELS
+from .trajectory import SAMPLE_SIGNALS as _SAMPLE
+from .trajectory import TIMING_SIGNALS
 
-GRID_SIGNALS = ("x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
-SAMPLE_SIGNALS = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "triggered", "e_pre",
-                  "e_dot_pre", "min_margin")
-SAMPLE_LABELS = ("reasons", "qp_status")
+#: What replay compares bit for bit: every declared signal except the timings.
+GRID_SIGNALS = tuple(n for n, _ in _GRID if n not in TIMING_SIGNALS)
+SAMPLE_SIGNALS = tuple(n for n, _ in _SAMPLE if n not in TIMING_SIGNALS)
+SAMPLE_LABELS = tuple(n for n in _LABELS if n not in TIMING_SIGNALS)
 #: Signals whose value at t_k depends on the controller's action at t_k (the estimate reset).
 PRE_SAMPLE = ("xbar_h", "u_applied", "e", "e_dot")
 
@@ -44,6 +49,12 @@ def _state(traj: Any) -> np.ndarray:
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
     return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def _same_labels(a: Any, b: Any) -> bool:
+    if isinstance(a, np.ndarray):
+        return _same_bits(a, b)
+    return bool(a == b)
 
 
 def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool = False,
@@ -91,13 +102,13 @@ def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool =
     def upto(name: str) -> int:
         return n - 1 if open_end and name in PRE_SAMPLE else n
 
-    mismatched = [name for name in ("t", *GRID_SIGNALS)
+    mismatched = [name for name in GRID_SIGNALS
                   if not _same_bits(getattr(recorded, name)[:upto(name)],
                                     getattr(replayed, name)[:upto(name)])]
-    mismatched += [name for name in ("sample_t", *SAMPLE_SIGNALS)
+    mismatched += [name for name in SAMPLE_SIGNALS
                    if not _same_bits(getattr(recorded, name)[:k], getattr(replayed, name)[:k])]
-    mismatched += [name for name in SAMPLE_LABELS
-                   if getattr(recorded, name)[:k] != getattr(replayed, name)[:k]]
+    mismatched += [name for name in SAMPLE_LABELS if not _same_labels(
+        getattr(recorded, name)[:k], getattr(replayed, name)[:k])]
     same_end = prefix or (recorded.termination == replayed.termination
                           and recorded.t_complete == replayed.t_complete)
     if not same_end:
@@ -144,12 +155,20 @@ def rerun(rf: Any, *, backend: str | None = None,
     return new, cmp, prefix
 
 
+def _check_tolerance(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    if not (math.isfinite(value) and value >= 0):
+        raise click.BadParameter(f"must be a finite number >= 0, got --tolerance={value!r} "
+                                 "(the largest accepted absolute state difference, e.g. 1e-6)")
+    return value
+
+
 @click.command()
 @click.argument("run", metavar="RUN.mcap", type=click.Path(dir_okay=False))
 @click.option("--backend", default=None,
               help="Re-simulate with this QP backend (e.g. cvxpy) instead of the recorded one; "
                    "states are then compared within --tolerance.")
 @click.option("--tolerance", default=1e-6, show_default=True, type=float,
+              callback=_check_tolerance,
               help="Largest absolute state difference accepted when --backend differs from "
                    "the recorded backend (ignored otherwise: replay is bit-exact).")
 @click.option("--rerecord", "rerecord", default=None, type=click.Path(dir_okay=False),
@@ -161,7 +180,7 @@ def rerun(rf: Any, *, backend: str | None = None,
 def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None,
            as_json: bool) -> int:
     """Re-simulate RUN.mcap from its own metadata; exit 0 only if it reproduces."""
-    from .recording import McapRecorder, load_run, package_version
+    from .runfile import McapRecorder, load_run, package_version
     from .trajectory import summary
 
     rf = load_run(run, allow_partial=True)
@@ -186,7 +205,8 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
         "backend": sc.qp.backend, "recorded_backend": recorded_backend,
         "run": run, "scenario": sc.name, "controller": rec.controller, "seed": rec.seed,
         "termination": new.termination, "recorded_termination": rec.termination,
-        "prefix": prefix, "complete_file": rf.complete,
+        "prefix": prefix, "complete_file": rf.intact,
+        "format": rf.format, "integrity": rf.integrity,
         **cmp,
         "package_version": package_version(),
         "package_version_recorded": rf.metadata.get("package_version"),
@@ -220,7 +240,7 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
 @guarded
 def salvage(broken: str, output: str, as_json: bool) -> int:
     """Recover every complete record of BROKEN.mcap into a valid, indexed FIXED.mcap."""
-    from .recording import salvage as run_salvage
+    from .runfile import salvage as run_salvage
 
     rep = run_salvage(broken, output)
     out = dataclasses.asdict(rep)

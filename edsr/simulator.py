@@ -129,7 +129,11 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     recorder
         Optional object with ``write(trajectory)``, called once with the finished run. If it
         also has ``stop_requested() -> bool`` (polled every sample), True ends the run early
-        with termination ``"stopped"`` (:class:`edsr.recording.McapRecorder` on SIGTERM).
+        with termination ``"stopped"`` (:class:`edsr.runfile.McapRecorder` on SIGTERM). If it
+        has ``progress(k_done, window)``, that is called every sample with the number of
+        samples integrated so far and ``window(k0, k1)``, which returns the Trajectory of
+        samples k0..k1-1 (grid rows k0*M..k1*M-1, times as in the whole run): the recorder
+        writes the run file as the run goes.
 
     Returns
     -------
@@ -138,16 +142,23 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     wall0 = time.perf_counter()
     ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
     stop_requested = getattr(recorder, "stop_requested", None)
+    progress = getattr(recorder, "progress", None)
     if (scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers()
             and scenario.cbf.robust_min == "corners"):
         from .fast_loop import simulate_fast
 
+        def fast_progress(k_done: int, window: Any) -> None:
+            # the recorder's windows as Trajectories (built only when it asks for one)
+            progress(k_done, lambda k0, k1: build_fast(scenario, ctrl, seed, window(k0, k1),
+                                                       wall0, k0=k0))
+
         run = simulate_fast(scenario, bool(getattr(ctrl, "compensates", False)), seed=seed,
-                            stop_requested=stop_requested)
+                            stop_requested=stop_requested,
+                            progress=None if progress is None else fast_progress)
         traj = build_fast(scenario, ctrl, seed, run, wall0)
     else:
         traj = simulate_reference(scenario, ctrl, seed=seed, wall0=wall0,
-                                  stop_requested=stop_requested)
+                                  stop_requested=stop_requested, progress=progress)
     if recorder is not None:
         recorder.write(traj)
     return traj
@@ -160,10 +171,12 @@ def _fast_controllers() -> tuple[type, ...]:
 
 
 def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
-                       wall0: float | None = None, stop_requested: Any = None) -> Trajectory:
+                       wall0: float | None = None, stop_requested: Any = None,
+                       progress: Any = None) -> Trajectory:
     """The readable reference loop: Python RK4 over closures, controller objects per sample.
 
-    Parameters and result as :func:`simulate` (``stop_requested`` is the recorder's hook).
+    Parameters and result as :func:`simulate` (``stop_requested`` and ``progress`` are the
+    recorder's hooks).
     """
     wall0 = time.perf_counter() if wall0 is None else wall0
     sim = scenario.sim
@@ -185,8 +198,14 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
     termination, t_complete = "horizon", None
     k = 0
     t_k = 0.0
+    def window(k0: int, k1: int) -> Trajectory:
+        return _assemble(scenario, ctrl, seed, grid[k0 * M:k1 * M], rec_k[k0:k1],
+                         comp_rec[k0:k1], "stopped", None, wall0, dt, M, k0=k0)
+
     while k < K:
         t_k = k * ts
+        if progress is not None:
+            progress(k, window)
         yb = y[5]
         if sim.stop_on_completion and k > 0 and abs(yb - scenario.road.lane_width_m) <= \
                 sim.sigma_m:
@@ -235,12 +254,13 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
 def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[float]],
               rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]],
               comp_rec: list[Any], termination: str, t_complete: float | None,
-              wall0: float, dt: float, M: int) -> Trajectory:
-    Y = np.array(grid, dtype=float)
+              wall0: float, dt: float, M: int, *, k0: int = 0) -> Trajectory:
+    # k0 > 0: a window of the run from sample k0 on (grid row k0 * M on), for a recorder
+    Y = np.array(grid, dtype=float).reshape(-1, N_Y)
     N = Y.shape[0]
     n = np.arange(N)
     # gamma and gamma_hat at the times the integration evaluated them: t_k + m dt
-    t = (n // M) * scenario.sim.ts_s + (n % M) * dt
+    t = (n // M + k0) * scenario.sim.ts_s + (n % M) * dt
     x = Y[:, :16].reshape(N, 4, 4)
     rho = Y[:, 20:22]
     Kr = len(rec_k)
@@ -274,12 +294,13 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
         "min_margin": np.array([r.min_margin for r in recs], dtype=float),
     }
     return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
-                 gamma, ghat, termination, t_complete, wall0)
+                 gamma, ghat, termination, t_complete, wall0, k0=k0)
 
 
 def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
-               wall0: float) -> Trajectory:
-    """Trajectory of a :class:`edsr.fast_loop.FastRun` (grid signals recorded compiled)."""
+               wall0: float, *, k0: int = 0) -> Trajectory:
+    """Trajectory of a :class:`edsr.fast_loop.FastRun` (grid signals recorded compiled);
+    ``k0``: the run is a window from sample k0 on."""
     from . import fast_loop as fl
     from .integrate import S_EDOT, S_GAMMA, S_GHAT, S_UAPP
 
@@ -304,22 +325,23 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
     return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
                  sig[:, S_GAMMA:S_GAMMA + 2], sig[:, S_GHAT:S_GHAT + 2], run.termination,
                  run.t_complete, wall0, u_applied=sig[:, S_UAPP:S_UAPP + 2],
-                 e_dot=sig[:, S_EDOT:S_EDOT + 4])
+                 e_dot=sig[:, S_EDOT:S_EDOT + 4], k0=k0)
 
 
 def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
           samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: str,
           t_complete: float | None, wall0: float, *, u_applied: np.ndarray | None = None,
-          e_dot: np.ndarray | None = None) -> Trajectory:
+          e_dot: np.ndarray | None = None, k0: int = 0) -> Trajectory:
     """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel).
 
     The reference kernel leaves ``u_applied`` and ``e_dot`` to be computed here from the held
     inputs; the fast kernel records them during integration (an independent implementation of
-    the same formulas, compared in ``tests/test_fast_loop.py``).
+    the same formulas, compared in ``tests/test_fast_loop.py``). ``k0 > 0``: ``Y`` and
+    ``samples`` are a window of the run from sample k0 (grid row k0 * M) on.
     """
     dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
     N = Y.shape[0]
-    t = np.arange(N) * dt
+    t = np.arange(k0 * M, k0 * M + N) * dt
     x = Y[:, :16].reshape(N, 4, 4)
     xbar = Y[:, 16:20]
     rho = Y[:, 20:22]
@@ -354,7 +376,7 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         scenario=scenario, controller=controller, seed=seed,
         t=t, x=x, xbar_h=xbar, rho_hat=rho, gamma=gamma, gamma_hat=ghat, u_applied=u_app,
         e=x[:, 2] - xbar, e_dot=e_dot,
-        sample_t=np.arange(Kr) * scenario.sim.ts_s, u_s=u_s, phi=samples["phi"],
+        sample_t=np.arange(k0, k0 + Kr) * scenario.sim.ts_s, u_s=u_s, phi=samples["phi"],
         delta=samples["delta"], h=h, xi_h=xi_h, disturbance=dist,
         triggered=samples["triggered"], reasons=samples["reasons"],
         qp_status=samples["qp_status"], solve_s=samples["solve_s"],

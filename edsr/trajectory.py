@@ -15,13 +15,41 @@ Example
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
 from .barriers import PAIRS, all_barriers
 from .scenario import Scenario
+
+#: The run's signals, declared once: name and per-row shape of every grid signal (one row per
+#: integration point t_n) and every numeric sample signal (one row per sampling instant t_k),
+#: in the order of a run file's lossless blocks. The run-file layout, ``load_run``, replay's
+#: comparison and the run-file writer's windows derive from these lists; the check at the end
+#: of this module fails when a field of :class:`Trajectory` is missing from them.
+GRID_SIGNALS: tuple[tuple[str, tuple[int, ...]], ...] = (
+    ("t", ()), ("x", (4, 4)), ("xbar_h", (4,)), ("rho_hat", (2,)), ("gamma", (2,)),
+    ("gamma_hat", (2,)), ("u_applied", (2,)), ("e", (4,)), ("e_dot", (4,)),
+)
+SAMPLE_SIGNALS: tuple[tuple[str, tuple[int, ...]], ...] = (
+    ("sample_t", ()), ("u_s", (2,)), ("phi", (2,)), ("delta", (4,)), ("h", (4,)),
+    ("xi_h", (2,)), ("disturbance", (4,)), ("solve_s", ()), ("e_pre", (4,)),
+    ("e_dot_pre", (4,)), ("min_margin", ()),
+)
+#: Per-sample values that are not float64 rows: a bool array and two tuples of strings.
+SAMPLE_LABELS = ("triggered", "reasons", "qp_status")
+#: Signals that measure the machine, not the model (never compared by replay).
+TIMING_SIGNALS = ("solve_s", "wall_s")
+RUN_FIELDS = ("scenario", "controller", "seed")
+OUTCOME_FIELDS = ("termination", "t_complete", "t_end", "wall_s")
+
+
+def signal_width(shape: tuple[int, ...]) -> int:
+    """Float64 values per row of a signal of per-row ``shape``."""
+    return math.prod(shape)
+
 
 TERMINATIONS = ("completed", "horizon", "qp_infeasible", "diverged", "stopped")
 #: Keys ``edsr simulate --json`` promises (DESIGN.md); :func:`summary` adds a few more.
@@ -142,3 +170,17 @@ def summary(traj: Trajectory) -> dict[str, Any]:
         "rho_hat_max": [float(traj.rho_hat[:, 0].max()), float(traj.rho_hat[:, 1].max())],
         "wall_s": traj.wall_s,
     }
+
+
+def _check_declarations() -> None:
+    declared = [*RUN_FIELDS, *(n for n, _ in GRID_SIGNALS), *(n for n, _ in SAMPLE_SIGNALS),
+                *SAMPLE_LABELS, *OUTCOME_FIELDS]
+    actual = [f.name for f in fields(Trajectory)]
+    if sorted(declared) != sorted(actual):
+        raise AssertionError(
+            "Trajectory's fields and the signal declarations of edsr/trajectory.py drifted: "
+            f"only declared {sorted(set(declared) - set(actual))}, "
+            f"only fields {sorted(set(actual) - set(declared))}")
+
+
+_check_declarations()

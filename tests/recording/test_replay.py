@@ -9,6 +9,7 @@ from _recording_support import VARIANTS, invoke, record
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
+from edsr.runfile.layout import metadata_checksum
 from edsr.trajectory import Trajectory
 
 
@@ -28,19 +29,26 @@ def test_replay_reproduces(tmp_path: Path, controller: str, variant: str, seed: 
     assert out["min_barrier"] == out["min_barrier_recorded"]
 
 
-def rewrite(src: Path, dst: Path, **run_meta: str) -> None:
-    """Copy a run file record by record, overriding fields of its edsr.run metadata."""
+def rewrite(src: Path, dst: Path, *, reseal: bool = True, **run_meta: str) -> None:
+    """Copy a run file record by record, overriding fields of its edsr.run metadata.
+
+    ``reseal``: recompute the metadata checksum and write every CRC, as a writer that meant
+    to record those values would (replay must then find the runs differ, exit 1); without
+    it the file is an altered one (integrity check fails, exit 2).
+    """
     with open(src, "rb") as f, open(dst, "wb") as g:
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None
-        w = Writer(g)
+        w = Writer(g, enable_data_crcs=reseal)
         w.start()
-        for m in reader.iter_metadata():
-            data = dict(m.metadata)
-            if m.name == "edsr.run":
-                data.update(run_meta)
-            w.add_metadata(m.name, data)
+        metas = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        metas["edsr.run"].update(run_meta)
+        if reseal:
+            metas["edsr.run"]["checksum"] = metadata_checksum(metas["edsr.run"],
+                                                              metas.get("edsr.extra"))
+        for name, data in metas.items():
+            w.add_metadata(name, data)
         for a in reader.iter_attachments():
             w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
         sids = {sid: w.register_schema(s.name, s.encoding, s.data)
@@ -63,6 +71,21 @@ def test_tampered_seed_fails_replay(recorded: tuple[Path, Trajectory], tmp_path:
     assert code == 1
     assert out is not None and out["reproduced"] is False and out["seed"] == 1
     assert out["max_abs_state_diff"] > 0 and "x" in out["mismatched"]
+
+
+def test_altered_seed_fails_the_integrity_check(recorded: tuple[Path, Trajectory],
+                                                tmp_path: Path) -> None:
+    """Not resealed: the metadata checksum no longer holds -> exit 2, never reproduced."""
+    tampered = tmp_path / "altered.mcap"
+    rewrite(recorded[0], tampered, reseal=False, seed="1")
+    code, out, err = invoke("replay", str(tampered), "--json")
+    assert code == 2 and out is None and "integrity" in err and "checksum" in err
+
+
+@pytest.mark.parametrize("value", ["nan", "-1", "inf", "-inf"])
+def test_replay_rejects_a_bad_tolerance(recorded: tuple[Path, Trajectory], value: str) -> None:
+    code, out, err = invoke("replay", str(recorded[0]), "--tolerance", value, "--json")
+    assert code == 2 and out is None and "--tolerance" in err and "Traceback" not in err
 
 
 def test_tampered_controller_fails_replay(recorded: tuple[Path, Trajectory],
