@@ -1,0 +1,129 @@
+"""Foxglove channels validate against Foxglove's OFFICIAL JSON schemas, every message of them.
+
+The schemas are the ones published in the npm package ``@foxglove/schemas`` (vendored in
+``edsr/runfile/foxglove_schemas/``); every edsr.* channel is also validated against the schema
+the file itself carries.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import pytest
+from mcap.reader import make_reader
+
+from edsr.runfile import McapRecorder, official_schema
+from edsr.runfile.layout import FOXGLOVE_TOPICS
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+
+ROOT = Path(__file__).resolve().parents[2]
+#: A falsification counterexample (the CI gate's corpus) and a pinned property counterexample.
+COUNTEREXAMPLES = sorted((ROOT / "ci" / "corpus").glob("*.mcap"))[:1] + [
+    ROOT / "property_tests" / "corpus" / "BASELINE_UNSAFE-baseline.mcap"]
+
+
+def _edsr_validator(cls: Any) -> Any:
+    """edsr.* channels write NaN/inf as null in number fields (docs/RUN_FILES.md; Foxglove's
+    parser takes one type per field, so the schema says "number")."""
+    checker = cls.TYPE_CHECKER.redefine(
+        "number", lambda chk, x: x is None or cls.TYPE_CHECKER.is_type(x, "number"))
+    return jsonschema.validators.extend(cls, type_checker=checker)
+
+
+def validate_file(path: Path) -> Counter[str]:
+    """Validate every message of every channel; returns messages checked per topic."""
+    checked: Counter[str] = Counter()
+    validators: dict[int, Any] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            assert schema is not None and schema.encoding == "jsonschema", channel.topic
+            if channel.id not in validators:
+                written = json.loads(schema.data)
+                if channel.topic in FOXGLOVE_TOPICS:
+                    # the file carries Foxglove's official schema verbatim
+                    official = official_schema(schema.name.removeprefix("foxglove."))
+                    assert written == official, channel.topic
+                cls = jsonschema.validators.validator_for(written)
+                cls.check_schema(written)
+                if channel.topic not in FOXGLOVE_TOPICS:
+                    cls = _edsr_validator(cls)
+                validators[channel.id] = cls(written)
+            validators[channel.id].validate(json.loads(message.data))
+            checked[channel.topic] += 1
+    return checked
+
+
+@pytest.fixture(scope="module")
+def paper_drivable(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("fox") / "paper_drivable.mcap"
+    simulate(load_scenario("paper_drivable"), "edsr", seed=0, recorder=McapRecorder(path))
+    return path
+
+
+def test_every_message_of_a_paper_drivable_run_validates(paper_drivable: Path) -> None:
+    checked = validate_file(paper_drivable)
+    print("messages checked per channel:", dict(sorted(checked.items())))
+    for topic in FOXGLOVE_TOPICS:
+        assert checked[topic] > 0, topic
+    # one scene and one transform message per 20 ms (plus the end point), one log per event
+    assert checked["/scene"] == checked["/tf"]
+    assert checked["/log"] == checked["/events"] + 1  # + the outcome line
+
+
+@pytest.mark.parametrize("path", COUNTEREXAMPLES, ids=lambda p: p.name)
+def test_every_message_of_a_counterexample_validates(path: Path) -> None:
+    checked = validate_file(path)
+    print(path.name, "messages checked per channel:", dict(sorted(checked.items())))
+    for topic in FOXGLOVE_TOPICS:
+        assert checked[topic] > 0, topic
+
+
+def _first(path: Path, topic: str) -> dict[str, Any]:
+    with open(path, "rb") as f:
+        for _, _, message in make_reader(f).iter_messages(topics=[topic]):
+            out: dict[str, Any] = json.loads(message.data)
+            return out
+    raise AssertionError(topic)
+
+
+@pytest.mark.parametrize("plant", ["no_arrows", "no_models", "negative_sec", "frame_as_int",
+                                   "no_cylinder_scale"])
+def test_official_schema_catches_the_old_scene_defects(paper_drivable: Path,
+                                                       plant: str) -> None:
+    """Negative control: the defects of edsr-run/1's /scene (entities without the required
+    arrays, ...) fail the official schema."""
+    scene = copy.deepcopy(_first(paper_drivable, "/scene"))
+    validator = jsonschema.Draft202012Validator(official_schema("SceneUpdate"))
+    validator.validate(scene)  # positive control
+    ent = scene["entities"][1]
+    if plant == "no_arrows":
+        del ent["arrows"]
+    elif plant == "no_models":
+        del ent["models"]
+    elif plant == "negative_sec":
+        ent["timestamp"]["sec"] = -1
+    elif plant == "frame_as_int":
+        ent["frame_id"] = 0
+    else:
+        del ent["cylinders"][0]["bottom_scale"]
+    with pytest.raises(jsonschema.ValidationError):
+        validator.validate(scene)
+
+
+def test_tf_and_log_are_what_the_panels_need(paper_drivable: Path) -> None:
+    tf = _first(paper_drivable, "/tf")
+    assert [t["child_frame_id"] for t in tf["transforms"]] == [
+        "vehicle_A", "vehicle_B", "vehicle_H", "vehicle_U"]
+    assert {t["parent_frame_id"] for t in tf["transforms"]} == {"world"}
+    log = _first(paper_drivable, "/log")
+    assert log["name"] == "edsr.trigger" and "QP" in log["message"]
+    eps = _first(paper_drivable, "/eps")
+    sc = load_scenario("paper_drivable")
+    assert eps["eps_A"] == sc.vehicles.A[3] - sc.cav.v_desired_mps
