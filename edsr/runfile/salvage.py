@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from mcap.writer import CompressionType, Writer
 
 from ..errors import RunFileError
-from .layout import NS, PROFILE, SALVAGE_METADATA, package_version
+from .layout import NS, PROFILE, RUN_METADATA, SALVAGE_METADATA, package_version
 from .reader import read_bytes, scan, verify
 
 
@@ -62,8 +62,13 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
         raise RunFileError(f"salvage output {d!r} is the input; write to another file (-o)")
     data = read_bytes(s)
     sc = scan(data)
-    if any(m.name == "edsr.run" for m in sc.metadata):
+    if any(m.name == RUN_METADATA for m in sc.metadata):
         verify(s, sc)  # raises on an altered edsr.run record or attachment
+    elif sc.messages:  # the metadata comes first: records without it cannot be trusted
+        raise RunFileError(
+            f"{s!r} holds {len(sc.messages)} complete messages but no {RUN_METADATA} metadata "
+            "record (it was altered, or this is not an edsr run file): nothing in it can be "
+            "re-run; re-record the run")
     tmp = d + ".tmp"
     try:
         stream = open(tmp, "wb")

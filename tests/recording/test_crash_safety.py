@@ -115,7 +115,9 @@ def _start_recording(path: Path) -> subprocess.Popen[bytes]:
     return proc
 
 
-def test_sigkill_mid_run_leaves_no_file_under_final_name(tmp_path: Path) -> None:
+def test_sigkill_mid_run_leaves_a_salvageable_prefix(tmp_path: Path) -> None:
+    """Killed 1 s into a run: no file under the final name, and the .tmp written so far holds
+    complete chunks that salvage recovers and that replay accepts as a bit-exact prefix."""
     path = tmp_path / "killed.mcap"
     proc = _start_recording(path)
     proc.kill()
@@ -123,9 +125,16 @@ def test_sigkill_mid_run_leaves_no_file_under_final_name(tmp_path: Path) -> None
     assert proc.returncode == -signal.SIGKILL
     assert not path.exists()
     tmp = Path(str(path) + ".tmp")
-    if tmp.exists():
-        with pytest.raises(RunFileError):
-            load_run(tmp)
+    with pytest.raises(RunFileError, match="truncated or unfinished"):
+        load_run(tmp)
+    fixed = tmp_path / "fixed.mcap"
+    rep = salvage(tmp, fixed)
+    assert rep.chunks >= 1 and rep.messages_by_topic["/replay/record"] >= 1
+    assert not rep.source_complete and not rep.has_outcome
+    code, out, err = invoke("replay", str(fixed), "--json")
+    assert code == 0, err
+    assert out is not None and out["reproduced"] and out["bit_exact"] and out["prefix"]
+    assert out["complete_file"] is False and out["compared_points"] > 0
 
 
 def test_sigterm_mid_run_leaves_complete_indexed_file(tmp_path: Path) -> None:

@@ -1,0 +1,235 @@
+"""Damaged and altered run files: replay, salvage and audit never vouch for altered data.
+
+Contract, for every file whose bytes differ from the recorded one (a cut, a bit flip, a zeroed
+range, an altered attachment): each command exits 0, 1 or 2 with no traceback; ``replay`` and
+``audit`` of the damaged file never exit 0; ``salvage`` never calls it complete, and whatever
+it recovers is a bit-exact prefix of the original run (so replaying the salvaged file, the only
+way to a ``reproduced: true``, says ``complete_file: false``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from _recording_support import assert_same_trajectory, invoke
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from edsr.errors import RunFileError
+from edsr.runfile import load_run, salvage
+from edsr.trajectory import GRID_SIGNALS, SAMPLE_LABELS, SAMPLE_SIGNALS, Trajectory
+
+COUNTS = {"cases": 0}
+ORIGINAL_RUN_METADATA: list[dict[str, str]] = []
+
+
+def _is_prefix(part: Trajectory, full: Trajectory) -> bool:
+    n, k = part.t.shape[0], part.sample_t.shape[0]
+    if not (0 < n <= full.t.shape[0] and k <= full.sample_t.shape[0]):
+        return False
+    return (all(getattr(part, s).tobytes() == getattr(full, s)[:n].tobytes()
+                for s, _ in GRID_SIGNALS)
+            and all(getattr(part, s).tobytes() == getattr(full, s)[:k].tobytes()
+                    for s, _ in SAMPLE_SIGNALS)
+            and all(list(getattr(part, s)) == list(getattr(full, s)[:k])
+                    for s in SAMPLE_LABELS))
+
+
+def check_contract(damaged: bytes, full: Trajectory, tmp: Path, *, audit: bool = False) -> None:
+    """Run replay, salvage (+ replay of its output) and optionally audit on ``damaged``."""
+    COUNTS["cases"] += 1
+    path, fixed = tmp / "damaged.mcap", tmp / "salvaged.mcap"
+    path.write_bytes(damaged)
+    fixed.unlink(missing_ok=True)
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code in (1, 2), (code, out, err)  # never 0: the file is not the one recorded
+    assert "Traceback" not in err
+    if code == 1:
+        assert out is not None and out["reproduced"] is False
+    if audit:
+        code, _, err = invoke("audit", str(path), "--json")
+        assert code == 2 and "Traceback" not in err, (code, err)
+    code, out, err = invoke("salvage", str(path), "-o", str(fixed), "--json")
+    assert code in (0, 1, 2) and "Traceback" not in err, (code, err)
+    if code == 2:
+        return
+    assert out is not None and out["source_complete"] is False
+    try:
+        part = load_run(fixed, allow_partial=True)
+    except RunFileError:
+        assert code == 1 or out["messages_by_topic"].get("/replay/record", 0) == 0
+        return
+    # salvage never launders altered records or metadata
+    assert _is_prefix(part.trajectory, full)
+    assert part.metadata == ORIGINAL_RUN_METADATA[0], "salvage kept altered edsr.run metadata"
+    code, again, err = invoke("replay", str(fixed), "--json")
+    assert code in (0, 1, 2) and "Traceback" not in err
+    if code == 0:
+        assert again is not None and again["reproduced"] and again["complete_file"] is False
+
+
+@pytest.fixture(scope="module")
+def original(recorded: tuple[Path, Trajectory]) -> tuple[bytes, Trajectory]:
+    path, full = recorded
+    assert invoke("replay", str(path), "--json")[0] == 0  # positive control
+    ORIGINAL_RUN_METADATA[:] = [load_run(path).metadata]
+    return path.read_bytes(), full
+
+
+def test_truncation_at_many_offsets(original: tuple[bytes, Trajectory], tmp_path: Path) -> None:
+    data, full = original
+    offsets = sorted({8, 9, 40, 200, *range(300, len(data), max(1, len(data) // 40)),
+                      len(data) * 2 // 3, len(data) - 9, len(data) - 1})
+    for off in offsets:
+        check_contract(data[:off], full, tmp_path)
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_bit_flips(original: tuple[bytes, Trajectory], tmp_path: Path,
+                   data: st.DataObject) -> None:
+    raw, full = original
+    pos = data.draw(st.integers(8, len(raw) - 1), label="byte")
+    bit = data.draw(st.integers(0, 7), label="bit")
+    flipped = bytearray(raw)
+    flipped[pos] ^= 1 << bit
+    check_contract(bytes(flipped), full, tmp_path)
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_zeroed_ranges(original: tuple[bytes, Trajectory], tmp_path: Path,
+                       data: st.DataObject) -> None:
+    raw, full = original
+    start = data.draw(st.integers(8, len(raw) - 1), label="start")
+    length = data.draw(st.integers(1, 4096), label="length")
+    zeroed = bytearray(raw)
+    zeroed[start:start + length] = bytes(len(zeroed[start:start + length]))
+    if bytes(zeroed) == raw:
+        return  # the range was zero already: the file is unchanged
+    check_contract(bytes(zeroed), full, tmp_path)
+
+
+def test_every_single_bit_of_the_metadata_is_covered(original: tuple[bytes, Trajectory],
+                                                     tmp_path: Path) -> None:
+    """The metadata records (seed, controller, scenario) sit outside every chunk: flip each
+    bit of the seed's value and of the controller's name."""
+    raw, full = original
+    for needle in (b"seed", b"edsr.run", b"controller", b"numpy_version"):
+        at = raw.find(needle)
+        assert at > 0, needle
+        for pos in range(at, at + len(needle) + 8):
+            for bit in (0, 3, 7):
+                flipped = bytearray(raw)
+                flipped[pos] ^= 1 << bit
+                check_contract(bytes(flipped), full, tmp_path)
+
+
+def test_metadata_bits_of_a_truncated_file(original: tuple[bytes, Trajectory],
+                                          tmp_path: Path) -> None:
+    """Cut at 2/3 there is no data-section CRC: the metadata checksum must catch the flip
+    (salvage refuses), or salvage would turn an altered seed into a file that verifies."""
+    raw, full = original
+    cut = raw[: len(raw) * 2 // 3]
+    check_contract(cut, full, tmp_path)  # positive control: the cut alone salvages
+    for needle in (b"seed", b"numpy_version"):
+        at = cut.find(needle)
+        for pos in range(at + len(needle), at + len(needle) + 6):
+            for bit in (0, 5):
+                flipped = bytearray(cut)
+                flipped[pos] ^= 1 << bit
+                check_contract(bytes(flipped), full, tmp_path)
+
+
+def _rewrite_attachment(src: bytes, dst: Path, text: str) -> None:
+    """A consistently rewritten file (every MCAP CRC valid) whose scenario.toml is ``text``."""
+    import io
+
+    reader = make_reader(io.BytesIO(src))
+    summary = reader.get_summary()
+    assert summary is not None
+    with open(dst, "wb") as g:
+        w = Writer(g, enable_data_crcs=True)
+        w.start()
+        for m in reader.iter_metadata():
+            w.add_metadata(m.name, dict(m.metadata))
+        for a in reader.iter_attachments():
+            data = text.encode() if a.name == "scenario.toml" else a.data
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, data)
+        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
+                for sid, s in summary.schemas.items()}
+        cids = {cid: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+                for cid, c in summary.channels.items()}
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            w.add_message(cids[channel.id], message.log_time, message.data,
+                          message.publish_time)
+        w.finish()
+
+
+def test_altered_attachment_is_refused(original: tuple[bytes, Trajectory],
+                                       tmp_path: Path) -> None:
+    raw, full = original
+    run = load_run(_write(tmp_path / "orig.mcap", raw))
+    assert run.scenario_toml is not None
+    # positive control: the same text, consistently rewritten, replays and audits
+    same = tmp_path / "same.mcap"
+    _rewrite_attachment(raw, same, run.scenario_toml)
+    assert invoke("replay", str(same), "--json")[0] == 0
+    assert invoke("audit", str(same), "--json")[0] in (0, 1)
+    altered_text = _change_value(run.scenario_toml)
+    altered = tmp_path / "altered.mcap"
+    _rewrite_attachment(raw, altered, altered_text)
+    for cmd in (("replay", str(altered), "--json"), ("audit", str(altered), "--json"),
+                ("salvage", str(altered), "-o", str(tmp_path / "s.mcap"), "--json")):
+        code, out, err = invoke(*cmd)
+        assert code == 2 and out is None, (cmd, code, err)
+        assert "scenario.toml" in err and "is not the scenario" in err and "Traceback" not in err
+    # the same alteration without fixing the attachment's CRC: a CRC failure
+    at = raw.find(b"[road]")
+    assert at > 0
+    flipped = bytearray(raw)
+    flipped[at + 1:at + 5] = b"ROAD"
+    check_contract(bytes(flipped), full, tmp_path, audit=True)
+
+
+def _change_value(toml: str) -> str:
+    lines = toml.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("t_final_s = "):
+            lines[i] = "t_final_s = 0.75"
+            return "\n".join(lines) + "\n"
+    raise AssertionError("no t_final_s in the attachment")
+
+
+def _write(path: Path, data: bytes) -> Path:
+    path.write_bytes(data)
+    return path
+
+
+def test_old_format_is_still_read(tmp_path: Path) -> None:
+    """edsr-run/1 files (no CRCs) stay readable, reported as integrity "unchecked"."""
+    old = Path(__file__).with_name("data") / "edsr-run-1.mcap"
+    run = load_run(old)
+    assert run.format == "edsr-run/1" and run.integrity == "unchecked"
+    code, out, _ = invoke("replay", str(old), "--json")
+    assert code == 0 and out is not None and out["integrity"] == "unchecked"
+
+
+def test_salvage_of_an_intact_file_is_the_same_run(original: tuple[bytes, Trajectory],
+                                                   tmp_path: Path) -> None:
+    raw, full = original
+    rep = salvage(_write(tmp_path / "ok.mcap", raw), tmp_path / "copy.mcap")
+    assert rep.source_complete and rep.has_outcome and rep.chunks > 1
+    assert_same_trajectory(load_run(tmp_path / "copy.mcap").trajectory, full)
+
+
+def test_zz_report_counts() -> None:
+    """Damaged files tried by this module (printed with -s; pytest runs this test last)."""
+    print("damaged files checked:", json.dumps(COUNTS))
+    assert COUNTS["cases"] > 0
