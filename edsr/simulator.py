@@ -147,14 +147,15 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
             and scenario.cbf.robust_min == "corners"):
         from .fast_loop import simulate_fast
 
-        def fast_progress(k_done: int, window: Any) -> None:
-            # the recorder's windows as Trajectories (built only when it asks for one)
-            progress(k_done, lambda k0, k1: build_fast(scenario, ctrl, seed, window(k0, k1),
-                                                       wall0, k0=k0))
+        fast_progress = None
+        if progress is not None:
+            def fast_progress(k_done: int, window: Any) -> None:
+                # the recorder's windows as Trajectories (built only when it asks for one)
+                progress(k_done, lambda k0, k1: build_fast(scenario, ctrl, seed,
+                                                           window(k0, k1), wall0, k0=k0))
 
         run = simulate_fast(scenario, bool(getattr(ctrl, "compensates", False)), seed=seed,
-                            stop_requested=stop_requested,
-                            progress=None if progress is None else fast_progress)
+                            stop_requested=stop_requested, progress=fast_progress)
         traj = build_fast(scenario, ctrl, seed, run, wall0)
     else:
         traj = simulate_reference(scenario, ctrl, seed=seed, wall0=wall0,

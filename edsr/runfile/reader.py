@@ -267,7 +267,8 @@ def verify(p: str, sc: Scan) -> Verified:
     try:
         scenario = scenario_from_dict(json.loads(run["scenario"]), source=f"{p} metadata")
         int(run["seed"])
-        run["controller"]  # noqa: B018 - presence
+        if "controller" not in run:
+            raise KeyError("controller")
     except (KeyError, ValueError) as exc:  # InvalidScenario is a ValueError
         raise RunFileError(f"{p!r} has unreadable {RUN_METADATA} metadata: {exc}") from None
     toml = [a for a in sc.attachments if a.name == ATTACHMENT]

@@ -24,8 +24,8 @@ from edsr.simulator import simulate
 
 ROOT = Path(__file__).resolve().parents[2]
 #: A falsification counterexample (the CI gate's corpus) and a pinned property counterexample.
-COUNTEREXAMPLES = sorted((ROOT / "ci" / "corpus").glob("*.mcap"))[:1] + [
-    ROOT / "property_tests" / "corpus" / "BASELINE_UNSAFE-baseline.mcap"]
+COUNTEREXAMPLES = [*sorted((ROOT / "ci" / "corpus").glob("*.mcap"))[:1],
+                   ROOT / "property_tests" / "corpus" / "BASELINE_UNSAFE-baseline.mcap"]
 
 
 def _edsr_validator(cls: Any) -> Any:
