@@ -144,3 +144,16 @@ def test_close_abandons_the_temporary_file(tmp_path: Path) -> None:
     with McapRecorder(path) as rec:
         assert Path(rec.tmp_path).exists()
     assert not Path(rec.tmp_path).exists() and not path.exists()
+
+
+@pytest.mark.parametrize("kernel", ["fast", "reference"])
+def test_written_as_the_run_goes_is_the_same_run(tmp_path: Path, kernel: str) -> None:
+    """Chunks written during the run (windows built from each kernel's buffers) and the
+    final write make the exact Trajectory, on both kernels."""
+    from edsr.runfile import McapRecorder
+
+    sc = load_scenario("paper", (*VARIANTS["drivable_hold"], f"sim.kernel={kernel}"))
+    rec = McapRecorder(tmp_path / "run.mcap", flush_every_s=0.1)
+    traj = simulate(sc, "edsr", seed=1, recorder=rec)
+    assert rec.chunks_streamed >= 8
+    assert_same_trajectory(load_run(tmp_path / "run.mcap").trajectory, traj)
