@@ -8,9 +8,12 @@ from pathlib import Path
 
 import numpy as np
 from click.testing import CliRunner
+from mcap.reader import make_reader
+from mcap.writer import Writer
 
 from edsr.cli import main
 from edsr.recording import McapRecorder
+from edsr.runfile.layout import metadata_checksum
 from edsr.scenario import Scenario, load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
@@ -56,3 +59,39 @@ def invoke(*args: str) -> tuple[int, dict[str, object] | None, str]:
     if "--json" in args and res.stdout.strip():
         out = json.loads(res.stdout)
     return res.exit_code, out, res.stderr
+
+
+def rewrite(src: Path, dst: Path, *, reseal: bool = True, attachment: str | None = None,
+            **run_meta: str) -> None:
+    """Copy a run file record by record, overriding fields of its edsr.run metadata (and the
+    text of its scenario.toml attachment when ``attachment`` is given).
+
+    ``reseal``: recompute the metadata checksum and write every CRC, as a writer that meant
+    to record those values would (replay must then find the runs differ, exit 1); without
+    it the file is an altered one (integrity check fails, exit 2).
+    """
+    with open(src, "rb") as f, open(dst, "wb") as g:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        w = Writer(g, enable_data_crcs=reseal)
+        w.start()
+        metas = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        metas["edsr.run"].update(run_meta)
+        if reseal:
+            metas["edsr.run"]["checksum"] = metadata_checksum(metas["edsr.run"],
+                                                              metas.get("edsr.extra"))
+        for name, data in metas.items():
+            w.add_metadata(name, data)
+        for a in reader.iter_attachments():
+            data = a.data if attachment is None or a.name != "scenario.toml" else \
+                attachment.encode()
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, data)
+        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
+                for sid, s in summary.schemas.items()}
+        cids = {cid: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+                for cid, c in summary.channels.items()}
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            w.add_message(cids[channel.id], message.log_time, message.data,
+                          message.publish_time)
+        w.finish()

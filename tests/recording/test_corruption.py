@@ -13,11 +13,9 @@ import json
 from pathlib import Path
 
 import pytest
-from _recording_support import assert_same_trajectory, invoke
+from _recording_support import assert_same_trajectory, invoke, rewrite
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from mcap.reader import make_reader
-from mcap.writer import Writer
 
 from edsr.errors import RunFileError
 from edsr.runfile import load_run, salvage
@@ -88,32 +86,23 @@ def test_truncation_at_many_offsets(original: tuple[bytes, Trajectory], tmp_path
         check_contract(data[:off], full, tmp_path)
 
 
-@settings(max_examples=60, deadline=None,
+@pytest.mark.parametrize("kind", ["bit_flip", "zeroed_range"])
+@settings(max_examples=50, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_bit_flips(original: tuple[bytes, Trajectory], tmp_path: Path,
-                   data: st.DataObject) -> None:
-    raw, full = original
-    pos = data.draw(st.integers(8, len(raw) - 1), label="byte")
-    bit = data.draw(st.integers(0, 7), label="bit")
-    flipped = bytearray(raw)
-    flipped[pos] ^= 1 << bit
-    check_contract(bytes(flipped), full, tmp_path)
-
-
-@settings(max_examples=30, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.data())
-def test_zeroed_ranges(original: tuple[bytes, Trajectory], tmp_path: Path,
+def test_random_damage(original: tuple[bytes, Trajectory], tmp_path: Path, kind: str,
                        data: st.DataObject) -> None:
     raw, full = original
     start = data.draw(st.integers(8, len(raw) - 1), label="start")
-    length = data.draw(st.integers(1, 4096), label="length")
-    zeroed = bytearray(raw)
-    zeroed[start:start + length] = bytes(len(zeroed[start:start + length]))
-    if bytes(zeroed) == raw:
-        return  # the range was zero already: the file is unchanged
-    check_contract(bytes(zeroed), full, tmp_path)
+    damaged = bytearray(raw)
+    if kind == "bit_flip":
+        damaged[start] ^= 1 << data.draw(st.integers(0, 7), label="bit")
+    else:
+        length = data.draw(st.integers(1, 4096), label="length")
+        damaged[start:start + length] = bytes(len(damaged[start:start + length]))
+    if bytes(damaged) == raw:
+        return  # a zeroed range that was zero already: the file is unchanged
+    check_contract(bytes(damaged), full, tmp_path)
 
 
 def test_every_single_bit_of_the_metadata_is_covered(original: tuple[bytes, Trajectory],
@@ -147,44 +136,19 @@ def test_metadata_bits_of_a_truncated_file(original: tuple[bytes, Trajectory],
                 check_contract(bytes(flipped), full, tmp_path)
 
 
-def _rewrite_attachment(src: bytes, dst: Path, text: str) -> None:
-    """A consistently rewritten file (every MCAP CRC valid) whose scenario.toml is ``text``."""
-    import io
-
-    reader = make_reader(io.BytesIO(src))
-    summary = reader.get_summary()
-    assert summary is not None
-    with open(dst, "wb") as g:
-        w = Writer(g, enable_data_crcs=True)
-        w.start()
-        for m in reader.iter_metadata():
-            w.add_metadata(m.name, dict(m.metadata))
-        for a in reader.iter_attachments():
-            data = text.encode() if a.name == "scenario.toml" else a.data
-            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, data)
-        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
-                for sid, s in summary.schemas.items()}
-        cids = {cid: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
-                for cid, c in summary.channels.items()}
-        for _, channel, message in reader.iter_messages(log_time_order=False):
-            w.add_message(cids[channel.id], message.log_time, message.data,
-                          message.publish_time)
-        w.finish()
-
-
 def test_altered_attachment_is_refused(original: tuple[bytes, Trajectory],
                                        tmp_path: Path) -> None:
     raw, full = original
     run = load_run(_write(tmp_path / "orig.mcap", raw))
     assert run.scenario_toml is not None
     # positive control: the same text, consistently rewritten, replays and audits
-    same = tmp_path / "same.mcap"
-    _rewrite_attachment(raw, same, run.scenario_toml)
+    orig, same = tmp_path / "orig.mcap", tmp_path / "same.mcap"
+    rewrite(orig, same, attachment=run.scenario_toml)
     assert invoke("replay", str(same), "--json")[0] == 0
     assert invoke("audit", str(same), "--json")[0] in (0, 1)
     altered_text = _change_value(run.scenario_toml)
     altered = tmp_path / "altered.mcap"
-    _rewrite_attachment(raw, altered, altered_text)
+    rewrite(orig, altered, attachment=altered_text)
     for cmd in (("replay", str(altered), "--json"), ("audit", str(altered), "--json"),
                 ("salvage", str(altered), "-o", str(tmp_path / "s.mcap"), "--json")):
         code, out, err = invoke(*cmd)

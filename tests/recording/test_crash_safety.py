@@ -16,6 +16,7 @@ from mcap.reader import make_reader
 
 from edsr.errors import RunFileError
 from edsr.recording import McapRecorder, load_run, salvage
+from edsr.runfile.reader import scan
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
@@ -120,11 +121,15 @@ def test_sigkill_mid_run_leaves_a_salvageable_prefix(tmp_path: Path) -> None:
     complete chunks that salvage recovers and that replay accepts as a bit-exact prefix."""
     path = tmp_path / "killed.mcap"
     proc = _start_recording(path)
+    tmp = Path(str(path) + ".tmp")
+    deadline = time.monotonic() + 120  # a loaded machine may still be starting the run
+    while scan(tmp.read_bytes()).chunks < 1:
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
     proc.kill()
     proc.communicate()
     assert proc.returncode == -signal.SIGKILL
     assert not path.exists()
-    tmp = Path(str(path) + ".tmp")
     with pytest.raises(RunFileError, match="truncated or unfinished"):
         load_run(tmp)
     fixed = tmp_path / "fixed.mcap"

@@ -5,11 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from _recording_support import VARIANTS, invoke, record
-from mcap.reader import make_reader
-from mcap.writer import Writer
+from _recording_support import VARIANTS, invoke, record, rewrite
 
-from edsr.runfile.layout import metadata_checksum
 from edsr.trajectory import Trajectory
 
 
@@ -27,38 +24,6 @@ def test_replay_reproduces(tmp_path: Path, controller: str, variant: str, seed: 
     assert out["controller"] == controller and out["seed"] == seed
     assert out["compared_points"] == traj.t.shape[0]
     assert out["min_barrier"] == out["min_barrier_recorded"]
-
-
-def rewrite(src: Path, dst: Path, *, reseal: bool = True, **run_meta: str) -> None:
-    """Copy a run file record by record, overriding fields of its edsr.run metadata.
-
-    ``reseal``: recompute the metadata checksum and write every CRC, as a writer that meant
-    to record those values would (replay must then find the runs differ, exit 1); without
-    it the file is an altered one (integrity check fails, exit 2).
-    """
-    with open(src, "rb") as f, open(dst, "wb") as g:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        assert summary is not None
-        w = Writer(g, enable_data_crcs=reseal)
-        w.start()
-        metas = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        metas["edsr.run"].update(run_meta)
-        if reseal:
-            metas["edsr.run"]["checksum"] = metadata_checksum(metas["edsr.run"],
-                                                              metas.get("edsr.extra"))
-        for name, data in metas.items():
-            w.add_metadata(name, data)
-        for a in reader.iter_attachments():
-            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
-                for sid, s in summary.schemas.items()}
-        cids = {cid: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
-                for cid, c in summary.channels.items()}
-        for _, channel, message in reader.iter_messages(log_time_order=False):
-            w.add_message(cids[channel.id], message.log_time, message.data,
-                          message.publish_time)
-        w.finish()
 
 
 def test_tampered_seed_fails_replay(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
