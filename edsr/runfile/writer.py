@@ -437,8 +437,11 @@ def _outcome(out: _Out, traj: Trajectory) -> None:
         "samples": int(traj.sample_t.shape[0]), "qp_solves": traj.qp_solves,
         "qp_infeasible": traj.qp_infeasible, "min_barrier": min_barrier,
     })
-    level = fox.LOG_ERROR if not min_barrier >= 0 else fox.LOG_INFO
+    # a diverged run is never called safe, whatever its barriers were before it diverged
+    verdict = ("UNSAFE" if not min_barrier >= 0 else
+               "diverged, not safe" if traj.termination == "diverged" else "safe")
+    level = fox.LOG_INFO if verdict == "safe" else fox.LOG_ERROR
     out.msg("/log", ns(t_end), fox.log(
         t_end, level, "edsr.outcome",
         f"run ended: {traj.termination} at t={t_end:.3f} s, min barrier {min_barrier:.4g} "
-        f"({'UNSAFE' if not min_barrier >= 0 else 'safe'}), {traj.qp_solves} QP solves"))
+        f"({verdict}), {traj.qp_solves} QP solves"))

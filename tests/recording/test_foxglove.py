@@ -127,3 +127,22 @@ def test_tf_and_log_are_what_the_panels_need(paper_drivable: Path) -> None:
     eps = _first(paper_drivable, "/eps")
     sc = load_scenario("paper_drivable")
     assert eps["eps_A"] == sc.vehicles.A[3] - sc.cav.v_desired_mps
+
+
+def _last(path: Path, topic: str) -> dict[str, Any]:
+    with open(path, "rb") as f:
+        messages = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(
+            topics=[topic])]
+    out: dict[str, Any] = messages[-1]
+    return out
+
+
+def test_the_log_never_calls_a_diverged_or_unsafe_run_safe(tmp_path: Path) -> None:
+    diverged = tmp_path / "diverged.mcap"
+    sc = load_scenario("paper_drivable", ["attack.eta=[1e300,1e300]", "attack.eta_bar=1e300"])
+    traj = simulate(sc, "edsr", recorder=McapRecorder(diverged))
+    assert traj.termination == "diverged" and min(b.min() for b in traj.barriers().values()) > 0
+    line = _last(diverged, "/log")
+    assert "diverged, not safe" in line["message"] and line["level"] == 4  # ERROR
+    line = _last(COUNTEREXAMPLES[-1], "/log")  # BASELINE_UNSAFE: a barrier goes negative
+    assert "UNSAFE" in line["message"] and line["level"] == 4
