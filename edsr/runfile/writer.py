@@ -84,14 +84,16 @@ class _SignalGuard:
             raise KeyboardInterrupt
 
 
-def tail(traj: Trajectory, k0: int) -> Trajectory:
-    """The run from sample k0 (grid row k0 * M) on, times as in the whole run."""
-    if k0 == 0:
+def part_of(traj: Trajectory, k0: int, k1: int | None = None) -> Trajectory:
+    """Samples k0..k1-1 of a run (grid rows k0*M..k1*M-1; to the end when ``k1`` is None),
+    times as in the whole run: what a kernel's ``window(k0, k1)`` gives during the run."""
+    if k0 == 0 and k1 is None:
         return traj
-    n0 = k0 * traj.scenario.sim.inner_steps
-    cut: dict[str, Any] = {n: getattr(traj, n)[n0:] for n, _ in GRID_SIGNALS}
-    cut.update({n: getattr(traj, n)[k0:] for n, _ in SAMPLE_SIGNALS})
-    cut.update({n: getattr(traj, n)[k0:] for n in SAMPLE_LABELS})
+    M = traj.scenario.sim.inner_steps
+    n1 = None if k1 is None else k1 * M
+    cut: dict[str, Any] = {n: getattr(traj, n)[k0 * M:n1] for n, _ in GRID_SIGNALS}
+    cut.update({n: getattr(traj, n)[k0:k1] for n, _ in SAMPLE_SIGNALS})
+    cut.update({n: getattr(traj, n)[k0:k1] for n in SAMPLE_LABELS})
     return dataclasses.replace(traj, **cut)
 
 
@@ -215,8 +217,13 @@ class McapRecorder:
         stream = self._stream
         try:
             self._check_streamed(traj)
+            if self._out is None:
+                # a run handed over whole (no progress calls, e.g. `edsr replay --rerecord`)
+                # is written in the same chunks as one recorded as it went
+                for k_done in range(traj.sample_t.shape[0] + 1):
+                    self.progress(k_done, lambda k0, k1: part_of(traj, k0, k1))
             out = self._begin(traj)
-            self._emit(out, tail(traj, self._k_written), final=True)
+            self._emit(out, part_of(traj, self._k_written), final=True)
             _outcome(out, traj)
             out.w.finish()
             stream.flush()

@@ -157,3 +157,18 @@ def test_written_as_the_run_goes_is_the_same_run(tmp_path: Path, kernel: str) ->
     traj = simulate(sc, "edsr", seed=1, recorder=rec)
     assert rec.chunks_streamed >= 8
     assert_same_trajectory(load_run(tmp_path / "run.mcap").trajectory, traj)
+
+
+def test_a_run_written_whole_is_chunked_the_same(tmp_path: Path) -> None:
+    """write() of a finished run (no progress calls: `edsr replay --rerecord`) writes the
+    same chunks, so its file salvages as finely as one recorded as the run went."""
+    from edsr.runfile import McapRecorder, salvage
+
+    sc = load_scenario("paper", VARIANTS["drivable_hold"])
+    traj = simulate(sc, "edsr", seed=2)
+    streamed, whole = tmp_path / "streamed.mcap", tmp_path / "whole.mcap"
+    simulate(sc, "edsr", seed=2, recorder=McapRecorder(streamed))
+    McapRecorder(whole).write(traj)
+    assert_same_trajectory(load_run(whole).trajectory, traj)
+    chunks = [salvage(p, tmp_path / f"{p.stem}.copy.mcap").chunks for p in (streamed, whole)]
+    assert chunks[0] == chunks[1] >= 4
