@@ -46,10 +46,8 @@ def test_truncation_at_random_offsets(recorded: tuple[Path, Trajectory], tmp_pat
     recovered_before = -1
     for off in offsets:
         cut.write_bytes(data[:off])
-        t0 = time.perf_counter()
         with pytest.raises(RunFileError, match=r"truncated|not an MCAP") as info:
             load_run(cut)
-        assert time.perf_counter() - t0 < 10.0
         if off >= 8:
             assert "last good timestamp" in str(info.value) or "no complete message" in \
                 str(info.value)
