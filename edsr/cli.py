@@ -58,16 +58,16 @@ def emit_error(code: int, message: str, field: str | None) -> None:
 
 
 #: How messages name a field, most specific first: "[attack] kappa ...", "--set key 'a.b'",
-#: "--budget", "builder='x'", "unknown key 'dimz'", and last the file: "(in space.toml)",
-#: "'run.mcap' is truncated".
+#: "--budget", "'run.mcap' is truncated", "builder='x'", "unknown key 'dimz'", and last the
+#: file: "(in space.toml)".
 _FIELD_PATTERNS = (
     re.compile(r"\[(?P<f>[\w.]+\] \w+)"),
     re.compile(r"--set key '(?P<f>[^']+)'"),
     re.compile(r"(?P<f>--[a-z][\w-]*)"),
+    re.compile(r"'(?P<f>[^']+\.(?:mcap|toml|json))'"),
     re.compile(r"\b(?P<f>[a-z_][\w.]*)=\S"),
     re.compile(r"\b(?:key|field|section|dimension|space|scenario|command) '(?P<f>[^']+)'"),
     re.compile(r"\(in (?P<f>[^)]+)\)"),
-    re.compile(r"'(?P<f>[^']+\.(?:mcap|toml|json))'"),
     re.compile(r"\[\[(?P<f>\w+)\]\]"),
     re.compile(r"^(?P<f>\S+\.toml): "),
 )

@@ -234,7 +234,7 @@ def test_optimizer_of_the_wrong_kind_names_what_was_expected(tmp_path: Path) -> 
 # -- Ctrl-C ----------------------------------------------------------------------------------
 _WORK = {  # where each command spends its time, to raise KeyboardInterrupt in
     "simulate": ("edsr.simulator", "simulate"), "figures": ("edsr.figures", "write_figures"),
-    "replay": ("edsr.replay_cli", "rerun"), "salvage": ("edsr.recording", "salvage"),
+    "replay": ("edsr.replay_cli", "rerun"), "salvage": ("edsr.runfile", "salvage"),
     "audit": ("verification.audit", "audit_trajectory"),
     "certify": ("verification.certify", "certify_all"), "gate": ("ci.gate", "run_gate"),
     "falsify": ("falsification.cli", "run_campaign"),

@@ -152,7 +152,7 @@ def test_altered_attachment_is_refused(original: tuple[bytes, Trajectory],
     for cmd in (("replay", str(altered), "--json"), ("audit", str(altered), "--json"),
                 ("salvage", str(altered), "-o", str(tmp_path / "s.mcap"), "--json")):
         code, out, err = invoke(*cmd)
-        assert code == 2 and out is None, (cmd, code, err)
+        assert code == 2 and out is not None and out["error"]["code"] == 2, (cmd, code, err)
         assert "scenario.toml" in err and "is not the scenario" in err and "Traceback" not in err
     # the same alteration without fixing the attachment's CRC: a CRC failure
     at = raw.find(b"[road]")

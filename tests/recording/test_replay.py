@@ -44,13 +44,15 @@ def test_altered_seed_fails_the_integrity_check(recorded: tuple[Path, Trajectory
     tampered = tmp_path / "altered.mcap"
     rewrite(recorded[0], tampered, reseal=False, seed="1")
     code, out, err = invoke("replay", str(tampered), "--json")
-    assert code == 2 and out is None and "integrity" in err and "checksum" in err
+    assert code == 2 and "integrity" in err and "checksum" in err
+    assert out is not None and out["error"]["code"] == 2  # with --json, one error object
 
 
 @pytest.mark.parametrize("value", ["nan", "-1", "inf", "-inf"])
 def test_replay_rejects_a_bad_tolerance(recorded: tuple[Path, Trajectory], value: str) -> None:
     code, out, err = invoke("replay", str(recorded[0]), "--tolerance", value, "--json")
-    assert code == 2 and out is None and "--tolerance" in err and "Traceback" not in err
+    assert code == 2 and "--tolerance" in err and "Traceback" not in err
+    assert out is not None and out["error"]["field"] == "--tolerance"
 
 
 def test_tampered_controller_fails_replay(recorded: tuple[Path, Trajectory],
