@@ -41,6 +41,7 @@ from .objectives import make_objective
 from .optimizers import StopSearch, get_optimizer
 from .sinks import CounterexampleSink
 from .spaces import SearchSpace
+from .stl import parse_stl
 
 #: What an optimizer sees for a simulation that failed (robustness NaN): bad, but finite.
 FAILED_PENALTY = 1e12
@@ -57,6 +58,7 @@ class Campaign:
     controller: str
     optimizer: str = "cmaes"
     objective: str = "safety"
+    spec: str = ""
     budget: int = 300
     runs: int = 1
     seed: int = 0
@@ -68,6 +70,10 @@ class Campaign:
                 raise InvalidCampaign(f"--{name} must be an integer >= 1, got --{name}={v!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InvalidCampaign(f"--seed must be an integer >= 0, got --seed={self.seed!r}")
+        if self.spec:
+            parse_stl(self.spec)
+        if not self.objective and not self.spec:
+            raise InvalidCampaign("the campaign has no objective; give --objective or --spec")
         if not self.space.is_bound:
             raise InvalidCampaign(f"space {self.space.name!r} is not bound to the scenario; "
                                   "call space.bind(scenario)")
@@ -77,7 +83,7 @@ class Campaign:
         return {"scenario": self.scenario.to_dict(), "space": self.space.to_dict(),
                 "controller": self.controller, "optimizer": self.optimizer,
                 "objective": self.objective, "budget": self.budget, "runs": self.runs,
-                "seed": self.seed}
+                "seed": self.seed, **({"spec": self.spec} if self.spec else {})}
 
     def run_seeds(self, run: int) -> tuple[np.random.SeedSequence, int]:
         """(optimizer seed, simulation seed) of run ``run``."""
@@ -122,6 +128,7 @@ class CampaignResult:
     best_robustness: float
     counterexamples: tuple[str, ...]
     run_results: tuple[RunResult, ...]
+    spec: str = ""
     wall_s: float = field(default=0.0, compare=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -141,30 +148,91 @@ def _finite(v: Any) -> Any:
     return v
 
 
+#: The evaluation cache identifies unit points on this grid: a point within it of one already
+#: simulated (scipy's finite-difference probes are ~1.5e-8 apart) is answered from the cache.
+CACHE_QUANTUM = 1e-6
+#: A run whose optimizer asks only already simulated points this many times the budget is over.
+REPEAT_LIMIT = 20
+
+
 class _RunEvaluator:
-    """The ``evaluate`` an optimizer calls: budget, ledger replay, stop at first falsification."""
+    """The ``evaluate`` an optimizer calls: budget, cache, ledger replay, first counterexample.
+
+    Every point is snapped to the :data:`CACHE_QUANTUM` grid of the unit cube; a point already
+    simulated in this run is answered from the cache and costs no simulation. New points are
+    simulated in index order, ``window`` at a time, and the run stops at the first
+    counterexample: simulations after it in its batch are not started (serially) or not kept
+    (at most ``window - 1`` in flight on a pool), so ``sims`` and ``sims_to_falsify`` count
+    exactly the simulations started before it, whatever the executor.
+    """
 
     def __init__(self, c: Campaign, run: int, objective: Any, sim_seed: int, executor: Executor,
-                 ledger: Ledger | None, progress: Progress | None) -> None:
+                 ledger: Ledger | None, progress: Progress | None, window: int = 1) -> None:
         self.c, self.run, self.objective, self.sim_seed = c, run, objective, sim_seed
         self.executor, self.ledger, self.progress = executor, ledger, progress
-        self.cached = ledger.sims(run) if ledger else {}
+        self.window = max(1, window)
+        self.replayed = ledger.sims(run) if ledger else {}
         self.points: list[tuple[float, ...]] = []
         self.outcomes: list[Outcome] = []
+        self.cache: dict[str, Outcome] = {}
+        self.repeats = 0
         self.stopped = False
 
     def __call__(self, batch: np.ndarray) -> np.ndarray:
+        return self.evaluate_parts(batch)[0]
+
+    def evaluate_parts(self, batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robustness ``(k,)`` and per-conjunct robustness ``(k, m)`` of a ``(k, dim)`` batch
+        (``m = 1`` when the objective has no parts); failed simulations give
+        :data:`FAILED_PENALTY`."""
         if self.stopped:
             raise StopSearch
         batch = np.atleast_2d(np.asarray(batch, dtype=float))
-        n0 = len(self.points)
-        k = min(len(batch), self.c.budget - n0)
-        points = [self.c.space.from_unit(u) for u in batch[:k]]
+        units = np.round(np.clip(batch, 0.0, 1.0) / CACHE_QUANTUM) * CACHE_QUANTUM
+        points = [self.c.space.from_unit(u) for u in units]
         keys = [json.dumps(p) for p in points]
-        outcomes: list[Outcome | None] = [None] * k
+        new: list[int] = []
+        seen: set[str] = set()
+        for j, key in enumerate(keys):
+            if key in self.cache or key in seen:
+                continue
+            if len(self.points) + len(new) >= self.c.budget:
+                break
+            seen.add(key)
+            new.append(j)
+        for i in range(0, len(new), self.window):
+            chunk = new[i:i + self.window]
+            for j, out in zip(chunk, self._simulate([points[j] for j in chunk],
+                                                    [keys[j] for j in chunk]), strict=True):
+                self.points.append(points[j])
+                self.outcomes.append(out)
+                self.cache[keys[j]] = out
+                if self.ledger is not None and len(self.points) - 1 not in self.replayed:
+                    self.ledger.record(self.run, len(self.points) - 1, keys[j], out)
+                self._tick(out)
+                if out.robustness < 0:
+                    self.stopped = True
+                    raise StopSearch
+        self.repeats += len(keys) - len(new)
+        if (len(self.points) >= self.c.budget or any(k not in self.cache for k in keys)
+                or self.repeats > REPEAT_LIMIT * self.c.budget):
+            self.stopped = True
+            raise StopSearch
+        outs = [self.cache[k] for k in keys]
+        values = np.array([o.robustness for o in outs], dtype=float)
+        width = max(1, max(len(o.parts) for o in outs))
+        parts = np.array([o.parts if len(o.parts) == width else (o.robustness,) * width
+                          for o in outs], dtype=float)
+        return (np.where(np.isfinite(values), values, FAILED_PENALTY),
+                np.where(np.isfinite(parts), parts, FAILED_PENALTY))
+
+    def _simulate(self, points: list[tuple[float, ...]], keys: list[str]) -> list[Outcome]:
+        """Outcomes of simulations ``len(self.points) + i``, from the ledger where it has them."""
+        n0 = len(self.points)
+        outcomes: list[Outcome | None] = [None] * len(points)
         todo = []
         for j, key in enumerate(keys):
-            hit = self.cached.get(n0 + j)
+            hit = self.replayed.get(n0 + j)
             if hit is None:
                 todo.append(j)
                 continue
@@ -173,24 +241,13 @@ class _RunEvaluator:
                     f"--resume: run {self.run} simulation {n0 + j} was {hit[0]} in the ledger "
                     f"but is {key} now; the optimizer or its options changed, start a new --out")
             outcomes[j] = hit[1]
-            self._tick(hit[1])
 
         def done(i: int, out: Outcome) -> None:
-            j = todo[i]
-            outcomes[j] = out
-            if self.ledger is not None:
-                self.ledger.record(self.run, n0 + j, keys[j], out)
-            self._tick(out)
+            outcomes[todo[i]] = out
 
         evaluate_all(self.executor, [(self.objective, points[j], self.sim_seed) for j in todo],
                      done)
-        self.points += points
-        self.outcomes += outcomes  # type: ignore[arg-type]
-        values = [float(o.robustness) for o in outcomes]  # type: ignore[union-attr]
-        if len(self.points) >= self.c.budget or any(v < 0 for v in values):
-            self.stopped = True
-            raise StopSearch
-        return np.where(np.isfinite(values), values, FAILED_PENALTY)
+        return outcomes  # type: ignore[return-value]
 
     def _tick(self, out: Outcome) -> None:
         if self.progress is not None:
@@ -198,9 +255,10 @@ class _RunEvaluator:
 
 
 def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: Ledger | None,
-             sink: CounterexampleSink | None, progress: Progress | None) -> RunResult:
+             sink: CounterexampleSink | None, progress: Progress | None,
+             window: int = 1) -> RunResult:
     opt_seed, sim_seed = c.run_seeds(run)
-    ev = _RunEvaluator(c, run, objective, sim_seed, executor, ledger, progress)
+    ev = _RunEvaluator(c, run, objective, sim_seed, executor, ledger, progress, window)
     try:
         get_optimizer(c.optimizer).minimize(ev, c.space.dim, budget=c.budget, seed=opt_seed)
     except StopSearch:
@@ -252,13 +310,15 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
     t0 = time.perf_counter()
     executor = executor or SerialExecutor()
     objective = make_objective(c.objective, space=c.space, scenario=c.scenario,
-                               controller=c.controller)
+                               controller=c.controller, stl=c.spec)
     if ledger is not None:
         ledger.check_config(c.fingerprint())
     drivers = min(c.runs, concurrency(executor, workers))
 
+    window = 1 if isinstance(executor, SerialExecutor) else workers
+
     def one(r: int) -> RunResult:
-        return _run_one(c, r, objective, executor, ledger, sink, progress)
+        return _run_one(c, r, objective, executor, ledger, sink, progress, window)
 
     if drivers == 1:
         results = [one(r) for r in range(c.runs)]
@@ -268,7 +328,7 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
     hits = [r.sims_to_falsify for r in results if r.sims_to_falsify is not None]
     return CampaignResult(
         controller=c.controller, space=c.space.name, optimizer=c.optimizer,
-        objective=c.objective, scenario=c.scenario.name, budget=c.budget, runs=c.runs,
+        objective=c.objective, spec=c.spec, scenario=c.scenario.name, budget=c.budget, runs=c.runs,
         seed=c.seed, falsified_runs=len(hits), falsification_rate=len(hits) / c.runs,
         sims_mean=float(statistics.fmean(hits)) if hits else None,
         sims_median=float(statistics.median(hits)) if hits else None,

@@ -27,8 +27,8 @@ from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
 #: Parameters a ``--resume`` takes from the ledger when they are not given again.
-_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "budget", "runs",
-                  "seed", "overrides")
+_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "spec", "budget",
+                  "runs", "seed", "overrides")
 
 
 @click.command(name="falsify")
@@ -38,9 +38,13 @@ _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "
               help=f"Search space: a built-in ({', '.join(BUILTIN_SPACES)}) or a TOML file.")
 @click.option("--optimizer", default="cmaes", show_default=True,
               help=f"One of {', '.join(OPTIMIZERS)}, or pkg.module:Class.")
-@click.option("--objective", default="safety", show_default=True,
+@click.option("--objective", default=None,
               help="Robustness: safety, uub(bound=5,t_settle=10), feasible, "
-                   "pkg.mod:factory(...); join with + for the minimum.")
+                   "pkg.mod:factory(...); join with + for the minimum. Default: safety, or "
+                   "none when an STL --spec is given.")
+@click.option("--spec", default=None, metavar="STL",
+              help="STL requirement (rtamt syntax) over the run's signals, e.g. "
+                   "\"always((b_B_H >= 0) and (v_max_A >= 0))\"; default: the space file's spec.")
 @click.option("--budget", default=300, show_default=True, type=click.IntRange(min=1),
               help="Simulations per run.")
 @click.option("--runs", default=1, show_default=True, type=click.IntRange(min=1),
@@ -103,7 +107,8 @@ def falsify(ctx: click.Context, **args: Any) -> int:
 
 
 def _simulated(campaign: Campaign) -> bool:
-    return any(":" not in name for name, _ in parse_spec(campaign.objective))
+    return bool(campaign.spec) or any(":" not in name
+                                      for name, _ in parse_spec(campaign.objective))
 
 
 def _out_dir(args: dict[str, Any]) -> Path:
@@ -124,8 +129,11 @@ def _campaign(args: dict[str, Any]) -> Campaign:
         raise click.BadParameter(f"unknown optimizer {args['optimizer']!r}; use one of "
                                  f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
                                  param_hint="--optimizer")
+    spec = args["spec"] if args["spec"] is not None else space.spec
+    objective = args["objective"] if args["objective"] is not None else (
+        "" if spec else "safety")
     return Campaign(scenario=base, space=space, controller=args["controller"],
-                    optimizer=args["optimizer"], objective=args["objective"],
+                    optimizer=args["optimizer"], objective=objective, spec=spec,
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
 
 

@@ -31,16 +31,23 @@ from .errors import InvalidCampaign
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Outcome:
     """One simulation's result: ``status`` is ``ok``, ``error`` (objective raised) or
-    ``failed`` (the worker died twice)."""
+    ``failed`` (the worker died twice). ``parts`` are the robustness of each conjunct of the
+    requirement when the objective exposes them (``objective.parts``), else empty;
+    ``robustness`` is their minimum."""
 
     robustness: float
     status: str = "ok"
     error: str = ""
+    parts: tuple[float, ...] = ()
 
 
 def run_task(objective: Any, point: tuple[float, ...], seed: int) -> Outcome:
     """Evaluate one point (runs in the worker)."""
     try:
+        if hasattr(objective, "parts"):
+            parts = tuple(float(v) for v in objective.parts(point, seed=seed))
+            value = min(parts, key=lambda v: (v == v, v))  # a NaN part makes the minimum NaN
+            return Outcome(robustness=value, parts=parts)
         value = float(objective(point, seed=seed))
     except Exception as exc:
         return Outcome(robustness=math.nan, status="error",

@@ -74,14 +74,14 @@ class Ledger:
         with self._lock:
             rows = self._db.execute("SELECT sim, point, robustness, status, error FROM sims "
                                     "WHERE run = ?", (run,)).fetchall()
-        return {s: (p, Outcome(robustness=math.nan if r is None else r, status=st, error=e))
-                for s, p, r, st, e in rows}
+        return {s: (p, _outcome(r, st, e)) for s, p, r, st, e in rows}
 
     def record(self, run: int, sim: int, point_key: str, outcome: Outcome) -> None:
         r = outcome.robustness if math.isfinite(outcome.robustness) else None
         with self._lock:
             self._db.execute("INSERT OR REPLACE INTO sims VALUES (?, ?, ?, ?, ?, ?)",
-                             (run, sim, point_key, r, outcome.status, outcome.error))
+                             (run, sim, point_key, r, outcome.status,
+                              outcome.error or _PARTS + json.dumps(outcome.parts)))
 
     def count(self) -> int:
         with self._lock:
@@ -98,6 +98,18 @@ class Ledger:
         with self._lock:
             self._db.execute("INSERT OR REPLACE INTO counterexamples VALUES (?, ?, ?)",
                              (run, sim, path))
+
+
+#: An ok simulation's ``error`` column holds its per-conjunct robustness, after this prefix.
+_PARTS = "parts:"
+
+
+def _outcome(r: float | None, status: str, error: str) -> Outcome:
+    parts: tuple[float, ...] = ()
+    if error.startswith(_PARTS):
+        parts, error = tuple(float(v) for v in json.loads(error[len(_PARTS):])), ""
+    return Outcome(robustness=math.nan if r is None else r, status=status, error=error,
+                   parts=parts)
 
 
 def _short(v: Any) -> str:

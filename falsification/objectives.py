@@ -35,10 +35,17 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from edsr.plugins import load_object
+from edsr.recording import barrier_field
 from edsr.scenario import Scenario
 
 from .errors import InvalidCampaign, ObjectiveUnavailable
 from .spaces import SearchSpace
+from .stl import parse_stl
+
+#: The barriers of eq2-eq4, in the order ``Trajectory.barriers()`` gives them (guarded in
+#: :meth:`SimulationObjective.parts_of` through the dict lookup).
+BARRIER_NAMES = ("A-B", "A-U", "A-H", "B-A", "B-U", "B-H", "lane_lo_A", "lane_hi_A", "v_min_A",
+                 "v_max_A", "lane_lo_B", "lane_hi_B", "v_min_B", "v_max_B")
 
 #: UUB defaults (CHOICE: the paper proves UUB without a numeric bound; see docs/FALSIFICATION.md)
 UUB_BOUND_MPS = 5.0
@@ -63,38 +70,80 @@ class Term:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SimulationObjective:
-    """Simulate ``space.scenario_at(point, scenario)`` once; minimum over ``terms``."""
+    """Simulate ``space.scenario_at(point, scenario)`` once; minimum over ``terms`` and ``stl``.
+
+    :meth:`parts` gives the robustness of each conjunct (one per barrier for ``safety``, one
+    for ``uub`` and ``feasible``, one per top-level conjunct of the STL requirement), named by
+    :attr:`part_names`; the robustness is their minimum.
+    """
 
     space: SearchSpace
     scenario: Scenario
     controller: str
     terms: tuple[Term, ...]
+    stl: str = ""
 
-    def __call__(self, point: Sequence[float], *, seed: int) -> float:
-        simulate, safety, uub = _simulator()
-        sc = self.space.scenario_at(point, self.scenario)
-        traj = simulate(sc, self.controller, seed=seed)
-        values = []
+    def __post_init__(self) -> None:
+        if self.stl:
+            parse_stl(self.stl)
+        if not self.terms and not self.stl:
+            raise InvalidCampaign("the objective is empty; give --objective or --spec")
+
+    @property
+    def part_names(self) -> tuple[str, ...]:
+        names: list[str] = []
+        for term in self.terms:
+            names += ([f"safety:{barrier_field(b)}" for b in BARRIER_NAMES]
+                      if term.name == "safety" else [term.name])
+        if self.stl:
+            names += [f"stl:{n}" for n in parse_stl(self.stl).part_names]
+        return tuple(names)
+
+    def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
+        simulate, _, _ = _simulator()
+        traj = simulate(self.space.scenario_at(point, self.scenario), self.controller, seed=seed)
+        return self.parts_of(traj)
+
+    def parts_of(self, traj: Any) -> tuple[float, ...]:
+        """:meth:`parts` of an already simulated (or recorded) trajectory."""
+        _, _, uub = _simulator()
+        values: list[float] = []
         for term in self.terms:
             if term.name == "safety":
-                values.append(float(safety(traj)))
+                from edsr.robustness import barrier_minima
+
+                mins = barrier_minima(traj)
+                assert set(mins) == set(BARRIER_NAMES), "BARRIER_NAMES drifted from the model"
+                values += [mins[b] for b in BARRIER_NAMES]
             elif term.name == "feasible":
                 values.append(-1.0 if traj.termination in EARLY_TERMINATIONS else 1.0)
             else:
                 p = dict(term.params)
                 values.append(float(uub(traj, bound=p.get("bound", UUB_BOUND_MPS),
                                         t_settle=p.get("t_settle", UUB_T_SETTLE_S))))
-        return min(values)
+        if self.stl:
+            values += parse_stl(self.stl).parts(traj)
+        return tuple(values)
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        return min(self.parts(point, seed=seed))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MinObjective:
     """The minimum of several objectives (each evaluated at the same point and seed)."""
 
-    parts: tuple[Any, ...]
+    members: tuple[Any, ...]
+
+    def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
+        out: list[float] = []
+        for p in self.members:
+            out += (p.parts(point, seed=seed) if hasattr(p, "parts")
+                    else [float(p(point, seed=seed))])
+        return tuple(out)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
-        return min(float(p(point, seed=seed)) for p in self.parts)
+        return min(self.parts(point, seed=seed))
 
 
 def _simulator() -> tuple[Callable[..., Any], Callable[..., float], Callable[..., float]]:
@@ -168,11 +217,15 @@ def _number(raw: str) -> Any:
 
 
 def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
-                   controller: str) -> Any:
-    """Build the objective for a campaign from its spec (see the module docstring)."""
+                   controller: str, stl: str = "") -> Any:
+    """Build the objective for a campaign from its spec (see the module docstring).
+
+    ``stl`` is an STL requirement (``--spec``, see :mod:`falsification.stl`) joined to the
+    spec's terms by the minimum; ``spec`` may then be empty.
+    """
     builtin: list[Term] = []
     custom: list[Any] = []
-    for name, params in parse_spec(spec):
+    for name, params in (parse_spec(spec) if spec or not stl else []):
         if ":" in name:
             try:
                 factory = load_object(name)
@@ -187,13 +240,14 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
         else:
             builtin.append(Term(name=name, params=tuple(sorted(params.items()))))
     parts = list(custom)
-    if builtin:
+    if builtin or stl:
         if controller not in _controllers():
             raise InvalidCampaign(f"--controller {controller!r} is unknown; controllers are "
                                   f"{', '.join(_controllers())}")
         parts.insert(0, SimulationObjective(space=space, scenario=scenario,
-                                            controller=controller, terms=tuple(builtin)))
-    return parts[0] if len(parts) == 1 else MinObjective(parts=tuple(parts))
+                                            controller=controller, terms=tuple(builtin),
+                                            stl=stl))
+    return parts[0] if len(parts) == 1 else MinObjective(members=tuple(parts))
 
 
 def _controllers() -> tuple[str, ...]:

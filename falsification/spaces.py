@@ -43,7 +43,7 @@ _REF = re.compile(
     r"(?P<sec>[a-z_]+)\.(?P<field>[A-Za-z_][A-Za-z_0-9]*)(?:\[(?P<i>\d+)\])?\s*$"
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z_0-9]*$")
-_TOP_KEYS = ("name", "description", "dims", "overrides", "builder")
+_TOP_KEYS = ("name", "description", "dims", "overrides", "builder", "spec")
 _DIM_KEYS = ("low", "high", "step")
 
 
@@ -73,6 +73,8 @@ class SearchSpace:
         Optional ``"pkg.mod:func"``; ``func(point: dict, scenario) -> Scenario``.
     description : str
         One line for humans.
+    spec : str
+        Optional STL requirement (:mod:`falsification.stl`), the campaign's default ``--spec``.
     """
 
     name: str
@@ -80,6 +82,7 @@ class SearchSpace:
     overrides: tuple[str, ...] = ()
     builder: str = ""
     description: str = ""
+    spec: str = ""
 
     def __post_init__(self) -> None:
         src = f"space {self.name!r}"
@@ -108,6 +111,13 @@ class SearchSpace:
         if self.builder and not re.match(r"^[\w.]+:[\w.]+$", self.builder):
             raise InvalidSpace(f"builder must be 'package.module:function', got "
                                f"builder={self.builder!r} (in {src})")
+        if self.spec:
+            from .stl import parse_stl
+
+            try:
+                parse_stl(self.spec)
+            except EdsrError as exc:
+                raise InvalidSpace(f"spec (in {src}): {exc}") from None
         if self.overrides and not self.builder:
             unused = [n for n in self.names if n not in used]
             if unused:
@@ -164,7 +174,7 @@ class SearchSpace:
                                    f"(in {src}); use 0 for a continuous dimension")
             dims.append(Dim(name=d.name, low=low, high=high, step=step))
         bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=self.overrides,
-                            builder=self.builder, description=self.description)
+                            builder=self.builder, description=self.description, spec=self.spec)
         for label, u in (("centre", 0.5), ("lower corner", 0.0), ("upper corner", 1.0)):
             point = bound.from_unit([u] * bound.dim)
             try:
@@ -216,6 +226,8 @@ class SearchSpace:
                                         for d in self.dims}}
         if self.builder:
             out["builder"] = self.builder
+        if self.spec:
+            out["spec"] = self.spec
         return out
 
 
@@ -280,7 +292,9 @@ def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Searc
     name = data.get("name", Path(source).stem)
     desc = data.get("description", "")
     builder = data.get("builder", "")
-    for key, val in (("name", name), ("description", desc), ("builder", builder)):
+    requirement = data.get("spec", "")
+    for key, val in (("name", name), ("description", desc), ("builder", builder),
+                     ("spec", requirement)):
         if not isinstance(val, str):
             raise InvalidSpace(f"{key} must be a string, got {key}={val!r} (in {source}); quote it")
     raw_dims = data.get("dims")
@@ -314,7 +328,7 @@ def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Searc
                            f"(in {source})")
     try:
         return SearchSpace(name=name, dims=tuple(dims), overrides=tuple(overrides),
-                           builder=builder, description=desc)
+                           builder=builder, description=desc, spec=requirement)
     except InvalidSpace as exc:
         raise InvalidSpace(str(exc).replace(f"space {name!r}", source)) from None
 

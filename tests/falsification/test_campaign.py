@@ -31,8 +31,9 @@ def test_stops_at_first_counterexample_and_counts_it(make_campaign) -> None:
                                         optimizer="random", budget=300, runs=4, seed=2))
     for run in result.run_results:
         assert run.falsified
-        # random asks batches of 16: it stops at the end of the batch that falsified
-        assert run.sims == 16 * -(-run.sims_to_falsify // 16)
+        # random asks batches of 16, yet the run stops at the counterexample itself: no
+        # simulation after it in its batch is started
+        assert run.sims == run.sims_to_falsify
     hits = sorted(r.sims_to_falsify for r in result.run_results)
     assert result.sims_median == (hits[1] + hits[2]) / 2
     assert result.sims_mean == sum(hits) / 4

@@ -1,0 +1,372 @@
+"""STL requirements over a run's named signals, on the integration grid.
+
+A requirement is written in ``rtamt``'s STL syntax (``always((b_B_H >= 0) and (v_max_A >= 0))``,
+``always[10:15](abs(eps_B) <= 5)``, ``eventually[0:3](y_B >= 3.5)``). ``rtamt`` parses it (its
+grammar and error messages are the user's reference); the robustness is computed here, in
+numpy, over rtamt's syntax tree, with rtamt's discrete-time semantics on the integration grid
+(every grid point of ``Trajectory.t``, spacing ``sim.inner_dt_s``, so a violation between QP
+samples counts). Why not rtamt's own evaluator: it is pure Python per sample, ~100 ms for a
+14-barrier requirement on a 2 s run (the simulation takes ~2 ms) and ~2 s for one bounded
+``always[10:20]``; the tests check that this evaluator and rtamt's agree on recorded runs.
+
+The requirement's top-level conjuncts are its *parts*: ``phi1 and phi2`` has two, and
+``always(phi1 and phi2)`` is split as ``always(phi1) and always(phi2)`` (the same robustness,
+since ``always`` distributes over ``and`` with min semantics). The robustness is the minimum of
+the parts; the parts are what a structure-aware optimizer (``falsification.optimizers.bandit``)
+sees.
+
+Signals (``SIGNALS`` lists them with units): every barrier under its run-file name
+(``b_A_B``, ``lane_lo_A``, ``v_max_B``, ...), ``eps_A``, ``eps_B``, each vehicle's state
+(``x_V``, ``y_V``, ``theta_V``, ``v_V`` for V in A, B, H, U), each CAV's inputs (``u_s_C``,
+``phi_C``, ``gamma_C``, ``gamma_hat_C``, ``u_applied_C``, ``rho_hat_C``), and the HDV's inputs
+(``u_H``, ``phi_H``). Inputs held over a QP sample are held on the grid the same way.
+
+Example
+-------
+>>> spec = parse_stl("always((b_B_H >= 0) and (v_max_A >= 0))")
+>>> spec.part_names
+('always((b_B_H >= 0))', 'always((v_max_A >= 0))')
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from edsr.recording import barrier_field
+from edsr.trajectory import Trajectory
+
+from .errors import InvalidCampaign
+
+VEHICLES = ("A", "B", "H", "U")
+CAVS = ("A", "B")
+_STATE = (("x", "m"), ("y", "m"), ("theta", "rad"), ("v", "m/s"))
+_CAV_INPUTS = (("u_s", "m/s^2", "QP acceleration u^s, held over the sample"),
+               ("phi", "rad", "QP steering, held over the sample"),
+               ("gamma", "m/s^2", "attack on the acceleration channel (eq5)"),
+               ("gamma_hat", "m/s^2", "compensation (eq23-eq25)"),
+               ("u_applied", "m/s^2", "applied acceleration u = u^s - gamma_hat"),
+               ("rho_hat", "-", "adaptive gain of the compensator"))
+_BARRIERS = ("A-B", "A-U", "A-H", "B-A", "B-U", "B-H")
+_BOUNDS = ("lane_lo", "lane_hi", "v_min", "v_max")
+
+
+def _signal_table() -> dict[str, tuple[str, str]]:
+    table: dict[str, tuple[str, str]] = {}
+    for pair in _BARRIERS:
+        table[barrier_field(pair)] = ("-", f"eq4 ellipse barrier b_{pair.replace('-', '')}")
+    for c in CAVS:
+        for b in _BOUNDS:
+            unit = "m" if b.startswith("lane") else "m/s"
+            table[f"{b}_{c}"] = (unit, f"eq2/eq3 bound of {c} ({b}), >= 0 when kept")
+    for c in CAVS:
+        table[f"eps_{c}"] = ("m/s", f"speed error v_{c} - v_d (eq22)")
+    for v in VEHICLES:
+        for s, unit in _STATE:
+            table[f"{s}_{v}"] = (unit, f"state {s} of vehicle {v}")
+    for c in CAVS:
+        for s, unit, what in _CAV_INPUTS:
+            table[f"{s}_{c}"] = (unit, f"{what} ({c})")
+    table["u_H"] = ("m/s^2", "HDV acceleration input, held over the sample")
+    table["phi_H"] = ("rad", "HDV steering input, held over the sample")
+    return table
+
+
+#: name -> (unit, meaning) of every signal a requirement may use.
+SIGNALS: dict[str, tuple[str, str]] = _signal_table()
+
+
+def signals(traj: Trajectory) -> dict[str, np.ndarray]:
+    """Every signal of :data:`SIGNALS` on the integration grid ``traj.t`` (name -> (N,))."""
+    out = {barrier_field(k): v for k, v in traj.barriers().items()}
+    eps = traj.eps
+    for i, c in enumerate(CAVS):
+        out[f"eps_{c}"] = eps[:, i]
+    for i, v in enumerate(VEHICLES):
+        for j, (s, _) in enumerate(_STATE):
+            out[f"{s}_{v}"] = traj.x[:, i, j]
+    K = len(traj.sample_t)
+    k_of_n = np.clip(np.searchsorted(traj.sample_t, traj.t, side="right") - 1, 0, max(K - 1, 0))
+
+    def held(a: np.ndarray, i: int) -> np.ndarray:
+        return a[k_of_n, i] if K else np.zeros_like(traj.t)
+
+    for i, c in enumerate(CAVS):
+        out[f"u_s_{c}"] = held(traj.u_s, i)
+        out[f"phi_{c}"] = held(traj.phi, i)
+        out[f"gamma_{c}"] = traj.gamma[:, i]
+        out[f"gamma_hat_{c}"] = traj.gamma_hat[:, i]
+        out[f"u_applied_{c}"] = traj.u_applied[:, i]
+        out[f"rho_hat_{c}"] = traj.rho_hat[:, i]
+    out["u_H"] = held(traj.xi_h, 0)
+    out["phi_H"] = held(traj.xi_h, 1)
+    assert set(out) == set(SIGNALS), "SIGNALS and signals() drifted"
+    return out
+
+
+# -- parsing -------------------------------------------------------------------------------------
+def import_rtamt() -> Any:
+    """rtamt, imported without its antlr4 runtime's ``typing.io`` DeprecationWarning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            import rtamt
+        except ImportError as exc:  # pragma: no cover - rtamt is a runtime dependency
+            raise InvalidCampaign(f"--spec needs the rtamt package ({exc}); pip install rtamt"
+                                  ) from None
+        import rtamt.syntax.ast.parser.stl.specification_parser  # the antlr4 import
+    return rtamt
+
+
+@functools.lru_cache(maxsize=64)
+def _parse(text: str) -> tuple[tuple[Any, str], ...]:
+    """rtamt's syntax tree of ``text``, split into top-level conjuncts ``(node, label)``."""
+    rtamt = import_rtamt()
+    spec = rtamt.StlDiscreteTimeSpecification()
+    for name in SIGNALS:
+        spec.declare_var(name, "float")
+    spec.spec = text
+    logging.disable(logging.WARNING)  # rtamt logs each undeclared name on the root logger
+    try:
+        spec.parse()
+    except KeyError as exc:  # an undeclared name
+        raise InvalidCampaign(f"--spec {text!r}: unknown signal {exc.args[0]!r}; signals are "
+                              f"{', '.join(SIGNALS)}") from None
+    except Exception as exc:  # rtamt raises RTAMTException (a bare Exception subclass)
+        msg = " ".join(str(exc).replace("RTAMT Exception:", "").split())
+        raise InvalidCampaign(f"--spec {text!r} does not parse: {msg}. Write rtamt STL over the "
+                              "signals listed in docs/FALSIFICATION.md, e.g. "
+                              "\"always((b_B_H >= 0) and (v_max_A >= 0))\"") from None
+    finally:
+        logging.disable(logging.NOTSET)
+    root = spec.ast.specs[-1]
+    _check_nodes(root, text)
+    return tuple((node, _label(node)) for node in _conjuncts(root))
+
+
+def _kind(node: Any) -> str:
+    return type(node).__name__
+
+
+def _conjuncts(node: Any) -> list[Any]:
+    if _kind(node) == "Conjunction":
+        return _conjuncts(node.children[0]) + _conjuncts(node.children[1])
+    if _kind(node) in ("Always", "TimedAlways") and _kind(node.children[0]) == "Conjunction":
+        return [_with_child(node, c) for c in _conjuncts(node.children[0])]
+    return [node]
+
+
+def _with_child(node: Any, child: Any) -> Any:
+    import copy
+
+    out = copy.copy(node)
+    out.children = [child]
+    return out
+
+
+def _label(node: Any) -> str:
+    k = _kind(node)
+    kids = [_label(c) for c in node.children]
+    if k == "Variable":
+        return str(node.var)
+    if k == "Constant":
+        return repr(float(node.val)).removesuffix(".0")
+    if k == "Predicate":
+        return f"({kids[0]} {_CMP_TEXT[node.operator.name]} {kids[1]})"
+    if k in _BINARY_TEXT:
+        return f"({kids[0]} {_BINARY_TEXT[k]} {kids[1]})"
+    if k in ("Abs", "Sqrt", "Exp"):
+        return f"{k.lower()}({kids[0]})"
+    if k == "Neg":
+        return f"not({kids[0]})"
+    if k in _TEMPORAL:
+        name = _TEMPORAL[k]
+        bounds = f"[{_fmt(node.begin)}:{_fmt(node.end)}]" if k.startswith("Timed") else ""
+        if k.endswith("Until"):
+            return f"({kids[0]} until{bounds} {kids[1]})"
+        return f"{name}{bounds}({kids[0]})"
+    raise AssertionError(k)  # _check_nodes rejected it
+
+
+def _fmt(v: Fraction) -> str:
+    return str(float(v)).removesuffix(".0")
+
+
+_CMP_TEXT = {"LESS": "<", "LEQ": "<=", "GEQ": ">=", "GREATER": ">", "EQUAL": "==",
+             "NEQ": "!=="}
+_BINARY_TEXT = {"Addition": "+", "Subtraction": "-", "Multiplication": "*", "Division": "/",
+                "Conjunction": "and", "Disjunction": "or", "Implies": "->", "Iff": "<->"}
+_TEMPORAL = {"Always": "always", "Eventually": "eventually", "TimedAlways": "always",
+             "TimedEventually": "eventually", "Until": "until", "TimedUntil": "until"}
+_SUPPORTED = {"Variable", "Constant", "Predicate", "Abs", "Sqrt", "Exp", "Neg",
+              *_BINARY_TEXT, *_TEMPORAL}
+
+
+def _check_nodes(node: Any, text: str) -> None:
+    k = _kind(node)
+    if k not in _SUPPORTED:
+        raise InvalidCampaign(
+            f"--spec {text!r}: the operator {k} is not supported by the suite's STL evaluator; "
+            "use always, eventually, until (optionally timed [a:b] in s, future time), and, "
+            "or, not, ->, <->, comparisons, + - * /, abs, sqrt, exp")
+    if k == "Variable" and node.var not in SIGNALS:
+        raise InvalidCampaign(f"--spec {text!r}: unknown signal {node.var!r}; signals are "
+                              f"{', '.join(SIGNALS)}")
+    if k.startswith("Timed") and (node.begin_unit or node.end_unit) not in ("", "s"):
+        raise InvalidCampaign(f"--spec {text!r}: write time bounds in seconds, without a unit")
+    for c in node.children:
+        _check_nodes(c, text)
+
+
+@dataclass(frozen=True, slots=True)
+class StlSpec:
+    """A parsed STL requirement (holds only its text, so it pickles to workers).
+
+    Raises
+    ------
+    InvalidCampaign
+        The text does not parse, names an unknown signal or uses an unsupported operator.
+    """
+
+    text: str
+
+    def __post_init__(self) -> None:
+        _parse(self.text)
+
+    @property
+    def part_names(self) -> tuple[str, ...]:
+        """Labels of the top-level conjuncts, in order."""
+        return tuple(label for _, label in _parse(self.text))
+
+    def parts(self, traj: Trajectory) -> tuple[float, ...]:
+        """Robustness at t = 0 of each top-level conjunct on ``traj``'s grid."""
+        sig = signals(traj)
+        dt = _grid_step(traj.t)
+        return tuple(float(_eval(node, sig, dt)[0]) for node, _ in _parse(self.text))
+
+    def robustness(self, traj: Trajectory) -> float:
+        """Robustness of the whole requirement at t = 0 (the minimum of :meth:`parts`)."""
+        return min(self.parts(traj))
+
+
+def parse_stl(text: str) -> StlSpec:
+    """Parse ``text``; see :class:`StlSpec`."""
+    if not isinstance(text, str) or not text.strip():
+        raise InvalidCampaign("--spec must be a non-empty STL formula, e.g. "
+                              "\"always(b_B_H >= 0)\"")
+    return StlSpec(text)
+
+
+def _grid_step(t: np.ndarray) -> float:
+    if len(t) < 2:
+        return 1.0
+    return float(np.median(np.diff(t)))
+
+
+# -- evaluation (rtamt's discrete-time semantics, vectorised) -----------------------------------
+def _eval(node: Any, sig: Mapping[str, np.ndarray], dt: float) -> np.ndarray:
+    k = _kind(node)
+    kids: Callable[[int], np.ndarray] = lambda i: _eval(node.children[i], sig, dt)  # noqa: E731
+    n = len(next(iter(sig.values())))
+    if k == "Variable":
+        return np.asarray(sig[node.var], dtype=float)
+    if k == "Constant":
+        return np.full(n, float(node.val))
+    if k == "Predicate":
+        a, b = kids(0), kids(1)
+        op = node.operator.name
+        if op in ("LESS", "LEQ"):
+            return b - a
+        if op in ("GREATER", "GEQ"):
+            return a - b
+        if op == "EQUAL":
+            return -np.abs(a - b)
+        return np.abs(a - b)  # NEQ
+    if k == "Abs":
+        return np.abs(kids(0))
+    if k == "Sqrt":
+        return np.sqrt(kids(0))
+    if k == "Exp":
+        return np.exp(kids(0))
+    if k == "Neg":
+        return -kids(0)
+    if k in ("Addition", "Subtraction", "Multiplication", "Division"):
+        a, b = kids(0), kids(1)
+        return {"Addition": np.add, "Subtraction": np.subtract, "Multiplication": np.multiply,
+                "Division": np.divide}[k](a, b)
+    if k == "Conjunction":
+        return np.minimum(kids(0), kids(1))
+    if k == "Disjunction":
+        return np.maximum(kids(0), kids(1))
+    if k == "Implies":
+        return np.maximum(-kids(0), kids(1))
+    if k == "Iff":
+        a, b = kids(0), kids(1)
+        return -np.abs(a - b)
+    if k == "Always":
+        return np.minimum.accumulate(kids(0)[::-1])[::-1]
+    if k == "Eventually":
+        return np.maximum.accumulate(kids(0)[::-1])[::-1]
+    if k == "Until":
+        return _until(kids(0), kids(1))
+    lo, hi = _steps(node.begin, dt), _steps(node.end, dt)
+    if k == "TimedAlways":
+        return _window(kids(0), lo, hi, np.minimum, math.inf)
+    if k == "TimedEventually":
+        return _window(kids(0), lo, hi, np.maximum, -math.inf)
+    return _timed_until(kids(0), kids(1), lo, hi)
+
+
+def _steps(v: Fraction, dt: float) -> int:
+    return round(float(v) / dt)
+
+
+def _window(a: np.ndarray, lo: int, hi: int, op: Any, empty: float) -> np.ndarray:
+    """out[n] = op over a[n+lo .. n+hi] (indices past the end ignored; none: ``empty``)."""
+    n = len(a)
+    out = np.full(n, empty)
+    if lo >= n:
+        return out
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    w = hi - lo + 1
+    padded = np.concatenate([a[lo:], np.full(w, empty)])
+    f = minimum_filter1d if op is np.minimum else maximum_filter1d
+    filt = f(padded, size=w, origin=-(w // 2), mode="nearest")
+    out[: n - lo] = filt[: n - lo]
+    return out
+
+
+def _until(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """rho(a U b)[n] = max_{m>=n} min(b[m], min_{n<=j<m} a[j]), by its backward recursion."""
+    out = np.empty(len(a))
+    nxt = -math.inf
+    for i in range(len(a) - 1, -1, -1):
+        nxt = max(b[i], min(a[i], nxt))
+        out[i] = nxt
+    return out
+
+
+def _timed_until(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """rho(a U[lo,hi] b)[n] = max_{n+lo<=m<=n+hi} min(b[m], min_{n<=j<m} a[j])."""
+    n = len(a)
+    out = np.full(n, -math.inf)
+    run = np.full(n, math.inf)  # min of a[n .. n+d-1]
+    for d in range(min(hi, n - 1) + 1):
+        if d >= lo:
+            bm = np.full(n, -math.inf)
+            bm[: n - d] = b[d:]
+            out = np.maximum(out, np.minimum(bm, run))
+        ad = np.full(n, math.inf)
+        ad[: n - d] = a[d:]
+        run = np.minimum(run, ad)
+    return out

@@ -1,0 +1,164 @@
+"""STL requirements: the built-in objectives equal their STL forms, rtamt agrees, bad input."""
+
+from __future__ import annotations
+
+import glob
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from edsr.recording import load_run
+from edsr.robustness import safety_robustness, uub_robustness
+from falsification.cli import falsify
+from falsification.errors import InvalidCampaign, InvalidSpace
+from falsification.objectives import BARRIER_NAMES
+from falsification.spaces import space_from_dict
+from falsification.stl import SIGNALS, _window, import_rtamt, parse_stl, signals
+
+CORPUS = sorted(glob.glob(str(Path(__file__).parents[2] / "property_tests/corpus/*.mcap")))
+DOC = Path(__file__).parents[2] / "docs" / "FALSIFICATION.md"
+
+SAFETY_STL = "always(" + " and ".join(
+    f"({'b_' + b.replace('-', '_') if '-' in b else b} >= 0)" for b in BARRIER_NAMES) + ")"
+
+
+def _uub_stl(bound: float, t_settle: float) -> str:
+    return (f"always[{t_settle}:1000]((abs(eps_A) <= {bound}) and (abs(eps_B) <= {bound}))")
+
+
+@pytest.fixture(scope="module")
+def runs() -> list:  # type: ignore[type-arg]
+    assert len(CORPUS) >= 10
+    return [load_run(p).trajectory for p in CORPUS]
+
+
+def test_safety_equals_its_stl_form_on_recorded_runs(runs: list) -> None:  # type: ignore[type-arg]
+    spec = parse_stl(SAFETY_STL)
+    assert len(spec.part_names) == len(BARRIER_NAMES)
+    signs = set()
+    for traj in runs:
+        assert spec.robustness(traj) == safety_robustness(traj)
+        signs.add(math.copysign(1, safety_robustness(traj)))
+    assert signs == {-1.0, 1.0}  # the corpus holds safe and unsafe runs
+
+
+@pytest.mark.parametrize(("bound", "t_settle"), [(5.0, 2.0), (1.0, 0.5), (5.0, 10.0)])
+def test_uub_equals_its_stl_form_on_recorded_runs(runs: list, bound: float,  # type: ignore[type-arg]
+                                                  t_settle: float) -> None:
+    spec = parse_stl(_uub_stl(bound, t_settle))
+    for traj in runs:
+        ref = uub_robustness(traj, bound=bound, t_settle=t_settle)
+        assert spec.robustness(traj) == pytest.approx(ref, rel=0, abs=1e-12) or ref == math.inf
+
+
+FORMULAS = [
+    "always((b_B_H >= 0) and (v_max_A >= 0) and (lane_lo_B >= 0))",
+    "always[0.05:0.3](abs(eps_B) <= 5)",
+    "eventually[0.01:0.2](y_B >= 0.1)",
+    "(v_B > 20) until[0.01:0.05] (y_B > 0.05)",
+    "(v_B > 28) until (x_B > 40)",
+    "not(always(gamma_A < 0.5)) -> eventually(u_applied_A - u_s_A > 0.1)",
+    "always[20:30](v_A >= 0)",
+    "eventually(phi_B * 2 + u_H / 3 >= 0.1) or (rho_hat_A == 1)",
+    "always((theta_B <= 0.2) <-> (gamma_hat_B > -1))",
+]
+
+
+@pytest.mark.parametrize("text", FORMULAS)
+def test_agrees_with_rtamt_on_a_recorded_run(text: str, runs: list) -> None:  # type: ignore[type-arg]
+    """rtamt's own (slow) discrete-time evaluator is the oracle, on a 0.4 s prefix."""
+    rtamt = import_rtamt()
+    traj = runs[4]  # DAQP_NUMERICAL-baseline: a 5 s run
+    n = 400
+    sig = {k: v[:n] for k, v in signals(traj).items()}
+    ref_spec = rtamt.StlDiscreteTimeSpecification()
+    for name in SIGNALS:
+        ref_spec.declare_var(name, "float")
+    ref_spec.spec = text
+    ref_spec.set_sampling_period(0.001, "s", 0.2)
+    ref_spec.parse()
+    ref = ref_spec.evaluate({"time": (np.arange(n) * 0.001).tolist(),
+                             **{k: v.tolist() for k, v in sig.items()}})[0][1]
+    from falsification.stl import _eval, _parse
+
+    ours = min(float(_eval(node, sig, 0.001)[0]) for node, _ in _parse(text))
+    assert ours == pytest.approx(ref, rel=1e-12, abs=1e-12)
+
+
+def test_parts_are_the_top_level_conjuncts(runs: list) -> None:  # type: ignore[type-arg]
+    traj = runs[2]
+    whole = parse_stl("always((b_B_H >= 0) and (v_min_B >= 0)) and eventually(y_B > 1)")
+    assert whole.part_names == ("always((b_B_H >= 0))", "always((v_min_B >= 0))",
+                                "eventually((y_B > 1))")
+    singles = [parse_stl(t).robustness(traj) for t in
+               ("always(b_B_H >= 0)", "always(v_min_B >= 0)", "eventually(y_B > 1)")]
+    assert whole.parts(traj) == tuple(singles)
+    assert whole.robustness(traj) == min(singles)
+
+
+@pytest.mark.parametrize(("lo", "hi"), [(0, 0), (0, 4), (3, 9), (2, 40), (45, 60)])
+def test_window_matches_brute_force(lo: int, hi: int) -> None:
+    a = np.random.default_rng(lo + hi).normal(size=50)
+    for op, empty in ((np.minimum, math.inf), (np.maximum, -math.inf)):
+        ref = [op.reduce(a[i + lo:i + hi + 1]) if i + lo < 50 else empty for i in range(50)]
+        assert np.array_equal(_window(a, lo, hi, op, empty), np.array(ref))
+
+
+def test_signals_are_documented_and_all_present(runs: list) -> None:  # type: ignore[type-arg]
+    table = set(re.findall(r"^\| `([a-z_A-Z]+)` \|", DOC.read_text(), flags=re.M))
+    missing = [s for s in SIGNALS if s not in table]
+    assert not missing, f"docs/FALSIFICATION.md's signal table lacks {missing}"
+    sig = signals(runs[0])
+    assert set(sig) == set(SIGNALS)
+    assert all(len(v) == len(runs[0].t) and np.isfinite(v).all() for v in sig.values())
+
+
+@pytest.mark.parametrize(("text", "needle"), [
+    ("always(b_B_H >= ", "does not parse"),
+    ("always(speed_B >= 0)", "unknown signal 'speed_B'"),
+    ("historically(v_B >= 0)", "not supported"),
+    ("  ", "non-empty"),
+])
+def test_bad_stl_is_rejected_naming_the_spec(text: str, needle: str) -> None:
+    with pytest.raises(InvalidCampaign, match=re.escape(needle)) as info:
+        parse_stl(text)
+    assert repr(text) in str(info.value) or not text.strip()
+
+
+def test_bad_stl_on_the_cli_exits_2(tmp_path: Path) -> None:
+    res = CliRunner().invoke(falsify, ["--controller", "edsr", "--spec", "always(b_B_H >= ",
+                                       "--out", str(tmp_path / "x"), "--json"])
+    assert res.exit_code == 2
+    err = json.loads(res.stdout)["error"] if res.stdout.strip() else {"message": res.stderr}
+    assert "always(b_B_H >= " in err["message"] and "does not parse" in err["message"]
+    assert "Traceback" not in res.output
+
+
+def test_space_file_spec_is_checked_and_used(tmp_path: Path) -> None:
+    base = {"dims": {"eta_A": [0.0, 1.0]}, "overrides": ["attack.eta=[{eta_A},0.0]"]}
+    with pytest.raises(InvalidSpace, match="spec"):
+        space_from_dict({**base, "spec": "always(nope >= 0)"}, source="s.toml")
+    space = space_from_dict({**base, "spec": "always(v_max_A >= 0)"}, source="s.toml")
+    assert space.spec == "always(v_max_A >= 0)"
+    assert space.to_dict()["spec"] == space.spec
+
+
+def test_stl_campaign_on_the_cli(tmp_path: Path) -> None:
+    """--spec replaces the default objective; a requirement every run breaks is falsified at
+    the first simulation, one no run breaks never is."""
+    args = ["paper_drivable", "--controller", "baseline", "--optimizer", "random", "--budget",
+            "3", "--json"]
+    res = CliRunner().invoke(falsify, [*args, "--spec", "always(v_B <= 0)",
+                                       "--out", str(tmp_path / "f")])
+    assert res.exit_code == 1, res.output
+    data = json.loads(res.stdout)
+    assert data["objective"] == "" and data["spec"] == "always(v_B <= 0)"
+    assert data["sims_median"] == 1.0
+    res = CliRunner().invoke(falsify, [*args, "--spec", "always(v_B >= -1)",
+                                       "--out", str(tmp_path / "s")])
+    assert res.exit_code == 0, res.output
