@@ -38,7 +38,7 @@ from .errors import InvalidCampaign
 from .executors import Outcome, SerialExecutor, concurrency, evaluate_all
 from .ledger import Ledger
 from .objectives import make_objective
-from .optimizers import StopSearch, get_optimizer
+from .optimizers import DEFAULT_OPTIMIZER, StopSearch, get_optimizer
 from .sinks import CounterexampleSink
 from .spaces import SearchSpace
 from .stl import parse_stl
@@ -56,7 +56,7 @@ class Campaign:
     scenario: Scenario
     space: SearchSpace
     controller: str
-    optimizer: str = "cmaes"
+    optimizer: str = DEFAULT_OPTIMIZER
     objective: str = "safety"
     spec: str = ""
     budget: int = 300
@@ -177,6 +177,8 @@ class _RunEvaluator:
         self.cache: dict[str, Outcome] = {}
         self.repeats = 0
         self.stopped = False
+        #: Which unit coordinates wrap (periodic dimensions); optimizers may read it.
+        self.periodic = c.space.periodic
 
     def __call__(self, batch: np.ndarray) -> np.ndarray:
         return self.evaluate_parts(batch)[0]
@@ -188,7 +190,9 @@ class _RunEvaluator:
         if self.stopped:
             raise StopSearch
         batch = np.atleast_2d(np.asarray(batch, dtype=float))
-        units = np.round(np.clip(batch, 0.0, 1.0) / CACHE_QUANTUM) * CACHE_QUANTUM
+        wrap = np.asarray(self.periodic, dtype=bool)
+        units = np.where(wrap, np.mod(batch, 1.0), np.clip(batch, 0.0, 1.0))
+        units = np.round(units / CACHE_QUANTUM) * CACHE_QUANTUM
         points = [self.c.space.from_unit(u) for u in units]
         keys = [json.dumps(p) for p in points]
         new: list[int] = []

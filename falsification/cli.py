@@ -22,7 +22,7 @@ from .campaign import Campaign, CampaignResult, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import parse_spec
-from .optimizers import OPTIMIZERS
+from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
@@ -36,7 +36,7 @@ _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "
 @click.option("--controller", default=None, help="Controller to falsify: edsr, baseline, ...")
 @click.option("--space", default="eq30", show_default=True,
               help=f"Search space: a built-in ({', '.join(BUILTIN_SPACES)}) or a TOML file.")
-@click.option("--optimizer", default="cmaes", show_default=True,
+@click.option("--optimizer", default=DEFAULT_OPTIMIZER, show_default=True,
               help=f"One of {', '.join(OPTIMIZERS)}, or pkg.module:Class.")
 @click.option("--objective", default=None,
               help="Robustness: safety, uub(bound=5,t_settle=10), feasible, "
@@ -124,7 +124,7 @@ def _out_dir(args: dict[str, Any]) -> Path:
 
 def _campaign(args: dict[str, Any]) -> Campaign:
     base = load_scenario(args["scenario"], overrides=args["overrides"])
-    space = get_space(args["space"]).bind(base)
+    space = get_space(args["space"]).bind(base, controller=args["controller"])
     if args["optimizer"] not in OPTIMIZERS and ":" not in args["optimizer"]:
         raise click.BadParameter(f"unknown optimizer {args['optimizer']!r}; use one of "
                                  f"{', '.join(OPTIMIZERS)} or pkg.module:Class",

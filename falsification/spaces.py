@@ -45,16 +45,24 @@ _REF = re.compile(
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z_0-9]*$")
 _TOP_KEYS = ("name", "description", "dims", "overrides", "builder", "spec")
 _DIM_KEYS = ("low", "high", "step")
+_DIM_FLAGS = ("periodic",)
+#: Facts of the nominal run a bound may reference as ``run.FIELD`` (see :meth:`SearchSpace.bind`).
+RUN_FIELDS = ("t_end_s",)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Dim:
-    """One coordinate of a search space: ``low <= x <= high``, optionally on a grid of ``step``."""
+    """One coordinate of a search space: ``low <= x <= high``, optionally on a grid of ``step``.
+
+    A ``periodic`` dimension (a phase) wraps around instead of being clipped: ``high`` is the
+    same point as ``low``, and an optimizer may step across it.
+    """
 
     name: str
     low: Bound
     high: Bound
     step: Bound = 0.0
+    periodic: bool = False
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -142,6 +150,10 @@ class SearchSpace:
         return len(self.dims)
 
     @property
+    def periodic(self) -> tuple[bool, ...]:
+        return tuple(d.periodic for d in self.dims)
+
+    @property
     def is_bound(self) -> bool:
         """True when every bound is a number (see :meth:`bind`)."""
         return all(isinstance(getattr(d, k), float | int) for d in self.dims for k in _DIM_KEYS)
@@ -152,8 +164,13 @@ class SearchSpace:
                                f"{v!r}; call SearchSpace.bind(scenario) first")
         return float(v)
 
-    def bind(self, scenario: Scenario) -> SearchSpace:
+    def bind(self, scenario: Scenario, *, controller: str | None = None) -> SearchSpace:
         """Resolve scenario references in the bounds and check the box and its overrides.
+
+        A bound may also reference the nominal run, ``run.t_end_s`` (or ``K*run.t_end_s``):
+        the length of one simulation of ``scenario`` itself (seed 0) by ``controller``, so that
+        times such as an attack's onset range over the run that actually happens rather than
+        over ``sim.t_final_s``. That costs one simulation, done here, before any search.
 
         Raises
         ------
@@ -162,17 +179,18 @@ class SearchSpace:
             the lower or the upper corner gives an invalid scenario.
         """
         src = f"space {self.name!r}"
+        run = _nominal_run(self, scenario, controller, src)
         dims = []
         for d in self.dims:
-            low, high, step = (_resolve(getattr(d, k), scenario, f"[dims.{d.name}] {k}", src)
-                               for k in _DIM_KEYS)
+            low, high, step = (_resolve(getattr(d, k), scenario, f"[dims.{d.name}] {k}", src,
+                                        run) for k in _DIM_KEYS)
             if not low < high:
                 raise InvalidSpace(f"[dims.{d.name}] low must be < high, got low={low!r}, "
                                    f"high={high!r} (in {src}); widen the interval")
             if step < 0:
                 raise InvalidSpace(f"[dims.{d.name}] step must be >= 0, got step={step!r} "
                                    f"(in {src}); use 0 for a continuous dimension")
-            dims.append(Dim(name=d.name, low=low, high=high, step=step))
+            dims.append(Dim(name=d.name, low=low, high=high, step=step, periodic=d.periodic))
         bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=self.overrides,
                             builder=self.builder, description=self.description, spec=self.spec)
         for label, u in (("centre", 0.5), ("lower corner", 0.0), ("upper corner", 1.0)):
@@ -186,11 +204,13 @@ class SearchSpace:
 
     # -- coordinates -----------------------------------------------------------------------
     def from_unit(self, u: Sequence[float]) -> tuple[float, ...]:
-        """Map a point of [0, 1]^dim (clipped) to the box, snapping stepped dimensions."""
+        """Map a point of [0, 1]^dim (clipped, periodic dimensions wrapped) to the box,
+        snapping stepped dimensions."""
         out = []
         for d, ui in zip(self.dims, u, strict=True):
             lo, hi, step = float(d.low), float(d.high), float(d.step)
-            x = lo + min(1.0, max(0.0, float(ui))) * (hi - lo)
+            ui = float(ui) % 1.0 if d.periodic else min(1.0, max(0.0, float(ui)))
+            x = lo + ui * (hi - lo)
             if step > 0:
                 x = min(hi, lo + round((x - lo) / step) * step)
                 x = round(x, 12)
@@ -222,7 +242,8 @@ class SearchSpace:
         """TOML layout (see :func:`space_from_dict`)."""
         out: dict[str, Any] = {"name": self.name, "description": self.description,
                                "overrides": list(self.overrides),
-                               "dims": {d.name: {"low": d.low, "high": d.high, "step": d.step}
+                               "dims": {d.name: {"low": d.low, "high": d.high, "step": d.step,
+                                                 **({"periodic": True} if d.periodic else {})}
                                         for d in self.dims}}
         if self.builder:
             out["builder"] = self.builder
@@ -250,11 +271,33 @@ def _check_bound(v: object, where: str, src: str) -> None:
         raise InvalidSpace(f"{where} must be finite, got {v!r} (in {src})")
 
 
-def _resolve(v: Bound, scenario: Scenario, where: str, src: str) -> float:
+def _nominal_run(space: SearchSpace, scenario: Scenario, controller: str | None,
+                 src: str) -> dict[str, float] | None:
+    refs = [getattr(d, k) for d in space.dims for k in _DIM_KEYS]
+    if not any(isinstance(v, str) and (m := _REF.match(v)) and m["sec"] == "run" for v in refs):
+        return None
+    if not controller:
+        raise InvalidSpace(f"{src} has bounds relative to the nominal run (run.t_end_s), which "
+                           "needs the controller: bind(scenario, controller=...)")
+    from edsr.simulator import simulate
+
+    traj = simulate(scenario, controller, seed=0)
+    return {"t_end_s": float(traj.t_end)}
+
+
+def _resolve(v: Bound, scenario: Scenario, where: str, src: str,
+             run: dict[str, float] | None = None) -> float:
     if not isinstance(v, str):
         return float(v)
     m = _REF.match(v)
     assert m is not None  # checked in __post_init__
+    k = float(m["k"]) if m["k"] else 1.0
+    if m["sec"] == "run":
+        if m["field"] not in RUN_FIELDS:
+            raise InvalidSpace(f"{where} = {v!r}: the nominal run has no field {m['field']!r} "
+                               f"(in {src}); use {', '.join('run.' + f for f in RUN_FIELDS)}")
+        assert run is not None  # _nominal_run ran
+        return (-k if m["sign"] else k) * run[m["field"]]
     section = getattr(scenario, m["sec"], None)
     if section is None or m["sec"] in ("name", "description"):
         raise InvalidSpace(f"{where} = {v!r}: the scenario has no section {m['sec']!r} (in {src})")
@@ -269,7 +312,6 @@ def _resolve(v: Bound, scenario: Scenario, where: str, src: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InvalidSpace(f"{where} = {v!r}: {m['sec']}.{m['field']}={value!r} is not a number "
                            f"(in {src}); reference a numeric field")
-    k = float(m["k"]) if m["k"] else 1.0
     return (-k if m["sign"] else k) * float(value)
 
 
@@ -312,16 +354,19 @@ def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Searc
         if not isinstance(spec, Mapping):
             raise InvalidSpace(f"{where} must be a table with low and high, got {spec!r} "
                                f"(in {source})")
-        extra = sorted(set(spec) - set(_DIM_KEYS))
+        extra = sorted(set(spec) - set(_DIM_KEYS) - set(_DIM_FLAGS))
         if extra:
             raise InvalidSpace(f"{where} has no field {extra[0]!r} (in {source}); its fields are "
-                               f"{', '.join(_DIM_KEYS)}")
+                               f"{', '.join(_DIM_KEYS + _DIM_FLAGS)}")
+        if not isinstance(spec.get("periodic", False), bool):
+            raise InvalidSpace(f"{where} periodic must be true or false, got "
+                               f"{spec['periodic']!r} (in {source})")
         for key in ("low", "high"):
             if key not in spec:
                 raise InvalidSpace(f"{where} {key} is missing (in {source}); give {key} = number "
                                    "or a scenario reference")
         dims.append(Dim(name=str(dname), low=spec["low"], high=spec["high"],
-                        step=spec.get("step", 0.0)))
+                        step=spec.get("step", 0.0), periodic=spec.get("periodic", False)))
     overrides = data.get("overrides", [])
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
         raise InvalidSpace(f"overrides must be a list of strings, got overrides={overrides!r} "
@@ -360,7 +405,8 @@ def _pair(sec_field: str, name: str) -> str:
     return f"{sec_field}=[{{{name}_A}},{{{name}_B}}]"
 
 
-def _eq30(kappa: tuple[Bound, Bound] = (0.0, "attack.kappa_bar")) -> dict[str, Any]:
+def _eq30(kappa: tuple[Bound, Bound] = (0.0, "attack.kappa_bar"),
+          onset_high: Bound = 10.0) -> dict[str, Any]:
     dims: dict[str, Any] = {}
     for cav in ("A", "B"):
         dims[f"eta_{cav}"] = {"low": 0.0, "high": "attack.eta_bar"}
@@ -369,9 +415,9 @@ def _eq30(kappa: tuple[Bound, Bound] = (0.0, "attack.kappa_bar")) -> dict[str, A
     for cav in ("A", "B"):
         dims[f"omega_{cav}"] = {"low": 0.0, "high": 10.0}
     for cav in ("A", "B"):
-        dims[f"phase_{cav}"] = {"low": 0.0, "high": 2 * math.pi}
+        dims[f"phase_{cav}"] = {"low": 0.0, "high": 2 * math.pi, "periodic": True}
     for cav in ("A", "B"):
-        dims[f"onset_{cav}"] = {"low": 0.0, "high": 10.0}
+        dims[f"onset_{cav}"] = {"low": 0.0, "high": onset_high}
     return {
         "name": "eq30",
         "description": "eq30 family: gamma_i = eta_i exp(kappa_i t) sin(omega_i t + phase_i), "
@@ -381,6 +427,14 @@ def _eq30(kappa: tuple[Bound, Bound] = (0.0, "attack.kappa_bar")) -> dict[str, A
                       _pair("attack.kappa", "kappa"), _pair("attack.omega", "omega"),
                       _pair("attack.phase", "phase"), _pair("attack.onset_s", "onset")],
     }
+
+
+def _eq30_run() -> dict[str, Any]:
+    d = _eq30(onset_high="run.t_end_s")
+    d["name"] = "eq30_run"
+    d["description"] = ("eq30 family with each onset in [0, t_end] of the nominal run (not "
+                        "[0, 10] s) and periodic phases")
+    return d
 
 
 def _amp_rate(name: str, desc: str, kappa: tuple[Bound, Bound]) -> dict[str, Any]:
@@ -456,6 +510,7 @@ def _large_ts() -> dict[str, Any]:
 
 BUILTIN_SPACES: dict[str, Callable[[], dict[str, Any]]] = {
     "eq30": _eq30,
+    "eq30_run": _eq30_run,
     "piecewise_attack": _piecewise_attack,
     "hdv_adversarial": _hdv_adversarial,
     "kappa_above_bar": _kappa_above_bar,

@@ -51,7 +51,12 @@ OPTIMIZERS: dict[str, str] = {
     "de": "falsification.optimizers.scipy_de:DifferentialEvolution",
     "dual_annealing": "falsification.optimizers.scipy_da:DualAnnealing",
     "nelder_mead": "falsification.optimizers.nelder_mead:RestartNelderMead",
+    "bandit": "falsification.optimizers.bandit:ConjunctBandit",
 }
+
+#: What ``edsr falsify`` runs without ``--optimizer``: the best of the built-ins on
+#: ``python -m benchmarks.falsification`` (docs/FALSIFICATION.md has the table).
+DEFAULT_OPTIMIZER = "bandit"
 
 
 def get_optimizer(name: str) -> Optimizer:

@@ -14,7 +14,7 @@ from falsification.spaces import BUILTIN_SPACES, get_space, load_space_file, spa
 
 @pytest.mark.parametrize("name", list(BUILTIN_SPACES))
 def test_builtin_spaces_give_valid_scenarios_across_the_box(name: str, paper) -> None:
-    space = get_space(name).bind(paper)
+    space = get_space(name).bind(paper, controller="baseline")
     rng = np.random.default_rng(0)
     for u in [np.zeros(space.dim), np.ones(space.dim), *rng.random((5, space.dim))]:
         point = space.from_unit(u)
@@ -117,3 +117,39 @@ def test_malformed_space_file_names_the_field(tmp_path: Path, text: str, field: 
 def test_unknown_space_lists_the_builtins() -> None:
     with pytest.raises(InvalidSpace, match="eq30"):
         get_space("no_such_space")
+
+
+def test_onset_relative_to_the_nominal_run(paper) -> None:
+    """eq30_run's onsets range over the run that happens (one nominal simulation), not 10 s."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    safe = load_scenario("safe")
+    space = get_space("eq30_run").bind(safe, controller="edsr")
+    t_end = simulate(safe, "edsr", seed=0).t_end
+    i = space.names.index("onset_A")
+    assert space.highs[i] == t_end < 10.0
+    assert get_space("eq30").bind(safe).highs[i] == 10.0
+    with pytest.raises(InvalidSpace, match="needs the controller"):
+        get_space("eq30_run").bind(safe)
+    with pytest.raises(InvalidSpace, match="no field 'length'"):
+        space_from_dict({"dims": {"o": {"low": 0.0, "high": "run.length"}},
+                         "overrides": ["attack.onset_s=[{o},0.0]"]}).bind(safe, controller="edsr")
+
+
+def test_periodic_dimensions_wrap(paper) -> None:
+    space = get_space("eq30").bind(paper)
+    i = space.names.index("phase_A")
+    assert space.periodic[i] and not space.periodic[0]
+    u = np.full(space.dim, 0.25)
+    for shifted in (1.25, -0.75):
+        v = u.copy()
+        v[i] = shifted
+        assert space.from_unit(v) == space.from_unit(u)  # wrapped, not clipped to a bound
+    v = u.copy()
+    v[0] = 1.25
+    assert space.from_unit(v)[0] == space.highs[0]  # a bounded dimension is clipped
+    assert space_from_dict(space.to_dict()).bind(paper) == space
+    with pytest.raises(InvalidSpace, match="periodic must be true or false"):
+        space_from_dict({"dims": {"p": {"low": 0.0, "high": 1.0, "periodic": "yes"}},
+                         "overrides": ["attack.phase=[{p},0.0]"]})

@@ -1,0 +1,211 @@
+"""``python -m benchmarks.falsification [--json] [--quick]``: falsification problems that are
+hard for uniform random search, and every built-in optimizer on them.
+
+Each problem is a controller, a base scenario, a search space and a requirement (``safety`` or
+an STL formula), chosen so that uniform random search needs many simulations (falsification
+rate between 2/10 and 9/10 at budget 300, or a mean >= 30 simulations to the first
+counterexample). For each problem and optimizer: ``runs`` independent runs (default 10) at
+``budget`` 300, measured like ARCH-COMP's FALS category: FR, mean and median simulations to
+the first counterexample over the falsified runs (every simulation started before it counts;
+cache hits do not, they are not simulations), and the lowest robustness seen.
+
+Figures are printed, never asserted; ``tests/test_benchmarks_smoke.py`` only checks that the
+quick mode runs and has the documented shape.
+
+JSON: ``{"problems": [{"name", "dimension", "random_fr", "results": {"<optimizer>": {"fr",
+"mean_sims", "median_sims", "best"}}}], "default_optimizer": "<name>"}``, plus per problem its
+``description``, ``controller``, ``scenario``, ``space``, ``spec`` and ``default_vs_random``
+(the default's FR minus random's, and its mean over random's mean), and at the top level
+``budget``, ``runs``, ``seed`` and ``wall_s``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+from edsr.scenario import load_scenario
+from falsification.campaign import Campaign, run_campaign
+from falsification.optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
+from falsification.spaces import get_space, space_from_dict
+
+BUDGET = 300
+RUNS = 10
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Problem:
+    """One benchmark problem: who is falsified, where, and against what requirement."""
+
+    name: str
+    description: str
+    controller: str
+    scenario: str
+    space: Callable[[], dict[str, Any]]
+    overrides: tuple[str, ...] = ()
+    objective: str = "safety"
+    spec: str = ""
+
+    def campaign(self, optimizer: str, *, budget: int, runs: int, seed: int) -> Campaign:
+        base = load_scenario(self.scenario, overrides=list(self.overrides))
+        space = space_from_dict(self.space(), source=self.name).bind(
+            base, controller=self.controller)
+        return Campaign(scenario=base, space=space, controller=self.controller,
+                        optimizer=optimizer, objective="" if self.spec else self.objective,
+                        spec=self.spec, budget=budget, runs=runs, seed=seed)
+
+
+def _eq30_kappa(name: str, high: float, *,
+                onset: float | str = 10.0) -> Callable[[], dict[str, Any]]:
+    def make() -> dict[str, Any]:
+        d = get_space("eq30").to_dict()
+        d["name"] = name
+        for c in "AB":
+            d["dims"][f"kappa_{c}"]["high"] = high
+            d["dims"][f"onset_{c}"]["high"] = onset
+        return d
+    return make
+
+
+def _box4() -> dict[str, Any]:
+    d = get_space("kappa_above_bar").to_dict()
+    d["name"] = "box4"
+    d["description"] = "eta_i in [0, 5], kappa_i in [0.5, 1.2]"
+    for c in "AB":
+        d["dims"][f"eta_{c}"] |= {"low": 0.0, "high": 5.0}
+        d["dims"][f"kappa_{c}"] |= {"low": 0.5, "high": 1.2}
+    return d
+
+
+def _builtin(name: str) -> Callable[[], dict[str, Any]]:
+    return lambda: get_space(name).to_dict()
+
+
+PROBLEMS: tuple[Problem, ...] = (
+    Problem(name="edsr_eq30_kappa1.5_safe",
+            description="EDSR, eq30 family with kappa in [0, 1.5] (beyond kappa_bar), `safe`; "
+                        "onset in [0, 10] s as in the built-in eq30 (issue 14's first problem)",
+            controller="edsr", scenario="safe", space=_eq30_kappa("eq30_k1.5", 1.5)),
+    Problem(name="edsr_box4_safe",
+            description="EDSR, eta_i in [0, 5], kappa_i in [0.5, 1.2], `safe` (issue 14's "
+                        "second problem)",
+            controller="edsr", scenario="safe", space=_box4),
+    Problem(name="baseline_eq30_safe",
+            description="baseline, the built-in eq30 space, `safe` (issue 14's third problem)",
+            controller="baseline", scenario="safe", space=_builtin("eq30")),
+    Problem(name="baseline_hdv_narrow_drivable",
+            description="baseline, scripted HDV (u_H, phi_H control points, 12-D) with "
+                        "phi_H in [-0.03, 0.03] rad, `paper_drivable` with the paper's attack",
+            controller="baseline", scenario="paper_drivable",
+            overrides=("hdv.phi_range=[-0.03,0.03]",), space=_builtin("hdv_adversarial")),
+    Problem(name="baseline_stl_eps_A_safe",
+            description="baseline, eq30 space, `safe`, STL: A's speed error within 3 m/s, A in "
+                        "its lane's upper bound, A-U ellipse (the lane margin is a plateau)",
+            controller="baseline", scenario="safe", space=_builtin("eq30"),
+            spec="always((abs(eps_A) <= 3) and (lane_hi_A >= 0) and (b_A_U >= 0))"),
+    Problem(name="edsr_stl_applied_input_safe",
+            description="EDSR, eq30 family with kappa in [0, 1.5], `safe`, STL: the applied "
+                        "accelerations |u_A|, |u_B| <= 12 m/s^2 over the first 1.5 s",
+            controller="edsr", scenario="safe", space=_eq30_kappa("eq30_k1.5", 1.5),
+            spec="always[0:1.5]((abs(u_applied_A) <= 12) and (abs(u_applied_B) <= 12))"),
+)
+
+
+def measure(problem: Problem, optimizer: str, *, budget: int, runs: int,
+            seed: int) -> dict[str, Any]:
+    """FR, mean/median simulations to the first counterexample, best robustness."""
+    r = run_campaign(problem.campaign(optimizer, budget=budget, runs=runs, seed=seed))
+    best = r.best_robustness
+    return {"fr": r.falsification_rate, "mean_sims": r.sims_mean, "median_sims": r.sims_median,
+            "best": best if math.isfinite(best) else None, "sims_total": r.sims_total}
+
+
+def _cell(args: tuple[str, str, int, int, int]) -> tuple[str, str, dict[str, Any]]:
+    name, optimizer, budget, runs, seed = args
+    problem = next(p for p in PROBLEMS if p.name == name)
+    return name, optimizer, measure(problem, optimizer, budget=budget, runs=runs, seed=seed)
+
+
+def run_all(*, quick: bool = False, workers: int = 1, problems: list[str] | None = None,
+            optimizers: list[str] | None = None, runs: int | None = None, seed: int = 0,
+            log: Callable[[str], None] = lambda _m: None) -> dict[str, Any]:
+    """Every (problem, optimizer) cell; ``quick``: 2 problems, 2 runs, budget 30."""
+    t0 = time.perf_counter()
+    chosen = [p for p in PROBLEMS if problems is None or p.name in problems]
+    opts = optimizers or list(OPTIMIZERS)
+    budget = 30 if quick else BUDGET
+    runs = runs or (2 if quick else RUNS)
+    if quick:
+        chosen = chosen[1:3]
+        opts = [o for o in opts if o in ("random", DEFAULT_OPTIMIZER)]
+    cells = [(p.name, o, budget, runs, seed) for p in chosen for o in opts]
+    results: dict[str, dict[str, Any]] = {p.name: {} for p in chosen}
+
+    def done(name: str, opt: str, res: dict[str, Any]) -> None:
+        results[name][opt] = res
+        log(f"{name:34s} {opt:15s} FR {res['fr']:.1f} mean {res['mean_sims']} "
+            f"median {res['median_sims']} best {res['best']}")
+
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            for name, opt, res in pool.map(_cell, cells):
+                done(name, opt, res)
+    else:
+        for cell in cells:
+            done(*_cell(cell))
+    out = []
+    for p in chosen:
+        res = {o: {k: v for k, v in results[p.name][o].items() if k != "sims_total"}
+               for o in opts}
+        entry: dict[str, Any] = {
+            "name": p.name, "dimension": len(p.space()["dims"]),
+            "random_fr": res["random"]["fr"] if "random" in res else None,
+            "results": res, "description": p.description, "controller": p.controller,
+            "scenario": p.scenario, "space": p.space()["name"], "spec": p.spec or None,
+            "sims_total": {o: results[p.name][o]["sims_total"] for o in opts}}
+        if "random" in res and DEFAULT_OPTIMIZER in res:
+            entry["default_vs_random"] = _versus(res[DEFAULT_OPTIMIZER], res["random"])
+        out.append(entry)
+    return {"problems": out, "default_optimizer": DEFAULT_OPTIMIZER, "budget": budget,
+            "runs": runs, "seed": seed, "wall_s": time.perf_counter() - t0}
+
+
+def _versus(default: dict[str, Any], random: dict[str, Any]) -> dict[str, Any]:
+    ratio = (default["mean_sims"] / random["mean_sims"]
+             if default["mean_sims"] is not None and random["mean_sims"] else None)
+    return {"fr_gain": default["fr"] - random["fr"], "mean_ratio": ratio,
+            "target_met": default["fr"] >= random["fr"] and ratio is not None
+            and ratio <= 1 / 3}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; one JSON object on stdout with ``--json``, progress on stderr."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.falsification", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ap.add_argument("--quick", action="store_true",
+                    help="2 problems, random and the default, 2 runs at budget 30 (a smoke run)")
+    ap.add_argument("--workers", type=int, default=1, help="processes, one cell each")
+    ap.add_argument("--problems", default=None, help="comma-separated problem names")
+    ap.add_argument("--optimizers", default=None, help="comma-separated optimizer names")
+    ap.add_argument("--runs", type=int, default=None, help=f"runs per cell (default {RUNS})")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    out = run_all(quick=args.quick, workers=args.workers,
+                  problems=args.problems.split(",") if args.problems else None,
+                  optimizers=args.optimizers.split(",") if args.optimizers else None,
+                  runs=args.runs, seed=args.seed,
+                  log=lambda msg: print(msg, file=sys.stderr, flush=True))
+    print(json.dumps(out) if args.json else json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""A multi-armed bandit over the requirement's conjuncts, each arm a CMA-ES on its own part.
+
+The robustness of a conjunction is the minimum of its parts, and that minimum hides structure:
+on the paper's scenarios a constant lane margin (2.0) is the minimum over most of a search box
+while the speed margins underneath vary. Following "multi-armed bandits for Boolean connectives
+in hybrid system falsification" (Zhang, Hasuo, Arcaini, CAV 2019), each conjunct is an arm, and
+falsifying any one conjunct falsifies the conjunction. An arm is a CMA-ES minimising that part
+alone; a play is one generation. The bandit plays the arm whose best value is fewest of its own
+standard deviations above zero (``best_k / std_k``, the most promising), minus a UCB-style
+exploration bonus ``c sqrt(ln N / n_k)``. Parts that were constant over every point seen so
+far are not played (nothing to climb); when all are, the minimum itself is the only arm. An arm
+whose CMA-ES stops restarts from the best point seen for its part (shared across arms).
+
+The optimizer reads the per-conjunct robustness through ``evaluate.evaluate_parts`` (the
+campaign's evaluator provides it); given a plain ``evaluate`` it has one arm, the minimum.
+Periodic dimensions (``evaluate.periodic``) are searched without bounds and wrap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import BatchEvaluate
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ConjunctBandit:
+    """Bandit over the conjuncts; each arm a CMA-ES.
+
+    Parameters
+    ----------
+    initial : int
+        Uniform points evaluated first (0: ``max(6, dim)``).
+    popsize : int
+        CMA-ES population of every arm (0: ``4 + floor(3 ln dim)``, halved, at least 4).
+    sigma0 : float
+        Initial step size of an arm, in unit coordinates.
+    explore : float
+        Weight ``c`` of the exploration bonus.
+    patience : int
+        An arm that has not improved its part for this many of its plays restarts (0: only
+        when its CMA-ES stops).
+    """
+
+    initial: int = 0
+    popsize: int = 0
+    sigma0: float = 0.25
+    explore: float = 0.5
+    patience: int = 0
+
+    def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
+                 seed: np.random.SeedSequence) -> None:
+        import cma
+
+        rng = np.random.default_rng(seed)
+        parts_of = getattr(evaluate, "evaluate_parts", None)
+
+        def ask(batch: np.ndarray) -> np.ndarray:
+            if parts_of is None:
+                return np.asarray(evaluate(batch), dtype=float)[:, None]
+            return np.asarray(parts_of(batch)[1], dtype=float)
+
+        periodic = np.asarray(getattr(evaluate, "periodic", (False,) * dim), dtype=bool)
+        lower: list[float | None] = [None if p else 0.0 for p in periodic]
+        upper: list[float | None] = [None if p else 1.0 for p in periodic]
+        popsize = self.popsize or max(4, (4 + int(3 * math.log(max(dim, 1)))) // 2)
+
+        xs = rng.random((self.initial or max(6, dim), dim))
+        X = list(xs)
+        P = list(ask(xs))
+        m = len(P[0])
+        plays = np.zeros(m + 1)
+        arms: dict[int, Any] = {}
+        stale = np.zeros(m + 1)
+
+        def parts_matrix() -> np.ndarray:
+            return np.asarray(P, dtype=float)
+
+        def new_arm(k: int) -> Any:
+            A = parts_matrix()
+            col = A.min(axis=1) if k == m else A[:, k]
+            x0 = X[int(np.argmin(col))]
+            if k in arms:  # a restart: from the best point, with a fresh step size
+                x0 = np.where(rng.random(dim) < 0.5, x0, rng.random(dim))
+            opts = cma.CMAOptions()
+            opts.set({"bounds": [lower, upper], "popsize": popsize, "seed": math.nan,
+                      "randn": lambda *shape: rng.standard_normal(shape),
+                      "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_filenameprefix": "",
+                      "maxfevals": budget, "tolx": 1e-3, "tolfun": 1e-6})
+            return cma.CMAEvolutionStrategy(np.clip(x0, 0.0, 1.0), self.sigma0, opts)
+
+        while True:
+            A = parts_matrix()
+            spread = A.std(axis=0)
+            live = [k for k in range(m) if spread[k] > 1e-12]
+            candidates = live or [m]
+            total = plays.sum() + 1
+            scores = []
+            for k in candidates:
+                col = A.min(axis=1) if k == m else A[:, k]
+                sd = float(col.std()) or 1.0
+                bonus = self.explore * math.sqrt(math.log(total + 1) / (plays[k] + 1))
+                scores.append(float(col.min()) / sd - bonus)
+            k = candidates[int(np.argmin(scores))]
+            es = arms.get(k)
+            if es is None or es.stop() or (self.patience and stale[k] >= self.patience):
+                es = arms[k] = new_arm(k)
+                stale[k] = 0
+            before = float((A.min(axis=1) if k == m else A[:, k]).min())
+            cand = es.ask()
+            batch = np.asarray(cand, dtype=float)
+            batch = np.where(periodic, np.mod(batch, 1.0), np.clip(batch, 0.0, 1.0))
+            parts = ask(batch)
+            X += list(batch)
+            P += list(parts)
+            values = parts.min(axis=1) if k == m else parts[:, k]
+            es.tell(cand, [float(v) for v in values])
+            plays[k] += 1
+            stale[k] = 0 if values.min() < before else stale[k] + 1
