@@ -112,9 +112,9 @@ PROBLEMS: tuple[Problem, ...] = (
             spec="always((abs(eps_A) <= 3) and (lane_hi_A >= 0) and (b_A_U >= 0))"),
     Problem(name="edsr_stl_applied_input_safe",
             description="EDSR, eq30 family with kappa in [0, 1.5], `safe`, STL: the applied "
-                        "accelerations |u_A|, |u_B| <= 12 m/s^2 over the first 1.5 s",
+                        "accelerations |u_A|, |u_B| <= 15 m/s^2 over the first 1.5 s",
             controller="edsr", scenario="safe", space=_eq30_kappa("eq30_k1.5", 1.5),
-            spec="always[0:1.5]((abs(u_applied_A) <= 12) and (abs(u_applied_B) <= 12))"),
+            spec="always[0:1.5]((abs(u_applied_A) <= 15) and (abs(u_applied_B) <= 15))"),
 )
 
 

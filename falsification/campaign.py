@@ -57,6 +57,7 @@ class Campaign:
     space: SearchSpace
     controller: str
     optimizer: str = DEFAULT_OPTIMIZER
+    optimizer_options: tuple[tuple[str, str], ...] = ()
     objective: str = "safety"
     spec: str = ""
     budget: int = 300
@@ -72,6 +73,7 @@ class Campaign:
             raise InvalidCampaign(f"--seed must be an integer >= 0, got --seed={self.seed!r}")
         if self.spec:
             parse_stl(self.spec)
+        get_optimizer(self.optimizer, self.optimizer_options)  # a bad option fails here
         if not self.objective and not self.spec:
             raise InvalidCampaign("the campaign has no objective; give --objective or --spec")
         if not self.space.is_bound:
@@ -83,7 +85,9 @@ class Campaign:
         return {"scenario": self.scenario.to_dict(), "space": self.space.to_dict(),
                 "controller": self.controller, "optimizer": self.optimizer,
                 "objective": self.objective, "budget": self.budget, "runs": self.runs,
-                "seed": self.seed, **({"spec": self.spec} if self.spec else {})}
+                "seed": self.seed, **({"spec": self.spec} if self.spec else {}),
+                **({"optimizer_options": [list(o) for o in self.optimizer_options]}
+                   if self.optimizer_options else {})}
 
     def run_seeds(self, run: int) -> tuple[np.random.SeedSequence, int]:
         """(optimizer seed, simulation seed) of run ``run``."""
@@ -264,7 +268,8 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
     opt_seed, sim_seed = c.run_seeds(run)
     ev = _RunEvaluator(c, run, objective, sim_seed, executor, ledger, progress, window)
     try:
-        get_optimizer(c.optimizer).minimize(ev, c.space.dim, budget=c.budget, seed=opt_seed)
+        optimizer = get_optimizer(c.optimizer, c.optimizer_options)
+        optimizer.minimize(ev, c.space.dim, budget=c.budget, seed=opt_seed)
     except StopSearch:
         pass
     values = np.array([o.robustness for o in ev.outcomes], dtype=float)

@@ -27,8 +27,10 @@ from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
 #: Parameters a ``--resume`` takes from the ledger when they are not given again.
-_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "spec", "budget",
-                  "runs", "seed", "overrides")
+_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "optimizer_options",
+                  "objective", "spec", "budget", "runs", "seed", "overrides")
+
+_LIST_ARGS = ("overrides", "optimizer_options")
 
 
 @click.command(name="falsify")
@@ -38,6 +40,9 @@ _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "
               help=f"Search space: a built-in ({', '.join(BUILTIN_SPACES)}) or a TOML file.")
 @click.option("--optimizer", default=DEFAULT_OPTIMIZER, show_default=True,
               help=f"One of {', '.join(OPTIMIZERS)}, or pkg.module:Class.")
+@click.option("--optimizer-option", "optimizer_options", multiple=True, metavar="KEY=VALUE",
+              help="An option of the optimizer's class, e.g. --optimizer-option popsize=12 "
+                   "(cmaes), --optimizer-option no_local_search=True (dual_annealing).")
 @click.option("--objective", default=None,
               help="Robustness: safety, uub(bound=5,t_settle=10), feasible, "
                    "pkg.mod:factory(...); join with + for the minimum. Default: safety, or "
@@ -88,12 +93,12 @@ def falsify(ctx: click.Context, **args: Any) -> int:
             for name in _CAMPAIGN_ARGS:
                 source = ctx.get_parameter_source(name)
                 if source == click.core.ParameterSource.DEFAULT and name in stored:
-                    args[name] = tuple(stored[name]) if name == "overrides" else stored[name]
+                    args[name] = (tuple(stored[name]) if name in _LIST_ARGS else stored[name])
         if not args["controller"]:
             raise click.UsageError("Missing option '--controller' (the controller to falsify, "
                                    "e.g. --controller baseline).")
         campaign = _campaign(args)
-        ledger.set_meta("args", {k: list(v) if k == "overrides" else v
+        ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
                                  for k, v in args.items() if k in _CAMPAIGN_ARGS})
         sink = default_sink(out, simulated=_simulated(campaign))
         with open_executor(workers=args["workers"], address=args["address"]) as executor, \
@@ -132,8 +137,16 @@ def _campaign(args: dict[str, Any]) -> Campaign:
     spec = args["spec"] if args["spec"] is not None else space.spec
     objective = args["objective"] if args["objective"] is not None else (
         "" if spec else "safety")
+    options = []
+    for text in args["optimizer_options"]:
+        key, eq, value = text.partition("=")
+        if not eq or not key.strip():
+            raise click.BadParameter(f"{text!r} is not KEY=VALUE, e.g. popsize=12",
+                                     param_hint="--optimizer-option")
+        options.append((key.strip(), value.strip()))
     return Campaign(scenario=base, space=space, controller=args["controller"],
-                    optimizer=args["optimizer"], objective=objective, spec=spec,
+                    optimizer=args["optimizer"], optimizer_options=tuple(options),
+                    objective=objective, spec=spec,
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
 
 

@@ -72,6 +72,49 @@ def safe(**_: Any) -> Safe:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Plateau:
+    """A conjunction whose minimum is a plateau: parts ``(cap, distance - radius)``.
+
+    Farther than ``cap + radius`` from ``centre`` (unit coordinates) the robustness is exactly
+    ``cap``, as a constant lane margin hides the speed margins on the paper's scenarios, while
+    the second part slopes towards the ball everywhere. With ``hide_parts`` it exposes only
+    the minimum (the control for optimizers that use the parts).
+    """
+
+    lows: tuple[float, ...]
+    highs: tuple[float, ...]
+    centre: tuple[float, ...]
+    radius: float
+    cap: float
+
+    def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
+        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
+        return (self.cap, math.dist(u, self.centre) - self.radius)
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        return min(self.parts(point, seed=seed))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MinOnly:
+    """An objective with its parts hidden: only the minimum is seen."""
+
+    inner: Any
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        return float(self.inner(point, seed=seed))
+
+
+def plateau(*, space: SearchSpace, radius: float = 0.08, cap: float = 0.1,
+            hide_parts: bool | float = False, **_: Any) -> Plateau | MinOnly:
+    """Factory for :class:`Plateau` (centre as :func:`ball`'s default)."""
+    c = tuple(0.8 if i % 2 == 0 else 0.2 for i in range(space.dim))
+    out = Plateau(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
+                  cap=float(cap))
+    return MinOnly(inner=out) if hide_parts else out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Crash:
     """Kills its worker process (``os._exit``) when the first unit coordinate exceeds
     ``above``: every time, or only the first time when ``once`` names a marker file.

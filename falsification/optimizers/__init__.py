@@ -13,9 +13,11 @@ path (``--optimizer pkg.mod:Class``), or by adding it to :data:`OPTIMIZERS`.
 
 from __future__ import annotations
 
+import ast
+import dataclasses
 import itertools
-from collections.abc import Callable, Iterator
-from typing import Protocol
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -59,8 +61,12 @@ OPTIMIZERS: dict[str, str] = {
 DEFAULT_OPTIMIZER = "bandit"
 
 
-def get_optimizer(name: str) -> Optimizer:
-    """Instantiate a registered optimizer by name, or a class given as ``pkg.mod:Class``."""
+def get_optimizer(name: str, options: Sequence[tuple[str, str]] = ()) -> Optimizer:
+    """Instantiate a registered optimizer by name, or a class given as ``pkg.mod:Class``.
+
+    ``options`` are ``(field, text)`` pairs (``--optimizer-option popsize=12``) for the
+    class's dataclass fields; each text is parsed as a Python literal of the field's type.
+    """
     path = OPTIMIZERS.get(name, name)
     if ":" not in path:
         raise InvalidCampaign(f"--optimizer {name!r} is unknown; use one of "
@@ -70,4 +76,37 @@ def get_optimizer(name: str) -> Optimizer:
     except (ImportError, AttributeError, ValueError) as exc:
         raise InvalidCampaign(f"--optimizer {name!r} cannot be loaded ({exc}); "
                               "check the import path") from None
-    return cls()  # type: ignore[no-any-return,unused-ignore]
+    return cls(**_options(name, cls, options))  # type: ignore[no-any-return,unused-ignore]
+
+
+def _options(name: str, cls: Any, options: Sequence[tuple[str, str]]) -> dict[str, Any]:
+    if not options:
+        return {}
+    fields = {f.name: f for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else {}
+    out: dict[str, Any] = {}
+    for key, text in options:
+        if key not in fields:
+            raise InvalidCampaign(f"--optimizer-option {key}={text}: {name} has no option "
+                                  f"{key!r}; its options are {', '.join(fields) or 'none'}")
+        default = fields[key].default
+        try:
+            value = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            value = text
+        if isinstance(default, bool):
+            ok = isinstance(value, bool)
+        elif isinstance(default, int | float):
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            value = type(default)(value) if ok and (isinstance(default, float)
+                                                    or float(value).is_integer()) else value
+            ok = ok and isinstance(value, type(default))
+        elif isinstance(default, tuple):
+            ok = isinstance(value, tuple | list)
+            value = tuple(value) if ok else value
+        else:
+            ok = True
+        if not ok:
+            raise InvalidCampaign(f"--optimizer-option {key}={text}: {name}'s {key} is a "
+                                  f"{type(default).__name__} (default {default!r})")
+        out[key] = value
+    return out

@@ -44,6 +44,9 @@ class ConjunctBandit:
     patience : int
         An arm that has not improved its part for this many of its plays restarts (0: only
         when its CMA-ES stops).
+    uniform : int
+        Uniform points added to every play (global exploration beside the arms' local search;
+        they inform every arm's restarts).
     """
 
     initial: int = 0
@@ -51,6 +54,7 @@ class ConjunctBandit:
     sigma0: float = 0.25
     explore: float = 0.5
     patience: int = 0
+    uniform: int = 0
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:
@@ -114,10 +118,11 @@ class ConjunctBandit:
             cand = es.ask()
             batch = np.asarray(cand, dtype=float)
             batch = np.where(periodic, np.mod(batch, 1.0), np.clip(batch, 0.0, 1.0))
+            batch = np.vstack([batch, rng.random((self.uniform, dim))])
             parts = ask(batch)
             X += list(batch)
             P += list(parts)
-            values = parts.min(axis=1) if k == m else parts[:, k]
+            values = (parts.min(axis=1) if k == m else parts[:, k])[:len(cand)]
             es.tell(cand, [float(v) for v in values])
             plays[k] += 1
             stale[k] = 0 if values.min() < before else stale[k] + 1

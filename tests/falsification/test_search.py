@@ -1,0 +1,109 @@
+"""Search that sees structure: the evaluation cache, the parts the optimizer sees, the bandit."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from falsification.campaign import CACHE_QUANTUM, Campaign, _RunEvaluator, run_campaign
+from falsification.executors import SerialExecutor
+from falsification.objectives import make_objective
+from falsification.optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS, StopSearch
+
+
+@pytest.mark.parametrize("optimizer", ["dual_annealing", "nelder_mead", "cmaes"])
+def test_no_point_is_simulated_twice(optimizer: str, make_campaign, tmp_path: Path) -> None:
+    """Local searches re-ask points (a converged simplex, finite-difference probes clipped at
+    a bound); the cache answers them."""
+    log = tmp_path / "points.log"
+    c = make_campaign(f"falsification.synthetic:ball(radius=0.0,log={log})",
+                      optimizer=optimizer, budget=150, runs=1)
+    result = run_campaign(c)
+    points = [line.split(" ", 1)[1] for line in log.read_text().splitlines()]
+    assert len(points) == result.sims_total == 150
+    assert len(set(points)) == len(points)
+
+
+def test_cache_answers_repeats_without_simulating(make_campaign, tmp_path: Path) -> None:
+    log = tmp_path / "points.log"
+    c = make_campaign(f"falsification.synthetic:ball(log={log})", optimizer="random",
+                      budget=50, runs=1)
+    objective = make_objective(c.objective, space=c.space, scenario=c.scenario,
+                               controller=c.controller)
+    ev = _RunEvaluator(c, 0, objective, 0, SerialExecutor(), None, None)
+    u = np.array([[0.1, 0.2, 0.3], [0.1, 0.2, 0.3 + CACHE_QUANTUM / 10], [0.5, 0.5, 0.5]])
+    first = ev(u)
+    assert first[0] == first[1] and len(ev.points) == 2
+    again = ev(u[::-1])
+    assert list(again) == list(first[::-1]) and len(ev.points) == 2
+    assert len(log.read_text().splitlines()) == 2
+
+
+def test_evaluator_exposes_parts(make_campaign) -> None:
+    c = make_campaign("falsification.synthetic:plateau", optimizer="random", budget=10)
+    objective = make_objective(c.objective, space=c.space, scenario=c.scenario,
+                               controller=c.controller)
+    ev = _RunEvaluator(c, 0, objective, 0, SerialExecutor(), None, None)
+    values, parts = ev.evaluate_parts(np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]]))
+    assert parts.shape == (2, 2) and np.array_equal(values, parts.min(axis=1))
+    assert parts[0, 0] == parts[1, 0] == 0.1 and parts[0, 1] != parts[1, 1]
+    assert ev.stopped is False
+    with pytest.raises(StopSearch):  # a point inside the ball: the run ends there
+        ev.evaluate_parts(np.array([[0.8, 0.2, 0.8], [0.0, 1.0, 0.0]]))
+    assert len(ev.points) == 3
+
+
+def _fr(make_campaign, objective: str, optimizer: str) -> float:
+    return run_campaign(make_campaign(objective, optimizer=optimizer, budget=100, runs=10,
+                                      seed=3)).falsification_rate
+
+
+def test_bandit_climbs_the_part_that_the_minimum_hides(make_campaign) -> None:
+    """Known answer: on a plateau the minimum is flat, the ball's part is not. The bandit
+    falsifies every run; with the parts hidden (the control) it does no better than random."""
+    seen = _fr(make_campaign, "falsification.synthetic:plateau", "bandit")
+    hidden = _fr(make_campaign, "falsification.synthetic:plateau(hide_parts=1)", "bandit")
+    rnd = _fr(make_campaign, "falsification.synthetic:plateau", "random")
+    assert seen == 1.0
+    assert hidden <= 0.5 and rnd <= 0.5
+
+
+def test_default_optimizer_is_registered_and_used() -> None:
+    assert DEFAULT_OPTIMIZER in OPTIMIZERS
+    assert Campaign.__dataclass_fields__["optimizer"].default == DEFAULT_OPTIMIZER
+
+
+def test_optimizer_options_reach_the_optimizer() -> None:
+    from falsification.optimizers import get_optimizer
+
+    assert get_optimizer("cmaes", [("popsize", "12"), ("sigma0", "0.1")]).popsize == 12
+    assert get_optimizer("dual_annealing", [("no_local_search", "True")]).no_local_search
+    assert get_optimizer("de", [("mutation", "(0.4, 0.9)")]).mutation == (0.4, 0.9)
+    from falsification.errors import InvalidCampaign
+
+    with pytest.raises(InvalidCampaign, match="no option 'pop'; its options are sigma0, popsize"):
+        get_optimizer("cmaes", [("pop", "3")])
+    with pytest.raises(InvalidCampaign, match="popsize is a int"):
+        get_optimizer("cmaes", [("popsize", "1.5")])
+    with pytest.raises(InvalidCampaign, match="is a bool"):
+        get_optimizer("dual_annealing", [("no_local_search", "1")])
+
+
+def test_optimizer_option_on_the_cli(box_file: Path, tmp_path: Path) -> None:
+    import json
+
+    from click.testing import CliRunner
+
+    from falsification.cli import falsify
+
+    base = ["--controller", "edsr", "--space", str(box_file), "--objective",
+            "falsification.synthetic:ball(radius=0.2)", "--budget", "40", "--json"]
+    res = CliRunner().invoke(falsify, [*base, "--optimizer", "cmaes", "--optimizer-option",
+                                       "popsize=40", "--out", str(tmp_path / "a")])
+    assert res.exit_code in (0, 1), res.output
+    assert json.loads(res.stdout)["runs_detail"][0]["sims"] <= 40
+    res = CliRunner().invoke(falsify, [*base, "--optimizer", "cmaes", "--optimizer-option",
+                                       "nope=1", "--out", str(tmp_path / "b")])
+    assert res.exit_code == 2 and "no option 'nope'" in res.output
