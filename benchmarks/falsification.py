@@ -143,8 +143,8 @@ def run_all(*, quick: bool = False, workers: int = 1, problems: list[str] | None
     budget = 30 if quick else BUDGET
     runs = runs or (2 if quick else RUNS)
     if quick:
-        chosen = chosen[1:3]
-        opts = [o for o in opts if o in ("random", DEFAULT_OPTIMIZER)]
+        chosen = chosen if problems else chosen[1:3]
+        opts = opts if optimizers else ["random", DEFAULT_OPTIMIZER]
     cells = [(p.name, o, budget, runs, seed) for p in chosen for o in opts]
     results: dict[str, dict[str, Any]] = {p.name: {} for p in chosen}
 

@@ -21,7 +21,7 @@ from edsr.scenario import load_scenario
 from .campaign import Campaign, CampaignResult, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
-from .objectives import parse_spec
+from .objectives import is_simulated, make_objective
 from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
@@ -112,8 +112,9 @@ def falsify(ctx: click.Context, **args: Any) -> int:
 
 
 def _simulated(campaign: Campaign) -> bool:
-    return bool(campaign.spec) or any(":" not in name
-                                      for name, _ in parse_spec(campaign.objective))
+    return is_simulated(make_objective(campaign.objective, space=campaign.space,
+                                       scenario=campaign.scenario,
+                                       controller=campaign.controller, stl=campaign.spec))
 
 
 def _out_dir(args: dict[str, Any]) -> Path:

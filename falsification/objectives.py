@@ -167,6 +167,17 @@ def record_run(path: str, scenario: Scenario, controller: str, *, seed: int,
              recorder=McapRecorder(path, extra_metadata=extra_metadata))
 
 
+def is_simulated(objective: Any) -> bool:
+    """Whether a counterexample of ``objective`` is a closed-loop run worth recording as an
+    MCAP file: True unless the objective (every member of a minimum) declares
+    ``simulated = False``, as the synthetic ones do. A plug-in objective is simulated unless
+    it says otherwise: its point maps to a scenario through the space like any other."""
+    members = getattr(objective, "members", None)
+    if members is not None:
+        return any(is_simulated(m) for m in members)
+    return bool(getattr(objective, "simulated", True))
+
+
 def simulator_available() -> bool:
     """True when ``edsr.simulator`` and ``edsr.robustness`` import."""
     try:

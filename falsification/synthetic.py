@@ -13,7 +13,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from .spaces import SearchSpace
 
@@ -26,6 +26,9 @@ class Ball:
     ``decoy_depth``) keeps pure local search honest. ``delay_s`` sleeps per call, and ``log``
     appends each evaluated point to a file (used by the resume tests).
     """
+
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
 
     lows: tuple[float, ...]
     highs: tuple[float, ...]
@@ -51,6 +54,9 @@ class Ball:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Safe:
     """Safe by construction: robustness ``1 + |u|^2 > 0`` everywhere."""
+
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
         return 1.0 + sum(float(x) ** 2 for x in point)
@@ -81,6 +87,9 @@ class Plateau:
     the minimum (the control for optimizers that use the parts).
     """
 
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
+
     lows: tuple[float, ...]
     highs: tuple[float, ...]
     centre: tuple[float, ...]
@@ -98,6 +107,9 @@ class Plateau:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MinOnly:
     """An objective with its parts hidden: only the minimum is seen."""
+
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
 
     inner: Any
 
@@ -120,6 +132,9 @@ class Crash:
     ``above``: every time, or only the first time when ``once`` names a marker file.
     Otherwise it is :class:`Ball`. Only for executor tests: in a serial campaign it would
     kill the campaign itself."""
+
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
 
     inner: Ball
     above: float

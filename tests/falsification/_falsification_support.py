@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-OPTIMIZER_NAMES = ("random", "cmaes", "de", "dual_annealing", "nelder_mead")
+OPTIMIZER_NAMES = ("random", "cmaes", "de", "dual_annealing", "nelder_mead", "bandit")
 
 
 def subprocess_env() -> dict[str, str]:
@@ -15,3 +15,15 @@ def subprocess_env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH", "")]))
     return env
+
+
+def speed_plugin(*, space, scenario, controller, margin=0.0, **_):  # type: ignore[no-untyped-def]
+    """A plug-in objective that simulates: v_max_B's minimum over the run, less ``margin``."""
+    from edsr.robustness import safety_robustness
+    from edsr.simulator import simulate
+
+    def objective(point, *, seed):  # type: ignore[no-untyped-def]
+        traj = simulate(space.scenario_at(point, scenario), controller, seed=seed)
+        return safety_robustness(traj, names=("v_max_B",)) - margin
+
+    return objective

@@ -107,3 +107,23 @@ def test_optimizer_option_on_the_cli(box_file: Path, tmp_path: Path) -> None:
     res = CliRunner().invoke(falsify, [*base, "--optimizer", "cmaes", "--optimizer-option",
                                        "nope=1", "--out", str(tmp_path / "b")])
     assert res.exit_code == 2 and "no option 'nope'" in res.output
+
+
+def test_a_plugin_objective_leaves_an_mcap_that_replay_reproduces(tmp_path: Path) -> None:
+    import json
+
+    from click.testing import CliRunner
+
+    from edsr.replay_cli import replay
+    from falsification.cli import falsify
+
+    res = CliRunner().invoke(falsify, [
+        "paper_drivable", "--controller", "baseline", "--optimizer", "random", "--budget", "2",
+        "--objective", "_falsification_support:speed_plugin(margin=100)", "--out",
+        str(tmp_path / "c"), "--json"])
+    assert res.exit_code == 1, res.output
+    (path,) = json.loads(res.stdout)["counterexamples"]
+    assert path.endswith(".mcap")
+    res = CliRunner().invoke(replay, [path, "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["reproduced"] is True
