@@ -143,6 +143,7 @@ def _parse(text: str) -> tuple[tuple[Any, str], ...]:
                               f"{', '.join(SIGNALS)}") from None
     except Exception as exc:  # rtamt raises RTAMTException (a bare Exception subclass)
         msg = " ".join(str(exc).replace("RTAMT Exception:", "").split())
+        msg = msg.split(" expecting {")[0]  # the token list names grammar rules, not help
         raise InvalidCampaign(f"--spec {text!r} does not parse: {msg}. Write rtamt STL over the "
                               "signals listed in docs/FALSIFICATION.md, e.g. "
                               "\"always((b_B_H >= 0) and (v_max_A >= 0))\"") from None
