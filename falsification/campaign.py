@@ -284,7 +284,7 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
             path = known[1]
         else:
             point = ev.points[first]
-            path = str(sink.write(c.space.as_dict(point), c.space.scenario_at(point, c.scenario),
+            path = str(sink.write(c.space.as_dict(point), _scenario_of(objective, c, point),
                                   c.controller, sim_seed, float(values[first])))
             if ledger is not None:
                 ledger.set_counterexample(run, first, path)
@@ -294,6 +294,16 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
         best_robustness=float(finite[best]) if best >= 0 else math.inf,
         best_point=c.space.as_dict(ev.points[best]) if best >= 0 else {},
         failed_sims=int(sum(o.status != "ok" for o in ev.outcomes)), counterexample=path)
+
+
+def _scenario_of(objective: Any, c: Campaign, point: tuple[float, ...]) -> Scenario:
+    """The scenario the objective simulated at ``point`` (it may set its own horizon)."""
+    if hasattr(objective, "scenario_for"):
+        return objective.scenario_for(point)
+    for member in getattr(objective, "members", ()):
+        if hasattr(member, "scenario_for"):
+            return member.scenario_for(point)
+    return c.space.scenario_at(point, c.scenario)
 
 
 def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int = 1,

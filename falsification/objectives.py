@@ -82,6 +82,9 @@ class SimulationObjective:
     controller: str
     terms: tuple[Term, ...]
     stl: str = ""
+    #: Let a finite-horizon STL requirement set the run's horizon (see :meth:`scenario_for`);
+    #: :func:`make_objective` sets it when the requirement is the whole objective.
+    own_horizon: bool = False
 
     def __post_init__(self) -> None:
         if self.stl:
@@ -99,9 +102,30 @@ class SimulationObjective:
             names += [f"stl:{n}" for n in parse_stl(self.stl).part_names]
         return tuple(names)
 
+    def scenario_for(self, point: Sequence[float]) -> Scenario:
+        """The scenario simulated at ``point``: the space's, with the horizon the requirement
+        needs when it sets one.
+
+        With ``own_horizon``, an STL requirement with a finite horizon H (every temporal
+        operator bounded) is judged on exactly [0, H]: the run goes on past the lane change's
+        completion (``sim.stop_on_completion=false``) and ends at H rounded up to a sample
+        (``sim.t_final_s``), whatever the base scenario says. A deadline requirement such as
+        ``eventually[0:3](y_B >= 3.5)`` thus needs no ``--set`` by hand.
+        """
+        sc = self.space.scenario_at(point, self.scenario)
+        if not (self.stl and self.own_horizon) or self.terms:
+            return sc
+        horizon = parse_stl(self.stl).horizon_s
+        if not math.isfinite(horizon):
+            return sc
+        ts = sc.sim.ts_s
+        t_final = max(ts, math.ceil(round(horizon / ts, 9)) * ts)
+        return sc.with_overrides(["sim.stop_on_completion=false",
+                                  f"sim.t_final_s={t_final!r}"])
+
     def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
         simulate, _, _ = _simulator()
-        traj = simulate(self.space.scenario_at(point, self.scenario), self.controller, seed=seed)
+        traj = simulate(self.scenario_for(point), self.controller, seed=seed)
         return self.parts_of(traj)
 
     def parts_of(self, traj: Any) -> tuple[float, ...]:
@@ -257,7 +281,7 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
                                   f"{', '.join(_controllers())}")
         parts.insert(0, SimulationObjective(space=space, scenario=scenario,
                                             controller=controller, terms=tuple(builtin),
-                                            stl=stl))
+                                            stl=stl, own_horizon=not builtin and not custom))
     return parts[0] if len(parts) == 1 else MinObjective(members=tuple(parts))
 
 

@@ -248,6 +248,12 @@ class StlSpec:
         """Labels of the top-level conjuncts, in order."""
         return tuple(label for _, label in _parse(self.text))
 
+    @property
+    def horizon_s(self) -> float:
+        """How far past t = 0 the requirement looks (s): ``always[0:2](p)`` needs 2 s of run,
+        ``eventually[1:3](always[0:1](p))`` 4 s; +inf when an operator is unbounded."""
+        return max(_horizon(node) for node, _ in _parse(self.text))
+
     def parts(self, traj: Trajectory) -> tuple[float, ...]:
         """Robustness at t = 0 of each top-level conjunct on ``traj``'s grid."""
         sig = signals(traj)
@@ -257,6 +263,16 @@ class StlSpec:
     def robustness(self, traj: Trajectory) -> float:
         """Robustness of the whole requirement at t = 0 (the minimum of :meth:`parts`)."""
         return min(self.parts(traj))
+
+
+def _horizon(node: Any) -> float:
+    k = _kind(node)
+    inner = max((_horizon(c) for c in node.children), default=0.0)
+    if k in ("Always", "Eventually", "Until"):
+        return math.inf
+    if k.startswith("Timed"):
+        return float(node.end) + inner
+    return inner
 
 
 def parse_stl(text: str) -> StlSpec:

@@ -162,3 +162,52 @@ def test_stl_campaign_on_the_cli(tmp_path: Path) -> None:
     res = CliRunner().invoke(falsify, [*args, "--spec", "always(v_B >= -1)",
                                        "--out", str(tmp_path / "s")])
     assert res.exit_code == 0, res.output
+
+
+
+def test_the_counterexample_file_is_the_run_the_requirement_judged(tmp_path: Path) -> None:
+    from edsr.replay_cli import replay
+
+    res = CliRunner().invoke(falsify, [
+        "safe", "--controller", "edsr", "--optimizer", "random", "--budget", "2", "--json",
+        "--spec", "always[0:2.6](y_B <= 1)", "--out", str(tmp_path / "d")])
+    assert res.exit_code == 1, res.output
+    (path,) = json.loads(res.stdout)["counterexamples"]
+    run = load_run(path)
+    assert run.trajectory.t_end == pytest.approx(2.6) and run.trajectory.completed is False
+    assert run.extra["robustness"] == parse_stl("always[0:2.6](y_B <= 1)").robustness(
+        run.trajectory)
+    assert CliRunner().invoke(replay, [path, "--json"]).exit_code == 0
+
+
+@pytest.mark.parametrize(("text", "horizon"), [
+    ("always[0:2](v_B >= 0)", 2.0),
+    ("eventually[1:3](always[0:1](y_B > 1)) and always[0:0.5](x_B > 0)", 4.0),
+    ("(v_B > 1) until[0.5:1.5] (y_B > 1)", 1.5),
+    ("always(v_B >= 0)", math.inf),
+    ("always[0:2](eventually(y_B > 1))", math.inf),
+    ("v_B >= 0", 0.0),
+])
+def test_horizon(text: str, horizon: float) -> None:
+    assert parse_stl(text).horizon_s == horizon
+
+
+def test_a_deadline_requirement_sets_the_horizon_it_needs() -> None:
+    """On `safe` the lane change completes at ~2 s and the run stops there, so a requirement on
+    [2.5, 3] s would be vacuous (+inf); the objective runs to 3 s instead, no --set needed."""
+    from edsr.scenario import load_scenario
+    from falsification.objectives import make_objective
+    from falsification.spaces import get_space
+
+    safe = load_scenario("safe")
+    space = get_space("eq30").bind(safe)
+    point = space.from_unit([0.0] * space.dim)  # no attack
+    spec = "always[2.5:3](y_B >= 3)"
+    own = make_objective("", space=space, scenario=safe, controller="edsr", stl=spec)
+    sc = own.scenario_for(point)
+    assert sc.sim.t_final_s == 3.0 and sc.sim.stop_on_completion is False
+    assert math.isfinite(own(point, seed=0))
+    # the control: with another term beside it, the scenario's own horizon stays
+    both = make_objective("feasible", space=space, scenario=safe, controller="edsr", stl=spec)
+    assert both.scenario_for(point) == space.scenario_at(point, safe)
+    assert both.parts(point, seed=0)[-1] == math.inf
