@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidCampaign
 from . import BatchEvaluate
 
 
@@ -47,6 +48,9 @@ class ConjunctBandit:
     uniform : int
         Uniform points added to every play (global exploration beside the arms' local search;
         they inform every arm's restarts).
+    design : str
+        The initial points: ``"uniform"`` or ``"lhs"`` (a Latin hypercube, one point per
+        stratum of every coordinate).
     """
 
     initial: int = 0
@@ -55,6 +59,12 @@ class ConjunctBandit:
     explore: float = 0.5
     patience: int = 0
     uniform: int = 0
+    design: str = "uniform"
+
+    def __post_init__(self) -> None:
+        if self.design not in ("uniform", "lhs"):
+            raise InvalidCampaign(f"--optimizer-option design={self.design!r}: the bandit's "
+                                  "design is 'uniform' or 'lhs'")
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:
@@ -73,7 +83,11 @@ class ConjunctBandit:
         upper: list[float | None] = [None if p else 1.0 for p in periodic]
         popsize = self.popsize or max(4, (4 + int(3 * math.log(max(dim, 1)))) // 2)
 
-        xs = rng.random((self.initial or max(6, dim), dim))
+        n0 = self.initial or max(6, dim)
+        if self.design == "lhs":
+            xs = (np.argsort(rng.random((dim, n0)), axis=1).T + rng.random((n0, dim))) / n0
+        else:
+            xs = rng.random((n0, dim))
         X = list(xs)
         P = list(ask(xs))
         m = len(P[0])

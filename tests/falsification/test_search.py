@@ -127,3 +127,25 @@ def test_a_plugin_objective_leaves_an_mcap_that_replay_reproduces(tmp_path: Path
     res = CliRunner().invoke(replay, [path, "--json"])
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["reproduced"] is True
+
+
+def test_bandit_lhs_design_covers_every_stratum() -> None:
+    from falsification.optimizers import get_optimizer
+
+    asked: list[np.ndarray] = []
+
+    def evaluate(batch: np.ndarray) -> np.ndarray:
+        asked.append(np.asarray(batch))
+        raise StopSearch
+
+    with pytest.raises(StopSearch):
+        get_optimizer("bandit", [("design", "'lhs'"), ("initial", "8")]).minimize(
+            evaluate, 3, budget=50, seed=np.random.SeedSequence(1))
+    from falsification.errors import InvalidCampaign
+
+    with pytest.raises(InvalidCampaign, match="'uniform' or 'lhs'"):
+        get_optimizer("bandit", [("design", "'sobol'")])
+    first = asked[0]
+    assert first.shape == (8, 3)
+    for col in first.T:
+        assert sorted(np.floor(col * 8).astype(int)) == list(range(8))
