@@ -199,7 +199,8 @@ class SearchSpace:
                 bound.scenario_at(point, scenario)
             except EdsrError as exc:
                 raise InvalidSpace(f"{src} gives an invalid scenario at its {label} "
-                                   f"{bound.as_dict(point)}: {exc}") from None
+                                   f"{bound.as_dict(point)}: {exc}",
+                                   field=getattr(exc, "field", None)) from None
         return bound
 
     # -- coordinates -----------------------------------------------------------------------

@@ -219,8 +219,10 @@ def test_space_builder_of_the_wrong_kind_is_exit_2(builder: str, expected: str,
     res = cli("falsify", "--controller", "edsr", "--space", str(space), "--out",
                str(tmp_path / "o"), "--json")
     assert res.exit_code == 2, (res.stdout, res.stderr)
-    msg = one_json(res)["error"]["message"]
+    error = one_json(res)["error"]
+    msg = error["message"]
     assert f"builder {builder!r}" in msg and expected in msg and "Scenario" in msg, msg
+    assert error["field"] == "builder"
 
 
 def test_optimizer_of_the_wrong_kind_names_what_was_expected(tmp_path: Path) -> None:
