@@ -147,8 +147,9 @@ def _noting_sigint() -> Iterator[_SigintSeen]:
     """SIGINT raises KeyboardInterrupt as usual and is also noted, so that a command whose
     interrupt was caught by a library still exits 130 once it returns."""
     note = _SigintSeen()
-    if threading.current_thread() is not threading.main_thread():
-        yield note
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield note  # SIGINT ignored (a background job) or handled by the caller: leave it
         return
 
     def handler(signum: int, frame: Any) -> None:

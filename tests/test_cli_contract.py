@@ -283,9 +283,13 @@ def test_ctrl_c_swallowed_by_a_library_still_exits_130(monkeypatch: pytest.Monke
         return real(*args, **kwargs)
 
     monkeypatch.setattr(edsr.simulator, "simulate", swallowing)
-    res = cli("simulate", "safe", "--json")
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+    try:
+        res = cli("simulate", "safe", "--json")
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert res.exit_code == 130, (res.stdout, res.stderr)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
 
 
 def test_serial_executor_lets_ctrl_c_through() -> None:
@@ -302,8 +306,12 @@ def test_serial_executor_lets_ctrl_c_through() -> None:
 def _interrupt_when(args: list[str], ready: str, cwd: Path) -> tuple[int, str]:
     """Start ``python -m edsr ARGS``, send SIGINT once stderr shows ``ready``."""
     env = {**os.environ, "EDSR_PROGRESS_S": "0", "PYTHONPATH": str(ROOT)}
+    def default_sigint() -> None:  # as from a terminal, even when pytest runs in background
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
     with subprocess.Popen([sys.executable, "-m", "edsr", *args], stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True, env=env, cwd=cwd) as proc:
+                          stderr=subprocess.PIPE, text=True, env=env, cwd=cwd,
+                          preexec_fn=default_sigint) as proc:
         assert proc.stderr is not None
         seen = []
         for line in proc.stderr:
