@@ -41,6 +41,8 @@ import numpy as np
 from . import cbf
 from .hdv import HdvDriver
 from .integrate import (
+    I_REFMODEL,
+    N_HELD,
     N_SIG,
     N_WORK,
     S_EDOT,
@@ -76,7 +78,7 @@ from .scenario import Scenario
 
 #: Trigger reasons as bits, in :data:`edsr.trigger.REASONS` order after the two forced ones.
 REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
-               ("state_B", 32), ("estimate_H", 64))
+               ("state_B", 32), ("estimate_H", 64), ("state_U", 128))
 STATUS_CODES = tuple(QpStatus)
 HELD = -1
 S_OPTIMAL, S_INFEASIBLE, S_MAX_ITER, S_NUMERICAL, S_INVALID = (
@@ -93,11 +95,13 @@ C_HOLD, C_SOLVE, C_COMPLETED, C_STOP, C_DIVERGED, C_HORIZON = range(6)
 # per-sample record columns
 R_US, R_PHI, R_H, R_XIH, R_D, R_TRIG, R_REASONS, R_DELTA, R_E, R_EDOT, R_MARGIN, R_STATUS = (
     0, 2, 4, 8, 10, 14, 15, 16, 20, 24, 28, 29)
-N_REC = 30
+R_VREF = 30   # v_ref_A, v_ref_B at t_k (the reference model; compensator.error)
+N_REC = 32
 
 # memory layout
 M_XEV, M_XBEV, M_H, M_XI, M_XBN, M_HN, M_XDH, M_E, M_ED = 0, 16, 20, 24, 28, 32, 36, 40, 44
-N_MEM = 48
+M_VREF = 48   # v_ref_A, v_ref_B at the current sample (compensator.error = reference_model)
+N_MEM = 50
 
 # controller float params
 (F_LW, F_L, F_SIGMA, F_VD, F_C3, F_UMIN, F_DT, F_TS, F_KY, F_KTH, F_NOISE, F_LANEY, F_PLO,
@@ -106,8 +110,10 @@ F_W, F_NU, F_SA, F_SB, F_SH = 14, 18, 22, 26, 30
 N_F = 34
 # controller int params
 (J_K, J_M, J_MODE, J_HUPD, J_PAPER, J_EXACT, J_BOTH, J_STOPC, J_FALLBACK, J_DRIVABLE,
- J_NCBF) = range(11)
-N_J = 11
+ J_NCBF, J_INIT_MATCH, J_LOOKAHEAD) = range(13)
+N_J = 13
+F_SU = N_F
+N_F = N_F + 4
 MODES = {"event": 0, "every_sample": 1, "never": 2}
 FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2}
 
@@ -158,6 +164,7 @@ def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     f[F_W:F_W + 4], f[F_NU:F_NU + 4] = sc.trigger.w, sc.trigger.nu
     f[F_SA:F_SA + 4], f[F_SB:F_SB + 4], f[F_SH:F_SH + 4] = (sc.trigger.s_A, sc.trigger.s_B,
                                                           sc.trigger.s_H)
+    f[F_SU:F_SU + 4] = sc.trigger.s_U
     j = np.zeros(N_J, dtype=np.int64)
     j[J_K], j[J_M] = sc.sim.n_samples, sc.sim.inner_steps
     j[J_MODE] = MODES[sc.trigger.mode]
@@ -169,6 +176,8 @@ def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     j[J_FALLBACK] = FALLBACKS[sc.qp.on_infeasible]
     j[J_DRIVABLE] = sc.hdv.policy == "drivable"
     j[J_NCBF] = len(cbf.constraint_names(sc))
+    j[J_INIT_MATCH] = sc.estimator.init == "match"
+    j[J_LOOKAHEAD] = sc.trigger.lookahead
     return f, j
 
 
@@ -194,6 +203,50 @@ def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.n
         out[1] = min(max(steer, f[F_PLO]), f[F_PHI])
     else:
         out[0], out[1] = draws[k, 0], draws[k, 1]
+
+
+@njit(inline=True)
+def _cav_rates(y: np.ndarray, o: int, u_s: float, phi: float, lw: float,
+               out: np.ndarray) -> None:
+    """eq1's rates of the CAV at y[o:o + 4] under the QP's model v' = u^s."""
+    v, th = y[o + 3], y[o + 2]
+    c, s = math.cos(th), math.sin(th)
+    out[0] = v * c - v * s * phi
+    out[1] = v * s + v * c * phi
+    out[2] = v / lw * phi
+    out[3] = u_s
+
+
+@njit
+def _lookahead_mask(y: np.ndarray, mem: np.ndarray, e: np.ndarray, ed: np.ndarray,
+                    f: np.ndarray, fa0: float, fa1: float, fa2: float, fa3: float) -> int:
+    """eq21 one sample ahead (``trigger.lookahead``): a state condition fires when
+    |x - x(t_k)| + Ts |x'| >= s, with x' the model rate now; U is watched too (bit 128)."""
+    ts, lw = f[F_TS], f[F_LW]
+    rate = np.empty(4)
+    mask = 0
+    for q in range(4):
+        if abs(e[q]) >= f[F_W + q]:
+            mask |= 4
+        if abs(ed[q]) >= f[F_NU + q]:
+            mask |= 8
+    _cav_rates(y, 0, mem[M_XI], mem[M_XI + 1], lw, rate)
+    for q in range(4):
+        if abs(y[q] - mem[M_XEV + q]) + ts * abs(rate[q]) >= f[F_SA + q]:
+            mask |= 16
+    _cav_rates(y, 4, mem[M_XI + 2], mem[M_XI + 3], lw, rate)
+    for q in range(4):
+        if abs(y[4 + q] - mem[M_XEV + 4 + q]) + ts * abs(rate[q]) >= f[F_SB + q]:
+            mask |= 32
+    rate[0], rate[1], rate[2], rate[3] = fa0, fa1, fa2, fa3
+    for q in range(4):
+        if abs(y[16 + q] - mem[M_XBEV + q]) + ts * abs(rate[q]) >= f[F_SH + q]:
+            mask |= 64
+    _cav_rates(y, 12, 0.0, 0.0, lw, rate)
+    for q in range(4):
+        if abs(y[12 + q] - mem[M_XEV + 12 + q]) + ts * abs(rate[q]) >= f[F_SU + q]:
+            mask |= 128
+    return mask
 
 
 @njit
@@ -235,6 +288,8 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
         mask = 1
     elif mode == 1:
         mask = 2
+    elif mode == 0 and j[J_LOOKAHEAD] == 1:
+        mask = _lookahead_mask(y, mem, e, ed, f, fa0, fa1, fa2, fa3)
     elif mode == 0:
         for q in range(4):
             if abs(e[q]) >= f[F_W + q]:
@@ -256,9 +311,9 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
     hn = mem[M_HN:M_HN + 4]
     for q in range(4):
         xbn[q] = y[8 + q]
-    if k == 0:
-        hn[:] = 0.0
-    elif j[J_HUPD] == 1:
+    if k == 0 and j[J_INIT_MATCH] == 0:
+        hn[:] = 0.0   # Section IV: h(t0) = 0
+    elif j[J_HUPD] == 1 and k > 0:
         for q in range(4):
             hn[q] = h[q] + ed[q]
     else:
@@ -345,6 +400,7 @@ def _held_of(rec_row: np.ndarray, held: np.ndarray) -> None:
     held[4:6] = rec_row[R_XIH:R_XIH + 2]
     held[6:10] = rec_row[R_D:R_D + 4]
     held[10:14] = rec_row[R_H:R_H + 4]
+    held[14:16] = rec_row[R_VREF:R_VREF + 2]
 
 
 @njit
@@ -390,6 +446,7 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
     rec[k, R_US], rec[k, R_US + 1] = xi[0], xi[2]
     rec[k, R_PHI], rec[k, R_PHI + 1] = xi[1], xi[3]
     rec[k, R_H:R_H + 4] = mem[M_H:M_H + 4]
+    rec[k, R_VREF:R_VREF + 2] = mem[M_VREF:M_VREF + 2]
     if stop:
         return C_STOP
     _held_of(rec[k], held)
@@ -398,7 +455,10 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
     if use_held:
         vd = f[F_VD]
         if piprm[2] == 1:
-            ea, eb = y[3] - vd, y[7] - vd
+            if piprm[I_REFMODEL] == 1:   # eps against v_ref(t_k)
+                ea, eb = y[3] - mem[M_VREF], y[7] - mem[M_VREF + 1]
+            else:
+                ea, eb = y[3] - vd, y[7] - vd
             from_a = gamma_hat(t_k, ea, y[20], pprm[4])
             from_b = gamma_hat(t_k, eb, y[21], pprm[5])
             comp[0], comp[1] = from_a, from_b
@@ -414,6 +474,9 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
         n_grid[0] = n0 + done + 1
         return C_DIVERGED
     n_grid[0] = n0 + M
+    # the reference model over the sample: v_ref' = u^s held (exact)
+    mem[M_VREF] += xi[0] * (M * f[F_DT])
+    mem[M_VREF + 1] += xi[2] * (M * f[F_DT])
     if k + 1 >= j[J_K]:
         return C_HORIZON
     return _prepare(k + 1, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G,
@@ -503,6 +566,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     mem = np.zeros(N_MEM)
     mem[M_XEV:M_XEV + 16] = x0.ravel()
     mem[M_XBEV:M_XBEV + 4] = x0[2]
+    mem[M_VREF], mem[M_VREF + 1] = x0[0, 3], x0[1, 3]
     rec = np.zeros((K + 1, N_REC))
     rec[:, R_STATUS] = HELD
     solve_s = np.zeros(K + 1)
@@ -515,7 +579,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     sig = np.empty((K * M + 1, N_SIG))
     n_grid = np.zeros(1, dtype=np.int64)
     work = np.zeros((5, N_WORK))
-    held = np.zeros(14)
+    held = np.zeros(N_HELD)
     z = np.zeros(8)
     problem = QpProblem(P=P, q=q, G=G, h=hq, lb=lb, ub=ub)
     termination, t_complete = "horizon", None
@@ -599,12 +663,14 @@ def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
     if termination != "diverged" or n == 0:
         grid[n] = y
         use_held = piprm[3] == 1
-        held = np.zeros(14)
+        held = np.zeros(N_HELD)
         if k:
             _held_of(rec[k - 1], held)
         M = sc.sim.inner_steps
         t_n = (n // M) * sc.sim.ts_s + (n % M) * sc.sim.inner_dt_s  # as the time table's
-        point_signals(y, t_n, held, comp, use_held, pprm, piprm, knots, vals, sig[n], work)
+        tau = t_n - (k - 1) * sc.sim.ts_s if k else 0.0
+        point_signals(y, t_n, held, comp, use_held, pprm, piprm, knots, vals, sig[n], work,
+                      tau)
         if not k:  # nothing was applied yet
             sig[n, S_UAPP:S_UAPP + 2] = 0.0
             sig[n, S_EDOT:S_EDOT + 4] = 0.0

@@ -44,8 +44,11 @@ P_LW, P_VD, P_ULO, P_UHI, P_CA, P_CB, P_ALA, P_ALB = range(8)
 P_ETA, P_KAPPA, P_OMEGA, P_PHASE, P_ONSET = 8, 10, 12, 14, 16
 N_PRM = 18
 # indices into the int parameter vector
-I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK = range(6)
-N_IPRM = 6
+I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK, I_REFMODEL = range(7)
+N_IPRM = 7
+#: Length of ``held``: the 14 inputs, then v_ref_A, v_ref_B at t_k (``compensator.error =
+#: "reference_model"``; unused otherwise).
+N_HELD = 16
 ATTACK_CODES = {"sinusoid": 0, "piecewise": 1, "none": 2}
 
 
@@ -70,6 +73,7 @@ def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.
     iprm[I_HOLD_COMP] = scenario.compensator.evaluation == "hold"
     iprm[I_SCHEME] = 0 if scenario.sim.integrator == "rk4" else 1
     iprm[I_ATTACK] = ATTACK_CODES[att.kind]
+    iprm[I_REFMODEL] = comp.error == "reference_model"
     knots = np.array(att.knots_s, dtype=float)
     vals = np.array([att.eta_values_A, att.eta_values_B, att.kappa_values_A,
                      att.kappa_values_B], dtype=float).reshape(4, len(att.knots_s))
@@ -123,13 +127,15 @@ def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
 
 @njit(inline=True)
 def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarray,
-         use_held: bool, fu0: float, fu1: float, lw: float, vd: float, al_a: float,
+         use_held: bool, fu0: float, fu1: float, lw: float, vd_a: float, vd_b: float,
+         al_a: float,
          al_b: float, u_lo: float, u_hi: float, saturate: bool, paper_heading: bool,
          compensates: bool, out: np.ndarray) -> None:
     """The closed-loop right-hand side into out[:22]; tp[o:o + 4] is the stage's time part.
 
     out[22:28] gets the stage's gamma, gamma_hat and applied u^s - gamma_hat (the grid
-    signals of :data:`SIGNALS`).
+    signals of :data:`SIGNALS`). eq24 and eq25 are fed eps_i = v_i - vd_i: vd_i is v_d (eq22)
+    or the reference model's v_ref,i at the stage time (``compensator.error``).
 
     Scalar parameters and unrolled vehicles (not loops over views): inlined into
     :func:`integrate_sample`, this is what makes a step cheap. The arithmetic is the
@@ -138,7 +144,7 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
     if use_held:
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
     elif compensates:
-        ea, eb = y[3] - vd, y[7] - vd
+        ea, eb = y[3] - vd_a, y[7] - vd_b
         r_a, r_b = y[20], y[21]
         if EXP_MAX < r_a:
             r_a = EXP_MAX
@@ -263,6 +269,9 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
     fu0, fu1 = vu * math.cos(thu), vu * math.sin(thu)
     rk4 = iprm[I_SCHEME] == 0
     lw, vd, al_a, al_b = prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB]
+    ref = iprm[I_REFMODEL] == 1
+    ra0, rb0 = (held[14], held[15]) if ref else (vd, vd)
+    dua, dub = (held[0], held[2]) if ref else (0.0, 0.0)
     u_lo, u_hi = prm[P_ULO], prm[P_UHI]
     sat = iprm[I_SATURATE] == 1
     paper = iprm[I_PAPER_HEADING] == 1
@@ -274,8 +283,12 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         for i in range(N_Y):
             grid[n, i] = y[i]
         tp = ttab[n]
-        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi, sat,
-             paper, compensates, k1)
+        # v_ref(t) = v_ref(t_k) + u^s (t - t_k) at the stage times (v_d when not ref)
+        tau = m * dt
+        tau2 = tau + h2
+        tau3 = tau + dt
+        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, lw, ra0 + dua * tau, rb0 + dub * tau,
+             al_a, al_b, u_lo, u_hi, sat, paper, compensates, k1)
         for i in range(6):
             sig[n, i] = k1[N_Y + i]
         for i in range(4):
@@ -286,16 +299,16 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         else:
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k1[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k2)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, ra0 + dua * tau2,
+                 rb0 + dub * tau2, al_a, al_b, u_lo, u_hi, sat, paper, compensates, k2)
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k2[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k3)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, ra0 + dua * tau2,
+                 rb0 + dub * tau2, al_a, al_b, u_lo, u_hi, sat, paper, compensates, k3)
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k3[i]
-            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k4)
+            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, lw, ra0 + dua * tau3,
+                 rb0 + dub * tau3, al_a, al_b, u_lo, u_hi, sat, paper, compensates, k4)
             for i in range(N_Y):
                 ys[i] = y[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if _diverged(ys):
@@ -308,15 +321,21 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
 @njit
 def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
                   use_held: bool, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
-                  vals: np.ndarray, sig_row: np.ndarray, work: np.ndarray) -> None:
-    """The :data:`SIGNALS` at one point (a run's last, where no step starts)."""
+                  vals: np.ndarray, sig_row: np.ndarray, work: np.ndarray,
+                  tau: float = 0.0) -> None:
+    """The :data:`SIGNALS` at one point (a run's last, where no step starts), ``tau`` after
+    the sample whose ``held`` inputs apply (it moves the reference model's v_ref)."""
     tp2 = np.empty((1, 4))
     _time_part(t, prm, iprm, knots, vals, tp2, 0, 0)
     tp = tp2[0]
     vu, thu = y[15], y[14]
     out = work[0]
+    if iprm[I_REFMODEL] == 1:
+        vd_a, vd_b = held[14] + held[0] * tau, held[15] + held[2] * tau
+    else:
+        vd_a, vd_b = prm[P_VD], prm[P_VD]
     _rhs(y, held, tp, 0, comp, use_held, vu * math.cos(thu), vu * math.sin(thu), prm[P_LW],
-         prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI], iprm[I_SATURATE] == 1,
+         vd_a, vd_b, prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI], iprm[I_SATURATE] == 1,
          iprm[I_PAPER_HEADING] == 1, iprm[I_COMPENSATES] == 1, out)
     for i in range(6):
         sig_row[i] = out[N_Y + i]

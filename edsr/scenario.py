@@ -246,15 +246,21 @@ class Hdv(_Section):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Estimator(_Section):
-    """Adaptive HDV model (eq10, eq13, eq14) choices; see docs/MODEL_CHOICES.md."""
+    """Adaptive HDV model (eq10, eq13, eq14) choices; see docs/MODEL_CHOICES.md.
+
+    ``init`` is h(t0): ``paper`` (Section IV, h = 0) or ``match`` (eq13's update applied at t0
+    too, so f_a(xbar_H(t0)) = xdot_H(t0) and e_dot(t0+) = 0: eq18 holds at t0; docs/REPAIR.md).
+    """
 
     SECTION: ClassVar[str] = "estimator"
     heading_model: str = "paper"
     h_update: str = "match"
+    init: str = "paper"
 
     def __post_init__(self) -> None:
         self._choice("heading_model", ("paper", "zero"))
         self._choice("h_update", ("match", "increment"))
+        self._choice("init", ("paper", "match"))
 
 
 ATTACK_KINDS = ("sinusoid", "piecewise", "none")
@@ -308,7 +314,13 @@ class Attack(_Section):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Trigger(_Section):
-    """Event trigger (eq18, eq21): state-deviation bounds s_i, error bounds w and nu."""
+    """Event trigger (eq18, eq21): state-deviation bounds s_i, error bounds w and nu.
+
+    ``lookahead`` (not the paper's): the state conditions of eq21 fire one sample early, when
+    |x_i - x_i(t_k)| + Ts |x_i'| >= s_i with x_i' the QP's model rate at the sample (A, B, the
+    HDV estimate, and U, which eq21 does not watch), so that, to first order, every state stays
+    inside R(t_k) until the next check (docs/REPAIR.md).
+    """
 
     SECTION: ClassVar[str] = "trigger"
     s_A: Vec4 = (0.01, 0.005, 0.01, 1.0)
@@ -318,6 +330,7 @@ class Trigger(_Section):
     w: Vec4 = (0.2, 0.1, 0.1, 1.0)
     nu: Vec4 = (0.5, 0.2, 0.1, 1.0)
     mode: str = "event"
+    lookahead: bool = False
 
     def __post_init__(self) -> None:
         self._nonnegative("s_A", "s_B", "s_H", "s_U", "w", "nu")
@@ -389,18 +402,25 @@ class Qp(_Section):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Compensator(_Section):
-    """Attack compensator (eq23-eq25): c_i, alpha_i > 0, rho_hat_i(0), evaluation in a sample."""
+    """Attack compensator (eq23-eq25): c_i, alpha_i > 0, rho_hat_i(0), evaluation in a sample.
+
+    ``error`` is the signal eq24 and eq25 are fed: ``v_d`` (eq22, eps = v - v_d, the paper) or
+    ``reference_model`` (not the paper's: eps = v - v_ref with v_ref' = u^s, v_ref(t0) = v(t0),
+    so the compensator cancels the attack and not the QP's own command; docs/REPAIR.md, F1).
+    """
 
     SECTION: ClassVar[str] = "compensator"
     c: Pair = (1.0, 1.0)
     alpha: Pair = (1.0, 1.0)
     rho0: Pair = (0.0, 0.0)
     evaluation: str = "continuous"
+    error: str = "v_d"
 
     def __post_init__(self) -> None:
         self._positive("c", "alpha")
         self._finite("rho0")
         self._choice("evaluation", ("continuous", "hold"))
+        self._choice("error", ("v_d", "reference_model"))
 
 
 SECTIONS: dict[str, type[_Section]] = {

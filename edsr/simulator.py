@@ -47,15 +47,22 @@ def _make_rhs(scenario: Scenario, controller: Controller, attack: AttackSignal) 
     saturate = scenario.qp.input_bounds == "saturate_applied"
     u_lo, u_hi = scenario.cav.u_min, scenario.cav.u_max
     paper_heading = scenario.estimator.heading_model == "paper"
+    ref_model = scenario.compensator.error == "reference_model"
     gamma = attack.gamma
     comp = controller.compensation
     cos, sin = math.cos, math.sin
 
     def rhs(t: float, y: list[float], held: tuple[float, ...],
             comp_held: tuple[float, float, float, float] | None) -> list[float]:
-        (ua_s, phia, ub_s, phib, uh, phih, d0, d1, d2, d3, h0, h1, h2, h3) = held
-        ga_hat, gb_hat, ra, rb = (comp_held if comp_held is not None
-                                  else comp(t, y[3] - vd, y[7] - vd, y[20], y[21]))
+        (ua_s, phia, ub_s, phib, uh, phih, d0, d1, d2, d3, h0, h1, h2, h3, vra, vrb, t_k) = held
+        if comp_held is not None:
+            ga_hat, gb_hat, ra, rb = comp_held
+        elif ref_model:   # eps against v_ref(t) = v_ref(t_k) + u^s (t - t_k)
+            tau = t - t_k
+            ga_hat, gb_hat, ra, rb = comp(t, y[3] - (vra + ua_s * tau),
+                                          y[7] - (vrb + ub_s * tau), y[20], y[21])
+        else:
+            ga_hat, gb_hat, ra, rb = comp(t, y[3] - vd, y[7] - vd, y[20], y[21])
         ua, ub = ua_s - ga_hat, ub_s - gb_hat
         if saturate:
             ua = min(max(ua, u_lo), u_hi)
@@ -137,6 +144,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """
     wall0 = time.perf_counter()
     ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
+    adapt = getattr(ctrl, "adapt_scenario", None)
+    if adapt is not None:   # a controller made of scenario options (edsr_repaired)
+        scenario = adapt(scenario)
     stop_requested = getattr(recorder, "stop_requested", None)
     if (scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers()
             and scenario.cbf.robust_min == "corners"):
@@ -155,8 +165,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
 
 def _fast_controllers() -> tuple[type, ...]:
     from .controllers.event_qp import BaselineController, EdsrController
+    from .controllers.repaired import EdsrRepairedController
 
-    return (BaselineController, EdsrController)
+    return (BaselineController, EdsrController, EdsrRepairedController)
 
 
 def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
@@ -207,9 +218,13 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
             termination = "qp_infeasible"
             break
         y[16:20] = [float(v) for v in cmd.xbar_h]
+        vref = cmd.v_ref if cmd.v_ref is not None else np.full(2, vd)
         held = (float(cmd.u_s[0]), float(cmd.phi[0]), float(cmd.u_s[1]), float(cmd.phi[1]),
-                float(xi_h[0]), float(xi_h[1]), *map(float, d), *map(float, cmd.h))
-        comp_held = (ctrl.compensation(t_k, y[3] - vd, y[7] - vd, y[20], y[21])
+                float(xi_h[0]), float(xi_h[1]), *map(float, d), *map(float, cmd.h),
+                float(vref[0]), float(vref[1]), t_k)
+        ref_now = vref if scenario.compensator.error == "reference_model" else (vd, vd)
+        comp_held = (ctrl.compensation(t_k, y[3] - ref_now[0], y[7] - ref_now[1], y[20],
+                                       y[21])
                      if hold_comp else None)
         comp_rec.append(comp_held)
         try:
@@ -249,6 +264,12 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
     gamma = attack.sample(t)
     vd = scenario.cav.v_desired_mps
     eps = x[:, :2, 3] - vd
+    if scenario.compensator.error == "reference_model" and Kr:
+        # what eq24 was fed: v - v_ref(t), v_ref(t) = v_ref(t_k) + u^s (t - t_k)
+        vref = np.array([c.v_ref for c, *_ in rec_k]).reshape(Kr, 2)
+        us = np.array([c.u_s for c, *_ in rec_k]).reshape(Kr, 2)
+        tau = (t - k_of_n * scenario.sim.ts_s)[:, None]
+        eps = x[:, :2, 3] - (vref[k_of_n] + us[k_of_n] * tau)
     if scenario.compensator.evaluation == "hold" and comp_rec and comp_rec[0] is not None:
         held = np.array([c[:2] for c in comp_rec]).reshape(-1, 2)
         ghat = held[np.minimum(k_of_n, len(held) - 1)]

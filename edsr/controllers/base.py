@@ -42,6 +42,7 @@ class Command:
     phi: np.ndarray        # (2,) steering angles (rad)
     xbar_h: np.ndarray     # (4,) HDV estimate at t_k+ (reset at an event)
     h: np.ndarray          # (4,) adaptive terms of eq14
+    v_ref: np.ndarray | None = None  # (2,) reference-model speeds at t_k (compensator.error)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -81,6 +82,7 @@ class Controller(Protocol):
 CONTROLLERS: dict[str, str] = {
     "edsr": "edsr.controllers.event_qp:EdsrController",
     "baseline": "edsr.controllers.event_qp:BaselineController",
+    "edsr_repaired": "edsr.controllers.repaired:EdsrRepairedController",
 }
 
 

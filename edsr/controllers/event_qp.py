@@ -28,6 +28,7 @@ class QpMemory:
     h: np.ndarray            # (4,) adaptive terms of eq14
     xi: np.ndarray           # (4,) input in force [u_A^s, phi_A, u_B^s, phi_B]
     n_events: int = 0
+    v_ref: np.ndarray | None = None   # (2,) reference model at the current sample
 
 
 class EventDrivenQp:
@@ -42,12 +43,15 @@ class EventDrivenQp:
 
     def start(self, scenario: Scenario, x0: np.ndarray) -> QpMemory:
         return QpMemory(x_event=x0.copy(), xbar_event=x0[2].copy(), h=np.zeros(4),
-                        xi=np.zeros(4))
+                        xi=np.zeros(4), v_ref=x0[:2, 3].copy())
 
     def on_sample(self, obs: Observation,
                   memory: QpMemory) -> tuple[Command, QpMemory, SampleRecord]:
         sc = self._sc
         lw = sc.cav.wheelbase_m
+        if obs.k > 0 and memory.v_ref is not None:   # v_ref' = u^s over the last sample
+            memory = replace(memory, v_ref=memory.v_ref + memory.xi[[0, 2]] * (
+                sc.sim.inner_steps * sc.sim.inner_dt_s))
         x_h = obs.x[2]
         e, e_dot = estimator.errors(x_h, obs.xdot_h, obs.xbar_h, memory.h, sc.estimator, lw)
         mode = sc.trigger.mode
@@ -57,15 +61,22 @@ class EventDrivenQp:
             reasons = ("sample",)
         elif mode == "never":
             reasons = ()
+        elif sc.trigger.lookahead:
+            reasons = trigger.lookahead_reasons(e, e_dot, obs.x, memory.x_event, obs.xbar_h,
+                                                memory.xbar_event, memory.xi, memory.h, sc)
         else:
             reasons = trigger.reasons(e, e_dot, obs.x[:2], memory.x_event[:2], obs.xbar_h,
                                       memory.xbar_event, sc.trigger)
         if not reasons:
             cmd = Command(u_s=memory.xi[[0, 2]], phi=memory.xi[[1, 3]], xbar_h=obs.xbar_h,
-                          h=memory.h)
+                          h=memory.h, v_ref=memory.v_ref)
             return cmd, memory, SampleRecord(triggered=False, e=e, e_dot=e_dot)
-        if obs.k == 0:  # Section IV: xbar_H(t0) = x_H(t0), h(t0) = 0; eq13 applies for k >= 1
+        if obs.k == 0 and sc.estimator.init == "paper":
+            # Section IV: xbar_H(t0) = x_H(t0), h(t0) = 0; eq13 applies for k >= 1
             xbar, h = x_h.copy(), np.zeros(4)
+        elif obs.k == 0:   # estimator.init = "match": eq13's match at t0 too
+            xbar, h = estimator.reset(x_h, obs.xdot_h, obs.xbar_h, memory.h,
+                                      replace(sc.estimator, h_update="match"), lw)
         else:
             xbar, h = estimator.reset(x_h, obs.xdot_h, obs.xbar_h, memory.h, sc.estimator, lw)
         x_model = obs.x.copy()
@@ -85,7 +96,7 @@ class EventDrivenQp:
                 xi = memory.xi.copy()
                 stop = fallback == "terminate"
         margin = min((robust_margin(r, xi) for r in rows), default=np.nan)
-        cmd = Command(u_s=xi[[0, 2]], phi=xi[[1, 3]], xbar_h=xbar, h=h)
+        cmd = Command(u_s=xi[[0, 2]], phi=xi[[1, 3]], xbar_h=xbar, h=h, v_ref=memory.v_ref)
         mem = replace(memory, x_event=obs.x.copy(), xbar_event=xbar.copy(), h=h, xi=xi,
                       n_events=memory.n_events + 1)
         rec = SampleRecord(triggered=True, reasons=reasons, status=res.status.value,
