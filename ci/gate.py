@@ -375,7 +375,10 @@ def compare_case(case: Case, baseline: dict[str, Any] | None,
 
 
 def _robustness_upto(traj: Any, n: int | None) -> float:
-    """Safety robustness over the first ``n`` grid points (all when None), NaN as -inf."""
+    """Safety robustness over the first ``n`` grid points (all when None), NaN as -inf; -inf
+    for a whole run that diverged (never safe, as :func:`edsr.robustness.safety_robustness`)."""
+    if n is None and traj.diverged:
+        return -math.inf
     vals = [float(b[:n].min()) if b[:n].size else math.inf for b in traj.barriers().values()]
     r = min(vals)
     return -math.inf if any(math.isnan(v) for v in vals) else r

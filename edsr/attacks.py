@@ -19,14 +19,9 @@ import math
 
 import numpy as np
 
+from .numerics import EXP_MAX as EXP_MAX
+from .numerics import exp_capped as _exp
 from .scenario import Attack
-
-#: exp() overflows a float64 above this argument; the attack saturates there instead of inf.
-EXP_MAX = 700.0
-
-
-def _exp(x: float) -> float:
-    return math.exp(min(x, EXP_MAX))
 
 
 class AttackSignal:

@@ -121,7 +121,8 @@ json_option = click.option("--json", "as_json", is_flag=True,
 @guarded
 def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ...],
              mcap_path: str | None, as_json: bool) -> int:
-    """Run the closed loop once. Exit 0 if every barrier stayed >= 0, else 1."""
+    """Run the closed loop once. Exit 0 if every barrier stayed >= 0, else 1 (also when the
+    run diverged)."""
     from .controllers import make_controller
     from .scenario import load_scenario
     from .simulator import simulate as run
@@ -142,7 +143,12 @@ def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ..
         emit_json(out)
     else:
         _print_summary(out)
-    return EXIT_OK if out["min_barrier"] >= 0 else EXIT_VIOLATED
+    return EXIT_OK if _safe(out) else EXIT_VIOLATED
+
+
+def _safe(out: dict[str, Any]) -> bool:
+    """Every barrier >= 0 and the run did not diverge (a diverged run is never safe)."""
+    return bool(out["min_barrier"] >= 0 and not out["diverged"])
 
 
 def _print_summary(out: dict[str, Any]) -> None:
@@ -150,7 +156,8 @@ def _print_summary(out: dict[str, Any]) -> None:
     from rich.table import Table
 
     con = Console(stderr=False)
-    verdict = "[green]safe[/green]" if out["min_barrier"] >= 0 else "[red]UNSAFE[/red]"
+    verdict = ("[green]safe[/green]" if _safe(out) else
+               "[red]UNSAFE (diverged)[/red]" if out["diverged"] else "[red]UNSAFE[/red]")
     con.print(f"[bold]{out['controller']}[/bold] on {out['scenario']} (seed {out['seed']}): "
               f"{out['termination']} at t={out['t_end']:.2f} s, {verdict}, "
               f"{out['qp_solves']} QP solves, {out['qp_infeasible']} infeasible")

@@ -1,30 +1,58 @@
-"""The attack compensator of eq22-eq25.
+"""The attack compensator of eq22-eq25, each law once (numba-compilable, called by both kernels).
 
 eps_i = v_i - v_d (eq22); u_i = u_i^s - gamma_hat_i (eq23);
 gamma_hat_i = eps_i / (|eps_i| + exp(-c_i t^2)) * exp(rho_hat_i) (eq24);
 rho_hat_i' = alpha_i |eps_i| (eq25).
 
-exp(rho_hat) is capped at exp(700) (~1e304) so that a diverging run produces huge but finite
-numbers, which the simulator then stops as ``diverged``, instead of an OverflowError.
+eq24 is :func:`gamma_hat_of` (the fast kernel tabulates the time part exp(-c t^2), which is
+:func:`eq24_decay`, and passes it in); :func:`gamma_hat` is the same law as a function of t.
+As written, eq24 is 0/0 where eps = 0 and exp(-c t^2) has underflowed to 0 (t > sqrt(745/c)):
+the limit of the formula at eps = 0 is 0, which is what :func:`gamma_hat_of` returns there
+(exactly, keeping the sign of a zero eps); elsewhere the quotient is the formula's, so its sign
+is eps's, and once exp(-c t^2) = 0 it is exactly sign(eps). exp(rho_hat) is capped at
+exp(:data:`edsr.numerics.EXP_MAX`) so that a diverging run produces huge but finite numbers,
+which the simulator then stops as ``diverged``.
 
 Example
 -------
 >>> round(gamma_hat(0.0, 1.0, 0.0, 1.0), 6)   # eps / (|eps| + 1) * exp(0)
 0.5
+>>> gamma_hat(30.0, 0.0, 0.0, 1.0)             # exp(-900) underflows: 0/0 in the formula
+0.0
 """
 
 from __future__ import annotations
 
 import math
 
-EXP_MAX = 700.0
+from .jit import njit
+from .numerics import EXP_MAX as EXP_MAX
+from .numerics import exp_capped
 
 
+@njit(inline=True)
+def eq24_decay(t: float, c: float) -> float:
+    """eq24's time part exp(-c t^2) (0 once it underflows, t > sqrt(745 / c))."""
+    return math.exp(-c * t * t)
+
+
+@njit(inline=True)
+def gamma_hat_of(eps: float, decay: float, rho_hat: float) -> float:
+    """eq24 given its time part ``decay`` = exp(-c t^2): the one implementation of eq24."""
+    if eps == 0.0:
+        return eps  # the formula's limit (0, with eps's sign of zero); 0/0 when decay == 0
+    if math.isinf(eps):
+        return math.copysign(exp_capped(rho_hat), eps)
+    return eps / (abs(eps) + decay) * exp_capped(rho_hat)
+
+
+@njit(inline=True)
 def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
-    """eq24: the compensating signal for one CAV."""
-    return eps / (abs(eps) + math.exp(-c * t * t)) * math.exp(min(rho_hat, EXP_MAX))
+    """eq24: the compensating signal for one CAV at time t (s)."""
+    return gamma_hat_of(eps, eq24_decay(t, c), rho_hat)
 
 
+@njit(inline=True)
 def rho_hat_rate(eps: float, alpha: float) -> float:
     """eq25: the adaptive gain's rate for one CAV."""
     return alpha * abs(eps)

@@ -39,14 +39,20 @@ from typing import Any
 import numpy as np
 
 from . import cbf
+from .compensator import gamma_hat, rho_hat_rate
 from .hdv import HdvDriver
 from .integrate import (
+    I_COMPENSATES,
+    I_HOLD_COMP,
     N_SIG,
     N_WORK,
+    P_ALA,
+    P_ALB,
+    P_CA,
+    P_CB,
     S_EDOT,
     S_UAPP,
     fill_time_rows,
-    gamma_hat,
     integrate_sample,
     plant_params,
     point_signals,
@@ -394,15 +400,14 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
         return C_STOP
     _held_of(rec[k], held)
     t_k = k * f[F_TS]
-    use_held = piprm[3] == 1
+    use_held = piprm[I_HOLD_COMP] == 1
     if use_held:
         vd = f[F_VD]
-        if piprm[2] == 1:
+        if piprm[I_COMPENSATES] == 1:
             ea, eb = y[3] - vd, y[7] - vd
-            from_a = gamma_hat(t_k, ea, y[20], pprm[4])
-            from_b = gamma_hat(t_k, eb, y[21], pprm[5])
-            comp[0], comp[1] = from_a, from_b
-            comp[2], comp[3] = pprm[6] * abs(ea), pprm[7] * abs(eb)
+            comp[0] = gamma_hat(t_k, ea, y[20], pprm[P_CA])
+            comp[1] = gamma_hat(t_k, eb, y[21], pprm[P_CB])
+            comp[2], comp[3] = rho_hat_rate(ea, pprm[P_ALA]), rho_hat_rate(eb, pprm[P_ALB])
         else:
             comp[:] = 0.0
     n0 = n_grid[0]
@@ -598,7 +603,7 @@ def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
     n = int(n_grid[0])
     if termination != "diverged" or n == 0:
         grid[n] = y
-        use_held = piprm[3] == 1
+        use_held = piprm[I_HOLD_COMP] == 1
         held = np.zeros(14)
         if k:
             _held_of(rec[k - 1], held)

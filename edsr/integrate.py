@@ -25,19 +25,17 @@ from typing import Any
 
 import numpy as np
 
+from .compensator import eq24_decay, gamma_hat_of, rho_hat_rate
 from .jit import njit
+from .numerics import N_Y, diverged_state, exp_capped
 from .scenario import Scenario
 
-N_Y = 22
 #: Grid signals recorded at every integration point from the step's first stage (``sig``):
 #: gamma (eq5), gamma_hat (eq24), the applied u = u^s - gamma_hat, and e_dot = xdot_H - f_a.
 SIGNALS = ("gamma", "gamma_hat", "u_applied", "e_dot")
 S_GAMMA, S_GHAT, S_UAPP, S_EDOT = 0, 2, 4, 6
 N_SIG = 10
 N_WORK = N_Y + 6
-V_DIVERGE = 1e6
-RHO_DIVERGE = 600.0
-EXP_MAX = 700.0
 
 # indices into the float parameter vector
 P_LW, P_VD, P_ULO, P_UHI, P_CA, P_CB, P_ALA, P_ALB = range(8)
@@ -96,19 +94,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
         kappa = vals[2 + i, k]
     if eta == 0.0:
         return 0.0
-    arg = kappa * t
-    if EXP_MAX < arg:
-        arg = EXP_MAX
-    return eta * math.exp(arg)
-
-
-@njit(inline=True)
-def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
-    """eq24, as :func:`edsr.compensator.gamma_hat`."""
-    r = rho_hat
-    if EXP_MAX < r:
-        r = EXP_MAX
-    return eps / (abs(eps) + math.exp(-c * t * t)) * math.exp(r)
+    return eta * exp_capped(kappa * t)
 
 
 @njit(inline=True)
@@ -117,8 +103,8 @@ def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
     """out[n, o:o + 4] = [gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)] at t."""
     out[n, o] = gamma(0, t, prm, iprm, knots, vals)
     out[n, o + 1] = gamma(1, t, prm, iprm, knots, vals)
-    out[n, o + 2] = math.exp(-prm[P_CA] * t * t)
-    out[n, o + 3] = math.exp(-prm[P_CB] * t * t)
+    out[n, o + 2] = eq24_decay(t, prm[P_CA])
+    out[n, o + 3] = eq24_decay(t, prm[P_CB])
 
 
 @njit(inline=True)
@@ -139,14 +125,9 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
     elif compensates:
         ea, eb = y[3] - vd, y[7] - vd
-        r_a, r_b = y[20], y[21]
-        if EXP_MAX < r_a:
-            r_a = EXP_MAX
-        if EXP_MAX < r_b:
-            r_b = EXP_MAX
-        ga = ea / (abs(ea) + tp[o + 2]) * math.exp(r_a)
-        gb = eb / (abs(eb) + tp[o + 3]) * math.exp(r_b)
-        ra, rb = al_a * abs(ea), al_b * abs(eb)
+        ga = gamma_hat_of(ea, tp[o + 2], y[20])
+        gb = gamma_hat_of(eb, tp[o + 3], y[21])
+        ra, rb = rho_hat_rate(ea, al_a), rho_hat_rate(eb, al_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
     ua = held[0] - ga
@@ -194,8 +175,7 @@ def _diverged(y: np.ndarray) -> bool:
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return True
-    return (abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE or y[20] > RHO_DIVERGE
-            or y[21] > RHO_DIVERGE)
+    return diverged_state(y[3], y[7], y[20], y[21])
 
 
 _TABLES: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .numerics import EXP_MAX
 from .robustness import safety_robustness
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -89,7 +90,9 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
     The barriers are eq4's b_ij for the six ordered pairs, eq3's lane bounds and eq2's speed
     bounds of A and B (:func:`edsr.barriers.all_barriers`), evaluated on the integration grid,
     so a violation between two samples counts. Forward invariance is a claim about runs that
-    start in the safe set; a run that starts outside it passes vacuously (margin ``inf``).
+    start in the safe set; a run that starts outside it passes vacuously (margin ``inf``). A
+    run that diverged or whose state became non-finite violates it (margin -inf, at the
+    violation time on the grid if any, else at the end of the run): never safe.
 
     Parameters
     ----------
@@ -110,7 +113,7 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
         bars = traj.barriers()
         keys = tuple(bars) if names is None else names
         start = {k: float(bars[k][0]) for k in keys}
-        if any(not (v >= 0) for v in start.values()):
+        if any(not (v >= 0) for v in start.values()) and not traj.diverged:
             bad = min(start, key=lambda k: start[k] if math.isfinite(start[k]) else -math.inf)
             return PropertyResult(name="forward_invariance", held=True, margin=math.inf,
                                   first_violation_t=None,
@@ -125,6 +128,12 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
     mins = {k: float(np.nanmin(bars[k])) if np.isfinite(bars[k]).any() else -math.inf
             for k in keys}
     worst = min(mins, key=lambda k: mins[k])
+    if traj.diverged and not broken:
+        return PropertyResult(name="forward_invariance", held=False, margin=-math.inf,
+                              first_violation_t=float(traj.t_end),
+                              detail=f"the run diverged at t={traj.t_end:.3f}s, so it is never "
+                                     f"safe (docs/MODEL_CHOICES.md, divergence); min barrier "
+                                     f"before it {worst}={mins[worst]:.4g}; {_run_note(traj)}")
     if not broken:
         return PropertyResult(name="forward_invariance", held=True, margin=max(margin, 0.0),
                               first_violation_t=None,
@@ -390,7 +399,7 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
     with np.errstate(all="ignore"):
         dt = np.diff(traj.t)
         rate = np.diff(traj.rho_hat, axis=0) / dt[:, None] if dt.size else np.zeros((0, 2))
-        cap = np.exp(np.minimum(traj.rho_hat, 700.0))
+        cap = np.exp(np.minimum(traj.rho_hat, EXP_MAX))
         ratio = 1.0 - np.abs(traj.gamma_hat) / cap
         over = np.abs(traj.gamma_hat) - cap
     m_rate = float(rate.min()) if rate.size else 0.0

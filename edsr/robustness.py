@@ -30,9 +30,15 @@ def barrier_minima(traj: Trajectory) -> dict[str, float]:
 def safety_robustness(traj: Trajectory, *, names: tuple[str, ...] | None = None) -> float:
     """Min over time and over the chosen constraints (default: all) of the barrier values.
 
+    A run that diverged or whose state became non-finite (:attr:`Trajectory.diverged`) has
+    robustness -inf whatever its recorded barriers say: it is never safe (docs/MODEL_CHOICES.md,
+    "divergence"), and it ranks as the most falsifying outcome.
+
     Units mix (b_ij is dimensionless, lane bounds in m, speed bounds in m/s); only the sign
     and the ordering within one constraint are meaningful.
     """
+    if traj.diverged:
+        return -math.inf
     mins = barrier_minima(traj)
     keys = names if names is not None else tuple(mins)
     return min(mins[k] for k in keys)

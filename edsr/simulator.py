@@ -28,12 +28,9 @@ from .attacks import AttackSignal
 from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
 from .errors import InvalidScenario
 from .hdv import HdvDriver, hdv_rates
+from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Trajectory
-
-N_Y = 22  # [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]
-V_DIVERGE = 1e6
-RHO_DIVERGE = 600.0
 
 
 class _Diverged(Exception):
@@ -104,8 +101,7 @@ def _step(rhs: Any, scheme: str, t: float, y: list[float], dt: float, held: tupl
 
 
 def _diverged(y: list[float]) -> bool:
-    return (not all(map(math.isfinite, y)) or abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE
-            or y[20] > RHO_DIVERGE or y[21] > RHO_DIVERGE)
+    return not all(map(math.isfinite, y)) or diverged_state(y[3], y[7], y[20], y[21])
 
 
 def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed: int = 0,

@@ -79,6 +79,18 @@ class Trajectory:
         return self.termination == "completed"
 
     @property
+    def diverged(self) -> bool:
+        """The run ended ``diverged`` or a recorded state is non-finite: never safe.
+
+        The rule of docs/MODEL_CHOICES.md ("divergence"): such a run's safety robustness is
+        -inf (:func:`edsr.robustness.safety_robustness`), ``edsr simulate`` exits 1, forward
+        invariance is violated, and the falsifier, the gate and the audit count it as unsafe.
+        """
+        return self.termination == "diverged" or not (
+            np.isfinite(self.x).all() and np.isfinite(self.xbar_h).all()
+            and np.isfinite(self.rho_hat).all())
+
+    @property
     def steps(self) -> int:
         return int(self.sample_t.shape[0])
 
@@ -126,6 +138,7 @@ def summary(traj: Trajectory) -> dict[str, Any]:
         "seed": traj.seed,
         "completed": traj.completed,
         "termination": traj.termination,
+        "diverged": traj.diverged,
         "t_complete": traj.t_complete,
         "t_end": traj.t_end,
         "steps": traj.steps,

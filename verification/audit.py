@@ -405,6 +405,11 @@ def _from_condition(res: cond.ConditionResult, *, name: str, source: str, cut_no
                  source=source, detail=res.detail + cut_note, vacuous=vacuous)
 
 
+#: The per-CAV proof conditions of :func:`proof_conditions`, in order (suffix _A, _B).
+PER_CAV_CONDITIONS = ("rho_hat_integral", "t1_dominance", "strong_dominance",
+                      "vdot_nonpositive_outside", "attack_term_decay")
+
+
 def proof_conditions(traj: Trajectory, params: AuditParameters) -> tuple[Check, ...]:
     """The proof's extra conditions for each CAV (they never change the verdict)."""
     sc = traj.scenario
@@ -414,9 +419,13 @@ def proof_conditions(traj: Trajectory, params: AuditParameters) -> tuple[Check, 
     for i, name in enumerate(CAVS):
         t, eps, rho, gam = _finite_prefix(traj, i)
         cut = "" if t.size == traj.t.size else f"; checked up to t={t[-1]:.3f}s (then non-finite)"
-        if t.size < 2:
-            raise InvalidTrajectory(f"CAV {name}: fewer than two finite grid points; nothing to "
-                                    "audit")
+        if t.size < 2:  # e.g. diverged in the first step: forward invariance fails instead
+            out.extend(Check(name=f"{cond_name}_{name}", held=True, first_violation_t=None,
+                             source="proof of Theorem 1", vacuous=True,
+                             detail=f"vacuous: fewer than two finite grid points ("
+                                    f"{traj.termination} at t={traj.t_end:.3f}s)")
+                       for cond_name in PER_CAV_CONDITIONS)
+            continue
         c_i, alpha_i, rho0 = sc.compensator.c[i], sc.compensator.alpha[i], sc.compensator.rho0[i]
         k, t1 = params.upsilon_radius_mps, params.t1_s
         tail = bool(t[-1] >= t1)
@@ -499,7 +508,9 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
     Raises
     ------
     verification.errors.InvalidTrajectory
-        The run has fewer than two finite grid points, or ``delta_bar`` is negative.
+        ``delta_bar`` is negative. (A run with fewer than two finite grid points, one that
+        diverged in its first step, is audited: its proof conditions are vacuous and forward
+        invariance fails, since a diverged run is never safe.)
     """
     params = audit_parameters(traj, delta_bar=delta_bar, upsilon_radius_mps=upsilon_radius_mps,
                               strict_eq18=strict_eq18)
