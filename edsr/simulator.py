@@ -25,15 +25,13 @@ from typing import Any
 import numpy as np
 
 from .attacks import AttackSignal
+from .compensator import reference_speed
 from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
 from .errors import InvalidScenario
 from .hdv import HdvDriver, hdv_rates
+from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Trajectory
-
-N_Y = 22  # [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]
-V_DIVERGE = 1e6
-RHO_DIVERGE = 600.0
 
 
 class _Diverged(Exception):
@@ -59,8 +57,8 @@ def _make_rhs(scenario: Scenario, controller: Controller, attack: AttackSignal) 
             ga_hat, gb_hat, ra, rb = comp_held
         elif ref_model:   # eps against v_ref(t) = v_ref(t_k) + u^s (t - t_k)
             tau = t - t_k
-            ga_hat, gb_hat, ra, rb = comp(t, y[3] - (vra + ua_s * tau),
-                                          y[7] - (vrb + ub_s * tau), y[20], y[21])
+            ga_hat, gb_hat, ra, rb = comp(t, y[3] - reference_speed(vra, ua_s, tau),
+                                          y[7] - reference_speed(vrb, ub_s, tau), y[20], y[21])
         else:
             ga_hat, gb_hat, ra, rb = comp(t, y[3] - vd, y[7] - vd, y[20], y[21])
         ua, ub = ua_s - ga_hat, ub_s - gb_hat
@@ -111,8 +109,7 @@ def _step(rhs: Any, scheme: str, t: float, y: list[float], dt: float, held: tupl
 
 
 def _diverged(y: list[float]) -> bool:
-    return (not all(map(math.isfinite, y)) or abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE
-            or y[20] > RHO_DIVERGE or y[21] > RHO_DIVERGE)
+    return not all(map(math.isfinite, y)) or diverged_state(y[3], y[7], y[20], y[21])
 
 
 def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed: int = 0,
@@ -269,7 +266,7 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
         vref = np.array([c.v_ref for c, *_ in rec_k]).reshape(Kr, 2)
         us = np.array([c.u_s for c, *_ in rec_k]).reshape(Kr, 2)
         tau = (t - k_of_n * scenario.sim.ts_s)[:, None]
-        eps = x[:, :2, 3] - (vref[k_of_n] + us[k_of_n] * tau)
+        eps = x[:, :2, 3] - reference_speed(vref[k_of_n], us[k_of_n], tau)
     if scenario.compensator.evaluation == "hold" and comp_rec and comp_rec[0] is not None:
         held = np.array([c[:2] for c in comp_rec]).reshape(-1, 2)
         ghat = held[np.minimum(k_of_n, len(held) - 1)]
