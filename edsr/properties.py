@@ -235,8 +235,24 @@ def uub_bound(scenario: Scenario) -> UubBound:
                               "(edsr.properties.uub_bound)")
 
 
+def compensator_error(traj: Trajectory) -> np.ndarray:
+    """The error eq24 and eq25 were fed on the grid, (N, 2): eps = v - v_d (eq22), or, with
+    ``compensator.error = "reference_model"``, v - v_ref with v_ref(t0) = v(t0) and
+    v_ref' = u^s (the input of each sample), rebuilt from the recorded u^s."""
+    sc = traj.scenario
+    if sc.compensator.error != "reference_model" or traj.steps == 0:
+        return traj.eps
+    ts = sc.sim.ts_s
+    k = np.minimum((np.arange(traj.t.shape[0]) // sc.sim.inner_steps), traj.steps - 1)
+    v0 = traj.x[0, :2, 3]
+    steps = traj.u_s * (sc.sim.inner_steps * sc.sim.inner_dt_s)
+    v_ref_k = v0 + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)[:-1]], axis=0)
+    tau = (traj.t - k * ts)[:, None]
+    return traj.x[:, :2, 3] - (v_ref_k[k] + traj.u_s[k] * tau)
+
+
 def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None = None,
-                    t_settle_s: float | None = None) -> PropertyResult:
+                    t_settle_s: float | None = None, signal: str = "eps") -> PropertyResult:
     """UUB of the speed error: |eps_i(t)| <= B_i for every grid t >= t_settle, i in {A, B}.
 
     Parameters
@@ -245,6 +261,10 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         The run.
     bound_mps, t_settle_s
         Override the defaults of :func:`uub_bound` (derived from the scenario).
+    signal
+        ``"eps"`` (v - v_d, eq22, Theorem 1's conclusion) or ``"compensator"``: the error
+        eq24 is fed (:func:`compensator_error`; v - v_ref for ``edsr_repaired``, whose
+        Theorem 1' bounds that error, docs/REPAIR.md).
 
     Returns
     -------
@@ -261,8 +281,11 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
                               first_violation_t=None,
                               detail=f"vacuous: {_run_note(traj)} before t_settle="
                                      f"{t_settle:.3f}s")
+    if signal not in ("eps", "compensator"):
+        raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
+    err = traj.eps if signal == "eps" else compensator_error(traj)
     with np.errstate(all="ignore"):
-        eps = np.abs(traj.eps[mask])
+        eps = np.abs(err[mask])
         eps = np.where(np.isfinite(eps), eps, np.inf)
         excess = eps - np.asarray(bound)
         worst = excess.max(axis=0)

@@ -18,6 +18,9 @@ REPAIR: tuple[str, ...] = (
     "compensator.error=reference_model",
     # the relay of eq24 starts at Assumption 1's amplitude: exp(rho0) = eta_bar
     "compensator.rho0=[1.6094379124341003, 1.6094379124341003]",
+    # mean |v - v_ref| >= kappa_bar / alpha is necessary (docs/FINDINGS.md, UUB): alpha = 2
+    # halves it (alpha = 1 reaches 2.17 m/s > B = 2 at kappa = 0.5; docs/REPAIR.md)
+    "compensator.alpha=[2.0, 2.0]",
     # F4: eq13's match at t0 (e_dot(t0+) = 0) and eq14's heading row without v/L_w
     "estimator.init=match",
     "estimator.heading_model=zero",
