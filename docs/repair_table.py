@@ -20,10 +20,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's edsr
 
-from edsr.properties import compensator_error, speed_error_uub  # noqa: E402
-from edsr.scenario import load_scenario  # noqa: E402
-from edsr.simulator import simulate  # noqa: E402
-from edsr.trajectory import summary  # noqa: E402
+from edsr.properties import compensator_error, speed_error_uub
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+from edsr.trajectory import summary
 
 CONTROLLERS = ("edsr_repaired", "edsr", "baseline")
 KAPPAS = (0.1, 0.2, 0.5)
@@ -58,7 +58,8 @@ def row(controller: str, kappa: float) -> str:
     how = ", ".join(f"{k} {v}" for k, v in sorted(ends.items()))
     n = len(SEEDS)
     return (f"| {controller} | {kappa} | {how} | {_cell(t_end)} | {safe}/{n} | {_cell(minb)} | "
-            f"{uub_eps}/{n} | {uub_comp}/{n}{f' ({vac} vacuous)' if vac else ''} | {_cell(max_eps_c)} | {_cell(infeas)} | "
+            f"{uub_eps}/{n} | {uub_comp}/{n}{f' ({vac} vacuous)' if vac else ''} | "
+            f"{_cell(max_eps_c)} | {_cell(infeas)} | "
             f"{_cell(frac)} | {exit0}/{n} |")
 
 
