@@ -81,6 +81,7 @@ from .robust_bounds import (
     rows_kernel,
 )
 from .scenario import Scenario
+from .trigger import ahead, e_dot_rate, vehicle_rates
 
 #: Trigger reasons as bits, in :data:`edsr.trigger.REASONS` order after the two forced ones.
 REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
@@ -211,46 +212,34 @@ def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.n
         out[0], out[1] = draws[k, 0], draws[k, 1]
 
 
-@njit(inline=True)
-def _cav_rates(y: np.ndarray, o: int, u_s: float, phi: float, lw: float,
-               out: np.ndarray) -> None:
-    """eq1's rates of the CAV at y[o:o + 4] under the QP's model v' = u^s."""
-    v, th = y[o + 3], y[o + 2]
-    c, s = math.cos(th), math.sin(th)
-    out[0] = v * c - v * s * phi
-    out[1] = v * s + v * c * phi
-    out[2] = v / lw * phi
-    out[3] = u_s
-
-
 @njit
 def _lookahead_mask(y: np.ndarray, mem: np.ndarray, e: np.ndarray, ed: np.ndarray,
                     f: np.ndarray, fa0: float, fa1: float, fa2: float, fa3: float) -> int:
-    """eq21 one sample ahead (``trigger.lookahead``): a state condition fires when
-    |x - x(t_k)| + Ts |x'| >= s, with x' the model rate now; U is watched too (bit 128)."""
+    """eq21 one sample ahead (``trigger.lookahead``), as
+    :func:`edsr.trigger.lookahead_reasons`; U is watched too (bit 128)."""
     ts, lw = f[F_TS], f[F_LW]
     rate = np.empty(4)
     mask = 0
     for q in range(4):
-        if abs(e[q]) >= f[F_W + q]:
+        if ahead(e[q], ed[q], ts) >= f[F_W + q]:
             mask |= 4
-        if abs(ed[q]) >= f[F_NU + q]:
+        if ahead(ed[q], e_dot_rate(ed, y[11], y[10], q), ts) >= f[F_NU + q]:
             mask |= 8
-    _cav_rates(y, 0, mem[M_XI], mem[M_XI + 1], lw, rate)
+    vehicle_rates(y[3], y[2], mem[M_XI], mem[M_XI + 1], lw, rate)
     for q in range(4):
-        if abs(y[q] - mem[M_XEV + q]) + ts * abs(rate[q]) >= f[F_SA + q]:
+        if ahead(y[q] - mem[M_XEV + q], rate[q], ts) >= f[F_SA + q]:
             mask |= 16
-    _cav_rates(y, 4, mem[M_XI + 2], mem[M_XI + 3], lw, rate)
+    vehicle_rates(y[7], y[6], mem[M_XI + 2], mem[M_XI + 3], lw, rate)
     for q in range(4):
-        if abs(y[4 + q] - mem[M_XEV + 4 + q]) + ts * abs(rate[q]) >= f[F_SB + q]:
+        if ahead(y[4 + q] - mem[M_XEV + 4 + q], rate[q], ts) >= f[F_SB + q]:
             mask |= 32
     rate[0], rate[1], rate[2], rate[3] = fa0, fa1, fa2, fa3
     for q in range(4):
-        if abs(y[16 + q] - mem[M_XBEV + q]) + ts * abs(rate[q]) >= f[F_SH + q]:
+        if ahead(y[16 + q] - mem[M_XBEV + q], rate[q], ts) >= f[F_SH + q]:
             mask |= 64
-    _cav_rates(y, 12, 0.0, 0.0, lw, rate)
+    vehicle_rates(y[15], y[14], 0.0, 0.0, lw, rate)
     for q in range(4):
-        if abs(y[12 + q] - mem[M_XEV + 12 + q]) + ts * abs(rate[q]) >= f[F_SU + q]:
+        if ahead(y[12 + q] - mem[M_XEV + 12 + q], rate[q], ts) >= f[F_SU + q]:
             mask |= 128
     return mask
 

@@ -4,12 +4,20 @@ ordinary tests under the suite's strategies (Assumption 1, the HDV disturbance b
 UUB is checked on the error eq24 is fed (v - v_ref, :func:`edsr.properties.compensator_error`),
 which is what Theorem 1' bounds; v - v_d is not bounded by any safe controller here (B waits
 behind U for a gap: docs/REPAIR.md).
+
+Over every HDV behaviour of :func:`property_tests.strategies.cases`: UUB, the trigger promise
+and forward invariance up to the first infeasible QP hold; QP feasibility, and so forward
+invariance over the whole run, do not. The counterexamples are HDVs the CBF rows cannot
+escape: one that leaves its lane into B's (F11) and one that closes on A from behind faster
+than A may brake (F12), each pinned by its numbers below.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
+import numpy as np
 import pytest
 from hypothesis import given, note
 
@@ -21,45 +29,119 @@ from edsr.properties import (
     trigger_promise,
 )
 from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
 from property_tests.strategies import Case, cases
 
 CONTROLLER = "edsr_repaired"
 
+def safe_until_infeasible(traj: Trajectory) -> PropertyResult:
+    """Forward invariance on the grid up to the first unusable QP (all of it if none): what
+    the CBF-QP itself guarantees, whatever happens after its hypothesis fails."""
+    qf = qp_feasibility(traj)
+    if qf.held or qf.first_violation_t is None:
+        return forward_invariance(traj)
+    keep = int(np.searchsorted(traj.t, qf.first_violation_t, side="right"))
+    return forward_invariance(dataclasses.replace(traj, t=traj.t[:keep], x=traj.x[:keep]))
+
+
 CHECKS = {
+    "safe_until_infeasible": safe_until_infeasible,
     "forward_invariance": forward_invariance,
     "speed_error_uub": lambda traj: speed_error_uub(traj, signal="compensator"),
     "trigger_promise": trigger_promise,
     "qp_feasibility": qp_feasibility,
 }
 
+#: F11, F12 (docs/FINDINGS.md): HDVs the CBF rows cannot escape make eq20 infeasible.
+F11 = ("F11/F12: an HDV that leaves its lane into B's (F11) or closes on A from behind (F12) "
+       "makes eq20 infeasible; holding the last input, a CAV then leaves the safe set "
+       "(pinned by test_f11_counterexample_is_pinned, test_f12_counterexample_is_pinned)")
 
-@functools.lru_cache(maxsize=256)
+
+@functools.lru_cache(maxsize=512)
 def _results(case: Case) -> dict[str, PropertyResult]:
     traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
     return {name: check(traj) for name, check in CHECKS.items()}
 
 
-#: What does not hold for edsr_repaired (docs/FINDINGS.md F11-F13, found by this test under the
-#: ci profile; the counterexamples are the first failing generated cases).
-FINDINGS = {
-    "forward_invariance": "F11: paper scenario, constant HDV, piecewise attack, seed 460: "
-                          "3 infeasible QPs, then (hold) v_min_B < 0 at t = 1.768 s",
-    "trigger_promise": "F12: e_dot_y up to 2.8-5 x nu_y between samples (the HDV's "
-                       "disturbance redraw at a sample without an event)",
-    "qp_feasibility": "F13: eq20 is infeasible on some generated cases (first at t = 0.15 s); "
-                      "no feasibility guarantee",
-}
+def _assert_held(prop: str, case: Case) -> None:
+    result = _results(case)[prop]
+    note(f"{CONTROLLER}: {result}")
+    assert result.held, (f"{prop} violated for {CONTROLLER}: {result.detail}\n"
+                         f"reproduce: {case.command(CONTROLLER)}")
 
 
 def _params() -> list[object]:
-    return [pytest.param(p, id=p, marks=[pytest.mark.xfail(strict=True, reason=FINDINGS[p])]
-                         if p in FINDINGS else []) for p in CHECKS]
+    fails = ("forward_invariance", "qp_feasibility")
+    return [pytest.param(p, id=p, marks=[pytest.mark.xfail(strict=True, reason=F11)]
+                         if p in fails else []) for p in CHECKS]
 
 
 @pytest.mark.parametrize("prop", _params())
 @given(case=cases())
 def test_repaired_property(prop: str, case: Case) -> None:
-    result = _results(case)[prop]
-    note(f"{CONTROLLER}: {result}")
-    assert result.held, (f"{prop} violated for {CONTROLLER}: {result.detail}\n"
-                         f"reproduce: {case.command(CONTROLLER)}")
+    _assert_held(prop, case)
+
+
+#: The first counterexample of F11 under the ci profile: a constant HDV whose initial heading
+#: (-0.02 rad) takes it down into B's lane, a piecewise attack inside Assumption 1.
+F11_CASE = Case(
+    attack=("attack.kind=piecewise", "attack.knots_s=[0.0, 0.2, 0.8, 1.6]",
+            "attack.eta_values_A=[0.138, -0.138, 0.138, -0.138]",
+            "attack.kappa_values_A=[-0.269, -0.269, -0.269, -0.269]",
+            "attack.eta_values_B=[-1.318, 1.318, -1.318, 1.318]",
+            "attack.kappa_values_B=[0.241, 0.241, 0.241, 0.241]"),
+    hdv=("hdv.policy=constant", "hdv.disturbance_bound=[0.501, 0.323, 0.413, 0.663]"),
+    initial=("vehicles.A=[53.0, 4.1, -0.0175, 27.71]", "vehicles.B=[18.99, -0.039, -0.02, 23.57]",
+             "vehicles.H=[11.0, 3.815, -0.02, 26.78]", "vehicles.U=[57.97, 0.146, 0.0085, 19.16]"),
+    perturbation=("cav.ellipse_a=[0.595, 0.643]", "cav.ellipse_b=[0.107, 0.107]",
+                  "cav.v_desired_mps=31.23"),
+    seed=460)
+
+
+#: F11's numbers on F11_CASE (docs/FINDINGS.md): 88 of 100 solves infeasible from 0.60 s,
+#: lane_lo_B < 0 from 1.55 s (v_min_B down to -15.4 m/s), y_H = -7.97 m at 5 s.
+F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.55, "first_barrier": "lane_lo_B"}
+
+
+def test_f11_counterexample_is_pinned() -> None:
+    """F11 by its numbers: the first unusable QP, the first barrier to fail and when."""
+    traj = simulate(F11_CASE.scenario(), CONTROLLER, seed=F11_CASE.seed)
+    qf, fi = qp_feasibility(traj), forward_invariance(traj)
+    assert qf.first_violation_t == pytest.approx(F11_PIN["first_infeasible_s"], abs=0.051)
+    assert fi.first_violation_t == pytest.approx(F11_PIN["first_unsafe_s"], abs=0.05)
+    assert fi.detail.startswith(F11_PIN["first_barrier"] + " < 0")
+    assert float(traj.x[-1, 2, 1]) < 0.0   # the HDV ends below B's lane centre
+    # what does hold: safe until the first infeasible QP, UUB and the trigger promise
+    assert fi.first_violation_t > qf.first_violation_t
+    assert speed_error_uub(traj, signal="compensator").held
+    assert trigger_promise(traj).held
+
+
+
+#: F12: a lane-keeping (drivable) HDV at up to 33 m/s closes on A from behind; A-H asks A to
+#: move up and lane_hi_A forbids it (dropping either row makes eq20 feasible).
+F12_CASE = Case(
+    attack=("attack.kind=sinusoid", "attack.eta=[0.085, 0.177]", "attack.kappa=[-0.076, 0.3]",
+            "attack.omega=[15.25, 12.89]", "attack.phase=[0.256, 0.311]",
+            "attack.onset_s=[0.9, 1.7]"),
+    hdv=("hdv.policy=drivable", "hdv.u_range=[0.0, 1.289]", "hdv.drivable_noise=0.016",
+         "hdv.disturbance_bound=[0.225, 0.211, 0.148, 0.3]"),
+    initial=("vehicles.A=[45.24, 4.115, -0.0039, 27.91]",
+             "vehicles.B=[20.16, 0.095, -0.0068, 23.29]",
+             "vehicles.H=[8.29, 4.095, 0.0094, 30.0]", "vehicles.U=[60.97, 0.137, 0.016, 18.01]"),
+    perturbation=("cav.ellipse_a=[0.569, 0.6]", "cav.ellipse_b=[0.109, 0.096]",
+                  "cav.v_desired_mps=29.51"),
+    seed=300)
+F12_PIN = {"first_infeasible_s": 4.20, "first_unsafe_s": 4.998, "first_barrier": "lane_hi_B"}
+
+
+def test_f12_counterexample_is_pinned() -> None:
+    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre)."""
+    traj = simulate(F12_CASE.scenario(), CONTROLLER, seed=F12_CASE.seed)
+    qf, fi = qp_feasibility(traj), forward_invariance(traj)
+    assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
+    assert fi.first_violation_t == pytest.approx(F12_PIN["first_unsafe_s"], abs=0.05)
+    assert fi.detail.startswith(F12_PIN["first_barrier"] + " < 0")
+    assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
+    assert safe_until_infeasible(traj).held

@@ -24,15 +24,13 @@ REPAIR: tuple[str, ...] = (
     # F4: eq13's match at t0 (e_dot(t0+) = 0) and eq14's heading row without v/L_w
     "estimator.init=match",
     "estimator.heading_model=zero",
-    # a trigger that keeps every state inside R(t_k) between checks (lookahead) and boxes
-    # along the road wide enough to skip samples (3 m: one skipped sample at up to 30 m/s);
-    # eq18's heading and speed bounds, which no eq19 row uses, cover the HDV's input changes
+    # a trigger that keeps every state and e, e_dot inside R(t_k) between checks, to first
+    # order (lookahead), with boxes along the road wide enough to skip a sample at 30 m/s
     "trigger.lookahead=true",
-    "trigger.s_A=[3.0, 0.05, 0.02, 1.0]",
-    "trigger.s_B=[3.0, 0.05, 0.02, 1.0]",
-    "trigger.s_H=[3.0, 0.1, 0.02, 1.0]",
-    "trigger.s_U=[2.1, 0.05, 0.02, 1.0]",
-    "trigger.nu=[0.5, 0.2, 2.0, 5.0]",
+    "trigger.s_A=[3.0, 0.005, 0.01, 1.0]",
+    "trigger.s_B=[3.0, 0.005, 0.01, 1.0]",
+    "trigger.s_H=[3.0, 0.005, 0.01, 1.0]",
+    "trigger.s_U=[2.1, 0.005, 0.01, 1.0]",
     # an infeasible QP keeps the last input (recorded; docs/REPAIR.md: no feasibility proof)
     "qp.on_infeasible=hold",
 )
