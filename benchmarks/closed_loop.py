@@ -16,6 +16,8 @@ Measured, in one process, side by side:
 * ``run_cpu_ms``: the same runs in CPU time of the process (``time.process_time``), which
   other tenants of a shared machine disturb less than the wall clock;
 * ``ratio``: reference / fast medians (wall);
+* ``repaired_vs_edsr``: ``edsr_repaired`` / ``edsr`` fast-path medians, wall and CPU (the
+  repaired controller's runs last T_f; EDSR's diverge near 13 s on these settings);
 * ``pool_start_s``: seconds to start a pool and warm every worker (imports, numba cache load).
 * ``runs_per_s``: fast-path runs per second with :func:`edsr.simulator.simulate_many` and 1
   or 2 worker processes;
@@ -52,7 +54,7 @@ from edsr.trajectory import summary
 
 BENCH_OVERRIDES = ("qp.on_infeasible=hold", "sim.stop_on_completion=false")
 REFERENCE_OVERRIDES = ("qp.backend=cvxpy", "sim.kernel=reference")
-CONTROLLERS = ("edsr", "baseline")
+CONTROLLERS = ("edsr", "baseline", "edsr_repaired")
 MIN_BARRIER_TOL = 1e-3
 IN_LOOP_REPEATS = 200
 #: The initial-state perturbation of the ``fast_vs_fast_perturbed`` control, m (in x_A).
@@ -176,6 +178,10 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     out["run_cpu_ms"] = run_cpu_ms
     out["run_ms"] = run_ms
     out["ratio"] = {c: run_ms["reference"][c] / run_ms["fast"][c] for c in CONTROLLERS}
+    # issue 13: edsr_repaired must cost at most 1.5x edsr per run on the fast path
+    out["repaired_vs_edsr"] = {
+        "wall": run_ms["fast"]["edsr_repaired"] / run_ms["fast"]["edsr"],
+        "cpu": run_cpu_ms["fast"]["edsr_repaired"] / run_cpu_ms["fast"]["edsr"]}
     out["agreement"] = agreement
     out["agreement_count"] = {c: sum(r["same"] for r in detail[c]) for c in CONTROLLERS}
     out["agreement_controls"] = _controls(bench, ref_seeds, detail, log)
