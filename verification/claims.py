@@ -417,8 +417,116 @@ def _claims() -> tuple[Claim, ...]:
     )
 
 
-#: Every claim of the proof of Theorem 1, in the order of the proof.
-CLAIMS: tuple[Claim, ...] = _claims()
+def _repaired_claims() -> tuple[Claim, ...]:
+    """Theorem 1' (``edsr_repaired``, docs/REPAIR.md): its proof steps, names ``repaired_*``.
+
+    The repaired compensator feeds eq24-eq25 the error against a reference model,
+    e_c = v - v_ref with v_ref' = u^s and v_ref(t0) = v(t0) (``compensator.error =
+    "reference_model"``). The polynomial variables are those of Theorem 1's claims with eps
+    replaced by e_c: r = |e_c|, q = sign(e_c) gamma, g = |gamma|, s = exp(-c t^2), z =
+    exp(rho_hat) >= 1 (rho_hat(0) = ln eta_bar >= 0 in the repair).
+    """
+    params = tuple(sorted(P.items()))
+    ec, xdot, fa0, mu = var("ec", "xdot", "fa0", "mu")
+    vdot_c = (r + s) * 2 * r * q - 2 * r**2 * z  # (r + s) d/dt e_c^2, with e_c' = gamma - gh
+    big = ("Multiplied through by r + s > 0 (s = exp(-c t^2) > 0). " + _SIGN_TRICK)
+    V_EC = (Variable(name="ec", meaning="e_c = v - v_ref (m/s), the error eq24 is fed",
+                     domain="real"),
+            Variable(name="gh", meaning="gamma_hat, eq24 fed e_c (m/s^2)", domain="real"),
+            Variable(name="gm", meaning="gamma, eq5 (m/s^2)", domain="real"))
+    return (
+        Claim(
+            name="repaired_reference_error_dynamics", equation="Theorem 1' (reference model)",
+            statement="with v' = u_s - gamma_hat + gamma (eq5, eq23) and v_ref' = u_s, "
+                      "d/dt (v - v_ref) = gamma - gamma_hat: the QP's command cancels",
+            variables=(Variable(name="u_s", meaning="QP input (m/s^2)", domain="real"),
+                       *V_EC[1:]),
+            relation="==",
+            target=((u_s - gh + gm) - u_s) - (gm - gh),
+            polynomialization="eq5, eq23 and v_ref' = u_s substituted as definitions; exact "
+                              "expansion.",
+            parameters=params,
+            note="This is what F1 lacks: with eps = v - v_d the error's rate contains u_s, so "
+                 "eq24 opposes the QP's own braking.",
+        ),
+        Claim(
+            name="repaired_estimator_match_t0", equation="Theorem 1' (eq13 at t0)",
+            statement="with h(t0) = xdot_H(t0) - f_a(x_H(t0), 0) and f_a(x, h) = f_a(x, 0) + h "
+                      "(eq14 is affine in h), e_dot(t0+) = 0, so eq18 holds at t0",
+            variables=(Variable(name="xdot", meaning="xdot_H(t0), one component", domain="real"),
+                       Variable(name="fa0", meaning="f_a(x_H(t0), 0), same component",
+                                domain="real")),
+            relation="==",
+            target=xdot - (fa0 + (xdot - fa0)),
+            polynomialization="eq14 written as f_a(x, h) = f_a(x, 0) + h component by "
+                              "component; exact expansion.",
+            parameters=params,
+        ),
+        Claim(
+            name="repaired_lyapunov_derivative", equation="Theorem 1' (V_c = e_c^2)",
+            statement="V_c = e_c^2 gives dV_c/dt = 2 e_c (gamma - gamma_hat)",
+            variables=V_EC, relation="==",
+            target=(ec**2).diff("ec") * (gm - gh) - 2 * ec * (gm - gh),
+            polynomialization="chain rule with e_c' = gamma - gamma_hat "
+                              "(repaired_reference_error_dynamics); exact differentiation.",
+            parameters=params,
+        ),
+        Claim(
+            name="repaired_vdot_bound", equation="Theorem 1' (eq29 without the CLF terms)",
+            statement="2 e_c gamma - 2 e_c gamma_hat <= "
+                      "2 |e_c| (|e_c||gamma| + s|gamma| - |e_c| exp(rho_hat)) / (|e_c| + s)",
+            variables=(V_R, V_Q, V_G, V_S, V_Z),
+            hypotheses=(Y_R, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z),
+            target=2 * r * (r * g + s * g - r * z) - vdot_c,
+            polynomialization=big, parameters=params,
+        ),
+        Claim(
+            name="repaired_vdot_nonpositive", equation="Theorem 1' (strong dominance)",
+            statement="if exp(rho_hat) >= |gamma| (1 + exp(-c t^2)/|e_c|), then dV_c/dt <= 0",
+            variables=(V_R, V_Q, V_G, V_S, V_Z),
+            hypotheses=(Y_R, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z,
+                        Hypothesis(name="strong dominance: r z - g (r + s) >= 0",
+                                   poly=r * z - g * (r + s), source="Theorem 1' hypothesis, "
+                                   "multiplied by r > 0")),
+            target=-vdot_c, polynomialization=big, parameters=params,
+        ),
+        Claim(
+            name="repaired_vdot_decrease", equation="Theorem 1' (strict decrease)",
+            statement="if exp(rho_hat) >= (|gamma| + mu |e_c|)(1 + exp(-c t^2)/|e_c|) with "
+                      "mu >= 0, then dV_c/dt <= -2 mu e_c^2",
+            variables=(V_R, V_Q, V_G, V_S, V_Z,
+                       Variable(name="mu", meaning="dominance margin (1/s)", domain="mu >= 0")),
+            hypotheses=(Y_R, Y_GQ1, Y_GQ2, Y_S, Y_S1, Y_Z,
+                        Hypothesis(name="mu >= 0", poly=mu, source="margin"),
+                        Hypothesis(name="margin dominance: r z - (g + mu r)(r + s) >= 0",
+                                   poly=r * z - (g + mu * r) * (r + s),
+                                   source="Theorem 1' hypothesis, multiplied by r > 0")),
+            target=-vdot_c - 2 * mu * r**2 * (r + s), polynomialization=big, parameters=params,
+            note="With it V_c decreases at rate 2 mu V_c wherever the margin holds; the audit "
+                 "checks the mu = 0 form (strong dominance) along runs.",
+        ),
+        Claim(
+            name="repaired_strong_dominance", equation="Theorem 1' (closed-loop hypothesis)",
+            statement="for t >= t_settle and |e_c| > radius, exp(rho_hat) >= "
+                      "|gamma| (1 + exp(-c t^2) / |e_c|)",
+            trajectory=True, condition="strong_dominance", parameters=params,
+            note="A property of the adaptive law in closed loop, not provable pointwise "
+                 "(t1_dominance_pointwise): checked along runs, on e_c.",
+        ),
+        Claim(
+            name="repaired_uub_conclusion", equation="Theorem 1' (conclusion)",
+            statement="e_c = v - v_ref is ultimately bounded by 2 kappa_bar/alpha + w_v after "
+                      "t_settle (edsr.properties.uub_bound)",
+            trajectory=True, condition="uub", parameters=params,
+            note="No uniform proof: it needs repaired_strong_dominance along the run (the "
+                 "audit checks both). v - v_d is not claimed (a CBF may hold B below v_d).",
+        ),
+    )
+
+
+#: Every claim of the proof of Theorem 1, in the order of the proof, then Theorem 1'
+#: (``edsr_repaired``; names ``repaired_*``).
+CLAIMS: tuple[Claim, ...] = _claims() + _repaired_claims()
 
 
 def claim_named(name: str) -> Claim:

@@ -25,4 +25,13 @@ EXPECTED: dict[str, tuple[Status, str]] = {
     "vdot_nonpositive_repaired": (Status.VERIFIED, "lp"),
     "vdot_decrease_repaired": (Status.VERIFIED, "lp"),
     "uub_conclusion": (Status.INCONCLUSIVE, "condition"),
+    # Theorem 1' (edsr_repaired, docs/REPAIR.md)
+    "repaired_reference_error_dynamics": (Status.VERIFIED, "identity"),
+    "repaired_estimator_match_t0": (Status.VERIFIED, "identity"),
+    "repaired_lyapunov_derivative": (Status.VERIFIED, "identity"),
+    "repaired_vdot_bound": (Status.VERIFIED, "lp"),
+    "repaired_vdot_nonpositive": (Status.VERIFIED, "lp"),
+    "repaired_vdot_decrease": (Status.VERIFIED, "lp"),
+    "repaired_strong_dominance": (Status.INCONCLUSIVE, "condition"),
+    "repaired_uub_conclusion": (Status.INCONCLUSIVE, "condition"),
 }

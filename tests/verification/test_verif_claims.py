@@ -25,7 +25,9 @@ def test_trajectory_claims_name_a_condition():
 
 def test_the_proof_is_covered_from_eq27_to_uub():
     assert CLAIMS[0].equation.startswith("eq27")
-    assert CLAIMS[-1].name == "uub_conclusion"
+    theorem1 = [c for c in CLAIMS if not c.name.startswith("repaired_")]
+    assert theorem1[-1].name == "uub_conclusion"
+    assert CLAIMS[-1].name == "repaired_uub_conclusion"   # Theorem 1' follows
 
 
 def _to_poly(x):
