@@ -44,6 +44,7 @@ import numpy as np
 from edsr.attacks import EXP_MAX, AttackSignal
 from edsr.properties import (
     PropertyResult,
+    compensator_error,
     compensator_sanity,
     forward_invariance,
     qp_feasibility,
@@ -58,6 +59,9 @@ from . import conditions as cond
 from .errors import InvalidTrajectory
 
 VERDICTS = ("consistent", "theorem_counterexample", "assumption_violated")
+#: The theorems a run can be audited against: the paper's, and Theorem 1' of ``edsr_repaired``
+#: (docs/REPAIR.md). A controller declares its own (``theorem`` class attribute).
+THEOREMS = ("theorem1", "theorem1_prime")
 CAVS = ("A", "B")
 #: Column of delta (eq16's V1..V4) holding each CAV's speed-CLF slack: V1 is B's, V2 is A's.
 SPEED_SLACK_COLUMN = {"A": 1, "B": 0}
@@ -187,8 +191,11 @@ class AuditReport:
     t_end: float
     parameters: AuditParameters
     notes: tuple[str, ...] = field(default=())
+    theorem: str = "theorem1"
 
     def __post_init__(self) -> None:
+        if self.theorem not in THEOREMS:
+            raise ValueError(f"theorem must be one of {THEOREMS}, got theorem={self.theorem!r}")
         if self.verdict not in VERDICTS:
             raise ValueError(f"verdict must be one of {VERDICTS}, got verdict={self.verdict!r}")
 
@@ -204,6 +211,7 @@ class AuditReport:
         """The object ``edsr audit --json`` prints."""
         return {
             "verdict": self.verdict,
+            "theorem": self.theorem,
             "violated": list(self.violated),
             "hypotheses": [c.to_json() for c in self.hypotheses],
             "proof_conditions": [c.to_json() for c in self.proof_conditions],
@@ -459,6 +467,113 @@ def proof_conditions(traj: Trajectory, params: AuditParameters) -> tuple[Check, 
     return tuple(out)
 
 
+# --------------------------------------------------------------------------- Theorem 1'
+
+
+def theorem_of(controller: str) -> str:
+    """The theorem a registered controller claims (its ``theorem`` attribute; Theorem 1 for
+    any controller that does not declare one, or that is not registered)."""
+    from edsr.controllers import CONTROLLERS
+    from edsr.plugins import load_object
+
+    if controller not in CONTROLLERS:
+        return "theorem1"
+    theorem = getattr(load_object(CONTROLLERS[controller]), "theorem", "theorem1")
+    return theorem if theorem in THEOREMS else "theorem1"
+
+
+def horizon_covers_settling(traj: Trajectory, params: AuditParameters) -> Check:
+    """Theorem 1''s horizon hypothesis: the run lasts past t_settle, so its UUB conclusion is
+    checked, never vacuous."""
+    ok = traj.t_end >= params.t_settle_s
+    return Check(name="horizon_covers_settling", held=bool(ok),
+                 first_violation_t=None if ok else float(traj.t_end),
+                 source="Theorem 1' (T >= t_settle)",
+                 detail=f"run {traj.termination} at t_end={traj.t_end:.3f}s vs t_settle="
+                        f"{params.t_settle_s:.3f}s")
+
+
+def hypotheses_prime(traj: Trajectory, params: AuditParameters, *,
+                     strict_eq18: bool = False) -> tuple[Check, ...]:
+    """Theorem 1''s hypotheses: Theorem 1's except eq2 on the applied input (which no
+    compensator can meet against Assumption 1's attacks, docs/AUDIT.md point 3), plus the
+    horizon. eq18 with the estimator matched at t0 (``estimator.init = "match"``)."""
+    base = {c.name: c for c in hypotheses(traj, strict_eq18=strict_eq18)}
+    return (base["initial_safe"], base["eq18_error_bounds"], base["qp_feasible"],
+            base["assumption1"], base["eq2_qp_input"], horizon_covers_settling(traj, params))
+
+
+def states_in_robust_box(traj: Trajectory) -> Check:
+    """R(t_k) holds the states until the next event: |x_i - x_i(t_k)| <= s_i for A, B, U and
+    |xbar_H - xbar_H(t_k+)| <= s_H on the grid (the CBF step's sampled-data condition)."""
+    sc = traj.scenario
+    M, K, N = sc.sim.inner_steps, traj.steps, traj.t.size
+    if K == 0:
+        return Check(name="states_in_robust_box", held=True, first_violation_t=None,
+                     source="eq19 R(t_k), eq21", detail="vacuous: no sample", vacuous=True)
+    k = np.minimum(np.arange(N) // M, K - 1)
+    last = np.maximum.accumulate(np.where(traj.triggered, np.arange(K), 0))[k]
+    ne = np.minimum(last * M, N - 1)
+    tr = sc.trigger
+    ratios = [np.abs(traj.x[:, i] - traj.x[ne, i]) / np.asarray(box)
+              for i, box in ((0, tr.s_A), (1, tr.s_B), (3, tr.s_U))]
+    ratios.append(np.abs(traj.xbar_h - traj.xbar_h[ne]) / np.asarray(tr.s_H))
+    with np.errstate(invalid="ignore"):
+        worst = np.stack(ratios, axis=1)   # (N, 4 vehicles, 4 components)
+        bad = ~(worst <= 1.0)
+    first = _first(traj.t, bad.reshape(N, -1).any(axis=1))
+    j = np.unravel_index(int(np.nanargmax(worst)), worst.shape)
+    label = ("A", "B", "U", "xbar_H")[j[1]] + "." + ("x", "y", "theta", "v")[j[2]]
+    return Check(name="states_in_robust_box", held=first is None, first_violation_t=first,
+                 source="eq19 R(t_k) and eq21 (trigger.lookahead)",
+                 detail=f"worst {label}: {float(worst[j]):.3g} x its half-width at "
+                        f"t={traj.t[j[0]]:.3f}s")
+
+
+def proof_conditions_prime(traj: Trajectory, params: AuditParameters) -> tuple[Check, ...]:
+    """Theorem 1''s proof conditions: R(t_k) holds the states (the CBF step), and per CAV
+    eq25's integral and strong dominance on e_c = v - v_ref (claim repaired_vdot_nonpositive);
+    eq2 on the applied input is reported here as data, not as a hypothesis."""
+    sc = traj.scenario
+    out: list[Check] = [states_in_robust_box(traj)]
+    applied = eq2_applied_input(traj)
+    out.append(replace(applied, source="eq2 on u = u^s - gamma_hat (data, not a hypothesis of "
+                                       "Theorem 1')"))
+    ec_all = compensator_error(traj)
+    for i, name in enumerate(CAVS):
+        t, ec = traj.t, ec_all[:, i]
+        rho, gam = traj.rho_hat[:, i], traj.gamma[:, i]
+        ok = np.isfinite(ec) & np.isfinite(rho) & np.isfinite(gam)
+        n = int(np.argmin(ok)) if not ok.all() else t.size
+        if n < 2:
+            out.extend(Check(name=f"{c}_{name}", held=True, first_violation_t=None,
+                             source="Theorem 1'", vacuous=True, detail="vacuous: < 2 points")
+                       for c in ("rho_hat_integral", "strong_dominance"))
+            continue
+        t, ec, rho, gam = t[:n], ec[:n], rho[:n], gam[:n]
+        tail = bool(t[-1] >= params.t1_s)
+        out.append(_from_condition(
+            cond.rho_hat_integral(t, ec, rho, gam, alpha=sc.compensator.alpha[i],
+                                  rho0=sc.compensator.rho0[i]),
+            name=f"rho_hat_integral_{name}", source="eq25 fed e_c", cut_note=""))
+        out.append(_from_condition(
+            cond.strong_dominance(t, ec, rho, gam, kappa=params.upsilon_radius_mps,
+                                  c=sc.compensator.c[i], t1_s=params.t1_s),
+            name=f"strong_dominance_{name}", source="claim repaired_strong_dominance",
+            cut_note="", vacuous=not tail))
+    return tuple(out)
+
+
+def conclusions_prime(traj: Trajectory) -> tuple[Check, ...]:
+    """Theorem 1''s conclusions: forward invariance, and UUB of e_c = v - v_ref."""
+    return (
+        _from_property(forward_invariance(traj), name="forward_invariance",
+                       source="Theorem 1' (b >= 0 for all t; eq2-eq4)"),
+        _from_property(speed_error_uub(traj, signal="compensator"), name="uub_compensator_error",
+                       source="Theorem 1' (e_c = v - v_ref UUB; claim repaired_uub_conclusion)"),
+    )
+
+
 # --------------------------------------------------------------------------- the audit
 
 
@@ -514,14 +629,20 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
     """
     params = audit_parameters(traj, delta_bar=delta_bar, upsilon_radius_mps=upsilon_radius_mps,
                               strict_eq18=strict_eq18)
-    hyps = hypotheses(traj, strict_eq18=strict_eq18)
-    proof = proof_conditions(traj, params)
-    concl = (
-        _from_property(forward_invariance(traj), name="forward_invariance",
-                       source="Theorem 1 (b >= 0 for all t; eq2-eq4)"),
-        _from_property(speed_error_uub(traj), name="uub",
-                       source="Theorem 1 (eps_i UUB; Definition 1, eq22)"),
-    )
+    theorem = theorem_of(traj.controller)
+    if theorem == "theorem1_prime":
+        hyps = hypotheses_prime(traj, params, strict_eq18=strict_eq18)
+        proof = proof_conditions_prime(traj, params)
+        concl = conclusions_prime(traj)
+    else:
+        hyps = hypotheses(traj, strict_eq18=strict_eq18)
+        proof = proof_conditions(traj, params)
+        concl = (
+            _from_property(forward_invariance(traj), name="forward_invariance",
+                           source="Theorem 1 (b >= 0 for all t; eq2-eq4)"),
+            _from_property(speed_error_uub(traj), name="uub",
+                           source="Theorem 1 (eps_i UUB; Definition 1, eq22)"),
+        )
     impl = (
         _from_property(compensator_sanity(traj), name="compensator_sanity", source="eq24-eq25"),
         _from_property(qp_solutions_valid(traj), name="qp_solutions_valid", source="eq19-eq20"),
@@ -542,7 +663,11 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         early = tuple(c.name for c in concl
                       if c.first_violation_t is not None and c.first_violation_t < t_hyp)
     notes: list[str] = []
-    if traj.controller != "edsr":
+    if theorem == "theorem1_prime":
+        notes.append("audited against Theorem 1' (edsr_repaired, docs/REPAIR.md), not the "
+                     "paper's Theorem 1: its hypotheses drop eq2 on the applied input and add "
+                     "a horizon past t_settle; UUB is of e_c = v - v_ref.")
+    elif traj.controller != "edsr":
         notes.append(f"Theorem 1 is about EDSR; for controller {traj.controller!r} the audit "
                      "reports the same hypotheses and conclusions, but a failed conclusion "
                      "shows what the compensation is for, not a flaw of the theorem.")
@@ -560,4 +685,4 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         conclusions=concl, implementation=impl, conclusion_failed_first=early,
         controller=traj.controller, scenario=traj.scenario.name, seed=traj.seed,
         termination=traj.termination, t_end=float(traj.t_end), parameters=params,
-        notes=tuple(notes))
+        notes=tuple(notes), theorem=theorem)

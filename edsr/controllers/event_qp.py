@@ -36,6 +36,8 @@ class EventDrivenQp:
 
     name = "event_qp"
     compensates = False
+    #: The theorem the controller claims (what ``edsr audit`` checks a run against).
+    theorem = "theorem1"
 
     def __init__(self, scenario: Scenario) -> None:
         self._sc = scenario

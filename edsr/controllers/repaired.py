@@ -40,6 +40,7 @@ class EdsrRepairedController(EdsrController):
     """EDSR on the repaired scenario options (:data:`REPAIR`); never the paper's EDSR."""
 
     name = "edsr_repaired"
+    theorem = "theorem1_prime"   # docs/REPAIR.md; edsr audit checks its runs against it
 
     def __init__(self, scenario: Scenario) -> None:
         super().__init__(self.adapt_scenario(scenario))

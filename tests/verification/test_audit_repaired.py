@@ -1,0 +1,85 @@
+"""The audit checks an edsr_repaired run against Theorem 1' (docs/REPAIR.md): positive control
+(a consistent run) and planted violations of a hypothesis and of each conclusion."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+from verification.audit import audit_trajectory, theorem_of
+
+
+@functools.cache
+def _run() -> Trajectory:
+    return simulate(load_scenario("paper_drivable", ["attack.kappa=0.2"]), "edsr_repaired",
+                    seed=0)
+
+
+def test_controllers_declare_their_theorem() -> None:
+    assert theorem_of("edsr_repaired") == "theorem1_prime"
+    assert theorem_of("edsr") == theorem_of("baseline") == "theorem1"
+    assert theorem_of("not_registered") == "theorem1"
+
+
+def test_repaired_run_is_consistent_with_every_hypothesis_held() -> None:
+    rep = audit_trajectory(_run())
+    assert rep.theorem == "theorem1_prime"
+    assert rep.verdict == "consistent"
+    assert [h.name for h in rep.hypotheses] == [
+        "initial_safe", "eq18_error_bounds", "qp_feasible", "assumption1", "eq2_qp_input",
+        "horizon_covers_settling"]
+    assert all(h.held and not h.vacuous for h in rep.hypotheses)
+    assert all(c.held and not c.vacuous for c in rep.conclusions)
+    assert [c.name for c in rep.conclusions] == ["forward_invariance", "uub_compensator_error"]
+
+
+def test_planted_infeasible_qp_is_an_assumption_violation() -> None:
+    traj = _run()
+    status = list(traj.qp_status)
+    status[10] = "infeasible"
+    rep = audit_trajectory(dataclasses.replace(traj, qp_status=tuple(status)))
+    assert rep.verdict == "assumption_violated"
+    assert rep.violated == ("qp_feasible",)
+
+
+def test_planted_speed_jump_is_a_counterexample() -> None:
+    """B's speed 3 m/s off from t = 4 s: e_c leaves the UUB bound (1.5 m/s); every
+    hypothesis still holds, so Theorem 1' is contradicted."""
+    traj = _run()
+    x = traj.x.copy()
+    x[traj.t >= 4.0, 1, 3] += 3.0
+    rep = audit_trajectory(dataclasses.replace(traj, x=x))
+    assert rep.verdict == "theorem_counterexample"
+    assert not rep.check("uub_compensator_error").held
+    assert rep.check("forward_invariance").held
+
+
+def test_planted_barrier_violation_is_a_counterexample() -> None:
+    traj = _run()
+    x = traj.x.copy()
+    late = traj.t >= 5.0
+    x[late, 0, 1] = 6.5   # A above the road's upper edge (lane_hi_A < 0)
+    rep = audit_trajectory(dataclasses.replace(traj, x=x))
+    assert rep.verdict == "theorem_counterexample"
+    assert not rep.check("forward_invariance").held
+
+
+def test_a_run_shorter_than_t_settle_is_not_consistent() -> None:
+    """UUB would hold only vacuously: Theorem 1''s horizon hypothesis fails instead."""
+    traj = simulate(load_scenario("paper_drivable", ["sim.t_final_s=1.0"]), "edsr_repaired")
+    rep = audit_trajectory(traj)
+    assert rep.verdict == "assumption_violated"
+    assert "horizon_covers_settling" in rep.violated
+
+
+def test_paper_controller_still_audited_against_theorem1() -> None:
+    traj = simulate(load_scenario("paper_drivable", ["sim.t_final_s=0.5"]), "edsr")
+    rep = audit_trajectory(traj)
+    assert rep.theorem == "theorem1"
+    assert "eq2_applied_input" in [h.name for h in rep.hypotheses]
+    assert np.isfinite(rep.t_end)
