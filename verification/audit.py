@@ -482,15 +482,27 @@ def theorem_of(controller: str) -> str:
     return theorem if theorem in THEOREMS else "theorem1"
 
 
+def sampled_horizon_s(traj: Trajectory, params: AuditParameters) -> float:
+    """The longest horizon on which eq24, integrated with step h = ``sim.inner_dt_s``, can
+    track Assumption 1's attack within the UUB bound B: its relay chatter is about
+    h |gamma| / 2 <= h eta_bar exp(kappa_bar t) / 2, which exceeds B after
+    ln(2 B / (h eta_bar)) / kappa_bar seconds (docs/AUDIT.md, sampled-data section)."""
+    sc = traj.scenario
+    b = min(params.uub_bound_mps)
+    h, att = sc.sim.inner_dt_s, sc.attack
+    return math.log(max(2.0 * b / (h * att.eta_bar), 1.0)) / att.kappa_bar
+
+
 def horizon_covers_settling(traj: Trajectory, params: AuditParameters) -> Check:
-    """Theorem 1''s horizon hypothesis: the run lasts past t_settle, so its UUB conclusion is
-    checked, never vacuous."""
-    ok = traj.t_end >= params.t_settle_s
+    """Theorem 1''s horizon hypothesis: t_settle <= t_end (UUB is checked, never vacuous) and
+    t_end <= :func:`sampled_horizon_s` (the discretized compensator can still track)."""
+    t_max = sampled_horizon_s(traj, params)
+    ok = params.t_settle_s <= traj.t_end <= t_max
     return Check(name="horizon_covers_settling", held=bool(ok),
-                 first_violation_t=None if ok else float(traj.t_end),
-                 source="Theorem 1' (T >= t_settle)",
-                 detail=f"run {traj.termination} at t_end={traj.t_end:.3f}s vs t_settle="
-                        f"{params.t_settle_s:.3f}s")
+                 first_violation_t=None if ok else float(min(traj.t_end, t_max)),
+                 source="Theorem 1' (t_settle <= T <= ln(2B/(h eta_bar))/kappa_bar)",
+                 detail=f"run {traj.termination} at t_end={traj.t_end:.3f}s; required in "
+                        f"[t_settle={params.t_settle_s:.3f}s, {t_max:.3f}s]")
 
 
 def hypotheses_prime(traj: Trajectory, params: AuditParameters, *,

@@ -7,6 +7,7 @@ import dataclasses
 import functools
 
 import numpy as np
+import pytest
 
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
@@ -83,3 +84,13 @@ def test_paper_controller_still_audited_against_theorem1() -> None:
     assert rep.theorem == "theorem1"
     assert "eq2_applied_input" in [h.name for h in rep.hypotheses]
     assert np.isfinite(rep.t_end)
+
+
+def test_a_run_past_the_sampled_horizon_is_not_consistent() -> None:
+    """F13: on 15 s the discretized eq24 cannot track kappa_bar = 0.5 (12.8 s bound)."""
+    traj = simulate(load_scenario("paper_drivable", ["attack.kappa=0.1",
+                                                     "sim.stop_on_completion=false"]),
+                    "edsr_repaired")
+    rep = audit_trajectory(traj)
+    assert rep.check("horizon_covers_settling").first_violation_t == pytest.approx(12.79, abs=0.01)
+    assert rep.verdict == "assumption_violated"
