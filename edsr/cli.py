@@ -112,7 +112,7 @@ json_option = click.option("--json", "as_json", is_flag=True,
 @main.command()
 @scenario_argument
 @click.option("--controller", default="edsr", show_default=True,
-              help="Registered controller: edsr or baseline.")
+              help="Registered controller: edsr, baseline or edsr_repaired (docs/REPAIR.md).")
 @click.option("--seed", default=0, show_default=True, type=int, help="HDV random seed.")
 @set_option
 @click.option("--mcap", "mcap_path", type=click.Path(dir_okay=False), default=None,
