@@ -19,9 +19,22 @@ import math
 
 import numpy as np
 
+from .jit import njit
 from .numerics import EXP_MAX as EXP_MAX
-from .numerics import exp_capped as _exp
+from .numerics import exp_capped
 from .scenario import Attack
+
+
+@njit(inline=True)
+def eq5_gamma(eta: float, kappa: float, t: float) -> float:
+    """eq5: gamma = eta exp(kappa t), the exponential capped at EXP_MAX (both kernels)."""
+    return 0.0 if eta == 0.0 else eta * exp_capped(kappa * t)
+
+
+@njit(inline=True)
+def eq30_eta(amplitude: float, omega: float, phase: float, t: float) -> float:
+    """eq30's (and its relatives') eta(t) = amplitude sin(omega t + phase) (both kernels)."""
+    return amplitude * math.sin(omega * t + phase)
 
 
 class AttackSignal:
@@ -44,7 +57,7 @@ class AttackSignal:
         if a.kind == "sinusoid":
             if t < a.onset_s[i]:
                 return 0.0, a.kappa[i]
-            return a.eta[i] * math.sin(a.omega[i] * t + a.phase[i]), a.kappa[i]
+            return eq30_eta(a.eta[i], a.omega[i], a.phase[i], t), a.kappa[i]
         k = bisect.bisect_right(a.knots_s, t) - 1
         if k < 0:
             return 0.0, 0.0
@@ -55,7 +68,7 @@ class AttackSignal:
     def gamma(self, i: int, t: float) -> float:
         """gamma_i(t) in m/s^2 (eq5)."""
         eta, kappa = self.eta_kappa(i, t)
-        return 0.0 if eta == 0.0 else eta * _exp(kappa * t)
+        return eq5_gamma(eta, kappa, float(t))
 
     def gamma_pair(self, t: float) -> tuple[float, float]:
         return self.gamma(0, t), self.gamma(1, t)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import njit
 from .scenario import Scenario
 
 #: (j, CAV index in x, kind) for V1..V4 of the paper.
@@ -39,6 +40,21 @@ class ClfRow:
     value: float
 
 
+@njit(inline=True)
+def clf_speed_terms(v: float, v_desired: float) -> tuple[float, float, float, float]:
+    """eq16's speed CLF V = (v - v_d)^2: (V, L_f V, L_g V along u, along phi)."""
+    err = v - v_desired
+    return err * err, 0.0, 2.0 * err, 0.0
+
+
+@njit(inline=True)
+def clf_lane_terms(y: float, th: float, v: float,
+                   lane_y: float) -> tuple[float, float, float, float]:
+    """eq16's lane CLF V = (y - l)^2: (V, L_f V, L_g V along u, along phi)."""
+    err = y - lane_y
+    return err * err, 2.0 * err * v * math.sin(th), 0.0, 2.0 * err * v * math.cos(th)
+
+
 def clf_rows(x: np.ndarray, scenario: Scenario) -> list[ClfRow]:
     """The CLF rows of eq16 at the stacked state x (4, 4)."""
     vd, l, c3 = scenario.cav.v_desired_mps, scenario.road.lane_width_m, scenario.clf.c3
@@ -47,14 +63,9 @@ def clf_rows(x: np.ndarray, scenario: Scenario) -> list[ClfRow]:
         xk = x[k]
         u_col, phi_col = 2 * k, 2 * k + 1
         if kind == "speed":
-            err = float(xk[3] - vd)
-            V, lf, lg_u, lg_phi = err * err, 0.0, 2.0 * err, 0.0
+            V, lf, lg_u, lg_phi = clf_speed_terms(float(xk[3]), vd)
         else:
-            err = float(xk[1] - l)
-            v, th = float(xk[3]), float(xk[2])
-            V = err * err
-            lf = 2.0 * err * v * math.sin(th)
-            lg_u, lg_phi = 0.0, 2.0 * err * v * math.cos(th)
+            V, lf, lg_u, lg_phi = clf_lane_terms(float(xk[1]), float(xk[2]), float(xk[3]), l)
         own = (u_col, lg_u) if kind == "speed" else (phi_col, lg_phi)
         rows.append(ClfRow(j=j, column=own[0], lg=own[1], rhs=-(lf + c3 * V), value=V))
         if scenario.clf.channels == "both":

@@ -53,6 +53,17 @@ def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
 
 
 @njit(inline=True)
+def applied_input(u_s: float, gamma_hat: float, saturate: bool, u_min: float,
+                  u_max: float) -> float:
+    """eq23: u = u^s - gamma_hat, clipped to [u_min, u_max] with ``saturate`` (the option
+    ``qp.input_bounds = "saturate_applied"``)."""
+    u = u_s - gamma_hat
+    if saturate:
+        u = min(max(u, u_min), u_max)
+    return u
+
+
+@njit(inline=True)
 def rho_hat_rate(eps: float, alpha: float) -> float:
     """eq25: the adaptive gain's rate for one CAV."""
     return alpha * abs(eps)

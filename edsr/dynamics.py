@@ -19,6 +19,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .jit import njit
+
 Array = NDArray[np.float64]
 
 #: Row order of the stacked plant state: the four vehicles.
@@ -46,8 +48,13 @@ def g(x: Array, wheelbase_m: float) -> Array:
     return out
 
 
+@njit(inline=True)
 def unicycle_rates(v: float, th: float, u: float, phi: float,
                    wheelbase_m: float) -> tuple[float, float, float, float]:
-    """eq1 for scalars, without array overhead: (xdot, ydot, thetadot, vdot)."""
+    """eq1's right-hand side for one vehicle: (xdot, ydot, thetadot, vdot).
+
+    The one implementation of eq1 on both kernels (compiled, inlined into the fast kernel's
+    right-hand side; :func:`f` and :func:`g` are its matrix form for the CBF terms, which also
+    run on interval arrays)."""
     c, s = math.cos(th), math.sin(th)
     return (v * c - v * s * phi, v * s + v * c * phi, v / wheelbase_m * phi, u)

@@ -39,8 +39,10 @@ from typing import Any
 import numpy as np
 
 from . import cbf
+from .clf import clf_lane_terms, clf_speed_terms
 from .compensator import gamma_hat, rho_hat_rate
-from .hdv import HdvDriver
+from .estimator import adaptive_rates_of, h_after_event
+from .hdv import HdvDriver, drivable_steer, hdv_rates_of
 from .integrate import (
     I_COMPENSATES,
     I_HOLD_COMP,
@@ -79,10 +81,8 @@ from .robust_bounds import (
     rows_kernel,
 )
 from .scenario import Scenario
+from .trigger import REASON_BITS, eq21_bits, reason_names
 
-#: Trigger reasons as bits, in :data:`edsr.trigger.REASONS` order after the two forced ones.
-REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
-               ("state_B", 32), ("estimate_H", 64))
 STATUS_CODES = tuple(QpStatus)
 HELD = -1
 S_OPTIMAL, S_INFEASIBLE, S_MAX_ITER, S_NUMERICAL, S_INVALID = (
@@ -195,9 +195,9 @@ def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.n
                 out: np.ndarray) -> None:
     if j[J_DRIVABLE] == 1:
         # HdvDriver.inputs, drivable policy; draws[k] holds the literal (u_rand, phi_rand)
-        steer = -f[F_KY] * (y[9] - f[F_LANEY]) - f[F_KTH] * y[10] + f[F_NOISE] * draws[k, 1]
         out[0] = draws[k, 0]
-        out[1] = min(max(steer, f[F_PLO]), f[F_PHI])
+        out[1] = drivable_steer(y[9], y[10], draws[k, 1], f[F_KY], f[F_KTH], f[F_NOISE],
+                                f[F_LANEY], f[F_PLO], f[F_PHI])
     else:
         out[0], out[1] = draws[k, 0], draws[k, 1]
 
@@ -216,19 +216,13 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
     d = rec[k, R_D:R_D + 4]
     d[:] = dist[k]
     # true HDV derivative (hdv_rates)
-    v, th = y[11], y[10]
-    c, s = math.cos(th), math.sin(th)
     xdh = mem[M_XDH:M_XDH + 4]
-    xdh[0] = v * c - v * s * xih[1] + d[0]
-    xdh[1] = v * s + v * c * xih[1] + d[1]
-    xdh[2] = v / lw * xih[1] + d[2]
-    xdh[3] = xih[0] + d[3]
+    xdh[0], xdh[1], xdh[2], xdh[3] = hdv_rates_of(y[11], y[10], xih[0], xih[1], d[0], d[1],
+                                                  d[2], d[3], lw)
     # e, e_dot (estimator.errors) with f_a of eq14
     h = mem[M_H:M_H + 4]
-    vb, tb = y[19], y[18]
-    head = vb / lw if j[J_PAPER] == 1 else 0.0
-    fa0, fa1 = vb * math.cos(tb) + h[0], vb * math.sin(tb) + h[1]
-    fa2, fa3 = head + h[2], h[3]
+    paper = j[J_PAPER] == 1
+    fa0, fa1, fa2, fa3 = adaptive_rates_of(y[19], y[18], h[0], h[1], h[2], h[3], lw, paper)
     e = rec[k, R_E:R_E + 4]
     ed = rec[k, R_EDOT:R_EDOT + 4]
     for q in range(4):
@@ -243,16 +237,9 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
         mask = 2
     elif mode == 0:
         for q in range(4):
-            if abs(e[q]) >= f[F_W + q]:
-                mask |= 4
-            if abs(ed[q]) >= f[F_NU + q]:
-                mask |= 8
-            if abs(y[q] - mem[M_XEV + q]) >= f[F_SA + q]:
-                mask |= 16
-            if abs(y[4 + q] - mem[M_XEV + 4 + q]) >= f[F_SB + q]:
-                mask |= 32
-            if abs(y[16 + q] - mem[M_XBEV + q]) >= f[F_SH + q]:
-                mask |= 64
+            mask |= eq21_bits(e[q], ed[q], y[q] - mem[M_XEV + q], y[4 + q] - mem[M_XEV + 4 + q],
+                              y[16 + q] - mem[M_XBEV + q], f[F_W + q], f[F_NU + q],
+                              f[F_SA + q], f[F_SB + q], f[F_SH + q])
     rec[k, R_REASONS] = mask
     rec[k, R_TRIG] = 1.0 if mask else 0.0
     if mask == 0:
@@ -264,16 +251,13 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
         xbn[q] = y[8 + q]
     if k == 0:
         hn[:] = 0.0
-    elif j[J_HUPD] == 1:
-        for q in range(4):
-            hn[q] = h[q] + ed[q]
     else:
-        vh, thh = y[11], y[10]
-        hh = vh / lw if j[J_PAPER] == 1 else 0.0
-        hn[0] = xdh[0] - (vh * math.cos(thh) + 0.0)
-        hn[1] = xdh[1] - (vh * math.sin(thh) + 0.0)
-        hn[2] = xdh[2] - (hh + 0.0)
-        hn[3] = xdh[3] - 0.0
+        fn0, fn1, fn2, fn3 = adaptive_rates_of(y[11], y[10], 0.0, 0.0, 0.0, 0.0, lw, paper)
+        inc = j[J_HUPD] == 1
+        hn[0] = h_after_event(h[0], xdh[0], fa0, fn0, inc)
+        hn[1] = h_after_event(h[1], xdh[1], fa1, fn1, inc)
+        hn[2] = h_after_event(h[2], xdh[2], fa2, fn2, inc)
+        hn[3] = h_after_event(h[3], xdh[3], fa3, fn3, inc)
     # robust rows of eq19 at the box centred on (x_A, x_B, xbar_H, x_U)
     centre[0:8] = y[0:8]
     centre[8:12] = xbn
@@ -320,15 +304,10 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
         kk = 1 if jj == 0 or jj == 2 else 0
         base = 4 * kk
         if jj < 2:
-            err = y[base + 3] - vd
-            V, lf, lg_own, lg_other = err * err, 0.0, 2.0 * err, 0.0
+            V, lf, lg_own, lg_other = clf_speed_terms(y[base + 3], vd)
             own, other = 2 * kk, 2 * kk + 1
         else:
-            err = y[base + 1] - l
-            vv, tt = y[base + 3], y[base + 2]
-            V = err * err
-            lf = 2.0 * err * vv * math.sin(tt)
-            lg_own, lg_other = 2.0 * err * vv * math.cos(tt), 0.0
+            V, lf, lg_other, lg_own = clf_lane_terms(y[base + 1], y[base + 2], y[base + 3], l)
             own, other = 2 * kk + 1, 2 * kk
         rhs = -(lf + c3 * V)
         G[row, own] = lg_own
@@ -630,6 +609,5 @@ def status_texts(codes: np.ndarray) -> tuple[str, ...]:
 
 
 # every mask's text, built once (a run asks for one per sample)
-_REASON_TEXT = tuple(",".join(name for name, bit in REASON_BITS if mask & bit)
-                     for mask in range(2 ** len(REASON_BITS)))
+_REASON_TEXT = tuple(",".join(reason_names(mask)) for mask in range(2 ** len(REASON_BITS)))
 _STATUS_OR_HELD = {HELD: "held", **{i: s.value for i, s in enumerate(STATUS_CODES)}}

@@ -20,6 +20,7 @@ import bisect
 import numpy as np
 
 from .dynamics import unicycle_rates
+from .jit import njit
 from .scenario import Hdv
 
 
@@ -80,17 +81,33 @@ class HdvDriver:
         if sp.policy == "constant":
             return np.zeros(2)
         if sp.policy == "drivable":
-            steer = (-sp.drivable_k_y * (x_h[1] - sp.lane_y_m) - sp.drivable_k_theta * x_h[2]
-                     + sp.drivable_noise * phi_rand)
-            return np.array([u_rand, min(max(steer, plo), phi_hi)])
+            return np.array([u_rand, drivable_steer(
+                float(x_h[1]), float(x_h[2]), float(phi_rand), sp.drivable_k_y,
+                sp.drivable_k_theta, sp.drivable_noise, sp.lane_y_m, plo, phi_hi)])
         t = k * self._ts
         j = max(0, bisect.bisect_right(sp.script_knots_s, t + 1e-12) - 1)
         return np.array([sp.script_u[j], sp.script_phi[j]])
 
 
+@njit(inline=True)
+def drivable_steer(y_m: float, theta: float, phi_rand: float, k_y: float, k_theta: float,
+                   noise: float, lane_y_m: float, phi_lo: float, phi_hi: float) -> float:
+    """The drivable policy's steering: lane-keeping feedback plus the scaled literal draw,
+    clipped to the literal range (both kernels)."""
+    steer = -k_y * (y_m - lane_y_m) - k_theta * theta + noise * phi_rand
+    return min(max(steer, phi_lo), phi_hi)
+
+
+@njit(inline=True)
+def hdv_rates_of(v: float, th: float, u: float, phi: float, d0: float, d1: float, d2: float,
+                 d3: float, wheelbase_m: float) -> tuple[float, float, float, float]:
+    """True HDV derivative: eq1 with the HDV's input plus the disturbance (Section IV)."""
+    r0, r1, r2, r3 = unicycle_rates(v, th, u, phi, wheelbase_m)
+    return (r0 + d0, r1 + d1, r2 + d2, r3 + d3)
+
+
 def hdv_rates(x_h: np.ndarray, xi_h: np.ndarray, d: np.ndarray,
               wheelbase_m: float) -> tuple[float, float, float, float]:
-    """True HDV derivative: eq1 with the HDV's input plus the disturbance (Section IV)."""
-    rates = unicycle_rates(float(x_h[3]), float(x_h[2]), float(xi_h[0]), float(xi_h[1]),
-                           wheelbase_m)
-    return (rates[0] + d[0], rates[1] + d[1], rates[2] + d[2], rates[3] + d[3])
+    """:func:`hdv_rates_of` on arrays: x_H (4,), [u_H, phi_H], d (4,)."""
+    return hdv_rates_of(float(x_h[3]), float(x_h[2]), float(xi_h[0]), float(xi_h[1]),
+                        float(d[0]), float(d[1]), float(d[2]), float(d[3]), wheelbase_m)

@@ -9,9 +9,15 @@ given the same held inputs both kernels produce bit-identical states
 
 What varies only with time (the attack gamma_i(t) of eq5/eq30, exp(-c_i t^2) of eq24) is
 tabulated per scenario at every stage time, as runs reach it (:func:`time_table`, kept across
-runs). U keeps its
-heading and speed (its rows of the right-hand side are 0), so its velocity is formed once
-per sample.
+runs). U keeps its heading and speed (eq1 without input: its heading and speed rows are 0), so
+its velocity is formed once per sample.
+
+Every formula is the model module's, compiled and inlined here; this module only lays them out
+over the state vector: :func:`edsr.dynamics.unicycle_rates` (eq1),
+:func:`edsr.hdv.hdv_rates_of` (the HDV's truth), :func:`edsr.estimator.adaptive_rates_of`
+(eq14), :func:`edsr.compensator.applied_input` (eq23), :func:`edsr.compensator.gamma_hat_of`
+(eq24), :func:`edsr.compensator.rho_hat_rate` (eq25), :func:`edsr.attacks.eq5_gamma` and
+:func:`edsr.attacks.eq30_eta` (eq5, eq30), :func:`edsr.numerics.diverged_state`.
 
 State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``held`` (14,):
 [u_A^s, phi_A, u_B^s, phi_B, u_H, phi_H, d_1..d_4, h_1..h_4]. Parameter vector: see
@@ -25,9 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from .compensator import eq24_decay, gamma_hat_of, rho_hat_rate
+from .attacks import eq5_gamma, eq30_eta
+from .compensator import applied_input, eq24_decay, gamma_hat_of, rho_hat_rate
+from .dynamics import unicycle_rates
+from .estimator import adaptive_rates_of
+from .hdv import hdv_rates_of
 from .jit import njit
-from .numerics import N_Y, diverged_state, exp_capped
+from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 
 #: Grid signals recorded at every integration point from the step's first stage (``sig``):
@@ -84,7 +94,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
     if kind == 0:
         if t < prm[P_ONSET + i]:
             return 0.0
-        eta = prm[P_ETA + i] * math.sin(prm[P_OMEGA + i] * t + prm[P_PHASE + i])
+        eta = eq30_eta(prm[P_ETA + i], prm[P_OMEGA + i], prm[P_PHASE + i], t)
         kappa = prm[P_KAPPA + i]
     else:
         k = np.searchsorted(knots, t, side="right") - 1
@@ -92,9 +102,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
             return 0.0
         eta = vals[i, k]
         kappa = vals[2 + i, k]
-    if eta == 0.0:
-        return 0.0
-    return eta * exp_capped(kappa * t)
+    return eq5_gamma(eta, kappa, t)
 
 
 @njit(inline=True)
@@ -130,43 +138,21 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
         ra, rb = rho_hat_rate(ea, al_a), rho_hat_rate(eb, al_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
-    ua = held[0] - ga
-    ub = held[2] - gb
-    if saturate:
-        ua = min(max(ua, u_lo), u_hi)
-        ub = min(max(ub, u_lo), u_hi)
+    ua = applied_input(held[0], ga, saturate, u_lo, u_hi)
+    ub = applied_input(held[2], gb, saturate, u_lo, u_hi)
     out[N_Y + S_GAMMA], out[N_Y + S_GAMMA + 1] = tp[o], tp[o + 1]
     out[N_Y + S_GHAT], out[N_Y + S_GHAT + 1] = ga, gb
     out[N_Y + S_UAPP], out[N_Y + S_UAPP + 1] = ua, ub
     ua += tp[o]
     ub += tp[o + 1]
-    phi = held[1]
-    v, th = y[3], y[2]
-    c, s = math.cos(th), math.sin(th)
-    out[0] = v * c - v * s * phi
-    out[1] = v * s + v * c * phi
-    out[2] = v / lw * phi
-    out[3] = ua
-    phi = held[3]
-    v, th = y[7], y[6]
-    c, s = math.cos(th), math.sin(th)
-    out[4] = v * c - v * s * phi
-    out[5] = v * s + v * c * phi
-    out[6] = v / lw * phi
-    out[7] = ub
-    v, th = y[11], y[10]
-    c, s = math.cos(th), math.sin(th)
-    phih = held[5]
-    out[8] = v * c - v * s * phih + held[6]
-    out[9] = v * s + v * c * phih + held[7]
-    out[10] = v / lw * phih + held[8]
-    out[11] = held[4] + held[9]
+    out[0], out[1], out[2], out[3] = unicycle_rates(y[3], y[2], ua, held[1], lw)
+    out[4], out[5], out[6], out[7] = unicycle_rates(y[7], y[6], ub, held[3], lw)
+    out[8], out[9], out[10], out[11] = hdv_rates_of(y[11], y[10], held[4], held[5], held[6],
+                                                    held[7], held[8], held[9], lw)
     out[12], out[13], out[14], out[15] = fu0, fu1, 0.0, 0.0
-    v, th = y[19], y[18]
-    out[16] = v * math.cos(th) + held[10]
-    out[17] = v * math.sin(th) + held[11]
-    out[18] = (v / lw if paper_heading else 0.0) + held[12]
-    out[19] = held[13]
+    out[16], out[17], out[18], out[19] = adaptive_rates_of(y[19], y[18], held[10], held[11],
+                                                           held[12], held[13], lw,
+                                                           paper_heading)
     out[20], out[21] = ra, rb
 
 
@@ -239,8 +225,7 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
     ``work`` is a (5, N_WORK) scratch array (k1..k4 and the stage state).
     """
     k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
-    vu, thu = y[15], y[14]
-    fu0, fu1 = vu * math.cos(thu), vu * math.sin(thu)
+    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, prm[P_LW])  # U: no input
     rk4 = iprm[I_SCHEME] == 0
     lw, vd, al_a, al_b = prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB]
     u_lo, u_hi = prm[P_ULO], prm[P_UHI]
@@ -293,9 +278,9 @@ def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
     tp2 = np.empty((1, 4))
     _time_part(t, prm, iprm, knots, vals, tp2, 0, 0)
     tp = tp2[0]
-    vu, thu = y[15], y[14]
+    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, prm[P_LW])
     out = work[0]
-    _rhs(y, held, tp, 0, comp, use_held, vu * math.cos(thu), vu * math.sin(thu), prm[P_LW],
+    _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, prm[P_LW],
          prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI], iprm[I_SATURATE] == 1,
          iprm[I_PAPER_HEADING] == 1, iprm[I_COMPENSATES] == 1, out)
     for i in range(6):

@@ -70,10 +70,20 @@ def robust_box(x: Array, xbar_h: Array, scenario: Scenario) -> tuple[Array, Arra
 
 def robust_row(name: str, centre: Array, half: Array, h: Array,
                scenario: Scenario) -> RobustRow:
-    """One constraint's eq19 row, by ``cbf.robust_min``: corner enumeration (``corners``) or
-    the rigorous interval enclosure (``interval``, :func:`interval_row`)."""
+    """One constraint's eq19 row, by ``cbf.robust_min``: corner enumeration (``corners``,
+    :func:`corners_by_enumeration`) or the rigorous interval enclosure (``interval``,
+    :func:`interval_row`)."""
     if scenario.cbf.robust_min == "interval":
         return interval_row(name, centre, half, h, scenario)
+    return corners_by_enumeration(name, centre, half, h, scenario)
+
+
+def corners_by_enumeration(name: str, centre: Array, half: Array, h: Array,
+                           scenario: Scenario) -> RobustRow:
+    """eq19's corner minimum by evaluating :mod:`edsr.cbf`'s terms at every corner of R(t_k)
+    (over the row's dependency dims) and its centre: the reference kernel's rows, and the
+    deliberate oracle of the fast kernel's x/y split (:func:`edsr.robust_bounds.rows_kernel`,
+    compared in ``tests/test_fast_robust.py``)."""
     deps = [d for d in cbf.dependencies(name) if half[d] > 0]
     corners = corner_matrix(len(deps))
     pts = np.repeat(centre[None, :], corners.shape[0] + 1, axis=0)

@@ -25,9 +25,12 @@ from typing import Any
 import numpy as np
 
 from .attacks import AttackSignal
+from .compensator import applied_input
 from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
+from .dynamics import unicycle_rates
 from .errors import InvalidScenario
-from .hdv import HdvDriver, hdv_rates
+from .estimator import adaptive_rates_of
+from .hdv import HdvDriver, hdv_rates, hdv_rates_of
 from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -46,40 +49,22 @@ def _make_rhs(scenario: Scenario, controller: Controller, attack: AttackSignal) 
     paper_heading = scenario.estimator.heading_model == "paper"
     gamma = attack.gamma
     comp = controller.compensation
-    cos, sin = math.cos, math.sin
 
     def rhs(t: float, y: list[float], held: tuple[float, ...],
             comp_held: tuple[float, float, float, float] | None) -> list[float]:
         (ua_s, phia, ub_s, phib, uh, phih, d0, d1, d2, d3, h0, h1, h2, h3) = held
         ga_hat, gb_hat, ra, rb = (comp_held if comp_held is not None
                                   else comp(t, y[3] - vd, y[7] - vd, y[20], y[21]))
-        ua, ub = ua_s - ga_hat, ub_s - gb_hat
-        if saturate:
-            ua = min(max(ua, u_lo), u_hi)
-            ub = min(max(ub, u_lo), u_hi)
+        ua = applied_input(ua_s, ga_hat, saturate, u_lo, u_hi)
+        ub = applied_input(ub_s, gb_hat, saturate, u_lo, u_hi)
         ua += gamma(0, t)
         ub += gamma(1, t)
         out = [0.0] * N_Y
-        for base, u, phi in ((0, ua, phia), (4, ub, phib)):
-            v, th = y[base + 3], y[base + 2]
-            c, s = cos(th), sin(th)
-            out[base] = v * c - v * s * phi
-            out[base + 1] = v * s + v * c * phi
-            out[base + 2] = v / lw * phi
-            out[base + 3] = u
-        v, th = y[11], y[10]
-        c, s = cos(th), sin(th)
-        out[8] = v * c - v * s * phih + d0
-        out[9] = v * s + v * c * phih + d1
-        out[10] = v / lw * phih + d2
-        out[11] = uh + d3
-        v, th = y[15], y[14]
-        out[12], out[13] = v * cos(th), v * sin(th)
-        v, th = y[19], y[18]
-        out[16] = v * cos(th) + h0
-        out[17] = v * sin(th) + h1
-        out[18] = (v / lw if paper_heading else 0.0) + h2
-        out[19] = h3
+        out[0:4] = unicycle_rates(y[3], y[2], ua, phia, lw)
+        out[4:8] = unicycle_rates(y[7], y[6], ub, phib, lw)
+        out[8:12] = hdv_rates_of(y[11], y[10], uh, phih, d0, d1, d2, d3, lw)
+        out[12:16] = unicycle_rates(y[15], y[14], 0.0, 0.0, lw)  # U: no input
+        out[16:20] = adaptive_rates_of(y[19], y[18], h0, h1, h2, h3, lw, paper_heading)
         out[20], out[21] = ra, rb
         return out
 
@@ -310,8 +295,8 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
     """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel).
 
     The reference kernel leaves ``u_applied`` and ``e_dot`` to be computed here from the held
-    inputs; the fast kernel records them during integration (an independent implementation of
-    the same formulas, compared in ``tests/test_fast_loop.py``).
+    inputs; the fast kernel records them during integration (the same model functions,
+    compared in ``tests/test_fast_loop.py``).
     """
     dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
     N = Y.shape[0]
@@ -325,24 +310,12 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         u_app = u_applied
     elif Kr:
         k_of_n = np.minimum(np.arange(N) // M, Kr - 1)
-        u_app = u_s[k_of_n] - ghat
-        if scenario.qp.input_bounds == "saturate_applied":
-            u_app = np.clip(u_app, scenario.cav.u_min, scenario.cav.u_max)
-        lw = scenario.cav.wheelbase_m
-        xh = x[:, 2]
-        xih = xi_h[k_of_n]
-        dd = dist[k_of_n]
-        c, s = np.cos(xh[:, 2]), np.sin(xh[:, 2])
-        v = xh[:, 3]
-        xdot_h = np.stack([v * c - v * s * xih[:, 1] + dd[:, 0],
-                           v * s + v * c * xih[:, 1] + dd[:, 1],
-                           v / lw * xih[:, 1] + dd[:, 2], xih[:, 0] + dd[:, 3]], axis=1)
-        hh = h[k_of_n]
-        vb, thb = xbar[:, 3], xbar[:, 2]
-        head = vb / lw if scenario.estimator.heading_model == "paper" else 0.0 * vb
-        fa = np.stack([vb * np.cos(thb) + hh[:, 0], vb * np.sin(thb) + hh[:, 1],
-                       head + hh[:, 2], hh[:, 3]], axis=1)
-        e_dot = xdot_h - fa
+        sat, lo, hi = (scenario.qp.input_bounds == "saturate_applied", scenario.cav.u_min,
+                       scenario.cav.u_max)
+        u_app = np.array([applied_input(us, gh, sat, lo, hi) for us, gh in
+                          zip(u_s[k_of_n].ravel().tolist(), ghat.ravel().tolist(),
+                              strict=True)]).reshape(N, 2)
+        e_dot = _e_dot_grid(scenario, x[:, 2], xbar, xi_h[k_of_n], dist[k_of_n], h[k_of_n])
     else:
         u_app = np.zeros((N, 2))
         e_dot = np.zeros((N, 4))
@@ -359,6 +332,20 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         termination=termination, t_complete=t_complete, t_end=float(t[-1]),
         wall_s=time.perf_counter() - wall0,
     )
+
+
+def _e_dot_grid(scenario: Scenario, x_h: np.ndarray, xbar: np.ndarray, xi_h: np.ndarray,
+                dist: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """e_dot = xdot_H - f_a(xbar_H) at every grid point, from the held inputs (reference)."""
+    lw = scenario.cav.wheelbase_m
+    paper = scenario.estimator.heading_model == "paper"
+    out = np.empty((x_h.shape[0], 4))
+    for n, (xn, xb, xi, d, hn) in enumerate(zip(x_h.tolist(), xbar.tolist(), xi_h.tolist(),
+                                                 dist.tolist(), h.tolist(), strict=True)):
+        xdot = hdv_rates_of(xn[3], xn[2], xi[0], xi[1], d[0], d[1], d[2], d[3], lw)
+        fa = adaptive_rates_of(xb[3], xb[2], hn[0], hn[1], hn[2], hn[3], lw, paper)
+        out[n] = (xdot[0] - fa[0], xdot[1] - fa[1], xdot[2] - fa[2], xdot[3] - fa[3])
+    return out
 
 
 def _run_one(job: tuple[Scenario, str, int, Any]) -> Any:

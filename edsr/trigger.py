@@ -18,22 +18,50 @@ from __future__ import annotations
 
 import numpy as np
 
+from .jit import njit
 from .scenario import Trigger
 
 REASONS = ("e", "e_dot", "state_A", "state_B", "estimate_H")
+#: Trigger reasons as bits (the fast kernel records the mask): the two forced ones, then eq21's.
+REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
+               ("state_B", 32), ("estimate_H", 64))
+
+
+@njit(inline=True)
+def eq21_bits(e: float, e_dot: float, d_a: float, d_b: float, d_h: float, w: float,
+              nu: float, s_a: float, s_b: float, s_h: float) -> int:
+    """eq21 for one state component: the :data:`REASON_BITS` of the conditions that fire.
+
+    ``d_a``, ``d_b``, ``d_h`` are the component's change since the last event of x_A, x_B and
+    xbar_H; ``w``, ``nu``, ``s_a``, ``s_b``, ``s_h`` its thresholds. The one implementation of
+    the rule: both kernels OR it over the four components.
+    """
+    bits = 0
+    if abs(e) >= w:
+        bits |= 4
+    if abs(e_dot) >= nu:
+        bits |= 8
+    if abs(d_a) >= s_a:
+        bits |= 16
+    if abs(d_b) >= s_b:
+        bits |= 32
+    if abs(d_h) >= s_h:
+        bits |= 64
+    return bits
 
 
 def reasons(e: np.ndarray, e_dot: np.ndarray, x_cav: np.ndarray, x_cav_event: np.ndarray,
             xbar_h: np.ndarray, xbar_h_event: np.ndarray, spec: Trigger) -> tuple[str, ...]:
     """Which conditions of eq21 fire now (empty: no event). x_cav is (2, 4) for A, B."""
-    fired: list[str] = []
-    if np.any(np.abs(e) >= np.asarray(spec.w)):
-        fired.append("e")
-    if np.any(np.abs(e_dot) >= np.asarray(spec.nu)):
-        fired.append("e_dot")
-    for idx, (name, s) in enumerate((("state_A", spec.s_A), ("state_B", spec.s_B))):
-        if np.any(np.abs(x_cav[idx] - x_cav_event[idx]) >= np.asarray(s)):
-            fired.append(name)
-    if np.any(np.abs(xbar_h - xbar_h_event) >= np.asarray(spec.s_H)):
-        fired.append("estimate_H")
-    return tuple(fired)
+    mask = 0
+    for q in range(4):
+        mask |= eq21_bits(float(e[q]), float(e_dot[q]), float(x_cav[0, q] - x_cav_event[0, q]),
+                          float(x_cav[1, q] - x_cav_event[1, q]),
+                          float(xbar_h[q] - xbar_h_event[q]), spec.w[q], spec.nu[q],
+                          spec.s_A[q], spec.s_B[q], spec.s_H[q])
+    return reason_names(mask)
+
+
+def reason_names(mask: int) -> tuple[str, ...]:
+    """The reasons of a :data:`REASON_BITS` mask, in that order."""
+    return tuple(name for name, bit in REASON_BITS if mask & bit)
