@@ -20,27 +20,55 @@ import math
 
 import numpy as np
 
+from .dynamics import unicycle_rates
 from .jit import njit
 from .scenario import Scenario, Trigger
 
 REASONS = ("e", "e_dot", "state_A", "state_B", "estimate_H", "state_U")
+#: Trigger reasons as bits (the fast kernel records the mask): the two forced ones, then eq21's,
+#: then U (watched only by ``trigger.lookahead``).
+REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
+               ("state_B", 32), ("estimate_H", 64), ("state_U", 128))
+
+
+@njit(inline=True)
+def eq21_bits(e: float, e_dot: float, d_a: float, d_b: float, d_h: float, w: float,
+              nu: float, s_a: float, s_b: float, s_h: float) -> int:
+    """eq21 for one state component: the :data:`REASON_BITS` of the conditions that fire.
+
+    ``d_a``, ``d_b``, ``d_h`` are the component's change since the last event of x_A, x_B and
+    xbar_H; ``w``, ``nu``, ``s_a``, ``s_b``, ``s_h`` its thresholds. The one implementation of
+    the rule: both kernels OR it over the four components.
+    """
+    bits = 0
+    if abs(e) >= w:
+        bits |= 4
+    if abs(e_dot) >= nu:
+        bits |= 8
+    if abs(d_a) >= s_a:
+        bits |= 16
+    if abs(d_b) >= s_b:
+        bits |= 32
+    if abs(d_h) >= s_h:
+        bits |= 64
+    return bits
 
 
 def reasons(e: np.ndarray, e_dot: np.ndarray, x_cav: np.ndarray, x_cav_event: np.ndarray,
             xbar_h: np.ndarray, xbar_h_event: np.ndarray, spec: Trigger) -> tuple[str, ...]:
     """Which conditions of eq21 fire now (empty: no event). x_cav is (2, 4) for A, B."""
-    fired: list[str] = []
-    if np.any(np.abs(e) >= np.asarray(spec.w)):
-        fired.append("e")
-    if np.any(np.abs(e_dot) >= np.asarray(spec.nu)):
-        fired.append("e_dot")
-    for idx, (name, s) in enumerate((("state_A", spec.s_A), ("state_B", spec.s_B))):
-        if np.any(np.abs(x_cav[idx] - x_cav_event[idx]) >= np.asarray(s)):
-            fired.append(name)
-    if np.any(np.abs(xbar_h - xbar_h_event) >= np.asarray(spec.s_H)):
-        fired.append("estimate_H")
-    return tuple(fired)
+    mask = 0
+    for q in range(4):
+        mask |= eq21_bits(float(e[q]), float(e_dot[q]), float(x_cav[0, q] - x_cav_event[0, q]),
+                          float(x_cav[1, q] - x_cav_event[1, q]),
+                          float(xbar_h[q] - xbar_h_event[q]), spec.w[q], spec.nu[q],
+                          spec.s_A[q], spec.s_B[q], spec.s_H[q])
+    return reason_names(mask)
 
+
+def reason_names(mask: int) -> tuple[str, ...]:
+    """The reasons of a :data:`REASON_BITS` mask, in that order."""
+    return tuple(name for name, bit in REASON_BITS if mask & bit)
 
 
 @njit(inline=True)
@@ -50,66 +78,56 @@ def ahead(dev: float, rate: float, ts: float) -> float:
 
 
 @njit(inline=True)
-def e_dot_rate(e_dot: np.ndarray, v_h: float, th_h: float, q: int) -> float:
+def e_dot_rate(ed_x: float, ed_y: float, ed_th: float, ed_v: float, v_h: float, th_h: float,
+               q: int) -> float:
     """First-order drift of e_dot_q between samples (``trigger.lookahead``): with the inputs
     held, d/dt (f(x_H) - f_a(xbar)) ~ J e_dot, J the Jacobian of eq1's position rows at the
     HDV's state: a heading or speed error turns into a position-rate error within a sample."""
     c, s = math.cos(th_h), math.sin(th_h)
     if q == 0:
-        return c * e_dot[3] - v_h * s * e_dot[2]
+        return c * ed_v - v_h * s * ed_th
     if q == 1:
-        return s * e_dot[3] + v_h * c * e_dot[2]
+        return s * ed_v + v_h * c * ed_th
     return 0.0
+
+
+@njit(inline=True)
+def lookahead_bits(e: float, e_dot: float, e_dot_drift: float, d_a: float, r_a: float,
+                   d_b: float, r_b: float, d_h: float, r_h: float, d_u: float, r_u: float,
+                   ts: float, w: float, nu: float, s_a: float, s_b: float, s_h: float,
+                   s_u: float) -> int:
+    """eq21 one sample ahead for one component (``trigger.lookahead``, not the paper's): the
+    :data:`REASON_BITS` of the conditions whose quantity, extrapolated to first order with its
+    rate (:func:`ahead`), reaches its bound; U's change ``d_u`` too (bit 128). Both kernels."""
+    bits = eq21_bits(ahead(e, e_dot, ts), ahead(e_dot, e_dot_drift, ts), ahead(d_a, r_a, ts),
+                     ahead(d_b, r_b, ts), ahead(d_h, r_h, ts), w, nu, s_a, s_b, s_h)
+    if ahead(d_u, r_u, ts) >= s_u:
+        bits |= 128
+    return bits
 
 
 def lookahead_reasons(e: np.ndarray, e_dot: np.ndarray, x: np.ndarray, x_event: np.ndarray,
                       xbar_h: np.ndarray, xbar_h_event: np.ndarray, xi: np.ndarray,
                       h: np.ndarray, scenario: Scenario) -> tuple[str, ...]:
-    """eq21 one sample ahead (``trigger.lookahead``, not the paper's).
-
-    Each condition of eq21 fires when its quantity, extrapolated to the next sample to first
-    order (:func:`ahead`), reaches its bound: e with rate e_dot, e_dot with
-    :func:`e_dot_rate`, each state with the QP's model rate now (eq1 with v' = u^s under the
-    input in force ``xi`` for A and B, eq14's f_a for the HDV estimate, constant velocity for
-    U, which eq21 itself does not watch). x is (4, 4) [A, B, H, U].
-    """
+    """eq21 one sample ahead (``trigger.lookahead``): :func:`lookahead_bits` over the four
+    components, with the QP's model rates now (eq1 with v' = u^s under the input in force
+    ``xi`` for A and B, eq14's f_a for the HDV estimate, constant velocity for U). x is
+    (4, 4) [A, B, H, U]."""
     from .estimator import adaptive_rates
 
     spec = scenario.trigger
     ts, lw = scenario.sim.ts_s, scenario.cav.wheelbase_m
-    fired: list[str] = []
-    v_h, th_h = float(x[2, 3]), float(x[2, 2])
-    if any(ahead(e[q], e_dot[q], ts) >= spec.w[q] for q in range(4)):
-        fired.append("e")
-    if any(ahead(e_dot[q], e_dot_rate(e_dot, v_h, th_h, q), ts) >= spec.nu[q]
-           for q in range(4)):
-        fired.append("e_dot")
-    rates = (cav_rates(x[0], xi[0], xi[1], lw), cav_rates(x[1], xi[2], xi[3], lw))
-    for idx, (name, s) in enumerate((("state_A", spec.s_A), ("state_B", spec.s_B))):
-        if any(ahead(x[idx, q] - x_event[idx, q], rates[idx][q], ts) >= s[q] for q in range(4)):
-            fired.append(name)
-    fa = adaptive_rates(xbar_h, h, scenario.estimator, lw)
-    if any(ahead(xbar_h[q] - xbar_h_event[q], fa[q], ts) >= spec.s_H[q] for q in range(4)):
-        fired.append("estimate_H")
-    ru = cav_rates(x[3], 0.0, 0.0, lw)
-    if any(ahead(x[3, q] - x_event[3, q], ru[q], ts) >= spec.s_U[q] for q in range(4)):
-        fired.append("state_U")
-    return tuple(fired)
-
-
-def cav_rates(x: np.ndarray, u_s: float, phi: float, lw: float) -> np.ndarray:
-    """eq1's rates of one vehicle under the QP's model v' = u^s (U: u_s = phi = 0)."""
-    out = np.empty(4)
-    vehicle_rates(float(x[3]), float(x[2]), u_s, phi, lw, out)
-    return out
-
-
-@njit(inline=True)
-def vehicle_rates(v: float, th: float, u_s: float, phi: float, lw: float,
-                  out: np.ndarray) -> None:
-    """eq1's rates [x', y', theta', v'] under the QP's model v' = u^s, into ``out``."""
-    c, s = math.cos(th), math.sin(th)
-    out[0] = v * c - v * s * phi
-    out[1] = v * s + v * c * phi
-    out[2] = v / lw * phi
-    out[3] = u_s
+    r_a = unicycle_rates(float(x[0, 3]), float(x[0, 2]), float(xi[0]), float(xi[1]), lw)
+    r_b = unicycle_rates(float(x[1, 3]), float(x[1, 2]), float(xi[2]), float(xi[3]), lw)
+    r_u = unicycle_rates(float(x[3, 3]), float(x[3, 2]), 0.0, 0.0, lw)
+    r_h = adaptive_rates(xbar_h, h, scenario.estimator, lw)
+    ed = [float(v) for v in e_dot]
+    mask = 0
+    for q in range(4):
+        drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], float(x[2, 3]), float(x[2, 2]), q)
+        mask |= lookahead_bits(float(e[q]), ed[q], drift, float(x[0, q] - x_event[0, q]),
+                               r_a[q], float(x[1, q] - x_event[1, q]), r_b[q],
+                               float(xbar_h[q] - xbar_h_event[q]), r_h[q],
+                               float(x[3, q] - x_event[3, q]), r_u[q], ts, spec.w[q],
+                               spec.nu[q], spec.s_A[q], spec.s_B[q], spec.s_H[q], spec.s_U[q])
+    return reason_names(mask)
