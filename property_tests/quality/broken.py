@@ -10,6 +10,10 @@ that at least one property of :mod:`edsr.properties` catches it within the ci bu
   (``qp.backend="row-blind"``, registered on import);
 * robust margin removed: ``cbf.robust=false`` (eq19 evaluated at the centre of R(t_k) only:
   the nominal CBF of eq15; a scenario switch).
+
+Against ``edsr_repaired`` as the unbroken reference (docs/REPAIR.md): one of its options
+undone (``edsr`` with :data:`edsr.controllers.repaired.REPAIR` and the option reverted) or its
+compensator's sign flipped (:class:`SignFlippedRepaired`).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from edsr.controllers.event_qp import EdsrController
+from edsr.controllers.repaired import EdsrRepairedController
 from edsr.qp.problem import BACKENDS, QpProblem, QpResult, get_backend
 
 
@@ -24,6 +29,18 @@ class SignFlippedEdsr(EdsrController):
     """EDSR with the compensator's sign flipped: u = u^s + gamma_hat (eq23 inverted)."""
 
     name = "edsr-sign-flipped"
+
+    def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
+                     rho_b: float) -> tuple[float, float, float, float]:
+        ga, gb, ra, rb = super().compensation(t, eps_a, eps_b, rho_a, rho_b)
+        return -ga, -gb, ra, rb
+
+
+class SignFlippedRepaired(EdsrRepairedController):
+    """edsr_repaired with the compensator's sign flipped: u = u^s + gamma_hat (runs on the
+    reference kernel: only the registered classes have a compiled form)."""
+
+    name = "edsr_repaired-sign-flipped"
 
     def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
                      rho_b: float) -> tuple[float, float, float, float]:

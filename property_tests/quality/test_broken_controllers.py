@@ -17,12 +17,16 @@ import pytest
 from hypothesis import HealthCheck, Phase, find, settings
 from hypothesis import strategies as st
 
-from edsr.properties import PROPERTIES, PropertyResult, forward_invariance
+from edsr.controllers.repaired import REPAIR
+from edsr.properties import PROPERTIES, PropertyResult, forward_invariance, speed_error_uub
 from edsr.scenario import Scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
 from property_tests.conftest import QUALITY_EXAMPLES
-from property_tests.quality.broken import SignFlippedEdsr  # registers RowBlindBackend
+from property_tests.quality.broken import (  # registers RowBlindBackend
+    SignFlippedEdsr,
+    SignFlippedRepaired,
+)
 from property_tests.strategies import (
     BASE,
     Case,
@@ -43,8 +47,14 @@ def hdv_pair_invariance(traj: Trajectory) -> PropertyResult:
     return forward_invariance(traj, names=("A-H", "B-H"))
 
 
+def uub_compensator_error(traj: Trajectory) -> PropertyResult:
+    """UUB of the error eq24 is fed (v - v_ref for edsr_repaired; Theorem 1')."""
+    return speed_error_uub(traj, signal="compensator")
+
+
 CHECKS: dict[str, Callable[[Trajectory], PropertyResult]] = {
-    **PROPERTIES, "hdv_pair_invariance": hdv_pair_invariance}
+    **PROPERTIES, "hdv_pair_invariance": hdv_pair_invariance,
+    "uub_compensator_error": uub_compensator_error}
 
 
 def _run(case: Case, controller: Factory, extra: tuple[str, ...], prop: str) -> PropertyResult:
@@ -84,6 +94,15 @@ BROKEN = [
     # the robust margin is there for HDV uncertainty: search where the disturbance is largest
     pytest.param("baseline", ("cbf.robust=false",), "baseline", "hdv_pair_invariance",
                  worst_case_disturbance_hdv(), id="robust-margin-removed"),
+    # edsr_repaired as the unbroken reference: each repair undone, or its compensator broken
+    pytest.param(SignFlippedRepaired, (), "edsr_repaired", "compensator_sanity", ANY_HDV,
+                 id="repaired-compensator-sign-flipped"),
+    pytest.param("edsr", (*REPAIR, "compensator.error=v_d"), "edsr_repaired",
+                 "qp_feasibility", ANY_HDV, id="repaired-reference-model-removed"),
+    pytest.param("edsr", (*REPAIR, "estimator.init=paper"), "edsr_repaired",
+                 "trigger_promise", ANY_HDV, id="repaired-estimator-reset-at-t0-removed"),
+    pytest.param("edsr", (*REPAIR, "trigger.lookahead=false"), "edsr_repaired",
+                 "trigger_promise", ANY_HDV, id="repaired-trigger-lookahead-removed"),
 ]
 
 

@@ -30,4 +30,6 @@ def test_certify_bad_claim_exits_2():
 def test_certify_everything_matches_pins():
     res = CliRunner().invoke(certify, ["--json"])
     assert res.exit_code == 0, res.output
-    assert len(json.loads(res.stdout)["claims"]) == 15
+    names = [c["name"] for c in json.loads(res.stdout)["claims"]]
+    assert len(names) == 23   # Theorem 1's 15 steps, then Theorem 1''s 8 (repaired_*)
+    assert sum(n.startswith("repaired_") for n in names) == 8
