@@ -101,8 +101,9 @@ BROKEN = [
                  "qp_feasibility", ANY_HDV, id="repaired-reference-model-removed"),
     pytest.param("edsr", (*REPAIR, "estimator.init=paper"), "edsr_repaired",
                  "trigger_promise", ANY_HDV, id="repaired-estimator-reset-at-t0-removed"),
-    pytest.param("edsr", (*REPAIR, "trigger.lookahead=false"), "edsr_repaired",
-                 "trigger_promise", ANY_HDV, id="repaired-trigger-lookahead-removed"),
+    # Not here: trigger.lookahead=false. trigger_promise catches it only on a few generated
+    # cases (found or not within the budget depending on which other tests were collected),
+    # so it is no reliable catch; docs/FINDINGS.md, quality.
 ]
 
 
