@@ -94,3 +94,25 @@ def test_a_run_past_the_sampled_horizon_is_not_consistent() -> None:
     rep = audit_trajectory(traj)
     assert rep.check("horizon_covers_settling").first_violation_t == pytest.approx(12.79, abs=0.01)
     assert rep.verdict == "assumption_violated"
+
+
+def test_f14_late_onset_counterexample_is_pinned() -> None:
+    """F14: found by `edsr falsify paper_drivable --controller edsr_repaired --space eq30
+    --optimizer random` (run 0, 5th simulation): inside Assumption 1, every stated hypothesis
+    of Theorem 1' holds and both conclusions fail, shortly after B's attack starts at 5.96 s
+    at 4.17 exp(0.488 t) ~ 75 m/s^2 while the gain exp(rho_hat_B) is ~5."""
+    from pathlib import Path
+
+    from edsr.recording import load_run
+
+    path = Path(__file__).resolve().parents[2] / "ci/corpus/cx_edsr_repaired_063639634a0f.mcap"
+    traj = load_run(str(path)).trajectory
+    rep = audit_trajectory(traj)
+    assert rep.theorem == "theorem1_prime"
+    assert rep.verdict == "theorem_counterexample"
+    assert rep.violated == ()
+    uub, fi = rep.check("uub_compensator_error"), rep.check("forward_invariance")
+    assert uub.first_violation_t == pytest.approx(6.126, abs=0.05)
+    assert fi.first_violation_t == pytest.approx(6.26, abs=0.05)
+    assert fi.detail.startswith("v_min_B < 0")
+    assert traj.scenario.attack.onset_s[1] == pytest.approx(5.96, abs=0.01)
