@@ -24,6 +24,7 @@ Example
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from .jit import njit
 from .numerics import EXP_MAX as EXP_MAX
@@ -70,12 +71,13 @@ def rho_hat_rate(eps: float, alpha: float) -> float:
 
 
 @njit(inline=True)
-def reference_speed(v_ref_k: float, u_s: float, tau: float) -> float:
+def reference_speed(v_ref_k: Any, u_s: Any, tau: Any) -> Any:
     """The reference model of ``compensator.error = "reference_model"`` (not the paper's):
     v_ref' = u^s held over the sample, so v_ref(t_k + tau) = v_ref(t_k) + u^s tau.
 
     With v_ref(t0) = v(t0), eq24 fed eps = v - v_ref sees only what the QP did not command,
     gamma - gamma_hat (docs/REPAIR.md, F1). ``reference_speed(v_d, 0.0, tau)`` is v_d exactly,
-    which is how the paper's eq22 runs through the same code.
+    which is how the paper's eq22 runs through the same code. Floats in the kernels; numpy
+    arrays (broadcasting) where the reference kernel rebuilds eps on its grid.
     """
     return v_ref_k + u_s * tau
