@@ -1,0 +1,126 @@
+"""Parity as a property: the fast and the reference kernel agree on every generated run.
+
+Runs are drawn from :func:`property_tests.strategies.cases` (attack, HDV behaviour, initial
+states, parameter perturbations, seed), on top of one of the kernel-relevant options (the
+hand-picked option list of ``tests/test_fast_loop.py``, drawn instead of enumerated), for both
+controllers. Every grid signal and every sample signal of the two trajectories is compared,
+and the discrete outcome (termination, trigger reasons, QP statuses) must be equal.
+
+Tolerance: ``RTOL = ATOL = 1e-7``. Both kernels call the same model functions (each equation
+once, docs/MODEL_CHOICES.md), so given the same inputs the plant steps are bit-identical
+(``tests/test_fast_integrate.py``); what differs is eq19's robust rows (corner enumeration
+against the x/y split, which sums in another order and is widened by ``ROUND_MARGIN`` =
+1e-14 relative, ``edsr.robust_bounds``) and therefore the QP's input by ~1e-13 relative,
+which the closed loop then carries. Over these horizons that grows to ~1e-10 at most (the
+largest difference measured is in the report printed by ``-s`` and in the closing note);
+1e-7 leaves three orders of margin and is still far below anything a verdict depends on.
+
+Budget: the reference kernel costs ~0.3 s per simulated second, so the ``ci`` profile (and
+the default) runs ``CI_EXAMPLES`` cases of ``CI_HORIZON_S``; ``HYPOTHESIS_PROFILE=deep`` runs
+``DEEP_EXAMPLES`` cases of ``DEEP_HORIZON_S``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+from property_tests.strategies import Case, cases
+
+CI_EXAMPLES, CI_HORIZON_S = 20, 0.6
+DEEP_EXAMPLES, DEEP_HORIZON_S = 300, 3.0
+RTOL = ATOL = 1e-7
+
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev")
+DEEP = PROFILE == "deep"
+EXAMPLES = DEEP_EXAMPLES if DEEP else CI_EXAMPLES
+HORIZON_S = DEEP_HORIZON_S if DEEP else CI_HORIZON_S
+BASE = ("qp.on_infeasible=hold", "sim.stop_on_completion=false", f"sim.t_final_s={HORIZON_S}")
+
+#: The options that change a kernel's code path (one drawn per case, "" = defaults).
+OPTIONS = ("", "qp.input_bounds=saturate_applied", "trigger.mode=every_sample",
+           "trigger.mode=never", "cbf.lg_sign=previous", "clf.channels=both",
+           "compensator.evaluation=hold", "qp.on_infeasible=brake", "qp.on_infeasible=terminate",
+           "estimator.h_update=increment", "estimator.heading_model=zero", "sim.integrator=euler",
+           "sim.stop_on_completion=true")
+
+GRID = ("t", "x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
+SAMPLES = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "e_pre", "e_dot_pre",
+           "min_margin")
+DISCRETE = ("termination", "t_complete", "t_end", "reasons", "qp_status")
+
+#: Largest |fast - reference| seen per signal in this session (printed at the end with -s).
+LARGEST: dict[str, float] = {}
+COUNT = [0]
+
+
+def parity_cases() -> st.SearchStrategy[tuple[Case, str]]:
+    """(case, controller): a generated run with one kernel option on top of the short base."""
+    return st.tuples(st.sampled_from(OPTIONS), st.sampled_from(("edsr", "baseline"))).flatmap(
+        lambda oc: cases(base=BASE + ((oc[0],) if oc[0] else ()), t_max_s=HORIZON_S).map(
+            lambda case: (case, oc[1])))
+
+
+def differences(fast: Trajectory, ref: Trajectory) -> dict[str, float]:
+    """max |fast - reference| per numeric signal (NaN where both are NaN counts as 0)."""
+    out = {}
+    for name in GRID + SAMPLES:
+        a, b = np.asarray(getattr(fast, name), float), np.asarray(getattr(ref, name), float)
+        assert a.shape == b.shape, (name, a.shape, b.shape)
+        both_nan = np.isnan(a) & np.isnan(b)
+        d = np.where(both_nan, 0.0, np.abs(a - b))
+        out[name] = float(d.max(initial=0.0))
+    return out
+
+
+def assert_same_run(fast: Trajectory, ref: Trajectory) -> dict[str, float]:
+    for name in DISCRETE:
+        assert getattr(fast, name) == getattr(ref, name), name
+    np.testing.assert_array_equal(fast.triggered, ref.triggered)
+    for name in GRID + SAMPLES:
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=RTOL,
+                                   atol=ATOL, equal_nan=True, err_msg=name)
+    return differences(fast, ref)
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=not DEEP, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(parity_cases())
+def test_kernels_agree_on_generated_runs(case_controller: tuple[Case, str]) -> None:
+    case, controller = case_controller
+    sc = case.scenario()
+    fast = simulate(sc, controller, seed=case.seed)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), controller, seed=case.seed)
+    diffs = assert_same_run(fast, ref)
+    COUNT[0] += 1
+    for k, v in diffs.items():
+        LARGEST[k] = max(LARGEST.get(k, 0.0), v)
+
+
+def test_report_parity_figures() -> None:
+    """Prints the generated-case count and the largest difference per signal (``-s``)."""
+    if not COUNT[0]:
+        pytest.skip("run together with test_kernels_agree_on_generated_runs")
+    worst = max(LARGEST, key=lambda k: LARGEST[k])
+    print(f"\nparity: {COUNT[0]} generated cases ({PROFILE} profile, {HORIZON_S} s runs); "
+          f"largest difference {LARGEST[worst]:.3g} on {worst}; per signal: "
+          + ", ".join(f"{k}={v:.2g}" for k, v in sorted(LARGEST.items())))
+
+
+def test_a_planted_kernel_difference_is_caught() -> None:
+    """Negative control: the comparison rejects a trajectory perturbed by 1e-6 in one signal."""
+    import dataclasses
+
+    sc = Case(base=BASE).scenario()
+    fast = simulate(sc, "edsr", seed=0)
+    assert_same_run(fast, fast)
+    bent = fast.gamma_hat.copy()
+    bent[len(bent) // 2, 0] += 1e-6
+    with pytest.raises(AssertionError, match="gamma_hat"):
+        assert_same_run(dataclasses.replace(fast, gamma_hat=bent), fast)
