@@ -125,6 +125,7 @@ def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ..
     run diverged)."""
     from .controllers import make_controller
     from .scenario import load_scenario
+    from .simulator import kernel_for
     from .simulator import simulate as run
     from .trajectory import summary
 
@@ -137,6 +138,7 @@ def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ..
         recorder = McapRecorder(mcap_path)
     traj = run(sc, ctrl, seed=seed, recorder=recorder)
     out = summary(traj)
+    out["kernel"] = kernel_for(sc, ctrl)
     if mcap_path is not None:
         out["mcap"] = mcap_path
     if as_json:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -94,8 +95,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """Run the closed loop once, on the kernel that ``scenario.sim.kernel`` names.
 
     ``"fast"`` (default) runs :func:`edsr.fast_loop.simulate_fast` for the registered ``edsr``
-    and ``baseline`` controllers with eq19's corner minimum (any other controller object, and
-    ``cbf.robust_min = "interval"``, runs on the reference kernel);
+    and ``baseline`` controllers and their subclasses that redefine nothing it compiles, with
+    eq19's corner minimum (any other controller object, with a warning once, and
+    ``cbf.robust_min = "interval"`` run on the reference kernel: :func:`kernel_for`);
     ``"reference"`` runs :func:`simulate_reference`, the readable loop. Both give the same
     outcome (``python -m benchmarks``, ``tests/test_fast_loop.py``).
 
@@ -119,8 +121,7 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     wall0 = time.perf_counter()
     ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
     stop_requested = getattr(recorder, "stop_requested", None)
-    if (scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers()
-            and scenario.cbf.robust_min == "corners"):
+    if kernel_for(scenario, ctrl) == "fast":
         from .fast_loop import simulate_fast
 
         run = simulate_fast(scenario, bool(getattr(ctrl, "compensates", False)), seed=seed,
@@ -134,10 +135,55 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     return traj
 
 
+class ReferenceKernelWarning(UserWarning):
+    """A controller asked for the fast kernel runs on the (~300x slower) reference kernel."""
+
+
+#: What the fast kernel compiles of a built-in controller: a subclass that redefines none of
+#: these runs on it (a renamed EDSR, say); one that does runs on the reference kernel.
+COMPILED_MEMBERS = ("__init__", "start", "on_sample", "compensation", "compensates")
+_WARNED: set[type] = set()
+
+
 def _fast_controllers() -> tuple[type, ...]:
     from .controllers.event_qp import BaselineController, EdsrController
 
     return (BaselineController, EdsrController)
+
+
+def compiled_form(cls: type) -> type | None:
+    """The built-in controller whose compiled form runs ``cls`` exactly, or None.
+
+    That is ``cls`` itself when it is ``EdsrController`` or ``BaselineController``, or the one
+    it subclasses when it redefines none of :data:`COMPILED_MEMBERS` (only its name, say).
+    """
+    for base in _fast_controllers():
+        if issubclass(cls, base) and all(getattr(cls, m) is getattr(base, m)
+                                         for m in COMPILED_MEMBERS):
+            return base
+    return None
+
+
+def kernel_for(scenario: Scenario, ctrl: Any) -> str:
+    """``"fast"`` or ``"reference"``: the kernel :func:`simulate` runs ``ctrl`` on.
+
+    The fast kernel when the scenario asks for it (``sim.kernel``, eq19 by corners) and the
+    controller has a compiled form (:func:`compiled_form`). A controller without one, when
+    the fast kernel was asked for, runs on the reference kernel with a
+    :class:`ReferenceKernelWarning`, once per class and process (never silently).
+    """
+    if scenario.sim.kernel != "fast" or scenario.cbf.robust_min != "corners":
+        return "reference"
+    if compiled_form(type(ctrl)) is not None:
+        return "fast"
+    if type(ctrl) not in _WARNED:
+        _WARNED.add(type(ctrl))
+        warnings.warn(f"controller {getattr(ctrl, 'name', type(ctrl).__name__)!r} "
+                      f"({type(ctrl).__qualname__}) has no compiled form: it runs on the "
+                      "reference kernel (~300x slower). Subclasses of the built-in controllers "
+                      f"that redefine none of {', '.join(COMPILED_MEMBERS)} run on the fast "
+                      "kernel.", ReferenceKernelWarning, stacklevel=3)
+    return "reference"
 
 
 def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,

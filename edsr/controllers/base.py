@@ -7,7 +7,10 @@ gamma_hat and rho_hat' (EDSR: eq24, eq25; a controller without compensation retu
 
 To plug in your own, write a class with these methods (no need to inherit) and register it:
 ``CONTROLLERS["mine"] = "mypackage.mymodule:MyController"`` or pass an instance to
-:func:`edsr.simulator.simulate`.
+:func:`edsr.simulator.simulate`. Such a controller runs on the readable reference kernel
+(~300x slower than the compiled one; :func:`edsr.simulator.kernel_for` warns once); a
+subclass of ``EdsrController`` or ``BaselineController`` that redefines none of the methods
+the fast kernel compiles (:data:`edsr.simulator.COMPILED_MEMBERS`) runs on the fast kernel.
 """
 
 from __future__ import annotations
