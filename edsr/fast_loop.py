@@ -22,7 +22,10 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   certain (gmax = gmin) is written as the inert row 0 <= 1;
 * HDV draws and disturbances for the whole horizon are taken from :class:`edsr.hdv.HdvDriver`
   up front (the drivable policy's feedback is applied inside the compiled call);
-* every buffer is allocated once per run; the grid signals (gamma, gamma_hat, the applied u,
+* every buffer is allocated once per run and travels in named bundles (namedtuples of arrays,
+  which numba compiles like the arrays themselves): :data:`Consts`, :data:`Loop`,
+  :data:`Scratch`, :data:`Solver` and :data:`edsr.integrate.Plant`, so no compiled function
+  takes more than a handful of parameters; the grid signals (gamma, gamma_hat, the applied u,
   e_dot) are recorded during integration from each step's first stage
   (:data:`edsr.integrate.SIGNALS`), not recomputed afterwards.
 
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
@@ -56,9 +60,8 @@ from .integrate import (
     S_UAPP,
     fill_time_rows,
     integrate_sample,
-    plant_params,
+    make_plant,
     point_signals,
-    time_table,
 )
 from .jit import njit
 from .qp.goldfarb_idnani import (
@@ -115,6 +118,20 @@ N_F = 34
  J_NCBF) = range(11)
 N_J = 11
 MODES = {"event": 0, "every_sample": 1, "never": 2}
+
+#: The kernel's buffers as named bundles (numba takes namedtuples of arrays):
+#: the controller's constants (float ``f`` and int ``j`` params, offsets ``F_*``/``J_*``; eq19's
+#: constraint ``spec``, bound params ``bprm``, box half-widths ``half``, uncertain ``cols``),
+Consts = namedtuple("Consts", ["f", "j", "spec", "bprm", "half", "cols"])
+#: the run's state, inputs and outputs (plant state ``y``, controller memory ``mem`` at offsets
+#: ``M_*``, per-sample record ``rec`` at ``R_*``, HDV ``draws`` and ``dist``, the grid and its
+#: signals as :class:`edsr.integrate.Record` has them, grid points so far ``n_grid``),
+Loop = namedtuple("Loop", ["y", "mem", "rec", "draws", "dist", "grid", "sig", "n_grid"])
+#: per-sample scratch (eq19 ``rows``, the QP's ``G``, ``hq``, its solution ``z``, the box
+#: ``centre``, held compensation ``comp``, the plant's held inputs and RK4 ``work``),
+Scratch = namedtuple("Scratch", ["rows", "G", "hq", "z", "centre", "comp", "held", "work"])
+#: and the in-loop Goldfarb-Idnani solver's factor and workspace.
+Solver = namedtuple("Solver", ["J0", "z0", "work", "active", "aux", "z_full", "lb", "ub"])
 FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2}
 
 
@@ -203,11 +220,11 @@ def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.n
 
 
 @njit
-def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.ndarray,
-             dist: np.ndarray, f: np.ndarray, j: np.ndarray, spec: np.ndarray,
-             bprm: np.ndarray, half: np.ndarray, cols: np.ndarray, rows: np.ndarray,
-             G: np.ndarray, hq: np.ndarray, centre: np.ndarray) -> int:
-    """Sample k up to the QP: returns C_COMPLETED, C_HOLD or C_SOLVE (G, hq filled)."""
+def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
+    """Sample k up to the QP: returns C_COMPLETED, C_HOLD or C_SOLVE (s.G, s.hq filled)."""
+    y, mem, rec, draws, dist = lp.y, lp.mem, lp.rec, lp.draws, lp.dist
+    f, j, spec, bprm, half, cols = c.f, c.j, c.spec, c.bprm, c.half, c.cols
+    rows, G, hq, centre = s.rows, s.G, s.hq, s.centre
     if j[J_STOPC] == 1 and k > 0 and abs(y[5] - f[F_L]) <= f[F_SIGMA]:
         return C_COMPLETED
     lw = f[F_LW]
@@ -333,16 +350,13 @@ def _held_of(rec_row: np.ndarray, held: np.ndarray) -> None:
 
 
 @njit
-def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray,
-             rec: np.ndarray, draws: np.ndarray, dist: np.ndarray, f: np.ndarray,
-             j: np.ndarray, spec: np.ndarray, bprm: np.ndarray, half: np.ndarray,
-             cols: np.ndarray, rows: np.ndarray, G: np.ndarray, hq: np.ndarray,
-             centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray, piprm: np.ndarray,
-             ttab: np.ndarray, tfill: np.ndarray, knots: np.ndarray, vals: np.ndarray,
-             grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray, work: np.ndarray,
-             held: np.ndarray) -> int:
-    """Finish sample k (``outcome``: -2 no QP, -1 QP unusable, 1 usable with solution z),
+def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
+    """Finish sample k (``outcome``: -2 no QP, -1 QP unusable, 1 usable with solution s.z),
     integrate it, and prepare sample k+1. Returns the code of what happens next."""
+    y, mem, rec, n_grid = lp.y, lp.mem, lp.rec, lp.n_grid
+    f, j, spec = c.f, c.j, c.spec
+    rows, z, comp, held = s.rows, s.z, s.comp, s.held
+    pprm, piprm = plant.prm, plant.iprm
     xi = mem[M_XI:M_XI + 4]
     if outcome != -2:
         if outcome == 1:
@@ -391,39 +405,30 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
             comp[:] = 0.0
     n0 = n_grid[0]
     M = j[J_M]
-    fill_time_rows(k, f[F_TS], f[F_DT], M, pprm, piprm, knots, vals, ttab, tfill)
-    done = integrate_sample(y, f[F_DT], M, held, comp, use_held, pprm, piprm, ttab, grid, sig,
-                            n0, work)
+    fill_time_rows(k, f[F_TS], f[F_DT], M, plant)
+    done = integrate_sample(y, f[F_DT], M, held, comp, use_held, plant, lp, n0, s.work)
     if done < M:
         n_grid[0] = n0 + done + 1
         return C_DIVERGED
     n_grid[0] = n0 + M
     if k + 1 >= j[J_K]:
         return C_HORIZON
-    return _prepare(k + 1, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G,
-                    hq, centre)
+    return _prepare(k + 1, lp, c, s)
 
 
 @njit
-def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
-                 gi_work: np.ndarray, gi_active: np.ndarray, gi_aux: np.ndarray,
-                 z_full: np.ndarray,
-                 lb: np.ndarray, ub: np.ndarray, z: np.ndarray, y: np.ndarray,
-                 mem: np.ndarray, rec: np.ndarray, draws: np.ndarray, dist: np.ndarray,
-                 f: np.ndarray, j: np.ndarray, spec: np.ndarray, bprm: np.ndarray,
-                 half: np.ndarray, cols: np.ndarray, rows: np.ndarray, G: np.ndarray,
-                 hq: np.ndarray, centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray,
-                 piprm: np.ndarray, ttab: np.ndarray, tfill: np.ndarray, knots: np.ndarray,
-                 vals: np.ndarray, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
-                 work: np.ndarray, held: np.ndarray, out: np.ndarray) -> None:
+def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any,
+                 plant: Any, out: np.ndarray) -> None:
     """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
-    :func:`edsr.qp.goldfarb_idnani.gi_solve`: no Python between samples.
+    :func:`edsr.qp.goldfarb_idnani.gi_solve` (``gi``: :class:`Solver`): no Python between
+    samples.
 
     ``code`` is what :func:`_prepare` returned for sample k. On return out[0] is the code of
     what happens next and out[1] the next sample index (C_COMPLETED at sample out[1]; a
     prepared sample out[1] when the run reached ``k_end``; C_STOP, C_DIVERGED or C_HORIZON
     after sample out[1] - 1).
     """
+    G, hq, z, rec = s.G, s.hq, s.z, lp.rec
     while True:
         if code == C_COMPLETED or k >= k_end:
             break
@@ -433,26 +438,25 @@ def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
             for r in range(G.shape[0]):
                 if not math.isfinite(hq[r]):
                     finite = False
-                for c in range(G.shape[1]):
-                    if not math.isfinite(G[r, c]):
+                for q in range(G.shape[1]):
+                    if not math.isfinite(G[r, q]):
                         finite = False
             if not finite:
                 rec[k, R_STATUS] = S_INVALID
                 outcome = -1
             else:
-                gi = gi_solve(J0, z0, G, hq, lb, ub, z_full, gi_work, gi_active, gi_aux)
-                if gi == GI_OPTIMAL:
+                st = gi_solve(gi.J0, gi.z0, G, hq, gi.lb, gi.ub, gi.z_full, gi.work, gi.active,
+                              gi.aux)
+                if st == GI_OPTIMAL:
                     rec[k, R_STATUS] = S_OPTIMAL
                     for i in range(8):
-                        z[i] = z_full[i]
+                        z[i] = gi.z_full[i]
                     outcome = 1
                 else:
-                    rec[k, R_STATUS] = (S_INFEASIBLE if gi == GI_INFEASIBLE else
-                                        S_MAX_ITER if gi == GI_MAX_ITER else S_NUMERICAL)
+                    rec[k, R_STATUS] = (S_INFEASIBLE if st == GI_INFEASIBLE else
+                                        S_MAX_ITER if st == GI_MAX_ITER else S_NUMERICAL)
                     outcome = -1
-        code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid,
-                        sig, n_grid, work, held)
+        code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP or code == C_DIVERGED or code == C_HORIZON:
             break
@@ -480,8 +484,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     _, half = robust_box(x0, x0[2], sc)
     cols, n_rows = qp_layout(sc)
     P, q, lb, ub = qp_constant_parts(sc)
-    pprm, piprm, knots, vals = plant_params(sc, compensates)
-    ttab, tfill = time_table(sc, pprm, piprm, knots, vals)
+    plant = make_plant(sc, compensates)
     draws, dist = _hdv_tables(sc, seed)
     y = np.array([*x0.ravel(), *veh.H, *sc.compensator.rho0], dtype=float)
     mem = np.zeros(N_MEM)
@@ -490,21 +493,14 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     rec = np.zeros((K + 1, N_REC))
     rec[:, R_STATUS] = HELD
     solve_s = np.zeros(K + 1)
-    rows = np.zeros((spec.shape[0], 10))
-    G = np.zeros((n_rows, 8))
-    hq = np.zeros(n_rows)
-    centre = np.zeros(cbf.N_R)
-    comp = np.zeros(4)
-    grid = np.empty((K * M + 1, 22))
-    sig = np.empty((K * M + 1, N_SIG))
-    n_grid = np.zeros(1, dtype=np.int64)
-    work = np.zeros((5, N_WORK))
-    held = np.zeros(14)
-    z = np.zeros(8)
-    problem = QpProblem(P=P, q=q, G=G, h=hq, lb=lb, ub=ub)
+    lp = Loop(y, mem, rec, draws, dist, np.empty((K * M + 1, 22)), np.empty((K * M + 1, N_SIG)),
+              np.zeros(1, dtype=np.int64))
+    c = Consts(f, j, spec, bprm, half, cols)
+    s = Scratch(np.zeros((spec.shape[0], 10)), np.zeros((n_rows, 8)), np.zeros(n_rows),
+                np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(14), np.zeros((5, N_WORK)))
+    problem = QpProblem(P=P, q=q, G=s.G, h=s.hq, lb=lb, ub=ub)
     termination, t_complete = "horizon", None
-    code = _prepare(0, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
-                    centre)
+    code = _prepare(0, lp, c, s)
     k = 0
     if isinstance(backend, GoldfarbIdnaniBackend):
         # the QP solved inside the compiled loop: one call per run (or per STOP_POLL_SAMPLES
@@ -512,8 +508,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         J0, z0 = np.empty((8, 8)), np.empty(8)
         if gi_factor(P, q, J0, z0) != GI_OPTIMAL:
             raise ValueError("eq20's P is not positive definite; see [qp] steer_weight")
-        gi_work, gi_active, gi_aux = gi_workspace(8, G.shape[0])
-        z_full, out = np.empty(8), np.zeros(2, dtype=np.int64)
+        gi = Solver(J0, z0, *gi_workspace(8, s.G.shape[0]), np.empty(8), lb, ub)
+        out = np.zeros(2, dtype=np.int64)
         ends = {C_STOP: "qp_infeasible", C_DIVERGED: "diverged", C_HORIZON: "horizon"}
         while True:
             if code == C_COMPLETED:
@@ -526,16 +522,12 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
                 termination = "stopped"
                 break
             k_end = K + 1 if stop_requested is None else k + STOP_POLL_SAMPLES
-            _run_samples(k, code, k_end, J0, z0, gi_work, gi_active, gi_aux, z_full, lb, ub, z, y,
-                         mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
-                         centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid, sig, n_grid,
-                         work, held, out)
+            _run_samples(k, code, k_end, gi, lp, c, s, plant, out)
             code, k_next = int(out[0]), int(out[1])
             solve_s[k:k_next][rec[k:k_next, R_STATUS] != HELD] = math.nan
             k = k_next
-        return _finish(sc, grid, sig, n_grid, y, rec, solve_s, k, termination, t_complete,
-                       (comp, pprm, piprm, knots, vals, work))
-    status_index = {s: i for i, s in enumerate(STATUS_CODES)}
+        return _finish(sc, lp, s, plant, solve_s, k, termination, t_complete)
+    status_index = {st: i for i, st in enumerate(STATUS_CODES)}
     while True:
         if code == C_COMPLETED:
             termination, t_complete = "completed", k * sc.sim.ts_s
@@ -549,13 +541,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             rec[k, R_STATUS] = status_index[res.status]
             solve_s[k] = res.solve_s
             if res.status.usable:
-                z[:] = res.z[:8]
+                s.z[:] = res.z[:8]
                 outcome = 1
             else:
                 outcome = -1
-        code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid,
-                        sig, n_grid, work, held)
+        code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP:
             termination = "qp_infeasible"
@@ -565,30 +555,28 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             break
         if code == C_HORIZON:
             break
-    return _finish(sc, grid, sig, n_grid, y, rec, solve_s, k, termination, t_complete,
-                   (comp, pprm, piprm, knots, vals, work))
+    return _finish(sc, lp, s, plant, solve_s, k, termination, t_complete)
 
 
-def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
-            y: np.ndarray, rec: np.ndarray, solve_s: np.ndarray, k: int, termination: str,
-            t_complete: float | None, plant: tuple[np.ndarray, ...]) -> FastRun:
+def _finish(sc: Scenario, lp: Any, s: Any, plant: Any, solve_s: np.ndarray, k: int,
+            termination: str, t_complete: float | None) -> FastRun:
     """The FastRun, with the end state appended to the grid (unless the run diverged).
 
     The end point's signals use the inputs of the last recorded sample, as at every other
-    grid point. A gamma_hat held over Ts is the last one applied (``comp``: a run stopped by
+    grid point. A gamma_hat held over Ts is the last one applied (``s.comp``: a run stopped by
     an infeasible QP applies nothing over its stopping sample), as on the reference kernel.
     """
-    comp, pprm, piprm, knots, vals, work = plant
-    n = int(n_grid[0])
+    grid, sig, y, rec = lp.grid, lp.sig, lp.y, lp.rec
+    n = int(lp.n_grid[0])
     if termination != "diverged" or n == 0:
         grid[n] = y
-        use_held = piprm[I_HOLD_COMP] == 1
+        use_held = plant.iprm[I_HOLD_COMP] == 1
         held = np.zeros(14)
         if k:
             _held_of(rec[k - 1], held)
         M = sc.sim.inner_steps
         t_n = (n // M) * sc.sim.ts_s + (n % M) * sc.sim.inner_dt_s  # as the time table's
-        point_signals(y, t_n, held, comp, use_held, pprm, piprm, knots, vals, sig[n], work)
+        point_signals(y, t_n, held, s.comp, use_held, plant, sig[n], s.work)
         if not k:  # nothing was applied yet
             sig[n, S_UAPP:S_UAPP + 2] = 0.0
             sig[n, S_EDOT:S_EDOT + 4] = 0.0

@@ -27,6 +27,7 @@ State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``h
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
@@ -55,6 +56,16 @@ N_PRM = 18
 I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK = range(6)
 N_IPRM = 6
 ATTACK_CODES = {"sinusoid": 0, "piecewise": 1, "none": 2}
+
+#: A run's plant parameters and time table, as one bundle for the compiled kernels:
+#: ``prm``/``iprm`` of :func:`plant_params` (float and int, offsets ``P_*``/``I_*``), the
+#: piecewise attack's ``knots`` and ``vals``, and :func:`time_table`'s ``ttab``, ``tfill``.
+Plant = namedtuple("Plant", ["prm", "iprm", "knots", "vals", "ttab", "tfill"])
+#: Where a run's grid goes: the states ``grid`` (N, N_Y) and the :data:`SIGNALS` ``sig``.
+Record = namedtuple("Record", ["grid", "sig"])
+#: The scalar constants of :func:`_rhs`, read once per sample from :class:`Plant`'s prm/iprm.
+RhsConsts = namedtuple("RhsConsts", ["lw", "vd", "al_a", "al_b", "u_lo", "u_hi", "saturate",
+                                     "paper_heading", "compensates"])
 
 
 def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.ndarray,
@@ -116,30 +127,37 @@ def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
 
 
 @njit(inline=True)
+def rhs_consts(prm: np.ndarray, iprm: np.ndarray) -> Any:
+    """The :class:`RhsConsts` of a run's parameter vectors."""
+    return RhsConsts(prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI],
+                     iprm[I_SATURATE] == 1, iprm[I_PAPER_HEADING] == 1,
+                     iprm[I_COMPENSATES] == 1)
+
+
+@njit(inline=True)
 def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarray,
-         use_held: bool, fu0: float, fu1: float, lw: float, vd: float, al_a: float,
-         al_b: float, u_lo: float, u_hi: float, saturate: bool, paper_heading: bool,
-         compensates: bool, out: np.ndarray) -> None:
+         use_held: bool, fu0: float, fu1: float, kc: Any, out: np.ndarray) -> None:
     """The closed-loop right-hand side into out[:22]; tp[o:o + 4] is the stage's time part.
 
     out[22:28] gets the stage's gamma, gamma_hat and applied u^s - gamma_hat (the grid
     signals of :data:`SIGNALS`).
 
-    Scalar parameters and unrolled vehicles (not loops over views): inlined into
-    :func:`integrate_sample`, this is what makes a step cheap. The arithmetic is the
-    reference's (:func:`edsr.simulator._make_rhs`), operation for operation.
+    Scalar parameters (``kc``: :class:`RhsConsts`) and unrolled vehicles (not loops over
+    views): inlined into :func:`integrate_sample`, this is what makes a step cheap. The
+    arithmetic is the reference's (:func:`edsr.simulator._make_rhs`), operation for operation.
     """
+    lw, vd, paper_heading = kc.lw, kc.vd, kc.paper_heading
     if use_held:
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
-    elif compensates:
+    elif kc.compensates:
         ea, eb = y[3] - vd, y[7] - vd
         ga = gamma_hat_of(ea, tp[o + 2], y[20])
         gb = gamma_hat_of(eb, tp[o + 3], y[21])
-        ra, rb = rho_hat_rate(ea, al_a), rho_hat_rate(eb, al_b)
+        ra, rb = rho_hat_rate(ea, kc.al_a), rho_hat_rate(eb, kc.al_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
-    ua = applied_input(held[0], ga, saturate, u_lo, u_hi)
-    ub = applied_input(held[2], gb, saturate, u_lo, u_hi)
+    ua = applied_input(held[0], ga, kc.saturate, kc.u_lo, kc.u_hi)
+    ub = applied_input(held[2], gb, kc.saturate, kc.u_lo, kc.u_hi)
     out[N_Y + S_GAMMA], out[N_Y + S_GAMMA + 1] = tp[o], tp[o + 1]
     out[N_Y + S_GHAT], out[N_Y + S_GHAT + 1] = ga, gb
     out[N_Y + S_UAPP], out[N_Y + S_UAPP + 1] = ua, ub
@@ -162,6 +180,13 @@ def _diverged(y: np.ndarray) -> bool:
         if not math.isfinite(y[i]):
             return True
     return diverged_state(y[3], y[7], y[20], y[21])
+
+
+def make_plant(scenario: Scenario, compensates: bool) -> Any:
+    """The run's :class:`Plant`: :func:`plant_params` and the (shared) :func:`time_table`."""
+    prm, iprm, knots, vals = plant_params(scenario, compensates)
+    ttab, tfill = time_table(scenario, prm, iprm, knots, vals)
+    return Plant(prm, iprm, knots, vals, ttab, tfill)
 
 
 _TABLES: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
@@ -193,10 +218,10 @@ def time_table(scenario: Scenario, prm: np.ndarray, iprm: np.ndarray, knots: np.
 
 
 @njit
-def fill_time_rows(k: int, ts: float, dt: float, M: int, prm: np.ndarray, iprm: np.ndarray,
-                   knots: np.ndarray, vals: np.ndarray, tab: np.ndarray,
-                   filled: np.ndarray) -> None:
+def fill_time_rows(k: int, ts: float, dt: float, M: int, plant: Any) -> None:
     """Make sure the :func:`time_table` rows of samples 0..k are filled (in order, once)."""
+    prm, iprm, knots, vals, tab, filled = (plant.prm, plant.iprm, plant.knots, plant.vals,
+                                           plant.ttab, plant.tfill)
     h2 = 0.5 * dt
     while filled[0] <= k:
         kk = filled[0]
@@ -212,26 +237,24 @@ def fill_time_rows(k: int, ts: float, dt: float, M: int, prm: np.ndarray, iprm: 
 
 @njit
 def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
-                     comp: np.ndarray, use_held: bool, prm: np.ndarray, iprm: np.ndarray,
-                     ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray, n0: int,
+                     comp: np.ndarray, use_held: bool, plant: Any, record: Any, n0: int,
                      work: np.ndarray) -> int:
-    """Integrate one sample in place; grid[n0 + m] gets y before step m, sig[n0 + m] the
-    :data:`SIGNALS` there (from the step's first stage, so at no extra cost).
+    """Integrate one sample in place; ``record.grid[n0 + m]`` gets y before step m,
+    ``record.sig[n0 + m]`` the :data:`SIGNALS` there (from the step's first stage, so at no
+    extra cost).
 
-    ``ttab`` is :func:`time_table` and ``n0`` the global index of the sample's first step.
-    Returns the number of steps taken; fewer than ``n_steps`` means the state diverged
-    (non-finite, |v| > 1e6 or rho_hat > 600) and ``y`` is left at the last good point.
+    ``plant`` is the run's :class:`Plant` (its ``ttab`` the :func:`time_table`) and ``n0`` the
+    global index of the sample's first step. Returns the number of steps taken; fewer than
+    ``n_steps`` means the state diverged (non-finite, |v| > 1e6 or rho_hat > 600) and ``y`` is
+    left at the last good point.
 
     ``work`` is a (5, N_WORK) scratch array (k1..k4 and the stage state).
     """
     k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
-    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, prm[P_LW])  # U: no input
-    rk4 = iprm[I_SCHEME] == 0
-    lw, vd, al_a, al_b = prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB]
-    u_lo, u_hi = prm[P_ULO], prm[P_UHI]
-    sat = iprm[I_SATURATE] == 1
-    paper = iprm[I_PAPER_HEADING] == 1
-    compensates = iprm[I_COMPENSATES] == 1
+    grid, sig, ttab = record.grid, record.sig, plant.ttab
+    kc = rhs_consts(plant.prm, plant.iprm)
+    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)  # U: no input
+    rk4 = plant.iprm[I_SCHEME] == 0
     h2 = 0.5 * dt
     sixth = dt / 6.0
     for m in range(n_steps):
@@ -239,8 +262,7 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         for i in range(N_Y):
             grid[n, i] = y[i]
         tp = ttab[n]
-        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi, sat,
-             paper, compensates, k1)
+        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, k1)
         for i in range(6):
             sig[n, i] = k1[N_Y + i]
         for i in range(4):
@@ -251,16 +273,13 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         else:
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k1[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k2)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, kc, k2)
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k2[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k3)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, kc, k3)
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k3[i]
-            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k4)
+            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, kc, k4)
             for i in range(N_Y):
                 ys[i] = y[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if _diverged(ys):
@@ -272,17 +291,15 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
 
 @njit
 def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
-                  use_held: bool, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
-                  vals: np.ndarray, sig_row: np.ndarray, work: np.ndarray) -> None:
+                  use_held: bool, plant: Any, sig_row: np.ndarray, work: np.ndarray) -> None:
     """The :data:`SIGNALS` at one point (a run's last, where no step starts)."""
     tp2 = np.empty((1, 4))
-    _time_part(t, prm, iprm, knots, vals, tp2, 0, 0)
+    _time_part(t, plant.prm, plant.iprm, plant.knots, plant.vals, tp2, 0, 0)
     tp = tp2[0]
-    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, prm[P_LW])
+    kc = rhs_consts(plant.prm, plant.iprm)
+    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)
     out = work[0]
-    _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, prm[P_LW],
-         prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI], iprm[I_SATURATE] == 1,
-         iprm[I_PAPER_HEADING] == 1, iprm[I_COMPENSATES] == 1, out)
+    _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, out)
     for i in range(6):
         sig_row[i] = out[N_Y + i]
     for i in range(4):

@@ -46,6 +46,8 @@ Example
 from __future__ import annotations
 
 import math
+from collections import namedtuple
+from typing import Any
 
 import numpy as np
 
@@ -194,7 +196,7 @@ def _lane_row(r: int, kind: int, i: int, centre: np.ndarray, half: np.ndarray,
 def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h: np.ndarray,
                  prm: np.ndarray, out_b: np.ndarray, out_c: np.ndarray, out_gmin: np.ndarray,
                  out_gmax: np.ndarray, scratch: np.ndarray) -> None:
-    k_alpha, lw = prm[0], prm[1]
+    k_alpha = prm[0]
     a = prm[5] if i == 0 else prm[7]
     bb = prm[6] if i == 0 else prm[8]
     si, sj = 4 * i, 4 * j
@@ -209,9 +211,9 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
     ey0 = centre[17] if is_h else 0.0
     b0 = dx0 * dx0 / (a * vi0) ** 2 + dy0 * dy0 / (bb * vi0) ** 2 - 1.0
     out_b[r] = b0
-    lf0, gu0, gpi0, gpj0, mag0 = _ellipse_point(dx0, dy0, vi0, math.cos(thi0), math.sin(thi0),
-                                                vj0, math.cos(thj0), math.sin(thj0), ex0, ey0,
-                                                h, a, bb, k_alpha, lw, is_h, is_cav)
+    lf0, gu0, gpi0, gpj0, mag0 = _ellipse_point(
+        dx0, dy0, vi0, math.cos(thi0), math.sin(thi0), vj0, math.cos(thj0), math.sin(thj0),
+        ex0, ey0, EllipseRow(h[0], h[1], a, bb, k_alpha, is_h, is_cav))
     nan = lf0 != lf0 or gu0 != gu0 or gpi0 != gpi0 or gpj0 != gpj0
     # --- corner values of each dependency dim ---
     dxs, dys, ddxs, ddys, kxs, kys = (scratch[0], scratch[1], scratch[2], scratch[3],
@@ -347,12 +349,18 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
         out_gmax[r, 2 * j + 1] = _widen_max(gmx2, gmag_mx2)
 
 
+#: One ellipse row's constants for :func:`_ellipse_point`: the HDV model's h_x, h_y, the
+#: ellipse a_i, b_i, the class-K gain, and whether j is the HDV or a CAV.
+EllipseRow = namedtuple("EllipseRow", ["h_x", "h_y", "a", "bb", "k_alpha", "is_h", "is_cav"])
+
+
 @njit
 def _ellipse_point(dx: float, dy: float, vi: float, ci: float, si: float, vj: float, cj: float,
-                   sj: float, ex: float, ey: float, h: np.ndarray, a: float, bb: float,
-                   k_alpha: float, lw: float, is_h: bool,
-                   is_cav: bool) -> tuple[float, float, float, float, float]:
-    """(lf + alpha b, L_g u_i, L_g phi_i, L_g phi_j, magnitude) at one point, as cbf.py does."""
+                   sj: float, ex: float, ey: float,
+                   row: Any) -> tuple[float, float, float, float, float]:
+    """(lf + alpha b, L_g u_i, L_g phi_i, L_g phi_j, magnitude) at one point, as cbf.py does
+    (``row``: :class:`EllipseRow`)."""
+    a, bb, k_alpha, is_cav = row.a, row.bb, row.k_alpha, row.is_cav
     av2 = (a * vi) ** 2
     bv2 = (bb * vi) ** 2
     ddx = 2.0 * dx / av2
@@ -361,9 +369,9 @@ def _ellipse_point(dx: float, dy: float, vi: float, ci: float, si: float, vj: fl
     dv = -2.0 * (dx * dx / (a * a) + dy * dy / (bb * bb)) / vi ** 3
     lf = -ddx * (vi * ci) + -ddy * (vi * si) + k_alpha * b
     mag = abs(ddx * vi * ci) + abs(ddy * vi * si) + abs(k_alpha * b) + k_alpha
-    if is_h:
-        t1 = ddx * (vj * cj + h[0] + ex)
-        t2 = ddy * (vj * sj + h[1] + ey)
+    if row.is_h:
+        t1 = ddx * (vj * cj + row.h_x + ex)
+        t2 = ddy * (vj * sj + row.h_y + ey)
     else:
         t1 = ddx * (vj * cj)
         t2 = ddy * (vj * sj)

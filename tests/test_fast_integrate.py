@@ -10,10 +10,10 @@ from edsr.controllers.event_qp import BaselineController, EdsrController
 from edsr.integrate import (
     N_SIG,
     N_WORK,
+    Record,
     fill_time_rows,
     integrate_sample,
-    plant_params,
-    time_table,
+    make_plant,
 )
 from edsr.scenario import load_scenario
 from edsr.simulator import _make_rhs, _step
@@ -42,14 +42,13 @@ def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
     for m in range(M):
         y = _step(rhs, sc.sim.integrator, t_k + m * dt, y, dt, held, None)
         ref.append(y)
-    prm, iprm, knots, vals = plant_params(sc, ctrl_cls is EdsrController)
-    tab, filled = time_table(sc, prm, iprm, knots, vals)
-    fill_time_rows(k, sc.sim.ts_s, dt, M, prm, iprm, knots, vals, tab, filled)
+    plant = make_plant(sc, ctrl_cls is EdsrController)
+    fill_time_rows(k, sc.sim.ts_s, dt, M, plant)
     yf = np.array(y0, dtype=float)
     grid = np.zeros((sc.sim.n_samples * M, 22))
     sig = np.zeros((sc.sim.n_samples * M, N_SIG))
-    done = integrate_sample(yf, dt, M, np.array(held), np.zeros(4), False, prm, iprm, tab,
-                            grid, sig, k * M, np.zeros((5, N_WORK)))
+    done = integrate_sample(yf, dt, M, np.array(held), np.zeros(4), False, plant,
+                            Record(grid, sig), k * M, np.zeros((5, N_WORK)))
     assert done == M
     np.testing.assert_array_equal(grid[k * M:(k + 1) * M], np.array(ref[:-1]))
     np.testing.assert_array_equal(yf, np.array(ref[-1]))
