@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -101,8 +102,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """Run the closed loop once, on the kernel that ``scenario.sim.kernel`` names.
 
     ``"fast"`` (default) runs :func:`edsr.fast_loop.simulate_fast` for the registered ``edsr``
-    and ``baseline`` controllers with eq19's corner minimum (any other controller object, and
-    ``cbf.robust_min = "interval"``, runs on the reference kernel);
+    and ``baseline`` controllers and their subclasses that redefine nothing it compiles, with
+    eq19's corner minimum (any other controller object, with a warning once, and
+    ``cbf.robust_min = "interval"`` run on the reference kernel: :func:`kernel_for`);
     ``"reference"`` runs :func:`simulate_reference`, the readable loop. Both give the same
     outcome (``python -m benchmarks``, ``tests/test_fast_loop.py``).
 
@@ -134,8 +136,7 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
         scenario = adapt(scenario)
     stop_requested = getattr(recorder, "stop_requested", None)
     progress = getattr(recorder, "progress", None)
-    if (scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers()
-            and scenario.cbf.robust_min == "corners"):
+    if kernel_for(scenario, ctrl) == "fast":
         from .fast_loop import simulate_fast
 
         fast_progress = None
@@ -156,11 +157,56 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     return traj
 
 
+class ReferenceKernelWarning(UserWarning):
+    """A controller asked for the fast kernel runs on the (~300x slower) reference kernel."""
+
+
+#: What the fast kernel compiles of a built-in controller: a subclass that redefines none of
+#: these runs on it (a renamed EDSR, say); one that does runs on the reference kernel.
+COMPILED_MEMBERS = ("__init__", "start", "on_sample", "compensation", "compensates")
+_WARNED: set[type] = set()
+
+
 def _fast_controllers() -> tuple[type, ...]:
     from .controllers.event_qp import BaselineController, EdsrController
     from .controllers.repaired import EdsrRepairedController
 
     return (BaselineController, EdsrController, EdsrRepairedController)
+
+
+def compiled_form(cls: type) -> type | None:
+    """The built-in controller whose compiled form runs ``cls`` exactly, or None.
+
+    That is ``cls`` itself when it is ``EdsrController`` or ``BaselineController``, or the one
+    it subclasses when it redefines none of :data:`COMPILED_MEMBERS` (only its name, say).
+    """
+    for base in _fast_controllers():
+        if issubclass(cls, base) and all(getattr(cls, m) is getattr(base, m)
+                                         for m in COMPILED_MEMBERS):
+            return base
+    return None
+
+
+def kernel_for(scenario: Scenario, ctrl: Any) -> str:
+    """``"fast"`` or ``"reference"``: the kernel :func:`simulate` runs ``ctrl`` on.
+
+    The fast kernel when the scenario asks for it (``sim.kernel``, eq19 by corners) and the
+    controller has a compiled form (:func:`compiled_form`). A controller without one, when
+    the fast kernel was asked for, runs on the reference kernel with a
+    :class:`ReferenceKernelWarning`, once per class and process (never silently).
+    """
+    if scenario.sim.kernel != "fast" or scenario.cbf.robust_min != "corners":
+        return "reference"
+    if compiled_form(type(ctrl)) is not None:
+        return "fast"
+    if type(ctrl) not in _WARNED:
+        _WARNED.add(type(ctrl))
+        warnings.warn(f"controller {getattr(ctrl, 'name', type(ctrl).__name__)!r} "
+                      f"({type(ctrl).__qualname__}) has no compiled form: it runs on the "
+                      "reference kernel (~300x slower). Subclasses of the built-in controllers "
+                      f"that redefine none of {', '.join(COMPILED_MEMBERS)} run on the fast "
+                      "kernel.", ReferenceKernelWarning, stacklevel=3)
+    return "reference"
 
 
 def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
@@ -327,20 +373,21 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
     }
     return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
                  sig[:, S_GAMMA:S_GAMMA + 2], sig[:, S_GHAT:S_GHAT + 2], run.termination,
-                 run.t_complete, wall0, u_applied=sig[:, S_UAPP:S_UAPP + 2],
-                 e_dot=sig[:, S_EDOT:S_EDOT + 4], k0=k0)
+                 run.t_complete, wall0,
+                 recorded=(sig[:, S_UAPP:S_UAPP + 2], sig[:, S_EDOT:S_EDOT + 4]), k0=k0)
 
 
 def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
           samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: str,
-          t_complete: float | None, wall0: float, *, u_applied: np.ndarray | None = None,
-          e_dot: np.ndarray | None = None, k0: int = 0) -> Trajectory:
+          t_complete: float | None, wall0: float, *,
+          recorded: tuple[np.ndarray, np.ndarray] | None = None, k0: int = 0) -> Trajectory:
     """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel).
 
     The reference kernel leaves ``u_applied`` and ``e_dot`` to be computed here from the held
-    inputs; the fast kernel records them during integration (the same model functions,
-    compared in ``tests/test_fast_loop.py``). ``k0 > 0``: ``Y`` and ``samples`` are a window
-    of the run from sample k0 (grid row k0 * M) on.
+    inputs; the fast kernel records them during integration and passes the pair as
+    ``recorded`` (the same model functions, compared in ``tests/test_fast_loop.py``).
+    ``k0 > 0``: ``Y`` and ``samples`` are a window of the run from sample k0 (grid row
+    k0 * M) on.
     """
     dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
     N = Y.shape[0]
@@ -350,8 +397,8 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
     rho = Y[:, 20:22]
     u_s, h, xi_h, dist = samples["u_s"], samples["h"], samples["xi_h"], samples["disturbance"]
     Kr = u_s.shape[0]
-    if u_applied is not None and e_dot is not None:
-        u_app = u_applied
+    if recorded is not None:
+        u_app, e_dot = recorded
     elif Kr:
         k_of_n = np.minimum(np.arange(N) // M, Kr - 1)
         sat, lo, hi = (scenario.qp.input_bounds == "saturate_applied", scenario.cav.u_min,
