@@ -48,7 +48,9 @@ OPTIONS = ("", "qp.input_bounds=saturate_applied", "trigger.mode=every_sample",
            "trigger.mode=never", "cbf.lg_sign=previous", "clf.channels=both",
            "compensator.evaluation=hold", "qp.on_infeasible=brake", "qp.on_infeasible=terminate",
            "estimator.h_update=increment", "estimator.heading_model=zero", "sim.integrator=euler",
-           "sim.stop_on_completion=true")
+           "sim.stop_on_completion=true",
+           # edsr_repaired's options (docs/REPAIR.md), one at a time on edsr and baseline
+           "compensator.error=reference_model", "estimator.init=match", "trigger.lookahead=true")
 
 GRID = ("t", "x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
 SAMPLES = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "e_pre", "e_dot_pre",
@@ -62,7 +64,8 @@ COUNT = [0]
 
 def parity_cases() -> st.SearchStrategy[tuple[Case, str]]:
     """(case, controller): a generated run with one kernel option on top of the short base."""
-    return st.tuples(st.sampled_from(OPTIONS), st.sampled_from(("edsr", "baseline"))).flatmap(
+    return st.tuples(st.sampled_from(OPTIONS),
+                     st.sampled_from(("edsr", "baseline", "edsr_repaired"))).flatmap(
         lambda oc: cases(base=BASE + ((oc[0],) if oc[0] else ()), t_max_s=HORIZON_S).map(
             lambda case: (case, oc[1])))
 
