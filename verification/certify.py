@@ -3,7 +3,8 @@
 Every certificate or refutation goes through the independent checker; a solver's "optimal" is
 never reported as a proof. The kind says what decided the claim: ``identity`` (exact
 expansion), ``lp``, ``sos``, ``refutation`` (point or trajectory) or ``condition`` (left to the
-audit along runs).
+audit along runs). Each verdict is then cross-checked by z3 and arb
+(:mod:`verification.crosscheck`), which see only the claim, never the certificate.
 
 Example
 -------
@@ -14,6 +15,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -22,6 +24,7 @@ from typing import Any
 from .certificates import IdentityCertificate
 from .checker import CheckResult, check
 from .claims import CLAIMS
+from .crosscheck import CrossCheck
 from .spec import Claim
 from .status import Status
 
@@ -46,13 +49,30 @@ class ClaimReport:
     refutation: dict[str, Any] | None = None
     message: str = ""
     condition: str | None = None
+    cross_check: CrossCheck | None = None
+    cross_check_detail: dict[str, Any] | None = None
+    cross_check_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of the CLI contract (exactly its keys)."""
         return {"name": self.name, "equation": self.equation, "status": self.status.value,
                 "kind": self.kind, "residual": self.residual, "min_eig": self.min_eig,
                 "solve_s": round(self.solve_s, 6), "check_s": round(self.check_s, 6),
-                "refutation": self.refutation}
+                "refutation": self.refutation,
+                "cross_check": None if self.cross_check is None else self.cross_check.value,
+                "cross_check_detail": self.cross_check_detail,
+                "cross_check_s": round(self.cross_check_s, 6)}
+
+
+def with_cross_check(claim: Claim, report: ClaimReport, *,
+                     smt_timeout_s: float | None = None) -> ClaimReport:
+    """``report`` with its :func:`verification.crosscheck.cross_check` filled in."""
+    from .crosscheck import cross_check
+
+    t0 = time.perf_counter()
+    res = cross_check(claim, report, timeout_s=smt_timeout_s)
+    return dataclasses.replace(report, cross_check=res.value, cross_check_detail=res.to_json(),
+                               cross_check_s=time.perf_counter() - t0)
 
 
 def _report(claim: Claim, kind: str, res: CheckResult, solve_s: float, extra: str = ""
@@ -65,8 +85,9 @@ def _report(claim: Claim, kind: str, res: CheckResult, solve_s: float, extra: st
 
 def certify_claim(claim: Claim, *, backends: Sequence[str] | None = None,
                   lp_degrees: Iterable[int] = LP_DEGREES, sos_orders: Iterable[int] = SOS_ORDERS,
-                  seed: int = 0) -> ClaimReport:
-    """Decide one claim: identity, LP, SOS, refutation, or leave it to the audit.
+                  seed: int = 0, cross_check: bool = True,
+                  smt_timeout_s: float | None = None) -> ClaimReport:
+    """Decide one claim (identity, LP, SOS, refutation, or the audit), then cross-check it.
 
     Parameters
     ----------
@@ -79,7 +100,19 @@ def certify_claim(claim: Claim, *, backends: Sequence[str] | None = None,
         Degrees/orders tried.
     seed : int
         Seed of the counterexample search.
+    cross_check : bool
+        Also run :func:`with_cross_check` (z3 and arb; needs z3-solver and python-flint).
+    smt_timeout_s : float, optional
+        z3's time limit for the claim (default :data:`verification.smt.TIMEOUT_S`).
     """
+    report = _decide(claim, backends=backends, lp_degrees=lp_degrees, sos_orders=sos_orders,
+                     seed=seed)
+    return with_cross_check(claim, report, smt_timeout_s=smt_timeout_s) if cross_check \
+        else report
+
+
+def _decide(claim: Claim, *, backends: Sequence[str] | None, lp_degrees: Iterable[int],
+            sos_orders: Iterable[int], seed: int) -> ClaimReport:
     if claim.relation == "==":
         res = check(claim, IdentityCertificate(claim=claim.name))
         return _report(claim, "identity", res, 0.0)

@@ -320,7 +320,7 @@ def _claims() -> tuple[Claim, ...]:
             original_variables=(O_T, O_ETA, O_K),
             original_hypotheses=(H_T_NN,),
             original_target=_h("envelope - exp(-c t^2)|eta| exp(k t) >= 0",
-                               lambda x, m: _n(m, "eta_bar") * m.exp(kb**2 / c_ * m.num(1))
+                               lambda x, m: _n(m, "eta_bar") * m.exp(m.num(kb**2 / c_))
                                * m.exp(-_n(m, "c") * x["t"] ** 2 / 2)
                                - m.exp(-_n(m, "c") * x["t"] ** 2) * m.abs(x["eta"])
                                * m.exp(x["k"] * x["t"])),

@@ -1,10 +1,13 @@
 """The ``edsr certify`` and ``edsr audit`` subcommands (loaded through ``edsr.commands``).
 
-``edsr certify [--json] [--claim NAME]... [--backend NAME]``: decide every claim of the proof of
-Theorem 1 and compare with the pinned table in :mod:`verification.expected`. With ``--json``
-stdout carries exactly one JSON object ``{"claims": [...]}``; the human table goes to stderr.
-Exit 0 when every claim has its pinned status and kind, 1 otherwise, 2 on bad input, 3 on an
-internal error.
+``edsr certify [--json] [--claim NAME]... [--backend NAME] [--smt-timeout S]``: decide every
+claim of the proof of Theorem 1, cross-check each verdict with z3 and arb
+(:mod:`verification.crosscheck`) and compare with the pinned table in
+:mod:`verification.expected`. With ``--json`` stdout carries exactly one JSON object
+``{"claims": [...]}``, each claim with its ``cross_check``; the human table goes to stderr.
+Exit 0 when every claim has its pinned status and kind and no cross-check disagrees, 1
+otherwise, 2 on bad input or when z3-solver / python-flint is missing (the message says how to
+install them), 3 on an internal error.
 
 ``edsr audit RUN.mcap [--json]``: each hypothesis of Theorem 1, the proof's extra conditions and
 the conclusions along a recorded run (:mod:`verification.audit`), and a verdict. With ``--json``
@@ -20,12 +23,16 @@ from __future__ import annotations
 import json
 import sys
 import traceback
+from collections import Counter
 from typing import TYPE_CHECKING
 
 import click
 
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
 from edsr.errors import EdsrError
+
+from .crosscheck import CrossCheck
+from .errors import MissingDependency
 
 if TYPE_CHECKING:
     from .audit import AuditReport
@@ -37,7 +44,7 @@ def _table(reports: list, expected: dict) -> None:
 
     table = Table(title="Theorem 1: proof steps")
     for col in ("claim", "status", "kind", "residual", "min_eig", "solve s", "check s",
-                "pinned"):
+                "pinned", "cross-check"):
         table.add_column(col, no_wrap=True)
     for r in reports:
         pinned = expected.get(r.name)
@@ -47,8 +54,16 @@ def _table(reports: list, expected: dict) -> None:
                       "" if r.min_eig is None else f"{r.min_eig:.1e}",
                       f"{r.solve_s:.2f}", f"{r.check_s:.3f}",
                       "ok" if ok else f"EXPECTED {pinned[0].value}/{pinned[1]}" if pinned
-                      else "not pinned")
-    Console(stderr=True, width=160).print(table)
+                      else "not pinned",
+                      "" if r.cross_check is None else r.cross_check.value)
+    con = Console(stderr=True, width=170)
+    con.print(table)
+    counts = Counter(r.cross_check.value for r in reports if r.cross_check is not None)
+    con.print("cross-check (z3 + arb): " + ", ".join(f"{counts[v.value]} {v.value}"
+                                                     for v in CrossCheck))
+    for r in reports:
+        if r.cross_check is CrossCheck.DISAGREES and r.cross_check_detail:
+            con.print(f"[red]DISAGREES[/red] {r.name}: {r.cross_check_detail['message']}")
 
 
 @click.command("certify")
@@ -57,7 +72,12 @@ def _table(reports: list, expected: dict) -> None:
               help="Only this claim (repeatable); default: every claim of the proof.")
 @click.option("--backend", "backends", multiple=True, type=click.Choice(["clarabel", "scs"]),
               help="SOS backend(s) to try in order; default: every installed one.")
-def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...]) -> None:
+@click.option("--smt-timeout", "smt_timeout_s", type=click.FloatRange(min=0, min_open=True),
+              default=None, metavar="S",
+              help="z3's time limit per claim in seconds (default 10); a claim that reaches "
+                   "it gets cross_check 'timeout'.")
+def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...],
+            smt_timeout_s: float | None) -> None:
     """Certify or refute each step of the proof of Theorem 1 (eq27-eq29 and after)."""
     try:
         from .certify import certify_all
@@ -76,9 +96,13 @@ def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...]) ->
                 raise click.UsageError(f"--backend {missing[0]} is not installed; install its "
                                        "package or pick one of "
                                        f"{', '.join(installed_backends())}")
-        reports = list(certify_all(claims, backends=backends or None))
+        reports = list(certify_all(claims, backends=backends or None,
+                                   smt_timeout_s=smt_timeout_s))
     except click.UsageError:
         raise
+    except MissingDependency as exc:
+        click.echo(f"edsr certify: {exc}", err=True)
+        sys.exit(2)
     except Exception as exc:  # an internal error: report it, exit 3 (never a silent pass)
         click.echo(f"edsr certify: internal error: {exc!r}", err=True)
         traceback.print_exc(file=sys.stderr)
@@ -87,6 +111,7 @@ def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...]) ->
         click.echo(json.dumps({"claims": [r.to_json() for r in reports]}))
     _table(reports, EXPECTED)
     ok = all(EXPECTED.get(r.name) == (r.status, r.kind) for r in reports)
+    ok = ok and not any(r.cross_check is CrossCheck.DISAGREES for r in reports)
     sys.exit(0 if ok else 1)
 
 

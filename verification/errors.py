@@ -15,3 +15,7 @@ class MalformedCertificate(EdsrError, ValueError):
 
 class InvalidTrajectory(EdsrError, ValueError):
     """Arrays given to a condition predicate have wrong shapes, non-finite or unsorted times."""
+
+
+class MissingDependency(EdsrError, ImportError):
+    """An optional package a command needs is not installed; the message says how to install it."""

@@ -7,7 +7,7 @@ from click.testing import CliRunner
 from verification.cli import certify
 
 KEYS = {"name", "equation", "status", "kind", "residual", "min_eig", "solve_s", "check_s",
-        "refutation"}
+        "refutation", "cross_check", "cross_check_detail", "cross_check_s"}
 
 
 def test_certify_json_subset():
@@ -30,4 +30,7 @@ def test_certify_bad_claim_exits_2():
 def test_certify_everything_matches_pins():
     res = CliRunner().invoke(certify, ["--json"])
     assert res.exit_code == 0, res.output
-    assert len(json.loads(res.stdout)["claims"]) == 15
+    claims = json.loads(res.stdout)["claims"]
+    assert len(claims) == 15
+    values = [c["cross_check"] for c in claims]
+    assert values.count("agrees") == 13 and values.count("not_applicable") == 2, values
