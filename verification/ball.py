@@ -42,7 +42,8 @@ PRECISIONS = (128, 256, 512, 1024)
 #: The largest precision tried before a margin counts as ``undecided``.
 MAX_BITS = PRECISIONS[-1]
 
-INSTALL = "pip install python-flint (or: pip install -e '.[test]')"
+INSTALL = ("pip install python-flint (a dependency of edsr-suite: `pip install -e .` "
+           "installs it)")
 
 Verdict = Literal["confirmed", "contradicted", "undecided"]
 

@@ -38,7 +38,8 @@ from .spec import Claim
 #: Default per-claim limit of the SMT solver (s).
 TIMEOUT_S = 10.0
 
-INSTALL = "pip install z3-solver (or: pip install -e '.[test]')"
+INSTALL = ("pip install z3-solver (a dependency of edsr-suite: `pip install -e .` installs "
+           "it)")
 
 
 def _z3() -> Any:

@@ -212,3 +212,18 @@ def test_ball_recheck_of_exact_point_values() -> None:
     assert ball.recheck_point(c, pt).verdict == "confirmed"
     assert ball.recheck_point(c, {**pt, "gamma": F(-2)}).verdict == "contradicted"
     assert ball.recheck_point(c, {"eps": F(1)}).verdict == "contradicted"
+
+
+def test_strict_hypotheses_stay_strict_in_strict_mode() -> None:
+    """x > 0 and -x >= 0 meet only at x = 0, which the strict hypothesis excludes: a target
+    that fails everywhere fails on the closure, and holds (vacuously) on the strict set."""
+    from verification.spec import Hypothesis, Variable
+
+    x = Poly.var("x")
+    c = Claim(name="boundary_only", equation="test", statement="test",
+              variables=(Variable(name="x", meaning="test", domain="real"),),
+              hypotheses=(Hypothesis(name="x > 0", poly=x, source="test", strict=True),
+                          Hypothesis(name="-x >= 0", poly=-x, source="test")),
+              target=Poly.const(-1), polynomialization="test")
+    assert smt.decide(c, mode="closure").verdict == "fails"
+    assert smt.decide(c, mode="strict").verdict == "holds"
