@@ -12,6 +12,16 @@ The enclosure is rigorous but not tight: an expression that uses a variable twic
 and dx / v) is bounded as if the uses were independent. ``x * x`` of the *same* interval object
 is a square (never negative).
 
+Infinite endpoints mean "unbounded": an interval is the set of reals between its endpoints. A
+product's bounds are therefore the min and max of the endpoint products with 0 * inf taken as 0
+(``[0, 1] * [-inf, inf]`` is ``[-inf, inf]``, ``[0, 1] * [1, inf]`` is ``[0, inf]``), a
+reciprocal of an unbounded endpoint is exactly 0, and an overflow is an infinite bound, never an
+exception. A NaN endpoint makes the whole result NaN. cos beyond :data:`TRIG_EXACT_RAD` in
+magnitude (sin: beyond TRIG_EXACT_RAD - pi/2, its argument being shifted) gives [-1, 1]: there,
+multiples of the float pi no longer locate the extrema. Division is x * (1 / y), so it is
+loose (still enclosing) where 1 / y overflows or is subnormal, and sin, as cos(x - pi/2), is
+wider than the exact range by about ulp(x - pi/2) absolute.
+
 Example
 -------
 >>> x = Interval(-1.0, 2.0)
@@ -27,6 +37,32 @@ from dataclasses import dataclass
 from typing import Any
 
 _TWO_PI = 2.0 * math.pi
+#: Largest |x| (rad) at which cos/sin locate their extrema with k * math.pi: the float multiple
+#: is within 1e-10 of k pi there, and cos is flat to 1e-20 that close to an extremum, far
+#: inside the two-ulp widening.
+TRIG_EXACT_RAD = 2.0**20
+
+
+def _mul(a: float, b: float) -> float:
+    """a * b with 0 * (+-inf) = 0: an infinite endpoint is a missing bound, not a number."""
+    if (a == 0.0 and math.isinf(b)) or (b == 0.0 and math.isinf(a)):
+        return 0.0
+    return a * b
+
+
+def _pow(x: float, n: int) -> float:
+    """x ** n, an overflow giving the infinity of x ** n's sign instead of OverflowError."""
+    try:
+        return x ** n
+    except OverflowError:
+        return math.copysign(math.inf, x) if n % 2 else math.inf
+
+
+def _recip(x: float, up: bool) -> float:
+    """1 / x rounded outward (down unless ``up``); exactly 0 for an infinite x."""
+    if math.isinf(x):
+        return 0.0
+    return _up(1.0 / x) if up else _down(1.0 / x)
 
 
 def _down(x: float, ulps: int = 1) -> float:
@@ -87,7 +123,9 @@ class Interval:
         o = Interval.of(other)
         if (self.lo == self.hi == 0.0) or (o.lo == o.hi == 0.0):
             return Interval(0.0, 0.0)  # 0 * [-inf, inf] is 0 here, not NaN
-        p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
+        p = (_mul(self.lo, o.lo), _mul(self.lo, o.hi), _mul(self.hi, o.lo), _mul(self.hi, o.hi))
+        if any(math.isnan(v) for v in p):  # min/max would drop a NaN depending on its place
+            return Interval(math.nan, math.nan)
         return Interval(_down(min(p)), _up(max(p)))
 
     __rmul__ = __mul__
@@ -96,21 +134,21 @@ class Interval:
         o = Interval.of(other)
         if o.lo <= 0.0 <= o.hi:
             return Interval(-math.inf, math.inf)
-        return self * Interval(_down(1.0 / o.hi), _up(1.0 / o.lo))
+        return self * Interval(_recip(o.hi, up=False), _recip(o.lo, up=True))
 
     def __rtruediv__(self, other: Any) -> Interval:
         return Interval.of(other) / self
 
     def square(self) -> Interval:
         a, b = abs(self.lo), abs(self.hi)
-        lo = 0.0 if self.lo <= 0.0 <= self.hi else min(a, b) ** 2
-        return Interval(_down(lo) if lo > 0 else 0.0, _up(max(a, b) ** 2))
+        lo = 0.0 if self.lo <= 0.0 <= self.hi else _pow(min(a, b), 2)
+        return Interval(_down(lo) if lo > 0 else 0.0, _up(_pow(max(a, b), 2)))
 
     def __pow__(self, n: int) -> Interval:
         if n == 2:
             return self.square()
         if n == 3:
-            return Interval(_down(self.lo ** 3), _up(self.hi ** 3))  # monotone
+            return Interval(_down(_pow(self.lo, 3)), _up(_pow(self.hi, 3)))  # monotone
         raise ValueError(f"Interval ** {n}: only squares and cubes are needed here")
 
     # --- the functions numpy calls on object arrays -------------------------------------------
@@ -124,7 +162,9 @@ class Interval:
 
 
 def _cos(lo: float, hi: float) -> Interval:
-    if not (math.isfinite(lo) and math.isfinite(hi)) or hi - lo >= _TWO_PI:
+    if math.isnan(lo) or math.isnan(hi):
+        return Interval(math.nan, math.nan)
+    if not (-TRIG_EXACT_RAD <= lo and hi <= TRIG_EXACT_RAD) or hi - lo >= _TWO_PI:
         return Interval(-1.0, 1.0)
     c_lo, c_hi = math.cos(lo), math.cos(hi)
     out_lo, out_hi = min(c_lo, c_hi), max(c_lo, c_hi)
