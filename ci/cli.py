@@ -1,6 +1,8 @@
 """``edsr gate``: the CI safety regression gate (loaded through the ``edsr.commands`` entry point).
 
-``edsr gate [--config PATH] [--update] [--json] [--verbose]`` runs :func:`ci.gate.run_gate`.
+``edsr gate [--config PATH] [--update] [--json] [--junit PATH] [--verbose]`` runs
+:func:`ci.gate.run_gate`; ``--junit PATH`` also writes the checks as JUnit XML
+(:mod:`ci.junit`).
 Exit 0 when no check failed (improvements are reported, not failing), 1 on any regression,
 2 for a bad config or baselines file (the message names the field), 3 for an internal error.
 With ``--json`` one object ``{"verdict", "checks", "improved", "failed", "wall_s", ...}`` goes
@@ -82,15 +84,25 @@ def _print_report(report: Any, *, verbose: bool) -> None:
 @click.option("--update", is_flag=True,
               help="Rewrite the baselines from this run (review and commit the diff).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@click.option("--junit", "junit_path", default=None, type=click.Path(dir_okay=False),
+              metavar="PATH", help="Also write the checks as JUnit XML (one testcase per "
+                                   "check) to PATH.")
 @click.option("-v", "--verbose", is_flag=True, help="List every check, not only the non-pass.")
 @guarded
-def gate(config_path: str | None, update: bool, as_json: bool, verbose: bool) -> int:
+def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str | None,
+         verbose: bool) -> int:
     """Did a change make safety worse? Replay the pinned cases and the MCAP corpus."""
     from .config import DEFAULT_CONFIG, load_config
     from .gate import run_gate
 
     cfg = load_config(config_path or DEFAULT_CONFIG)
+    if junit_path is not None:
+        from .junit import junit_target, write_junit
+
+        junit_target(junit_path)  # a bad path fails before the runs, not after
     report = run_gate(cfg, update=update)
+    if junit_path is not None:
+        write_junit(report, junit_path)
     if as_json:
         emit_json(report.to_dict())
     else:

@@ -1,0 +1,114 @@
+"""The gate's report as JUnit XML, what CI servers display (``edsr gate --junit PATH``).
+
+One ``<testsuite>`` per pinned case (in config order) and one ``corpus`` suite; one
+``<testcase>`` per :class:`ci.gate.Check`, named by the check's name, with ``classname``
+``edsr.gate.<suite>``. A ``fail`` check carries a ``<failure>`` whose message names the case,
+metric, old and new values, and whose text repeats them one per line with the detail. Checks
+that passed while moving (``improved``, ``changed``) pass, with the same lines in
+``<system-out>`` so a reviewer sees them. Written with :mod:`xml.etree.ElementTree`, to a
+temporary name renamed when complete.
+
+Example
+-------
+>>> from ci.gate import Check, GateReport
+>>> rep = GateReport(checks=(Check(name="c[seed=0].safe", status="fail", old=True, new=False,
+...                                case="c", seed=0, metric="safe", detail="now unsafe"),),
+...                  wall_s=1.0, config="gate.toml", baselines="b.json")
+>>> b"<failure" in to_xml(rep)
+True
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+from edsr.errors import EdsrError
+
+from .gate import Check, GateReport
+
+CORPUS_SUITE = "corpus"
+
+
+class JunitWriteError(EdsrError, OSError):
+    """``--junit PATH`` cannot be written; the message names the path and the reason."""
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else str(v)
+    if v is None:
+        return "null"
+    return str(v)
+
+
+def _lines(c: Check) -> str:
+    return "\n".join([f"status: {c.status}", f"case: {c.case or CORPUS_SUITE}",
+                      f"seed: {_value(c.seed)}", f"metric: {c.metric or ''}",
+                      f"old: {_value(c.old)}", f"new: {_value(c.new)}",
+                      f"detail: {c.detail}"])
+
+
+def _suite_of(c: Check) -> str:
+    return c.case if c.kind == "case" and c.case else CORPUS_SUITE
+
+
+def to_xml(report: GateReport) -> bytes:
+    """The JUnit XML document of ``report`` (UTF-8 bytes with an XML declaration)."""
+    suites: dict[str, list[Check]] = {}
+    for c in report.checks:
+        suites.setdefault(_suite_of(c), []).append(c)
+    root = ET.Element("testsuites", name="edsr gate", tests=str(len(report.checks)),
+                      failures=str(report.failed), errors="0", skipped="0",
+                      time=f"{report.wall_s:.3f}")
+    for name, checks in suites.items():
+        failed = sum(1 for c in checks if c.status == "fail")
+        suite = ET.SubElement(root, "testsuite", name=name, tests=str(len(checks)),
+                              failures=str(failed), errors="0", skipped="0", time="0")
+        props = ET.SubElement(suite, "properties")
+        ET.SubElement(props, "property", name="config", value=report.config)
+        ET.SubElement(props, "property", name="baselines", value=report.baselines)
+        for c in checks:
+            case = ET.SubElement(suite, "testcase", name=c.name,
+                                 classname=f"edsr.gate.{name}", time="0")
+            if c.status == "fail":
+                msg = (f"{c.case or CORPUS_SUITE} {c.metric or ''}: old={_value(c.old)} "
+                       f"new={_value(c.new)}: {c.detail}")
+                fail = ET.SubElement(case, "failure", message=msg, type="regression")
+                fail.text = _lines(c)
+            elif c.status != "pass":
+                ET.SubElement(case, "system-out").text = _lines(c)
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def junit_target(path: str | os.PathLike[str]) -> Path:
+    """``path`` if its directory exists (checked before the gate runs), else JunitWriteError."""
+    out = Path(path)
+    if not out.parent.is_dir():
+        raise JunitWriteError(f"--junit {str(out)!r}: the directory {str(out.parent)!r} does "
+                              "not exist; create it or give a path in an existing directory")
+    return out
+
+
+def write_junit(report: GateReport, path: str | os.PathLike[str]) -> Path:
+    """Write :func:`to_xml` to ``path`` (via a temporary name); returns the path.
+
+    Raises
+    ------
+    JunitWriteError
+        The directory does not exist or is not writable (the message names the path).
+    """
+    out = Path(path)
+    tmp = out.with_name(out.name + ".tmp")
+    try:
+        tmp.write_bytes(to_xml(report))
+        tmp.replace(out)
+    except OSError as exc:
+        raise JunitWriteError(f"--junit {str(out)!r}: cannot write the JUnit file "
+                              f"({exc.strerror or exc}); give a path in an existing, writable "
+                              "directory") from None
+    return out

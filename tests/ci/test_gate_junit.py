@@ -1,0 +1,110 @@
+"""`edsr gate --junit PATH`: valid JUnit (parsed back with junitparser), one testcase per check,
+failures that name the case, metric, old and new values; a planted regression is named."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from _gate_support import COMMITTED_BASELINES, run, write_config
+from junitparser import Failure, JUnitXml
+
+from ci.gate import Check, GateReport
+from ci.junit import to_xml
+
+
+def _cases(xml: JUnitXml) -> dict[str, object]:
+    return {case.name: case for suite in xml for case in suite}
+
+
+def _failures(xml: JUnitXml) -> dict[str, Failure]:
+    return {case.name: r for suite in xml for case in suite for r in case.result
+            if isinstance(r, Failure)}
+
+
+def test_committed_gate_writes_valid_junit_with_one_testcase_per_check(tmp_path: Path) -> None:
+    out = tmp_path / "gate.xml"
+    res = run("--json", "--junit", str(out))
+    assert res.exit_code == 0, res.output
+    report = json.loads(res.stdout)
+    xml = JUnitXml.fromfile(str(out))
+    cases = _cases(xml)
+    assert len(cases) == len(report["checks"]) >= 1000
+    assert set(cases) == {c["name"] for c in report["checks"]}
+    assert xml.tests == len(cases) and xml.failures == 0 and not _failures(xml)
+    suites = {s.name for s in xml}
+    assert suites == {c["case"] for c in report["checks"] if c["kind"] == "case"} | {"corpus"}
+
+
+def _tampered(tmp_path: Path, case: str, seed: str, delta: float) -> Path:
+    data = json.loads(COMMITTED_BASELINES.read_text())
+    data["cases"][case]["seeds"][seed]["safety_robustness"] += delta
+    path = tmp_path / "baselines.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_a_planted_regression_is_named_by_its_failing_testcase(tmp_path: Path) -> None:
+    """A baseline that claims more safety than the tree has: the one failing testcase names the
+    case, the metric, and the old and new values."""
+    base = _tampered(tmp_path, "safe-edsr", "0", +1.0)
+    cfg = write_config(tmp_path / "gate.toml", [
+        {"name": "safe-edsr", "scenario": "safe", "controller": "edsr", "seeds": [0]}],
+        baselines=base)
+    out = tmp_path / "gate.xml"
+    res = run("--config", str(cfg), "--json", "--junit", str(out))
+    assert res.exit_code == 1, res.output
+    report = json.loads(res.stdout)
+    (check,) = [c for c in report["checks"] if c["status"] == "fail"]
+    xml = JUnitXml.fromfile(str(out))
+    fails = _failures(xml)
+    assert list(fails) == ["safe-edsr[seed=0].safety_robustness"] == [check["name"]]
+    fail = fails[check["name"]]
+    assert xml.failures == 1 and fail.type == "regression"
+    for text in ("safe-edsr", "safety_robustness", f"old={check['old']!r}",
+                 f"new={check['new']!r}"):
+        assert text in fail.message, (text, fail.message)
+    assert f"old: {check['old']!r}" in fail.text and "case: safe-edsr" in fail.text
+
+
+def test_untampered_copy_passes(tmp_path: Path) -> None:
+    base = _tampered(tmp_path, "safe-edsr", "0", 0.0)
+    cfg = write_config(tmp_path / "gate.toml", [
+        {"name": "safe-edsr", "scenario": "safe", "controller": "edsr", "seeds": [0]}],
+        baselines=base)
+    out = tmp_path / "gate.xml"
+    assert run("--config", str(cfg), "--junit", str(out)).exit_code == 0
+    assert JUnitXml.fromfile(str(out)).failures == 0
+
+
+def test_unwritable_junit_path_exits_2_naming_it(tmp_path: Path) -> None:
+    bad = tmp_path / "no_such_dir" / "gate.xml"
+    cfg = write_config(tmp_path / "gate.toml", [
+        {"name": "safe-edsr", "scenario": "safe", "controller": "edsr", "seeds": [0]}],
+        baselines=COMMITTED_BASELINES)
+    res = run("--config", str(cfg), "--junit", str(bad))
+    assert res.exit_code == 2
+    assert str(bad) in res.output and "Traceback" not in res.output
+
+
+def test_moved_checks_pass_with_their_values_in_system_out() -> None:
+    checks = (
+        Check(name="c[seed=0].safe", status="pass", old=True, new=True, case="c", seed=0,
+              metric="safe"),
+        Check(name="c[seed=0].completed", status="improved", old=False, new=True, case="c",
+              seed=0, metric="completed", detail="now completes"),
+        Check(name="corpus/x.mcap", status="changed", old=-1.0, new=-1.0, kind="corpus",
+              metric="replay", detail="re-record"),
+        Check(name="c[seed=1].qp_infeasible", status="fail", old=0, new=3, case="c", seed=1,
+              metric="qp_infeasible", detail="3 infeasible QPs <&> 'quoted'"),
+    )
+    rep = GateReport(checks=checks, wall_s=0.5, config="g.toml", baselines="b.json")
+    xml = JUnitXml.fromstring(to_xml(rep).decode())
+    cases = _cases(xml)
+    assert set(cases) == {c.name for c in checks}
+    assert xml.tests == 4 and xml.failures == 1
+    assert "status: improved" in cases["c[seed=0].completed"].system_out
+    assert "status: changed" in cases["corpus/x.mcap"].system_out
+    assert cases["c[seed=0].safe"].is_passed and cases["corpus/x.mcap"].is_passed
+    fail = _failures(xml)["c[seed=1].qp_infeasible"]
+    assert fail.message == "c qp_infeasible: old=0 new=3: 3 infeasible QPs <&> 'quoted'"
