@@ -16,9 +16,9 @@ Infinite endpoints mean "unbounded": an interval is the set of reals between its
 product's bounds are therefore the min and max of the endpoint products with 0 * inf taken as 0
 (``[0, 1] * [-inf, inf]`` is ``[-inf, inf]``, ``[0, 1] * [1, inf]`` is ``[0, inf]``), a
 reciprocal of an unbounded endpoint is exactly 0, and an overflow is an infinite bound, never an
-exception. A NaN endpoint makes the whole result NaN. cos beyond :data:`TRIG_EXACT_RAD` in
-magnitude (sin: beyond TRIG_EXACT_RAD - pi/2, its argument being shifted) gives [-1, 1]: there,
-multiples of the float pi no longer locate the extrema. Division is x * (1 / y), so it is
+exception. A NaN endpoint makes the whole result NaN. cos and sin of an interval reaching
+beyond :data:`TRIG_EXACT_RAD` in magnitude give [-1, 1]: there, multiples of the float pi no
+longer locate the extrema. Division is x * (1 / y), so it is
 loose (still enclosing) where 1 / y overflows or is subnormal, and sin, as cos(x - pi/2), is
 wider than the exact range by about ulp(x - pi/2) absolute.
 
@@ -38,8 +38,8 @@ from typing import Any
 
 _TWO_PI = 2.0 * math.pi
 #: Largest |x| (rad) at which cos/sin locate their extrema with k * math.pi: the float multiple
-#: is within 1e-10 of k pi there, and cos is flat to 1e-20 that close to an extremum, far
-#: inside the two-ulp widening.
+#: is within 1e-10 of k pi there (also after sin's pi/2 shift), and cos is flat to 1e-20 that
+#: close to an extremum, far inside the two-ulp widening.
 TRIG_EXACT_RAD = 2.0**20
 
 
@@ -154,17 +154,23 @@ class Interval:
     # --- the functions numpy calls on object arrays -------------------------------------------
 
     def cos(self) -> Interval:
-        return _cos(self.lo, self.hi)
+        return self._trig() or _cos(self.lo, self.hi)
 
     def sin(self) -> Interval:
         # sin x = cos(x - pi/2); the shift is itself widened
-        return _cos(_down(self.lo - math.pi / 2), _up(self.hi - math.pi / 2))
+        return self._trig() or _cos(_down(self.lo - math.pi / 2), _up(self.hi - math.pi / 2))
+
+    def _trig(self) -> Interval | None:
+        """The result of cos and sin when no extremum search is done (NaN, or too large)."""
+        if math.isnan(self.lo) or math.isnan(self.hi):
+            return Interval(math.nan, math.nan)
+        if not (-TRIG_EXACT_RAD <= self.lo and self.hi <= TRIG_EXACT_RAD):
+            return Interval(-1.0, 1.0)
+        return None
 
 
 def _cos(lo: float, hi: float) -> Interval:
-    if math.isnan(lo) or math.isnan(hi):
-        return Interval(math.nan, math.nan)
-    if not (-TRIG_EXACT_RAD <= lo and hi <= TRIG_EXACT_RAD) or hi - lo >= _TWO_PI:
+    if hi - lo >= _TWO_PI:
         return Interval(-1.0, 1.0)
     c_lo, c_hi = math.cos(lo), math.cos(hi)
     out_lo, out_hi = min(c_lo, c_hi), max(c_lo, c_hi)

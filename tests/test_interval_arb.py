@@ -265,8 +265,7 @@ def _extremum_values(op: str, x: Interval) -> list[float]:
 def test_unary_operations_are_tight_on_finite_boxes(op: str, x: Interval) -> None:
     f_iv, f_arb = UNARY[op]
     res = f_iv(x)
-    limit = TRIG_EXACT_RAD - (2.0 if op == "sin" else 0.0)  # sin's argument is shifted by pi/2
-    if op in ("cos", "sin") and (max(abs(x.lo), abs(x.hi)) > limit
+    if op in ("cos", "sin") and (max(abs(x.lo), abs(x.hi)) > TRIG_EXACT_RAD
                                  or x.hi - x.lo >= 2 * math.pi):
         assert res == Interval(-1.0, 1.0)  # documented: no extremum search there
         return
