@@ -1,6 +1,6 @@
 """``edsr gate``: the CI safety regression gate (loaded through the ``edsr.commands`` entry point).
 
-``edsr gate [--config PATH] [--update] [--json] [--junit PATH] [--verbose]`` runs
+``edsr gate [--config PATH] [--update] [--json] [--junit PATH] [--report DIR] [--verbose]`` runs
 :func:`ci.gate.run_gate`; ``--junit PATH`` also writes the checks as JUnit XML
 (:mod:`ci.junit`).
 Exit 0 when no check failed (improvements are reported, not failing), 1 on any regression,
@@ -88,9 +88,11 @@ def _print_report(report: Any, *, verbose: bool) -> None:
               metavar="PATH", help="Also write the checks as JUnit XML (one testcase per "
                                    "check) to PATH.")
 @click.option("-v", "--verbose", is_flag=True, help="List every check, not only the non-pass.")
+@click.option("--report", "report_dir", default=None, type=click.Path(file_okay=False),
+              help="Also write DIR/index.html: each failing check with its run drawn.")
 @guarded
 def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str | None,
-         verbose: bool) -> int:
+         verbose: bool, report_dir: str | None) -> int:
     """Did a change make safety worse? Replay the pinned cases and the MCAP corpus."""
     from .config import DEFAULT_CONFIG, load_config
     from .gate import run_gate
@@ -103,8 +105,17 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
     report = run_gate(cfg, update=update)
     if junit_path is not None:
         write_junit(report, junit_path)
+    page = None
+    if report_dir is not None:  # the page lives in the report package (edsr report)
+        from pathlib import Path
+
+        from report.gate_page import write_gate_report
+
+        page = str(write_gate_report(report, cfg, Path(report_dir)))
     if as_json:
-        emit_json(report.to_dict())
+        emit_json(report.to_dict() | ({"report": page} if page else {}))
     else:
         _print_report(report, verbose=verbose)
+        if page:
+            click.echo(f"report: {page}", err=True)
     return EXIT_OK if report.verdict == "pass" else EXIT_VIOLATED

@@ -21,14 +21,16 @@ from edsr.scenario import load_scenario
 from .campaign import Campaign, CampaignResult, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
-from .objectives import parse_spec
-from .optimizers import OPTIMIZERS
+from .objectives import is_simulated, make_objective
+from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
 #: Parameters a ``--resume`` takes from the ledger when they are not given again.
-_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "budget", "runs",
-                  "seed", "overrides")
+_CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "optimizer_options",
+                  "objective", "spec", "budget", "runs", "seed", "overrides")
+
+_LIST_ARGS = ("overrides", "optimizer_options")
 
 
 @click.command(name="falsify")
@@ -36,11 +38,18 @@ _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "objective", "
 @click.option("--controller", default=None, help="Controller to falsify: edsr, baseline, ...")
 @click.option("--space", default="eq30", show_default=True,
               help=f"Search space: a built-in ({', '.join(BUILTIN_SPACES)}) or a TOML file.")
-@click.option("--optimizer", default="cmaes", show_default=True,
+@click.option("--optimizer", default=DEFAULT_OPTIMIZER, show_default=True,
               help=f"One of {', '.join(OPTIMIZERS)}, or pkg.module:Class.")
-@click.option("--objective", default="safety", show_default=True,
+@click.option("--optimizer-option", "optimizer_options", multiple=True, metavar="KEY=VALUE",
+              help="An option of the optimizer's class, e.g. --optimizer-option popsize=12 "
+                   "(cmaes), --optimizer-option no_local_search=True (dual_annealing).")
+@click.option("--objective", default=None,
               help="Robustness: safety, uub(bound=5,t_settle=10), feasible, "
-                   "pkg.mod:factory(...); join with + for the minimum.")
+                   "pkg.mod:factory(...); join with + for the minimum. Default: safety, or "
+                   "none when an STL --spec is given.")
+@click.option("--spec", default=None, metavar="STL",
+              help="STL requirement (rtamt syntax) over the run's signals, e.g. "
+                   "\"always((b_B_H >= 0) and (v_max_A >= 0))\"; default: the space file's spec.")
 @click.option("--budget", default=300, show_default=True, type=click.IntRange(min=1),
               help="Simulations per run.")
 @click.option("--runs", default=1, show_default=True, type=click.IntRange(min=1),
@@ -84,12 +93,12 @@ def falsify(ctx: click.Context, **args: Any) -> int:
             for name in _CAMPAIGN_ARGS:
                 source = ctx.get_parameter_source(name)
                 if source == click.core.ParameterSource.DEFAULT and name in stored:
-                    args[name] = tuple(stored[name]) if name == "overrides" else stored[name]
+                    args[name] = (tuple(stored[name]) if name in _LIST_ARGS else stored[name])
         if not args["controller"]:
             raise click.UsageError("Missing option '--controller' (the controller to falsify, "
                                    "e.g. --controller baseline).")
         campaign = _campaign(args)
-        ledger.set_meta("args", {k: list(v) if k == "overrides" else v
+        ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
                                  for k, v in args.items() if k in _CAMPAIGN_ARGS})
         sink = default_sink(out, simulated=_simulated(campaign))
         with open_executor(workers=args["workers"], address=args["address"]) as executor, \
@@ -103,7 +112,9 @@ def falsify(ctx: click.Context, **args: Any) -> int:
 
 
 def _simulated(campaign: Campaign) -> bool:
-    return any(":" not in name for name, _ in parse_spec(campaign.objective))
+    return is_simulated(make_objective(campaign.objective, space=campaign.space,
+                                       scenario=campaign.scenario,
+                                       controller=campaign.controller, stl=campaign.spec))
 
 
 def _out_dir(args: dict[str, Any]) -> Path:
@@ -119,13 +130,24 @@ def _out_dir(args: dict[str, Any]) -> Path:
 
 def _campaign(args: dict[str, Any]) -> Campaign:
     base = load_scenario(args["scenario"], overrides=args["overrides"])
-    space = get_space(args["space"]).bind(base)
+    space = get_space(args["space"]).bind(base, controller=args["controller"])
     if args["optimizer"] not in OPTIMIZERS and ":" not in args["optimizer"]:
         raise click.BadParameter(f"unknown optimizer {args['optimizer']!r}; use one of "
                                  f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
                                  param_hint="--optimizer")
+    spec = args["spec"] if args["spec"] is not None else space.spec
+    objective = args["objective"] if args["objective"] is not None else (
+        "" if spec else "safety")
+    options = []
+    for text in args["optimizer_options"]:
+        key, eq, value = text.partition("=")
+        if not eq or not key.strip():
+            raise click.BadParameter(f"{text!r} is not KEY=VALUE, e.g. popsize=12",
+                                     param_hint="--optimizer-option")
+        options.append((key.strip(), value.strip()))
     return Campaign(scenario=base, space=space, controller=args["controller"],
-                    optimizer=args["optimizer"], objective=args["objective"],
+                    optimizer=args["optimizer"], optimizer_options=tuple(options),
+                    objective=objective, spec=spec,
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
 
 

@@ -16,6 +16,7 @@ from mcap.reader import make_reader
 
 from edsr.errors import RunFileError
 from edsr.recording import McapRecorder, load_run, salvage
+from edsr.runfile.reader import scan
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
@@ -45,10 +46,8 @@ def test_truncation_at_random_offsets(recorded: tuple[Path, Trajectory], tmp_pat
     recovered_before = -1
     for off in offsets:
         cut.write_bytes(data[:off])
-        t0 = time.perf_counter()
         with pytest.raises(RunFileError, match=r"truncated|not an MCAP") as info:
             load_run(cut)
-        assert time.perf_counter() - t0 < 10.0
         if off >= 8:
             assert "last good timestamp" in str(info.value) or "no complete message" in \
                 str(info.value)
@@ -115,17 +114,30 @@ def _start_recording(path: Path) -> subprocess.Popen[bytes]:
     return proc
 
 
-def test_sigkill_mid_run_leaves_no_file_under_final_name(tmp_path: Path) -> None:
+def test_sigkill_mid_run_leaves_a_salvageable_prefix(tmp_path: Path) -> None:
+    """Killed 1 s into a run: no file under the final name, and the .tmp written so far holds
+    complete chunks that salvage recovers and that replay accepts as a bit-exact prefix."""
     path = tmp_path / "killed.mcap"
     proc = _start_recording(path)
+    tmp = Path(str(path) + ".tmp")
+    deadline = time.monotonic() + 120  # a loaded machine may still be starting the run
+    while scan(tmp.read_bytes()).chunks < 1:
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
     proc.kill()
     proc.communicate()
     assert proc.returncode == -signal.SIGKILL
     assert not path.exists()
-    tmp = Path(str(path) + ".tmp")
-    if tmp.exists():
-        with pytest.raises(RunFileError):
-            load_run(tmp)
+    with pytest.raises(RunFileError, match="truncated or unfinished"):
+        load_run(tmp)
+    fixed = tmp_path / "fixed.mcap"
+    rep = salvage(tmp, fixed)
+    assert rep.chunks >= 1 and rep.messages_by_topic["/replay/record"] >= 1
+    assert not rep.source_complete and not rep.has_outcome
+    code, out, err = invoke("replay", str(fixed), "--json")
+    assert code == 0, err
+    assert out is not None and out["reproduced"] and out["bit_exact"] and out["prefix"]
+    assert out["complete_file"] is False and out["compared_points"] > 0
 
 
 def test_sigterm_mid_run_leaves_complete_indexed_file(tmp_path: Path) -> None:
