@@ -7,7 +7,7 @@ from click.testing import CliRunner
 from verification.cli import certify
 
 KEYS = {"name", "equation", "status", "kind", "residual", "min_eig", "solve_s", "check_s",
-        "refutation"}
+        "refutation", "cross_check", "cross_check_detail", "cross_check_s"}
 
 
 def test_certify_json_subset():
@@ -30,6 +30,9 @@ def test_certify_bad_claim_exits_2():
 def test_certify_everything_matches_pins():
     res = CliRunner().invoke(certify, ["--json"])
     assert res.exit_code == 0, res.output
-    names = [c["name"] for c in json.loads(res.stdout)["claims"]]
+    claims = json.loads(res.stdout)["claims"]
+    names = [c["name"] for c in claims]
     assert len(names) == 23   # Theorem 1's 15 steps, then Theorem 1''s 8 (repaired_*)
     assert sum(n.startswith("repaired_") for n in names) == 8
+    values = [c["cross_check"] for c in claims]
+    assert values.count("agrees") == 19 and values.count("not_applicable") == 4, values
