@@ -277,7 +277,7 @@ json_option = click.option("--json", "as_json", is_flag=True,
 @main.command()
 @scenario_argument
 @click.option("--controller", default="edsr", show_default=True,
-              help="Registered controller: edsr or baseline.")
+              help="Registered controller: edsr, baseline or edsr_repaired (docs/REPAIR.md).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0),
               help="HDV random seed.")
 @set_option
@@ -287,9 +287,11 @@ json_option = click.option("--json", "as_json", is_flag=True,
 @guarded
 def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ...],
              mcap_path: str | None, as_json: bool) -> int:
-    """Run the closed loop once. Exit 0 if every barrier stayed >= 0, else 1."""
+    """Run the closed loop once. Exit 0 if every barrier stayed >= 0, else 1 (also when the
+    run diverged)."""
     from .controllers import make_controller
     from .scenario import load_scenario
+    from .simulator import kernel_for
     from .simulator import simulate as run
     from .trajectory import summary
 
@@ -302,13 +304,19 @@ def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ..
         recorder = McapRecorder(mcap_path)
     traj = run(sc, ctrl, seed=seed, recorder=recorder)
     out = summary(traj)
+    out["kernel"] = kernel_for(sc, ctrl)
     if mcap_path is not None:
         out["mcap"] = mcap_path
     if as_json:
         emit_json(out)
     else:
         _print_summary(out)
-    return EXIT_OK if out["min_barrier"] >= 0 else EXIT_VIOLATED
+    return EXIT_OK if _safe(out) else EXIT_VIOLATED
+
+
+def _safe(out: dict[str, Any]) -> bool:
+    """Every barrier >= 0 and the run did not diverge (a diverged run is never safe)."""
+    return bool(out["min_barrier"] >= 0 and not out["diverged"])
 
 
 def _print_summary(out: dict[str, Any]) -> None:
@@ -316,7 +324,8 @@ def _print_summary(out: dict[str, Any]) -> None:
     from rich.table import Table
 
     con = Console(stderr=True)
-    verdict = "[green]safe[/green]" if out["min_barrier"] >= 0 else "[red]UNSAFE[/red]"
+    verdict = ("[green]safe[/green]" if _safe(out) else
+               "[red]UNSAFE (diverged)[/red]" if out["diverged"] else "[red]UNSAFE[/red]")
     con.print(f"[bold]{out['controller']}[/bold] on {out['scenario']} (seed {out['seed']}): "
               f"{out['termination']} at t={out['t_end']:.2f} s, {verdict}, "
               f"{out['qp_solves']} QP solves, {out['qp_infeasible']} infeasible")

@@ -22,7 +22,10 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   certain (gmax = gmin) is written as the inert row 0 <= 1;
 * HDV draws and disturbances for the whole horizon are taken from :class:`edsr.hdv.HdvDriver`
   up front (the drivable policy's feedback is applied inside the compiled call);
-* every buffer is allocated once per run; the grid signals (gamma, gamma_hat, the applied u,
+* every buffer is allocated once per run and travels in named bundles (namedtuples of arrays,
+  which numba compiles like the arrays themselves): :data:`Consts`, :data:`Loop`,
+  :data:`Scratch`, :data:`Solver` and :data:`edsr.integrate.Plant`, so no compiled function
+  takes more than a handful of parameters; the grid signals (gamma, gamma_hat, the applied u,
   e_dot) are recorded during integration from each step's first stage
   (:data:`edsr.integrate.SIGNALS`), not recomputed afterwards.
 
@@ -34,23 +37,34 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
 
 from . import cbf
-from .hdv import HdvDriver
+from .clf import clf_lane_terms, clf_speed_terms
+from .compensator import gamma_hat, rho_hat_rate
+from .dynamics import unicycle_rates
+from .estimator import adaptive_rates_of, h_after_event
+from .hdv import HdvDriver, drivable_steer, hdv_rates_of
 from .integrate import (
+    I_COMPENSATES,
+    I_HOLD_COMP,
+    I_REFMODEL,
+    N_HELD,
     N_SIG,
     N_WORK,
+    P_ALA,
+    P_ALB,
+    P_CA,
+    P_CB,
     S_EDOT,
     S_UAPP,
     fill_time_rows,
-    gamma_hat,
     integrate_sample,
-    plant_params,
+    make_plant,
     point_signals,
-    time_table,
 )
 from .jit import njit
 from .qp.goldfarb_idnani import (
@@ -73,10 +87,8 @@ from .robust_bounds import (
     rows_kernel,
 )
 from .scenario import Scenario
+from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
 
-#: Trigger reasons as bits, in :data:`edsr.trigger.REASONS` order after the two forced ones.
-REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
-               ("state_B", 32), ("estimate_H", 64))
 STATUS_CODES = tuple(QpStatus)
 HELD = -1
 S_OPTIMAL, S_INFEASIBLE, S_MAX_ITER, S_NUMERICAL, S_INVALID = (
@@ -93,11 +105,13 @@ C_HOLD, C_SOLVE, C_COMPLETED, C_STOP, C_DIVERGED, C_HORIZON = range(6)
 # per-sample record columns
 R_US, R_PHI, R_H, R_XIH, R_D, R_TRIG, R_REASONS, R_DELTA, R_E, R_EDOT, R_MARGIN, R_STATUS = (
     0, 2, 4, 8, 10, 14, 15, 16, 20, 24, 28, 29)
-N_REC = 30
+R_VREF = 30   # v_ref_A, v_ref_B at t_k (the reference model; compensator.error)
+N_REC = 32
 
 # memory layout
 M_XEV, M_XBEV, M_H, M_XI, M_XBN, M_HN, M_XDH, M_E, M_ED = 0, 16, 20, 24, 28, 32, 36, 40, 44
-N_MEM = 48
+M_VREF = 48   # v_ref_A, v_ref_B at the current sample (compensator.error = reference_model)
+N_MEM = 50
 
 # controller float params
 (F_LW, F_L, F_SIGMA, F_VD, F_C3, F_UMIN, F_DT, F_TS, F_KY, F_KTH, F_NOISE, F_LANEY, F_PLO,
@@ -106,9 +120,25 @@ F_W, F_NU, F_SA, F_SB, F_SH = 14, 18, 22, 26, 30
 N_F = 34
 # controller int params
 (J_K, J_M, J_MODE, J_HUPD, J_PAPER, J_EXACT, J_BOTH, J_STOPC, J_FALLBACK, J_DRIVABLE,
- J_NCBF) = range(11)
-N_J = 11
+ J_NCBF, J_INIT_MATCH, J_LOOKAHEAD) = range(13)
+N_J = 13
+F_SU = N_F
+N_F = N_F + 4
 MODES = {"event": 0, "every_sample": 1, "never": 2}
+
+#: The kernel's buffers as named bundles (numba takes namedtuples of arrays):
+#: the controller's constants (float ``f`` and int ``j`` params, offsets ``F_*``/``J_*``; eq19's
+#: constraint ``spec``, bound params ``bprm``, box half-widths ``half``, uncertain ``cols``),
+Consts = namedtuple("Consts", ["f", "j", "spec", "bprm", "half", "cols"])
+#: the run's state, inputs and outputs (plant state ``y``, controller memory ``mem`` at offsets
+#: ``M_*``, per-sample record ``rec`` at ``R_*``, HDV ``draws`` and ``dist``, the grid and its
+#: signals as :class:`edsr.integrate.Record` has them, grid points so far ``n_grid``),
+Loop = namedtuple("Loop", ["y", "mem", "rec", "draws", "dist", "grid", "sig", "n_grid"])
+#: per-sample scratch (eq19 ``rows``, the QP's ``G``, ``hq``, its solution ``z``, the box
+#: ``centre``, held compensation ``comp``, the plant's held inputs and RK4 ``work``),
+Scratch = namedtuple("Scratch", ["rows", "G", "hq", "z", "centre", "comp", "held", "work"])
+#: and the in-loop Goldfarb-Idnani solver's factor and workspace.
+Solver = namedtuple("Solver", ["J0", "z0", "work", "active", "aux", "z_full", "lb", "ub"])
 FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2}
 
 
@@ -158,6 +188,7 @@ def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     f[F_W:F_W + 4], f[F_NU:F_NU + 4] = sc.trigger.w, sc.trigger.nu
     f[F_SA:F_SA + 4], f[F_SB:F_SB + 4], f[F_SH:F_SH + 4] = (sc.trigger.s_A, sc.trigger.s_B,
                                                           sc.trigger.s_H)
+    f[F_SU:F_SU + 4] = sc.trigger.s_U
     j = np.zeros(N_J, dtype=np.int64)
     j[J_K], j[J_M] = sc.sim.n_samples, sc.sim.inner_steps
     j[J_MODE] = MODES[sc.trigger.mode]
@@ -169,6 +200,8 @@ def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     j[J_FALLBACK] = FALLBACKS[sc.qp.on_infeasible]
     j[J_DRIVABLE] = sc.hdv.policy == "drivable"
     j[J_NCBF] = len(cbf.constraint_names(sc))
+    j[J_INIT_MATCH] = sc.estimator.init == "match"
+    j[J_LOOKAHEAD] = sc.trigger.lookahead
     return f, j
 
 
@@ -189,19 +222,39 @@ def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.n
                 out: np.ndarray) -> None:
     if j[J_DRIVABLE] == 1:
         # HdvDriver.inputs, drivable policy; draws[k] holds the literal (u_rand, phi_rand)
-        steer = -f[F_KY] * (y[9] - f[F_LANEY]) - f[F_KTH] * y[10] + f[F_NOISE] * draws[k, 1]
         out[0] = draws[k, 0]
-        out[1] = min(max(steer, f[F_PLO]), f[F_PHI])
+        out[1] = drivable_steer(y[9], y[10], draws[k, 1], f[F_KY], f[F_KTH], f[F_NOISE],
+                                f[F_LANEY], f[F_PLO], f[F_PHI])
     else:
         out[0], out[1] = draws[k, 0], draws[k, 1]
 
 
 @njit
-def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.ndarray,
-             dist: np.ndarray, f: np.ndarray, j: np.ndarray, spec: np.ndarray,
-             bprm: np.ndarray, half: np.ndarray, cols: np.ndarray, rows: np.ndarray,
-             G: np.ndarray, hq: np.ndarray, centre: np.ndarray) -> int:
-    """Sample k up to the QP: returns C_COMPLETED, C_HOLD or C_SOLVE (G, hq filled)."""
+def _lookahead_mask(y: np.ndarray, mem: np.ndarray, e: np.ndarray, ed: np.ndarray,
+                    f: np.ndarray, fa0: float, fa1: float, fa2: float, fa3: float) -> int:
+    """eq21 one sample ahead (``trigger.lookahead``): :func:`edsr.trigger.lookahead_bits`
+    over the components, as :func:`edsr.trigger.lookahead_reasons`."""
+    ts, lw = f[F_TS], f[F_LW]
+    ra = unicycle_rates(y[3], y[2], mem[M_XI], mem[M_XI + 1], lw)
+    rb = unicycle_rates(y[7], y[6], mem[M_XI + 2], mem[M_XI + 3], lw)
+    ru = unicycle_rates(y[15], y[14], 0.0, 0.0, lw)
+    rh = (fa0, fa1, fa2, fa3)
+    mask = 0
+    for q in range(4):
+        drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], y[11], y[10], q)
+        mask |= lookahead_bits(e[q], ed[q], drift, y[q] - mem[M_XEV + q], ra[q],
+                               y[4 + q] - mem[M_XEV + 4 + q], rb[q], y[16 + q] - mem[M_XBEV + q],
+                               rh[q], y[12 + q] - mem[M_XEV + 12 + q], ru[q], ts, f[F_W + q],
+                               f[F_NU + q], f[F_SA + q], f[F_SB + q], f[F_SH + q], f[F_SU + q])
+    return mask
+
+
+@njit
+def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
+    """Sample k up to the QP: returns C_COMPLETED, C_HOLD or C_SOLVE (s.G, s.hq filled)."""
+    y, mem, rec, draws, dist = lp.y, lp.mem, lp.rec, lp.draws, lp.dist
+    f, j, spec, bprm, half, cols = c.f, c.j, c.spec, c.bprm, c.half, c.cols
+    rows, G, hq, centre = s.rows, s.G, s.hq, s.centre
     if j[J_STOPC] == 1 and k > 0 and abs(y[5] - f[F_L]) <= f[F_SIGMA]:
         return C_COMPLETED
     lw = f[F_LW]
@@ -210,19 +263,13 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
     d = rec[k, R_D:R_D + 4]
     d[:] = dist[k]
     # true HDV derivative (hdv_rates)
-    v, th = y[11], y[10]
-    c, s = math.cos(th), math.sin(th)
     xdh = mem[M_XDH:M_XDH + 4]
-    xdh[0] = v * c - v * s * xih[1] + d[0]
-    xdh[1] = v * s + v * c * xih[1] + d[1]
-    xdh[2] = v / lw * xih[1] + d[2]
-    xdh[3] = xih[0] + d[3]
+    xdh[0], xdh[1], xdh[2], xdh[3] = hdv_rates_of(y[11], y[10], xih[0], xih[1], d[0], d[1],
+                                                  d[2], d[3], lw)
     # e, e_dot (estimator.errors) with f_a of eq14
     h = mem[M_H:M_H + 4]
-    vb, tb = y[19], y[18]
-    head = vb / lw if j[J_PAPER] == 1 else 0.0
-    fa0, fa1 = vb * math.cos(tb) + h[0], vb * math.sin(tb) + h[1]
-    fa2, fa3 = head + h[2], h[3]
+    paper = j[J_PAPER] == 1
+    fa0, fa1, fa2, fa3 = adaptive_rates_of(y[19], y[18], h[0], h[1], h[2], h[3], lw, paper)
     e = rec[k, R_E:R_E + 4]
     ed = rec[k, R_EDOT:R_EDOT + 4]
     for q in range(4):
@@ -235,18 +282,13 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
         mask = 1
     elif mode == 1:
         mask = 2
+    elif mode == 0 and j[J_LOOKAHEAD] == 1:
+        mask = _lookahead_mask(y, mem, e, ed, f, fa0, fa1, fa2, fa3)
     elif mode == 0:
         for q in range(4):
-            if abs(e[q]) >= f[F_W + q]:
-                mask |= 4
-            if abs(ed[q]) >= f[F_NU + q]:
-                mask |= 8
-            if abs(y[q] - mem[M_XEV + q]) >= f[F_SA + q]:
-                mask |= 16
-            if abs(y[4 + q] - mem[M_XEV + 4 + q]) >= f[F_SB + q]:
-                mask |= 32
-            if abs(y[16 + q] - mem[M_XBEV + q]) >= f[F_SH + q]:
-                mask |= 64
+            mask |= eq21_bits(e[q], ed[q], y[q] - mem[M_XEV + q], y[4 + q] - mem[M_XEV + 4 + q],
+                              y[16 + q] - mem[M_XBEV + q], f[F_W + q], f[F_NU + q],
+                              f[F_SA + q], f[F_SB + q], f[F_SH + q])
     rec[k, R_REASONS] = mask
     rec[k, R_TRIG] = 1.0 if mask else 0.0
     if mask == 0:
@@ -256,18 +298,15 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
     hn = mem[M_HN:M_HN + 4]
     for q in range(4):
         xbn[q] = y[8 + q]
-    if k == 0:
-        hn[:] = 0.0
-    elif j[J_HUPD] == 1:
-        for q in range(4):
-            hn[q] = h[q] + ed[q]
+    if k == 0 and j[J_INIT_MATCH] == 0:
+        hn[:] = 0.0   # Section IV: h(t0) = 0
     else:
-        vh, thh = y[11], y[10]
-        hh = vh / lw if j[J_PAPER] == 1 else 0.0
-        hn[0] = xdh[0] - (vh * math.cos(thh) + 0.0)
-        hn[1] = xdh[1] - (vh * math.sin(thh) + 0.0)
-        hn[2] = xdh[2] - (hh + 0.0)
-        hn[3] = xdh[3] - 0.0
+        fn0, fn1, fn2, fn3 = adaptive_rates_of(y[11], y[10], 0.0, 0.0, 0.0, 0.0, lw, paper)
+        inc = j[J_HUPD] == 1 and k > 0   # at t0 (estimator.init = "match"): the match
+        hn[0] = h_after_event(h[0], xdh[0], fa0, fn0, inc)
+        hn[1] = h_after_event(h[1], xdh[1], fa1, fn1, inc)
+        hn[2] = h_after_event(h[2], xdh[2], fa2, fn2, inc)
+        hn[3] = h_after_event(h[3], xdh[3], fa3, fn3, inc)
     # robust rows of eq19 at the box centred on (x_A, x_B, xbar_H, x_U)
     centre[0:8] = y[0:8]
     centre[8:12] = xbn
@@ -314,15 +353,10 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
         kk = 1 if jj == 0 or jj == 2 else 0
         base = 4 * kk
         if jj < 2:
-            err = y[base + 3] - vd
-            V, lf, lg_own, lg_other = err * err, 0.0, 2.0 * err, 0.0
+            V, lf, lg_own, lg_other = clf_speed_terms(y[base + 3], vd)
             own, other = 2 * kk, 2 * kk + 1
         else:
-            err = y[base + 1] - l
-            vv, tt = y[base + 3], y[base + 2]
-            V = err * err
-            lf = 2.0 * err * vv * math.sin(tt)
-            lg_own, lg_other = 2.0 * err * vv * math.cos(tt), 0.0
+            V, lf, lg_other, lg_own = clf_lane_terms(y[base + 1], y[base + 2], y[base + 3], l)
             own, other = 2 * kk + 1, 2 * kk
         rhs = -(lf + c3 * V)
         G[row, own] = lg_own
@@ -338,26 +372,25 @@ def _prepare(k: int, y: np.ndarray, mem: np.ndarray, rec: np.ndarray, draws: np.
 
 
 @njit(inline=True)
-def _held_of(rec_row: np.ndarray, held: np.ndarray) -> None:
+def _held_of(rec_row: np.ndarray, t_k: float, held: np.ndarray) -> None:
     """The plant's held inputs (:mod:`edsr.integrate`'s ``held`` layout) of a sample record."""
     held[0], held[1] = rec_row[R_US], rec_row[R_PHI]
     held[2], held[3] = rec_row[R_US + 1], rec_row[R_PHI + 1]
     held[4:6] = rec_row[R_XIH:R_XIH + 2]
     held[6:10] = rec_row[R_D:R_D + 4]
     held[10:14] = rec_row[R_H:R_H + 4]
+    held[14:16] = rec_row[R_VREF:R_VREF + 2]
+    held[16] = t_k
 
 
 @njit
-def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray,
-             rec: np.ndarray, draws: np.ndarray, dist: np.ndarray, f: np.ndarray,
-             j: np.ndarray, spec: np.ndarray, bprm: np.ndarray, half: np.ndarray,
-             cols: np.ndarray, rows: np.ndarray, G: np.ndarray, hq: np.ndarray,
-             centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray, piprm: np.ndarray,
-             ttab: np.ndarray, tfill: np.ndarray, knots: np.ndarray, vals: np.ndarray,
-             grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray, work: np.ndarray,
-             held: np.ndarray) -> int:
-    """Finish sample k (``outcome``: -2 no QP, -1 QP unusable, 1 usable with solution z),
+def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
+    """Finish sample k (``outcome``: -2 no QP, -1 QP unusable, 1 usable with solution s.z),
     integrate it, and prepare sample k+1. Returns the code of what happens next."""
+    y, mem, rec, n_grid = lp.y, lp.mem, lp.rec, lp.n_grid
+    f, j, spec = c.f, c.j, c.spec
+    rows, z, comp, held = s.rows, s.z, s.comp, s.held
+    pprm, piprm = plant.prm, plant.iprm
     xi = mem[M_XI:M_XI + 4]
     if outcome != -2:
         if outcome == 1:
@@ -390,56 +423,53 @@ def _advance(k: int, outcome: int, z: np.ndarray, y: np.ndarray, mem: np.ndarray
     rec[k, R_US], rec[k, R_US + 1] = xi[0], xi[2]
     rec[k, R_PHI], rec[k, R_PHI + 1] = xi[1], xi[3]
     rec[k, R_H:R_H + 4] = mem[M_H:M_H + 4]
+    rec[k, R_VREF:R_VREF + 2] = mem[M_VREF:M_VREF + 2]
     if stop:
         return C_STOP
-    _held_of(rec[k], held)
+    _held_of(rec[k], k * f[F_TS], held)
     t_k = k * f[F_TS]
-    use_held = piprm[3] == 1
+    use_held = piprm[I_HOLD_COMP] == 1
     if use_held:
         vd = f[F_VD]
-        if piprm[2] == 1:
-            ea, eb = y[3] - vd, y[7] - vd
-            from_a = gamma_hat(t_k, ea, y[20], pprm[4])
-            from_b = gamma_hat(t_k, eb, y[21], pprm[5])
-            comp[0], comp[1] = from_a, from_b
-            comp[2], comp[3] = pprm[6] * abs(ea), pprm[7] * abs(eb)
+        if piprm[I_COMPENSATES] == 1:
+            if piprm[I_REFMODEL] == 1:   # eps against v_ref(t_k)
+                ea, eb = y[3] - mem[M_VREF], y[7] - mem[M_VREF + 1]
+            else:
+                ea, eb = y[3] - vd, y[7] - vd
+            comp[0] = gamma_hat(t_k, ea, y[20], pprm[P_CA])
+            comp[1] = gamma_hat(t_k, eb, y[21], pprm[P_CB])
+            comp[2], comp[3] = rho_hat_rate(ea, pprm[P_ALA]), rho_hat_rate(eb, pprm[P_ALB])
         else:
             comp[:] = 0.0
     n0 = n_grid[0]
     M = j[J_M]
-    fill_time_rows(k, f[F_TS], f[F_DT], M, pprm, piprm, knots, vals, ttab, tfill)
-    done = integrate_sample(y, f[F_DT], M, held, comp, use_held, pprm, piprm, ttab, grid, sig,
-                            n0, work)
+    fill_time_rows(k, f[F_TS], f[F_DT], M, plant)
+    done = integrate_sample(y, f[F_DT], M, held, comp, use_held, plant, lp, n0, s.work)
     if done < M:
         n_grid[0] = n0 + done + 1
         return C_DIVERGED
     n_grid[0] = n0 + M
+    # the reference model over the sample: v_ref' = u^s held (exact)
+    mem[M_VREF] += xi[0] * (M * f[F_DT])
+    mem[M_VREF + 1] += xi[2] * (M * f[F_DT])
     if k + 1 >= j[J_K]:
         return C_HORIZON
-    return _prepare(k + 1, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G,
-                    hq, centre)
+    return _prepare(k + 1, lp, c, s)
 
 
 @njit
-def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
-                 gi_work: np.ndarray, gi_active: np.ndarray, gi_aux: np.ndarray,
-                 z_full: np.ndarray,
-                 lb: np.ndarray, ub: np.ndarray, z: np.ndarray, y: np.ndarray,
-                 mem: np.ndarray, rec: np.ndarray, draws: np.ndarray, dist: np.ndarray,
-                 f: np.ndarray, j: np.ndarray, spec: np.ndarray, bprm: np.ndarray,
-                 half: np.ndarray, cols: np.ndarray, rows: np.ndarray, G: np.ndarray,
-                 hq: np.ndarray, centre: np.ndarray, comp: np.ndarray, pprm: np.ndarray,
-                 piprm: np.ndarray, ttab: np.ndarray, tfill: np.ndarray, knots: np.ndarray,
-                 vals: np.ndarray, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
-                 work: np.ndarray, held: np.ndarray, out: np.ndarray) -> None:
+def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any,
+                 plant: Any, out: np.ndarray) -> None:
     """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
-    :func:`edsr.qp.goldfarb_idnani.gi_solve`: no Python between samples.
+    :func:`edsr.qp.goldfarb_idnani.gi_solve` (``gi``: :class:`Solver`): no Python between
+    samples.
 
     ``code`` is what :func:`_prepare` returned for sample k. On return out[0] is the code of
     what happens next and out[1] the next sample index (C_COMPLETED at sample out[1]; a
     prepared sample out[1] when the run reached ``k_end``; C_STOP, C_DIVERGED or C_HORIZON
     after sample out[1] - 1).
     """
+    G, hq, z, rec = s.G, s.hq, s.z, lp.rec
     while True:
         if code == C_COMPLETED or k >= k_end:
             break
@@ -449,26 +479,25 @@ def _run_samples(k: int, code: int, k_end: int, J0: np.ndarray, z0: np.ndarray,
             for r in range(G.shape[0]):
                 if not math.isfinite(hq[r]):
                     finite = False
-                for c in range(G.shape[1]):
-                    if not math.isfinite(G[r, c]):
+                for q in range(G.shape[1]):
+                    if not math.isfinite(G[r, q]):
                         finite = False
             if not finite:
                 rec[k, R_STATUS] = S_INVALID
                 outcome = -1
             else:
-                gi = gi_solve(J0, z0, G, hq, lb, ub, z_full, gi_work, gi_active, gi_aux)
-                if gi == GI_OPTIMAL:
+                st = gi_solve(gi.J0, gi.z0, G, hq, gi.lb, gi.ub, gi.z_full, gi.work, gi.active,
+                              gi.aux)
+                if st == GI_OPTIMAL:
                     rec[k, R_STATUS] = S_OPTIMAL
                     for i in range(8):
-                        z[i] = z_full[i]
+                        z[i] = gi.z_full[i]
                     outcome = 1
                 else:
-                    rec[k, R_STATUS] = (S_INFEASIBLE if gi == GI_INFEASIBLE else
-                                        S_MAX_ITER if gi == GI_MAX_ITER else S_NUMERICAL)
+                    rec[k, R_STATUS] = (S_INFEASIBLE if st == GI_INFEASIBLE else
+                                        S_MAX_ITER if st == GI_MAX_ITER else S_NUMERICAL)
                     outcome = -1
-        code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid,
-                        sig, n_grid, work, held)
+        code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP or code == C_DIVERGED or code == C_HORIZON:
             break
@@ -502,36 +531,30 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     _, half = robust_box(x0, x0[2], sc)
     cols, n_rows = qp_layout(sc)
     P, q, lb, ub = qp_constant_parts(sc)
-    pprm, piprm, knots, vals = plant_params(sc, compensates)
-    ttab, tfill = time_table(sc, pprm, piprm, knots, vals)
+    plant = make_plant(sc, compensates)
     draws, dist = _hdv_tables(sc, seed)
     y = np.array([*x0.ravel(), *veh.H, *sc.compensator.rho0], dtype=float)
     mem = np.zeros(N_MEM)
     mem[M_XEV:M_XEV + 16] = x0.ravel()
     mem[M_XBEV:M_XBEV + 4] = x0[2]
+    mem[M_VREF], mem[M_VREF + 1] = x0[0, 3], x0[1, 3]
     rec = np.zeros((K + 1, N_REC))
     rec[:, R_STATUS] = HELD
     solve_s = np.zeros(K + 1)
-    rows = np.zeros((spec.shape[0], 10))
-    G = np.zeros((n_rows, 8))
-    hq = np.zeros(n_rows)
-    centre = np.zeros(cbf.N_R)
-    comp = np.zeros(4)
-    grid = np.empty((K * M + 1, 22))
-    sig = np.empty((K * M + 1, N_SIG))
-    n_grid = np.zeros(1, dtype=np.int64)
-    work = np.zeros((5, N_WORK))
-    held = np.zeros(14)
-    z = np.zeros(8)
-    problem = QpProblem(P=P, q=q, G=G, h=hq, lb=lb, ub=ub)
+    lp = Loop(y, mem, rec, draws, dist, np.empty((K * M + 1, 22)), np.empty((K * M + 1, N_SIG)),
+              np.zeros(1, dtype=np.int64))
+    c = Consts(f, j, spec, bprm, half, cols)
+    s = Scratch(np.zeros((spec.shape[0], 10)), np.zeros((n_rows, 8)), np.zeros(n_rows),
+                np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(N_HELD),
+                np.zeros((5, N_WORK)))
+    problem = QpProblem(P=P, q=q, G=s.G, h=s.hq, lb=lb, ub=ub)
     termination, t_complete = "horizon", None
 
     def window(k0: int, k1: int) -> FastRun:
-        return FastRun(grid=grid[k0 * M:k1 * M], sig=sig[k0 * M:k1 * M], rec=rec[k0:k1],
+        return FastRun(grid=lp.grid[k0 * M:k1 * M], sig=lp.sig[k0 * M:k1 * M], rec=rec[k0:k1],
                        solve_s=solve_s[k0:k1], termination="stopped", t_complete=None)
 
-    code = _prepare(0, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
-                    centre)
+    code = _prepare(0, lp, c, s)
     k = 0
     if isinstance(backend, GoldfarbIdnaniBackend):
         # the QP solved inside the compiled loop: one call per run (or per STOP_POLL_SAMPLES
@@ -539,8 +562,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         J0, z0 = np.empty((8, 8)), np.empty(8)
         if gi_factor(P, q, J0, z0) != GI_OPTIMAL:
             raise ValueError("eq20's P is not positive definite; see [qp] steer_weight")
-        gi_work, gi_active, gi_aux = gi_workspace(8, G.shape[0])
-        z_full, out = np.empty(8), np.zeros(2, dtype=np.int64)
+        gi = Solver(J0, z0, *gi_workspace(8, s.G.shape[0]), np.empty(8), lb, ub)
+        out = np.zeros(2, dtype=np.int64)
         ends = {C_STOP: "qp_infeasible", C_DIVERGED: "diverged", C_HORIZON: "horizon"}
         while True:
             if code == C_COMPLETED:
@@ -556,16 +579,12 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
                 break
             k_end = (K + 1 if stop_requested is None and progress is None
                      else k + STOP_POLL_SAMPLES)
-            _run_samples(k, code, k_end, J0, z0, gi_work, gi_active, gi_aux, z_full, lb, ub, z, y,
-                         mem, rec, draws, dist, f, j, spec, bprm, half, cols, rows, G, hq,
-                         centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid, sig, n_grid,
-                         work, held, out)
+            _run_samples(k, code, k_end, gi, lp, c, s, plant, out)
             code, k_next = int(out[0]), int(out[1])
             solve_s[k:k_next][rec[k:k_next, R_STATUS] != HELD] = math.nan
             k = k_next
-        return _finish(sc, grid, sig, n_grid, y, rec, solve_s, k, termination, t_complete,
-                       (comp, pprm, piprm, knots, vals, work))
-    status_index = {s: i for i, s in enumerate(STATUS_CODES)}
+        return _finish(sc, lp, s, plant, solve_s, k, termination, t_complete)
+    status_index = {st: i for i, st in enumerate(STATUS_CODES)}
     while True:
         if code == C_COMPLETED:
             termination, t_complete = "completed", k * sc.sim.ts_s
@@ -581,13 +600,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             rec[k, R_STATUS] = status_index[res.status]
             solve_s[k] = res.solve_s
             if res.status.usable:
-                z[:] = res.z[:8]
+                s.z[:] = res.z[:8]
                 outcome = 1
             else:
                 outcome = -1
-        code = _advance(k, outcome, z, y, mem, rec, draws, dist, f, j, spec, bprm, half, cols,
-                        rows, G, hq, centre, comp, pprm, piprm, ttab, tfill, knots, vals, grid,
-                        sig, n_grid, work, held)
+        code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP:
             termination = "qp_infeasible"
@@ -597,30 +614,28 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             break
         if code == C_HORIZON:
             break
-    return _finish(sc, grid, sig, n_grid, y, rec, solve_s, k, termination, t_complete,
-                   (comp, pprm, piprm, knots, vals, work))
+    return _finish(sc, lp, s, plant, solve_s, k, termination, t_complete)
 
 
-def _finish(sc: Scenario, grid: np.ndarray, sig: np.ndarray, n_grid: np.ndarray,
-            y: np.ndarray, rec: np.ndarray, solve_s: np.ndarray, k: int, termination: str,
-            t_complete: float | None, plant: tuple[np.ndarray, ...]) -> FastRun:
+def _finish(sc: Scenario, lp: Any, s: Any, plant: Any, solve_s: np.ndarray, k: int,
+            termination: str, t_complete: float | None) -> FastRun:
     """The FastRun, with the end state appended to the grid (unless the run diverged).
 
     The end point's signals use the inputs of the last recorded sample, as at every other
-    grid point. A gamma_hat held over Ts is the last one applied (``comp``: a run stopped by
+    grid point. A gamma_hat held over Ts is the last one applied (``s.comp``: a run stopped by
     an infeasible QP applies nothing over its stopping sample), as on the reference kernel.
     """
-    comp, pprm, piprm, knots, vals, work = plant
-    n = int(n_grid[0])
+    grid, sig, y, rec = lp.grid, lp.sig, lp.y, lp.rec
+    n = int(lp.n_grid[0])
     if termination != "diverged" or n == 0:
         grid[n] = y
-        use_held = piprm[3] == 1
-        held = np.zeros(14)
+        use_held = plant.iprm[I_HOLD_COMP] == 1
+        held = np.zeros(N_HELD)
         if k:
-            _held_of(rec[k - 1], held)
+            _held_of(rec[k - 1], (k - 1) * sc.sim.ts_s, held)
         M = sc.sim.inner_steps
         t_n = (n // M) * sc.sim.ts_s + (n % M) * sc.sim.inner_dt_s  # as the time table's
-        point_signals(y, t_n, held, comp, use_held, pprm, piprm, knots, vals, sig[n], work)
+        point_signals(y, t_n, held, s.comp, use_held, plant, sig[n], s.work)
         if not k:  # nothing was applied yet
             sig[n, S_UAPP:S_UAPP + 2] = 0.0
             sig[n, S_EDOT:S_EDOT + 4] = 0.0
@@ -641,6 +656,5 @@ def status_texts(codes: np.ndarray) -> tuple[str, ...]:
 
 
 # every mask's text, built once (a run asks for one per sample)
-_REASON_TEXT = tuple(",".join(name for name, bit in REASON_BITS if mask & bit)
-                     for mask in range(2 ** len(REASON_BITS)))
+_REASON_TEXT = tuple(",".join(reason_names(mask)) for mask in range(2 ** len(REASON_BITS)))
 _STATUS_OR_HELD = {HELD: "held", **{i: s.value for i, s in enumerate(STATUS_CODES)}}

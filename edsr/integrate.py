@@ -9,9 +9,15 @@ given the same held inputs both kernels produce bit-identical states
 
 What varies only with time (the attack gamma_i(t) of eq5/eq30, exp(-c_i t^2) of eq24) is
 tabulated per scenario at every stage time, as runs reach it (:func:`time_table`, kept across
-runs). U keeps its
-heading and speed (its rows of the right-hand side are 0), so its velocity is formed once
-per sample.
+runs). U keeps its heading and speed (eq1 without input: its heading and speed rows are 0), so
+its velocity is formed once per sample.
+
+Every formula is the model module's, compiled and inlined here; this module only lays them out
+over the state vector: :func:`edsr.dynamics.unicycle_rates` (eq1),
+:func:`edsr.hdv.hdv_rates_of` (the HDV's truth), :func:`edsr.estimator.adaptive_rates_of`
+(eq14), :func:`edsr.compensator.applied_input` (eq23), :func:`edsr.compensator.gamma_hat_of`
+(eq24), :func:`edsr.compensator.rho_hat_rate` (eq25), :func:`edsr.attacks.eq5_gamma` and
+:func:`edsr.attacks.eq30_eta` (eq5, eq30), :func:`edsr.numerics.diverged_state`.
 
 State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``held`` (14,):
 [u_A^s, phi_A, u_B^s, phi_B, u_H, phi_H, d_1..d_4, h_1..h_4]. Parameter vector: see
@@ -21,32 +27,54 @@ State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``h
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
 
+from .attacks import eq5_gamma, eq30_eta
+from .compensator import (
+    applied_input,
+    eq24_decay,
+    gamma_hat_of,
+    reference_speed,
+    rho_hat_rate,
+)
+from .dynamics import unicycle_rates
+from .estimator import adaptive_rates_of
+from .hdv import hdv_rates_of
 from .jit import njit
+from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 
-N_Y = 22
 #: Grid signals recorded at every integration point from the step's first stage (``sig``):
 #: gamma (eq5), gamma_hat (eq24), the applied u = u^s - gamma_hat, and e_dot = xdot_H - f_a.
 SIGNALS = ("gamma", "gamma_hat", "u_applied", "e_dot")
 S_GAMMA, S_GHAT, S_UAPP, S_EDOT = 0, 2, 4, 6
 N_SIG = 10
 N_WORK = N_Y + 6
-V_DIVERGE = 1e6
-RHO_DIVERGE = 600.0
-EXP_MAX = 700.0
 
 # indices into the float parameter vector
 P_LW, P_VD, P_ULO, P_UHI, P_CA, P_CB, P_ALA, P_ALB = range(8)
 P_ETA, P_KAPPA, P_OMEGA, P_PHASE, P_ONSET = 8, 10, 12, 14, 16
 N_PRM = 18
 # indices into the int parameter vector
-I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK = range(6)
-N_IPRM = 6
+I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK, I_REFMODEL = range(7)
+N_IPRM = 7
+#: Length of ``held``: the 14 inputs, then v_ref_A, v_ref_B and t_k (``compensator.error =
+#: "reference_model"``; unused otherwise). The reference kernel's held tuple has the same layout.
+N_HELD = 17
 ATTACK_CODES = {"sinusoid": 0, "piecewise": 1, "none": 2}
+
+#: A run's plant parameters and time table, as one bundle for the compiled kernels:
+#: ``prm``/``iprm`` of :func:`plant_params` (float and int, offsets ``P_*``/``I_*``), the
+#: piecewise attack's ``knots`` and ``vals``, and :func:`time_table`'s ``ttab``, ``tfill``.
+Plant = namedtuple("Plant", ["prm", "iprm", "knots", "vals", "ttab", "tfill"])
+#: Where a run's grid goes: the states ``grid`` (N, N_Y) and the :data:`SIGNALS` ``sig``.
+Record = namedtuple("Record", ["grid", "sig"])
+#: The scalar constants of :func:`_rhs`, read once per sample from :class:`Plant`'s prm/iprm.
+RhsConsts = namedtuple("RhsConsts", ["lw", "vd", "al_a", "al_b", "u_lo", "u_hi", "saturate",
+                                     "paper_heading", "compensates"])
 
 
 def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.ndarray,
@@ -70,6 +98,7 @@ def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.
     iprm[I_HOLD_COMP] = scenario.compensator.evaluation == "hold"
     iprm[I_SCHEME] = 0 if scenario.sim.integrator == "rk4" else 1
     iprm[I_ATTACK] = ATTACK_CODES[att.kind]
+    iprm[I_REFMODEL] = comp.error == "reference_model"
     knots = np.array(att.knots_s, dtype=float)
     vals = np.array([att.eta_values_A, att.eta_values_B, att.kappa_values_A,
                      att.kappa_values_B], dtype=float).reshape(4, len(att.knots_s))
@@ -86,7 +115,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
     if kind == 0:
         if t < prm[P_ONSET + i]:
             return 0.0
-        eta = prm[P_ETA + i] * math.sin(prm[P_OMEGA + i] * t + prm[P_PHASE + i])
+        eta = eq30_eta(prm[P_ETA + i], prm[P_OMEGA + i], prm[P_PHASE + i], t)
         kappa = prm[P_KAPPA + i]
     else:
         k = np.searchsorted(knots, t, side="right") - 1
@@ -94,21 +123,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
             return 0.0
         eta = vals[i, k]
         kappa = vals[2 + i, k]
-    if eta == 0.0:
-        return 0.0
-    arg = kappa * t
-    if EXP_MAX < arg:
-        arg = EXP_MAX
-    return eta * math.exp(arg)
-
-
-@njit(inline=True)
-def gamma_hat(t: float, eps: float, rho_hat: float, c: float) -> float:
-    """eq24, as :func:`edsr.compensator.gamma_hat`."""
-    r = rho_hat
-    if EXP_MAX < r:
-        r = EXP_MAX
-    return eps / (abs(eps) + math.exp(-c * t * t)) * math.exp(r)
+    return eq5_gamma(eta, kappa, t)
 
 
 @njit(inline=True)
@@ -117,75 +132,57 @@ def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
     """out[n, o:o + 4] = [gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)] at t."""
     out[n, o] = gamma(0, t, prm, iprm, knots, vals)
     out[n, o + 1] = gamma(1, t, prm, iprm, knots, vals)
-    out[n, o + 2] = math.exp(-prm[P_CA] * t * t)
-    out[n, o + 3] = math.exp(-prm[P_CB] * t * t)
+    out[n, o + 2] = eq24_decay(t, prm[P_CA])
+    out[n, o + 3] = eq24_decay(t, prm[P_CB])
+
+
+@njit(inline=True)
+def rhs_consts(prm: np.ndarray, iprm: np.ndarray) -> Any:
+    """The :class:`RhsConsts` of a run's parameter vectors."""
+    return RhsConsts(prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI],
+                     iprm[I_SATURATE] == 1, iprm[I_PAPER_HEADING] == 1,
+                     iprm[I_COMPENSATES] == 1)
 
 
 @njit(inline=True)
 def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarray,
-         use_held: bool, fu0: float, fu1: float, lw: float, vd: float, al_a: float,
-         al_b: float, u_lo: float, u_hi: float, saturate: bool, paper_heading: bool,
-         compensates: bool, out: np.ndarray) -> None:
+         use_held: bool, fu0: float, fu1: float, kc: Any, vd_a: float, vd_b: float,
+         out: np.ndarray) -> None:
     """The closed-loop right-hand side into out[:22]; tp[o:o + 4] is the stage's time part.
 
     out[22:28] gets the stage's gamma, gamma_hat and applied u^s - gamma_hat (the grid
-    signals of :data:`SIGNALS`).
+    signals of :data:`SIGNALS`). eq24 and eq25 are fed eps_i = v_i - vd_i: vd_i is v_d (eq22)
+    or the reference model's v_ref,i at the stage time (``compensator.error``).
 
-    Scalar parameters and unrolled vehicles (not loops over views): inlined into
-    :func:`integrate_sample`, this is what makes a step cheap. The arithmetic is the
-    reference's (:func:`edsr.simulator._make_rhs`), operation for operation.
+    Scalar parameters (``kc``: :class:`RhsConsts`) and unrolled vehicles (not loops over
+    views): inlined into :func:`integrate_sample`, this is what makes a step cheap. The
+    arithmetic is the reference's (:func:`edsr.simulator._make_rhs`), operation for operation.
     """
+    lw, paper_heading = kc.lw, kc.paper_heading
     if use_held:
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
-    elif compensates:
-        ea, eb = y[3] - vd, y[7] - vd
-        r_a, r_b = y[20], y[21]
-        if EXP_MAX < r_a:
-            r_a = EXP_MAX
-        if EXP_MAX < r_b:
-            r_b = EXP_MAX
-        ga = ea / (abs(ea) + tp[o + 2]) * math.exp(r_a)
-        gb = eb / (abs(eb) + tp[o + 3]) * math.exp(r_b)
-        ra, rb = al_a * abs(ea), al_b * abs(eb)
+    elif kc.compensates:
+        ea, eb = y[3] - vd_a, y[7] - vd_b
+        ga = gamma_hat_of(ea, tp[o + 2], y[20])
+        gb = gamma_hat_of(eb, tp[o + 3], y[21])
+        ra, rb = rho_hat_rate(ea, kc.al_a), rho_hat_rate(eb, kc.al_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
-    ua = held[0] - ga
-    ub = held[2] - gb
-    if saturate:
-        ua = min(max(ua, u_lo), u_hi)
-        ub = min(max(ub, u_lo), u_hi)
+    ua = applied_input(held[0], ga, kc.saturate, kc.u_lo, kc.u_hi)
+    ub = applied_input(held[2], gb, kc.saturate, kc.u_lo, kc.u_hi)
     out[N_Y + S_GAMMA], out[N_Y + S_GAMMA + 1] = tp[o], tp[o + 1]
     out[N_Y + S_GHAT], out[N_Y + S_GHAT + 1] = ga, gb
     out[N_Y + S_UAPP], out[N_Y + S_UAPP + 1] = ua, ub
     ua += tp[o]
     ub += tp[o + 1]
-    phi = held[1]
-    v, th = y[3], y[2]
-    c, s = math.cos(th), math.sin(th)
-    out[0] = v * c - v * s * phi
-    out[1] = v * s + v * c * phi
-    out[2] = v / lw * phi
-    out[3] = ua
-    phi = held[3]
-    v, th = y[7], y[6]
-    c, s = math.cos(th), math.sin(th)
-    out[4] = v * c - v * s * phi
-    out[5] = v * s + v * c * phi
-    out[6] = v / lw * phi
-    out[7] = ub
-    v, th = y[11], y[10]
-    c, s = math.cos(th), math.sin(th)
-    phih = held[5]
-    out[8] = v * c - v * s * phih + held[6]
-    out[9] = v * s + v * c * phih + held[7]
-    out[10] = v / lw * phih + held[8]
-    out[11] = held[4] + held[9]
+    out[0], out[1], out[2], out[3] = unicycle_rates(y[3], y[2], ua, held[1], lw)
+    out[4], out[5], out[6], out[7] = unicycle_rates(y[7], y[6], ub, held[3], lw)
+    out[8], out[9], out[10], out[11] = hdv_rates_of(y[11], y[10], held[4], held[5], held[6],
+                                                    held[7], held[8], held[9], lw)
     out[12], out[13], out[14], out[15] = fu0, fu1, 0.0, 0.0
-    v, th = y[19], y[18]
-    out[16] = v * math.cos(th) + held[10]
-    out[17] = v * math.sin(th) + held[11]
-    out[18] = (v / lw if paper_heading else 0.0) + held[12]
-    out[19] = held[13]
+    out[16], out[17], out[18], out[19] = adaptive_rates_of(y[19], y[18], held[10], held[11],
+                                                           held[12], held[13], lw,
+                                                           paper_heading)
     out[20], out[21] = ra, rb
 
 
@@ -194,8 +191,14 @@ def _diverged(y: np.ndarray) -> bool:
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return True
-    return (abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE or y[20] > RHO_DIVERGE
-            or y[21] > RHO_DIVERGE)
+    return diverged_state(y[3], y[7], y[20], y[21])
+
+
+def make_plant(scenario: Scenario, compensates: bool) -> Any:
+    """The run's :class:`Plant`: :func:`plant_params` and the (shared) :func:`time_table`."""
+    prm, iprm, knots, vals = plant_params(scenario, compensates)
+    ttab, tfill = time_table(scenario, prm, iprm, knots, vals)
+    return Plant(prm, iprm, knots, vals, ttab, tfill)
 
 
 _TABLES: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
@@ -227,10 +230,10 @@ def time_table(scenario: Scenario, prm: np.ndarray, iprm: np.ndarray, knots: np.
 
 
 @njit
-def fill_time_rows(k: int, ts: float, dt: float, M: int, prm: np.ndarray, iprm: np.ndarray,
-                   knots: np.ndarray, vals: np.ndarray, tab: np.ndarray,
-                   filled: np.ndarray) -> None:
+def fill_time_rows(k: int, ts: float, dt: float, M: int, plant: Any) -> None:
     """Make sure the :func:`time_table` rows of samples 0..k are filled (in order, once)."""
+    prm, iprm, knots, vals, tab, filled = (plant.prm, plant.iprm, plant.knots, plant.vals,
+                                           plant.ttab, plant.tfill)
     h2 = 0.5 * dt
     while filled[0] <= k:
         kk = filled[0]
@@ -246,27 +249,28 @@ def fill_time_rows(k: int, ts: float, dt: float, M: int, prm: np.ndarray, iprm: 
 
 @njit
 def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
-                     comp: np.ndarray, use_held: bool, prm: np.ndarray, iprm: np.ndarray,
-                     ttab: np.ndarray, grid: np.ndarray, sig: np.ndarray, n0: int,
+                     comp: np.ndarray, use_held: bool, plant: Any, record: Any, n0: int,
                      work: np.ndarray) -> int:
-    """Integrate one sample in place; grid[n0 + m] gets y before step m, sig[n0 + m] the
-    :data:`SIGNALS` there (from the step's first stage, so at no extra cost).
+    """Integrate one sample in place; ``record.grid[n0 + m]`` gets y before step m,
+    ``record.sig[n0 + m]`` the :data:`SIGNALS` there (from the step's first stage, so at no
+    extra cost).
 
-    ``ttab`` is :func:`time_table` and ``n0`` the global index of the sample's first step.
-    Returns the number of steps taken; fewer than ``n_steps`` means the state diverged
-    (non-finite, |v| > 1e6 or rho_hat > 600) and ``y`` is left at the last good point.
+    ``plant`` is the run's :class:`Plant` (its ``ttab`` the :func:`time_table`) and ``n0`` the
+    global index of the sample's first step. Returns the number of steps taken; fewer than
+    ``n_steps`` means the state diverged (non-finite, |v| > 1e6 or rho_hat > 600) and ``y`` is
+    left at the last good point.
 
     ``work`` is a (5, N_WORK) scratch array (k1..k4 and the stage state).
     """
     k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
-    vu, thu = y[15], y[14]
-    fu0, fu1 = vu * math.cos(thu), vu * math.sin(thu)
-    rk4 = iprm[I_SCHEME] == 0
-    lw, vd, al_a, al_b = prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB]
-    u_lo, u_hi = prm[P_ULO], prm[P_UHI]
-    sat = iprm[I_SATURATE] == 1
-    paper = iprm[I_PAPER_HEADING] == 1
-    compensates = iprm[I_COMPENSATES] == 1
+    grid, sig, ttab = record.grid, record.sig, plant.ttab
+    kc = rhs_consts(plant.prm, plant.iprm)
+    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)  # U: no input
+    rk4 = plant.iprm[I_SCHEME] == 0
+    ref = plant.iprm[I_REFMODEL] == 1
+    ra0, rb0 = (held[14], held[15]) if ref else (kc.vd, kc.vd)
+    t_k = held[16]
+    dua, dub = (held[0], held[2]) if ref else (0.0, 0.0)
     h2 = 0.5 * dt
     sixth = dt / 6.0
     for m in range(n_steps):
@@ -274,8 +278,14 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         for i in range(N_Y):
             grid[n, i] = y[i]
         tp = ttab[n]
-        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi, sat,
-             paper, compensates, k1)
+        # v_ref(t) = v_ref(t_k) + u^s (t - t_k) at the stage times (v_d when not ref), with
+        # the stage times formed as the reference kernel's _step forms them
+        t_m = t_k + m * dt
+        tau = t_m - t_k
+        tau2 = (t_m + h2) - t_k
+        tau3 = (t_m + dt) - t_k
+        _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau),
+             reference_speed(rb0, dub, tau), k1)
         for i in range(6):
             sig[n, i] = k1[N_Y + i]
         for i in range(4):
@@ -286,16 +296,16 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         else:
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k1[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k2)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau2),
+                 reference_speed(rb0, dub, tau2), k2)
             for i in range(N_Y):
                 ys[i] = y[i] + h2 * k2[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k3)
+            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau2),
+                 reference_speed(rb0, dub, tau2), k3)
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k3[i]
-            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, lw, vd, al_a, al_b, u_lo, u_hi,
-                 sat, paper, compensates, k4)
+            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau3),
+                 reference_speed(rb0, dub, tau3), k4)
             for i in range(N_Y):
                 ys[i] = y[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if _diverged(ys):
@@ -307,17 +317,20 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
 
 @njit
 def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
-                  use_held: bool, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
-                  vals: np.ndarray, sig_row: np.ndarray, work: np.ndarray) -> None:
+                  use_held: bool, plant: Any, sig_row: np.ndarray, work: np.ndarray) -> None:
     """The :data:`SIGNALS` at one point (a run's last, where no step starts)."""
     tp2 = np.empty((1, 4))
-    _time_part(t, prm, iprm, knots, vals, tp2, 0, 0)
+    _time_part(t, plant.prm, plant.iprm, plant.knots, plant.vals, tp2, 0, 0)
     tp = tp2[0]
-    vu, thu = y[15], y[14]
+    kc = rhs_consts(plant.prm, plant.iprm)
+    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)
     out = work[0]
-    _rhs(y, held, tp, 0, comp, use_held, vu * math.cos(thu), vu * math.sin(thu), prm[P_LW],
-         prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI], iprm[I_SATURATE] == 1,
-         iprm[I_PAPER_HEADING] == 1, iprm[I_COMPENSATES] == 1, out)
+    if plant.iprm[I_REFMODEL] == 1:
+        vd_a = reference_speed(held[14], held[0], t - held[16])
+        vd_b = reference_speed(held[15], held[2], t - held[16])
+    else:
+        vd_a, vd_b = kc.vd, kc.vd
+    _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, vd_a, vd_b, out)
     for i in range(6):
         sig_row[i] = out[N_Y + i]
     for i in range(4):

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .numerics import EXP_MAX
 from .robustness import safety_robustness
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -89,7 +90,9 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
     The barriers are eq4's b_ij for the six ordered pairs, eq3's lane bounds and eq2's speed
     bounds of A and B (:func:`edsr.barriers.all_barriers`), evaluated on the integration grid,
     so a violation between two samples counts. Forward invariance is a claim about runs that
-    start in the safe set; a run that starts outside it passes vacuously (margin ``inf``).
+    start in the safe set; a run that starts outside it passes vacuously (margin ``inf``). A
+    run that diverged or whose state became non-finite violates it (margin -inf, at the
+    violation time on the grid if any, else at the end of the run): never safe.
 
     Parameters
     ----------
@@ -110,7 +113,7 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
         bars = traj.barriers()
         keys = tuple(bars) if names is None else names
         start = {k: float(bars[k][0]) for k in keys}
-        if any(not (v >= 0) for v in start.values()):
+        if any(not (v >= 0) for v in start.values()) and not traj.diverged:
             bad = min(start, key=lambda k: start[k] if math.isfinite(start[k]) else -math.inf)
             return PropertyResult(name="forward_invariance", held=True, margin=math.inf,
                                   first_violation_t=None,
@@ -125,6 +128,12 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
     mins = {k: float(np.nanmin(bars[k])) if np.isfinite(bars[k]).any() else -math.inf
             for k in keys}
     worst = min(mins, key=lambda k: mins[k])
+    if traj.diverged and not broken:
+        return PropertyResult(name="forward_invariance", held=False, margin=-math.inf,
+                              first_violation_t=float(traj.t_end),
+                              detail=f"the run diverged at t={traj.t_end:.3f}s, so it is never "
+                                     f"safe (docs/MODEL_CHOICES.md, divergence); min barrier "
+                                     f"before it {worst}={mins[worst]:.4g}; {_run_note(traj)}")
     if not broken:
         return PropertyResult(name="forward_invariance", held=True, margin=max(margin, 0.0),
                               first_violation_t=None,
@@ -226,8 +235,24 @@ def uub_bound(scenario: Scenario) -> UubBound:
                               "(edsr.properties.uub_bound)")
 
 
+def compensator_error(traj: Trajectory) -> np.ndarray:
+    """The error eq24 and eq25 were fed on the grid, (N, 2): eps = v - v_d (eq22), or, with
+    ``compensator.error = "reference_model"``, v - v_ref with v_ref(t0) = v(t0) and
+    v_ref' = u^s (the input of each sample), rebuilt from the recorded u^s."""
+    sc = traj.scenario
+    if sc.compensator.error != "reference_model" or traj.steps == 0:
+        return traj.eps
+    ts = sc.sim.ts_s
+    k = np.minimum((np.arange(traj.t.shape[0]) // sc.sim.inner_steps), traj.steps - 1)
+    v0 = traj.x[0, :2, 3]
+    steps = traj.u_s * (sc.sim.inner_steps * sc.sim.inner_dt_s)
+    v_ref_k = v0 + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)[:-1]], axis=0)
+    tau = (traj.t - k * ts)[:, None]
+    return traj.x[:, :2, 3] - (v_ref_k[k] + traj.u_s[k] * tau)
+
+
 def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None = None,
-                    t_settle_s: float | None = None) -> PropertyResult:
+                    t_settle_s: float | None = None, signal: str = "eps") -> PropertyResult:
     """UUB of the speed error: |eps_i(t)| <= B_i for every grid t >= t_settle, i in {A, B}.
 
     Parameters
@@ -236,6 +261,10 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         The run.
     bound_mps, t_settle_s
         Override the defaults of :func:`uub_bound` (derived from the scenario).
+    signal
+        ``"eps"`` (v - v_d, eq22, Theorem 1's conclusion) or ``"compensator"``: the error
+        eq24 is fed (:func:`compensator_error`; v - v_ref for ``edsr_repaired``, whose
+        Theorem 1' bounds that error, docs/REPAIR.md).
 
     Returns
     -------
@@ -252,8 +281,11 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
                               first_violation_t=None,
                               detail=f"vacuous: {_run_note(traj)} before t_settle="
                                      f"{t_settle:.3f}s")
+    if signal not in ("eps", "compensator"):
+        raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
+    err = traj.eps if signal == "eps" else compensator_error(traj)
     with np.errstate(all="ignore"):
-        eps = np.abs(traj.eps[mask])
+        eps = np.abs(err[mask])
         eps = np.where(np.isfinite(eps), eps, np.inf)
         excess = eps - np.asarray(bound)
         worst = excess.max(axis=0)
@@ -390,7 +422,7 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
     with np.errstate(all="ignore"):
         dt = np.diff(traj.t)
         rate = np.diff(traj.rho_hat, axis=0) / dt[:, None] if dt.size else np.zeros((0, 2))
-        cap = np.exp(np.minimum(traj.rho_hat, 700.0))
+        cap = np.exp(np.minimum(traj.rho_hat, EXP_MAX))
         ratio = 1.0 - np.abs(traj.gamma_hat) / cap
         over = np.abs(traj.gamma_hat) - cap
     m_rate = float(rate.min()) if rate.size else 0.0

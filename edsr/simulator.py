@@ -19,21 +19,22 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
 
 from .attacks import AttackSignal
+from .compensator import applied_input, reference_speed
 from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
+from .dynamics import unicycle_rates
 from .errors import InvalidScenario
-from .hdv import HdvDriver, hdv_rates
+from .estimator import adaptive_rates_of
+from .hdv import HdvDriver, hdv_rates, hdv_rates_of
+from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Trajectory
-
-N_Y = 22  # [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]
-V_DIVERGE = 1e6
-RHO_DIVERGE = 600.0
 
 
 class _Diverged(Exception):
@@ -47,42 +48,31 @@ def _make_rhs(scenario: Scenario, controller: Controller, attack: AttackSignal) 
     saturate = scenario.qp.input_bounds == "saturate_applied"
     u_lo, u_hi = scenario.cav.u_min, scenario.cav.u_max
     paper_heading = scenario.estimator.heading_model == "paper"
+    ref_model = scenario.compensator.error == "reference_model"
     gamma = attack.gamma
     comp = controller.compensation
-    cos, sin = math.cos, math.sin
 
     def rhs(t: float, y: list[float], held: tuple[float, ...],
             comp_held: tuple[float, float, float, float] | None) -> list[float]:
-        (ua_s, phia, ub_s, phib, uh, phih, d0, d1, d2, d3, h0, h1, h2, h3) = held
-        ga_hat, gb_hat, ra, rb = (comp_held if comp_held is not None
-                                  else comp(t, y[3] - vd, y[7] - vd, y[20], y[21]))
-        ua, ub = ua_s - ga_hat, ub_s - gb_hat
-        if saturate:
-            ua = min(max(ua, u_lo), u_hi)
-            ub = min(max(ub, u_lo), u_hi)
+        (ua_s, phia, ub_s, phib, uh, phih, d0, d1, d2, d3, h0, h1, h2, h3, vra, vrb, t_k) = held
+        if comp_held is not None:
+            ga_hat, gb_hat, ra, rb = comp_held
+        elif ref_model:   # eps against v_ref(t) = v_ref(t_k) + u^s (t - t_k)
+            tau = t - t_k
+            ga_hat, gb_hat, ra, rb = comp(t, y[3] - reference_speed(vra, ua_s, tau),
+                                          y[7] - reference_speed(vrb, ub_s, tau), y[20], y[21])
+        else:
+            ga_hat, gb_hat, ra, rb = comp(t, y[3] - vd, y[7] - vd, y[20], y[21])
+        ua = applied_input(ua_s, ga_hat, saturate, u_lo, u_hi)
+        ub = applied_input(ub_s, gb_hat, saturate, u_lo, u_hi)
         ua += gamma(0, t)
         ub += gamma(1, t)
         out = [0.0] * N_Y
-        for base, u, phi in ((0, ua, phia), (4, ub, phib)):
-            v, th = y[base + 3], y[base + 2]
-            c, s = cos(th), sin(th)
-            out[base] = v * c - v * s * phi
-            out[base + 1] = v * s + v * c * phi
-            out[base + 2] = v / lw * phi
-            out[base + 3] = u
-        v, th = y[11], y[10]
-        c, s = cos(th), sin(th)
-        out[8] = v * c - v * s * phih + d0
-        out[9] = v * s + v * c * phih + d1
-        out[10] = v / lw * phih + d2
-        out[11] = uh + d3
-        v, th = y[15], y[14]
-        out[12], out[13] = v * cos(th), v * sin(th)
-        v, th = y[19], y[18]
-        out[16] = v * cos(th) + h0
-        out[17] = v * sin(th) + h1
-        out[18] = (v / lw if paper_heading else 0.0) + h2
-        out[19] = h3
+        out[0:4] = unicycle_rates(y[3], y[2], ua, phia, lw)
+        out[4:8] = unicycle_rates(y[7], y[6], ub, phib, lw)
+        out[8:12] = hdv_rates_of(y[11], y[10], uh, phih, d0, d1, d2, d3, lw)
+        out[12:16] = unicycle_rates(y[15], y[14], 0.0, 0.0, lw)  # U: no input
+        out[16:20] = adaptive_rates_of(y[19], y[18], h0, h1, h2, h3, lw, paper_heading)
         out[20], out[21] = ra, rb
         return out
 
@@ -104,8 +94,7 @@ def _step(rhs: Any, scheme: str, t: float, y: list[float], dt: float, held: tupl
 
 
 def _diverged(y: list[float]) -> bool:
-    return (not all(map(math.isfinite, y)) or abs(y[3]) > V_DIVERGE or abs(y[7]) > V_DIVERGE
-            or y[20] > RHO_DIVERGE or y[21] > RHO_DIVERGE)
+    return not all(map(math.isfinite, y)) or diverged_state(y[3], y[7], y[20], y[21])
 
 
 def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed: int = 0,
@@ -113,8 +102,9 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """Run the closed loop once, on the kernel that ``scenario.sim.kernel`` names.
 
     ``"fast"`` (default) runs :func:`edsr.fast_loop.simulate_fast` for the registered ``edsr``
-    and ``baseline`` controllers with eq19's corner minimum (any other controller object, and
-    ``cbf.robust_min = "interval"``, runs on the reference kernel);
+    and ``baseline`` controllers and their subclasses that redefine nothing it compiles, with
+    eq19's corner minimum (any other controller object, with a warning once, and
+    ``cbf.robust_min = "interval"`` run on the reference kernel: :func:`kernel_for`);
     ``"reference"`` runs :func:`simulate_reference`, the readable loop. Both give the same
     outcome (``python -m benchmarks``, ``tests/test_fast_loop.py``).
 
@@ -141,10 +131,12 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     """
     wall0 = time.perf_counter()
     ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
+    adapt = getattr(ctrl, "adapt_scenario", None)
+    if adapt is not None:   # a controller made of scenario options (edsr_repaired)
+        scenario = adapt(scenario)
     stop_requested = getattr(recorder, "stop_requested", None)
     progress = getattr(recorder, "progress", None)
-    if (scenario.sim.kernel == "fast" and type(ctrl) in _fast_controllers()
-            and scenario.cbf.robust_min == "corners"):
+    if kernel_for(scenario, ctrl) == "fast":
         from .fast_loop import simulate_fast
 
         fast_progress = None
@@ -165,10 +157,56 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     return traj
 
 
+class ReferenceKernelWarning(UserWarning):
+    """A controller asked for the fast kernel runs on the (~300x slower) reference kernel."""
+
+
+#: What the fast kernel compiles of a built-in controller: a subclass that redefines none of
+#: these runs on it (a renamed EDSR, say); one that does runs on the reference kernel.
+COMPILED_MEMBERS = ("__init__", "start", "on_sample", "compensation", "compensates")
+_WARNED: set[type] = set()
+
+
 def _fast_controllers() -> tuple[type, ...]:
     from .controllers.event_qp import BaselineController, EdsrController
+    from .controllers.repaired import EdsrRepairedController
 
-    return (BaselineController, EdsrController)
+    return (BaselineController, EdsrController, EdsrRepairedController)
+
+
+def compiled_form(cls: type) -> type | None:
+    """The built-in controller whose compiled form runs ``cls`` exactly, or None.
+
+    That is ``cls`` itself when it is ``EdsrController`` or ``BaselineController``, or the one
+    it subclasses when it redefines none of :data:`COMPILED_MEMBERS` (only its name, say).
+    """
+    for base in _fast_controllers():
+        if issubclass(cls, base) and all(getattr(cls, m) is getattr(base, m)
+                                         for m in COMPILED_MEMBERS):
+            return base
+    return None
+
+
+def kernel_for(scenario: Scenario, ctrl: Any) -> str:
+    """``"fast"`` or ``"reference"``: the kernel :func:`simulate` runs ``ctrl`` on.
+
+    The fast kernel when the scenario asks for it (``sim.kernel``, eq19 by corners) and the
+    controller has a compiled form (:func:`compiled_form`). A controller without one, when
+    the fast kernel was asked for, runs on the reference kernel with a
+    :class:`ReferenceKernelWarning`, once per class and process (never silently).
+    """
+    if scenario.sim.kernel != "fast" or scenario.cbf.robust_min != "corners":
+        return "reference"
+    if compiled_form(type(ctrl)) is not None:
+        return "fast"
+    if type(ctrl) not in _WARNED:
+        _WARNED.add(type(ctrl))
+        warnings.warn(f"controller {getattr(ctrl, 'name', type(ctrl).__name__)!r} "
+                      f"({type(ctrl).__qualname__}) has no compiled form: it runs on the "
+                      "reference kernel (~300x slower). Subclasses of the built-in controllers "
+                      f"that redefine none of {', '.join(COMPILED_MEMBERS)} run on the fast "
+                      "kernel.", ReferenceKernelWarning, stacklevel=3)
+    return "reference"
 
 
 def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
@@ -227,9 +265,13 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
             termination = "qp_infeasible"
             break
         y[16:20] = [float(v) for v in cmd.xbar_h]
+        vref = cmd.v_ref if cmd.v_ref is not None else np.full(2, vd)
         held = (float(cmd.u_s[0]), float(cmd.phi[0]), float(cmd.u_s[1]), float(cmd.phi[1]),
-                float(xi_h[0]), float(xi_h[1]), *map(float, d), *map(float, cmd.h))
-        comp_held = (ctrl.compensation(t_k, y[3] - vd, y[7] - vd, y[20], y[21])
+                float(xi_h[0]), float(xi_h[1]), *map(float, d), *map(float, cmd.h),
+                float(vref[0]), float(vref[1]), t_k)
+        ref_now = vref if scenario.compensator.error == "reference_model" else (vd, vd)
+        comp_held = (ctrl.compensation(t_k, y[3] - ref_now[0], y[7] - ref_now[1], y[20],
+                                       y[21])
                      if hold_comp else None)
         comp_rec.append(comp_held)
         try:
@@ -270,6 +312,12 @@ def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[f
     gamma = attack.sample(t)
     vd = scenario.cav.v_desired_mps
     eps = x[:, :2, 3] - vd
+    if scenario.compensator.error == "reference_model" and Kr:
+        # what eq24 was fed: v - v_ref(t), v_ref(t) = v_ref(t_k) + u^s (t - t_k)
+        vref = np.array([c.v_ref for c, *_ in rec_k]).reshape(Kr, 2)
+        us = np.array([c.u_s for c, *_ in rec_k]).reshape(Kr, 2)
+        tau = (t - (k_of_n + k0) * scenario.sim.ts_s)[:, None]
+        eps = x[:, :2, 3] - reference_speed(vref[k_of_n], us[k_of_n], tau)
     if scenario.compensator.evaluation == "hold" and comp_rec and comp_rec[0] is not None:
         held = np.array([c[:2] for c in comp_rec]).reshape(-1, 2)
         ghat = held[np.minimum(k_of_n, len(held) - 1)]
@@ -325,20 +373,21 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
     }
     return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
                  sig[:, S_GAMMA:S_GAMMA + 2], sig[:, S_GHAT:S_GHAT + 2], run.termination,
-                 run.t_complete, wall0, u_applied=sig[:, S_UAPP:S_UAPP + 2],
-                 e_dot=sig[:, S_EDOT:S_EDOT + 4], k0=k0)
+                 run.t_complete, wall0,
+                 recorded=(sig[:, S_UAPP:S_UAPP + 2], sig[:, S_EDOT:S_EDOT + 4]), k0=k0)
 
 
 def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
           samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: str,
-          t_complete: float | None, wall0: float, *, u_applied: np.ndarray | None = None,
-          e_dot: np.ndarray | None = None, k0: int = 0) -> Trajectory:
+          t_complete: float | None, wall0: float, *,
+          recorded: tuple[np.ndarray, np.ndarray] | None = None, k0: int = 0) -> Trajectory:
     """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel).
 
     The reference kernel leaves ``u_applied`` and ``e_dot`` to be computed here from the held
-    inputs; the fast kernel records them during integration (an independent implementation of
-    the same formulas, compared in ``tests/test_fast_loop.py``). ``k0 > 0``: ``Y`` and
-    ``samples`` are a window of the run from sample k0 (grid row k0 * M) on.
+    inputs; the fast kernel records them during integration and passes the pair as
+    ``recorded`` (the same model functions, compared in ``tests/test_fast_loop.py``).
+    ``k0 > 0``: ``Y`` and ``samples`` are a window of the run from sample k0 (grid row
+    k0 * M) on.
     """
     dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
     N = Y.shape[0]
@@ -348,28 +397,16 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
     rho = Y[:, 20:22]
     u_s, h, xi_h, dist = samples["u_s"], samples["h"], samples["xi_h"], samples["disturbance"]
     Kr = u_s.shape[0]
-    if u_applied is not None and e_dot is not None:
-        u_app = u_applied
+    if recorded is not None:
+        u_app, e_dot = recorded
     elif Kr:
         k_of_n = np.minimum(np.arange(N) // M, Kr - 1)
-        u_app = u_s[k_of_n] - ghat
-        if scenario.qp.input_bounds == "saturate_applied":
-            u_app = np.clip(u_app, scenario.cav.u_min, scenario.cav.u_max)
-        lw = scenario.cav.wheelbase_m
-        xh = x[:, 2]
-        xih = xi_h[k_of_n]
-        dd = dist[k_of_n]
-        c, s = np.cos(xh[:, 2]), np.sin(xh[:, 2])
-        v = xh[:, 3]
-        xdot_h = np.stack([v * c - v * s * xih[:, 1] + dd[:, 0],
-                           v * s + v * c * xih[:, 1] + dd[:, 1],
-                           v / lw * xih[:, 1] + dd[:, 2], xih[:, 0] + dd[:, 3]], axis=1)
-        hh = h[k_of_n]
-        vb, thb = xbar[:, 3], xbar[:, 2]
-        head = vb / lw if scenario.estimator.heading_model == "paper" else 0.0 * vb
-        fa = np.stack([vb * np.cos(thb) + hh[:, 0], vb * np.sin(thb) + hh[:, 1],
-                       head + hh[:, 2], hh[:, 3]], axis=1)
-        e_dot = xdot_h - fa
+        sat, lo, hi = (scenario.qp.input_bounds == "saturate_applied", scenario.cav.u_min,
+                       scenario.cav.u_max)
+        u_app = np.array([applied_input(us, gh, sat, lo, hi) for us, gh in
+                          zip(u_s[k_of_n].ravel().tolist(), ghat.ravel().tolist(),
+                              strict=True)]).reshape(N, 2)
+        e_dot = _e_dot_grid(scenario, x[:, 2], xbar, xi_h[k_of_n], dist[k_of_n], h[k_of_n])
     else:
         u_app = np.zeros((N, 2))
         e_dot = np.zeros((N, 4))
@@ -386,6 +423,20 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         termination=termination, t_complete=t_complete, t_end=float(t[-1]),
         wall_s=time.perf_counter() - wall0,
     )
+
+
+def _e_dot_grid(scenario: Scenario, x_h: np.ndarray, xbar: np.ndarray, xi_h: np.ndarray,
+                dist: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """e_dot = xdot_H - f_a(xbar_H) at every grid point, from the held inputs (reference)."""
+    lw = scenario.cav.wheelbase_m
+    paper = scenario.estimator.heading_model == "paper"
+    out = np.empty((x_h.shape[0], 4))
+    for n, (xn, xb, xi, d, hn) in enumerate(zip(x_h.tolist(), xbar.tolist(), xi_h.tolist(),
+                                                 dist.tolist(), h.tolist(), strict=True)):
+        xdot = hdv_rates_of(xn[3], xn[2], xi[0], xi[1], d[0], d[1], d[2], d[3], lw)
+        fa = adaptive_rates_of(xb[3], xb[2], hn[0], hn[1], hn[2], hn[3], lw, paper)
+        out[n] = (xdot[0] - fa[0], xdot[1] - fa[1], xdot[2] - fa[2], xdot[3] - fa[3])
+    return out
 
 
 def _run_one(job: tuple[Scenario, str, int, Any]) -> Any:

@@ -16,24 +16,118 @@ Example
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .scenario import Trigger
+from .dynamics import unicycle_rates
+from .jit import njit
+from .scenario import Scenario, Trigger
 
-REASONS = ("e", "e_dot", "state_A", "state_B", "estimate_H")
+REASONS = ("e", "e_dot", "state_A", "state_B", "estimate_H", "state_U")
+#: Trigger reasons as bits (the fast kernel records the mask): the two forced ones, then eq21's,
+#: then U (watched only by ``trigger.lookahead``).
+REASON_BITS = (("initial", 1), ("sample", 2), ("e", 4), ("e_dot", 8), ("state_A", 16),
+               ("state_B", 32), ("estimate_H", 64), ("state_U", 128))
+
+
+@njit(inline=True)
+def eq21_bits(e: float, e_dot: float, d_a: float, d_b: float, d_h: float, w: float,
+              nu: float, s_a: float, s_b: float, s_h: float) -> int:
+    """eq21 for one state component: the :data:`REASON_BITS` of the conditions that fire.
+
+    ``d_a``, ``d_b``, ``d_h`` are the component's change since the last event of x_A, x_B and
+    xbar_H; ``w``, ``nu``, ``s_a``, ``s_b``, ``s_h`` its thresholds. The one implementation of
+    the rule: both kernels OR it over the four components.
+    """
+    bits = 0
+    if abs(e) >= w:
+        bits |= 4
+    if abs(e_dot) >= nu:
+        bits |= 8
+    if abs(d_a) >= s_a:
+        bits |= 16
+    if abs(d_b) >= s_b:
+        bits |= 32
+    if abs(d_h) >= s_h:
+        bits |= 64
+    return bits
 
 
 def reasons(e: np.ndarray, e_dot: np.ndarray, x_cav: np.ndarray, x_cav_event: np.ndarray,
             xbar_h: np.ndarray, xbar_h_event: np.ndarray, spec: Trigger) -> tuple[str, ...]:
     """Which conditions of eq21 fire now (empty: no event). x_cav is (2, 4) for A, B."""
-    fired: list[str] = []
-    if np.any(np.abs(e) >= np.asarray(spec.w)):
-        fired.append("e")
-    if np.any(np.abs(e_dot) >= np.asarray(spec.nu)):
-        fired.append("e_dot")
-    for idx, (name, s) in enumerate((("state_A", spec.s_A), ("state_B", spec.s_B))):
-        if np.any(np.abs(x_cav[idx] - x_cav_event[idx]) >= np.asarray(s)):
-            fired.append(name)
-    if np.any(np.abs(xbar_h - xbar_h_event) >= np.asarray(spec.s_H)):
-        fired.append("estimate_H")
-    return tuple(fired)
+    mask = 0
+    for q in range(4):
+        mask |= eq21_bits(float(e[q]), float(e_dot[q]), float(x_cav[0, q] - x_cav_event[0, q]),
+                          float(x_cav[1, q] - x_cav_event[1, q]),
+                          float(xbar_h[q] - xbar_h_event[q]), spec.w[q], spec.nu[q],
+                          spec.s_A[q], spec.s_B[q], spec.s_H[q])
+    return reason_names(mask)
+
+
+def reason_names(mask: int) -> tuple[str, ...]:
+    """The reasons of a :data:`REASON_BITS` mask, in that order."""
+    return tuple(name for name, bit in REASON_BITS if mask & bit)
+
+
+@njit(inline=True)
+def ahead(dev: float, rate: float, ts: float) -> float:
+    """|dev| one sample ahead to first order, |dev| + Ts |rate| (``trigger.lookahead``)."""
+    return abs(dev) + ts * abs(rate)
+
+
+@njit(inline=True)
+def e_dot_rate(ed_x: float, ed_y: float, ed_th: float, ed_v: float, v_h: float, th_h: float,
+               q: int) -> float:
+    """First-order drift of e_dot_q between samples (``trigger.lookahead``): with the inputs
+    held, d/dt (f(x_H) - f_a(xbar)) ~ J e_dot, J the Jacobian of eq1's position rows at the
+    HDV's state: a heading or speed error turns into a position-rate error within a sample."""
+    c, s = math.cos(th_h), math.sin(th_h)
+    if q == 0:
+        return c * ed_v - v_h * s * ed_th
+    if q == 1:
+        return s * ed_v + v_h * c * ed_th
+    return 0.0
+
+
+@njit(inline=True)
+def lookahead_bits(e: float, e_dot: float, e_dot_drift: float, d_a: float, r_a: float,
+                   d_b: float, r_b: float, d_h: float, r_h: float, d_u: float, r_u: float,
+                   ts: float, w: float, nu: float, s_a: float, s_b: float, s_h: float,
+                   s_u: float) -> int:
+    """eq21 one sample ahead for one component (``trigger.lookahead``, not the paper's): the
+    :data:`REASON_BITS` of the conditions whose quantity, extrapolated to first order with its
+    rate (:func:`ahead`), reaches its bound; U's change ``d_u`` too (bit 128). Both kernels."""
+    bits = eq21_bits(ahead(e, e_dot, ts), ahead(e_dot, e_dot_drift, ts), ahead(d_a, r_a, ts),
+                     ahead(d_b, r_b, ts), ahead(d_h, r_h, ts), w, nu, s_a, s_b, s_h)
+    if ahead(d_u, r_u, ts) >= s_u:
+        bits |= 128
+    return bits
+
+
+def lookahead_reasons(e: np.ndarray, e_dot: np.ndarray, x: np.ndarray, x_event: np.ndarray,
+                      xbar_h: np.ndarray, xbar_h_event: np.ndarray, xi: np.ndarray,
+                      h: np.ndarray, scenario: Scenario) -> tuple[str, ...]:
+    """eq21 one sample ahead (``trigger.lookahead``): :func:`lookahead_bits` over the four
+    components, with the QP's model rates now (eq1 with v' = u^s under the input in force
+    ``xi`` for A and B, eq14's f_a for the HDV estimate, constant velocity for U). x is
+    (4, 4) [A, B, H, U]."""
+    from .estimator import adaptive_rates
+
+    spec = scenario.trigger
+    ts, lw = scenario.sim.ts_s, scenario.cav.wheelbase_m
+    r_a = unicycle_rates(float(x[0, 3]), float(x[0, 2]), float(xi[0]), float(xi[1]), lw)
+    r_b = unicycle_rates(float(x[1, 3]), float(x[1, 2]), float(xi[2]), float(xi[3]), lw)
+    r_u = unicycle_rates(float(x[3, 3]), float(x[3, 2]), 0.0, 0.0, lw)
+    r_h = adaptive_rates(xbar_h, h, scenario.estimator, lw)
+    ed = [float(v) for v in e_dot]
+    mask = 0
+    for q in range(4):
+        drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], float(x[2, 3]), float(x[2, 2]), q)
+        mask |= lookahead_bits(float(e[q]), ed[q], drift, float(x[0, q] - x_event[0, q]),
+                               r_a[q], float(x[1, q] - x_event[1, q]), r_b[q],
+                               float(xbar_h[q] - xbar_h_event[q]), r_h[q],
+                               float(x[3, q] - x_event[3, q]), r_u[q], ts, spec.w[q],
+                               spec.nu[q], spec.s_A[q], spec.s_B[q], spec.s_H[q], spec.s_U[q])
+    return reason_names(mask)

@@ -10,10 +10,10 @@ from edsr.controllers.event_qp import BaselineController, EdsrController
 from edsr.integrate import (
     N_SIG,
     N_WORK,
+    Record,
     fill_time_rows,
     integrate_sample,
-    plant_params,
-    time_table,
+    make_plant,
 )
 from edsr.scenario import load_scenario
 from edsr.simulator import _make_rhs, _step
@@ -25,6 +25,7 @@ from edsr.simulator import _make_rhs, _step
      "attack.eta_values_B=[0.5, 3.0]", "attack.kappa_values_A=[0.1, 0.4]",
      "attack.kappa_values_B=[0.0, 0.5]"],
     ["attack.kind=none", "estimator.heading_model=zero"],
+    ["compensator.error=reference_model"],
 ])
 @pytest.mark.parametrize("ctrl_cls", [EdsrController, BaselineController])
 def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
@@ -33,23 +34,23 @@ def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
     rng = np.random.default_rng(3)
     y0 = [50, 4, 0.01, 29, 20, 0, -0.02, 25, 10, 4, 0.03, 28, 60, 0, 0.001, 20,
           10.1, 4.02, 0.02, 27.9, 0.3, 0.1]
-    held = tuple(float(v) for v in rng.normal(size=14) * 0.3)
     k, M, dt = 2, sc.sim.inner_steps, sc.sim.inner_dt_s
     t_k = k * sc.sim.ts_s
+    # the 14 inputs, then v_ref_A, v_ref_B, t_k (N_HELD; the reference model's)
+    held = (*(float(v) for v in rng.normal(size=14) * 0.3), 29.2, 24.9, t_k)
     rhs = _make_rhs(sc, ctrl, AttackSignal(sc.attack))
     ref = [list(map(float, y0))]
     y = list(map(float, y0))
     for m in range(M):
         y = _step(rhs, sc.sim.integrator, t_k + m * dt, y, dt, held, None)
         ref.append(y)
-    prm, iprm, knots, vals = plant_params(sc, ctrl_cls is EdsrController)
-    tab, filled = time_table(sc, prm, iprm, knots, vals)
-    fill_time_rows(k, sc.sim.ts_s, dt, M, prm, iprm, knots, vals, tab, filled)
+    plant = make_plant(sc, ctrl_cls is EdsrController)
+    fill_time_rows(k, sc.sim.ts_s, dt, M, plant)
     yf = np.array(y0, dtype=float)
     grid = np.zeros((sc.sim.n_samples * M, 22))
     sig = np.zeros((sc.sim.n_samples * M, N_SIG))
-    done = integrate_sample(yf, dt, M, np.array(held), np.zeros(4), False, prm, iprm, tab,
-                            grid, sig, k * M, np.zeros((5, N_WORK)))
+    done = integrate_sample(yf, dt, M, np.array(held), np.zeros(4), False, plant,
+                            Record(grid, sig), k * M, np.zeros((5, N_WORK)))
     assert done == M
     np.testing.assert_array_equal(grid[k * M:(k + 1) * M], np.array(ref[:-1]))
     np.testing.assert_array_equal(yf, np.array(ref[-1]))

@@ -7,7 +7,10 @@ gamma_hat and rho_hat' (EDSR: eq24, eq25; a controller without compensation retu
 
 To plug in your own, write a class with these methods (no need to inherit) and register it:
 ``CONTROLLERS["mine"] = "mypackage.mymodule:MyController"`` or pass an instance to
-:func:`edsr.simulator.simulate`.
+:func:`edsr.simulator.simulate`. Such a controller runs on the readable reference kernel
+(~300x slower than the compiled one; :func:`edsr.simulator.kernel_for` warns once); a
+subclass of ``EdsrController`` or ``BaselineController`` that redefines none of the methods
+the fast kernel compiles (:data:`edsr.simulator.COMPILED_MEMBERS`) runs on the fast kernel.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ class Command:
     phi: np.ndarray        # (2,) steering angles (rad)
     xbar_h: np.ndarray     # (4,) HDV estimate at t_k+ (reset at an event)
     h: np.ndarray          # (4,) adaptive terms of eq14
+    v_ref: np.ndarray | None = None  # (2,) reference-model speeds at t_k (compensator.error)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -81,6 +85,7 @@ class Controller(Protocol):
 CONTROLLERS: dict[str, str] = {
     "edsr": "edsr.controllers.event_qp:EdsrController",
     "baseline": "edsr.controllers.event_qp:BaselineController",
+    "edsr_repaired": "edsr.controllers.repaired:EdsrRepairedController",
 }
 
 
