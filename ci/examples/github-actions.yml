@@ -22,17 +22,17 @@ jobs:
       - name: Make the artifact directory
         run: mkdir -p artifacts
       - name: "README 1: install and run EDSR on the paper's scenario"
-        run: python3 -m pip install -e . && python3 -m edsr simulate
+        run: python3 -m venv .venv && .venv/bin/python -m pip install -e . && .venv/bin/python -m edsr simulate
       - name: "README 2: install the test extra and run the tests (JUnit for the property suite too)"
-        run: python3 -m pip install -e '.[test]' && python3 -m pytest -q --junitxml=artifacts/junit-pytest.xml
+        run: python3 -m venv .venv && .venv/bin/python -m pip install -e '.[test]' && .venv/bin/python -m pytest -q --junitxml=artifacts/junit-pytest.xml
       - name: Lint
-        run: python3 -m ruff check .
+        run: .venv/bin/python -m ruff check .
       - name: Safety regression gate
-        run: python3 -m edsr gate --junit artifacts/junit-gate.xml
+        run: .venv/bin/python -m edsr gate --junit artifacts/junit-gate.xml
       - name: Falsification smoke (the baseline falls at once; exit 1 = counterexample found)
         if: always()
         run: >-
-          python3 -m edsr falsify paper_drivable --controller baseline
+          .venv/bin/python -m edsr falsify paper_drivable --controller baseline
           --set qp.on_infeasible=hold --optimizer random --budget 5
           --out artifacts/counterexamples || [ $? -eq 1 ]
       - name: Show the JUnit results

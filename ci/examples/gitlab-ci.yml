@@ -18,15 +18,15 @@ edsr-suite:
   script:
     - mkdir -p artifacts
     # README 1: install and run EDSR on the paper's scenario
-    - python3 -m pip install -e . && python3 -m edsr simulate
+    - python3 -m venv .venv && .venv/bin/python -m pip install -e . && .venv/bin/python -m edsr simulate
     # README 2: install the test extra and run the tests (JUnit for the property suite too)
-    - python3 -m pip install -e '.[test]' && python3 -m pytest -q --junitxml=artifacts/junit-pytest.xml
-    - python3 -m ruff check .
-    - python3 -m edsr gate --junit artifacts/junit-gate.xml
+    - python3 -m venv .venv && .venv/bin/python -m pip install -e '.[test]' && .venv/bin/python -m pytest -q --junitxml=artifacts/junit-pytest.xml
+    - .venv/bin/python -m ruff check .
+    - .venv/bin/python -m edsr gate --junit artifacts/junit-gate.xml
   after_script:
     # falsification smoke: the baseline falls at once (exit 1 = counterexample found)
     - >-
-      python3 -m edsr falsify paper_drivable --controller baseline
+      .venv/bin/python -m edsr falsify paper_drivable --controller baseline
       --set qp.on_infeasible=hold --optimizer random --budget 5
       --out artifacts/counterexamples || [ $? -eq 1 ]
   artifacts:

@@ -58,6 +58,10 @@ def _options(cmd: click.Command) -> set[str]:
     return {o for p in cmd.params for o in (*p.opts, *p.secondary_opts)}
 
 
+#: The Pythons a definition may call: the machine's, or the .venv the README commands make.
+PYTHONS = (["python3"], [".venv/bin/python"])
+
+
 def problems(runs: list[str], uploads: list[str], reports: list[str]) -> list[str]:
     """Everything wrong with a CI definition, as messages (empty when it is right)."""
     out = []
@@ -69,7 +73,7 @@ def problems(runs: list[str], uploads: list[str], reports: list[str]) -> list[st
     for line in runs:
         for part in re.split(r"&&|\|\||;", line):
             words = shlex.split(part)
-            if words[:3] == ["python3", "-m", "edsr"] and len(words) > 3:
+            if words[:1] in PYTHONS and words[1:3] == ["-m", "edsr"] and len(words) > 3:
                 sub = main.get_command(ctx, words[3])
                 if sub is None or words[3] not in main.list_commands(ctx):
                     out.append(f"no subcommand edsr {words[3]}")
@@ -80,14 +84,15 @@ def problems(runs: list[str], uploads: list[str], reports: list[str]) -> list[st
                         out.append(f"edsr {words[3]} has no option {w}")
                 if "--junit" in words:
                     junit_written.append(words[words.index("--junit") + 1])
-            if words[:3] == ["python3", "-m", "pytest"]:
+            if words[:1] in PYTHONS and words[1:3] == ["-m", "pytest"]:
                 junit_written += [w.split("=", 1)[1] for w in words
                                   if w.startswith("--junitxml=")]
-            if words[:4] == ["python3", "-m", "edsr", "falsify"] and "--out" in words:
+            falsify = words[:1] in PYTHONS and words[1:4] == ["-m", "edsr", "falsify"]
+            if falsify and "--out" in words:
                 cx = words[words.index("--out") + 1]
                 if not any(u.startswith(cx) and u.endswith(".mcap") for u in uploads):
                     out.append(f"counterexample MCAPs under {cx} are not published")
-    if not any("python3 -m edsr gate" in r and "--junit" in r for r in runs):
+    if not any(re.search(r"python3? -m edsr gate", r) and "--junit" in r for r in runs):
         out.append("the gate does not run with --junit")
     if not any(w.startswith("--junitxml=") for r in runs for w in r.split()):
         out.append("pytest writes no JUnit")
