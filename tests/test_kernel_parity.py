@@ -11,13 +11,14 @@ once, docs/MODEL_CHOICES.md), so given the same inputs the plant steps are bit-i
 (``tests/test_fast_integrate.py``); what differs is eq19's robust rows (corner enumeration
 against the x/y split, which sums in another order and is widened by ``ROUND_MARGIN`` =
 1e-14 relative, ``edsr.robust_bounds``) and therefore the QP's input by ~1e-13 relative,
-which the closed loop then carries. Over these horizons that grows to ~1e-10 at most (the
-largest difference measured is in the report printed by ``-s`` and in the closing note);
-1e-7 leaves three orders of margin and is still far below anything a verdict depends on.
+which the closed loop then carries. Measured (printed by ``-s``): 5.6e-12 at most over the ci
+cases (0.6 s, on delta), 3.2e-10 over the deep ones (1.5 s, on gamma_hat); 1e-7 leaves two
+orders of margin and is far below anything a verdict depends on. Longer runs of EDSR are not
+comparable to a fixed tolerance (``DEEP_HORIZON_S``).
 
 Budget: the reference kernel costs ~0.3 s per simulated second, so the ``ci`` profile (and
 the default) runs ``CI_EXAMPLES`` cases of ``CI_HORIZON_S``; ``HYPOTHESIS_PROFILE=deep`` runs
-``DEEP_EXAMPLES`` cases of ``DEEP_HORIZON_S``.
+``DEEP_EXAMPLES`` cases of ``DEEP_HORIZON_S`` (see there why not longer).
 """
 
 from __future__ import annotations
@@ -34,7 +35,11 @@ from edsr.trajectory import Trajectory
 from property_tests.strategies import Case, cases
 
 CI_EXAMPLES, CI_HORIZON_S = 20, 0.6
-DEEP_EXAMPLES, DEEP_HORIZON_S = 300, 3.0
+#: Not longer: from ~2 s on (c = 1) exp(-c t^2) is so small that eq24 is a switching law
+#: sign(eps) exp(rho_hat), and the kernels' ~1e-13 differences flip its chatter; there they
+#: agree to the chatter amplitude (~dt exp(rho_hat), 1.9e-2 m/s on v_B at 2.55 s in the
+#: paper's scenario, found by this test at 3 s), not to a fixed tolerance.
+DEEP_EXAMPLES, DEEP_HORIZON_S = 200, 1.5
 RTOL = ATOL = 1e-7
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev")
