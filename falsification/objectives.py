@@ -149,6 +149,10 @@ class SimulationObjective:
                                         t_settle=p.get("t_settle", UUB_T_SETTLE_S))))
         if self.stl:
             values += parse_stl(self.stl).parts(traj)
+        if traj.diverged:
+            # a diverged run falsifies every requirement: nothing recorded after the blow-up can
+            # be judged, and a finite score would let a blow-up pass (docs/FALSIFICATION.md)
+            return tuple(-math.inf for _ in values)
         return tuple(values)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:

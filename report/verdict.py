@@ -27,8 +27,10 @@ def _fmt(v: float) -> str:
 
 
 def run_verdict(ev: Evidence) -> str:
-    """``safe`` when every barrier stayed >= 0 on the run's grid, else ``unsafe``."""
-    return "safe" if ev.run.summary["min_barrier"] >= 0 else "unsafe"
+    """``safe`` when every barrier stayed >= 0 on the run's grid and the run did not diverge
+    (a diverged run is never safe, docs/MODEL_CHOICES.md), else ``unsafe``."""
+    s = ev.run.summary
+    return "safe" if s["min_barrier"] >= 0 and not s.get("diverged", False) else "unsafe"
 
 
 def verdicts(ev: Evidence) -> dict[str, Any]:

@@ -13,6 +13,7 @@ import json
 import math
 import subprocess
 import sys
+from typing import Any
 
 import numpy as np
 import pytest
@@ -126,3 +127,29 @@ def test_audit_is_not_consistent_on_a_diverged_run(blown) -> None:
     first = audit_trajectory(blown)
     assert first.verdict != "consistent" and not first.check("forward_invariance").held
     assert np.all([c.vacuous for c in first.proof_conditions if c.name.startswith("t1_")])
+
+
+@pytest.mark.parametrize("spec", ["always(b_B_H >= 0)", "always(abs(eps_B) <= 1000)"])
+def test_stl_objective_counts_divergence_as_falsified(spec: str) -> None:
+    from falsification.objectives import make_objective
+    from falsification.spaces import space_from_dict
+
+    base = load_scenario("paper_drivable", ["attack.eta_bar=1e300", "sim.t_final_s=0.5"])
+    space = space_from_dict({"name": "amplitude", "dims": {"eta": [0.0, 1e300]},
+                             "overrides": ["attack.eta=[{eta},{eta}]"]}).bind(base)
+    obj = make_objective("", space=space, scenario=base, controller="edsr", stl=spec)
+    assert obj([0.0], seed=0) > 0           # no attack: the requirement holds
+    assert obj([1e300], seed=0) == -math.inf  # diverged: falsified, whatever the signals say
+
+
+def test_report_never_calls_a_diverged_run_safe() -> None:
+    from types import SimpleNamespace
+
+    from report.verdict import run_verdict
+
+    def ev(min_barrier: float, diverged: bool) -> Any:
+        return SimpleNamespace(run=SimpleNamespace(summary={"min_barrier": min_barrier,
+                                                            "diverged": diverged}))
+    assert run_verdict(ev(1.2, False)) == "safe"
+    assert run_verdict(ev(1.2, True)) == "unsafe"
+    assert run_verdict(ev(-0.1, False)) == "unsafe"
