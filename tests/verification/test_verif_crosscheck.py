@@ -21,7 +21,8 @@ from verification.spec import Claim
 from verification.status import Status
 
 #: What the second checker must say about every claim of the proof (pinned like EXPECTED).
-PINNED = {c.name: (CrossCheck.NOT_APPLICABLE if c.condition in ("rho_hat_integral", "uub", "strong_dominance")
+_TRAJECTORY_LEVEL = ("rho_hat_integral", "uub", "strong_dominance")
+PINNED = {c.name: (CrossCheck.NOT_APPLICABLE if c.condition in _TRAJECTORY_LEVEL
                    else CrossCheck.AGREES) for c in CLAIMS}
 
 
