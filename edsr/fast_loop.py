@@ -242,10 +242,11 @@ def _lookahead_mask(y: np.ndarray, mem: np.ndarray, e: np.ndarray, ed: np.ndarra
     mask = 0
     for q in range(4):
         drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], y[11], y[10], q)
-        mask |= lookahead_bits(e[q], ed[q], drift, y[q] - mem[M_XEV + q], ra[q],
-                               y[4 + q] - mem[M_XEV + 4 + q], rb[q], y[16 + q] - mem[M_XBEV + q],
-                               rh[q], y[12 + q] - mem[M_XEV + 12 + q], ru[q], ts, f[F_W + q],
-                               f[F_NU + q], f[F_SA + q], f[F_SB + q], f[F_SH + q], f[F_SU + q])
+        moved = (y[q] - mem[M_XEV + q], y[4 + q] - mem[M_XEV + 4 + q],
+                 y[16 + q] - mem[M_XBEV + q], y[12 + q] - mem[M_XEV + 12 + q])
+        bounds = (f[F_W + q], f[F_NU + q], f[F_SA + q], f[F_SB + q], f[F_SH + q], f[F_SU + q])
+        mask |= lookahead_bits(e[q], ed[q], drift, moved, (ra[q], rb[q], rh[q], ru[q]), ts,
+                               bounds)
     return mask
 
 

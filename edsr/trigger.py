@@ -92,16 +92,21 @@ def e_dot_rate(ed_x: float, ed_y: float, ed_th: float, ed_v: float, v_h: float, 
 
 
 @njit(inline=True)
-def lookahead_bits(e: float, e_dot: float, e_dot_drift: float, d_a: float, r_a: float,
-                   d_b: float, r_b: float, d_h: float, r_h: float, d_u: float, r_u: float,
-                   ts: float, w: float, nu: float, s_a: float, s_b: float, s_h: float,
-                   s_u: float) -> int:
+def lookahead_bits(e: float, e_dot: float, e_dot_drift: float,
+                   moved: tuple[float, float, float, float],
+                   rates: tuple[float, float, float, float], ts: float,
+                   bounds: tuple[float, float, float, float, float, float]) -> int:
     """eq21 one sample ahead for one component (``trigger.lookahead``, not the paper's): the
     :data:`REASON_BITS` of the conditions whose quantity, extrapolated to first order with its
-    rate (:func:`ahead`), reaches its bound; U's change ``d_u`` too (bit 128). Both kernels."""
-    bits = eq21_bits(ahead(e, e_dot, ts), ahead(e_dot, e_dot_drift, ts), ahead(d_a, r_a, ts),
-                     ahead(d_b, r_b, ts), ahead(d_h, r_h, ts), w, nu, s_a, s_b, s_h)
-    if ahead(d_u, r_u, ts) >= s_u:
+    rate (:func:`ahead`), reaches its bound; U's change too (bit 128). Both kernels.
+
+    ``moved`` is how far A, B, the HDV estimate and U moved since the last event in this
+    component, ``rates`` their rates now, ``bounds`` = (w, nu, s_A, s_B, s_H, s_U)."""
+    w, nu, s_a, s_b, s_h, s_u = bounds
+    bits = eq21_bits(ahead(e, e_dot, ts), ahead(e_dot, e_dot_drift, ts),
+                     ahead(moved[0], rates[0], ts), ahead(moved[1], rates[1], ts),
+                     ahead(moved[2], rates[2], ts), w, nu, s_a, s_b, s_h)
+    if ahead(moved[3], rates[3], ts) >= s_u:
         bits |= 128
     return bits
 
@@ -125,9 +130,10 @@ def lookahead_reasons(e: np.ndarray, e_dot: np.ndarray, x: np.ndarray, x_event: 
     mask = 0
     for q in range(4):
         drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], float(x[2, 3]), float(x[2, 2]), q)
-        mask |= lookahead_bits(float(e[q]), ed[q], drift, float(x[0, q] - x_event[0, q]),
-                               r_a[q], float(x[1, q] - x_event[1, q]), r_b[q],
-                               float(xbar_h[q] - xbar_h_event[q]), r_h[q],
-                               float(x[3, q] - x_event[3, q]), r_u[q], ts, spec.w[q],
-                               spec.nu[q], spec.s_A[q], spec.s_B[q], spec.s_H[q], spec.s_U[q])
+        moved = (float(x[0, q] - x_event[0, q]), float(x[1, q] - x_event[1, q]),
+                 float(xbar_h[q] - xbar_h_event[q]), float(x[3, q] - x_event[3, q]))
+        rates = (float(r_a[q]), float(r_b[q]), float(r_h[q]), float(r_u[q]))
+        bounds = (float(spec.w[q]), float(spec.nu[q]), float(spec.s_A[q]), float(spec.s_B[q]),
+                  float(spec.s_H[q]), float(spec.s_U[q]))
+        mask |= lookahead_bits(float(e[q]), ed[q], drift, moved, rates, ts, bounds)
     return reason_names(mask)
