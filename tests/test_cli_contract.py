@@ -21,7 +21,8 @@ from edsr.cli import SCHEMA_VERSION, main
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMAS = ROOT / "docs" / "schemas"
-COMMANDS = ("simulate", "falsify", "certify", "audit", "gate", "replay", "salvage", "figures")
+COMMANDS = ("simulate", "falsify", "certify", "audit", "gate", "replay", "salvage", "figures",
+            "report")
 BOX = '[dims.x]\nlow = 0.0\nhigh = 1.0\n[dims.y]\nlow = 0.0\nhigh = 1.0\n'
 
 
@@ -239,7 +240,7 @@ _WORK = {  # where each command spends its time, to raise KeyboardInterrupt in
     "replay": ("edsr.replay_cli", "rerun"), "salvage": ("edsr.runfile", "salvage"),
     "audit": ("verification.audit", "audit_trajectory"),
     "certify": ("verification.certify", "certify_all"), "gate": ("ci.gate", "run_gate"),
-    "falsify": ("falsification.cli", "run_campaign"),
+    "falsify": ("falsification.cli", "run_campaign"), "report": ("report.evidence", "gather"),
 }
 
 
@@ -259,7 +260,8 @@ def test_ctrl_c_exits_130_in_every_command(command: str, monkeypatch: pytest.Mon
             "salvage": ["salvage", str(run_file[0]), "-o", str(tmp_path / "x.mcap")],
             "audit": ["audit", str(run_file[0])], "certify": ["certify"], "gate": ["gate"],
             "falsify": ["falsify", "--controller", "edsr", "--budget", "1", "--out",
-                        str(tmp_path / "o")]}[command]
+                        str(tmp_path / "o")],
+            "report": ["report", "--controller", "edsr", "--out", str(tmp_path / "r")]}[command]
     res = cli(*args, "--json")
     assert res.exit_code == 130, (res.stdout, res.stderr)
     assert one_json(res)["error"]["code"] == 130 and "interrupted" in res.stderr

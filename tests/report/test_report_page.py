@@ -7,6 +7,7 @@ import json
 import shlex
 from pathlib import Path
 
+import jsonschema
 import pytest
 from _report_support import page_problems, parse
 from click.testing import CliRunner
@@ -24,6 +25,11 @@ KEYS = {"schema_version", "page", "scenario", "controller", "profile", "seed", "
 def test_json_object_names_the_page_and_the_verdicts(baseline_report) -> None:
     code, out, directory = baseline_report
     assert set(out) == KEYS
+    schema = json.loads((Path(__file__).resolve().parents[2] / "docs" / "schemas"
+                         / "report.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    assert list(validator.iter_errors(out)) == []  # the real output matches docs/schemas
+    assert list(validator.iter_errors({**out, "verdict": "safe"}))  # a wrong verdict is caught
     assert out["verdict"] == "unsafe" and code == 1  # a counterexample was found: exit 1
     assert Path(out["page"]) == directory / "index.html" and Path(out["page"]).is_file()
     v = out["verdicts"]
