@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Any
 
 import numpy as np
 import pytest
@@ -104,13 +105,20 @@ F11_CASE = Case(
 F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.55, "first_barrier": "lane_lo_B"}
 
 
+def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """Simulate ``case`` and check its finding's numbers: the first unusable QP (within one
+    sample), the first barrier to fail and when (within 0.05 s); (trajectory, qf, fi)."""
+    traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
+    qf, fi = qp_feasibility(traj), forward_invariance(traj)
+    assert qf.first_violation_t == pytest.approx(pin["first_infeasible_s"], abs=0.051)
+    assert fi.first_violation_t == pytest.approx(pin["first_unsafe_s"], abs=0.05)
+    assert fi.detail.startswith(pin["first_barrier"] + " < 0")
+    return traj, qf, fi
+
+
 def test_f11_counterexample_is_pinned() -> None:
     """F11 by its numbers: the first unusable QP, the first barrier to fail and when."""
-    traj = simulate(F11_CASE.scenario(), CONTROLLER, seed=F11_CASE.seed)
-    qf, fi = qp_feasibility(traj), forward_invariance(traj)
-    assert qf.first_violation_t == pytest.approx(F11_PIN["first_infeasible_s"], abs=0.051)
-    assert fi.first_violation_t == pytest.approx(F11_PIN["first_unsafe_s"], abs=0.05)
-    assert fi.detail.startswith(F11_PIN["first_barrier"] + " < 0")
+    traj, qf, fi = _pinned(F11_CASE, F11_PIN)
     assert float(traj.x[-1, 2, 1]) < 0.0   # the HDV ends below B's lane centre
     # what does hold: safe until the first infeasible QP, UUB and the trigger promise
     assert fi.first_violation_t > qf.first_violation_t
@@ -138,10 +146,6 @@ F12_PIN = {"first_infeasible_s": 4.20, "first_unsafe_s": 4.998, "first_barrier":
 
 def test_f12_counterexample_is_pinned() -> None:
     """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre)."""
-    traj = simulate(F12_CASE.scenario(), CONTROLLER, seed=F12_CASE.seed)
-    qf, fi = qp_feasibility(traj), forward_invariance(traj)
-    assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
-    assert fi.first_violation_t == pytest.approx(F12_PIN["first_unsafe_s"], abs=0.05)
-    assert fi.detail.startswith(F12_PIN["first_barrier"] + " < 0")
+    traj, _, _ = _pinned(F12_CASE, F12_PIN)
     assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
     assert safe_until_infeasible(traj).held
