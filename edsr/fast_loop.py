@@ -15,9 +15,9 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   rows of eq19 (:mod:`edsr.robust_bounds`, the exact corner minimum) and the QP;
 * the QP of eq20 is written in **vertex form**: each robust row
   c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 becomes one linear row per choice of gmin/gmax
-  on its uncertain columns (2, 4 or 8 rows), exactly as :func:`edsr.safety_qp.assemble` does
-  for the reference kernel (a min of a sum of independent mins is the min over the choices),
-  with 8 variables only, so P is positive definite.
+  on its uncertain columns (2, 4 or 8 rows), each by :func:`edsr.safety_qp.vertex_row` as
+  :func:`edsr.safety_qp.assemble` does for the reference kernel (a min of a sum of independent
+  mins is the min over the choices), with 8 variables only, so P is positive definite.
   The shape is fixed per scenario: a row whose choice picks gmax on a column that happens to be
   certain (gmax = gmin) is written as the inert row 0 <= 1;
 * HDV draws and disturbances for the whole horizon are taken from :class:`edsr.hdv.HdvDriver`
@@ -86,6 +86,7 @@ from .robust_bounds import (
     constraint_spec,
     rows_kernel,
 )
+from .safety_qp import eq19_margin, previous_picks, vertex_row
 from .scenario import Scenario
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
 
@@ -321,11 +322,12 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     row = 0
     exact = j[J_EXACT] == 1
     for r in range(nc):
-        gmin, gmax = rows[r, 2:6], rows[r, 6:10]
+        gmin = (rows[r, 2], rows[r, 3], rows[r, 4], rows[r, 5])
+        gmax = (rows[r, 6], rows[r, 7], rows[r, 8], rows[r, 9])
         if not exact:
-            for q in range(4):
-                G[row, q] = -(gmin[q] if mem[M_XI + q] >= 0 else gmax[q])
-            hq[row] = rows[r, 1]
+            G[row, 0], G[row, 1], G[row, 2], G[row, 3], hq[row] = vertex_row(
+                rows[r, 1], gmin, gmax, previous_picks((mem[M_XI], mem[M_XI + 1],
+                                                        mem[M_XI + 2], mem[M_XI + 3])))
             row += 1
             continue
         npc = 0
@@ -333,20 +335,20 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
             npc += 1
         for choice in range(1 << npc):
             inert = False
-            for q in range(4):
-                G[row, q] = -gmin[q]
+            picks = 0
             for b in range(npc):
                 if (choice >> b) & 1:
                     col = cols[r, b]
-                    if not gmax[col] - gmin[col] > 0.0:
+                    if not rows[r, 6 + col] - rows[r, 2 + col] > 0.0:
                         inert = True
-                    G[row, col] = -gmax[col]
-            if inert:
+                    picks |= 1 << col
+            if inert:   # the fixed shape's stand-in for a vertex the reference does not write
                 for q in range(4):
                     G[row, q] = 0.0
                 hq[row] = 1.0
             else:
-                hq[row] = rows[r, 1]
+                G[row, 0], G[row, 1], G[row, 2], G[row, 3], hq[row] = vertex_row(
+                    rows[r, 1], gmin, gmax, picks)
             row += 1
     # CLF rows (eq16), as clf.clf_rows
     vd, l, c3 = f[F_VD], f[F_L], f[F_C3]
@@ -401,13 +403,12 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
             rec[k, R_DELTA:R_DELTA + 4] = math.nan
             if j[J_FALLBACK] == 2:
                 xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, f[F_UMIN], 0.0
-        # eq19 margin at the applied input (robust_margin), min over rows
+        # eq19 margin at the applied input (safety_qp.eq19_margin), min over rows
         m = math.nan
+        xiq = (xi[0], xi[1], xi[2], xi[3])
         for r in range(spec.shape[0]):
-            acc = 0.0
-            for q in range(4):
-                acc += min(rows[r, 2 + q] * xi[q], rows[r, 6 + q] * xi[q])
-            val = rows[r, 1] + acc
+            val = eq19_margin(rows[r, 1], (rows[r, 2], rows[r, 3], rows[r, 4], rows[r, 5]),
+                              (rows[r, 6], rows[r, 7], rows[r, 8], rows[r, 9]), xiq)
             if r == 0 or val < m:
                 m = val
         rec[k, R_MARGIN] = m

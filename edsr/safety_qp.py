@@ -12,7 +12,9 @@ independent minima is the minimum over these choices, so the rows are exactly "L
 sign of each control direction" without guessing the sign, and the QP keeps its 8 variables
 (P positive definite when ``steer_weight > 0``, which active-set solvers need). ``previous``
 picks gmin or gmax by the sign of the previous input instead (one row per constraint).
-The fast kernel (:mod:`edsr.fast_loop`) builds the same vertex rows in compiled code.
+Both kernels write a row with :func:`vertex_row` (the choice as :func:`previous_picks` or one
+vertex of the uncertain columns) and evaluate eq19 at an input with :func:`eq19_margin`; the
+fast kernel (:mod:`edsr.fast_loop`) inlines them into its compiled loop.
 
 Example
 -------
@@ -28,12 +30,14 @@ True
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .clf import clf_rows
+from .jit import njit
 from .qp.problem import QpProblem
 from .robust import RobustRow
 from .scenario import Scenario
@@ -41,6 +45,54 @@ from .scenario import Scenario
 N_XI = 4
 N_MAIN = 8  # xi (4) + delta (4)
 UNCERTAIN_TOL = 0.0
+
+
+Quad = tuple[float, float, float, float]
+
+
+@njit(inline=True)
+def vertex_row(c: float, gmin: Quad, gmax: Quad,
+               picks: int) -> tuple[float, float, float, float, float]:
+    """One linear row of eq20's vertex form of an eq19 row: (G_0..G_3, h) of G xi <= h.
+
+    The row is c + sum_k g_k xi_k >= 0 with g_k = gmax_k where bit k of ``picks`` is set and
+    gmin_k elsewhere, written as -g xi <= c. Both kernels (``lg_sign = 'exact'``: one call per
+    vertex of the uncertain columns; ``'previous'``: :func:`previous_picks`)."""
+    g0 = gmax[0] if picks & 1 else gmin[0]
+    g1 = gmax[1] if picks & 2 else gmin[1]
+    g2 = gmax[2] if picks & 4 else gmin[2]
+    g3 = gmax[3] if picks & 8 else gmin[3]
+    return -g0, -g1, -g2, -g3, c
+
+
+@njit(inline=True)
+def previous_picks(xi_prev: Quad) -> int:
+    """``lg_sign = 'previous'``: the :func:`vertex_row` picks, gmax where the previous input is
+    negative (or NaN), gmin where it is >= 0. Both kernels."""
+    picks = 0
+    for k in range(4):
+        if not xi_prev[k] >= 0:
+            picks |= 1 << k
+    return picks
+
+
+@njit(inline=True)
+def eq19_margin(c: float, gmin: Quad, gmax: Quad, xi: Quad) -> float:
+    """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds).
+
+    A NaN term (an infinite bound at a zero input) makes the margin NaN. Both kernels
+    (:func:`robust_margin`, ``fast_loop._advance``)."""
+    acc = 0.0
+    for k in range(4):
+        lo, hi = gmin[k] * xi[k], gmax[k] * xi[k]
+        if lo != lo or hi != hi:
+            return math.nan
+        acc += hi if hi < lo else lo
+    return c + acc
+
+
+def _quad(a: np.ndarray) -> Quad:
+    return float(a[0]), float(a[1]), float(a[2]), float(a[3])
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -61,22 +113,19 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
     G_rows: list[np.ndarray] = []
     h_vals: list[float] = []
     for r in rows:
+        gmin, gmax = _quad(r.gmin), _quad(r.gmax)
         if exact:
             uncertain = [k for k in range(N_XI) if r.gmax[k] - r.gmin[k] > UNCERTAIN_TOL]
-            for choice in itertools.product((0, 1), repeat=len(uncertain)):
-                g = r.gmin.copy()
-                for k, pick in zip(uncertain, choice, strict=True):
-                    if pick:
-                        g[k] = r.gmax[k]
-                row = np.zeros(n)
-                row[:N_XI] = -g
-                G_rows.append(row)
-                h_vals.append(r.c)
+            choices = [sum(1 << k for k, pick in zip(uncertain, choice, strict=True) if pick)
+                       for choice in itertools.product((0, 1), repeat=len(uncertain))]
         else:
+            choices = [previous_picks(_quad(xi_prev))]
+        for picks in choices:
+            *g, h = vertex_row(float(r.c), gmin, gmax, picks)
             row = np.zeros(n)
-            row[:N_XI] = -np.where(xi_prev >= 0, r.gmin, r.gmax)
+            row[:N_XI] = g
             G_rows.append(row)
-            h_vals.append(r.c)
+            h_vals.append(h)
     n_cbf = len(G_rows)
     for c in clf_rows(x, scenario):
         row = np.zeros(n)
@@ -102,5 +151,4 @@ def robust_margin(row: RobustRow, xi: np.ndarray) -> float:
     NaN when a bound is infinite at a zero input (``cbf.robust_min = "interval"`` once a
     speed's interval reaches 0: the eq4 terms divide by it and the enclosure is unbounded).
     """
-    with np.errstate(invalid="ignore"):
-        return float(row.c + np.minimum(row.gmin * xi, row.gmax * xi).sum())
+    return float(eq19_margin(float(row.c), _quad(row.gmin), _quad(row.gmax), _quad(xi)))
