@@ -44,7 +44,7 @@ import numpy as np
 
 from . import cbf
 from .clf import clf_lane_terms, clf_speed_terms
-from .compensator import gamma_hat, rho_hat_rate
+from .compensator import gamma_hat, reference_speed, rho_hat_rate
 from .dynamics import unicycle_rates
 from .estimator import adaptive_rates_of, h_after_event
 from .hdv import HdvDriver, drivable_steer, hdv_rates_of
@@ -321,13 +321,13 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     G[:, :] = 0.0
     row = 0
     exact = j[J_EXACT] == 1
+    picks = previous_picks((mem[M_XI], mem[M_XI + 1], mem[M_XI + 2], mem[M_XI + 3]))
     for r in range(nc):
         gmin = (rows[r, 2], rows[r, 3], rows[r, 4], rows[r, 5])
         gmax = (rows[r, 6], rows[r, 7], rows[r, 8], rows[r, 9])
-        if not exact:
+        if not exact:  # lg_sign = 'previous': one row per constraint, the same picks for all
             G[row, 0], G[row, 1], G[row, 2], G[row, 3], hq[row] = vertex_row(
-                rows[r, 1], gmin, gmax, previous_picks((mem[M_XI], mem[M_XI + 1],
-                                                        mem[M_XI + 2], mem[M_XI + 3])))
+                rows[r, 1], gmin, gmax, picks)
             row += 1
             continue
         npc = 0
@@ -452,8 +452,8 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
         return C_DIVERGED
     n_grid[0] = n0 + M
     # the reference model over the sample: v_ref' = u^s held (exact)
-    mem[M_VREF] += xi[0] * (M * f[F_DT])
-    mem[M_VREF + 1] += xi[2] * (M * f[F_DT])
+    mem[M_VREF] = reference_speed(mem[M_VREF], xi[0], M * f[F_DT])
+    mem[M_VREF + 1] = reference_speed(mem[M_VREF + 1], xi[2], M * f[F_DT])
     if k + 1 >= j[J_K]:
         return C_HORIZON
     return _prepare(k + 1, lp, c, s)

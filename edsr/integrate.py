@@ -19,8 +19,9 @@ over the state vector: :func:`edsr.dynamics.unicycle_rates` (eq1),
 (eq24), :func:`edsr.compensator.rho_hat_rate` (eq25), :func:`edsr.attacks.eq5_gamma` and
 :func:`edsr.attacks.eq30_eta` (eq5, eq30), :func:`edsr.numerics.diverged_state`.
 
-State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``held`` (14,):
-[u_A^s, phi_A, u_B^s, phi_B, u_H, phi_H, d_1..d_4, h_1..h_4]. Parameter vector: see
+State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``held``
+(:data:`N_HELD` = 17,): [u_A^s, phi_A, u_B^s, phi_B, u_H, phi_H, d_1..d_4, h_1..h_4, v_ref_A,
+v_ref_B, t_k]. Parameter vector: see
 :func:`plant_params`.
 """
 

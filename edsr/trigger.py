@@ -83,12 +83,11 @@ def e_dot_rate(ed_x: float, ed_y: float, ed_th: float, ed_v: float, v_h: float, 
     """First-order drift of e_dot_q between samples (``trigger.lookahead``): with the inputs
     held, d/dt (f(x_H) - f_a(xbar)) ~ J e_dot, J the Jacobian of eq1's position rows at the
     HDV's state: a heading or speed error turns into a position-rate error within a sample."""
-    c, s = math.cos(th_h), math.sin(th_h)
     if q == 0:
-        return c * ed_v - v_h * s * ed_th
+        return math.cos(th_h) * ed_v - v_h * math.sin(th_h) * ed_th
     if q == 1:
-        return s * ed_v + v_h * c * ed_th
-    return 0.0
+        return math.sin(th_h) * ed_v + v_h * math.cos(th_h) * ed_th
+    return 0.0  # heading and speed: no first-order drift (no trig computed for them)
 
 
 @njit(inline=True)

@@ -26,7 +26,7 @@ from .campaign import Campaign, CampaignResult, rank, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import is_simulated, make_objective
-from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS, get_optimizer
+from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
@@ -158,7 +158,6 @@ def _campaign(args: dict[str, Any]) -> Campaign:
             raise click.BadParameter(f"{text!r} is not KEY=VALUE, e.g. popsize=12",
                                      param_hint="--optimizer-option")
         options.append((key.strip(), value.strip()))
-    get_optimizer(args["optimizer"], options)  # a reference of the wrong kind: bad input now
     return Campaign(scenario=base, space=space, controller=args["controller"],
                     optimizer=args["optimizer"], optimizer_options=tuple(options),
                     objective=objective, spec=spec,

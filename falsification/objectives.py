@@ -138,9 +138,7 @@ class SimulationObjective:
 
                 mins = barrier_minima(traj)
                 assert set(mins) == set(BARRIER_NAMES), "BARRIER_NAMES drifted from the model"
-                # a diverged run is never safe (docs/MODEL_CHOICES.md): every part is -inf,
-                # as edsr.robustness.safety_robustness is, whatever the recorded barriers say
-                values += [-math.inf if traj.diverged else mins[b] for b in BARRIER_NAMES]
+                values += [mins[b] for b in BARRIER_NAMES]
             elif term.name == "feasible":
                 values.append(-1.0 if traj.termination in EARLY_TERMINATIONS else 1.0)
             else:

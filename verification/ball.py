@@ -253,11 +253,3 @@ def recheck_pulse(claim: Claim, trajectory: Mapping[str, str], *, periods: int =
                "undecided": f"sign not certain at {bits} bits: {bad}"}[verdict]
     return BallResult(verdict=verdict, bits=bits, margins=shown, message=message)
 
-
-def available() -> bool:
-    """True when python-flint can be imported."""
-    try:
-        _flint()
-    except MissingDependency:
-        return False
-    return True

@@ -163,11 +163,3 @@ def decide(claim: Claim, *, mode: Literal["closure", "strict"] = "closure",
     return SmtResult(verdict="unknown", mode=mode, seconds=seconds,
                      reason=str(solver.reason_unknown()))
 
-
-def available() -> bool:
-    """True when z3 can be imported."""
-    try:
-        _z3()
-    except MissingDependency:
-        return False
-    return True

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import estimator, trigger
-from ..compensator import gamma_hat, rho_hat_rate
+from ..compensator import gamma_hat, reference_speed, rho_hat_rate
 from ..qp.problem import get_backend
 from ..robust import robust_rows
 from ..safety_qp import assemble, robust_margin
@@ -52,8 +52,8 @@ class EventDrivenQp:
         sc = self._sc
         lw = sc.cav.wheelbase_m
         if obs.k > 0 and memory.v_ref is not None:   # v_ref' = u^s over the last sample
-            memory = replace(memory, v_ref=memory.v_ref + memory.xi[[0, 2]] * (
-                sc.sim.inner_steps * sc.sim.inner_dt_s))
+            memory = replace(memory, v_ref=reference_speed(
+                memory.v_ref, memory.xi[[0, 2]], sc.sim.inner_steps * sc.sim.inner_dt_s))
         x_h = obs.x[2]
         e, e_dot = estimator.errors(x_h, obs.xdot_h, obs.xbar_h, memory.h, sc.estimator, lw)
         mode = sc.trigger.mode
