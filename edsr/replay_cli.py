@@ -19,13 +19,12 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import click
 import numpy as np
 
-from .cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from .cli import EXIT_OK, EXIT_VIOLATED, FiniteFloat, emit_json, guarded
 from .errors import RunFileError
 from .trajectory import GRID_SIGNALS as _GRID
 from .trajectory import SAMPLE_LABELS as _LABELS
@@ -155,20 +154,12 @@ def rerun(rf: Any, *, backend: str | None = None,
     return new, cmp, prefix
 
 
-def _check_tolerance(ctx: click.Context, param: click.Parameter, value: float) -> float:
-    if not (math.isfinite(value) and value >= 0):
-        raise click.BadParameter(f"must be a finite number >= 0, got --tolerance={value!r} "
-                                 "(the largest accepted absolute state difference, e.g. 1e-6)")
-    return value
-
-
 @click.command()
 @click.argument("run", metavar="RUN.mcap", type=click.Path(dir_okay=False))
 @click.option("--backend", default=None,
               help="Re-simulate with this QP backend (e.g. cvxpy) instead of the recorded one; "
                    "states are then compared within --tolerance.")
-@click.option("--tolerance", default=1e-6, show_default=True, type=float,
-              callback=_check_tolerance,
+@click.option("--tolerance", default=1e-6, show_default=True, type=FiniteFloat(min=0.0),
               help="Largest absolute state difference accepted when --backend differs from "
                    "the recorded backend (ignored otherwise: replay is bit-exact).")
 @click.option("--rerecord", "rerecord", default=None, type=click.Path(dir_okay=False),

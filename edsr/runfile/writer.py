@@ -446,7 +446,7 @@ def _outcome(out: _Out, traj: Trajectory) -> None:
     })
     # a diverged run is never called safe, whatever its barriers were before it diverged
     verdict = ("UNSAFE" if not min_barrier >= 0 else
-               "diverged, not safe" if traj.termination == "diverged" else "safe")
+               "diverged, not safe" if traj.diverged else "safe")
     level = fox.LOG_INFO if verdict == "safe" else fox.LOG_ERROR
     out.msg("/log", ns(t_end), fox.log(
         t_end, level, "edsr.outcome",
