@@ -303,8 +303,8 @@ class McapRecorder:
             })
             if K and (part.triggered[j] or part.qp_status[j] != "held"):
                 out.event(part, j, k, t_k)
-            for n in display.rows(n0, n1):
-                display.emit(n)
+            for j in display.rows(n0, n1):
+                display.emit(j)
         self._k_written = k0 + K
 
 
@@ -322,44 +322,51 @@ class _Display:
             self.shown[-1] = self.scene_shown[-1] = True
         K = part.sample_t.shape[0]
         M = part.scenario.sim.inner_steps
-        self.k_of_n = np.minimum(np.arange(N) // M, max(K - 1, 0))
         self.K = K
+        # only the shown grid points are converted to Python floats (one in ``stride``)
+        self.idx = idx = np.flatnonzero(self.shown)
+        self.k_of_n = np.minimum(idx // M, max(K - 1, 0))
         bars = part.barriers()
-        self.bar_rows = {barrier_field(k): v.tolist() for k, v in bars.items()}
-        self.bmin = (np.min(np.stack(list(bars.values())), axis=0).tolist() if N else [])
-        self.x, self.t = part.x.tolist(), part.t.tolist()
+        self.bar_rows = {barrier_field(k): v[idx].tolist() for k, v in bars.items()}
+        self.bmin = (np.min(np.stack([v[idx] for v in bars.values()]), axis=0).tolist()
+                     if N else [])
+        self.x, self.t = part.x[idx].tolist(), part.t[idx].tolist()
         self.u_s, self.phi = part.u_s.tolist(), part.phi.tolist()
-        self.gamma, self.ghat = part.gamma.tolist(), part.gamma_hat.tolist()
-        self.uapp, self.rho = part.u_applied.tolist(), part.rho_hat.tolist()
-        self.xbar, self.e, self.edot = part.xbar_h.tolist(), part.e.tolist(), part.e_dot.tolist()
-        self.eps = part.eps.tolist()
+        self.gamma, self.ghat = part.gamma[idx].tolist(), part.gamma_hat[idx].tolist()
+        self.uapp, self.rho = part.u_applied[idx].tolist(), part.rho_hat[idx].tolist()
+        self.xbar, self.e = part.xbar_h[idx].tolist(), part.e[idx].tolist()
+        self.edot, self.eps = part.e_dot[idx].tolist(), part.eps[idx].tolist()
 
-    def rows(self, n0: int, n1: int) -> list[int]:
-        return (np.flatnonzero(self.shown[n0:n1]) + n0).tolist()
+    def rows(self, n0: int, n1: int) -> range:
+        """Positions in the shown points (``emit``'s argument) of grid rows n0 <= n < n1."""
+        j0, j1 = np.searchsorted(self.idx, [n0, n1])
+        return range(int(j0), int(j1))
 
-    def emit(self, n: int) -> None:
-        out, tn = self.out, self.t[n]
+    def emit(self, j: int) -> None:
+        """The messages of the j-th shown grid point."""
+        out, tn = self.out, self.t[j]
         log_n = ns(tn)
         msg = out.msg
-        xn = self.x[n]
+        xn = self.x[j]
+        n = int(self.idx[j])
         for i, v in enumerate(VEHICLES):
             msg(f"/vehicle/{v}", log_n, {"t_s": tn, **_vec4(xn[i])})
-        k = int(self.k_of_n[n])
+        k = int(self.k_of_n[j])
         K = self.K
         for i, c in enumerate(CAVS):
             msg(f"/cav/{c}/input", log_n, {
                 "t_s": tn, "u_s": self.u_s[k][i] if K else 0.0,
                 "phi": self.phi[k][i] if K else 0.0,
-                "gamma": self.gamma[n][i], "gamma_hat": self.ghat[n][i],
-                "u_applied": self.uapp[n][i], "rho_hat": self.rho[n][i]})
-        msg("/barriers", log_n, {"t_s": tn, "min": self.bmin[n],
-                                 **{f: rows[n] for f, rows in self.bar_rows.items()}})
-        msg("/eps", log_n, {"t_s": tn, "eps_A": self.eps[n][0], "eps_B": self.eps[n][1]})
-        msg("/attack", log_n, {"t_s": tn, "gamma_A": self.gamma[n][0],
-                               "gamma_B": self.gamma[n][1], "gamma_hat_A": self.ghat[n][0],
-                               "gamma_hat_B": self.ghat[n][1]})
-        msg("/hdv/estimate", log_n, {"t_s": tn, "xbar": _vec4(self.xbar[n]),
-                                     "e": _vec4(self.e[n]), "e_dot": _vec4(self.edot[n])})
+                "gamma": self.gamma[j][i], "gamma_hat": self.ghat[j][i],
+                "u_applied": self.uapp[j][i], "rho_hat": self.rho[j][i]})
+        msg("/barriers", log_n, {"t_s": tn, "min": self.bmin[j],
+                                 **{f: rows[j] for f, rows in self.bar_rows.items()}})
+        msg("/eps", log_n, {"t_s": tn, "eps_A": self.eps[j][0], "eps_B": self.eps[j][1]})
+        msg("/attack", log_n, {"t_s": tn, "gamma_A": self.gamma[j][0],
+                               "gamma_B": self.gamma[j][1], "gamma_hat_A": self.ghat[j][0],
+                               "gamma_hat_B": self.ghat[j][1]})
+        msg("/hdv/estimate", log_n, {"t_s": tn, "xbar": _vec4(self.xbar[j]),
+                                     "e": _vec4(self.e[j]), "e_dot": _vec4(self.edot[j])})
         if self.scene_shown[n]:
             msg("/scene", log_n, out.scene.scene(tn, xn))
             msg("/tf", log_n, out.scene.transforms(tn, xn))
