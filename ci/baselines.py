@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.properties import check_all
-from edsr.robustness import safety_robustness
+from edsr.run_margins import safety_margin
 from edsr.trajectory import Trajectory, summary
 
 from .errors import BaselineError
@@ -51,13 +51,13 @@ def outcome(traj: Trajectory) -> dict[str, Any]:
     dict
         The :data:`SUMMARY_KEYS` of :func:`edsr.trajectory.summary` (termination, steps,
         t_complete, min_barrier, min_barrier_by_pair, qp_infeasible, eps_range, ...),
-        ``safety_robustness`` (:func:`edsr.robustness.safety_robustness`, NaN mapped to -inf)
+        ``safety_robustness`` (:func:`edsr.run_margins.safety_margin`, NaN mapped to -inf)
         and ``properties``: for each property of :data:`edsr.properties.PROPERTIES`,
         ``{"held", "margin", "detail"}`` (the detail is reported, not stored).
     """
     s = summary(traj)
     out = {k: s[k] for k in SUMMARY_KEYS}
-    r = safety_robustness(traj)
+    r = safety_margin(traj)
     out["safety_robustness"] = -math.inf if math.isnan(r) else float(r)
     out["properties"] = {name: {"held": res.held, "margin": float(res.margin),
                                 "detail": res.detail}

@@ -40,7 +40,7 @@ _CASE_KEYS = ("name", "scenario", "controller", "seeds", "overrides", "descripti
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Tolerances:
-    """How much a safety robustness may drop before the gate calls it a regression.
+    """How much a safety margin may drop before the gate calls it a regression.
 
     A drop counts when ``new < old - max(safety_robustness_abs, safety_robustness_rel * |old|)``
     (and a rise by as much is an improvement). Runs are bit-exact, so the tolerance only absorbs

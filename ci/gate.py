@@ -4,13 +4,13 @@ Two kinds of checks, both plain functions of runs:
 
 * **Pinned cases** (``[[case]]`` of ``ci/gate.toml``): every (case, seed) is simulated
   (:func:`edsr.simulator.simulate_many`) and its :func:`ci.baselines.outcome` is compared with
-  the stored one. ``fail`` when the safety robustness dropped by more than the tolerance, a safe
+  the stored one. ``fail`` when the safety margin dropped by more than the tolerance, a safe
   run became unsafe, a completed run no longer completes, a property of
   :mod:`edsr.properties` that held now fails, or there are more infeasible QPs; ``improved``
   for the reverse (reported, never failing: record it with ``edsr gate --update``).
 * **Corpus replays** (``[corpus] dirs``): every MCAP counterexample is re-simulated from its
   own metadata and compared bit for bit, exactly as ``edsr replay`` does
-  (:func:`edsr.replay_cli.rerun`). Bit-exact: ``pass``. Otherwise its safety robustness
+  (:func:`edsr.replay_cli.rerun`). Bit-exact: ``pass``. Otherwise its safety margin
   on the re-run is compared with the recorded one: ``fail`` only if worse (a counterexample that
   still fails is not a regression), ``improved`` if better, ``changed`` if the run moved but its
   safety did not (re-record the file).
@@ -59,7 +59,7 @@ class Check:
     status
         ``pass``, ``fail`` (a regression: the gate fails), ``improved`` (better than the
         baseline: reported, passes) or ``changed`` (a corpus file no longer reproduces but its
-        safety robustness is the same: reported, passes).
+        safety margin is the same: reported, passes).
     old, new
         The baseline (or recorded) value and the value now.
     detail
@@ -248,7 +248,7 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     old, new
         The stored and the current :func:`ci.baselines.outcome`.
     tol
-        Tolerances on the safety robustness.
+        Tolerances on the safety margin.
 
     Returns
     -------
@@ -374,9 +374,9 @@ def compare_case(case: Case, baseline: dict[str, Any] | None,
 # --------------------------------------------------------------------------- corpus replays
 
 
-def _robustness_upto(traj: Any, n: int | None) -> float:
-    """Safety robustness over the first ``n`` grid points (all when None), NaN as -inf; -inf
-    for a whole run that diverged (never safe, as :func:`edsr.robustness.safety_robustness`)."""
+def _safety_margin_upto(traj: Any, n: int | None) -> float:
+    """Safety margin over the first ``n`` grid points (all when None), NaN as -inf; -inf
+    for a whole run that diverged (never safe, as :func:`edsr.run_margins.safety_margin`)."""
     if n is None and traj.diverged:
         return -math.inf
     vals = [float(b[:n].min()) if b[:n].size else math.inf for b in traj.barriers().values()]
@@ -389,7 +389,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
 
     The scenario, controller and seed come from the file's ``edsr.run`` metadata; the re-run is
     compared bit for bit by :func:`edsr.replay_cli.rerun` (a salvaged or stopped file
-    is compared as a prefix). When it does not reproduce, the safety robustness of the re-run
+    is compared as a prefix). When it does not reproduce, the safety margin of the re-run
     (over the recorded horizon) is compared with the recorded one.
 
     Parameters
@@ -397,7 +397,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     path
         The MCAP file.
     tol
-        Tolerances on the safety robustness.
+        Tolerances on the safety margin.
     name
         The check's name (default: the path).
 
@@ -428,7 +428,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     rec = rf.trajectory
     prefix = (not rf.complete) or rec.termination == "stopped"
     n_rec = rec.t.shape[0] if prefix else None
-    r_rec = _robustness_upto(rec, None)
+    r_rec = _safety_margin_upto(rec, None)
     what = f"{rec.controller} seed {rec.seed}"
     if "example" in rf.extra:
         what = f"{rf.extra['example']}, {what}"
@@ -441,7 +441,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     if cmp["reproduced"]:
         return check("pass", r_rec, r_rec,
                      f"{what}: reproduced bit-exactly ({cmp['compared_points']} grid points); "
-                     f"safety robustness {_fmt(r_rec)} ({verdict}, as recorded)")
+                     f"safety margin {_fmt(r_rec)} ({verdict}, as recorded)")
     k = min(rec.steps, new.steps)
     drawn = np.flatnonzero((rec.disturbance[:k] != new.disturbance[:k]).any(axis=1))
     if drawn.size:  # a pure function of (seed, [hdv]): the dynamics cannot explain it
@@ -450,13 +450,13 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
                      f"disturbance drawn for seed {rec.seed} differs from the recorded one from "
                      f"sample k={int(drawn[0])} (the seed or [hdv] section was edited, or the "
                      "random streams changed); re-record or remove the file (docs/GATE.md)")
-    r_new = _robustness_upto(new, n_rec)
+    r_new = _safety_margin_upto(new, n_rec)
     allowed = tol.allowed(r_rec)
     where = (f"differs in {', '.join(cmp['mismatched']) or 'length'}"
              + (f", first state difference at t={cmp['first_diff_t']:.3f}s"
                 if cmp["first_diff_t"] is not None else "")
              + f", max |state diff| {cmp['max_abs_state_diff']:.3g}")
-    head = f"{what}: no longer reproduces ({where}); safety robustness {_fmt(r_rec)} -> " \
+    head = f"{what}: no longer reproduces ({where}); safety margin {_fmt(r_rec)} -> " \
            f"{_fmt(r_new)}"
     if math.isnan(r_new) or r_new < r_rec - allowed:
         return check("fail", r_rec, r_new, f"{head}: worse than recorded (tolerance "

@@ -13,8 +13,8 @@ from .errors import EdsrError as EdsrError
 from .errors import InvalidScenario as InvalidScenario
 from .errors import RunFileError as RunFileError
 from .errors import UnknownName as UnknownName
-from .robustness import safety_robustness as safety_robustness
-from .robustness import uub_robustness as uub_robustness
+from .run_margins import safety_margin as safety_margin
+from .run_margins import uub_margin as uub_margin
 from .scenario import Scenario as Scenario
 from .scenario import load_scenario as load_scenario
 from .simulator import simulate as simulate

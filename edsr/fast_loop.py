@@ -12,7 +12,7 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   (fallback of ``qp.on_infeasible``, the eq19 margin), integrates the plant over the sample
   (:func:`edsr.integrate.integrate_sample`), then prepares sample k+1: completion test, the HDV
   derivative, e and e_dot (eq11), the trigger (eq21), the estimator reset (eq13), the robust
-  rows of eq19 (:mod:`edsr.robust_bounds`, the exact corner minimum) and the QP;
+  rows of eq19 (:mod:`edsr.eq19_bounds`, the exact corner minimum) and the QP;
 * the QP of eq20 is written in **vertex form**: each robust row
   c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 becomes one linear row per choice of gmin/gmax
   on its uncertain columns (2, 4 or 8 rows), each by :func:`edsr.safety_qp.vertex_row` as
@@ -46,6 +46,14 @@ from . import cbf
 from .clf import clf_lane_terms, clf_speed_terms
 from .compensator import gamma_hat, reference_speed, rho_hat_rate
 from .dynamics import unicycle_rates
+from .eq19_bounds import (
+    K_ELLIPSE,
+    K_LANE_HI,
+    K_LANE_LO,
+    bound_params,
+    constraint_spec,
+    rows_kernel,
+)
 from .estimator import adaptive_rates_of, h_after_event
 from .hdv import HdvDriver, drivable_steer, hdv_rates_of
 from .integrate import (
@@ -77,15 +85,7 @@ from .qp.goldfarb_idnani import (
     gi_workspace,
 )
 from .qp.problem import QpProblem, QpStatus, get_backend
-from .robust import robust_box
-from .robust_bounds import (
-    K_ELLIPSE,
-    K_LANE_HI,
-    K_LANE_LO,
-    bound_params,
-    constraint_spec,
-    rows_kernel,
-)
+from .robust_set import robust_box
 from .safety_qp import eq19_margin, previous_picks, vertex_row
 from .scenario import Scenario
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names

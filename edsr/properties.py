@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .numerics import EXP_MAX
-from .robustness import safety_robustness
+from .run_margins import safety_margin
 from .scenario import Scenario
 from .trajectory import Trajectory
 
@@ -57,7 +57,7 @@ class PropertyResult:
     held
         True when the claim holds on the whole run (vacuous passes say so in ``detail``).
     margin
-        Signed robustness: >= 0 when held, < 0 when violated, ``inf`` when vacuous. The unit
+        Signed margin: >= 0 when held, < 0 when violated, ``inf`` when vacuous. The unit
         is the property's own (see each function); compare margins of one property only.
     first_violation_t
         Earliest time (s) at which the claim fails, or None.
@@ -106,7 +106,7 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
     Returns
     -------
     PropertyResult
-        ``margin`` is :func:`edsr.robustness.safety_robustness` (mixed units: b_ij is
+        ``margin`` is :func:`edsr.run_margins.safety_margin` (mixed units: b_ij is
         dimensionless, lanes in m, speeds in m/s; only its sign is comparable across rows).
     """
     with np.errstate(all="ignore"):
@@ -119,7 +119,7 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
                                   first_violation_t=None,
                                   detail=f"vacuous: initial state outside the safe set "
                                          f"({bad}={start[bad]:.4g} at t=0)")
-        margin = safety_robustness(traj, names=keys)
+        margin = safety_margin(traj, names=keys)
         # NaN (a diverged state) compares false: it is a violation, not a pass
         below = {k: np.flatnonzero(~(bars[k] >= -tol)) for k in keys}
     if not math.isfinite(margin) and margin != math.inf:

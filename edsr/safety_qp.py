@@ -20,7 +20,7 @@ Example
 -------
 >>> import numpy as np
 >>> from edsr.scenario import Scenario
->>> from edsr.robust import robust_rows
+>>> from edsr.robust_set import robust_rows
 >>> x = np.array([[50, 4, 0, 29], [20, 0, 0, 25], [10, 4, 0, 28], [60, 0, 0, 20]], float)
 >>> qp = assemble(robust_rows(x, x[2], np.zeros(4), Scenario()), x, Scenario(), np.zeros(4))
 >>> qp.problem.n >= 8
@@ -39,7 +39,7 @@ import numpy as np
 from .clf import clf_rows
 from .jit import njit
 from .qp.problem import QpProblem
-from .robust import RobustRow
+from .robust_set import RobustRow
 from .scenario import Scenario
 
 N_XI = 4
@@ -81,7 +81,7 @@ def eq19_margin(c: float, gmin: Quad, gmax: Quad, xi: Quad) -> float:
     """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds).
 
     A NaN term (an infinite bound at a zero input) makes the margin NaN. Both kernels
-    (:func:`robust_margin`, ``fast_loop._advance``)."""
+    (:func:`eq19_row_margin`, ``fast_loop._advance``)."""
     acc = 0.0
     for k in range(4):
         lo, hi = gmin[k] * xi[k], gmax[k] * xi[k]
@@ -145,7 +145,7 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
                        n_cbf_inequalities=n_cbf)
 
 
-def robust_margin(row: RobustRow, xi: np.ndarray) -> float:
+def eq19_row_margin(row: RobustRow, xi: np.ndarray) -> float:
     """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds).
 
     NaN when a bound is infinite at a zero input (``cbf.robust_min = "interval"`` once a

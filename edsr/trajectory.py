@@ -90,7 +90,8 @@ class Trajectory:
     #                          kernel's in-loop solver), 0 where no QP was solved
     e_pre: np.ndarray        # (K, 4) e at t_k before the reset (what the trigger saw)
     e_dot_pre: np.ndarray    # (K, 4)
-    min_margin: np.ndarray   # (K,) min eq19 left side at the applied input (NaN: no solve)
+    min_margin: np.ndarray   # (K,) min eq19 row margin at the applied input (NaN: no solve;
+    #                           not the run's safety margin, edsr.run_margins; run-file name)
     # outcome
     termination: str
     t_complete: float | None
@@ -110,8 +111,8 @@ class Trajectory:
     def diverged(self) -> bool:
         """The run ended ``diverged`` or a recorded state is non-finite: never safe.
 
-        The rule of docs/MODEL_CHOICES.md ("divergence"): such a run's safety robustness is
-        -inf (:func:`edsr.robustness.safety_robustness`), ``edsr simulate`` exits 1, forward
+        The rule of docs/MODEL_CHOICES.md ("divergence"): such a run's safety margin is
+        -inf (:func:`edsr.run_margins.safety_margin`), ``edsr simulate`` exits 1, forward
         invariance is violated, and the falsifier, the gate and the audit count it as unsafe.
         """
         return self.termination == "diverged" or not (

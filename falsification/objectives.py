@@ -1,14 +1,14 @@
 """Objectives: the robustness of one run at a search point; negative means falsified.
 
 This is the only module of the package that touches the simulator (``edsr.simulator`` and
-``edsr.robustness``), and it imports them only when a simulation is run. An objective is a
+``edsr.run_margins``), and it imports them only when a simulation is run. An objective is a
 picklable callable ``objective(point, *, seed) -> float`` so executors can ship it to workers.
 
 Objective specs (the CLI's ``--objective``) are ``+``-joined terms, the campaign minimises the
 minimum over them:
 
-- ``safety``: :func:`edsr.robustness.safety_robustness` (min barrier on the integration grid);
-- ``uub(bound=5.0,t_settle=10.0)``: :func:`edsr.robustness.uub_robustness`, bound in m/s and
+- ``safety``: :func:`edsr.run_margins.safety_margin` (min barrier on the integration grid);
+- ``uub(bound=5.0,t_settle=10.0)``: :func:`edsr.run_margins.uub_margin`, bound in m/s and
   settle time in s;
 - ``feasible``: -1 when the run ended early (QP infeasible: the baseline's "premature
   termination", or diverged), +1 otherwise;
@@ -134,7 +134,7 @@ class SimulationObjective:
         values: list[float] = []
         for term in self.terms:
             if term.name == "safety":
-                from edsr.robustness import barrier_minima
+                from edsr.run_margins import barrier_minima
 
                 mins = barrier_minima(traj)
                 assert set(mins) == set(BARRIER_NAMES), "BARRIER_NAMES drifted from the model"
@@ -176,13 +176,13 @@ class MinObjective:
 
 def _simulator() -> tuple[Callable[..., Any], Callable[..., float], Callable[..., float]]:
     try:
-        from edsr.robustness import safety_robustness, uub_robustness
+        from edsr.run_margins import safety_margin, uub_margin
         from edsr.simulator import simulate
     except ImportError as exc:
         raise ObjectiveUnavailable(
             f"the simulator is not available ({exc}); the safety/uub objectives need "
-            "edsr.simulator and edsr.robustness") from None
-    return simulate, safety_robustness, uub_robustness
+            "edsr.simulator and edsr.run_margins") from None
+    return simulate, safety_margin, uub_margin
 
 
 def record_run(path: str, scenario: Scenario, controller: str, *, seed: int,
@@ -207,7 +207,7 @@ def is_simulated(objective: Any) -> bool:
 
 
 def simulator_available() -> bool:
-    """True when ``edsr.simulator`` and ``edsr.robustness`` import."""
+    """True when ``edsr.simulator`` and ``edsr.run_margins`` import."""
     try:
         _simulator()
     except ObjectiveUnavailable:

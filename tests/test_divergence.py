@@ -1,6 +1,6 @@
 """The divergence rule: a run that diverged, or whose state became non-finite, is never safe.
 
-docs/MODEL_CHOICES.md ("divergence"): its safety robustness is -inf, ``edsr simulate`` exits 1,
+docs/MODEL_CHOICES.md ("divergence"): its safety margin is -inf, ``edsr simulate`` exits 1,
 forward invariance is violated, the falsifier's ``safety`` objective counts it as falsified,
 and the gate and the audit treat it as unsafe / not consistent. Each place has a positive
 control (an ordinary run it passes) and a negative one (a diverged run it must reject).
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from edsr.properties import forward_invariance
-from edsr.robustness import safety_robustness
+from edsr.run_margins import safety_margin
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
@@ -49,9 +49,9 @@ def test_trajectory_flags_divergence_and_non_finite_states(ordinary, blown) -> N
     assert dataclasses.replace(ordinary, x=x).diverged
 
 
-def test_safety_robustness_is_minus_inf(ordinary, blown) -> None:
-    assert 0 < safety_robustness(ordinary) < math.inf
-    assert safety_robustness(blown) == -math.inf
+def test_safety_margin_is_minus_inf(ordinary, blown) -> None:
+    assert 0 < safety_margin(ordinary) < math.inf
+    assert safety_margin(blown) == -math.inf
 
 
 def test_forward_invariance_is_violated(ordinary, blown) -> None:
@@ -98,7 +98,7 @@ def test_safety_objective_counts_divergence_as_falsified() -> None:
 def test_gate_calls_a_diverged_run_unsafe(ordinary, blown) -> None:
     from ci.baselines import outcome
     from ci.config import Tolerances
-    from ci.gate import _robustness_upto, compare_outcome
+    from ci.gate import _safety_margin_upto, compare_outcome
 
     old, new = outcome(ordinary), outcome(blown)
     assert new["safety_robustness"] == -math.inf and not new["properties"][
@@ -108,8 +108,8 @@ def test_gate_calls_a_diverged_run_unsafe(ordinary, blown) -> None:
     same = {c.metric: c.status for c in compare_outcome("c", 0, old, old, Tolerances())}
     assert same["safe"] == "pass" and same["safety_robustness"] == "pass"
     # corpus replays judge the recorded run the same way
-    assert _robustness_upto(blown, None) == -math.inf
-    assert _robustness_upto(ordinary, None) == safety_robustness(ordinary)
+    assert _safety_margin_upto(blown, None) == -math.inf
+    assert _safety_margin_upto(ordinary, None) == safety_margin(ordinary)
 
 
 def test_audit_is_not_consistent_on_a_diverged_run(blown) -> None:

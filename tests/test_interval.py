@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from edsr import cbf
 from edsr.interval import Interval
-from edsr.robust import interval_row, robust_box, robust_row
+from edsr.robust_set import interval_row, robust_box, robust_row
 from edsr.scenario import load_scenario
 
 finite = st.floats(-50.0, 50.0, allow_nan=False)

@@ -10,7 +10,7 @@ Tolerance: ``RTOL = ATOL = 1e-7``. Both kernels call the same model functions (e
 once, docs/MODEL_CHOICES.md), so given the same inputs the plant steps are bit-identical
 (``tests/test_fast_integrate.py``); what differs is eq19's robust rows (corner enumeration
 against the x/y split, which sums in another order and is widened by ``ROUND_MARGIN`` =
-1e-14 relative, ``edsr.robust_bounds``) and therefore the QP's input by ~1e-13 relative,
+1e-14 relative, ``edsr.eq19_bounds``) and therefore the QP's input by ~1e-13 relative,
 which the closed loop then carries. Measured (printed by ``-s``): 5.6e-12 at most over the ci
 cases (0.6 s, on delta), 3.2e-10 over the deep ones (1.5 s, on gamma_hat); 1e-7 leaves two
 orders of margin and is far below anything a verdict depends on. Longer runs of EDSR are not

@@ -13,8 +13,8 @@ import numpy as np
 from .. import estimator, trigger
 from ..compensator import gamma_hat, reference_speed, rho_hat_rate
 from ..qp.problem import get_backend
-from ..robust import robust_rows
-from ..safety_qp import assemble, robust_margin
+from ..robust_set import robust_rows
+from ..safety_qp import assemble, eq19_row_margin
 from ..scenario import Scenario
 from .base import Command, Observation, SampleRecord
 
@@ -97,7 +97,7 @@ class EventDrivenQp:
             else:
                 xi = memory.xi.copy()
                 stop = fallback == "terminate"
-        margin = min((robust_margin(r, xi) for r in rows), default=np.nan)
+        margin = min((eq19_row_margin(r, xi) for r in rows), default=np.nan)
         cmd = Command(u_s=xi[[0, 2]], phi=xi[[1, 3]], xbar_h=xbar, h=h, v_ref=memory.v_ref)
         mem = replace(memory, x_event=obs.x.copy(), xbar_event=xbar.copy(), h=h, xi=xi,
                       n_events=memory.n_events + 1)

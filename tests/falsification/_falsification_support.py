@@ -19,11 +19,11 @@ def subprocess_env() -> dict[str, str]:
 
 def speed_plugin(*, space, scenario, controller, margin=0.0, **_):  # type: ignore[no-untyped-def]
     """A plug-in objective that simulates: v_max_B's minimum over the run, less ``margin``."""
-    from edsr.robustness import safety_robustness
+    from edsr.run_margins import safety_margin
     from edsr.simulator import simulate
 
     def objective(point, *, seed):  # type: ignore[no-untyped-def]
         traj = simulate(space.scenario_at(point, scenario), controller, seed=seed)
-        return safety_robustness(traj, names=("v_max_B",)) - margin
+        return safety_margin(traj, names=("v_max_B",)) - margin
 
     return objective

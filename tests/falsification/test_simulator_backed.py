@@ -9,7 +9,7 @@ import pytest
 from falsification.objectives import simulator_available
 
 pytestmark = pytest.mark.skipif(not simulator_available(),
-                                reason="edsr.simulator / edsr.robustness not available")
+                                reason="edsr.simulator / edsr.run_margins not available")
 
 SAFE = ["vehicles.A=[1000.0, 4.0, 0.0, 30.0]", "vehicles.B=[20.0, 0.0, 0.0, 30.0]",
         "vehicles.H=[-1000.0, 4.0, 0.0, 30.0]", "vehicles.U=[3000.0, 0.0, 0.0, 30.0]",

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from edsr.recording import load_run
-from edsr.robustness import safety_robustness, uub_robustness
+from edsr.run_margins import safety_margin, uub_margin
 from falsification.cli import falsify
 from falsification.errors import InvalidCampaign, InvalidSpace
 from falsification.objectives import BARRIER_NAMES
@@ -42,8 +42,8 @@ def test_safety_equals_its_stl_form_on_recorded_runs(runs: list) -> None:  # typ
     assert len(spec.part_names) == len(BARRIER_NAMES)
     signs = set()
     for traj in runs:
-        assert spec.robustness(traj) == safety_robustness(traj)
-        signs.add(math.copysign(1, safety_robustness(traj)))
+        assert spec.robustness(traj) == safety_margin(traj)
+        signs.add(math.copysign(1, safety_margin(traj)))
     assert signs == {-1.0, 1.0}  # the corpus holds safe and unsafe runs
 
 
@@ -52,7 +52,7 @@ def test_uub_equals_its_stl_form_on_recorded_runs(runs: list, bound: float,  # t
                                                   t_settle: float) -> None:
     spec = parse_stl(_uub_stl(bound, t_settle))
     for traj in runs:
-        ref = uub_robustness(traj, bound=bound, t_settle=t_settle)
+        ref = uub_margin(traj, bound=bound, t_settle=t_settle)
         assert spec.robustness(traj) == pytest.approx(ref, rel=0, abs=1e-12) or ref == math.inf
 
 

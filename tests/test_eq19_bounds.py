@@ -1,4 +1,4 @@
-"""The fast eq19 rows (edsr.robust_bounds) against the corner enumeration (edsr.robust).
+"""The fast eq19 rows (edsr.eq19_bounds) against the corner enumeration (edsr.robust_set).
 
 Property: over random states and random boxes R(t_k), the fast row is never less conservative
 than the corner minimum (c <= c_ref, gmin <= gmin_ref, gmax >= gmax_ref) and equals it up to
@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from edsr import cbf
-from edsr.robust import robust_box, robust_row
-from edsr.robust_bounds import robust_arrays
+from edsr.eq19_bounds import robust_arrays
+from edsr.robust_set import robust_box, robust_row
 from edsr.scenario import Scenario
 
 SC = Scenario()

@@ -1,6 +1,6 @@
-"""Fast eq19 rows: the corner minimum of :mod:`edsr.robust` without enumerating every corner.
+"""Fast eq19 rows: the corner minimum over :mod:`edsr.robust_set`'s R(t_k) without enumerating.
 
-The reference (:func:`edsr.robust.robust_row`) evaluates every corner of R(t_k) over a
+The reference (:func:`edsr.robust_set.robust_row`) evaluates every corner of R(t_k) over a
 constraint's dependency dims (2^10 = 1024 points for an ellipse around the HDV) plus the centre.
 This module computes **the same minimum exactly** (up to rounding, see below) from the terms'
 structure:
@@ -23,7 +23,7 @@ Rounding: the split sums the same products in a different order, so the result c
 the enumeration by a few ulps of the terms' magnitudes. To stay *never less conservative* than
 the reference, each minimum is lowered (each maximum raised) by ``ROUND_MARGIN`` times the sum
 of the magnitudes of the terms that formed it (~50 ulps): the row is at most ~1e-14 relatively
-tighter than the enumeration, and never looser. ``tests/test_fast_robust.py`` checks
+tighter than the enumeration, and never looser. ``tests/test_eq19_bounds.py`` checks
 c <= c_ref, gmin <= gmin_ref, gmax >= gmax_ref and closeness over random boxes (hypothesis).
 
 Layout of the outputs, per constraint row r (in :func:`edsr.cbf.constraint_names` order):
@@ -33,7 +33,7 @@ Example
 -------
 >>> import numpy as np
 >>> from edsr.scenario import Scenario
->>> from edsr.robust import robust_box, robust_rows
+>>> from edsr.robust_set import robust_box, robust_rows
 >>> sc = Scenario()
 >>> x = np.array([[50, 4, 0, 29], [20, 0, 0, 25], [10, 4, 0, 28], [60, 0, 0, 20]], float)
 >>> centre, half = robust_box(x, x[2], sc)

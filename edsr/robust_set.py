@@ -1,4 +1,8 @@
-"""Robust CBF rows of eq19: min over the set R(t_k) of L_f b + alpha(b), and L_g b bounds.
+"""eq19's robust set R(t_k) and the robust CBF rows over it: min of L_f b + alpha(b), L_g b bounds.
+
+"Robust" in this package means eq19's set R(t_k) and nothing else (the fast corner minimum is
+:mod:`edsr.eq19_bounds`); a run's safety margin, which the falsifier and the gate score, is
+:mod:`edsr.run_margins`.
 
 R(t_k) is the box the trigger (eq21) keeps the states in until the next event: each CAV and U
 within s_i of its state at t_k, the HDV estimate within s_H, and the estimation error within
@@ -82,8 +86,8 @@ def corners_by_enumeration(name: str, centre: Array, half: Array, h: Array,
                            scenario: Scenario) -> RobustRow:
     """eq19's corner minimum by evaluating :mod:`edsr.cbf`'s terms at every corner of R(t_k)
     (over the row's dependency dims) and its centre: the reference kernel's rows, and the
-    deliberate oracle of the fast kernel's x/y split (:func:`edsr.robust_bounds.rows_kernel`,
-    compared in ``tests/test_fast_robust.py``)."""
+    deliberate oracle of the fast kernel's x/y split (:func:`edsr.eq19_bounds.rows_kernel`,
+    compared in ``tests/test_eq19_bounds.py``)."""
     deps = [d for d in cbf.dependencies(name) if half[d] > 0]
     corners = corner_matrix(len(deps))
     pts = np.repeat(centre[None, :], corners.shape[0] + 1, axis=0)

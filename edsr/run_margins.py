@@ -1,4 +1,10 @@
-"""Quantitative verdicts of a run: safety robustness and UUB robustness (DESIGN.md).
+"""Margins of a whole run: the safety margin and the UUB margin (DESIGN.md's "robustness").
+
+Not to be confused with eq19's robust set R(t_k) (:mod:`edsr.robust_set`) or with eq19's row
+margin at one sample (:func:`edsr.safety_qp.eq19_row_margin`, recorded as ``min_margin``):
+those are about one QP; these are about a run. The falsifier's objective value (its
+"robustness", JSON ``best_robustness``) and the gate's metric ``safety_robustness`` (a key of
+``ci/baselines.json``, kept for compatibility) are :func:`safety_margin` of a run.
 
 Both are plain functions of a :class:`~edsr.trajectory.Trajectory`, evaluated on the
 integration grid (a violation between samples is a violation), negative when violated. The
@@ -9,7 +15,7 @@ Example
 >>> from edsr.scenario import load_scenario
 >>> from edsr.simulator import simulate
 >>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.1"]), "edsr")
->>> safety_robustness(traj) > 0
+>>> safety_margin(traj) > 0
 True
 """
 
@@ -27,11 +33,11 @@ def barrier_minima(traj: Trajectory) -> dict[str, float]:
     return {k: float(v.min()) for k, v in traj.barriers().items()}
 
 
-def safety_robustness(traj: Trajectory, *, names: tuple[str, ...] | None = None) -> float:
+def safety_margin(traj: Trajectory, *, names: tuple[str, ...] | None = None) -> float:
     """Min over time and over the chosen constraints (default: all) of the barrier values.
 
     A run that diverged or whose state became non-finite (:attr:`Trajectory.diverged`) has
-    robustness -inf whatever its recorded barriers say: it is never safe (docs/MODEL_CHOICES.md,
+    margin -inf whatever its recorded barriers say: it is never safe (docs/MODEL_CHOICES.md,
     "divergence"), and it ranks as the most falsifying outcome.
 
     Units mix (b_ij is dimensionless, lane bounds in m, speed bounds in m/s); only the sign
@@ -44,7 +50,7 @@ def safety_robustness(traj: Trajectory, *, names: tuple[str, ...] | None = None)
     return min(mins[k] for k in keys)
 
 
-def uub_robustness(traj: Trajectory, *, bound: float, t_settle: float) -> float:
+def uub_margin(traj: Trajectory, *, bound: float, t_settle: float) -> float:
     """bound - max |eps_i(t)| over t >= t_settle and both CAVs (eq22).
 
     Returns +inf when the run ended before ``t_settle`` (nothing to check: vacuous).
