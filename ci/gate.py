@@ -10,7 +10,7 @@ Two kinds of checks, both plain functions of runs:
   for the reverse (reported, never failing: record it with ``edsr gate --update``).
 * **Corpus replays** (``[corpus] dirs``): every MCAP counterexample is re-simulated from its
   own metadata and compared bit for bit, exactly as ``edsr replay`` does
-  (:func:`edsr.replay_cli.rerun`). Bit-exact: ``pass``. Otherwise its safety margin
+  (:func:`edsr.replay.rerun`). Bit-exact: ``pass``. Otherwise its safety margin
   on the re-run is compared with the recorded one: ``fail`` only if worse (a counterexample that
   still fails is not a regression), ``improved`` if better, ``changed`` if the run moved but its
   safety did not (re-record the file).
@@ -388,7 +388,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     """Replay one corpus MCAP file (as ``edsr replay``) and judge it.
 
     The scenario, controller and seed come from the file's ``edsr.run`` metadata; the re-run is
-    compared bit for bit by :func:`edsr.replay_cli.rerun` (a salvaged or stopped file
+    compared bit for bit by :func:`edsr.replay.rerun` (a salvaged or stopped file
     is compared as a prefix). When it does not reproduce, the safety margin of the re-run
     (over the recorded horizon) is compared with the recorded one.
 
@@ -413,7 +413,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
         ``improved`` (safer than recorded) or ``changed`` (moved, as safe as recorded).
     """
     from edsr.recording import load_run
-    from edsr.replay_cli import rerun
+    from edsr.replay import rerun
 
     label = name or str(path)
 

@@ -7,6 +7,8 @@ Exit 0 when the run reproduces, 1 when it does not, 2 for a missing, foreign or 
 With ``--backend`` the QP backend is swapped and the states are compared within
 ``--tolerance`` instead (the output names the backend and the tolerance).
 
+Argument parsing and printing only: the re-run and the comparison are :mod:`edsr.replay`.
+
 ``edsr salvage BROKEN.mcap -o FIXED.mcap`` copies every complete record into a valid, indexed
 file (exit 0; 1 if the source held no complete message).
 
@@ -22,136 +24,10 @@ import dataclasses
 from typing import Any
 
 import click
-import numpy as np
 
 from .cli import EXIT_OK, EXIT_VIOLATED, FiniteFloat, emit_json, guarded
 from .errors import RunFileError
-from .trajectory import GRID_SIGNALS as _GRID
-from .trajectory import SAMPLE_LABELS as _LABELS
-from .trajectory import SAMPLE_SIGNALS as _SAMPLE
-from .trajectory import TIMING_SIGNALS
-
-#: What replay compares bit for bit: every declared signal except the timings.
-GRID_SIGNALS = tuple(n for n, _ in _GRID if n not in TIMING_SIGNALS)
-SAMPLE_SIGNALS = tuple(n for n, _ in _SAMPLE if n not in TIMING_SIGNALS)
-SAMPLE_LABELS = tuple(n for n in _LABELS if n not in TIMING_SIGNALS)
-#: Signals whose value at t_k depends on the controller's action at t_k (the estimate reset).
-PRE_SAMPLE = ("xbar_h", "u_applied", "e", "e_dot")
-
-
-def _state(traj: Any) -> np.ndarray:
-    """The integrated state on the grid, (N, 22): x of A, B, H, U, then xbar_H and rho_hat."""
-    n = traj.t.shape[0]
-    return np.concatenate([traj.x.reshape(n, 16), traj.xbar_h, traj.rho_hat], axis=1)
-
-
-def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
-    a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
-    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
-
-
-def _same_labels(a: Any, b: Any) -> bool:
-    if isinstance(a, np.ndarray):
-        return _same_bits(a, b)
-    return bool(a == b)
-
-
-def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool = False,
-                 tolerance: float | None) -> dict[str, Any]:
-    """Compare a recorded trajectory with its re-simulation.
-
-    Parameters
-    ----------
-    recorded, replayed
-        :class:`edsr.trajectory.Trajectory` objects.
-    prefix
-        The recording holds only the start of the run (stopped by a signal, or salvaged): it
-        must match the start of the replay.
-    open_end
-        The recording's last grid point is the state at the instant the run was stopped,
-        before the controller acted there (termination ``"stopped"``): at that point only the
-        plant states and rho_hat are compared, not the signals of :data:`PRE_SAMPLE`.
-    tolerance
-        None for a bit-exact comparison; otherwise the largest accepted absolute state
-        difference (used when the QP backend differs from the recorded one).
-
-    Returns
-    -------
-    dict
-        ``reproduced``, ``bit_exact``, ``max_abs_state_diff``, ``first_diff_t``,
-        ``mismatched`` (names of signals whose bits differ) and the point counts.
-    """
-    n_rec, n_new = recorded.t.shape[0], replayed.t.shape[0]
-    k_rec, k_new = recorded.sample_t.shape[0], replayed.sample_t.shape[0]
-    n, k = min(n_rec, n_new), min(k_rec, k_new)
-    if prefix:
-        lengths_ok = n_rec <= n_new and k_rec <= k_new
-    else:
-        lengths_ok = n_rec == n_new and k_rec == k_new
-    s_rec, s_new = _state(recorded)[:n], _state(replayed)[:n]
-    if open_end and n:
-        s_new = s_new.copy()
-        s_new[-1, 16:20] = s_rec[-1, 16:20]  # xbar_H at the stop instant is pre-reset
-    diff = np.abs(s_rec - s_new)
-    max_diff = float(np.nanmax(diff)) if diff.size else 0.0
-    if diff.size and np.isnan(diff).any():
-        max_diff = float("inf")
-    rows = np.flatnonzero((s_rec.view(np.uint64) != s_new.view(np.uint64)).any(axis=1))
-    first_diff_t = float(recorded.t[rows[0]]) if rows.size else None
-    def upto(name: str) -> int:
-        return n - 1 if open_end and name in PRE_SAMPLE else n
-
-    mismatched = [name for name in GRID_SIGNALS
-                  if not _same_bits(getattr(recorded, name)[:upto(name)],
-                                    getattr(replayed, name)[:upto(name)])]
-    mismatched += [name for name in SAMPLE_SIGNALS
-                   if not _same_bits(getattr(recorded, name)[:k], getattr(replayed, name)[:k])]
-    mismatched += [name for name in SAMPLE_LABELS if not _same_labels(
-        getattr(recorded, name)[:k], getattr(replayed, name)[:k])]
-    same_end = prefix or (recorded.termination == replayed.termination
-                          and recorded.t_complete == replayed.t_complete)
-    if not same_end:
-        mismatched.append("termination")
-    if not lengths_ok:
-        mismatched.append("length")
-    bit_exact = lengths_ok and same_end and not mismatched
-    if tolerance is None:
-        reproduced = bit_exact
-    else:
-        reproduced = lengths_ok and same_end and max_diff <= tolerance
-    return {
-        "reproduced": reproduced, "bit_exact": bit_exact, "max_abs_state_diff": max_diff,
-        "first_diff_t": first_diff_t, "mismatched": mismatched,
-        "grid_points_recorded": n_rec, "grid_points_replayed": n_new, "compared_points": n,
-        "samples_recorded": k_rec, "samples_replayed": k_new, "compared_samples": k,
-    }
-
-
-def rerun(rf: Any, *, backend: str | None = None,
-          tolerance: float = 1e-6) -> tuple[Any, dict[str, Any], bool]:
-    """Re-simulate a loaded run file and compare it with its records.
-
-    The one place that knows how a recorded run is re-run (used by ``edsr replay`` and the CI
-    gate): same scenario, controller and seed; a salvaged or stopped file is compared as a
-    prefix. Bit-exact unless ``backend`` swaps the QP backend, then within ``tolerance``.
-
-    Returns
-    -------
-    (Trajectory, dict, bool)
-        The re-run, :func:`compare_runs`'s report, and whether it was compared as a prefix.
-    """
-    from .simulator import simulate
-
-    rec = rf.trajectory
-    sc = rec.scenario
-    exact = backend is None or backend == sc.qp.backend
-    if not exact:
-        sc = sc.replace(qp=dataclasses.replace(sc.qp, backend=backend))
-    new = simulate(sc, rec.controller, seed=rec.seed)
-    prefix = (not rf.complete) or rec.termination == "stopped"
-    cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
-                       tolerance=None if exact else tolerance)
-    return new, cmp, prefix
+from .replay import rerun
 
 
 @click.command()

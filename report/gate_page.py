@@ -80,7 +80,7 @@ def _case_block(case: Any, seed: int, baseline: dict[str, Any] | None,
 
 def _corpus_block(path: Path, out: Path) -> str:
     """A failing corpus file: the recorded run (before) and its re-simulation (after)."""
-    from edsr.replay_cli import rerun
+    from edsr.replay import rerun
 
     try:
         rf = load_run(path, allow_partial=True)

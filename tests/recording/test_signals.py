@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 import edsr.trajectory as tr
-from edsr import replay_cli
+from edsr import replay
 from edsr.runfile import layout
 
 
@@ -40,7 +40,7 @@ def test_a_field_dropped_from_the_declaration_fails(monkeypatch: pytest.MonkeyPa
 def test_layout_and_replay_derive_from_the_declaration() -> None:
     assert [n for n, _ in layout.GRID_COLUMNS] == [n for n, _ in tr.GRID_SIGNALS]
     assert (layout.GRID_WIDTH, layout.SAMPLE_WIDTH) == (37, 29)  # as the file's schema says
-    compared = {*replay_cli.GRID_SIGNALS, *replay_cli.SAMPLE_SIGNALS, *replay_cli.SAMPLE_LABELS}
+    compared = {*replay.GRID_SIGNALS, *replay.SAMPLE_SIGNALS, *replay.SAMPLE_LABELS}
     declared = {*(n for n, _ in tr.GRID_SIGNALS), *(n for n, _ in tr.SAMPLE_SIGNALS),
                 *tr.SAMPLE_LABELS}
     assert compared == declared - set(tr.TIMING_SIGNALS)

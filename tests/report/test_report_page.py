@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 from edsr.properties import PROPERTIES
 from edsr.recording import load_run
-from edsr.replay_cli import rerun
+from edsr.replay import rerun
 from report.cli import report
 from report.page import SECTIONS, linked_files
 
