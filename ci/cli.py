@@ -23,8 +23,6 @@ import click
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
 from edsr.progress import ProgressLine, stderr_is_terminal
 
-_STYLE = {"pass": "green", "fail": "bold red", "improved": "cyan", "changed": "yellow"}
-
 
 def _val(v: Any) -> str:
     if isinstance(v, float):
@@ -39,6 +37,11 @@ def _print_report(report: Any, *, verbose: bool) -> None:
     from rich.markup import escape
     from rich.table import Table
 
+    from .gate import GateStatus
+
+    style = {GateStatus.PASS: "green", GateStatus.FAIL: "bold red",
+             GateStatus.IMPROVED: "cyan", GateStatus.CHANGED: "yellow"}
+    order = (GateStatus.PASS, GateStatus.IMPROVED, GateStatus.CHANGED, GateStatus.FAIL)
     con = Console(stderr=True)
     if not con.is_terminal:  # a CI log: do not fold check names at 80 columns
         con = Console(stderr=True, width=200)
@@ -46,33 +49,35 @@ def _print_report(report: Any, *, verbose: bool) -> None:
     for c in report.checks:
         if c.kind == "case":
             cases.setdefault(c.case, Counter())[c.status] += 1
-    overview = Table("case", "pass", "improved", "changed", "fail",
+    overview = Table("case", *order,
                      title="edsr gate" + (" --update" if report.updated else ""))
     for name, cnt in cases.items():
-        overview.add_row(escape(name), *(str(cnt[s]) if cnt[s] else "" for s in
-                                 ("pass", "improved", "changed", "fail")),
-                         style="red" if cnt["fail"] else None)
+        overview.add_row(escape(name), *(str(cnt[s]) if cnt[s] else "" for s in order),
+                         style="red" if cnt[GateStatus.FAIL] else None)
     corpus = Counter(c.status for c in report.checks if c.kind == "corpus")
     if corpus:
-        overview.add_row("corpus replays", *(str(corpus[s]) if corpus[s] else "" for s in
-                                             ("pass", "improved", "changed", "fail")),
-                         style="red" if corpus["fail"] else None)
+        overview.add_row("corpus replays", *(str(corpus[s]) if corpus[s] else "" for s in order),
+                         style="red" if corpus[GateStatus.FAIL] else None)
     con.print(overview)
-    shown = [c for c in report.checks if verbose or c.status != "pass"]
+    shown = [c for c in report.checks if verbose or c.status is not GateStatus.PASS]
     if shown:
         tab = Table("status", "check", "old", "new", "detail")
         tab.columns[1].no_wrap = True
         for c in shown:
-            tab.add_row(f"[{_STYLE[c.status]}]{c.status}[/]", escape(c.name),
+            tab.add_row(f"[{style[c.status]}]{c.status}[/]", escape(c.name),
                         escape(_val(c.old)), escape(_val(c.new)), escape(c.detail))
         con.print(tab)
+        for status in order[1:]:
+            if any(c.status is status for c in shown):
+                con.print(f"[{style[status]}]{status}[/]: {escape(status.message)}")
     if report.stale:
         con.print(f"[yellow]note[/]: the baselines also hold {len(report.stale)} case(s) that "
                   f"this config does not list (not checked): {escape(', '.join(report.stale))}")
-    colour = "red" if report.verdict == "fail" else "green"
+    colour = "red" if report.verdict is GateStatus.FAIL else "green"
     con.print(f"[bold {colour}]{report.verdict.upper()}[/]: {report.failed} failed, "
-              f"{report.improved} improved, {report.count('changed')} changed, "
-              f"{report.count('pass')} passed; {report.runs} runs in {report.wall_s:.1f} s"
+              f"{report.improved} improved, {report.count(GateStatus.CHANGED)} changed, "
+              f"{report.count(GateStatus.PASS)} passed; {report.runs} runs in "
+              f"{report.wall_s:.1f} s"
               + ("; baselines written to " + report.baselines if report.updated else ""))
     hint = report.hint()
     if hint:
@@ -96,7 +101,7 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
          verbose: bool, report_dir: str | None) -> int:
     """Did a change make safety worse? Replay the pinned cases and the MCAP corpus."""
     from .config import DEFAULT_CONFIG, load_config
-    from .gate import run_gate
+    from .gate import GateStatus, run_gate
 
     cfg = load_config(config_path or DEFAULT_CONFIG)
     if junit_path is not None:
@@ -123,4 +128,4 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
         _print_report(report, verbose=verbose)
         if page:
             click.echo(f"report: {page}", err=True)
-    return EXIT_OK if report.verdict == "pass" else EXIT_VIOLATED
+    return EXIT_OK if report.verdict is GateStatus.PASS else EXIT_VIOLATED

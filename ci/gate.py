@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,19 +37,35 @@ import numpy as np
 from edsr.errors import EdsrError
 from edsr.properties import PROPERTIES
 from edsr.simulator import simulate_many
+from edsr.trajectory import Termination
+from edsr.verdict import MessageEnum, Verdict
 
 from .baselines import outcome, read_baselines, write_baselines
 from .config import Case, GateConfig, Tolerances
 from .errors import BaselineError
 
-STATUSES = ("pass", "fail", "improved", "changed")
+
+class GateStatus(MessageEnum):
+    """The status of one gate check; each member's ``message`` says what to do about it."""
+
+    PASS = "pass", "as in the baseline (within the tolerance)"
+    FAIL = "fail", ("a regression: the gate fails; fix the change, or record an intended one "
+                    "with `edsr gate --update`")
+    IMPROVED = "improved", ("better than the baseline: reported, passes; record it with "
+                            "`edsr gate --update`")
+    CHANGED = "changed", ("a corpus file no longer reproduces but its safety is the same: "
+                          "reported, passes; re-record the file (docs/GATE.md)")
+
+
+STATUSES = GateStatus.values()
 UPDATE_HINT = ("if the change is intended, record it with `edsr gate --update` and commit "
                "ci/baselines.json (docs/GATE.md)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class Check:
-    """One line of the gate's report.
+class Check(Verdict):
+    """One line of the gate's report: an :class:`edsr.verdict.Verdict` with a status against
+    the baseline.
 
     Attributes
     ----------
@@ -57,9 +73,11 @@ class Check:
         ``<case>[seed=<s>].<metric>`` for a pinned run, ``<case>.definition`` for a case's
         definition, the file's path (relative to the gate's root) for a replayed MCAP file.
     status
-        ``pass``, ``fail`` (a regression: the gate fails), ``improved`` (better than the
-        baseline: reported, passes) or ``changed`` (a corpus file no longer reproduces but its
-        safety margin is the same: reported, passes).
+        A :class:`GateStatus`: ``pass``, ``fail`` (a regression: the gate fails), ``improved``
+        (better than the baseline: reported, passes) or ``changed`` (a corpus file no longer
+        reproduces but its safety margin is the same: reported, passes).
+    held
+        Derived from the status: False only for ``fail`` (not an argument).
     old, new
         The baseline (or recorded) value and the value now.
     detail
@@ -70,11 +88,10 @@ class Check:
         Which pinned run and metric (None for corpus checks).
     """
 
-    name: str
-    status: str
+    held: bool = field(default=True, init=False)
+    status: GateStatus
     old: Any = None
     new: Any = None
-    detail: str = ""
     kind: str = "case"
     case: str | None = None
     seed: int | None = None
@@ -83,10 +100,13 @@ class Check:
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got status={self.status!r}")
+        object.__setattr__(self, "status", GateStatus(self.status))
+        object.__setattr__(self, "held", self.status is not GateStatus.FAIL)
+        Verdict.__post_init__(self)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for ``--json``."""
-        return {"name": self.name, "status": self.status, "old": self.old, "new": self.new,
+        return {"name": self.name, "status": self.status.value, "old": self.old, "new": self.new,
                 "detail": self.detail, "kind": self.kind, "case": self.case,
                 "seed": self.seed, "metric": self.metric}
 
@@ -119,38 +139,38 @@ class GateReport:
     stale: tuple[str, ...] = ()
     runs: int = 0
 
-    def count(self, status: str) -> int:
+    def count(self, status: GateStatus) -> int:
         """Number of checks with this status."""
         return sum(1 for c in self.checks if c.status == status)
 
     @property
     def failed(self) -> int:
-        return self.count("fail")
+        return self.count(GateStatus.FAIL)
 
     @property
     def improved(self) -> int:
-        return self.count("improved")
+        return self.count(GateStatus.IMPROVED)
 
     @property
-    def verdict(self) -> str:
+    def verdict(self) -> GateStatus:
         """``"fail"`` when any check failed, else ``"pass"``."""
-        return "fail" if self.failed else "pass"
+        return GateStatus.FAIL if self.failed else GateStatus.PASS
 
     def hint(self) -> str | None:
         """What to do next (None when everything simply passed)."""
         if self.failed:
             return ("a regression: fix the change, or, if the new behaviour is intended and "
                     "reviewed, " + UPDATE_HINT.removeprefix("if the change is intended, "))
-        if self.improved or self.count("changed"):
-            return f"{self.improved + self.count('changed')} check(s) moved without failing: "\
-                   + UPDATE_HINT
+        if self.improved or self.count(GateStatus.CHANGED):
+            moved = self.improved + self.count(GateStatus.CHANGED)
+            return f"{moved} check(s) moved without failing: " + UPDATE_HINT
         return None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``edsr gate --json`` object."""
-        return {"verdict": self.verdict, "checks": [c.to_dict() for c in self.checks],
+        return {"verdict": self.verdict.value, "checks": [c.to_dict() for c in self.checks],
                 "improved": self.improved, "failed": self.failed,
-                "changed": self.count("changed"), "passed": self.count("pass"),
+                "changed": self.count(GateStatus.CHANGED), "passed": self.count(GateStatus.PASS),
                 "runs": self.runs, "wall_s": self.wall_s, "config": self.config,
                 "baselines": self.baselines, "updated": self.updated,
                 "stale_baselines": list(self.stale), "hint": self.hint()}
@@ -258,7 +278,7 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     """
     label = f"{case}[seed={seed}]"
 
-    def check(metric: str, status: str, o: Any, n: Any, detail: str) -> Check:
+    def check(metric: str, status: GateStatus, o: Any, n: Any, detail: str) -> Check:
         return Check(name=f"{label}.{metric}", status=status, old=o, new=n, detail=detail,
                      case=case, seed=seed, metric=metric)
 
@@ -268,51 +288,54 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     (w0, v0), (w1, v1) = _worst(old), _worst(new)
     down, up = _moved(old, new, tol, down=True), _moved(old, new, tol, down=False)
     if math.isnan(r1) or r1 < r0 - allowed:
-        checks.append(check("safety_robustness", "fail", r0, r1,
+        checks.append(check("safety_robustness", GateStatus.FAIL, r0, r1,
                             f"decreased by {r0 - r1:.4g} (tolerance {allowed:.2g}): worst "
                             f"{w1}={v1:.4g}, was {w0}={v0:.4g}"
                             + (f"; lower: {', '.join(down)}" if down else "")))
     elif r1 > r0 + allowed:
-        checks.append(check("safety_robustness", "improved", r0, r1,
+        checks.append(check("safety_robustness", GateStatus.IMPROVED, r0, r1,
                             f"increased by {r1 - r0:.4g}: worst {w1}={v1:.4g}, was "
                             f"{w0}={v0:.4g}" + (f"; higher: {', '.join(up)}" if up else "")))
     else:
-        checks.append(check("safety_robustness", "pass", r0, r1,
+        checks.append(check("safety_robustness", GateStatus.PASS, r0, r1,
                             f"{_fmt(r1)} within {allowed:.2g} of the baseline (worst {w1})"
                             + (f"; other constraints lower: {', '.join(down)}" if down else "")))
 
     safe0, safe1 = r0 >= 0, r1 >= 0
     fi = new["properties"].get("forward_invariance", {}).get("detail", "")
     if safe0 and not safe1:
-        checks.append(check("safe", "fail", True, False,
+        checks.append(check("safe", GateStatus.FAIL, True, False,
                             f"was safe (min barrier {r0:.4g}), now unsafe: {fi}"))
     elif safe1 and not safe0:
-        checks.append(check("safe", "improved", False, True,
+        checks.append(check("safe", GateStatus.IMPROVED, False, True,
                             f"was unsafe (min barrier {r0:.4g}), now safe ({r1:.4g})"))
     else:
-        checks.append(check("safe", "pass", safe0, safe1,
+        checks.append(check("safe", GateStatus.PASS, safe0, safe1,
                             "safe" if safe1 else f"still unsafe, as in the baseline ({w1})"))
 
     c0, c1 = old["completed"], new["completed"]
     how = (f"was {old['termination']} at t={old['t_end']:.3f}s, now {new['termination']} at "
            f"t={new['t_end']:.3f}s")
     if c0 and not c1:
-        checks.append(check("completed", "fail", True, False, f"no longer completes: {how}"))
+        checks.append(check("completed", GateStatus.FAIL, True, False,
+                            f"no longer completes: {how}"))
     elif c1 and not c0:
-        checks.append(check("completed", "improved", False, True, f"now completes: {how}"))
+        checks.append(check("completed", GateStatus.IMPROVED, False, True,
+                            f"now completes: {how}"))
     else:
-        checks.append(check("completed", "pass", c0, c1, f"{new['termination']} (as before)"
+        checks.append(check("completed", GateStatus.PASS, c0, c1,
+                            f"{new['termination']} (as before)"
                             if old["termination"] == new["termination"] else how))
 
     q0, q1 = old["qp_infeasible"], new["qp_infeasible"]
     if q1 > q0:
-        checks.append(check("qp_infeasible", "fail", q0, q1,
+        checks.append(check("qp_infeasible", GateStatus.FAIL, q0, q1,
                             f"{q1} infeasible QPs, baseline {q0} ({new['qp_solves']} solves)"))
     elif q1 < q0:
-        checks.append(check("qp_infeasible", "improved", q0, q1,
+        checks.append(check("qp_infeasible", GateStatus.IMPROVED, q0, q1,
                             f"{q1} infeasible QPs, baseline {q0} ({new['qp_solves']} solves)"))
     else:
-        checks.append(check("qp_infeasible", "pass", q0, q1, f"{q1} infeasible QPs"))
+        checks.append(check("qp_infeasible", GateStatus.PASS, q0, q1, f"{q1} infeasible QPs"))
 
     for name in (*PROPERTIES, *(k for k in new["properties"] if k not in PROPERTIES)):
         if name not in new["properties"]:
@@ -321,16 +344,16 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
         p0 = old["properties"].get(name)
         metric = f"property:{name}"
         if p0 is None:
-            checks.append(check(metric, "pass", None, p1["held"],
+            checks.append(check(metric, GateStatus.PASS, None, p1["held"],
                                 "not in the baseline (pin it with `edsr gate --update`)"))
         elif p0["held"] and not p1["held"]:
-            checks.append(check(metric, "fail", True, False, f"held, now violated: "
+            checks.append(check(metric, GateStatus.FAIL, True, False, f"held, now violated: "
                                                              f"{p1['detail']}"))
         elif p1["held"] and not p0["held"]:
-            checks.append(check(metric, "improved", False, True,
+            checks.append(check(metric, GateStatus.IMPROVED, False, True,
                                 f"was violated, now holds: {p1['detail']}"))
         else:
-            checks.append(check(metric, "pass", p0["held"], p1["held"],
+            checks.append(check(metric, GateStatus.PASS, p0["held"], p1["held"],
                                 ("holds" if p1["held"] else "violated, as in the baseline")
                                 + f" (margin {p1['margin']:.4g})"))
     return checks
@@ -341,14 +364,14 @@ def compare_case(case: Case, baseline: dict[str, Any] | None,
                  tol: Tolerances) -> list[Check]:
     """Every check of one pinned case: its definition, then each seed's run."""
     if baseline is None:
-        return [Check(name=f"{case.name}.baseline", status="fail", case=case.name,
+        return [Check(name=f"{case.name}.baseline", status=GateStatus.FAIL, case=case.name,
                       metric="baseline",
                       detail=f"no baseline for case {case.name!r}; a new case needs "
                              "`edsr gate --update` (then commit ci/baselines.json)")]
     checks: list[Check] = []
     spec = case.spec()
     if baseline["spec"] != spec:
-        checks.append(Check(name=f"{case.name}.definition", status="fail",
+        checks.append(Check(name=f"{case.name}.definition", status=GateStatus.FAIL,
                             old=baseline["spec"], new=spec, case=case.name,
                             metric="definition",
                             detail="the case's scenario/controller/overrides differ from the "
@@ -358,11 +381,11 @@ def compare_case(case: Case, baseline: dict[str, Any] | None,
         res = results[seed]
         base = baseline["seeds"].get(seed)
         if isinstance(res, RunFailure):
-            checks.append(Check(name=f"{case.name}[seed={seed}].run", status="fail",
+            checks.append(Check(name=f"{case.name}[seed={seed}].run", status=GateStatus.FAIL,
                                 case=case.name, seed=seed, metric="run",
                                 detail=f"the run raised: {res.message}"))
         elif base is None:
-            checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status="fail",
+            checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status=GateStatus.FAIL,
                                 case=case.name, seed=seed, metric="baseline",
                                 new=res["safety_robustness"],
                                 detail="no baseline for this seed; " + UPDATE_HINT))
@@ -417,16 +440,16 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
 
     label = name or str(path)
 
-    def check(status: str, old: Any, new: Any, detail: str) -> Check:
+    def check(status: GateStatus, old: Any, new: Any, detail: str) -> Check:
         return Check(name=label, status=status, old=old, new=new, detail=detail,
                      kind="corpus", metric="replay")
 
     try:
         rf = load_run(path, allow_partial=True)
     except EdsrError as exc:
-        return check("fail", None, None, f"cannot be read: {exc}")
+        return check(GateStatus.FAIL, None, None, f"cannot be read: {exc}")
     rec = rf.trajectory
-    prefix = (not rf.complete) or rec.termination == "stopped"
+    prefix = (not rf.complete) or rec.termination is Termination.STOPPED
     n_rec = rec.t.shape[0] if prefix else None
     r_rec = _safety_margin_upto(rec, None)
     what = f"{rec.controller} seed {rec.seed}"
@@ -435,17 +458,17 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     try:
         new, cmp, _ = rerun(rf)
     except Exception as exc:  # an unknown controller or a crash is a regression of the corpus
-        return check("fail", r_rec, None, f"{what}: re-simulation raised "
+        return check(GateStatus.FAIL, r_rec, None, f"{what}: re-simulation raised "
                                           f"{type(exc).__name__}: {exc}")
     verdict = "unsafe" if r_rec < 0 else "safe"
     if cmp["reproduced"]:
-        return check("pass", r_rec, r_rec,
+        return check(GateStatus.PASS, r_rec, r_rec,
                      f"{what}: reproduced bit-exactly ({cmp['compared_points']} grid points); "
                      f"safety margin {_fmt(r_rec)} ({verdict}, as recorded)")
     k = min(rec.steps, new.steps)
     drawn = np.flatnonzero((rec.disturbance[:k] != new.disturbance[:k]).any(axis=1))
     if drawn.size:  # a pure function of (seed, [hdv]): the dynamics cannot explain it
-        return check("fail", r_rec, None,
+        return check(GateStatus.FAIL, r_rec, None,
                      f"{what}: the file's metadata does not match its records: the HDV "
                      f"disturbance drawn for seed {rec.seed} differs from the recorded one from "
                      f"sample k={int(drawn[0])} (the seed or [hdv] section was edited, or the "
@@ -459,14 +482,15 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     head = f"{what}: no longer reproduces ({where}); safety margin {_fmt(r_rec)} -> " \
            f"{_fmt(r_new)}"
     if math.isnan(r_new) or r_new < r_rec - allowed:
-        return check("fail", r_rec, r_new, f"{head}: worse than recorded (tolerance "
+        return check(GateStatus.FAIL, r_rec, r_new, f"{head}: worse than recorded (tolerance "
                                            f"{allowed:.2g})")
     if r_new > r_rec + allowed:
         fixed = " - the counterexample no longer fails" if r_rec < 0 <= r_new else ""
-        return check("improved", r_rec, r_new, f"{head}: safer than recorded{fixed}; re-record "
-                                               "or retire the file (docs/GATE.md)")
-    return check("changed", r_rec, r_new, f"{head}: as safe as recorded; re-record the file "
-                                          "(docs/GATE.md)")
+        return check(GateStatus.IMPROVED, r_rec, r_new,
+                     f"{head}: safer than recorded{fixed}; re-record or retire the file "
+                     "(docs/GATE.md)")
+    return check(GateStatus.CHANGED, r_rec, r_new,
+                 f"{head}: as safe as recorded; re-record the file (docs/GATE.md)")
 
 
 # --------------------------------------------------------------------------- the gate
@@ -484,10 +508,10 @@ def _update_checks(cases: Iterable[Case], old: dict[str, Any],
                 note = "new baseline"
             else:
                 moved = [c for c in compare_outcome(case.name, seed, base, res, tol)
-                         if c.status != "pass"]
+                         if c.status is not GateStatus.PASS]
                 note = ("unchanged" if not moved else "replaces the previous baseline: "
                         + ", ".join(f"{c.metric} {c.status}" for c in moved))
-            checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status="pass",
+            checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status=GateStatus.PASS,
                                 old=None if base is None else base["safety_robustness"],
                                 new=res["safety_robustness"], case=case.name, seed=seed,
                                 metric="baseline", detail=f"written: {note}"))
@@ -530,7 +554,7 @@ def run_gate(config: GateConfig, *, update: bool = False,
     say(f"simulating {runs} pinned runs of {len(config.cases)} cases")
     results = run_cases(config.cases, workers=config.workers)
     checks: list[Check] = []
-    crashed = [Check(name=f"{c.name}[seed={s}].run", status="fail", case=c.name, seed=s,
+    crashed = [Check(name=f"{c.name}[seed={s}].run", status=GateStatus.FAIL, case=c.name, seed=s,
                      metric="run", detail=f"the run raised: {r.message}")
                for c in config.cases for s, r in results[c.name].items()
                if isinstance(r, RunFailure)]

@@ -323,12 +323,15 @@ def _print_summary(out: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    from .trajectory import Termination
+
     con = Console(stderr=True)
     verdict = ("[green]safe[/green]" if _safe(out) else
                "[red]UNSAFE (diverged)[/red]" if out["diverged"] else "[red]UNSAFE[/red]")
     con.print(f"[bold]{out['controller']}[/bold] on {out['scenario']} (seed {out['seed']}): "
               f"{out['termination']} at t={out['t_end']:.2f} s, {verdict}, "
               f"{out['qp_solves']} QP solves, {out['qp_infeasible']} infeasible")
+    con.print(f"{out['termination']}: {Termination(out['termination']).message}")
     tab = Table("barrier", "min", "unsafe intervals [s]")
     for k, v in out["min_barrier_by_pair"].items():
         iv = out["unsafe_intervals"].get(k, [])

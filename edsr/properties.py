@@ -1,7 +1,8 @@
 """The promises a controller makes, as plain functions of a :class:`~edsr.trajectory.Trajectory`.
 
 Each function checks one claim of the paper along one run and returns a
-:class:`PropertyResult` (held, a signed margin, the first violation time, a one-line detail).
+:class:`PropertyResult`, the :class:`edsr.verdict.Verdict` of the run (held, a signed margin,
+the first violation time, whether it held only vacuously, a one-line detail).
 They are shared by the property tests (``property_tests/``), the falsifier, the audit and the
 CI gate, so they take only the trajectory and keyword options, never raise on a numerically
 broken run (a NaN or an overflow is a violation, reported as data) and import nothing beyond
@@ -40,40 +41,37 @@ import numpy as np
 from .numerics import EXP_MAX
 from .run_margins import safety_margin
 from .scenario import Scenario
-from .trajectory import Trajectory
+from .trajectory import Termination, Trajectory
+from .verdict import Verdict
 
 #: qp_status values of a solve whose solution the controller applied as optimal.
 OPTIMAL_STATUSES = ("optimal",)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class PropertyResult:
-    """The verdict of one property on one run.
+class PropertyResult(Verdict):
+    """The verdict of one property on one run: an :class:`edsr.verdict.Verdict` whose
+    ``margin`` is always a number.
 
     Attributes
     ----------
     name
         The property's name (a key of :data:`PROPERTIES`).
     held
-        True when the claim holds on the whole run (vacuous passes say so in ``detail``).
+        True when the claim holds on the whole run.
     margin
         Signed margin: >= 0 when held, < 0 when violated, ``inf`` when vacuous. The unit
         is the property's own (see each function); compare margins of one property only.
     first_violation_t
         Earliest time (s) at which the claim fails, or None.
+    vacuous
+        True when the claim holds only because there was nothing to check (the detail then
+        starts with ``vacuous:``).
     detail
         One line for a human: which constraint or component, and by how much.
     """
 
-    name: str
-    held: bool
     margin: float
-    first_violation_t: float | None
-    detail: str
-
-    def __post_init__(self) -> None:
-        if self.held and self.margin < 0:
-            raise ValueError(f"a held property must have margin >= 0, got margin={self.margin!r}")
 
 
 def _run_note(traj: Trajectory) -> str:
@@ -116,7 +114,7 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
         if any(not (v >= 0) for v in start.values()) and not traj.diverged:
             bad = min(start, key=lambda k: start[k] if math.isfinite(start[k]) else -math.inf)
             return PropertyResult(name="forward_invariance", held=True, margin=math.inf,
-                                  first_violation_t=None,
+                                  first_violation_t=None, vacuous=True,
                                   detail=f"vacuous: initial state outside the safe set "
                                          f"({bad}={start[bad]:.4g} at t=0)")
         margin = safety_margin(traj, names=keys)
@@ -278,7 +276,7 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
     mask = traj.t >= t_settle
     if not mask.any():
         return PropertyResult(name="speed_error_uub", held=True, margin=math.inf,
-                              first_violation_t=None,
+                              first_violation_t=None, vacuous=True,
                               detail=f"vacuous: {_run_note(traj)} before t_settle="
                                      f"{t_settle:.3f}s")
     if signal not in ("eps", "compensator"):
@@ -414,7 +412,7 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
                                   first_violation_t=t_bad,
                                   detail=f"{label} is not finite from t={t_bad:.3f}s; "
                                          f"{_run_note(traj)}")
-    if traj.termination == "diverged":
+    if traj.termination is Termination.DIVERGED:
         return PropertyResult(name="compensator_sanity", held=False, margin=-math.inf,
                               first_violation_t=traj.t_end,
                               detail=f"the state diverged (|v| > 1e6 m/s or rho_hat > 600); "
@@ -478,7 +476,7 @@ def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6) -> PropertyResult
     idx = np.array([s in OPTIMAL_STATUSES for s in traj.qp_status], dtype=bool)
     if not idx.any():
         return PropertyResult(name="qp_solutions_valid", held=True, margin=math.inf,
-                              first_violation_t=None,
+                              first_violation_t=None, vacuous=True,
                               detail=f"vacuous: no optimal solve in {traj.steps} samples")
     with np.errstate(all="ignore"):
         rows = np.where(np.isnan(traj.min_margin[idx]), math.inf, traj.min_margin[idx])

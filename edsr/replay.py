@@ -24,7 +24,7 @@ import numpy as np
 from .trajectory import GRID_SIGNALS as _GRID
 from .trajectory import SAMPLE_LABELS as _LABELS
 from .trajectory import SAMPLE_SIGNALS as _SAMPLE
-from .trajectory import TIMING_SIGNALS
+from .trajectory import TIMING_SIGNALS, Termination
 
 #: What replay compares bit for bit: every declared signal except the timings.
 GRID_SIGNALS = tuple(n for n, _ in _GRID if n not in TIMING_SIGNALS)
@@ -143,7 +143,7 @@ def rerun(rf: Any, *, backend: str | None = None,
     if not exact:
         sc = sc.replace(qp=dataclasses.replace(sc.qp, backend=backend))
     new = simulate(sc, rec.controller, seed=rec.seed)
-    prefix = (not rf.complete) or rec.termination == "stopped"
+    prefix = (not rf.complete) or rec.termination is Termination.STOPPED
     cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
                        tolerance=None if exact else tolerance)
     return new, cmp, prefix

@@ -34,7 +34,7 @@ from .estimator import adaptive_rates_of
 from .hdv import HdvDriver, hdv_rates, hdv_rates_of
 from .numerics import N_Y, diverged_state
 from .scenario import Scenario
-from .trajectory import Trajectory
+from .trajectory import Termination, Trajectory
 
 
 class _Diverged(Exception):
@@ -234,12 +234,12 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
     grid: list[list[float]] = []
     rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]] = []
     comp_rec: list[tuple[float, float, float, float] | None] = []
-    termination, t_complete = "horizon", None
+    termination, t_complete = Termination.HORIZON, None
     k = 0
     t_k = 0.0
     def window(k0: int, k1: int) -> Trajectory:
         return _assemble(scenario, ctrl, seed, grid[k0 * M:k1 * M], rec_k[k0:k1],
-                         comp_rec[k0:k1], "stopped", None, wall0, dt, M, k0=k0)
+                         comp_rec[k0:k1], Termination.STOPPED, None, wall0, dt, M, k0=k0)
 
     while k < K:
         t_k = k * ts
@@ -248,10 +248,10 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
         yb = y[5]
         if sim.stop_on_completion and k > 0 and abs(yb - scenario.road.lane_width_m) <= \
                 sim.sigma_m:
-            termination, t_complete = "completed", t_k
+            termination, t_complete = Termination.COMPLETED, t_k
             break
         if stop_requested is not None and stop_requested():
-            termination = "stopped"
+            termination = Termination.STOPPED
             break
         x_now = np.array(y[:16]).reshape(4, 4)
         xi_h = driver.inputs(k, x_now[2])
@@ -262,7 +262,7 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
         cmd, memory, rec = ctrl.on_sample(obs, memory)
         rec_k.append((cmd, rec, xi_h, d))
         if rec.stop:
-            termination = "qp_infeasible"
+            termination = Termination.QP_INFEASIBLE
             break
         y[16:20] = [float(v) for v in cmd.xbar_h]
         vref = cmd.v_ref if cmd.v_ref is not None else np.full(2, vd)
@@ -281,12 +281,12 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
                 if _diverged(y):
                     raise _Diverged
         except (_Diverged, ValueError, OverflowError, ZeroDivisionError):
-            termination = "diverged"
+            termination = Termination.DIVERGED
             break
         k += 1
     else:
         t_k = K * ts
-    if termination != "diverged":  # the state reached at the last sample (or T_f)
+    if termination is not Termination.DIVERGED:  # the state reached at the last sample (or T_f)
         grid.append(y)
     if not grid:  # stopped before the first step: keep the initial point
         grid.append(y)
@@ -296,7 +296,7 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
 
 def _assemble(scenario: Scenario, ctrl: Controller, seed: int, grid: list[list[float]],
               rec_k: list[tuple[Command, SampleRecord, np.ndarray, np.ndarray]],
-              comp_rec: list[Any], termination: str, t_complete: float | None,
+              comp_rec: list[Any], termination: Termination, t_complete: float | None,
               wall0: float, dt: float, M: int, *, k0: int = 0) -> Trajectory:
     # k0 > 0: a window of the run from sample k0 on (grid row k0 * M on), for a recorder
     Y = np.array(grid, dtype=float).reshape(-1, N_Y)
@@ -420,7 +420,7 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         qp_status=samples["qp_status"], solve_s=samples["solve_s"],
         e_pre=samples["e_pre"], e_dot_pre=samples["e_dot_pre"],
         min_margin=samples["min_margin"],
-        termination=termination, t_complete=t_complete, t_end=float(t[-1]),
+        termination=Termination(termination), t_complete=t_complete, t_end=float(t[-1]),
         wall_s=time.perf_counter() - wall0,
     )
 

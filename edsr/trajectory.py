@@ -9,8 +9,8 @@ Example
 >>> from edsr.simulator import simulate
 >>> from edsr.scenario import load_scenario
 >>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.2"]), "baseline", seed=0)
->>> traj.x.shape[1:], traj.termination
-((4, 4), 'horizon')
+>>> traj.x.shape[1:], traj.termination == Termination.HORIZON, traj.termination.message
+((4, 4), True, 'the run reached the horizon sim.t_final_s without completing')
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import numpy as np
 
 from .barriers import PAIRS, all_barriers
 from .scenario import Scenario
+from .verdict import MessageEnum
 
 #: The run's signals, declared once: name and per-row shape of every grid signal (one row per
 #: integration point t_n) and every numeric sample signal (one row per sampling instant t_k),
@@ -51,7 +52,25 @@ def signal_width(shape: tuple[int, ...]) -> int:
     return math.prod(shape)
 
 
-TERMINATIONS = ("completed", "horizon", "qp_infeasible", "diverged", "stopped")
+
+
+class Termination(MessageEnum):
+    """How a run ended (``Trajectory.termination``); each member's ``message`` says what it
+    means for the run's verdicts."""
+
+    COMPLETED = "completed", ("B reached its target lane (within sim.sigma_m) and the run "
+                              "stopped there (sim.stop_on_completion)")
+    HORIZON = "horizon", "the run reached the horizon sim.t_final_s without completing"
+    QP_INFEASIBLE = "qp_infeasible", (
+        "eq20's QP had no usable solution and qp.on_infeasible stopped the run (the paper's "
+        "premature termination); Theorem 1's feasibility hypothesis failed")
+    DIVERGED = "diverged", ("a speed, rho_hat or state blew up or became non-finite: the run "
+                            "is never safe (docs/MODEL_CHOICES.md, divergence)")
+    STOPPED = "stopped", ("the run was interrupted (a signal) before its end: only its prefix "
+                          "is known; replay compares the prefix")
+
+
+TERMINATIONS = Termination.values()
 #: Keys ``edsr simulate --json`` promises (DESIGN.md); :func:`summary` adds a few more.
 CONTRACT_KEYS = ("scenario", "controller", "seed", "completed", "t_complete", "t_end", "steps",
                  "qp_solves", "qp_infeasible", "min_barrier", "min_barrier_by_pair",
@@ -93,10 +112,13 @@ class Trajectory:
     min_margin: np.ndarray   # (K,) min eq19 row margin at the applied input (NaN: no solve;
     #                           not the run's safety margin, edsr.run_margins; run-file name)
     # outcome
-    termination: str
+    termination: Termination     # a plain string is accepted and converted
     t_complete: float | None
     t_end: float
     wall_s: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "termination", Termination(self.termination))
 
     @property
     def eps(self) -> np.ndarray:
@@ -105,7 +127,7 @@ class Trajectory:
 
     @property
     def completed(self) -> bool:
-        return self.termination == "completed"
+        return self.termination is Termination.COMPLETED
 
     @property
     def diverged(self) -> bool:
@@ -115,7 +137,7 @@ class Trajectory:
         -inf (:func:`edsr.run_margins.safety_margin`), ``edsr simulate`` exits 1, forward
         invariance is violated, and the falsifier, the gate and the audit count it as unsafe.
         """
-        return self.termination == "diverged" or not (
+        return self.termination is Termination.DIVERGED or not (
             np.isfinite(self.x).all() and np.isfinite(self.xbar_h).all()
             and np.isfinite(self.rho_hat).all())
 
@@ -166,7 +188,7 @@ def summary(traj: Trajectory) -> dict[str, Any]:
         "controller": traj.controller,
         "seed": traj.seed,
         "completed": traj.completed,
-        "termination": traj.termination,
+        "termination": traj.termination.value,
         "diverged": traj.diverged,
         "t_complete": traj.t_complete,
         "t_end": traj.t_end,

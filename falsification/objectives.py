@@ -37,6 +37,7 @@ from typing import Any, Protocol
 from edsr.plugins import check_plugin_result, load_object
 from edsr.recording import barrier_field
 from edsr.scenario import Scenario
+from edsr.trajectory import Termination
 
 from .errors import InvalidCampaign, ObjectiveUnavailable
 from .spaces import SearchSpace
@@ -51,7 +52,7 @@ BARRIER_NAMES = ("A-B", "A-U", "A-H", "B-A", "B-U", "B-H", "lane_lo_A", "lane_hi
 UUB_BOUND_MPS = 5.0
 UUB_T_SETTLE_S = 10.0
 KNOWN_CONTROLLERS = ("edsr", "baseline")
-EARLY_TERMINATIONS = ("qp_infeasible", "diverged")
+EARLY_TERMINATIONS = (Termination.QP_INFEASIBLE, Termination.DIVERGED)
 
 
 class Objective(Protocol):

@@ -24,7 +24,6 @@ from .html import code, esc, figure, link, num, table, versions, write_page
 
 PAGE_NAME = "index.html"
 RUNS_DIR = "runs"
-_STATUSES = ("pass", "improved", "changed", "fail")
 
 
 def _safe_name(text: str) -> str:
@@ -32,16 +31,19 @@ def _safe_name(text: str) -> str:
 
 
 def _summary_rows(report: Any) -> list[list[str]]:
+    from ci.gate import GateStatus
+
+    order = (GateStatus.PASS, GateStatus.IMPROVED, GateStatus.CHANGED, GateStatus.FAIL)
     cases: dict[str, Counter[str]] = {}
     for c in report.checks:
         if c.kind == "case":
             cases.setdefault(c.case, Counter())[c.status] += 1
     corpus = Counter(c.status for c in report.checks if c.kind == "corpus")
-    rows = [[code(name), *(str(cnt[s]) if cnt[s] else "" for s in _STATUSES)]
+    rows = [[code(name), *(str(cnt[s]) if cnt[s] else "" for s in order)]
             for name, cnt in cases.items()]
     if corpus:
         rows.append(["corpus replays", *(str(corpus[s]) if corpus[s] else ""
-                                         for s in _STATUSES)])
+                                         for s in order)])
     return [[*r[:-1], f'<span class="bad">{r[-1]}</span>' if r[-1] else ""] for r in rows]
 
 
@@ -113,13 +115,15 @@ def write_gate_report(report: Any, config: Any, out: Path) -> Path:
     """
     from ci.baselines import read_baselines
     from ci.errors import BaselineError
+    from ci.gate import GateStatus
 
     out.mkdir(parents=True, exist_ok=True)
-    failed = [c for c in report.checks if c.status == "fail"]
+    failed = [c for c in report.checks if c.status is GateStatus.FAIL]
     verdict = report.verdict
     sentence = (f"edsr gate {'FAILED' if failed else 'PASSED'}: {report.failed} failed, "
-                f"{report.improved} improved, {report.count('changed')} changed, "
-                f"{report.count('pass')} passed; {report.runs} runs in {report.wall_s:.1f} s.")
+                f"{report.improved} improved, {report.count(GateStatus.CHANGED)} changed, "
+                f"{report.count(GateStatus.PASS)} passed; {report.runs} runs in "
+                f"{report.wall_s:.1f} s.")
     hint = report.hint()
     body = [f'<header id="header"><h1>edsr gate</h1>'
             f'<p class="verdict v-{verdict}" id="verdict">{esc(sentence)}</p>'
@@ -130,7 +134,8 @@ def write_gate_report(report: Any, config: Any, out: Path) -> Path:
                if report.stale else "")
             + f"<pre>{esc('edsr gate --config ' + report.config + ' --json')}</pre></header>",
             '<section id="summary"><h2>Summary</h2>'
-            + table(("case", *_STATUSES), _summary_rows(report)) + "</section>"]
+            + table(("case", GateStatus.PASS, GateStatus.IMPROVED, GateStatus.CHANGED,
+                     GateStatus.FAIL), _summary_rows(report)) + "</section>"]
     if failed:
         body.append('<section id="failing"><h2>Failing checks</h2>'
                     + table(("check", "old", "new", "detail"),

@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from verification.audit import AuditVerdict
+
 from .evidence import Evidence
 
 OVERALL = ("unsafe", "not_established", "consistent")
@@ -57,7 +59,7 @@ def overall(ev: Evidence) -> str:
     fi = next(p for p in ev.properties if p.name == "forward_invariance")
     if run_verdict(ev) == "unsafe" or fi.violated or ev.campaign.result.falsified_runs:
         return "unsafe"
-    if any(p.violated for p in ev.properties) or ev.audit.verdict != "consistent":
+    if any(p.violated for p in ev.properties) or ev.audit.verdict is not AuditVerdict.CONSISTENT:
         return "not_established"
     return "consistent"
 

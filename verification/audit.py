@@ -54,11 +54,26 @@ from edsr.properties import (
     uub_bound,
 )
 from edsr.trajectory import Trajectory
+from edsr.verdict import MessageEnum, Verdict
 
 from . import conditions as cond
 from .errors import InvalidTrajectory
 
-VERDICTS = ("consistent", "theorem_counterexample", "assumption_violated")
+
+class AuditVerdict(MessageEnum):
+    """The audit's verdict on one run; each member's ``message`` says what it means."""
+
+    CONSISTENT = "consistent", ("every hypothesis and every conclusion held along the run: the "
+                                "run agrees with the theorem (evidence, not a proof)")
+    THEOREM_COUNTEREXAMPLE = "theorem_counterexample", (
+        "every hypothesis held but a conclusion failed: a counterexample to the theorem as "
+        "stated; look at the failed conclusion and its first violation time")
+    ASSUMPTION_VIOLATED = "assumption_violated", (
+        "a hypothesis of the theorem failed along the run, so the theorem promises nothing "
+        "here; 'violated' names the hypotheses, earliest first")
+
+
+VERDICTS = AuditVerdict.values()
 #: The theorems a run can be audited against: the paper's, and Theorem 1' of ``edsr_repaired``
 #: (docs/REPAIR.md). A controller declares its own (``theorem`` class attribute).
 THEOREMS = ("theorem1", "theorem1_prime")
@@ -72,8 +87,9 @@ INPUT_TOL = 1e-7
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class Check:
-    """One hypothesis, proof condition or conclusion along one run.
+class Check(Verdict):
+    """One hypothesis, proof condition or conclusion along one run: an
+    :class:`edsr.verdict.Verdict` with the paper statement it comes from.
 
     Attributes
     ----------
@@ -82,24 +98,22 @@ class Check:
     held
         True when it holds on the whole recorded run (vacuous passes say so in ``detail``).
     first_violation_t
-        Earliest time (s) at which it failed, or None.
+        Earliest time (s) at which it failed, or None; a violation always has a time.
     source
         The equation or statement of the paper it comes from.
     detail
         One line for a human: the worst value, the parameters used.
     vacuous
         True when nothing could be checked (e.g. the run ended before the settling time).
+    margin
+        Not used by the audit's rows (None).
     """
 
-    name: str
-    held: bool
-    first_violation_t: float | None
     source: str
-    detail: str = ""
-    vacuous: bool = False
 
     def __post_init__(self) -> None:
-        if self.held != (self.first_violation_t is None):
+        Verdict.__post_init__(self)
+        if not self.held and self.first_violation_t is None:
             raise ValueError(f"{self.name}: held={self.held!r} needs first_violation_t None, "
                              f"and a violation needs a time; got {self.first_violation_t!r}")
 
@@ -177,7 +191,7 @@ class AuditReport:
         Remarks that qualify the verdict (e.g. the theorem covers EDSR only).
     """
 
-    verdict: str
+    verdict: AuditVerdict
     violated: tuple[str, ...]
     hypotheses: tuple[Check, ...]
     proof_conditions: tuple[Check, ...]
@@ -198,6 +212,7 @@ class AuditReport:
             raise ValueError(f"theorem must be one of {THEOREMS}, got theorem={self.theorem!r}")
         if self.verdict not in VERDICTS:
             raise ValueError(f"verdict must be one of {VERDICTS}, got verdict={self.verdict!r}")
+        object.__setattr__(self, "verdict", AuditVerdict(self.verdict))
 
     def check(self, name: str) -> Check:
         """The check called ``name`` in any of the lists."""
@@ -210,7 +225,7 @@ class AuditReport:
     def to_json(self) -> dict[str, Any]:
         """The object ``edsr audit --json`` prints."""
         return {
-            "verdict": self.verdict,
+            "verdict": self.verdict.value,
             "theorem": self.theorem,
             "violated": list(self.violated),
             "hypotheses": [c.to_json() for c in self.hypotheses],
@@ -235,7 +250,7 @@ def _first(t: np.ndarray, bad: Any) -> float | None:
 
 def _from_property(p: PropertyResult, *, name: str, source: str) -> Check:
     return Check(name=name, held=p.held, first_violation_t=p.first_violation_t, source=source,
-                 detail=p.detail, vacuous=p.held and p.detail.startswith("vacuous"))
+                 detail=p.detail, vacuous=p.vacuous)
 
 
 def _min_time(*ts: float | None) -> float | None:
@@ -664,11 +679,11 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
                                    else math.inf))
     violated = tuple(c.name for c in failed)
     if violated:
-        verdict = "assumption_violated"
+        verdict = AuditVerdict.ASSUMPTION_VIOLATED
     elif any(not c.held for c in concl):
-        verdict = "theorem_counterexample"
+        verdict = AuditVerdict.THEOREM_COUNTEREXAMPLE
     else:
-        verdict = "consistent"
+        verdict = AuditVerdict.CONSISTENT
     early: tuple[str, ...] = ()
     t_hyp = failed[0].first_violation_t if failed else None
     if t_hyp is not None:
@@ -696,5 +711,5 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         verdict=verdict, violated=violated, hypotheses=hyps, proof_conditions=proof,
         conclusions=concl, implementation=impl, conclusion_failed_first=early,
         controller=traj.controller, scenario=traj.scenario.name, seed=traj.seed,
-        termination=traj.termination, t_end=float(traj.t_end), parameters=params,
+        termination=traj.termination.value, t_end=float(traj.t_end), parameters=params,
         notes=tuple(notes), theorem=theorem)

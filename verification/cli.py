@@ -105,9 +105,11 @@ def _audit_table(report: AuditReport, path: str) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    from .audit import AuditVerdict
+
     con = Console(stderr=True, width=160)
-    colour = {"consistent": "green", "theorem_counterexample": "red",
-              "assumption_violated": "yellow"}[report.verdict]
+    colour = {AuditVerdict.CONSISTENT: "green", AuditVerdict.THEOREM_COUNTEREXAMPLE: "red",
+              AuditVerdict.ASSUMPTION_VIOLATED: "yellow"}[report.verdict]
     con.print(f"[bold]{path}[/bold]: {report.controller} on {report.scenario} "
               f"(seed {report.seed}), {report.termination} at t={report.t_end:.3f} s")
     for title, rows in (("hypotheses (decide the verdict)", report.hypotheses),
@@ -125,7 +127,8 @@ def _audit_table(report: AuditReport, path: str) -> None:
                           else f"{c.first_violation_t:.3f}", c.detail)
         con.print(table)
     tail = f" ({', '.join(report.violated)})" if report.violated else ""
-    con.print(f"verdict: [bold {colour}]{report.verdict}[/bold {colour}]{tail}")
+    con.print(f"verdict: [bold {colour}]{report.verdict}[/bold {colour}]{tail}: "
+              f"{report.verdict.message}")
     for note in report.notes:
         con.print(f"note: {note}")
 
@@ -150,7 +153,7 @@ def audit(run_file: str, as_json: bool, delta_bar: float | None, strict_eq18: bo
     """
     from edsr.recording import load_run
 
-    from .audit import audit_trajectory
+    from .audit import AuditVerdict, audit_trajectory
 
     run = load_run(run_file, allow_partial=partial)
     report = audit_trajectory(run.trajectory, strict_eq18=strict_eq18,
@@ -162,4 +165,4 @@ def audit(run_file: str, as_json: bool, delta_bar: float | None, strict_eq18: bo
         emit_json(out)
     else:
         _audit_table(report, run.path)
-    return EXIT_OK if report.verdict == "consistent" else EXIT_VIOLATED
+    return EXIT_OK if report.verdict is AuditVerdict.CONSISTENT else EXIT_VIOLATED

@@ -21,17 +21,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from edsr.verdict import Verdict
+
 from .errors import InvalidTrajectory
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class ConditionResult:
-    """Outcome of one condition along one run."""
-
-    name: str
-    held: bool
-    first_violation_t: float | None
-    detail: str = ""
+class ConditionResult(Verdict):
+    """Outcome of one condition along one run: an :class:`edsr.verdict.Verdict` (held, first
+    violation time, detail; no margin: each condition is a pointwise test on the grid)."""
 
 
 def _arrays(t: np.ndarray, *others: np.ndarray) -> tuple[np.ndarray, ...]:

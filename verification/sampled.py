@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from edsr.scenario import Scenario, load_scenario
+from edsr.trajectory import Termination
 
 #: RK4's real-axis stability limit |lambda h| < 2.785 (Euler: 2).
 RK4_LIMIT = 2.785
@@ -277,7 +278,7 @@ class Comparison:
     """A prediction next to the full simulator's run of the same setting."""
 
     prediction: Prediction
-    sim_termination: str
+    sim_termination: Termination
     sim_t_end_s: float
     sim_max_abs_eps_tail: float
     sim_survives: bool
@@ -285,7 +286,8 @@ class Comparison:
     @property
     def comparable(self) -> bool:
         """The simulator ran to the horizon or diverged (not cut by the QP or a stop)."""
-        return self.sim_termination in ("horizon", "completed", "diverged")
+        return self.sim_termination in (Termination.HORIZON, Termination.COMPLETED,
+                                        Termination.DIVERGED)
 
     @property
     def agrees(self) -> bool:
@@ -305,9 +307,10 @@ def compare_with_simulator(setting: tuple[float, str, float, float, float], *,
     eps = np.asarray(traj.eps)[:, 1]
     t = np.asarray(traj.t)
     tail = eps[t >= t_settle_s]
-    diverged = traj.termination == "diverged" or not np.all(np.isfinite(eps))
+    diverged = traj.termination is Termination.DIVERGED or not np.all(np.isfinite(eps))
     max_tail = math.inf if diverged else (float(np.abs(tail).max()) if tail.size else math.inf)
-    survives = (not diverged) and traj.termination in ("horizon", "completed") and \
+    survives = (not diverged) and traj.termination in (Termination.HORIZON,
+                                                       Termination.COMPLETED) and \
         max_tail <= bound
     return Comparison(prediction=pred, sim_termination=traj.termination,
                       sim_t_end_s=float(traj.t_end), sim_max_abs_eps_tail=max_tail,

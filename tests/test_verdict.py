@@ -1,0 +1,136 @@
+"""One verdict record for a predicate along a run, and the enums with a message (issue 12, 4)."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from ci.gate import Check as GateCheck
+from ci.gate import GateStatus
+from edsr.properties import PropertyResult, speed_error_uub
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+from edsr.trajectory import TERMINATIONS, Termination
+from edsr.verdict import MessageEnum, Verdict
+from verification.audit import AuditVerdict, audit_trajectory
+from verification.audit import Check as AuditCheck
+from verification.conditions import ConditionResult, uub
+
+SCHEMAS = Path(__file__).resolve().parents[1] / "docs" / "schemas"
+ENUMS = (Termination, GateStatus, AuditVerdict)
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return simulate(load_scenario("paper", ["sim.t_final_s=0.2", "hdv.policy=constant"]), "edsr")
+
+
+# --------------------------------------------------------------------------- the record
+
+
+def test_the_four_records_are_one_verdict(short_run) -> None:
+    import numpy as np
+
+    prop = speed_error_uub(short_run)
+    cond = uub(np.linspace(0, 1, 3), np.zeros(3), np.zeros(3), np.zeros(3), bound=1.0,
+               t_settle_s=0.0)
+    row = AuditCheck(name="x", held=True, source="eq1")
+    gate = GateCheck(name="c[seed=0].safe", status="fail")
+    for v in (prop, cond, row, gate):
+        assert isinstance(v, Verdict)
+        assert {f.name for f in dataclasses.fields(Verdict)} <= \
+            {f.name for f in dataclasses.fields(v)}
+    assert isinstance(prop, PropertyResult) and isinstance(cond, ConditionResult)
+    assert (gate.held, gate.status) == (False, GateStatus.FAIL)  # held follows the status
+    assert GateCheck(name="n", status="changed").held
+
+
+def test_vacuous_is_an_explicit_field(short_run) -> None:
+    # the run ends (0.2 s) before the UUB settling time: the property holds vacuously
+    prop = speed_error_uub(short_run)
+    assert prop.held and prop.vacuous and prop.margin == math.inf
+    report = audit_trajectory(short_run)
+    assert report.check("uub").vacuous
+    assert not report.check("forward_invariance").vacuous
+    out = json.loads(json.dumps(report.to_json()))
+    assert {r["name"]: r["vacuous"] for r in out["conclusions"]}["uub"] is True
+
+
+def test_the_audit_takes_vacuous_from_the_record_not_the_wording(monkeypatch) -> None:
+    # a vacuous property whose detail does not start with "vacuous" is still vacuous
+    from verification import audit
+
+    p = PropertyResult(name="speed_error_uub", held=True, margin=math.inf, vacuous=True,
+                       detail="nothing to check after the run's end")
+    assert audit._from_property(p, name="uub", source="s").vacuous
+    q = dataclasses.replace(p, vacuous=False, detail="vacuous-looking text")
+    assert not audit._from_property(q, name="uub", source="s").vacuous
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"held": True, "margin": -0.1}, "margin >= 0"),
+    ({"held": True, "first_violation_t": 1.0}, "no violation time"),
+    ({"held": False, "vacuous": True}, "a vacuous verdict holds"),
+])
+def test_a_contradictory_verdict_is_refused(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        Verdict(name="p", **kwargs)
+    Verdict(name="p", held=False, margin=-0.1, first_violation_t=1.0)  # positive control
+
+
+# --------------------------------------------------------------------------- the enums
+
+
+def _without_message(cls: type[MessageEnum]) -> list[str]:
+    return [m.value for m in cls if not m.message.strip()]
+
+
+@pytest.mark.parametrize("cls", ENUMS)
+def test_members_are_their_strings_and_carry_a_message(cls: type[MessageEnum]) -> None:
+    assert issubclass(cls, enum.StrEnum)
+    assert _without_message(cls) == []
+    for m in cls:
+        assert m == m.value and f"{m}" == m.value and str(m) == m.value
+        assert json.dumps({"k": m}) == json.dumps({"k": m.value})
+        assert cls(m.value) is m and hash(m) == hash(m.value)
+
+
+def test_a_member_without_a_message_is_caught() -> None:
+    class Planted(MessageEnum):
+        GOOD = "good", "says what it means"
+        BARE = "bare"
+
+    assert _without_message(Planted) == ["bare"]
+
+
+def test_the_enums_keep_the_old_values() -> None:
+    assert TERMINATIONS == ("completed", "horizon", "qp_infeasible", "diverged", "stopped")
+    assert GateStatus.values() == ("pass", "fail", "improved", "changed")
+    assert AuditVerdict.values() == ("consistent", "theorem_counterexample",
+                                     "assumption_violated")
+
+
+def _schema_enum(name: str, *path: str) -> set[str]:
+    node = json.loads((SCHEMAS / f"{name}.schema.json").read_text())
+    for key in path:
+        node = node[key]
+    return set(node["enum"])
+
+
+def test_the_schemas_list_the_enum_values() -> None:
+    assert _schema_enum("gate", "properties", "checks", "items", "properties", "status") == \
+        set(GateStatus.values())
+    assert _schema_enum("audit", "properties", "verdict") == set(AuditVerdict.values())
+
+
+def test_a_trajectory_holds_a_termination_member(short_run) -> None:
+    assert short_run.termination is Termination.HORIZON
+    moved = dataclasses.replace(short_run, termination="stopped")  # plain strings convert
+    assert moved.termination is Termination.STOPPED
+    with pytest.raises(ValueError, match="bogus"):
+        dataclasses.replace(short_run, termination="bogus")
