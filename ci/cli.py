@@ -59,7 +59,7 @@ def _print_report(report: Any, *, verbose: bool) -> None:
         overview.add_row("corpus replays", *(str(corpus[s]) if corpus[s] else "" for s in order),
                          style="red" if corpus[GateStatus.FAIL] else None)
     con.print(overview)
-    shown = [c for c in report.checks if verbose or c.status is not GateStatus.PASS]
+    shown = [c for c in report.checks if verbose or c.status != GateStatus.PASS]
     if shown:
         tab = Table("status", "check", "old", "new", "detail")
         tab.columns[1].no_wrap = True
@@ -68,12 +68,12 @@ def _print_report(report: Any, *, verbose: bool) -> None:
                         escape(_val(c.old)), escape(_val(c.new)), escape(c.detail))
         con.print(tab)
         for status in order[1:]:
-            if any(c.status is status for c in shown):
+            if any(c.status == status for c in shown):
                 con.print(f"[{style[status]}]{status}[/]: {escape(status.message)}")
     if report.stale:
         con.print(f"[yellow]note[/]: the baselines also hold {len(report.stale)} case(s) that "
                   f"this config does not list (not checked): {escape(', '.join(report.stale))}")
-    colour = "red" if report.verdict is GateStatus.FAIL else "green"
+    colour = "red" if report.verdict == GateStatus.FAIL else "green"
     con.print(f"[bold {colour}]{report.verdict.upper()}[/]: {report.failed} failed, "
               f"{report.improved} improved, {report.count(GateStatus.CHANGED)} changed, "
               f"{report.count(GateStatus.PASS)} passed; {report.runs} runs in "
@@ -128,4 +128,4 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
         _print_report(report, verbose=verbose)
         if page:
             click.echo(f"report: {page}", err=True)
-    return EXIT_OK if report.verdict is GateStatus.PASS else EXIT_VIOLATED
+    return EXIT_OK if report.verdict == GateStatus.PASS else EXIT_VIOLATED

@@ -101,7 +101,7 @@ class Check(Verdict):
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got status={self.status!r}")
         object.__setattr__(self, "status", GateStatus(self.status))
-        object.__setattr__(self, "held", self.status is not GateStatus.FAIL)
+        object.__setattr__(self, "held", self.status != GateStatus.FAIL)
         Verdict.__post_init__(self)
 
     def to_dict(self) -> dict[str, Any]:
@@ -449,7 +449,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     except EdsrError as exc:
         return check(GateStatus.FAIL, None, None, f"cannot be read: {exc}")
     rec = rf.trajectory
-    prefix = (not rf.complete) or rec.termination is Termination.STOPPED
+    prefix = (not rf.complete) or rec.termination == Termination.STOPPED
     n_rec = rec.t.shape[0] if prefix else None
     r_rec = _safety_margin_upto(rec, None)
     what = f"{rec.controller} seed {rec.seed}"
@@ -508,7 +508,7 @@ def _update_checks(cases: Iterable[Case], old: dict[str, Any],
                 note = "new baseline"
             else:
                 moved = [c for c in compare_outcome(case.name, seed, base, res, tol)
-                         if c.status is not GateStatus.PASS]
+                         if c.status != GateStatus.PASS]
                 note = ("unchanged" if not moved else "replaces the previous baseline: "
                         + ", ".join(f"{c.metric} {c.status}" for c in moved))
             checks.append(Check(name=f"{case.name}[seed={seed}].baseline", status=GateStatus.PASS,

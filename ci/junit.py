@@ -65,7 +65,7 @@ def to_xml(report: GateReport) -> bytes:
                       failures=str(report.failed), errors="0", skipped="0",
                       time=f"{report.wall_s:.3f}")
     for name, checks in suites.items():
-        failed = sum(1 for c in checks if c.status is GateStatus.FAIL)
+        failed = sum(1 for c in checks if c.status == GateStatus.FAIL)
         suite = ET.SubElement(root, "testsuite", name=name, tests=str(len(checks)),
                               failures=str(failed), errors="0", skipped="0", time="0")
         props = ET.SubElement(suite, "properties")
@@ -74,12 +74,12 @@ def to_xml(report: GateReport) -> bytes:
         for c in checks:
             case = ET.SubElement(suite, "testcase", name=c.name,
                                  classname=f"edsr.gate.{name}", time="0")
-            if c.status is GateStatus.FAIL:
+            if c.status == GateStatus.FAIL:
                 msg = (f"{c.case or CORPUS_SUITE} {c.metric or ''}: old={_value(c.old)} "
                        f"new={_value(c.new)}: {c.detail}")
                 fail = ET.SubElement(case, "failure", message=msg, type="regression")
                 fail.text = _lines(c)
-            elif c.status is not GateStatus.PASS:
+            elif c.status != GateStatus.PASS:
                 ET.SubElement(case, "system-out").text = _lines(c)
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)

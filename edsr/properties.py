@@ -412,7 +412,7 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
                                   first_violation_t=t_bad,
                                   detail=f"{label} is not finite from t={t_bad:.3f}s; "
                                          f"{_run_note(traj)}")
-    if traj.termination is Termination.DIVERGED:
+    if traj.termination == Termination.DIVERGED:
         return PropertyResult(name="compensator_sanity", held=False, margin=-math.inf,
                               first_violation_t=traj.t_end,
                               detail=f"the state diverged (|v| > 1e6 m/s or rho_hat > 600); "

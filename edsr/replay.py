@@ -143,7 +143,7 @@ def rerun(rf: Any, *, backend: str | None = None,
     if not exact:
         sc = sc.replace(qp=dataclasses.replace(sc.qp, backend=backend))
     new = simulate(sc, rec.controller, seed=rec.seed)
-    prefix = (not rf.complete) or rec.termination is Termination.STOPPED
+    prefix = (not rf.complete) or rec.termination == Termination.STOPPED
     cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
                        tolerance=None if exact else tolerance)
     return new, cmp, prefix

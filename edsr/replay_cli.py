@@ -55,7 +55,7 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
     rec = rf.trajectory
     recorded_backend = rec.scenario.qp.backend
     exact = backend is None or backend == recorded_backend
-    if rerecord is not None and (not rf.complete or rec.termination is Termination.STOPPED):
+    if rerecord is not None and (not rf.complete or rec.termination == Termination.STOPPED):
         raise RunFileError(f"{run} is a prefix (salvaged or stopped): its full run is not "
                                "known, so it cannot be re-recorded; re-run the original "
                                "command instead")

@@ -286,7 +286,7 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
         k += 1
     else:
         t_k = K * ts
-    if termination is not Termination.DIVERGED:  # the state reached at the last sample (or T_f)
+    if termination != Termination.DIVERGED:  # the state reached at the last sample (or T_f)
         grid.append(y)
     if not grid:  # stopped before the first step: keep the initial point
         grid.append(y)

@@ -127,7 +127,7 @@ class Trajectory:
 
     @property
     def completed(self) -> bool:
-        return self.termination is Termination.COMPLETED
+        return self.termination == Termination.COMPLETED
 
     @property
     def diverged(self) -> bool:
@@ -137,7 +137,7 @@ class Trajectory:
         -inf (:func:`edsr.run_margins.safety_margin`), ``edsr simulate`` exits 1, forward
         invariance is violated, and the falsifier, the gate and the audit count it as unsafe.
         """
-        return self.termination is Termination.DIVERGED or not (
+        return self.termination == Termination.DIVERGED or not (
             np.isfinite(self.x).all() and np.isfinite(self.xbar_h).all()
             and np.isfinite(self.rho_hat).all())
 

@@ -118,7 +118,7 @@ def write_gate_report(report: Any, config: Any, out: Path) -> Path:
     from ci.gate import GateStatus
 
     out.mkdir(parents=True, exist_ok=True)
-    failed = [c for c in report.checks if c.status is GateStatus.FAIL]
+    failed = [c for c in report.checks if c.status == GateStatus.FAIL]
     verdict = report.verdict
     sentence = (f"edsr gate {'FAILED' if failed else 'PASSED'}: {report.failed} failed, "
                 f"{report.improved} improved, {report.count(GateStatus.CHANGED)} changed, "

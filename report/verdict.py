@@ -59,7 +59,7 @@ def overall(ev: Evidence) -> str:
     fi = next(p for p in ev.properties if p.name == "forward_invariance")
     if run_verdict(ev) == "unsafe" or fi.violated or ev.campaign.result.falsified_runs:
         return "unsafe"
-    if any(p.violated for p in ev.properties) or ev.audit.verdict is not AuditVerdict.CONSISTENT:
+    if any(p.violated for p in ev.properties) or ev.audit.verdict != AuditVerdict.CONSISTENT:
         return "not_established"
     return "consistent"
 

@@ -165,4 +165,4 @@ def audit(run_file: str, as_json: bool, delta_bar: float | None, strict_eq18: bo
         emit_json(out)
     else:
         _audit_table(report, run.path)
-    return EXIT_OK if report.verdict is AuditVerdict.CONSISTENT else EXIT_VIOLATED
+    return EXIT_OK if report.verdict == AuditVerdict.CONSISTENT else EXIT_VIOLATED

@@ -307,7 +307,7 @@ def compare_with_simulator(setting: tuple[float, str, float, float, float], *,
     eps = np.asarray(traj.eps)[:, 1]
     t = np.asarray(traj.t)
     tail = eps[t >= t_settle_s]
-    diverged = traj.termination is Termination.DIVERGED or not np.all(np.isfinite(eps))
+    diverged = traj.termination == Termination.DIVERGED or not np.all(np.isfinite(eps))
     max_tail = math.inf if diverged else (float(np.abs(tail).max()) if tail.size else math.inf)
     survives = (not diverged) and traj.termination in (Termination.HORIZON,
                                                        Termination.COMPLETED) and \
