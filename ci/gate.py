@@ -464,7 +464,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     if cmp["reproduced"]:
         return check(GateStatus.PASS, r_rec, r_rec,
                      f"{what}: reproduced bit-exactly ({cmp['compared_points']} grid points); "
-                     f"safety margin {_fmt(r_rec)} ({verdict}, as recorded)")
+                     f"safety robustness {_fmt(r_rec)} ({verdict}, as recorded)")
     k = min(rec.steps, new.steps)
     drawn = np.flatnonzero((rec.disturbance[:k] != new.disturbance[:k]).any(axis=1))
     if drawn.size:  # a pure function of (seed, [hdv]): the dynamics cannot explain it
@@ -479,7 +479,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
              + (f", first state difference at t={cmp['first_diff_t']:.3f}s"
                 if cmp["first_diff_t"] is not None else "")
              + f", max |state diff| {cmp['max_abs_state_diff']:.3g}")
-    head = f"{what}: no longer reproduces ({where}); safety margin {_fmt(r_rec)} -> " \
+    head = f"{what}: no longer reproduces ({where}); safety robustness {_fmt(r_rec)} -> " \
            f"{_fmt(r_new)}"
     if math.isnan(r_new) or r_new < r_rec - allowed:
         return check(GateStatus.FAIL, r_rec, r_new, f"{head}: worse than recorded (tolerance "
