@@ -38,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import namedtuple
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,15 @@ from .dynamics import unicycle_rates
 from .estimator import adaptive_rates_of, h_after_event
 from .hdv import HdvDriver, drivable_steer, hdv_rates_of
 from .integrate import (
+    H_D,
+    H_H,
+    H_PHIA,
+    H_PHIB,
+    H_TK,
+    H_USA,
+    H_USB,
+    H_VREF,
+    H_XIH,
     I_COMPENSATES,
     I_HOLD_COMP,
     I_REFMODEL,
@@ -67,6 +77,8 @@ from .integrate import (
     point_signals,
 )
 from .jit import njit
+from .layout import Layout
+from .numerics import N_Y
 from .qp.goldfarb_idnani import (
     GI_INFEASIBLE,
     GI_MAX_ITER,
@@ -88,6 +100,7 @@ from .robust_bounds import (
 )
 from .safety_qp import eq19_margin, previous_picks, vertex_row
 from .scenario import Scenario
+from .trajectory import SAMPLE_LABELS, SAMPLE_SIGNALS
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
 
 STATUS_CODES = tuple(QpStatus)
@@ -103,28 +116,50 @@ STOP_POLL_SAMPLES = 1
 # codes returned by _advance
 C_HOLD, C_SOLVE, C_COMPLETED, C_STOP, C_DIVERGED, C_HORIZON = range(6)
 
-# per-sample record columns
-R_US, R_PHI, R_H, R_XIH, R_D, R_TRIG, R_REASONS, R_DELTA, R_E, R_EDOT, R_MARGIN, R_STATUS = (
-    0, 2, 4, 8, 10, 14, 15, 16, 20, 24, 28, 29)
-R_VREF = 30   # v_ref_A, v_ref_B at t_k (the reference model; compensator.error)
-N_REC = 32
+#: Sample signals of :data:`edsr.trajectory.SAMPLE_SIGNALS` the kernel does not record:
+#: t_k is k Ts, and ``solve_s`` is timed outside the compiled call (:attr:`FastRun.solve_s`).
+UNRECORDED = ("sample_t", "solve_s")
+#: A sample's record row: every other declared sample signal, in the declaration's order, then
+#: the :data:`edsr.trajectory.SAMPLE_LABELS` as numeric codes (triggered 0/1, the trigger's
+#: reason bit mask, the :data:`STATUS_CODES` index or :data:`HELD`; decoded by
+#: :data:`LABEL_DECODERS`), then the kernel-internal v_ref_A, v_ref_B at t_k (the reference
+#: model of ``compensator.error``). :func:`sample_arrays` reads it back by the same names.
+REC = Layout.of(SAMPLE_SIGNALS, without=UNRECORDED).extend(*SAMPLE_LABELS, ("v_ref", 2))
+R_US, R_PHI, R_H, R_XIH, R_D = REC.u_s, REC.phi, REC.h, REC.xi_h, REC.disturbance
+R_DELTA, R_E, R_EDOT, R_MARGIN = REC.delta, REC.e_pre, REC.e_dot_pre, REC.min_margin
+R_TRIG, R_REASONS, R_STATUS, R_VREF = REC.triggered, REC.reasons, REC.qp_status, REC.v_ref
+N_REC = REC.size
 
-# memory layout
-M_XEV, M_XBEV, M_H, M_XI, M_XBN, M_HN, M_XDH, M_E, M_ED = 0, 16, 20, 24, 28, 32, 36, 40, 44
-M_VREF = 48   # v_ref_A, v_ref_B at the current sample (compensator.error = reference_model)
-N_MEM = 50
+#: The controller's memory between samples: the state at the last event (x_A..x_U and
+#: xbar_H), h of eq14, the applied xi = (u_A, phi_A, u_B, phi_B), the estimator reset's
+#: pending xbar_H and h, the HDV's true derivative, and v_ref_A, v_ref_B at the current sample.
+MEM = Layout(("xev", 16), ("xbev", 4), ("h", 4), ("xi", 4), ("xbn", 4), ("hn", 4),
+             ("xdh", 4), ("vref", 2))
+M_XEV, M_XBEV, M_H, M_XI, M_XBN, M_HN = MEM.xev, MEM.xbev, MEM.h, MEM.xi, MEM.xbn, MEM.hn
+M_XDH, M_VREF = MEM.xdh, MEM.vref
+N_MEM = MEM.size
 
-# controller float params
-(F_LW, F_L, F_SIGMA, F_VD, F_C3, F_UMIN, F_DT, F_TS, F_KY, F_KTH, F_NOISE, F_LANEY, F_PLO,
- F_PHI) = range(14)
-F_W, F_NU, F_SA, F_SB, F_SH = 14, 18, 22, 26, 30
-N_F = 34
-# controller int params
-(J_K, J_M, J_MODE, J_HUPD, J_PAPER, J_EXACT, J_BOTH, J_STOPC, J_FALLBACK, J_DRIVABLE,
- J_NCBF, J_INIT_MATCH, J_LOOKAHEAD) = range(13)
-N_J = 13
-F_SU = N_F
-N_F = N_F + 4
+#: The controller's float constants (``Consts.f``; :func:`_controller_params` fills them).
+FPRM = Layout("wheelbase", "lane_width", "sigma", "v_desired", "c3", "u_min", "inner_dt", "ts",
+              "k_y", "k_theta", "noise", "lane_y", "phi_lo", "phi_hi",
+              ("w", 4), ("nu", 4), ("s_a", 4), ("s_b", 4), ("s_h", 4), ("s_u", 4))
+F_LW, F_L, F_SIGMA, F_VD, F_C3 = (FPRM.wheelbase, FPRM.lane_width, FPRM.sigma, FPRM.v_desired,
+                                  FPRM.c3)
+F_UMIN, F_DT, F_TS, F_KY, F_KTH = FPRM.u_min, FPRM.inner_dt, FPRM.ts, FPRM.k_y, FPRM.k_theta
+F_NOISE, F_LANEY, F_PLO, F_PHI = FPRM.noise, FPRM.lane_y, FPRM.phi_lo, FPRM.phi_hi
+F_W, F_NU, F_SA, F_SB, F_SH, F_SU = FPRM.w, FPRM.nu, FPRM.s_a, FPRM.s_b, FPRM.s_h, FPRM.s_u
+N_F = FPRM.size
+#: The controller's int constants (``Consts.j``): counts, option codes and flags.
+JPRM = Layout("n_samples", "inner_steps", "mode", "h_increment", "paper_heading", "exact_lg",
+              "both_channels", "stop_on_completion", "fallback", "drivable", "n_cbf",
+              "init_match", "lookahead")
+J_K, J_M, J_MODE, J_HUPD, J_PAPER = (JPRM.n_samples, JPRM.inner_steps, JPRM.mode,
+                                     JPRM.h_increment, JPRM.paper_heading)
+J_EXACT, J_BOTH, J_STOPC, J_FALLBACK = (JPRM.exact_lg, JPRM.both_channels,
+                                        JPRM.stop_on_completion, JPRM.fallback)
+J_DRIVABLE, J_NCBF, J_INIT_MATCH, J_LOOKAHEAD = (JPRM.drivable, JPRM.n_cbf, JPRM.init_match,
+                                                 JPRM.lookahead)
+N_J = JPRM.size
 MODES = {"event": 0, "every_sample": 1, "never": 2}
 
 #: The kernel's buffers as named bundles (numba takes namedtuples of arrays):
@@ -147,8 +182,8 @@ FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2}
 class FastRun:
     """Everything :func:`simulate_fast` produced, ready for :func:`edsr.simulator.build`."""
 
-    grid: np.ndarray        # (N, 22)
-    sig: np.ndarray         # (N, N_SIG): :data:`edsr.integrate.SIGNALS`
+    grid: np.ndarray        # (N, N_Y): :data:`edsr.integrate.STATE`
+    sig: np.ndarray         # (N, N_SIG): :data:`edsr.integrate.SIG`
     rec: np.ndarray         # (K, N_REC)
     solve_s: np.ndarray     # (K,)
     termination: str
@@ -377,13 +412,13 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
 @njit(inline=True)
 def _held_of(rec_row: np.ndarray, t_k: float, held: np.ndarray) -> None:
     """The plant's held inputs (:mod:`edsr.integrate`'s ``held`` layout) of a sample record."""
-    held[0], held[1] = rec_row[R_US], rec_row[R_PHI]
-    held[2], held[3] = rec_row[R_US + 1], rec_row[R_PHI + 1]
-    held[4:6] = rec_row[R_XIH:R_XIH + 2]
-    held[6:10] = rec_row[R_D:R_D + 4]
-    held[10:14] = rec_row[R_H:R_H + 4]
-    held[14:16] = rec_row[R_VREF:R_VREF + 2]
-    held[16] = t_k
+    held[H_USA], held[H_PHIA] = rec_row[R_US], rec_row[R_PHI]
+    held[H_USB], held[H_PHIB] = rec_row[R_US + 1], rec_row[R_PHI + 1]
+    held[H_XIH:H_XIH + 2] = rec_row[R_XIH:R_XIH + 2]
+    held[H_D:H_D + 4] = rec_row[R_D:R_D + 4]
+    held[H_H:H_H + 4] = rec_row[R_H:R_H + 4]
+    held[H_VREF:H_VREF + 2] = rec_row[R_VREF:R_VREF + 2]
+    held[H_TK] = t_k
 
 
 @njit
@@ -506,6 +541,17 @@ def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any
     out[0], out[1] = code, k
 
 
+def new_buffers(n_samples: int, inner_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A run's record (K + 1, N_REC) (status :data:`HELD` until a QP is solved, the rest 0)
+    and its grid (K M + 1, N_Y) and signal (K M + 1, N_SIG) buffers (uninitialised): the
+    kernel writes every column of every sample and grid point it reaches
+    (``tests/test_layout.py`` fills them with a sentinel to check that)."""
+    rec = np.zeros((n_samples + 1, N_REC))
+    rec[:, R_STATUS] = HELD
+    n = n_samples * inner_steps + 1
+    return rec, np.empty((n, N_Y)), np.empty((n, N_SIG))
+
+
 def _hdv_tables(scenario: Scenario, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """HDV (u, phi) per sample (literal draws for ``drivable``) and disturbances, (K+1, .)."""
     driver = HdvDriver(scenario.hdv, n_samples=scenario.sim.n_samples,
@@ -540,11 +586,9 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     mem[M_XEV:M_XEV + 16] = x0.ravel()
     mem[M_XBEV:M_XBEV + 4] = x0[2]
     mem[M_VREF], mem[M_VREF + 1] = x0[0, 3], x0[1, 3]
-    rec = np.zeros((K + 1, N_REC))
-    rec[:, R_STATUS] = HELD
+    rec, grid, sig = new_buffers(K, M)
     solve_s = np.zeros(K + 1)
-    lp = Loop(y, mem, rec, draws, dist, np.empty((K * M + 1, 22)), np.empty((K * M + 1, N_SIG)),
-              np.zeros(1, dtype=np.int64))
+    lp = Loop(y, mem, rec, draws, dist, grid, sig, np.zeros(1, dtype=np.int64))
     c = Consts(f, j, spec, bprm, half, cols)
     s = Scratch(np.zeros((spec.shape[0], 10)), np.zeros((n_rows, 8)), np.zeros(n_rows),
                 np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(N_HELD),
@@ -660,3 +704,26 @@ def status_texts(codes: np.ndarray) -> tuple[str, ...]:
 # every mask's text, built once (a run asks for one per sample)
 _REASON_TEXT = tuple(",".join(reason_names(mask)) for mask in range(2 ** len(REASON_BITS)))
 _STATUS_OR_HELD = {HELD: "held", **{i: s.value for i, s in enumerate(STATUS_CODES)}}
+
+
+#: How each :data:`edsr.trajectory.SAMPLE_LABELS` entry is read from its record code column.
+LABEL_DECODERS: dict[str, Callable[[np.ndarray], Any]] = {
+    "triggered": lambda col: col > 0,
+    "reasons": reasons_texts,
+    "qp_status": status_texts,
+}
+
+
+def sample_arrays(run: FastRun) -> dict[str, Any]:
+    """Every per-sample signal of a run's record, by the names of
+    :data:`edsr.trajectory.SAMPLE_SIGNALS` and ``SAMPLE_LABELS`` (what
+    :func:`edsr.simulator.build` takes), read at the :data:`REC` offsets: ``solve_s`` from the
+    run's timings, the rest from its record (``sample_t`` is left to ``build``)."""
+    rec = run.rec
+    out: dict[str, Any] = {"solve_s": run.solve_s.copy()}
+    for name, shape in SAMPLE_SIGNALS:
+        if name not in UNRECORDED:
+            out[name] = rec[:, REC.slice(name)].copy().reshape(rec.shape[0], *shape)
+    for name in SAMPLE_LABELS:
+        out[name] = LABEL_DECODERS[name](rec[:, REC.offset(name)])
+    return out

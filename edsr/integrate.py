@@ -19,10 +19,11 @@ over the state vector: :func:`edsr.dynamics.unicycle_rates` (eq1),
 (eq24), :func:`edsr.compensator.rho_hat_rate` (eq25), :func:`edsr.attacks.eq5_gamma` and
 :func:`edsr.attacks.eq30_eta` (eq5, eq30), :func:`edsr.numerics.diverged_state`.
 
-State layout ``y`` (22,): [A(4), B(4), H(4), U(4), xbar_H(4), rho_A, rho_B]; ``held``
-(:data:`N_HELD` = 17,): [u_A^s, phi_A, u_B^s, phi_B, u_H, phi_H, d_1..d_4, h_1..h_4, v_ref_A,
-v_ref_B, t_k]. Parameter vector: see
-:func:`plant_params`.
+Every flat array is an :class:`edsr.layout.Layout` declared below, its offsets bound as module
+constants (numba compiles them in): the state ``y`` (:data:`STATE`, 22,): [A(4), B(4), H(4),
+U(4), xbar_H(4), rho_A, rho_B]; the grid signals ``sig`` (:data:`SIG`, derived from
+:data:`edsr.trajectory.GRID_SIGNALS`); the held inputs (:data:`HELD`, 17,); the plant
+parameters (:data:`PRM`, :data:`IPRM`; :func:`plant_params` fills them).
 """
 
 from __future__ import annotations
@@ -45,26 +46,53 @@ from .dynamics import unicycle_rates
 from .estimator import adaptive_rates_of
 from .hdv import hdv_rates_of
 from .jit import njit
+from .layout import Layout
 from .numerics import N_Y, diverged_state
 from .scenario import Scenario
+from .trajectory import GRID_SIGNALS
 
+#: Grid signals of :data:`edsr.trajectory.GRID_SIGNALS` that are not columns of ``sig``: t is
+#: n dt, x, xbar_h and rho_hat are the state ``y`` itself (:data:`STATE`), e = x_H - xbar_H.
+STATE_SIGNALS = ("x", "xbar_h", "rho_hat")
+UNRECORDED = ("t", *STATE_SIGNALS, "e")
+#: The state ``y``'s layout, by the declared grid signals (x is A, B, H, U, 4 each).
+STATE = Layout(*((n, s) for n, s in GRID_SIGNALS if n in STATE_SIGNALS))
 #: Grid signals recorded at every integration point from the step's first stage (``sig``):
-#: gamma (eq5), gamma_hat (eq24), the applied u = u^s - gamma_hat, and e_dot = xdot_H - f_a.
-SIGNALS = ("gamma", "gamma_hat", "u_applied", "e_dot")
-S_GAMMA, S_GHAT, S_UAPP, S_EDOT = 0, 2, 4, 6
-N_SIG = 10
-N_WORK = N_Y + 6
+#: every other declared grid signal, in the declaration's order: gamma (eq5), gamma_hat (eq24),
+#: the applied u = u^s - gamma_hat, and e_dot = xdot_H - f_a.
+SIG = Layout.of(GRID_SIGNALS, without=UNRECORDED)
+SIGNALS = SIG.names
+S_GAMMA, S_GHAT, S_UAPP, S_EDOT = SIG.gamma, SIG.gamma_hat, SIG.u_applied, SIG.e_dot
+N_SIG = SIG.size
+if STATE.size != N_Y:  # pragma: no cover - a declaration edited without the other
+    raise AssertionError(f"GRID_SIGNALS' state fields span {STATE.size} values, N_Y = {N_Y}")
+#: _rhs's output: the state's derivative, then the stage's signals at N_Y + S_* (e_dot unused).
+N_WORK = N_Y + N_SIG
 
-# indices into the float parameter vector
-P_LW, P_VD, P_ULO, P_UHI, P_CA, P_CB, P_ALA, P_ALB = range(8)
-P_ETA, P_KAPPA, P_OMEGA, P_PHASE, P_ONSET = 8, 10, 12, 14, 16
-N_PRM = 18
-# indices into the int parameter vector
-I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK, I_REFMODEL = range(7)
-N_IPRM = 7
-#: Length of ``held``: the 14 inputs, then v_ref_A, v_ref_B and t_k (``compensator.error =
+#: The float plant parameters (``Plant.prm``; :func:`plant_params` fills them), per CAV
+#: (A, B) where the width is 2.
+PRM = Layout("wheelbase", "v_desired", "u_min", "u_max", ("c", 2), ("alpha", 2), ("eta", 2),
+             ("kappa", 2), ("omega", 2), ("phase", 2), ("onset", 2))
+P_LW, P_VD, P_ULO, P_UHI = PRM.wheelbase, PRM.v_desired, PRM.u_min, PRM.u_max
+P_CA, P_CB, P_ALA, P_ALB = PRM.c, PRM.c + 1, PRM.alpha, PRM.alpha + 1
+P_ETA, P_KAPPA, P_OMEGA, P_PHASE, P_ONSET = PRM.eta, PRM.kappa, PRM.omega, PRM.phase, PRM.onset
+N_PRM = PRM.size
+#: The int plant parameters (``Plant.iprm``): flags and option codes.
+IPRM = Layout("saturate", "paper_heading", "compensates", "hold_comp", "scheme", "attack",
+              "ref_model")
+I_SATURATE, I_PAPER_HEADING, I_COMPENSATES = IPRM.saturate, IPRM.paper_heading, IPRM.compensates
+I_HOLD_COMP, I_SCHEME, I_ATTACK, I_REFMODEL = (IPRM.hold_comp, IPRM.scheme, IPRM.attack,
+                                               IPRM.ref_model)
+N_IPRM = IPRM.size
+#: ``held``, a sample's inputs to the plant: the QP's (u^s, phi) of A and B, the HDV's inputs
+#: and disturbances, h of eq14, then v_ref_A, v_ref_B and t_k (``compensator.error =
 #: "reference_model"``; unused otherwise). The reference kernel's held tuple has the same layout.
-N_HELD = 17
+HELD = Layout("us_a", "phi_a", "us_b", "phi_b", ("xi_h", 2), ("d", 4), ("h", 4), ("v_ref", 2),
+              "t_k")
+H_USA, H_PHIA, H_USB, H_PHIB, H_XIH, H_D, H_H = (HELD.us_a, HELD.phi_a, HELD.us_b, HELD.phi_b,
+                                                 HELD.xi_h, HELD.d, HELD.h)
+H_VREF, H_TK = HELD.v_ref, HELD.t_k
+N_HELD = HELD.size
 ATTACK_CODES = {"sinusoid": 0, "piecewise": 1, "none": 2}
 
 #: A run's plant parameters and time table, as one bundle for the compiled kernels:
@@ -169,21 +197,21 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
         ra, rb = rho_hat_rate(ea, kc.al_a), rho_hat_rate(eb, kc.al_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
-    ua = applied_input(held[0], ga, kc.saturate, kc.u_lo, kc.u_hi)
-    ub = applied_input(held[2], gb, kc.saturate, kc.u_lo, kc.u_hi)
+    ua = applied_input(held[H_USA], ga, kc.saturate, kc.u_lo, kc.u_hi)
+    ub = applied_input(held[H_USB], gb, kc.saturate, kc.u_lo, kc.u_hi)
     out[N_Y + S_GAMMA], out[N_Y + S_GAMMA + 1] = tp[o], tp[o + 1]
     out[N_Y + S_GHAT], out[N_Y + S_GHAT + 1] = ga, gb
     out[N_Y + S_UAPP], out[N_Y + S_UAPP + 1] = ua, ub
     ua += tp[o]
     ub += tp[o + 1]
-    out[0], out[1], out[2], out[3] = unicycle_rates(y[3], y[2], ua, held[1], lw)
-    out[4], out[5], out[6], out[7] = unicycle_rates(y[7], y[6], ub, held[3], lw)
-    out[8], out[9], out[10], out[11] = hdv_rates_of(y[11], y[10], held[4], held[5], held[6],
-                                                    held[7], held[8], held[9], lw)
+    out[0], out[1], out[2], out[3] = unicycle_rates(y[3], y[2], ua, held[H_PHIA], lw)
+    out[4], out[5], out[6], out[7] = unicycle_rates(y[7], y[6], ub, held[H_PHIB], lw)
+    out[8], out[9], out[10], out[11] = hdv_rates_of(
+        y[11], y[10], held[H_XIH], held[H_XIH + 1], held[H_D], held[H_D + 1], held[H_D + 2],
+        held[H_D + 3], lw)
     out[12], out[13], out[14], out[15] = fu0, fu1, 0.0, 0.0
-    out[16], out[17], out[18], out[19] = adaptive_rates_of(y[19], y[18], held[10], held[11],
-                                                           held[12], held[13], lw,
-                                                           paper_heading)
+    out[16], out[17], out[18], out[19] = adaptive_rates_of(
+        y[19], y[18], held[H_H], held[H_H + 1], held[H_H + 2], held[H_H + 3], lw, paper_heading)
     out[20], out[21] = ra, rb
 
 
@@ -269,9 +297,9 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
     fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)  # U: no input
     rk4 = plant.iprm[I_SCHEME] == 0
     ref = plant.iprm[I_REFMODEL] == 1
-    ra0, rb0 = (held[14], held[15]) if ref else (kc.vd, kc.vd)
-    t_k = held[16]
-    dua, dub = (held[0], held[2]) if ref else (0.0, 0.0)
+    ra0, rb0 = (held[H_VREF], held[H_VREF + 1]) if ref else (kc.vd, kc.vd)
+    t_k = held[H_TK]
+    dua, dub = (held[H_USA], held[H_USB]) if ref else (0.0, 0.0)
     h2 = 0.5 * dt
     sixth = dt / 6.0
     for m in range(n_steps):
@@ -287,8 +315,10 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         tau3 = (t_m + dt) - t_k
         _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau),
              reference_speed(rb0, dub, tau), k1)
-        for i in range(6):
-            sig[n, i] = k1[N_Y + i]
+        for i in range(2):
+            sig[n, S_GAMMA + i] = k1[N_Y + S_GAMMA + i]
+            sig[n, S_GHAT + i] = k1[N_Y + S_GHAT + i]
+            sig[n, S_UAPP + i] = k1[N_Y + S_UAPP + i]
         for i in range(4):
             sig[n, S_EDOT + i] = k1[8 + i] - k1[16 + i]
         if not rk4:
@@ -327,12 +357,14 @@ def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
     fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)
     out = work[0]
     if plant.iprm[I_REFMODEL] == 1:
-        vd_a = reference_speed(held[14], held[0], t - held[16])
-        vd_b = reference_speed(held[15], held[2], t - held[16])
+        vd_a = reference_speed(held[H_VREF], held[H_USA], t - held[H_TK])
+        vd_b = reference_speed(held[H_VREF + 1], held[H_USB], t - held[H_TK])
     else:
         vd_a, vd_b = kc.vd, kc.vd
     _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, vd_a, vd_b, out)
-    for i in range(6):
-        sig_row[i] = out[N_Y + i]
+    for i in range(2):
+        sig_row[S_GAMMA + i] = out[N_Y + S_GAMMA + i]
+        sig_row[S_GHAT + i] = out[N_Y + S_GHAT + i]
+        sig_row[S_UAPP + i] = out[N_Y + S_UAPP + i]
     for i in range(4):
         sig_row[S_EDOT + i] = out[8 + i] - out[16 + i]

@@ -19,6 +19,7 @@ Example
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import os
 import shutil
@@ -40,19 +41,58 @@ _PACKAGE = Path(__file__).resolve().parent
 STALE_CACHE_S = 86400.0
 
 
+def _package_imports(path: Path) -> set[Path]:
+    """The package's modules that ``path`` imports at module level (relative imports)."""
+    out: set[Path] = set()
+    for node in ast.parse(path.read_bytes()).body:
+        if not isinstance(node, ast.ImportFrom) or node.level == 0:
+            continue
+        base = path.parent
+        for _ in range(node.level - 1):
+            base = base.parent
+        parts = node.module.split(".") if node.module else []
+        targets = [parts] if parts else [[alias.name] for alias in node.names]
+        if parts:  # ``from .a.b import c``: c may be a module too
+            targets += [[*parts, alias.name] for alias in node.names]
+        for t in targets:
+            stem = base.joinpath(*t)
+            for cand in (stem.with_suffix(".py"), stem / "__init__.py"):
+                if cand.is_file():
+                    out.add(cand)
+    return out
+
+
+def compiled_sources() -> list[Path]:
+    """The modules whose text a compiled kernel depends on, sorted.
+
+    Every module that compiles with :func:`njit`, and every package module those import at
+    module level, transitively: numba freezes the module-level values a kernel reads (the
+    record layout :mod:`edsr.fast_loop` derives from :mod:`edsr.trajectory`'s declaration, the
+    QP status codes of :mod:`edsr.qp.problem`) into the machine code, so an edit of the module
+    that defines them must recompile too.
+    """
+    todo = [p for p in _PACKAGE.rglob("*.py") if b"njit" in p.read_bytes()]
+    seen: set[Path] = set()
+    while todo:
+        path = todo.pop()
+        if path not in seen:
+            seen.add(path)
+            todo.extend(_package_imports(path) - seen)
+    return sorted(seen)
+
+
 def sources_digest() -> str:
-    """A digest of every module of the package that compiles with :func:`njit`.
+    """A digest of every module of :func:`compiled_sources`.
 
     Numba's on-disk cache is keyed by the source file of the compiled function only, so a
     kernel whose callees live in another module (``integrate`` inlines ``compensator``'s eq24)
-    would keep running its stale machine code after the callee is edited. The cache lives in
-    a directory named by this digest: any edit of a compiled module recompiles everything.
+    or whose compile-time constants come from another module would keep running its stale
+    machine code after that module is edited. The cache lives in a directory named by this
+    digest: any edit of such a module recompiles everything.
     """
     h = hashlib.sha256()
-    for path in sorted(_PACKAGE.rglob("*.py")):
-        text = path.read_bytes()
-        if b"njit" in text:
-            h.update(path.relative_to(_PACKAGE).as_posix().encode() + b"\0" + text)
+    for path in compiled_sources():
+        h.update(path.relative_to(_PACKAGE).as_posix().encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:16]
 
 

@@ -32,6 +32,7 @@ from .dynamics import unicycle_rates
 from .errors import InvalidScenario
 from .estimator import adaptive_rates_of
 from .hdv import HdvDriver, hdv_rates, hdv_rates_of
+from .integrate import STATE
 from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -351,30 +352,12 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
     """Trajectory of a :class:`edsr.fast_loop.FastRun` (grid signals recorded compiled);
     ``k0``: the run is a window from sample k0 on."""
     from . import fast_loop as fl
-    from .integrate import S_EDOT, S_GAMMA, S_GHAT, S_UAPP
+    from .integrate import SIG
 
-    Y = run.grid
-    rec = run.rec
-    sig = run.sig
-    samples = {
-        "u_s": rec[:, fl.R_US:fl.R_US + 2].copy(),
-        "phi": rec[:, fl.R_PHI:fl.R_PHI + 2].copy(),
-        "h": rec[:, fl.R_H:fl.R_H + 4].copy(),
-        "xi_h": rec[:, fl.R_XIH:fl.R_XIH + 2].copy(),
-        "disturbance": rec[:, fl.R_D:fl.R_D + 4].copy(),
-        "delta": rec[:, fl.R_DELTA:fl.R_DELTA + 4].copy(),
-        "triggered": rec[:, fl.R_TRIG] > 0,
-        "reasons": fl.reasons_texts(rec[:, fl.R_REASONS]),
-        "qp_status": fl.status_texts(rec[:, fl.R_STATUS]),
-        "solve_s": run.solve_s.copy(),
-        "e_pre": rec[:, fl.R_E:fl.R_E + 4].copy(),
-        "e_dot_pre": rec[:, fl.R_EDOT:fl.R_EDOT + 4].copy(),
-        "min_margin": rec[:, fl.R_MARGIN].copy(),
-    }
-    return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, Y, samples,
-                 sig[:, S_GAMMA:S_GAMMA + 2], sig[:, S_GHAT:S_GHAT + 2], run.termination,
-                 run.t_complete, wall0,
-                 recorded=(sig[:, S_UAPP:S_UAPP + 2], sig[:, S_EDOT:S_EDOT + 4]), k0=k0)
+    sig = {name: run.sig[:, SIG.slice(name)].reshape(-1, *SIG.shape(name)) for name in SIG.names}
+    return build(scenario, getattr(ctrl, "name", type(ctrl).__name__), seed, run.grid,
+                 fl.sample_arrays(run), sig["gamma"], sig["gamma_hat"], run.termination,
+                 run.t_complete, wall0, recorded=(sig["u_applied"], sig["e_dot"]), k0=k0)
 
 
 def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
@@ -392,9 +375,9 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
     dt, M = scenario.sim.inner_dt_s, scenario.sim.inner_steps
     N = Y.shape[0]
     t = np.arange(k0 * M, k0 * M + N) * dt
-    x = Y[:, :16].reshape(N, 4, 4)
-    xbar = Y[:, 16:20]
-    rho = Y[:, 20:22]
+    x = Y[:, STATE.slice("x")].reshape(N, *STATE.shape("x"))
+    xbar = Y[:, STATE.slice("xbar_h")]
+    rho = Y[:, STATE.slice("rho_hat")]
     u_s, h, xi_h, dist = samples["u_s"], samples["h"], samples["xi_h"], samples["disturbance"]
     Kr = u_s.shape[0]
     if recorded is not None:

@@ -36,3 +36,22 @@ def test_numba_cache_dir_is_the_digest() -> None:
     import numba
 
     assert Path(numba.config.CACHE_DIR).name == jit.sources_digest()
+
+
+def test_digest_follows_modules_that_define_compiled_constants(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """fast_loop's record offsets come from trajectory.SAMPLE_SIGNALS (through edsr.layout):
+    numba freezes them into the machine code, so adding a signal there must recompile, though
+    neither module compiles anything itself."""
+    pkg = tmp_path / "edsr"
+    shutil.copytree(Path(jit.__file__).parent, pkg,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(jit, "_PACKAGE", pkg)
+    names = {p.relative_to(pkg).as_posix() for p in jit.compiled_sources()}
+    assert {"trajectory.py", "layout.py", "qp/problem.py", "fast_loop.py"} <= names
+    assert not {"cli.py", "recording.py", "replay_cli.py"} & names
+    before = jit.sources_digest()
+    traj = pkg / "trajectory.py"
+    traj.write_text(traj.read_text().replace('("min_margin", ()),',
+                                             '("min_margin", ()), ("foo", (2,)),'))
+    assert jit.sources_digest() != before
