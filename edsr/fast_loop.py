@@ -27,7 +27,12 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   :data:`Scratch`, :data:`Solver` and :data:`edsr.integrate.Plant`, so no compiled function
   takes more than a handful of parameters; the grid signals (gamma, gamma_hat, the applied u,
   e_dot) are recorded during integration from each step's first stage
-  (:data:`edsr.integrate.SIGNALS`), not recomputed afterwards.
+  (:data:`edsr.integrate.SIG`), not recomputed afterwards;
+* every flat array is an :class:`edsr.layout.Layout` declared once, its offsets bound as module
+  ints that numba compiles in (``R_US = REC.u_s``): the record row :data:`REC` is derived from
+  :data:`edsr.trajectory.SAMPLE_SIGNALS` and read back by the same names
+  (:func:`sample_arrays`), the memory :data:`MEM`, the constants :data:`FPRM` and
+  :data:`JPRM`.
 
 Only the registered ``edsr`` and ``baseline`` controllers have a compiled form; other controller
 objects run on the reference kernel (:func:`edsr.simulator.simulate` decides).
@@ -298,7 +303,8 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     xih = rec[k, R_XIH:R_XIH + 2]
     _hdv_inputs(k, y, draws, f, j, xih)
     d = rec[k, R_D:R_D + 4]
-    d[:] = dist[k]
+    for q in range(4):
+        d[q] = dist[k, q]
     # true HDV derivative (hdv_rates)
     xdh = mem[M_XDH:M_XDH + 4]
     xdh[0], xdh[1], xdh[2], xdh[3] = hdv_rates_of(y[11], y[10], xih[0], xih[1], d[0], d[1],
@@ -345,10 +351,11 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
         hn[2] = h_after_event(h[2], xdh[2], fa2, fn2, inc)
         hn[3] = h_after_event(h[3], xdh[3], fa3, fn3, inc)
     # robust rows of eq19 at the box centred on (x_A, x_B, xbar_H, x_U)
-    centre[0:8] = y[0:8]
-    centre[8:12] = xbn
-    centre[12:16] = y[12:16]
-    centre[16:20] = 0.0
+    for q in range(16):
+        centre[q] = y[q]
+    for q in range(4):
+        centre[8 + q] = xbn[q]
+        centre[16 + q] = 0.0
     nc = spec.shape[0]
     rows_kernel(centre, half, hn, bprm, spec, rows[:, 0], rows[:, 1], rows[:, 2:6],
                 rows[:, 6:10])
@@ -414,10 +421,12 @@ def _held_of(rec_row: np.ndarray, t_k: float, held: np.ndarray) -> None:
     """The plant's held inputs (:mod:`edsr.integrate`'s ``held`` layout) of a sample record."""
     held[H_USA], held[H_PHIA] = rec_row[R_US], rec_row[R_PHI]
     held[H_USB], held[H_PHIB] = rec_row[R_US + 1], rec_row[R_PHI + 1]
-    held[H_XIH:H_XIH + 2] = rec_row[R_XIH:R_XIH + 2]
-    held[H_D:H_D + 4] = rec_row[R_D:R_D + 4]
-    held[H_H:H_H + 4] = rec_row[R_H:R_H + 4]
-    held[H_VREF:H_VREF + 2] = rec_row[R_VREF:R_VREF + 2]
+    for q in range(2):
+        held[H_XIH + q] = rec_row[R_XIH + q]
+        held[H_VREF + q] = rec_row[R_VREF + q]
+    for q in range(4):
+        held[H_D + q] = rec_row[R_D + q]
+        held[H_H + q] = rec_row[R_H + q]
     held[H_TK] = t_k
 
 
@@ -432,8 +441,9 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
     xi = mem[M_XI:M_XI + 4]
     if outcome != -2:
         if outcome == 1:
-            xi[:] = z[:4]
-            rec[k, R_DELTA:R_DELTA + 4] = z[4:8]
+            for q in range(4):
+                xi[q] = z[q]
+                rec[k, R_DELTA + q] = z[4 + q]
         else:
             rec[k, R_DELTA:R_DELTA + 4] = math.nan
             if j[J_FALLBACK] == 2:
@@ -447,20 +457,24 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
             if r == 0 or val < m:
                 m = val
         rec[k, R_MARGIN] = m
-        mem[M_XEV:M_XEV + 16] = y[0:16]
-        mem[M_XBEV:M_XBEV + 4] = mem[M_XBN:M_XBN + 4]
-        mem[M_H:M_H + 4] = mem[M_HN:M_HN + 4]
+        for q in range(16):
+            mem[M_XEV + q] = y[q]
+        for q in range(4):
+            mem[M_XBEV + q] = mem[M_XBN + q]
+            mem[M_H + q] = mem[M_HN + q]
         stop = outcome != 1 and j[J_FALLBACK] == 0
         if not stop:
-            y[16:20] = mem[M_XBEV:M_XBEV + 4]
+            for q in range(4):
+                y[16 + q] = mem[M_XBEV + q]
     else:
         stop = False
         rec[k, R_DELTA:R_DELTA + 4] = math.nan
         rec[k, R_MARGIN] = math.nan
     rec[k, R_US], rec[k, R_US + 1] = xi[0], xi[2]
     rec[k, R_PHI], rec[k, R_PHI + 1] = xi[1], xi[3]
-    rec[k, R_H:R_H + 4] = mem[M_H:M_H + 4]
-    rec[k, R_VREF:R_VREF + 2] = mem[M_VREF:M_VREF + 2]
+    for q in range(4):
+        rec[k, R_H + q] = mem[M_H + q]
+    rec[k, R_VREF], rec[k, R_VREF + 1] = mem[M_VREF], mem[M_VREF + 1]
     if stop:
         return C_STOP
     _held_of(rec[k], k * f[F_TS], held)

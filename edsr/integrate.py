@@ -135,6 +135,20 @@ def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.
 
 
 @njit(inline=True)
+def _knot_index(knots: np.ndarray, t: float) -> int:
+    """The last k with knots[k] <= t (-1 if none), knots increasing: np.searchsorted(knots, t,
+    side="right") - 1, written out (numba's searchsorted costs seconds of compile time)."""
+    lo, hi = 0, knots.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if knots[mid] <= t:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
+
+
+@njit(inline=True)
 def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
           vals: np.ndarray) -> float:
     """gamma_i(t) (eq5), as :meth:`edsr.attacks.AttackSignal.gamma`."""
@@ -147,7 +161,7 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
         eta = eq30_eta(prm[P_ETA + i], prm[P_OMEGA + i], prm[P_PHASE + i], t)
         kappa = prm[P_KAPPA + i]
     else:
-        k = np.searchsorted(knots, t, side="right") - 1
+        k = _knot_index(knots, t)
         if k < 0:
             return 0.0
         eta = vals[i, k]
@@ -159,8 +173,8 @@ def gamma(i: int, t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray
 def _time_part(t: float, prm: np.ndarray, iprm: np.ndarray, knots: np.ndarray,
                vals: np.ndarray, out: np.ndarray, n: int, o: int) -> None:
     """out[n, o:o + 4] = [gamma_A, gamma_B, exp(-c_A t^2), exp(-c_B t^2)] at t."""
-    out[n, o] = gamma(0, t, prm, iprm, knots, vals)
-    out[n, o + 1] = gamma(1, t, prm, iprm, knots, vals)
+    for i in range(2):   # A, B (a loop: one inlined copy of gamma, for compile time)
+        out[n, o + i] = gamma(i, t, prm, iprm, knots, vals)
     out[n, o + 2] = eq24_decay(t, prm[P_CA])
     out[n, o + 3] = eq24_decay(t, prm[P_CB])
 
@@ -270,9 +284,9 @@ def fill_time_rows(k: int, ts: float, dt: float, M: int, plant: Any) -> None:
         for m in range(M):
             t = t_k + m * dt
             n = kk * M + m
-            _time_part(t, prm, iprm, knots, vals, tab, n, 0)
-            _time_part(t + h2, prm, iprm, knots, vals, tab, n, 4)
-            _time_part(t + dt, prm, iprm, knots, vals, tab, n, 8)
+            for st in range(3):   # t, t + dt/2, t + dt (one inlined _time_part)
+                _time_part(t if st == 0 else (t + h2 if st == 1 else t + dt), prm, iprm, knots,
+                           vals, tab, n, 4 * st)
         filled[0] = kk + 1   # after the rows: a reader that sees kk + 1 sees them
 
 
@@ -325,18 +339,18 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k1[i]
         else:
-            for i in range(N_Y):
-                ys[i] = y[i] + h2 * k1[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau2),
-                 reference_speed(rb0, dub, tau2), k2)
-            for i in range(N_Y):
-                ys[i] = y[i] + h2 * k2[i]
-            _rhs(ys, held, tp, 4, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau2),
-                 reference_speed(rb0, dub, tau2), k3)
-            for i in range(N_Y):
-                ys[i] = y[i] + dt * k3[i]
-            _rhs(ys, held, tp, 8, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau3),
-                 reference_speed(rb0, dub, tau3), k4)
+            # stages 2-4 in a loop: one inlined copy of _rhs instead of three (compile time);
+            # ys = y + h2 k1, y + h2 k2, y + dt k3 at t + dt/2, t + dt/2, t + dt
+            for st in range(1, 4):
+                last = st == 3
+                c = dt if last else h2
+                prev = work[st - 1]
+                for i in range(N_Y):
+                    ys[i] = y[i] + c * prev[i]
+                tau_s = tau3 if last else tau2
+                _rhs(ys, held, tp, 8 if last else 4, comp, use_held, fu0, fu1, kc,
+                     reference_speed(ra0, dua, tau_s), reference_speed(rb0, dub, tau_s),
+                     work[st])
             for i in range(N_Y):
                 ys[i] = y[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if _diverged(ys):
@@ -350,9 +364,8 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
 def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
                   use_held: bool, plant: Any, sig_row: np.ndarray, work: np.ndarray) -> None:
     """The :data:`SIGNALS` at one point (a run's last, where no step starts)."""
-    tp2 = np.empty((1, 4))
-    _time_part(t, plant.prm, plant.iprm, plant.knots, plant.vals, tp2, 0, 0)
-    tp = tp2[0]
+    _time_part(t, plant.prm, plant.iprm, plant.knots, plant.vals, work, 1, 0)
+    tp = work[1]
     kc = rhs_consts(plant.prm, plant.iprm)
     fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)
     out = work[0]

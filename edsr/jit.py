@@ -3,7 +3,8 @@
 Kernels elsewhere are written as plain Python functions over floats and arrays and decorated
 with :func:`njit`. With numba installed they are compiled on first call and cached on disk
 (``cache=True``, in a directory named by :func:`sources_digest`, so that an edit of any
-compiled module recompiles its compiled callers too), with numpy's error model (x / 0 gives
+compiled module, or of a module whose values the kernels compile in as constants, recompiles
+its compiled callers too), with numpy's error model (x / 0 gives
 inf or nan, which the simulator reports as divergence, instead of raising); without it they
 stay Python (slow, same results), and :data:`AVAILABLE` says so. ``fastmath`` stays off: the
 kernels must round exactly like the reference.

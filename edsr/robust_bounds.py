@@ -101,7 +101,7 @@ def robust_arrays(centre: np.ndarray, half: np.ndarray, h: np.ndarray,
     return b, c, gmin, gmax
 
 
-@njit
+@njit(inline=True)
 def _lo_hi(centre: np.ndarray, half: np.ndarray, d: int) -> tuple[float, float]:
     # exactly the reference's corner coordinates: lo and lo + 2 half
     lo = centre[d] - half[d]
