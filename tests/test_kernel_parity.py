@@ -1,10 +1,17 @@
-"""Parity as a property: the fast and the reference kernel agree on every generated run.
+"""Parity as a property: the fast and the reference kernel agree on every generated run,
+and both satisfy the equations' oracles (``tests/_equation_oracles.py``).
 
 Runs are drawn from :func:`property_tests.strategies.cases` (attack, HDV behaviour, initial
 states, parameter perturbations, seed), on top of one of the kernel-relevant options (the
 hand-picked option list of ``tests/test_fast_loop.py``, drawn instead of enumerated), for both
 controllers. Every grid signal and every sample signal of the two trajectories is compared,
 and the discrete outcome (termination, trigger reasons, QP statuses) must be equal.
+
+Agreement alone cannot fail on a bug in a function both kernels share (each equation is
+written once), so each of the two runs is also checked against independent numpy restatements
+of eq5, eq23, eq24 and eq25 on its grid (:func:`_equation_oracles.assert_equations_hold`):
+a sign flipped in ``edsr.compensator.gamma_hat_of`` fails both kernels' runs
+(``test_a_planted_shared_equation_bug_is_caught``).
 
 Tolerance: ``RTOL = ATOL = 1e-7``. Both kernels call the same model functions (each equation
 once, docs/MODEL_CHOICES.md), so given the same inputs the plant steps are bit-identical
@@ -27,6 +34,7 @@ import os
 
 import numpy as np
 import pytest
+from _equation_oracles import assert_equations_hold, violations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -106,6 +114,8 @@ def test_kernels_agree_on_generated_runs(case_controller: tuple[Case, str]) -> N
     fast = simulate(sc, controller, seed=case.seed)
     ref = simulate(sc.with_overrides(["sim.kernel=reference"]), controller, seed=case.seed)
     diffs = assert_same_run(fast, ref)
+    assert_equations_hold(fast)
+    assert_equations_hold(ref)
     COUNT[0] += 1
     for k, v in diffs.items():
         LARGEST[k] = max(LARGEST.get(k, 0.0), v)
@@ -132,3 +142,33 @@ def test_a_planted_kernel_difference_is_caught() -> None:
     bent[len(bent) // 2, 0] += 1e-6
     with pytest.raises(AssertionError, match="gamma_hat"):
         assert_same_run(dataclasses.replace(fast, gamma_hat=bent), fast)
+
+
+def test_the_oracles_hold_on_every_controller_and_kernel() -> None:
+    """Positive control: an unbroken 1 s run of each controller on each kernel meets every
+    oracle (eq5, eq23, eq24, eq25 all checked)."""
+    for controller in ("edsr", "baseline", "edsr_repaired"):
+        for kernel in ("fast", "reference"):
+            sc = Case(base=(*BASE, "sim.t_final_s=1.0", f"sim.kernel={kernel}")).scenario()
+            traj = simulate(sc, controller, seed=0)
+            assert set(violations(traj)) == {"eq5", "eq23", "eq24", "eq25"}
+            assert_equations_hold(traj)
+
+
+@pytest.mark.parametrize("law", ["eq24", "eq23", "eq25"])
+def test_a_planted_shared_equation_bug_is_caught(law: str) -> None:
+    """Negative control: a trajectory whose recorded grid follows a law with its sign flipped
+    (what a sign flipped in the one shared implementation records on both kernels) fails."""
+    import dataclasses
+
+    traj = simulate(Case(base=BASE).scenario(), "edsr", seed=0)
+    assert_equations_hold(traj)
+    if law == "eq24":
+        bent = dataclasses.replace(traj, gamma_hat=-traj.gamma_hat)
+    elif law == "eq23":
+        bent = dataclasses.replace(traj, u_applied=traj.u_applied + 2 * traj.gamma_hat)
+    else:
+        rho = traj.rho_hat[0] - (traj.rho_hat - traj.rho_hat[0])
+        bent = dataclasses.replace(traj, rho_hat=rho)
+    with pytest.raises(AssertionError, match=law):
+        assert_equations_hold(bent)
