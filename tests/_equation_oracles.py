@@ -10,11 +10,13 @@ satisfy them on its integration grid:
   (``sinusoid``), eta_i(t) exp(kappa_i(t) t) piecewise constant on the knots (``piecewise``);
 * eq22 (or the reference model of ``compensator.error = "reference_model"``): the error the
   compensator is fed, e = v - v_d, or v - v_ref with v_ref(t0) = v(t0), v_ref' = u^s;
-* eq24: gamma_hat = e / (|e| + exp(-c t^2)) exp(rho_hat) (``evaluation = "continuous"``);
+* eq24: gamma_hat = e / (|e| + exp(-c t^2)) exp(rho_hat) (``evaluation = "continuous"``),
+  exp(-c t^2) floored at ``compensator.boundary_layer`` where that option is set;
 * eq23: u = u^s - gamma_hat (without ``qp.input_bounds = "saturate_applied"``);
-* eq25: rho_hat' = alpha |e|, bracketed over each grid step: the increment lies between
-  dt alpha min(|e_n|, |e_n+1|) and dt alpha max(|e_n|, |e_n+1|) (from 0 where e changes
-  sign), with a slack of a fraction of the bracket (|e| need not be monotone within a step).
+* eq25: rho_hat' = alpha |e| (+ ``compensator.rho_drift`` r where set), bracketed over each
+  grid step: the increment lies between dt (alpha min(|e_n|, |e_n+1|) + r) and
+  dt (alpha max(|e_n|, |e_n+1|) + r) (the min is 0 where e changes sign), with a slack of a
+  fraction of the bracket (|e| need not be monotone within a step).
 
 The baseline does not compensate: gamma_hat = 0 and rho_hat stays at rho0.
 
@@ -108,7 +110,8 @@ def violations(traj: Trajectory) -> dict[str, float]:
     compensates = traj.controller != "baseline"   # the baseline: gamma_hat = 0, rho_hat fixed
     if "eq24" in checked:
         c = np.asarray(traj.scenario.compensator.c, float)
-        decay = np.exp(-c[None, :] * traj.t[:, None] ** 2)
+        floor = np.asarray(getattr(traj.scenario.compensator, "boundary_layer", (0.0, 0.0)))
+        decay = np.maximum(np.exp(-c[None, :] * traj.t[:, None] ** 2), floor[None, :])
         ghat = np.where(e == 0.0, 0.0, e / (np.abs(e) + decay) * np.exp(traj.rho_hat))
         ghat = ghat if compensates else np.zeros_like(ghat)
         out["eq24"] = excess(traj.gamma_hat, ghat, TOL, TOL)
@@ -119,10 +122,12 @@ def violations(traj: Trajectory) -> dict[str, float]:
         dt = np.diff(traj.t)[:, None]
         a0, a1 = np.abs(e[:-1]), np.abs(e[1:])
         rate = dt * alpha[None, :]
+        drift = dt * np.asarray(getattr(traj.scenario.compensator, "rho_drift", (0.0, 0.0)))
         lo = rate * np.minimum(a0, a1)
         hi = rate * np.maximum(a0, a1)
         # where e changes sign within the step, |e| passes through 0
-        lo = np.where(np.sign(e[1:]) * np.sign(e[:-1]) < 0, 0.0, lo)
+        lo = np.where(np.sign(e[1:]) * np.sign(e[:-1]) < 0, 0.0, lo) + drift
+        hi = hi + drift
         if not compensates:
             lo, hi = np.zeros_like(lo), np.zeros_like(hi)
         slack = EQ25_REL * (hi - lo) + rate * EQ25_ABS_MPS
