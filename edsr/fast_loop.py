@@ -57,8 +57,12 @@ from .integrate import (
     N_WORK,
     P_ALA,
     P_ALB,
+    P_BLA,
+    P_BLB,
     P_CA,
     P_CB,
+    P_DRA,
+    P_DRB,
     S_EDOT,
     S_UAPP,
     fill_time_rows,
@@ -438,9 +442,10 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
                 ea, eb = y[3] - mem[M_VREF], y[7] - mem[M_VREF + 1]
             else:
                 ea, eb = y[3] - vd, y[7] - vd
-            comp[0] = gamma_hat(t_k, ea, y[20], pprm[P_CA])
-            comp[1] = gamma_hat(t_k, eb, y[21], pprm[P_CB])
-            comp[2], comp[3] = rho_hat_rate(ea, pprm[P_ALA]), rho_hat_rate(eb, pprm[P_ALB])
+            comp[0] = gamma_hat(t_k, ea, y[20], pprm[P_CA], pprm[P_BLA])
+            comp[1] = gamma_hat(t_k, eb, y[21], pprm[P_CB], pprm[P_BLB])
+            comp[2] = rho_hat_rate(ea, pprm[P_ALA], pprm[P_DRA])
+            comp[3] = rho_hat_rate(eb, pprm[P_ALB], pprm[P_DRB])
         else:
             comp[:] = 0.0
     n0 = n_grid[0]

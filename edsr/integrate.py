@@ -58,7 +58,8 @@ N_WORK = N_Y + 6
 # indices into the float parameter vector
 P_LW, P_VD, P_ULO, P_UHI, P_CA, P_CB, P_ALA, P_ALB = range(8)
 P_ETA, P_KAPPA, P_OMEGA, P_PHASE, P_ONSET = 8, 10, 12, 14, 16
-N_PRM = 18
+P_BLA, P_BLB, P_DRA, P_DRB = 18, 19, 20, 21   # compensator.boundary_layer, .rho_drift
+N_PRM = 22
 # indices into the int parameter vector
 I_SATURATE, I_PAPER_HEADING, I_COMPENSATES, I_HOLD_COMP, I_SCHEME, I_ATTACK, I_REFMODEL = range(7)
 N_IPRM = 7
@@ -75,7 +76,8 @@ Plant = namedtuple("Plant", ["prm", "iprm", "knots", "vals", "ttab", "tfill"])
 Record = namedtuple("Record", ["grid", "sig"])
 #: The scalar constants of :func:`_rhs`, read once per sample from :class:`Plant`'s prm/iprm.
 RhsConsts = namedtuple("RhsConsts", ["lw", "vd", "al_a", "al_b", "u_lo", "u_hi", "saturate",
-                                     "paper_heading", "compensates"])
+                                     "paper_heading", "compensates", "bl_a", "bl_b", "dr_a",
+                                     "dr_b"])
 
 
 def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.ndarray,
@@ -92,6 +94,8 @@ def plant_params(scenario: Scenario, compensates: bool) -> tuple[np.ndarray, np.
     prm[P_OMEGA:P_OMEGA + 2] = att.omega
     prm[P_PHASE:P_PHASE + 2] = att.phase
     prm[P_ONSET:P_ONSET + 2] = att.onset_s
+    prm[P_BLA], prm[P_BLB] = comp.boundary_layer
+    prm[P_DRA], prm[P_DRB] = comp.rho_drift
     iprm = np.zeros(N_IPRM, dtype=np.int64)
     iprm[I_SATURATE] = scenario.qp.input_bounds == "saturate_applied"
     iprm[I_PAPER_HEADING] = scenario.estimator.heading_model == "paper"
@@ -142,7 +146,8 @@ def rhs_consts(prm: np.ndarray, iprm: np.ndarray) -> Any:
     """The :class:`RhsConsts` of a run's parameter vectors."""
     return RhsConsts(prm[P_LW], prm[P_VD], prm[P_ALA], prm[P_ALB], prm[P_ULO], prm[P_UHI],
                      iprm[I_SATURATE] == 1, iprm[I_PAPER_HEADING] == 1,
-                     iprm[I_COMPENSATES] == 1)
+                     iprm[I_COMPENSATES] == 1, prm[P_BLA], prm[P_BLB], prm[P_DRA],
+                     prm[P_DRB])
 
 
 @njit(inline=True)
@@ -164,9 +169,9 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
     elif kc.compensates:
         ea, eb = y[3] - vd_a, y[7] - vd_b
-        ga = gamma_hat_of(ea, tp[o + 2], y[20])
-        gb = gamma_hat_of(eb, tp[o + 3], y[21])
-        ra, rb = rho_hat_rate(ea, kc.al_a), rho_hat_rate(eb, kc.al_b)
+        ga = gamma_hat_of(ea, tp[o + 2], y[20], kc.bl_a)
+        gb = gamma_hat_of(eb, tp[o + 3], y[21], kc.bl_b)
+        ra, rb = rho_hat_rate(ea, kc.al_a, kc.dr_a), rho_hat_rate(eb, kc.al_b, kc.dr_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
     ua = applied_input(held[0], ga, kc.saturate, kc.u_lo, kc.u_hi)

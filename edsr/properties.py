@@ -172,6 +172,26 @@ class UubBound:
     rationale: str
 
 
+def envelope_margin(scenario: Scenario) -> tuple[float, float] | None:
+    """The margins m_i of the envelope gain, or None when the compensator is not one.
+
+    The compensator dominates Assumption 1's envelope from t0 when it is fed e_c = v - v_ref
+    (``compensator.error = "reference_model"``, so e_c(t0) = 0), eq25 drifts at least at
+    kappa_bar (``compensator.rho_drift``), eq24 has a boundary layer and exp(rho0_i) =
+    (1 + m_i) eta_bar with m_i > 0: then exp(rho_hat_i(t)) >= (1 + m_i) |gamma_i(t)| for every
+    attack of Assumption 1 (claim ``repaired_envelope_dominance``).
+    """
+    att, comp = scenario.attack, scenario.compensator
+    if comp.error != "reference_model":
+        return None
+    if min(comp.boundary_layer) <= 0 or min(comp.rho_drift) < att.kappa_bar:
+        return None
+    margin = tuple(math.exp(r) / att.eta_bar - 1.0 for r in comp.rho0)
+    if min(margin) <= 0:
+        return None
+    return (margin[0], margin[1])
+
+
 def uub_bound(scenario: Scenario) -> UubBound:
     """Ultimate bound and settling time of the speed error, from the scenario's parameters.
 
@@ -199,6 +219,9 @@ def uub_bound(scenario: Scenario) -> UubBound:
 
         B_i = 2 kappa_bar / alpha_i + w_v          (paper: 2 * 0.5 / 1 + 1 = 2 m/s)
 
+    (With the envelope gain and eq24's boundary layer of the repair, :func:`envelope_margin`,
+    the bound is proved instead: B_i = max(eps_bl_i, 1) / m_i, t_settle = 0.)
+
     The settling time allows each CAV to reach v_d from its initial speed at the input bound
     and the compensator to catch up with the largest net disturbance eta_bar + max|u| at the
     rate alpha_i B_i:
@@ -217,6 +240,15 @@ def uub_bound(scenario: Scenario) -> UubBound:
     UubBound
     """
     att, cav, comp = scenario.attack, scenario.cav, scenario.compensator
+    margin = envelope_margin(scenario)
+    if margin is not None:
+        layer = tuple(max(b, 1.0) / m for b, m in zip(comp.boundary_layer, margin, strict=True))
+        return UubBound(bound_mps=(layer[0], layer[1]), necessary_mps=(0.0, 0.0),
+                        t_settle_s=0.0,
+                        rationale="envelope gain with eq24's boundary layer: exp(rho_hat) >= "
+                                  "(1 + m_i)|gamma| from t0 and B_i = max(eps_bl_i, 1) / m_i "
+                                  "is forward invariant from e_c(t0) = 0, so t_settle = 0 "
+                                  "(edsr.properties.uub_bound, docs/REPAIR.md)")
     w_v = scenario.trigger.w[3]
     u_abs = max(abs(cav.u_min), abs(cav.u_max))
     necessary = tuple(att.kappa_bar / a for a in comp.alpha)

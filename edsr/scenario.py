@@ -419,6 +419,10 @@ class Compensator(_Section):
     ``error`` is the signal eq24 and eq25 are fed: ``v_d`` (eq22, eps = v - v_d, the paper) or
     ``reference_model`` (not the paper's: eps = v - v_ref with v_ref' = u^s, v_ref(t0) = v(t0),
     so the compensator cancels the attack and not the QP's own command; docs/REPAIR.md, F1).
+    ``boundary_layer`` (m/s, not the paper's: 0) floors eq24's exp(-c t^2), so the relay is a
+    linear law of slope exp(rho_hat)/boundary_layer near eps = 0 (F13); ``rho_drift`` (1/s, not
+    the paper's: 0) is added to eq25's rate, rho_hat' = alpha |eps| + rho_drift, so that with
+    rho_drift = kappa_bar the gain follows Assumption 1's envelope from t0 (F14).
     """
 
     SECTION: ClassVar[str] = "compensator"
@@ -427,10 +431,13 @@ class Compensator(_Section):
     rho0: Pair = (0.0, 0.0)
     evaluation: str = "continuous"
     error: str = "v_d"
+    boundary_layer: Pair = (0.0, 0.0)
+    rho_drift: Pair = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         self._positive("c", "alpha")
         self._finite("rho0")
+        self._nonnegative("boundary_layer", "rho_drift")
         self._choice("evaluation", ("continuous", "hold"))
         self._choice("error", ("v_d", "reference_model"))
 

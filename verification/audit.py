@@ -42,10 +42,12 @@ from typing import Any
 import numpy as np
 
 from edsr.attacks import EXP_MAX, AttackSignal
+from edsr.controllers.repaired import RK4_STEP_BOUND
 from edsr.properties import (
     PropertyResult,
     compensator_error,
     compensator_sanity,
+    envelope_margin,
     forward_invariance,
     qp_feasibility,
     qp_solutions_valid,
@@ -484,12 +486,23 @@ def theorem_of(controller: str) -> str:
 
 def sampled_horizon_s(traj: Trajectory, params: AuditParameters) -> float:
     """The longest horizon on which eq24, integrated with step h = ``sim.inner_dt_s``, can
-    track Assumption 1's attack within the UUB bound B: its relay chatter is about
-    h |gamma| / 2 <= h eta_bar exp(kappa_bar t) / 2, which exceeds B after
-    ln(2 B / (h eta_bar)) / kappa_bar seconds (docs/AUDIT.md, sampled-data section)."""
+    track Assumption 1's attack within the UUB bound B.
+
+    The paper's relay (no boundary layer): its chatter is about h |gamma| / 2 <= h eta_bar
+    exp(kappa_bar t) / 2, which exceeds B after ln(2 B / (h eta_bar)) / kappa_bar seconds
+    (docs/AUDIT.md, sampled-data section). With the envelope gain and eq24's boundary layer
+    (:func:`edsr.properties.envelope_margin`): RK4 on the layer's linear part stays stable while
+    h exp(rho_hat) / eps_bl <= RK4_STEP_BOUND (claims ``repaired_rk4_layer_*``), and
+    rho_hat(t) <= rho0 + (rho_drift + alpha B) t while |e_c| <= B, so the horizon is
+    min_i (ln(RK4_STEP_BOUND eps_bl_i / h) - rho0_i) / (rho_drift_i + alpha_i B_i).
+    """
     sc = traj.scenario
     b = min(params.uub_bound_mps)
-    h, att = sc.sim.inner_dt_s, sc.attack
+    h, att, comp = sc.sim.inner_dt_s, sc.attack, sc.compensator
+    if envelope_margin(sc) is not None:
+        return min(math.log(RK4_STEP_BOUND * comp.boundary_layer[i] / h) - comp.rho0[i]
+                   for i in range(2)) / max(comp.rho_drift[i] + comp.alpha[i]
+                                            * params.uub_bound_mps[i] for i in range(2))
     return math.log(max(2.0 * b / (h * att.eta_bar), 1.0)) / att.kappa_bar
 
 
@@ -500,7 +513,9 @@ def horizon_covers_settling(traj: Trajectory, params: AuditParameters) -> Check:
     ok = params.t_settle_s <= traj.t_end <= t_max
     return Check(name="horizon_covers_settling", held=bool(ok),
                  first_violation_t=None if ok else float(min(traj.t_end, t_max)),
-                 source="Theorem 1' (t_settle <= T <= ln(2B/(h eta_bar))/kappa_bar)",
+                 source="Theorem 1' (t_settle <= T <= sampled_horizon_s: ln(2B/(h eta_bar))"
+                        "/kappa_bar, or with the envelope gain (ln(2.5 eps_bl/h) - rho0)/"
+                        "(kappa_bar + alpha B))",
                  detail=f"run {traj.termination} at t_end={traj.t_end:.3f}s; required in "
                         f"[t_settle={params.t_settle_s:.3f}s, {t_max:.3f}s]")
 
@@ -566,11 +581,15 @@ def proof_conditions_prime(traj: Trajectory, params: AuditParameters) -> tuple[C
         tail = bool(t[-1] >= params.t1_s)
         out.append(_from_condition(
             cond.rho_hat_integral(t, ec, rho, gam, alpha=sc.compensator.alpha[i],
-                                  rho0=sc.compensator.rho0[i]),
+                                  rho0=sc.compensator.rho0[i],
+                                  drift=sc.compensator.rho_drift[i]),
             name=f"rho_hat_integral_{name}", source="eq25 fed e_c", cut_note=""))
+        floor = sc.compensator.boundary_layer[i]
+        # with eq24's boundary layer, dominance is claimed outside the layer's bound, B_i
+        radius = params.uub_bound_mps[i] if floor > 0 else params.upsilon_radius_mps
         out.append(_from_condition(
-            cond.strong_dominance(t, ec, rho, gam, kappa=params.upsilon_radius_mps,
-                                  c=sc.compensator.c[i], t1_s=params.t1_s),
+            cond.strong_dominance(t, ec, rho, gam, kappa=radius, c=sc.compensator.c[i],
+                                  t1_s=params.t1_s, floor=floor),
             name=f"strong_dominance_{name}", source="claim repaired_strong_dominance",
             cut_note="", vacuous=not tail))
     return tuple(out)

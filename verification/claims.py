@@ -417,6 +417,115 @@ def _claims() -> tuple[Claim, ...]:
     )
 
 
+def repaired_parameters() -> dict[str, Fraction]:
+    """Exact parameters of Theorem 1''s envelope steps, from the repair's declared constants
+    (:mod:`edsr.controllers.repaired`): ``margin`` m (exp(rho0) = (1 + m) eta_bar), ``bl`` the
+    boundary layer eps_bl (m/s), ``h`` the integration step (s), ``rk4_bound`` the RK4
+    stability bound on h exp(rho_hat) / eps_bl that H6 keeps, plus :data:`P`."""
+    from edsr.controllers.repaired import BOUNDARY_LAYER_MPS, ENVELOPE_MARGIN, RK4_STEP_BOUND
+
+    return {**P, "margin": _q(ENVELOPE_MARGIN), "bl": _q(BOUNDARY_LAYER_MPS),
+            "h": _q(Scenario().sim.inner_dt_s), "rk4_bound": _q(RK4_STEP_BOUND)}
+
+
+def _envelope_claims() -> tuple[Claim, ...]:
+    """Theorem 1''s dominance and UUB steps for the envelope gain with a boundary layer
+    (``compensator.rho_drift = kappa_bar``, ``compensator.boundary_layer = eps_bl >= 1``): with
+    z = exp(rho_hat) >= (1 + m) eta_bar exp(kappa_bar t) >= (1 + m) |gamma| and
+    gamma_hat = z e_c / (|e_c| + eps_bl), d/dt e_c^2 <= 0 wherever |e_c| >= eps_bl / m, so
+    |e_c| <= eps_bl / m is forward invariant from e_c(t0) = 0 (continuous time)."""
+    R = repaired_parameters()
+    params = tuple(sorted(R.items()))
+    m, bl, eta_bar = R["margin"], R["bl"], R["eta_bar"]
+    x = var("x")[0]
+    y_env = Hypothesis(name="envelope gain: z - (1 + m) eta_bar e >= 0",
+                       poly=z - (1 + m) * eta_bar * e,
+                       source="eq25 with rho_drift = kappa_bar: rho_hat(t) = ln((1 + m) eta_bar) "
+                              "+ kappa_bar t + alpha int_0^t |e_c| >= ln((1 + m) eta_bar) + "
+                              "kappa_bar t (audit: rho_hat_integral); exp is increasing")
+    y_a1 = Hypothesis(name="Assumption 1: eta_bar e - g >= 0", poly=eta_bar * e - g,
+                      source="Assumption 1, e = exp(kappa_bar t), |sin| <= 1")
+    y_g = Hypothesis(name="g >= 0", poly=g, source="g = |gamma|")
+    y_dom = Hypothesis(name="dominance: z - (1 + m) g >= 0", poly=z - (1 + m) * g,
+                       source="claim repaired_envelope_dominance")
+    y_layer = Hypothesis(name="outside the layer: m r - eps_bl >= 0", poly=m * r - bl,
+                         source="|e_c| >= eps_bl / m")
+    V_E1 = Variable(name="e", meaning="exp(kappa_bar t), Assumption 1 envelope", domain="e >= 1")
+    V_ZE = Variable(name="z", meaning="exp(rho_hat), the envelope gain", domain="z >= 0")
+    V_RC = Variable(name="r", meaning="|e_c| = |v - v_ref| (m/s)", domain="r >= 0")
+    V_QC = Variable(name="q", meaning="sign(e_c) gamma (m/s^2)", domain="-g <= q <= g")
+    layer = ("eq24 with the boundary layer: gamma_hat = z e_c / (|e_c| + max(exp(-c t^2), "
+             "eps_bl)) and eps_bl >= 1 >= exp(-c t^2), so the denominator is |e_c| + eps_bl "
+             "exactly; multiplied through by |e_c| + eps_bl > 0. " + _SIGN_TRICK)
+    rk4 = 1 - x + F(1, 2) * x**2 - F(1, 6) * x**3 + F(1, 24) * x**4   # RK4's amplification on y' = -lambda y
+    return (
+        Claim(
+            name="repaired_envelope_dominance", equation="Theorem 1' (envelope gain)",
+            statement="with rho_hat' = alpha |e_c| + kappa_bar and exp(rho_hat(0)) = (1 + m) "
+                      "eta_bar: exp(rho_hat(t)) >= (1 + m) |gamma(t)| for every t >= 0 and every "
+                      "attack of Assumption 1, whatever its onset",
+            variables=(V_G, V_E1, V_ZE), hypotheses=(y_g, y_a1, y_env),
+            target=z - (1 + m) * g,
+            polynomialization="z = exp(rho_hat), e = exp(kappa_bar t), g = |gamma|: their "
+                              "links to t forgotten (relaxation).",
+            parameters=params,
+            note="This is what F14 lacked: eq25 alone adapts only after |e_c| has grown, so a "
+                 "late onset at eta_bar exp(kappa_bar t_on) meets a gain still at exp(rho0).",
+        ),
+        Claim(
+            name="repaired_layer_vdot_nonpositive", equation="Theorem 1' (boundary layer)",
+            statement="if exp(rho_hat) >= (1 + m)|gamma| and |e_c| >= eps_bl / m, then "
+                      "d/dt e_c^2 = 2 e_c (gamma - gamma_hat) <= 0 (eq24 with the layer)",
+            variables=(V_RC, V_QC, V_G, V_ZE),
+            hypotheses=(Y_R, Y_GQ1, Y_GQ2, y_g, y_dom, y_layer),
+            target=2 * r**2 * z - 2 * r * q * (r + bl),
+            polynomialization=layer, parameters=params,
+            note="So |e_c| <= eps_bl / m is forward invariant, and e_c(t0) = 0 (v_ref(t0) = "
+                 "v(t0)) puts the run in it from t0: the UUB bound holds with t_settle = 0 in "
+                 "continuous time.",
+        ),
+        Claim(
+            name="repaired_layer_strong_dominance", equation="Theorem 1' (boundary layer)",
+            statement="if exp(rho_hat) >= (1 + m)|gamma| and |e_c| >= eps_bl / m, then "
+                      "exp(rho_hat) >= |gamma| (1 + eps_bl / |e_c|) (strong dominance with the "
+                      "layer; the audit's strong_dominance_A/B)",
+            variables=(V_RC, V_G, V_ZE), hypotheses=(Y_R, y_g, y_dom, y_layer),
+            target=r * z - g * (r + bl),
+            polynomialization="multiplied by r = |e_c| > 0; z, g free (relaxation).",
+            parameters=params,
+        ),
+        Claim(
+            name="repaired_rk4_layer_stable", equation="Theorem 1' (H6, sampled data)",
+            statement="RK4 on e' = -lambda e (the layer's linear part, lambda = exp(rho_hat) / "
+                      "eps_bl) does not amplify: |R(x)| <= 1 for x = h lambda in [0, rk4_bound]",
+            variables=(Variable(name="x", meaning="h exp(rho_hat) / eps_bl", domain="x >= 0"),),
+            hypotheses=(Hypothesis(name="x >= 0", poly=x, source="h, exp(rho_hat), eps_bl > 0"),
+                        Hypothesis(name="rk4_bound - x >= 0", poly=R["rk4_bound"] - x,
+                                   source="H6: the horizon keeps h exp(rho_hat) / eps_bl here")),
+            target=1 + rk4,
+            polynomialization="R(x) = 1 - x + x^2/2 - x^3/6 + x^4/24 is RK4's amplification "
+                              "factor on the linear test equation; 1 - R(x) >= 0 is the other "
+                              "half (repaired_rk4_layer_monotone).",
+            parameters=params,
+            note="Linear analysis only: the law's slope z eps_bl / (|e_c| + eps_bl)^2 lies in "
+                 "(0, z / eps_bl], and H6 keeps its largest value in the stable range.",
+        ),
+        Claim(
+            name="repaired_rk4_layer_monotone", equation="Theorem 1' (H6, sampled data)",
+            statement="RK4's amplification on e' = -lambda e satisfies R(x) <= 1 for x = "
+                      "h lambda in [0, rk4_bound]: 1 - R(x) = x p(x) with p(x) = 1 - x/2 + "
+                      "x^2/6 - x^3/24 >= 0 there",
+            variables=(Variable(name="x", meaning="h exp(rho_hat) / eps_bl", domain="x >= 0"),),
+            hypotheses=(Hypothesis(name="x >= 0", poly=x, source="h, exp(rho_hat), eps_bl > 0"),
+                        Hypothesis(name="rk4_bound - x >= 0", poly=R["rk4_bound"] - x,
+                                   source="H6")),
+            target=1 - F(1, 2) * x + F(1, 6) * x**2 - F(1, 24) * x**3,
+            polynomialization="as repaired_rk4_layer_stable; the factor x >= 0 of 1 - R(x) "
+                              "divided out (exact: 1 - R(x) = x p(x)).", parameters=params,
+        ),
+    )
+
+
 def _repaired_claims() -> tuple[Claim, ...]:
     """Theorem 1' (``edsr_repaired``, docs/REPAIR.md): its proof steps, names ``repaired_*``.
 
@@ -510,23 +619,32 @@ def _repaired_claims() -> tuple[Claim, ...]:
             statement="for t >= t_settle and |e_c| > radius, exp(rho_hat) >= "
                       "|gamma| (1 + exp(-c t^2) / |e_c|)",
             trajectory=True, condition="strong_dominance", parameters=params,
-            note="A property of the adaptive law in closed loop, not provable pointwise "
-                 "(t1_dominance_pointwise): checked along runs, on e_c.",
+            note="With the paper's eq25 a property of the adaptive law in closed loop, not "
+                 "provable pointwise (t1_dominance_pointwise): checked along runs, on e_c. With "
+                 "the envelope gain and the boundary layer (the repair) its layer form is "
+                 "proved pointwise (repaired_layer_strong_dominance); the audit still checks it "
+                 "along runs.",
         ),
         Claim(
             name="repaired_uub_conclusion", equation="Theorem 1' (conclusion)",
-            statement="e_c = v - v_ref is ultimately bounded by 2 kappa_bar/alpha + w_v after "
-                      "t_settle (edsr.properties.uub_bound)",
+            statement="e_c = v - v_ref is ultimately bounded by B after t_settle "
+                      "(edsr.properties.uub_bound): with the envelope gain and eq24's boundary "
+                      "layer (the repair), B = eps_bl / m and t_settle = 0",
             trajectory=True, condition="uub", parameters=params,
-            note="No uniform proof: it needs repaired_strong_dominance along the run (the "
-                 "audit checks both). v - v_d is not claimed (a CBF may hold B below v_d).",
+            note="In continuous time it follows from repaired_envelope_dominance and "
+                 "repaired_layer_vdot_nonpositive (the interval |e_c| <= eps_bl/m is forward "
+                 "invariant and e_c(t0) = 0); the run is RK4 with step h, which tracks only "
+                 "while h exp(rho_hat)/eps_bl stays in RK4's stable range (H6, "
+                 "repaired_rk4_layer_stable), so the audit checks the bound along runs. Without "
+                 "the envelope (the paper's eq25) it needs repaired_strong_dominance along the "
+                 "run. v - v_d is not claimed (a CBF may hold B below v_d).",
         ),
     )
 
 
 #: Every claim of the proof of Theorem 1, in the order of the proof, then Theorem 1'
 #: (``edsr_repaired``; names ``repaired_*``).
-CLAIMS: tuple[Claim, ...] = _claims() + _repaired_claims()
+CLAIMS: tuple[Claim, ...] = _claims() + _repaired_claims() + _envelope_claims()
 
 
 def claim_named(name: str) -> Claim:

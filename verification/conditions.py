@@ -84,17 +84,21 @@ def dominance_onset(t: np.ndarray, eps: np.ndarray, rho_hat: np.ndarray, gamma: 
 
 
 def strong_dominance(t: np.ndarray, eps: np.ndarray, rho_hat: np.ndarray, gamma: np.ndarray, *,
-                     kappa: float, c: float, t1_s: float) -> ConditionResult:
+                     kappa: float, c: float, t1_s: float, floor: float = 0.0) -> ConditionResult:
     """Repaired final step: for t >= t1 and |eps| > kappa,
-    exp(rho_hat) >= |gamma| (1 + exp(-c t^2) / |eps|) (makes Vdot <= 0, claim
-    ``vdot_nonpositive_repaired``)."""
+    exp(rho_hat) >= |gamma| (1 + D / |eps|) with D = max(exp(-c t^2), floor), eq24's time part
+    with ``compensator.boundary_layer`` = floor (makes Vdot <= 0, claims
+    ``vdot_nonpositive_repaired``, ``repaired_layer_strong_dominance``)."""
     t, eps, rho_hat, gamma = _arrays(t, eps, rho_hat, gamma)
     r = np.abs(eps)
     out = (t >= t1_s) & (r > kappa)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        need = np.abs(gamma) * (1 + np.exp(-c * t**2) / np.where(r > 0, r, np.inf))
+        need = np.abs(gamma) * (1 + np.maximum(np.exp(-c * t**2), floor)
+                                / np.where(r > 0, r, np.inf))
         bad = out & (np.exp(rho_hat) < need)
-    return _result("strong_dominance", t, bad, f"t1 = {t1_s} s, radius {kappa}, c = {c}")
+    layer = f", boundary layer {floor}" if floor > 0 else ""
+    return _result("strong_dominance", t, bad,
+                   f"t1 = {t1_s} s, radius {kappa}, c = {c}{layer}")
 
 
 def vdot_nonpositive_outside(t: np.ndarray, eps: np.ndarray, rho_hat: np.ndarray,
@@ -112,15 +116,17 @@ def vdot_nonpositive_outside(t: np.ndarray, eps: np.ndarray, rho_hat: np.ndarray
 
 def rho_hat_integral(t: np.ndarray, eps: np.ndarray, rho_hat: np.ndarray, gamma: np.ndarray, *,
                      alpha: float, rho0: float = 0.0, atol: float = 1e-3,
-                     rtol: float = 1e-3) -> ConditionResult:
-    """eq25's integral solution: rho_hat(t) = rho0 + alpha int_0^t |eps| (trapezoid on the grid,
-    within ``atol + rtol * |rho_hat|``)."""
+                     rtol: float = 1e-3, drift: float = 0.0) -> ConditionResult:
+    """eq25's integral solution: rho_hat(t) = rho0 + drift t + alpha int_0^t |eps| (trapezoid
+    on the grid, within ``atol + rtol * |rho_hat|``; ``drift`` is ``compensator.rho_drift``,
+    0 in the paper)."""
     t, eps, rho_hat, gamma = _arrays(t, eps, rho_hat, gamma)
     integral = np.concatenate(([0.0], np.cumsum(np.diff(t) * (np.abs(eps[1:]) + np.abs(eps[:-1]))
                                                 / 2)))
-    want = rho0 + alpha * integral
+    want = rho0 + drift * t + alpha * integral
     bad = np.abs(rho_hat - want) > atol + rtol * np.abs(want)
-    return _result("rho_hat_integral", t, bad, f"alpha = {alpha}, rho0 = {rho0}")
+    extra = f", drift = {drift}" if drift else ""
+    return _result("rho_hat_integral", t, bad, f"alpha = {alpha}, rho0 = {rho0}{extra}")
 
 
 def attack_term_decay(t: np.ndarray, eps: np.ndarray, rho_hat: np.ndarray, gamma: np.ndarray, *,

@@ -34,4 +34,10 @@ EXPECTED: dict[str, tuple[Status, str]] = {
     "repaired_vdot_decrease": (Status.VERIFIED, "lp"),
     "repaired_strong_dominance": (Status.INCONCLUSIVE, "condition"),
     "repaired_uub_conclusion": (Status.INCONCLUSIVE, "condition"),
+    # Theorem 1' with the envelope gain and eq24's boundary layer (F13, F14)
+    "repaired_envelope_dominance": (Status.VERIFIED, "lp"),
+    "repaired_layer_vdot_nonpositive": (Status.VERIFIED, "lp"),
+    "repaired_layer_strong_dominance": (Status.VERIFIED, "lp"),
+    "repaired_rk4_layer_stable": (Status.VERIFIED, "sos"),
+    "repaired_rk4_layer_monotone": (Status.VERIFIED, "lp"),
 }

@@ -128,9 +128,11 @@ class EdsrController(EventDrivenQp):
         comp = scenario.compensator
         self._c = comp.c
         self._alpha = comp.alpha
+        self._floor = comp.boundary_layer
+        self._drift = comp.rho_drift
 
     def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
                      rho_b: float) -> tuple[float, float, float, float]:
-        c, al = self._c, self._alpha
-        return (gamma_hat(t, eps_a, rho_a, c[0]), gamma_hat(t, eps_b, rho_b, c[1]),
-                rho_hat_rate(eps_a, al[0]), rho_hat_rate(eps_b, al[1]))
+        c, al, bl, dr = self._c, self._alpha, self._floor, self._drift
+        return (gamma_hat(t, eps_a, rho_a, c[0], bl[0]), gamma_hat(t, eps_b, rho_b, c[1], bl[1]),
+                rho_hat_rate(eps_a, al[0], dr[0]), rho_hat_rate(eps_b, al[1], dr[1]))

@@ -9,18 +9,37 @@ safety argument; docs/MODEL_CHOICES.md has a row for each.
 
 from __future__ import annotations
 
+import math
+
 from ..scenario import Scenario
 from .event_qp import EdsrController
+
+#: Margin m of the envelope gain: exp(rho_hat(0)) = (1 + m) eta_bar (eta_bar = 5, the paper's).
+ENVELOPE_MARGIN = 1.0
+#: eq24's boundary layer eps_bl (m/s): >= 1 = max exp(-c t^2), so it replaces eq24's time part;
+#: |e_c| <= eps_bl / m is the UUB bound (docs/REPAIR.md).
+BOUNDARY_LAYER_MPS = 1.5
+#: H6 keeps h exp(rho_hat) / eps_bl <= this (RK4's stability interval on the negative real axis
+#: ends at 2.785; claims repaired_rk4_layer_stable/monotone certify |R| <= 1 up to here).
+RK4_STEP_BOUND = 2.5
+_RHO0 = math.log((1.0 + ENVELOPE_MARGIN) * 5.0)
 
 #: The repair, as ``--set`` assignments (docs/REPAIR.md: which finding motivates each).
 REPAIR: tuple[str, ...] = (
     # F1: eq24 fed v - v_ref with v_ref' = u^s, so it cancels gamma and not the QP's braking
     "compensator.error=reference_model",
-    # the relay of eq24 starts at Assumption 1's amplitude: exp(rho0) = eta_bar
-    "compensator.rho0=[1.6094379124341003, 1.6094379124341003]",
-    # mean |v - v_ref| >= kappa_bar / alpha is necessary (docs/FINDINGS.md, UUB): alpha = 2
-    # halves it (alpha = 1 reaches 2.17 m/s > B = 2 at kappa = 0.5; docs/REPAIR.md)
-    "compensator.alpha=[2.0, 2.0]",
+    # F14: a gain that dominates Assumption 1's envelope from t0, whatever the onset:
+    # rho_hat' = alpha |e_c| + kappa_bar and exp(rho0) = (1 + m) eta_bar with margin m = 1, so
+    # exp(rho_hat(t)) >= 2 eta_bar exp(kappa_bar t) >= 2 |gamma(t)| (docs/REPAIR.md)
+    f"compensator.rho0=[{_RHO0!r}, {_RHO0!r}]",
+    "compensator.rho_drift=[0.5, 0.5]",
+    # F13: eq24 with a boundary layer eps_bl = 1.5 m/s (>= 1 = max exp(-c t^2), so it replaces
+    # eq24's time part): |e_c| <= eps_bl / m = 1.5 m/s is forward invariant from e_c(t0) = 0,
+    # and RK4 stays stable while h exp(rho_hat) / eps_bl < 2.78, i.e. up to ~11.7 s (H6)
+    f"compensator.boundary_layer=[{BOUNDARY_LAYER_MPS!r}, {BOUNDARY_LAYER_MPS!r}]",
+    # eq25's adaptive term is not needed for dominance any more; it only shortens H6's horizon
+    # by alpha B T, so alpha is small (0.01: <= 0.18 of rho_hat over 12 s)
+    "compensator.alpha=[0.01, 0.01]",
     # F4: eq13's match at t0 (e_dot(t0+) = 0) and eq14's heading row without v/L_w
     "estimator.init=match",
     "estimator.heading_model=zero",
