@@ -81,8 +81,8 @@ def test_eq24_caps_exp_rho_hat(rho: float) -> None:
 @pytest.mark.skipif(not AVAILABLE, reason="numba not installed")
 def test_compiled_and_python_eq24_agree() -> None:
     py = gamma_hat.py_func  # type: ignore[attr-defined]
-    for args in [(27.3, 0.0, 2.0, 1.0, 0.0), (0.3, -2.0, 1.0, 0.7, 0.0), (1.0, 1e-300, 1e6, 1e3, 0.0),
-                 (27.3, 0.1, 2.0, 1.0, 0.5)]:
+    for args in [(27.3, 0.0, 2.0, 1.0, 0.0), (0.3, -2.0, 1.0, 0.7, 0.0),
+                 (1.0, 1e-300, 1e6, 1e3, 0.0), (27.3, 0.1, 2.0, 1.0, 0.5)]:
         assert gamma_hat(*args) == py(*args)
 
 

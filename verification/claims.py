@@ -457,7 +457,8 @@ def _envelope_claims() -> tuple[Claim, ...]:
     layer = ("eq24 with the boundary layer: gamma_hat = z e_c / (|e_c| + max(exp(-c t^2), "
              "eps_bl)) and eps_bl >= 1 >= exp(-c t^2), so the denominator is |e_c| + eps_bl "
              "exactly; multiplied through by |e_c| + eps_bl > 0. " + _SIGN_TRICK)
-    rk4 = 1 - x + F(1, 2) * x**2 - F(1, 6) * x**3 + F(1, 24) * x**4   # RK4's amplification on y' = -lambda y
+    # RK4's amplification on y' = -lambda y, x = h lambda
+    rk4 = 1 - x + F(1, 2) * x**2 - F(1, 6) * x**3 + F(1, 24) * x**4
     return (
         Claim(
             name="repaired_envelope_dominance", equation="Theorem 1' (envelope gain)",

@@ -31,6 +31,7 @@ from property_tests.strategies import (
     BASE,
     Case,
     cases,
+    eq30_attacks,
     hdv_behaviours,
     no_attack,
     worst_case_disturbance_hdv,
@@ -64,16 +65,19 @@ def _run(case: Case, controller: Factory, extra: tuple[str, ...], prop: str) -> 
 
 
 def _caught(broken: Factory, extra: tuple[str, ...], reference: str, prop: str,
-            hdv: st.SearchStrategy[tuple[str, ...]]) -> Case:
+            hdv: st.SearchStrategy[tuple[str, ...]],
+            attack: st.SearchStrategy[tuple[str, ...]] | None = None) -> Case:
     """The first case where ``broken`` (with overrides ``extra``) violates ``prop`` and
-    ``reference`` (without them) satisfies it; raises if none within the budget."""
+    ``reference`` (without them) satisfies it; raises if none within the budget. Attack-free
+    cases unless ``attack`` is given."""
 
     def discriminates(case: Case) -> bool:
         if not _run(case, broken, extra, prop).held:
             return _run(case, reference, (), prop).held
         return False
 
-    return find(cases(attack=no_attack(), hdv=hdv, base=QUALITY_BASE,
+    return find(cases(attack=no_attack() if attack is None else attack, hdv=hdv,
+                      base=QUALITY_BASE,
                       t_max_s=3.0),
                 discriminates,
                 settings=settings(max_examples=QUALITY_EXAMPLES, derandomize=True,
@@ -95,8 +99,6 @@ BROKEN = [
     pytest.param("baseline", ("cbf.robust=false",), "baseline", "hdv_pair_invariance",
                  worst_case_disturbance_hdv(), id="robust-margin-removed"),
     # edsr_repaired as the unbroken reference: each repair undone, or its compensator broken
-    pytest.param(SignFlippedRepaired, (), "edsr_repaired", "compensator_sanity", ANY_HDV,
-                 id="repaired-compensator-sign-flipped"),
     pytest.param("edsr", (*REPAIR, "compensator.error=v_d"), "edsr_repaired",
                  "qp_feasibility", ANY_HDV, id="repaired-reference-model-removed"),
     pytest.param("edsr", (*REPAIR, "estimator.init=paper"), "edsr_repaired",
@@ -105,6 +107,17 @@ BROKEN = [
     # cases (found or not within the budget depending on which other tests were collected),
     # so it is no reliable catch; docs/FINDINGS.md, quality.
 ]
+
+
+def test_repaired_sign_flip_is_caught_under_attack() -> None:
+    """edsr_repaired's compensator with its sign flipped. With eq24's boundary layer and
+    e_c(t0) = 0, e_c stays 0 without an attack whatever the sign (e_c' = +- z e_c / (|e_c| +
+    eps_bl)), so the flip shows only under one: searched over eq30's attacks (Assumption 1).
+    Under one, e_c runs away at up to exp(rho_hat) + |gamma| m/s^2 while gamma_hat stays within
+    exp(rho_hat) (compensator_sanity holds): Theorem 1''s UUB of e_c catches it."""
+    case = _caught(SignFlippedRepaired, (), "edsr_repaired", "uub_compensator_error", ANY_HDV,
+                   attack=eq30_attacks())
+    assert not _run(case, SignFlippedRepaired, (), "uub_compensator_error").held
 
 
 @pytest.mark.parametrize(("broken", "extra", "reference", "prop", "hdv"), BROKEN)

@@ -70,10 +70,28 @@ def test_planted_barrier_violation_is_a_counterexample() -> None:
     assert not rep.check("forward_invariance").held
 
 
-def test_a_run_shorter_than_t_settle_is_not_consistent() -> None:
-    """UUB would hold only vacuously: Theorem 1''s horizon hypothesis fails instead."""
+def test_envelope_gain_settles_at_t0_so_a_short_run_is_audited_in_full() -> None:
+    """With the envelope gain and eq24's boundary layer t_settle = 0 (|e_c| <= eps_bl/m from
+    e_c(t0) = 0): a 1 s run is checked on all of it, UUB included (not vacuously)."""
     traj = simulate(load_scenario("paper_drivable", ["sim.t_final_s=1.0"]), "edsr_repaired")
     rep = audit_trajectory(traj)
+    assert rep.parameters.t_settle_s == 0.0
+    assert rep.parameters.uub_bound_mps == pytest.approx((1.5, 1.5), abs=1e-12)
+    assert rep.verdict == "consistent"
+    assert not rep.check("uub_compensator_error").vacuous
+
+
+def test_a_run_shorter_than_t_settle_is_not_consistent() -> None:
+    """Without the envelope gain (the previous repair: eq25 alone, alpha = 2, no boundary
+    layer) t_settle = 2.34 s: UUB would hold only vacuously on a 1 s run, so Theorem 1''s
+    horizon hypothesis fails instead."""
+    traj = simulate(load_scenario("paper_drivable", ["sim.t_final_s=1.0"]), "edsr_repaired")
+    comp = dataclasses.replace(traj.scenario.compensator, rho_drift=(0.0, 0.0),
+                               boundary_layer=(0.0, 0.0), alpha=(2.0, 2.0),
+                               rho0=(1.6094379124341003, 1.6094379124341003))
+    old = dataclasses.replace(traj, scenario=traj.scenario.replace(compensator=comp))
+    rep = audit_trajectory(old)
+    assert rep.parameters.t_settle_s == pytest.approx(2.34, abs=0.01)
     assert rep.verdict == "assumption_violated"
     assert "horizon_covers_settling" in rep.violated
 
@@ -87,32 +105,45 @@ def test_paper_controller_still_audited_against_theorem1() -> None:
 
 
 def test_a_run_past_the_sampled_horizon_is_not_consistent() -> None:
-    """F13: on 15 s the discretized eq24 cannot track kappa_bar = 0.5 (12.8 s bound)."""
+    """H6 with the envelope gain: RK4 on eq24's layer is stable while h exp(rho_hat)/eps_bl
+    <= 2.5, i.e. up to (ln(2.5 eps_bl/h) - rho0)/(kappa_bar + alpha B) = 11.51 s. Past it (15 s,
+    no stop at completion, kappa = 0.1) the layer chatters (the ratio reaches 2.78 near 12.3 s)
+    but its slope falls as |e_c| grows, so the chatter stays bounded: e_c leaves its bound
+    1.5 m/s at 14.6 s, nothing diverges and the run stays safe (F13 re-pinned)."""
     traj = simulate(load_scenario("paper_drivable", ["attack.kappa=0.1",
                                                      "sim.stop_on_completion=false"]),
                     "edsr_repaired")
     rep = audit_trajectory(traj)
-    assert rep.check("horizon_covers_settling").first_violation_t == pytest.approx(12.79, abs=0.01)
+    assert rep.check("horizon_covers_settling").first_violation_t == pytest.approx(11.51, abs=0.01)
     assert rep.verdict == "assumption_violated"
+    assert traj.termination == "horizon"
+    assert rep.check("forward_invariance").held
+    assert rep.check("uub_compensator_error").first_violation_t == pytest.approx(14.63, abs=0.05)
 
 
-def test_f14_late_onset_counterexample_is_pinned() -> None:
-    """F14: found by `edsr falsify paper_drivable --controller edsr_repaired --space eq30
-    --optimizer random` (run 0, 5th simulation): inside Assumption 1, every stated hypothesis
-    of Theorem 1' holds and both conclusions fail, shortly after B's attack starts at 5.96 s
-    at 4.17 exp(0.488 t) ~ 75 m/s^2 while the gain exp(rho_hat_B) is ~5."""
-    from pathlib import Path
-
-    from edsr.recording import load_run
-
-    path = Path(__file__).resolve().parents[2] / "ci/corpus/cx_edsr_repaired_063639634a0f.mcap"
-    traj = load_run(str(path)).trajectory
+def test_f14_late_onset_point_is_now_safe() -> None:
+    """F14's counterexample (found by `edsr falsify paper_drivable --controller edsr_repaired
+    --space eq30 --optimizer random` against the repair without the envelope gain: B's attack
+    4.17 exp(0.488 t) sin(.) from 5.96 s, ~75 m/s^2 while exp(rho_hat_B) was ~5, v_min_B < 0 at
+    6.26 s). With the envelope gain, exp(rho_hat_B) = 10 exp(0.5 t) ~ 197 at the onset: the run
+    completes, safe and consistent (also the gate case paper_drivable_f14-edsr_repaired)."""
+    sc = load_scenario("paper_drivable", F14_POINT)
+    traj = simulate(sc, "edsr_repaired", seed=F14_SEED)
     rep = audit_trajectory(traj)
-    assert rep.theorem == "theorem1_prime"
-    assert rep.verdict == "theorem_counterexample"
-    assert rep.violated == ()
-    uub, fi = rep.check("uub_compensator_error"), rep.check("forward_invariance")
-    assert uub.first_violation_t == pytest.approx(6.126, abs=0.05)
-    assert fi.first_violation_t == pytest.approx(6.26, abs=0.05)
-    assert fi.detail.startswith("v_min_B < 0")
-    assert traj.scenario.attack.onset_s[1] == pytest.approx(5.96, abs=0.01)
+    assert rep.verdict == "consistent"
+    assert traj.termination == "completed"
+    onset = int(np.searchsorted(traj.t, 5.96))
+    assert float(np.exp(traj.rho_hat[onset, 1])) == pytest.approx(10 * np.exp(0.5 * 5.96),
+                                                                  rel=0.02)
+    assert min(float(np.nanmin(b)) for b in traj.barriers().values()) == pytest.approx(
+        0.866, abs=0.01)
+
+
+#: F14's counterexample point (eq30 inside Assumption 1; docs/FINDINGS.md F14).
+F14_POINT = ("attack.kind=sinusoid",
+             "attack.eta=[4.6246072590694505, 4.172490187423912]",
+             "attack.kappa=[0.3222227986932466, 0.48785601659710187]",
+             "attack.omega=[7.884632491241534, 5.79535120458079]",
+             "attack.phase=[1.2707364313524443, 5.916120824139093]",
+             "attack.onset_s=[0.11219310381583414, 5.958151789142968]")
+F14_SEED = 3581274545
