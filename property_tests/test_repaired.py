@@ -101,8 +101,9 @@ F11_CASE = Case(
 
 
 #: F11's numbers on F11_CASE (docs/FINDINGS.md): 88 of 100 solves infeasible from 0.60 s,
-#: lane_lo_B < 0 from 1.55 s (v_min_B down to -15.4 m/s), y_H = -7.97 m at 5 s.
-F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.55, "first_barrier": "lane_lo_B"}
+#: lane_lo_B < 0 from 1.543 s (v_min_B down to -15.1 m/s). Measured with the envelope gain and
+#: eq24's boundary layer (before them: 1.55 s, -15.4 m/s: the compensator barely matters here).
+F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.543, "first_barrier": "lane_lo_B"}
 
 
 def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
@@ -141,6 +142,8 @@ F12_CASE = Case(
     perturbation=("cav.ellipse_a=[0.569, 0.6]", "cav.ellipse_b=[0.109, 0.096]",
                   "cav.v_desired_mps=29.51"),
     seed=300)
+#: F12's numbers on F12_CASE: 16 of 100 solves unusable from 4.20 s, lane_hi_B < 0 from
+#: 4.998 s (worst -0.014 m); the same before and after the envelope gain.
 F12_PIN = {"first_infeasible_s": 4.20, "first_unsafe_s": 4.998, "first_barrier": "lane_hi_B"}
 
 

@@ -457,6 +457,10 @@ def _envelope_claims() -> tuple[Claim, ...]:
     layer = ("eq24 with the boundary layer: gamma_hat = z e_c / (|e_c| + max(exp(-c t^2), "
              "eps_bl)) and eps_bl >= 1 >= exp(-c t^2), so the denominator is |e_c| + eps_bl "
              "exactly; multiplied through by |e_c| + eps_bl > 0. " + _SIGN_TRICK)
+    v_x = (Variable(name="x", meaning="h exp(rho_hat) / eps_bl", domain="x >= 0"),)
+    y_x = (Hypothesis(name="x >= 0", poly=x, source="h, exp(rho_hat), eps_bl > 0"),
+           Hypothesis(name="rk4_bound - x >= 0", poly=R["rk4_bound"] - x,
+                      source="H6: the horizon keeps h exp(rho_hat) / eps_bl here"))
     # RK4's amplification on y' = -lambda y, x = h lambda
     rk4 = 1 - x + F(1, 2) * x**2 - F(1, 6) * x**3 + F(1, 24) * x**4
     return (
@@ -499,10 +503,7 @@ def _envelope_claims() -> tuple[Claim, ...]:
             name="repaired_rk4_layer_stable", equation="Theorem 1' (H6, sampled data)",
             statement="RK4 on e' = -lambda e (the layer's linear part, lambda = exp(rho_hat) / "
                       "eps_bl) does not amplify: |R(x)| <= 1 for x = h lambda in [0, rk4_bound]",
-            variables=(Variable(name="x", meaning="h exp(rho_hat) / eps_bl", domain="x >= 0"),),
-            hypotheses=(Hypothesis(name="x >= 0", poly=x, source="h, exp(rho_hat), eps_bl > 0"),
-                        Hypothesis(name="rk4_bound - x >= 0", poly=R["rk4_bound"] - x,
-                                   source="H6: the horizon keeps h exp(rho_hat) / eps_bl here")),
+            variables=v_x, hypotheses=y_x,
             target=1 + rk4,
             polynomialization="R(x) = 1 - x + x^2/2 - x^3/6 + x^4/24 is RK4's amplification "
                               "factor on the linear test equation; 1 - R(x) >= 0 is the other "
@@ -516,10 +517,7 @@ def _envelope_claims() -> tuple[Claim, ...]:
             statement="RK4's amplification on e' = -lambda e satisfies R(x) <= 1 for x = "
                       "h lambda in [0, rk4_bound]: 1 - R(x) = x p(x) with p(x) = 1 - x/2 + "
                       "x^2/6 - x^3/24 >= 0 there",
-            variables=(Variable(name="x", meaning="h exp(rho_hat) / eps_bl", domain="x >= 0"),),
-            hypotheses=(Hypothesis(name="x >= 0", poly=x, source="h, exp(rho_hat), eps_bl > 0"),
-                        Hypothesis(name="rk4_bound - x >= 0", poly=R["rk4_bound"] - x,
-                                   source="H6")),
+            variables=v_x, hypotheses=y_x,
             target=1 - F(1, 2) * x + F(1, 6) * x**2 - F(1, 24) * x**3,
             polynomialization="as repaired_rk4_layer_stable; the factor x >= 0 of 1 - R(x) "
                               "divided out (exact: 1 - R(x) = x p(x)).", parameters=params,

@@ -35,10 +35,11 @@ REPAIR: tuple[str, ...] = (
     "compensator.rho_drift=[0.5, 0.5]",
     # F13: eq24 with a boundary layer eps_bl = 1.5 m/s (>= 1 = max exp(-c t^2), so it replaces
     # eq24's time part): |e_c| <= eps_bl / m = 1.5 m/s is forward invariant from e_c(t0) = 0,
-    # and RK4 stays stable while h exp(rho_hat) / eps_bl < 2.78, i.e. up to ~11.7 s (H6)
+    # and RK4 stays stable while h exp(rho_hat) / eps_bl < 2.785; H6 keeps it <= 2.5, i.e.
+    # T <= (ln(2.5 eps_bl / h) - rho0) / (kappa_bar + alpha B) = 11.51 s
     f"compensator.boundary_layer=[{BOUNDARY_LAYER_MPS!r}, {BOUNDARY_LAYER_MPS!r}]",
     # eq25's adaptive term is not needed for dominance any more; it only shortens H6's horizon
-    # by alpha B T, so alpha is small (0.01: <= 0.18 of rho_hat over 12 s)
+    # by the factor kappa_bar / (kappa_bar + alpha B), so alpha is small (0.01: 11.85 -> 11.51 s)
     "compensator.alpha=[0.01, 0.01]",
     # F4: eq13's match at t0 (e_dot(t0+) = 0) and eq14's heading row without v/L_w
     "estimator.init=match",
