@@ -31,6 +31,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -310,7 +311,7 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
 
 
 def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
-                    rtol: float = 0.0) -> PropertyResult:
+                    rtol: float = 0.0, t_from_s: float = 0.0) -> PropertyResult:
     """Between events, |e_j| <= w_j and |e_dot_j| <= nu_j (eq18), which eq21 is meant to ensure.
 
     Checked on every integration grid point (which includes the value right after each reset
@@ -329,6 +330,9 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
         Also require the bounds at the pre-reset values of event samples.
     rtol
         Relative slack: the bound checked is (1 + rtol) w_j, (1 + rtol) nu_j.
+    t_from_s
+        Check only grid points and samples at t >= t_from_s (e.g. one sample after t0, past
+        the paper's initialisation, F4).
 
     Returns
     -------
@@ -343,9 +347,13 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
     labels = ("x", "y", "theta", "v")
     checks: list[tuple[str, np.ndarray, np.ndarray]] = []  # (where, times, ratios (n, 8))
     with np.errstate(all="ignore"):
-        grid = np.concatenate([1.0 - np.abs(traj.e) / wd, 1.0 - np.abs(traj.e_dot) / nud], axis=1)
-        checks.append(("between samples", traj.t, grid))
+        on = traj.t >= t_from_s
+        grid = np.concatenate([1.0 - np.abs(traj.e[on]) / wd,
+                               1.0 - np.abs(traj.e_dot[on]) / nud], axis=1)
+        if on.any():
+            checks.append(("between samples", traj.t[on], grid))
         sel = np.ones(traj.steps, dtype=bool) if include_event_samples else ~traj.triggered
+        sel &= traj.sample_t >= t_from_s
         if sel.any():
             pre = np.concatenate([1.0 - np.abs(traj.e_pre[sel]) / wd,
                                   1.0 - np.abs(traj.e_dot_pre[sel]) / nud], axis=1)
@@ -363,7 +371,10 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
         if bad.size:
             t_bad = float(times[bad[0]])
             first_t = t_bad if first_t is None else min(first_t, t_bad)
-    assert best is not None
+    if best is None:
+        return PropertyResult(name="trigger_promise", held=True, margin=math.inf,
+                              first_violation_t=None,
+                              detail=f"vacuous: nothing at t >= {t_from_s:g}s; {_run_note(traj)}")
     m, t_m, where, j = best
     name = ("e_" if j < 4 else "e_dot_") + labels[j % 4]
     bound = (w if j < 4 else nu)[j % 4]
@@ -522,6 +533,49 @@ def qp_feasibility(traj: Trajectory) -> PropertyResult:
                           first_violation_t=t0,
                           detail=f"{len(bad)} of {traj.qp_solves} solves unusable, first at "
                                  f"t={t0:.3f}s ({traj.qp_status[bad[0]]})")
+
+
+# --------------------------------------------------------------------------- variants that hold
+
+
+def truncated(traj: Trajectory, t_end_s: float) -> Trajectory:
+    """The run up to ``t_end_s`` (grid points t <= t_end_s, samples t_k <= t_end_s).
+
+    Every property applies unchanged to the result: "safe until the first infeasible QP" is
+    :func:`forward_invariance` of the run truncated there. The outcome fields (termination,
+    t_end) are kept, so a detail still names how the whole run ended.
+    """
+    n = int(np.searchsorted(traj.t, t_end_s, side="right"))
+    k = int(np.searchsorted(traj.sample_t, t_end_s, side="right"))
+    n_grid, n_samples = traj.t.shape[0], traj.sample_t.shape[0]
+    cut: dict[str, object] = {}
+    for f in dataclasses.fields(traj):
+        v = getattr(traj, f.name)
+        if isinstance(v, np.ndarray | tuple) and len(v) in (n_grid, n_samples) and len(v):
+            cut[f.name] = v[:n] if len(v) == n_grid else v[:k]
+    return dataclasses.replace(traj, **cut)  # type: ignore[arg-type]
+
+
+def _until_infeasible(traj: Trajectory, check: Callable[[Trajectory], PropertyResult],
+                      name: str) -> PropertyResult:
+    qf = qp_feasibility(traj)
+    if qf.held or qf.first_violation_t is None:
+        return dataclasses.replace(check(traj), name=name)
+    res = check(truncated(traj, qf.first_violation_t))
+    return dataclasses.replace(res, name=name, detail=f"{res.detail} (up to the first unusable "
+                                                      f"QP at t={qf.first_violation_t:.3f}s)")
+
+
+def safe_until_infeasible(traj: Trajectory) -> PropertyResult:
+    """:func:`forward_invariance` up to the first unusable QP (the whole run if none): what a
+    CBF-QP guarantees by itself, whatever the fallback does after its hypothesis fails."""
+    return _until_infeasible(traj, forward_invariance, "safe_until_infeasible")
+
+
+def uub_while_feasible(traj: Trajectory) -> PropertyResult:
+    """:func:`speed_error_uub` up to the first unusable QP (vacuous if that is before
+    t_settle): Theorem 1's conclusion where its feasibility hypothesis held."""
+    return _until_infeasible(traj, speed_error_uub, "uub_while_feasible")
 
 
 #: Every property by name, each ``f(traj) -> PropertyResult`` with default options.

@@ -1,28 +1,57 @@
-"""One cached run per (case, controller): every property of a run is checked from one simulation.
+"""One cached run per (case, controller): every check of a run is computed from one simulation.
 
 Under the ``ci`` profile (derandomized) Hypothesis draws the same cases for every
 parametrization of one test function, so the properties of ``test_properties.py`` share their
-simulations through this cache instead of paying for one run per property.
+simulations through this cache instead of paying for one run per property. :data:`CHECKS` is
+:data:`edsr.properties.PROPERTIES` plus the variants that hold for the paper's controllers
+where the whole property does not (docs/FINDINGS.md).
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
-from edsr.properties import PropertyResult, check_all
+from edsr.properties import (
+    PROPERTIES,
+    PropertyResult,
+    safe_until_infeasible,
+    trigger_promise,
+    uub_while_feasible,
+)
 from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
 
 from .strategies import Case
 
 
+def trigger_promise_after_t0(traj: Trajectory) -> PropertyResult:
+    """:func:`edsr.properties.trigger_promise` from one sample after t0 on: past the paper's
+    initialisation h(t0) = 0, which violates eq18 on [t0, t0 + Ts) (F4)."""
+    return trigger_promise(traj, t_from_s=traj.scenario.sim.ts_s * 1.0001)
+
+
+#: Every check by name: the properties and their variants, each ``f(traj) -> PropertyResult``.
+CHECKS: dict[str, Callable[[Trajectory], PropertyResult]] = {
+    **PROPERTIES,
+    "safe_until_infeasible": safe_until_infeasible,
+    "uub_while_feasible": uub_while_feasible,
+    "trigger_promise_after_t0": trigger_promise_after_t0,
+}
+
+
+@functools.lru_cache(maxsize=32)
+def trajectory(case: Case, controller: str) -> Trajectory:
+    """The run of ``case`` (cached for the pinned examples; a 5 s run is ~1.5 MB)."""
+    return simulate(case.scenario(), controller, seed=case.seed)
+
+
 @functools.lru_cache(maxsize=256)
 def results(case: Case, controller: str) -> dict[str, PropertyResult]:
-    """Every property of :data:`edsr.properties.PROPERTIES` on the run of ``case``.
-
-    Only the small results are cached, not the trajectory (a 5 s run is ~1.5 MB).
-    """
+    """Every check of :data:`CHECKS` on the run of ``case`` (only the small results are
+    cached, not the trajectory)."""
     traj = simulate(case.scenario(), controller, seed=case.seed)
-    return check_all(traj)
+    return {name: check(traj) for name, check in CHECKS.items()}
 
 
 def explain(case: Case, controller: str, result: PropertyResult) -> str:

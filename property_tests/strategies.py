@@ -30,8 +30,9 @@ Example
 from __future__ import annotations
 
 import math
+import os
 import shlex
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from hypothesis import strategies as st
 
@@ -49,8 +50,24 @@ PAPER_STATES = {"A": (50.0, 4.0, 0.0, 29.0), "B": (20.0, 0.0, 0.0, 25.0),
 #: Settings every property-test run shares: keep running after an infeasible QP (hold the last
 #: input, so safety is judged on the whole horizon, not on a run cut short), do not stop at
 #: the lane change (UUB is a claim for all t >= t_settle), and a 5 s horizon, long enough to
-#: pass the UUB settling time (2.76 s for the paper) and short enough for CI.
+#: pass the UUB settling time (2.76 s for the paper) and short enough for CI. The main
+#: property suite draws the fallback itself (:func:`fallbacks`) on top of this ``hold``.
 BASE = ("qp.on_infeasible=hold", "sim.stop_on_completion=false", "sim.t_final_s=5.0")
+
+#: Every ``qp.on_infeasible`` fallback (edsr.scenario.Qp), ``hold`` first (the shrink target).
+FALLBACKS = ("hold", "terminate", "brake")
+
+#: Environment variable naming the kernel every case runs on (``fast`` if unset): the mutation
+#: harness (:mod:`property_tests.mutants`) runs the suite with ``reference`` too.
+KERNEL_ENV = "EDSR_TEST_KERNEL"
+
+
+def kernel_override() -> tuple[str, ...]:
+    """``("sim.kernel=reference",)`` when :data:`KERNEL_ENV` asks for it, else ``()``."""
+    kernel = os.environ.get(KERNEL_ENV, "fast")
+    if kernel not in ("fast", "reference"):
+        raise ValueError(f"{KERNEL_ENV} must be 'fast' or 'reference', got {kernel!r}")
+    return () if kernel == "fast" else (f"sim.kernel={kernel}",)
 
 
 def _fmt(v: float) -> str:
@@ -345,12 +362,26 @@ class Case:
     perturbation: tuple[str, ...] = ()
     seed: int = 0
     base: tuple[str, ...] = BASE
+    fallback: tuple[str, ...] = ()
     scenario_name: str = "paper"
 
     @property
     def overrides(self) -> tuple[str, ...]:
-        """Every ``KEY=VALUE`` in application order (later ones win)."""
-        return (*self.base, *self.attack, *self.hdv, *self.initial, *self.perturbation)
+        """Every ``KEY=VALUE`` in application order (later ones win), and the kernel of
+        :data:`KERNEL_ENV` if set."""
+        return (*self.base, *self.fallback, *self.attack, *self.hdv, *self.initial,
+                *self.perturbation, *kernel_override())
+
+    @property
+    def on_infeasible(self) -> str:
+        """The ``qp.on_infeasible`` fallback this case runs with."""
+        return self.scenario().qp.on_infeasible
+
+    def with_fallback(self, fallback: str) -> Case:
+        """This case with ``qp.on_infeasible = fallback``."""
+        if fallback not in FALLBACKS:
+            raise ValueError(f"fallback must be one of {FALLBACKS}, got fallback={fallback!r}")
+        return replace(self, fallback=(f"qp.on_infeasible={fallback}",))
 
     def scenario(self) -> Scenario:
         """The validated scenario of this case."""
@@ -363,6 +394,15 @@ class Case:
                 f"--seed {self.seed} {sets} --json")
 
 
+def fallbacks(options: tuple[str, ...] = FALLBACKS) -> st.SearchStrategy[tuple[str, ...]]:
+    """``qp.on_infeasible`` drawn from ``options`` (shrinks toward the first, ``hold``)."""
+    bad = [o for o in options if o not in FALLBACKS]
+    if not options or bad:
+        raise ValueError(f"options must be a non-empty subset of {FALLBACKS}, got "
+                         f"options={options!r}")
+    return st.sampled_from(options).map(lambda o: (f"qp.on_infeasible={o}",))
+
+
 def seeds() -> st.SearchStrategy[int]:
     """Seeds of the HDV policy and disturbance streams (shrink toward 0)."""
     return st.integers(0, 2**16 - 1)
@@ -371,7 +411,9 @@ def seeds() -> st.SearchStrategy[int]:
 def cases(*, hdv: st.SearchStrategy[tuple[str, ...]] | None = None,
           attack: st.SearchStrategy[tuple[str, ...]] | None = None,
           base: tuple[str, ...] = BASE, t_max_s: float = 5.0,
-          perturb: bool = True) -> st.SearchStrategy[Case]:
+          perturb: bool = True,
+          fallback: st.SearchStrategy[tuple[str, ...]] | None = None
+          ) -> st.SearchStrategy[Case]:
     """A whole run: attack, HDV, initial states, parameter perturbations and a seed.
 
     Parameters
@@ -384,6 +426,13 @@ def cases(*, hdv: st.SearchStrategy[tuple[str, ...]] | None = None,
         Horizon the attack and HDV knots are spread over.
     perturb
         Include :func:`initial_states` and :func:`perturbations`.
+    fallback
+        Strategy of the ``qp.on_infeasible`` override applied after ``base``: default none
+        (``base``'s ``hold``); :func:`fallbacks` draws every fallback (what
+        ``test_properties.py`` does). The default stays ``hold`` because
+        ``test_repaired.py`` (another owner) pins F11 as a strict xfail of whole-run forward
+        invariance, which ``terminate`` makes vacuous (measured: it XPASSes on the 100 ci
+        cases with drawn fallbacks).
     """
     empty: st.SearchStrategy[tuple[str, ...]] = st.just(())
     return st.builds(
@@ -394,6 +443,7 @@ def cases(*, hdv: st.SearchStrategy[tuple[str, ...]] | None = None,
         perturbation=perturbations() if perturb else empty,
         seed=seeds(),
         base=st.just(base),
+        fallback=st.just(()) if fallback is None else fallback,
     )
 
 

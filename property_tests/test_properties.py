@@ -1,13 +1,19 @@
-"""Every property of :mod:`edsr.properties` for both controllers, under the suite's strategies.
+"""The properties of :mod:`edsr.properties` for both paper controllers, under the suite's
+strategies, and what holds where a whole property does not.
 
-One test item per (property, controller). Where a controller violates a property, that is a
-finding (docs/FINDINGS.md): the item is a strict xfail pinned to its shrunk counterexample
-(``@example``), so the suite notices when the behaviour changes either way. All items share one
-simulation per (case, controller) (:mod:`property_tests.runs`): under the derandomized ci
+One test item per (check, controller) that holds on every generated case: the properties
+that hold as stated, and the variants that hold where a property is a finding
+(:data:`property_tests.runs.CHECKS`: "safe until the first infeasible QP", "UUB while the QP
+is feasible", "the trigger promise from one sample after t0"). A property that fails is a
+finding (docs/FINDINGS.md), pinned by its numbers in ``test_pins.py``
+(:data:`property_tests.pins.PINS`: which property, barrier, when, by how much), not by a
+strict xfail, which would still hold if the controller failed differently;
+:func:`test_every_property_is_held_or_pinned` keeps the two lists complete. All items share
+one simulation per (case, controller) (:mod:`property_tests.runs`): under the derandomized ci
 profile every parametrization draws the same cases.
 
-Runs use :data:`property_tests.strategies.BASE`: ``qp.on_infeasible=hold`` (judge the whole
-5 s horizon, not a run cut short at the first infeasible QP), no stop at the lane change.
+Generated cases draw ``qp.on_infeasible`` from every fallback (terminate, hold, brake;
+:func:`property_tests.strategies.fallbacks`) and keep running to 5 s otherwise.
 """
 
 from __future__ import annotations
@@ -17,58 +23,60 @@ from hypothesis import example, given, note
 
 from edsr.properties import PROPERTIES
 from property_tests import examples as E
-from property_tests.runs import explain, results
-from property_tests.strategies import Case, cases
+from property_tests.pins import PINS
+from property_tests.runs import CHECKS, explain, results
+from property_tests.strategies import Case, cases, fallbacks, no_attack
 
 CONTROLLERS = ("edsr", "baseline")
 
-#: (property, controller) -> the finding it is pinned to (docs/FINDINGS.md).
-FINDINGS: dict[tuple[str, str], str] = {
-    ("forward_invariance", "edsr"):
-        "F1: the QP turns infeasible at ~1.75 s even without attack (the compensator cancels "
-        "the QP's braking); holding the last input then leaves the road",
-    ("forward_invariance", "baseline"):
-        "F2: without compensation an admissible attack pushes the baseline out of the safe set",
-    ("speed_error_uub", "baseline"):
-        "F3: the baseline's |eps_B| exceeds the bound even without attack (CBF braking, no "
-        "compensation); with attack it diverges",
-    ("trigger_promise", "edsr"):
-        "F4: e_dot_theta = -v/L_w from t0 (eq14's heading row with h(t0) = 0), 100x nu_theta",
-    ("trigger_promise", "baseline"): "F4: same estimator and trigger as EDSR",
-    ("qp_feasibility", "edsr"): "F1: infeasible at ~1.75 s in every regime, even unattacked",
-    ("speed_error_uub", "edsr"):
-        "F7: under an eq30-family attack |eps_A| exceeds 2 kappa_bar/alpha + w_v",
-    ("qp_feasibility", "baseline"): "F8: infeasible once an attack forces B below its CBFs",
-}
+#: (check, controller) pairs that hold on every generated case, any fallback.
+HOLDS: tuple[tuple[str, str], ...] = (
+    ("compensator_sanity", "edsr"), ("compensator_sanity", "baseline"),
+    ("qp_solutions_valid", "edsr"), ("qp_solutions_valid", "baseline"),
+    # F1, F7: EDSR is safe, and its speed error bounded, up to the first infeasible QP
+    ("safe_until_infeasible", "edsr"), ("uub_while_feasible", "edsr"),
+    # F4: eq18 fails only on [t0, t0 + Ts), from the paper's initialisation h(t0) = 0
+    ("trigger_promise_after_t0", "edsr"), ("trigger_promise_after_t0", "baseline"),
+)
+
+#: Holds only without attack (F2: under attack the baseline leaves the safe set with a
+#: feasible QP: the uncompensated attack overrides its speed rows).
+HOLDS_UNATTACKED: tuple[tuple[str, str], ...] = (("safe_until_infeasible", "baseline"),)
 
 
-def _params() -> list[object]:
-    out = []
-    for prop in PROPERTIES:
-        for ctrl in CONTROLLERS:
-            reason = FINDINGS.get((prop, ctrl))
-            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
-            out.append(pytest.param(prop, ctrl, marks=marks, id=f"{prop}-{ctrl}"))
-    return out
+def _check(prop: str, controller: str, case: Case) -> None:
+    result = results(case, controller)[prop]
+    note(f"{controller}: {result}")
+    assert result.held, explain(case, controller, result)
 
 
-@pytest.mark.parametrize(("prop", "controller"), _params())
-@given(case=cases())
+@pytest.mark.parametrize(("prop", "controller"),
+                         [pytest.param(p, c, id=f"{p}-{c}") for p, c in HOLDS])
+@given(case=cases(fallback=fallbacks()))
 @example(case=E.MINIMAL)
 @example(case=E.BASELINE_UNSAFE)
 @example(case=E.EDSR_UUB)
 @example(case=E.BASELINE_INFEASIBLE)
 @example(case=E.DAQP_NUMERICAL)
 def test_property(prop: str, controller: str, case: Case) -> None:
-    result = results(case, controller)[prop]
-    note(f"{controller}: {result}")
-    assert result.held, explain(case, controller, result)
+    _check(prop, controller, case)
 
 
-@pytest.mark.parametrize("controller", [
-    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=(
-        "F9: the paper's literal HDV policy violates eq18 at once and the robust QP is "
-        "infeasible at t=0.05 s")), id=c) for c in CONTROLLERS])
-def test_literal_hdv_policy_keeps_qp_feasible(controller: str) -> None:
-    result = results(E.LITERAL, controller)["qp_feasibility"]
-    assert result.held, explain(E.LITERAL, controller, result)
+@pytest.mark.parametrize(("prop", "controller"),
+                         [pytest.param(p, c, id=f"{p}-{c}") for p, c in HOLDS_UNATTACKED])
+@given(case=cases(attack=no_attack(), fallback=fallbacks()))
+@example(case=E.MINIMAL)
+@example(case=E.DAQP_NUMERICAL)
+def test_property_unattacked(prop: str, controller: str, case: Case) -> None:
+    _check(prop, controller, case)
+
+
+def test_every_property_is_held_or_pinned() -> None:
+    """Each (property, controller) is a generated test that holds or a finding pinned by a
+    failing :class:`~property_tests.pins.Pin`; every check named exists."""
+    failing = {(p.check, p.controller) for p in PINS if not p.held}
+    held = set(HOLDS) | set(HOLDS_UNATTACKED)
+    missing = [(p, c) for p in PROPERTIES for c in CONTROLLERS
+               if (p, c) not in held and (p, c) not in failing]
+    assert not missing, f"neither held nor pinned: {missing}"
+    assert {p for p, _ in held} | {p.check for p in PINS} <= set(CHECKS)

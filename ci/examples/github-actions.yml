@@ -29,6 +29,8 @@ jobs:
         run: .venv/bin/python -m ruff check .
       - name: Safety regression gate
         run: .venv/bin/python -m edsr gate --junit artifacts/junit-gate.xml
+      - name: Planted bugs are caught on both kernels (property_tests/mutants.py; ~10-20 min)
+        run: .venv/bin/python -m pytest -q -m mutation property_tests/test_mutants.py
       - name: Falsification smoke (the baseline falls at once; exit 1 = counterexample found)
         if: always()
         run: >-

@@ -1,0 +1,259 @@
+"""Planted bugs on both kernels: a mutation harness for the property suite and the gate.
+
+The fast kernel is compiled, so a bug cannot be monkeypatched into it. Each :class:`Mutant`
+is a one-line plant (file, exact old text, new text) of the kind a developer really makes: a
+sign, a min for a max, the wrong bound vector, an equation changed on one kernel only. For
+each, :func:`run_mutant` copies the source tree into a temporary directory (the repository's
+own files are only read), applies the plant there (the old text must occur exactly once),
+and runs, with a fresh ``NUMBA_CACHE_DIR``, the checks that should catch it:
+
+* ``properties``: a targeted subset of the property suite (:data:`SUITES`) under the ``ci``
+  profile, on the kernel named by ``EDSR_TEST_KERNEL`` (``fast`` or ``reference``);
+* ``gate``: ``python -m edsr gate`` (its cases run on the fast kernel; the gate has no kernel
+  switch).
+
+``python -m property_tests.mutants --json`` prints the table (mutant, caught_by_properties,
+caught_by_gate, kernel, seconds); ``--only NAME`` restricts it, ``--kernel`` picks the
+kernels, ``--control`` adds the unmutated tree (which nothing may catch).
+``property_tests/test_mutants.py`` (marker ``mutation``, run by CI as its own step) keeps
+the four named plants of issue 13 caught. Figures: docs/FINDINGS.md, "Quality".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: What the copy leaves out (caches, virtual environments, VCS metadata).
+IGNORE = shutil.ignore_patterns(".git", "__pycache__", ".venv", ".hypothesis", ".pytest_cache",
+                                ".mypy_cache", ".ruff_cache", "*.egg-info", "artifacts")
+
+#: The property-suite subset each kernel runs: the fast kernel runs the generated properties,
+#: the pins and the repaired controller's tests; the reference kernel (~300x slower) the
+#: pins only (about 30 simulations).
+SUITES = {
+    "fast": ("property_tests/test_pins.py", "property_tests/test_properties.py",
+             "property_tests/test_repaired.py"),
+    "reference": ("property_tests/test_pins.py",),
+}
+KERNELS = tuple(SUITES)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Mutant:
+    """One planted bug: replace ``old`` (which must occur exactly once) by ``new`` in
+    ``path``. ``kernels`` says which kernel the planted code runs on (informational)."""
+
+    name: str
+    path: str
+    old: str
+    new: str
+    what: str
+    kernels: str = "both"
+
+    def apply(self, root: Path) -> None:
+        """Plant the bug in the tree at ``root`` (a copy)."""
+        file = root / self.path
+        text = file.read_text()
+        n = text.count(self.old)
+        if n != 1:
+            raise ValueError(f"mutant {self.name}: the old text occurs {n} times in "
+                             f"{self.path}, need exactly 1: {self.old!r}")
+        file.write_text(text.replace(self.old, self.new))
+
+
+M = Mutant
+MUTANTS: tuple[Mutant, ...] = (
+    M(name="eq23-compensator-sign", path="edsr/compensator.py",
+      old="u = u_s - gamma_hat", new="u = u_s + gamma_hat",
+      what="eq23's sign: u = u^s + gamma_hat"),
+    M(name="eq24-sign", path="edsr/compensator.py",
+      old="return eps / (abs(eps) + decay) * exp_capped(rho_hat)",
+      new="return -eps / (abs(eps) + decay) * exp_capped(rho_hat)",
+      what="eq24's sign: gamma_hat = -eps/(|eps| + exp(-c t^2)) exp(rho_hat)"),
+    M(name="eq19-min-as-max", path="edsr/safety_qp.py",
+      old="acc += hi if hi < lo else lo", new="acc += lo if hi < lo else hi",
+      what="eq19's margin at the applied input takes the max of gmin xi, gmax xi"),
+    M(name="eq19-lane-min-as-max", path="edsr/robust_bounds.py",
+      old="                c = min(c, lf)", new="                c = max(c, lf)",
+      what="eq19's corner minimum of a lane row taken as a max (fast kernel only)",
+      kernels="fast"),
+    M(name="eq21-nu-read-from-w", path="edsr/trigger.py",
+      old="if abs(e_dot) >= nu:", new="if abs(e_dot) >= w:",
+      what="eq21's e_dot threshold read from the e vector w instead of nu"),
+    M(name="eq13-reset-sign", path="edsr/estimator.py",
+      old="return xdot_h - fa_nominal", new="return fa_nominal - xdot_h",
+      what="eq13's reset of the adaptive terms with the wrong sign"),
+    M(name="eq25-rate-sign", path="edsr/compensator.py",
+      old="return alpha * abs(eps)", new="return alpha * eps",
+      what="eq25's rate alpha eps instead of alpha |eps|"),
+    M(name="eq24-decay", path="edsr/compensator.py",
+      old="return math.exp(-c * t * t)", new="return math.exp(-c * t)",
+      what="eq24's time part exp(-c t) instead of exp(-c t^2)"),
+    M(name="eq1-steering-sign", path="edsr/dynamics.py",
+      old="v * s + v * c * phi", new="v * s - v * c * phi",
+      what="eq1's lateral rate with the steering term's sign flipped (the plant)"),
+    M(name="eq16-clf-sign", path="edsr/clf.py",
+      old="return err * err, 0.0, 2.0 * err, 0.0", new="return err * err, 0.0, -2.0 * err, 0.0",
+      what="eq16's speed CLF with L_g V of the wrong sign"),
+    M(name="eq14-heading-row", path="edsr/estimator.py",
+      old="heading = v / wheelbase_m if paper_heading else 0.0", new="heading = 0.0",
+      what="eq14's heading row vbar/L_w dropped (the zero model silently)"),
+    M(name="eq3-lane-constant-fast", path="edsr/robust_bounds.py",
+      old="b0 = y0 + l_w / 2 if sign > 0 else 1.5 * l_w - y0",
+      new="b0 = y0 + l_w / 2 if sign > 0 else 2.5 * l_w - y0",
+      what="eq3's upper lane bound 5l/2 - y in the fast kernel's CBF rows (fast only)",
+      kernels="fast"),
+    M(name="eq15-alpha-sign-reference", path="edsr/cbf.py",
+      old="return b, k_alpha * b, lg", new="return b, -k_alpha * b, lg",
+      what="the speed rows' class-K term -alpha b in the reference kernel's CBF terms",
+      kernels="reference"),
+    M(name="eq5-attack-rate-sign", path="edsr/attacks.py",
+      old="return 0.0 if eta == 0.0 else eta * exp_capped(kappa * t)",
+      new="return 0.0 if eta == 0.0 else eta * exp_capped(-kappa * t)",
+      what="eq5's attack eta exp(-kappa t): the attack decays where it should grow"),
+    M(name="hdv-disturbance-draws", path="edsr/hdv.py",
+      old="self._disturbance = (2.0 * raw - 1.0) * bound",
+      new="self._disturbance = (2.0 * raw - 0.5) * bound",
+      what="the HDV's disturbance draws biased, up to 1.5 x the bound (other draws)"),
+    M(name="reference-model-sign", path="edsr/compensator.py",
+      old="return v_ref_k + u_s * tau", new="return v_ref_k - u_s * tau",
+      what="edsr_repaired's reference model v_ref' = -u^s"),
+)
+BY_NAME = {m.name: m for m in MUTANTS}
+#: The four plants issue 13 names (property_tests/test_mutants.py runs these).
+NAMED = ("eq23-compensator-sign", "eq19-min-as-max", "eq21-nu-read-from-w", "eq13-reset-sign")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Outcome:
+    """One row of the table. ``caught_by_*`` is None where the check was not run."""
+
+    mutant: str
+    kernel: str
+    caught_by_properties: bool | None
+    caught_by_gate: bool | None
+    seconds: float
+    first_failure: str = ""
+
+
+def copy_tree(dest: Path, root: Path = ROOT) -> Path:
+    """A copy of the source tree at ``root`` under ``dest``; returns the copy's root."""
+    out = dest / "src"
+    shutil.copytree(root, out, ignore=IGNORE, symlinks=True)
+    return out
+
+
+def _env(tree: Path, kernel: str, cache: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(NUMBA_CACHE_DIR=str(cache), HYPOTHESIS_PROFILE="ci", EDSR_TEST_KERNEL=kernel,
+               PYTHONPATH=str(tree) + os.pathsep + env.get("PYTHONPATH", ""))
+    env.pop("CI", None)
+    return env
+
+
+def _first_failure(output: str) -> str:
+    for line in output.splitlines():
+        if line.startswith(("FAILED ", "ERROR ")):
+            return line[:200]
+    return ""
+
+
+def run_properties(tree: Path, kernel: str, cache: Path) -> tuple[bool, str]:
+    """Run the kernel's :data:`SUITES` subset in ``tree``: (caught, first failing test)."""
+    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+           "-m", "not mutation", *SUITES[kernel]]
+    proc = subprocess.run(cmd, cwd=tree, env=_env(tree, kernel, cache), capture_output=True,
+                          text=True, check=False)
+    if proc.returncode not in (0, 1):
+        tail = (proc.stdout + proc.stderr).strip().splitlines()[-1:] or ["?"]
+        return True, f"pytest exit {proc.returncode}: {tail[0][:200]}"
+    return proc.returncode == 1, _first_failure(proc.stdout)
+
+
+def run_gate(tree: Path, cache: Path) -> tuple[bool, str]:
+    """``python -m edsr gate --json`` in ``tree``: (caught, the first non-pass check)."""
+    proc = subprocess.run([sys.executable, "-m", "edsr", "gate", "--json"], cwd=tree,
+                          env=_env(tree, "fast", cache), capture_output=True, text=True,
+                          check=False)
+    if proc.returncode == 0:
+        return False, ""
+    try:
+        checks = json.loads(proc.stdout).get("checks", [])
+        bad = [c for c in checks if c.get("status") != "pass"]
+        return True, (f"gate: {len(bad)} checks not pass, e.g. {bad[0].get('name')}"
+                      if bad else f"gate exit {proc.returncode}")
+    except (json.JSONDecodeError, AttributeError):
+        return True, f"gate exit {proc.returncode}"
+
+
+def run_mutant(mutant: Mutant | None, kernel: str, *, gate: bool = True,
+               properties: bool = True) -> Outcome:
+    """Plant ``mutant`` (None: the unmutated control) in a fresh copy and run the checks."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got kernel={kernel!r}")
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="edsr-mutant-") as tmp:
+        tree = copy_tree(Path(tmp))
+        if mutant is not None:
+            mutant.apply(tree)
+        cache = Path(tmp) / "numba-cache"
+        caught_p = caught_g = None
+        notes = []
+        if properties:
+            caught_p, note = run_properties(tree, kernel, cache)
+            notes.append(note)
+        if gate and kernel == "fast":
+            caught_g, note = run_gate(tree, cache)
+            notes.append(note)
+    return Outcome(mutant="none (control)" if mutant is None else mutant.name, kernel=kernel,
+                   caught_by_properties=caught_p, caught_by_gate=caught_g,
+                   seconds=round(time.perf_counter() - start, 1),
+                   first_failure="; ".join(n for n in notes if n))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m property_tests.mutants",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print the table as JSON")
+    parser.add_argument("--only", action="append", default=[], metavar="NAME",
+                        help=f"run only these mutants (repeatable); known: {', '.join(BY_NAME)}")
+    parser.add_argument("--kernel", action="append", choices=KERNELS, default=[],
+                        help="kernels to run on (repeatable; default both)")
+    parser.add_argument("--control", action="store_true", help="also run the unmutated tree")
+    parser.add_argument("--no-gate", action="store_true", help="skip edsr gate")
+    parser.add_argument("--workers", type=int, default=2, help="parallel mutants (default 2)")
+    args = parser.parse_args(argv)
+    unknown = [n for n in args.only if n not in BY_NAME]
+    if unknown:
+        parser.error(f"unknown mutant(s) {unknown}; known: {', '.join(BY_NAME)}")
+    chosen: list[Mutant | None] = [BY_NAME[n] for n in args.only] if args.only else list(MUTANTS)
+    if args.control:
+        chosen.insert(0, None)
+    jobs = [(m, k) for m in chosen for k in (args.kernel or KERNELS)]
+    with ThreadPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        rows = list(pool.map(lambda job: run_mutant(job[0], job[1], gate=not args.no_gate),
+                             jobs))
+    if args.json:
+        print(json.dumps([asdict(r) for r in rows], indent=1))
+    else:
+        for r in rows:
+            print(f"{r.mutant:28s} {r.kernel:9s} properties={r.caught_by_properties!s:5s} "
+                  f"gate={r.caught_by_gate!s:5s} {r.seconds:7.1f}s  {r.first_failure}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,59 @@
+"""The four plants issue 13 names are caught by the property suite on both kernels.
+
+Marker ``mutation``: deselected by default (each mutant costs a fresh numba compile, ~1-4 min
+on 2 shared cores), run by CI as its own step, ``python -m pytest -m mutation
+property_tests/test_mutants.py``. The full table is ``python -m property_tests.mutants --json``
+(docs/FINDINGS.md, "Quality"). The plants' old texts are checked on every run (unmarked).
+"""
+
+from __future__ import annotations
+
+import functools
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from property_tests.mutants import (
+    BY_NAME,
+    KERNELS,
+    MUTANTS,
+    NAMED,
+    ROOT,
+    Mutant,
+    Outcome,
+    run_mutant,
+)
+
+
+@pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name) for m in MUTANTS])
+def test_every_plant_still_applies(mutant: Mutant, tmp_path: Path) -> None:
+    """Each plant's old text occurs exactly once in today's source (else the table is stale)."""
+    target = tmp_path / mutant.path
+    target.parent.mkdir(parents=True)
+    target.write_text((ROOT / mutant.path).read_text())
+    mutant.apply(tmp_path)
+    assert mutant.new in target.read_text()
+
+
+@functools.lru_cache(maxsize=1)
+def _table() -> dict[tuple[str, str], Outcome]:
+    jobs = [(None, "fast")] + [(BY_NAME[n], k) for n in NAMED for k in KERNELS]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        rows = list(pool.map(lambda j: run_mutant(j[0], j[1], gate=False), jobs))
+    return {(r.mutant, r.kernel): r for r in rows}
+
+
+@pytest.mark.mutation
+def test_the_unmutated_tree_is_not_caught() -> None:
+    """Positive control of the harness: the copy of today's tree passes the subset."""
+    row = _table()[("none (control)", "fast")]
+    assert row.caught_by_properties is False, row.first_failure
+
+
+@pytest.mark.mutation
+@pytest.mark.parametrize("kernel", KERNELS)
+@pytest.mark.parametrize("name", NAMED)
+def test_named_plant_is_caught(name: str, kernel: str) -> None:
+    row = _table()[(name, kernel)]
+    assert row.caught_by_properties, f"{name} on the {kernel} kernel slipped through"
