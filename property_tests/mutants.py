@@ -40,12 +40,11 @@ ROOT = Path(__file__).resolve().parents[1]
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", ".venv", ".hypothesis", ".pytest_cache",
                                 ".mypy_cache", ".ruff_cache", "*.egg-info", "artifacts")
 
-#: The property-suite subset each kernel runs: the fast kernel runs the generated properties,
-#: the pins and the repaired controller's tests; the reference kernel (~300x slower) the
-#: pins only (about 30 simulations).
+#: The property-suite subset each kernel runs: the fast kernel runs the pins and the generated
+#: properties; the reference kernel (~300x slower) the pins only (about 15 simulations). A
+#: mutant may add files (:attr:`Mutant.extra`, e.g. the repaired controller's tests).
 SUITES = {
-    "fast": ("property_tests/test_pins.py", "property_tests/test_properties.py",
-             "property_tests/test_repaired.py"),
+    "fast": ("property_tests/test_pins.py", "property_tests/test_properties.py"),
     "reference": ("property_tests/test_pins.py",),
 }
 KERNELS = tuple(SUITES)
@@ -62,6 +61,7 @@ class Mutant:
     new: str
     what: str
     kernels: str = "both"
+    extra: tuple[str, ...] = ()
 
     def apply(self, root: Path) -> None:
         """Plant the bug in the tree at ``root`` (a copy)."""
@@ -130,7 +130,8 @@ MUTANTS: tuple[Mutant, ...] = (
       what="the HDV's disturbance draws biased, up to 1.5 x the bound (other draws)"),
     M(name="reference-model-sign", path="edsr/compensator.py",
       old="return v_ref_k + u_s * tau", new="return v_ref_k - u_s * tau",
-      what="edsr_repaired's reference model v_ref' = -u^s"),
+      what="edsr_repaired's reference model v_ref' = -u^s",
+      extra=("property_tests/test_repaired.py",)),
 )
 BY_NAME = {m.name: m for m in MUTANTS}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).
@@ -171,10 +172,12 @@ def _first_failure(output: str) -> str:
     return ""
 
 
-def run_properties(tree: Path, kernel: str, cache: Path) -> tuple[bool, str]:
-    """Run the kernel's :data:`SUITES` subset in ``tree``: (caught, first failing test)."""
+def run_properties(tree: Path, kernel: str, cache: Path,
+                   extra: tuple[str, ...] = ()) -> tuple[bool, str]:
+    """Run the kernel's :data:`SUITES` subset (and ``extra``) in ``tree``: (caught, first
+    failing test)."""
     cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-           "-m", "not mutation", *SUITES[kernel]]
+           "-m", "not mutation", *SUITES[kernel], *extra]
     proc = subprocess.run(cmd, cwd=tree, env=_env(tree, kernel, cache), capture_output=True,
                           text=True, check=False)
     if proc.returncode not in (0, 1):
@@ -213,7 +216,8 @@ def run_mutant(mutant: Mutant | None, kernel: str, *, gate: bool = True,
         caught_p = caught_g = None
         notes = []
         if properties:
-            caught_p, note = run_properties(tree, kernel, cache)
+            caught_p, note = run_properties(tree, kernel, cache,
+                                            () if mutant is None else mutant.extra)
             notes.append(note)
         if gate and kernel == "fast":
             caught_g, note = run_gate(tree, cache)

@@ -153,6 +153,10 @@ PINS: tuple[Pin, ...] = (
       held=True, starts="worst e_x", margin=(0.99, 1.0)),
     P(finding="F4", case="MINIMAL", controller="baseline", check="trigger_promise_after_t0",
       held=True, starts="worst e_x", margin=(0.99, 1.0)),
+    # F4's trigger: on a disturbed HDV eq21's e_dot condition fires at 60 of 100 samples
+    # (thresholds nu; read from w instead it fires at 91)
+    P(finding="F4", case="BASELINE_UNSAFE", controller="edsr", check="e_dot_events",
+      held=True, starts="e_dot fired at 60 of 100 samples", margin=(60.0, 60.0)),
     # F7: |eps_A| = 3.2 m/s > 2 at 4.61 s, after the QP turned infeasible at 1.0 s
     P(finding="F7", case="EDSR_UUB", controller="edsr", check="speed_error_uub", held=False,
       starts="|eps_A| reaches", t_s=4.612, margin=around(-1.203)),

@@ -31,12 +31,24 @@ def trigger_promise_after_t0(traj: Trajectory) -> PropertyResult:
     return trigger_promise(traj, t_from_s=traj.scenario.sim.ts_s * 1.0001)
 
 
+def e_dot_events(traj: Trajectory) -> PropertyResult:
+    """Not a property, a statistic to pin: at how many samples eq21's e_dot condition fired
+    (``margin`` = that count; always held). A threshold read from the wrong vector (w for nu)
+    fires it at other samples; the safety properties do not notice, as the trigger only
+    fires more."""
+    n = sum(1 for r in traj.reasons if "e_dot" in r.split(","))
+    return PropertyResult(name="e_dot_events", held=True, margin=float(n),
+                          first_violation_t=None,
+                          detail=f"e_dot fired at {n} of {traj.steps} samples")
+
+
 #: Every check by name: the properties and their variants, each ``f(traj) -> PropertyResult``.
 CHECKS: dict[str, Callable[[Trajectory], PropertyResult]] = {
     **PROPERTIES,
     "safe_until_infeasible": safe_until_infeasible,
     "uub_while_feasible": uub_while_feasible,
     "trigger_promise_after_t0": trigger_promise_after_t0,
+    "e_dot_events": e_dot_events,
 }
 
 
