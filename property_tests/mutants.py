@@ -40,12 +40,14 @@ ROOT = Path(__file__).resolve().parents[1]
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", ".venv", ".hypothesis", ".pytest_cache",
                                 ".mypy_cache", ".ruff_cache", "*.egg-info", "artifacts")
 
-#: The property-suite subset each kernel runs: the fast kernel runs the pins and the generated
-#: properties; the reference kernel (~300x slower) the pins only (about 15 simulations). A
+#: The property-suite subset each kernel runs: the fast kernel runs the pins, the kernels'
+#: row agreement and the generated properties; the reference kernel (~300x slower) the pins
+#: and the row agreement (about 15 simulations). A
 #: mutant may add files (:attr:`Mutant.extra`, e.g. the repaired controller's tests).
 SUITES = {
-    "fast": ("property_tests/test_pins.py", "property_tests/test_properties.py"),
-    "reference": ("property_tests/test_pins.py",),
+    "fast": ("property_tests/test_pins.py", "property_tests/quality/test_kernels.py",
+             "property_tests/test_properties.py"),
+    "reference": ("property_tests/test_pins.py", "property_tests/quality/test_kernels.py"),
 }
 KERNELS = tuple(SUITES)
 

@@ -119,6 +119,9 @@ PINS: tuple[Pin, ...] = (
       starts="39 optimal solves", margin=(0.0, 1e-9)),
     P(finding="F3", case="MINIMAL", controller="baseline", check="qp_solutions_valid",
       held=True, starts="100 optimal solves", margin=(0.0, 1e-9)),
+    # eq24-25 on F1's run: the adaptive gain's range (the initial speed transient adapts it)
+    P(finding="F1", case="MINIMAL", controller="edsr", check="compensator_sanity", held=True,
+      starts="rho_hat in [0, 3.71], max |gamma_hat|/exp(rho_hat) = 1"),
     # F1 under the other fallbacks: terminate ends the run at the first infeasible QP (safe,
     # vacuously after it); brake does not save B either, and breaks UUB (|eps_A| 2.77 m/s)
     P(finding="F1", case="MINIMAL", controller="edsr", check="qp_feasibility", held=False,
