@@ -43,6 +43,8 @@ class HdvDriver:
         self._draws = np.empty_like(noise)
         self._draws[:, 0] = ulo + (uhi - ulo) * noise[:, 0]
         self._draws[:, 1] = plo + (phi_hi - plo) * noise[:, 1]
+        if spec.accel_script:  # drivable: the scripted acceleration replaces the draw
+            self._draws[:, 0] = accel_signal(spec, np.arange(n_samples + 1) * ts_s)
         bound = np.asarray(spec.disturbance_bound)
         raw = dist.random((n_samples + 1, 4))
         if spec.disturbance_hold == "zero":
@@ -87,6 +89,17 @@ class HdvDriver:
         t = k * self._ts
         j = max(0, bisect.bisect_right(sp.script_knots_s, t + 1e-12) - 1)
         return np.array([sp.script_u[j], sp.script_phi[j]])
+
+
+def accel_signal(spec: Hdv, t_s: np.ndarray) -> np.ndarray:
+    """``hdv.accel_script`` at times ``t_s`` (m/s^2): piecewise constant (the value of the last
+    knot at or before t) or linear between the knots, held before the first and after the last."""
+    knots = np.asarray(spec.accel_script_knots_s, dtype=float)
+    values = np.asarray(spec.accel_script, dtype=float)
+    if spec.accel_script_interp == "linear":
+        return np.interp(t_s, knots, values)
+    j = np.searchsorted(knots, t_s + 1e-12, side="right") - 1
+    return values[np.clip(j, 0, len(values) - 1)]
 
 
 @njit(inline=True)

@@ -15,6 +15,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import os
 import tomllib
@@ -214,7 +215,10 @@ class Hdv(_Section):
     - drivable_k_theta theta_H, clipped) on top of a random phi offset scaled by
     ``drivable_noise``. ``scripted`` plays control points
     ``script_u``/``script_phi`` (piecewise constant over ``script_knots_s``), the falsifier's hook.
-    ``constant`` holds u_H = phi_H = 0.
+    ``constant`` holds u_H = phi_H = 0. ``accel_script`` (m/s^2, one value per knot of
+    ``accel_script_knots_s``, s) replaces the drivable policy's seeded acceleration draw by a
+    signal, piecewise ``constant`` or ``linear`` (``accel_script_interp``) between the knots and
+    held beyond them, read at each sample time, while its lane keeping steers as before.
     """
 
     SECTION: ClassVar[str] = "hdv"
@@ -230,12 +234,17 @@ class Hdv(_Section):
     script_knots_s: tuple[float, ...] = ()
     script_u: tuple[float, ...] = ()
     script_phi: tuple[float, ...] = ()
+    accel_script: tuple[float, ...] = ()
+    accel_script_knots_s: tuple[float, ...] = ()
+    accel_script_interp: str = "constant"
 
     def __post_init__(self) -> None:
         self._choice("policy", HDV_POLICIES)
         self._choice("disturbance_hold", ("sample", "zero"))
+        self._choice("accel_script_interp", ("constant", "linear"))
         self._finite("u_range", "phi_range", "lane_y_m", "script_knots_s", "script_u",
-                     "script_phi")
+                     "script_phi", "accel_script", "accel_script_knots_s")
+        self._check_accel_script()
         self._nonnegative("disturbance_bound", "drivable_k_y", "drivable_k_theta",
                           "drivable_noise")
         for name in ("u_range", "phi_range"):
@@ -253,6 +262,20 @@ class Hdv(_Section):
                         "must not be empty when policy='scripted'", "give at least one knot")
         if any(b <= a for a, b in zip(self.script_knots_s, self.script_knots_s[1:], strict=False)):
             raise _fail(self.SECTION, "script_knots_s", self.script_knots_s,
+                        "must be strictly increasing", "sort the knots")
+
+    def _check_accel_script(self) -> None:
+        knots, values = self.accel_script_knots_s, self.accel_script
+        if len(values) != len(knots):
+            raise _fail(self.SECTION, "accel_script", values,
+                        f"must have one value per knot ({len(knots)} accel_script_knots_s)",
+                        "give accel_script and accel_script_knots_s of equal length")
+        if values and self.policy != "drivable":
+            raise _fail(self.SECTION, "accel_script", values,
+                        f"is read by policy='drivable' only (policy={self.policy!r})",
+                        "set hdv.policy=\"drivable\", or script_u with policy='scripted'")
+        if any(b <= a for a, b in itertools.pairwise(knots)):
+            raise _fail(self.SECTION, "accel_script_knots_s", knots,
                         "must be strictly increasing", "sort the knots")
 
 

@@ -26,7 +26,7 @@ from .campaign import Campaign, CampaignResult, rank, run_campaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import is_simulated, make_objective
-from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
+from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS, get_optimizer
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, get_space
 
@@ -94,6 +94,7 @@ def falsify(ctx: click.Context, **args: Any) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ledger = Ledger(ledger_path)
     try:
+        stored: dict[str, Any] = {}
         if args["resume"]:
             stored = ledger.get_meta("args") or {}
             for name in _CAMPAIGN_ARGS:
@@ -103,7 +104,10 @@ def falsify(ctx: click.Context, **args: Any) -> int:
         if not args["controller"]:
             raise click.UsageError("Missing option '--controller' (the controller to falsify, "
                                    "e.g. --controller baseline).")
-        campaign = _campaign(args)
+        chosen = (ctx.get_parameter_source("optimizer") != click.core.ParameterSource.DEFAULT
+                  or (args["resume"] and "optimizer" in stored))
+        campaign = _campaign(args, optimizer_given=chosen)
+        args["optimizer"] = campaign.optimizer
         ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
                                  for k, v in args.items() if k in _CAMPAIGN_ARGS})
         sink = default_sink(out, simulated=_simulated(campaign))
@@ -141,11 +145,17 @@ def _out_dir(args: dict[str, Any]) -> Path:
     return Path("falsify-out") / f"{name}-seed{args['seed']}-{stamp}"
 
 
-def _campaign(args: dict[str, Any]) -> Campaign:
+def _campaign(args: dict[str, Any], *, optimizer_given: bool = True) -> Campaign:
+    """The campaign the flags describe. The space file's ``[optimizer]`` table gives the
+    optimizer when ``--optimizer`` is not given, and its options (before ``--optimizer-option``,
+    which wins on the same key) when the campaign runs the optimizer it names."""
     base = load_scenario(args["scenario"], overrides=args["overrides"])
     space = get_space(args["space"]).bind(base, controller=args["controller"])
-    if args["optimizer"] not in OPTIMIZERS and ":" not in args["optimizer"]:
-        raise click.BadParameter(f"unknown optimizer {args['optimizer']!r}; use one of "
+    optimizer = args["optimizer"]
+    if not optimizer_given and space.optimizer:
+        optimizer = space.optimizer
+    if optimizer not in OPTIMIZERS and ":" not in optimizer:
+        raise click.BadParameter(f"unknown optimizer {optimizer!r}; use one of "
                                  f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
                                  param_hint="--optimizer")
     spec = args["spec"] if args["spec"] is not None else space.spec
@@ -158,8 +168,13 @@ def _campaign(args: dict[str, Any]) -> Campaign:
             raise click.BadParameter(f"{text!r} is not KEY=VALUE, e.g. popsize=12",
                                      param_hint="--optimizer-option")
         options.append((key.strip(), value.strip()))
+    if space.optimizer_options and space.optimizer in ("", optimizer):
+        get_optimizer(optimizer, space.optimizer_options,
+                      where=f"[optimizer] in space {space.name!r}:")
+        given = {k for k, _ in options}
+        options = [o for o in space.optimizer_options if o[0] not in given] + options
     return Campaign(scenario=base, space=space, controller=args["controller"],
-                    optimizer=args["optimizer"], optimizer_options=tuple(options),
+                    optimizer=optimizer, optimizer_options=tuple(options),
                     objective=objective, spec=spec,
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
 

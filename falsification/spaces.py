@@ -21,6 +21,7 @@ Example
 
 from __future__ import annotations
 
+import ast
 import math
 import re
 import string
@@ -43,7 +44,7 @@ _REF = re.compile(
     r"(?P<sec>[a-z_]+)\.(?P<field>[A-Za-z_][A-Za-z_0-9]*)(?:\[(?P<i>\d+)\])?\s*$"
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z_0-9]*$")
-_TOP_KEYS = ("name", "description", "dims", "overrides", "builder", "spec")
+_TOP_KEYS = ("name", "description", "dims", "overrides", "builder", "spec", "optimizer")
 _DIM_KEYS = ("low", "high", "step")
 _DIM_FLAGS = ("periodic",)
 #: Facts of the nominal run a bound may reference as ``run.FIELD`` (see :meth:`SearchSpace.bind`).
@@ -83,6 +84,12 @@ class SearchSpace:
         One line for humans.
     spec : str
         Optional STL requirement (:mod:`falsification.stl`), the campaign's default ``--spec``.
+    optimizer : str
+        Optional optimizer name (the file's ``[optimizer] name``), the campaign's default
+        ``--optimizer``.
+    optimizer_options : tuple of (str, str)
+        The file's other ``[optimizer]`` keys as ``(field, Python literal)`` pairs, validated
+        like ``--optimizer-option`` (see :func:`falsification.optimizers.get_optimizer`).
     """
 
     name: str
@@ -91,6 +98,8 @@ class SearchSpace:
     builder: str = ""
     description: str = ""
     spec: str = ""
+    optimizer: str = ""
+    optimizer_options: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         src = f"space {self.name!r}"
@@ -192,7 +201,8 @@ class SearchSpace:
                                    f"(in {src}); use 0 for a continuous dimension")
             dims.append(Dim(name=d.name, low=low, high=high, step=step, periodic=d.periodic))
         bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=self.overrides,
-                            builder=self.builder, description=self.description, spec=self.spec)
+                            builder=self.builder, description=self.description, spec=self.spec,
+                            optimizer=self.optimizer, optimizer_options=self.optimizer_options)
         for label, u in (("centre", 0.5), ("lower corner", 0.0), ("upper corner", 1.0)):
             point = bound.from_unit([u] * bound.dim)
             try:
@@ -259,6 +269,9 @@ class SearchSpace:
             out["builder"] = self.builder
         if self.spec:
             out["spec"] = self.spec
+        if self.optimizer or self.optimizer_options:
+            out["optimizer"] = ({"name": self.optimizer} if self.optimizer else {}) | {
+                k: ast.literal_eval(v) for k, v in self.optimizer_options}
         return out
 
 
@@ -379,11 +392,31 @@ def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Searc
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
         raise InvalidSpace(f"overrides must be a list of strings, got overrides={overrides!r} "
                            f"(in {source})")
+    optimizer, options = _optimizer_table(data.get("optimizer", {}), source)
     try:
         return SearchSpace(name=name, dims=tuple(dims), overrides=tuple(overrides),
-                           builder=builder, description=desc, spec=requirement)
+                           builder=builder, description=desc, spec=requirement,
+                           optimizer=optimizer, optimizer_options=options)
     except InvalidSpace as exc:
         raise InvalidSpace(str(exc).replace(f"space {name!r}", source)) from None
+
+
+def _optimizer_table(table: Any, source: str) -> tuple[str, tuple[tuple[str, str], ...]]:
+    """``[optimizer]``: an optional ``name`` and the optimizer's options, checked against the
+    named optimizer's fields here (without a name, when the campaign picks its optimizer)."""
+    if not isinstance(table, Mapping):
+        raise InvalidSpace(f"optimizer must be a table, got optimizer={table!r} (in {source}); "
+                           "write [optimizer] with name = \"...\" and the optimizer's options")
+    name = table.get("name", "")
+    if not isinstance(name, str):
+        raise InvalidSpace(f"[optimizer] name must be a string, got name={name!r} (in {source})",
+                           field="optimizer.name")
+    options = tuple((str(k), repr(v)) for k, v in table.items() if k != "name")
+    if name:
+        from .optimizers import get_optimizer
+
+        get_optimizer(name, options, where=f"[optimizer] in {source}:")
+    return name, options
 
 
 def load_space_file(path: str | Path) -> SearchSpace:
@@ -486,6 +519,18 @@ def _hdv_adversarial() -> dict[str, Any]:
                           "hdv.script_phi=[" + ",".join(f"{{phi_H{k}}}" for k in range(n)) + "]"]}
 
 
+def _hdv_accel_script() -> dict[str, Any]:
+    n = len(HDV_KNOTS_S)
+    dims = {f"a_H{k}": {"low": "hdv.u_range[0]", "high": "hdv.u_range[1]"} for k in range(n)}
+    return {"name": "hdv_accel_script",
+            "description": f"drivable HDV (lane keeping) with its acceleration scripted: u_H "
+                           f"piecewise linear on knots {HDV_KNOTS_S} s within hdv.u_range",
+            "dims": dims,
+            "overrides": ['hdv.policy="drivable"', 'hdv.accel_script_interp="linear"',
+                          f"hdv.accel_script_knots_s={list(HDV_KNOTS_S)}",
+                          "hdv.accel_script=[" + ",".join(f"{{a_H{k}}}" for k in range(n)) + "]"]}
+
+
 def _kappa_above_bar() -> dict[str, Any]:
     return _amp_rate("kappa_above_bar", "assumption-breaking: kappa_i in [kappa_bar, 3 kappa_bar]",
                      ("attack.kappa_bar", "3*attack.kappa_bar"))
@@ -520,6 +565,7 @@ BUILTIN_SPACES: dict[str, Callable[[], dict[str, Any]]] = {
     "eq30_run": _eq30_run,
     "piecewise_attack": _piecewise_attack,
     "hdv_adversarial": _hdv_adversarial,
+    "hdv_accel_script": _hdv_accel_script,
     "kappa_above_bar": _kappa_above_bar,
     "saturation": _saturation,
     "long_horizon": _long_horizon,

@@ -61,33 +61,38 @@ OPTIMIZERS: dict[str, str] = {
 DEFAULT_OPTIMIZER = "bandit"
 
 
-def get_optimizer(name: str, options: Sequence[tuple[str, str]] = ()) -> Optimizer:
+def get_optimizer(name: str, options: Sequence[tuple[str, str]] = (), *,
+                  where: str = "--optimizer-option") -> Optimizer:
     """Instantiate a registered optimizer by name, or a class given as ``pkg.mod:Class``.
 
     ``options`` are ``(field, text)`` pairs (``--optimizer-option popsize=12``) for the
     class's dataclass fields; each text is parsed as a Python literal of the field's type.
+    ``where`` names their origin in error messages (a space file's ``[optimizer]`` table).
     """
     path = OPTIMIZERS.get(name, name)
     if ":" not in path:
-        raise InvalidCampaign(f"--optimizer {name!r} is unknown; use one of "
+        label = "--optimizer" if where == "--optimizer-option" else f"{where} name ="
+        raise InvalidCampaign(f"{label} {name!r} is unknown; use one of "
                               f"{', '.join(OPTIMIZERS)} or pkg.module:Class")
     expected = "a class with a minimize(evaluate, dim, *, budget, seed) method"
     cls = load_callable(path, role="--optimizer", expected=expected)
-    opt: Optimizer = cls(**_options(name, cls, options))
+    opt: Optimizer = cls(**_options(name, cls, options, where))
     ok = callable(getattr(opt, "minimize", None))
     check_plugin_result(path, opt, ok, role="--optimizer", expected=expected)
     return opt
 
 
-def _options(name: str, cls: Any, options: Sequence[tuple[str, str]]) -> dict[str, Any]:
+def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
+             where: str) -> dict[str, Any]:
     if not options:
         return {}
     fields = {f.name: f for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else {}
     out: dict[str, Any] = {}
     for key, text in options:
         if key not in fields:
-            raise InvalidCampaign(f"--optimizer-option {key}={text}: {name} has no option "
-                                  f"{key!r}; its options are {', '.join(fields) or 'none'}")
+            raise InvalidCampaign(f"{where} {key}={text}: {name} has no option "
+                                  f"{key!r}; its options are {', '.join(fields) or 'none'}",
+                                  field=_field(where, key))
         default = fields[key].default
         try:
             value = ast.literal_eval(text)
@@ -106,7 +111,13 @@ def _options(name: str, cls: Any, options: Sequence[tuple[str, str]]) -> dict[st
         else:
             ok = True
         if not ok:
-            raise InvalidCampaign(f"--optimizer-option {key}={text}: {name}'s {key} is a "
-                                  f"{type(default).__name__} (default {default!r})")
+            raise InvalidCampaign(f"{where} {key}={text}: {name}'s {key} is a "
+                                  f"{type(default).__name__} (default {default!r})",
+                                  field=_field(where, key))
         out[key] = value
     return out
+
+
+def _field(where: str, key: str) -> str:
+    """The JSON error's field: the flag, or ``optimizer.KEY`` of a space file's table."""
+    return where if where.startswith("--") else f"optimizer.{key}"

@@ -149,3 +149,74 @@ def test_bandit_lhs_design_covers_every_stratum() -> None:
     assert first.shape == (8, 3)
     for col in first.T:
         assert sorted(np.floor(col * 8).astype(int)) == list(range(8))
+
+
+_OPT_TOML = """
+[dims]
+x = [-5.0, 5.0]
+y = [0.0, 1.0]
+
+[optimizer]
+{table}
+"""
+
+
+@pytest.mark.parametrize(("table", "field", "message"), [
+    ('name = "cmaes"\npopsize = 1.5', "optimizer.popsize", "cmaes's popsize is a int"),
+    ('name = "cmaes"\npop = 4', "optimizer.pop", "cmaes has no option 'pop'"),
+    ("popsize = 2.5", "optimizer.popsize", "bandit's popsize is a int"),
+    ('name = "nope"', None, "name = 'nope' is unknown"),
+    ("name = 3", "optimizer.name", "name must be a string"),
+])
+def test_optimizer_table_in_a_space_file_is_checked(table: str, field: str | None, message: str,
+                                                    tmp_path: Path) -> None:
+    import json
+
+    from click.testing import CliRunner
+
+    from falsification.cli import falsify
+
+    path = tmp_path / "s.toml"
+    path.write_text(_OPT_TOML.format(table=table))
+    res = CliRunner().invoke(falsify, ["--controller", "edsr", "--space", str(path),
+                                       "--objective", "falsification.synthetic:ball",
+                                       "--budget", "5", "--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert message in err["message"] and "[optimizer]" in err["message"]
+    if field:
+        assert err["field"] == field
+
+
+def test_optimizer_table_in_a_space_file_sets_the_campaign(tmp_path: Path) -> None:
+    """The file's [optimizer] picks the optimizer and its options (in the fingerprint);
+    --optimizer-option wins on the same key; another --optimizer drops the file's options."""
+    import json
+
+    from click.testing import CliRunner
+
+    from falsification.cli import falsify
+    from falsification.ledger import Ledger
+
+    path = tmp_path / "s.toml"
+    path.write_text(_OPT_TOML.format(table='name = "cmaes"\npopsize = 40\nsigma0 = 0.1'))
+    base = ["--controller", "edsr", "--space", str(path), "--objective",
+            "falsification.synthetic:ball(radius=0.0)", "--budget", "40", "--json"]
+
+    def run(*extra: str, out: str) -> dict:
+        res = CliRunner().invoke(falsify, [*base, *extra, "--out", str(tmp_path / out)])
+        assert res.exit_code == 0, res.output
+        ledger = Ledger(tmp_path / out / "ledger.sqlite")
+        try:
+            return {"json": json.loads(res.stdout),
+                    "fingerprint": ledger.get_meta("config")}
+        finally:
+            ledger.close()
+
+    a = run(out="a")
+    assert a["json"]["optimizer"] == "cmaes"
+    assert a["fingerprint"]["optimizer_options"] == [["popsize", "40"], ["sigma0", "0.1"]]
+    b = run("--optimizer-option", "popsize=12", out="b")
+    assert b["fingerprint"]["optimizer_options"] == [["sigma0", "0.1"], ["popsize", "12"]]
+    c = run("--optimizer", "random", out="c")
+    assert c["json"]["optimizer"] == "random" and "optimizer_options" not in c["fingerprint"]

@@ -153,3 +153,11 @@ def test_periodic_dimensions_wrap(paper) -> None:
     with pytest.raises(InvalidSpace, match="periodic must be true or false"):
         space_from_dict({"dims": {"p": {"low": 0.0, "high": 1.0, "periodic": "yes"}},
                          "overrides": ["attack.phase=[{p},0.0]"]})
+
+
+def test_hdv_accel_script_scripts_the_drivable_acceleration(paper) -> None:
+    space = get_space("hdv_accel_script").bind(paper)
+    sc = space.scenario_at(space.from_unit([1.0] * space.dim), paper)
+    assert sc.hdv.policy == "drivable" and sc.hdv.accel_script_interp == "linear"
+    assert sc.hdv.accel_script == (paper.hdv.u_range[1],) * space.dim
+    assert len(sc.hdv.accel_script_knots_s) == space.dim
