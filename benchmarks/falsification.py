@@ -84,6 +84,15 @@ def _box4() -> dict[str, Any]:
     return d
 
 
+def _repaired_box4() -> dict[str, Any]:
+    d = _box4()
+    d["name"] = "box4_k3"
+    d["description"] = "eta_i in [0, 5], kappa_i in [0.5, 3.0]"
+    for c in "AB":
+        d["dims"][f"kappa_{c}"]["high"] = 3.0
+    return d
+
+
 def _builtin(name: str) -> Callable[[], dict[str, Any]]:
     return lambda: get_space(name).to_dict()
 
@@ -110,6 +119,13 @@ PROBLEMS: tuple[Problem, ...] = (
                         "its lane's upper bound, A-U ellipse (the lane margin is a plateau)",
             controller="baseline", scenario="safe", space=_builtin("eq30"),
             spec="always((abs(eps_A) <= 3) and (lane_hi_A >= 0) and (b_A_U >= 0))"),
+    Problem(name="edsr_repaired_box4_k3_safe",
+            description="edsr_repaired near its boundary: eta_i in [0, 5], kappa_i in [0.5, "
+                        "3.0] (up to 6 kappa_bar), `safe`; on main's controller at the time of "
+                        "writing nothing in kappa <= 2.5 is falsified, so the failures lie in "
+                        "kappa_i in (2.5, 3] with a large eta_i (re-measure when the controller "
+                        "changes)",
+            controller="edsr_repaired", scenario="safe", space=_repaired_box4),
     Problem(name="edsr_stl_applied_input_safe",
             description="EDSR, eq30 family with kappa in [0, 1.5], `safe`, STL: the applied "
                         "accelerations |u_A|, |u_B| <= 15 m/s^2 over the first 1.5 s",

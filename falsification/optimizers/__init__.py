@@ -54,11 +54,12 @@ OPTIMIZERS: dict[str, str] = {
     "dual_annealing": "falsification.optimizers.scipy_da:DualAnnealing",
     "nelder_mead": "falsification.optimizers.nelder_mead:RestartNelderMead",
     "bandit": "falsification.optimizers.bandit:ConjunctBandit",
+    "bandit_gp": "falsification.optimizers.bandit:GpBandit",
 }
 
 #: What ``edsr falsify`` runs without ``--optimizer``: the best of the built-ins on
 #: ``python -m benchmarks.falsification`` (docs/FALSIFICATION.md has the table).
-DEFAULT_OPTIMIZER = "bandit"
+DEFAULT_OPTIMIZER = "bandit_gp"
 
 
 def get_optimizer(name: str, options: Sequence[tuple[str, str]] = (), *,

@@ -11,6 +11,11 @@ exploration bonus ``c sqrt(ln N / n_k)``. Parts that were constant over every po
 far are not played (nothing to climb); when all are, the minimum itself is the only arm. An arm
 whose CMA-ES stops restarts from the best point seen for its part (shared across arms).
 
+With ``local="gp"`` (the ``bandit_gp`` optimizer, the default of ``edsr falsify``) an arm is a
+Gaussian-process model of its part instead (:mod:`falsification.optimizers.surrogate`), refit
+on every point seen, and a play adds the one point of lowest lower confidence bound
+``mean - beta * sd`` among uniform candidates and perturbations of the part's best points.
+
 The optimizer reads the per-conjunct robustness through ``evaluate.evaluate_parts`` (the
 campaign's evaluator provides it); given a plain ``evaluate`` it has one arm, the minimum.
 Periodic dimensions (``evaluate.periodic``) are searched without bounds and wrap.
@@ -51,6 +56,13 @@ class ConjunctBandit:
     design : str
         The initial points: ``"uniform"`` or ``"lhs"`` (a Latin hypercube, one point per
         stratum of every coordinate).
+    local : str
+        What an arm is: ``"cmaes"`` (one CMA-ES generation per play) or ``"gp"`` (one point per
+        play, the lowest lower confidence bound of a Gaussian-process model of the arm's part,
+        :mod:`falsification.optimizers.surrogate`, over uniform candidates and perturbations of
+        the part's best points).
+    beta : float
+        The ``gp`` arms' confidence weight (``mean - beta * sd``).
     """
 
     initial: int = 0
@@ -60,11 +72,16 @@ class ConjunctBandit:
     patience: int = 0
     uniform: int = 0
     design: str = "uniform"
+    local: str = "cmaes"
+    beta: float = 2.0
 
     def __post_init__(self) -> None:
         if self.design not in ("uniform", "lhs"):
             raise InvalidCampaign(f"--optimizer-option design={self.design!r}: the bandit's "
                                   "design is 'uniform' or 'lhs'")
+        if self.local not in ("cmaes", "gp"):
+            raise InvalidCampaign(f"--optimizer-option local={self.local!r}: the bandit's "
+                                  "arms are 'cmaes' or 'gp'")
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:
@@ -124,6 +141,15 @@ class ConjunctBandit:
                 bonus = self.explore * math.sqrt(math.log(total + 1) / (plays[k] + 1))
                 scores.append(float(col.min()) / sd - bonus)
             k = candidates[int(np.argmin(scores))]
+            if self.local == "gp":
+                col = A.min(axis=1) if k == m else A[:, k]
+                batch = np.vstack([self._gp_point(np.asarray(X), col, periodic, rng),
+                                   rng.random((self.uniform, dim))])
+                parts = ask(batch)
+                X += list(batch)
+                P += list(parts)
+                plays[k] += 1
+                continue
             es = arms.get(k)
             if es is None or es.stop() or (self.patience and stale[k] >= self.patience):
                 es = arms[k] = new_arm(k)
@@ -140,3 +166,26 @@ class ConjunctBandit:
             es.tell(cand, [float(v) for v in values])
             plays[k] += 1
             stale[k] = 0 if values.min() < before else stale[k] + 1
+
+    def _gp_point(self, X: np.ndarray, col: np.ndarray, periodic: np.ndarray,
+                  rng: np.random.Generator) -> np.ndarray:
+        """The next point of a ``gp`` arm: the GP's lowest confidence bound over 128 uniform
+        candidates and Gaussian perturbations (0.03, 0.1, 0.3) of the part's 3 best points."""
+        from .surrogate import lcb_pick
+
+        dim = X.shape[1]
+        best = X[np.argsort(col, kind="stable")[:3]]
+        local = [b + s * rng.standard_normal((21, dim)) for b in best for s in (0.03, 0.1, 0.3)]
+        cand = np.vstack([rng.random((128, dim)), *local])
+        cand = np.where(periodic, np.mod(cand, 1.0), np.clip(cand, 0.0, 1.0))
+        return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta)[None, :]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GpBandit(ConjunctBandit):
+    """The bandit with Gaussian-process arms (``local="gp"``, ``beta=3``): each play adds the
+    point of lowest ``mean - 3 sd`` of a GP model of the played part. Chosen on the tuning
+    seeds 7 and 11 of ``python -m benchmarks.falsification`` (docs/FALSIFICATION.md)."""
+
+    local: str = "gp"
+    beta: float = 3.0

@@ -7,7 +7,8 @@ import os
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-OPTIMIZER_NAMES = ("random", "cmaes", "de", "dual_annealing", "nelder_mead", "bandit")
+OPTIMIZER_NAMES = ("random", "cmaes", "de", "dual_annealing", "nelder_mead", "bandit",
+                   "bandit_gp")
 
 
 def subprocess_env() -> dict[str, str]:
