@@ -164,7 +164,7 @@ y = [0.0, 1.0]
 @pytest.mark.parametrize(("table", "field", "message"), [
     ('name = "cmaes"\npopsize = 1.5', "optimizer.popsize", "cmaes's popsize is a int"),
     ('name = "cmaes"\npop = 4', "optimizer.pop", "cmaes has no option 'pop'"),
-    ("popsize = 2.5", "optimizer.popsize", "bandit's popsize is a int"),
+    ("popsize = 2.5", "optimizer.popsize", "bandit_gp's popsize is a int"),
     ('name = "nope"', None, "name = 'nope' is unknown"),
     ("name = 3", "optimizer.name", "name must be a string"),
 ])
