@@ -220,3 +220,22 @@ def test_optimizer_table_in_a_space_file_sets_the_campaign(tmp_path: Path) -> No
     assert b["fingerprint"]["optimizer_options"] == [["sigma0", "0.1"], ["popsize", "12"]]
     c = run("--optimizer", "random", out="c")
     assert c["json"]["optimizer"] == "random" and "optimizer_options" not in c["fingerprint"]
+
+
+def test_gp_lcb_picks_the_predicted_minimum_or_the_unknown() -> None:
+    """Known answers of the GP arms' choice: with beta = 0 the predicted minimum of a smooth
+    part (x - 0.7)^2; with a large beta the middle of the widest gap in the data (the most
+    uncertain); a periodic coordinate is measured around the circle (0.01 is near 0.99)."""
+    from falsification.optimizers.surrogate import lcb_pick
+
+    X = np.array([[0.0], [0.1], [0.6], [0.7], [0.8], [1.0]])
+    y = (X[:, 0] - 0.7) ** 2
+    grid = np.linspace(0.0, 1.0, 201)[:, None]
+    flat = np.zeros(1, dtype=bool)
+    assert abs(lcb_pick(X, y, grid, periodic=flat, beta=0.0)[0] - 0.7) < 0.03
+    assert abs(lcb_pick(X, y, grid, periodic=flat, beta=50.0)[0] - 0.35) < 0.05
+    from falsification.optimizers.surrogate import _embed
+
+    e = _embed(np.array([[0.01, 0.5], [0.99, 0.5], [0.51, 0.5]]), np.array([True, False]))
+    assert abs(np.linalg.norm(e[0] - e[1]) - 0.02) < 1e-4  # across the wrap: near
+    assert abs(np.linalg.norm(e[0] - e[2]) - 1 / np.pi) < 1e-9  # opposite: the diameter
