@@ -62,7 +62,8 @@ class ConjunctBandit:
         :mod:`falsification.optimizers.surrogate`, over uniform candidates and perturbations of
         the part's best points).
     beta : float
-        The ``gp`` arms' confidence weight (``mean - beta * sd``).
+        The ``gp`` arms' confidence weight (``mean - beta * sd``). ``popsize``, ``sigma0`` and
+        ``patience`` apply to ``cmaes`` arms only.
     """
 
     initial: int = 0
