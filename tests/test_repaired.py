@@ -40,9 +40,15 @@ def test_repaired_kernels_agree(over: tuple[str, ...]) -> None:
 
 def test_reference_model_cancels_the_attack_not_the_braking() -> None:
     """F1's mechanism, reversed: with v_ref the applied input follows u^s - gamma, so
-    gamma_hat tracks gamma (the compensator cancels the attack)."""
+    gamma_hat tracks gamma (the compensator cancels the attack). With eq24's boundary layer it
+    tracks through a first-order lag of bandwidth exp(rho_hat)/eps_bl (~7-11 rad/s at 1-2 s,
+    against the attack's 5 rad/s): the residual gamma - gamma_hat = e_c' is under half of
+    |gamma| (pinned by its numbers: medians 0.77 and 2.11 m/s^2 against 1.60 and 5.31; the
+    relay without the layer left < 0.5 m/s^2 by chattering), while e_c stays within B."""
     sc = load_scenario("paper_drivable", ["sim.t_final_s=2.0", "attack.kappa=0.2"])
     traj = simulate(sc, "edsr_repaired", seed=0)
     late = traj.t > 1.0
-    err = np.abs(traj.gamma_hat[late] - traj.gamma[late])
-    assert float(np.median(err)) < 0.5
+    err = np.median(np.abs(traj.gamma_hat[late] - traj.gamma[late]), axis=0)
+    size = np.median(np.abs(traj.gamma[late]), axis=0)
+    assert np.all(err < 0.5 * size)
+    assert err == pytest.approx([0.77, 2.11], abs=0.05)
