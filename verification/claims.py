@@ -613,6 +613,7 @@ def _repaired_claims() -> tuple[Claim, ...]:
             note="With it V_c decreases at rate 2 mu V_c wherever the margin holds; the audit "
                  "checks the mu = 0 form (strong dominance) along runs.",
         ),
+        *_envelope_claims(),
         Claim(
             name="repaired_strong_dominance", equation="Theorem 1' (closed-loop hypothesis)",
             statement="for t >= t_settle and |e_c| > radius, exp(rho_hat) >= "
@@ -643,7 +644,7 @@ def _repaired_claims() -> tuple[Claim, ...]:
 
 #: Every claim of the proof of Theorem 1, in the order of the proof, then Theorem 1'
 #: (``edsr_repaired``; names ``repaired_*``).
-CLAIMS: tuple[Claim, ...] = _claims() + _repaired_claims() + _envelope_claims()
+CLAIMS: tuple[Claim, ...] = _claims() + _repaired_claims()
 
 
 def claim_named(name: str) -> Claim:

@@ -32,7 +32,8 @@ def test_certify_everything_matches_pins():
     assert res.exit_code == 0, res.output
     claims = json.loads(res.stdout)["claims"]
     names = [c["name"] for c in claims]
-    assert len(names) == 23   # Theorem 1's 15 steps, then Theorem 1''s 8 (repaired_*)
-    assert sum(n.startswith("repaired_") for n in names) == 8
+    # Theorem 1's 15 steps, then Theorem 1''s 13 (repaired_*; 5 for the envelope gain)
+    assert len(names) == 28
+    assert sum(n.startswith("repaired_") for n in names) == 13
     values = [c["cross_check"] for c in claims]
-    assert values.count("agrees") == 19 and values.count("not_applicable") == 4, values
+    assert values.count("agrees") == 24 and values.count("not_applicable") == 4, values
