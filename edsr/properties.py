@@ -18,6 +18,10 @@ qp_solutions_valid       an ``optimal`` solve satisfies its own rows and input b
 qp_feasibility           every solve at an event is usable (Theorem 1's hypothesis)  Th1
 =======================  ==========================================================  =========
 
+Variants that hold where a whole property does not (docs/FINDINGS.md): any property of the run
+:func:`truncated` at a time, :func:`safe_until_infeasible` and :func:`uub_while_feasible`
+(up to the first unusable QP), and ``trigger_promise(traj, t_from_s=...)``.
+
 Example
 -------
 >>> from edsr.scenario import load_scenario

@@ -137,12 +137,17 @@ PINS: tuple[Pin, ...] = (
     # F2: the baseline under a constant admissible attack: v_A > 35 from 3.565 s, QP feasible
     P(finding="F2", case="BASELINE_UNSAFE", controller="baseline", check="forward_invariance",
       held=False, starts="v_max_A < 0", t_s=3.565, margin=around(-2.279)),
+    P(finding="F2", case="BASELINE_UNSAFE", controller="baseline",
+      check="safe_until_infeasible", held=False, starts="v_max_A < 0", t_s=3.565,
+      margin=around(-2.279)),
     P(finding="F2", case="BASELINE_UNSAFE", controller="baseline", check="qp_feasibility",
       held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
     P(finding="F2", case="BASELINE_UNSAFE", controller="edsr", check="forward_invariance",
       held=True, starts="min barrier B-U", margin=around(0.1195)),
     # F3: the baseline's |eps_B| = 8.0 m/s > 2 right after t_settle = 2.76 s, no attack
     P(finding="F3", case="MINIMAL", controller="baseline", check="speed_error_uub",
+      held=False, starts="|eps_B| reaches", t_s=2.758, margin=around(-6.011)),
+    P(finding="F3", case="MINIMAL", controller="baseline", check="uub_while_feasible",
       held=False, starts="|eps_B| reaches", t_s=2.758, margin=around(-6.011)),
     P(finding="F3", case="MINIMAL", controller="baseline", check="forward_invariance",
       held=True, starts="min barrier A-U", margin=around(0.8801, 0.05)),
@@ -175,6 +180,8 @@ PINS: tuple[Pin, ...] = (
       margin=around(0.6812, 0.1)),
     P(finding="F8", case="BASELINE_INFEASIBLE", controller="edsr", check="qp_feasibility",
       held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
+    P(finding="F8", case="BASELINE_INFEASIBLE", controller="edsr", check="uub_while_feasible",
+      held=True, starts="max |eps| after 2.95s", margin=around(1.979, 0.02)),
     # F9: the literal HDV policy: infeasible at the second sample (t = 0.05 s)
     P(finding="F9", case="LITERAL", controller="edsr", check="qp_feasibility", held=False,
       starts="1 of 2 solves unusable", t_s=0.05, t_tol_s=1e-6, margin=(-1.0, -1.0)),
