@@ -4,8 +4,8 @@ kernel only is caught whichever kernel the suite runs on.
 The fast kernel computes eq19's rows with :func:`edsr.robust_bounds.robust_arrays` (the x/y
 split), the reference kernel with :func:`edsr.robust.robust_rows` (every corner of R(t_k),
 :mod:`edsr.cbf`'s terms). At every sample of a pinned run both are evaluated on the same
-state, estimate and adaptive terms; they must agree to rounding (the split is never looser,
-~1e-14 relatively: docs of :mod:`edsr.robust_bounds`). Planted in one kernel only, a min
+state, estimate and adaptive terms (b at the centre, c, gmin, gmax); they must agree to
+rounding (the split is never looser, ~1e-14 relatively: docs of :mod:`edsr.robust_bounds`). Planted in one kernel only, a min
 taken as a max in a lane row, a lane constant or a class-K sign differs by O(1)
 (property_tests/mutants.py: eq19-lane-min-as-max, eq3-lane-constant-fast,
 eq15-alpha-sign-reference).
@@ -34,10 +34,10 @@ def _disagreement(name: str, controller: str) -> float:
         n = k * sc.sim.inner_steps
         x, xbar, h = traj.x[n], traj.xbar_h[n], traj.h[k]
         centre, half = robust_box(x, xbar, sc)
-        _, c, gmin, gmax = robust_arrays(centre, half, h, sc)
+        b, c, gmin, gmax = robust_arrays(centre, half, h, sc)
         ref = robust_rows(x, xbar, h, sc)
-        for got, want in ((c, [r.c for r in ref]), (gmin, [r.gmin for r in ref]),
-                          (gmax, [r.gmax for r in ref])):
+        for got, want in ((b, [r.b for r in ref]), (c, [r.c for r in ref]),
+                          (gmin, [r.gmin for r in ref]), (gmax, [r.gmax for r in ref])):
             got, want = np.asarray(got, float), np.asarray(want, float)
             scale = 1.0 + np.abs(want)
             worst = max(worst, float(np.nanmax(np.abs(got - want) / scale)))
