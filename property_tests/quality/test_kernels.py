@@ -5,8 +5,9 @@ The fast kernel computes eq19's rows with :func:`edsr.robust_bounds.robust_array
 split), the reference kernel with :func:`edsr.robust.robust_rows` (every corner of R(t_k),
 :mod:`edsr.cbf`'s terms). At every sample of a pinned run both are evaluated on the same
 state, estimate and adaptive terms (b at the centre, c, gmin, gmax); they must agree to
-rounding (the split is never looser, ~1e-14 relatively: docs of :mod:`edsr.robust_bounds`). Planted in one kernel only, a min
-taken as a max in a lane row, a lane constant or a class-K sign differs by O(1)
+rounding (the split is never looser, ~1e-14 relatively: docs of :mod:`edsr.robust_bounds`).
+Planted in one kernel only, a min taken as a max in a lane row, a lane constant or a class-K
+sign differs by O(1)
 (property_tests/mutants.py: eq19-lane-min-as-max, eq3-lane-constant-fast,
 eq15-alpha-sign-reference).
 """
