@@ -1,11 +1,11 @@
 """The two kernels' eq19 rows agree along the pinned runs: an equation changed on one
 kernel only is caught whichever kernel the suite runs on.
 
-The fast kernel computes eq19's rows with :func:`edsr.robust_bounds.robust_arrays` (the x/y
-split), the reference kernel with :func:`edsr.robust.robust_rows` (every corner of R(t_k),
+The fast kernel computes eq19's rows with :func:`edsr.eq19_bounds.robust_arrays` (the x/y
+split), the reference kernel with :func:`edsr.robust_set.robust_rows` (every corner of R(t_k),
 :mod:`edsr.cbf`'s terms). At every sample of a pinned run both are evaluated on the same
 state, estimate and adaptive terms (b at the centre, c, gmin, gmax); they must agree to
-rounding (the split is never looser, ~1e-14 relatively: docs of :mod:`edsr.robust_bounds`).
+rounding (the split is never looser, ~1e-14 relatively: docs of :mod:`edsr.eq19_bounds`).
 Planted in one kernel only, a min taken as a max in a lane row, a lane constant or a class-K
 sign differs by O(1)
 (property_tests/mutants.py: eq19-lane-min-as-max, eq3-lane-constant-fast,
@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from edsr.robust import robust_box, robust_rows
-from edsr.robust_bounds import robust_arrays
+from edsr.robust_set import robust_box, robust_rows
+from edsr.eq19_bounds import robust_arrays
 from edsr.scenario import Scenario
 from property_tests import examples as E
 from property_tests.runs import trajectory
