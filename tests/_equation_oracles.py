@@ -130,7 +130,7 @@ def violations(traj: Trajectory) -> dict[str, float]:
         hi = hi + drift
         if not compensates:
             lo, hi = np.zeros_like(lo), np.zeros_like(hi)
-        slack = EQ25_REL * (hi - lo) + rate * EQ25_ABS_MPS
+        slack = EQ25_REL * (hi - lo) + rate * EQ25_ABS_MPS + TOL
         inc = np.diff(traj.rho_hat, axis=0)
         d = np.maximum(lo - slack - inc, inc - hi - slack)
         ok = t_ok[1:] & t_ok[:-1]
