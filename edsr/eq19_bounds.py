@@ -53,6 +53,7 @@ import numpy as np
 
 from . import cbf
 from .jit import njit
+from .layout import Layout
 from .scenario import Scenario
 
 #: Relative widening of every computed min/max (in units of the terms' magnitudes).
@@ -81,12 +82,24 @@ def constraint_spec(scenario: Scenario) -> np.ndarray:
     return np.array(spec, dtype=np.int64).reshape(-1, 3)
 
 
+#: The kernel's float parameters (:func:`bound_params`): the CBF gain, wheelbase L_w, lane
+#: width l, eq2's speed bounds and eq4's ellipse half-axes (a_i, b_i) of A and B.
+BPRM = Layout("k_alpha", "wheelbase", "lane_width", "v_min", "v_max", "a_A", "b_A", "a_B",
+              "b_B")
+B_KALPHA, B_LANE, B_VMIN, B_VMAX = BPRM.k_alpha, BPRM.lane_width, BPRM.v_min, BPRM.v_max
+B_AA, B_BA, B_AB, B_BB = BPRM.a_A, BPRM.b_A, BPRM.a_B, BPRM.b_B
+
+
 def bound_params(scenario: Scenario) -> np.ndarray:
-    """Float parameters of the kernel: [k_alpha, L_w, l, v_min, v_max, a_A, b_A, a_B, b_B]."""
+    """Float parameters of the kernel, laid out as :data:`BPRM`."""
     cav = scenario.cav
-    return np.array([scenario.cbf.alpha_gain, cav.wheelbase_m, scenario.road.lane_width_m,
-                     cav.v_min, cav.v_max, cav.ellipse_a[0], cav.ellipse_b[0],
-                     cav.ellipse_a[1], cav.ellipse_b[1]], dtype=float)
+    prm = np.zeros(BPRM.size)
+    prm[BPRM.k_alpha], prm[BPRM.wheelbase] = scenario.cbf.alpha_gain, cav.wheelbase_m
+    prm[BPRM.lane_width] = scenario.road.lane_width_m
+    prm[B_VMIN], prm[B_VMAX] = cav.v_min, cav.v_max
+    prm[B_AA], prm[B_BA] = cav.ellipse_a[0], cav.ellipse_b[0]
+    prm[B_AB], prm[B_BB] = cav.ellipse_a[1], cav.ellipse_b[1]
+    return prm
 
 
 def robust_arrays(centre: np.ndarray, half: np.ndarray, h: np.ndarray,
@@ -142,9 +155,9 @@ def rows_kernel(centre: np.ndarray, half: np.ndarray, h: np.ndarray, prm: np.nda
 def _speed_row(r: int, kind: int, i: int, centre: np.ndarray, half: np.ndarray,
                prm: np.ndarray, out_b: np.ndarray, out_c: np.ndarray, out_gmin: np.ndarray,
                out_gmax: np.ndarray) -> None:
-    k_alpha = prm[0]
+    k_alpha = prm[B_KALPHA]
     sign = 1.0 if kind == K_VMIN else -1.0
-    bound = prm[3] if kind == K_VMIN else prm[4]
+    bound = prm[B_VMIN] if kind == K_VMIN else prm[B_VMAX]
     d = 4 * i + 3
     lo, hi = _lo_hi(centre, half, d)
     out_b[r] = sign * (centre[d] - bound)
@@ -162,7 +175,7 @@ def _speed_row(r: int, kind: int, i: int, centre: np.ndarray, half: np.ndarray,
 def _lane_row(r: int, kind: int, i: int, centre: np.ndarray, half: np.ndarray,
               prm: np.ndarray, out_b: np.ndarray, out_c: np.ndarray, out_gmin: np.ndarray,
               out_gmax: np.ndarray) -> None:
-    k_alpha, l_w = prm[0], prm[2]
+    k_alpha, l_w = prm[B_KALPHA], prm[B_LANE]
     sign = 1.0 if kind == K_LANE_LO else -1.0
     s = 4 * i
     y0, th0, v0 = centre[s + 1], centre[s + 2], centre[s + 3]
@@ -196,9 +209,9 @@ def _lane_row(r: int, kind: int, i: int, centre: np.ndarray, half: np.ndarray,
 def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h: np.ndarray,
                  prm: np.ndarray, out_b: np.ndarray, out_c: np.ndarray, out_gmin: np.ndarray,
                  out_gmax: np.ndarray, scratch: np.ndarray) -> None:
-    k_alpha = prm[0]
-    a = prm[5] if i == 0 else prm[7]
-    bb = prm[6] if i == 0 else prm[8]
+    k_alpha = prm[B_KALPHA]
+    a = prm[B_AA] if i == 0 else prm[B_AB]
+    bb = prm[B_BA] if i == 0 else prm[B_BB]
     si, sj = 4 * i, 4 * j
     is_h = j == 2
     is_cav = j < 2

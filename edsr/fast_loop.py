@@ -88,6 +88,20 @@ from .integrate import (
     P_DRB,
     S_EDOT,
     S_UAPP,
+    Y_RHO_A,
+    Y_RHO_B,
+    Y_THETA_A,
+    Y_THETA_B,
+    Y_THETA_H,
+    Y_THETA_U,
+    Y_THETA_XBAR,
+    Y_V_A,
+    Y_V_B,
+    Y_V_H,
+    Y_V_U,
+    Y_V_XBAR,
+    Y_Y_B,
+    Y_Y_H,
     fill_time_rows,
     integrate_sample,
     make_plant,
@@ -109,7 +123,7 @@ from .qp.problem import QpProblem, QpStatus, get_backend
 from .robust_set import robust_box
 from .safety_qp import eq19_margin, previous_picks, vertex_row
 from .scenario import Scenario
-from .trajectory import SAMPLE_LABELS, SAMPLE_SIGNALS
+from .trajectory import SAMPLE_LABELS, SAMPLE_SIGNALS, Termination
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
 
 STATUS_CODES = tuple(QpStatus)
@@ -268,7 +282,7 @@ def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.n
     if j[J_DRIVABLE] == 1:
         # HdvDriver.inputs, drivable policy; draws[k] holds the literal (u_rand, phi_rand)
         out[0] = draws[k, 0]
-        out[1] = drivable_steer(y[9], y[10], draws[k, 1], f[F_KY], f[F_KTH], f[F_NOISE],
+        out[1] = drivable_steer(y[Y_Y_H], y[Y_THETA_H], draws[k, 1], f[F_KY], f[F_KTH], f[F_NOISE],
                                 f[F_LANEY], f[F_PLO], f[F_PHI])
     else:
         out[0], out[1] = draws[k, 0], draws[k, 1]
@@ -280,13 +294,13 @@ def _lookahead_mask(y: np.ndarray, mem: np.ndarray, e: np.ndarray, ed: np.ndarra
     """eq21 one sample ahead (``trigger.lookahead``): :func:`edsr.trigger.lookahead_bits`
     over the components, as :func:`edsr.trigger.lookahead_reasons`."""
     ts, lw = f[F_TS], f[F_LW]
-    ra = unicycle_rates(y[3], y[2], mem[M_XI], mem[M_XI + 1], lw)
-    rb = unicycle_rates(y[7], y[6], mem[M_XI + 2], mem[M_XI + 3], lw)
-    ru = unicycle_rates(y[15], y[14], 0.0, 0.0, lw)
+    ra = unicycle_rates(y[Y_V_A], y[Y_THETA_A], mem[M_XI], mem[M_XI + 1], lw)
+    rb = unicycle_rates(y[Y_V_B], y[Y_THETA_B], mem[M_XI + 2], mem[M_XI + 3], lw)
+    ru = unicycle_rates(y[Y_V_U], y[Y_THETA_U], 0.0, 0.0, lw)
     rh = (fa0, fa1, fa2, fa3)
     mask = 0
     for q in range(4):
-        drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], y[11], y[10], q)
+        drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], y[Y_V_H], y[Y_THETA_H], q)
         moved = (y[q] - mem[M_XEV + q], y[4 + q] - mem[M_XEV + 4 + q],
                  y[16 + q] - mem[M_XBEV + q], y[12 + q] - mem[M_XEV + 12 + q])
         bounds = (f[F_W + q], f[F_NU + q], f[F_SA + q], f[F_SB + q], f[F_SH + q], f[F_SU + q])
@@ -301,7 +315,7 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     y, mem, rec, draws, dist = lp.y, lp.mem, lp.rec, lp.draws, lp.dist
     f, j, spec, bprm, half, cols = c.f, c.j, c.spec, c.bprm, c.half, c.cols
     rows, G, hq, centre = s.rows, s.G, s.hq, s.centre
-    if j[J_STOPC] == 1 and k > 0 and abs(y[5] - f[F_L]) <= f[F_SIGMA]:
+    if j[J_STOPC] == 1 and k > 0 and abs(y[Y_Y_B] - f[F_L]) <= f[F_SIGMA]:
         return C_COMPLETED
     lw = f[F_LW]
     xih = rec[k, R_XIH:R_XIH + 2]
@@ -311,12 +325,13 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
         d[q] = dist[k, q]
     # true HDV derivative (hdv_rates)
     xdh = mem[M_XDH:M_XDH + 4]
-    xdh[0], xdh[1], xdh[2], xdh[3] = hdv_rates_of(y[11], y[10], xih[0], xih[1], d[0], d[1],
-                                                  d[2], d[3], lw)
+    xdh[0], xdh[1], xdh[2], xdh[3] = hdv_rates_of(y[Y_V_H], y[Y_THETA_H], xih[0], xih[1], d[0],
+                                                  d[1], d[2], d[3], lw)
     # e, e_dot (estimator.errors) with f_a of eq14
     h = mem[M_H:M_H + 4]
     paper = j[J_PAPER] == 1
-    fa0, fa1, fa2, fa3 = adaptive_rates_of(y[19], y[18], h[0], h[1], h[2], h[3], lw, paper)
+    fa0, fa1, fa2, fa3 = adaptive_rates_of(y[Y_V_XBAR], y[Y_THETA_XBAR], h[0], h[1], h[2], h[3],
+                                           lw, paper)
     e = rec[k, R_E:R_E + 4]
     ed = rec[k, R_EDOT:R_EDOT + 4]
     for q in range(4):
@@ -348,7 +363,8 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     if k == 0 and j[J_INIT_MATCH] == 0:
         hn[:] = 0.0   # Section IV: h(t0) = 0
     else:
-        fn0, fn1, fn2, fn3 = adaptive_rates_of(y[11], y[10], 0.0, 0.0, 0.0, 0.0, lw, paper)
+        fn0, fn1, fn2, fn3 = adaptive_rates_of(y[Y_V_H], y[Y_THETA_H], 0.0, 0.0, 0.0, 0.0, lw,
+                                               paper)
         inc = j[J_HUPD] == 1 and k > 0   # at t0 (estimator.init = "match"): the match
         hn[0] = h_after_event(h[0], xdh[0], fa0, fn0, inc)
         hn[1] = h_after_event(h[1], xdh[1], fa1, fn1, inc)
@@ -488,11 +504,11 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
         vd = f[F_VD]
         if piprm[I_COMPENSATES] == 1:
             if piprm[I_REFMODEL] == 1:   # eps against v_ref(t_k)
-                ea, eb = y[3] - mem[M_VREF], y[7] - mem[M_VREF + 1]
+                ea, eb = y[Y_V_A] - mem[M_VREF], y[Y_V_B] - mem[M_VREF + 1]
             else:
-                ea, eb = y[3] - vd, y[7] - vd
-            comp[0] = gamma_hat(t_k, ea, y[20], pprm[P_CA], pprm[P_BLA])
-            comp[1] = gamma_hat(t_k, eb, y[21], pprm[P_CB], pprm[P_BLB])
+                ea, eb = y[Y_V_A] - vd, y[Y_V_B] - vd
+            comp[0] = gamma_hat(t_k, ea, y[Y_RHO_A], pprm[P_CA], pprm[P_BLA])
+            comp[1] = gamma_hat(t_k, eb, y[Y_RHO_B], pprm[P_CB], pprm[P_BLB])
             comp[2] = rho_hat_rate(ea, pprm[P_ALA], pprm[P_DRA])
             comp[3] = rho_hat_rate(eb, pprm[P_ALB], pprm[P_DRB])
         else:
@@ -613,11 +629,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
                 np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(N_HELD),
                 np.zeros((5, N_WORK)))
     problem = QpProblem(P=P, q=q, G=s.G, h=s.hq, lb=lb, ub=ub)
-    termination, t_complete = "horizon", None
+    termination, t_complete = Termination.HORIZON, None
 
     def window(k0: int, k1: int) -> FastRun:
         return FastRun(grid=lp.grid[k0 * M:k1 * M], sig=lp.sig[k0 * M:k1 * M], rec=rec[k0:k1],
-                       solve_s=solve_s[k0:k1], termination="stopped", t_complete=None)
+                       solve_s=solve_s[k0:k1], termination=Termination.STOPPED, t_complete=None)
 
     code = _prepare(0, lp, c, s)
     k = 0
@@ -629,10 +645,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             raise ValueError("eq20's P is not positive definite; see [qp] steer_weight")
         gi = Solver(J0, z0, *gi_workspace(8, s.G.shape[0]), np.empty(8), lb, ub)
         out = np.zeros(2, dtype=np.int64)
-        ends = {C_STOP: "qp_infeasible", C_DIVERGED: "diverged", C_HORIZON: "horizon"}
+        ends = {C_STOP: Termination.QP_INFEASIBLE, C_DIVERGED: Termination.DIVERGED,
+                C_HORIZON: Termination.HORIZON}
         while True:
             if code == C_COMPLETED:
-                termination, t_complete = "completed", k * sc.sim.ts_s
+                termination, t_complete = Termination.COMPLETED, k * sc.sim.ts_s
                 break
             if code in ends:
                 termination = ends[code]
@@ -640,7 +657,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             if progress is not None:
                 progress(k, window)
             if stop_requested is not None and stop_requested():
-                termination = "stopped"
+                termination = Termination.STOPPED
                 break
             k_end = (K + 1 if stop_requested is None and progress is None
                      else k + STOP_POLL_SAMPLES)
@@ -652,12 +669,12 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     status_index = {st: i for i, st in enumerate(STATUS_CODES)}
     while True:
         if code == C_COMPLETED:
-            termination, t_complete = "completed", k * sc.sim.ts_s
+            termination, t_complete = Termination.COMPLETED, k * sc.sim.ts_s
             break
         if progress is not None:
             progress(k, window)
         if stop_requested is not None and stop_requested():
-            termination = "stopped"
+            termination = Termination.STOPPED
             break
         outcome = -2
         if code == C_SOLVE:
@@ -672,10 +689,10 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP:
-            termination = "qp_infeasible"
+            termination = Termination.QP_INFEASIBLE
             break
         if code == C_DIVERGED:
-            termination = "diverged"
+            termination = Termination.DIVERGED
             break
         if code == C_HORIZON:
             break
@@ -692,7 +709,7 @@ def _finish(sc: Scenario, lp: Any, s: Any, plant: Any, solve_s: np.ndarray, k: i
     """
     grid, sig, y, rec = lp.grid, lp.sig, lp.y, lp.rec
     n = int(lp.n_grid[0])
-    if termination != "diverged" or n == 0:
+    if termination != Termination.DIVERGED or n == 0:
         grid[n] = y
         use_held = plant.iprm[I_HOLD_COMP] == 1
         held = np.zeros(N_HELD)

@@ -57,6 +57,19 @@ STATE_SIGNALS = ("x", "xbar_h", "rho_hat")
 UNRECORDED = ("t", *STATE_SIGNALS, "e")
 #: The state ``y``'s layout, by the declared grid signals (x is A, B, H, U, 4 each).
 STATE = Layout(*((n, s) for n, s in GRID_SIGNALS if n in STATE_SIGNALS))
+#: Named entries of ``y``: vehicle v's (x, y, theta, v) at STATE.x + 4 v + (0, 1, 2, 3) for
+#: v = A, B, H, U; the HDV estimate xbar_H's at STATE.xbar_h + (0..3); rho_hat_A, rho_hat_B.
+Y_X_A, Y_X_B, Y_X_H, Y_X_U, Y_X_XBAR = (STATE.x, STATE.x + 4, STATE.x + 8, STATE.x + 12,
+                                        STATE.xbar_h)
+Y_THETA_A, Y_V_A = STATE.x + 2, STATE.x + 3
+Y_Y_B, Y_THETA_B, Y_V_B = STATE.x + 5, STATE.x + 6, STATE.x + 7
+Y_Y_H, Y_THETA_H, Y_V_H = STATE.x + 9, STATE.x + 10, STATE.x + 11
+Y_THETA_U, Y_V_U = STATE.x + 14, STATE.x + 15
+Y_THETA_XBAR, Y_V_XBAR = STATE.xbar_h + 2, STATE.xbar_h + 3
+Y_RHO_A, Y_RHO_B = STATE.rho_hat, STATE.rho_hat + 1
+#: ... and as slices: each vehicle's 4 entries, the estimate's, the two gains.
+Y_A, Y_B, Y_H, Y_U = (slice(STATE.x + 4 * i, STATE.x + 4 * i + 4) for i in range(4))
+Y_XBAR, Y_RHO = STATE.slice("xbar_h"), STATE.slice("rho_hat")
 #: Grid signals recorded at every integration point from the step's first stage (``sig``):
 #: every other declared grid signal, in the declaration's order: gamma (eq5), gamma_hat (eq24),
 #: the applied u = u^s - gamma_hat, and e_dot = xdot_H - f_a.
@@ -213,9 +226,9 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
     if use_held:
         ga, gb, ra, rb = comp[0], comp[1], comp[2], comp[3]
     elif kc.compensates:
-        ea, eb = y[3] - vd_a, y[7] - vd_b
-        ga = gamma_hat_of(ea, tp[o + 2], y[20], kc.bl_a)
-        gb = gamma_hat_of(eb, tp[o + 3], y[21], kc.bl_b)
+        ea, eb = y[Y_V_A] - vd_a, y[Y_V_B] - vd_b
+        ga = gamma_hat_of(ea, tp[o + 2], y[Y_RHO_A], kc.bl_a)
+        gb = gamma_hat_of(eb, tp[o + 3], y[Y_RHO_B], kc.bl_b)
         ra, rb = rho_hat_rate(ea, kc.al_a, kc.dr_a), rho_hat_rate(eb, kc.al_b, kc.dr_b)
     else:
         ga, gb, ra, rb = 0.0, 0.0, 0.0, 0.0
@@ -226,15 +239,18 @@ def _rhs(y: np.ndarray, held: np.ndarray, tp: np.ndarray, o: int, comp: np.ndarr
     out[N_Y + S_UAPP], out[N_Y + S_UAPP + 1] = ua, ub
     ua += tp[o]
     ub += tp[o + 1]
-    out[0], out[1], out[2], out[3] = unicycle_rates(y[3], y[2], ua, held[H_PHIA], lw)
-    out[4], out[5], out[6], out[7] = unicycle_rates(y[7], y[6], ub, held[H_PHIB], lw)
-    out[8], out[9], out[10], out[11] = hdv_rates_of(
-        y[11], y[10], held[H_XIH], held[H_XIH + 1], held[H_D], held[H_D + 1], held[H_D + 2],
-        held[H_D + 3], lw)
-    out[12], out[13], out[14], out[15] = fu0, fu1, 0.0, 0.0
-    out[16], out[17], out[18], out[19] = adaptive_rates_of(
-        y[19], y[18], held[H_H], held[H_H + 1], held[H_H + 2], held[H_H + 3], lw, paper_heading)
-    out[20], out[21] = ra, rb
+    out[Y_X_A], out[Y_X_A + 1], out[Y_X_A + 2], out[Y_X_A + 3] = unicycle_rates(
+        y[Y_V_A], y[Y_THETA_A], ua, held[H_PHIA], lw)
+    out[Y_X_B], out[Y_X_B + 1], out[Y_X_B + 2], out[Y_X_B + 3] = unicycle_rates(
+        y[Y_V_B], y[Y_THETA_B], ub, held[H_PHIB], lw)
+    out[Y_X_H], out[Y_X_H + 1], out[Y_X_H + 2], out[Y_X_H + 3] = hdv_rates_of(
+        y[Y_V_H], y[Y_THETA_H], held[H_XIH], held[H_XIH + 1], held[H_D], held[H_D + 1],
+        held[H_D + 2], held[H_D + 3], lw)
+    out[Y_X_U], out[Y_X_U + 1], out[Y_X_U + 2], out[Y_X_U + 3] = fu0, fu1, 0.0, 0.0
+    out[Y_X_XBAR], out[Y_X_XBAR + 1], out[Y_X_XBAR + 2], out[Y_X_XBAR + 3] = adaptive_rates_of(
+        y[Y_V_XBAR], y[Y_THETA_XBAR], held[H_H], held[H_H + 1], held[H_H + 2], held[H_H + 3], lw,
+        paper_heading)
+    out[Y_RHO_A], out[Y_RHO_B] = ra, rb
 
 
 @njit(inline=True)
@@ -242,7 +258,7 @@ def _diverged(y: np.ndarray) -> bool:
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return True
-    return diverged_state(y[3], y[7], y[20], y[21])
+    return diverged_state(y[Y_V_A], y[Y_V_B], y[Y_RHO_A], y[Y_RHO_B])
 
 
 def make_plant(scenario: Scenario, compensates: bool) -> Any:
@@ -316,7 +332,7 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
     k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
     grid, sig, ttab = record.grid, record.sig, plant.ttab
     kc = rhs_consts(plant.prm, plant.iprm)
-    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)  # U: no input
+    fu0, fu1, _, _ = unicycle_rates(y[Y_V_U], y[Y_THETA_U], 0.0, 0.0, kc.lw)  # U: no input
     rk4 = plant.iprm[I_SCHEME] == 0
     ref = plant.iprm[I_REFMODEL] == 1
     ra0, rb0 = (held[H_VREF], held[H_VREF + 1]) if ref else (kc.vd, kc.vd)
@@ -375,7 +391,7 @@ def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
     _time_part(t, plant.prm, plant.iprm, plant.knots, plant.vals, work, 1, 0)
     tp = work[1]
     kc = rhs_consts(plant.prm, plant.iprm)
-    fu0, fu1, _, _ = unicycle_rates(y[15], y[14], 0.0, 0.0, kc.lw)
+    fu0, fu1, _, _ = unicycle_rates(y[Y_V_U], y[Y_THETA_U], 0.0, 0.0, kc.lw)
     out = work[0]
     if plant.iprm[I_REFMODEL] == 1:
         vd_a = reference_speed(held[H_VREF], held[H_USA], t - held[H_TK])
@@ -388,4 +404,4 @@ def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
         sig_row[S_GHAT + i] = out[N_Y + S_GHAT + i]
         sig_row[S_UAPP + i] = out[N_Y + S_UAPP + i]
     for i in range(4):
-        sig_row[S_EDOT + i] = out[8 + i] - out[16 + i]
+        sig_row[S_EDOT + i] = out[Y_X_H + i] - out[Y_X_XBAR + i]

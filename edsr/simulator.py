@@ -32,7 +32,28 @@ from .dynamics import unicycle_rates
 from .errors import InvalidScenario
 from .estimator import adaptive_rates_of
 from .hdv import HdvDriver, hdv_rates, hdv_rates_of
-from .integrate import STATE
+from .integrate import (
+    STATE,
+    Y_A,
+    Y_B,
+    Y_H,
+    Y_RHO,
+    Y_RHO_A,
+    Y_RHO_B,
+    Y_THETA_A,
+    Y_THETA_B,
+    Y_THETA_H,
+    Y_THETA_U,
+    Y_THETA_XBAR,
+    Y_U,
+    Y_V_A,
+    Y_V_B,
+    Y_V_H,
+    Y_V_U,
+    Y_V_XBAR,
+    Y_XBAR,
+    Y_Y_B,
+)
 from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Termination, Trajectory
@@ -60,21 +81,23 @@ def _make_rhs(scenario: Scenario, controller: Controller, attack: AttackSignal) 
             ga_hat, gb_hat, ra, rb = comp_held
         elif ref_model:   # eps against v_ref(t) = v_ref(t_k) + u^s (t - t_k)
             tau = t - t_k
-            ga_hat, gb_hat, ra, rb = comp(t, y[3] - reference_speed(vra, ua_s, tau),
-                                          y[7] - reference_speed(vrb, ub_s, tau), y[20], y[21])
+            ga_hat, gb_hat, ra, rb = comp(t, y[Y_V_A] - reference_speed(vra, ua_s, tau),
+                                          y[Y_V_B] - reference_speed(vrb, ub_s, tau),
+                                          y[Y_RHO_A], y[Y_RHO_B])
         else:
-            ga_hat, gb_hat, ra, rb = comp(t, y[3] - vd, y[7] - vd, y[20], y[21])
+            ga_hat, gb_hat, ra, rb = comp(t, y[Y_V_A] - vd, y[Y_V_B] - vd, y[Y_RHO_A], y[Y_RHO_B])
         ua = applied_input(ua_s, ga_hat, saturate, u_lo, u_hi)
         ub = applied_input(ub_s, gb_hat, saturate, u_lo, u_hi)
         ua += gamma(0, t)
         ub += gamma(1, t)
         out = [0.0] * N_Y
-        out[0:4] = unicycle_rates(y[3], y[2], ua, phia, lw)
-        out[4:8] = unicycle_rates(y[7], y[6], ub, phib, lw)
-        out[8:12] = hdv_rates_of(y[11], y[10], uh, phih, d0, d1, d2, d3, lw)
-        out[12:16] = unicycle_rates(y[15], y[14], 0.0, 0.0, lw)  # U: no input
-        out[16:20] = adaptive_rates_of(y[19], y[18], h0, h1, h2, h3, lw, paper_heading)
-        out[20], out[21] = ra, rb
+        out[Y_A] = unicycle_rates(y[Y_V_A], y[Y_THETA_A], ua, phia, lw)
+        out[Y_B] = unicycle_rates(y[Y_V_B], y[Y_THETA_B], ub, phib, lw)
+        out[Y_H] = hdv_rates_of(y[Y_V_H], y[Y_THETA_H], uh, phih, d0, d1, d2, d3, lw)
+        out[Y_U] = unicycle_rates(y[Y_V_U], y[Y_THETA_U], 0.0, 0.0, lw)  # U: no input
+        out[Y_XBAR] = adaptive_rates_of(y[Y_V_XBAR], y[Y_THETA_XBAR], h0, h1, h2, h3, lw,
+                                        paper_heading)
+        out[Y_RHO_A], out[Y_RHO_B] = ra, rb
         return out
 
     return rhs
@@ -95,7 +118,8 @@ def _step(rhs: Any, scheme: str, t: float, y: list[float], dt: float, held: tupl
 
 
 def _diverged(y: list[float]) -> bool:
-    return not all(map(math.isfinite, y)) or diverged_state(y[3], y[7], y[20], y[21])
+    return not all(map(math.isfinite, y)) or diverged_state(y[Y_V_A], y[Y_V_B], y[Y_RHO_A],
+                                                            y[Y_RHO_B])
 
 
 def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed: int = 0,
@@ -246,7 +270,7 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
         t_k = k * ts
         if progress is not None:
             progress(k, window)
-        yb = y[5]
+        yb = y[Y_Y_B]
         if sim.stop_on_completion and k > 0 and abs(yb - scenario.road.lane_width_m) <= \
                 sim.sigma_m:
             termination, t_complete = Termination.COMPLETED, t_k
@@ -258,21 +282,21 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
         xi_h = driver.inputs(k, x_now[2])
         d = driver.disturbance(k)
         xdot_h = np.array(hdv_rates(x_now[2], xi_h, d, lw))
-        obs = Observation(t=t_k, k=k, x=x_now, xdot_h=xdot_h, xbar_h=np.array(y[16:20]),
-                          rho_hat=np.array(y[20:22]))
+        obs = Observation(t=t_k, k=k, x=x_now, xdot_h=xdot_h, xbar_h=np.array(y[Y_XBAR]),
+                          rho_hat=np.array(y[Y_RHO]))
         cmd, memory, rec = ctrl.on_sample(obs, memory)
         rec_k.append((cmd, rec, xi_h, d))
         if rec.stop:
             termination = Termination.QP_INFEASIBLE
             break
-        y[16:20] = [float(v) for v in cmd.xbar_h]
+        y[Y_XBAR] = [float(v) for v in cmd.xbar_h]
         vref = cmd.v_ref if cmd.v_ref is not None else np.full(2, vd)
         held = (float(cmd.u_s[0]), float(cmd.phi[0]), float(cmd.u_s[1]), float(cmd.phi[1]),
                 float(xi_h[0]), float(xi_h[1]), *map(float, d), *map(float, cmd.h),
                 float(vref[0]), float(vref[1]), t_k)
         ref_now = vref if scenario.compensator.error == "reference_model" else (vd, vd)
-        comp_held = (ctrl.compensation(t_k, y[3] - ref_now[0], y[7] - ref_now[1], y[20],
-                                       y[21])
+        comp_held = (ctrl.compensation(t_k, y[Y_V_A] - ref_now[0], y[Y_V_B] - ref_now[1],
+                                       y[Y_RHO_A], y[Y_RHO_B])
                      if hold_comp else None)
         comp_rec.append(comp_held)
         try:

@@ -45,6 +45,7 @@ from ..trajectory import (
     RUN_FIELDS,
     SAMPLE_LABELS,
     SAMPLE_SIGNALS,
+    Termination,
     Trajectory,
     signal_width,
 )
@@ -415,7 +416,7 @@ def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Messa
                              f"{o['samples']} samples, records hold {N} and {K}")
         end = (o["termination"], o["t_complete"], float(o["t_end"]), float(o["wall_s"]))
     else:
-        end = ("stopped", None, float(G[-1, 0]), math.nan)
+        end = (Termination.STOPPED, None, float(G[-1, 0]), math.nan)
     values: dict[str, Any] = dict(zip(RUN_FIELDS, (scenario, controller, seed), strict=True))
     values.update(_columns(G, GRID_SIGNALS))
     values.update(_columns(S, SAMPLE_SIGNALS))
