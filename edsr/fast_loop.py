@@ -100,6 +100,11 @@ from .integrate import (
     Y_V_H,
     Y_V_U,
     Y_V_XBAR,
+    Y_X_A,
+    Y_X_B,
+    Y_X_H,
+    Y_X_U,
+    Y_X_XBAR,
     Y_Y_B,
     Y_Y_H,
     fill_time_rows,
@@ -301,8 +306,8 @@ def _lookahead_mask(y: np.ndarray, mem: np.ndarray, e: np.ndarray, ed: np.ndarra
     mask = 0
     for q in range(4):
         drift = e_dot_rate(ed[0], ed[1], ed[2], ed[3], y[Y_V_H], y[Y_THETA_H], q)
-        moved = (y[q] - mem[M_XEV + q], y[4 + q] - mem[M_XEV + 4 + q],
-                 y[16 + q] - mem[M_XBEV + q], y[12 + q] - mem[M_XEV + 12 + q])
+        moved = (y[Y_X_A + q] - mem[M_XEV + q], y[Y_X_B + q] - mem[M_XEV + 4 + q],
+                 y[Y_X_XBAR + q] - mem[M_XBEV + q], y[Y_X_U + q] - mem[M_XEV + 12 + q])
         bounds = (f[F_W + q], f[F_NU + q], f[F_SA + q], f[F_SB + q], f[F_SH + q], f[F_SU + q])
         mask |= lookahead_bits(e[q], ed[q], drift, moved, (ra[q], rb[q], rh[q], ru[q]), ts,
                                bounds)
@@ -335,7 +340,7 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     e = rec[k, R_E:R_E + 4]
     ed = rec[k, R_EDOT:R_EDOT + 4]
     for q in range(4):
-        e[q] = y[8 + q] - y[16 + q]
+        e[q] = y[Y_X_H + q] - y[Y_X_XBAR + q]
     ed[0], ed[1], ed[2], ed[3] = xdh[0] - fa0, xdh[1] - fa1, xdh[2] - fa2, xdh[3] - fa3
     # trigger (eq21)
     mask = 0
@@ -348,8 +353,9 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
         mask = _lookahead_mask(y, mem, e, ed, f, fa0, fa1, fa2, fa3)
     elif mode == 0:
         for q in range(4):
-            mask |= eq21_bits(e[q], ed[q], y[q] - mem[M_XEV + q], y[4 + q] - mem[M_XEV + 4 + q],
-                              y[16 + q] - mem[M_XBEV + q], f[F_W + q], f[F_NU + q],
+            mask |= eq21_bits(e[q], ed[q], y[Y_X_A + q] - mem[M_XEV + q],
+                              y[Y_X_B + q] - mem[M_XEV + 4 + q],
+                              y[Y_X_XBAR + q] - mem[M_XBEV + q], f[F_W + q], f[F_NU + q],
                               f[F_SA + q], f[F_SB + q], f[F_SH + q])
     rec[k, R_REASONS] = mask
     rec[k, R_TRIG] = 1.0 if mask else 0.0
@@ -359,7 +365,7 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     xbn = mem[M_XBN:M_XBN + 4]
     hn = mem[M_HN:M_HN + 4]
     for q in range(4):
-        xbn[q] = y[8 + q]
+        xbn[q] = y[Y_X_H + q]
     if k == 0 and j[J_INIT_MATCH] == 0:
         hn[:] = 0.0   # Section IV: h(t0) = 0
     else:
@@ -372,7 +378,7 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
         hn[3] = h_after_event(h[3], xdh[3], fa3, fn3, inc)
     # robust rows of eq19 at the box centred on (x_A, x_B, xbar_H, x_U)
     for q in range(16):
-        centre[q] = y[q]
+        centre[q] = y[Y_X_A + q]
     for q in range(4):
         centre[8 + q] = xbn[q]
         centre[16 + q] = 0.0
@@ -478,14 +484,14 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
                 m = val
         rec[k, R_MARGIN] = m
         for q in range(16):
-            mem[M_XEV + q] = y[q]
+            mem[M_XEV + q] = y[Y_X_A + q]
         for q in range(4):
             mem[M_XBEV + q] = mem[M_XBN + q]
             mem[M_H + q] = mem[M_HN + q]
         stop = outcome != 1 and j[J_FALLBACK] == 0
         if not stop:
             for q in range(4):
-                y[16 + q] = mem[M_XBEV + q]
+                y[Y_X_XBAR + q] = mem[M_XBEV + q]
     else:
         stop = False
         rec[k, R_DELTA:R_DELTA + 4] = math.nan

@@ -123,16 +123,19 @@ def test_the_sentinel_check_sees_an_unwritten_column(monkeypatch: pytest.MonkeyP
     assert got == {"record": ["min_margin"], "signals": ["gamma_hat"]}
 
 
-RAW_INDEX = re.compile(r"\b(?:prm|iprm|pprm|piprm|f|j|mem|rec|rec_row|held)\[\s*-?\d")
+RAW_INDEX = re.compile(r"\b(?:prm|iprm|pprm|piprm|f|j|mem|rec|rec_row|held|y)\[\s*-?\d")
 
 
 def test_no_raw_index_into_a_laid_out_buffer() -> None:
-    """Offsets into the parameter, memory, record and held arrays are names, not numbers."""
+    """Offsets into the state, parameter, memory, record and held arrays are names, not
+    numbers, in both kernels and eq19's bounds."""
     pkg = Path(edsr.__file__).parent
-    hits = [f"{name}:{no}: {line.strip()}" for name in ("fast_loop.py", "integrate.py")
+    hits = [f"{name}:{no}: {line.strip()}"
+            for name in ("fast_loop.py", "integrate.py", "simulator.py", "eq19_bounds.py")
             for no, line in enumerate((pkg / name).read_text().splitlines(), 1)
             if RAW_INDEX.search(line)]
     assert hits == []
     # negative control: the pattern sees the kind of read the issue found
     assert RAW_INDEX.search("use_held = piprm[3] == 1")
     assert not RAW_INDEX.search("use_held = piprm[I_HOLD_COMP] == 1")
+    assert RAW_INDEX.search("ea = y[3] - vd") and not RAW_INDEX.search("ea = y[Y_V_A] - vd")
