@@ -16,7 +16,8 @@ satisfy them on its integration grid:
 * eq25: rho_hat' = alpha |e| (+ ``compensator.rho_drift`` r where set), bracketed over each
   grid step: the increment lies between dt (alpha min(|e_n|, |e_n+1|) + r) and
   dt (alpha max(|e_n|, |e_n+1|) + r) (the min is 0 where e changes sign), with a slack of a
-  fraction of the bracket (|e| need not be monotone within a step).
+  fraction of the bracket and of the step's change of e (|e| need not be monotone within a
+  step).
 
 The baseline does not compensate: gamma_hat = 0 and rho_hat stays at rho0.
 
@@ -130,7 +131,8 @@ def violations(traj: Trajectory) -> dict[str, float]:
         hi = hi + drift
         if not compensates:
             lo, hi = np.zeros_like(lo), np.zeros_like(hi)
-        slack = EQ25_REL * (hi - lo) + rate * EQ25_ABS_MPS + TOL
+        # |e| may peak inside the step: by about the step's change of e beyond its endpoints
+        slack = EQ25_REL * (hi - lo) + rate * (np.abs(e[1:] - e[:-1]) + EQ25_ABS_MPS) + TOL
         inc = np.diff(traj.rho_hat, axis=0)
         d = np.maximum(lo - slack - inc, inc - hi - slack)
         ok = t_ok[1:] & t_ok[:-1]
