@@ -612,10 +612,22 @@ def uub_while_feasible(traj: Trajectory) -> PropertyResult:
     return _until_infeasible(traj, speed_error_uub, "uub_while_feasible")
 
 
+def claimed_speed_error_uub(traj: Trajectory) -> PropertyResult:
+    """The UUB conclusion of the theorem the run's controller claims: :func:`speed_error_uub`
+    of the error its compensator is fed (``signal="compensator"``). That is eps = v - v_d for
+    the paper's controllers (Theorem 1; the same arrays, so the same result as the default
+    ``signal="eps"``) and e_c = v - v_ref for ``compensator.error = "reference_model"``
+    (``edsr_repaired``, Theorem 1', docs/REPAIR.md), whose theorem bounds e_c and leaves
+    v - v_d to the QP's soft CLF. The registry's ``speed_error_uub`` (gate, report)."""
+    return speed_error_uub(traj, signal="compensator")
+
+
 #: Every property by name, each ``f(traj) -> PropertyResult`` with default options.
+#: ``speed_error_uub`` judges each controller by its own theorem's bound
+#: (:func:`claimed_speed_error_uub`).
 PROPERTIES: dict[str, Callable[[Trajectory], PropertyResult]] = {
     "forward_invariance": forward_invariance,
-    "speed_error_uub": speed_error_uub,
+    "speed_error_uub": claimed_speed_error_uub,
     "trigger_promise": trigger_promise,
     "compensator_sanity": compensator_sanity,
     "qp_solutions_valid": qp_solutions_valid,

@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from edsr.robust_set import robust_box, robust_rows
 from edsr.eq19_bounds import robust_arrays
+from edsr.robust_set import robust_box, robust_rows
 from edsr.scenario import Scenario
 from property_tests import examples as E
 from property_tests.runs import trajectory
