@@ -46,6 +46,9 @@ _REF = re.compile(
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z_0-9]*$")
 _TOP_KEYS = ("name", "description", "dims", "overrides", "builder", "spec", "optimizer")
 _DIM_KEYS = ("low", "high", "step")
+#: Most grid steps a stepped dimension may have: beyond ~1e15 steps float64 cannot tell
+#: neighbouring grid points apart, and (high - low) / step can overflow (step = 5e-324).
+MAX_GRID_STEPS = 1e15
 _DIM_FLAGS = ("periodic",)
 #: Facts of the nominal run a bound may reference as ``run.FIELD`` (see :meth:`SearchSpace.bind`).
 RUN_FIELDS = ("t_end_s",)
@@ -199,6 +202,11 @@ class SearchSpace:
             if step < 0:
                 raise InvalidSpace(f"[dims.{d.name}] step must be >= 0, got step={step!r} "
                                    f"(in {src}); use 0 for a continuous dimension")
+            if step > 0 and not (high - low) / step <= MAX_GRID_STEPS:
+                raise InvalidSpace(f"[dims.{d.name}] step={step!r} puts more than "
+                                   f"{MAX_GRID_STEPS:.0e} grid steps in [{low!r}, {high!r}] "
+                                   f"(in {src}); use a larger step, or 0 for a continuous "
+                                   f"dimension")
             dims.append(Dim(name=d.name, low=low, high=high, step=step, periodic=d.periodic))
         bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=self.overrides,
                             builder=self.builder, description=self.description, spec=self.spec,

@@ -101,6 +101,9 @@ BAD_FILES = [
     ("overrides = ['sim.ts_s={a}']\n[dims.a]\nlow = -9\nhigh = 1\n", "ts_s"),
     ("dims = 3\n", "dims"),
     ("[dims.a\n", "not valid TOML"),
+    # a denormal step: (high - low) / step overflows (found by tests/test_fuzz_cli.py)
+    ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 2.5\nstep = 5e-324\n",
+     "[dims.a] step=5e-324 puts more than"),
 ]
 
 
