@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from edsr.barriers import PAIRS, VEHICLE_INDEX
-from edsr.properties import UubBound
+from edsr.properties import UubBound, compensator_error
 from edsr.trajectory import Trajectory, unsafe_intervals
 
 WIDTH_IN = 9.0
@@ -161,19 +161,25 @@ def barriers(traj: Trajectory, *, before: Trajectory | None = None,
 
 
 def speed_errors(traj: Trajectory, uub: UubBound) -> bytes:
-    """eps_A, eps_B against the UUB bound +-B_i, checked from t_settle on (shaded)."""
+    """The error the UUB is claimed for against the bound +-B_i, checked from t_settle on
+    (shaded): eps = v - v_d for the paper's controllers, e_c = v - v_ref with
+    ``compensator.error = "reference_model"`` (edsr_repaired's Theorem 1';
+    :func:`edsr.properties.claimed_speed_error_uub`)."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(WIDTH_IN, 2.8), sharex=True)
+    ref_model = traj.scenario.compensator.error == "reference_model"
+    err = compensator_error(traj)
+    sym, ylabel = ("e_c", "v - v_ref [m/s]") if ref_model else ("eps", "v - v_d [m/s]")
     for i, (ax, name) in enumerate(zip(axes, ("A", "B"), strict=True)):
-        eps = traj.eps[:, i]
+        eps = err[:, i]
         bound = uub.bound_mps[i]
         ax.axvspan(uub.t_settle_s, max(traj.t[-1], uub.t_settle_s), color="tab:blue",
                    alpha=0.06, label="checked (t >= t_settle)")
         ax.axhline(bound, color="red", ls="--", lw=0.9, label=f"+-B = {bound:.3g} m/s")
         ax.axhline(-bound, color="red", ls="--", lw=0.9)
         ax.axvline(uub.t_settle_s, color="tab:blue", lw=0.8, ls=":")
-        ax.plot(traj.t, eps, color=COLORS[name], label=f"eps_{name}")
-        ax.set(xlabel="t [s]", ylabel="v - v_d [m/s]", title=f"speed error of {name}")
+        ax.plot(traj.t, eps, color=COLORS[name], label=f"{sym}_{name}")
+        ax.set(xlabel="t [s]", ylabel=ylabel, title=f"speed error of {name}")
         _symlog_if_huge(ax, eps, 100.0)
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
