@@ -98,7 +98,7 @@ class Check(Verdict):
     metric: str | None = None
 
     def __post_init__(self) -> None:
-        if self.status not in STATUSES:
+        if self.status not in STATUSES:   # GateStatus() would raise too, less helpfully
             raise ValueError(f"status must be one of {STATUSES}, got status={self.status!r}")
         object.__setattr__(self, "status", GateStatus(self.status))
         object.__setattr__(self, "held", self.status != GateStatus.FAIL)

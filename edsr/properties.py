@@ -46,7 +46,7 @@ import numpy as np
 from .numerics import EXP_MAX
 from .run_margins import safety_margin
 from .scenario import Scenario
-from .trajectory import Termination, Trajectory
+from .trajectory import GRID_SIGNALS, SAMPLE_LABELS, SAMPLE_SIGNALS, Termination, Trajectory
 from .verdict import Verdict
 
 #: qp_status values of a solve whose solution the controller applied as optimal.
@@ -581,12 +581,9 @@ def truncated(traj: Trajectory, t_end_s: float) -> Trajectory:
     """
     n = int(np.searchsorted(traj.t, t_end_s, side="right"))
     k = int(np.searchsorted(traj.sample_t, t_end_s, side="right"))
-    n_grid, n_samples = traj.t.shape[0], traj.sample_t.shape[0]
-    cut: dict[str, object] = {}
-    for f in dataclasses.fields(traj):
-        v = getattr(traj, f.name)
-        if isinstance(v, np.ndarray | tuple) and len(v) in (n_grid, n_samples) and len(v):
-            cut[f.name] = v[:n] if len(v) == n_grid else v[:k]
+    cut: dict[str, object] = {name: getattr(traj, name)[:n] for name, _ in GRID_SIGNALS}
+    cut.update({name: getattr(traj, name)[:k]
+                for name in (*(name for name, _ in SAMPLE_SIGNALS), *SAMPLE_LABELS)})
     return dataclasses.replace(traj, **cut)  # type: ignore[arg-type]
 
 

@@ -385,7 +385,7 @@ def build_fast(scenario: Scenario, ctrl: Controller, seed: int, run: Any,
 
 
 def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
-          samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: str,
+          samples: dict[str, Any], gamma: np.ndarray, ghat: np.ndarray, termination: Termination,
           t_complete: float | None, wall0: float, *,
           recorded: tuple[np.ndarray, np.ndarray] | None = None, k0: int = 0) -> Trajectory:
     """The :class:`Trajectory` of a grid ``Y`` (N, 22) and per-sample arrays (either kernel).
@@ -427,7 +427,7 @@ def build(scenario: Scenario, controller: str, seed: int, Y: np.ndarray,
         qp_status=samples["qp_status"], solve_s=samples["solve_s"],
         e_pre=samples["e_pre"], e_dot_pre=samples["e_dot_pre"],
         min_margin=samples["min_margin"],
-        termination=Termination(termination), t_complete=t_complete, t_end=float(t[-1]),
+        termination=termination, t_complete=t_complete, t_end=float(t[-1]),
         wall_s=time.perf_counter() - wall0,
     )
 

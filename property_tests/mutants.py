@@ -182,9 +182,10 @@ def run_properties(tree: Path, kernel: str, cache: Path,
            "-m", "not mutation", *SUITES[kernel], *extra]
     proc = subprocess.run(cmd, cwd=tree, env=_env(tree, kernel, cache), capture_output=True,
                           text=True, check=False)
-    if proc.returncode not in (0, 1):
+    if proc.returncode not in (0, 1):   # collection/usage error, no tests: never a catch
         tail = (proc.stdout + proc.stderr).strip().splitlines()[-1:] or ["?"]
-        return True, f"pytest exit {proc.returncode}: {tail[0][:200]}"
+        raise RuntimeError(f"the {kernel} subset did not run in {tree} (pytest exit "
+                           f"{proc.returncode}: {tail[0][:200]})")
     return proc.returncode == 1, _first_failure(proc.stdout)
 
 

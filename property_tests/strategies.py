@@ -372,11 +372,6 @@ class Case:
         return (*self.base, *self.fallback, *self.attack, *self.hdv, *self.initial,
                 *self.perturbation, *kernel_override())
 
-    @property
-    def on_infeasible(self) -> str:
-        """The ``qp.on_infeasible`` fallback this case runs with."""
-        return self.scenario().qp.on_infeasible
-
     def with_fallback(self, fallback: str) -> Case:
         """This case with ``qp.on_infeasible = fallback``."""
         if fallback not in FALLBACKS:

@@ -111,7 +111,7 @@ def violations(traj: Trajectory) -> dict[str, float]:
     compensates = traj.controller != "baseline"   # the baseline: gamma_hat = 0, rho_hat fixed
     if "eq24" in checked:
         c = np.asarray(traj.scenario.compensator.c, float)
-        floor = np.asarray(getattr(traj.scenario.compensator, "boundary_layer", (0.0, 0.0)))
+        floor = np.asarray(traj.scenario.compensator.boundary_layer)
         decay = np.maximum(np.exp(-c[None, :] * traj.t[:, None] ** 2), floor[None, :])
         ghat = np.where(e == 0.0, 0.0, e / (np.abs(e) + decay) * np.exp(traj.rho_hat))
         ghat = ghat if compensates else np.zeros_like(ghat)
@@ -123,7 +123,7 @@ def violations(traj: Trajectory) -> dict[str, float]:
         dt = np.diff(traj.t)[:, None]
         a0, a1 = np.abs(e[:-1]), np.abs(e[1:])
         rate = dt * alpha[None, :]
-        drift = dt * np.asarray(getattr(traj.scenario.compensator, "rho_drift", (0.0, 0.0)))
+        drift = dt * np.asarray(traj.scenario.compensator.rho_drift)
         lo = rate * np.minimum(a0, a1)
         hi = rate * np.maximum(a0, a1)
         # where e changes sign within the step, |e| passes through 0

@@ -515,9 +515,9 @@ def sampled_horizon_s(traj: Trajectory, params: AuditParameters) -> float:
     b = min(params.uub_bound_mps)
     h, att, comp = sc.sim.inner_dt_s, sc.attack, sc.compensator
     if envelope_margin(sc) is not None:
-        return min(math.log(RK4_STEP_BOUND * comp.boundary_layer[i] / h) - comp.rho0[i]
-                   for i in range(2)) / max(comp.rho_drift[i] + comp.alpha[i]
-                                            * params.uub_bound_mps[i] for i in range(2))
+        return min((math.log(RK4_STEP_BOUND * comp.boundary_layer[i] / h) - comp.rho0[i])
+                   / (comp.rho_drift[i] + comp.alpha[i] * params.uub_bound_mps[i])
+                   for i in range(2))
     return math.log(max(2.0 * b / (h * att.eta_bar), 1.0)) / att.kappa_bar
 
 
@@ -529,8 +529,8 @@ def horizon_covers_settling(traj: Trajectory, params: AuditParameters) -> Check:
     return Check(name="horizon_covers_settling", held=bool(ok),
                  first_violation_t=None if ok else float(min(traj.t_end, t_max)),
                  source="Theorem 1' (t_settle <= T <= sampled_horizon_s: ln(2B/(h eta_bar))"
-                        "/kappa_bar, or with the envelope gain (ln(2.5 eps_bl/h) - rho0)/"
-                        "(kappa_bar + alpha B))",
+                        f"/kappa_bar, or with the envelope gain min_i (ln({RK4_STEP_BOUND:g} "
+                        "eps_bl/h) - rho0)/(rho_drift + alpha B))",
                  detail=f"run {traj.termination} at t_end={traj.t_end:.3f}s; required in "
                         f"[t_settle={params.t_settle_s:.3f}s, {t_max:.3f}s]")
 

@@ -450,7 +450,6 @@ def _envelope_claims() -> tuple[Claim, ...]:
                        source="claim repaired_envelope_dominance")
     y_layer = Hypothesis(name="outside the layer: m r - eps_bl >= 0", poly=m * r - bl,
                          source="|e_c| >= eps_bl / m")
-    V_E1 = Variable(name="e", meaning="exp(kappa_bar t), Assumption 1 envelope", domain="e >= 1")
     V_ZE = Variable(name="z", meaning="exp(rho_hat), the envelope gain", domain="z >= 0")
     V_RC = Variable(name="r", meaning="|e_c| = |v - v_ref| (m/s)", domain="r >= 0")
     V_QC = Variable(name="q", meaning="sign(e_c) gamma (m/s^2)", domain="-g <= q <= g")
@@ -469,7 +468,7 @@ def _envelope_claims() -> tuple[Claim, ...]:
             statement="with rho_hat' = alpha |e_c| + kappa_bar and exp(rho_hat(0)) = (1 + m) "
                       "eta_bar: exp(rho_hat(t)) >= (1 + m) |gamma(t)| for every t >= 0 and every "
                       "attack of Assumption 1, whatever its onset",
-            variables=(V_G, V_E1, V_ZE), hypotheses=(y_g, y_a1, y_env),
+            variables=(V_G, V_E, V_ZE), hypotheses=(y_g, y_a1, y_env),
             target=z - (1 + m) * g,
             polynomialization="z = exp(rho_hat), e = exp(kappa_bar t), g = |gamma|: their "
                               "links to t forgotten (relaxation).",
