@@ -23,6 +23,13 @@ BOUNDARY_LAYER_MPS = 1.5
 #: ends at 2.785; claims repaired_rk4_layer_stable/monotone certify |R| <= 1 up to here).
 RK4_STEP_BOUND = 2.5
 _RHO0 = math.log((1.0 + ENVELOPE_MARGIN) * 5.0)
+#: eq18's heading and speed rate bounds from the HDV model (Section IV, drivable policy):
+#: nu_v = (u_H range) + 2 d_bar_v (m/s^2); nu_theta = (35 m/s / L_w) (phi_H range) + 2 d_bar_theta
+#: (rad/s). Neither enters eq19's rows; they keep e_dot from firing on what the QP never uses.
+NU_V = 3.4 + 2 * 0.7
+NU_THETA = math.ceil((35.0 / 2.8 * 0.4 * math.pi + 2 * 0.5) * 10.0) / 10.0   # 16.8 >= 16.71
+#: eq19's class-K gain, alpha(b) = CBF_ALPHA_GAIN b (cbf.alpha_gain; the paper leaves it open).
+CBF_ALPHA_GAIN = 5.0
 
 #: The repair, as ``--set`` assignments (docs/REPAIR.md: which finding motivates each).
 REPAIR: tuple[str, ...] = (
@@ -45,12 +52,29 @@ REPAIR: tuple[str, ...] = (
     "estimator.init=match",
     "estimator.heading_model=zero",
     # a trigger that keeps every state and e, e_dot inside R(t_k) between checks, to first
-    # order (lookahead), with boxes along the road wide enough to skip a sample at 30 m/s
+    # order (lookahead)
     "trigger.lookahead=true",
-    "trigger.s_A=[3.0, 0.005, 0.01, 1.0]",
-    "trigger.s_B=[3.0, 0.005, 0.01, 1.0]",
-    "trigger.s_H=[3.0, 0.005, 0.01, 1.0]",
+    # a trigger that saves solves (docs/REPAIR.md, "The trigger"): eq18's bounds sized to the
+    # HDV's own disturbance, which is redrawn every Ts. nu_x >= 2 d_bar_x = 1.4 and nu_y = 3
+    # m/s (2 d_bar_y plus the drivable policy's steering change v_H dphi_H, measured max 3.2)
+    # enter eq19's rows; nu_theta, nu_v and w_theta, w_v do not (the QP's HDV position rate is
+    # f_a + e_dot_{x,y}), and nu_theta, nu_v are the HDV model's rate bounds, so e_dot fires
+    # only on the position rates: nu_v = (u_H range 3.4) + 2 d_bar_v = 4.8 m/s^2, nu_theta =
+    # (v/L_w)(phi_H range 0.4 pi at 35 m/s) + 2 d_bar_theta = 16.8 rad/s. w_y = 0.2 m: e_y grows
+    # to second order (e_dot_y' ~ v_H e_dot_theta), which the first-order lookahead misses
+    f"trigger.nu=[1.5, 3.0, {NU_THETA!r}, {NU_V!r}]",
+    "trigger.w=[0.2, 0.2, 0.1, 1.0]",
+    # boxes along the road wide enough to skip one sample at up to 30 m/s (3 m; U at 20 m/s:
+    # 2.1 m), laterally 0.3 m and 0.05 rad (one skipped sample of a lane change)
+    "trigger.s_A=[3.0, 0.3, 0.05, 1.0]",
+    "trigger.s_B=[3.0, 0.3, 0.05, 1.0]",
+    "trigger.s_H=[3.0, 0.3, 0.05, 1.0]",
     "trigger.s_U=[2.1, 0.005, 0.01, 1.0]",
+    # eq19's class-K function alpha(b) = 5 b (the paper leaves alpha_n open; the suite's choice
+    # is 1): with the wider R(t_k) above, alpha = 1 makes B-H and lane_lo_B contradict from t0
+    # (B must outrun an HDV that may close laterally at nu_y + v_H s_theta); alpha in [4, 8]
+    # keeps every acceptance QP feasible, alpha = 3 does not (docs/REPAIR.md)
+    f"cbf.alpha_gain={CBF_ALPHA_GAIN!r}",
     # an infeasible QP keeps the last input (recorded; docs/REPAIR.md: no feasibility proof)
     "qp.on_infeasible=hold",
 )
