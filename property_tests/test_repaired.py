@@ -9,7 +9,8 @@ Over every HDV behaviour of :func:`property_tests.strategies.cases`: UUB, the tr
 and forward invariance up to the first infeasible QP hold; QP feasibility, and so forward
 invariance over the whole run, do not. The counterexamples are HDVs the CBF rows cannot
 escape: one that leaves its lane into B's (F11) and one that closes on A from behind faster
-than A may brake (F12), each pinned by its numbers below.
+than A may brake (F12: infeasible, though A stays safe on its 5 s run), each pinned by its
+numbers below.
 """
 
 from __future__ import annotations
@@ -101,9 +102,10 @@ F11_CASE = Case(
 
 
 #: F11's numbers on F11_CASE (docs/FINDINGS.md): 88 of 100 solves infeasible from 0.60 s,
-#: lane_lo_B < 0 from 1.543 s (v_min_B down to -15.1 m/s). Measured with the envelope gain and
-#: eq24's boundary layer (before them: 1.55 s, -15.4 m/s: the compensator barely matters here).
-F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.543, "first_barrier": "lane_lo_B"}
+#: then v_min_B < 0 from 1.477 s (worst -20.3 m/s; lane_hi_A fails too). Measured with the
+#: trigger that saves solves (cbf.alpha_gain = 5, wider R(t_k)); before it lane_lo_B < 0 was
+#: first, at 1.543 s (envelope gain and boundary layer) and 1.55 s (before them).
+F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.477, "first_barrier": "v_min_B"}
 
 
 def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
@@ -128,8 +130,8 @@ def test_f11_counterexample_is_pinned() -> None:
 
 
 
-#: F12: a lane-keeping (drivable) HDV at up to 33 m/s closes on A from behind; A-H asks A to
-#: move up and lane_hi_A forbids it (dropping either row makes eq20 feasible).
+#: F12: a lane-keeping (drivable) HDV at up to 33 m/s closes on A from behind; the row A-H
+#: asks more than A's inputs can give (with cbf.alpha_gain = 1 it was A-H against lane_hi_A).
 F12_CASE = Case(
     attack=("attack.kind=sinusoid", "attack.eta=[0.085, 0.177]", "attack.kappa=[-0.076, 0.3]",
             "attack.omega=[15.25, 12.89]", "attack.phase=[0.256, 0.311]",
@@ -142,13 +144,19 @@ F12_CASE = Case(
     perturbation=("cav.ellipse_a=[0.569, 0.6]", "cav.ellipse_b=[0.109, 0.096]",
                   "cav.v_desired_mps=29.51"),
     seed=300)
-#: F12's numbers on F12_CASE: 16 of 100 solves unusable from 4.20 s, lane_hi_B < 0 from
-#: 4.998 s (worst -0.014 m); the same before and after the envelope gain.
-F12_PIN = {"first_infeasible_s": 4.20, "first_unsafe_s": 4.998, "first_barrier": "lane_hi_B"}
+#: F12's numbers on F12_CASE: 9 of 100 solves unusable from 4.55 s (the row A-H alone has no
+#: solution: H at 33.2 m/s 24 m behind A at 28.2), and holding the last input A stays safe to
+#: the run's end at 5 s (min barrier A-U 0.576). Before the trigger that saves solves
+#: (cbf.alpha_gain = 1): A-H against lane_hi_A from 4.20 s, lane_hi_B < 0 at 4.998 s.
+F12_PIN = {"first_infeasible_s": 4.55}
 
 
 def test_f12_counterexample_is_pinned() -> None:
-    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre)."""
-    traj, _, _ = _pinned(F12_CASE, F12_PIN)
+    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre): the
+    first unusable QP, and forward invariance held over the whole run all the same."""
+    traj = simulate(F12_CASE.scenario(), CONTROLLER, seed=F12_CASE.seed)
+    qf, fi = qp_feasibility(traj), forward_invariance(traj)
+    assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
+    assert fi.held
     assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
     assert safe_until_infeasible(traj).held

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from edsr.controllers.repaired import REPAIR
+from edsr.properties import trigger_promise
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
 
 SHORT = ["sim.t_final_s=1.0", "attack.kappa=0.2"]
 
@@ -52,3 +54,43 @@ def test_reference_model_cancels_the_attack_not_the_braking() -> None:
     size = np.median(np.abs(traj.gamma[late]), axis=0)
     assert np.all(err < 0.5 * size)
     assert err == pytest.approx([0.77, 2.11], abs=0.05)
+
+
+def _held_sample_excess(traj: Trajectory) -> float:
+    """Largest ratio |quantity| / bound over eq21's quantities at the samples where no event
+    fired: e, e_dot (eq18) and how far A, B, U and the HDV estimate moved from the last event
+    (R(t_k)'s boxes). An oracle from the recorded run alone: without an event each ratio must
+    stay below 1 (the lookahead fires before it reaches 1)."""
+    tr, m = traj.scenario.trigger, traj.scenario.sim.inner_steps
+    worst = 0.0
+    last = 0
+    for k in range(traj.steps):
+        if traj.triggered[k]:
+            last = k
+            continue
+        now, ev = traj.x[k * m], traj.x[last * m]
+        ratios = [np.abs(traj.e_pre[k]) / np.asarray(tr.w),
+                  np.abs(traj.e_dot_pre[k]) / np.asarray(tr.nu),
+                  np.abs(traj.xbar_h[k * m] - ev[2]) / np.asarray(tr.s_H)]
+        ratios += [np.abs(now[i] - ev[i]) / np.asarray(box)
+                   for i, box in ((0, tr.s_A), (1, tr.s_B), (3, tr.s_U))]
+        worst = max(worst, float(np.max(ratios)))
+    return worst
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_trigger_saves_solves_and_keeps_its_promise(seed: int) -> None:
+    """The trigger that saves solves (docs/REPAIR.md): on the acceptance runs (kappa 0.2)
+    edsr_repaired solves at most 0.65 of its samples (0.55-0.60 measured), every solve is
+    usable, eq18 holds between events, and no held sample has an eq21 quantity at its bound.
+    Planted bugs it catches (docs/REPAIR.md; 10 of 10 seeds fail, fraction 0.99-1.00): nu
+    read from s_H in edsr.trigger.lookahead_bits (nu_y = 0.3), and eq21's e_dot compared with
+    w (the mutant eq21-nu-read-from-w). Not caught: w read from nu (e_y never nears w_y before
+    a box or e_dot fires on these runs)."""
+    sc = load_scenario("paper_drivable", ["attack.kappa=0.2"])
+    traj = simulate(sc, "edsr_repaired", seed=seed)
+    assert traj.completed
+    assert traj.qp_infeasible == 0
+    assert traj.qp_solves / traj.steps <= 0.65
+    assert trigger_promise(traj).held
+    assert _held_sample_excess(traj) < 1.0

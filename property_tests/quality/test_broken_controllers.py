@@ -101,11 +101,12 @@ BROKEN = [
     # edsr_repaired as the unbroken reference: each repair undone, or its compensator broken
     pytest.param("edsr", (*REPAIR, "compensator.error=v_d"), "edsr_repaired",
                  "qp_feasibility", ANY_HDV, id="repaired-reference-model-removed"),
-    pytest.param("edsr", (*REPAIR, "estimator.init=paper"), "edsr_repaired",
-                 "trigger_promise", ANY_HDV, id="repaired-estimator-reset-at-t0-removed"),
-    # Not here: trigger.lookahead=false. trigger_promise catches it only on a few generated
-    # cases (found or not within the budget depending on which other tests were collected),
-    # so it is no reliable catch; docs/FINDINGS.md, quality.
+    # Not here: trigger.lookahead=false. On the acceptance runs trigger_promise fails 30/30
+    # without it (e_y leaves w_y between skipped samples), but on the attack-free generated
+    # cases the search finds no case within the budget; docs/FINDINGS.md, quality.
+    # Not here any more: estimator.init=paper. With nu sized to the disturbance, the paper's
+    # h(t0) = 0 leaves e_dot(t0+) within nu (|e_dot_y(t0+)| <= d_bar_y + v_H |phi_H(t0)|), so
+    # eq18 holds and nothing catches it; it is no bug under these bounds (docs/FINDINGS.md).
 ]
 
 

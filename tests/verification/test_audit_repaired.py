@@ -42,7 +42,8 @@ def test_repaired_run_is_consistent_with_every_hypothesis_held() -> None:
 def test_planted_infeasible_qp_is_an_assumption_violation() -> None:
     traj = _run()
     status = list(traj.qp_status)
-    status[10] = "infeasible"
+    k = int(np.flatnonzero(traj.triggered[10:])[0]) + 10   # a sample that solved (not held)
+    status[k] = "infeasible"
     rep = audit_trajectory(dataclasses.replace(traj, qp_status=tuple(status)))
     assert rep.verdict == "assumption_violated"
     assert rep.violated == ("qp_feasible",)
@@ -132,11 +133,19 @@ def test_f14_late_onset_point_is_now_safe() -> None:
     rep = audit_trajectory(traj)
     assert rep.verdict == "consistent"
     assert traj.termination == "completed"
-    onset = int(np.searchsorted(traj.t, 5.96))
-    assert float(np.exp(traj.rho_hat[onset, 1])) == pytest.approx(10 * np.exp(0.5 * 5.96),
-                                                                  rel=0.02)
     assert min(float(np.nanmin(b)) for b in traj.barriers().values()) == pytest.approx(
-        0.866, abs=0.01)
+        0.798, abs=0.01)
+    # with the trigger that saves solves (cbf.alpha_gain = 5) B completes at 5.85 s, before
+    # B's onset: run on to 8 s so that the attack arrives, and the gain is there to meet it
+    on = simulate(sc.with_overrides(["sim.stop_on_completion=false", "sim.t_final_s=8.0"]),
+                  "edsr_repaired", seed=F14_SEED)
+    assert audit_trajectory(on).verdict == "consistent"
+    assert on.termination == "horizon"
+    onset = int(np.searchsorted(on.t, 5.96))
+    assert float(np.exp(on.rho_hat[onset, 1])) == pytest.approx(10 * np.exp(0.5 * 5.96),
+                                                                rel=0.02)
+    assert min(float(np.nanmin(b)) for b in on.barriers().values()) == pytest.approx(
+        0.798, abs=0.01)
 
 
 #: F14's counterexample point (eq30 inside Assumption 1; docs/FINDINGS.md F14).
