@@ -63,7 +63,9 @@ OPTIONS = ("", "qp.input_bounds=saturate_applied", "trigger.mode=every_sample",
            "estimator.h_update=increment", "estimator.heading_model=zero", "sim.integrator=euler",
            "sim.stop_on_completion=true",
            # edsr_repaired's options (docs/REPAIR.md), one at a time on edsr and baseline
-           "compensator.error=reference_model", "estimator.init=match", "trigger.lookahead=true")
+           "compensator.error=reference_model", "estimator.init=match", "trigger.lookahead=true",
+           # the trigger that saves solves: eq18's bounds sized to the disturbance, alpha = 5
+           "trigger.nu=[1.5, 3.0, 16.8, 4.8]", "cbf.alpha_gain=5.0")
 
 GRID = ("t", "x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
 SAMPLES = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "e_pre", "e_dot_pre",

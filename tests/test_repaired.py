@@ -36,6 +36,7 @@ def test_repaired_kernels_agree(over: tuple[str, ...]) -> None:
     ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr_repaired", seed=1)
     assert fast.steps == ref.steps
     assert np.array_equal(fast.triggered, ref.triggered)
+    assert not fast.triggered.all()   # the trigger skips samples: both kernels skip the same
     assert np.max(np.abs(fast.x - ref.x)) < 1e-8
     assert np.max(np.abs(fast.gamma_hat - ref.gamma_hat)) < 1e-6
 
