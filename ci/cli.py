@@ -15,7 +15,6 @@ Example
 
 from __future__ import annotations
 
-from collections import Counter
 from typing import Any
 
 import click
@@ -37,27 +36,18 @@ def _print_report(report: Any, *, verbose: bool) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    from .gate import GateStatus
+    from .gate import DISPLAY_ORDER, GateStatus
 
     style = {GateStatus.PASS: "green", GateStatus.FAIL: "bold red",
              GateStatus.IMPROVED: "cyan", GateStatus.CHANGED: "yellow"}
-    order = (GateStatus.PASS, GateStatus.IMPROVED, GateStatus.CHANGED, GateStatus.FAIL)
     con = Console(stderr=True)
     if not con.is_terminal:  # a CI log: do not fold check names at 80 columns
         con = Console(stderr=True, width=200)
-    cases: dict[str, Counter[str]] = {}
-    for c in report.checks:
-        if c.kind == "case":
-            cases.setdefault(c.case, Counter())[c.status] += 1
-    overview = Table("case", *order,
+    overview = Table("case", *DISPLAY_ORDER,
                      title="edsr gate" + (" --update" if report.updated else ""))
-    for name, cnt in cases.items():
-        overview.add_row(escape(name), *(str(cnt[s]) if cnt[s] else "" for s in order),
-                         style="red" if cnt[GateStatus.FAIL] else None)
-    corpus = Counter(c.status for c in report.checks if c.kind == "corpus")
-    if corpus:
-        overview.add_row("corpus replays", *(str(corpus[s]) if corpus[s] else "" for s in order),
-                         style="red" if corpus[GateStatus.FAIL] else None)
+    for name, counts in report.summary():
+        overview.add_row(escape(name), *(str(n) if n else "" for n in counts),
+                         style="red" if counts[-1] else None)
     con.print(overview)
     shown = [c for c in report.checks if verbose or c.status != GateStatus.PASS]
     if shown:
@@ -67,7 +57,7 @@ def _print_report(report: Any, *, verbose: bool) -> None:
             tab.add_row(f"[{style[c.status]}]{c.status}[/]", escape(c.name),
                         escape(_val(c.old)), escape(_val(c.new)), escape(c.detail))
         con.print(tab)
-        for status in order[1:]:
+        for status in DISPLAY_ORDER[1:]:
             if any(c.status == status for c in shown):
                 con.print(f"[{style[status]}]{status}[/]: {escape(status.message)}")
     if report.stale:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,6 +59,8 @@ class GateStatus(MessageEnum):
 
 
 STATUSES = GateStatus.values()
+#: The order in which the gate's summaries (stderr table, report page) show the statuses.
+DISPLAY_ORDER = (GateStatus.PASS, GateStatus.IMPROVED, GateStatus.CHANGED, GateStatus.FAIL)
 UPDATE_HINT = ("if the change is intended, record it with `edsr gate --update` and commit "
                "ci/baselines.json (docs/GATE.md)")
 
@@ -142,6 +145,21 @@ class GateReport:
     def count(self, status: GateStatus) -> int:
         """Number of checks with this status."""
         return sum(1 for c in self.checks if c.status == status)
+
+    def summary(self) -> list[tuple[str, list[int]]]:
+        """Per pinned case (config order), then ``"corpus replays"`` if there are any: the
+        number of checks of each status in :data:`DISPLAY_ORDER` (the summary table's rows)."""
+        cases: dict[str, Counter[GateStatus]] = {}
+        corpus: Counter[GateStatus] = Counter()
+        for c in self.checks:
+            if c.kind == "case":
+                cases.setdefault(str(c.case), Counter())[c.status] += 1
+            else:
+                corpus[c.status] += 1
+        rows = [(name, [cnt[s] for s in DISPLAY_ORDER]) for name, cnt in cases.items()]
+        if corpus:
+            rows.append(("corpus replays", [corpus[s] for s in DISPLAY_ORDER]))
+        return rows
 
     @property
     def failed(self) -> int:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import re
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -31,19 +30,8 @@ def _safe_name(text: str) -> str:
 
 
 def _summary_rows(report: Any) -> list[list[str]]:
-    from ci.gate import GateStatus
-
-    order = (GateStatus.PASS, GateStatus.IMPROVED, GateStatus.CHANGED, GateStatus.FAIL)
-    cases: dict[str, Counter[str]] = {}
-    for c in report.checks:
-        if c.kind == "case":
-            cases.setdefault(c.case, Counter())[c.status] += 1
-    corpus = Counter(c.status for c in report.checks if c.kind == "corpus")
-    rows = [[code(name), *(str(cnt[s]) if cnt[s] else "" for s in order)]
-            for name, cnt in cases.items()]
-    if corpus:
-        rows.append(["corpus replays", *(str(corpus[s]) if corpus[s] else ""
-                                         for s in order)])
+    rows = [[code(name) if name != "corpus replays" else name,
+             *(str(n) if n else "" for n in counts)] for name, counts in report.summary()]
     return [[*r[:-1], f'<span class="bad">{r[-1]}</span>' if r[-1] else ""] for r in rows]
 
 

@@ -108,3 +108,18 @@ def test_moved_checks_pass_with_their_values_in_system_out() -> None:
     assert cases["c[seed=0].safe"].is_passed and cases["corpus/x.mcap"].is_passed
     fail = _failures(xml)["c[seed=1].qp_infeasible"]
     assert fail.message == "c qp_infeasible: old=0 new=3: 3 infeasible QPs <&> 'quoted'"
+
+
+def test_summary_counts_each_status_per_case_then_the_corpus() -> None:
+    """The one per-case count both summaries (stderr table, report page) print."""
+    checks = (
+        Check(name="a[seed=0].safe", status="pass", case="a", seed=0, metric="safe"),
+        Check(name="corpus/x.mcap", status="changed", kind="corpus", metric="replay"),
+        Check(name="b[seed=0].safe", status="fail", case="b", seed=0, metric="safe"),
+        Check(name="a[seed=1].safe", status="improved", case="a", seed=1, metric="safe"),
+        Check(name="a[seed=2].safe", status="pass", case="a", seed=2, metric="safe"),
+    )
+    rep = GateReport(checks=checks, wall_s=0.1, config="g.toml", baselines="b.json")
+    # DISPLAY_ORDER: pass, improved, changed, fail
+    assert rep.summary() == [("a", [2, 1, 0, 0]), ("b", [0, 0, 0, 1]),
+                             ("corpus replays", [0, 0, 1, 0])]
