@@ -75,6 +75,12 @@ class _Section:
             raise _fail(self.SECTION, name, value, f"must be one of {list(choices)}",
                         f"pick one of {', '.join(choices)}")
 
+    def _increasing(self, name: str) -> None:
+        knots = getattr(self, name)
+        if any(b <= a for a, b in itertools.pairwise(knots)):
+            raise _fail(self.SECTION, name, knots, "must be strictly increasing",
+                        "sort the knots")
+
     def _ordered(self, lo: str, hi: str) -> None:
         a, b = getattr(self, lo), getattr(self, hi)
         if not a < b:
@@ -260,9 +266,7 @@ class Hdv(_Section):
         if self.policy == "scripted" and n == 0:
             raise _fail(self.SECTION, "script_knots_s", self.script_knots_s,
                         "must not be empty when policy='scripted'", "give at least one knot")
-        if any(b <= a for a, b in zip(self.script_knots_s, self.script_knots_s[1:], strict=False)):
-            raise _fail(self.SECTION, "script_knots_s", self.script_knots_s,
-                        "must be strictly increasing", "sort the knots")
+        self._increasing("script_knots_s")
 
     def _check_accel_script(self) -> None:
         knots, values = self.accel_script_knots_s, self.accel_script
@@ -274,9 +278,7 @@ class Hdv(_Section):
             raise _fail(self.SECTION, "accel_script", values,
                         f"is read by policy='drivable' only (policy={self.policy!r})",
                         "set hdv.policy=\"drivable\", or script_u with policy='scripted'")
-        if any(b <= a for a, b in itertools.pairwise(knots)):
-            raise _fail(self.SECTION, "accel_script_knots_s", knots,
-                        "must be strictly increasing", "sort the knots")
+        self._increasing("accel_script_knots_s")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -342,9 +344,7 @@ class Attack(_Section):
         if self.kind == "piecewise" and n == 0:
             raise _fail(self.SECTION, "knots_s", self.knots_s,
                         "must not be empty when kind='piecewise'", "give at least one knot")
-        if any(b <= a for a, b in zip(self.knots_s, self.knots_s[1:], strict=False)):
-            raise _fail(self.SECTION, "knots_s", self.knots_s, "must be strictly increasing",
-                        "sort the knots")
+        self._increasing("knots_s")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -63,6 +63,20 @@ def test_invalid_fields_are_named(paper, override, field):
         paper.with_overrides([override])
 
 
+@pytest.mark.parametrize(("overrides", "field"), [
+    (["attack.kind='piecewise'", "attack.knots_s=[1, 1]", "attack.eta_values_A=[1, 1]",
+      "attack.eta_values_B=[1, 1]", "attack.kappa_values_A=[0, 0]",
+      "attack.kappa_values_B=[0, 0]"], "knots_s"),
+    (["hdv.policy='scripted'", "hdv.script_knots_s=[0, 0]", "hdv.script_u=[0, 0]",
+      "hdv.script_phi=[0, 0]"], "script_knots_s"),
+    (["hdv.policy='drivable'", "hdv.accel_script_knots_s=[1, 0.5]", "hdv.accel_script=[0, 1]"],
+     "accel_script_knots_s"),
+])
+def test_knots_must_be_strictly_increasing(paper, overrides, field):
+    with pytest.raises(InvalidScenario, match=rf"\] {field} must be strictly increasing.*sort"):
+        paper.with_overrides(overrides)
+
+
 def test_every_section_is_documented():
     for cls in SECTIONS.values():
         assert cls.__doc__ and cls.__doc__.strip(), cls
