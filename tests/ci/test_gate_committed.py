@@ -40,6 +40,17 @@ def test_committed_config_covers_both_controllers_on_every_reference_scenario() 
         "property_tests/corpus", "ci/corpus"}
 
 
+def test_committed_config_runs_every_controller_on_both_kernels() -> None:
+    """The reference kernel is gated too: a bug in code only it runs (edsr/cbf.py's terms, the
+    controllers' Python paths) must move a gated run."""
+    from edsr.controllers import CONTROLLERS
+
+    cfg = load_config(DEFAULT_CONFIG)
+    got = {(c.controller, "sim.kernel=reference" in c.overrides) for c in cfg.cases}
+    for controller in CONTROLLERS:
+        assert (controller, False) in got and (controller, True) in got, controller
+
+
 def test_edsr_gate_is_a_subcommand() -> None:
     res = CliRunner().invoke(main, ["gate", "--help"])
     assert res.exit_code == 0 and "--update" in res.output
