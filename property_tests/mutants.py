@@ -9,8 +9,9 @@ and runs, with a fresh ``NUMBA_CACHE_DIR``, the checks that should catch it:
 
 * ``properties``: a targeted subset of the property suite (:data:`SUITES`) under the ``ci``
   profile, on the kernel named by ``EDSR_TEST_KERNEL`` (``fast`` or ``reference``);
-* ``gate``: ``python -m edsr gate`` (its cases run on the fast kernel; the gate has no kernel
-  switch).
+* ``gate``: ``python -m edsr gate``, once per mutant, with its fast-kernel job (the gate's
+  cases run on both kernels: the ``*-reference`` cases of ``ci/gate.toml`` set
+  ``sim.kernel=reference``).
 
 ``python -m property_tests.mutants --json`` prints the table (mutant, caught_by_properties,
 caught_by_gate, kernel, seconds); ``--only NAME`` restricts it, ``--kernel`` picks the
