@@ -126,9 +126,9 @@ from .qp.goldfarb_idnani import (
 )
 from .qp.problem import QpProblem, QpStatus, get_backend
 from .robust_set import robust_box
-from .safety_qp import eq19_margin, previous_picks, vertex_row
+from .safety_qp import backup_row_level, eq19_margin, previous_picks, vertex_row
 from .scenario import Scenario
-from .trajectory import SAMPLE_LABELS, SAMPLE_SIGNALS, Termination
+from .trajectory import BACKUP_LABELS, SAMPLE_LABELS, SAMPLE_SIGNALS, Termination
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
 
 STATUS_CODES = tuple(QpStatus)
@@ -156,6 +156,7 @@ REC = Layout.of(SAMPLE_SIGNALS, without=UNRECORDED).extend(*SAMPLE_LABELS, ("v_r
 R_US, R_PHI, R_H, R_XIH, R_D = REC.u_s, REC.phi, REC.h, REC.xi_h, REC.disturbance
 R_DELTA, R_E, R_EDOT, R_MARGIN = REC.delta, REC.e_pre, REC.e_dot_pre, REC.min_margin
 R_TRIG, R_REASONS, R_STATUS, R_VREF = REC.triggered, REC.reasons, REC.qp_status, REC.v_ref
+R_BACKUP = REC.qp_backup
 N_REC = REC.size
 
 #: The controller's memory between samples: the state at the last event (x_A..x_U and
@@ -192,18 +193,24 @@ MODES = {"event": 0, "every_sample": 1, "never": 2}
 
 #: The kernel's buffers as named bundles (numba takes namedtuples of arrays):
 #: the controller's constants (float ``f`` and int ``j`` params, offsets ``F_*``/``J_*``; eq19's
-#: constraint ``spec``, bound params ``bprm``, box half-widths ``half``, uncertain ``cols``),
-Consts = namedtuple("Consts", ["f", "j", "spec", "bprm", "half", "cols"])
+#: constraint ``spec``, bound params ``bprm``, box half-widths ``half``, uncertain ``cols``,
+#: and each QP row's backup level ``lvl``, :func:`backup_row_levels`),
+Consts = namedtuple("Consts", ["f", "j", "spec", "bprm", "half", "cols", "lvl"])
 #: the run's state, inputs and outputs (plant state ``y``, controller memory ``mem`` at offsets
 #: ``M_*``, per-sample record ``rec`` at ``R_*``, HDV ``draws`` and ``dist``, the grid and its
 #: signals as :class:`edsr.integrate.Record` has them, grid points so far ``n_grid``),
 Loop = namedtuple("Loop", ["y", "mem", "rec", "draws", "dist", "grid", "sig", "n_grid"])
 #: per-sample scratch (eq19 ``rows``, the QP's ``G``, ``hq``, its solution ``z``, the box
-#: ``centre``, held compensation ``comp``, the plant's held inputs and RK4 ``work``),
-Scratch = namedtuple("Scratch", ["rows", "G", "hq", "z", "centre", "comp", "held", "work"])
+#: ``centre``, held compensation ``comp``, the plant's held inputs and RK4 ``work``, and the
+#: backup QP's rows ``Gb``, ``hb``),
+Scratch = namedtuple("Scratch", ["rows", "G", "hq", "z", "centre", "comp", "held", "work",
+                                 "Gb", "hb"])
 #: and the in-loop Goldfarb-Idnani solver's factor and workspace.
 Solver = namedtuple("Solver", ["J0", "z0", "work", "active", "aux", "z_full", "lb", "ub"])
-FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2}
+FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2, "backup": 3}
+FALLBACK_BACKUP = FALLBACKS["backup"]
+#: :data:`edsr.trajectory.BACKUP_LABELS` index recorded when no backup level was usable.
+BACKUP_HELD = BACKUP_LABELS.index("held")
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -238,6 +245,20 @@ def qp_layout(scenario: Scenario) -> tuple[np.ndarray, int]:
         n_rows += 2 ** len(pc) if exact else 1
     n_clf = 4 * (2 if scenario.clf.channels == "both" else 1)
     return cols, n_rows + n_clf
+
+
+def backup_row_levels(scenario: Scenario) -> np.ndarray:
+    """:func:`edsr.safety_qp.backup_row_level` of every row of the vertex-form QP, in
+    :func:`_prepare`'s order (each CBF row's vertex rows, then the CLF rows, level 0)."""
+    cols, n_rows = qp_layout(scenario)
+    exact = scenario.cbf.lg_sign == "exact"
+    out = np.zeros(n_rows, dtype=np.int64)
+    row = 0
+    for r, name in enumerate(cbf.constraint_names(scenario)):
+        n = 2 ** int((cols[r] >= 0).sum()) if exact else 1
+        out[row:row + n] = backup_row_level(name)
+        row += n
+    return out
 
 
 def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -359,6 +380,7 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
                               f[F_SA + q], f[F_SB + q], f[F_SH + q])
     rec[k, R_REASONS] = mask
     rec[k, R_TRIG] = 1.0 if mask else 0.0
+    rec[k, R_BACKUP] = 0.0
     if mask == 0:
         return C_HOLD
     # estimator reset (eq13)
@@ -535,6 +557,33 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
     return _prepare(k + 1, lp, c, s)
 
 
+@njit(inline=True)
+def _backup_rows(level: int, G: np.ndarray, hq: np.ndarray, lvl: np.ndarray, Gb: np.ndarray,
+                 hb: np.ndarray) -> None:
+    """The rows of backup level ``level`` (``qp.on_infeasible = "backup"``): a row the level
+    drops (:func:`edsr.safety_qp.backup_keeps`) becomes the inert row 0 <= 1."""
+    for r in range(G.shape[0]):
+        keep = lvl[r] < 3 - level
+        for q in range(G.shape[1]):
+            Gb[r, q] = G[r, q] if keep else 0.0
+        hb[r] = hq[r] if keep else 1.0
+
+
+@njit
+def _gi_status(gi: Any, G: np.ndarray, hq: np.ndarray) -> int:
+    """One in-loop solve of rows (G, hq): the :data:`STATUS_CODES` index (solution in
+    gi.z_full); S_INVALID for a non-finite row, as the backends' input check."""
+    for r in range(G.shape[0]):
+        if not math.isfinite(hq[r]):
+            return S_INVALID
+        for q in range(G.shape[1]):
+            if not math.isfinite(G[r, q]):
+                return S_INVALID
+    st = gi_solve(gi.J0, gi.z0, G, hq, gi.lb, gi.ub, gi.z_full, gi.work, gi.active, gi.aux)
+    return (S_OPTIMAL if st == GI_OPTIMAL else S_INFEASIBLE if st == GI_INFEASIBLE else
+            S_MAX_ITER if st == GI_MAX_ITER else S_NUMERICAL)
+
+
 @njit
 def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any,
                  plant: Any, out: np.ndarray) -> None:
@@ -553,28 +602,20 @@ def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any
             break
         outcome = -2
         if code == C_SOLVE:
-            finite = True
-            for r in range(G.shape[0]):
-                if not math.isfinite(hq[r]):
-                    finite = False
-                for q in range(G.shape[1]):
-                    if not math.isfinite(G[r, q]):
-                        finite = False
-            if not finite:
-                rec[k, R_STATUS] = S_INVALID
-                outcome = -1
-            else:
-                st = gi_solve(gi.J0, gi.z0, G, hq, gi.lb, gi.ub, gi.z_full, gi.work, gi.active,
-                              gi.aux)
-                if st == GI_OPTIMAL:
-                    rec[k, R_STATUS] = S_OPTIMAL
-                    for i in range(8):
-                        z[i] = gi.z_full[i]
-                    outcome = 1
-                else:
-                    rec[k, R_STATUS] = (S_INFEASIBLE if st == GI_INFEASIBLE else
-                                        S_MAX_ITER if st == GI_MAX_ITER else S_NUMERICAL)
-                    outcome = -1
+            st = _gi_status(gi, G, hq)
+            rec[k, R_STATUS] = st
+            outcome = 1 if st == S_OPTIMAL else -1
+            if outcome == -1 and c.j[J_FALLBACK] == FALLBACK_BACKUP:
+                rec[k, R_BACKUP] = BACKUP_HELD
+                for level in range(1, 3):
+                    _backup_rows(level, G, hq, c.lvl, s.Gb, s.hb)
+                    if _gi_status(gi, s.Gb, s.hb) == S_OPTIMAL:
+                        rec[k, R_BACKUP] = level
+                        outcome = 1
+                        break
+            if outcome == 1:
+                for i in range(8):
+                    z[i] = gi.z_full[i]
         code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP or code == C_DIVERGED or code == C_HORIZON:
@@ -630,11 +671,12 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     rec, grid, sig = new_buffers(K, M)
     solve_s = np.zeros(K + 1)
     lp = Loop(y, mem, rec, draws, dist, grid, sig, np.zeros(1, dtype=np.int64))
-    c = Consts(f, j, spec, bprm, half, cols)
+    c = Consts(f, j, spec, bprm, half, cols, backup_row_levels(sc))
     s = Scratch(np.zeros((spec.shape[0], 10)), np.zeros((n_rows, 8)), np.zeros(n_rows),
                 np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(N_HELD),
-                np.zeros((5, N_WORK)))
+                np.zeros((5, N_WORK)), np.zeros((n_rows, 8)), np.zeros(n_rows))
     problem = QpProblem(P=P, q=q, G=s.G, h=s.hq, lb=lb, ub=ub)
+    backup_problem = QpProblem(P=P, q=q, G=s.Gb, h=s.hb, lb=lb, ub=ub)
     termination, t_complete = Termination.HORIZON, None
 
     def window(k0: int, k1: int) -> FastRun:
@@ -687,6 +729,15 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             res = backend.solve(problem)
             rec[k, R_STATUS] = status_index[res.status]
             solve_s[k] = res.solve_s
+            if not res.status.usable and sc.qp.on_infeasible == "backup":
+                rec[k, R_BACKUP] = BACKUP_HELD
+                for level in (1, 2):
+                    _backup_rows(level, s.G, s.hq, c.lvl, s.Gb, s.hb)
+                    res = backend.solve(backup_problem)
+                    solve_s[k] += res.solve_s
+                    if res.status.usable:
+                        rec[k, R_BACKUP] = level
+                        break
             if res.status.usable:
                 s.z[:] = res.z[:8]
                 outcome = 1
@@ -753,6 +804,7 @@ LABEL_DECODERS: dict[str, Callable[[np.ndarray], Any]] = {
     "triggered": lambda col: col > 0,
     "reasons": reasons_texts,
     "qp_status": status_texts,
+    "qp_backup": lambda col: tuple(BACKUP_LABELS[int(v)] for v in col.tolist()),
 }
 
 

@@ -145,6 +145,29 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
                        n_cbf_inequalities=n_cbf)
 
 
+#: ``qp.on_infeasible = "backup"``: the CBF rows each level keeps, by the vehicle pair a row
+#: involves. Level 1 drops the rows with H (the one vehicle the CAVs can neither predict nor
+#: influence); level 2 keeps only each CAV's own rows, eq2's speed and eq3's lane barriers,
+#: whose feasibility within eq2's input box is the claim ``repaired_backup_feasible``
+#: (docs/REPAIR.md, "The backup law"). The CLF rows (with their slacks) and the input box are
+#: kept at every level. Both kernels (:func:`backup_keeps`, ``fast_loop.backup_row_levels``).
+BACKUP_ROW_LEVEL = {"own": 0, "pair": 1, "H": 2}
+
+
+def backup_row_level(name: str) -> int:
+    """:data:`BACKUP_ROW_LEVEL` of a CBF row of :func:`edsr.cbf.constraint_names`: 0 for a
+    CAV's own speed or lane row, 2 for an ellipse row around H, 1 for the other ellipses."""
+    if name.startswith(("v_", "lane_")):
+        return BACKUP_ROW_LEVEL["own"]
+    return BACKUP_ROW_LEVEL["H"] if name.endswith("-H") else BACKUP_ROW_LEVEL["pair"]
+
+
+def backup_keeps(name: str, level: int) -> bool:
+    """Whether backup level ``level`` (1 or 2) keeps the CBF row ``name``: level 1 keeps every
+    row of level < 2, level 2 only the own rows (level 0)."""
+    return backup_row_level(name) < 3 - level
+
+
 def eq19_row_margin(row: RobustRow, xi: np.ndarray) -> float:
     """Left side of eq19 at input xi: c + sum_k min(gmin_k xi_k, gmax_k xi_k) (>= 0 holds).
 

@@ -428,7 +428,7 @@ class Qp(_Section):
     def __post_init__(self) -> None:
         self._positive("alpha_u", "p")
         self._nonnegative("steer_weight")
-        self._choice("on_infeasible", ("terminate", "hold", "brake"))
+        self._choice("on_infeasible", ("terminate", "hold", "brake", "backup"))
         self._choice("input_bounds", ("u_s", "saturate_applied"))
         if not self.backend or not isinstance(self.backend, str):
             raise _fail(self.SECTION, "backend", self.backend, "must be a backend name",

@@ -39,8 +39,13 @@ SAMPLE_SIGNALS: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("xi_h", (2,)), ("disturbance", (4,)), ("solve_s", ()), ("e_pre", (4,)),
     ("e_dot_pre", (4,)), ("min_margin", ()),
 )
-#: Per-sample values that are not float64 rows: a bool array and two tuples of strings.
-SAMPLE_LABELS = ("triggered", "reasons", "qp_status")
+#: Per-sample values that are not float64 rows: a bool array and three tuples of strings.
+SAMPLE_LABELS = ("triggered", "reasons", "qp_status", "qp_backup")
+#: ``qp_backup`` values: which rows the ``qp.on_infeasible = "backup"`` fallback re-solved eq20
+#: with after an unusable solve ('' when eq20 was usable, not solved, or another fallback
+#: applied): every row but those with H, only each CAV's own lane and speed rows, or none
+#: solvable (the last input held). docs/REPAIR.md, "The backup law".
+BACKUP_LABELS = ("", "without_H", "own_rows", "held")
 #: Signals that measure the machine, not the model (never compared by replay).
 TIMING_SIGNALS = ("solve_s", "wall_s")
 RUN_FIELDS = ("scenario", "controller", "seed")
@@ -105,6 +110,7 @@ class Trajectory:
     triggered: np.ndarray    # (K,) bool
     reasons: tuple[str, ...]     # (K,) comma-joined trigger reasons ('' when none)
     qp_status: tuple[str, ...]   # (K,) QpStatus value, or 'held'
+    qp_backup: tuple[str, ...]   # (K,) a BACKUP_LABELS value: the backup level used
     solve_s: np.ndarray      # (K,) QP wall time; NaN where not timed per solve (the fast
     #                          kernel's in-loop solver), 0 where no QP was solved
     e_pre: np.ndarray        # (K, 4) e at t_k before the reset (what the trigger saw)

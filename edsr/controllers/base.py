@@ -61,6 +61,7 @@ class SampleRecord:
     e_dot: np.ndarray = field(default_factory=lambda: np.zeros(4))
     min_margin: float = np.nan   # min over CBF rows of eq19's left side at the applied input
     stop: bool = False           # the controller asks to end the run (e.g. infeasible QP)
+    backup: str = ""             # trajectory.BACKUP_LABELS: the backup level used, if any
 
 
 class Controller(Protocol):

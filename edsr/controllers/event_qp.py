@@ -13,9 +13,10 @@ import numpy as np
 from .. import estimator, trigger
 from ..compensator import gamma_hat, reference_speed, rho_hat_rate
 from ..qp.problem import get_backend
-from ..robust_set import robust_rows
-from ..safety_qp import assemble, eq19_row_margin
+from ..robust_set import RobustRow, robust_rows
+from ..safety_qp import assemble, backup_keeps, eq19_row_margin
 from ..scenario import Scenario
+from ..trajectory import BACKUP_LABELS
 from .base import Command, Observation, SampleRecord
 
 
@@ -86,9 +87,12 @@ class EventDrivenQp:
         qp = assemble(rows, x_model, sc, memory.xi)
         res = self._backend.solve(qp.problem)
         stop = False
+        backup = ""
         if res.status.usable:
             xi = res.z[:4].copy()
             delta = res.z[4:8].copy()
+        elif sc.qp.on_infeasible == "backup":
+            xi, delta, backup = self._backup(rows, x_model, memory.xi)
         else:
             delta = np.full(4, np.nan)
             fallback = sc.qp.on_infeasible
@@ -103,8 +107,20 @@ class EventDrivenQp:
                       n_events=memory.n_events + 1)
         rec = SampleRecord(triggered=True, reasons=reasons, status=res.status.value,
                            solve_s=res.solve_s, delta=delta, e=e, e_dot=e_dot,
-                           min_margin=margin, stop=stop)
+                           min_margin=margin, stop=stop, backup=backup)
         return cmd, mem, rec
+
+    def _backup(self, rows: list[RobustRow], x_model: np.ndarray,
+                xi_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
+        """``qp.on_infeasible = "backup"``: eq20 re-solved on a prioritised subset of its CBF
+        rows (:func:`backup_keeps`), level 1 then level 2; the last input held if neither is
+        usable. Returns (xi, delta, the :data:`edsr.trajectory.BACKUP_LABELS` value)."""
+        for level in (1, 2):
+            kept = [r for r in rows if backup_keeps(r.name, level)]
+            res = self._backend.solve(assemble(kept, x_model, self._sc, xi_prev).problem)
+            if res.status.usable:
+                return res.z[:4].copy(), res.z[4:8].copy(), BACKUP_LABELS[level]
+        return xi_prev.copy(), np.full(4, np.nan), BACKUP_LABELS[3]
 
     def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
                      rho_b: float) -> tuple[float, float, float, float]:

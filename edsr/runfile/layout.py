@@ -223,7 +223,10 @@ def channel_schemas(barrier_names: tuple[str, ...]) -> dict[str, tuple[str, dict
                               "description": "(empty when the run has no sample) "
                               "float64 little-endian row of "
                               + ", ".join(f"{n}[{w}]" for n, w in SAMPLE_COLUMNS)},
-                   "triggered": _BOOL, "reasons": _STR, "qp_status": _STR},
+                   "triggered": _BOOL, "reasons": _STR, "qp_status": _STR,
+                   "qp_backup": {"type": "string",
+                                 "description": "backup level of qp.on_infeasible = backup "
+                                                "('' none; absent in older files)"}},
                   title="edsr.ReplayRecord",
                   desc="Lossless record of one sample interval, for load_run and replay.")
     out: dict[str, tuple[str, dict[str, Any]]] = {}

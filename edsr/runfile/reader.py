@@ -387,7 +387,7 @@ def _columns(block: np.ndarray, layout: tuple[tuple[str, tuple[int, ...]], ...]
 
 def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Message],
              outcome: Message | None) -> Trajectory:
-    grids, samples, trig, reasons, status = [], [], [], [], []
+    grids, samples, trig, reasons, status, backup = [], [], [], [], [], []
     n_expected = 0
     for i, m in enumerate(sorted(records, key=lambda r: json.loads(r.data)["k"])):
         r = json.loads(m.data)
@@ -404,6 +404,7 @@ def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Messa
             trig.append(bool(r["triggered"]))
             reasons.append(str(r["reasons"]))
             status.append(str(r["qp_status"]))
+            backup.append(str(r.get("qp_backup", "")))   # absent before qp.on_infeasible=backup
     G = np.concatenate(grids) if grids else np.zeros((0, GRID_WIDTH))
     S = np.concatenate(samples) if samples else np.zeros((0, SAMPLE_WIDTH))
     N, K = G.shape[0], S.shape[0]
@@ -421,6 +422,6 @@ def _rebuild(scenario: Scenario, controller: str, seed: int, records: list[Messa
     values.update(_columns(G, GRID_SIGNALS))
     values.update(_columns(S, SAMPLE_SIGNALS))
     values.update(zip(SAMPLE_LABELS, (np.array(trig, dtype=bool).reshape(K), tuple(reasons),
-                                      tuple(status)), strict=True))
+                                      tuple(status), tuple(backup)), strict=True))
     values.update(zip(OUTCOME_FIELDS, end, strict=True))
     return Trajectory(**values)

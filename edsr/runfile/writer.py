@@ -300,6 +300,7 @@ class McapRecorder:
                 "triggered": bool(part.triggered[j]) if K else False,
                 "reasons": part.reasons[j] if K else "",
                 "qp_status": part.qp_status[j] if K else "",
+                "qp_backup": part.qp_backup[j] if K else "",
             })
             if K and (part.triggered[j] or part.qp_status[j] != "held"):
                 out.event(part, j, k, t_k)
