@@ -5,11 +5,13 @@ UUB is checked on the error eq24 is fed (v - v_ref, :func:`edsr.properties.compe
 which is what Theorem 1' bounds; v - v_d is not bounded by any safe controller here (B waits
 behind U for a gap: docs/REPAIR.md).
 
-Over every HDV behaviour of :func:`property_tests.strategies.cases`: UUB, the trigger promise
-and forward invariance up to the first infeasible QP hold; QP feasibility, and so forward
-invariance over the whole run, do not. The counterexamples are HDVs the CBF rows cannot
-escape: one that leaves its lane into B's (F11) and one that closes on A from behind faster
-than A may brake (F12), each pinned by its numbers below.
+Over every HDV behaviour of :func:`property_tests.strategies.cases`: UUB, the trigger promise,
+forward invariance up to the first infeasible QP, and (with ``qp.on_infeasible = backup``)
+forward invariance of each CAV's own lane and speed barriers over the whole run hold; QP
+feasibility, and so forward invariance of every barrier over the whole run, do not. The
+counterexamples are HDVs the CBF rows cannot escape: one that leaves its lane into B's (F11:
+B-H fails, the HDV drives into B) and one that closes on A from behind faster than A may brake
+(F12: eq20 infeasible, the backup keeps every barrier), each pinned by its numbers below.
 """
 
 from __future__ import annotations
@@ -34,6 +36,9 @@ from edsr.trajectory import Trajectory
 from property_tests.strategies import Case, cases
 
 CONTROLLER = "edsr_repaired"
+#: Each CAV's own barriers (eq2 speed, eq3 lane): the rows the backup's level 2 keeps.
+OWN_BARRIERS = ("v_min_A", "v_max_A", "lane_lo_A", "lane_hi_A",
+                "v_min_B", "v_max_B", "lane_lo_B", "lane_hi_B")
 
 def safe_until_infeasible(traj: Trajectory) -> PropertyResult:
     """Forward invariance on the grid up to the first unusable QP (all of it if none): what
@@ -48,6 +53,7 @@ def safe_until_infeasible(traj: Trajectory) -> PropertyResult:
 CHECKS = {
     "safe_until_infeasible": safe_until_infeasible,
     "forward_invariance": forward_invariance,
+    "own_barriers_invariant": lambda traj: forward_invariance(traj, names=OWN_BARRIERS),
     "speed_error_uub": lambda traj: speed_error_uub(traj, signal="compensator"),
     "trigger_promise": trigger_promise,
     "qp_feasibility": qp_feasibility,
@@ -55,8 +61,9 @@ CHECKS = {
 
 #: F11, F12 (docs/FINDINGS.md): HDVs the CBF rows cannot escape make eq20 infeasible.
 F11 = ("F11/F12: an HDV that leaves its lane into B's (F11) or closes on A from behind (F12) "
-       "makes eq20 infeasible; holding the last input, a CAV then leaves the safe set "
-       "(pinned by test_f11_counterexample_is_pinned, test_f12_counterexample_is_pinned)")
+       "makes eq20 infeasible; the backup keeps the CAVs' own barriers, and an HDV that drives "
+       "into B still breaks B-H (pinned by test_f11_counterexample_is_pinned, "
+       "test_f12_counterexample_is_pinned)")
 
 
 @functools.lru_cache(maxsize=512)
@@ -100,10 +107,13 @@ F11_CASE = Case(
     seed=460)
 
 
-#: F11's numbers on F11_CASE (docs/FINDINGS.md): 88 of 100 solves infeasible from 0.60 s,
-#: lane_lo_B < 0 from 1.543 s (v_min_B down to -15.1 m/s). Measured with the envelope gain and
-#: eq24's boundary layer (before them: 1.55 s, -15.4 m/s: the compensator barely matters here).
-F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.543, "first_barrier": "lane_lo_B"}
+#: F11's numbers on F11_CASE (docs/FINDINGS.md), with ``qp.on_infeasible = backup``: 15 of 100
+#: solves infeasible (0.60-1.30 s), each re-solved without H's rows (level 1); B-H < 0 from
+#: 0.851 s (worst -0.974: the HDV drives through B's ellipse and off the road, y_H -> -8 m),
+#: every own barrier >= 0.94 and B completes its lane change. With ``hold`` (before): 88
+#: infeasible from 0.60 s, lane_lo_B < 0 from 1.543 s, v_min_B down to -15.1 m/s.
+F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 0.851, "first_barrier": "B-H",
+           "infeasible": 15}
 
 
 def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
@@ -114,15 +124,27 @@ def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
     assert qf.first_violation_t == pytest.approx(pin["first_infeasible_s"], abs=0.051)
     assert fi.first_violation_t == pytest.approx(pin["first_unsafe_s"], abs=0.05)
     assert fi.detail.startswith(pin["first_barrier"] + " < 0")
+    assert traj.qp_infeasible == pin["infeasible"]
     return traj, qf, fi
+
+
+def _backup_used_on_every_infeasible_solve(traj: Trajectory, label: str) -> None:
+    """Every unusable eq20 was re-solved by the backup at level ``label``, and only those."""
+    used = [k for k, b in enumerate(traj.qp_backup) if b]
+    bad = [k for k, s in enumerate(traj.qp_status) if s.startswith("infeasible")]
+    assert used == bad
+    assert {traj.qp_backup[k] for k in used} == {label}
 
 
 def test_f11_counterexample_is_pinned() -> None:
     """F11 by its numbers: the first unusable QP, the first barrier to fail and when."""
     traj, qf, fi = _pinned(F11_CASE, F11_PIN)
     assert float(traj.x[-1, 2, 1]) < 0.0   # the HDV ends below B's lane centre
-    # what does hold: safe until the first infeasible QP, UUB and the trigger promise
+    assert fi.detail.endswith("violated: B-H; run horizon at t_end=5.000s")   # only B-H
+    _backup_used_on_every_infeasible_solve(traj, "without_H")
+    # what does hold: safe until the first infeasible QP, the own barriers, UUB, the trigger
     assert fi.first_violation_t > qf.first_violation_t
+    assert CHECKS["own_barriers_invariant"](traj).held
     assert speed_error_uub(traj, signal="compensator").held
     assert trigger_promise(traj).held
 
@@ -142,13 +164,23 @@ F12_CASE = Case(
     perturbation=("cav.ellipse_a=[0.569, 0.6]", "cav.ellipse_b=[0.109, 0.096]",
                   "cav.v_desired_mps=29.51"),
     seed=300)
-#: F12's numbers on F12_CASE: 16 of 100 solves unusable from 4.20 s, lane_hi_B < 0 from
-#: 4.998 s (worst -0.014 m); the same before and after the envelope gain.
-F12_PIN = {"first_infeasible_s": 4.20, "first_unsafe_s": 4.998, "first_barrier": "lane_hi_B"}
+#: F12's numbers on F12_CASE, with ``qp.on_infeasible = backup``: 16 of 100 solves unusable
+#: (4.20-4.95 s), each re-solved without H's rows (level 1), and no barrier fails (min A-H
+#: 0.692, own barriers >= 0.76). With ``hold`` (before): the same 16 from 4.20 s and
+#: lane_hi_B < 0 from 4.998 s (worst -0.014 m).
+F12_PIN = {"first_infeasible_s": 4.20, "infeasible": 16, "min_barrier": ("A-H", 0.6918)}
 
 
 def test_f12_counterexample_is_pinned() -> None:
-    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre)."""
-    traj, _, _ = _pinned(F12_CASE, F12_PIN)
+    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre):
+    eq20 is infeasible and the backup keeps every barrier."""
+    traj = simulate(F12_CASE.scenario(), CONTROLLER, seed=F12_CASE.seed)
+    qf, fi = qp_feasibility(traj), forward_invariance(traj)
     assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
-    assert safe_until_infeasible(traj).held
+    assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
+    assert traj.qp_infeasible == F12_PIN["infeasible"]
+    _backup_used_on_every_infeasible_solve(traj, "without_H")
+    name, value = F12_PIN["min_barrier"]
+    assert fi.held
+    assert fi.detail.startswith(f"min barrier {name}=")
+    assert float(traj.barriers()[name].min()) == pytest.approx(value, abs=0.01)

@@ -116,6 +116,14 @@ def _decide(claim: Claim, *, backends: Sequence[str] | None, lp_degrees: Iterabl
     if claim.relation == "==":
         res = check(claim, IdentityCertificate(claim=claim.name))
         return _report(claim, "identity", res, 0.0)
+    if claim.cells is not None:
+        from .cells import build_cells
+        from .claims import CELL_GRID, cell_problem
+
+        t0 = time.perf_counter()
+        cert = build_cells(cell_problem(claim), *CELL_GRID, claim=claim.name)
+        res = check(claim, cert)
+        return _report(claim, "cells", res, time.perf_counter() - t0)
     if claim.trajectory:
         if claim.refuter == "pulse_train":
             from .refute import pulse_refutation

@@ -24,6 +24,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from .cells import CellCertificate
 from .certificates import (
     IdentityCertificate,
     LpCertificate,
@@ -302,6 +303,19 @@ def check_pulse_refutation(claim: Claim, ref: PulseTrajectoryRefutation) -> Chec
                        else "; ".join(problems), refutation=detail)
 
 
+def check_cell_certificate(claim: Claim, cert: CellCertificate) -> CheckResult:
+    """A cell certificate (:mod:`verification.cells`), re-checked exactly over the claim's
+    own problem (:func:`verification.claims.cell_problem`): every cell of a grid that tiles
+    the box has an input that meets every row there."""
+    from .cells import check_cells
+    from .claims import cell_problem
+
+    t0 = time.perf_counter()
+    holds, message = check_cells(cell_problem(claim), cert)
+    return CheckResult(status=Status.VERIFIED if holds else Status.INCONCLUSIVE, exact=True,
+                       check_s=time.perf_counter() - t0, message=message)
+
+
 def check(claim: Claim, item: object) -> CheckResult:
     """Check any certificate or refutation against ``claim``."""
     if getattr(item, "claim", None) != claim.name:
@@ -317,4 +331,6 @@ def check(claim: Claim, item: object) -> CheckResult:
         return check_point_refutation(claim, item)
     if isinstance(item, PulseTrajectoryRefutation):
         return check_pulse_refutation(claim, item)
+    if isinstance(item, CellCertificate):
+        return check_cell_certificate(claim, item)
     raise MalformedCertificate(f"cannot check an object of type {type(item).__name__}")

@@ -524,6 +524,55 @@ def _envelope_claims() -> tuple[Claim, ...]:
     )
 
 
+#: Heading bound theta_bar (rad) of ``repaired_backup_feasible``'s set (certified; the lane rows
+#: alone stop being feasible near tan(theta_bar + s_theta) (v_min + s_v)/(v_min - s_v) =
+#: phi_max, theta_bar ~ 0.59, which is not certified).
+BACKUP_THETA_BAR = F(2, 5)
+#: Cells of its certificate along b_lo, theta and v (verification.cells.build_cells).
+CELL_GRID = (32, 16, 8)
+
+
+def backup_parameters(theta_bar: Fraction = BACKUP_THETA_BAR) -> dict[str, Fraction]:
+    """Exact parameters of ``repaired_backup_feasible``: eq2's bounds, eq3's lane width, the
+    CBF gain and the trigger's half-widths of R(t_k) in y, theta, v (the larger of A's and
+    B's) of the repaired scenario (``Scenario()`` with :data:`edsr.controllers.repaired.REPAIR`).
+    """
+    from edsr.controllers.repaired import REPAIR
+
+    sc = Scenario().with_overrides(REPAIR)
+    cav, tr = sc.cav, sc.trigger
+    half = [max(a, b) for a, b in zip(tr.s_A, tr.s_B, strict=True)]
+    return {"lane_width": _q(sc.road.lane_width_m), "alpha": _q(sc.cbf.alpha_gain),
+            "s_y": _q(half[1]), "s_theta": _q(half[2]), "s_v": _q(half[3]),
+            "v_min": _q(cav.v_min), "v_max": _q(cav.v_max), "u_min": _q(cav.u_min),
+            "u_max": _q(cav.u_max), "phi_min": _q(cav.phi_min), "phi_max": _q(cav.phi_max),
+            "theta_bar": theta_bar}
+
+
+def cell_problem(claim: Claim) -> Any:
+    """The :class:`verification.cells.CellProblem` of a cell claim, from its parameters."""
+    from .cells import CellProblem
+
+    return CellProblem(**claim.params)
+
+
+def backup_claim(params: Mapping[str, Fraction] | None = None) -> Claim:
+    """``repaired_backup_feasible`` with ``params`` (default :func:`backup_parameters`)."""
+    p = backup_parameters() if params is None else params
+    return Claim(
+        name="repaired_backup_feasible", equation="Theorem 1' (qp.on_infeasible = backup)",
+        statement="for every state of a CAV with its eq2 speed and eq3 lane barriers >= 0 and "
+                  "|theta| <= theta_bar, the level-2 rows of the backup QP (the CAV's own eq19 "
+                  "speed and lane rows over the trigger's box R(t_k)) admit an input within "
+                  "eq2's bounds; with free CLF slacks and disjoint inputs of A and B, the "
+                  "level-2 QP is feasible",
+        cells="backup_level2", parameters=tuple(sorted(p.items())),
+        note="Cell by cell with exact intervals (verification.cells): the rows' c bounded "
+             "below and L_g b enclosed over each cell widened by the trigger's box, and one "
+             "rational input per cell. Only own rows: the pair rows (A-B, A-U, B-U and H's) "
+             "have no such guarantee (F11, F12).")
+
+
 def _repaired_claims() -> tuple[Claim, ...]:
     """Theorem 1' (``edsr_repaired``, docs/REPAIR.md): its proof steps, names ``repaired_*``.
 
@@ -613,6 +662,7 @@ def _repaired_claims() -> tuple[Claim, ...]:
                  "checks the mu = 0 form (strong dominance) along runs.",
         ),
         *_envelope_claims(),
+        backup_claim(),
         Claim(
             name="repaired_strong_dominance", equation="Theorem 1' (closed-loop hypothesis)",
             statement="for t >= t_settle and |e_c| > radius, exp(rho_hat) >= "

@@ -158,6 +158,11 @@ def cross_check(claim: Claim, report: ClaimReport, *, timeout_s: float | None = 
     if report.status is Status.REFUTED:
         value, text, ball = _ball_part(claim, report.refutation)
         parts.append((value, text))
+    if not parts and claim.cells is not None:
+        return CrossCheckResult(value=CrossCheck.NOT_APPLICABLE,
+                                message=f"cell certificate, verdict {report.status.value}: no "
+                                        "polynomial form for z3 (re-checked exactly by "
+                                        "verification.cells.check_cells)")
     if not parts:
         return CrossCheckResult(value=CrossCheck.NOT_APPLICABLE,
                                 message=f"trajectory-level, verdict {report.status.value}: "

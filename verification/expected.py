@@ -40,4 +40,6 @@ EXPECTED: dict[str, tuple[Status, str]] = {
     "repaired_layer_strong_dominance": (Status.VERIFIED, "lp"),
     "repaired_rk4_layer_stable": (Status.VERIFIED, "sos"),
     "repaired_rk4_layer_monotone": (Status.VERIFIED, "lp"),
+    # qp.on_infeasible = backup: level 2 (own rows) is feasible on the own-safe set
+    "repaired_backup_feasible": (Status.VERIFIED, "cells"),
 }

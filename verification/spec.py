@@ -98,6 +98,9 @@ class Claim:
         Name of the :mod:`verification.conditions` predicate the audit checks along runs.
     refuter : str or None
         Name of a trajectory-level refutation builder (``"pulse_train"``), if there is one.
+    cells : str or None
+        The claim is proved cell by cell over a box of states with exact intervals
+        (:mod:`verification.cells`; ``"backup_level2"``): no polynomial form.
     note : str
         What is wrong with the step as stated, if anything, and what would repair it.
     """
@@ -117,6 +120,7 @@ class Claim:
     trajectory: bool = False
     condition: str | None = None
     refuter: str | None = None
+    cells: str | None = None
     note: str = ""
 
     def __post_init__(self) -> None:
@@ -134,7 +138,8 @@ class Claim:
         if not used <= declared:
             raise MalformedClaim(f"claim {self.name}: polynomials use undeclared variables "
                                  f"{sorted(used - declared)}; declare them in variables=")
-        if not self.trajectory and self.relation == ">=" and not self.polynomialization:
+        if (not self.trajectory and self.cells is None and self.relation == ">="
+                and not self.polynomialization):
             raise MalformedClaim(f"claim {self.name}: say why the polynomialization is sound "
                                  "(polynomialization=...)")
 
@@ -146,4 +151,4 @@ class Claim:
     @property
     def is_polynomial(self) -> bool:
         """True when the claim is a pointwise polynomial statement (LP/SOS/point refutation)."""
-        return not self.trajectory
+        return not self.trajectory and self.cells is None

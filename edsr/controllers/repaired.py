@@ -51,8 +51,10 @@ REPAIR: tuple[str, ...] = (
     "trigger.s_B=[3.0, 0.005, 0.01, 1.0]",
     "trigger.s_H=[3.0, 0.005, 0.01, 1.0]",
     "trigger.s_U=[2.1, 0.005, 0.01, 1.0]",
-    # an infeasible QP keeps the last input (recorded; docs/REPAIR.md: no feasibility proof)
-    "qp.on_infeasible=hold",
+    # an infeasible eq20 is re-solved without H's rows, then with each CAV's own lane and
+    # speed rows only (claim repaired_backup_feasible: feasible on the own-safe set), and only
+    # then holds the last input (recorded per sample as qp_backup; docs/REPAIR.md)
+    "qp.on_infeasible=backup",
 )
 
 
