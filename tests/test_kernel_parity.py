@@ -38,6 +38,7 @@ from _equation_oracles import assert_equations_hold, violations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from edsr.scenario import load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
 from property_tests.strategies import Case, cases
@@ -68,7 +69,7 @@ OPTIONS = ("", "qp.input_bounds=saturate_applied", "trigger.mode=every_sample",
 GRID = ("t", "x", "xbar_h", "rho_hat", "gamma", "gamma_hat", "u_applied", "e", "e_dot")
 SAMPLES = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "e_pre", "e_dot_pre",
            "min_margin")
-DISCRETE = ("termination", "t_complete", "t_end", "reasons", "qp_status")
+DISCRETE = ("termination", "t_complete", "t_end", "reasons", "qp_status", "qp_backup")
 
 #: Largest |fast - reference| seen per signal in this session (printed at the end with -s).
 LARGEST: dict[str, float] = {}
@@ -119,6 +120,31 @@ def test_kernels_agree_on_generated_runs(case_controller: tuple[Case, str]) -> N
     COUNT[0] += 1
     for k, v in diffs.items():
         LARGEST[k] = max(LARGEST.get(k, 0.0), v)
+
+
+#: ``qp.on_infeasible = backup`` on runs that reach each of its levels (edsr, paper scenario,
+#: 1 s): level 1 (eq20 infeasible at 0.05 s), level 2 (U just ahead of A in its lane: A-U and
+#: the own rows contradict), and none usable (B's heading -1.2 rad, outside the certified
+#: |theta| <= 0.4: its own lane rows contradict), with the label each level records.
+BACKUP_RUNS = (
+    ((), "without_H"),
+    (("vehicles.U=[56.0, 4.0, 0.0, 15.0]",), "own_rows"),
+    (("vehicles.B=[20.0, 0.0, -1.2, 25.0]",), "held"),
+)
+
+
+@pytest.mark.parametrize(("extra", "label"), BACKUP_RUNS, ids=[lb for _, lb in BACKUP_RUNS])
+def test_kernels_agree_on_every_backup_level(extra: tuple[str, ...], label: str) -> None:
+    """Both kernels take the same backup level at the same samples, with the same inputs."""
+    sc = load_scenario("paper", ["qp.on_infeasible=backup", "sim.t_final_s=1.0",
+                                 "sim.stop_on_completion=false", *extra])
+    fast = simulate(sc, "edsr", seed=0)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr", seed=0)
+    assert_same_run(fast, ref)
+    used = {b for b in fast.qp_backup if b}
+    assert used == {label}
+    assert [bool(b) for b in fast.qp_backup] == [s.startswith("infeasible")
+                                                 for s in fast.qp_status]
 
 
 def test_report_parity_figures() -> None:

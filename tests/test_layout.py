@@ -101,6 +101,8 @@ def unwritten_columns(overrides: list[str], controller: str,
     ("baseline", ["sim.t_final_s=1.0", "trigger.mode=every_sample",
                   "compensator.evaluation=hold"]),
     ("edsr", ["sim.t_final_s=1.0", "qp.backend=quadprog", "qp.on_infeasible=brake"]),
+    ("edsr", ["sim.t_final_s=1.0", "qp.on_infeasible=backup"]),
+    ("edsr", ["sim.t_final_s=1.0", "qp.backend=quadprog", "qp.on_infeasible=backup"]),
 ])
 def test_the_fast_kernel_writes_every_declared_column(
         controller: str, overrides: list[str], monkeypatch: pytest.MonkeyPatch) -> None:
