@@ -126,7 +126,7 @@ from .qp.goldfarb_idnani import (
 )
 from .qp.problem import QpProblem, QpStatus, get_backend
 from .robust_set import robust_box
-from .safety_qp import backup_row_level, eq19_margin, previous_picks, vertex_row
+from .safety_qp import backup_row_level, eq19_margin, previous_picks, soft_problem, vertex_row
 from .scenario import Scenario
 from .trajectory import BACKUP_LABELS, SAMPLE_LABELS, SAMPLE_SIGNALS, Termination
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
@@ -259,6 +259,14 @@ def backup_row_levels(scenario: Scenario) -> np.ndarray:
         out[row:row + n] = backup_row_level(name)
         row += n
     return out
+
+
+def backup_constant_parts(problem: QpProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                       np.ndarray]:
+    """P, q, lb, ub of the backup QP (eq20 plus the soft rows' slack t, :func:`edsr.safety_qp.
+    soft_problem`), from eq20's constant parts (:func:`qp_constant_parts`)."""
+    soft = soft_problem(problem, np.zeros(problem.G.shape[0], dtype=bool))
+    return soft.P, soft.q, soft.lb, soft.ub
 
 
 def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -560,13 +568,14 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
 @njit(inline=True)
 def _backup_rows(level: int, G: np.ndarray, hq: np.ndarray, lvl: np.ndarray, Gb: np.ndarray,
                  hb: np.ndarray) -> None:
-    """The rows of backup level ``level`` (``qp.on_infeasible = "backup"``): a row the level
-    drops (:func:`edsr.safety_qp.backup_keeps`) becomes the inert row 0 <= 1."""
+    """The rows of backup level ``level`` (``qp.on_infeasible = "backup"``) on 9 variables, as
+    :func:`edsr.safety_qp.soft_problem`: a row the level softens
+    (:func:`edsr.safety_qp.backup_softens`) gets -1 in the slack's column."""
     for r in range(G.shape[0]):
-        keep = lvl[r] < 3 - level
         for q in range(G.shape[1]):
-            Gb[r, q] = G[r, q] if keep else 0.0
-        hb[r] = hq[r] if keep else 1.0
+            Gb[r, q] = G[r, q]
+        Gb[r, G.shape[1]] = -1.0 if lvl[r] >= 3 - level else 0.0
+        hb[r] = hq[r]
 
 
 @njit
@@ -585,11 +594,11 @@ def _gi_status(gi: Any, G: np.ndarray, hq: np.ndarray) -> int:
 
 
 @njit
-def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any,
+def _run_samples(k: int, code: int, k_end: int, gi: Any, gib: Any, lp: Any, c: Any, s: Any,
                  plant: Any, out: np.ndarray) -> None:
     """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
-    :func:`edsr.qp.goldfarb_idnani.gi_solve` (``gi``: :class:`Solver`): no Python between
-    samples.
+    :func:`edsr.qp.goldfarb_idnani.gi_solve` (``gi``: :class:`Solver`; ``gib`` the backup
+    QP's, 9 variables): no Python between samples.
 
     ``code`` is what :func:`_prepare` returned for sample k. On return out[0] is the code of
     what happens next and out[1] the next sample index (C_COMPLETED at sample out[1]; a
@@ -609,13 +618,15 @@ def _run_samples(k: int, code: int, k_end: int, gi: Any, lp: Any, c: Any, s: Any
                 rec[k, R_BACKUP] = BACKUP_HELD
                 for level in range(1, 3):
                     _backup_rows(level, G, hq, c.lvl, s.Gb, s.hb)
-                    if _gi_status(gi, s.Gb, s.hb) == S_OPTIMAL:
+                    if _gi_status(gib, s.Gb, s.hb) == S_OPTIMAL:
                         rec[k, R_BACKUP] = level
-                        outcome = 1
+                        outcome = 2
                         break
-            if outcome == 1:
+            if outcome >= 1:
+                zs = gi.z_full if outcome == 1 else gib.z_full
                 for i in range(8):
-                    z[i] = gi.z_full[i]
+                    z[i] = zs[i]
+                outcome = 1
         code = _advance(k, outcome, lp, c, s, plant)
         k += 1
         if code == C_STOP or code == C_DIVERGED or code == C_HORIZON:
@@ -674,9 +685,10 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     c = Consts(f, j, spec, bprm, half, cols, backup_row_levels(sc))
     s = Scratch(np.zeros((spec.shape[0], 10)), np.zeros((n_rows, 8)), np.zeros(n_rows),
                 np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(N_HELD),
-                np.zeros((5, N_WORK)), np.zeros((n_rows, 8)), np.zeros(n_rows))
+                np.zeros((5, N_WORK)), np.zeros((n_rows, 9)), np.zeros(n_rows))
     problem = QpProblem(P=P, q=q, G=s.G, h=s.hq, lb=lb, ub=ub)
-    backup_problem = QpProblem(P=P, q=q, G=s.Gb, h=s.hb, lb=lb, ub=ub)
+    Pb, qb, lbb, ubb = backup_constant_parts(problem)
+    backup_problem = QpProblem(P=Pb, q=qb, G=s.Gb, h=s.hb, lb=lbb, ub=ubb)
     termination, t_complete = Termination.HORIZON, None
 
     def window(k0: int, k1: int) -> FastRun:
@@ -692,6 +704,10 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         if gi_factor(P, q, J0, z0) != GI_OPTIMAL:
             raise ValueError("eq20's P is not positive definite; see [qp] steer_weight")
         gi = Solver(J0, z0, *gi_workspace(8, s.G.shape[0]), np.empty(8), lb, ub)
+        J0b, z0b = np.empty((9, 9)), np.empty(9)
+        if gi_factor(Pb, qb, J0b, z0b) != GI_OPTIMAL:
+            raise ValueError("the backup QP's P is not positive definite; see [qp] steer_weight")
+        gib = Solver(J0b, z0b, *gi_workspace(9, s.G.shape[0]), np.empty(9), lbb, ubb)
         out = np.zeros(2, dtype=np.int64)
         ends = {C_STOP: Termination.QP_INFEASIBLE, C_DIVERGED: Termination.DIVERGED,
                 C_HORIZON: Termination.HORIZON}
@@ -709,7 +725,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
                 break
             k_end = (K + 1 if stop_requested is None and progress is None
                      else k + STOP_POLL_SAMPLES)
-            _run_samples(k, code, k_end, gi, lp, c, s, plant, out)
+            _run_samples(k, code, k_end, gi, gib, lp, c, s, plant, out)
             code, k_next = int(out[0]), int(out[1])
             solve_s[k:k_next][rec[k:k_next, R_STATUS] != HELD] = math.nan
             k = k_next

@@ -102,6 +102,7 @@ class AssembledQp:
     problem: QpProblem
     cbf_rows: tuple[str, ...]
     n_cbf_inequalities: int
+    row_names: tuple[str, ...] = ()   # the CBF row of each inequality ('' for a CLF row)
 
 
 def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
@@ -112,6 +113,7 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
     n = N_MAIN
     G_rows: list[np.ndarray] = []
     h_vals: list[float] = []
+    names: list[str] = []
     for r in rows:
         gmin, gmax = _quad(r.gmin), _quad(r.gmax)
         if exact:
@@ -126,6 +128,7 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
             row[:N_XI] = g
             G_rows.append(row)
             h_vals.append(h)
+            names.append(r.name)
     n_cbf = len(G_rows)
     for c in clf_rows(x, scenario):
         row = np.zeros(n)
@@ -142,16 +145,22 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
     problem = QpProblem(P=P, q=np.zeros(n), G=np.array(G_rows).reshape(-1, n),
                         h=np.array(h_vals), lb=lb, ub=ub)
     return AssembledQp(problem=problem, cbf_rows=tuple(r.name for r in rows),
-                       n_cbf_inequalities=n_cbf)
+                       n_cbf_inequalities=n_cbf,
+                       row_names=(*names, *([""] * (len(G_rows) - n_cbf))))
 
 
-#: ``qp.on_infeasible = "backup"``: the CBF rows each level keeps, by the vehicle pair a row
-#: involves. Level 1 drops the rows with H (the one vehicle the CAVs can neither predict nor
-#: influence); level 2 keeps only each CAV's own rows, eq2's speed and eq3's lane barriers,
-#: whose feasibility within eq2's input box is the claim ``repaired_backup_feasible``
-#: (docs/REPAIR.md, "The backup law"). The CLF rows (with their slacks) and the input box are
-#: kept at every level. Both kernels (:func:`backup_keeps`, ``fast_loop.backup_row_levels``).
+#: ``qp.on_infeasible = "backup"``: the CBF rows each level makes soft, by the vehicle pair a
+#: row involves. Level 1 softens the rows with H (the one vehicle the CAVs can neither predict
+#: nor influence); level 2 softens every pair row, so that only each CAV's own rows, eq2's
+#: speed and eq3's lane barriers, stay hard: their feasibility within eq2's input box is the
+#: claim ``repaired_backup_feasible`` (docs/REPAIR.md, "The backup law"). A soft row is
+#: G xi <= h + t with one shared slack t >= 0 costing :data:`BACKUP_SOFT_WEIGHT` t^2 (the least
+#: uniform violation: best effort, not a guarantee). The CLF rows (with their slacks) and the
+#: input box are kept at every level. Both kernels (:func:`backup_softens`,
+#: :func:`soft_problem`, ``fast_loop.backup_row_levels``).
 BACKUP_ROW_LEVEL = {"own": 0, "pair": 1, "H": 2}
+#: Weight of the soft rows' slack t in the backup QP's cost (w t^2; the inputs weigh ~1).
+BACKUP_SOFT_WEIGHT = 1e4
 
 
 def backup_row_level(name: str) -> int:
@@ -162,10 +171,30 @@ def backup_row_level(name: str) -> int:
     return BACKUP_ROW_LEVEL["H"] if name.endswith("-H") else BACKUP_ROW_LEVEL["pair"]
 
 
-def backup_keeps(name: str, level: int) -> bool:
-    """Whether backup level ``level`` (1 or 2) keeps the CBF row ``name``: level 1 keeps every
-    row of level < 2, level 2 only the own rows (level 0)."""
-    return backup_row_level(name) < 3 - level
+def backup_softens(name: str, level: int) -> bool:
+    """Whether backup level ``level`` (1 or 2) makes the CBF row ``name`` soft: level 1 the
+    rows of level 2 (with H), level 2 every pair row (level >= 1); own rows never."""
+    return backup_row_level(name) >= 3 - level
+
+
+def backup_soft_mask(row_names: Sequence[str], level: int) -> np.ndarray:
+    """Which inequalities of an :class:`AssembledQp` (its ``row_names``) backup level ``level``
+    softens; a CLF row ('') never."""
+    return np.array([bool(n) and backup_softens(n, level) for n in row_names], dtype=bool)
+
+
+def soft_problem(problem: QpProblem, soft: np.ndarray) -> QpProblem:
+    """``problem`` with one more variable t >= 0 (cost :data:`BACKUP_SOFT_WEIGHT` t^2) that
+    relaxes the inequalities where ``soft`` is True: G xi - t <= h. Both kernels' backup QP."""
+    n, m = problem.n, problem.G.shape[0]
+    P = np.zeros((n + 1, n + 1))
+    P[:n, :n] = problem.P
+    P[n, n] = 2.0 * BACKUP_SOFT_WEIGHT
+    G = np.zeros((m, n + 1))
+    G[:, :n] = problem.G
+    G[:, n] = np.where(soft, -1.0, 0.0)
+    return QpProblem(P=P, q=np.append(problem.q, 0.0), G=G, h=problem.h.copy(),
+                     lb=np.append(problem.lb, 0.0), ub=np.append(problem.ub, np.inf))
 
 
 def eq19_row_margin(row: RobustRow, xi: np.ndarray) -> float:

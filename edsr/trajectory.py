@@ -41,11 +41,12 @@ SAMPLE_SIGNALS: tuple[tuple[str, tuple[int, ...]], ...] = (
 )
 #: Per-sample values that are not float64 rows: a bool array and three tuples of strings.
 SAMPLE_LABELS = ("triggered", "reasons", "qp_status", "qp_backup")
-#: ``qp_backup`` values: which rows the ``qp.on_infeasible = "backup"`` fallback re-solved eq20
-#: with after an unusable solve ('' when eq20 was usable, not solved, or another fallback
-#: applied): every row but those with H, only each CAV's own lane and speed rows, or none
-#: solvable (the last input held). docs/REPAIR.md, "The backup law".
-BACKUP_LABELS = ("", "without_H", "own_rows", "held")
+#: ``qp_backup`` values: how the ``qp.on_infeasible = "backup"`` fallback re-solved eq20 after
+#: an unusable solve ('' when eq20 was usable, not solved, or another fallback applied): with
+#: H's rows soft (level 1), with every pair row soft and only each CAV's own lane and speed
+#: rows hard (level 2), or neither usable (the last input held). docs/REPAIR.md, "The backup
+#: law".
+BACKUP_LABELS = ("", "soft_H", "soft_pairs", "held")
 #: Signals that measure the machine, not the model (never compared by replay).
 TIMING_SIGNALS = ("solve_s", "wall_s")
 RUN_FIELDS = ("scenario", "controller", "seed")

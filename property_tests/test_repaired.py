@@ -107,13 +107,14 @@ F11_CASE = Case(
     seed=460)
 
 
-#: F11's numbers on F11_CASE (docs/FINDINGS.md), with ``qp.on_infeasible = backup``: 15 of 100
-#: solves infeasible (0.60-1.30 s), each re-solved without H's rows (level 1); B-H < 0 from
-#: 0.851 s (worst -0.974: the HDV drives through B's ellipse and off the road, y_H -> -8 m),
-#: every own barrier >= 0.94 and B completes its lane change. With ``hold`` (before): 88
-#: infeasible from 0.60 s, lane_lo_B < 0 from 1.543 s, v_min_B down to -15.1 m/s.
-F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 0.851, "first_barrier": "B-H",
-           "infeasible": 15}
+#: F11's numbers on F11_CASE (docs/FINDINGS.md), with ``qp.on_infeasible = backup``: 32 of 100
+#: solves infeasible (0.60-2.15 s), each re-solved with H's rows soft (level 1); B-H < 0 from
+#: 1.376 s (worst -0.867: the HDV drives through B's ellipse and off the road, y_H -> -8 m),
+#: every own barrier >= 0.76 and B reaches its lane. With ``hold`` (before): 88 infeasible
+#: from 0.60 s, lane_lo_B < 0 from 1.543 s, v_min_B down to -15.1 m/s; with H's rows dropped
+#: instead of soft (tried): B-H < 0 from 0.851 s, worst -0.974.
+F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.376, "first_barrier": "B-H",
+           "infeasible": 32}
 
 
 def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
@@ -141,7 +142,7 @@ def test_f11_counterexample_is_pinned() -> None:
     traj, qf, fi = _pinned(F11_CASE, F11_PIN)
     assert float(traj.x[-1, 2, 1]) < 0.0   # the HDV ends below B's lane centre
     assert fi.detail.endswith("violated: B-H; run horizon at t_end=5.000s")   # only B-H
-    _backup_used_on_every_infeasible_solve(traj, "without_H")
+    _backup_used_on_every_infeasible_solve(traj, "soft_H")
     # what does hold: safe until the first infeasible QP, the own barriers, UUB, the trigger
     assert fi.first_violation_t > qf.first_violation_t
     assert CHECKS["own_barriers_invariant"](traj).held
@@ -165,10 +166,10 @@ F12_CASE = Case(
                   "cav.v_desired_mps=29.51"),
     seed=300)
 #: F12's numbers on F12_CASE, with ``qp.on_infeasible = backup``: 16 of 100 solves unusable
-#: (4.20-4.95 s), each re-solved without H's rows (level 1), and no barrier fails (min A-H
-#: 0.692, own barriers >= 0.76). With ``hold`` (before): the same 16 from 4.20 s and
+#: (4.20-4.95 s), each re-solved with H's rows soft (level 1), and no barrier fails (min
+#: lane_hi_A 0.491, A-H 1.39). With ``hold`` (before): the same 16 from 4.20 s and
 #: lane_hi_B < 0 from 4.998 s (worst -0.014 m).
-F12_PIN = {"first_infeasible_s": 4.20, "infeasible": 16, "min_barrier": ("A-H", 0.6918)}
+F12_PIN = {"first_infeasible_s": 4.20, "infeasible": 16, "min_barrier": ("lane_hi_A", 0.4914)}
 
 
 def test_f12_counterexample_is_pinned() -> None:
@@ -179,7 +180,7 @@ def test_f12_counterexample_is_pinned() -> None:
     assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
     assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
     assert traj.qp_infeasible == F12_PIN["infeasible"]
-    _backup_used_on_every_infeasible_solve(traj, "without_H")
+    _backup_used_on_every_infeasible_solve(traj, "soft_H")
     name, value = F12_PIN["min_barrier"]
     assert fi.held
     assert fi.detail.startswith(f"min barrier {name}=")

@@ -2,10 +2,11 @@
 
 Used by ``repaired_backup_feasible`` (docs/REPAIR.md, "The backup law"): for every state of a
 CAV in its own-safe set (eq2's speed and eq3's lane barriers >= 0, heading within
-``theta_bar``), the level-2 rows of ``qp.on_infeasible = "backup"`` (the CAV's own eq19 speed
-and lane rows over the trigger's box R(t_k), :func:`edsr.cbf.constraint_terms`) admit an input
-within eq2's bounds. The level-2 QP is then feasible: its CLF rows have free slacks, and the
-own rows of A and B involve disjoint inputs (u_i for the speed rows, phi_i for the lane rows).
+``theta_bar``), the hard rows of level 2 of ``qp.on_infeasible = "backup"`` (the CAV's own eq19
+speed and lane rows over the trigger's box R(t_k), :func:`edsr.cbf.constraint_terms`) admit an
+input within eq2's bounds. The level-2 QP is then feasible: its pair rows are soft (one slack
+t >= 0 without upper bound), its CLF rows have free slacks, and the own rows of A and B
+involve disjoint inputs (u_i for the speed rows, phi_i for the lane rows).
 
 The state box (b_lo = y + l/2 in [0, 2 l], theta in [-theta_bar, theta_bar], v in [v_min,
 v_max]) is cut into a grid of cells; the certificate gives per cell one rational input (u*,

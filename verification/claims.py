@@ -562,10 +562,11 @@ def backup_claim(params: Mapping[str, Fraction] | None = None) -> Claim:
     return Claim(
         name="repaired_backup_feasible", equation="Theorem 1' (qp.on_infeasible = backup)",
         statement="for every state of a CAV with its eq2 speed and eq3 lane barriers >= 0 and "
-                  "|theta| <= theta_bar, the level-2 rows of the backup QP (the CAV's own eq19 "
-                  "speed and lane rows over the trigger's box R(t_k)) admit an input within "
-                  "eq2's bounds; with free CLF slacks and disjoint inputs of A and B, the "
-                  "level-2 QP is feasible",
+                  "|theta| <= theta_bar, the hard rows of the backup QP's level 2 (the CAV's own "
+                  "eq19 speed and lane rows over the trigger's box R(t_k)) admit an input "
+                  "within eq2's bounds; its soft pair rows (slack t >= 0 unbounded) and CLF "
+                  "rows (free slacks) never obstruct, and A's and B's own rows involve disjoint "
+                  "inputs, so the level-2 QP is feasible",
         cells="backup_level2", parameters=tuple(sorted(p.items())),
         note="Cell by cell with exact intervals (verification.cells): the rows' c bounded "
              "below and L_g b enclosed over each cell widened by the trigger's box, and one "

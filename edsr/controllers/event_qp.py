@@ -13,8 +13,8 @@ import numpy as np
 from .. import estimator, trigger
 from ..compensator import gamma_hat, reference_speed, rho_hat_rate
 from ..qp.problem import get_backend
-from ..robust_set import RobustRow, robust_rows
-from ..safety_qp import assemble, backup_keeps, eq19_row_margin
+from ..robust_set import robust_rows
+from ..safety_qp import AssembledQp, assemble, backup_soft_mask, eq19_row_margin, soft_problem
 from ..scenario import Scenario
 from ..trajectory import BACKUP_LABELS
 from .base import Command, Observation, SampleRecord
@@ -92,7 +92,7 @@ class EventDrivenQp:
             xi = res.z[:4].copy()
             delta = res.z[4:8].copy()
         elif sc.qp.on_infeasible == "backup":
-            xi, delta, backup = self._backup(rows, x_model, memory.xi)
+            xi, delta, backup = self._backup(qp, memory.xi)
         else:
             delta = np.full(4, np.nan)
             fallback = sc.qp.on_infeasible
@@ -110,14 +110,15 @@ class EventDrivenQp:
                            min_margin=margin, stop=stop, backup=backup)
         return cmd, mem, rec
 
-    def _backup(self, rows: list[RobustRow], x_model: np.ndarray,
+    def _backup(self, qp: AssembledQp,
                 xi_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
-        """``qp.on_infeasible = "backup"``: eq20 re-solved on a prioritised subset of its CBF
-        rows (:func:`backup_keeps`), level 1 then level 2; the last input held if neither is
-        usable. Returns (xi, delta, the :data:`edsr.trajectory.BACKUP_LABELS` value)."""
+        """``qp.on_infeasible = "backup"``: eq20 re-solved with a prioritised set of its CBF
+        rows made soft (:func:`edsr.safety_qp.backup_softens`, :func:`soft_problem`), level 1
+        then level 2; the last input held if neither is usable. Returns (xi, delta, the
+        :data:`edsr.trajectory.BACKUP_LABELS` value)."""
         for level in (1, 2):
-            kept = [r for r in rows if backup_keeps(r.name, level)]
-            res = self._backend.solve(assemble(kept, x_model, self._sc, xi_prev).problem)
+            res = self._backend.solve(soft_problem(qp.problem,
+                                                   backup_soft_mask(qp.row_names, level)))
             if res.status.usable:
                 return res.z[:4].copy(), res.z[4:8].copy(), BACKUP_LABELS[level]
         return xi_prev.copy(), np.full(4, np.nan), BACKUP_LABELS[3]

@@ -12,7 +12,8 @@ import pytest
 from edsr.controllers.repaired import REPAIR
 from edsr.qp.problem import get_backend
 from edsr.robust_set import robust_box, robust_row
-from edsr.safety_qp import assemble, backup_keeps
+from edsr.cbf import constraint_names
+from edsr.safety_qp import assemble, backup_soft_mask, backup_softens, soft_problem
 from edsr.scenario import Scenario
 from verification.cells import build_cells, check_cells, lane_rows
 from verification.certify import certify_claim
@@ -79,8 +80,8 @@ def _states(n: int, theta_bar: float) -> list[np.ndarray]:
 def test_the_controller_rows_lie_within_the_certified_enclosures() -> None:
     """The link between the claim and the code: at random own-safe states of B, every own row
     the controller builds (edsr.robust_set, REPAIR's scenario) has c >= the cell's lower bound
-    and [gmin, gmax] within its enclosure, and the level-2 QP assembled from them
-    (edsr.safety_qp, the backend of the run) is feasible."""
+    and [gmin, gmax] within its enclosure, and the level-2 backup QP (edsr.safety_qp: every
+    row of eq20, the pair rows soft; the backend of the run) is feasible."""
     sc = Scenario().with_overrides(REPAIR)
     pb = cell_problem(CLAIM)
     backend = get_backend(sc.qp.backend)
@@ -96,19 +97,17 @@ def test_the_controller_rows_lie_within_the_certified_enclosures() -> None:
             <= float(g_lo[1]) + 1e-9
         assert float(g_hi[0]) - 1e-9 <= rows["lane_hi_B"].gmin[3] <= rows["lane_hi_B"].gmax[3] \
             <= float(g_hi[1]) + 1e-9
-        kept = [r for r in rows.values() if backup_keeps(r.name, 2)]
-        assert len(kept) == len(OWN)
-        res = backend.solve(assemble(kept, x, sc, np.zeros(4)).problem)
+        every = [robust_row(n, centre, half, np.zeros(4), sc) for n in constraint_names(sc)]
+        qp = assemble(every, x, sc, np.zeros(4))
+        res = backend.solve(soft_problem(qp.problem, backup_soft_mask(qp.row_names, 2)))
         assert res.status.usable, (x[1], res.status)
 
 
-def test_backup_levels_keep_the_documented_rows() -> None:
-    """Level 1 drops exactly the rows with H; level 2 keeps exactly the own rows."""
-    from edsr.cbf import constraint_names
-
+def test_backup_levels_soften_the_documented_rows() -> None:
+    """Level 1 softens exactly the rows with H; level 2 keeps exactly the own rows hard."""
     names = constraint_names(Scenario())
-    assert [n for n in names if not backup_keeps(n, 1)] == ["A-H", "B-H"]
-    assert [n for n in names if backup_keeps(n, 2)] == [
+    assert [n for n in names if backup_softens(n, 1)] == ["A-H", "B-H"]
+    assert [n for n in names if not backup_softens(n, 2)] == [
         "v_min_A", "v_max_A", "lane_lo_A", "lane_hi_A", "v_min_B", "v_max_B", "lane_lo_B",
         "lane_hi_B"]
 
