@@ -17,16 +17,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from hypothesis import given, settings  # noqa: E402
+from hypothesis import given, settings
 
-import property_tests.conftest  # noqa: E402,F401  (registers the ci profile)
-from edsr.barriers import PAIRS  # noqa: E402
-from edsr.controllers.repaired import REPAIR  # noqa: E402
-from edsr.simulator import simulate  # noqa: E402
-from property_tests.strategies import Case, cases  # noqa: E402
+import property_tests.conftest  # noqa: F401  (registers the ci profile)
+from edsr.barriers import PAIRS
+from edsr.controllers.repaired import REPAIR
+from edsr.simulator import simulate
+from property_tests.strategies import Case, cases
+from property_tests.test_repaired import OWN_BARRIERS
 
-OWN = ("v_min_A", "v_max_A", "lane_lo_A", "lane_hi_A", "v_min_B", "v_max_B", "lane_lo_B",
-       "lane_hi_B")
+OWN = OWN_BARRIERS
 
 
 def ci_cases() -> list[Case]:

@@ -124,8 +124,9 @@ def test_kernels_agree_on_generated_runs(case_controller: tuple[Case, str]) -> N
 
 #: ``qp.on_infeasible = backup`` on runs that reach each of its levels (edsr, paper scenario,
 #: 1 s): level 1 (eq20 infeasible at 0.05 s), level 2 (U just ahead of A in its lane: A-U and
-#: the own rows contradict, so H's rows soft are not enough), and none usable (B's heading -1.2 rad, outside the certified
-#: |theta| <= 0.4: its own lane rows contradict), with the label each level records.
+#: the own rows contradict, so H's rows soft are not enough), and none usable (B's heading
+#: -1.2 rad, outside the certified |theta| <= 0.4: its own lane rows contradict), with the
+#: label each level records.
 BACKUP_RUNS = (
     ((), "soft_H"),
     (("vehicles.U=[56.0, 4.0, 0.0, 15.0]",), "soft_pairs"),

@@ -30,6 +30,7 @@ here), using that sin is increasing and cos unimodal on [-pi/2, pi/2]. Negative 
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -130,7 +131,7 @@ def cell_holds(pb: CellProblem, b: Iv, th: Iv, v: Iv, u: Fraction, phi: Fraction
 
 def _tiles(edges: tuple[Fraction, ...], lo: Fraction, hi: Fraction) -> bool:
     return (len(edges) >= 2 and edges[0] == lo and edges[-1] == hi
-            and all(a < b for a, b in zip(edges, edges[1:], strict=False)))
+            and all(a < b for a, b in itertools.pairwise(edges)))
 
 
 def check_cells(pb: CellProblem, cert: CellCertificate) -> tuple[bool, str]:
@@ -166,17 +167,16 @@ def _witness(pb: CellProblem, b: Iv, th: Iv, v: Iv) -> tuple[Fraction, Fraction]
     k = float(pb.alpha)
     u_lo = max(float(pb.u_min), -k * float(v[0] - pb.s_v - pb.v_min))
     u_hi = min(float(pb.u_max), k * float(pb.v_max - v[1] - pb.s_v))
-    c_lo, g_lo, c_hi, g_hi = (x if isinstance(x, tuple) else float(x)
-                              for x in lane_rows(pb, b, th, v))
-    lo, hi = float(pb.phi_min), float(pb.phi_max)
-    # lane_lo: c_lo + g phi >= 0 with g in g_lo (> 0); lane_hi: c_hi - g phi >= 0
+    c_lo_f, g_lo, c_hi_f, _ = lane_rows(pb, b, th, v)
+    c_lo, c_hi = float(c_lo_f), float(c_hi_f)
     gl, gh = float(g_lo[0]), float(g_lo[1])
+    lo, hi = float(pb.phi_min), float(pb.phi_max)
     if gl > 0:
-        need_lo = -float(c_lo) / (gl if -float(c_lo) >= 0 else gh)
-        allow_hi = float(c_hi) / (gh if float(c_hi) >= 0 else gl)
-        lo, hi = max(lo, need_lo), min(hi, allow_hi)
-    phi = 0.5 * (lo + hi)
-    return F(0.5 * (u_lo + u_hi)).limit_denominator(10**6), F(phi).limit_denominator(10**6)
+        # lane_lo: c_lo + min(gl phi, gh phi) >= 0; lane_hi: c_hi - max(gl phi, gh phi) >= 0
+        lo = max(lo, -c_lo / (gl if c_lo <= 0 else gh))
+        hi = min(hi, c_hi / (gh if c_hi >= 0 else gl))
+    return (F(0.5 * (u_lo + u_hi)).limit_denominator(10**6),
+            F(0.5 * (lo + hi)).limit_denominator(10**6))
 
 
 def build_cells(pb: CellProblem, n_b: int, n_theta: int, n_v: int,

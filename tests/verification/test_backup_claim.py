@@ -9,10 +9,10 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from edsr.cbf import constraint_names
 from edsr.controllers.repaired import REPAIR
 from edsr.qp.problem import get_backend
 from edsr.robust_set import robust_box, robust_row
-from edsr.cbf import constraint_names
 from edsr.safety_qp import assemble, backup_soft_mask, backup_softens, soft_problem
 from edsr.scenario import Scenario
 from verification.cells import build_cells, check_cells, lane_rows
