@@ -32,8 +32,9 @@ def test_certify_everything_matches_pins():
     assert res.exit_code == 0, res.output
     claims = json.loads(res.stdout)["claims"]
     names = [c["name"] for c in claims]
-    # Theorem 1's 15 steps, then Theorem 1''s 13 (repaired_*; 5 for the envelope gain)
-    assert len(names) == 28
-    assert sum(n.startswith("repaired_") for n in names) == 13
+    # Theorem 1's 15 steps, then Theorem 1''s 14 (repaired_*; 5 for the envelope gain, 1 for
+    # the backup law, a cell certificate z3 has no polynomial form of)
+    assert len(names) == 29
+    assert sum(n.startswith("repaired_") for n in names) == 14
     values = [c["cross_check"] for c in claims]
-    assert values.count("agrees") == 24 and values.count("not_applicable") == 4, values
+    assert values.count("agrees") == 24 and values.count("not_applicable") == 5, values
