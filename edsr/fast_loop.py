@@ -13,6 +13,10 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   (:func:`edsr.integrate.integrate_sample`), then prepares sample k+1: completion test, the HDV
   derivative, e and e_dot (eq11), the trigger (eq21), the estimator reset (eq13), the robust
   rows of eq19 (:mod:`edsr.eq19_bounds`, the exact corner minimum) and the QP;
+* ``qp.on_infeasible = "backup"``: after an unusable eq20 the same rows are re-solved with a
+  slack column (9 variables, :func:`_backup_rows`, a second in-loop solver), H's rows soft,
+  then every pair row soft, as :func:`edsr.safety_qp.soft_problem` on the reference kernel;
+  the level used is the record's ``qp_backup`` code (:data:`edsr.trajectory.BACKUP_LABELS`);
 * the QP of eq20 is written in **vertex form**: each robust row
   c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 becomes one linear row per choice of gmin/gmax
   on its uncertain columns (2, 4 or 8 rows), each by :func:`edsr.safety_qp.vertex_row` as

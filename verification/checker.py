@@ -24,7 +24,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .cells import CellCertificate
+from .cells import CellCertificate, CellProblem, check_cells
 from .certificates import (
     IdentityCertificate,
     LpCertificate,
@@ -304,14 +304,11 @@ def check_pulse_refutation(claim: Claim, ref: PulseTrajectoryRefutation) -> Chec
 
 
 def check_cell_certificate(claim: Claim, cert: CellCertificate) -> CheckResult:
-    """A cell certificate (:mod:`verification.cells`), re-checked exactly over the claim's
-    own problem (:func:`verification.claims.cell_problem`): every cell of a grid that tiles
-    the box has an input that meets every row there."""
-    from .cells import check_cells
-    from .claims import cell_problem
-
+    """A cell certificate (:mod:`verification.cells`, which imports nothing but the standard
+    library), re-checked exactly over the claim's own parameters: every cell of a grid that
+    tiles the box has an input that meets every row there."""
     t0 = time.perf_counter()
-    holds, message = check_cells(cell_problem(claim), cert)
+    holds, message = check_cells(CellProblem(**claim.params), cert)
     return CheckResult(status=Status.VERIFIED if holds else Status.INCONCLUSIVE, exact=True,
                        check_s=time.perf_counter() - t0, message=message)
 

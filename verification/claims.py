@@ -36,6 +36,7 @@ from typing import Any
 from edsr.errors import UnknownName
 from edsr.scenario import Scenario
 
+from .cells import CellProblem
 from .poly import var
 from .precision import Num
 from .spec import Claim, Hypothesis, OriginalCondition, Variable
@@ -549,10 +550,9 @@ def backup_parameters(theta_bar: Fraction = BACKUP_THETA_BAR) -> dict[str, Fract
             "theta_bar": theta_bar}
 
 
-def cell_problem(claim: Claim) -> Any:
-    """The :class:`verification.cells.CellProblem` of a cell claim, from its parameters."""
-    from .cells import CellProblem
-
+def cell_problem(claim: Claim) -> CellProblem:
+    """The :class:`verification.cells.CellProblem` of a cell claim, from its parameters (what
+    :func:`verification.checker.check_cell_certificate` re-checks it over)."""
     return CellProblem(**claim.params)
 
 

@@ -20,10 +20,11 @@ from verification.poly import Poly
 from verification.spec import Claim
 from verification.status import Status
 
-#: What the second checker must say about every claim of the proof (pinned like EXPECTED).
+#: What the second checker must say about every claim of the proof (pinned like EXPECTED): a
+#: cell certificate (repaired_backup_feasible) has no polynomial form for z3 either.
 _TRAJECTORY_LEVEL = ("rho_hat_integral", "uub", "strong_dominance")
 PINNED = {c.name: (CrossCheck.NOT_APPLICABLE if c.condition in _TRAJECTORY_LEVEL
-                   else CrossCheck.AGREES) for c in CLAIMS}
+                   or c.cells is not None else CrossCheck.AGREES) for c in CLAIMS}
 
 
 def _report(claim: Claim, status: Status, kind: str = "lp", refutation: dict | None = None

@@ -41,11 +41,14 @@ def _imports(path):
 
 def test_checker_source_imports_only_solver_free_modules():
     allowed_local = {".certificates", ".errors", ".poly", ".precision", ".spec", ".status",
-                     ".exact"}
+                     ".exact", ".cells"}
     mods = set(_imports(ROOT / "verification" / "checker.py"))
     local = {m for m in mods if m.startswith(".")}
     assert local <= allowed_local
     assert not {m for m in mods if m.split(".")[0] in ("cvxpy", "scipy", "clarabel", "scs")}
+    # the cell checker (verification/cells.py) imports the standard library only
+    cells = set(_imports(ROOT / "verification" / "cells.py"))
+    assert cells <= {"__future__", "itertools", "math", "dataclasses", "fractions"}, cells
 
 
 def test_edsr_does_not_import_verification():
