@@ -5,28 +5,29 @@ UUB is checked on the error eq24 is fed (v - v_ref, :func:`edsr.properties.compe
 which is what Theorem 1' bounds; v - v_d is not bounded by any safe controller here (B waits
 behind U for a gap: docs/REPAIR.md).
 
-Over every HDV behaviour of :func:`property_tests.strategies.cases`: UUB, the trigger promise
-and forward invariance up to the first infeasible QP hold; QP feasibility, and so forward
-invariance over the whole run, do not. The counterexamples are HDVs the CBF rows cannot
-escape: one that leaves its lane into B's (F11) and one that closes on A from behind faster
-than A may brake (F12: infeasible, though A stays safe on its 5 s run), each pinned by its
-numbers below.
+Over every HDV behaviour of :func:`property_tests.strategies.cases`: UUB, the trigger promise,
+forward invariance up to the first infeasible QP, and (with ``qp.on_infeasible = backup``)
+forward invariance of each CAV's own lane and speed barriers over the whole run hold; QP
+feasibility, and so forward invariance of every barrier over the whole run, do not. The
+counterexamples are HDVs the CBF rows cannot escape: one that leaves its lane into B's (F11:
+B-H fails, the HDV drives into B) and one that closes on A from behind faster than A may brake
+(F12: eq20 infeasible, the backup keeps every barrier), each pinned by its numbers below.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, note
+from hypothesis import assume, example, given, note
 
 from edsr.properties import (
     PropertyResult,
     forward_invariance,
     qp_feasibility,
+    safe_until_infeasible,
     speed_error_uub,
     trigger_promise,
 )
@@ -35,20 +36,14 @@ from edsr.trajectory import Trajectory
 from property_tests.strategies import Case, cases
 
 CONTROLLER = "edsr_repaired"
-
-def safe_until_infeasible(traj: Trajectory) -> PropertyResult:
-    """Forward invariance on the grid up to the first unusable QP (all of it if none): what
-    the CBF-QP itself guarantees, whatever happens after its hypothesis fails."""
-    qf = qp_feasibility(traj)
-    if qf.held or qf.first_violation_t is None:
-        return forward_invariance(traj)
-    keep = int(np.searchsorted(traj.t, qf.first_violation_t, side="right"))
-    return forward_invariance(dataclasses.replace(traj, t=traj.t[:keep], x=traj.x[:keep]))
-
+#: Each CAV's own barriers (eq2 speed, eq3 lane): the rows the backup's level 2 keeps.
+OWN_BARRIERS = ("v_min_A", "v_max_A", "lane_lo_A", "lane_hi_A",
+                "v_min_B", "v_max_B", "lane_lo_B", "lane_hi_B")
 
 CHECKS = {
     "safe_until_infeasible": safe_until_infeasible,
     "forward_invariance": forward_invariance,
+    "own_barriers_invariant": lambda traj: forward_invariance(traj, names=OWN_BARRIERS),
     "speed_error_uub": lambda traj: speed_error_uub(traj, signal="compensator"),
     "trigger_promise": trigger_promise,
     "qp_feasibility": qp_feasibility,
@@ -56,8 +51,9 @@ CHECKS = {
 
 #: F11, F12 (docs/FINDINGS.md): HDVs the CBF rows cannot escape make eq20 infeasible.
 F11 = ("F11/F12: an HDV that leaves its lane into B's (F11) or closes on A from behind (F12) "
-       "makes eq20 infeasible; holding the last input, a CAV then leaves the safe set "
-       "(pinned by test_f11_counterexample_is_pinned, test_f12_counterexample_is_pinned)")
+       "makes eq20 infeasible; the backup keeps the CAVs' own barriers, and an HDV that drives "
+       "into B still breaks B-H (pinned by test_f11_counterexample_is_pinned, "
+       "test_f12_counterexample_is_pinned)")
 
 
 @functools.lru_cache(maxsize=512)
@@ -71,18 +67,6 @@ def _assert_held(prop: str, case: Case) -> None:
     note(f"{CONTROLLER}: {result}")
     assert result.held, (f"{prop} violated for {CONTROLLER}: {result.detail}\n"
                          f"reproduce: {case.command(CONTROLLER)}")
-
-
-def _params() -> list[object]:
-    fails = ("forward_invariance", "qp_feasibility")
-    return [pytest.param(p, id=p, marks=[pytest.mark.xfail(strict=True, reason=F11)]
-                         if p in fails else []) for p in CHECKS]
-
-
-@pytest.mark.parametrize("prop", _params())
-@given(case=cases())
-def test_repaired_property(prop: str, case: Case) -> None:
-    _assert_held(prop, case)
 
 
 #: The first counterexample of F11 under the ci profile: a constant HDV whose initial heading
@@ -101,11 +85,15 @@ F11_CASE = Case(
     seed=460)
 
 
-#: F11's numbers on F11_CASE (docs/FINDINGS.md): 88 of 100 solves infeasible from 0.60 s,
-#: then v_min_B < 0 from 1.477 s (worst -20.3 m/s; lane_hi_A fails too). Measured with the
-#: trigger that saves solves (cbf.alpha_gain = 5, wider R(t_k)); before it lane_lo_B < 0 was
-#: first, at 1.543 s (envelope gain and boundary layer) and 1.55 s (before them).
-F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.477, "first_barrier": "v_min_B"}
+#: F11's numbers on F11_CASE (docs/FINDINGS.md), with ``qp.on_infeasible = backup`` and the
+#: trigger that saves solves: 40 infeasible solves (0.60-2.55 s), each re-solved with H's rows
+#: soft (level 1); B-H < 0 from 1.794 s (worst -0.111: the HDV drives through B's ellipse and
+#: off the road, y_H -> -8 m), every own barrier >= 0.47. With ``hold`` (before the backup):
+#: v_min_B < 0 from 1.477 s (worst -20.3 m/s), and with the paper's trigger lane_lo_B < 0 from
+#: 1.543 s; with H's rows dropped instead of soft (tried, paper's trigger boxes): B-H < 0 from
+#: 0.851 s, worst -0.974.
+F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.794, "first_barrier": "B-H",
+           "infeasible": 40}
 
 
 def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
@@ -116,15 +104,27 @@ def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
     assert qf.first_violation_t == pytest.approx(pin["first_infeasible_s"], abs=0.051)
     assert fi.first_violation_t == pytest.approx(pin["first_unsafe_s"], abs=0.05)
     assert fi.detail.startswith(pin["first_barrier"] + " < 0")
+    assert traj.qp_infeasible == pin["infeasible"]
     return traj, qf, fi
+
+
+def _backup_used_on_every_infeasible_solve(traj: Trajectory, label: str) -> None:
+    """Every unusable eq20 was re-solved by the backup at level ``label``, and only those."""
+    used = [k for k, b in enumerate(traj.qp_backup) if b]
+    bad = [k for k, s in enumerate(traj.qp_status) if s.startswith("infeasible")]
+    assert used == bad
+    assert {traj.qp_backup[k] for k in used} == {label}
 
 
 def test_f11_counterexample_is_pinned() -> None:
     """F11 by its numbers: the first unusable QP, the first barrier to fail and when."""
     traj, qf, fi = _pinned(F11_CASE, F11_PIN)
     assert float(traj.x[-1, 2, 1]) < 0.0   # the HDV ends below B's lane centre
-    # what does hold: safe until the first infeasible QP, UUB and the trigger promise
+    assert fi.detail.endswith("violated: B-H; run horizon at t_end=5.000s")   # only B-H
+    _backup_used_on_every_infeasible_solve(traj, "soft_H")
+    # what does hold: safe until the first infeasible QP, the own barriers, UUB, the trigger
     assert fi.first_violation_t > qf.first_violation_t
+    assert CHECKS["own_barriers_invariant"](traj).held
     assert speed_error_uub(traj, signal="compensator").held
     assert trigger_promise(traj).held
 
@@ -144,19 +144,61 @@ F12_CASE = Case(
     perturbation=("cav.ellipse_a=[0.569, 0.6]", "cav.ellipse_b=[0.109, 0.096]",
                   "cav.v_desired_mps=29.51"),
     seed=300)
-#: F12's numbers on F12_CASE: 9 of 100 solves unusable from 4.55 s (the row A-H alone has no
-#: solution: H at 33.2 m/s 24 m behind A at 28.2), and holding the last input A stays safe to
-#: the run's end at 5 s (min barrier A-U 0.576). Before the trigger that saves solves
-#: (cbf.alpha_gain = 1): A-H against lane_hi_A from 4.20 s, lane_hi_B < 0 at 4.998 s.
-F12_PIN = {"first_infeasible_s": 4.55}
+#: F12's numbers on F12_CASE, with ``qp.on_infeasible = backup`` and the trigger that saves
+#: solves: 9 solves unusable from 4.55 s (the row A-H alone has no solution: H at 33.2 m/s 24 m
+#: behind A at 28.2), each re-solved with H's rows soft (level 1), and no barrier fails (min A-U
+#: 0.576, A-H 1.24). Before the trigger (cbf.alpha_gain = 1): 16 unusable from 4.20 s (A-H
+#: against lane_hi_A); holding the last input then, lane_hi_B < 0 from 4.998 s.
+F12_PIN = {"first_infeasible_s": 4.55, "infeasible": 9, "min_barrier": ("A-U", 0.5757)}
 
 
 def test_f12_counterexample_is_pinned() -> None:
-    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre): the
-    first unusable QP, and forward invariance held over the whole run all the same."""
+    """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre):
+    eq20 is infeasible and the backup keeps every barrier."""
     traj = simulate(F12_CASE.scenario(), CONTROLLER, seed=F12_CASE.seed)
     qf, fi = qp_feasibility(traj), forward_invariance(traj)
-    assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
-    assert fi.held
     assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
-    assert safe_until_infeasible(traj).held
+    assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
+    assert traj.qp_infeasible == F12_PIN["infeasible"]
+    _backup_used_on_every_infeasible_solve(traj, "soft_H")
+    name, value = F12_PIN["min_barrier"]
+    assert fi.held
+    assert fi.detail.startswith(f"min barrier {name}=")
+    assert float(traj.barriers()[name].min()) == pytest.approx(value, abs=0.01)
+
+
+def _params() -> list[object]:
+    fails = ("forward_invariance", "qp_feasibility")
+    return [pytest.param(p, id=p, marks=[pytest.mark.xfail(strict=True, reason=F11)]
+                         if p in fails else []) for p in CHECKS]
+
+
+# F11_CASE and F12_CASE are explicit examples of every property, so the strict xfails fail on
+# them whatever Hypothesis draws (a random 400 of cases() gave 20 unsafe runs, each an HDV
+# leaving its lane; the ci profile's derandomized 100 happen to hold none), and the ordinary
+# tests must hold on them too.
+@pytest.mark.parametrize("prop", _params())
+@given(case=cases())
+@example(case=F11_CASE)
+@example(case=F12_CASE)
+def test_repaired_property(prop: str, case: Case) -> None:
+    _assert_held(prop, case)
+
+
+def hdv_keeps_its_lane(traj: Trajectory) -> bool:
+    """The HDV's y stays within its (fast) lane, [l/2, 3l/2], on the whole grid."""
+    lane = traj.scenario.road.lane_width_m
+    y_h = traj.x[:, 2, 1]
+    return bool(np.all((y_h >= lane / 2) & (y_h <= 1.5 * lane)))
+
+
+@given(case=cases())
+@example(case=F12_CASE)
+def test_repaired_forward_invariance_while_the_hdv_keeps_its_lane(case: Case) -> None:
+    """Forward invariance of every barrier over the whole run when the HDV stays in its lane.
+    F11's HDVs drive out of it into B (B-H < 0; every unsafe run of a random 400 was one); an
+    HDV inside its lane that closes from behind (F12) makes eq20 infeasible, and the backup
+    keeps every barrier there."""
+    traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
+    assume(hdv_keeps_its_lane(traj))
+    _assert_held("forward_invariance", case)

@@ -31,7 +31,7 @@ def test_repaired_scenario_is_recorded_and_idempotent() -> None:
 
 @pytest.mark.parametrize("over", [(), ("compensator.evaluation=hold",)])
 def test_repaired_kernels_agree(over: tuple[str, ...]) -> None:
-    sc = load_scenario("paper_drivable", [*SHORT, "sim.t_final_s=0.5", *over])
+    sc = load_scenario("paper_drivable", [*SHORT, *over])   # 1 s: the first skips come after 0.45 s
     fast = simulate(sc, "edsr_repaired", seed=1)
     ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr_repaired", seed=1)
     assert fast.steps == ref.steps

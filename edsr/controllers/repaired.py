@@ -75,8 +75,11 @@ REPAIR: tuple[str, ...] = (
     # (B must outrun an HDV that may close laterally at nu_y + v_H s_theta); alpha in [4, 8]
     # keeps every acceptance QP feasible, alpha = 3 does not (docs/REPAIR.md)
     f"cbf.alpha_gain={CBF_ALPHA_GAIN!r}",
-    # an infeasible QP keeps the last input (recorded; docs/REPAIR.md: no feasibility proof)
-    "qp.on_infeasible=hold",
+    # an infeasible eq20 is re-solved with H's rows soft (one shared slack, weight 1e4), then
+    # with every pair row soft and each CAV's own lane and speed rows hard (claim
+    # repaired_backup_feasible: feasible on the own-safe set), and only then holds the last
+    # input (recorded per sample as qp_backup; docs/REPAIR.md, "The backup law")
+    "qp.on_infeasible=backup",
 )
 
 
