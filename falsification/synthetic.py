@@ -177,3 +177,36 @@ def step(*, space: SearchSpace, value: float = -math.inf, above: float = 0.5,
          **_: Any) -> Step:
     """Factory for :class:`Step` (``step(value=nan,above=0)``: every simulation fails)."""
     return Step(low=space.lows[0], high=space.highs[0], value=float(value), above=float(above))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Decoy:
+    """A conjunction with a part that stalls: parts ``(floor + |u0 - 0.5|, distance -
+    radius)``. The first part looks the more promising (its minimum is near zero relative to
+    its spread) but never goes below ``floor``, as a lane margin of the hdv problem draws a
+    bandit that never leaves it; only the second part, towards the ball of :func:`ball`'s
+    centre, falsifies."""
+
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
+
+    lows: tuple[float, ...]
+    highs: tuple[float, ...]
+    centre: tuple[float, ...]
+    radius: float
+    floor: float
+
+    def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
+        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
+        return (self.floor + abs(u[0] - 0.5), math.dist(u, self.centre) - self.radius)
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        return min(self.parts(point, seed=seed))
+
+
+def decoy(*, space: SearchSpace, radius: float = 0.1, floor: float = 0.02,
+          **_: Any) -> Decoy:
+    """Factory for :class:`Decoy` (centre as :func:`ball`'s default)."""
+    c = tuple(0.8 if i % 2 == 0 else 0.2 for i in range(space.dim))
+    return Decoy(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
+                 floor=float(floor))

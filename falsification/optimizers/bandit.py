@@ -49,7 +49,8 @@ class ConjunctBandit:
         Weight ``c`` of the exploration bonus.
     patience : int
         An arm that has not improved its part for this many of its plays restarts (0: only
-        when its CMA-ES stops).
+        when its CMA-ES stops); a ``gp`` arm is rested instead: not played while another arm
+        is not stale (when every arm is, all start afresh).
     uniform : int
         Uniform points added to every play (global exploration beside the arms' local search;
         they inform every arm's restarts).
@@ -62,8 +63,17 @@ class ConjunctBandit:
         :mod:`falsification.optimizers.surrogate`, over uniform candidates and perturbations of
         the part's best points).
     beta : float
-        The ``gp`` arms' confidence weight (``mean - beta * sd``). ``popsize``, ``sigma0`` and
-        ``patience`` apply to ``cmaes`` arms only.
+        The ``gp`` arms' confidence weight (``mean - beta * sd``).
+    kernel : str
+        The ``gp`` arms' length scales: ``"iso"`` (one for every dimension, picked from a short
+        grid at every play) or ``"ard"`` (one per dimension, by marginal likelihood, each play
+        continuing the arm's last fit: a dimension the part does not depend on gets a long
+        one).
+    faces : int
+        The ``gp`` arms' candidates also include the projections of the part's ``faces`` best
+        points onto every face of the box (one coordinate, not a periodic one, set to its low
+        or its high bound): an attack's amplitude, growth rate or onset often pushes a part
+        furthest at a bound. ``popsize`` and ``sigma0`` apply to ``cmaes`` arms only.
     """
 
     initial: int = 0
@@ -75,6 +85,8 @@ class ConjunctBandit:
     design: str = "uniform"
     local: str = "cmaes"
     beta: float = 2.0
+    kernel: str = "iso"
+    faces: int = 0
 
     def __post_init__(self) -> None:
         if self.design not in ("uniform", "lhs"):
@@ -83,6 +95,9 @@ class ConjunctBandit:
         if self.local not in ("cmaes", "gp"):
             raise InvalidCampaign(f"--optimizer-option local={self.local!r}: the bandit's "
                                   "arms are 'cmaes' or 'gp'")
+        if self.kernel not in ("iso", "ard"):
+            raise InvalidCampaign(f"--optimizer-option kernel={self.kernel!r}: the gp arms' "
+                                  "kernel is 'iso' or 'ard'")
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:
@@ -112,6 +127,7 @@ class ConjunctBandit:
         plays = np.zeros(m + 1)
         arms: dict[int, Any] = {}
         stale = np.zeros(m + 1)
+        lengths: dict[int, np.ndarray] = {}  # a gp arm's last per-dimension fit
 
         def parts_matrix() -> np.ndarray:
             return np.asarray(P, dtype=float)
@@ -134,6 +150,11 @@ class ConjunctBandit:
             spread = A.std(axis=0)
             live = [k for k in range(m) if spread[k] > 1e-12]
             candidates = live or [m]
+            if self.local == "gp" and self.patience:
+                fresh = [k for k in candidates if stale[k] < self.patience]
+                if not fresh:
+                    stale[:] = 0
+                candidates = fresh or candidates
             total = plays.sum() + 1
             scores = []
             for k in candidates:
@@ -144,12 +165,15 @@ class ConjunctBandit:
             k = candidates[int(np.argmin(scores))]
             if self.local == "gp":
                 col = A.min(axis=1) if k == m else A[:, k]
-                batch = np.vstack([self._gp_point(np.asarray(X), col, periodic, rng),
+                batch = np.vstack([self._gp_point(np.asarray(X), col, periodic, rng,
+                                                  lengths, k),
                                    rng.random((self.uniform, dim))])
                 parts = ask(batch)
                 X += list(batch)
                 P += list(parts)
                 plays[k] += 1
+                new = parts.min(axis=1) if k == m else parts[:, k]
+                stale[k] = 0 if new.min() < col.min() else stale[k] + 1
                 continue
             es = arms.get(k)
             if es is None or es.stop() or (self.patience and stale[k] >= self.patience):
@@ -169,17 +193,36 @@ class ConjunctBandit:
             stale[k] = 0 if values.min() < before else stale[k] + 1
 
     def _gp_point(self, X: np.ndarray, col: np.ndarray, periodic: np.ndarray,
-                  rng: np.random.Generator) -> np.ndarray:
+                  rng: np.random.Generator, lengths: dict[int, np.ndarray],
+                  arm: int) -> np.ndarray:
         """The next point of a ``gp`` arm: the GP's lowest confidence bound over 128 uniform
-        candidates and Gaussian perturbations (0.03, 0.1, 0.3) of the part's 3 best points."""
-        from .surrogate import lcb_pick
+        candidates and Gaussian perturbations (0.03, 0.1, 0.3) of the part's 3 best points.
+        ``lengths[arm]``: the arm's per-dimension length scales (``kernel="ard"``), refit."""
+        from .surrogate import fit_lengths, lcb_pick, modelled
 
         dim = X.shape[1]
         best = X[np.argsort(col, kind="stable")[:3]]
         local = [b + s * rng.standard_normal((21, dim)) for b in best for s in (0.03, 0.1, 0.3)]
         cand = np.vstack([rng.random((128, dim)), *local])
         cand = np.where(periodic, np.mod(cand, 1.0), np.clip(cand, 0.0, 1.0))
-        return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta)[None, :]
+        if self.faces:
+            cand = np.vstack([cand, _faces(best[:self.faces], periodic)])
+        if self.kernel == "ard":
+            lengths[arm] = fit_lengths(*modelled(X, col), periodic, lengths.get(arm))
+        return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta,
+                        lengths=lengths.get(arm))[None, :]
+
+
+def _faces(points: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Each point with one non-periodic coordinate at 0, then at 1 (``2 d`` per point)."""
+    out = []
+    for x in points:
+        for t in np.flatnonzero(~periodic):
+            for bound in (0.0, 1.0):
+                y = x.copy()
+                y[t] = bound
+                out.append(y)
+    return np.asarray(out, dtype=float).reshape(-1, points.shape[1])
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -23,6 +23,8 @@ LENGTH_SCALES = (0.1, 0.2, 0.4)
 NUGGET = 1e-6
 #: At most this many points are modelled (the lowest of the part, then the most recent).
 MAX_POINTS = 150
+#: Per-dimension length scales are kept within this range (unit coordinates).
+ARD_RANGE = (0.01, 20.0)
 
 
 @njit
@@ -101,28 +103,83 @@ def _embed(U: np.ndarray, periodic: np.ndarray) -> np.ndarray:
                                            np.sin(ang) / (2 * math.pi)]), dtype=float)
 
 
+def _columns(periodic: np.ndarray) -> np.ndarray:
+    """The dimension each column of :func:`_embed`'s output belongs to."""
+    dims = np.arange(len(periodic))
+    return np.concatenate([dims[~periodic], dims[periodic], dims[periodic]])
+
+
+def _nll(Xe: np.ndarray, z: np.ndarray, ell2: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Negative log marginal likelihood (up to a constant), the Cholesky factor and alpha;
+    +inf when the kernel matrix is not positive definite."""
+    L = _chol(Xe, ell2, NUGGET)
+    if L.size == 0:
+        return math.inf, L, L
+    a = _forward(L, z)
+    return 0.5 * float(a @ a) + float(np.log(np.diag(L)).sum()), L, a
+
+
+def fit_lengths(X: np.ndarray, z: np.ndarray, periodic: np.ndarray,
+                start: np.ndarray | None) -> np.ndarray:
+    """Per-dimension length scales (unit coordinates) by marginal likelihood: from ``start``
+    (or the best isotropic length of :data:`LENGTH_SCALES`), one sweep that tries each
+    dimension's length halved and doubled (within :data:`ARD_RANGE`) and keeps what lowers
+    the negative log likelihood. Called once per play, a sweep continues the last play's."""
+    dim = X.shape[1]
+    Xe, cols = _embed(X, periodic), _columns(periodic)
+
+    def nll(lengths: np.ndarray) -> float:
+        return _nll(np.ascontiguousarray(Xe / lengths[cols]), z, 1.0)[0]
+
+    if start is None:
+        tries = [np.full(dim, ls * math.sqrt(dim)) for ls in LENGTH_SCALES]
+        values = [nll(t) for t in tries]
+        lengths, best = tries[int(np.argmin(values))], min(values)
+    else:
+        lengths, best = start.copy(), nll(start)
+    lo, hi = ARD_RANGE
+    for t in range(dim):
+        for factor in (0.5, 2.0):
+            trial = lengths.copy()
+            trial[t] = min(max(trial[t] * factor, lo), hi)
+            if trial[t] == lengths[t]:
+                continue
+            v = nll(trial)
+            if v < best:
+                lengths, best = trial, v
+                break
+    return lengths
+
+
 def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: np.ndarray,
-             beta: float) -> np.ndarray:
-    """The candidate minimising the GP's ``mean - beta * sd`` for data ``(X, y)``."""
+             beta: float, lengths: np.ndarray | None = None) -> np.ndarray:
+    """The candidate minimising the GP's ``mean - beta * sd`` for data ``(X, y)``.
+
+    ``lengths``: per-dimension length scales (:func:`fit_lengths`); without them one
+    isotropic length of :data:`LENGTH_SCALES` is picked by marginal likelihood."""
+    X, z = modelled(X, y)
+    Xe, Ce = _embed(X, periodic), _embed(candidates, periodic)
+    if lengths is not None:
+        cols = _columns(periodic)
+        Xe = np.ascontiguousarray(Xe / lengths[cols])
+        Ce = np.ascontiguousarray(Ce / lengths[cols])
+        fits = [(*_nll(Xe, z, 1.0), 1.0)]
+    else:
+        fits = [(*_nll(Xe, z, (ls * math.sqrt(X.shape[1])) ** 2),
+                 (ls * math.sqrt(X.shape[1])) ** 2) for ls in LENGTH_SCALES]
+    nll, L, a, ell2 = min(fits, key=lambda f: f[0])
+    if not math.isfinite(nll):
+        return candidates[0]
+    return candidates[int(np.argmin(_lcb(Xe, L, _backward(L, a), Ce, ell2, beta)))]
+
+
+def modelled(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """At most :data:`MAX_POINTS` points (the lowest half, then the most recent) and their
+    standardised values."""
     if len(X) > MAX_POINTS:
         low = np.argsort(y, kind="stable")[:MAX_POINTS // 2]
         recent = np.setdiff1d(np.arange(len(X) - MAX_POINTS, len(X)), low)
         keep = np.concatenate([low, recent[-(MAX_POINTS - len(low)):]])
         X, y = X[keep], y[keep]
     scale = float(y.std()) or 1.0
-    z = (y - y.mean()) / scale
-    Xe, Ce = _embed(X, periodic), _embed(candidates, periodic)
-    best: tuple[float, np.ndarray, np.ndarray, float] | None = None
-    for ls in LENGTH_SCALES:
-        ell2 = (ls * math.sqrt(X.shape[1])) ** 2
-        L = _chol(Xe, ell2, NUGGET)
-        if L.size == 0:
-            continue
-        a = _forward(L, z)
-        nll = 0.5 * float(a @ a) + float(np.log(np.diag(L)).sum())
-        if best is None or nll < best[0]:
-            best = (nll, L, _backward(L, a), ell2)
-    if best is None:
-        return candidates[0]
-    _, L, alpha, ell2 = best
-    return candidates[int(np.argmin(_lcb(Xe, L, alpha, Ce, ell2, beta)))]
+    return X, (y - y.mean()) / scale

@@ -239,3 +239,22 @@ def test_gp_lcb_picks_the_predicted_minimum_or_the_unknown() -> None:
     e = _embed(np.array([[0.01, 0.5], [0.99, 0.5], [0.51, 0.5]]), np.array([True, False]))
     assert abs(np.linalg.norm(e[0] - e[1]) - 0.02) < 1e-4  # across the wrap: near
     assert abs(np.linalg.norm(e[0] - e[2]) - 1 / np.pi) < 1e-9  # opposite: the diameter
+
+
+def test_ard_lengths_find_the_dimension_the_part_depends_on() -> None:
+    """Known answer: a part that varies along coordinate 2 only (a narrow dip, as the hdv
+    problem's speed margins along phi_H at the first knot), over 6-D: the fit gives coordinate
+    2 the shortest length scale, shorter than every other by 4x; a periodic coordinate gets
+    one length for its two embedded columns."""
+    from falsification.optimizers.surrogate import fit_lengths, modelled
+
+    rng = np.random.default_rng(0)
+    X = rng.random((120, 6))
+    y = 1.0 - np.exp(-0.5 * ((X[:, 2] - 0.6) / 0.05) ** 2)
+    periodic = np.array([False, True, False, False, False, False])
+    lengths = None
+    for _ in range(8):
+        lengths = fit_lengths(*modelled(X, y), periodic, lengths)
+    assert lengths is not None and lengths.shape == (6,)
+    others = np.delete(lengths, 2)
+    assert int(np.argmin(lengths)) == 2 and lengths[2] * 4 <= others.min()
