@@ -198,7 +198,7 @@ class ConjunctBandit:
         """The next point of a ``gp`` arm: the GP's lowest confidence bound over 128 uniform
         candidates and Gaussian perturbations (0.03, 0.1, 0.3) of the part's 3 best points.
         ``lengths[arm]``: the arm's per-dimension length scales (``kernel="ard"``), refit."""
-        from .surrogate import fit_lengths, lcb_pick, modelled
+        from .surrogate import ARD_FIT_POINTS, fit_lengths, lcb_pick, modelled
 
         dim = X.shape[1]
         best = X[np.argsort(col, kind="stable")[:3]]
@@ -208,7 +208,8 @@ class ConjunctBandit:
         if self.faces:
             cand = np.vstack([cand, _faces(best[:self.faces], periodic)])
         if self.kernel == "ard":
-            lengths[arm] = fit_lengths(*modelled(X, col), periodic, lengths.get(arm))
+            lengths[arm] = fit_lengths(*modelled(X, col, ARD_FIT_POINTS), periodic,
+                                       lengths.get(arm))
         return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta,
                         lengths=lengths.get(arm))[None, :]
 
@@ -227,9 +228,17 @@ def _faces(points: np.ndarray, periodic: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GpBandit(ConjunctBandit):
-    """The bandit with Gaussian-process arms (``local="gp"``, ``beta=3``): each play adds the
-    point of lowest ``mean - 3 sd`` of a GP model of the played part. Chosen on the tuning
+    """The bandit with Gaussian-process arms (``local="gp"``, ``beta=3``), per-dimension length
+    scales (``kernel="ard"``), the box's faces among the candidates (``faces=3``), a Latin
+    hypercube of 6 points first (``design="lhs"``, ``initial=6``) and stale arms rested
+    (``patience=20``): each play adds
+    the point of lowest ``mean - 3 sd`` of a GP model of the played part. Chosen on the tuning
     seeds 7 and 11 of ``python -m benchmarks.falsification`` (docs/FALSIFICATION.md)."""
 
     local: str = "gp"
     beta: float = 3.0
+    initial: int = 6
+    kernel: str = "ard"
+    faces: int = 3
+    design: str = "lhs"
+    patience: int = 20

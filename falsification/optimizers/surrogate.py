@@ -3,7 +3,8 @@
 Used by the bandit's ``local="gp"`` arms: the arm's part (one conjunct's robustness) is
 modelled over the unit cube by a GP with a squared-exponential kernel (a periodic coordinate
 embedded on a circle of circumference 1, so the distance wraps), its length scale picked from a
-short grid by marginal likelihood, and the next point is the candidate with the lowest
+short grid by marginal likelihood, or one length per dimension (ARD, :func:`fit_lengths`:
+the inputs are divided by the lengths, then the same kernel of length 1), and the next point is the candidate with the lowest
 ``mean - beta * sd``: where the part is predicted lowest, or uncertain enough that it might be
 lower. The linear algebra is a compiled loop (``edsr.jit.njit``): numpy's LAPACK calls run
 multi-threaded BLAS, which on a shared machine made one 300-point Cholesky take ~1 s.
@@ -23,8 +24,16 @@ LENGTH_SCALES = (0.1, 0.2, 0.4)
 NUGGET = 1e-6
 #: At most this many points are modelled (the lowest of the part, then the most recent).
 MAX_POINTS = 150
+#: The per-dimension length scales are fit on at most this many of the modelled points (the
+#: lowest half, then the most recent): the sweep's 2 d + 1 factorisations are the cost of a
+#: play, and (80 / 150)^3 of it is ~0.15; the model that picks the point uses them all.
+ARD_FIT_POINTS = 80
 #: Per-dimension length scales are kept within this range (unit coordinates).
 ARD_RANGE = (0.01, 20.0)
+#: Standard deviation of the log-normal prior on each per-dimension length scale, centred on
+#: the middle isotropic length ``0.2 sqrt(dim)``: with few distinct values a part does not
+#: pull a length to the ends of :data:`ARD_RANGE` unless the data insist.
+ARD_PRIOR_SD = math.log(4.0)
 
 
 @njit
@@ -124,12 +133,15 @@ def fit_lengths(X: np.ndarray, z: np.ndarray, periodic: np.ndarray,
     """Per-dimension length scales (unit coordinates) by marginal likelihood: from ``start``
     (or the best isotropic length of :data:`LENGTH_SCALES`), one sweep that tries each
     dimension's length halved and doubled (within :data:`ARD_RANGE`) and keeps what lowers
-    the negative log likelihood. Called once per play, a sweep continues the last play's."""
+    the negative log posterior (likelihood and the :data:`ARD_PRIOR_SD` prior). Called once
+    per play, a sweep continues the last play's."""
     dim = X.shape[1]
     Xe, cols = _embed(X, periodic), _columns(periodic)
+    centre = math.log(LENGTH_SCALES[1] * math.sqrt(dim))
 
     def nll(lengths: np.ndarray) -> float:
-        return _nll(np.ascontiguousarray(Xe / lengths[cols]), z, 1.0)[0]
+        prior = 0.5 * float((((np.log(lengths) - centre) / ARD_PRIOR_SD) ** 2).sum())
+        return _nll(np.ascontiguousarray(Xe / lengths[cols]), z, 1.0)[0] + prior
 
     if start is None:
         tries = [np.full(dim, ls * math.sqrt(dim)) for ls in LENGTH_SCALES]
@@ -173,13 +185,14 @@ def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: 
     return candidates[int(np.argmin(_lcb(Xe, L, _backward(L, a), Ce, ell2, beta)))]
 
 
-def modelled(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """At most :data:`MAX_POINTS` points (the lowest half, then the most recent) and their
+def modelled(X: np.ndarray, y: np.ndarray,
+             limit: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``limit`` points (the lowest half, then the most recent) and their
     standardised values."""
-    if len(X) > MAX_POINTS:
-        low = np.argsort(y, kind="stable")[:MAX_POINTS // 2]
-        recent = np.setdiff1d(np.arange(len(X) - MAX_POINTS, len(X)), low)
-        keep = np.concatenate([low, recent[-(MAX_POINTS - len(low)):]])
+    if len(X) > limit:
+        low = np.argsort(y, kind="stable")[:limit // 2]
+        recent = np.setdiff1d(np.arange(len(X) - limit, len(X)), low)
+        keep = np.concatenate([low, recent[-(limit - len(low)):]])
         X, y = X[keep], y[keep]
     scale = float(y.std()) or 1.0
     return X, (y - y.mean()) / scale

@@ -258,3 +258,40 @@ def test_ard_lengths_find_the_dimension_the_part_depends_on() -> None:
     assert lengths is not None and lengths.shape == (6,)
     others = np.delete(lengths, 2)
     assert int(np.argmin(lengths)) == 2 and lengths[2] * 4 <= others.min()
+
+
+def test_default_optimizer_climbs_the_part_that_the_minimum_hides(make_campaign) -> None:
+    """The default (``bandit_gp``: GP arms, per-dimension lengths, faces, LHS, patience) on the
+    plateau: every run falsified at budget 100; with the parts hidden (the control) it sees a
+    flat minimum and does no better than random (measured: 10/10 vs 1/10, random 3/10)."""
+    seen = _fr(make_campaign, "falsification.synthetic:plateau", DEFAULT_OPTIMIZER)
+    hidden = _fr(make_campaign, "falsification.synthetic:plateau(hide_parts=1)",
+                 DEFAULT_OPTIMIZER)
+    assert seen == 1.0 and hidden <= 0.5
+
+
+def test_gp_arm_patience_leaves_a_part_that_stalls(make_campaign) -> None:
+    """Known answer: ``decoy``'s first part draws the bandit (its minimum is near zero for its
+    spread) but never falsifies. A gp arm that has not improved its part for ``patience`` plays
+    is rested, so the arm of the part that leads to the ball gets played: at budget 40 (10 runs,
+    seed 3) patience 5 falsifies every run; without it (patience 0, the control) most runs stay
+    on the decoy (measured: 10/10 vs 3/10)."""
+    def fr(patience: int) -> float:
+        c = make_campaign("falsification.synthetic:decoy(floor=0.001,radius=0.08)",
+                          optimizer="bandit_gp", optimizer_options=(("patience", str(patience)),),
+                          budget=40, runs=10, seed=3)
+        return run_campaign(c).falsification_rate
+
+    assert fr(5) == 1.0
+    assert fr(0) <= 0.5
+
+
+def test_faces_put_one_coordinate_on_a_bound() -> None:
+    """``faces`` candidates: each of the points with one non-periodic coordinate at 0, then 1."""
+    from falsification.optimizers.bandit import _faces
+
+    x = np.array([[0.3, 0.6, 0.9]])
+    f = _faces(x, np.array([False, True, False]))
+    assert f.shape == (4, 3)
+    expected = [[0.0, 0.6, 0.9], [1.0, 0.6, 0.9], [0.3, 0.6, 0.0], [0.3, 0.6, 1.0]]
+    assert np.array_equal(f, np.array(expected))
