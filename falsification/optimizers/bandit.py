@@ -14,7 +14,9 @@ whose CMA-ES stops restarts from the best point seen for its part (shared across
 With ``local="gp"`` (the ``bandit_gp`` optimizer, the default of ``edsr falsify``) an arm is a
 Gaussian-process model of its part instead (:mod:`falsification.optimizers.surrogate`), refit
 on every point seen, and a play adds the one point of lowest lower confidence bound
-``mean - beta * sd`` among uniform candidates and perturbations of the part's best points.
+``mean - beta * sd`` among uniform candidates, perturbations of the part's best points and
+(``faces``) those points with one coordinate at a bound; ``bandit_gp`` fits one length scale
+per dimension (``kernel="ard"``) and rests an arm whose part has stalled (``patience``).
 
 The optimizer reads the per-conjunct robustness through ``evaluate.evaluate_parts`` (the
 campaign's evaluator provides it); given a plain ``evaluate`` it has one arm, the minimum.
