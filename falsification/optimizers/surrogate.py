@@ -6,8 +6,9 @@ embedded on a circle of circumference 1, so the distance wraps), its length scal
 short grid by marginal likelihood, or one length per dimension (ARD, :func:`fit_lengths`:
 the inputs are divided by the lengths, then the same kernel of length 1), and the next point
 is the candidate with the lowest ``mean - beta * sd``: where the part is predicted lowest, or
-uncertain enough that it might be lower. The linear algebra is a compiled loop (``edsr.jit.njit``): numpy's LAPACK calls run
-multi-threaded BLAS, which on a shared machine made one 300-point Cholesky take ~1 s.
+uncertain enough that it might be lower. The linear algebra is a compiled loop
+(``edsr.jit.njit``): numpy's LAPACK calls run multi-threaded BLAS, which on a shared machine
+made one 300-point Cholesky take ~1 s.
 """
 
 from __future__ import annotations
