@@ -74,8 +74,9 @@ class ConjunctBandit:
     faces : int
         The ``gp`` arms' candidates also include the projections of the part's ``faces`` best
         points (at most 3, the points the perturbations start from) onto every face of the box
-        (one coordinate, not a periodic one, set to its low or its high bound): an attack's amplitude, growth rate or onset often pushes a part
-        furthest at a bound. ``popsize`` and ``sigma0`` apply to ``cmaes`` arms only.
+        (one coordinate, not a periodic one, set to its low or its high bound): an attack's
+        amplitude, growth rate or onset often pushes a part furthest at a bound. ``popsize``
+        and ``sigma0`` apply to ``cmaes`` arms only.
     """
 
     initial: int = 0
