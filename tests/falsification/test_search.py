@@ -239,3 +239,59 @@ def test_gp_lcb_picks_the_predicted_minimum_or_the_unknown() -> None:
     e = _embed(np.array([[0.01, 0.5], [0.99, 0.5], [0.51, 0.5]]), np.array([True, False]))
     assert abs(np.linalg.norm(e[0] - e[1]) - 0.02) < 1e-4  # across the wrap: near
     assert abs(np.linalg.norm(e[0] - e[2]) - 1 / np.pi) < 1e-9  # opposite: the diameter
+
+
+def test_ard_lengths_find_the_dimension_the_part_depends_on() -> None:
+    """Known answer: a part that varies along coordinate 2 only (a narrow dip, as the hdv
+    problem's speed margins along phi_H at the first knot), over 6-D: the fit gives coordinate
+    2 the shortest length scale, shorter than every other by 4x; a periodic coordinate gets
+    one length for its two embedded columns."""
+    from falsification.optimizers.surrogate import fit_lengths, modelled
+
+    rng = np.random.default_rng(0)
+    X = rng.random((120, 6))
+    y = 1.0 - np.exp(-0.5 * ((X[:, 2] - 0.6) / 0.05) ** 2)
+    periodic = np.array([False, True, False, False, False, False])
+    lengths = None
+    for _ in range(8):
+        lengths = fit_lengths(*modelled(X, y), periodic, lengths)
+    assert lengths is not None and lengths.shape == (6,)
+    others = np.delete(lengths, 2)
+    assert int(np.argmin(lengths)) == 2 and lengths[2] * 4 <= others.min()
+
+
+def test_default_optimizer_climbs_the_part_that_the_minimum_hides(make_campaign) -> None:
+    """The default (``bandit_gp``: GP arms, per-dimension lengths, faces, LHS, patience) on the
+    plateau: every run falsified at budget 100; with the parts hidden (the control) it sees a
+    flat minimum and does no better than random (measured: 10/10 vs 1/10, random 3/10)."""
+    seen = _fr(make_campaign, "falsification.synthetic:plateau", DEFAULT_OPTIMIZER)
+    hidden = _fr(make_campaign, "falsification.synthetic:plateau(hide_parts=1)",
+                 DEFAULT_OPTIMIZER)
+    assert seen == 1.0 and hidden <= 0.5
+
+
+def test_gp_arm_patience_leaves_a_part_that_stalls(make_campaign) -> None:
+    """Known answer: ``decoy``'s first part draws the bandit (its minimum is near zero for its
+    spread) but never falsifies. A gp arm that has not improved its part for ``patience`` plays
+    is rested, so the arm of the part that leads to the ball gets played: at budget 40 (10 runs,
+    seed 3) patience 5 falsifies every run; without it (patience 0, the control) most runs stay
+    on the decoy (measured: 10/10 vs 3/10)."""
+    def fr(patience: int) -> float:
+        c = make_campaign("falsification.synthetic:decoy(floor=0.001,radius=0.08)",
+                          optimizer="bandit_gp", optimizer_options=(("patience", str(patience)),),
+                          budget=40, runs=10, seed=3)
+        return run_campaign(c).falsification_rate
+
+    assert fr(5) == 1.0
+    assert fr(0) <= 0.5
+
+
+def test_faces_put_one_coordinate_on_a_bound() -> None:
+    """``faces`` candidates: each of the points with one non-periodic coordinate at 0, then 1."""
+    from falsification.optimizers.bandit import _faces
+
+    x = np.array([[0.3, 0.6, 0.9]])
+    f = _faces(x, np.array([False, True, False]))
+    assert f.shape == (4, 3)
+    expected = [[0.0, 0.6, 0.9], [1.0, 0.6, 0.9], [0.3, 0.6, 0.0], [0.3, 0.6, 1.0]]
+    assert np.array_equal(f, np.array(expected))
