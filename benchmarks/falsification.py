@@ -86,10 +86,8 @@ def _box4() -> dict[str, Any]:
 
 def _repaired_box4() -> dict[str, Any]:
     d = _box4()
-    d["name"] = "box4_k3"
-    d["description"] = "eta_i in [0, 5], kappa_i in [0.5, 3.0]"
-    for c in "AB":
-        d["dims"][f"kappa_{c}"]["high"] = 3.0
+    d["name"] = "box4_repaired"
+    d["description"] = "eta_i in [0, 5], kappa_i in [0.5, 1.2] (edsr_box4_safe's box)"
     return d
 
 
@@ -119,11 +117,12 @@ PROBLEMS: tuple[Problem, ...] = (
                         "its lane's upper bound, A-U ellipse (the lane margin is a plateau)",
             controller="baseline", scenario="safe", space=_builtin("eq30"),
             spec="always((abs(eps_A) <= 3) and (lane_hi_A >= 0) and (b_A_U >= 0))"),
-    Problem(name="edsr_repaired_box4_k3_safe",
+    Problem(name="edsr_repaired_box4_safe",
             description="edsr_repaired near its boundary: eta_i in [0, 5], kappa_i in [0.5, "
-                        "3.0] (up to 6 kappa_bar), `safe`; on main's controller at the time of "
-                        "writing nothing in kappa <= 2.5 is falsified, so the failures lie in "
-                        "kappa_i in (2.5, 3] with a large eta_i (re-measure when the controller "
+                        "1.2] (up to 2.4 kappa_bar), `safe`. Re-measured for the repair with the "
+                        "trigger that saves solves and the backup law: random 2/10 (mean "
+                        "232.5); kappa_i in [0.5, 1.0] 0/10 (best 1.77), [0.5, 1.6] 10/10 at "
+                        "3.5, the old [0.5, 3.0] 10/10 at 1.3 (re-measure when the controller "
                         "changes)",
             controller="edsr_repaired", scenario="safe", space=_repaired_box4),
     Problem(name="edsr_stl_applied_input_safe",
