@@ -55,7 +55,7 @@ PAPER_STATES = {"A": (50.0, 4.0, 0.0, 29.0), "B": (20.0, 0.0, 0.0, 25.0),
 BASE = ("qp.on_infeasible=hold", "sim.stop_on_completion=false", "sim.t_final_s=5.0")
 
 #: Every ``qp.on_infeasible`` fallback (edsr.scenario.Qp), ``hold`` first (the shrink target).
-FALLBACKS = ("hold", "terminate", "brake")
+FALLBACKS = ("hold", "terminate", "brake", "backup")
 
 #: Environment variable naming the kernel every case runs on (``fast`` if unset): the mutation
 #: harness (:mod:`property_tests.mutants`) runs the suite with ``reference`` too.
