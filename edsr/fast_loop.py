@@ -130,7 +130,7 @@ from .qp.goldfarb_idnani import (
 )
 from .qp.problem import QpProblem, QpStatus, get_backend
 from .robust_set import robust_box
-from .safety_qp import backup_row_level, eq19_margin, previous_picks, soft_problem, vertex_row
+from .safety_qp import backup_softens, eq19_margin, previous_picks, soft_problem, vertex_row
 from .scenario import Scenario
 from .trajectory import BACKUP_LABELS, SAMPLE_LABELS, SAMPLE_SIGNALS, Termination
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
@@ -198,8 +198,8 @@ MODES = {"event": 0, "every_sample": 1, "never": 2}
 #: The kernel's buffers as named bundles (numba takes namedtuples of arrays):
 #: the controller's constants (float ``f`` and int ``j`` params, offsets ``F_*``/``J_*``; eq19's
 #: constraint ``spec``, bound params ``bprm``, box half-widths ``half``, uncertain ``cols``,
-#: and each QP row's backup level ``lvl``, :func:`backup_row_levels`),
-Consts = namedtuple("Consts", ["f", "j", "spec", "bprm", "half", "cols", "lvl"])
+#: and each QP row's slack column at each backup level ``slack``, :func:`backup_slack_columns`),
+Consts = namedtuple("Consts", ["f", "j", "spec", "bprm", "half", "cols", "slack"])
 #: the run's state, inputs and outputs (plant state ``y``, controller memory ``mem`` at offsets
 #: ``M_*``, per-sample record ``rec`` at ``R_*``, HDV ``draws`` and ``dist``, the grid and its
 #: signals as :class:`edsr.integrate.Record` has them, grid points so far ``n_grid``),
@@ -251,26 +251,22 @@ def qp_layout(scenario: Scenario) -> tuple[np.ndarray, int]:
     return cols, n_rows + n_clf
 
 
-def backup_row_levels(scenario: Scenario) -> np.ndarray:
-    """:func:`edsr.safety_qp.backup_row_level` of every row of the vertex-form QP, in
-    :func:`_prepare`'s order (each CBF row's vertex rows, then the CLF rows, level 0)."""
+def backup_slack_columns(scenario: Scenario) -> np.ndarray:
+    """(3, rows): the slack's column of every row of the vertex-form QP at backup level 1 and 2
+    (row 0 unused), in :func:`_prepare`'s order (each CBF row's vertex rows, then the CLF
+    rows): -1 where :func:`edsr.safety_qp.backup_softens`, else 0, as
+    :func:`edsr.safety_qp.soft_problem` writes it."""
     cols, n_rows = qp_layout(scenario)
     exact = scenario.cbf.lg_sign == "exact"
-    out = np.zeros(n_rows, dtype=np.int64)
+    out = np.zeros((3, n_rows))
     row = 0
     for r, name in enumerate(cbf.constraint_names(scenario)):
         n = 2 ** int((cols[r] >= 0).sum()) if exact else 1
-        out[row:row + n] = backup_row_level(name)
+        for level in (1, 2):
+            if backup_softens(name, level):
+                out[level, row:row + n] = -1.0
         row += n
     return out
-
-
-def backup_constant_parts(problem: QpProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                       np.ndarray]:
-    """P, q, lb, ub of the backup QP (eq20 plus the soft rows' slack t, :func:`edsr.safety_qp.
-    soft_problem`), from eq20's constant parts (:func:`qp_constant_parts`)."""
-    soft = soft_problem(problem, np.zeros(problem.G.shape[0], dtype=bool))
-    return soft.P, soft.q, soft.lb, soft.ub
 
 
 def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -570,15 +566,15 @@ def _advance(k: int, outcome: int, lp: Any, c: Any, s: Any, plant: Any) -> int:
 
 
 @njit(inline=True)
-def _backup_rows(level: int, G: np.ndarray, hq: np.ndarray, lvl: np.ndarray, Gb: np.ndarray,
+def _backup_rows(level: int, G: np.ndarray, hq: np.ndarray, slack: np.ndarray, Gb: np.ndarray,
                  hb: np.ndarray) -> None:
     """The rows of backup level ``level`` (``qp.on_infeasible = "backup"``) on 9 variables, as
-    :func:`edsr.safety_qp.soft_problem`: a row the level softens
-    (:func:`edsr.safety_qp.backup_softens`) gets -1 in the slack's column."""
+    :func:`edsr.safety_qp.soft_problem`: eq20's rows plus the slack's column
+    (:func:`backup_slack_columns`)."""
     for r in range(G.shape[0]):
         for q in range(G.shape[1]):
             Gb[r, q] = G[r, q]
-        Gb[r, G.shape[1]] = -1.0 if lvl[r] >= 3 - level else 0.0
+        Gb[r, G.shape[1]] = slack[level, r]
         hb[r] = hq[r]
 
 
@@ -621,7 +617,7 @@ def _run_samples(k: int, code: int, k_end: int, gi: Any, gib: Any, lp: Any, c: A
             if outcome == -1 and c.j[J_FALLBACK] == FALLBACK_BACKUP:
                 rec[k, R_BACKUP] = BACKUP_HELD
                 for level in range(1, 3):
-                    _backup_rows(level, G, hq, c.lvl, s.Gb, s.hb)
+                    _backup_rows(level, G, hq, c.slack, s.Gb, s.hb)
                     if _gi_status(gib, s.Gb, s.hb) == S_OPTIMAL:
                         rec[k, R_BACKUP] = level
                         outcome = 2
@@ -686,13 +682,15 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     rec, grid, sig = new_buffers(K, M)
     solve_s = np.zeros(K + 1)
     lp = Loop(y, mem, rec, draws, dist, grid, sig, np.zeros(1, dtype=np.int64))
-    c = Consts(f, j, spec, bprm, half, cols, backup_row_levels(sc))
+    c = Consts(f, j, spec, bprm, half, cols, backup_slack_columns(sc))
     s = Scratch(np.zeros((spec.shape[0], 10)), np.zeros((n_rows, 8)), np.zeros(n_rows),
                 np.zeros(8), np.zeros(cbf.N_R), np.zeros(4), np.zeros(N_HELD),
                 np.zeros((5, N_WORK)), np.zeros((n_rows, 9)), np.zeros(n_rows))
     problem = QpProblem(P=P, q=q, G=s.G, h=s.hq, lb=lb, ub=ub)
-    Pb, qb, lbb, ubb = backup_constant_parts(problem)
-    backup_problem = QpProblem(P=Pb, q=qb, G=s.Gb, h=s.hb, lb=lbb, ub=ubb)
+    # eq20 plus the soft rows' slack t (safety_qp.soft_problem); its rows are written per level
+    backup_problem = dataclasses.replace(
+        soft_problem(problem, np.zeros(n_rows, dtype=bool)), G=s.Gb, h=s.hb)
+    Pb, qb, lbb, ubb = backup_problem.P, backup_problem.q, backup_problem.lb, backup_problem.ub
     termination, t_complete = Termination.HORIZON, None
 
     def window(k0: int, k1: int) -> FastRun:
@@ -752,7 +750,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             if not res.status.usable and sc.qp.on_infeasible == "backup":
                 rec[k, R_BACKUP] = BACKUP_HELD
                 for level in (1, 2):
-                    _backup_rows(level, s.G, s.hq, c.lvl, s.Gb, s.hb)
+                    _backup_rows(level, s.G, s.hq, c.slack, s.Gb, s.hb)
                     res = backend.solve(backup_problem)
                     solve_s[k] += res.solve_s
                     if res.status.usable:

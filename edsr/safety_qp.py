@@ -149,32 +149,27 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
                        row_names=(*names, *([""] * (len(G_rows) - n_cbf))))
 
 
-#: ``qp.on_infeasible = "backup"``: the CBF rows each level makes soft, by the vehicle pair a
-#: row involves. Level 1 softens the rows with H (the one vehicle the CAVs can neither predict
-#: nor influence); level 2 softens every pair row, so that only each CAV's own rows, eq2's
-#: speed and eq3's lane barriers, stay hard: their feasibility within eq2's input box is the
-#: claim ``repaired_backup_feasible`` (docs/REPAIR.md, "The backup law"). A soft row is
-#: G xi <= h + t with one shared slack t >= 0 costing :data:`BACKUP_SOFT_WEIGHT` t^2 (the least
-#: uniform violation: best effort, not a guarantee). The CLF rows (with their slacks) and the
-#: input box are kept at every level. Both kernels (:func:`backup_softens`,
-#: :func:`soft_problem`, ``fast_loop.backup_row_levels``).
-BACKUP_ROW_LEVEL = {"own": 0, "pair": 1, "H": 2}
+# ``qp.on_infeasible = "backup"``: the CBF rows each level makes soft, by the vehicle pair a
+# row involves (:func:`backup_softens`). Level 1 softens the rows with H (the one vehicle the
+# CAVs can neither predict nor influence); level 2 softens every pair row, so that only each
+# CAV's own rows, eq2's speed and eq3's lane barriers, stay hard: their feasibility within
+# eq2's input box is the claim ``repaired_backup_feasible`` (docs/REPAIR.md, "The backup
+# law"). A soft row is G xi <= h + t with one shared slack t >= 0 costing
+# :data:`BACKUP_SOFT_WEIGHT` t^2 (the least uniform violation: best effort, not a guarantee).
+# The CLF rows (with their slacks) and the input box are kept at every level. Both kernels
+# (:func:`backup_softens`, :func:`soft_problem`, ``fast_loop.backup_slack_columns``).
+
 #: Weight of the soft rows' slack t in the backup QP's cost (w t^2; the inputs weigh ~1).
 BACKUP_SOFT_WEIGHT = 1e4
 
 
-def backup_row_level(name: str) -> int:
-    """:data:`BACKUP_ROW_LEVEL` of a CBF row of :func:`edsr.cbf.constraint_names`: 0 for a
-    CAV's own speed or lane row, 2 for an ellipse row around H, 1 for the other ellipses."""
-    if name.startswith(("v_", "lane_")):
-        return BACKUP_ROW_LEVEL["own"]
-    return BACKUP_ROW_LEVEL["H"] if name.endswith("-H") else BACKUP_ROW_LEVEL["pair"]
-
-
 def backup_softens(name: str, level: int) -> bool:
-    """Whether backup level ``level`` (1 or 2) makes the CBF row ``name`` soft: level 1 the
-    rows of level 2 (with H), level 2 every pair row (level >= 1); own rows never."""
-    return backup_row_level(name) >= 3 - level
+    """Whether backup level ``level`` (1 or 2) makes the CBF row ``name`` (of
+    :func:`edsr.cbf.constraint_names`) soft: level 1 the ellipse rows around H, level 2 every
+    ellipse row; a CAV's own speed (``v_*``) or lane (``lane_*``) row never."""
+    if name.startswith(("v_", "lane_")):
+        return False
+    return level == 2 or name.endswith("-H")
 
 
 def backup_soft_mask(row_names: Sequence[str], level: int) -> np.ndarray:

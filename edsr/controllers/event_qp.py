@@ -121,7 +121,7 @@ class EventDrivenQp:
                                                    backup_soft_mask(qp.row_names, level)))
             if res.status.usable:
                 return res.z[:4].copy(), res.z[4:8].copy(), BACKUP_LABELS[level]
-        return xi_prev.copy(), np.full(4, np.nan), BACKUP_LABELS[3]
+        return xi_prev.copy(), np.full(4, np.nan), "held"
 
     def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
                      rho_b: float) -> tuple[float, float, float, float]:
