@@ -57,13 +57,14 @@ F11 = ("F11/F12: an HDV that leaves its lane into B's (F11) or closes on A from 
 
 
 @functools.lru_cache(maxsize=512)
-def _results(case: Case) -> dict[str, PropertyResult]:
+def _results(case: Case) -> tuple[dict[str, PropertyResult], bool]:
+    """Every check of :data:`CHECKS` on the case's run, and whether its HDV kept its lane."""
     traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
-    return {name: check(traj) for name, check in CHECKS.items()}
+    return {name: check(traj) for name, check in CHECKS.items()}, hdv_keeps_its_lane(traj)
 
 
 def _assert_held(prop: str, case: Case) -> None:
-    result = _results(case)[prop]
+    result = _results(case)[0][prop]
     note(f"{CONTROLLER}: {result}")
     assert result.held, (f"{prop} violated for {CONTROLLER}: {result.detail}\n"
                          f"reproduce: {case.command(CONTROLLER)}")
@@ -199,6 +200,5 @@ def test_repaired_forward_invariance_while_the_hdv_keeps_its_lane(case: Case) ->
     F11's HDVs drive out of it into B (B-H < 0; every unsafe run of a random 400 was one); an
     HDV inside its lane that closes from behind (F12) makes eq20 infeasible, and the backup
     keeps every barrier there."""
-    traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
-    assume(hdv_keeps_its_lane(traj))
+    assume(_results(case)[1])
     _assert_held("forward_invariance", case)
