@@ -137,7 +137,7 @@ class ConjunctBandit:
 
         def new_arm(k: int) -> Any:
             A = parts_matrix()
-            col = A.min(axis=1) if k == m else A[:, k]
+            col = _part(A, k, m)
             x0 = X[int(np.argmin(col))]
             if k in arms:  # a restart: from the best point, with a fresh step size
                 x0 = np.where(rng.random(dim) < 0.5, x0, rng.random(dim))
@@ -161,13 +161,13 @@ class ConjunctBandit:
             total = plays.sum() + 1
             scores = []
             for k in candidates:
-                col = A.min(axis=1) if k == m else A[:, k]
+                col = _part(A, k, m)
                 sd = float(col.std()) or 1.0
                 bonus = self.explore * math.sqrt(math.log(total + 1) / (plays[k] + 1))
                 scores.append(float(col.min()) / sd - bonus)
             k = candidates[int(np.argmin(scores))]
             if self.local == "gp":
-                col = A.min(axis=1) if k == m else A[:, k]
+                col = _part(A, k, m)
                 batch = np.vstack([self._gp_point(np.asarray(X), col, periodic, rng,
                                                   lengths, k),
                                    rng.random((self.uniform, dim))])
@@ -175,14 +175,14 @@ class ConjunctBandit:
                 X += list(batch)
                 P += list(parts)
                 plays[k] += 1
-                new = parts.min(axis=1) if k == m else parts[:, k]
+                new = _part(parts, k, m)
                 stale[k] = 0 if new.min() < col.min() else stale[k] + 1
                 continue
             es = arms.get(k)
             if es is None or es.stop() or (self.patience and stale[k] >= self.patience):
                 es = arms[k] = new_arm(k)
                 stale[k] = 0
-            before = float((A.min(axis=1) if k == m else A[:, k]).min())
+            before = float(_part(A, k, m).min())
             cand = es.ask()
             batch = np.asarray(cand, dtype=float)
             batch = np.where(periodic, np.mod(batch, 1.0), np.clip(batch, 0.0, 1.0))
@@ -190,7 +190,7 @@ class ConjunctBandit:
             parts = ask(batch)
             X += list(batch)
             P += list(parts)
-            values = (parts.min(axis=1) if k == m else parts[:, k])[:len(cand)]
+            values = _part(parts, k, m)[:len(cand)]
             es.tell(cand, [float(v) for v in values])
             plays[k] += 1
             stale[k] = 0 if values.min() < before else stale[k] + 1
@@ -215,6 +215,12 @@ class ConjunctBandit:
                                        lengths.get(arm))
         return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta,
                         lengths=lengths.get(arm))[None, :]
+
+
+def _part(parts: np.ndarray, k: int, m: int) -> np.ndarray:
+    """Column k of a (points, m) matrix of part robustness; arm ``k == m`` is the whole
+    requirement, the minimum over the parts."""
+    return parts.min(axis=1) if k == m else parts[:, k]
 
 
 def _faces(points: np.ndarray, periodic: np.ndarray) -> np.ndarray:
