@@ -101,9 +101,12 @@ BROKEN = [
     # edsr_repaired as the unbroken reference: each repair undone, or its compensator broken
     pytest.param("edsr", (*REPAIR, "compensator.error=v_d"), "edsr_repaired",
                  "qp_feasibility", ANY_HDV, id="repaired-reference-model-removed"),
-    # Not here: trigger.lookahead=false. On the acceptance runs trigger_promise fails 30/30
-    # without it (e_y leaves w_y between skipped samples), but on the attack-free generated
-    # cases the search finds no case within the budget; docs/FINDINGS.md, quality.
+    # the lookahead watches e_y's drift between samples, which the HDV's lateral disturbance
+    # drives: searched at the paper's full bounds (with any HDV the search's 15 cases all
+    # held, its mutations staying near one scripted HDV)
+    pytest.param("edsr", (*REPAIR, "trigger.lookahead=false"), "edsr_repaired",
+                 "trigger_promise", worst_case_disturbance_hdv(),
+                 id="repaired-trigger-lookahead-removed"),
     # Not here any more: estimator.init=paper. With nu sized to the disturbance, the paper's
     # h(t0) = 0 leaves e_dot(t0+) within nu (|e_dot_y(t0+)| <= d_bar_y + v_H |phi_H(t0)|), so
     # eq18 holds and nothing catches it; it is no bug under these bounds (docs/FINDINGS.md).
