@@ -111,7 +111,7 @@ class Check(Verdict):
         """Plain dict for ``--json``."""
         return {"name": self.name, "status": self.status.value, "old": self.old, "new": self.new,
                 "detail": self.detail, "kind": self.kind, "case": self.case,
-                "seed": self.seed, "metric": self.metric}
+                "seed": self.seed, "metric": self.metric, "vacuous": self.vacuous}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -296,9 +296,10 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     """
     label = f"{case}[seed={seed}]"
 
-    def check(metric: str, status: GateStatus, o: Any, n: Any, detail: str) -> Check:
+    def check(metric: str, status: GateStatus, o: Any, n: Any, detail: str,
+              vacuous: bool = False) -> Check:
         return Check(name=f"{label}.{metric}", status=status, old=o, new=n, detail=detail,
-                     case=case, seed=seed, metric=metric)
+                     case=case, seed=seed, metric=metric, vacuous=vacuous)
 
     checks: list[Check] = []
     r0, r1 = old["safety_robustness"], new["safety_robustness"]
@@ -361,19 +362,30 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
         p1 = new["properties"][name]
         p0 = old["properties"].get(name)
         metric = f"property:{name}"
+        # a property's margin is inf exactly when it held vacuously (edsr.verdict.Verdict)
+        vac1 = p1["margin"] == math.inf
         if p0 is None:
             checks.append(check(metric, GateStatus.PASS, None, p1["held"],
-                                "not in the baseline (pin it with `edsr gate --update`)"))
+                                "not in the baseline (pin it with `edsr gate --update`)",
+                                vacuous=vac1))
         elif p0["held"] and not p1["held"]:
             checks.append(check(metric, GateStatus.FAIL, True, False, f"held, now violated: "
                                                              f"{p1['detail']}"))
         elif p1["held"] and not p0["held"]:
             checks.append(check(metric, GateStatus.IMPROVED, False, True,
-                                f"was violated, now holds: {p1['detail']}"))
+                                f"was violated, now holds: {p1['detail']}", vacuous=vac1))
+        elif vac1 and p0["margin"] != math.inf:
+            # judged in the baseline, no longer judged: a check that cannot fail is no pass
+            checks.append(check(metric, GateStatus.FAIL, p0["margin"], p1["margin"],
+                                f"held (margin {p0['margin']:.4g}), now only vacuously: "
+                                f"{p1['detail']}"))
+        elif p1["held"] and p0["margin"] == math.inf and not vac1:
+            checks.append(check(metric, GateStatus.IMPROVED, p0["margin"], p1["margin"],
+                                f"held vacuously, now judged and holds: {p1['detail']}"))
         else:
             checks.append(check(metric, GateStatus.PASS, p0["held"], p1["held"],
                                 ("holds" if p1["held"] else "violated, as in the baseline")
-                                + f" (margin {p1['margin']:.4g})"))
+                                + f" (margin {p1['margin']:.4g})", vacuous=vac1))
     return checks
 
 

@@ -407,7 +407,7 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
             first_t = t_bad if first_t is None else min(first_t, t_bad)
     if best is None:
         return PropertyResult(name="trigger_promise", held=True, margin=math.inf,
-                              first_violation_t=None,
+                              first_violation_t=None, vacuous=True,
                               detail=f"vacuous: nothing at t >= {t_from_s:g}s; {_run_note(traj)}")
     m, t_m, where, j = best
     name = ("e_" if j < 4 else "e_dot_") + labels[j % 4]

@@ -27,6 +27,7 @@ Example
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -91,3 +92,6 @@ class Verdict:
                              f"first_violation_t={self.first_violation_t!r}")
         if self.vacuous and not self.held:
             raise ValueError(f"{self.name}: a vacuous verdict holds, got held={self.held!r}")
+        if self.margin is not None and (self.margin == math.inf) != self.vacuous:
+            raise ValueError(f"{self.name}: the margin is inf exactly when the verdict is "
+                             f"vacuous, got margin={self.margin!r}, vacuous={self.vacuous!r}")

@@ -150,7 +150,8 @@ F12_CASE = Case(
 #: behind A at 28.2), each re-solved with H's rows soft (level 1), and no barrier fails (min A-U
 #: 0.576, A-H 1.24). Before the trigger (cbf.alpha_gain = 1): 16 unusable from 4.20 s (A-H
 #: against lane_hi_A); holding the last input then, lane_hi_B < 0 from 4.998 s.
-F12_PIN = {"first_infeasible_s": 4.55, "infeasible": 9, "min_barrier": ("A-U", 0.5757)}
+F12_PIN = {"first_infeasible_s": 4.55, "infeasible": 9}
+F12_MIN_BARRIER = ("A-U", 0.5757)
 
 
 def test_f12_counterexample_is_pinned() -> None:
@@ -162,7 +163,7 @@ def test_f12_counterexample_is_pinned() -> None:
     assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)
     assert traj.qp_infeasible == F12_PIN["infeasible"]
     _backup_used_on_every_infeasible_solve(traj, "soft_H")
-    name, value = F12_PIN["min_barrier"]
+    name, value = F12_MIN_BARRIER
     assert fi.held
     assert fi.detail.startswith(f"min barrier {name}=")
     assert float(traj.barriers()[name].min()) == pytest.approx(value, abs=0.01)

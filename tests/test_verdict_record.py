@@ -12,7 +12,7 @@ import pytest
 
 from ci.gate import Check as GateCheck
 from ci.gate import GateStatus
-from edsr.properties import PropertyResult, speed_error_uub
+from edsr.properties import PROPERTIES, PropertyResult, speed_error_uub, trigger_promise
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import TERMINATIONS, Termination
@@ -61,6 +61,18 @@ def test_vacuous_is_an_explicit_field(short_run) -> None:
     assert {r["name"]: r["vacuous"] for r in out["conclusions"]}["uub"] is True
 
 
+def test_every_vacuous_path_says_so(short_run) -> None:
+    """Each property's "nothing to check" path sets ``vacuous`` (with margin inf): the gate
+    fails a property that was judged and is now only vacuous, so a path that forgot the flag
+    would hide that. trigger_promise's did until 2026-12-20."""
+    late = trigger_promise(short_run, t_from_s=10.0)  # nothing at t >= 10 s in a 0.2 s run
+    assert late.held and late.vacuous and late.margin == math.inf
+    assert late.detail.startswith("vacuous:")
+    for name, check in PROPERTIES.items():
+        res = check(short_run)
+        assert res.vacuous == res.detail.startswith("vacuous:"), (name, res.detail)
+
+
 def test_the_audit_takes_vacuous_from_the_record_not_the_wording(monkeypatch) -> None:
     # a vacuous property whose detail does not start with "vacuous" is still vacuous
     from verification import audit
@@ -68,7 +80,7 @@ def test_the_audit_takes_vacuous_from_the_record_not_the_wording(monkeypatch) ->
     p = PropertyResult(name="speed_error_uub", held=True, margin=math.inf, vacuous=True,
                        detail="nothing to check after the run's end")
     assert audit._from_property(p, name="uub", source="s").vacuous
-    q = dataclasses.replace(p, vacuous=False, detail="vacuous-looking text")
+    q = dataclasses.replace(p, vacuous=False, margin=1.0, detail="vacuous-looking text")
     assert not audit._from_property(q, name="uub", source="s").vacuous
 
 
@@ -76,6 +88,10 @@ def test_the_audit_takes_vacuous_from_the_record_not_the_wording(monkeypatch) ->
     ({"held": True, "margin": -0.1}, "margin >= 0"),
     ({"held": True, "first_violation_t": 1.0}, "no violation time"),
     ({"held": False, "vacuous": True}, "a vacuous verdict holds"),
+    # a vacuous verdict's margin is inf, and inf only a vacuous one's: the gate and the
+    # audit read vacuity from either
+    ({"held": True, "margin": math.inf}, "inf exactly when"),
+    ({"held": True, "margin": 0.5, "vacuous": True}, "inf exactly when"),
 ])
 def test_a_contradictory_verdict_is_refused(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):

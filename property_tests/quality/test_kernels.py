@@ -37,9 +37,9 @@ def _disagreement(name: str, controller: str) -> float:
         centre, half = robust_box(x, xbar, sc)
         b, c, gmin, gmax = robust_arrays(centre, half, h, sc)
         ref = robust_rows(x, xbar, h, sc)
-        for got, want in ((b, [r.b for r in ref]), (c, [r.c for r in ref]),
-                          (gmin, [r.gmin for r in ref]), (gmax, [r.gmax for r in ref])):
-            got, want = np.asarray(got, float), np.asarray(want, float)
+        for fast, slow in ((b, [r.b for r in ref]), (c, [r.c for r in ref]),
+                           (gmin, [r.gmin for r in ref]), (gmax, [r.gmax for r in ref])):
+            got, want = np.asarray(fast, float), np.asarray(slow, float)
             scale = 1.0 + np.abs(want)
             worst = max(worst, float(np.nanmax(np.abs(got - want) / scale)))
     return worst

@@ -141,3 +141,32 @@ def test_a_case_or_seed_without_baseline_fails(tmp_path, missing) -> None:
     assert code == 1
     fails = by_status(rep, "fail")
     assert len(fails) == 1 and "--update" in next(iter(fails.values()))["detail"]
+
+
+def test_a_property_that_is_now_only_vacuous_fails(tmp_path, monkeypatch) -> None:
+    """The plant: UUB judged from a settling time past every run's end (a unit slip, say), so
+    it can no longer fail. It still "holds", vacuously; the gate must not call that a pass
+    where the baseline judged it (paper_drivable-edsr_repaired's runs reach t_settle)."""
+    from edsr import properties
+
+    cases = [{"name": "paper_drivable-edsr_repaired", "scenario": "paper_drivable",
+              "controller": "edsr_repaired", "seeds": [0]},
+             {"name": "paper-edsr", "scenario": "paper", "controller": "edsr", "seeds": [0]}]
+    cfg = write_config(tmp_path / "gate.toml", cases, baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg))  # positive control: unplanted, it passes
+    assert code == 0, by_status(rep, "fail")
+    row = {c["name"]: c for c in rep["checks"]}[
+        "paper_drivable-edsr_repaired[seed=0].property:speed_error_uub"]
+    assert row["status"] == "pass" and row["vacuous"] is False
+    # paper-edsr's run ends at 0.05 s, before t_settle: vacuous in the baseline and now
+    same = {c["name"]: c for c in rep["checks"]}["paper-edsr[seed=0].property:speed_error_uub"]
+    assert same["status"] == "pass" and same["vacuous"] is True
+    monkeypatch.setitem(properties.PROPERTIES, "speed_error_uub", lambda traj: (
+        properties.speed_error_uub(traj, signal="compensator", t_settle_s=1e3)))
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1
+    fails = by_status(rep, "fail")
+    assert list(fails) == ["paper_drivable-edsr_repaired[seed=0].property:speed_error_uub"]
+    row = fails["paper_drivable-edsr_repaired[seed=0].property:speed_error_uub"]
+    assert row["vacuous"] is False and "now only vacuously" in row["detail"]
+    assert row["old"] > 0 and row["new"] is None  # inf, which strict JSON writes as null
