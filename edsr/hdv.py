@@ -15,9 +15,10 @@ Example
 
 from __future__ import annotations
 
-import bisect
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .dynamics import unicycle_rates
 from .jit import njit
@@ -86,9 +87,17 @@ class HdvDriver:
             return np.array([u_rand, drivable_steer(
                 float(x_h[1]), float(x_h[2]), float(phi_rand), sp.drivable_k_y,
                 sp.drivable_k_theta, sp.drivable_noise, sp.lane_y_m, plo, phi_hi)])
-        t = k * self._ts
-        j = max(0, bisect.bisect_right(sp.script_knots_s, t + 1e-12) - 1)
+        j = int(held_knot(sp.script_knots_s, k * self._ts))
         return np.array([sp.script_u[j], sp.script_phi[j]])
+
+
+def held_knot(knots_s: Sequence[float], t_s: ArrayLike) -> np.ndarray:
+    """Index of the last knot at or before each time ``t_s`` (s; a knot counts from 1e-12 s
+    before it, so a sample time that rounding put just short of a knot still reaches it),
+    0 before the first: a piecewise-constant script's value at ``t_s``."""
+    j = np.searchsorted(np.asarray(knots_s, dtype=float), np.asarray(t_s, dtype=float) + 1e-12,
+                        side="right") - 1
+    return np.clip(j, 0, len(knots_s) - 1)
 
 
 def accel_signal(spec: Hdv, t_s: np.ndarray) -> np.ndarray:
@@ -98,8 +107,7 @@ def accel_signal(spec: Hdv, t_s: np.ndarray) -> np.ndarray:
     values = np.asarray(spec.accel_script, dtype=float)
     if spec.accel_script_interp == "linear":
         return np.interp(t_s, knots, values)
-    j = np.searchsorted(knots, t_s + 1e-12, side="right") - 1
-    return values[np.clip(j, 0, len(values) - 1)]
+    return values[held_knot(spec.accel_script_knots_s, t_s)]
 
 
 @njit(inline=True)

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from edsr.hdv import HdvDriver
+from edsr.hdv import HdvDriver, held_knot
 from edsr.scenario import Hdv
 
 
@@ -69,6 +69,15 @@ def test_accel_script_replaces_only_the_acceleration_draw(interp: str) -> None:
     x_h = np.array([10.0, 4.3, 0.01, 28.0])
     for k in range(41):
         np.testing.assert_array_equal(table[k, 0], scripted.inputs(k, x_h)[0])
+
+
+def test_a_held_knot_is_the_last_at_or_before_t() -> None:
+    """The one lookup of both scripts (u_H/phi_H and the drivable HDV's acceleration): held
+    before the first knot and after the last, a knot reached from 1e-12 s before it."""
+    knots = (0.0, 2.5, 5.0)
+    t = np.array([-1.0, 0.0, 2.5 - 1e-9, 2.5 - 1e-13, 2.5, 4.99, 5.0, 7.0])
+    assert held_knot(knots, t).tolist() == [0, 0, 0, 1, 1, 1, 2, 2]
+    assert int(held_knot((0.0, 0.15), 3 * 0.05)) == 1  # a scalar time gives one index
 
 
 def test_accel_script_is_checked() -> None:
