@@ -353,12 +353,7 @@ def integrate_sample(y: np.ndarray, dt: float, n_steps: int, held: np.ndarray,
         tau3 = (t_m + dt) - t_k
         _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, reference_speed(ra0, dua, tau),
              reference_speed(rb0, dub, tau), k1)
-        for i in range(2):
-            sig[n, S_GAMMA + i] = k1[N_Y + S_GAMMA + i]
-            sig[n, S_GHAT + i] = k1[N_Y + S_GHAT + i]
-            sig[n, S_UAPP + i] = k1[N_Y + S_UAPP + i]
-        for i in range(4):
-            sig[n, S_EDOT + i] = k1[8 + i] - k1[16 + i]
+        _store_signals(k1, sig[n])
         if not rk4:
             for i in range(N_Y):
                 ys[i] = y[i] + dt * k1[i]
@@ -399,9 +394,16 @@ def point_signals(y: np.ndarray, t: float, held: np.ndarray, comp: np.ndarray,
     else:
         vd_a, vd_b = kc.vd, kc.vd
     _rhs(y, held, tp, 0, comp, use_held, fu0, fu1, kc, vd_a, vd_b, out)
+    _store_signals(out, sig_row)
+
+
+@njit(inline=True)
+def _store_signals(deriv: np.ndarray, sig_row: np.ndarray) -> None:
+    """The :data:`SIGNALS` of one point from :func:`_rhs`'s output there: gamma, gamma_hat
+    and the applied input (its extra outputs past the state rates) and e_dot = x_H' - xbar'."""
     for i in range(2):
-        sig_row[S_GAMMA + i] = out[N_Y + S_GAMMA + i]
-        sig_row[S_GHAT + i] = out[N_Y + S_GHAT + i]
-        sig_row[S_UAPP + i] = out[N_Y + S_UAPP + i]
+        sig_row[S_GAMMA + i] = deriv[N_Y + S_GAMMA + i]
+        sig_row[S_GHAT + i] = deriv[N_Y + S_GHAT + i]
+        sig_row[S_UAPP + i] = deriv[N_Y + S_UAPP + i]
     for i in range(4):
-        sig_row[S_EDOT + i] = out[Y_X_H + i] - out[Y_X_XBAR + i]
+        sig_row[S_EDOT + i] = deriv[Y_X_H + i] - deriv[Y_X_XBAR + i]
