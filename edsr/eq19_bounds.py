@@ -284,20 +284,13 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
             nan = nan or g != g
         for thi in (til, tih):
             ci, sn_i = math.cos(thi), math.sin(thi)
-            # phi_i column: (-ddx)(-v s_i) + (-ddy)(v c_i), linear in dx and dy
-            px_lo, px_hi, py_lo, py_hi = math.inf, -math.inf, math.inf, -math.inf
-            for q in range(4):
-                px = (-ddxs[q]) * (-vi * sn_i)
-                py = (-ddys[q]) * (vi * ci)
-                px_lo, px_hi = min(px_lo, px), max(px_hi, px)
-                py_lo, py_hi = min(py_lo, py), max(py_hi, py)
-                nan = nan or px != px or py != py
-            g = px_lo + py_lo
-            if g < gmn1:
-                gmn1, gmag_mn1 = g, abs(px_lo) + abs(py_lo)
-            g = px_hi + py_hi
-            if g > gmx1:
-                gmx1, gmag_mx1 = g, abs(px_hi) + abs(py_hi)
+            # phi_i column: (-ddx)(-v s_i) + (-ddy)(v c_i) = ddx (v s_i) + ddy (-v c_i)
+            g_lo, g_hi, m_lo, m_hi, bad = _corner_range(ddxs, ddys, vi * sn_i, -(vi * ci))
+            nan = nan or bad
+            if g_lo < gmn1:
+                gmn1, gmag_mn1 = g_lo, m_lo
+            if g_hi > gmx1:
+                gmx1, gmag_mx1 = g_hi, m_hi
             for vj in (vjl, vjh):
                 for cj, sj_ in ((cj_lo, sj_lo), (cj_hi, sj_hi)):
                     if is_h:
@@ -333,19 +326,13 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
                         c_min, c_mag = cand, x_mag + y_mag + k_alpha
                     if is_cav and thi == til:
                         # phi_j column: ddx (-v_j s_j) + ddy (v_j c_j); independent of theta_i
-                        jx_lo, jx_hi, jy_lo, jy_hi = math.inf, -math.inf, math.inf, -math.inf
-                        for q in range(4):
-                            jx = ddxs[q] * (-vj * sj_)
-                            jy = ddys[q] * (vj * cj)
-                            jx_lo, jx_hi = min(jx_lo, jx), max(jx_hi, jx)
-                            jy_lo, jy_hi = min(jy_lo, jy), max(jy_hi, jy)
-                        nan = nan or jx_lo != jx_lo or jy_lo != jy_lo
-                        g = jx_lo + jy_lo
-                        if g < gmn2:
-                            gmn2, gmag_mn2 = g, abs(jx_lo) + abs(jy_lo)
-                        g = jx_hi + jy_hi
-                        if g > gmx2:
-                            gmx2, gmag_mx2 = g, abs(jx_hi) + abs(jy_hi)
+                        g_lo, g_hi, m_lo, m_hi, bad = _corner_range(ddxs, ddys, -vj * sj_,
+                                                                    vj * cj)
+                        nan = nan or bad
+                        if g_lo < gmn2:
+                            gmn2, gmag_mn2 = g_lo, m_lo
+                        if g_hi > gmx2:
+                            gmx2, gmag_mx2 = g_hi, m_hi
     if nan:
         out_c[r] = math.nan
         for col in range(4):
@@ -360,6 +347,23 @@ def _ellipse_row(r: int, i: int, j: int, centre: np.ndarray, half: np.ndarray, h
     if is_cav:
         out_gmin[r, 2 * j + 1] = _widen_min(gmn2, gmag_mn2)
         out_gmax[r, 2 * j + 1] = _widen_max(gmx2, gmag_mx2)
+
+
+@njit(inline=True)
+def _corner_range(ddxs: np.ndarray, ddys: np.ndarray, ax: float,
+                  ay: float) -> tuple[float, float, float, float, bool]:
+    """Bounds of a steering column ddx ax + ddy ay over the four (dx, dy) corners: each term
+    is linear in its own coordinate, so its range is over the corners alone. Returns (low,
+    high, the magnitudes of the low and the high terms for the rounding widening, any NaN)."""
+    x_lo, x_hi, y_lo, y_hi = math.inf, -math.inf, math.inf, -math.inf
+    bad = False
+    for q in range(4):
+        px = ddxs[q] * ax
+        py = ddys[q] * ay
+        x_lo, x_hi = min(x_lo, px), max(x_hi, px)
+        y_lo, y_hi = min(y_lo, py), max(y_hi, py)
+        bad = bad or px != px or py != py
+    return (x_lo + y_lo, x_hi + y_hi, abs(x_lo) + abs(y_lo), abs(x_hi) + abs(y_hi), bad)
 
 
 #: One ellipse row's constants for :func:`_ellipse_point`: the HDV model's h_x, h_y, the
