@@ -237,15 +237,16 @@ def _faces(points: np.ndarray, periodic: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GpBandit(ConjunctBandit):
-    """The bandit with Gaussian-process arms (``local="gp"``, ``beta=3``), per-dimension length
+    """The bandit with Gaussian-process arms (``local="gp"``, ``beta=4``), per-dimension length
     scales (``kernel="ard"``), the box's faces among the candidates (``faces=3``), a Latin
     hypercube of 6 points first (``design="lhs"``, ``initial=6``) and stale arms rested
     (``patience=20``): each play adds
-    the point of lowest ``mean - 3 sd`` of a GP model of the played part. Chosen on the tuning
-    seeds 7 and 11 of ``python -m benchmarks.falsification`` (docs/FALSIFICATION.md)."""
+    the point of lowest ``mean - 4 sd`` of a GP model of the played part. Chosen on the tuning
+    seeds 7 and 11 of ``python -m benchmarks.falsification``, beta then re-chosen on seeds 1-6
+    and checked on the held-out seeds 20-25 (docs/FALSIFICATION.md)."""
 
     local: str = "gp"
-    beta: float = 3.0
+    beta: float = 4.0
     initial: int = 6
     kernel: str = "ard"
     faces: int = 3
