@@ -17,6 +17,12 @@ JSON: ``{"problems": [{"name", "dimension", "random_fr", "results": {"<optimizer
 ``description``, ``controller``, ``scenario``, ``space``, ``spec`` and ``default_vs_random``
 (the default's FR minus random's, and its mean over random's mean), and at the top level
 ``budget``, ``runs``, ``seed`` and ``wall_s``.
+
+``--seeds 0-6`` runs every cell on each seed and pools their runs (a 10-run mean of one seed is
+noisy: docs/FALSIFICATION.md): ``results`` are then the pooled figures (FR over all runs, mean
+and median over every falsified run), each with ``by_seed`` (the per-seed figures),
+``default_vs_random`` also has ``seeds_met`` (on how many seeds the target was met), and the
+top level ``seeds``.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -139,20 +146,40 @@ def measure(problem: Problem, optimizer: str, *, budget: int, runs: int,
     r = run_campaign(problem.campaign(optimizer, budget=budget, runs=runs, seed=seed))
     best = r.best_robustness
     return {"fr": r.falsification_rate, "mean_sims": r.sims_mean, "median_sims": r.sims_median,
-            "best": best if math.isfinite(best) else None, "sims_total": r.sims_total}
+            "best": best if math.isfinite(best) else None, "sims_total": r.sims_total,
+            "sims_to_falsify": [x.sims_to_falsify for x in r.run_results]}
 
 
-def _cell(args: tuple[str, str, int, int, int]) -> tuple[str, str, dict[str, Any]]:
+def pooled(cells: list[dict[str, Any]]) -> dict[str, Any]:
+    """One :func:`measure` of the runs of several cells (seeds) together: FR over all runs,
+    mean and median simulations over every falsified run, the lowest robustness."""
+    per_run = [n for c in cells for n in c["sims_to_falsify"]]
+    hits = sorted(n for n in per_run if n is not None)
+    bests = [c["best"] for c in cells if c["best"] is not None]
+    return {"fr": len(hits) / len(per_run), "mean_sims": sum(hits) / len(hits) if hits else None,
+            "median_sims": statistics.median(hits) if hits else None,
+            "best": min(bests) if bests else None,
+            "sims_total": sum(c["sims_total"] for c in cells), "sims_to_falsify": per_run}
+
+
+def _cell(args: tuple[str, str, int, int, int]) -> tuple[str, str, int, dict[str, Any]]:
     name, optimizer, budget, runs, seed = args
     problem = next(p for p in PROBLEMS if p.name == name)
-    return name, optimizer, measure(problem, optimizer, budget=budget, runs=runs, seed=seed)
+    return name, optimizer, seed, measure(problem, optimizer, budget=budget, runs=runs,
+                                          seed=seed)
 
 
 def run_all(*, quick: bool = False, workers: int = 1, problems: list[str] | None = None,
             optimizers: list[str] | None = None, runs: int | None = None, seed: int = 0,
+            seeds: list[int] | None = None,
             log: Callable[[str], None] = lambda _m: None) -> dict[str, Any]:
-    """Every (problem, optimizer) cell; ``quick``: 2 problems, 2 runs, budget 30."""
+    """Every (problem, optimizer) cell; ``quick``: 2 problems, 2 runs, budget 30.
+
+    ``seeds``: run every cell on each of these seeds and pool their runs (:func:`pooled`);
+    each result then also has ``by_seed`` (the per-seed figures) and ``default_vs_random``
+    ``seeds_met`` (on how many seeds the target was met)."""
     t0 = time.perf_counter()
+    seed_list = seeds or [seed]
     chosen = [p for p in PROBLEMS if problems is None or p.name in problems]
     opts = optimizers or list(OPTIMIZERS)
     budget = 30 if quick else BUDGET
@@ -160,25 +187,34 @@ def run_all(*, quick: bool = False, workers: int = 1, problems: list[str] | None
     if quick:
         chosen = chosen if problems else chosen[1:3]
         opts = opts if optimizers else ["random", DEFAULT_OPTIMIZER]
-    cells = [(p.name, o, budget, runs, seed) for p in chosen for o in opts]
-    results: dict[str, dict[str, Any]] = {p.name: {} for p in chosen}
+    cells = [(p.name, o, budget, runs, s) for s in seed_list for p in chosen for o in opts]
+    by_seed: dict[str, dict[str, dict[int, dict[str, Any]]]] = {
+        p.name: {o: {} for o in opts} for p in chosen}
 
-    def done(name: str, opt: str, res: dict[str, Any]) -> None:
-        results[name][opt] = res
-        log(f"{name:34s} {opt:15s} FR {res['fr']:.1f} mean {res['mean_sims']} "
-            f"median {res['median_sims']} best {res['best']}")
+    def done(name: str, opt: str, s: int, res: dict[str, Any]) -> None:
+        by_seed[name][opt][s] = res
+        log(f"{name:34s} {opt:15s} " + (f"seed {s} " if seeds else "")
+            + f"FR {res['fr']:.1f} mean {res['mean_sims']} median {res['median_sims']} "
+            f"best {res['best']}")
 
     if workers > 1:
         with ProcessPoolExecutor(workers) as pool:
-            for name, opt, res in pool.map(_cell, cells):
-                done(name, opt, res)
+            for measured in pool.map(_cell, cells):
+                done(*measured)
     else:
-        for cell in cells:
-            done(*_cell(cell))
+        for args in cells:
+            done(*_cell(args))
+    results = {name: {o: pooled([cell[s] for s in seed_list]) if seeds else cell[seed_list[0]]
+                      for o, cell in per.items()} for name, per in by_seed.items()}
+    internal = ("sims_total", "sims_to_falsify")
     out = []
     for p in chosen:
-        res = {o: {k: v for k, v in results[p.name][o].items() if k != "sims_total"}
+        res = {o: {k: v for k, v in results[p.name][o].items() if k not in internal}
                for o in opts}
+        if seeds:
+            for o in opts:
+                res[o]["by_seed"] = {str(s): {k: v for k, v in by_seed[p.name][o][s].items()
+                                              if k not in internal} for s in seed_list}
         entry: dict[str, Any] = {
             "name": p.name, "dimension": len(p.space()["dims"]),
             "random_fr": res["random"]["fr"] if "random" in res else None,
@@ -187,17 +223,24 @@ def run_all(*, quick: bool = False, workers: int = 1, problems: list[str] | None
             "sims_total": {o: results[p.name][o]["sims_total"] for o in opts}}
         if "random" in res and DEFAULT_OPTIMIZER in res:
             entry["default_vs_random"] = _versus(res[DEFAULT_OPTIMIZER], res["random"])
+            if seeds:
+                entry["default_vs_random"]["seeds_met"] = sum(
+                    _versus(by_seed[p.name][DEFAULT_OPTIMIZER][s],
+                            by_seed[p.name]["random"][s])["target_met"] for s in seed_list)
         out.append(entry)
     return {"problems": out, "default_optimizer": DEFAULT_OPTIMIZER, "budget": budget,
-            "runs": runs, "seed": seed, "wall_s": time.perf_counter() - t0}
+            "runs": runs, "seed": seed, **({"seeds": seed_list} if seeds else {}),
+            "wall_s": time.perf_counter() - t0}
 
 
 def _versus(default: dict[str, Any], random: dict[str, Any]) -> dict[str, Any]:
+    """The target: FR >= random's and mean <= 1/3 of random's; where random falsified
+    nothing (no mean), a default that falsified something meets it."""
     ratio = (default["mean_sims"] / random["mean_sims"]
              if default["mean_sims"] is not None and random["mean_sims"] else None)
-    return {"fr_gain": default["fr"] - random["fr"], "mean_ratio": ratio,
-            "target_met": default["fr"] >= random["fr"] and ratio is not None
-            and ratio <= 1 / 3}
+    met = default["fr"] >= random["fr"] and (
+        ratio <= 1 / 3 if ratio is not None else random["fr"] == 0 < default["fr"])
+    return {"fr_gain": default["fr"] - random["fr"], "mean_ratio": ratio, "target_met": met}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -212,14 +255,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--optimizers", default=None, help="comma-separated optimizer names")
     ap.add_argument("--runs", type=int, default=None, help=f"runs per cell (default {RUNS})")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", default=None,
+                    help="run every cell on each seed and pool the runs: '0-6' or '0,3,5'")
     args = ap.parse_args(argv)
+    try:
+        seeds = _seeds(args.seeds) if args.seeds else None
+    except ValueError:
+        ap.error(f"--seeds {args.seeds!r}: give seeds as '0-6' or '0,3,5' (non-negative "
+                 "integers)")
     out = run_all(quick=args.quick, workers=args.workers,
                   problems=args.problems.split(",") if args.problems else None,
                   optimizers=args.optimizers.split(",") if args.optimizers else None,
-                  runs=args.runs, seed=args.seed,
+                  runs=args.runs, seed=args.seed, seeds=seeds,
                   log=lambda msg: print(msg, file=sys.stderr, flush=True))
     print(json.dumps(out) if args.json else json.dumps(out, indent=2))
     return 0
+
+
+def _seeds(text: str) -> list[int]:
+    """'0-6' -> [0, ..., 6]; '0,3,5' -> [0, 3, 5]; ValueError otherwise."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        first, last = int(lo), int(hi) if sep else int(lo)
+        if first < 0 or last < first:
+            raise ValueError(text)
+        out += range(first, last + 1)
+    if not out or len(set(out)) != len(out):
+        raise ValueError(text)
+    return out
 
 
 if __name__ == "__main__":

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import json
 
-from benchmarks.falsification import PROBLEMS, main, run_all
+import pytest
+
+from benchmarks.falsification import PROBLEMS, _seeds, _versus, main, pooled, run_all
 from falsification.optimizers import DEFAULT_OPTIMIZER
 
 
@@ -35,3 +37,46 @@ def test_cli_prints_one_json_object(capsys) -> None:  # type: ignore[no-untyped-
                  "random"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert [p["name"] for p in data["problems"]] == [PROBLEMS[1].name]
+
+
+def test_seeds_pool_every_run() -> None:
+    """Known answers: two seeds' cells pooled run by run (not a mean of means)."""
+    a = {"fr": 0.5, "mean_sims": 3.0, "median_sims": 3.0, "best": -1.0, "sims_total": 20,
+         "sims_to_falsify": [2, 4, None, None]}
+    b = {"fr": 0.25, "mean_sims": 30.0, "median_sims": 30.0, "best": -2.0, "sims_total": 50,
+         "sims_to_falsify": [30, None, None, None]}
+    p = pooled([a, b])
+    assert p["fr"] == 3 / 8 and p["mean_sims"] == 12.0 and p["median_sims"] == 4
+    assert p["best"] == -2.0 and p["sims_total"] == 70
+    none = pooled([dict(a, sims_to_falsify=[None, None], best=None)])
+    assert none["fr"] == 0.0 and none["mean_sims"] is None and none["best"] is None
+
+
+def test_the_target_where_random_falsified_nothing() -> None:
+    hit = {"fr": 1.0, "mean_sims": 9.0}
+    assert _versus(hit, {"fr": 0.0, "mean_sims": None})["target_met"]
+    assert not _versus({"fr": 0.0, "mean_sims": None}, {"fr": 0.0, "mean_sims": None})[
+        "target_met"]
+    assert not _versus(hit, {"fr": 1.0, "mean_sims": 20.0})["target_met"]  # 0.45 > 1/3
+    assert _versus(hit, {"fr": 1.0, "mean_sims": 27.0})["target_met"]
+
+
+def test_seed_lists_parse_or_exit_2(capsys) -> None:  # type: ignore[no-untyped-def]
+    assert _seeds("0-3") == [0, 1, 2, 3] and _seeds("0,5,7") == [0, 5, 7]
+    assert _seeds("1-2,9") == [1, 2, 9]
+    for bad in ("", "a", "3-1", "-1", "1,1"):
+        with pytest.raises(ValueError):
+            _seeds(bad)
+    with pytest.raises(SystemExit) as exc:
+        main(["--seeds", "3-1"])
+    assert exc.value.code == 2 and "--seeds '3-1'" in capsys.readouterr().err
+
+
+def test_quick_run_over_seeds_has_by_seed_figures() -> None:
+    out = run_all(quick=True, problems=[PROBLEMS[1].name], seeds=[0, 1])
+    assert out["seeds"] == [0, 1]
+    (p,) = out["problems"]
+    for r in p["results"].values():
+        assert set(r["by_seed"]) == {"0", "1"}
+        assert set(r) == {"fr", "mean_sims", "median_sims", "best", "by_seed"}
+    assert 0 <= p["default_vs_random"]["seeds_met"] <= 2
