@@ -18,6 +18,17 @@ from typing import Any, ClassVar
 from .spaces import SearchSpace
 
 
+def _unit(point: Sequence[float], lows: Sequence[float],
+          highs: Sequence[float]) -> list[float]:
+    """``point`` in unit coordinates of the box [lows, highs]."""
+    return [(x - lo) / (hi - lo) for x, lo, hi in zip(point, lows, highs, strict=True)]
+
+
+def _default_centre(dim: int) -> tuple[float, ...]:
+    """The synthetic objectives' default ball centre: (0.8, 0.2, 0.8, ...), unit coordinates."""
+    return tuple(0.8 if i % 2 == 0 else 0.2 for i in range(dim))
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Ball:
     """Robustness = normalised distance to ``centre`` minus ``radius``: falsified inside the ball.
@@ -39,7 +50,7 @@ class Ball:
     log: str = ""
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
-        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
+        u = _unit(point, self.lows, self.highs)
         d = math.dist(u, self.centre) - self.radius
         decoy = [1.0 - c for c in self.centre]
         d_decoy = self.decoy_depth + math.dist(u, decoy)
@@ -65,7 +76,7 @@ class Safe:
 def ball(*, space: SearchSpace, radius: float = 0.12, centre: float | str = "",
          decoy_depth: float = 0.05, delay_s: float = 0.0, log: str = "", **_: Any) -> Ball:
     """Factory for :class:`Ball`; the default centre is (0.8, 0.2, 0.8, ...) in unit coordinates."""
-    c = tuple(0.8 if i % 2 == 0 else 0.2 for i in range(space.dim))
+    c = _default_centre(space.dim)
     if centre not in ("", None):
         c = (float(centre),) * space.dim
     return Ball(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
@@ -97,7 +108,7 @@ class Plateau:
     cap: float
 
     def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
-        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
+        u = _unit(point, self.lows, self.highs)
         return (self.cap, math.dist(u, self.centre) - self.radius)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
@@ -120,7 +131,7 @@ class MinOnly:
 def plateau(*, space: SearchSpace, radius: float = 0.08, cap: float = 0.1,
             hide_parts: bool | float = False, **_: Any) -> Plateau | MinOnly:
     """Factory for :class:`Plateau` (centre as :func:`ball`'s default)."""
-    c = tuple(0.8 if i % 2 == 0 else 0.2 for i in range(space.dim))
+    c = _default_centre(space.dim)
     out = Plateau(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
                   cap=float(cap))
     return MinOnly(inner=out) if hide_parts else out
@@ -197,7 +208,7 @@ class Decoy:
     floor: float
 
     def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
-        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.lows, self.highs, strict=True)]
+        u = _unit(point, self.lows, self.highs)
         return (self.floor + abs(u[0] - 0.5), math.dist(u, self.centre) - self.radius)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
@@ -207,6 +218,6 @@ class Decoy:
 def decoy(*, space: SearchSpace, radius: float = 0.1, floor: float = 0.02,
           **_: Any) -> Decoy:
     """Factory for :class:`Decoy` (centre as :func:`ball`'s default)."""
-    c = tuple(0.8 if i % 2 == 0 else 0.2 for i in range(space.dim))
+    c = _default_centre(space.dim)
     return Decoy(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
                  floor=float(floor))
