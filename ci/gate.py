@@ -371,14 +371,16 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
         elif p0["held"] and not p1["held"]:
             checks.append(check(metric, GateStatus.FAIL, True, False, f"held, now violated: "
                                                              f"{p1['detail']}"))
+        elif vac1 and p0["margin"] != math.inf:
+            # judged in the baseline (held or violated), no longer judged: a check that cannot
+            # fail is neither a pass nor an improvement
+            was = "held" if p0["held"] else "violated"
+            checks.append(check(metric, GateStatus.FAIL, p0["margin"], p1["margin"],
+                                f"{was} (margin {p0['margin']:.4g}), now only vacuously: "
+                                f"{p1['detail']}"))
         elif p1["held"] and not p0["held"]:
             checks.append(check(metric, GateStatus.IMPROVED, False, True,
-                                f"was violated, now holds: {p1['detail']}", vacuous=vac1))
-        elif vac1 and p0["margin"] != math.inf:
-            # judged in the baseline, no longer judged: a check that cannot fail is no pass
-            checks.append(check(metric, GateStatus.FAIL, p0["margin"], p1["margin"],
-                                f"held (margin {p0['margin']:.4g}), now only vacuously: "
-                                f"{p1['detail']}"))
+                                f"was violated, now holds: {p1['detail']}"))
         elif p1["held"] and p0["margin"] == math.inf and not vac1:
             checks.append(check(metric, GateStatus.IMPROVED, p0["margin"], p1["margin"],
                                 f"held vacuously, now judged and holds: {p1['detail']}"))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -170,3 +171,29 @@ def test_a_property_that_is_now_only_vacuous_fails(tmp_path, monkeypatch) -> Non
     row = fails["paper_drivable-edsr_repaired[seed=0].property:speed_error_uub"]
     assert row["vacuous"] is False and "now only vacuously" in row["detail"]
     assert row["old"] > 0 and row["new"] is None  # inf, which strict JSON writes as null
+
+
+def test_a_violated_property_that_is_now_only_vacuous_is_no_improvement() -> None:
+    """Violated in the baseline, vacuous now: nothing judged it, so the gate fails rather than
+    reporting an improvement; judged and holding now is the improvement."""
+    from ci.config import Tolerances
+    from ci.gate import compare_outcome
+
+    def outcome(held: bool, margin: float) -> dict:
+        return {"safety_robustness": 1.0, "min_barrier_by_pair": {"A-B": 1.0},
+                "min_barrier_other": {"v_max_A": 2.0},
+                "termination": "completed", "completed": True, "t_complete": 1.0, "t_end": 1.0,
+                "qp_infeasible": 0, "qp_solves": 10,
+                "properties": {"speed_error_uub": {"held": held, "margin": margin,
+                                                   "detail": "d"}}}
+
+    def status(old: dict, new: dict) -> str:
+        rows = {c.metric: c for c in compare_outcome("c", 0, old, new, Tolerances())}
+        return rows["property:speed_error_uub"].status
+
+    violated, vacuous, holds = outcome(False, -0.5), outcome(True, math.inf), outcome(True, 0.2)
+    assert status(violated, vacuous) == "fail"
+    assert status(holds, vacuous) == "fail"
+    assert status(violated, holds) == "improved"
+    assert status(vacuous, holds) == "improved"
+    assert status(vacuous, vacuous) == "pass"
