@@ -69,9 +69,10 @@ class HdvDriver:
             table = self._draws.copy()
         elif sp.policy == "constant":
             table = np.zeros_like(self._draws)
-        else:
-            dummy = np.zeros(4)
-            table = np.array([self.inputs(k, dummy) for k in range(len(self._draws))])
+        else:  # scripted: the knot held at each sample time, as :meth:`inputs` reads it
+            j = held_knot(sp.script_knots_s, np.arange(len(self._draws)) * self._ts)
+            table = np.column_stack([np.asarray(sp.script_u, dtype=float)[j],
+                                     np.asarray(sp.script_phi, dtype=float)[j]])
         return table, self._disturbance.copy()
 
     def inputs(self, k: int, x_h: np.ndarray) -> np.ndarray:
