@@ -113,15 +113,14 @@ def test_gate_calls_a_diverged_run_unsafe(ordinary, blown) -> None:
 
 
 def test_audit_is_not_consistent_on_a_diverged_run(blown) -> None:
+    from _audit_runs import SETTLED
+
     from verification.audit import audit_trajectory
 
-    ideal = ["hdv.policy=constant", "hdv.disturbance_hold=zero",
-             "estimator.heading_model=zero", "attack.kind=none", "qp.backend=clarabel",
-             "sim.t_final_s=0.5"]
-    clean = simulate(load_scenario("paper", ideal), "baseline", seed=0)
+    clean = simulate(load_scenario("paper", list(SETTLED)), "baseline", seed=0)
     assert audit_trajectory(clean).verdict == "consistent"
     report = audit_trajectory(dataclasses.replace(clean, termination="diverged"))
-    assert report.verdict != "consistent"
+    assert report.verdict == "theorem_counterexample"
     assert not report.check("forward_invariance").held
     # diverged in its first step (one finite grid point): audited, not an input error
     first = audit_trajectory(blown)

@@ -128,7 +128,7 @@ def test_the_enums_keep_the_old_values() -> None:
     assert TERMINATIONS == ("completed", "horizon", "qp_infeasible", "diverged", "stopped")
     assert GateStatus.values() == ("pass", "fail", "improved", "changed")
     assert AuditVerdict.values() == ("consistent", "theorem_counterexample",
-                                     "assumption_violated")
+                                     "assumption_violated", "inconclusive")
 
 
 def _schema_enum(name: str, *path: str) -> set[str]:

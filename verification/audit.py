@@ -21,7 +21,9 @@ the inputs of eq2. :func:`audit_trajectory` checks each of these along a recorde
     (:func:`edsr.properties.speed_error_uub`, with the bound of :func:`edsr.properties.uub_bound`).
 
 Verdict: ``assumption_violated`` when any hypothesis failed (``violated`` names them, earliest
-first), else ``theorem_counterexample`` when a conclusion failed, else ``consistent``.
+first), else ``theorem_counterexample`` when a conclusion failed, else ``inconclusive`` when a
+conclusion held only vacuously (the run ended before it could be checked, typically UUB before
+t_settle), else ``consistent``.
 
 Example
 -------
@@ -65,14 +67,20 @@ from .errors import InvalidTrajectory
 class AuditVerdict(MessageEnum):
     """The audit's verdict on one run; each member's ``message`` says what it means."""
 
-    CONSISTENT = "consistent", ("every hypothesis and every conclusion held along the run: the "
-                                "run agrees with the theorem (evidence, not a proof)")
+    CONSISTENT = "consistent", ("every hypothesis and every conclusion held along the run, each "
+                                "conclusion checked on it: the run agrees with the theorem "
+                                "(evidence, not a proof)")
     THEOREM_COUNTEREXAMPLE = "theorem_counterexample", (
         "every hypothesis held but a conclusion failed: a counterexample to the theorem as "
         "stated; look at the failed conclusion and its first violation time")
     ASSUMPTION_VIOLATED = "assumption_violated", (
         "a hypothesis of the theorem failed along the run, so the theorem promises nothing "
         "here; 'violated' names the hypotheses, earliest first")
+    INCONCLUSIVE = "inconclusive", (
+        "every hypothesis held and no conclusion failed, but a conclusion held only vacuously "
+        "(the run ended before it could be checked, e.g. UUB on a run shorter than t_settle): "
+        "the run shows nothing about it; run past t_settle (sim.t_final_s, "
+        "sim.stop_on_completion=false)")
 
 
 VERDICTS = AuditVerdict.values()
@@ -174,7 +182,8 @@ class AuditReport:
     Attributes
     ----------
     verdict
-        ``consistent``, ``theorem_counterexample`` or ``assumption_violated``.
+        ``consistent``, ``inconclusive``, ``theorem_counterexample`` or
+        ``assumption_violated``.
     violated
         Names of the failed hypotheses, earliest first violation first.
     hypotheses, proof_conditions, conclusions, implementation
@@ -701,6 +710,8 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         verdict = AuditVerdict.ASSUMPTION_VIOLATED
     elif any(not c.held for c in concl):
         verdict = AuditVerdict.THEOREM_COUNTEREXAMPLE
+    elif any(c.vacuous for c in concl):
+        verdict = AuditVerdict.INCONCLUSIVE
     else:
         verdict = AuditVerdict.CONSISTENT
     early: tuple[str, ...] = ()
@@ -717,9 +728,10 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         notes.append(f"Theorem 1 is about EDSR; for controller {traj.controller!r} the audit "
                      "reports the same hypotheses and conclusions, but a failed conclusion "
                      "shows what the compensation is for, not a flaw of the theorem.")
-    if any(c.vacuous for c in concl):
-        notes.append("a conclusion holds only vacuously (the run ended before it could be "
-                     "checked): 'consistent' says nothing about it.")
+    hollow = [c.name for c in concl if c.vacuous]
+    if hollow and verdict is not AuditVerdict.INCONCLUSIVE:
+        notes.append(f"{', '.join(hollow)} held only vacuously (the run ended before it could "
+                     "be checked): the run says nothing about it.")
     if early and t_hyp is not None:
         t_c = min(c.first_violation_t for c in concl
                   if c.name in early and c.first_violation_t is not None)

@@ -14,8 +14,8 @@ the conclusions along a recorded run (:mod:`verification.audit`), and a verdict.
 stdout carries one object ``{"verdict", "violated", "hypotheses", "proof_conditions",
 "conclusions", ...}``, each row ``{"name", "held", "first_violation_t", "detail", ...}``;
 otherwise rich tables go to stderr. Exit 0 when the verdict is ``consistent``, 1 for
-``theorem_counterexample`` or ``assumption_violated``, 2 for a missing, truncated or foreign run
-file (the message names the file and the fix), 3 on an internal error.
+``inconclusive``, ``theorem_counterexample`` or ``assumption_violated``, 2 for a missing,
+truncated or foreign run file (the message names the file and the fix), 3 on an internal error.
 """
 
 from __future__ import annotations
@@ -108,7 +108,8 @@ def _audit_table(report: AuditReport, path: str) -> None:
     from .audit import AuditVerdict
 
     con = Console(stderr=True, width=160)
-    colour = {AuditVerdict.CONSISTENT: "green", AuditVerdict.THEOREM_COUNTEREXAMPLE: "red",
+    colour = {AuditVerdict.CONSISTENT: "green", AuditVerdict.INCONCLUSIVE: "yellow",
+              AuditVerdict.THEOREM_COUNTEREXAMPLE: "red",
               AuditVerdict.ASSUMPTION_VIOLATED: "yellow"}[report.verdict]
     con.print(f"[bold]{path}[/bold]: {report.controller} on {report.scenario} "
               f"(seed {report.seed}), {report.termination} at t={report.t_end:.3f} s")
@@ -148,8 +149,9 @@ def audit(run_file: str, as_json: bool, delta_bar: float | None, strict_eq18: bo
           partial: bool) -> int:
     """Audit Theorem 1 along a recorded run: each hypothesis and conclusion, and a verdict.
 
-    Exit 0 when the verdict is consistent, 1 for theorem_counterexample or
-    assumption_violated, 2 for a missing, damaged or foreign file, 3 on an internal error.
+    Exit 0 when the verdict is consistent, 1 for inconclusive (a conclusion held only
+    vacuously), theorem_counterexample or assumption_violated, 2 for a missing, damaged or
+    foreign file, 3 on an internal error.
     """
     from edsr.recording import load_run
 

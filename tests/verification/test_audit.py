@@ -8,6 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from _audit_runs import SETTLED, SHORT
 
 from edsr.properties import check_all
 from edsr.scenario import load_scenario
@@ -22,8 +23,7 @@ from verification.audit import (
 from verification.errors import InvalidTrajectory
 
 #: An HDV the estimator models exactly, no attack, a 0.5 s horizon: every hypothesis holds.
-IDEAL = ("hdv.policy=constant", "hdv.disturbance_hold=zero", "estimator.heading_model=zero",
-         "attack.kind=none", "qp.backend=clarabel", "sim.t_final_s=0.5")
+IDEAL = SHORT
 HYPOTHESES = ("initial_safe", "eq18_error_bounds", "qp_feasible", "assumption1",
               "eq2_applied_input", "eq2_qp_input")
 
@@ -34,22 +34,42 @@ def _failed(report: AuditReport) -> list[str]:
 
 @pytest.fixture(scope="module")
 def clean() -> Trajectory:
+    """0.5 s with every hypothesis held: UUB is vacuous, so the verdict is inconclusive."""
     traj = simulate(load_scenario("paper", list(IDEAL)), "baseline", seed=0)
     report = audit_trajectory(traj)
-    assert report.verdict == "consistent", _failed(report)
+    assert report.verdict == "inconclusive", _failed(report)
     return traj
 
 
-def test_consistent_run(clean):
+def test_a_run_that_ends_before_uub_can_be_checked_is_inconclusive(clean):
+    """Every hypothesis held and no conclusion failed, but UUB had nothing to check: the audit
+    does not call that consistent (it did before; a vacuous pass is no evidence)."""
     report = audit_trajectory(clean)
-    assert report.verdict == "consistent"
+    assert report.verdict == "inconclusive"
     assert report.violated == ()
     assert tuple(c.name for c in report.hypotheses) == HYPOTHESES
     assert {c.name for c in report.conclusions} == {"forward_invariance", "uub"}
     assert all(c.held and c.first_violation_t is None for c in report.hypotheses)
-    # the run ends before the UUB settling time: UUB holds only vacuously, and the report says so
-    assert report.check("uub").vacuous
-    assert any("vacuous" in n for n in report.notes)
+    assert report.check("uub").vacuous and report.check("uub").held
+    assert "vacuously" in report.verdict.message
+
+
+@pytest.mark.parametrize("controller", ["baseline", "edsr"])
+def test_consistent_run_checks_every_conclusion(controller):
+    """The positive control: past t_settle every hypothesis and both conclusions hold, none
+    vacuously, for both controllers of Theorem 1."""
+    report = audit_trajectory(simulate(load_scenario("paper", list(SETTLED)), controller,
+                                       seed=0))
+    assert report.verdict == "consistent", _failed(report)
+    assert not any(c.vacuous for c in report.conclusions)
+    assert report.check("uub").held and report.check("forward_invariance").held
+    assert not any("vacuous" in n for n in report.notes)
+
+
+def test_a_vacuous_conclusion_does_not_hide_a_failed_one(clean):
+    """The order of the rules: a conclusion that fails beats one that holds vacuously."""
+    unsafe = audit_trajectory(dataclasses.replace(clean, termination="diverged"))
+    assert unsafe.verdict == "theorem_counterexample"
 
 
 def test_proof_conditions_do_not_change_the_verdict(clean):
@@ -58,7 +78,7 @@ def test_proof_conditions_do_not_change_the_verdict(clean):
     report = audit_trajectory(clean)
     slack = report.check("slack_bound_B")
     assert not slack.held and slack.first_violation_t == pytest.approx(0.0)
-    assert report.verdict == "consistent"
+    assert report.verdict == "inconclusive"  # what the hypotheses and conclusions say
     # the baseline has no compensator: eq25's integral fails by construction, and says why
     assert "no adaptation" in report.check("rho_hat_integral_B").detail
     assert any("Theorem 1 is about EDSR" in n for n in report.notes)
@@ -239,7 +259,7 @@ def test_report_json_shape(clean):
     for key in ("hypotheses", "conclusions", "proof_conditions"):
         for row in out[key]:
             assert {"name", "held", "first_violation_t"} <= set(row)
-    assert out["verdict"] == "consistent"
+    assert out["verdict"] == "inconclusive"
 
 
 def test_check_and_report_validate_themselves():

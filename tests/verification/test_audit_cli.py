@@ -1,10 +1,12 @@
 """``edsr audit RUN.mcap``: agreement with the property functions on recorded runs, the JSON
-contract, human output on stderr, and exit codes (0 consistent, 1 violated, 2 bad file)."""
+contract, human output on stderr, and exit codes (0 consistent, 1 violated or inconclusive, 2
+bad file)."""
 
 import json
 from pathlib import Path
 
 import pytest
+from _audit_runs import SETTLED, SHORT
 from click.testing import CliRunner
 
 from edsr.cli import main
@@ -12,15 +14,15 @@ from edsr.properties import check_all
 from edsr.recording import load_run
 from verification.cli import audit
 
-IDEAL = ("hdv.policy=constant", "hdv.disturbance_hold=zero", "estimator.heading_model=zero",
-         "attack.kind=none", "qp.backend=clarabel", "sim.t_final_s=0.5")
 #: name -> (controller, --set overrides): the paper-literal run (ends at 0.05 s on an
-#: infeasible QP), a drivable-HDV run that holds the input, and the idealised consistent run.
+#: infeasible QP), a drivable-HDV run that holds the input, the idealised run past t_settle
+#: (consistent) and the same idealisation ending before it (inconclusive: UUB is vacuous).
 RUNS = {
     "paper_edsr": ("edsr", ("sim.t_final_s=1.0",)),
     "drivable_hold_baseline": ("baseline", ("sim.t_final_s=1.0", "hdv.policy=drivable",
                                             "qp.on_infeasible=hold")),
-    "ideal_baseline": ("baseline", IDEAL),
+    "ideal_baseline": ("baseline", SETTLED),
+    "short_baseline": ("baseline", SHORT),
 }
 #: audit row -> property function of edsr.properties it must agree with.
 SAME_AS = {"eq18_error_bounds": "trigger_promise", "qp_feasible": "qp_feasibility",
@@ -78,6 +80,17 @@ def test_consistent_run_exits_0(runs):
     code, data, _, _ = _audit(str(runs["ideal_baseline"]), "--json")
     assert code == 0
     assert data["verdict"] == "consistent"
+    assert not any(r["vacuous"] for r in data["conclusions"])
+
+
+def test_inconclusive_run_exits_1(runs):
+    """Every hypothesis held and nothing failed, but UUB was vacuous: not a pass."""
+    code, data, _, _ = _audit(str(runs["short_baseline"]), "--json")
+    assert code == 1
+    assert data["verdict"] == "inconclusive" and data["violated"] == []
+    assert {r["name"]: r["vacuous"] for r in data["conclusions"]}["uub"]
+    code, _, _, stderr = _audit(str(runs["short_baseline"]))
+    assert code == 1 and "inconclusive" in stderr and "vacuously" in stderr
 
 
 def test_json_is_one_object_with_the_contract_keys(runs):
@@ -85,7 +98,8 @@ def test_json_is_one_object_with_the_contract_keys(runs):
     assert code == 1
     assert stdout.strip().count("\n") == 0
     assert {"verdict", "hypotheses", "conclusions", "proof_conditions", "violated"} <= set(data)
-    assert data["verdict"] in ("consistent", "theorem_counterexample", "assumption_violated")
+    assert data["verdict"] in ("consistent", "theorem_counterexample", "assumption_violated",
+                               "inconclusive")
     for key in ("hypotheses", "conclusions", "proof_conditions"):
         assert data[key]
         for row in data[key]:
