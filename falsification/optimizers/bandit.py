@@ -77,6 +77,12 @@ class ConjunctBandit:
         (one coordinate, not a periodic one, set to its low or its high bound): an attack's
         amplitude, growth rate or onset often pushes a part furthest at a bound. ``popsize``
         and ``sigma0`` apply to ``cmaes`` arms only.
+    acquisition : str
+        How a ``gp`` arm picks its point among the candidates (never one already evaluated):
+        ``"lcb"`` (the lowest ``mean - beta sd``) or ``"pof"`` (the most likely to be below 0,
+        the largest ``(0 - mean) / sd`` in the part's units: a candidate the GP is sure lies
+        above 0 is worth nothing, however low its mean). Measured in docs/FALSIFICATION.md;
+        ``lcb`` is the default.
     """
 
     initial: int = 0
@@ -90,6 +96,7 @@ class ConjunctBandit:
     beta: float = 2.0
     kernel: str = "iso"
     faces: int = 0
+    acquisition: str = "lcb"
 
     def __post_init__(self) -> None:
         if self.design not in ("uniform", "lhs"):
@@ -98,6 +105,9 @@ class ConjunctBandit:
         if self.local not in ("cmaes", "gp"):
             raise InvalidCampaign(f"--optimizer-option local={self.local!r}: the bandit's "
                                   "arms are 'cmaes' or 'gp'")
+        if self.acquisition not in ("lcb", "pof"):
+            raise InvalidCampaign(f"--optimizer-option acquisition={self.acquisition!r}: the "
+                                  "gp arms' acquisition is 'lcb' or 'pof'")
         if self.kernel not in ("iso", "ard"):
             raise InvalidCampaign(f"--optimizer-option kernel={self.kernel!r}: the gp arms' "
                                   "kernel is 'iso' or 'ard'")
@@ -210,17 +220,37 @@ class ConjunctBandit:
         cand = np.where(periodic, np.mod(cand, 1.0), np.clip(cand, 0.0, 1.0))
         if self.faces:
             cand = np.vstack([cand, _faces(best[:self.faces], periodic)])
+        cand = _unseen(cand, X, periodic)
+        if not len(cand):
+            return rng.random((1, dim))
         if self.kernel == "ard":
             lengths[arm] = fit_lengths(*modelled(X, col, ARD_FIT_POINTS), periodic,
                                        lengths.get(arm))
         return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta,
-                        lengths=lengths.get(arm))[None, :]
+                        lengths=lengths.get(arm), acquisition=self.acquisition)[None, :]
 
 
 def _part(parts: np.ndarray, k: int, m: int) -> np.ndarray:
     """Column k of a (points, m) matrix of part robustness; arm ``k == m`` is the whole
     requirement, the minimum over the parts."""
     return parts.min(axis=1) if k == m else parts[:, k]
+
+
+def _unseen(cand: np.ndarray, X: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """The candidates that are not a point already evaluated (within :data:`SEEN_TOLERANCE` in
+    every coordinate, wrapped where periodic). A simulation is deterministic, so asking a
+    known point again is a play that learns nothing: with noise-free data the GP's sd is ~0
+    there, and its lower confidence bound at the best point seen is the best value itself, so
+    the incumbent (or its projection onto a face it already lies on) would be asked again and
+    again. Empty only when every candidate was seen (the caller then draws a uniform point)."""
+    d = np.abs(cand[:, None, :] - X[None, :, :])
+    d = np.where(periodic, np.minimum(d, 1.0 - d), d)
+    return cand[(d.max(axis=2) > SEEN_TOLERANCE).all(axis=1)]
+
+
+#: Two unit points this close in every coordinate are one point (the campaign's evaluation
+#: cache snaps to a 1e-6 grid, ``falsification.campaign.CACHE_QUANTUM``).
+SEEN_TOLERANCE = 1e-6
 
 
 def _faces(points: np.ndarray, periodic: np.ndarray) -> np.ndarray:

@@ -6,7 +6,8 @@ embedded on a circle of circumference 1, so the distance wraps), its length scal
 short grid by marginal likelihood, or one length per dimension (ARD, :func:`fit_lengths`:
 the inputs are divided by the lengths, then the same kernel of length 1), and the next point
 is the candidate with the lowest ``mean - beta * sd``: where the part is predicted lowest, or
-uncertain enough that it might be lower. The linear algebra is a compiled loop
+uncertain enough that it might be lower (or, ``acquisition="pof"``, the one most likely to be
+below 0). The linear algebra is a compiled loop
 (``edsr.jit.njit``): numpy's LAPACK calls run multi-threaded BLAS, which on a shared machine
 made one 300-point Cholesky take ~1 s.
 """
@@ -84,24 +85,26 @@ def _backward(L: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit
-def _lcb(X: np.ndarray, L: np.ndarray, alpha: np.ndarray, C: np.ndarray, ell2: float,
-         beta: float) -> np.ndarray:
+def _posterior(X: np.ndarray, L: np.ndarray, alpha: np.ndarray, C: np.ndarray,
+               ell2: float) -> tuple[np.ndarray, np.ndarray]:
+    """The GP's mean and standard deviation (standardised units) at each candidate."""
     n, m = X.shape[0], C.shape[0]
-    out = np.empty(m)
+    mean = np.empty(m)
+    sd = np.empty(m)
     ks = np.empty(n)
     for c in range(m):
-        mean = 0.0
+        mu = 0.0
         for i in range(n):
             d2 = 0.0
             for t in range(X.shape[1]):
                 d = C[c, t] - X[i, t]
                 d2 += d * d
             ks[i] = math.exp(-0.5 * d2 / ell2)
-            mean += ks[i] * alpha[i]
+            mu += ks[i] * alpha[i]
         v = _forward(L, ks)
-        var = 1.0 - float(np.dot(v, v))
-        out[c] = mean - beta * math.sqrt(max(var, 0.0))
-    return out
+        mean[c] = mu
+        sd[c] = math.sqrt(max(1.0 - float(np.dot(v, v)), 0.0))
+    return mean, sd
 
 
 def _embed(U: np.ndarray, periodic: np.ndarray) -> np.ndarray:
@@ -165,12 +168,17 @@ def fit_lengths(X: np.ndarray, z: np.ndarray, periodic: np.ndarray,
 
 
 def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: np.ndarray,
-             beta: float, lengths: np.ndarray | None = None) -> np.ndarray:
-    """The candidate minimising the GP's ``mean - beta * sd`` for data ``(X, y)``.
+             beta: float, lengths: np.ndarray | None = None,
+             acquisition: str = "lcb") -> np.ndarray:
+    """The candidate minimising the GP's ``mean - beta * sd`` for data ``(X, y)``, or with
+    ``acquisition="pof"`` the one most likely to be below 0 (the largest ``(0 - mean) / sd``
+    in the part's own units; ``beta`` is then unused).
 
     ``lengths``: per-dimension length scales (:func:`fit_lengths`); without them one
     isotropic length of :data:`LENGTH_SCALES` is picked by marginal likelihood."""
-    X, z = modelled(X, y)
+    X, y = _kept(X, y, MAX_POINTS)
+    scale = float(y.std()) or 1.0
+    z, zero = (y - y.mean()) / scale, -float(y.mean()) / scale
     Xe, Ce = _embed(X, periodic), _embed(candidates, periodic)
     if lengths is not None:
         cols = _columns(periodic)
@@ -183,17 +191,27 @@ def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: 
     nll, L, a, ell2 = min(fits, key=lambda f: f[0])
     if not math.isfinite(nll):
         return candidates[0]
-    return candidates[int(np.argmin(_lcb(Xe, L, _backward(L, a), Ce, ell2, beta)))]
+    mean, sd = _posterior(Xe, L, _backward(L, a), Ce, ell2)
+    if acquisition == "pof":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            score = np.where(sd > 0, (zero - mean) / sd, np.where(mean < zero, np.inf, -np.inf))
+        return candidates[int(np.argmax(score))]
+    return candidates[int(np.argmin(mean - beta * sd))]
 
 
 def modelled(X: np.ndarray, y: np.ndarray,
              limit: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``limit`` points (the lowest half, then the most recent) and their
-    standardised values."""
+    """At most ``limit`` points (:func:`_kept`) and their standardised values."""
+    X, y = _kept(X, y, limit)
+    scale = float(y.std()) or 1.0
+    return X, (y - y.mean()) / scale
+
+
+def _kept(X: np.ndarray, y: np.ndarray, limit: int) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``limit`` points: the lowest half, then the most recent."""
     if len(X) > limit:
         low = np.argsort(y, kind="stable")[:limit // 2]
         recent = np.setdiff1d(np.arange(len(X) - limit, len(X)), low)
         keep = np.concatenate([low, recent[-(limit - len(low)):]])
         X, y = X[keep], y[keep]
-    scale = float(y.std()) or 1.0
-    return X, (y - y.mean()) / scale
+    return X, y

@@ -295,3 +295,43 @@ def test_faces_put_one_coordinate_on_a_bound() -> None:
     assert f.shape == (4, 3)
     expected = [[0.0, 0.6, 0.9], [1.0, 0.6, 0.9], [0.3, 0.6, 0.0], [0.3, 0.6, 1.0]]
     assert np.array_equal(f, np.array(expected))
+
+
+def test_gp_arm_candidates_leave_out_the_points_already_evaluated() -> None:
+    """A simulation is deterministic, so a known point is never a candidate: a copy (within the
+    cache's 1e-6 grid) and, across a periodic coordinate's wrap, 0.9999999 ~ 0 are dropped; a
+    point 1e-5 away is kept. (A best point already on a face is its own projection onto it.)"""
+    from falsification.optimizers.bandit import _unseen
+
+    X = np.array([[0.0, 0.5], [0.3, 1.0]])
+    cand = np.array([[0.0, 0.5], [0.3, 1.0 - 4e-7], [0.99999995, 0.5], [0.3 + 1e-5, 1.0]])
+    periodic = np.array([True, False])
+    assert np.array_equal(_unseen(cand, X, periodic), cand[3:])
+    assert np.array_equal(_unseen(cand, X, np.array([False, False])), cand[2:])
+
+
+def test_probability_of_falsification_looks_where_the_part_may_be_below_zero() -> None:
+    """Known answer of ``acquisition="pof"`` (the largest ``(0 - mean) / sd``): the part dips
+    to 0.2 at 0.5 and is 1 elsewhere on the data. Beside the best point the GP is sure the part
+    is ~0.2 > 0, so pof picks a point far from the data (uncertain), while LCB with beta 0
+    picks beside the best point; with a dip to -0.05 (a value below the threshold predicted
+    there) pof picks beside it too."""
+    from falsification.optimizers.surrogate import lcb_pick
+
+    X = np.array([[0.05], [0.3], [0.5], [0.7], [0.95]])
+    y = np.array([1.0, 1.0, 0.2, 1.0, 1.0])
+    cand = np.array([[0.51], [0.16], [0.83]])
+    flat = np.zeros(1, dtype=bool)
+    assert lcb_pick(X, y, cand, periodic=flat, beta=0.0)[0] == 0.51
+    assert lcb_pick(X, y, cand, periodic=flat, beta=0.0, acquisition="pof")[0] != 0.51
+    y_below = np.array([1.0, 1.0, -0.05, 1.0, 1.0])
+    assert lcb_pick(X, y_below, cand, periodic=flat, beta=0.0, acquisition="pof")[0] == 0.51
+
+
+def test_bandit_acquisition_is_checked() -> None:
+    from falsification.errors import InvalidCampaign
+    from falsification.optimizers import get_optimizer
+
+    with pytest.raises(InvalidCampaign, match="acquisition"):
+        get_optimizer("bandit_gp", (("acquisition", "ei"),))
+    assert get_optimizer("bandit_gp", (("acquisition", "pof"),)).acquisition == "pof"
