@@ -84,11 +84,14 @@ def _print_report(report: Any, *, verbose: bool) -> None:
               metavar="PATH", help="Also write the checks as JUnit XML (one testcase per "
                                    "check) to PATH.")
 @click.option("-v", "--verbose", is_flag=True, help="List every check, not only the non-pass.")
+@click.option("--strict/--no-strict", "strict", default=None,
+              help="Fail a check that moved without failing (improved, changed): every pinned "
+                   "run and corpus file must reproduce its record (default: [gate] strict).")
 @click.option("--report", "report_dir", default=None, type=click.Path(file_okay=False),
               help="Also write DIR/index.html: each failing check with its run drawn.")
 @guarded
 def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str | None,
-         verbose: bool, report_dir: str | None) -> int:
+         verbose: bool, strict: bool | None, report_dir: str | None) -> int:
     """Did a change make safety worse? Replay the pinned cases and the MCAP corpus."""
     from .config import DEFAULT_CONFIG, load_config
     from .gate import GateStatus, run_gate
@@ -99,10 +102,10 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
 
         junit_target(junit_path)  # a bad path fails before the runs, not after
     if stderr_is_terminal():
-        report = run_gate(cfg, update=update)
+        report = run_gate(cfg, update=update, strict=strict)
     else:  # a CI log: a plain line at least every EDSR_PROGRESS_S seconds
         with ProgressLine("gate") as line:
-            report = run_gate(cfg, update=update, progress=line.update)
+            report = run_gate(cfg, update=update, progress=line.update, strict=strict)
     if junit_path is not None:
         write_junit(report, junit_path)
     page = None

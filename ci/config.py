@@ -32,7 +32,7 @@ DEFAULT_CONFIG = Path(__file__).resolve().parent / "gate.toml"
 
 _NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
 _TOP_KEYS = ("gate", "tolerances", "corpus", "case")
-_GATE_KEYS = ("root", "baselines", "workers")
+_GATE_KEYS = ("root", "baselines", "workers", "strict")
 _TOL_KEYS = ("safety_robustness_abs", "safety_robustness_rel")
 _CORPUS_KEYS = ("dirs",)
 _CASE_KEYS = ("name", "scenario", "controller", "seeds", "overrides", "description")
@@ -124,6 +124,10 @@ class GateConfig:
         with a process pool, each worker paying the ~1 s numba cache load).
     tolerances
         See :class:`Tolerances`.
+    strict
+        ``[gate] strict``: a check that moved without failing (``improved``, ``changed``)
+        fails too, so every pinned run and corpus file must reproduce its record
+        (``edsr gate --strict`` sets it for one run).
     corpus_dirs
         Directories whose ``*.mcap`` files are replayed.
     cases
@@ -137,6 +141,7 @@ class GateConfig:
     tolerances: Tolerances
     corpus_dirs: tuple[Path, ...]
     cases: tuple[Case, ...]
+    strict: bool = False
 
     def __post_init__(self) -> None:
         if not self.cases:
@@ -261,6 +266,10 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise GateConfigError(f"{src}: [gate] workers must be an integer >= 1, got "
                               f"workers={workers!r}")
+    strict = gate.get("strict", False)
+    if not isinstance(strict, bool):
+        raise GateConfigError(f"{src}: [gate] strict must be true or false, got "
+                              f"strict={strict!r}")
     tol_raw = _table(data, "tolerances", src)
     _unknown(tol_raw, _TOL_KEYS, "[tolerances]", src)
     try:
@@ -289,4 +298,4 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
         raise GateConfigError(f"{src}: [[case]] name={dup!r} is used twice; case names are the "
                               "keys of the baselines and must be unique")
     return GateConfig(path=p, root=root, baselines=_resolve(root, base_text), workers=workers,
-                      tolerances=tol, corpus_dirs=corpus_dirs, cases=cases)
+                      tolerances=tol, corpus_dirs=corpus_dirs, cases=cases, strict=strict)

@@ -29,7 +29,7 @@ import math
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,7 @@ from edsr.simulator import simulate_many
 from edsr.trajectory import Termination
 from edsr.verdict import MessageEnum, Verdict
 
-from .baselines import outcome, read_baselines, write_baselines
+from .baselines import outcome, read_baselines, stored, write_baselines
 from .config import Case, GateConfig, Tolerances
 from .errors import BaselineError
 
@@ -54,8 +54,10 @@ class GateStatus(MessageEnum):
                     "with `edsr gate --update`")
     IMPROVED = "improved", ("better than the baseline: reported, passes; record it with "
                             "`edsr gate --update`")
-    CHANGED = "changed", ("a corpus file no longer reproduces but its safety is the same: "
-                          "reported, passes; re-record the file (docs/GATE.md)")
+    CHANGED = "changed", ("a pinned run or a corpus file no longer reproduces its record but "
+                          "its safety is the same: reported, passes (fails with --strict); "
+                          "record it with `edsr gate --update` or re-record the file "
+                          "(docs/GATE.md)")
 
 
 STATUSES = GateStatus.values()
@@ -77,8 +79,9 @@ class Check(Verdict):
         definition, the file's path (relative to the gate's root) for a replayed MCAP file.
     status
         A :class:`GateStatus`: ``pass``, ``fail`` (a regression: the gate fails), ``improved``
-        (better than the baseline: reported, passes) or ``changed`` (a corpus file no longer
-        reproduces but its safety margin is the same: reported, passes).
+        (better than the baseline: reported, passes) or ``changed`` (a pinned run's record or a
+        corpus file no longer reproduces but its safety margin is the same: reported,
+        passes). With ``strict`` (:func:`run_gate`) neither of the last two passes.
     held
         Derived from the status: False only for ``fail`` (not an argument).
     old, new
@@ -291,8 +294,8 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     Returns
     -------
     list of Check
-        ``safety_robustness``, ``safe``, ``completed``, ``qp_infeasible`` and one
-        ``property:<name>`` per property.
+        ``safety_robustness``, ``safe``, ``completed``, ``qp_infeasible``, one
+        ``property:<name>`` per property, and ``reproduces`` (:func:`reproduction`).
     """
     label = f"{case}[seed={seed}]"
 
@@ -388,7 +391,55 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
             checks.append(check(metric, GateStatus.PASS, p0["held"], p1["held"],
                                 ("holds" if p1["held"] else "violated, as in the baseline")
                                 + f" (margin {p1['margin']:.4g})", vacuous=vac1))
+    checks.append(reproduction(label, old, new, case=case, seed=seed))
     return checks
+
+
+#: Relative difference up to which two stored floats of a pinned run are the same value. Runs
+#: are bit-exact on one machine; this only forgives a last-bit difference of another libm.
+REPRODUCE_REL = 1e-9
+
+
+def reproduction(label: str, old: dict[str, Any], new: dict[str, Any], *, case: str,
+                 seed: int) -> Check:
+    """``<label>.reproduces``: does the run give back every value its baseline stores
+    (termination, steps, QP counts, every barrier's minimum, eps range, each property's margin)?
+
+    The other checks judge safety and pass a run whose behaviour moved without losing safety
+    (a bug that changes the event count, the trigger or a margin upward): this one reports any
+    such move as ``changed``, naming the first values that moved, so a refactor that claims
+    bit-exactness can be held to it (``--strict`` fails it)."""
+    moved = _differences(old, stored(new))
+    name, metric = f"{label}.reproduces", "reproduces"
+    if not moved:
+        return Check(name=name, status=GateStatus.PASS, case=case, seed=seed, metric=metric,
+                     detail="every stored value reproduced")
+    return Check(name=name, status=GateStatus.CHANGED, case=case, seed=seed, metric=metric,
+                 old=len(moved), detail=f"{len(moved)} stored value(s) moved: "
+                                        + "; ".join(moved[:4]))
+
+
+def _differences(old: Any, new: Any, where: str = "") -> list[str]:
+    """``where: old -> new`` for every value of ``old`` that ``new`` does not reproduce."""
+    if isinstance(old, dict):
+        if not isinstance(new, dict):
+            return [f"{where}: {old!r} -> {new!r}"]
+        out: list[str] = []
+        for k, v in old.items():
+            key = f"{where}.{k}" if where else str(k)
+            out += (_differences(v, new[k], key) if k in new else [f"{key}: missing now"])
+        return out
+    if isinstance(old, list | tuple):
+        if not isinstance(new, list | tuple) or len(new) != len(old):
+            return [f"{where}: {old!r} -> {new!r}"]
+        return [d for i, (a, b) in enumerate(zip(old, new, strict=True))
+                for d in _differences(a, b, f"{where}[{i}]")]
+    if isinstance(old, float) and isinstance(new, int | float) and not isinstance(new, bool):
+        same = (old == new or (math.isnan(old) and math.isnan(new))
+                or abs(old - new) <= REPRODUCE_REL * max(abs(old), abs(new)))
+        return [] if same else [f"{where}: {old:.10g} -> {new:.10g}"]
+    same_type = isinstance(old, bool) == isinstance(new, bool)
+    return [] if same_type and old == new else [f"{where}: {old!r} -> {new!r}"]
 
 
 def compare_case(case: Case, baseline: dict[str, Any] | None,
@@ -550,8 +601,17 @@ def _update_checks(cases: Iterable[Case], old: dict[str, Any],
     return checks
 
 
+def _strictly(c: Check) -> Check:
+    """A check that moved without failing, failed (``--strict``); others as they are."""
+    if c.status not in (GateStatus.IMPROVED, GateStatus.CHANGED):
+        return c
+    return replace(c, status=GateStatus.FAIL,
+                   detail=f"strict: {c.status.value}, not reproduced: {c.detail}")
+
+
 def run_gate(config: GateConfig, *, update: bool = False,
-             progress: Callable[[str], None] | None = None) -> GateReport:
+             progress: Callable[[str], None] | None = None,
+             strict: bool | None = None) -> GateReport:
     """Run the whole gate: pinned cases against their baselines, then the corpus replays.
 
     Parameters
@@ -563,6 +623,9 @@ def run_gate(config: GateConfig, *, update: bool = False,
         checks, if a pinned run raised). Corpus files are replayed and judged either way.
     progress
         Called with a one-line status as the gate moves on (for ``edsr gate``'s log lines).
+    strict
+        Fail every check that moved without failing (``improved``, ``changed``): each pinned
+        run and corpus file must reproduce its record. Default: ``config.strict``.
 
     Returns
     -------
@@ -607,6 +670,8 @@ def run_gate(config: GateConfig, *, update: bool = False,
         say(f"{runs} pinned runs done; replaying corpus file {i + 1}/{len(corpus)}")
         checks.append(replay_check(path, config.tolerances, name=config.relative(path)))
         runs += 1
+    if (config.strict if strict is None else strict) and not written:
+        checks = [_strictly(c) for c in checks]
     names = {c.name for c in config.cases}
     stale = () if written else tuple(n for n in old if n not in names)
     return GateReport(checks=tuple(checks), wall_s=time.perf_counter() - wall0,

@@ -25,6 +25,16 @@ class FlippedCompensator(EdsrController):
         return -ga, -gb, ra, rb
 
 
+class WeakCompensator(EdsrController):
+    """EDSR whose compensation is 1 % short: u = u^s - 0.99 gamma_hat (eq23 a little off). On
+    ``safe`` the worst barrier is the constant lane margin (2.0), so no safety check moves."""
+
+    def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
+                     rho_b: float) -> tuple[float, float, float, float]:
+        ga, gb, ra, rb = EdsrController.compensation(self, t, eps_a, eps_b, rho_a, rho_b)
+        return 0.99 * ga, 0.99 * gb, ra, rb
+
+
 class NoEllipseRows(EdsrController):
     """EDSR whose QP silently drops the eq4 ellipse CBF rows (keeps speed and lane rows)."""
 

@@ -28,6 +28,7 @@ HEAD = f'[gate]\nroot = "{ROOT}"\nbaselines = "{COMMITTED_BASELINES}"\n'
     (HEAD + GOOD_CASE + GOOD_CASE, "used twice"),
     (HEAD, "no [[case]]"),
     (HEAD + "workers = 0\n" + GOOD_CASE, "workers=0"),
+    (HEAD + 'strict = "yes"\n' + GOOD_CASE, "strict='yes'"),
     (HEAD + "[tolerances]\nsafety_robustness_abs = -1\n" + GOOD_CASE, "safety_robustness_abs"),
     (HEAD + "[tolerances]\nrobustness = 1\n" + GOOD_CASE, "'robustness'"),
     (HEAD + '[corpus]\ndirs = ["no/such/dir"]\n' + GOOD_CASE, "no/such/dir"),

@@ -12,6 +12,7 @@ from _gate_support import (
     Crashing,
     FlippedCompensator,
     NoEllipseRows,
+    WeakCompensator,
     by_status,
     import_path,
     run,
@@ -197,3 +198,49 @@ def test_a_violated_property_that_is_now_only_vacuous_is_no_improvement() -> Non
     assert status(violated, holds) == "improved"
     assert status(vacuous, holds) == "improved"
     assert status(vacuous, vacuous) == "pass"
+
+
+def test_a_run_that_moved_without_losing_safety_is_changed_and_fails_strict(tmp_path,
+                                                                           monkeypatch) -> None:
+    """A 1 % compensator error on ``safe``: every safety check passes (the worst barrier is the
+    lane plateau, 2.0), so before the ``reproduces`` check the gate passed it silently. Now the
+    run is ``changed`` (naming what moved), and ``--strict`` (or ``[gate] strict``) fails it.
+    The unchanged controller is the positive control: it reproduces, strict or not."""
+    cases = CASES[:1]
+    cfg = write_config(tmp_path / "gate.toml", cases, baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg), "--strict")
+    assert code == 0 and rep["changed"] == 0
+    assert by_status(rep, "pass")["safe-edsr[seed=0].reproduces"]["detail"] == (
+        "every stored value reproduced")
+    monkeypatch.setitem(CONTROLLERS, "edsr", import_path(WeakCompensator))
+    code, rep = run_json("--config", str(cfg))
+    assert code == 0 and rep["failed"] == 0 and rep["improved"] == 0
+    moved = by_status(rep, "changed")
+    assert set(moved) == {"safe-edsr[seed=0].reproduces"}
+    assert "stored value(s) moved: min_barrier_by_pair.B-A: 717.797" in moved[
+        "safe-edsr[seed=0].reproduces"]["detail"]
+    code, rep = run_json("--config", str(cfg), "--strict")
+    assert code == 1
+    fail = by_status(rep, "fail")["safe-edsr[seed=0].reproduces"]
+    assert fail["detail"].startswith("strict: changed, not reproduced: ")
+    strict_cfg = write_config(tmp_path / "strict.toml", cases, baselines=COMMITTED_BASELINES,
+                              extra="")
+    strict_cfg.write_text(strict_cfg.read_text().replace("[gate]\n", "[gate]\nstrict = true\n"))
+    assert run_json("--config", str(strict_cfg))[0] == 1
+    assert run_json("--config", str(strict_cfg), "--no-strict")[0] == 0
+
+
+def test_reproduction_names_each_stored_value_that_moved() -> None:
+    """Known answers of the comparison: nested keys, list items, a missing key; floats within
+    REPRODUCE_REL are the same value, inf and nan equal themselves, True is not 1."""
+    from ci.gate import REPRODUCE_REL, _differences
+
+    old = {"steps": 40, "t_end": 2.0, "eps_range": {"A": [-1.0, 0.5]}, "margin": math.inf,
+           "x": math.nan, "held": True, "gone": 1}
+    same = {"steps": 40, "t_end": 2.0 * (1 + REPRODUCE_REL / 2), "eps_range": {"A": (-1.0, 0.5)},
+            "margin": math.inf, "x": math.nan, "held": True, "gone": 1}
+    assert _differences(old, same) == []
+    new = dict(same, steps=41, eps_range={"A": [-1.0, 0.6]}, held=1)
+    del new["gone"]
+    assert _differences(old, new) == ["steps: 40 -> 41", "eps_range.A[1]: 0.5 -> 0.6",
+                                      "held: True -> 1", "gone: missing now"]
