@@ -15,7 +15,8 @@ and runs, with a fresh ``NUMBA_CACHE_DIR``, the checks that should catch it:
 
 ``python -m property_tests.mutants --json`` prints the table (mutant, caught_by_properties,
 caught_by_gate, kernel, seconds); ``--only NAME`` restricts it, ``--kernel`` picks the
-kernels, ``--control`` adds the unmutated tree (which nothing may catch).
+kernels, ``--control`` adds the unmutated tree (which nothing may catch), ``--no-gate`` and
+``--no-properties`` leave out one column.
 ``property_tests/test_mutants.py`` (marker ``mutation``, run by CI as its own step) keeps
 the four named plants of issue 13 caught. Figures: docs/FINDINGS.md, "Quality".
 """
@@ -242,6 +243,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="kernels to run on (repeatable; default both)")
     parser.add_argument("--control", action="store_true", help="also run the unmutated tree")
     parser.add_argument("--no-gate", action="store_true", help="skip edsr gate")
+    parser.add_argument("--no-properties", action="store_true",
+                        help="skip the property subset (the gate's column only)")
     parser.add_argument("--workers", type=int, default=2, help="parallel mutants (default 2)")
     args = parser.parse_args(argv)
     unknown = [n for n in args.only if n not in BY_NAME]
@@ -252,7 +255,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         chosen.insert(0, None)
     jobs = [(m, k) for m in chosen for k in (args.kernel or KERNELS)]
     with ThreadPoolExecutor(max_workers=max(1, args.workers)) as pool:
-        rows = list(pool.map(lambda job: run_mutant(job[0], job[1], gate=not args.no_gate),
+        rows = list(pool.map(lambda job: run_mutant(job[0], job[1], gate=not args.no_gate,
+                                                    properties=not args.no_properties),
                              jobs))
     if args.json:
         print(json.dumps([asdict(r) for r in rows], indent=1))

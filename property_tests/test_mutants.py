@@ -1,4 +1,5 @@
-"""The four plants issue 13 names are caught by the property suite on both kernels.
+"""The four plants issue 13 names are caught by the property suite on both kernels, and the
+strict gate catches a plant that moves no safety margin.
 
 Marker ``mutation``: deselected by default (each mutant costs a fresh numba compile, ~1-4 min
 on 2 shared cores), run by CI as its own step, ``python -m pytest -m mutation
@@ -57,3 +58,24 @@ def test_the_unmutated_tree_is_not_caught() -> None:
 def test_named_plant_is_caught(name: str, kernel: str) -> None:
     row = _table()[(name, kernel)]
     assert row.caught_by_properties, f"{name} on the {kernel} kernel slipped through"
+
+
+@functools.lru_cache(maxsize=1)
+def _gate_rows() -> dict[str, Outcome]:
+    jobs = [None, BY_NAME["eq14-heading-row"]]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        rows = list(pool.map(lambda m: run_mutant(m, "fast", properties=False), jobs))
+    return {r.mutant: r for r in rows}
+
+
+@pytest.mark.mutation
+def test_the_strict_gate_catches_a_plant_that_moves_no_safety_margin() -> None:
+    """eq14's heading row dropped moves the recorded runs but fails no safety check: measured,
+    ``edsr gate --no-strict`` exits 0 with 126 checks changed and 4 improved; ``ci/gate.toml``'s
+    strict gate fails those 130 (``reproduces``, corpus replays, trigger_promise margins). The
+    unmutated copy's gate passes (the positive control)."""
+    rows = _gate_rows()
+    assert rows["none (control)"].caught_by_gate is False, rows["none (control)"].first_failure
+    row = rows["eq14-heading-row"]
+    assert row.caught_by_gate, "eq14-heading-row slipped through the gate"
+    assert "reproduces" in row.first_failure
