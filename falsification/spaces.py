@@ -52,6 +52,10 @@ MAX_GRID_STEPS = 1e15
 _DIM_FLAGS = ("periodic",)
 #: Facts of the nominal run a bound may reference as ``run.FIELD`` (see :meth:`SearchSpace.bind`).
 RUN_FIELDS = ("t_end_s",)
+#: A nominal-run value in an overrides entry, ``{run.t_end_s}`` or ``{K*run.t_end_s}``:
+#: written as a number by :meth:`SearchSpace.bind` (e.g. knot times over the run that happens).
+_RUN_PLACEHOLDER = re.compile(
+    r"\{\s*(?:(?P<k>\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)\s*\*\s*)?run\.(?P<field>[A-Za-z_]\w*)\s*\}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -123,7 +127,12 @@ class SearchSpace:
             if not isinstance(text, str) or "=" not in text:
                 raise InvalidSpace(f"overrides entry {text!r} must be a 'section.field=VALUE' "
                                    f"string (in {src}); e.g. \"attack.eta=[{{eta_A}},{{eta_B}}]\"")
-            for ref in _placeholders(text, src):
+            for m in _RUN_PLACEHOLDER.finditer(text):
+                if m["field"] not in RUN_FIELDS:
+                    raise InvalidSpace(f"overrides entry {text!r} uses {m[0]}: the nominal run "
+                                       f"has no field {m['field']!r} (in {src}); use "
+                                       f"{', '.join('{run.' + f + '}' for f in RUN_FIELDS)}")
+            for ref in _placeholders(_RUN_PLACEHOLDER.sub("0", text), src):
                 if ref not in seen:
                     raise InvalidSpace(f"overrides entry {text!r} uses {{{ref}}}, which is not a "
                                        f"dimension (in {src}); dims are {', '.join(self.names)}")
@@ -167,8 +176,10 @@ class SearchSpace:
 
     @property
     def is_bound(self) -> bool:
-        """True when every bound is a number (see :meth:`bind`)."""
-        return all(isinstance(getattr(d, k), float | int) for d in self.dims for k in _DIM_KEYS)
+        """True when every bound is a number and no override refers to the nominal run (see
+        :meth:`bind`)."""
+        return (all(isinstance(getattr(d, k), float | int) for d in self.dims for k in _DIM_KEYS)
+                and not any(_RUN_PLACEHOLDER.search(t) for t in self.overrides))
 
     def _num(self, v: Bound, name: str) -> float:
         if isinstance(v, str):
@@ -182,7 +193,9 @@ class SearchSpace:
         A bound may also reference the nominal run, ``run.t_end_s`` (or ``K*run.t_end_s``):
         the length of one simulation of ``scenario`` itself (seed 0) by ``controller``, so that
         times such as an attack's onset range over the run that actually happens rather than
-        over ``sim.t_final_s``. That costs one simulation, done here, before any search.
+        over ``sim.t_final_s``; so may an overrides entry, as ``{run.t_end_s}`` or
+        ``{K*run.t_end_s}``, written here as a number (``repr``), e.g. an input signal's knot
+        times spread over the run. That costs one simulation, done here, before any search.
 
         Raises
         ------
@@ -208,7 +221,10 @@ class SearchSpace:
                                    f"(in {src}); use a larger step, or 0 for a continuous "
                                    f"dimension")
             dims.append(Dim(name=d.name, low=low, high=high, step=step, periodic=d.periodic))
-        bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=self.overrides,
+        overrides = tuple(_RUN_PLACEHOLDER.sub(
+            lambda m: repr((float(m["k"]) if m["k"] else 1.0) * run[m["field"]]), t)
+            for t in self.overrides) if run else self.overrides
+        bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=overrides,
                             builder=self.builder, description=self.description, spec=self.spec,
                             optimizer=self.optimizer, optimizer_options=self.optimizer_options)
         for label, u in (("centre", 0.5), ("lower corner", 0.0), ("upper corner", 1.0)):
@@ -305,11 +321,13 @@ def _check_bound(v: object, where: str, src: str) -> None:
 def _nominal_run(space: SearchSpace, scenario: Scenario, controller: str | None,
                  src: str) -> dict[str, float] | None:
     refs = [getattr(d, k) for d in space.dims for k in _DIM_KEYS]
-    if not any(isinstance(v, str) and (m := _REF.match(v)) and m["sec"] == "run" for v in refs):
+    if not any(isinstance(v, str) and (m := _REF.match(v)) and m["sec"] == "run" for v in refs) \
+            and not any(_RUN_PLACEHOLDER.search(t) for t in space.overrides):
         return None
     if not controller:
-        raise InvalidSpace(f"{src} has bounds relative to the nominal run (run.t_end_s), which "
-                           "needs the controller: bind(scenario, controller=...)")
+        raise InvalidSpace(f"{src} has bounds or overrides relative to the nominal run "
+                           "(run.t_end_s), which needs the controller: "
+                           "bind(scenario, controller=...)")
     from edsr.simulator import simulate
 
     traj = simulate(scenario, controller, seed=0)
@@ -527,6 +545,18 @@ def _hdv_adversarial() -> dict[str, Any]:
                           "hdv.script_phi=[" + ",".join(f"{{phi_H{k}}}" for k in range(n)) + "]"]}
 
 
+def _hdv_adversarial_run() -> dict[str, Any]:
+    d = _hdv_adversarial()
+    n = len(HDV_KNOTS_S)
+    knots = ["0.0", *(f"{{{k / n!r}*run.t_end_s}}" for k in range(1, n))]
+    d["name"] = "hdv_adversarial_run"
+    d["description"] = (f"scripted HDV: u_H, phi_H piecewise constant on {n} knots spread evenly "
+                        "over the nominal run, k t_end / 6 (not every 2.5 s to 12.5 s, where "
+                        "the knots after a short run's end change nothing)")
+    d["overrides"][1] = "hdv.script_knots_s=[" + ",".join(knots) + "]"
+    return d
+
+
 def _hdv_accel_script() -> dict[str, Any]:
     n = len(HDV_KNOTS_S)
     dims = {f"a_H{k}": {"low": "hdv.u_range[0]", "high": "hdv.u_range[1]"} for k in range(n)}
@@ -573,6 +603,7 @@ BUILTIN_SPACES: dict[str, Callable[[], dict[str, Any]]] = {
     "eq30_run": _eq30_run,
     "piecewise_attack": _piecewise_attack,
     "hdv_adversarial": _hdv_adversarial,
+    "hdv_adversarial_run": _hdv_adversarial_run,
     "hdv_accel_script": _hdv_accel_script,
     "kappa_above_bar": _kappa_above_bar,
     "saturation": _saturation,

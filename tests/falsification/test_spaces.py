@@ -140,6 +140,30 @@ def test_onset_relative_to_the_nominal_run(paper) -> None:
                          "overrides": ["attack.onset_s=[{o},0.0]"]}).bind(safe, controller="edsr")
 
 
+def test_override_values_relative_to_the_nominal_run() -> None:
+    """``{K*run.t_end_s}`` in an overrides entry is written as K times the nominal run's length
+    at bind time: hdv_adversarial_run's 6 knots are k t_end / 6, where hdv_adversarial's are
+    0, 2.5, ..., 12.5 s (past this run's end from 5 s on). Unbound, the space is not usable;
+    an unknown run field is named."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    drivable = load_scenario("paper_drivable")
+    t_end = simulate(drivable, "baseline", seed=0).t_end
+    raw = get_space("hdv_adversarial_run")
+    assert not raw.is_bound
+    space = raw.bind(drivable, controller="baseline")
+    assert space.is_bound and "run." not in " ".join(space.overrides)
+    knots = space.scenario_at(space.from_unit([0.5] * space.dim), drivable).hdv.script_knots_s
+    assert knots == tuple([0.0] + [k / 6 * t_end for k in range(1, 6)])
+    assert knots[-1] < t_end < 5.0
+    with pytest.raises(InvalidSpace, match="needs the controller"):
+        raw.bind(drivable)
+    with pytest.raises(InvalidSpace, match="no field 'length'"):
+        space_from_dict({"dims": {"o": {"low": 0.0, "high": 1.0}},
+                         "overrides": ["attack.onset_s=[{o},{run.length}]"]})
+
+
 def test_periodic_dimensions_wrap(paper) -> None:
     space = get_space("eq30").bind(paper)
     i = space.names.index("phase_A")
