@@ -411,12 +411,13 @@ def reproduction(label: str, old: dict[str, Any], new: dict[str, Any], *, case: 
     bit-exactness can be held to it (``--strict`` fails it)."""
     moved = _differences(old, stored(new))
     name, metric = f"{label}.reproduces", "reproduces"
+    # old / new: how many stored values differ from the baseline (0 in it by definition)
     if not moved:
         return Check(name=name, status=GateStatus.PASS, case=case, seed=seed, metric=metric,
-                     detail="every stored value reproduced")
+                     old=0, new=0, detail="every stored value reproduced")
     return Check(name=name, status=GateStatus.CHANGED, case=case, seed=seed, metric=metric,
-                 old=len(moved), detail=f"{len(moved)} stored value(s) moved: "
-                                        + "; ".join(moved[:4]))
+                 old=0, new=len(moved), detail=f"{len(moved)} stored value(s) moved: "
+                                               + "; ".join(moved[:4]))
 
 
 def _differences(old: Any, new: Any, where: str = "") -> list[str]:

@@ -217,6 +217,8 @@ def test_a_run_that_moved_without_losing_safety_is_changed_and_fails_strict(tmp_
     assert code == 0 and rep["failed"] == 0 and rep["improved"] == 0
     moved = by_status(rep, "changed")
     assert set(moved) == {"safe-edsr[seed=0].reproduces"}
+    assert (moved["safe-edsr[seed=0].reproduces"]["old"], moved["safe-edsr[seed=0].reproduces"][
+        "new"]) == (0, 5)
     assert "stored value(s) moved: min_barrier_by_pair.B-A: 717.797" in moved[
         "safe-edsr[seed=0].reproduces"]["detail"]
     code, rep = run_json("--config", str(cfg), "--strict")
