@@ -295,7 +295,8 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     -------
     list of Check
         ``safety_robustness``, ``safe``, ``completed``, ``qp_infeasible``, one
-        ``property:<name>`` per property, and ``reproduces`` (:func:`reproduction`).
+        ``property:<name>`` per property, and ``reproduces`` (every stored value, within
+        :data:`REPRODUCE_REL`).
     """
     label = f"{case}[seed={seed}]"
 
@@ -391,7 +392,16 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
             checks.append(check(metric, GateStatus.PASS, p0["held"], p1["held"],
                                 ("holds" if p1["held"] else "violated, as in the baseline")
                                 + f" (margin {p1['margin']:.4g})", vacuous=vac1))
-    checks.append(reproduction(label, old, new, case=case, seed=seed))
+    # reproduces: every stored value given back. The checks above judge safety and pass a run
+    # whose behaviour moved without losing any (the event count, the trigger, a margin going
+    # up); this row reports such a move as changed, naming the first values that moved, so a
+    # refactor that claims bit-exactness is held to it (--strict fails it). old / new: how
+    # many stored values differ from the baseline.
+    moved = _differences(old, stored(new))
+    detail = (f"{len(moved)} stored value(s) moved: " + "; ".join(moved[:4]) if moved
+              else "every stored value reproduced")
+    checks.append(check("reproduces", GateStatus.CHANGED if moved else GateStatus.PASS, 0,
+                        len(moved), detail))
     return checks
 
 
@@ -400,28 +410,10 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
 REPRODUCE_REL = 1e-9
 
 
-def reproduction(label: str, old: dict[str, Any], new: dict[str, Any], *, case: str,
-                 seed: int) -> Check:
-    """``<label>.reproduces``: does the run give back every value its baseline stores
-    (termination, steps, QP counts, every barrier's minimum, eps range, each property's margin)?
-
-    The other checks judge safety and pass a run whose behaviour moved without losing safety
-    (a bug that changes the event count, the trigger or a margin upward): this one reports any
-    such move as ``changed``, naming the first values that moved, so a refactor that claims
-    bit-exactness can be held to it (``--strict`` fails it)."""
-    moved = _differences(old, stored(new))
-    name, metric = f"{label}.reproduces", "reproduces"
-    # old / new: how many stored values differ from the baseline (0 in it by definition)
-    if not moved:
-        return Check(name=name, status=GateStatus.PASS, case=case, seed=seed, metric=metric,
-                     old=0, new=0, detail="every stored value reproduced")
-    return Check(name=name, status=GateStatus.CHANGED, case=case, seed=seed, metric=metric,
-                 old=0, new=len(moved), detail=f"{len(moved)} stored value(s) moved: "
-                                               + "; ".join(moved[:4]))
-
-
 def _differences(old: Any, new: Any, where: str = "") -> list[str]:
-    """``where: old -> new`` for every value of ``old`` that ``new`` does not reproduce."""
+    """``where: old -> new`` for every value of ``old`` (a stored baseline record: termination,
+    steps, QP counts, every barrier's minimum, eps range, each property's margin) that ``new``
+    does not reproduce; floats within :data:`REPRODUCE_REL`."""
     if isinstance(old, dict):
         if not isinstance(new, dict):
             return [f"{where}: {old!r} -> {new!r}"]

@@ -179,7 +179,7 @@ class SearchSpace:
         """True when every bound is a number and no override refers to the nominal run (see
         :meth:`bind`)."""
         return (all(isinstance(getattr(d, k), float | int) for d in self.dims for k in _DIM_KEYS)
-                and not any(_RUN_PLACEHOLDER.search(t) for t in self.overrides))
+                and not _overrides_use_run(self))
 
     def _num(self, v: Bound, name: str) -> float:
         if isinstance(v, str):
@@ -318,11 +318,16 @@ def _check_bound(v: object, where: str, src: str) -> None:
         raise InvalidSpace(f"{where} must be finite, got {v!r} (in {src})")
 
 
+def _overrides_use_run(space: SearchSpace) -> bool:
+    """Some overrides entry holds a ``{run.FIELD}`` value, written by :meth:`SearchSpace.bind`."""
+    return any(_RUN_PLACEHOLDER.search(t) for t in space.overrides)
+
+
 def _nominal_run(space: SearchSpace, scenario: Scenario, controller: str | None,
                  src: str) -> dict[str, float] | None:
     refs = [getattr(d, k) for d in space.dims for k in _DIM_KEYS]
     if not any(isinstance(v, str) and (m := _REF.match(v)) and m["sec"] == "run" for v in refs) \
-            and not any(_RUN_PLACEHOLDER.search(t) for t in space.overrides):
+            and not _overrides_use_run(space):
         return None
     if not controller:
         raise InvalidSpace(f"{src} has bounds or overrides relative to the nominal run "
@@ -551,9 +556,10 @@ def _hdv_adversarial_run() -> dict[str, Any]:
     knots = ["0.0", *(f"{{{k / n!r}*run.t_end_s}}" for k in range(1, n))]
     d["name"] = "hdv_adversarial_run"
     d["description"] = (f"scripted HDV: u_H, phi_H piecewise constant on {n} knots spread evenly "
-                        "over the nominal run, k t_end / 6 (not every 2.5 s to 12.5 s, where "
+                        f"over the nominal run, k t_end / {n} (not every 2.5 s to 12.5 s, where "
                         "the knots after a short run's end change nothing)")
-    d["overrides"][1] = "hdv.script_knots_s=[" + ",".join(knots) + "]"
+    d["overrides"] = [("hdv.script_knots_s=[" + ",".join(knots) + "]"
+                       if o.startswith("hdv.script_knots_s=") else o) for o in d["overrides"]]
     return d
 
 

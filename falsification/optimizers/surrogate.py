@@ -177,8 +177,7 @@ def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: 
     ``lengths``: per-dimension length scales (:func:`fit_lengths`); without them one
     isotropic length of :data:`LENGTH_SCALES` is picked by marginal likelihood."""
     X, y = _kept(X, y, MAX_POINTS)
-    scale = float(y.std()) or 1.0
-    z, zero = (y - y.mean()) / scale, -float(y.mean()) / scale
+    z, zero = _standardised(y)
     Xe, Ce = _embed(X, periodic), _embed(candidates, periodic)
     if lengths is not None:
         cols = _columns(periodic)
@@ -203,8 +202,13 @@ def modelled(X: np.ndarray, y: np.ndarray,
              limit: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
     """At most ``limit`` points (:func:`_kept`) and their standardised values."""
     X, y = _kept(X, y, limit)
-    scale = float(y.std()) or 1.0
-    return X, (y - y.mean()) / scale
+    return X, _standardised(y)[0]
+
+
+def _standardised(y: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(y - mean) / sd`` (sd 1 when the values are all equal) and where 0 maps to."""
+    mu, scale = float(y.mean()), float(y.std()) or 1.0
+    return (y - mu) / scale, -mu / scale
 
 
 def _kept(X: np.ndarray, y: np.ndarray, limit: int) -> tuple[np.ndarray, np.ndarray]:

@@ -22,8 +22,6 @@ from verification.audit import (
 )
 from verification.errors import InvalidTrajectory
 
-#: An HDV the estimator models exactly, no attack, a 0.5 s horizon: every hypothesis holds.
-IDEAL = SHORT
 HYPOTHESES = ("initial_safe", "eq18_error_bounds", "qp_feasible", "assumption1",
               "eq2_applied_input", "eq2_qp_input")
 
@@ -35,7 +33,7 @@ def _failed(report: AuditReport) -> list[str]:
 @pytest.fixture(scope="module")
 def clean() -> Trajectory:
     """0.5 s with every hypothesis held: UUB is vacuous, so the verdict is inconclusive."""
-    traj = simulate(load_scenario("paper", list(IDEAL)), "baseline", seed=0)
+    traj = simulate(load_scenario("paper", list(SHORT)), "baseline", seed=0)
     report = audit_trajectory(traj)
     assert report.verdict == "inconclusive", _failed(report)
     return traj
