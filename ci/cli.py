@@ -101,6 +101,10 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
         from .junit import junit_target, write_junit
 
         junit_target(junit_path)  # a bad path fails before the runs, not after
+    if report_dir is not None:
+        from edsr.outputs import output_dir
+
+        output_dir(report_dir, "--report")
     if stderr_is_terminal():
         report = run_gate(cfg, update=update, strict=strict)
     else:  # a CI log: a plain line at least every EDSR_PROGRESS_S seconds

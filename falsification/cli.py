@@ -19,6 +19,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from edsr.cli import EXIT_INTERNAL, EXIT_OK, EXIT_VIOLATED, ContractCommand, emit_json, guarded
+from edsr.outputs import output_dir
 from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import load_scenario
 
@@ -83,34 +84,40 @@ def falsify(ctx: click.Context, **args: Any) -> int:
                                  param_hint="--workers")
     out = _out_dir(args)
     ledger_path = out / LEDGER_NAME
+    stored: dict[str, Any] = {}
     if args["resume"]:
         if not ledger_path.is_file():
             raise click.BadParameter(f"{out} holds no campaign ledger ({LEDGER_NAME}); "
                                      "check the path, or drop --resume to start one",
                                      param_hint="--out")
+        ledger = Ledger(ledger_path)
+        try:
+            stored = ledger.get_meta("args") or {}
+        finally:
+            ledger.close()
+        for name in _CAMPAIGN_ARGS:
+            source = ctx.get_parameter_source(name)
+            if source == click.core.ParameterSource.DEFAULT and name in stored:
+                args[name] = (tuple(stored[name]) if name in _LIST_ARGS else stored[name])
     elif ledger_path.exists():
         raise click.BadParameter(f"{out} already holds a campaign; pass --resume to continue "
                                  "it or choose another --out", param_hint="--out")
-    out.mkdir(parents=True, exist_ok=True)
+    if not args["controller"]:
+        raise click.UsageError("Missing option '--controller' (the controller to falsify, "
+                               "e.g. --controller baseline).")
+    # Every bad input is found here, before anything is written: a rejected command leaves no
+    # ledger behind that would refuse the corrected one ("already holds a campaign").
+    chosen = (ctx.get_parameter_source("optimizer") != click.core.ParameterSource.DEFAULT
+              or (args["resume"] and "optimizer" in stored))
+    campaign = _campaign(args, optimizer_given=chosen)
+    args["optimizer"] = campaign.optimizer
+    simulated = _simulated(campaign)
+    output_dir(out, "--out")
     ledger = Ledger(ledger_path)
     try:
-        stored: dict[str, Any] = {}
-        if args["resume"]:
-            stored = ledger.get_meta("args") or {}
-            for name in _CAMPAIGN_ARGS:
-                source = ctx.get_parameter_source(name)
-                if source == click.core.ParameterSource.DEFAULT and name in stored:
-                    args[name] = (tuple(stored[name]) if name in _LIST_ARGS else stored[name])
-        if not args["controller"]:
-            raise click.UsageError("Missing option '--controller' (the controller to falsify, "
-                                   "e.g. --controller baseline).")
-        chosen = (ctx.get_parameter_source("optimizer") != click.core.ParameterSource.DEFAULT
-                  or (args["resume"] and "optimizer" in stored))
-        campaign = _campaign(args, optimizer_given=chosen)
-        args["optimizer"] = campaign.optimizer
         ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
                                  for k, v in args.items() if k in _CAMPAIGN_ARGS})
-        sink = default_sink(out, simulated=_simulated(campaign))
+        sink = default_sink(out, simulated=simulated)
         with open_executor(workers=args["workers"], address=args["address"]) as executor, \
                 _progress(campaign, enabled=True) as tick:
             result = run_campaign(campaign, executor=executor, workers=args["workers"],

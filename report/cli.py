@@ -15,22 +15,14 @@ With ``--json`` one object goes to stdout: ``{"schema_version", "page", "scenari
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import click
 
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from edsr.outputs import output_dir
 
 from .errors import InvalidReport
 from .profiles import PROFILES, get_profile
-
-
-def _out_dir(out: str) -> Path:
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise InvalidReport(f"--out {out!r} is a file; give a directory (it is created if "
-                            "missing)", field="--out")
-    return path
 
 
 @click.command("report")
@@ -61,7 +53,7 @@ def report(scenario: str, controller: str, profile_name: str, out: str, seed: in
                             field="--workers")
     if seed < 0:
         raise InvalidReport(f"--seed must be >= 0, got --seed={seed}", field="--seed")
-    directory = _out_dir(out)
+    directory = output_dir(out, "--out")
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:

@@ -191,6 +191,45 @@ def test_bad_input_is_exit_2_and_one_json_error_object(
     assert out["error"]["code"] == 2 and out["error"]["field"] == field, out
 
 
+OUTPUT_OPTIONS: list[tuple[list[str], str]] = [
+    (["figures", "safe", "--out"], "--out"),
+    (["report", "--controller", "baseline", "--out"], "--out"),
+    (["falsify", "--controller", "baseline", "--budget", "2", "--out"], "--out"),
+    (["gate", "--report"], "--report"),
+]
+
+
+@pytest.mark.parametrize(("args", "field"), OUTPUT_OPTIONS)
+def test_an_output_directory_that_cannot_be_made_is_exit_2_naming_the_option(
+        args: list[str], field: str, tmp_path: Path) -> None:
+    """A directory below a regular file cannot be created: bad input (exit 2, the option
+    named), found before the work, never an internal error (it was exit 3 after the runs)."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory\n")
+    res = cli(*args, str(blocker / "sub"), "--json")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr
+    out = one_json(res)
+    assert invalid("error", out) == []
+    assert out["error"]["field"] == field, out
+    assert "cannot create the directory" in out["error"]["message"], out
+
+
+def test_a_rejected_campaign_writes_nothing_so_the_corrected_one_runs(tmp_path: Path) -> None:
+    """A falsify command refused for bad input leaves no ledger in --out; before, it did, and
+    the corrected command was refused ("already holds a campaign; pass --resume")."""
+    out = tmp_path / "campaign"
+    bad = cli("falsify", "--controller", "baseline", "--spec", "always(", "--budget", "1",
+              "--out", str(out), "--json")
+    assert bad.exit_code == 2, (bad.stdout, bad.stderr)
+    assert one_json(bad)["error"]["field"] == "--spec"
+    assert not out.exists()
+    good = cli("falsify", "--controller", "baseline", "--budget", "1", "--out", str(out),
+               "--json")
+    assert good.exit_code in (0, 1), (good.stdout, good.stderr)
+    assert (out / "ledger.sqlite").is_file()
+
+
 def test_non_utf8_files_are_exit_2_naming_the_file_and_byte_offset(tmp_path: Path) -> None:
     scen, at = _non_utf8(tmp_path, "scen.toml", 'name = "caf@"\n')
     res = cli("simulate", str(scen), "--json")
