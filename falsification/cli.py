@@ -115,6 +115,7 @@ def falsify(ctx: click.Context, **args: Any) -> int:
     output_dir(out, "--out")
     ledger = Ledger(ledger_path)
     try:
+        ledger.check_config(campaign.fingerprint())  # a refused --resume changes nothing
         ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
                                  for k, v in args.items() if k in _CAMPAIGN_ARGS})
         sink = default_sink(out, simulated=simulated)

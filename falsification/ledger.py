@@ -35,10 +35,16 @@ class Ledger:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self._lock = threading.Lock()
-        self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a killed process
-        self._db.executescript(_SCHEMA)
+        try:
+            self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a kill
+            self._db.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:  # not sqlite, truncated, or cannot be opened
+            raise InvalidCampaign(
+                f"--out {str(self.path.parent)!r}: {self.path.name} is not a campaign ledger "
+                f"that can be opened ({exc}); give another --out, or remove the file to start "
+                "afresh", field="--out") from None
 
     def close(self) -> None:
         with self._lock:

@@ -86,5 +86,21 @@ def test_existing_campaign_needs_resume(box_file: Path, tmp_path: Path) -> None:
     assert _run([*args, "--resume"]).exit_code == 0
     changed = _run([*args, "--resume", "--budget", "6"])
     assert changed.exit_code == 2 and "budget" in changed.stderr
+    # The refused resume changed nothing: the bare --resume still takes budget 5 from the
+    # ledger (it used to store the refused arguments, and every later resume was refused).
+    bare = _run(["--out", str(tmp_path / "r"), "--resume", "--json"])
+    assert bare.exit_code == 0, bare.stderr
+    assert json.loads(bare.stdout)["budget"] == 5
     missing = _run(["--controller", "edsr", "--out", str(tmp_path / "none"), "--resume"])
     assert missing.exit_code == 2 and "ledger" in missing.stderr
+
+
+def test_a_ledger_that_is_not_sqlite_is_exit_2_naming_out(tmp_path: Path) -> None:
+    out = tmp_path / "broken"
+    out.mkdir()
+    (out / "ledger.sqlite").write_text("not a database, " * 256)
+    res = _run(["--out", str(out), "--resume", "--json"])
+    assert res.exit_code == 2, res.stderr
+    error = json.loads(res.stdout)["error"]
+    assert error["field"] == "--out" and "not a campaign ledger" in error["message"]
+    assert "Traceback" not in res.stderr
