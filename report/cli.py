@@ -15,11 +15,11 @@ With ``--json`` one object goes to stdout: ``{"schema_version", "page", "scenari
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import click
 
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
-from edsr.outputs import output_dir
 
 from .errors import InvalidReport
 from .profiles import PROFILES, get_profile
@@ -53,7 +53,7 @@ def report(scenario: str, controller: str, profile_name: str, out: str, seed: in
                             field="--workers")
     if seed < 0:
         raise InvalidReport(f"--seed must be >= 0, got --seed={seed}", field="--seed")
-    directory = output_dir(out, "--out")
+    directory = Path(out)
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.controllers import make_controller
+from edsr.outputs import output_dir
 from edsr.properties import PROPERTIES, PropertyResult, UubBound, uub_bound
 from edsr.recording import McapRecorder, load_run
 from edsr.scenario import Scenario, load_scenario
@@ -306,7 +307,7 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
     overrides = tuple(overrides)
     scenario = load_scenario(scenario_arg, overrides)
     make_controller(controller, scenario)  # an unknown name is bad input, before any work
-    out.mkdir(parents=True, exist_ok=True)
+    output_dir(out, "--out")  # so is a directory that cannot be made, and nothing is left
     wall: dict[str, float] = {}
 
     def timed(part: str, fn: Callable[[], Any]) -> Any:

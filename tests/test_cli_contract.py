@@ -165,6 +165,8 @@ ERROR_CASES: list[tuple[list[str], str]] = [
     (["falsify", "--controller", "edsr", "--optimizer", "os:getcwd"], "--optimizer"),
     (["falsify", "--controller", "edsr", "--objective", "builtins:dict"], "--objective"),
     (["falsify", "--budget", "3"], "--controller"),
+    (["falsify", "--controller", "nope", "--budget", "3"], "--controller"),
+    (["simulate", "--controller", "nope"], "--controller"),
     (["replay", "RUN", "--tolerance", "nan"], "--tolerance"),
     (["replay", "RUN", "--tolerance", "-1"], "--tolerance"),
     (["audit", "RUN", "--delta-bar", "inf"], "--delta-bar"),
@@ -213,6 +215,12 @@ def test_an_output_directory_that_cannot_be_made_is_exit_2_naming_the_option(
     assert invalid("error", out) == []
     assert out["error"]["field"] == field, out
     assert "cannot create the directory" in out["error"]["message"], out
+
+
+def test_a_rejected_report_makes_no_directory(tmp_path: Path) -> None:
+    res = cli("report", "--controller", "nope", "--out", str(tmp_path / "r"), "--json")
+    assert res.exit_code == 2 and one_json(res)["error"]["field"] == "--controller", res.stdout
+    assert not (tmp_path / "r").exists()
 
 
 def test_a_rejected_campaign_writes_nothing_so_the_corrected_one_runs(tmp_path: Path) -> None:

@@ -95,7 +95,7 @@ def make_controller(name: str, scenario: Scenario) -> Controller:
     if name not in CONTROLLERS:
         raise UnknownName(
             f"unknown controller {name!r}; use one of {', '.join(CONTROLLERS)} "
-            "(or register yours in edsr.controllers.CONTROLLERS)"
+            "(or register yours in edsr.controllers.CONTROLLERS)", field="--controller"
         )
     controller: Controller = load_object(CONTROLLERS[name])(scenario)
     return controller
