@@ -88,6 +88,9 @@ def to_xml(report: GateReport) -> bytes:
 def junit_target(path: str | os.PathLike[str]) -> Path:
     """``path`` if its directory exists (checked before the gate runs), else JunitWriteError."""
     out = Path(path)
+    if out.parent.exists() and not out.parent.is_dir():
+        raise JunitWriteError(f"--junit {str(out)!r}: {str(out.parent)!r} is a file, not a "
+                              "directory; give a path in an existing directory")
     if not out.parent.is_dir():
         raise JunitWriteError(f"--junit {str(out)!r}: the directory {str(out.parent)!r} does "
                               "not exist; create it or give a path in an existing directory")

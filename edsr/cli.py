@@ -24,7 +24,7 @@ from typing import Any
 
 import click
 
-from .errors import EdsrError
+from .errors import EdsrError, RunFileError
 
 EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 #: 128 + SIGINT, what a shell reports for a command stopped by Ctrl-C.
@@ -61,8 +61,8 @@ def emit_error(code: int, message: str, field: str | None) -> None:
 #: "--budget", "'run.mcap' is truncated", "builder='x'", "unknown key 'dimz'", and last the
 #: file: "(in space.toml)".
 _FIELD_PATTERNS = (
+    re.compile(r"--set key '(?P<f>[^']+)'"),  # before "[attack] has no field": the key given
     re.compile(r"\[(?P<f>[\w.]+\] \w+)"),
-    re.compile(r"--set key '(?P<f>[^']+)'"),
     re.compile(r"(?P<f>--[a-z][\w-]*)"),
     re.compile(r"'(?P<f>[^']+\.(?:mcap|toml|json))'"),
     re.compile(r"\b(?P<f>[a-z_][\w.]*)=\S"),
@@ -71,6 +71,9 @@ _FIELD_PATTERNS = (
     re.compile(r"\[\[(?P<f>\w+)\]\]"),
     re.compile(r"^(?P<f>\S+\.toml): "),
 )
+
+#: A run file named in a message (``RunFileError`` quotes its path).
+_RUN_FILE_PATTERN = re.compile(r"'(?P<f>[^']+\.mcap)'")
 
 
 def field_of(exc: BaseException) -> str | None:
@@ -91,7 +94,10 @@ def field_of(exc: BaseException) -> str | None:
         if isinstance(exc, click.NoSuchOption):
             return exc.option_name
     text = exc.format_message() if isinstance(exc, click.ClickException) else str(exc)
-    for pattern in _FIELD_PATTERNS:
+    patterns: tuple[re.Pattern[str], ...] = _FIELD_PATTERNS
+    if isinstance(exc, RunFileError):  # the file, not the "--mcap" of the hint that follows
+        patterns = (_RUN_FILE_PATTERN, *patterns)
+    for pattern in patterns:
         m = pattern.search(text)
         if m:
             return m["f"].replace("] ", ".")

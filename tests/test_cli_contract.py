@@ -159,6 +159,7 @@ def _non_utf8(tmp_path: Path, name: str, text: str) -> tuple[Path, int]:
 
 ERROR_CASES: list[tuple[list[str], str]] = [
     (["simulate", "--set", "attack.kappa=abc"], "attack.kappa"),
+    (["simulate", "--set", "attack.nosuch=1"], "attack.nosuch"),
     (["simulate", "--seed", "-1"], "--seed"),
     (["simulate", "--frobnicate"], "--frobnicate"),
     (["falsify", "--controller", "edsr", "--budget", "0"], "--budget"),
@@ -215,6 +216,17 @@ def test_an_output_directory_that_cannot_be_made_is_exit_2_naming_the_option(
     assert invalid("error", out) == []
     assert out["error"]["field"] == field, out
     assert "cannot create the directory" in out["error"]["message"], out
+
+
+@pytest.mark.parametrize("command", ["replay", "audit", "salvage"])
+def test_a_file_that_is_not_mcap_is_the_field_of_the_error(command: str, tmp_path: Path) -> None:
+    """The field is the file, not the ``--mcap`` of the hint at the message's end."""
+    bad = tmp_path / "bad.mcap"
+    bad.write_text("not an mcap file\n")
+    extra = ["-o", str(tmp_path / "out.mcap")] if command == "salvage" else []
+    res = cli(command, str(bad), *extra, "--json")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    assert one_json(res)["error"]["field"] == str(bad)
 
 
 def test_a_rejected_report_makes_no_directory(tmp_path: Path) -> None:

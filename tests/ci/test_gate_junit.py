@@ -85,6 +85,9 @@ def test_unwritable_junit_path_exits_2_naming_it(tmp_path: Path) -> None:
     res = run("--config", str(cfg), "--junit", str(bad))
     assert res.exit_code == 2
     assert str(bad) in res.output and "Traceback" not in res.output
+    (tmp_path / "a_file").write_text("")  # a parent that is a file is named as one
+    res = run("--config", str(cfg), "--junit", str(tmp_path / "a_file" / "gate.xml"))
+    assert res.exit_code == 2 and "is a file, not a directory" in res.output, res.output
 
 
 def test_moved_checks_pass_with_their_values_in_system_out() -> None:
