@@ -62,6 +62,7 @@ def emit_error(code: int, message: str, field: str | None) -> None:
 #: file: "(in space.toml)".
 _FIELD_PATTERNS = (
     re.compile(r"--set key '(?P<f>[^']+)'"),  # before "[attack] has no field": the key given
+    re.compile(r"\[(?P<f>[\w.]+)\] has no field '(?P<g>[^']+)'"),  # -> "section.name"
     re.compile(r"\[(?P<f>[\w.]+\] \w+)"),
     re.compile(r"(?P<f>--[a-z][\w-]*)"),
     re.compile(r"'(?P<f>[^']+\.(?:mcap|toml|json))'"),
@@ -100,7 +101,8 @@ def field_of(exc: BaseException) -> str | None:
     for pattern in patterns:
         m = pattern.search(text)
         if m:
-            return m["f"].replace("] ", ".")
+            named = m.groupdict()
+            return m["f"].replace("] ", ".") + (f".{named['g']}" if named.get("g") else "")
     return None
 
 

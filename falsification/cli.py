@@ -112,19 +112,20 @@ def falsify(ctx: click.Context, **args: Any) -> int:
     campaign = _campaign(args, optimizer_given=chosen)
     args["optimizer"] = campaign.optimizer
     simulated = _simulated(campaign)
-    output_dir(out, "--out")
-    ledger = Ledger(ledger_path)
-    try:
-        ledger.check_config(campaign.fingerprint())  # a refused --resume changes nothing
-        ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
-                                 for k, v in args.items() if k in _CAMPAIGN_ARGS})
-        sink = default_sink(out, simulated=simulated)
-        with open_executor(workers=args["workers"], address=args["address"]) as executor, \
-                _progress(campaign, enabled=True) as tick:
-            result = run_campaign(campaign, executor=executor, workers=args["workers"],
-                                  ledger=ledger, sink=sink, progress=tick)
-    finally:
-        ledger.close()
+    # The executor too (a bad or unreachable --executor) is checked before the ledger is made.
+    with open_executor(workers=args["workers"], address=args["address"]) as executor:
+        output_dir(out, "--out")
+        ledger = Ledger(ledger_path)
+        try:
+            ledger.check_config(campaign.fingerprint())  # a refused --resume changes nothing
+            ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
+                                     for k, v in args.items() if k in _CAMPAIGN_ARGS})
+            sink = default_sink(out, simulated=simulated)
+            with _progress(campaign, enabled=True) as tick:
+                result = run_campaign(campaign, executor=executor, workers=args["workers"],
+                                      ledger=ledger, sink=sink, progress=tick)
+        finally:
+            ledger.close()
     _report(result, args, out, time.perf_counter() - t0)
     if result.falsified_runs:
         return EXIT_VIOLATED

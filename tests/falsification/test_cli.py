@@ -44,24 +44,26 @@ def test_exit_0_when_nothing_falsified(box_file: Path, tmp_path: Path) -> None:
     assert data["counterexamples"] == []
 
 
-@pytest.mark.parametrize(("args", "field"), [
-    (["--budget", "0"], "--budget"),
-    (["--runs", "x"], "--runs"),
-    (["--optimizer", "simplex"], "--optimizer"),
-    (["--space", "nowhere"], "nowhere"),
-    (["--objective", "safty"], "safty"),
-    (["--set", "attack.nope=1"], "nope"),
-    (["--executor", "tcp://127.0.0.1:1", "--workers", "2"], "--workers"),
-    (["--executor", "localhost"], "--executor"),
-    (["--frobnicate"], "--frobnicate"),
+@pytest.mark.parametrize(("args", "field", "json_field"), [
+    (["--budget", "0"], "--budget", "--budget"),
+    (["--runs", "x"], "--runs", "--runs"),
+    (["--optimizer", "simplex"], "--optimizer", "--optimizer"),
+    (["--space", "nowhere"], "nowhere", "--space"),
+    (["--objective", "safty"], "safty", "--objective"),
+    (["--set", "attack.nope=1"], "nope", "attack.nope"),
+    (["--executor", "tcp://127.0.0.1:1", "--workers", "2"], "--workers", "--workers"),
+    (["--executor", "localhost"], "--executor", "--executor"),
+    (["--frobnicate"], "--frobnicate", "--frobnicate"),
 ])
-def test_bad_flags_exit_2_naming_the_field(args: list[str], field: str, tmp_path: Path) -> None:
+def test_bad_flags_exit_2_naming_the_field(args: list[str], field: str, json_field: str,
+                                           tmp_path: Path) -> None:
     res = _run(["--controller", "edsr", "--out", str(tmp_path / "o"), "--json", *args])
     assert res.exit_code == 2, (res.stdout, res.stderr)
     assert field in res.stderr
     assert "Traceback" not in res.stderr
     error = json.loads(res.stdout)["error"]  # with --json, the error is one object on stdout
-    assert error["code"] == 2 and field in error["message"] and error["field"]
+    assert error["code"] == 2 and field in error["message"] and error["field"] == json_field
+    assert not (tmp_path / "o").exists()  # refused before anything was written
 
 
 def test_missing_controller_exits_2(tmp_path: Path) -> None:
@@ -76,6 +78,7 @@ def test_malformed_space_file_exits_2_naming_the_field(tmp_path: Path) -> None:
                 "--json"])
     assert res.exit_code == 2
     assert "hihg" in res.stderr and "bad.toml" in res.stderr and "Traceback" not in res.stderr
+    assert json.loads(res.stdout)["error"]["field"] == "dims.eta_A.hihg"
 
 
 def test_existing_campaign_needs_resume(box_file: Path, tmp_path: Path) -> None:
