@@ -62,6 +62,42 @@ OPTIMIZERS: dict[str, str] = {
 DEFAULT_OPTIMIZER = "bandit_gp"
 
 
+def option(default: Any, *, low: float | None = None, high: float | None = None,
+           above: float | None = None, or_zero: bool = False) -> Any:
+    """An optimizer's dataclass field with the values it accepts, checked for every
+    ``--optimizer-option`` and ``[optimizer]`` value: ``low <= v <= high``, ``v > above`` (each
+    element of a tuple); ``or_zero``: 0 is accepted too (it means "the default")."""
+    return dataclasses.field(default=default,
+                             metadata={"range": (low, high, above, or_zero)})
+
+
+def _in_range(value: Any, bounds: tuple[Any, ...]) -> bool:
+    low, high, above, or_zero = bounds
+    for v in value if isinstance(value, tuple) else (value,):
+        if or_zero and v == 0:
+            continue
+        if ((low is not None and v < low) or (high is not None and v > high)
+                or (above is not None and not v > above)):
+            return False
+    return True
+
+
+def _accepted(bounds: tuple[Any, ...]) -> str:
+    """``bounds`` in words: ">= 1", "in [0, 1]", "> 0", "0 or >= 2"."""
+    low, high, above, or_zero = bounds
+    parts = []
+    if low is not None and high is not None:
+        parts.append(f"in [{low:g}, {high:g}]")
+    elif low is not None:
+        parts.append(f">= {low:g}")
+    elif high is not None:
+        parts.append(f"<= {high:g}")
+    if above is not None:
+        parts.insert(0, f"> {above:g}")
+    text = " and ".join(parts)
+    return f"0 (the default) or {text}" if or_zero else text
+
+
 def get_optimizer(name: str, options: Sequence[tuple[str, str]] = (), *,
                   where: str = "--optimizer-option") -> Optimizer:
     """Instantiate a registered optimizer by name, or a class given as ``pkg.mod:Class``.
@@ -74,7 +110,9 @@ def get_optimizer(name: str, options: Sequence[tuple[str, str]] = (), *,
     if ":" not in path:
         label = "--optimizer" if where == "--optimizer-option" else f"{where} name ="
         raise InvalidCampaign(f"{label} {name!r} is unknown; use one of "
-                              f"{', '.join(OPTIMIZERS)} or pkg.module:Class")
+                              f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
+                              field="--optimizer" if where == "--optimizer-option"
+                              else "optimizer.name")
     expected = "a class with a minimize(evaluate, dim, *, budget, seed) method"
     cls = load_callable(path, role="--optimizer", expected=expected)
     opt: Optimizer = cls(**_options(name, cls, options, where))
@@ -114,6 +152,11 @@ def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
         if not ok:
             raise InvalidCampaign(f"{where} {key}={text}: {name}'s {key} is a "
                                   f"{type(default).__name__} (default {default!r})",
+                                  field=_field(where, key))
+        bounds = fields[key].metadata.get("range")
+        if bounds is not None and not _in_range(value, bounds):
+            raise InvalidCampaign(f"{where} {key}={text}: {name}'s {key} must be "
+                                  f"{_accepted(bounds)} (default {default!r})",
                                   field=_field(where, key))
         out[key] = value
     return out

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidCampaign
-from . import BatchEvaluate
+from . import BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -85,17 +85,17 @@ class ConjunctBandit:
         ``lcb`` is the default.
     """
 
-    initial: int = 0
-    popsize: int = 0
-    sigma0: float = 0.25
-    explore: float = 0.5
-    patience: int = 0
-    uniform: int = 0
+    initial: int = option(0, low=0)
+    popsize: int = option(0, low=2, or_zero=True)
+    sigma0: float = option(0.25, above=0.0)
+    explore: float = option(0.5, low=0.0)
+    patience: int = option(0, low=0)
+    uniform: int = option(0, low=0)
     design: str = "uniform"
     local: str = "cmaes"
-    beta: float = 2.0
+    beta: float = option(2.0, low=0.0)
     kernel: str = "iso"
-    faces: int = 0
+    faces: int = option(0, low=0, high=3)
     acquisition: str = "lcb"
 
     def __post_init__(self) -> None:
@@ -276,9 +276,9 @@ class GpBandit(ConjunctBandit):
     and checked on the held-out seeds 20-25 (docs/FALSIFICATION.md)."""
 
     local: str = "gp"
-    beta: float = 4.0
-    initial: int = 6
+    beta: float = option(4.0, low=0.0)
+    initial: int = option(6, low=0)
     kernel: str = "ard"
-    faces: int = 3
+    faces: int = option(3, low=0, high=3)
     design: str = "lhs"
-    patience: int = 20
+    patience: int = option(20, low=0)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate
+from . import BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -22,10 +22,10 @@ class CmaEs:
     falsifier, and stopping there leaves budget for restarts out of a local minimum.
     """
 
-    sigma0: float = 0.3
-    popsize: int = 0  # 0: cma's default 4 + floor(3 ln dim)
-    tolx: float = 1e-2
-    tolfun: float = 1e-4
+    sigma0: float = option(0.3, above=0.0)
+    popsize: int = option(0, low=2, or_zero=True)  # 0: cma's default 4 + floor(3 ln dim)
+    tolx: float = option(1e-2, above=0.0)
+    tolfun: float = option(1e-4, above=0.0)
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:

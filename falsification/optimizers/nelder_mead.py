@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate
+from . import BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -15,9 +15,9 @@ class RestartNelderMead:
     Nelder-Mead from the best for at most ``local_fevals`` (default ``30 * dim``) evaluations
     with an initial simplex of size ``simplex``."""
 
-    probes: int = 8
-    local_fevals: int = 0
-    simplex: float = 0.15
+    probes: int = option(8, low=1)
+    local_fevals: int = option(0, low=0)
+    simplex: float = option(0.15, above=0.0, high=1.0)
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:

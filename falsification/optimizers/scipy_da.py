@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate, restarts
+from . import BatchEvaluate, option, restarts
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -21,7 +21,7 @@ class DualAnnealing:
     """
 
     no_local_search: bool = False
-    fd_step: float = 1e-3
+    fd_step: float = option(1e-3, above=0.0, high=1.0)
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:

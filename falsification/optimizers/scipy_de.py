@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate, restarts
+from . import BatchEvaluate, option, restarts
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -15,9 +15,9 @@ class DifferentialEvolution:
     """``scipy.optimize.differential_evolution`` with ``updating='deferred'``; restarts when it
     converges. ``population`` is the total population (scipy's ``popsize`` times dim)."""
 
-    population: int = 20
-    mutation: tuple[float, float] = (0.5, 1.0)
-    recombination: float = 0.7
+    population: int = option(20, low=5)
+    mutation: tuple[float, float] = option((0.5, 1.0), low=0.0, high=2.0)
+    recombination: float = option(0.7, low=0.0, high=1.0)
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -68,3 +70,54 @@ def test_a_third_party_optimizer_by_import_path(make_campaign) -> None:
                       budget=50, runs=1)
     assert run_campaign(c).sims_total >= 1
     assert math.isfinite(run_campaign(c).best_robustness)
+
+
+def _option_fields() -> list[tuple[str, Any]]:
+    """(optimizer, dataclass field) of every built-in's options."""
+    from edsr.plugins import load_callable
+
+    return [(name, f) for name, path in OPTIMIZERS.items()
+            for f in dataclasses.fields(load_callable(path, role="--optimizer", expected="class"))]
+
+
+def _ranged_options() -> list[tuple[str, str, tuple, object]]:
+    """(optimizer, option, its accepted range, default) of every built-in's ranged option."""
+    return [(name, f.name, f.metadata["range"], f.default) for name, f in _option_fields()
+            if "range" in f.metadata]
+
+
+def _outside(bounds: tuple, default: object) -> list[str]:
+    """Values just outside the accepted range, as option text (a tuple's first element)."""
+    low, high, above, or_zero = bounds
+    bad = []
+    if low is not None:
+        bad.append(low - 1 if not (or_zero and low - 1 == 0) else -1)
+    if high is not None:
+        bad.append(high + 1)
+    if above is not None:
+        bad.append(above)
+    if isinstance(default, tuple):
+        return [repr((b, *default[1:])) for b in bad]
+    return [repr(type(default)(b)) for b in bad]
+
+
+@pytest.mark.parametrize(("name", "key", "bounds", "default"), _ranged_options(),
+                         ids=lambda v: v if isinstance(v, str) else "")
+def test_an_option_outside_its_range_is_refused_naming_it(name: str, key: str, bounds: tuple,
+                                                          default: object) -> None:
+    """Each was an internal error (batch=0, sigma0=0, initial=-2: exit 3) or a silent nonsense
+    search (beta=-3, patience=-5) before the ranges were declared; the default is accepted."""
+    get_optimizer(name, [(key, repr(default))])
+    texts = _outside(bounds, default)
+    assert texts, (name, key)
+    for text in texts:
+        with pytest.raises(InvalidCampaign, match=f"{name}'s {key} must be") as info:
+            get_optimizer(name, [(key, text)])
+        assert info.value.field == "--optimizer-option"
+
+
+def test_every_numeric_option_of_a_built_in_has_a_range() -> None:
+    missing = [f"{name}.{f.name}" for name, f in _option_fields()
+               if isinstance(f.default, int | float | tuple) and not isinstance(f.default, bool)
+               and "range" not in f.metadata]
+    assert missing == []
