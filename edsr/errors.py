@@ -36,7 +36,6 @@ class RunFileError(EdsrError, OSError):
     """A run file (MCAP) is missing, truncated or inconsistent."""
 
 
-
 class OutputPathError(EdsrError, OSError):
     """An output directory or file given on the command line cannot be created or written; the
     message names the option, the path and the fix."""

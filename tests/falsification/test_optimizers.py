@@ -108,6 +108,10 @@ def test_an_option_outside_its_range_is_refused_naming_it(name: str, key: str, b
     """Each was an internal error (batch=0, sigma0=0, initial=-2: exit 3) or a silent nonsense
     search (beta=-3, patience=-5) before the ranges were declared; the default is accepted."""
     get_optimizer(name, [(key, repr(default))])
+    low, high = bounds[0], bounds[1]
+    for edge in [b for b in (low, high) if b is not None]:  # the bounds themselves are accepted
+        value = (edge, *default[1:]) if isinstance(default, tuple) else type(default)(edge)
+        get_optimizer(name, [(key, repr(value))])
     texts = _outside(bounds, default)
     assert texts, (name, key)
     for text in texts:
