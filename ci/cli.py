@@ -101,10 +101,21 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
         from .junit import junit_target, write_junit
 
         junit_target(junit_path)  # a bad path fails before the runs, not after
-    if report_dir is not None:
-        from edsr.outputs import output_dir
+    from edsr.outputs import output_dir
 
+    if report_dir is not None:
         output_dir(report_dir, "--report")
+    if update:  # where --update writes, checked before the runs
+        from edsr.errors import OutputPathError
+
+        from .errors import GateConfigError
+
+        try:
+            output_dir(cfg.baselines.parent, "gate.baselines")
+        except OutputPathError as exc:
+            raise GateConfigError(f"{cfg.path}: [gate] baselines = {str(cfg.baselines)!r} "
+                                  f"cannot be written by --update: {exc}",
+                                  field="gate.baselines") from None
     if stderr_is_terminal():
         report = run_gate(cfg, update=update, strict=strict)
     else:  # a CI log: a plain line at least every EDSR_PROGRESS_S seconds

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from _gate_support import COMMITTED_BASELINES, ROOT, run
+from _gate_support import COMMITTED_BASELINES, ROOT, run, run_json, write_config
 
 from ci.config import load_config
 from ci.errors import GateConfigError
@@ -64,3 +64,15 @@ def test_missing_or_broken_baselines_exit_2_and_say_update(tmp_path: Path,
     cfg.write_text(f'[gate]\nroot = "{ROOT}"\nbaselines = "{base}"\n' + GOOD_CASE)
     res = run("--config", str(cfg))
     assert res.exit_code == 2 and "--update" in res.stderr
+
+
+def test_update_into_a_baselines_path_that_cannot_be_written_is_exit_2(tmp_path: Path) -> None:
+    """The baselines' directory below a regular file: exit 2 naming gate.baselines, before the
+    runs (it was an internal error, exit 3, after them)."""
+    (tmp_path / "a_file").write_text("")
+    cfg = write_config(tmp_path / "gate.toml", [
+        {"name": "safe-edsr", "scenario": "safe", "controller": "edsr", "seeds": [0]}],
+        baselines=tmp_path / "a_file" / "baselines.json")
+    code, out = run_json("--config", str(cfg), "--update")
+    assert code == 2, out
+    assert out["error"]["field"] == "gate.baselines" and "--update" in out["error"]["message"]
