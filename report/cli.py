@@ -20,6 +20,7 @@ from pathlib import Path
 import click
 
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
+from falsification.executors import check_workers
 
 from .errors import InvalidReport
 from .profiles import PROFILES, get_profile
@@ -48,9 +49,7 @@ def report(scenario: str, controller: str, profile_name: str, out: str, seed: in
     from .verdict import overall, sentence, verdicts
 
     profile = get_profile(profile_name)
-    if workers < 1:
-        raise InvalidReport(f"--workers must be >= 1, got --workers={workers}",
-                            field="--workers")
+    check_workers(workers)  # before any work (the campaign is the report's third part)
     if seed < 0:
         raise InvalidReport(f"--seed must be >= 0, got --seed={seed}", field="--seed")
     directory = Path(out)

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from falsification.campaign import run_campaign
+from falsification.errors import InvalidCampaign
 from falsification.executors import ResilientProcessPool, SerialExecutor, open_executor
 
 CASES = [("cmaes", 120), ("de", 100), ("nelder_mead", 80)]
@@ -74,3 +75,25 @@ def test_a_task_that_always_kills_its_worker_is_reported(make_campaign) -> None:
     assert run.sims == ref.sims == 32
     assert 0 < run.failed_sims < 32  # only the killing tasks fail, the rest are answered
     assert run.best_robustness >= ref.best_robustness
+
+
+def test_workers_above_four_per_cpu_are_refused_naming_the_limit(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A typo such as --workers 500 would spawn 500 processes of ~190 MB each: exit 2 before
+    anything runs or is written; the limit itself is accepted."""
+    import json
+
+    from click.testing import CliRunner
+
+    from falsification.cli import falsify
+    from falsification.executors import MAX_WORKERS_PER_CPU, check_workers
+
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    check_workers(2 * MAX_WORKERS_PER_CPU)
+    with pytest.raises(InvalidCampaign, match="at most 8") as info:
+        check_workers(2 * MAX_WORKERS_PER_CPU + 1)
+    assert info.value.field == "--workers"
+    res = CliRunner().invoke(falsify, ["--controller", "baseline", "--workers", "500",
+                                       "--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 2 and json.loads(res.stdout)["error"]["field"] == "--workers"
+    assert not (tmp_path / "o").exists()
