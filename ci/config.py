@@ -24,6 +24,7 @@ from edsr.controllers import CONTROLLERS
 from edsr.errors import EdsrError
 from edsr.scenario import Scenario, load_scenario
 from edsr.tomlfile import read_toml
+from edsr.workers import too_many_workers
 
 from .errors import GateConfigError
 
@@ -266,6 +267,9 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise GateConfigError(f"{src}: [gate] workers must be an integer >= 1, got "
                               f"workers={workers!r}")
+    why = too_many_workers(workers, "[gate] workers")
+    if why:
+        raise GateConfigError(f"{src}: {why}", field="gate.workers")
     strict = gate.get("strict", False)
     if not isinstance(strict, bool):
         raise GateConfigError(f"{src}: [gate] strict must be true or false, got "

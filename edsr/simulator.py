@@ -57,6 +57,7 @@ from .integrate import (
 from .numerics import N_Y, diverged_state
 from .scenario import Scenario
 from .trajectory import Termination, Trajectory
+from .workers import too_many_workers
 
 
 class _Diverged(Exception):
@@ -495,6 +496,8 @@ def simulate_many(pairs: Iterable[tuple[Scenario, int]], *, controller: str = "e
     jobs = [(sc, controller, int(seed), reduce) for sc, seed in pairs]
     if workers < 1:
         raise InvalidScenario(f"workers must be >= 1, got workers={workers!r}")
+    if executor is None and (why := too_many_workers(workers, "workers")):
+        raise InvalidScenario(why, field="workers")
     chunk = chunksize or max(1, math.ceil(len(jobs) / (4 * workers)))
     if executor is not None:
         return list(executor.map(_run_one, jobs, chunksize=chunk))

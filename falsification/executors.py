@@ -25,6 +25,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+from edsr.workers import too_many_workers
+
 from .errors import InvalidCampaign
 
 
@@ -161,25 +163,14 @@ def _dask_executor(address: str) -> Iterator[Executor]:
         client.close()
 
 
-#: ``--workers`` above this many per CPU is refused: the processes would only compete for the
-#: CPUs, and at ~190 MB each (measured: a spawned worker with the model loaded) a typo such as
-#: ``--workers 500`` would exhaust the machine's memory.
-MAX_WORKERS_PER_CPU = 4
-
-
 def check_workers(workers: int) -> None:
-    """Refuse ``--workers`` below 1 or above :data:`MAX_WORKERS_PER_CPU` per CPU (exit 2)."""
+    """Refuse ``--workers`` below 1 or above :func:`edsr.workers.worker_limit` (exit 2)."""
     if workers < 1:
         raise InvalidCampaign(f"--workers must be >= 1, got --workers={workers}",
                               field="--workers")
-    cpus = os.cpu_count() or 1
-    limit = MAX_WORKERS_PER_CPU * cpus
-    if workers > limit:
-        raise InvalidCampaign(
-            f"--workers {workers} is more than {MAX_WORKERS_PER_CPU} per CPU of this machine "
-            f"({cpus} CPUs, so at most {limit}); each worker is a process with its own copy of "
-            "the model (~190 MB), so more would only exhaust memory; use at most "
-            f"{limit}, or --executor for a dask cluster", field="--workers")
+    why = too_many_workers(workers, "--workers")
+    if why:
+        raise InvalidCampaign(f"{why}, or --executor for a dask cluster", field="--workers")
 
 
 @contextlib.contextmanager

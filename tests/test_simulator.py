@@ -104,3 +104,15 @@ def test_diverging_run_stops_cleanly():
     assert traj.termination == "diverged"
     assert np.all(np.isfinite(traj.x))
     assert traj.t_end < 6.0
+
+
+def test_simulate_many_refuses_more_than_four_workers_per_cpu(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Its own process pool is capped like every other (edsr.workers): 9 on 2 CPUs."""
+    from edsr.errors import InvalidScenario
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate_many
+
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    with pytest.raises(InvalidScenario, match="at most 8"):
+        simulate_many([(load_scenario("safe"), 0)], workers=9)

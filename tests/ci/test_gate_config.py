@@ -76,3 +76,14 @@ def test_update_into_a_baselines_path_that_cannot_be_written_is_exit_2(tmp_path:
     code, out = run_json("--config", str(cfg), "--update")
     assert code == 2, out
     assert out["error"]["field"] == "gate.baselines" and "--update" in out["error"]["message"]
+
+
+def test_gate_workers_above_four_per_cpu_are_refused(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text('[gate]\nworkers = 9\n\n[[case]]\nname = "safe-edsr"\nscenario = "safe"\n'
+                   'controller = "edsr"\nseeds = [0]\n')
+    with pytest.raises(GateConfigError, match="at most 8") as info:
+        load_config(cfg)
+    assert info.value.field == "gate.workers"

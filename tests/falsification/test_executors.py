@@ -85,8 +85,9 @@ def test_workers_above_four_per_cpu_are_refused_naming_the_limit(
 
     from click.testing import CliRunner
 
+    from edsr.workers import MAX_WORKERS_PER_CPU
     from falsification.cli import falsify
-    from falsification.executors import MAX_WORKERS_PER_CPU, check_workers
+    from falsification.executors import check_workers
 
     monkeypatch.setattr("os.cpu_count", lambda: 2)
     check_workers(2 * MAX_WORKERS_PER_CPU)
