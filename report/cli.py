@@ -20,7 +20,6 @@ from pathlib import Path
 import click
 
 from edsr.cli import EXIT_OK, EXIT_VIOLATED, emit_json, guarded
-from falsification.executors import check_workers
 
 from .errors import InvalidReport
 from .profiles import PROFILES, get_profile
@@ -44,6 +43,8 @@ from .profiles import PROFILES, get_profile
 def report(scenario: str, controller: str, profile_name: str, out: str, seed: int,
            overrides: tuple[str, ...], workers: int, as_json: bool) -> int:
     """Write an HTML verification report of CONTROLLER on SCENARIO (default paper_drivable)."""
+    from falsification.executors import check_workers
+
     from .evidence import gather
     from .page import PAGE_NAME, linked_files, write_report
     from .verdict import overall, sentence, verdicts
