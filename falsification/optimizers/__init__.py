@@ -55,6 +55,7 @@ OPTIMIZERS: dict[str, str] = {
     "nelder_mead": "falsification.optimizers.nelder_mead:RestartNelderMead",
     "bandit": "falsification.optimizers.bandit:ConjunctBandit",
     "bandit_gp": "falsification.optimizers.bandit:GpBandit",
+    "bandit_forest": "falsification.optimizers.bandit:ForestBandit",
 }
 
 #: What ``edsr falsify`` runs without ``--optimizer``: the best of the built-ins on

@@ -102,9 +102,9 @@ class ConjunctBandit:
         if self.design not in ("uniform", "lhs"):
             raise InvalidCampaign(f"--optimizer-option design={self.design!r}: the bandit's "
                                   "design is 'uniform' or 'lhs'")
-        if self.local not in ("cmaes", "gp"):
+        if self.local not in ("cmaes", "gp", "forest"):
             raise InvalidCampaign(f"--optimizer-option local={self.local!r}: the bandit's "
-                                  "arms are 'cmaes' or 'gp'")
+                                  "arms are 'cmaes', 'gp' or 'forest'")
         if self.acquisition not in ("lcb", "pof"):
             raise InvalidCampaign(f"--optimizer-option acquisition={self.acquisition!r}: the "
                                   "gp arms' acquisition is 'lcb' or 'pof'")
@@ -163,7 +163,7 @@ class ConjunctBandit:
             spread = A.std(axis=0)
             live = [k for k in range(m) if spread[k] > 1e-12]
             candidates = live or [m]
-            if self.local == "gp" and self.patience:
+            if self.local != "cmaes" and self.patience:
                 fresh = [k for k in candidates if stale[k] < self.patience]
                 if not fresh:
                     stale[:] = 0
@@ -176,9 +176,9 @@ class ConjunctBandit:
                 bonus = self.explore * math.sqrt(math.log(total + 1) / (plays[k] + 1))
                 scores.append(float(col.min()) / sd - bonus)
             k = candidates[int(np.argmin(scores))]
-            if self.local == "gp":
+            if self.local != "cmaes":
                 col = _part(A, k, m)
-                batch = np.vstack([self._gp_point(np.asarray(X), col, periodic, rng,
+                batch = np.vstack([self._model_point(np.asarray(X), col, periodic, rng,
                                                   lengths, k),
                                    rng.random((self.uniform, dim))])
                 parts = ask(batch)
@@ -205,12 +205,13 @@ class ConjunctBandit:
             plays[k] += 1
             stale[k] = 0 if values.min() < before else stale[k] + 1
 
-    def _gp_point(self, X: np.ndarray, col: np.ndarray, periodic: np.ndarray,
-                  rng: np.random.Generator, lengths: dict[int, np.ndarray],
-                  arm: int) -> np.ndarray:
-        """The next point of a ``gp`` arm: the GP's lowest confidence bound over 128 uniform
-        candidates and Gaussian perturbations (0.03, 0.1, 0.3) of the part's 3 best points.
-        ``lengths[arm]``: the arm's per-dimension length scales (``kernel="ard"``), refit."""
+    def _model_point(self, X: np.ndarray, col: np.ndarray, periodic: np.ndarray,
+                     rng: np.random.Generator, lengths: dict[int, np.ndarray],
+                     arm: int) -> np.ndarray:
+        """The next point of a ``gp`` or ``forest`` arm: the model's pick (``acquisition``)
+        among 128 uniform candidates, Gaussian perturbations (0.03, 0.1, 0.3) of the part's 3
+        best points and (``faces``) their projections onto the box's faces. ``lengths[arm]``:
+        a ``gp`` arm's per-dimension length scales (``kernel="ard"``), refit."""
         from .surrogate import ARD_FIT_POINTS, fit_lengths, lcb_pick, modelled
 
         dim = X.shape[1]
@@ -223,6 +224,10 @@ class ConjunctBandit:
         cand = _unseen(cand, X, periodic)
         if not len(cand):
             return rng.random((1, dim))
+        if self.local == "forest":
+            from .forest import forest_pick
+            return forest_pick(X, col, cand, rng, beta=self.beta,
+                               acquisition=self.acquisition)[None, :]
         if self.kernel == "ard":
             lengths[arm] = fit_lengths(*modelled(X, col, ARD_FIT_POINTS), periodic,
                                        lengths.get(arm))
@@ -282,3 +287,14 @@ class GpBandit(ConjunctBandit):
     faces: int = option(3, low=0, high=3)
     design: str = "lhs"
     patience: int = option(20, low=0)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ForestBandit(GpBandit):
+    """:class:`GpBandit` with random-forest arms (``local="forest"``,
+    :mod:`falsification.optimizers.forest`) in place of the GPs, everything else the same
+    (``kernel`` is unused): for parts that jump rather than slope. Not the default: on the
+    benchmark it is better than ``bandit_gp`` on ``baseline_hdv_narrow_drivable`` only
+    (docs/FALSIFICATION.md)."""
+
+    local: str = "forest"

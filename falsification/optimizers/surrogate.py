@@ -177,7 +177,7 @@ def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: 
     ``lengths``: per-dimension length scales (:func:`fit_lengths`); without them one
     isotropic length of :data:`LENGTH_SCALES` is picked by marginal likelihood."""
     X, y = _kept(X, y, MAX_POINTS)
-    z, zero = _standardised(y)
+    z, zero = standardised(y)
     Xe, Ce = _embed(X, periodic), _embed(candidates, periodic)
     if lengths is not None:
         cols = _columns(periodic)
@@ -191,6 +191,15 @@ def lcb_pick(X: np.ndarray, y: np.ndarray, candidates: np.ndarray, *, periodic: 
     if not math.isfinite(nll):
         return candidates[0]
     mean, sd = _posterior(Xe, L, _backward(L, a), Ce, ell2)
+    return choose(candidates, mean, sd, zero, beta=beta, acquisition=acquisition)
+
+
+def choose(candidates: np.ndarray, mean: np.ndarray, sd: np.ndarray, zero: float, *,
+           beta: float, acquisition: str) -> np.ndarray:
+    """The candidate of lowest ``mean - beta * sd`` (``"lcb"``) or, ``"pof"``, the one most
+    likely below ``zero`` (the largest ``(zero - mean) / sd``; a candidate with ``sd == 0`` is
+    certain: first if its mean is below ``zero``, last otherwise). ``mean``, ``sd`` and ``zero``
+    are in one unit (a surrogate's standardised part)."""
     if acquisition == "pof":
         with np.errstate(divide="ignore", invalid="ignore"):
             score = np.where(sd > 0, (zero - mean) / sd, np.where(mean < zero, np.inf, -np.inf))
@@ -202,10 +211,10 @@ def modelled(X: np.ndarray, y: np.ndarray,
              limit: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
     """At most ``limit`` points (:func:`_kept`) and their standardised values."""
     X, y = _kept(X, y, limit)
-    return X, _standardised(y)[0]
+    return X, standardised(y)[0]
 
 
-def _standardised(y: np.ndarray) -> tuple[np.ndarray, float]:
+def standardised(y: np.ndarray) -> tuple[np.ndarray, float]:
     """``(y - mean) / sd`` (sd 1 when the values are all equal) and where 0 maps to."""
     mu, scale = float(y.mean()), float(y.std()) or 1.0
     return (y - mu) / scale, -mu / scale

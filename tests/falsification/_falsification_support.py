@@ -8,7 +8,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 OPTIMIZER_NAMES = ("random", "cmaes", "de", "dual_annealing", "nelder_mead", "bandit",
-                   "bandit_gp")
+                   "bandit_gp", "bandit_forest")
 
 
 def subprocess_env() -> dict[str, str]:

@@ -16,7 +16,7 @@ from falsification.optimizers import OPTIMIZERS, StopSearch, get_optimizer
 
 
 def test_registry_lists_every_optimizer() -> None:
-    assert set(OPTIMIZER_NAMES) <= set(OPTIMIZERS)
+    assert set(OPTIMIZER_NAMES) == set(OPTIMIZERS)
 
 
 @pytest.mark.parametrize("name", OPTIMIZER_NAMES)

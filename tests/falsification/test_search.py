@@ -337,3 +337,51 @@ def test_bandit_acquisition_is_checked() -> None:
     with pytest.raises(InvalidCampaign, match="acquisition"):
         get_optimizer("bandit_gp", (("acquisition", "ei"),))
     assert get_optimizer("bandit_gp", (("acquisition", "pof"),)).acquisition == "pof"
+
+
+def test_forest_models_a_band_that_jumps() -> None:
+    """Known answer of the ``bandit_forest`` arms' model: a part that is -1 on a band of
+    coordinate 2 ([0.55, 0.65], as the hdv problem's phi_H0) and +1 elsewhere, over 5-D with
+    the other coordinates inert, from 150 uniform points. The forest's mean has the right sign
+    on at least 95 % of 400 fresh points more than 0.03 from the band's edges (nearer, the
+    trees' random thresholds fall anywhere in the gap between the data), and its value within
+    0.2 of the part's on the median of them; LCB with beta 0 picks a point in the band."""
+    from falsification.optimizers.forest import forest_pick, forest_posterior
+
+    rng = np.random.default_rng(1)
+    X = rng.random((150, 5))
+
+    def part(P: np.ndarray) -> np.ndarray:
+        return np.where(np.abs(P[:, 2] - 0.6) <= 0.05, -1.0, 1.0)
+
+    test = rng.random((400, 5))
+    mean, sd, zero = forest_posterior(X, part(X), test, np.random.default_rng(2))
+    away = np.minimum(np.abs(test[:, 2] - 0.55), np.abs(test[:, 2] - 0.65)) > 0.03
+    assert np.mean(((mean < zero) == (part(test) < 0))[away]) >= 0.95
+    y = part(X)
+    in_data_units = y.mean() + y.std() * mean  # the trees' mean, not a sum of their leaves
+    assert np.median(np.abs(in_data_units - part(test))[away]) < 0.2  # measured: 0.07
+    assert sd.shape == (400,) and (sd >= 0).all() and sd.max() > 0
+    pick = forest_pick(X, part(X), test, np.random.default_rng(2), beta=0.0, acquisition="lcb")
+    assert part(pick[None, :])[0] < 0
+
+
+def test_forest_of_a_flat_part_is_certain() -> None:
+    """Every tree of a constant part is one leaf: mean 0, spread 0 (standardised) at every
+    candidate, and a value below the data's is where 0 lies (``zero``)."""
+    from falsification.optimizers.forest import forest_posterior
+
+    rng = np.random.default_rng(0)
+    mean, sd, zero = forest_posterior(rng.random((20, 3)), np.full(20, 2.0), rng.random((7, 3)),
+                                      rng)
+    assert np.array_equal(mean, np.zeros(7)) and np.array_equal(sd, np.zeros(7))
+    assert zero == -2.0
+
+
+def test_bandit_local_is_checked() -> None:
+    from falsification.errors import InvalidCampaign
+    from falsification.optimizers import get_optimizer
+
+    with pytest.raises(InvalidCampaign, match="'cmaes', 'gp' or 'forest'"):
+        get_optimizer("bandit_gp", (("local", "tree"),))
+    assert get_optimizer("bandit_forest").local == "forest"
