@@ -24,6 +24,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from edsr.outputs import write_text_atomically
 from edsr.properties import check_all
 from edsr.run_margins import safety_margin
 from edsr.trajectory import Trajectory, summary
@@ -144,6 +145,4 @@ def write_baselines(path: str | os.PathLike[str], cases: dict[str, Any]) -> None
                      for name, entry in cases.items()}}
     text = json.dumps(_encode(doc), indent=1, allow_nan=False) + "\n"
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, p)
+    write_text_atomically(p, text)

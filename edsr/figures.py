@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .barriers import PAIRS, VEHICLE_INDEX
+from .outputs import replaced_atomically
 from .scenario import Scenario
 from .simulator import simulate
 from .trajectory import Trajectory
@@ -33,8 +34,11 @@ def _plt() -> Any:
 
 def _save(fig: Any, path: Path) -> None:
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    _plt().close(fig)
+    try:
+        with replaced_atomically(path) as tmp:  # a kill mid-write leaves no truncated PNG
+            fig.savefig(tmp, dpi=120, format="png")
+    finally:
+        _plt().close(fig)
 
 
 def _symlog_if_huge(ax: Any, values: np.ndarray, limit: float) -> None:

@@ -14,11 +14,11 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
+from edsr.outputs import write_text_atomically
 from edsr.scenario import Scenario
 
 
@@ -41,12 +41,6 @@ def _stem(record: dict[str, Any]) -> str:
     return f"cx_{record['controller']}_{digest}"
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 class JsonSink:
     """Writes ``cx_<controller>_<hash>.json`` into ``out_dir``."""
 
@@ -58,7 +52,7 @@ class JsonSink:
         rec = _record(point, scenario, controller, seed, robustness)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         path = self.out_dir / (_stem(rec) + ".json")
-        _atomic_write(path, json.dumps(rec, indent=1, sort_keys=True) + "\n")
+        write_text_atomically(path, json.dumps(rec, indent=1, sort_keys=True) + "\n")
         return path
 
 

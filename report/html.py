@@ -18,6 +18,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from edsr.outputs import write_text_atomically
+
 #: Distributions whose versions a page states.
 VERSIONED = ("edsr-suite", "numpy", "scipy", "numba", "cvxpy", "clarabel", "quadprog",
              "hypothesis", "cma", "mcap", "matplotlib")
@@ -133,7 +135,5 @@ def page(title: str, body: str) -> str:
 def write_page(path: Path, title: str, body: str) -> Path:
     """Write the page atomically (temporary name, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(page(title, body), encoding="utf-8")
-    tmp.replace(path)
+    write_text_atomically(path, page(title, body))
     return path
