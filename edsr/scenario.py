@@ -206,7 +206,9 @@ class Sim(_Section):
 
     @property
     def n_samples(self) -> int:
-        return math.ceil(self.t_final_s / self.ts_s - 1e-9)
+        """Sampling periods of the run: the horizon rounded up to whole periods (a ratio within
+        1e-9 of an integer is that integer), and at least one, however short the horizon."""
+        return max(1, math.ceil(self.t_final_s / self.ts_s - 1e-9))
 
 
 HDV_POLICIES = ("literal", "drivable", "scripted", "constant")

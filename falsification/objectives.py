@@ -34,9 +34,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from edsr.errors import InvalidScenario
 from edsr.plugins import check_plugin_result, load_object
 from edsr.recording import barrier_field
-from edsr.scenario import Scenario
+from edsr.scenario import MAX_GRID_POINTS, Scenario
 from edsr.trajectory import Termination
 
 from .errors import InvalidCampaign, ObjectiveUnavailable
@@ -92,6 +93,16 @@ class SimulationObjective:
             parse_stl(self.stl)
         if not self.terms and not self.stl:
             raise InvalidCampaign("the objective is empty; give --objective or --spec")
+        try:  # a horizon the run cannot have is bad input now, not a failure of every run
+            self._with_own_horizon(self.scenario)
+        except InvalidScenario:  # t_final_s > 0 always, so the run's length is the only cause
+            dt = self.scenario.sim.inner_dt_s
+            why = (f"a run lasts at most {MAX_GRID_POINTS * dt:g} s ({MAX_GRID_POINTS:.0e} "
+                   f"integration steps of sim.inner_dt_s = {dt:g} s)")
+            raise InvalidCampaign(
+                f"--spec {self.stl!r} looks {parse_stl(self.stl).horizon_s:g} s ahead, which "
+                f"sets the run's horizon sim.t_final_s, but {why}; shorten the requirement's "
+                "time bounds", field="--spec") from None
 
     @property
     def part_names(self) -> tuple[str, ...]:
@@ -113,7 +124,10 @@ class SimulationObjective:
         (``sim.t_final_s``), whatever the base scenario says. A deadline requirement such as
         ``eventually[0:3](y_B >= 3.5)`` thus needs no ``--set`` by hand.
         """
-        sc = self.space.scenario_at(point, self.scenario)
+        return self._with_own_horizon(self.space.scenario_at(point, self.scenario))
+
+    def _with_own_horizon(self, sc: Scenario) -> Scenario:
+        """``sc`` with the requirement's own horizon (:meth:`scenario_for`), if it sets one."""
         if not (self.stl and self.own_horizon) or self.terms:
             return sc
         horizon = parse_stl(self.stl).horizon_s

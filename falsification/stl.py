@@ -198,6 +198,15 @@ def _label(node: Any) -> str:
     raise AssertionError(k)  # _check_nodes rejected it
 
 
+def _finite(v: Any) -> float:
+    """``v`` (rtamt's Fraction or float) as a float; +inf where it is too large for one
+    (``1e400`` is parsed exactly)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf
+
+
 def _fmt(v: Fraction) -> str:
     return str(float(v)).removesuffix(".0")
 
@@ -224,6 +233,16 @@ def _check_nodes(node: Any, text: str) -> None:
                               f"{', '.join(SIGNALS)}")
     if k.startswith("Timed") and (node.begin_unit or node.end_unit) not in ("", "s"):
         raise InvalidCampaign(f"--spec {text!r}: write time bounds in seconds, without a unit")
+    if k.startswith("Timed"):
+        lo, hi = _finite(node.begin), _finite(node.end)
+        if not (0 <= lo <= hi < math.inf):
+            raise InvalidCampaign(
+                f"--spec {text!r}: the time bounds [{lo:g}:{hi:g}] of "
+                f"{_TEMPORAL[k]} must be finite seconds with 0 <= a <= b (future time: [a:b] "
+                "is from a s to b s ahead); drop the bounds for an unbounded operator")
+    if k == "Constant" and not math.isfinite(_finite(node.val)):
+        raise InvalidCampaign(f"--spec {text!r}: the constant {_finite(node.val):g} is not a "
+                              "finite number; write a finite one")
     for c in node.children:
         _check_nodes(c, text)
 

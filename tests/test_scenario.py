@@ -109,3 +109,23 @@ def test_unknown_scenario_name():
 
 def test_scalar_broadcasts_to_pair(paper):
     assert paper.with_overrides(["attack.kappa=0.25"]).attack.kappa == (0.25, 0.25)
+
+
+@pytest.mark.parametrize("t_final", [1e-300, 1e-11, 1e-6, 0.05])
+def test_a_positive_horizon_has_at_least_one_sample(t_final):
+    """The horizon is rounded up to whole sampling periods. A horizon below 1e-9 Ts used to
+    round to 0 samples: the reference kernel returned a run of one point and the fast kernel
+    wrote past its grid (an IndexError, then a segmentation fault of the process)."""
+    from edsr.scenario import Sim
+
+    assert Sim(t_final_s=t_final).n_samples == 1
+
+
+@pytest.mark.parametrize("kernel", ["fast", "reference"])
+def test_a_tiny_horizon_runs_one_sample_on_both_kernels(kernel):
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("safe", ["sim.t_final_s=1e-300", f'sim.kernel="{kernel}"']),
+                    "edsr", seed=0)
+    assert traj.termination == "horizon" and abs(traj.t_end - 0.05) < 1e-12
+    assert len(traj.t) == 51

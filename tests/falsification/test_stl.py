@@ -123,6 +123,13 @@ def test_signals_are_documented_and_all_present(runs: list) -> None:  # type: ig
     ("always(speed_B >= 0)", "unknown signal 'speed_B'"),
     ("historically(v_B >= 0)", "not supported"),
     ("  ", "non-empty"),
+    # each of these was an internal error or a meaningless search (exit 3 OverflowError; every
+    # simulation failing on a broadcast; robustness +inf over an empty window; -inf at once)
+    ("eventually[0:1e400](v_B >= 0)", "must be finite seconds with 0 <= a <= b"),
+    ("always[-1:2](v_B >= 0)", "must be finite seconds with 0 <= a <= b"),
+    ("always[2:1](v_B >= 0)", "must be finite seconds with 0 <= a <= b"),
+    ("always((v_B >= 1e400) and (x_B >= 0))", "the constant inf is not a finite number"),
+    ("always(v_B >= -1e400)", "the constant -inf is not a finite number"),
 ])
 def test_bad_stl_is_rejected_naming_the_spec(text: str, needle: str) -> None:
     with pytest.raises(InvalidCampaign, match=re.escape(needle)) as info:
@@ -137,6 +144,24 @@ def test_bad_stl_on_the_cli_exits_2(tmp_path: Path) -> None:
     err = json.loads(res.stdout)["error"] if res.stdout.strip() else {"message": res.stderr}
     assert "always(b_B_H >= " in err["message"] and "does not parse" in err["message"]
     assert "Traceback" not in res.output
+
+
+def test_stl_bounds_that_are_fine_are_accepted() -> None:
+    assert parse_stl("always[1:1](v_B >= 0)").horizon_s == 1.0
+    assert parse_stl("eventually[0:2.5](v_B >= -1e300)").horizon_s == 2.5
+
+
+def test_a_horizon_no_run_can_have_is_bad_input_before_any_run(tmp_path: Path) -> None:
+    """``always[0:1e30]`` sets the run's horizon (the requirement is the whole objective), and
+    no run may have 1e33 integration steps: every simulation used to fail, exit 3 after the
+    campaign started. Now it is exit 2 naming --spec, with nothing written."""
+    out = tmp_path / "x"
+    res = CliRunner().invoke(falsify, ["--controller", "baseline", "--spec",
+                                       "always[0:1e30](v_B >= 0)", "--out", str(out), "--json"])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "--spec" and "a run lasts at most 10000 s" in err["message"]
+    assert not out.exists()
 
 
 def test_space_file_spec_is_checked_and_used(tmp_path: Path) -> None:
