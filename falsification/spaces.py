@@ -212,9 +212,17 @@ class SearchSpace:
             if not low < high:
                 raise InvalidSpace(f"[dims.{d.name}] low must be < high, got low={low!r}, "
                                    f"high={high!r} (in {src}); widen the interval")
+            if not math.isfinite(high - low):  # from_unit's low + u (high - low) would be inf
+                raise InvalidSpace(f"[dims.{d.name}] high - low overflows a float, got "
+                                   f"low={low!r}, high={high!r} (in {src}); narrow the interval")
             if step < 0:
                 raise InvalidSpace(f"[dims.{d.name}] step must be >= 0, got step={step!r} "
                                    f"(in {src}); use 0 for a continuous dimension")
+            if step > high - low:
+                raise InvalidSpace(f"[dims.{d.name}] step={step!r} is wider than the interval "
+                                   f"[{low!r}, {high!r}], which then holds one grid point "
+                                   f"(in {src}); use a step <= high - low, or 0 for a "
+                                   "continuous dimension")
             if step > 0 and not (high - low) / step <= MAX_GRID_STEPS:
                 raise InvalidSpace(f"[dims.{d.name}] step={step!r} puts more than "
                                    f"{MAX_GRID_STEPS:.0e} grid steps in [{low!r}, {high!r}] "

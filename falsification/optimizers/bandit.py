@@ -17,6 +17,8 @@ on every point seen, and a play adds the one point of lowest lower confidence bo
 ``mean - beta * sd`` among uniform candidates, perturbations of the part's best points and
 (``faces``) those points with one coordinate at a bound; ``bandit_gp`` fits one length scale
 per dimension (``kernel="ard"``) and rests an arm whose part has stalled (``patience``).
+``bandit_forest`` is the same with a random-forest model of each part
+(:mod:`falsification.optimizers.forest`) in place of the GP.
 
 The optimizer reads the per-conjunct robustness through ``evaluate.evaluate_parts`` (the
 campaign's evaluator provides it); given a plain ``evaluate`` it has one arm, the minimum.
@@ -60,10 +62,12 @@ class ConjunctBandit:
         The initial points: ``"uniform"`` or ``"lhs"`` (a Latin hypercube, one point per
         stratum of every coordinate).
     local : str
-        What an arm is: ``"cmaes"`` (one CMA-ES generation per play) or ``"gp"`` (one point per
+        What an arm is: ``"cmaes"`` (one CMA-ES generation per play), ``"gp"`` (one point per
         play, the lowest lower confidence bound of a Gaussian-process model of the arm's part,
         :mod:`falsification.optimizers.surrogate`, over uniform candidates and perturbations of
-        the part's best points).
+        the part's best points) or ``"forest"`` (the same with a random-forest model,
+        :mod:`falsification.optimizers.forest`). ``patience``, ``beta``, ``faces`` and
+        ``acquisition`` apply to ``gp`` and ``forest`` arms, ``kernel`` to ``gp`` arms.
     beta : float
         The ``gp`` arms' confidence weight (``mean - beta * sd``).
     kernel : str
@@ -179,7 +183,7 @@ class ConjunctBandit:
             if self.local != "cmaes":
                 col = _part(A, k, m)
                 batch = np.vstack([self._model_point(np.asarray(X), col, periodic, rng,
-                                                  lengths, k),
+                                                     lengths, k),
                                    rng.random((self.uniform, dim))])
                 parts = ask(batch)
                 X += list(batch)

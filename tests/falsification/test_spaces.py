@@ -104,6 +104,12 @@ BAD_FILES = [
     # a denormal step: (high - low) / step overflows (found by tests/test_fuzz_cli.py)
     ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 2.5\nstep = 5e-324\n",
      "[dims.a] step=5e-324 puts more than"),
+    # the box's width overflows: its centre was inf (an invalid-scenario error naming it)
+    ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = -1e308\nhigh = 1e308\n",
+     "[dims.a] high - low overflows a float"),
+    # a step wider than the interval: every point snapped to low, one simulation per run
+    ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 1\nstep = 5\n",
+     "[dims.a] step=5.0 is wider than the interval"),
 ]
 
 
