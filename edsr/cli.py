@@ -197,12 +197,14 @@ def run_standalone(main: Callable[..., Any], args: Sequence[str] | None,
 
 
 class FiniteFloat(click.ParamType):
-    """A finite number (NaN and infinities are bad input), optionally ``>= min``."""
+    """A finite number (NaN and infinities are bad input), optionally ``>= min``, ``> above``
+    and ``<= max`` (click's ``FloatRange`` lets NaN through every bound)."""
 
     name = "number"
 
-    def __init__(self, min: float | None = None) -> None:
-        self.min = min
+    def __init__(self, min: float | None = None, *, above: float | None = None,
+                 max: float | None = None) -> None:
+        self.min, self.above, self.max = min, above, max
 
     def convert(self, value: Any, param: click.Parameter | None,
                 ctx: click.Context | None) -> float:
@@ -214,6 +216,10 @@ class FiniteFloat(click.ParamType):
             self.fail(f"{value!r} is not a finite number", param, ctx)
         if self.min is not None and x < self.min:
             self.fail(f"{value!r} is below the minimum {self.min:g}", param, ctx)
+        if self.above is not None and not x > self.above:
+            self.fail(f"{value!r} must be > {self.above:g}", param, ctx)
+        if self.max is not None and x > self.max:
+            self.fail(f"{value!r} is above the maximum {self.max:.10g}", param, ctx)
         return x
 
 

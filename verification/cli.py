@@ -29,6 +29,7 @@ from edsr.cli import EXIT_OK, EXIT_VIOLATED, FiniteFloat, emit_json, guarded
 from edsr.errors import EdsrError
 
 from .crosscheck import CrossCheck
+from .smt import TIMEOUT_MAX_S as SMT_TIMEOUT_MAX_S
 
 if TYPE_CHECKING:
     from .audit import AuditReport
@@ -68,10 +69,10 @@ def _table(reports: list, expected: dict) -> None:
               help="Only this claim (repeatable); default: every claim of the proof.")
 @click.option("--backend", "backends", multiple=True, type=click.Choice(["clarabel", "scs"]),
               help="SOS backend(s) to try in order; default: every installed one.")
-@click.option("--smt-timeout", "smt_timeout_s", type=click.FloatRange(min=0, min_open=True),
+@click.option("--smt-timeout", "smt_timeout_s", type=FiniteFloat(above=0.0, max=SMT_TIMEOUT_MAX_S),
               default=None, metavar="S",
-              help="z3's time limit per claim in seconds (default 10); a claim that reaches "
-                   "it gets cross_check 'timeout'.")
+              help="z3's time limit per claim in seconds (default 10, at most 4294967 = 2^32 "
+                   "ms, z3's limit); a claim that reaches it gets cross_check 'timeout'.")
 @guarded
 def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...],
             smt_timeout_s: float | None) -> int:

@@ -37,6 +37,8 @@ from .spec import Claim
 
 #: Default per-claim limit of the SMT solver (s).
 TIMEOUT_S = 10.0
+#: The longest limit z3 takes: its ``timeout`` is an unsigned 32-bit count of milliseconds.
+TIMEOUT_MAX_S = (2**32 - 1) / 1000
 
 INSTALL = ("pip install z3-solver (a dependency of edsr-suite: `pip install -e .` installs "
            "it)")
@@ -139,8 +141,9 @@ def decide(claim: Claim, *, mode: Literal["closure", "strict"] = "closure",
     """
     if not claim.is_polynomial:
         raise ValueError(f"claim {claim.name} is trajectory-level: no polynomial form to decide")
-    if not timeout_s > 0:
-        raise ValueError(f"timeout_s must be > 0, got timeout_s={timeout_s!r}")
+    if not 0 < timeout_s <= TIMEOUT_MAX_S:
+        raise ValueError(f"timeout_s must be in (0, {TIMEOUT_MAX_S:g}], got "
+                         f"timeout_s={timeout_s!r}")
     z3 = _z3()
     ctx = z3.Context()
     names = {v.name: z3.Real(v.name, ctx) for v in claim.variables}

@@ -196,9 +196,13 @@ def test_cli_missing_dependency_exits_2_with_the_install_line(
     assert f"pip install {package}" in res.stderr and "Traceback" not in res.output
 
 
-def test_cli_rejects_a_bad_smt_timeout() -> None:
-    res = CliRunner().invoke(certify, ["--smt-timeout", "0", "--claim", "eq16_speed_clf"])
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "1e400", "4294968", "abc"])
+def test_cli_rejects_a_bad_smt_timeout(value: str) -> None:
+    """nan passed click's FloatRange (exit 3 in decide), 1e400 is inf (exit 3, an
+    OverflowError), and z3 takes at most 2^32 - 1 ms."""
+    res = CliRunner().invoke(certify, ["--smt-timeout", value, "--claim", "eq16_speed_clf"])
     assert res.exit_code == 2 and "--smt-timeout" in res.output
+    assert "Traceback" not in res.output and "internal error" not in res.output
 
 
 def test_decide_refuses_a_trajectory_claim_and_a_bad_timeout() -> None:
