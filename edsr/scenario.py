@@ -189,6 +189,10 @@ class Sim(_Section):
             raise _fail(self.SECTION, "inner_dt_s", self.inner_dt_s, f"must be <= ts_s={self.ts_s}",
                         "use an inner step no longer than the sampling period")
         n = self.ts_s / self.inner_dt_s
+        if not n <= MAX_GRID_POINTS:  # round(n) of an overflowed ratio would raise
+            raise _fail(self.SECTION, "ts_s", self.ts_s,
+                        f"gives ts_s/inner_dt_s = {n:.3g} integration steps per sample, more "
+                        f"than {MAX_GRID_POINTS:.0e}", "shorten ts_s or lengthen inner_dt_s")
         if abs(n - round(n)) > 1e-9 * n:
             raise _fail(self.SECTION, "inner_dt_s", self.inner_dt_s,
                         f"must divide ts_s={self.ts_s} into a whole number of steps",

@@ -46,6 +46,7 @@ def test_round_trip_through_dict(paper):
         ("vehicles.A=[50, 4, 0, nan]", "A"),
         ("sim.ts_s=0", "ts_s"),
         ("sim.inner_dt_s=0.003", "inner_dt_s"),
+        ("sim.ts_s=1e308", "ts_s gives ts_s/inner_dt_s = inf integration steps per sample"),
         ("sim.integrator='leapfrog'", "integrator"),
         ("qp.on_infeasible='explode'", "on_infeasible"),
         ("attack.kind='laser'", "kind"),
