@@ -158,6 +158,10 @@ class Vehicles(_Section):
                             "must have a speed (4th entry) >= 0", "give a non-negative speed")
 
 
+#: Largest weight of eq20's cost (``qp.alpha_u``, ``qp.p``, ``qp.steer_weight``): the Hessian
+#: holds 2 w, and products of two entries (a factorisation's) stay finite below ~6.7e153.
+QP_WEIGHT_MAX = 1e150
+
 #: Most integration steps of one run (t_final_s / inner_dt_s): 1e7 steps of the 12 states
 #: take ~1 GB per recorded array; the paper's run takes 15 000.
 MAX_GRID_POINTS = 10_000_000
@@ -434,6 +438,12 @@ class Qp(_Section):
     def __post_init__(self) -> None:
         self._positive("alpha_u", "p")
         self._nonnegative("steer_weight")
+        for name in ("alpha_u", "p", "steer_weight"):
+            if max(_as_tuple(getattr(self, name))) > QP_WEIGHT_MAX:
+                raise _fail(self.SECTION, name, getattr(self, name),
+                            f"must be <= {QP_WEIGHT_MAX:g} (eq20's Hessian holds 2 w, and a "
+                            "solver multiplies its entries)",
+                            "give a smaller weight (only their ratios matter)")
         self._choice("on_infeasible", ("terminate", "hold", "brake", "backup"))
         self._choice("input_bounds", ("u_s", "saturate_applied"))
         if not self.backend or not isinstance(self.backend, str):

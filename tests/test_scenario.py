@@ -47,6 +47,9 @@ def test_round_trip_through_dict(paper):
         ("sim.ts_s=0", "ts_s"),
         ("sim.inner_dt_s=0.003", "inner_dt_s"),
         ("sim.ts_s=1e308", "ts_s gives ts_s/inner_dt_s = inf integration steps per sample"),
+        ("qp.p=[1, 1, 1e308, 1]", "p must be <= 1e\\+150"),  # the Hessian was inf, exit 0
+        ("qp.alpha_u=[1e151, 1]", "alpha_u must be <= 1e\\+150"),
+        ("qp.steer_weight=1e200", "steer_weight must be <= 1e\\+150"),
         ("sim.integrator='leapfrog'", "integrator"),
         ("qp.on_infeasible='explode'", "on_infeasible"),
         ("attack.kind='laser'", "kind"),
