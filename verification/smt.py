@@ -142,7 +142,7 @@ def decide(claim: Claim, *, mode: Literal["closure", "strict"] = "closure",
     if not claim.is_polynomial:
         raise ValueError(f"claim {claim.name} is trajectory-level: no polynomial form to decide")
     if not 0 < timeout_s <= TIMEOUT_MAX_S:
-        raise ValueError(f"timeout_s must be in (0, {TIMEOUT_MAX_S:g}], got "
+        raise ValueError(f"timeout_s must be in (0, {TIMEOUT_MAX_S:.10g}], got "
                          f"timeout_s={timeout_s!r}")
     z3 = _z3()
     ctx = z3.Context()
