@@ -259,6 +259,10 @@ def parse_spec(spec: str) -> list[tuple[str, dict[str, Any]]]:
                                       f"{name} takes {', '.join(_BUILTIN_PARAMS[name]) or 'none'}")
             if not all(isinstance(v, float) and math.isfinite(v) for v in params.values()):
                 raise InvalidCampaign(f"--objective {part!r}: parameters must be finite numbers")
+            if params.get("bound", 1.0) <= 0 or params.get("t_settle", 0.0) < 0:
+                raise InvalidCampaign(f"--objective {part!r}: uub's bound (m/s) must be > 0 "
+                                      "and its t_settle (s) >= 0; a negative bound can never "
+                                      "hold, and a negative t_settle reads as 0")
         terms.append((name, params))
     return terms
 

@@ -87,6 +87,12 @@ def test_bad_campaign_parameters_are_named(kw: dict, field: str, make_campaign) 
 
 def test_bad_objective_spec_is_named(make_campaign) -> None:
     for spec, field in [("safty", "'safty'"), ("uub(bond=3)", "'bond'"),
-                        ("nope.mod:thing", "cannot be imported")]:
+                        ("nope.mod:thing", "cannot be imported"),
+                        ("uub(bound=nan)", "finite numbers"),
+                        # a bound that can never hold (the search reported +inf: vacuous)
+                        # and a settle time before the run (read as 0) ran as given
+                        ("uub(bound=-1)", "bound \\(m/s\\) must be > 0"),
+                        ("uub(bound=0)", "bound \\(m/s\\) must be > 0"),
+                        ("uub(bound=5,t_settle=-5)", "t_settle \\(s\\) >= 0")]:
         with pytest.raises(InvalidCampaign, match=field):
             run_campaign(make_campaign(spec, budget=5))
