@@ -263,13 +263,40 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         ap.error(f"--seeds {args.seeds!r}: give seeds as '0-6' or '0,3,5' (non-negative "
                  "integers)")
-    out = run_all(quick=args.quick, workers=args.workers,
-                  problems=args.problems.split(",") if args.problems else None,
-                  optimizers=args.optimizers.split(",") if args.optimizers else None,
-                  runs=args.runs, seed=args.seed, seeds=seeds,
+    problems = args.problems.split(",") if args.problems else None
+    optimizers = args.optimizers.split(",") if args.optimizers else None
+    _check_args(ap, problems, optimizers, args)
+    out = run_all(quick=args.quick, workers=args.workers, problems=problems,
+                  optimizers=optimizers, runs=args.runs, seed=args.seed, seeds=seeds,
                   log=lambda msg: print(msg, file=sys.stderr, flush=True))
     print(json.dumps(out) if args.json else json.dumps(out, indent=2))
     return 0
+
+
+def _check_args(ap: argparse.ArgumentParser, problems: list[str] | None,
+                optimizers: list[str] | None, args: argparse.Namespace) -> None:
+    """Exit 2 (``ap.error``) on an unknown problem or optimizer, ``--runs`` below 1, a
+    negative ``--seed`` or ``--workers`` outside [1, the machine's limit]: each used to run
+    nothing and exit 0, fall back to the default, or end in a traceback."""
+    from edsr.workers import too_many_workers
+
+    names = [p.name for p in PROBLEMS]
+    for name in problems or []:
+        if name not in names:
+            ap.error(f"--problems {name!r} is unknown; problems are {', '.join(names)}")
+    for name in optimizers or []:
+        if name not in OPTIMIZERS and ":" not in name:
+            ap.error(f"--optimizers {name!r} is unknown; optimizers are "
+                     f"{', '.join(OPTIMIZERS)} (or pkg.module:Class)")
+    if args.runs is not None and args.runs < 1:
+        ap.error(f"--runs must be >= 1, got {args.runs}")
+    if args.seed < 0:
+        ap.error(f"--seed must be >= 0, got {args.seed}")
+    if args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
+    too_many = too_many_workers(args.workers, "--workers")
+    if too_many:
+        ap.error(too_many)
 
 
 def _seeds(text: str) -> list[int]:

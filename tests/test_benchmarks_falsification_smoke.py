@@ -80,3 +80,18 @@ def test_quick_run_over_seeds_has_by_seed_figures() -> None:
         assert set(r["by_seed"]) == {"0", "1"}
         assert set(r) == {"fr", "mean_sims", "median_sims", "best", "by_seed"}
     assert 0 <= p["default_vs_random"]["seeds_met"] <= 2
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["--problems", "nosuch"], "--problems 'nosuch' is unknown"),  # ran nothing, exit 0
+    (["--optimizers", "nosuch"], "--optimizers 'nosuch' is unknown"),  # a traceback
+    (["--runs", "0"], "--runs must be >= 1"),  # silently the default 10
+    (["--seed", "-1"], "--seed must be >= 0"),  # a traceback
+    (["--workers", "0"], "--workers must be >= 1"),  # silently serial
+    (["--workers", "100000"], "per CPU of this machine"),
+])
+def test_bad_arguments_exit_2_before_any_run(argv: list[str], needle: str,
+                                             capsys) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(SystemExit) as exc:
+        main(["--quick", *argv])
+    assert exc.value.code == 2 and needle in capsys.readouterr().err
