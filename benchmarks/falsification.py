@@ -278,7 +278,8 @@ def _check_args(ap: argparse.ArgumentParser, problems: list[str] | None,
     """Exit 2 (``ap.error``) on an unknown problem or optimizer, ``--runs`` below 1, a
     negative ``--seed`` or ``--workers`` outside [1, the machine's limit]: each used to run
     nothing and exit 0, fall back to the default, or end in a traceback."""
-    from edsr.workers import too_many_workers
+    from falsification.errors import InvalidCampaign
+    from falsification.executors import check_workers
 
     names = [p.name for p in PROBLEMS]
     for name in problems or []:
@@ -292,11 +293,10 @@ def _check_args(ap: argparse.ArgumentParser, problems: list[str] | None,
         ap.error(f"--runs must be >= 1, got {args.runs}")
     if args.seed < 0:
         ap.error(f"--seed must be >= 0, got {args.seed}")
-    if args.workers < 1:
-        ap.error(f"--workers must be >= 1, got {args.workers}")
-    too_many = too_many_workers(args.workers, "--workers")
-    if too_many:
-        ap.error(too_many)
+    try:
+        check_workers(args.workers)  # falsify's --workers check: >= 1, the machine's limit
+    except InvalidCampaign as exc:
+        ap.error(str(exc))
 
 
 def _seeds(text: str) -> list[int]:

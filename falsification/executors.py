@@ -163,14 +163,16 @@ def _dask_executor(address: str) -> Iterator[Executor]:
         client.close()
 
 
-def check_workers(workers: int) -> None:
-    """Refuse ``--workers`` below 1 or above :func:`edsr.workers.worker_limit` (exit 2)."""
+def check_workers(workers: int, *, dask_hint: bool = False) -> None:
+    """Refuse ``--workers`` below 1 or above :func:`edsr.workers.worker_limit` (exit 2);
+    ``dask_hint``: the command also takes ``--executor``, and the message says so."""
     if workers < 1:
         raise InvalidCampaign(f"--workers must be >= 1, got --workers={workers}",
                               field="--workers")
     why = too_many_workers(workers, "--workers")
     if why:
-        raise InvalidCampaign(f"{why}, or --executor for a dask cluster", field="--workers")
+        raise InvalidCampaign(why + (", or --executor for a dask cluster" if dask_hint else ""),
+                              field="--workers")
 
 
 @contextlib.contextmanager
@@ -183,7 +185,7 @@ def open_executor(*, workers: int = 1, address: str | None = None) -> Iterator[E
         with _dask_executor(address) as dask_ex:
             yield dask_ex
         return
-    check_workers(workers)
+    check_workers(workers, dask_hint=True)
     ex: Executor = SerialExecutor() if workers == 1 else ResilientProcessPool(workers)
     try:
         yield ex

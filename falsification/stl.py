@@ -231,9 +231,10 @@ def _check_nodes(node: Any, text: str) -> None:
     if k == "Variable" and node.var not in SIGNALS:
         raise InvalidCampaign(f"--spec {text!r}: unknown signal {node.var!r}; signals are "
                               f"{', '.join(SIGNALS)}")
-    if k.startswith("Timed") and (node.begin_unit or node.end_unit) not in ("", "s"):
-        raise InvalidCampaign(f"--spec {text!r}: write time bounds in seconds, without a unit")
     if k.startswith("Timed"):
+        if (node.begin_unit or node.end_unit) not in ("", "s"):
+            raise InvalidCampaign(f"--spec {text!r}: write time bounds in seconds, without a "
+                                  "unit")
         lo, hi = _finite(node.begin), _finite(node.end)
         if not (0 <= lo <= hi < math.inf):
             raise InvalidCampaign(

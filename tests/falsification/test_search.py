@@ -368,7 +368,7 @@ def test_forest_models_a_band_that_jumps() -> None:
 
 def test_forest_of_a_flat_part_is_certain() -> None:
     """Every tree of a constant part is one leaf: mean 0, spread 0 (standardised) at every
-    candidate, and a value below the data's is where 0 lies (``zero``)."""
+    candidate; 0 in the part's units is at -2 standardised (the data are all 2, sd taken as 1)."""
     from falsification.optimizers.forest import forest_posterior
 
     rng = np.random.default_rng(0)
