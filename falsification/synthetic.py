@@ -221,3 +221,34 @@ def decoy(*, space: SearchSpace, radius: float = 0.1, floor: float = 0.02,
     c = _default_centre(space.dim)
     return Decoy(lows=space.lows, highs=space.highs, centre=c, radius=float(radius),
                  floor=float(floor))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Switch:
+    """A regime switch with a narrow failing band at it, as on the benchmark's hdv problem:
+    parts ``(regime, band)``. ``regime`` is 10 where the first unit coordinate is below ``at``
+    and 5.6 from there on (a margin that steps, as the HDV's heading switches B's behaviour);
+    ``band`` is -1 on ``[at, at + width)`` and 1 elsewhere: flat, so no slope leads to the
+    band and only the step locates it (for the bandit's ``boundary`` plays)."""
+
+    #: Not a simulation: its counterexamples are JSON records only.
+    simulated: ClassVar[bool] = False
+
+    low: float
+    high: float
+    at: float
+    width: float
+
+    def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
+        u0 = (point[0] - self.low) / (self.high - self.low)
+        return (10.0 if u0 < self.at else 5.6,
+                -1.0 if self.at <= u0 < self.at + self.width else 1.0)
+
+    def __call__(self, point: Sequence[float], *, seed: int) -> float:
+        return min(self.parts(point, seed=seed))
+
+
+def switch(*, space: SearchSpace, at: float = 0.37, width: float = 0.004,
+           **_: Any) -> Switch:
+    """Factory for :class:`Switch`."""
+    return Switch(low=space.lows[0], high=space.highs[0], at=float(at), width=float(width))

@@ -18,7 +18,8 @@ on every point seen, and a play adds the one point of lowest lower confidence bo
 (``faces``) those points with one coordinate at a bound; ``bandit_gp`` fits one length scale
 per dimension (``kernel="ard"``) and rests an arm whose part has stalled (``patience``).
 ``bandit_forest`` is the same with a random-forest model of each part
-(:mod:`falsification.optimizers.forest`) in place of the GP.
+(:mod:`falsification.optimizers.forest`) in place of the GP. With ``boundary`` > 0 some plays
+bisect between two points across which a part jumps (:func:`boundary_midpoint`) instead.
 
 The optimizer reads the per-conjunct robustness through ``evaluate.evaluate_parts`` (the
 campaign's evaluator provides it); given a plain ``evaluate`` it has one arm, the minimum.
@@ -87,6 +88,16 @@ class ConjunctBandit:
         the largest ``(0 - mean) / sd`` in the part's units: a candidate the GP is sure lies
         above 0 is worth nothing, however low its mean). Measured in docs/FALSIFICATION.md;
         ``lcb`` is the default.
+    boundary : float
+        The probability that a play is a boundary play instead of the arm's (0, the default:
+        never): the midpoint of the pair of points seen across which a part jumps most per
+        unit distance, relative to its margin (:func:`boundary_midpoint`). Consecutive boundary
+        plays bisect toward a discontinuity, where a hybrid system's failures often sit (a
+        mode switch; on the benchmark's hdv problem the failing band lies where the HDV's
+        heading switches B's behaviour) and where a smooth model sees no slope.
+    boundary_min : float
+        A boundary play bisects no pair closer than this (unit coordinates), and asks no
+        midpoint within half of it of a point already evaluated.
     """
 
     initial: int = option(0, low=0)
@@ -101,6 +112,8 @@ class ConjunctBandit:
     kernel: str = "iso"
     faces: int = option(0, low=0, high=3)
     acquisition: str = "lcb"
+    boundary: float = option(0.0, low=0.0, high=1.0)
+    boundary_min: float = option(0.002, above=0.0, high=1.0)
 
     def __post_init__(self) -> None:
         if self.design not in ("uniform", "lhs"):
@@ -145,6 +158,7 @@ class ConjunctBandit:
         arms: dict[int, Any] = {}
         stale = np.zeros(m + 1)
         lengths: dict[int, np.ndarray] = {}  # a gp arm's last per-dimension fit
+        bisected: set[tuple[int, int]] = set()  # pairs whose midpoint was asked
 
         def parts_matrix() -> np.ndarray:
             return np.asarray(P, dtype=float)
@@ -180,6 +194,13 @@ class ConjunctBandit:
                 bonus = self.explore * math.sqrt(math.log(total + 1) / (plays[k] + 1))
                 scores.append(float(col.min()) / sd - bonus)
             k = candidates[int(np.argmin(scores))]
+            if self.boundary and rng.random() < self.boundary:
+                mid = boundary_midpoint(np.asarray(X), A, live, periodic,
+                                        self.boundary_min, bisected)
+                if mid is not None:
+                    X.append(mid)
+                    P += list(ask(mid[None, :]))
+                    continue
             if self.local != "cmaes":
                 col = _part(A, k, m)
                 batch = np.vstack([self._model_point(np.asarray(X), col, periodic, rng,
@@ -237,6 +258,62 @@ class ConjunctBandit:
                                        lengths.get(arm))
         return lcb_pick(X, col, cand, periodic=periodic, beta=self.beta,
                         lengths=lengths.get(arm), acquisition=self.acquisition)[None, :]
+
+
+#: A part's jump between two points counts when it is at least this fraction of the smaller
+#: of its two values (its margin to falsification there).
+BOUNDARY_JUMP = 0.2
+#: Pairs are sought among at most this many points (the lowest half by robustness, then the
+#: most recent): the pair matrix is quadratic in it.
+BOUNDARY_POINTS = 200
+
+
+def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: np.ndarray,
+                      dmin: float, bisected: set[tuple[int, int]]) -> np.ndarray | None:
+    """The next point of a boundary play: the midpoint of the pair of evaluated points (rows
+    of ``X``, parts ``A``) across which a live part jumps most per unit distance, or None.
+
+    A part's jump between two points is measured against the smaller of its two values
+    (``|a - b| / min(a, b)``, unitless: a drop from 10 to 5.6 m/s of margin counts, a wobble
+    of 1 % of a lane margin does not); pairs whose largest jump is below
+    :data:`BOUNDARY_JUMP`, pairs closer than ``dmin`` (unit coordinates) and pairs already
+    bisected (``bisected``, updated here) are skipped, and so is a midpoint within
+    ``dmin / 2`` of a point already evaluated. Halving the pair that holds a jump doubles its
+    score, so consecutive boundary plays bisect toward the discontinuity; a failed simulation
+    (its penalty) is no boundary and is left out."""
+    from ..campaign import FAILED_PENALTY
+
+    rows = np.flatnonzero((A < FAILED_PENALTY).all(axis=1)) if live else np.arange(0)
+    if len(rows) > BOUNDARY_POINTS:
+        low = rows[np.argsort(A[rows].min(axis=1), kind="stable")[:BOUNDARY_POINTS // 2]]
+        recent = np.setdiff1d(rows, low)[-(BOUNDARY_POINTS - len(low)):]
+        rows = np.concatenate([low, recent])
+    if len(rows) < 2:
+        return None
+    Xr, Z = X[rows], A[np.ix_(rows, np.asarray(live, dtype=np.intp))]
+    d = np.abs(Xr[:, None, :] - Xr[None, :, :])
+    d = np.where(periodic, np.minimum(d, 1.0 - d), d)
+    dist = np.sqrt((d ** 2).sum(axis=2))
+    margin = np.maximum(np.minimum(Z[:, None, :], Z[None, :, :]), 1e-3)
+    jump = (np.abs(Z[:, None, :] - Z[None, :, :]) / margin).max(axis=2)
+    score = np.where((dist > dmin) & (jump >= BOUNDARY_JUMP),
+                     jump / np.maximum(dist, 1e-300), -1.0)
+    index = {int(r): t for t, r in enumerate(rows)}
+    for i, j in bisected:
+        if i in index and j in index:
+            score[index[i], index[j]] = score[index[j], index[i]] = -1.0
+    for flat in np.argsort(-score, axis=None, kind="stable")[:64]:
+        a, b = np.unravel_index(int(flat), score.shape)
+        if score[a, b] <= 0:
+            return None
+        bisected.add((int(rows[a]), int(rows[b])))
+        step = Xr[b] - Xr[a]
+        step = np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
+        mid = np.where(periodic, np.mod(Xr[a] + 0.5 * step, 1.0), Xr[a] + 0.5 * step)
+        gap = np.abs(X - mid)
+        if np.where(periodic, np.minimum(gap, 1.0 - gap), gap).max(axis=1).min() > dmin / 2:
+            return mid
+    return None
 
 
 def _part(parts: np.ndarray, k: int, m: int) -> np.ndarray:

@@ -385,3 +385,52 @@ def test_bandit_local_is_checked() -> None:
     with pytest.raises(InvalidCampaign, match="'cmaes', 'gp' or 'forest'"):
         get_optimizer("bandit_gp", (("local", "tree"),))
     assert get_optimizer("bandit_forest").local == "forest"
+
+
+def test_boundary_play_bisects_toward_a_step() -> None:
+    """``boundary_midpoint``: the midpoint of the pair across which a part jumps most per unit
+    distance; once bisected a pair is not asked again, so the next call halves the half that
+    holds the step (a part that is constant is not live and plays no role)."""
+    from falsification.optimizers.bandit import boundary_midpoint
+
+    periodic = np.array([False, False])
+    X = np.array([[0.1, 0.5], [0.9, 0.5]])
+    A = np.array([[10.0, 1.0], [5.6, 1.0]])
+    done: set[tuple[int, int]] = set()
+    mid = boundary_midpoint(X, A, [0], periodic, 0.002, done)
+    assert mid is not None and np.allclose(mid, [0.5, 0.5])
+    X2, A2 = np.vstack([X, mid]), np.vstack([A, [5.6, 1.0]])  # the step is below 0.5
+    mid2 = boundary_midpoint(X2, A2, [0], periodic, 0.002, done)
+    assert mid2 is not None and np.allclose(mid2, [0.3, 0.5])
+
+
+@pytest.mark.parametrize(("X", "A", "periodic", "done", "expected"), [
+    ([[0.1], [0.9]], [[2.0], [2.2]], [False], set(), None),  # 10 % of the margin
+    ([[0.1], [0.9]], [[1e12], [5.6]], [False], set(), None),  # a failed simulation's penalty
+    ([[0.1], [0.101]], [[10.0], [5.6]], [False], set(), None),  # closer than boundary_min
+    ([[0.95], [0.15]], [[10.0], [5.6]], [True], set(), [0.05]),  # the short way round
+    # the pairs with 0.5005 were bisected, and 0.5 is within boundary_min / 2 of it:
+    ([[0.1], [0.9], [0.5005]], [[10.0], [5.6], [7.0]], [False], {(0, 2), (1, 2)}, None),
+])
+def test_boundary_midpoint_skips_what_is_no_boundary(X, A, periodic, done, expected) -> None:  # type: ignore[no-untyped-def]
+    from falsification.optimizers.bandit import boundary_midpoint
+
+    mid = boundary_midpoint(np.array(X, dtype=float), np.array(A, dtype=float), [0],
+                            np.array(periodic), 0.002, set(done))
+    assert (mid is None) if expected is None else np.allclose(mid, expected)
+
+
+def test_boundary_plays_find_a_band_at_a_regime_switch(make_campaign) -> None:
+    """Known answer: ``switch`` fails only on a band 0.004 wide where a part steps from 10 to
+    5.6, and the failing part is flat elsewhere, so no model slope leads there. Boundary plays
+    bisect the step: at budget 60 (10 runs, seed 0) ``boundary=0.3`` falsifies every run; the
+    same optimizer without them (the control) falsifies few (measured: 10/10 vs 1/10, random
+    2/10)."""
+    def fr(boundary: str) -> float:
+        c = make_campaign("falsification.synthetic:switch", optimizer="bandit_gp",
+                          optimizer_options=(("boundary", boundary),), budget=60, runs=10,
+                          seed=0)
+        return run_campaign(c).falsification_rate
+
+    assert fr("0.3") == 1.0
+    assert fr("0") <= 0.3
