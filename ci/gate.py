@@ -408,12 +408,22 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
 #: Relative difference up to which two stored floats of a pinned run are the same value. Runs
 #: are bit-exact on one machine; this only forgives a last-bit difference of another libm.
 REPRODUCE_REL = 1e-9
+#: Absolute difference (the stored value's units: m, m/s, s, or none) up to which two stored
+#: floats are the same value: a margin that is a cancellation near 0 (``1 - |gamma_hat| /
+#: exp(rho_hat)`` with the two nearly equal) carries the last bit of its operands, which a
+#: relative test cannot forgive. numpy's vectorised ``exp`` differs in the last bit between
+#: CPUs: on an AMD EPYC with AVX-512 (2026-12-24) it differed from the C library's ``exp`` at
+#: 492 of the 11 902 values of one pinned run, and that run's margin came out 4.44e-16, where
+#: the baseline (another machine; and this one with ``math.exp``) has 5.55e-16. No value a bug
+#: moves is this small.
+REPRODUCE_ABS = 1e-12
 
 
 def _differences(old: Any, new: Any, where: str = "") -> list[str]:
     """``where: old -> new`` for every value of ``old`` (a stored baseline record: termination,
     steps, QP counts, every barrier's minimum, eps range, each property's margin) that ``new``
-    does not reproduce; floats within :data:`REPRODUCE_REL`."""
+    does not reproduce; floats within :data:`REPRODUCE_REL` (relative) or
+    :data:`REPRODUCE_ABS` (absolute) are the same value."""
     if isinstance(old, dict):
         if not isinstance(new, dict):
             return [f"{where}: {old!r} -> {new!r}"]
@@ -429,7 +439,8 @@ def _differences(old: Any, new: Any, where: str = "") -> list[str]:
                 for d in _differences(a, b, f"{where}[{i}]")]
     if isinstance(old, float) and isinstance(new, int | float) and not isinstance(new, bool):
         same = (old == new or (math.isnan(old) and math.isnan(new))
-                or abs(old - new) <= REPRODUCE_REL * max(abs(old), abs(new)))
+                or abs(old - new) <= max(REPRODUCE_REL * max(abs(old), abs(new)),
+                                         REPRODUCE_ABS))
         return [] if same else [f"{where}: {old:.10g} -> {new:.10g}"]
     same_type = isinstance(old, bool) == isinstance(new, bool)
     return [] if same_type and old == new else [f"{where}: {old!r} -> {new!r}"]

@@ -246,3 +246,17 @@ def test_reproduction_names_each_stored_value_that_moved() -> None:
     del new["gone"]
     assert _differences(old, new) == ["steps: 40 -> 41", "eps_range.A[1]: 0.5 -> 0.6",
                                       "held: True -> 1", "gone: missing now"]
+
+
+def test_reproduction_forgives_the_last_bit_of_a_cancellation_only() -> None:
+    """A margin near 0 that is a cancellation (compensator_sanity's ``1 - |gamma_hat| /
+    exp(rho_hat)``) carries its operands' last bit: measured between two CPUs' numpy ``exp``,
+    5.55e-16 on the baseline's machine, 4.44e-16 on another. Within REPRODUCE_ABS that is the
+    same value; a move of 1e-9 on a margin of 1e-3 (relative 1e-6) is not, nor 1e-10 at 0."""
+    from ci.gate import REPRODUCE_ABS, _differences
+
+    old = {"margin": 5.551115123125783e-16, "b": 1e-3, "z": 0.0}
+    assert _differences(old, {"margin": 4.440892098500626e-16, "b": 1e-3, "z": 0.0}) == []
+    assert _differences(old, dict(old, z=REPRODUCE_ABS)) == []
+    assert _differences(old, dict(old, b=1e-3 + 1e-9)) == ["b: 0.001 -> 0.001000001"]
+    assert _differences(old, dict(old, z=1e-10)) == ["z: 0 -> 1e-10"]
