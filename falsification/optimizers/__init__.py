@@ -16,6 +16,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import itertools
+import math
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
@@ -67,7 +68,8 @@ def option(default: Any, *, low: float | None = None, high: float | None = None,
            above: float | None = None, or_zero: bool = False) -> Any:
     """An optimizer's dataclass field with the values it accepts, checked for every
     ``--optimizer-option`` and ``[optimizer]`` value: ``low <= v <= high``, ``v > above`` (each
-    element of a tuple); ``or_zero``: 0 is accepted too (it means "the default")."""
+    element of a tuple), and a float finite (``1e400`` is a Python literal for inf); ``or_zero``:
+    0 is accepted too (it means "the default")."""
     return dataclasses.field(default=default,
                              metadata={"range": (low, high, above, or_zero)})
 
@@ -77,14 +79,17 @@ def _in_range(value: Any, bounds: tuple[Any, ...]) -> bool:
     for v in value if isinstance(value, tuple) else (value,):
         if or_zero and v == 0:
             continue
+        if isinstance(v, float) and not math.isfinite(v):
+            return False
         if ((low is not None and v < low) or (high is not None and v > high)
                 or (above is not None and not v > above)):
             return False
     return True
 
 
-def _accepted(bounds: tuple[Any, ...]) -> str:
-    """``bounds`` in words: ">= 1", "in [0, 1]", "> 0", "0 or >= 2"."""
+def _accepted(bounds: tuple[Any, ...], real: bool) -> str:
+    """``bounds`` in words: ">= 1", "in [0, 1]", "> 0", "0 or >= 2"; ``real``: "finite and >
+    0" (a float option)."""
     low, high, above, or_zero = bounds
     parts = []
     if low is not None and high is not None:
@@ -96,6 +101,8 @@ def _accepted(bounds: tuple[Any, ...]) -> str:
     if above is not None:
         parts.insert(0, f"> {above:g}")
     text = " and ".join(parts)
+    if real:
+        text = f"finite and {text}" if text else "finite"
     return f"0 (the default) or {text}" if or_zero else text
 
 
@@ -137,7 +144,9 @@ def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
         try:
             value = ast.literal_eval(text)
         except (ValueError, SyntaxError):
-            value = text
+            # inf and nan are no Python literals, but a TOML table's values arrive as their
+            # text: a float, for the range check to refuse by name
+            value = float(text) if text.strip().lower().lstrip("+-") in ("inf", "nan") else text
         if isinstance(default, bool):
             ok = isinstance(value, bool)
         elif isinstance(default, int | float):
@@ -157,10 +166,17 @@ def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
         bounds = fields[key].metadata.get("range")
         if bounds is not None and not _in_range(value, bounds):
             raise InvalidCampaign(f"{where} {key}={text}: {name}'s {key} must be "
-                                  f"{_accepted(bounds)} (default {default!r})",
+                                  f"{_accepted(bounds, _real(default))} (default "
+                                  f"{default!r})",
                                   field=_field(where, key))
         out[key] = value
     return out
+
+
+def _real(default: Any) -> bool:
+    """An option whose values are floats (or a tuple of them)."""
+    first = default[0] if isinstance(default, tuple) and default else default
+    return isinstance(first, float)
 
 
 def _field(where: str, key: str) -> str:

@@ -98,7 +98,10 @@ def _outside(bounds: tuple, default: object) -> list[str]:
         bad.append(above)
     if isinstance(default, tuple):
         return [repr((b, *default[1:])) for b in bad]
-    return [repr(type(default)(b)) for b in bad]
+    texts = [repr(type(default)(b)) for b in bad]
+    # 1e400 is a Python literal for inf: beta=1e400 or sigma0=1e400 ran, exit 0, with
+    # mean - inf * sd (nan where sd = 0) choosing the points
+    return texts + (["1e400", "-1e400"] if isinstance(default, float) else [])
 
 
 @pytest.mark.parametrize(("name", "key", "bounds", "default"), _ranged_options(),

@@ -166,8 +166,10 @@ y = [0.0, 1.0]
     ('name = "cmaes"\npop = 4', "optimizer.pop", "cmaes has no option 'pop'"),
     ("popsize = 2.5", "optimizer.popsize", "bandit_gp's popsize is a int"),
     ('name = "nope"', "optimizer.name", "name = 'nope' is unknown"),
-    ('name = "cmaes"\nsigma0 = -0.1', "optimizer.sigma0", "cmaes's sigma0 must be > 0"),
-    ("beta = -1.0", "optimizer.beta", "bandit_gp's beta must be >= 0"),
+    ('name = "cmaes"\nsigma0 = -0.1', "optimizer.sigma0", "cmaes's sigma0 must be finite and > 0"),
+    ("beta = -1.0", "optimizer.beta", "bandit_gp's beta must be finite and >= 0"),
+    ("beta = inf", "optimizer.beta", "bandit_gp's beta must be finite and >= 0"),
+    ("boundary = nan", "optimizer.boundary", "bandit_gp's boundary must be finite and in"),
     ("name = 3", "optimizer.name", "name must be a string"),
 ])
 def test_optimizer_table_in_a_space_file_is_checked(table: str, field: str | None, message: str,
