@@ -64,6 +64,13 @@ OPTIMIZERS: dict[str, str] = {
 DEFAULT_OPTIMIZER = "bandit_gp"
 
 
+#: The most points an optimizer option may make it ask at once or first (a batch, population,
+#: initial design, probes): 1e5 closed-loop runs are ~20 min of simulation at ~10 ms each, and
+#: their unit points ~10 MB. Above it, sizes of 1e21 were internal errors (exit 3: numpy cannot
+#: allocate them) or, for a CMA-ES population, a hang.
+MAX_POINTS_AT_ONCE = 100_000
+
+
 def option(default: Any, *, low: float | None = None, high: float | None = None,
            above: float | None = None, or_zero: bool = False) -> Any:
     """An optimizer's dataclass field with the values it accepts, checked for every

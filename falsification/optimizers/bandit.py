@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidCampaign
-from . import BatchEvaluate, option
+from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -100,12 +100,12 @@ class ConjunctBandit:
         midpoint within half of it of a point already evaluated.
     """
 
-    initial: int = option(0, low=0)
-    popsize: int = option(0, low=2, or_zero=True)
+    initial: int = option(0, low=0, high=MAX_POINTS_AT_ONCE)
+    popsize: int = option(0, low=2, high=MAX_POINTS_AT_ONCE, or_zero=True)
     sigma0: float = option(0.25, above=0.0)
     explore: float = option(0.5, low=0.0)
     patience: int = option(0, low=0)
-    uniform: int = option(0, low=0)
+    uniform: int = option(0, low=0, high=MAX_POINTS_AT_ONCE)
     design: str = "uniform"
     local: str = "cmaes"
     beta: float = option(2.0, low=0.0)
@@ -363,7 +363,7 @@ class GpBandit(ConjunctBandit):
 
     local: str = "gp"
     beta: float = option(4.0, low=0.0)
-    initial: int = option(6, low=0)
+    initial: int = option(6, low=0, high=MAX_POINTS_AT_ONCE)
     kernel: str = "ard"
     faces: int = option(3, low=0, high=3)
     design: str = "lhs"

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate, option
+from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -23,7 +23,8 @@ class CmaEs:
     """
 
     sigma0: float = option(0.3, above=0.0)
-    popsize: int = option(0, low=2, or_zero=True)  # 0: cma's default 4 + floor(3 ln dim)
+    # 0: cma's default 4 + floor(3 ln dim)
+    popsize: int = option(0, low=2, high=MAX_POINTS_AT_ONCE, or_zero=True)
     tolx: float = option(1e-2, above=0.0)
     tolfun: float = option(1e-4, above=0.0)
 

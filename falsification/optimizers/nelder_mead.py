@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate, option
+from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -15,7 +15,7 @@ class RestartNelderMead:
     Nelder-Mead from the best for at most ``local_fevals`` (default ``30 * dim``) evaluations
     with an initial simplex of size ``simplex``."""
 
-    probes: int = option(8, low=1)
+    probes: int = option(8, low=1, high=MAX_POINTS_AT_ONCE)
     local_fevals: int = option(0, low=0)
     simplex: float = option(0.15, above=0.0, high=1.0)
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate, option
+from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -14,7 +14,7 @@ class UniformRandom:
     """Sample the unit cube uniformly in batches of ``batch`` (fixed, so results never depend
     on the number of workers)."""
 
-    batch: int = option(16, low=1)
+    batch: int = option(16, low=1, high=MAX_POINTS_AT_ONCE)
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,
                  seed: np.random.SeedSequence) -> None:

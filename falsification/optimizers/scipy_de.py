@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import BatchEvaluate, option, restarts
+from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option, restarts
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -15,7 +15,7 @@ class DifferentialEvolution:
     """``scipy.optimize.differential_evolution`` with ``updating='deferred'``; restarts when it
     converges. ``population`` is the total population (scipy's ``popsize`` times dim)."""
 
-    population: int = option(20, low=5)
+    population: int = option(20, low=5, high=MAX_POINTS_AT_ONCE)
     mutation: tuple[float, float] = option((0.5, 1.0), low=0.0, high=2.0)
     recombination: float = option(0.7, low=0.0, high=1.0)
 

@@ -217,8 +217,10 @@ def test_a_run_that_moved_without_losing_safety_is_changed_and_fails_strict(tmp_
     assert code == 0 and rep["failed"] == 0 and rep["improved"] == 0
     moved = by_status(rep, "changed")
     assert set(moved) == {"safe-edsr[seed=0].reproduces"}
+    # B's three ellipse minima and lane_hi_B (qp_solutions_valid's margin also moves, 0 ->
+    # 3.5e-18: round-off, within REPRODUCE_ABS)
     assert (moved["safe-edsr[seed=0].reproduces"]["old"], moved["safe-edsr[seed=0].reproduces"][
-        "new"]) == (0, 5)
+        "new"]) == (0, 4)
     assert "stored value(s) moved: min_barrier_by_pair.B-A: 717.797" in moved[
         "safe-edsr[seed=0].reproduces"]["detail"]
     code, rep = run_json("--config", str(cfg), "--strict")
