@@ -291,9 +291,7 @@ def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: n
     if len(rows) < 2:
         return None
     Xr, Z = X[rows], A[np.ix_(rows, np.asarray(live, dtype=np.intp))]
-    d = np.abs(Xr[:, None, :] - Xr[None, :, :])
-    d = np.where(periodic, np.minimum(d, 1.0 - d), d)
-    dist = np.sqrt((d ** 2).sum(axis=2))
+    dist = np.sqrt((_gaps(Xr, Xr, periodic) ** 2).sum(axis=2))
     margin = np.maximum(np.minimum(Z[:, None, :], Z[None, :, :]), 1e-3)
     jump = (np.abs(Z[:, None, :] - Z[None, :, :]) / margin).max(axis=2)
     score = np.where((dist > dmin) & (jump >= BOUNDARY_JUMP),
@@ -310,8 +308,7 @@ def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: n
         step = Xr[b] - Xr[a]
         step = np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
         mid = np.where(periodic, np.mod(Xr[a] + 0.5 * step, 1.0), Xr[a] + 0.5 * step)
-        gap = np.abs(X - mid)
-        if np.where(periodic, np.minimum(gap, 1.0 - gap), gap).max(axis=1).min() > dmin / 2:
+        if len(_unseen(mid[None, :], X, periodic, tolerance=dmin / 2)):
             return mid
     return None
 
@@ -322,16 +319,24 @@ def _part(parts: np.ndarray, k: int, m: int) -> np.ndarray:
     return parts.min(axis=1) if k == m else parts[:, k]
 
 
-def _unseen(cand: np.ndarray, X: np.ndarray, periodic: np.ndarray) -> np.ndarray:
-    """The candidates that are not a point already evaluated (within :data:`SEEN_TOLERANCE` in
-    every coordinate, wrapped where periodic). A simulation is deterministic, so asking a
-    known point again is a play that learns nothing: with noise-free data the GP's sd is ~0
-    there, and its lower confidence bound at the best point seen is the best value itself, so
-    the incumbent (or its projection onto a face it already lies on) would be asked again and
-    again. Empty only when every candidate was seen (the caller then draws a uniform point)."""
-    d = np.abs(cand[:, None, :] - X[None, :, :])
-    d = np.where(periodic, np.minimum(d, 1.0 - d), d)
-    return cand[(d.max(axis=2) > SEEN_TOLERANCE).all(axis=1)]
+def _gaps(P: np.ndarray, Q: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """``|P_i - Q_j|`` per coordinate, ``(len(P), len(Q), dim)``, the short way round where
+    periodic."""
+    d = np.abs(P[:, None, :] - Q[None, :, :])
+    return np.where(periodic, np.minimum(d, 1.0 - d), d)
+
+
+def _unseen(cand: np.ndarray, X: np.ndarray, periodic: np.ndarray, *,
+            tolerance: float | None = None) -> np.ndarray:
+    """The candidates that are not a point already evaluated (within ``tolerance``, default
+    :data:`SEEN_TOLERANCE`, in every coordinate, wrapped where periodic). A simulation is
+    deterministic, so asking a known point again is a play that learns nothing: with
+    noise-free data the GP's sd is ~0 there, and its lower confidence bound at the best point
+    seen is the best value itself, so the incumbent (or its projection onto a face it already
+    lies on) would be asked again and again. Empty only when every candidate was seen (the
+    caller then draws a uniform point)."""
+    tol = SEEN_TOLERANCE if tolerance is None else tolerance
+    return cand[(_gaps(cand, X, periodic).max(axis=2) > tol).all(axis=1)]
 
 
 #: Two unit points this close in every coordinate are one point (the campaign's evaluation

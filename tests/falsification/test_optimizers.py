@@ -96,12 +96,15 @@ def _outside(bounds: tuple, default: object) -> list[str]:
         bad.append(high + 1)
     if above is not None:
         bad.append(above)
-    if isinstance(default, tuple):
-        return [repr((b, *default[1:])) for b in bad]
-    texts = [repr(type(default)(b)) for b in bad]
     # 1e400 is a Python literal for inf: beta=1e400 or sigma0=1e400 ran, exit 0, with
     # mean - inf * sd (nan where sd = 0) choosing the points
-    return texts + (["1e400", "-1e400"] if isinstance(default, float) else [])
+    infinite = ["1e400", "-1e400"]
+    if isinstance(default, tuple):
+        rest = ", ".join(map(repr, default[1:]))
+        return [repr((b, *default[1:])) for b in bad] + (
+            [f"({t}, {rest})" for t in infinite] if isinstance(default[0], float) else [])
+    texts = [repr(type(default)(b)) for b in bad]
+    return texts + (infinite if isinstance(default, float) else [])
 
 
 @pytest.mark.parametrize(("name", "key", "bounds", "default"), _ranged_options(),
