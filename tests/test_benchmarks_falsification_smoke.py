@@ -95,3 +95,17 @@ def test_bad_arguments_exit_2_before_any_run(argv: list[str], needle: str,
     with pytest.raises(SystemExit) as exc:
         main(["--quick", *argv])
     assert exc.value.code == 2 and needle in capsys.readouterr().err
+
+
+def test_hdv_oracle_runs_and_counts_every_simulation(capsys) -> None:  # type: ignore[no-untyped-def]
+    from benchmarks.hdv_oracle import main as oracle_main
+    from benchmarks.hdv_oracle import oracle_run
+
+    # seed 0 run 4 falsifies in its first bisection, at the 7th simulation (6 uniform points
+    # before it count); a budget of 6 stops just before it
+    assert oracle_run(0, 4, width=0.02, rebisect=False) == 7
+    assert oracle_run(0, 4, width=0.02, rebisect=False, budget=6) is None
+    assert oracle_main(["--json", "--seeds", "0", "--runs", "1", "--rebisect"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) >= {"fr", "mean_sims", "median_sims", "sims_to_falsify"}
+    assert len(data["sims_to_falsify"]) == 1 and data["rebisect"] is True
