@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.errors import EdsrError
+from edsr.outputs import output_file, replaced_atomically
 
 from .gate import Check, GateReport, GateStatus
 
@@ -86,15 +87,9 @@ def to_xml(report: GateReport) -> bytes:
 
 
 def junit_target(path: str | os.PathLike[str]) -> Path:
-    """``path`` if its directory exists (checked before the gate runs), else JunitWriteError."""
-    out = Path(path)
-    if out.parent.exists() and not out.parent.is_dir():
-        raise JunitWriteError(f"--junit {str(out)!r}: {str(out.parent)!r} is a file, not a "
-                              "directory; give a path in an existing directory")
-    if not out.parent.is_dir():
-        raise JunitWriteError(f"--junit {str(out)!r}: the directory {str(out.parent)!r} does "
-                              "not exist; create it or give a path in an existing directory")
-    return out
+    """``path`` if it can be written (checked before the gate runs: :func:`output_file`),
+    else OutputPathError naming ``--junit``."""
+    return output_file(path, "--junit")
 
 
 def write_junit(report: GateReport, path: str | os.PathLike[str]) -> Path:
@@ -106,11 +101,10 @@ def write_junit(report: GateReport, path: str | os.PathLike[str]) -> Path:
         The directory does not exist or is not writable (the message names the path).
     """
     out = Path(path)
-    tmp = out.with_name(out.name + ".tmp")
     try:
-        tmp.write_bytes(to_xml(report))
-        tmp.replace(out)
-    except OSError as exc:
+        with replaced_atomically(out) as tmp:
+            tmp.write_bytes(to_xml(report))
+    except OSError as exc:  # OutputPathError (no file name) included
         raise JunitWriteError(f"--junit {str(out)!r}: cannot write the JUnit file "
                               f"({exc.strerror or exc}); give a path in an existing, writable "
                               "directory") from None

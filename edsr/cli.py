@@ -313,9 +313,10 @@ def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ..
     ctrl = make_controller(controller, sc)
     recorder = None
     if mcap_path is not None:
+        from .outputs import output_file
         from .recording import McapRecorder  # the one module that imports mcap
 
-        recorder = McapRecorder(mcap_path)
+        recorder = McapRecorder(output_file(mcap_path, "--mcap"))
     traj = run(sc, ctrl, seed=seed, recorder=recorder)
     out = summary(traj)
     out["kernel"] = kernel_for(sc, ctrl)

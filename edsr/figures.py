@@ -89,7 +89,7 @@ def _barriers(traj: Trajectory, path: Path) -> None:
     for i, j in PAIRS:
         ax.plot(traj.t, bars[f"{i}-{j}"], label=f"$b_{{{i},{j}}}$")
     ax.axhline(0.0, color="r", lw=0.8)
-    lo = min(float(bars[f"{i}-{j}"].min()) for i, j in PAIRS)
+    lo = float(np.min([bars[f"{i}-{j}"].min() for i, j in PAIRS]))  # NaN if any is
     ax.set_yscale("symlog", linthresh=1.0)
     ax.set(xlabel="t [s]", ylabel="b (symlog)",
            title=f"safety constraints, min {lo:.3f} ({_outcome(traj)})")

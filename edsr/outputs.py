@@ -11,6 +11,7 @@ mid-write leaves the previous file or none, never a truncated one.
 from __future__ import annotations
 
 import os
+import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -43,17 +44,78 @@ def output_dir(path: str | os.PathLike[str], option: str) -> Path:
     return out
 
 
+def output_file(path: str | os.PathLike[str], option: str) -> Path:
+    """Check, before any work, that ``option`` names a file that can be written: a file name
+    (not empty, ``.``, ``..`` or ending in a separator), not a directory, in an existing,
+    writable directory. Returns ``path``; the file itself is written later, atomically.
+
+    Raises
+    ------
+    OutputPathError
+        The message names ``option``, the path and the fix; ``field`` is ``option``.
+    """
+    text = os.fspath(path)
+    out = Path(text)
+    parent = out.parent
+    if out.name in ("", ".", "..") or text.endswith((os.sep, "/")):
+        why = "has no file name; give the path of a file to write"
+    elif out.is_dir():
+        why = "is a directory; give the path of a file to write"
+    elif parent.exists() and not parent.is_dir():
+        why = f"{str(parent)!r} is a file, not a directory; give a path in an existing directory"
+    elif not parent.is_dir():
+        why = (f"the directory {str(parent)!r} does not exist; create it or give a path in an "
+               "existing directory")
+    elif not os.access(parent, os.W_OK | os.X_OK):
+        why = f"the directory {str(parent)!r} is not writable; give a directory you can write to"
+    else:
+        return out
+    raise OutputPathError(f"{option} {text!r}: {why}", field=option)
+
+
+def temporary_beside(path: str | os.PathLike[str]) -> tuple[int, Path]:
+    """A new, empty file beside ``path`` to write ``path``'s content to: ``(descriptor, its
+    path)``, named ``NAME.XXXXXXXX.tmp`` (8 random hex digits), created exclusively and
+    without following a symbolic link (``O_EXCL``), with the permissions of any new file
+    (the umask's). Two commands writing the same ``path`` get two temporaries, and a link left
+    at a temporary's name is never written through.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` names no file (empty, ``.``, ``..``, or ends in a separator).
+    OSError
+        The file cannot be created (no such directory, no permission): the caller's message
+        names its option.
+    """
+    text = os.fspath(path)
+    target = Path(text)
+    if target.name in ("", ".", "..") or text.endswith((os.sep, "/")):
+        raise OutputPathError(f"{text!r} has no file name; give the path of a file to write")
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(
+        os, "O_CLOEXEC", 0)
+    for _ in range(16):
+        tmp = target.with_name(f"{target.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise OutputPathError(f"cannot create a temporary file beside {text!r}: 16 random names "
+                          "were taken")
+
+
 @contextmanager
 def replaced_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """A temporary path beside ``path`` to write to, renamed onto ``path`` (``os.replace``,
-    atomic on one file system) when the block ends normally; on an exception it is removed and
-    ``path`` keeps its old content. The temporary name ends in ``.tmp``: a writer that infers
-    the format from the suffix (matplotlib's ``savefig``) must be told the format."""
-    target = Path(path)
-    tmp = target.with_name(target.name + ".tmp")
+    """A temporary path beside ``path`` to write to (:func:`temporary_beside`, created empty),
+    renamed onto ``path`` (``os.replace``, atomic on one file system) when the block ends
+    normally; on an exception it is removed and ``path`` keeps its old content. The
+    temporary name ends in ``.tmp``: a writer that infers the format from the suffix
+    (matplotlib's ``savefig``) must be told the format."""
+    fd, tmp = temporary_beside(path)
+    os.close(fd)
     try:
         yield tmp
-        os.replace(tmp, target)
+        os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
 

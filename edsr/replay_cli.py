@@ -48,9 +48,12 @@ from .trajectory import Termination
 def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None,
            as_json: bool) -> int:
     """Re-simulate RUN.mcap from its own metadata; exit 0 only if it reproduces."""
+    from .outputs import output_file
     from .runfile import McapRecorder, load_run, package_version
     from .trajectory import summary
 
+    if rerecord is not None:
+        output_file(rerecord, "--rerecord")  # a bad path fails before the re-run
     rf = load_run(run, allow_partial=True)
     rec = rf.trajectory
     recorded_backend = rec.scenario.qp.backend
@@ -109,9 +112,10 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
 @guarded
 def salvage(broken: str, output: str, as_json: bool) -> int:
     """Recover every complete record of BROKEN.mcap into a valid, indexed FIXED.mcap."""
+    from .outputs import output_file
     from .runfile import salvage as run_salvage
 
-    rep = run_salvage(broken, output)
+    rep = run_salvage(broken, output_file(output, "-o"))
     out = dataclasses.asdict(rep)
     if as_json:
         emit_json(out)

@@ -166,13 +166,23 @@ class Trajectory:
                                                           "optimal_inaccurate"))
 
     def barriers(self) -> dict[str, np.ndarray]:
-        """Every barrier of eq2-eq4 on the grid (name -> (N,))."""
-        return all_barriers(self.x, self.scenario)
+        """Every barrier of eq2-eq4 on the grid (name -> (N,)). A speed that underflows
+        makes eq4 inf or NaN (0/0): that is the value, and the verdict says not safe, so numpy
+        is not asked to warn about it."""
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return all_barriers(self.x, self.scenario)
+
+
+def min_barrier(bars: dict[str, np.ndarray]) -> float:
+    """The minimum over every barrier and grid point; NaN if any value is NaN (a NaN barrier
+    is not >= 0, so the run is not safe: Python's ``min`` would skip it unless it came
+    first)."""
+    return float(np.min([v.min() for v in bars.values()]))
 
 
 def unsafe_intervals(t: np.ndarray, b: np.ndarray) -> list[list[float]]:
-    """Maximal grid intervals [t0, t1] on which b < 0."""
-    neg = b < 0
+    """Maximal grid intervals [t0, t1] on which b is not >= 0 (negative or NaN)."""
+    neg = ~(b >= 0)
     if not neg.any():
         return []
     edges = np.diff(neg.astype(np.int8))
@@ -203,11 +213,11 @@ def summary(traj: Trajectory) -> dict[str, Any]:
         "qp_solves": traj.qp_solves,
         "qp_infeasible": traj.qp_infeasible,
         "qp_failures": traj.qp_failures,
-        "min_barrier": float(min(v.min() for v in bars.values())),
+        "min_barrier": min_barrier(bars),
         "min_barrier_by_pair": {p: float(bars[p].min()) for p in pairs},
         "min_barrier_other": {k: float(v.min()) for k, v in bars.items() if k not in pairs},
         "unsafe_intervals": {p: unsafe_intervals(traj.t, bars[p]) for p in pairs
-                             if (bars[p] < 0).any()},
+                             if not (bars[p] >= 0).all()},
         "eps_range": {"A": [float(eps[:, 0].min()), float(eps[:, 0].max())],
                       "B": [float(eps[:, 1].min()), float(eps[:, 1].max())]},
         "rho_hat_max": [float(traj.rho_hat[:, 0].max()), float(traj.rho_hat[:, 1].max())],

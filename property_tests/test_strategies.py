@@ -41,7 +41,7 @@ def test_initial_states_inside_safe_set(case: S.Case) -> None:
     v = sc.vehicles
     x0 = np.array([v.A, v.B, v.H, v.U], dtype=float)
     bars = all_barriers(x0, sc)
-    assert min(float(b) for b in bars.values()) >= 0, bars
+    assert all(float(b) >= 0 for b in bars.values()), bars  # a NaN is not >= 0
 
 
 def test_minimal_case_is_the_paper_scenario_unattacked() -> None:

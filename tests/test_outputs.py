@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -49,3 +50,60 @@ def test_a_figure_whose_drawing_fails_midway_leaves_the_old_png(tmp_path: Path,
         figures._save(plt.figure(), png)
     assert png.read_bytes() == old
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+
+
+def test_temporaries_are_unique_exclusive_and_never_follow_a_link(tmp_path: Path) -> None:
+    """The temporary name was PATH.tmp: two commands writing the same PATH wrote one
+    temporary, and one renamed the other's half-written file (or died with exit 3); a
+    symlink left at PATH.tmp made the write land on the link's target."""
+    from edsr.outputs import temporary_beside
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep\n")
+    target = tmp_path / "run.mcap"
+    (tmp_path / "run.mcap.tmp").symlink_to(victim)
+    fd1, t1 = temporary_beside(target)
+    fd2, t2 = temporary_beside(target)
+    os.write(fd1, b"one")
+    os.write(fd2, b"two")
+    os.close(fd1)
+    os.close(fd2)
+    assert t1 != t2 and t1.name.startswith("run.mcap.") and t1.name.endswith(".tmp")
+    assert t1.read_bytes() == b"one" and t2.read_bytes() == b"two"
+    assert victim.read_text() == "keep\n"
+    with replaced_atomically(target) as tmp:
+        tmp.write_text("new")
+    assert target.read_text() == "new" and victim.read_text() == "keep\n"
+
+
+@pytest.mark.parametrize("name", ["", ".", "..", "sub/"])
+def test_a_path_with_no_file_name_is_bad_input(tmp_path: Path, name: str) -> None:
+    """``--mcap ""`` used to write ./.tmp and end in exit 3 (os.replace onto '')."""
+    from edsr.errors import OutputPathError
+    from edsr.outputs import temporary_beside
+
+    with pytest.raises(OutputPathError, match="file name"):
+        temporary_beside(name if name in ("", ".", "..") else str(tmp_path) + "/" + name)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args", [
+    ("simulate", "--mcap", ""), ("simulate", "--mcap", "no-such-dir/x.mcap"),
+    ("salvage", "any.mcap", "-o", ""), ("replay", "any.mcap", "--rerecord", ""),
+    ("gate", "--junit", "")])
+def test_an_output_file_that_cannot_be_written_is_bad_input_before_any_work(
+        tmp_path: Path, args: tuple[str, ...]) -> None:
+    """``--mcap ""`` (and ``-o ""``, ``--rerecord ""``) ran the whole command, then ended in
+    exit 3 (os.replace onto '') and left ./.tmp behind; a missing directory was named with
+    field null. Now each is exit 2, naming its option, before the run."""
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "edsr", *args, "--json"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    err = json.loads(proc.stdout)["error"]
+    option = args[-2]  # each case ends with the option and its value
+    assert err["field"] == option and err["message"].startswith(option), err
+    assert "Traceback" not in proc.stderr and list(tmp_path.iterdir()) == []

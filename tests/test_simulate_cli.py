@@ -64,3 +64,17 @@ def test_scenario_file_path(tmp_path):
     proc = run("simulate", str(bad))
     assert proc.returncode == 2
     assert "v_min" in proc.stderr and "broken.toml" in proc.stderr
+
+
+def test_a_nan_barrier_is_never_safe():
+    """A barrier that is NaN somewhere is not >= 0 there: the run is UNSAFE (exit 1), its
+    minimum is NaN (null in JSON), and the interval is listed. Python's ``min`` skipped a NaN
+    that was not first, so this run (A starts on H, at a speed of 1e-200 m/s: b_A-H is 0/0)
+    was called safe with exit 0."""
+    proc = run("simulate", "paper", "--json", "--set", "vehicles.A=[10.0, 4.0, 0.0, 1e-200]",
+               "--set", "cav.v_min=1e-300")
+    out = json.loads(proc.stdout)
+    assert out["min_barrier_by_pair"]["A-H"] is None
+    assert out["min_barrier"] is None
+    assert "A-H" in out["unsafe_intervals"]
+    assert proc.returncode == 1, proc.stderr

@@ -98,7 +98,8 @@ def scenario_toml(scenario: Scenario) -> str:
             return repr(v) if math.isfinite(v) else ("nan" if v != v else
                                                      ("inf" if v > 0 else "-inf"))
         if isinstance(v, str):
-            return json.dumps(v, ensure_ascii=False)  # a JSON string is a TOML basic string
+            # a JSON string is a TOML basic string, but for DEL, which TOML wants escaped
+            return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
         if isinstance(v, list | tuple):
             return "[" + ", ".join(value(x) for x in v) + "]"
         raise TypeError(f"cannot write {type(v).__name__} as TOML")

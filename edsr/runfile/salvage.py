@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 from mcap.writer import CompressionType, Writer
 
-from ..errors import RunFileError
+from ..errors import OutputPathError, RunFileError
+from ..outputs import temporary_beside
 from .layout import NS, PROFILE, RUN_METADATA, SALVAGE_METADATA, package_version
 from .reader import read_bytes, scan, verify
 
@@ -42,9 +43,9 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
     Parameters
     ----------
     src
-        A damaged MCAP file, e.g. a ``.mcap.tmp`` left by a killed process.
+        A damaged MCAP file, e.g. a ``.mcap.*.tmp`` left by a killed process.
     dst
-        Where to write the repaired file (written as ``dst.tmp``, then renamed). It carries an
+        Where to write the repaired file (written as ``dst.XXXXXXXX.tmp``, then renamed). It carries an
         extra metadata record ``edsr.salvage`` naming the source and the last good timestamp.
 
     Returns
@@ -69,47 +70,53 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
             f"{s!r} holds {len(sc.messages)} complete messages but no {RUN_METADATA} metadata "
             "record (it was altered, or this is not an edsr run file): nothing in it can be "
             "re-run; re-record the run")
-    tmp = d + ".tmp"
     try:
-        stream = open(tmp, "wb")
+        fd, tmp = temporary_beside(d)
+    except OutputPathError as exc:
+        raise RunFileError(f"salvage output {exc}") from None
     except OSError as exc:
-        raise RunFileError(f"cannot create {tmp!r}: {exc.strerror}") from None
-    counts: dict[str, int] = {}
-    with stream:
-        w = Writer(stream, compression=CompressionType.ZSTD, enable_crcs=True,
-                   enable_data_crcs=True)
-        w.start(profile=sc.header.profile if sc.header else PROFILE,
-                library=sc.header.library if sc.header else f"edsr-suite/{package_version()}")
-        for m in sc.metadata:
-            if m.name != SALVAGE_METADATA:
-                w.add_metadata(m.name, dict(m.metadata))
-        last = max((m.log_time for m in sc.messages), default=None)
-        w.add_metadata(SALVAGE_METADATA, {
-            "source": os.path.basename(s), "source_complete": str(sc.footer).lower(),
-            "last_good_log_time_ns": "" if last is None else str(last),
-            "recovered_bytes": str(sc.good_bytes), "source_bytes": str(len(data)),
-            "chunks": str(sc.chunks), "error": sc.error or "",
-        })
-        for a in sc.attachments:
-            w.add_attachment(create_time=a.create_time, log_time=a.log_time, name=a.name,
-                             media_type=a.media_type, data=a.data)
-        sid = {old: w.register_schema(name=sch.name, encoding=sch.encoding, data=sch.data)
-               for old, sch in sorted(sc.schemas.items())}
-        cid = {old: w.register_channel(topic=ch.topic, message_encoding=ch.message_encoding,
-                                       schema_id=sid.get(ch.schema_id, 0),
-                                       metadata=dict(ch.metadata))
-               for old, ch in sorted(sc.channels.items())}
-        for msg in sc.messages:
-            if msg.channel_id not in cid:
-                continue
-            w.add_message(cid[msg.channel_id], log_time=msg.log_time,
-                          publish_time=msg.publish_time, data=msg.data, sequence=msg.sequence)
-            topic = sc.channels[msg.channel_id].topic
-            counts[topic] = counts.get(topic, 0) + 1
-        w.finish()
-        stream.flush()
-        os.fsync(stream.fileno())
-    os.replace(tmp, d)
+        raise RunFileError(f"cannot create {d!r}: {exc.strerror}; give a path in an existing, "
+                           "writable directory (-o)") from None
+    try:
+        stream = os.fdopen(fd, "wb")
+        counts: dict[str, int] = {}
+        with stream:
+            w = Writer(stream, compression=CompressionType.ZSTD, enable_crcs=True,
+                       enable_data_crcs=True)
+            w.start(profile=sc.header.profile if sc.header else PROFILE,
+                    library=sc.header.library if sc.header else f"edsr-suite/{package_version()}")
+            for m in sc.metadata:
+                if m.name != SALVAGE_METADATA:
+                    w.add_metadata(m.name, dict(m.metadata))
+            last = max((m.log_time for m in sc.messages), default=None)
+            w.add_metadata(SALVAGE_METADATA, {
+                "source": os.path.basename(s), "source_complete": str(sc.footer).lower(),
+                "last_good_log_time_ns": "" if last is None else str(last),
+                "recovered_bytes": str(sc.good_bytes), "source_bytes": str(len(data)),
+                "chunks": str(sc.chunks), "error": sc.error or "",
+            })
+            for a in sc.attachments:
+                w.add_attachment(create_time=a.create_time, log_time=a.log_time, name=a.name,
+                                 media_type=a.media_type, data=a.data)
+            sid = {old: w.register_schema(name=sch.name, encoding=sch.encoding, data=sch.data)
+                   for old, sch in sorted(sc.schemas.items())}
+            cid = {old: w.register_channel(topic=ch.topic, message_encoding=ch.message_encoding,
+                                           schema_id=sid.get(ch.schema_id, 0),
+                                           metadata=dict(ch.metadata))
+                   for old, ch in sorted(sc.channels.items())}
+            for msg in sc.messages:
+                if msg.channel_id not in cid:
+                    continue
+                w.add_message(cid[msg.channel_id], log_time=msg.log_time,
+                              publish_time=msg.publish_time, data=msg.data, sequence=msg.sequence)
+                topic = sc.channels[msg.channel_id].topic
+                counts[topic] = counts.get(topic, 0) + 1
+            w.finish()
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(tmp, d)
+    finally:
+        tmp.unlink(missing_ok=True)  # a failed or interrupted salvage leaves no temporary
     return SalvageReport(
         source=s, output=d, source_complete=sc.footer, messages=sum(counts.values()),
         messages_by_topic=counts, chunks=sc.chunks,

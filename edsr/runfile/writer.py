@@ -3,7 +3,7 @@
 The simulator calls :meth:`McapRecorder.progress` once per sample; every ``flush_every_s`` of
 simulated time the recorder takes the finished samples since its last chunk (holding back the
 newest, which may still gain the run's end point), writes their messages and closes an MCAP
-chunk (zstd, with its CRC), so that a process killed at any moment leaves a ``PATH.tmp`` whose
+chunk (zstd, with its CRC), so that a process killed at any moment leaves a ``PATH.*.tmp`` whose
 complete chunks :func:`edsr.runfile.salvage` recovers. :meth:`McapRecorder.write` writes the
 rest and ``/outcome``, the summary (data-section CRC on), fsyncs and renames to ``PATH``.
 """
@@ -26,8 +26,10 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from ..barriers import barrier_names
-from ..errors import RunFileError
+from ..errors import OutputPathError, RunFileError
+from ..outputs import temporary_beside
 from ..trajectory import GRID_SIGNALS, SAMPLE_LABELS, SAMPLE_SIGNALS, Trajectory, signal_width
+from ..trajectory import min_barrier as trajectory_min_barrier
 from . import foxglove as fox
 from .layout import (
     ATTACHMENT,
@@ -117,7 +119,8 @@ class McapRecorder:
     Parameters
     ----------
     path
-        Final file name. The file is written as ``path + ".tmp"`` and renamed when complete.
+        Final file name. The file is written as ``PATH.XXXXXXXX.tmp``
+        (:func:`edsr.outputs.temporary_beside`, ``tmp_path``) and renamed when complete.
     extra_metadata
         Extra key -> value pairs stored in the ``edsr.extra`` metadata record, each value as
         JSON (e.g. a falsifier's ``{"point": {...}, "robustness": -0.3}``).
@@ -144,7 +147,6 @@ class McapRecorder:
                  display_dt_s: float = 0.01, scene_dt_s: float = 0.02,
                  flush_every_s: float = 0.25) -> None:
         self.path = os.fspath(path)
-        self.tmp_path = self.path + ".tmp"
         self.extra_metadata = dict(extra_metadata or {})
         for name, v in (("display_dt_s", display_dt_s), ("scene_dt_s", scene_dt_s),
                         ("flush_every_s", flush_every_s)):
@@ -159,10 +161,14 @@ class McapRecorder:
         self.chunks_streamed = 0
         self._guard = _SignalGuard()
         try:
-            self._stream: IO[bytes] | None = open(self.tmp_path, "wb")
+            fd, tmp = temporary_beside(self.path)
+        except OutputPathError as exc:
+            raise RunFileError(f"cannot record a run file to {self.path!r}: {exc}") from None
         except OSError as exc:
-            raise RunFileError(f"cannot create run file {self.tmp_path!r}: {exc.strerror}; "
+            raise RunFileError(f"cannot create run file {self.path!r}: {exc.strerror}; "
                                "check that the directory exists and is writable") from None
+        self.tmp_path = os.fspath(tmp)
+        self._stream: IO[bytes] | None = os.fdopen(fd, "wb")
         self._out: _Out | None = None
         self._k_written = 0       # samples whose records are on file
         self._next_k = 2          # first flush after two samples: metadata on disk early
@@ -445,7 +451,7 @@ def _finite(obj: Any) -> Any:
 def _outcome(out: _Out, traj: Trajectory) -> None:
     bars = traj.barriers()
     t_end = float(traj.t[-1])
-    min_barrier = float(min(v.min() for v in bars.values()))
+    min_barrier = trajectory_min_barrier(bars)
     out.msg("/outcome", ns(t_end), {
         "t_s": t_end, "termination": traj.termination, "t_complete": traj.t_complete,
         "t_end": traj.t_end, "wall_s": traj.wall_s, "grid_points": int(traj.t.shape[0]),

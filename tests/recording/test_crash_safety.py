@@ -97,15 +97,19 @@ def test_salvage_cli(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
 LONG_RUN = (*DRIVABLE_FULL, "sim.kernel=reference", "sim.inner_dt_s=0.0005")
 
 
+def _temporaries(path: Path) -> list[Path]:
+    """The recorder's temporaries of ``path`` (``NAME.XXXXXXXX.tmp``, edsr.outputs)."""
+    return sorted(path.parent.glob(path.name + ".*.tmp"))
+
+
 def _start_recording(path: Path) -> subprocess.Popen[bytes]:
     args = ["simulate", *(a for s in LONG_RUN for a in ("--set", s)), "--mcap", str(path),
             "--json"]
     code = "import sys; from edsr.cli import main; main(prog_name='edsr')"
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
-    tmp = Path(str(path) + ".tmp")
     deadline = time.monotonic() + 120
-    while not tmp.exists():
+    while not _temporaries(path):
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.02)
@@ -119,7 +123,7 @@ def test_sigkill_mid_run_leaves_a_salvageable_prefix(tmp_path: Path) -> None:
     complete chunks that salvage recovers and that replay accepts as a bit-exact prefix."""
     path = tmp_path / "killed.mcap"
     proc = _start_recording(path)
-    tmp = Path(str(path) + ".tmp")
+    [tmp] = _temporaries(path)
     deadline = time.monotonic() + 120  # a loaded machine may still be starting the run
     while scan(tmp.read_bytes()).chunks < 1:
         assert proc.poll() is None and time.monotonic() < deadline
@@ -146,7 +150,7 @@ def test_sigterm_mid_run_leaves_complete_indexed_file(tmp_path: Path) -> None:
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=120)
     assert proc.returncode == -signal.SIGTERM  # re-delivered once the file was finished
-    assert path.exists() and not Path(str(path) + ".tmp").exists()
+    assert path.exists() and not _temporaries(path)
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics is not None and summary.chunk_indexes

@@ -31,7 +31,7 @@ def test_round_trip_is_exact(tmp_path: Path, controller: str, variant: str) -> N
     run = load_run(path)
     assert run.complete
     assert_same_trajectory(traj, run.trajectory)
-    assert not Path(str(path) + ".tmp").exists()
+    assert not list(tmp_path.glob("*.tmp"))
 
 
 def test_round_trip_stopped_at_first_sample(tmp_path: Path) -> None:
@@ -60,6 +60,14 @@ def test_metadata_and_attachment(recorded: tuple[Path, Trajectory]) -> None:
 def test_scenario_toml_round_trips_odd_values() -> None:
     sc = load_scenario("paper", ["description=\"quote \\\" and ünïcode\\n\"",
                                  "qp.steer_weight=1e-12", "cbf.enabled=['lane']"])
+    assert scenario_from_dict(tomllib.loads(scenario_toml(sc))) == sc
+
+
+@pytest.mark.parametrize("char", ["\x7f", "\x00", "\x1f", "\u2028", "\U0001f697"])
+def test_scenario_toml_round_trips_every_character(char: str) -> None:
+    """TOML forbids DEL (U+007F) in a basic string, which JSON's string syntax allows: a name
+    with it made a run file that failed its own integrity check."""
+    sc = load_scenario("paper", [f"name={json.dumps('a' + char + 'b')}"])
     assert scenario_from_dict(tomllib.loads(scenario_toml(sc))) == sc
 
 
