@@ -133,8 +133,9 @@ def falsify(ctx: click.Context, **args: Any) -> int:
 
 
 def all_failed(result: CampaignResult) -> bool:
-    """No simulation gave a robustness: the campaign searched nothing (exit 3, not "safe")."""
-    return result.sims_total > 0 and result.failed_sims == result.sims_total
+    """No simulation gave a robustness, or none ran at all (an optimizer that evaluated no
+    point): the campaign searched nothing (exit 3, not "safe")."""
+    return result.failed_sims == result.sims_total
 
 
 def _simulated(campaign: Campaign) -> bool:
@@ -255,7 +256,10 @@ def summary_lines(result: CampaignResult, wall_s: float) -> list[str]:
              f"{result.falsified_runs}/{result.runs} runs (FR {result.falsification_rate:.2f}), "
              f"{speed}; best robustness {result.best_robustness:.4g}; {result.sims_total} sims "
              f"in {wall_s:.1f} s"]
-    if all_failed(result):
+    if not result.sims_total:
+        lines.append(f"FAILED: no simulation was run ({result.optimizer} evaluated no point), "
+                     "so nothing was searched")
+    elif all_failed(result):
         lines.append(f"FAILED: every simulation failed ({result.failed_sims} of "
                      f"{result.sims_total}), so nothing was searched; first error: "
                      f"{result.first_error}")

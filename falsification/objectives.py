@@ -281,6 +281,9 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
     ``stl`` is an STL requirement (``--spec``, see :mod:`falsification.stl`) joined to the
     spec's terms by the minimum; ``spec`` may then be empty.
     """
+    if controller not in _controllers():  # a plug-in objective is told the name: checked too
+        raise InvalidCampaign(f"--controller {controller!r} is unknown; controllers are "
+                              f"{', '.join(_controllers())}", field="--controller")
     builtin: list[Term] = []
     custom: list[Any] = []
     for name, params in (parse_spec(spec) if spec or not stl else []):
@@ -292,17 +295,22 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
                                       "the module path") from None
             try:
                 made = factory(space=space, scenario=scenario, controller=controller, **params)
-            except TypeError as exc:
-                raise InvalidCampaign(f"--objective {name!r}: {exc}") from None
+            except Exception as exc:  # the builder refused its parameters: bad input
+                raise InvalidCampaign(f"--objective {name!r}: its builder raised "
+                                      f"{type(exc).__name__}: {exc}", field="--objective"
+                                      ) from None
             custom.append(check_plugin_result(name, made, callable(made), role="--objective",
                                               expected="a callable (point, *, seed) -> float"))
         else:
             builtin.append(Term(name=name, params=tuple(sorted(params.items()))))
     parts = list(custom)
     if builtin or stl:
-        if controller not in _controllers():
-            raise InvalidCampaign(f"--controller {controller!r} is unknown; controllers are "
-                                  f"{', '.join(_controllers())}")
+        if space.dims and not space.overrides and not space.builder:
+            raise InvalidCampaign(
+                f"space {space.name!r} maps none of its dims ({', '.join(space.names)}) to the "
+                "scenario (no overrides, no builder), so every point would simulate the same "
+                "run; add overrides such as \"attack.eta=[{eta_A},{eta_B}]\" (a space without "
+                "them is for plug-in objectives that read the point)", field="overrides")
         parts.insert(0, SimulationObjective(space=space, scenario=scenario,
                                             controller=controller, terms=tuple(builtin),
                                             stl=stl, own_horizon=not builtin and not custom))

@@ -45,8 +45,9 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
     src
         A damaged MCAP file, e.g. a ``.mcap.*.tmp`` left by a killed process.
     dst
-        Where to write the repaired file (written as ``dst.XXXXXXXX.tmp``, then renamed). It carries an
-        extra metadata record ``edsr.salvage`` naming the source and the last good timestamp.
+        Where to write the repaired file (written as ``dst.XXXXXXXX.tmp``, then renamed). It
+        carries an extra metadata record ``edsr.salvage`` naming the source and the last good
+        timestamp.
 
     Returns
     -------

@@ -28,3 +28,31 @@ def speed_plugin(*, space, scenario, controller, margin=0.0, **_):  # type: igno
         return safety_margin(traj, names=("v_max_B",)) - margin
 
     return objective
+
+
+def exiting_plugin(*, space, scenario, controller, code=0, **_):  # type: ignore[no-untyped-def]
+    """A plug-in objective that calls sys.exit(code) instead of returning."""
+    import sys
+
+    def objective(point, *, seed):  # type: ignore[no-untyped-def]
+        sys.exit(int(code))
+
+    return objective
+
+
+def returning_plugin(*, space, scenario, controller, value="-1", **_):  # type: ignore[no-untyped-def]
+    """A plug-in objective that returns ``value`` as it is (a string, a bool: not numbers)."""
+    got = {"true": True, "false": False}.get(value, value)
+    return lambda point, *, seed: got
+
+
+def broken_factory(*, space, scenario, controller, **_):  # type: ignore[no-untyped-def]
+    """A plug-in objective whose builder raises (not a TypeError)."""
+    raise ValueError("the factory is broken")
+
+
+class IdleOptimizer:
+    """A plug-in optimizer that evaluates no point at all."""
+
+    def minimize(self, evaluate, dim, *, budget, seed):  # type: ignore[no-untyped-def]
+        return None

@@ -1,0 +1,91 @@
+"""What a plug-in (objective or optimizer) can do wrong never sets the verdict: an unknown
+controller is bad input whatever the objective, a plug-in that exits or returns a non-number
+is a failed simulation, a builder that raises is bad input, and a campaign that simulated
+nothing is not "nothing falsified"."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from falsification.cli import falsify
+
+SUPPORT = "_falsification_support"
+
+
+def _cli(box_file: Path, out: Path, *args: str) -> object:
+    return CliRunner().invoke(falsify, ["--space", str(box_file), "--optimizer", "random",
+                                        "--budget", "4", "--out", str(out), "--json", *args])
+
+
+def test_an_unknown_controller_is_bad_input_with_a_plugin_objective(box_file: Path,
+                                                                    tmp_path: Path) -> None:
+    """It was checked only for the built-in objectives: a plug-in's campaign ran on 'nope'
+    and exited 0 (or 2 after writing a ledger)."""
+    out = tmp_path / "o"
+    res = _cli(box_file, out, "--controller", "nope", "--objective",
+               "falsification.synthetic:ball(radius=0.15)")
+    assert res.exit_code == 2, res.stdout
+    assert json.loads(res.stdout)["error"]["field"] == "--controller"
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("code", [0, 1])
+def test_a_plugin_that_exits_is_a_failed_simulation(box_file: Path, tmp_path: Path,
+                                                    code: int) -> None:
+    """sys.exit in a plug-in ended the command with the plug-in's code and no JSON."""
+    res = _cli(box_file, tmp_path / "o", "--controller", "edsr", "--objective",
+               f"{SUPPORT}:exiting_plugin(code={code})")
+    assert res.exit_code == 3, res.stdout
+    data = json.loads(res.stdout)
+    assert data["failed_sims"] == data["sims_total"] == 4
+    assert "SystemExit" in res.stderr
+
+
+@pytest.mark.parametrize("value", ["-1", "true", "false"])
+def test_a_plugin_that_returns_no_number_is_a_failed_simulation(box_file: Path,
+                                                                tmp_path: Path,
+                                                                value: str) -> None:
+    """"-1" (a string) counted as a counterexample, and False as 0.0 (not falsified)."""
+    res = _cli(box_file, tmp_path / "o", "--controller", "edsr", "--objective",
+               f"{SUPPORT}:returning_plugin(value='{value}')")
+    assert res.exit_code == 3, res.stdout
+    data = json.loads(res.stdout)
+    assert data["failed_sims"] == data["sims_total"] == 4 and data["falsified_runs"] == 0
+    assert "not a number" in res.stderr
+
+
+def test_a_builder_that_raises_is_bad_input(box_file: Path, tmp_path: Path) -> None:
+    res = _cli(box_file, tmp_path / "o", "--controller", "edsr", "--objective",
+               f"{SUPPORT}:broken_factory")
+    assert res.exit_code == 2, res.stdout
+    assert "the factory is broken" in json.loads(res.stdout)["error"]["message"]
+
+
+def test_an_optimizer_that_evaluates_nothing_is_an_internal_error(box_file: Path,
+                                                                  tmp_path: Path) -> None:
+    """sims_total 0 was reported as "no counterexample found", exit 0."""
+    res = CliRunner().invoke(falsify, ["--space", str(box_file), "--controller", "edsr",
+                                       "--optimizer", f"{SUPPORT}:IdleOptimizer", "--objective",
+                                       "falsification.synthetic:ball(radius=0.15)", "--budget",
+                                       "4", "--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 3, res.stdout
+    assert json.loads(res.stdout)["sims_total"] == 0
+    assert "no simulation" in res.stderr
+
+
+def test_a_space_that_maps_nothing_is_bad_input_for_a_simulated_objective(
+        box_file: Path, tmp_path: Path) -> None:
+    """A space with dims but no overrides and no builder simulated the base scenario at every
+    point and reported "no counterexample found", exit 0. (Synthetic objectives read the
+    point itself, so for them such a space is fine.)"""
+    res = _cli(box_file, tmp_path / "o", "--controller", "baseline", "--objective", "safety")
+    assert res.exit_code == 2, res.stdout
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "overrides" and "maps none of its dims" in err["message"]
+    ok = _cli(box_file, tmp_path / "p", "--controller", "baseline", "--objective",
+              "falsification.synthetic:ball(radius=0.15)")
+    assert ok.exit_code in (0, 1), ok.stdout
