@@ -61,6 +61,8 @@ def output_file(path: str | os.PathLike[str], option: str) -> Path:
         why = "has no file name; give the path of a file to write"
     elif out.is_dir():
         why = "is a directory; give the path of a file to write"
+    elif out.exists() and not out.is_file():  # /dev/null: the rename would replace the device
+        why = "is not a regular file (a device, a pipe); give the path of a file to write"
     elif parent.exists() and not parent.is_dir():
         why = f"{str(parent)!r} is a file, not a directory; give a path in an existing directory"
     elif not parent.is_dir():

@@ -90,7 +90,7 @@ def test_a_path_with_no_file_name_is_bad_input(tmp_path: Path, name: str) -> Non
 @pytest.mark.parametrize("args", [
     ("simulate", "--mcap", ""), ("simulate", "--mcap", "no-such-dir/x.mcap"),
     ("salvage", "any.mcap", "-o", ""), ("replay", "any.mcap", "--rerecord", ""),
-    ("gate", "--junit", "")])
+    ("gate", "--junit", ""), ("simulate", "--mcap", "/dev/null")])
 def test_an_output_file_that_cannot_be_written_is_bad_input_before_any_work(
         tmp_path: Path, args: tuple[str, ...]) -> None:
     """``--mcap ""`` (and ``-o ""``, ``--rerecord ""``) ran the whole command, then ended in

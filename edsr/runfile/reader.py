@@ -105,6 +105,7 @@ class Scan:
     chunks_without_crc: int = 0
     footer: bool = False           # reached a valid footer and trailing magic
     data_crc: str = "unchecked"    # "ok", "absent" (written as 0) or "unchecked" (no DataEnd)
+    summary_crc: str = "unchecked"  # the footer's: "ok", "absent" (0) or "unchecked" (no footer)
     error: str | None = None       # why reading stopped early (damage), None if it did not
     good_bytes: int = 0            # end of the last complete record
 
@@ -198,10 +199,12 @@ def _record(out: Scan, data: bytes, opcode: int, pos: int, start: int, end: int)
             out.data_crc = "ok"
     elif opcode == Opcode.FOOTER:
         footer = Footer.read(_body(data, start, end))
+        out.summary_crc = "absent"
         if footer.summary_crc:
             begin = footer.summary_start or pos
             if zlib.crc32(data[begin:pos + 1 + 8 + 8 + 8]) != footer.summary_crc:
                 raise ValueError(f"summary CRC mismatch (footer at byte {pos})")
+            out.summary_crc = "ok"
         out.footer = True
     # indexes, statistics, summary offsets, unknown opcodes: framing checked, content unused
 
@@ -211,7 +214,10 @@ def read_bytes(path: str | os.PathLike[str]) -> bytes:
     p = os.fspath(path)
     try:
         with open(p, "rb") as f:
-            data = f.read()
+            # the magic first: /dev/zero or a huge file that is not MCAP is never read whole
+            data = f.read(len(MAGIC))
+            if data == MAGIC:
+                data += f.read()
     except FileNotFoundError:
         raise RunFileError(f"run file {p!r} does not exist; check the path") from None
     except IsADirectoryError:
@@ -265,12 +271,19 @@ def verify(p: str, sc: Scan) -> Verified:
             raise _altered(p, f"{sc.chunks_without_crc} chunk(s) carry no CRC")
         if sc.footer and sc.data_crc != "ok":
             raise _altered(p, "the data-section CRC is missing")
+        if sc.footer and sc.summary_crc != "ok":  # the writer always sets it: 0 is an alteration
+            raise _altered(p, "the summary CRC is missing (the footer's is 0)")
     try:
-        scenario = scenario_from_dict(json.loads(run["scenario"]), source=f"{p} metadata")
-        int(run["seed"])
+        table = json.loads(run["scenario"])
+        if not isinstance(table, dict):
+            raise ValueError(f"the scenario is a JSON {type(table).__name__}, not an object")
+        scenario = scenario_from_dict(table, source=f"{p} metadata")
+        if not (run["seed"].isascii() and run["seed"].isdigit()):  # what --seed takes: int >= 0
+            raise ValueError(f"seed {run['seed'][:40]!r} is not an integer >= 0")
         if "controller" not in run:
             raise KeyError("controller")
-    except (KeyError, ValueError) as exc:  # InvalidScenario is a ValueError
+    except (KeyError, ValueError, TypeError, OverflowError, RecursionError) as exc:
+        # InvalidScenario is a ValueError; the others are values no writer of runs produces
         raise RunFileError(f"{p!r} has unreadable {RUN_METADATA} metadata: {exc}") from None
     toml = [a for a in sc.attachments if a.name == ATTACHMENT]
     # the attachment precedes the first chunk: a file cut before it holds nothing to trust

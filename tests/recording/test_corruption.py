@@ -197,3 +197,51 @@ def test_zz_report_counts() -> None:
     """Damaged files tried by this module (printed with -s; pytest runs this test last)."""
     print("damaged files checked:", json.dumps(COUNTS))
     assert COUNTS["cases"] > 0
+
+
+def test_a_zeroed_summary_crc_is_refused(original: tuple[bytes, Trajectory],
+                                         tmp_path: Path) -> None:
+    """The footer's summary CRC was checked only when non-zero: zeroing it and then altering
+    the statistics replayed as "verified" and salvaged as complete."""
+    import struct
+
+    raw, _ = original
+    data = bytearray(raw)
+    footer = len(data) - 8 - 29  # footer record: opcode, length, 3 x u64/u32 fields, magic
+    assert data[footer] == 0x02
+    struct.pack_into("<I", data, footer + 25, 0)
+    path = _write(tmp_path / "zero.mcap", bytes(data))
+    with pytest.raises(RunFileError, match="summary CRC is missing"):
+        load_run(path)
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 2 and out is not None and "summary CRC" in err
+    code, out, err = invoke("salvage", str(path), "-o", str(tmp_path / "s.mcap"), "--json")
+    assert code == 2 and out is not None and "summary CRC" in err
+
+
+@pytest.mark.parametrize("field_value", [
+    ("seed", "-1"), ("seed", "0x10"), ("scenario", "[]"), ("scenario", "null"),
+    ("scenario", '{"sim": {"t_final_s": 1' + "0" * 400 + "}}"),
+    ("scenario", "[" * 100000 + "]" * 100000)])
+def test_forged_metadata_with_a_valid_checksum_is_bad_input(
+        recorded: tuple[Path, Trajectory], tmp_path: Path,
+        field_value: tuple[str, str]) -> None:
+    """A resealed edsr.run record whose values are not a run's (a negative or huge seed, a
+    scenario that is not a table, a number too large for a float, deep nesting) ended in exit
+    3 (numpy's seed check, AttributeError, TypeError, OverflowError, RecursionError)."""
+    path, _ = recorded
+    forged = tmp_path / "forged.mcap"
+    rewrite(path, forged, **{field_value[0]: field_value[1]})
+    for cmd in (("replay", str(forged), "--json"),
+                ("salvage", str(forged), "-o", str(tmp_path / "s.mcap"), "--json")):
+        code, out, err = invoke(*cmd)
+        assert code == 2 and out is not None, (cmd, code, err[-500:])
+        assert "Traceback" not in err and "unreadable" in err, err[-500:]
+
+
+def test_a_device_that_is_not_mcap_is_refused_without_reading_it(tmp_path: Path) -> None:
+    """/dev/zero was read whole before its magic bytes were checked (MemoryError, exit 3)."""
+    for cmd in (("replay", "/dev/zero", "--json"),
+                ("salvage", "/dev/zero", "-o", str(tmp_path / "s.mcap"))):
+        code, _, err = invoke(*cmd)
+        assert code == 2 and "not an MCAP file" in err, (cmd, code, err[-300:])
