@@ -590,7 +590,13 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InvalidScenario(f"{where} must be a number, got {value!r}; write e.g. 1.0")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond the largest float (~1.8e308)
+            bits = int(value).bit_length()  # only an int overflows float()
+            raise InvalidScenario(f"{where} is an integer of {bits} bits, too "
+                                  "large for a float (at most ~1.8e308); give a finite "
+                                  "number") from None
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise InvalidScenario(f"{where} must be an integer, got {value!r}")

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.controllers import make_controller
+from edsr.errors import InvalidScenario
 from edsr.outputs import output_dir
 from edsr.properties import PROPERTIES, PropertyResult, UubBound, uub_bound
 from edsr.recording import McapRecorder, load_run
@@ -34,6 +35,7 @@ from edsr.simulator import simulate
 from edsr.trajectory import Trajectory, summary
 from property_tests.strategies import BASE, Case
 
+from .html import PAGE_NAME
 from .profiles import Profile
 
 #: Files of the report directory written by the report itself (removed before a rewrite).
@@ -159,7 +161,18 @@ def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str]) -> list
         drawn.append(case)
 
     collect()
-    return [dataclasses.replace(c, scenario_name=scenario_arg) for c in drawn[:n]]
+    out = [dataclasses.replace(c, scenario_name=scenario_arg) for c in drawn[:n]]
+    for c in out:  # bad input before anything is simulated or written
+        try:
+            c.scenario()
+        except InvalidScenario as exc:
+            raise InvalidScenario(
+                f"a property case of the report is not a valid scenario: {exc}. The cases "
+                f"apply your --set overrides, then {' '.join(BASE)} and their own draws "
+                f"({' '.join(c.overrides[len(overrides) + len(BASE):])}), so an override "
+                "that only some HDV policies accept cannot be reported on", field=exc.field
+            ) from None
+    return out
 
 
 def _record_case(case: Case, controller: str, path: Path) -> Trajectory:
@@ -307,7 +320,13 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
     overrides = tuple(overrides)
     scenario = load_scenario(scenario_arg, overrides)
     make_controller(controller, scenario)  # an unknown name is bad input, before any work
+    # the property cases are built from the same overrides: a case they make invalid is bad
+    # input too, found before anything is written
+    cases = sample_cases(profile.property_cases, scenario_arg=scenario_arg, overrides=overrides)
     output_dir(out, "--out")  # so is a directory that cannot be made, and nothing is left
+    # the old page goes first: a report killed or failing midway leaves no page that links
+    # evidence it has already removed or replaced (index.html is written last, atomically)
+    (out / PAGE_NAME).unlink(missing_ok=True)
     wall: dict[str, float] = {}
 
     def timed(part: str, fn: Callable[[], Any]) -> Any:
@@ -319,7 +338,6 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
 
     run = timed("run", lambda: gather_run(scenario, scenario_arg, overrides, controller, seed,
                                           out))
-    cases = sample_cases(profile.property_cases, scenario_arg=scenario_arg, overrides=overrides)
     props = timed("properties", lambda: gather_properties(cases, controller, out))
     campaign = timed("falsification", lambda: gather_campaign(
         scenario, scenario_arg, overrides, controller, profile, out, workers=workers))

@@ -19,9 +19,8 @@ from edsr.recording import McapRecorder, load_run
 from edsr.simulator import simulate
 
 from . import draw
-from .html import code, esc, figure, link, num, table, versions, write_page
+from .html import PAGE_NAME, code, esc, figure, link, num, table, versions, write_page
 
-PAGE_NAME = "index.html"
 RUNS_DIR = "runs"
 
 

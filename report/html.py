@@ -20,6 +20,9 @@ from typing import Any
 
 from edsr.outputs import write_text_atomically
 
+#: The page every report and gate page is written to, in its ``--out`` / ``--report`` directory.
+PAGE_NAME = "index.html"
+
 #: Distributions whose versions a page states.
 VERSIONED = ("edsr-suite", "numpy", "scipy", "numba", "cvxpy", "clarabel", "quadprog",
              "hypothesis", "cma", "mcap", "matplotlib")

@@ -16,11 +16,10 @@ from edsr.trajectory import unsafe_intervals
 
 from . import draw
 from .evidence import Evidence
-from .html import code, esc, figure, link, num, status, table, versions, write_page
+from .html import PAGE_NAME, code, esc, figure, link, num, status, table, versions, write_page
 from .verdict import overall, run_verdict, sentence
 
 SECTIONS = ("header", "run", "properties", "falsification", "certificates", "audit", "files")
-PAGE_NAME = "index.html"
 
 
 def scenario_diff(ev: Evidence) -> list[tuple[str, Any, Any]]:

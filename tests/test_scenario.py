@@ -60,6 +60,9 @@ def test_round_trip_through_dict(paper):
         ("cav.wheelbase_m='long'", "wheelbase_m"),
         ("cav.nonsense=1", "nonsense"),
         ("nosection.x=1", "nosection"),
+        # an integer beyond the largest float: OverflowError, exit 3, before 2026-12-24
+        ("sim.t_final_s=1" + "0" * 400, "t_final_s .*integer of 1329 bits, too large"),
+        ("vehicles.A=[50, 4, 0, 1" + "0" * 400 + "]", "A .*\\[3\\] is an integer"),
     ],
 )
 def test_invalid_fields_are_named(paper, override, field):

@@ -141,3 +141,34 @@ def test_out_that_is_a_file_exits_2(tmp_path) -> None:
     f.write_text("")
     res = CliRunner().invoke(report, ["--controller", "edsr", "--out", str(f)])
     assert res.exit_code == 2 and "--out" in res.stderr
+
+
+def test_a_report_that_fails_midway_leaves_no_old_page(tmp_path, monkeypatch) -> None:
+    """The old page survived a report killed or failing after it had removed and replaced the
+    evidence the page links (the run file, the property cases, the counterexamples): a page
+    that vouched for files no longer there, or for another controller's run."""
+    from report import evidence
+
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "index.html").write_text("<p>the old page</p>")
+
+    def killed(*_a, **_k):  # type: ignore[no-untyped-def]
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(evidence, "gather_properties", killed)
+    res = CliRunner().invoke(report, ["--controller", "edsr", "--out", str(out), "--json"])
+    assert res.exit_code == 130, res.output
+    assert (out / "run.mcap").exists() and not (out / "index.html").exists()
+
+
+def test_property_cases_made_invalid_by_the_overrides_are_refused_before_any_work(
+        tmp_path) -> None:
+    """The property cases force the constant HDV policy: an accel_script that needs the
+    drivable one was refused only after run.mcap was written."""
+    out = tmp_path / "r"
+    res = CliRunner().invoke(report, [
+        "--controller", "edsr", "--out", str(out), "--set", "hdv.policy='drivable'",
+        "--set", "hdv.accel_script=[1.0]", "--set", "hdv.accel_script_knots_s=[0.0]"])
+    assert res.exit_code == 2, res.output
+    assert not out.exists() or not any(out.iterdir())
