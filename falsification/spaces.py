@@ -21,7 +21,6 @@ Example
 
 from __future__ import annotations
 
-import ast
 import math
 import re
 import string
@@ -302,17 +301,26 @@ class SearchSpace:
         if self.spec:
             out["spec"] = self.spec
         if self.optimizer or self.optimizer_options:
+            from .optimizers import option_literal
+
             out["optimizer"] = ({"name": self.optimizer} if self.optimizer else {}) | {
-                k: ast.literal_eval(v) for k, v in self.optimizer_options}
+                k: option_literal(v) for k, v in self.optimizer_options}
         return out
 
 
 def _placeholders(text: str, src: str) -> list[str]:
     try:
-        return [f for _, f, spec, _ in string.Formatter().parse(text) if f is not None]
+        fields = [(f, spec, conv) for _, f, spec, conv in string.Formatter().parse(text)
+                  if f is not None]
     except ValueError as exc:
         raise InvalidSpace(f"overrides entry {text!r} is not a valid template ({exc}) (in {src}); "
                            "write placeholders as {dim_name}") from None
+    for f, spec, conv in fields:
+        if spec or conv:  # {eta:.2f} formatted the value's text: exit 3 at the first point
+            raise InvalidSpace(f"overrides entry {text!r}: {{{f}{'!' + conv if conv else ''}"
+                               f"{':' + spec if spec else ''}}} has a format; a value is written "
+                               f"exactly, so write {{{f}}} (in {src})", field="overrides")
+    return [f for f, _, _ in fields]
 
 
 def _check_bound(v: object, where: str, src: str) -> None:
@@ -450,6 +458,12 @@ def _optimizer_table(table: Any, source: str) -> tuple[str, tuple[tuple[str, str
     if not isinstance(name, str):
         raise InvalidSpace(f"[optimizer] name must be a string, got name={name!r} (in {source})",
                            field="optimizer.name")
+    for k, v in table.items():
+        items = v if isinstance(v, list) else [v]
+        if k != "name" and not all(isinstance(x, str | int | float) for x in items):
+            raise InvalidSpace(f"[optimizer] {k} = {v!r}: an option is a string, a number, a "
+                               f"boolean or a list of them (in {source})",
+                               field=f"optimizer.{k}")
     options = tuple((str(k), repr(v)) for k, v in table.items() if k != "name")
     if name:
         from .optimizers import get_optimizer

@@ -69,6 +69,10 @@ DEFAULT_OPTIMIZER = "bandit_gp"
 #: their unit points ~10 MB. Above it, sizes of 1e21 were internal errors (exit 3: numpy cannot
 #: allocate them) or, for a CMA-ES population, a hang.
 MAX_POINTS_AT_ONCE = 100_000
+#: The largest CMA-ES initial step, in unit coordinates of the box: a step of 1 already spans
+#: it, and near 1e308 the sampler's norm overflows (bandit's sigma0=1e308: cma's
+#: ``assert np.isfinite(norm)``, exit 3, after a ledger was written).
+SIGMA0_MAX = 1000.0
 
 
 def option(default: Any, *, low: float | None = None, high: float | None = None,
@@ -136,6 +140,16 @@ def get_optimizer(name: str, options: Sequence[tuple[str, str]] = (), *,
     return opt
 
 
+def option_literal(text: str) -> Any:
+    """An option's text as a Python literal; ``inf``/``nan`` (no Python literals, but how a
+    TOML table's non-finite floats arrive) as floats, for the range check to refuse by name;
+    any other text as itself (``kernel=iso`` unquoted)."""
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError, MemoryError, RecursionError):
+        return float(text) if text.strip().lower().lstrip("+-") in ("inf", "nan") else text
+
+
 def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
              where: str) -> dict[str, Any]:
     if not options:
@@ -148,22 +162,22 @@ def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
                                   f"{key!r}; its options are {', '.join(fields) or 'none'}",
                                   field=_field(where, key))
         default = fields[key].default
-        try:
-            value = ast.literal_eval(text)
-        except (ValueError, SyntaxError):
-            # inf and nan are no Python literals, but a TOML table's values arrive as their
-            # text: a float, for the range check to refuse by name
-            value = float(text) if text.strip().lower().lstrip("+-") in ("inf", "nan") else text
+        value = option_literal(text)
         if isinstance(default, bool):
             ok = isinstance(value, bool)
         elif isinstance(default, int | float):
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            value = type(default)(value) if ok and (isinstance(default, float)
-                                                    or float(value).is_integer()) else value
-            ok = ok and isinstance(value, type(default))
+            ok, value = _number_as(value, default)
         elif isinstance(default, tuple):
-            ok = isinstance(value, tuple | list)
-            value = tuple(value) if ok else value
+            # as many entries as the default, each of its entries' type: (0.5, 'a'), () and
+            # (0.5, 1.0, 1.5) for de's mutation ended in exit 3 or were silently cut
+            ok = isinstance(value, tuple | list) and len(value) == len(default)
+            if ok:
+                pairs = [_number_as(v, d) if isinstance(d, int | float) else (True, v)
+                         for v, d in zip(value, default, strict=True)]
+                ok = all(good for good, _ in pairs)
+                value = tuple(v for _, v in pairs)
+        elif isinstance(default, str):  # a TOML number or date for a text option
+            ok = isinstance(value, str)
         else:
             ok = True
         if not ok:
@@ -178,6 +192,19 @@ def _options(name: str, cls: Any, options: Sequence[tuple[str, str]],
                                   field=_field(where, key))
         out[key] = value
     return out
+
+
+def _number_as(value: Any, default: int | float) -> tuple[bool, Any]:
+    """``(is it a number of the default's type, value as that type)``: an int is taken for a
+    float option, a whole float for an int one; a bool is no number."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False, value
+    try:
+        if isinstance(default, float) or float(value).is_integer():
+            value = type(default)(value)
+    except OverflowError:  # an int beyond the largest float
+        return False, value
+    return isinstance(value, type(default)), value
 
 
 def _real(default: Any) -> bool:

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidCampaign
-from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option
+from . import MAX_POINTS_AT_ONCE, SIGMA0_MAX, BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -102,7 +102,7 @@ class ConjunctBandit:
 
     initial: int = option(0, low=0, high=MAX_POINTS_AT_ONCE)
     popsize: int = option(0, low=2, high=MAX_POINTS_AT_ONCE, or_zero=True)
-    sigma0: float = option(0.25, above=0.0)
+    sigma0: float = option(0.25, above=0.0, high=SIGMA0_MAX)
     explore: float = option(0.5, low=0.0)
     patience: int = option(0, low=0)
     uniform: int = option(0, low=0, high=MAX_POINTS_AT_ONCE)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import MAX_POINTS_AT_ONCE, BatchEvaluate, option
+from . import MAX_POINTS_AT_ONCE, SIGMA0_MAX, BatchEvaluate, option
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -22,7 +22,7 @@ class CmaEs:
     falsifier, and stopping there leaves budget for restarts out of a local minimum.
     """
 
-    sigma0: float = option(0.3, above=0.0)
+    sigma0: float = option(0.3, above=0.0, high=SIGMA0_MAX)
     # 0: cma's default 4 + floor(3 ln dim)
     popsize: int = option(0, low=2, high=MAX_POINTS_AT_ONCE, or_zero=True)
     tolx: float = option(1e-2, above=0.0)

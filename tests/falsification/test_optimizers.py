@@ -131,3 +131,20 @@ def test_every_numeric_option_of_a_built_in_has_a_range() -> None:
                if isinstance(f.default, int | float | tuple) and not isinstance(f.default, bool)
                and "range" not in f.metadata]
     assert missing == []
+
+
+@pytest.mark.parametrize("text", ["(0.5, 'a')", "()", "(0.5, 1.0, 1.5)", "(0.5, True)",
+                                  "(0.5, 1" + "0" * 400 + ")"])
+def test_a_tuple_option_needs_the_defaults_length_and_numbers(text: str) -> None:
+    """de's mutation=(0.5, 'a') and () ended in exit 3 (the second after 20 simulations, with
+    a ledger left behind); (0.5, 1.0, 1.5) was taken and its third entry ignored."""
+    with pytest.raises(InvalidCampaign, match="de's mutation is a tuple") as info:
+        get_optimizer("de", [("mutation", text)])
+    assert info.value.field == "--optimizer-option"
+    assert get_optimizer("de", [("mutation", "(0, 2)")]).mutation == (0.0, 2.0)
+
+
+def test_an_integer_too_large_for_a_float_option_is_refused() -> None:
+    """beta=1 followed by 400 zeros: float() raised OverflowError, exit 3."""
+    with pytest.raises(InvalidCampaign, match="bandit_gp's beta is a float"):
+        get_optimizer("bandit_gp", [("beta", "1" + "0" * 400)])

@@ -110,6 +110,13 @@ BAD_FILES = [
     # a step wider than the interval: every point snapped to low, one simulation per run
     ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 1\nstep = 5\n",
      "[dims.a] step=5.0 is wider than the interval"),
+    # a format in a placeholder formatted the value's text: exit 3 at the first point
+    ("overrides = ['attack.eta=[{a:.2f},{a}]']\n[dims.a]\nlow = 0\nhigh = 1\n",
+     "{a:.2f} has a format; a value is written exactly, so write {a}"),
+    ("overrides = ['attack.eta=[{a!r},{a}]']\n[dims.a]\nlow = 0\nhigh = 1\n", "{a!r} has a"),
+    # a TOML date as an option's value: exit 3 (ast.literal_eval of its repr), ledger left
+    ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 1\n[optimizer]\n"
+     "name = 'random'\nbatch = 1979-05-27\n", "[optimizer] batch = datetime.date(1979, 5, 27)"),
 ]
 
 
