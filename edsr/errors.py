@@ -36,6 +36,11 @@ class RunFileError(EdsrError, OSError):
     """A run file (MCAP) is missing, truncated or inconsistent."""
 
 
+class FigureError(EdsrError, ValueError):
+    """A valid run whose values matplotlib cannot draw (limits that overflow to inf near the
+    float limit); the message names the figure and the values."""
+
+
 class OutputPathError(EdsrError, OSError):
     """An output directory or file given on the command line cannot be created or written; the
     message names the option, the path and the fix."""

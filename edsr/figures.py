@@ -9,12 +9,15 @@ paper's.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .barriers import PAIRS, VEHICLE_INDEX
+from .errors import FigureError
 from .outputs import replaced_atomically
 from .scenario import Scenario
 from .simulator import simulate
@@ -30,6 +33,29 @@ def _plt() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+@contextmanager
+def drawable(what: str) -> Iterator[None]:
+    """Turn matplotlib's refusal of a run's values (``Axis limits cannot be NaN or Inf``,
+    ``arange: cannot compute length``: a road or position near 1e308, which the scenario's
+    checks allow) into FigureError naming ``what``, exit 2; an error raised elsewhere is left
+    alone (a bug stays exit 3)."""
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # matplotlib's own overflow noise
+            yield
+    except (ValueError, OverflowError) as exc:
+        tb = exc.__traceback__
+        frames = []
+        while tb is not None:
+            frames.append(tb.tb_frame.f_code.co_filename)
+            tb = tb.tb_next
+        if not any("/matplotlib/" in f.replace("\\", "/") for f in frames):
+            raise
+        raise FigureError(f"{what} cannot be drawn: matplotlib refused the run's values "
+                          f"({exc}); values near the float limit (a position, "
+                          "road.lane_width_m ~ 1e308) cannot be plotted; give physical "
+                          "values") from None
 
 
 def _save(fig: Any, path: Path) -> None:
@@ -166,6 +192,7 @@ def write_figures(scenario: Scenario, out_dir: str | Path, *, seed: int = 0) -> 
     paths = []
     for name, draw in plan:
         path = out / name
-        draw(path)
+        with drawable(name):
+            draw(path)
         paths.append(path)
     return paths

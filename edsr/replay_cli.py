@@ -76,7 +76,10 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
         "backend": sc.qp.backend, "recorded_backend": recorded_backend,
         "run": run, "scenario": sc.name, "controller": rec.controller, "seed": rec.seed,
         "termination": new.termination, "recorded_termination": rec.termination,
-        "prefix": prefix, "complete_file": rf.intact,
+        # the whole original run: an intact file of a run that was not stopped (a SIGTERM
+        # leaves a complete file of a prefix)
+        "prefix": prefix,
+        "complete_file": rf.intact and rec.termination != Termination.STOPPED,
         "format": rf.format, "integrity": rf.integrity,
         **cmp,
         "package_version": package_version(),

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from edsr.figures import drawable
 from edsr.trajectory import unsafe_intervals
 
 from . import draw
@@ -210,7 +211,8 @@ def _files(ev: Evidence, out: Path) -> str:
 
 def write_report(ev: Evidence, out: Path) -> Path:
     """Write ``out/index.html`` and return its path."""
-    body = "".join((_header(ev), _run(ev), _properties(ev), _falsification(ev),
-                    _certificates(ev), _audit(ev), _files(ev, out)))
+    with drawable("the report's figures"):
+        body = "".join((_header(ev), _run(ev), _properties(ev), _falsification(ev),
+                        _certificates(ev), _audit(ev), _files(ev, out)))
     return write_page(out / PAGE_NAME, f"edsr report: {ev.controller} on {ev.scenario.name}",
                       body)

@@ -449,3 +449,17 @@ def test_falsify_summary_is_readable_and_progress_is_logged(tmp_path: Path) -> N
                str(tmp_path / "b"))
     assert res.exit_code == 1
     assert "sims to first counterexample: mean" in res.stderr and "None" not in res.stderr
+
+
+@pytest.mark.parametrize("sets", [["road.lane_width_m=1e308"],
+                                  ["vehicles.A=[1e308, 4.0, 0.0, 29.0]",
+                                   "vehicles.B=[-1e308, 0.0, 0.0, 25.0]"]])
+def test_a_run_matplotlib_cannot_draw_is_exit_2_naming_the_figure(tmp_path: Path,
+                                                                  sets: list[str]) -> None:
+    """A road or position near 1e308 passes the scenario's checks and simulates, but its axis
+    limits overflow: matplotlib's ValueError was exit 3."""
+    res = cli("figures", "paper", "--out", str(tmp_path), "--json",
+              *(a for s in sets for a in ("--set", s)))
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["message"].startswith("fig02_edsr_snapshots.png cannot be drawn"), err

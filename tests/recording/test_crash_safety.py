@@ -157,6 +157,10 @@ def test_sigterm_mid_run_leaves_complete_indexed_file(tmp_path: Path) -> None:
     run = load_run(path)
     assert run.complete and run.trajectory.termination == "stopped"
     assert run.trajectory.t_end < 13.0
+    # a complete file, but of a prefix of the run: replay says so (complete_file was true)
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 0 and out is not None, err
+    assert out["prefix"] and out["complete_file"] is False
 
 
 class _SignalAt(McapRecorder):
