@@ -118,7 +118,7 @@ def falsify(ctx: click.Context, **args: Any) -> int:
         ledger = Ledger(ledger_path)
         try:
             ledger.check_config(campaign.fingerprint())  # a refused --resume changes nothing
-            ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else v
+            ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else _portable(k, v)
                                      for k, v in args.items() if k in _CAMPAIGN_ARGS})
             sink = default_sink(out, simulated=simulated)
             with _progress(campaign, enabled=True) as tick:
@@ -136,6 +136,15 @@ def all_failed(result: CampaignResult) -> bool:
     """No simulation gave a robustness, or none ran at all (an optimizer that evaluated no
     point): the campaign searched nothing (exit 3, not "safe")."""
     return result.failed_sims == result.sims_total
+
+
+def _portable(name: str, value: Any) -> Any:
+    """A scenario or space given as a TOML file is stored as its absolute path, so that a
+    ``--resume`` from another directory finds it (a relative path was looked up from there)."""
+    if name in ("scenario", "space") and isinstance(value, str) and value.endswith(".toml") \
+            and Path(value).is_file():
+        return str(Path(value).resolve())
+    return value
 
 
 def _simulated(campaign: Campaign) -> bool:

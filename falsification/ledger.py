@@ -20,6 +20,7 @@ from .errors import InvalidCampaign
 from .executors import Outcome
 
 LEDGER_NAME = "ledger.sqlite"
+_TABLES = {"meta", "sims", "counterexamples"}
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS sims (run INTEGER, sim INTEGER, point TEXT NOT NULL,
@@ -37,14 +38,24 @@ class Ledger:
         self._lock = threading.Lock()
         try:
             self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+            tables = {r[0] for r in self._db.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+            if tables - _TABLES or (tables and not tables & _TABLES):
+                # another program's database: a --resume added our tables to it and started
+                # afresh
+                raise self._not_a_ledger(f"it is an sqlite database with the tables "
+                                         f"{', '.join(sorted(tables))}")
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a kill
             self._db.executescript(_SCHEMA)
         except sqlite3.DatabaseError as exc:  # not sqlite, truncated, or cannot be opened
-            raise InvalidCampaign(
-                f"--out {str(self.path.parent)!r}: {self.path.name} is not a campaign ledger "
-                f"that can be opened ({exc}); give another --out, or remove the file to start "
-                "afresh", field="--out") from None
+            raise self._not_a_ledger(str(exc)) from None
+
+    def _not_a_ledger(self, why: str) -> InvalidCampaign:
+        return InvalidCampaign(
+            f"--out {str(self.path.parent)!r}: {self.path.name} is not a campaign ledger that "
+            f"can be opened ({why}); give another --out, or remove the file to start afresh",
+            field="--out")
 
     def close(self) -> None:
         with self._lock:
@@ -54,7 +65,10 @@ class Ledger:
     def get_meta(self, key: str) -> Any:
         with self._lock:
             row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
-        return None if row is None else json.loads(row[0])
+        try:
+            return None if row is None else json.loads(row[0])
+        except (json.JSONDecodeError, TypeError, RecursionError):
+            raise self._not_a_ledger(f"its {key!r} record is not JSON") from None
 
     def set_meta(self, key: str, value: Any) -> None:
         with self._lock:
@@ -70,17 +84,21 @@ class Ledger:
         fresh = json.loads(json.dumps(config, sort_keys=True))
         for key in sorted(set(stored) | set(fresh)):
             if stored.get(key) != fresh.get(key):
+                where, there, now = _difference(key, stored.get(key), fresh.get(key))
                 raise InvalidCampaign(
                     f"--resume: the campaign in {self.path.parent} was started with a different "
-                    f"{key} ({_short(stored.get(key))} there, {_short(fresh.get(key))} now); "
-                    "resume with the original arguments or pick a new --out")
+                    f"{where} ({_short(there)} there, {_short(now)} now); resume with the "
+                    "original arguments or pick a new --out")
 
     # -- simulations -----------------------------------------------------------------------
     def sims(self, run: int) -> dict[int, tuple[str, Outcome]]:
         with self._lock:
             rows = self._db.execute("SELECT sim, point, robustness, status, error FROM sims "
                                     "WHERE run = ?", (run,)).fetchall()
-        return {s: (p, _outcome(r, st, e)) for s, p, r, st, e in rows}
+        try:
+            return {s: (p, _outcome(r, st, e)) for s, p, r, st, e in rows}
+        except (ValueError, TypeError, AttributeError, RecursionError):  # JSONDecodeError too
+            raise self._not_a_ledger(f"a simulation record of run {run} is unreadable") from None
 
     def record(self, run: int, sim: int, point_key: str, outcome: Outcome) -> None:
         # sqlite stores +-inf as REAL exactly; NaN can only be NULL, read back as NaN.
@@ -117,6 +135,17 @@ def _outcome(r: float | None, status: str, error: str) -> Outcome:
         parts, error = tuple(float(v) for v in json.loads(error[len(_PARTS):])), ""
     return Outcome(robustness=math.nan if r is None else r, status=status, error=error,
                    parts=parts)
+
+
+def _difference(key: str, a: Any, b: Any) -> tuple[str, Any, Any]:
+    """The dotted path of the first place where ``a`` and ``b`` differ, and their values
+    there (two scenarios that differ in one field were shown as the same truncated text)."""
+    while isinstance(a, dict) and isinstance(b, dict):
+        keys = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+        if not keys:
+            break
+        key, a, b = f"{key}.{keys[0]}", a.get(keys[0]), b.get(keys[0])
+    return key, a, b
 
 
 def _short(v: Any) -> str:

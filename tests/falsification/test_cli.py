@@ -107,3 +107,68 @@ def test_a_ledger_that_is_not_sqlite_is_exit_2_naming_out(tmp_path: Path) -> Non
     error = json.loads(res.stdout)["error"]
     assert error["field"] == "--out" and "not a campaign ledger" in error["message"]
     assert "Traceback" not in res.stderr
+
+
+def test_another_programs_database_is_not_taken_for_a_ledger(tmp_path: Path) -> None:
+    """--resume on an sqlite file of other tables added the ledger's tables to it and started
+    a fresh campaign, exit 0."""
+    import sqlite3
+
+    out = tmp_path / "foreign"
+    out.mkdir()
+    db = sqlite3.connect(out / "ledger.sqlite")
+    db.execute("CREATE TABLE foo (x)")
+    db.commit()
+    db.close()
+    res = _run(["--controller", "edsr", "--out", str(out), "--resume", "--json"])
+    assert res.exit_code == 2, res.stderr
+    error = json.loads(res.stdout)["error"]
+    assert error["field"] == "--out" and "tables foo" in error["message"]
+    tables = sqlite3.connect(out / "ledger.sqlite").execute(
+        "SELECT name FROM sqlite_master WHERE type = 'table'").fetchall()
+    assert tables == [("foo",)]
+
+
+@pytest.mark.parametrize(("table", "column"), [("meta", "value"), ("sims", "error")])
+def test_a_ledger_record_that_is_not_json_is_exit_2_naming_out(box_file: Path, tmp_path: Path,
+                                                               table: str, column: str) -> None:
+    """A hand-edited record (meta.args '{not json', a sims error 'parts:[1,') was exit 3."""
+    import sqlite3
+
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5")
+    assert _run(args).exit_code == 0
+    db = sqlite3.connect(tmp_path / "r" / "ledger.sqlite")
+    db.execute(f"UPDATE {table} SET {column} = ?", ("{not json" if table == "meta" else
+                                                     "parts:[1,",))
+    db.commit()
+    db.close()
+    res = _run([*args, "--resume"])
+    assert res.exit_code == 2, res.stderr
+    assert json.loads(res.stdout)["error"]["field"] == "--out", res.stdout
+
+
+def test_a_refused_resume_names_the_field_that_differs(box_file: Path, tmp_path: Path) -> None:
+    """Two scenarios differing in one field were shown as the same 57 characters."""
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5")
+    assert _run(args).exit_code == 0
+    res = _run([*args, "--resume", "--set", "attack.kappa=[0.7, 0.7]"])
+    assert res.exit_code == 2
+    assert "different scenario.attack.kappa ([0.5, 0.5] there, [0.7, 0.7] now)" in res.stderr, \
+        res.stderr
+
+
+def test_a_resume_from_another_directory_finds_a_relative_space_file(
+        box_file: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import shutil
+
+    work = tmp_path / "work"
+    work.mkdir()
+    shutil.copy(box_file, work / "box.toml")
+    monkeypatch.chdir(work)
+    args = ["--controller", "edsr", "--space", "box.toml", "--objective",
+            "falsification.synthetic:safe", "--optimizer", "random", "--budget", "5",
+            "--out", str(tmp_path / "r"), "--json"]
+    assert _run(args).exit_code == 0
+    monkeypatch.chdir(tmp_path)
+    res = _run(["--out", str(tmp_path / "r"), "--resume", "--json"])
+    assert res.exit_code == 0, res.stderr
