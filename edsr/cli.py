@@ -73,8 +73,9 @@ _FIELD_PATTERNS = (
     re.compile(r"^(?P<f>\S+\.toml): "),
 )
 
-#: A run file named in a message (``RunFileError`` quotes its path).
-_RUN_FILE_PATTERN = re.compile(r"'(?P<f>[^']+\.mcap)'")
+#: A run file named in a message (``RunFileError`` quotes its path first, whatever its name:
+#: ``x.mcap.1a2b3c4d.tmp``, or a ``.toml`` given by mistake, were named "t" and "--mcap").
+_RUN_FILE_PATTERN = re.compile(r"'(?P<f>[^']+)'")
 
 
 def field_of(exc: BaseException) -> str | None:

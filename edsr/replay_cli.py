@@ -54,12 +54,19 @@ def replay(run: str, backend: str | None, tolerance: float, rerecord: str | None
 
     if rerecord is not None:
         output_file(rerecord, "--rerecord")  # a bad path fails before the re-run
+    if backend is not None:
+        from .errors import UnknownName
+        from .qp.problem import BACKENDS
+
+        if backend not in BACKENDS:  # was named as the scenario's [qp] backend
+            raise UnknownName(f"--backend {backend!r} is unknown; use one of "
+                              f"{', '.join(BACKENDS)}", field="--backend")
     rf = load_run(run, allow_partial=True)
     rec = rf.trajectory
     recorded_backend = rec.scenario.qp.backend
     exact = backend is None or backend == recorded_backend
     if rerecord is not None and (not rf.complete or rec.termination == Termination.STOPPED):
-        raise RunFileError(f"{run} is a prefix (salvaged or stopped): its full run is not "
+        raise RunFileError(f"{run!r} is a prefix (salvaged or stopped): its full run is not "
                                "known, so it cannot be re-recorded; re-run the original "
                                "command instead")
     new, cmp, prefix = rerun(rf, backend=backend, tolerance=tolerance)

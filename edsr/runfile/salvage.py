@@ -61,7 +61,8 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
     """
     s, d = os.fspath(src), os.fspath(dst)
     if os.path.abspath(s) == os.path.abspath(d):
-        raise RunFileError(f"salvage output {d!r} is the input; write to another file (-o)")
+        raise RunFileError(f"salvage output {d!r} is the input; write to another file (-o)",
+                           field="-o")
     data = read_bytes(s)
     sc = scan(data)
     if any(m.name == RUN_METADATA for m in sc.metadata):

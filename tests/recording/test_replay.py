@@ -119,3 +119,19 @@ def test_rerecord_refuses_a_prefix(recorded: tuple[Path, Trajectory], tmp_path: 
     code, _, err = invoke("replay", str(cut), "--rerecord", str(tmp_path / "new.mcap"))
     assert code == 2 and "prefix" in err and "Traceback" not in err
     assert not (tmp_path / "new.mcap").exists()
+
+
+def test_the_json_error_names_the_file_or_flag_that_was_wrong(
+        recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    """The field was read off the message by a pattern for ``*.mcap``: a leftover
+    ``x.mcap.1a2b3c4d.tmp`` was field "t" (from "t=10.79"), a scenario TOML given by mistake
+    "--mcap" (from the hint), and --backend "qp.backend" with a hint to edit the scenario."""
+    toml = tmp_path / "paper.toml"
+    toml.write_text("name = 'x'\n")
+    cut = tmp_path / "k.mcap.1a2b3c4d.tmp"
+    cut.write_bytes(recorded[0].read_bytes()[:5000])
+    for args, field in (((str(toml),), str(toml)), ((str(cut),), str(cut)),
+                        ((str(recorded[0]), "--backend", "nosuch"), "--backend")):
+        code, out, err = invoke("replay", *args, "--json")
+        assert code == 2 and out is not None, err
+        assert out["error"]["field"] == field, (args, out)
