@@ -29,6 +29,9 @@ def output_dir(path: str | os.PathLike[str], option: str) -> Path:
         file system) or is not writable; ``field`` is ``option``.
     """
     out = Path(path)
+    if not os.fspath(path):  # Path("") is the current directory: --report "" wrote into it
+        raise OutputPathError(f"{option} '' is empty; give a directory (it is created if "
+                              "missing)", field=option)
     if out.exists() and not out.is_dir():
         raise OutputPathError(f"{option} {str(out)!r} is a file; give a directory (it is "
                               "created if missing)", field=option)

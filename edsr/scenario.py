@@ -713,7 +713,8 @@ def load_scenario(name_or_path: str | os.PathLike[str] = "paper",
                 field="SCENARIO")
         path = table[text]
     if not path.is_file():
-        raise InvalidScenario(f"scenario file {str(path)!r} does not exist; check the path",
+        what = "is a directory, not a file" if path.is_dir() else "does not exist"
+        raise InvalidScenario(f"scenario file {str(path)!r} {what}; check the path",
                               field="SCENARIO")
     data = read_toml(path, what="scenario file", error=InvalidScenario)
     data.setdefault("name", path.stem)

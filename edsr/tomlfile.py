@@ -49,6 +49,9 @@ def read_toml(path: str | Path, *, what: str,
         bad = raw[exc.start:exc.end]
         raise error(f"{what} {p} is not UTF-8: byte 0x{bad.hex()} at offset {exc.start} cannot "
                     f"be decoded ({exc.reason}); save the file as UTF-8", field=str(p)) from None
+    if text.startswith("\ufeff"):  # TOML has no byte-order mark: say so, not "line 1, col 1"
+        raise error(f"{what} {p} starts with a UTF-8 byte-order mark (BOM), which TOML does not "
+                    "allow; save the file as UTF-8 without a BOM", field=str(p))
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -476,7 +476,8 @@ def load_space_file(path: str | Path) -> SearchSpace:
     """Read a space from a TOML file."""
     path = Path(path)
     if not path.is_file():
-        raise InvalidSpace(f"space file {str(path)!r} does not exist; check the --space path",
+        what = "is a directory, not a file" if path.is_dir() else "does not exist"
+        raise InvalidSpace(f"space file {str(path)!r} {what}; check the --space path",
                            field="--space")
     data = read_toml(path, what="space file", error=InvalidSpace)
     return space_from_dict(data, source=path.name)

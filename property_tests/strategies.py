@@ -385,7 +385,7 @@ class Case:
     def command(self, controller: str) -> str:
         """The ``edsr simulate`` command line that reruns this case."""
         sets = " ".join(f"--set {shlex.quote(o)}" for o in self.overrides)
-        return (f"edsr simulate {self.scenario_name} --controller {controller} "
+        return (f"edsr simulate {shlex.quote(self.scenario_name)} --controller {controller} "
                 f"--seed {self.seed} {sets} --json")
 
 

@@ -318,6 +318,9 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
 
     say = progress or (lambda _msg: None)
     overrides = tuple(overrides)
+    if scenario_arg.endswith(".toml") and Path(scenario_arg).is_file():
+        # the page's commands are run from its directory: a relative path would not be found
+        scenario_arg = str(Path(scenario_arg).resolve())
     scenario = load_scenario(scenario_arg, overrides)
     make_controller(controller, scenario)  # an unknown name is bad input, before any work
     # the property cases are built from the same overrides: a case they make invalid is bad

@@ -107,3 +107,35 @@ def test_an_output_file_that_cannot_be_written_is_bad_input_before_any_work(
     option = args[-2]  # each case ends with the option and its value
     assert err["field"] == option and err["message"].startswith(option), err
     assert "Traceback" not in proc.stderr and list(tmp_path.iterdir()) == []
+
+
+def test_an_empty_output_directory_is_bad_input() -> None:
+    """``--report ""`` and ``--out ""`` were the current directory (Path("") is ".")."""
+    from edsr.errors import OutputPathError
+    from edsr.outputs import output_dir
+
+    with pytest.raises(OutputPathError, match="--report '' is empty") as info:
+        output_dir("", "--report")
+    assert info.value.field == "--report"
+
+
+@pytest.mark.parametrize("kind", ["directory", "bom"])
+def test_a_scenario_or_space_file_that_is_a_directory_or_has_a_bom_says_so(
+        tmp_path: Path, kind: str) -> None:
+    """A directory was reported as "does not exist"; a BOM as "Invalid statement (at line 1,
+    column 1)"."""
+    from edsr.errors import InvalidScenario
+    from edsr.scenario import load_scenario
+    from falsification.errors import InvalidSpace
+    from falsification.spaces import load_space_file
+
+    path = tmp_path / "x.toml"
+    if kind == "directory":
+        path.mkdir()
+    else:
+        path.write_bytes(b"\xef\xbb\xbfname = 'x'\n")
+    needle = "is a directory, not a file" if kind == "directory" else "byte-order mark"
+    with pytest.raises(InvalidScenario, match=needle):
+        load_scenario(str(path))
+    with pytest.raises(InvalidSpace, match=needle):
+        load_space_file(path)
