@@ -229,7 +229,10 @@ class Switch:
     parts ``(regime, band)``. ``regime`` is 10 where the first unit coordinate is below ``at``
     and 5.6 from there on (a margin that steps, as the HDV's heading switches B's behaviour);
     ``band`` is -1 on ``[at, at + width)`` and 1 elsewhere: flat, so no slope leads to the
-    band and only the step locates it (for the bandit's ``boundary`` plays)."""
+    band and only the step locates it (for the bandit's ``boundary`` plays). With ``gate`` > 0
+    the band exists only where the second unit coordinate is at least ``gate`` (as the hdv
+    band exists for some settings of the other coordinates only: the bandit's ``switch``
+    plays)."""
 
     #: Not a simulation: its counterexamples are JSON records only.
     simulated: ClassVar[bool] = False
@@ -238,17 +241,23 @@ class Switch:
     high: float
     at: float
     width: float
+    gate: float = 0.0
+    low1: float = 0.0
+    high1: float = 1.0
 
     def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
         u0 = (point[0] - self.low) / (self.high - self.low)
+        gated = self.gate > 0 and (point[1] - self.low1) / (self.high1 - self.low1) < self.gate
         return (10.0 if u0 < self.at else 5.6,
-                -1.0 if self.at <= u0 < self.at + self.width else 1.0)
+                -1.0 if self.at <= u0 < self.at + self.width and not gated else 1.0)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
         return min(self.parts(point, seed=seed))
 
 
-def switch(*, space: SearchSpace, at: float = 0.37, width: float = 0.004,
+def switch(*, space: SearchSpace, at: float = 0.37, width: float = 0.004, gate: float = 0.0,
            **_: Any) -> Switch:
-    """Factory for :class:`Switch`."""
-    return Switch(low=space.lows[0], high=space.highs[0], at=float(at), width=float(width))
+    """Factory for :class:`Switch` (``gate`` needs a second coordinate)."""
+    second = (space.lows[1], space.highs[1]) if space.dim > 1 else (0.0, 1.0)
+    return Switch(low=space.lows[0], high=space.highs[0], at=float(at), width=float(width),
+                  gate=float(gate), low1=second[0], high1=second[1])

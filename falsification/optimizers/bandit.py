@@ -19,7 +19,9 @@ on every point seen, and a play adds the one point of lowest lower confidence bo
 per dimension (``kernel="ard"``) and rests an arm whose part has stalled (``patience``).
 ``bandit_forest`` is the same with a random-forest model of each part
 (:mod:`falsification.optimizers.forest`) in place of the GP. With ``boundary`` > 0 some plays
-bisect between two points across which a part jumps (:func:`boundary_midpoint`) instead.
+bisect between two points across which a part jumps (:func:`boundary_midpoint`) instead, and
+with ``switch`` > 0 some of those sample beside a located jump at fresh values of the
+coordinates it does not depend on (:func:`switch_point`).
 
 The optimizer reads the per-conjunct robustness through ``evaluate.evaluate_parts`` (the
 campaign's evaluator provides it); given a plain ``evaluate`` it has one arm, the minimum.
@@ -98,6 +100,15 @@ class ConjunctBandit:
     boundary_min : float
         A boundary play bisects no pair closer than this (unit coordinates), and asks no
         midpoint within half of it of a point already evaluated.
+    switch : float
+        The probability that a boundary play, once it has bisected some pair to within
+        :data:`SWITCH_NEAR`, is a switch play instead (0, the default: never): a point beside
+        that jump with the coordinates it does not depend on drawn afresh
+        (:func:`switch_point`), because a failure at a switch may exist for some settings of
+        the other coordinates only (on the hdv problem, for ~80 % of them).
+    switch_width : float
+        How far past the jump, toward its lower side, a switch play goes (unit coordinates;
+        the hdv problem's band is 0.01-0.07 wide).
     """
 
     initial: int = option(0, low=0, high=MAX_POINTS_AT_ONCE)
@@ -114,6 +125,8 @@ class ConjunctBandit:
     acquisition: str = "lcb"
     boundary: float = option(0.0, low=0.0, high=1.0)
     boundary_min: float = option(0.002, above=0.0, high=1.0)
+    switch: float = option(0.0, low=0.0, high=1.0)
+    switch_width: float = option(0.02, above=0.0, high=1.0)
 
     def __post_init__(self) -> None:
         if self.design not in ("uniform", "lhs"):
@@ -159,6 +172,7 @@ class ConjunctBandit:
         stale = np.zeros(m + 1)
         lengths: dict[int, np.ndarray] = {}  # a gp arm's last per-dimension fit
         bisected: set[tuple[int, int]] = set()  # pairs whose midpoint was asked
+        resolved: list[tuple[int, int]] = []  # bisected pairs closer than SWITCH_NEAR
 
         def parts_matrix() -> np.ndarray:
             return np.asarray(P, dtype=float)
@@ -195,8 +209,14 @@ class ConjunctBandit:
                 scores.append(float(col.min()) / sd - bonus)
             k = candidates[int(np.argmin(scores))]
             if self.boundary and rng.random() < self.boundary:
+                if resolved and self.switch and rng.random() < self.switch:
+                    pt = switch_point(np.asarray(X), A, live, resolved, periodic, lengths, rng,
+                                      self.switch_width)
+                    X.append(pt)
+                    P += list(ask(pt[None, :]))
+                    continue
                 mid = boundary_midpoint(np.asarray(X), A, live, periodic,
-                                        self.boundary_min, bisected)
+                                        self.boundary_min, bisected, resolved)
                 if mid is not None:
                     X.append(mid)
                     P += list(ask(mid[None, :]))
@@ -266,10 +286,17 @@ BOUNDARY_JUMP = 0.2
 #: Pairs are sought among at most this many points (the lowest half by robustness, then the
 #: most recent): the pair matrix is quadratic in it.
 BOUNDARY_POINTS = 200
+#: A bisected pair closer than this (unit coordinates) has located its jump well enough for a
+#: switch play to start from it.
+SWITCH_NEAR = 0.2
+#: A switch play keeps the coordinates whose length scale (the jumping part's ARD fit) is
+#: below this, and draws the others afresh.
+SWITCH_LENGTH = 0.25
 
 
 def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: np.ndarray,
-                      dmin: float, bisected: set[tuple[int, int]]) -> np.ndarray | None:
+                      dmin: float, bisected: set[tuple[int, int]],
+                      resolved: list[tuple[int, int]] | None = None) -> np.ndarray | None:
     """The next point of a boundary play: the midpoint of the pair of evaluated points (rows
     of ``X``, parts ``A``) across which a live part jumps most per unit distance, or None.
 
@@ -280,7 +307,8 @@ def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: n
     bisected (``bisected``, updated here) are skipped, and so is a midpoint within
     ``dmin / 2`` of a point already evaluated. Halving the pair that holds a jump doubles its
     score, so consecutive boundary plays bisect toward the discontinuity; a failed simulation
-    (its penalty) is no boundary and is left out."""
+    (its penalty) is no boundary and is left out. A bisected pair closer than
+    :data:`SWITCH_NEAR` is appended to ``resolved`` (for :func:`switch_point`)."""
     from ..campaign import FAILED_PENALTY
 
     rows = np.flatnonzero((A < FAILED_PENALTY).all(axis=1)) if live else np.arange(0)
@@ -309,8 +337,49 @@ def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: n
         step = np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
         mid = np.where(periodic, np.mod(Xr[a] + 0.5 * step, 1.0), Xr[a] + 0.5 * step)
         if len(_unseen(mid[None, :], X, periodic, tolerance=dmin / 2)):
+            if resolved is not None and dist[a, b] < SWITCH_NEAR:
+                resolved.append((int(rows[a]), int(rows[b])))
             return mid
     return None
+
+
+def switch_point(X: np.ndarray, A: np.ndarray, live: list[int],
+                 resolved: list[tuple[int, int]], periodic: np.ndarray,
+                 lengths: dict[int, np.ndarray], rng: np.random.Generator,
+                 width: float) -> np.ndarray:
+    """The next point of a switch play: just past the best-located jump, toward its lower
+    side, with the coordinates the jump does not depend on drawn afresh.
+
+    Of the ``resolved`` pairs (rows of ``X``, bisected to within :data:`SWITCH_NEAR`) the
+    closest is taken, and the live part that jumps most across it. The coordinates whose
+    length scale in that part's ARD fit (refit here, from ``lengths[k]``) is below
+    :data:`SWITCH_LENGTH` are the jump's: there the point is the pair's midpoint moved
+    U(0, ``width``) along the pair's direction toward its lower end (the side of the lower
+    minimum over the parts); every other coordinate is uniform. The bisections that follow
+    locate the jump again at the new coordinates, and a failing band beside it is found where
+    it exists."""
+    from .surrogate import ARD_FIT_POINTS, fit_lengths, modelled
+
+    ends = np.asarray(resolved, dtype=np.intp)
+    d = np.abs(X[ends[:, 0]] - X[ends[:, 1]])
+    d = np.where(periodic, np.minimum(d, 1.0 - d), d)  # as _gaps, row by row
+    i, j = resolved[int(np.argmin((d ** 2).sum(axis=1)))]  # the best-located jump (first of ties)
+    lo, hi = (i, j) if A[i].min() <= A[j].min() else (j, i)
+    cols = np.asarray(live, dtype=np.intp)
+    margin = np.maximum(np.minimum(A[i, cols], A[j, cols]), 1e-3)
+    k = int(cols[np.argmax(np.abs(A[i, cols] - A[j, cols]) / margin)])
+    lengths[k] = fit_lengths(*modelled(X, A[:, k], ARD_FIT_POINTS), periodic, lengths.get(k))
+    keep = lengths[k] < SWITCH_LENGTH
+    if not keep.any():
+        keep = lengths[k] == lengths[k].min()
+    step = X[lo] - X[hi]
+    step = np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
+    step = np.where(keep, step, 0.0)
+    norm = float(np.linalg.norm(step))
+    point = rng.random((X.shape[1],))
+    moved = X[lo] - step / 2 + (step / norm if norm > 0 else step) * width * rng.random()
+    point[keep] = moved[keep]
+    return np.where(periodic, np.mod(point, 1.0), np.clip(point, 0.0, 1.0))
 
 
 def _part(parts: np.ndarray, k: int, m: int) -> np.ndarray:

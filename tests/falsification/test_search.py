@@ -436,3 +436,38 @@ def test_boundary_plays_find_a_band_at_a_regime_switch(make_campaign) -> None:
 
     assert fr("0.3") == 1.0
     assert fr("0") <= 0.3
+
+
+def test_switch_plays_find_a_band_that_exists_for_some_other_coordinates(make_campaign) -> None:
+    """Known answer: ``switch(gate=0.7)`` fails on the band at the step only where the second
+    coordinate is >= 0.7, so boundary plays that bisect the step at one setting of it find the
+    band 3 times in 10. Switch plays redraw the coordinates the step does not depend on, next
+    to the located step (measured at budget 100, 20 runs, seed 0: FR 0.70 with
+    ``switch=0.8``, 0.35 without, the control)."""
+    def fr(options: tuple[tuple[str, str], ...]) -> float:
+        c = make_campaign("falsification.synthetic:switch(gate=0.7,width=0.02)",
+                          optimizer="bandit_gp", optimizer_options=options, budget=100,
+                          runs=20, seed=0)
+        return run_campaign(c).falsification_rate
+
+    assert fr((("boundary", "0.5"), ("switch", "0.8"))) >= 0.6
+    assert fr((("boundary", "0.5"),)) <= 0.45
+
+
+def test_a_switch_point_keeps_the_jumps_coordinates_and_redraws_the_others(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The pair (0.49, 0.3, 0.3) / (0.51, 0.3, 0.3) straddles a step in the first coordinate
+    (part 0: 10 below, 5.6 above), and part 0's length scales say only that coordinate matters
+    (fixed here: a GP's fit to a pure step is noisy). The point is the midpoint 0.50 moved up to
+    ``width`` toward the lower (5.6) end, the other two coordinates uniform."""
+    from falsification.optimizers import surrogate
+    from falsification.optimizers.bandit import switch_point
+
+    monkeypatch.setattr(surrogate, "fit_lengths", lambda *_a, **_k: np.array([0.05, 1.0, 1.0]))
+    rng = np.random.default_rng(3)
+    X = rng.random((40, 3))
+    X[:2] = [[0.49, 0.3, 0.3], [0.51, 0.3, 0.3]]
+    A = np.where(X[:, :1] < 0.5, 10.0, 5.6)
+    pts = np.array([switch_point(X, A, [0], [(0, 1)], np.zeros(3, dtype=bool), {}, rng, 0.02)
+                    for _ in range(50)])
+    assert ((pts[:, 0] >= 0.5) & (pts[:, 0] <= 0.52)).all()
+    assert pts[:, 1].std() > 0.2 and pts[:, 2].std() > 0.2
