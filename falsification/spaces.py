@@ -352,6 +352,12 @@ def _nominal_run(space: SearchSpace, scenario: Scenario, controller: str | None,
     from edsr.simulator import simulate
 
     traj = simulate(scenario, controller, seed=0)
+    if not traj.t_end > 0:  # every run-relative interval would be empty: say why
+        raise InvalidSpace(
+            f"{src} has bounds or overrides relative to the nominal run, but {controller}'s "
+            f"nominal run of this scenario ends at t = {traj.t_end:g} s (run.t_end_s = 0: "
+            f"{traj.termination.value} at the first sample), so they are empty; use a space "
+            "with absolute times (e.g. eq30 for eq30_run), or a scenario whose run lasts")
     return {"t_end_s": float(traj.t_end)}
 
 

@@ -201,3 +201,12 @@ def test_hdv_accel_script_scripts_the_drivable_acceleration(paper) -> None:
     assert sc.hdv.policy == "drivable" and sc.hdv.accel_script_interp == "linear"
     assert sc.hdv.accel_script == (paper.hdv.u_range[1],) * space.dim
     assert len(sc.hdv.accel_script_knots_s) == space.dim
+
+
+def test_a_run_relative_space_on_a_run_that_ends_at_once_says_why() -> None:
+    """On `unsafe` the nominal run ends at t = 0: eq30_run's onset range was refused as
+    "low must be < high ... widen the interval", which a built-in's user cannot do."""
+    from edsr.scenario import load_scenario
+
+    with pytest.raises(InvalidSpace, match=r"nominal run of this scenario ends at t = 0 s"):
+        get_space("eq30_run").bind(load_scenario("unsafe"), controller="edsr")
