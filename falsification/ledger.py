@@ -83,6 +83,9 @@ class Ledger:
             return
         fresh = json.loads(json.dumps(config, sort_keys=True))
         for key in sorted(set(stored) | set(fresh)):
+            if key == "optimizer_options" and _options(stored.get(key)) == _options(
+                    fresh.get(key)):
+                continue  # the same options in another order or spelling (beta=3, beta=3.0)
             if stored.get(key) != fresh.get(key):
                 where, there, now = _difference(key, stored.get(key), fresh.get(key))
                 raise InvalidCampaign(
@@ -135,6 +138,17 @@ def _outcome(r: float | None, status: str, error: str) -> Outcome:
         parts, error = tuple(float(v) for v in json.loads(error[len(_PARTS):])), ""
     return Outcome(robustness=math.nan if r is None else r, status=status, error=error,
                    parts=parts)
+
+
+def _options(pairs: Any) -> dict[str, Any] | None:
+    """``[[key, text], ...]`` as ``{key: value}``, the last of a repeated key winning (as the
+    optimizer takes them); None when they are not such pairs."""
+    from .optimizers import option_literal
+
+    try:
+        return {str(k): option_literal(str(v)) for k, v in pairs or ()}
+    except (TypeError, ValueError):
+        return None
 
 
 def _difference(key: str, a: Any, b: Any) -> tuple[str, Any, Any]:

@@ -172,3 +172,18 @@ def test_a_resume_from_another_directory_finds_a_relative_space_file(
     monkeypatch.chdir(tmp_path)
     res = _run(["--out", str(tmp_path / "r"), "--resume", "--json"])
     assert res.exit_code == 0, res.stderr
+
+
+def test_a_resume_takes_the_same_options_in_another_order_or_spelling(box_file: Path,
+                                                                      tmp_path: Path) -> None:
+    """beta=3.0 then faces=0 was refused when given again as faces=0, beta=3."""
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5",
+                      "--optimizer", "bandit_gp")
+    first = ["--optimizer-option", "beta=3.0", "--optimizer-option", "faces=0"]
+    assert _run([*args, *first]).exit_code == 0
+    again = ["--optimizer-option", "faces=0", "--optimizer-option", "beta=3"]
+    res = _run([*args, "--resume", *again])
+    assert res.exit_code == 0, res.stderr
+    other = _run([*args, "--resume", "--optimizer-option", "faces=1", "--optimizer-option",
+                  "beta=3"])
+    assert other.exit_code == 2 and "optimizer_options" in other.stderr
