@@ -80,6 +80,48 @@ def barrier_names() -> tuple[str, ...]:
     return tuple(names)
 
 
+def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario) -> dict[str, Array]:
+    """``bars`` (of :func:`all_barriers` on a run's grid ``x``, ``(N, 4, 4)``) with every eq4
+    ellipse that a vehicle crosses between two grid points marked where it happens.
+
+    The grid's barrier can miss a pass: where a vehicle moves further in one integration step
+    than the ellipse is long (a tiny ``cav.ellipse_a``, a coarse ``sim.inner_dt_s``), it can
+    be outside at both grid points and inside between them (a run called safe while A drove
+    through H). With positions and speed linear across the step, ``b_ij v_i^2 = dx^2 / a^2 +
+    dy^2 / b^2 - v_i^2`` is a quadratic in the step's fraction s; where its minimum over
+    (0, 1) is negative while both ends are >= 0, the end nearer that minimum gets the barrier's
+    value there (< 0). Nothing else changes: a grid that sees the ellipse keeps its values."""
+    if x.ndim != 3 or x.shape[0] < 2:
+        return bars
+    cav = scenario.cav
+    out = dict(bars)
+    for i, j in PAIRS:
+        k = VEHICLE_INDEX[i]
+        b = bars[f"{i}-{j}"]
+        a2, b2 = cav.ellipse_a[k] ** 2, cav.ellipse_b[k] ** 2
+        d = x[:, VEHICLE_INDEX[j], :2] - x[:, k, :2]
+        v = x[:, k, 3]
+        with np.errstate(all="ignore"):
+            dd, dv = d[1:] - d[:-1], v[1:] - v[:-1]
+            qa = dd[:, 0] ** 2 / a2 + dd[:, 1] ** 2 / b2 - dv ** 2
+            qb = 2 * (d[:-1, 0] * dd[:, 0] / a2 + d[:-1, 1] * dd[:, 1] / b2 - v[:-1] * dv)
+            qc = d[:-1, 0] ** 2 / a2 + d[:-1, 1] ** 2 / b2 - v[:-1] ** 2
+            s = -qb / (2 * qa)
+            inside = (qa > 0) & (s > 0) & (s < 1) & (b[:-1] >= 0) & (b[1:] >= 0)
+            if not inside.any():
+                continue
+            vs = v[:-1] + s * dv
+            low = (qc - qb ** 2 / (4 * qa)) / vs ** 2
+        hit = np.flatnonzero(inside & (vs > 0) & (low < 0))
+        if not len(hit):
+            continue
+        marked = b.copy()
+        at = hit + (s[hit] >= 0.5)
+        marked[at] = np.minimum(marked[at], low[hit])
+        out[f"{i}-{j}"] = marked
+    return out
+
+
 def all_barriers(x: Array, scenario: Scenario) -> dict[str, Array]:
     """Every barrier of eq2-eq4 on stacked states ``x`` of shape ``(..., 4 vehicles, 4)``."""
     cav = scenario.cav

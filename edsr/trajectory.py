@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .barriers import PAIRS, all_barriers
+from .barriers import PAIRS, all_barriers, with_crossings
 from .scenario import Scenario
 from .verdict import MessageEnum
 
@@ -166,11 +166,13 @@ class Trajectory:
                                                           "optimal_inaccurate"))
 
     def barriers(self) -> dict[str, np.ndarray]:
-        """Every barrier of eq2-eq4 on the grid (name -> (N,)). A speed that underflows
-        makes eq4 inf or NaN (0/0): that is the value, and the verdict says not safe, so numpy
-        is not asked to warn about it."""
+        """Every barrier of eq2-eq4 on the grid (name -> (N,)), with an eq4 ellipse crossed
+        between two grid points marked at the nearer one (:func:`edsr.barriers.with_crossings`).
+        A speed that underflows makes eq4 inf or NaN (0/0): that is the value, and the verdict
+        says not safe, so numpy is not asked to warn about it."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            return all_barriers(self.x, self.scenario)
+            bars = all_barriers(self.x, self.scenario)
+        return with_crossings(bars, self.x, self.scenario)  # a pass between two grid points
 
 
 def min_barrier(bars: dict[str, np.ndarray]) -> float:

@@ -59,3 +59,47 @@ def test_ellipse_gradient_matches_finite_differences(rng):
                     - barriers.ellipse(xi, xj - d, 0.6, 0.1)) / (2 * step)
             assert gi[k] == pytest.approx(fd_i, rel=1e-5, abs=1e-6)
             assert gj[k] == pytest.approx(fd_j, rel=1e-5, abs=1e-6)
+
+
+def test_an_ellipse_crossed_between_two_grid_points_is_marked() -> None:
+    """A vehicle that moves further in one step than the ellipse is long is outside it at both
+    grid points: the grid's barrier missed the pass (A drove through H, exit 0). The crossing
+    is marked at the grid point nearer it, and a pass the grid sees is left as it is."""
+    import numpy as np
+
+    from edsr.barriers import VEHICLE_INDEX, all_barriers, with_crossings
+    from edsr.scenario import load_scenario
+
+    sc = load_scenario("paper", ["cav.ellipse_a=[1e-4, 1e-4]", "cav.ellipse_b=[1e-4, 1e-4]"])
+    x = np.zeros((3, 4, 4))
+    x[:, :, 3] = 20.0
+    x[:, :, 1] = [0.0, -10.0, 4.0, -20.0]  # A, B, H, U in their lanes (y)
+    x[:, VEHICLE_INDEX["H"], 0] = 100.0
+    x[:, VEHICLE_INDEX["H"], 1] = 0.0        # H stands on A's line
+    x[:, VEHICLE_INDEX["A"], 0] = [99.0, 100.9, 102.0]  # A passes H within the first step
+    bars = all_barriers(x, sc)
+    assert (bars["A-H"] > 0).all()
+    marked = with_crossings(bars, x, sc)
+    assert marked["A-H"][1] < 0 and marked["A-H"][0] == bars["A-H"][0]
+    assert marked["A-H"][2] == bars["A-H"][2]
+    assert all((marked[k] == bars[k]).all() for k in bars if k != "A-H")
+    # the paper's ellipse (0.6 s x 20 m/s = 12 m long) is seen by the grid: nothing is marked
+    paper = load_scenario("paper")
+    grid = all_barriers(x, paper)
+    assert all((with_crossings(grid, x, paper)[k] == grid[k]).all() for k in grid)
+
+
+def test_a_run_that_drives_through_a_vehicle_between_grid_points_is_unsafe() -> None:
+    """The probe's case: H stands on A's line, eq4's ellipse is 3 mm long, A at 29 m/s covers
+    29 mm per step; both kernels called the run safe (exit 0)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+    from edsr.trajectory import summary
+
+    for kernel in ("fast", "reference"):
+        sc = load_scenario("safe", [
+            "vehicles.A=[0.0,4.0,0.0,29.0]", "vehicles.H=[100.015,4.0,0.0,0.0]",
+            "cav.ellipse_a=[1e-4,1e-4]", "cav.ellipse_b=[1e-4,1e-4]", "sim.t_final_s=6",
+            "sim.stop_on_completion=false", f"sim.kernel={kernel}"])
+        out = summary(simulate(sc, "edsr_repaired", seed=0))
+        assert out["min_barrier_by_pair"]["A-H"] < 0 and "A-H" in out["unsafe_intervals"]
