@@ -115,14 +115,17 @@ def read_baselines(path: str | os.PathLike[str]) -> dict[str, Any]:
         data = json.loads(p.read_text())
     except FileNotFoundError:
         raise BaselineError(f"baselines file {str(p)!r} does not exist; create it with "
-                            "`edsr gate --update` and commit it") from None
+                            "`edsr gate --update` and commit it", field=str(p)) from None
     except (OSError, ValueError) as exc:
         raise BaselineError(f"baselines file {str(p)!r} is unreadable ({exc}); regenerate it "
-                            "with `edsr gate --update` (or restore it from git)") from None
+                            "with `edsr gate --update` (or restore it from git)",
+                            field=str(p)) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(
             data.get("cases"), dict):
-        raise BaselineError(f"{str(p)!r} is not a gate baselines file (format {FORMAT!r}); "
-                            "regenerate it with `edsr gate --update`")
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise BaselineError(f"{str(p)!r} is not a gate baselines file (format {FORMAT!r}, "
+                            f"found {found!r}); regenerate it with `edsr gate --update`",
+                            field=str(p))
     cases: dict[str, Any] = {}
     try:
         for name, entry in data["cases"].items():
@@ -130,8 +133,47 @@ def read_baselines(path: str | os.PathLike[str]) -> dict[str, Any]:
                            "seeds": {int(s): _decode(m) for s, m in entry["seeds"].items()}}
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise BaselineError(f"{str(p)!r} has a malformed case entry ({exc!r}); regenerate it "
-                            "with `edsr gate --update`") from None
+                            "with `edsr gate --update`", field=str(p)) from None
+    for name, entry in cases.items():  # each record's shape, before any run (was exit 3 after)
+        for seed, rec in entry["seeds"].items():
+            why = _malformed(rec)
+            if why:
+                raise BaselineError(f"{str(p)!r}: case {name!r} seed {seed} {why}; regenerate "
+                                    "it with `edsr gate --update` (or restore it from git)",
+                                    field=str(p))
     return cases
+
+
+#: Stored keys whose values are numbers (NaN and +-inf included), and the integer counts.
+_NUMBERS = ("safety_robustness", "min_barrier", "t_end")
+_COUNTS = ("steps", "qp_solves", "qp_infeasible", "qp_failures")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _malformed(rec: Any) -> str | None:
+    """Why a stored outcome is not one :func:`stored` writes, or None."""
+    if not isinstance(rec, dict):
+        return f"is {type(rec).__name__}, not a record"
+    missing = [k for k in (*SUMMARY_KEYS, "safety_robustness", "properties") if k not in rec]
+    if missing:
+        return f"lacks {', '.join(missing)}"
+    for k in _NUMBERS:
+        if not _is_number(rec[k]):
+            return f"has {k}={rec[k]!r}, not a number"
+    for k in _COUNTS:
+        if not isinstance(rec[k], int) or isinstance(rec[k], bool):
+            return f"has {k}={rec[k]!r}, not an integer"
+    if not isinstance(rec["completed"], bool) or not isinstance(rec["termination"], str):
+        return "has a completed that is no boolean or a termination that is no string"
+    props = rec["properties"]
+    if not isinstance(props, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get("held"), bool) and _is_number(
+                v.get("margin")) for v in props.values()):
+        return "has properties that are not {name: {held: bool, margin: number}}"
+    return None
 
 
 def write_baselines(path: str | os.PathLike[str], cases: dict[str, Any]) -> None:

@@ -87,3 +87,29 @@ def test_gate_workers_above_four_per_cpu_are_refused(tmp_path: Path,
     with pytest.raises(GateConfigError, match="at most 8") as info:
         load_config(cfg)
     assert info.value.field == "gate.workers"
+
+
+@pytest.mark.parametrize(("change", "needle"), [
+    (lambda r: r.pop("safety_robustness"), "lacks safety_robustness"),
+    (lambda r: r.pop("properties"), "lacks properties"),
+    (lambda r: r.update(safety_robustness="1.2"), "safety_robustness='1.2', not a number"),
+    (lambda r: r.update(steps=1.5), "steps=1.5, not an integer"),
+    (lambda r: r["properties"]["forward_invariance"].update(held="yes"),
+     "properties that are not"),
+])
+def test_a_malformed_baseline_record_is_exit_2_before_any_run(tmp_path: Path, change,  # type: ignore[no-untyped-def]
+                                                              needle: str) -> None:
+    """A record with a key deleted or of the wrong type was exit 3 (KeyError, TypeError)
+    after all the runs; the file is checked record by record when it is read."""
+    data = json.loads(Path(COMMITTED_BASELINES).read_text())
+    case = next(iter(data["cases"].values()))
+    change(next(iter(case["seeds"].values())))
+    base = tmp_path / "baselines.json"
+    base.write_text(json.dumps(data))
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text(f'[gate]\nroot = "{ROOT}"\nbaselines = "{base}"\n' + GOOD_CASE)
+    res = run("--config", str(cfg), "--json")
+    assert res.exit_code == 2, res.stdout
+    error = json.loads(res.stdout)["error"]
+    assert needle in error["message"] and error["field"] == str(base)
+    assert "simulating" not in res.stderr
