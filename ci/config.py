@@ -167,7 +167,7 @@ class GateConfig:
 def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     v = data.get(key, {})
     if not isinstance(v, dict):
-        raise GateConfigError(f"{src}: [{key}] must be a table, got {key}={v!r}")
+        raise GateConfigError(f"{src}: [{key}] must be a table, got {key}={v!r}", field=key)
     return v
 
 
@@ -213,7 +213,9 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
                               f"strings, got overrides={overrides!r}")
     description = raw.get("description", "")
     if not isinstance(description, str):
-        raise GateConfigError(f"{src}: {where} description must be a string")
+        raise GateConfigError(f"{src}: {where} description must be a string, got "
+                              f"description={description!r}; quote it",
+                              field=f"case.{name}.description")
     looks_like_path = scenario.endswith(".toml") or "/" in scenario
     target = str(_resolve(root, scenario)) if looks_like_path else scenario
     try:

@@ -61,6 +61,7 @@ def emit_error(code: int, message: str, field: str | None) -> None:
 #: "--budget", "'run.mcap' is truncated", "builder='x'", "unknown key 'dimz'", and last the
 #: file: "(in space.toml)".
 _FIELD_PATTERNS = (
+    re.compile(r"unexpected extra arguments? \((?P<f>[^)]+)\)"),  # click's: the argument
     re.compile(r"--set key '(?P<f>[^']+)'"),  # before "[attack] has no field": the key given
     re.compile(r"\[(?P<f>[\w.]+)\] has no field '(?P<g>[^']+)'"),  # -> "section.name"
     re.compile(r"\[(?P<f>[\w.]+\] \w+)"),

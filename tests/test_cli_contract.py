@@ -463,3 +463,11 @@ def test_a_run_matplotlib_cannot_draw_is_exit_2_naming_the_figure(tmp_path: Path
     assert res.exit_code == 2, res.output
     err = json.loads(res.stdout)["error"]
     assert err["message"].startswith("fig02_edsr_snapshots.png cannot be drawn"), err
+
+
+def test_an_extra_argument_is_named_as_the_field() -> None:
+    """click's "Got unexpected extra argument (x)" was bad input with field null, which the
+    contract keeps for internal errors."""
+    res = cli("replay", "a.mcap", "b.mcap", "--json")
+    assert res.exit_code == 2
+    assert json.loads(res.stdout)["error"]["field"] == "b.mcap"

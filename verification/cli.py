@@ -82,7 +82,8 @@ def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...],
     from .expected import EXPECTED
 
     try:
-        claims = [claim_named(n) for n in names] if names else list(CLAIMS)
+        # a claim named twice is decided once (it was listed twice)
+        claims = [claim_named(n) for n in dict.fromkeys(names)] if names else list(CLAIMS)
     except EdsrError as exc:
         raise click.UsageError(f"--claim: {exc}") from None
     if backends:

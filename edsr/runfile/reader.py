@@ -377,8 +377,9 @@ def decode(p: str, sc: Scan, *, allow_partial: bool) -> RunFile:
     partial = outcome is None
     if partial and not allow_partial:
         raise RunFileError(f"{p!r} holds only part of a run ({sc.last_good()}, no /outcome "
-                           "record): it was salvaged from a damaged file; pass "
-                           "allow_partial=True to read the prefix")
+                           "record): it was salvaged from a damaged file; read the prefix "
+                           "with `edsr audit --partial` (allow_partial=True in Python; "
+                           "`edsr replay` reads it as it is)")
     try:
         traj = _rebuild(ver.scenario, run["controller"], int(run["seed"]), records, outcome)
     except (ValueError, KeyError, TypeError) as exc:
