@@ -89,8 +89,10 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario) -> dict
     be outside at both grid points and inside between them (a run called safe while A drove
     through H). With positions and speed linear across the step, ``b_ij v_i^2 = dx^2 / a^2 +
     dy^2 / b^2 - v_i^2`` is a quadratic in the step's fraction s; where its minimum over
-    (0, 1) is negative while both ends are >= 0, the end nearer that minimum gets the barrier's
-    value there (< 0). Nothing else changes: a grid that sees the ellipse keeps its values."""
+    (0, 1) is negative while both ends are >= 0, the step's end gets the barrier's value there
+    (< 0): never the first grid point, so that x(t0)'s barriers stay x(t0)'s (a crossing in the
+    first step, marked at t0, made forward invariance vacuous: "initial state outside the safe
+    set"). Nothing else changes: a grid that sees the ellipse keeps its values."""
     if x.ndim != 3 or x.shape[0] < 2:
         return bars
     cav = scenario.cav
@@ -116,7 +118,7 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario) -> dict
         if not len(hit):
             continue
         marked = b.copy()
-        at = hit + (s[hit] >= 0.5)
+        at = hit + 1  # the step's end: the initial state stays the initial state
         marked[at] = np.minimum(marked[at], low[hit])
         out[f"{i}-{j}"] = marked
     return out

@@ -377,20 +377,26 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
     sc = traj.scenario.trigger
     w = np.asarray(sc.w, dtype=float) * (1.0 + rtol)
     nu = np.asarray(sc.nu, dtype=float) * (1.0 + rtol)
-    wd, nud = np.where(w > 0, w, 1.0), np.where(nu > 0, nu, 1.0)
     labels = ("x", "y", "theta", "v")
+
+    def ratio(e: np.ndarray, bound: np.ndarray) -> np.ndarray:
+        """1 - |e_j| / bound_j; a bound of 0 promises e_j = 0 exactly (1 where it is, -inf
+        where not: a zero bound divided by 1 instead made the check |e_j| <= 1)."""
+        a = np.abs(e)
+        return np.where(bound > 0, 1.0 - a / np.where(bound > 0, bound, 1.0),
+                        np.where(a == 0, 1.0, -np.inf))
+
     checks: list[tuple[str, np.ndarray, np.ndarray]] = []  # (where, times, ratios (n, 8))
     with np.errstate(all="ignore"):
         on = traj.t >= t_from_s
-        grid = np.concatenate([1.0 - np.abs(traj.e[on]) / wd,
-                               1.0 - np.abs(traj.e_dot[on]) / nud], axis=1)
+        grid = np.concatenate([ratio(traj.e[on], w), ratio(traj.e_dot[on], nu)], axis=1)
         if on.any():
             checks.append(("between samples", traj.t[on], grid))
         sel = np.ones(traj.steps, dtype=bool) if include_event_samples else ~traj.triggered
         sel &= traj.sample_t >= t_from_s
         if sel.any():
-            pre = np.concatenate([1.0 - np.abs(traj.e_pre[sel]) / wd,
-                                  1.0 - np.abs(traj.e_dot_pre[sel]) / nud], axis=1)
+            pre = np.concatenate([ratio(traj.e_pre[sel], w), ratio(traj.e_dot_pre[sel], nu)],
+                                 axis=1)
             checks.append(("at a sample", traj.sample_t[sel], pre))
     best: tuple[float, float, str, int] | None = None  # (margin, t, where, component)
     first_t: float | None = None

@@ -167,7 +167,7 @@ class Trajectory:
 
     def barriers(self) -> dict[str, np.ndarray]:
         """Every barrier of eq2-eq4 on the grid (name -> (N,)), with an eq4 ellipse crossed
-        between two grid points marked at the nearer one (:func:`edsr.barriers.with_crossings`).
+        between two grid points marked at the later one (:func:`edsr.barriers.with_crossings`).
         A speed that underflows makes eq4 inf or NaN (0/0): that is the value, and the verdict
         says not safe, so numpy is not asked to warn about it."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):

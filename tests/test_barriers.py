@@ -64,7 +64,7 @@ def test_ellipse_gradient_matches_finite_differences(rng):
 def test_an_ellipse_crossed_between_two_grid_points_is_marked() -> None:
     """A vehicle that moves further in one step than the ellipse is long is outside it at both
     grid points: the grid's barrier missed the pass (A drove through H, exit 0). The crossing
-    is marked at the grid point nearer it, and a pass the grid sees is left as it is."""
+    is marked at the step's end (never at t0), and a pass the grid sees is left as it is."""
     import numpy as np
 
     from edsr.barriers import VEHICLE_INDEX, all_barriers, with_crossings
@@ -103,3 +103,22 @@ def test_a_run_that_drives_through_a_vehicle_between_grid_points_is_unsafe() -> 
             "sim.stop_on_completion=false", f"sim.kernel={kernel}"])
         out = summary(simulate(sc, "edsr_repaired", seed=0))
         assert out["min_barrier_by_pair"]["A-H"] < 0 and "A-H" in out["unsafe_intervals"]
+
+
+def test_a_crossing_in_the_first_step_does_not_make_forward_invariance_vacuous() -> None:
+    """A crossing inside the first step, marked at t0, made the safe initial state look
+    unsafe, so forward invariance passed "vacuously" on a run in which U drove through B
+    (edsr simulate said min_barrier -1610.6, exit 1). The step's end is marked instead."""
+    from edsr.barriers import all_barriers
+    from edsr.properties import forward_invariance
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    sc = load_scenario("paper_drivable", ["cav.ellipse_a=[1e-4,1e-4]", "cav.ellipse_b=[1e-4,1e-4]",
+                                          "vehicles.U=[20.003,0.0,0.0,18.0]",
+                                          "qp.on_infeasible='hold'"])
+    traj = simulate(sc, "baseline", seed=0)
+    assert all_barriers(traj.x[:1], sc)["B-U"][0] >= 0  # x(t0) is in the safe set
+    assert traj.barriers()["B-U"][0] == all_barriers(traj.x[:1], sc)["B-U"][0]
+    res = forward_invariance(traj)
+    assert not res.held and not res.vacuous and res.margin < 0

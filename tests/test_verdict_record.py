@@ -150,3 +150,20 @@ def test_a_trajectory_holds_a_termination_member(short_run) -> None:
     assert moved.termination is Termination.STOPPED
     with pytest.raises(ValueError, match="bogus"):
         dataclasses.replace(short_run, termination="bogus")
+
+
+@pytest.mark.parametrize("override", ["trigger.nu=[1.5, 3.0, 0.0, 4.8]",
+                                      "trigger.w=[0.0, 0.2, 0.1, 1.0]"])
+def test_a_zero_trigger_bound_promises_zero(override: str) -> None:
+    """A component whose bound w_j or nu_j is 0 was divided by 1 instead, so the check was
+    |e_j| <= 1 and passed (|e_dot_theta| reached 1.6e-3 against nu_theta = 0); eq21 fires at
+    every sample there, treating 0 as a bound. Now |e_j| > 0 against 0 is a violation."""
+    from edsr.controllers.repaired import REPAIR
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("paper_drivable", [*REPAIR, override]), "edsr", seed=0)
+    res = trigger_promise(traj)
+    assert not res.held and res.margin == -math.inf
+    ok = simulate(load_scenario("paper_drivable", list(REPAIR)), "edsr", seed=0)
+    assert trigger_promise(ok).held  # the control: the repair's own bounds hold
