@@ -93,7 +93,11 @@ def signals(traj: Trajectory) -> dict[str, np.ndarray]:
         for j, (s, _) in enumerate(_STATE):
             out[f"{s}_{v}"] = traj.x[:, i, j]
     K = len(traj.sample_t)
-    k_of_n = np.clip(np.searchsorted(traj.sample_t, traj.t, side="right") - 1, 0, max(K - 1, 0))
+    # grid row n lies in sample n // M (M integration steps per sample): by index, not by
+    # comparing float times, which put rows 150, 300, 600, ... in the previous sample
+    # (sample_t[3] = 0.15000000000000002 > t[150] = 0.15)
+    rows = np.arange(len(traj.t))
+    k_of_n = np.clip(rows // traj.scenario.sim.inner_steps, 0, max(K - 1, 0))
 
     def held(a: np.ndarray, i: int) -> np.ndarray:
         return a[k_of_n, i] if K else np.zeros_like(traj.t)
@@ -277,7 +281,7 @@ class StlSpec:
     def parts(self, traj: Trajectory) -> tuple[float, ...]:
         """Robustness at t = 0 of each top-level conjunct on ``traj``'s grid."""
         sig = signals(traj)
-        dt = _grid_step(traj.t)
+        dt = traj.scenario.sim.inner_dt_s  # the grid's step, also for a run of one point
         return tuple(float(_eval(node, sig, dt)[0]) for node, _ in _parse(self.text))
 
     def robustness(self, traj: Trajectory) -> float:
@@ -301,12 +305,6 @@ def parse_stl(text: str) -> StlSpec:
         raise InvalidCampaign("--spec must be a non-empty STL formula, e.g. "
                               "\"always(b_B_H >= 0)\"")
     return StlSpec(text)
-
-
-def _grid_step(t: np.ndarray) -> float:
-    if len(t) < 2:
-        return 1.0
-    return float(np.median(np.diff(t)))
 
 
 # -- evaluation (rtamt's discrete-time semantics, vectorised) -----------------------------------

@@ -53,7 +53,9 @@ def test_uub_equals_its_stl_form_on_recorded_runs(runs: list, bound: float,  # t
     spec = parse_stl(_uub_stl(bound, t_settle))
     for traj in runs:
         ref = uub_margin(traj, bound=bound, t_settle=t_settle)
-        assert spec.robustness(traj) == pytest.approx(ref, rel=0, abs=1e-12) or ref == math.inf
+        # a vacuous uub (+inf: the run ended before t_settle) is +inf in STL too (it was
+        # skipped, and hid a run of one grid point read at t = 0)
+        assert spec.robustness(traj) == pytest.approx(ref, rel=0, abs=1e-12)
 
 
 FORMULAS = [
@@ -236,3 +238,35 @@ def test_a_deadline_requirement_sets_the_horizon_it_needs() -> None:
     both = make_objective("feasible", space=space, scenario=safe, controller="edsr", stl=spec)
     assert both.scenario_for(point) == space.scenario_at(point, safe)
     assert both.parts(point, seed=0)[-1] == math.inf
+
+
+def test_a_run_of_one_grid_point_has_no_samples_in_a_later_window() -> None:
+    """A run that ends at t = 0 (the baseline on `unsafe`) has one grid point, for which the
+    grid step was taken as 1 s: always[0.2:1.5] read the t = 0 sample (-0.83, a false
+    counterexample, exit 1) where the window holds nothing (+inf), and uub's STL form gave
+    -4 where uub is vacuous (+inf)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("unsafe"), "baseline", seed=0)
+    assert len(traj.t) == 1
+    assert parse_stl("always[0.2:1.5](b_B_H >= 0)").robustness(traj) == math.inf
+    assert parse_stl("eventually[0.3:1](v_A >= 100)").robustness(traj) == -math.inf
+    uub = parse_stl("always[0.3:1000]((abs(eps_A) <= 1) and (abs(eps_B) <= 1))")
+    assert uub.robustness(traj) == uub_margin(traj, bound=1.0, t_settle=0.3) == math.inf
+
+
+def test_held_inputs_belong_to_the_sample_whose_rows_they_are() -> None:
+    """Grid row n holds sample n // M's input. Found by comparing float times, rows 150, 300,
+    600, ... (where k * 0.05 rounds above n * 0.001) got the previous sample's: on this run
+    always[0:0.15](u_s_A >= 0.33) passed (0.0197) where u_s_A[3] falsifies it (-0.0251)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("paper_drivable"), "baseline", seed=1)
+    m = traj.scenario.sim.inner_steps
+    sig = signals(traj)
+    k = np.minimum(np.arange(len(traj.t)) // m, len(traj.sample_t) - 1)
+    assert (sig["u_s_A"] == traj.u_s[k, 0]).all() and (sig["phi_H"] == traj.xi_h[k, 1]).all()
+    got = parse_stl("always[0:0.15](u_s_A >= 0.33)").robustness(traj)
+    assert got == pytest.approx(float(traj.u_s[:4, 0].min()) - 0.33)
