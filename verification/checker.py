@@ -17,6 +17,7 @@ Verdicts (:class:`~verification.status.Status`):
 
 from __future__ import annotations
 
+import decimal
 import math
 import time
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ from .certificates import (
 )
 from .errors import MalformedCertificate
 from .poly import Monomial, Poly, mono_mul, product
-from .precision import DIGITS, decimal_backend, decimal_tolerance
+from .precision import DIGITS, decimal_backend, decimal_context, decimal_tolerance
 from .spec import Claim
 from .status import Status
 
@@ -58,9 +59,19 @@ class CheckResult:
 
 
 def _float_residual(target: Poly, pieces: dict[Monomial, float]) -> float:
+    """The largest coefficient of target - pieces; NaN if any is NaN (``max`` would skip a
+    NaN that is not first: a NaN multiplier gave a residual of 0)."""
     keys = set(pieces) | {m for m, _ in target.terms}
-    return max((abs(float(target.coefficient(m)) - pieces.get(m, 0.0)) for m in keys),
-               default=0.0)
+    diffs = [abs(float(target.coefficient(m)) - pieces.get(m, 0.0)) for m in keys]
+    return float(np.max(diffs)) if diffs else 0.0
+
+
+def _inequality(claim: Claim, kind: str) -> None:
+    """An LP or SOS certificate proves target >= 0 only (an SOS target was taken as proof
+    that an equality claim's target is identically zero)."""
+    if claim.relation != ">=":
+        raise MalformedCertificate(f"claim {claim.name} is an identity ({claim.relation}); a "
+                                   f"{kind} certificate proves an inequality (>= 0) only")
 
 
 def _add_float(acc: dict[Monomial, float], poly: Poly, scale: float) -> None:
@@ -94,6 +105,7 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
              eig_tol: float = EIG_TOL) -> CheckResult:
     """target == sum_j lambda_j prod g_i exactly, with every lambda_j >= 0 exactly."""
     t0 = time.perf_counter()
+    _inequality(claim, "Handelman (LP)")
     _check_indices(claim, cert.products)
     if not (len(cert.products) == len(cert.multipliers) == len(cert.float_multipliers)):
         raise MalformedCertificate(f"certificate for {claim.name}: products, multipliers and "
@@ -111,7 +123,7 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
     for lam_f, pr in zip(cert.float_multipliers, prods, strict=True):
         _add_float(acc, pr, float(lam_f))
     resid = _float_residual(claim.target, acc)
-    min_lam = min(cert.float_multipliers, default=0.0)
+    min_lam = float(np.min(cert.float_multipliers)) if cert.float_multipliers else 0.0
     if exact_ok:
         status, msg = Status.VERIFIED, (f"exact Handelman identity with "
                                         f"{sum(1 for x in cert.multipliers if x)} products")
@@ -122,6 +134,13 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
                                             f"{resid:.3g}, min multiplier {min_lam:.3g}")
     return CheckResult(status=status, exact=exact_ok, residual=resid, min_eig=None,
                        check_s=time.perf_counter() - t0, message=msg)
+
+
+def _monomial(m: object) -> bool:
+    """A tuple of (variable name, positive int power) pairs (the empty tuple is 1)."""
+    return isinstance(m, tuple) and all(
+        isinstance(f, tuple) and len(f) == 2 and isinstance(f[0], str)
+        and type(f[1]) is int and f[1] > 0 for f in m)
 
 
 def _gram_poly(basis: tuple[Monomial, ...], gram: tuple[tuple[Fraction, ...], ...]) -> Poly:
@@ -141,8 +160,14 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
     from .exact import is_psd
 
     t0 = time.perf_counter()
+    _inequality(claim, "SOS")
     n = len(claim.hypotheses)
     for blk in cert.blocks:
+        bad = [m for m in blk.basis if not _monomial(m)]
+        if bad:  # (k^(1/2))^2 = k made a false claim "verified" exactly
+            raise MalformedCertificate(f"SOS block for {claim.name}: basis monomial {bad[0]!r} "
+                                       "is not a product of variables to positive integer "
+                                       "powers")
         if blk.hypothesis < -1 or blk.hypothesis >= n:
             raise MalformedCertificate(f"SOS block for {claim.name} names hypothesis "
                                        f"{blk.hypothesis}, the claim has {n}")
@@ -165,7 +190,9 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
     for blk in cert.blocks:
         mult = Poly.const(1) if blk.hypothesis < 0 else claim.hypotheses[blk.hypothesis].poly
         fg = np.asarray(blk.float_gram, dtype=float)
-        if fg.size:
+        if fg.size and not np.isfinite(fg).all():
+            min_eig = math.nan  # and it stays NaN: min(nan, x) is nan, never a pass
+        elif fg.size and not math.isnan(min_eig):
             min_eig = min(min_eig, float(np.linalg.eigvalsh((fg + fg.T) / 2).min()))
         for a, ma in enumerate(blk.basis):
             for b, mb in enumerate(blk.basis):
@@ -176,7 +203,7 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
     resid = _float_residual(claim.target, acc)
     if exact_ok:
         status, msg = Status.VERIFIED, "exact Putinar identity, Gram matrices PSD by exact LDL^T"
-    elif resid <= residual_tol and min_eig >= -eig_tol:
+    elif math.isfinite(resid) and resid <= residual_tol and min_eig >= -eig_tol:
         status, msg = Status.NUMERICALLY_CERTIFIED, (f"exact check failed; float residual "
                                                      f"{resid:.2g}, min eigenvalue {min_eig:.2g}")
     else:
@@ -206,9 +233,12 @@ def check_point_refutation(claim: Claim, ref: PointRefutation, *,
         raise MalformedCertificate("refuting points must have Fraction coordinates")
     m = decimal_backend(digits)
     tol = decimal_tolerance(digits)
-    x = {k: m.num(val) for k, val in point.items()}
-    margins = {h.name: h.margin(x, m) for h in claim.original_hypotheses}
-    target = claim.original_target.margin(x, m)
+    # every + - * / at ``digits`` too: in the default 28-digit context a hypothesis margin of
+    # -1e-50 came out +1e-40 and a true claim was "refuted"
+    with decimal.localcontext(decimal_context(digits)):
+        x = {k: m.num(val) for k, val in point.items()}
+        margins = {h.name: h.margin(x, m) for h in claim.original_hypotheses}
+        target = claim.original_target.margin(x, m)
     hyps_ok = all(mv > tol for mv in margins.values())
     viol = target < -tol
     detail: dict[str, object] = {
@@ -280,8 +310,9 @@ def check_pulse_refutation(claim: Claim, ref: PulseTrajectoryRefutation) -> Chec
         rho = al * _pulse_integral(ref, tk)
         if rho != al * (2 * h * d * kk + h * d / 2):
             problems.append(f"integral mismatch at k={kk}")
-        viol = m.num(h) * m.num(abs(ref.eta)) * m.exp(m.num(kap * tk)) - m.num(h) * m.exp(
-            m.num(rho))
+        with decimal.localcontext(decimal_context()):  # the arithmetic between m's operations
+            viol = m.num(h) * m.num(abs(ref.eta)) * m.exp(m.num(kap * tk)) - m.num(h) * m.exp(
+                m.num(rho))
         if not viol > tol:
             problems.append(f"no violation at k={kk}")
         samples.append({"t": float(tk), "eps": float(h), "rho_hat": float(rho),

@@ -33,9 +33,17 @@ class Num:
 FLOAT = Num(name="float", num=float, exp=math.exp, sqrt=math.sqrt, abs=abs, log=math.log)
 
 
+def decimal_context(digits: int = DIGITS) -> decimal.Context:
+    """The context of :func:`decimal_backend`: a verdict computed with it must also do its
+    ``+ - * /`` in it (``with decimal.localcontext(decimal_context(d))``): the backend rounds
+    only its own operations, and the thread's default context has 28 digits."""
+    return decimal.Context(prec=digits, Emax=10**6, Emin=-(10**6))
+
+
 def decimal_backend(digits: int = DIGITS) -> Num:
-    """A :class:`Num` over :class:`decimal.Decimal` with ``digits`` significant digits."""
-    ctx = decimal.Context(prec=digits, Emax=10**6, Emin=-(10**6))
+    """A :class:`Num` over :class:`decimal.Decimal` with ``digits`` significant digits (see
+    :func:`decimal_context` for the arithmetic between its operations)."""
+    ctx = decimal_context(digits)
 
     def num(x: Any) -> decimal.Decimal:
         if isinstance(x, decimal.Decimal):
