@@ -180,3 +180,24 @@ def test_a_run_written_whole_is_chunked_the_same(tmp_path: Path) -> None:
     assert_same_trajectory(load_run(whole).trajectory, traj)
     chunks = [salvage(p, tmp_path / f"{p.stem}.copy.mcap").chunks for p in (streamed, whole)]
     assert chunks[0] == chunks[1] >= 4
+
+
+def test_barriers_channel_shows_a_crossing_at_a_window_boundary(tmp_path: Path) -> None:
+    """The recorder writes the run in windows as it goes, and /barriers took each window's
+    barriers alone: a crossing in the step into a window's first row (here row 50, t=0.05 s)
+    was lost, and the plot showed 1.66 where the run had -1 (/outcome said UNSAFE)."""
+    from edsr.simulator import simulate
+    from edsr.trajectory import summary
+
+    sc = load_scenario("safe", [
+        "cav.ellipse_a=[0.00005,0.00005]", "cav.ellipse_b=[0.1,0.1]", "attack.kind='none'",
+        "hdv.policy='constant'", "hdv.disturbance_hold='zero'", "qp.on_infeasible='hold'",
+        "vehicles.A=[50.0,4.0,0.0,29.0]", "vehicles.H=[49.703,4.0,0.0,35.0]"])
+    path = tmp_path / "x.mcap"
+    traj = simulate(sc, "edsr", seed=0, recorder=McapRecorder(path))
+    assert summary(traj)["unsafe_intervals"] == {"A-H": [[0.05, 0.05]]}
+    with open(path, "rb") as f:
+        shown = [json.loads(m.data) for _, ch, m in make_reader(f).iter_messages()
+                 if ch.topic == "/barriers"]
+    at = min(shown, key=lambda r: abs(r["t_s"] - 0.05))
+    assert abs(at["t_s"] - 0.05) < 1e-9 and at["min"] < 0 and at["b_A_H"] < 0, at
