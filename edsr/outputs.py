@@ -60,7 +60,7 @@ def output_file(path: str | os.PathLike[str], option: str) -> Path:
     text = os.fspath(path)
     out = Path(text)
     parent = out.parent
-    if out.name in ("", ".", "..") or text.endswith((os.sep, "/")):
+    if _no_file_name(text):
         why = "has no file name; give the path of a file to write"
     elif out.is_dir():
         why = "is a directory; give the path of a file to write"
@@ -76,6 +76,11 @@ def output_file(path: str | os.PathLike[str], option: str) -> Path:
     else:
         return out
     raise OutputPathError(f"{option} {text!r}: {why}", field=option)
+
+
+def _no_file_name(text: str) -> bool:
+    """``text`` names no file: empty, ``.``, ``..``, or ending in a separator."""
+    return Path(text).name in ("", ".", "..") or text.endswith((os.sep, "/"))
 
 
 def temporary_beside(path: str | os.PathLike[str]) -> tuple[int, Path]:
@@ -95,7 +100,7 @@ def temporary_beside(path: str | os.PathLike[str]) -> tuple[int, Path]:
     """
     text = os.fspath(path)
     target = Path(text)
-    if target.name in ("", ".", "..") or text.endswith((os.sep, "/")):
+    if _no_file_name(text):
         raise OutputPathError(f"{text!r} has no file name; give the path of a file to write")
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(
         os, "O_CLOEXEC", 0)
