@@ -80,7 +80,8 @@ def barrier_names() -> tuple[str, ...]:
     return tuple(names)
 
 
-def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario) -> dict[str, Array]:
+def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario, *,
+                   before: Array | None = None) -> dict[str, Array]:
     """``bars`` (of :func:`all_barriers` on a run's grid ``x``, ``(N, 4, 4)``) with every eq4
     ellipse that a vehicle crosses between two grid points marked where it happens.
 
@@ -92,7 +93,15 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario) -> dict
     (0, 1) is negative while both ends are >= 0, the step's end gets the barrier's value there
     (< 0): never the first grid point, so that x(t0)'s barriers stay x(t0)'s (a crossing in the
     first step, marked at t0, made forward invariance vacuous: "initial state outside the safe
-    set"). Nothing else changes: a grid that sees the ellipse keeps its values."""
+    set"). Nothing else changes: a grid that sees the ellipse keeps its values.
+
+    ``before``: the grid row just before ``x`` (``(4, 4)``), when ``x`` is a window of a run
+    (the recorder's): the step from it into ``x[0]`` is checked too."""
+    if before is not None and x.ndim == 3 and len(x):
+        first = all_barriers(before[None], scenario)
+        joined = with_crossings({k: np.concatenate([first[k], v]) for k, v in bars.items()},
+                                np.concatenate([before[None], x]), scenario)
+        return {k: v[1:] for k, v in joined.items()}
     if x.ndim != 3 or x.shape[0] < 2:
         return bars
     cav = scenario.cav

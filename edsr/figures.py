@@ -9,6 +9,7 @@ paper's.
 
 from __future__ import annotations
 
+import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -45,12 +46,8 @@ def drawable(what: str) -> Iterator[None]:
         with np.errstate(over="ignore", invalid="ignore"):  # matplotlib's own overflow noise
             yield
     except (ValueError, OverflowError) as exc:
-        tb = exc.__traceback__
-        frames = []
-        while tb is not None:
-            frames.append(tb.tb_frame.f_code.co_filename)
-            tb = tb.tb_next
-        if not any("/matplotlib/" in f.replace("\\", "/") for f in frames):
+        frames = traceback.extract_tb(exc.__traceback__)
+        if not any("/matplotlib/" in f.filename.replace("\\", "/") for f in frames):
             raise
         raise FigureError(f"{what} cannot be drawn: matplotlib refused the run's values "
                           f"({exc}); values near the float limit (a position, "

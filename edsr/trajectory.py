@@ -165,14 +165,16 @@ class Trajectory:
         return sum(1 for s in self.qp_status if s not in ("held", "optimal",
                                                           "optimal_inaccurate"))
 
-    def barriers(self) -> dict[str, np.ndarray]:
+    def barriers(self, *, before: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Every barrier of eq2-eq4 on the grid (name -> (N,)), with an eq4 ellipse crossed
         between two grid points marked at the later one (:func:`edsr.barriers.with_crossings`).
         A speed that underflows makes eq4 inf or NaN (0/0): that is the value, and the verdict
-        says not safe, so numpy is not asked to warn about it."""
+        says not safe, so numpy is not asked to warn about it. ``before``: the grid row before
+        this one's first, when this is a window of a run (the recorder's)."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             bars = all_barriers(self.x, self.scenario)
-        return with_crossings(bars, self.x, self.scenario)  # a pass between two grid points
+        # a pass between two grid points
+        return with_crossings(bars, self.x, self.scenario, before=before)
 
 
 def min_barrier(bars: dict[str, np.ndarray]) -> float:

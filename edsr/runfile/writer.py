@@ -25,7 +25,7 @@ from typing import IO, Any
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from ..barriers import all_barriers, barrier_names, with_crossings
+from ..barriers import barrier_names
 from ..errors import OutputPathError, RunFileError
 from ..outputs import temporary_beside
 from ..trajectory import GRID_SIGNALS, SAMPLE_LABELS, SAMPLE_SIGNALS, Trajectory, signal_width
@@ -333,15 +333,10 @@ class _Display:
         # only the shown grid points are converted to Python floats (one in ``stride``)
         self.idx = idx = np.flatnonzero(self.shown)
         self.k_of_n = np.minimum(idx // M, max(K - 1, 0))
-        bars = part.barriers()
-        if out.last_state is not None and N:
-            # the step from the previous window's last row into this one's first: a crossing
-            # inside it (edsr.barriers.with_crossings) is marked at this window's row 0, which
-            # a window alone cannot see (/barriers showed 1.66 where the run had -1)
-            pair = np.stack([out.last_state, part.x[0]])
-            joined = with_crossings(all_barriers(pair, part.scenario), pair, part.scenario)
-            bars = {k: np.concatenate([[min(v[0], joined[k][1])], v[1:]])
-                    for k, v in bars.items()}
+        # with the previous window's last row: a crossing in the step into this window's first
+        # row is marked there, which a window alone cannot see (/barriers showed 1.66 where
+        # the run had -1)
+        bars = part.barriers(before=out.last_state)
         if N:
             out.last_state = part.x[-1].copy()
         self.bar_rows = {barrier_field(k): v[idx].tolist() for k, v in bars.items()}

@@ -320,8 +320,7 @@ def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: n
         return None
     Xr, Z = X[rows], A[np.ix_(rows, np.asarray(live, dtype=np.intp))]
     dist = np.sqrt((_gaps(Xr, Xr, periodic) ** 2).sum(axis=2))
-    margin = np.maximum(np.minimum(Z[:, None, :], Z[None, :, :]), 1e-3)
-    jump = (np.abs(Z[:, None, :] - Z[None, :, :]) / margin).max(axis=2)
+    jump = _relative_jump(Z[:, None, :], Z[None, :, :]).max(axis=2)
     score = np.where((dist > dmin) & (jump >= BOUNDARY_JUMP),
                      jump / np.maximum(dist, 1e-300), -1.0)
     index = {int(r): t for t, r in enumerate(rows)}
@@ -333,8 +332,7 @@ def boundary_midpoint(X: np.ndarray, A: np.ndarray, live: list[int], periodic: n
         if score[a, b] <= 0:
             return None
         bisected.add((int(rows[a]), int(rows[b])))
-        step = Xr[b] - Xr[a]
-        step = np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
+        step = _step(Xr[a], Xr[b], periodic)
         mid = np.where(periodic, np.mod(Xr[a] + 0.5 * step, 1.0), Xr[a] + 0.5 * step)
         if len(_unseen(mid[None, :], X, periodic, tolerance=dmin / 2)):
             if resolved is not None and dist[a, b] < SWITCH_NEAR:
@@ -361,20 +359,16 @@ def switch_point(X: np.ndarray, A: np.ndarray, live: list[int],
     from .surrogate import ARD_FIT_POINTS, fit_lengths, modelled
 
     ends = np.asarray(resolved, dtype=np.intp)
-    d = np.abs(X[ends[:, 0]] - X[ends[:, 1]])
-    d = np.where(periodic, np.minimum(d, 1.0 - d), d)  # as _gaps, row by row
+    d = _wrap(np.abs(X[ends[:, 0]] - X[ends[:, 1]]), periodic)
     i, j = resolved[int(np.argmin((d ** 2).sum(axis=1)))]  # the best-located jump (first of ties)
     lo, hi = (i, j) if A[i].min() <= A[j].min() else (j, i)
     cols = np.asarray(live, dtype=np.intp)
-    margin = np.maximum(np.minimum(A[i, cols], A[j, cols]), 1e-3)
-    k = int(cols[np.argmax(np.abs(A[i, cols] - A[j, cols]) / margin)])
+    k = int(cols[np.argmax(_relative_jump(A[i, cols], A[j, cols]))])
     lengths[k] = fit_lengths(*modelled(X, A[:, k], ARD_FIT_POINTS), periodic, lengths.get(k))
     keep = lengths[k] < SWITCH_LENGTH
     if not keep.any():
         keep = lengths[k] == lengths[k].min()
-    step = X[lo] - X[hi]
-    step = np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
-    step = np.where(keep, step, 0.0)
+    step = np.where(keep, _step(X[hi], X[lo], periodic), 0.0)
     norm = float(np.linalg.norm(step))
     point = rng.random((X.shape[1],))
     moved = X[lo] - step / 2 + (step / norm if norm > 0 else step) * width * rng.random()
@@ -388,11 +382,27 @@ def _part(parts: np.ndarray, k: int, m: int) -> np.ndarray:
     return parts.min(axis=1) if k == m else parts[:, k]
 
 
+def _wrap(d: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Per-coordinate distances ``d`` (in [0, 1]) the short way round where periodic."""
+    return np.where(periodic, np.minimum(d, 1.0 - d), d)
+
+
 def _gaps(P: np.ndarray, Q: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     """``|P_i - Q_j|`` per coordinate, ``(len(P), len(Q), dim)``, the short way round where
     periodic."""
-    d = np.abs(P[:, None, :] - Q[None, :, :])
-    return np.where(periodic, np.minimum(d, 1.0 - d), d)
+    return _wrap(np.abs(P[:, None, :] - Q[None, :, :]), periodic)
+
+
+def _step(a: np.ndarray, b: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """``b - a``, the short way round where periodic."""
+    step = b - a
+    return np.where(periodic & (np.abs(step) > 0.5), step - np.sign(step), step)
+
+
+def _relative_jump(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A part's jump between two points against the smaller of its two values (its margin to
+    falsification there, at least 1e-3): ``|a - b| / min(a, b)``, unitless."""
+    return np.abs(a - b) / np.maximum(np.minimum(a, b), 1e-3)
 
 
 def _unseen(cand: np.ndarray, X: np.ndarray, periodic: np.ndarray, *,
