@@ -145,7 +145,8 @@ class SearchSpace:
             try:
                 parse_stl(self.spec)
             except EdsrError as exc:
-                raise InvalidSpace(f"spec (in {src}): {exc}") from None
+                why = str(exc).removeprefix("--spec ")  # the file's key, not the flag
+                raise InvalidSpace(f"spec (in {src}): {why}") from None
         if self.overrides and not self.builder:
             unused = [n for n in self.names if n not in used]
             if unused:

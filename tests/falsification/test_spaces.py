@@ -87,6 +87,20 @@ b = {low = "-attack.eta_bar", high = 1.0, step = 0.5}
     assert space_from_dict(space.to_dict()).bind(paper) == space
 
 
+def test_the_docs_space_file_example_loads(tmp_path: Path, paper) -> None:
+    """docs/FALSIFICATION.md's example is a valid space file, its ``spec`` the campaign's (a
+    top-level key written after ``[dims]`` would be a dimension named ``spec``)."""
+    doc = (Path(__file__).parents[2] / "docs" / "FALSIFICATION.md").read_text()
+    text = doc.split("### Space file format (TOML)", 1)[1].split("```toml\n", 1)[1]
+    path = tmp_path / "example.toml"
+    path.write_text(text.split("```", 1)[0])
+    space = load_space_file(path).bind(paper, controller="edsr")
+    assert space.names == ("eta_A", "eta_B", "kappa", "ts", "phase", "onset")
+    assert space.spec == "always(v_max_A >= 0)"
+    scenario = space.scenario_at(space.from_unit([0.5] * 6), paper)
+    assert scenario.attack.kind == "sinusoid"
+
+
 BAD_FILES = [
     ("colour = 1\n[dims.a]\nlow = 0\nhigh = 1\n", "colour"),
     ("[dims.a]\nlow = 0\n", "high"),
@@ -100,6 +114,9 @@ BAD_FILES = [
     ("overrides = ['attack.eta={a}', 'attack.nope=1']\n[dims.a]\nlow = 0\nhigh = 1\n", "nope"),
     ("overrides = ['sim.ts_s={a}']\n[dims.a]\nlow = -9\nhigh = 1\n", "ts_s"),
     ("dims = 3\n", "dims"),
+    # the file's spec is its key, not the --spec flag (which the user did not give)
+    ("spec = 'always(b_B_H >= '\noverrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\n"
+     "high = 1\n", "spec (in bad.toml): 'always(b_B_H >= ' does not parse"),
     ("[dims.a\n", "not valid TOML"),
     # a denormal step: (high - low) / step overflows (found by tests/test_fuzz_cli.py)
     ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 2.5\nstep = 5e-324\n",
