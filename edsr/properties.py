@@ -349,12 +349,15 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
     """Between events, |e_j| <= w_j and |e_dot_j| <= nu_j (eq18), which eq21 is meant to ensure.
 
     Checked on every integration grid point (which includes the value right after each reset
-    and the value one step before each sample) and at the pre-reset values ``e_pre``,
-    ``e_dot_pre`` of every sample at which no event fired (if the bounds are exceeded there,
-    the trigger should have fired). At an event sample the pre-reset value is what the
-    trigger reacted to; for e it equals the left limit (already on the grid), for e_dot it also
-    contains the jump of the HDV's new input at t_k, which lasts no time before the reset.
-    ``include_event_samples=True`` counts those too (the strictest reading).
+    and the value one step before each sample), at the pre-reset value ``e_pre`` of every
+    sample and at ``e_dot_pre`` of every sample at which no event fired (if the bounds are
+    exceeded there, the trigger should have fired). ``e_pre`` at an event sample is e's left
+    limit at t_k (e is continuous; only the reset moves it), the end of the interval between
+    the events, which the grid does not hold (its last point there is one step earlier): until
+    2026-12-24 it was left out, and an e of 1.01 w_v just before each event passed at 0.99.
+    ``e_dot_pre`` at an event sample also contains the jump of the HDV's new input at t_k,
+    which lasts no time before the reset: ``include_event_samples=True`` counts it too (the
+    strictest reading).
 
     Parameters
     ----------
@@ -392,11 +395,12 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
         grid = np.concatenate([ratio(traj.e[on], w), ratio(traj.e_dot[on], nu)], axis=1)
         if on.any():
             checks.append(("between samples", traj.t[on], grid))
-        sel = np.ones(traj.steps, dtype=bool) if include_event_samples else ~traj.triggered
-        sel &= traj.sample_t >= t_from_s
-        if sel.any():
-            pre = np.concatenate([ratio(traj.e_pre[sel], w), ratio(traj.e_dot_pre[sel], nu)],
-                                 axis=1)
+        sel = traj.sample_t >= t_from_s
+        if sel.any():  # e_dot_pre of an event sample only when include_event_samples
+            dot = ratio(traj.e_dot_pre[sel], nu)
+            if not include_event_samples:
+                dot[traj.triggered[sel]] = 1.0
+            pre = np.concatenate([ratio(traj.e_pre[sel], w), dot], axis=1)
             checks.append(("at a sample", traj.sample_t[sel], pre))
     best: tuple[float, float, str, int] | None = None  # (margin, t, where, component)
     first_t: float | None = None

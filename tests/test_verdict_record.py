@@ -8,6 +8,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ci.gate import Check as GateCheck
@@ -167,3 +168,31 @@ def test_a_zero_trigger_bound_promises_zero(override: str) -> None:
     assert not res.held and res.margin == -math.inf
     ok = simulate(load_scenario("paper_drivable", list(REPAIR)), "edsr", seed=0)
     assert trigger_promise(ok).held  # the control: the repair's own bounds hold
+
+
+def test_eq18_holds_up_to_each_event_not_one_step_before_it(tmp_path) -> None:
+    """The grid's last point before an event is one step (1 ms) before it; e's left limit at the
+    event, ``e_pre``, ends the interval between the events. An HDV whose acceleration alternates
+    +-1 m/s^2 each Ts makes |e_v| reach 0.05 m/s at each event and 0.049 on the grid: against
+    w_v = 0.0495 the check passed at 0.99 x the bound (e_pre of event samples was left out)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    knots = [0.0] + [round(0.04 + 0.05 * k, 2) for k in range(79)]
+    u = [1.0 if k % 2 == 0 else -1.0 for k in range(80)]
+    path = tmp_path / "alternating.toml"
+    path.write_text(
+        f'[hdv]\npolicy = "scripted"\ndisturbance_hold = "zero"\nscript_knots_s = {knots}\n'
+        f'script_u = {u}\nscript_phi = {[0.0] * 80}\n[estimator]\nheading_model = "zero"\n'
+        '[attack]\nkind = "none"\n[sim]\nt_final_s = 4.0\nstop_on_completion = false\n'
+        '[vehicles]\nA = [50.0, 4.0, 0.0, 30.0]\nB = [20.0, 0.0, 0.0, 30.0]\n'
+        'H = [-40.0, 4.0, 0.0, 30.0]\nU = [200.0, 0.0, 0.0, 30.0]\n'
+        '[trigger]\nw = [0.2, 0.1, 0.1, 0.0495]\nnu = [0.5, 0.2, 0.1, 2.5]\n')
+    traj = simulate(load_scenario(str(path)), "edsr", seed=0)
+    on_grid = np.abs(traj.e[:, 3]).max()
+    at_events = np.abs(traj.e_pre[traj.triggered, 3]).max()
+    assert on_grid < 0.0495 < at_events  # the case: only the left limits exceed w_v
+    res = trigger_promise(traj)
+    assert not res.held and res.margin < 0 and "e_v" in res.detail
+    wide = load_scenario(str(path), ["trigger.w=[0.2, 0.1, 0.1, 0.06]"])
+    assert trigger_promise(simulate(wide, "edsr", seed=0)).held  # the control

@@ -143,7 +143,7 @@ def _audit_table(report: AuditReport, path: str) -> None:
               help="Bound on the speed-CLF slack for the proof condition slack_bound "
                    "(default c3 alpha_u / (4 p), 0.25 for the paper).")
 @click.option("--strict-eq18", is_flag=True,
-              help="Also require eq18 at the pre-reset values of event samples.")
+              help="Also require |e_dot| <= nu at the pre-reset values of event samples.")
 @click.option("--partial", is_flag=True,
               help="Accept a salvaged file holding only a prefix of a run.")
 @guarded

@@ -150,13 +150,21 @@ def test_eq18_between_samples_is_checked_on_the_grid(clean):
 
 
 def test_eq18_pre_reset_values_at_samples(clean):
-    """A pre-reset error at a sample without an event (the trigger missed it) is a violation;
-    at an event sample it counts only with strict_eq18."""
+    """e's pre-reset value at any sample is its left limit there, the end of the interval
+    between the events: above w it is a violation, event sample or not (until 2026-12-24 an
+    event sample's was left out). e_dot's pre-reset value at an event sample also holds the
+    jump of the HDV's new input: it counts only with strict_eq18."""
     k_event = 3
     assert clean.triggered[k_event]
     e_pre = clean.e_pre.copy()
     e_pre[k_event, 0] = 2.0 * clean.scenario.trigger.w[0]
-    traj = dataclasses.replace(clean, e_pre=e_pre)
+    report = audit_trajectory(dataclasses.replace(clean, e_pre=e_pre))
+    assert report.violated == ("eq18_error_bounds",)
+    assert report.check("eq18_error_bounds").first_violation_t == pytest.approx(
+        clean.sample_t[k_event])
+    e_dot_pre = clean.e_dot_pre.copy()
+    e_dot_pre[k_event, 0] = 2.0 * clean.scenario.trigger.nu[0]
+    traj = dataclasses.replace(clean, e_dot_pre=e_dot_pre)
     assert audit_trajectory(traj).check("eq18_error_bounds").held
     strict = audit_trajectory(traj, strict_eq18=True)
     assert strict.violated == ("eq18_error_bounds",)
