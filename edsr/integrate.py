@@ -296,6 +296,20 @@ def time_table(scenario: Scenario, prm: np.ndarray, iprm: np.ndarray, knots: np.
     return entry
 
 
+def stage_times(scenario: Scenario, t_end: float) -> np.ndarray:
+    """Every time at which a run's steps evaluate its time-only inputs (the attack gamma_i of
+    eq5, exp(-c_i t^2) of eq24), sorted: t, t + dt/2 and t + dt of each step that starts before
+    ``t_end`` (s), with t = k Ts + m dt formed as :func:`fill_time_rows` forms it. A check of
+    the attack on these times sees what the plant felt; the integration grid holds only the
+    first of the three, so an attack that lives between grid points (a knot interval inside
+    one step, a sinusoid aliased to the grid) is invisible there."""
+    sim = scenario.sim
+    k = np.arange(sim.n_samples, dtype=float)[:, None] * sim.ts_s
+    t = (k + np.arange(sim.inner_steps, dtype=float)[None, :] * sim.inner_dt_s).ravel()
+    t = t[t < t_end]
+    return np.unique(np.concatenate([t, t + 0.5 * sim.inner_dt_s, t + sim.inner_dt_s]))
+
+
 @njit
 def fill_time_rows(k: int, ts: float, dt: float, M: int, plant: Any) -> None:
     """Make sure the :func:`time_table` rows of samples 0..k are filled (in order, once)."""

@@ -293,15 +293,21 @@ def assumption1(traj: Trajectory) -> Check:
     """Assumption 1 for the applied attack: |eta(t)| <= eta_bar, |kappa(t)| <= kappa_bar.
 
     The factors (eta, kappa) come from the scenario's attack (:class:`edsr.attacks.AttackSignal`)
-    on the grid; kappa is irrelevant (and ignored) where eta = 0. The recorded gamma is also
-    required to lie in the envelope |gamma(t)| <= eta_bar exp(kappa_bar t) that Assumption 1
-    implies, which catches a recorded attack that is not the scenario's.
+    at every time the plant evaluated it (:func:`edsr.integrate.stage_times`: each RK4 step's
+    t, t + dt/2 and t + dt, not only the grid, which missed a knot interval inside one step
+    and a sinusoid aliased to the grid until 2026-12-24); kappa is irrelevant (and ignored)
+    where eta = 0. The recorded gamma is also required to lie in the envelope
+    |gamma(t)| <= eta_bar exp(kappa_bar t) that Assumption 1 implies, which catches a recorded
+    attack that is not the scenario's.
     """
+    from edsr.integrate import stage_times
+
     spec = traj.scenario.attack
     sig = AttackSignal(spec)
     t = traj.t
-    eta = np.array([[sig.eta_kappa(i, float(s))[0] for i in (0, 1)] for s in t])
-    kap = np.array([[sig.eta_kappa(i, float(s))[1] for i in (0, 1)] for s in t])
+    ts = np.union1d(stage_times(traj.scenario, float(traj.t_end)), t[np.isfinite(t)])
+    eta = np.array([[sig.eta_kappa(i, float(s))[0] for i in (0, 1)] for s in ts])
+    kap = np.array([[sig.eta_kappa(i, float(s))[1] for i in (0, 1)] for s in ts])
     kap = np.where(eta != 0.0, kap, 0.0)
     with np.errstate(all="ignore"):
         envelope = spec.eta_bar * np.exp(np.minimum(spec.kappa_bar * t, EXP_MAX))
@@ -309,10 +315,10 @@ def assumption1(traj: Trajectory) -> Check:
         over_env = ~(g <= envelope[:, None] * (1 + _RTOL))
     over_eta = np.abs(eta) > spec.eta_bar * (1 + _RTOL)
     over_kap = np.abs(kap) > spec.kappa_bar * (1 + _RTOL)
-    bad = (over_env | over_eta | over_kap).any(axis=1)
+    bad_stage = (over_eta | over_kap).any(axis=1)
     parts = [f"max |eta| = {np.abs(eta).max(initial=0.0):.4g} (eta_bar {spec.eta_bar:.4g})",
              f"max |kappa| = {np.abs(kap).max(initial=0.0):.4g} (kappa_bar "
-             f"{spec.kappa_bar:.4g})"]
+             f"{spec.kappa_bar:.4g})", f"at the plant's {ts.size} stage times"]
     if over_env.any():
         n, i = np.argwhere(over_env)[0]
         parts.append(f"|gamma_{CAVS[i]}| = {g[n, i]:.4g} > eta_bar exp(kappa_bar t) = "
@@ -324,7 +330,9 @@ def assumption1(traj: Trajectory) -> Check:
     if dev > _RTOL:
         parts.append(f"recorded gamma differs from the scenario's attack by up to {dev:.3g} "
                      "(relative); judged on the envelope")
-    first = _first(t, bad)
+    firsts = [f for f in (_first(ts, bad_stage), _first(t, over_env.any(axis=1)))
+              if f is not None]
+    first = min(firsts) if firsts else None
     return Check(name="assumption1", held=first is None, first_violation_t=first,
                  source="Assumption 1 (eq5)", detail="; ".join(parts))
 

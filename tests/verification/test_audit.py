@@ -173,6 +173,37 @@ def test_eq18_pre_reset_values_at_samples(clean):
     assert strict.parameters.strict_eq18
 
 
+#: Attacks the plant feels only between grid points (1 ms): an eta of 2000 eta_bar on
+#: [0.1005, 0.1006) s, inside one step, which RK4 meets at its midpoint; and a 500 Hz sinusoid,
+#: zero at every grid point, 6000 at every midpoint.
+BETWEEN_GRID_POINTS = {
+    "a knot interval inside one step": [
+        "attack.kind=piecewise", "attack.knots_s=[0.0, 0.1005, 0.1006]",
+        "attack.eta_values_A=[0.0, 0.0, 0.0]", "attack.eta_values_B=[0.0, 10000.0, 0.0]",
+        "attack.kappa_values_A=[0.0, 0.0, 0.0]", "attack.kappa_values_B=[0.0, 0.0, 0.0]"],
+    "a sinusoid aliased to the grid": [
+        "attack.kind=sinusoid", "attack.eta=[0.0, 6000.0]", "attack.omega=[5.0, 3141.592653589793]",
+        "attack.phase=[0.0, 0.0]", "attack.kappa=[0.0, 0.0]"],
+}
+
+
+@pytest.mark.parametrize("case", sorted(BETWEEN_GRID_POINTS))
+def test_assumption1_at_the_times_the_plant_felt_the_attack(case: str) -> None:
+    """Assumption 1 was checked on the grid only, so these attacks (2000 and 1200 x eta_bar)
+    held it and a run they broke was called a Theorem 1 counterexample."""
+    traj = simulate(load_scenario("paper", [*SHORT, *BETWEEN_GRID_POINTS[case]]), "baseline",
+                    seed=0)
+    eta = traj.scenario.attack.eta_bar
+    assert np.abs(traj.gamma).max() < 1e-6 * eta  # unseen on the grid
+    check = audit_trajectory(traj).check("assumption1")
+    assert not check.held and check.first_violation_t is not None
+    assert check.first_violation_t < 0.2
+    calm = [o.replace("10000.0", "5.0").replace("6000.0", "5.0")
+            for o in BETWEEN_GRID_POINTS[case]]
+    assert audit_trajectory(simulate(load_scenario("paper", [*SHORT, *calm]), "baseline",
+                                     seed=0)).check("assumption1").held  # the control
+
+
 def test_assumption1_on_the_recorded_attack(clean):
     n = 200
     gamma = clean.gamma.copy()
