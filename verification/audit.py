@@ -57,7 +57,7 @@ from edsr.properties import (
     trigger_promise,
     uub_bound,
 )
-from edsr.trajectory import Trajectory
+from edsr.trajectory import Termination, Trajectory
 from edsr.verdict import MessageEnum, Verdict
 
 from . import conditions as cond
@@ -710,6 +710,9 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         _from_property(compensator_sanity(traj), name="compensator_sanity", source="eq24-eq25"),
         _from_property(qp_solutions_valid(traj), name="qp_solutions_valid", source="eq19-eq20"),
     )
+    # a run stopped by a signal (or a salvaged prefix of one) ended before the run did: what
+    # held on the prefix says nothing about the rest, so it is never a pass
+    cut_short = traj.termination is Termination.STOPPED
     failed = sorted((c for c in hyps if not c.held),
                     key=lambda c: (c.first_violation_t if c.first_violation_t is not None
                                    else math.inf))
@@ -718,7 +721,7 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         verdict = AuditVerdict.ASSUMPTION_VIOLATED
     elif any(not c.held for c in concl):
         verdict = AuditVerdict.THEOREM_COUNTEREXAMPLE
-    elif any(c.vacuous for c in concl):
+    elif any(c.vacuous for c in concl) or cut_short:
         verdict = AuditVerdict.INCONCLUSIVE
     else:
         verdict = AuditVerdict.CONSISTENT
@@ -736,6 +739,10 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         notes.append(f"Theorem 1 is about EDSR; for controller {traj.controller!r} the audit "
                      "reports the same hypotheses and conclusions, but a failed conclusion "
                      "shows what the compensation is for, not a flaw of the theorem.")
+    if cut_short:
+        notes.append(f"the run was stopped at t={traj.t_end:.3f}s before its end (a prefix: "
+                     "a signal, or a salvaged file): the verdict is about that prefix, and "
+                     "what held on it says nothing of the rest, so it is never consistent.")
     hollow = [c.name for c in concl if c.vacuous]
     if hollow and verdict is not AuditVerdict.INCONCLUSIVE:
         notes.append(f"{', '.join(hollow)} held only vacuously (the run ended before it could "

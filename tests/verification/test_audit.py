@@ -64,6 +64,17 @@ def test_consistent_run_checks_every_conclusion(controller):
     assert not any("vacuous" in n for n in report.notes)
 
 
+def test_a_stopped_run_is_never_consistent():
+    """A run stopped by a signal (or its salvaged prefix, ``audit --partial``) on which every
+    check held was called consistent, exit 0: the prefix says nothing of the rest of the run.
+    The same run, whole, is the positive control above."""
+    whole = simulate(load_scenario("paper", list(SETTLED)), "baseline", seed=0)
+    assert audit_trajectory(whole).verdict == "consistent"
+    cut = audit_trajectory(dataclasses.replace(whole, termination="stopped"))
+    assert cut.verdict == "inconclusive" and not cut.violated
+    assert any("stopped" in n for n in cut.notes)
+
+
 def test_a_vacuous_conclusion_does_not_hide_a_failed_one(clean):
     """The order of the rules: a conclusion that fails beats one that holds vacuously."""
     unsafe = audit_trajectory(dataclasses.replace(clean, termination="diverged"))
