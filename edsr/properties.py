@@ -14,14 +14,17 @@ property                 claim                                                  
 forward_invariance       every b_ij, lane and speed bound >= 0 on the grid           eq2-4
 speed_error_uub          |eps_i| <= B_i for t >= t_settle (B_i from :func:`uub_bound`) eq22, Th1
 trigger_promise          |e| <= w and |e_dot| <= nu between events                   eq18, eq21
+trigger_fires            an event at every sample where eq21's conditions hold       eq21
 compensator_sanity       rho_hat non-decreasing, |gamma_hat| <= exp(rho_hat), finite eq24-25
 qp_solutions_valid       an ``optimal`` solve satisfies its own rows and input box    eq19-20
 qp_feasibility           every solve at an event is usable (Theorem 1's hypothesis)  Th1
 =======================  ==========================================================  =========
 
-Variants that hold where a whole property does not (docs/FINDINGS.md): any property of the run
-:func:`truncated` at a time, :func:`safe_until_infeasible` and :func:`uub_while_feasible`
-(up to the first unusable QP), and ``trigger_promise(traj, t_from_s=...)``.
+``trigger_fires`` is a hypothesis of the audit, not in :data:`PROPERTIES` (the gate sees a
+skipped event through the run's numbers). Variants that hold where a whole property does not
+(docs/FINDINGS.md): any property of the run :func:`truncated` at a time,
+:func:`safe_until_infeasible` and :func:`uub_while_feasible` (up to the first unusable QP), and
+``trigger_promise(traj, t_from_s=...)``.
 
 Example
 -------
@@ -430,6 +433,65 @@ def trigger_promise(traj: Trajectory, *, include_event_samples: bool = False,
                               detail=text)
     return PropertyResult(name="trigger_promise", held=False, margin=m, first_violation_t=first_t,
                           detail=text)
+
+
+def trigger_fires(traj: Trajectory) -> PropertyResult:
+    """eq21 fires at every sample at which one of its conditions holds: no sample k >= 1
+    without an event has |e_j| >= w_j, |e_dot_j| >= nu_j (the pre-reset values the trigger
+    saw), |x_i - x_i(t_event)| >= s_i for a CAV i or |xbar_H - xbar_H(t_event)| >= s_H, with
+    t_event the last event before it (:func:`edsr.trigger.eq21_bits`, the rule both kernels
+    run). ``trigger.lookahead`` fires on a superset (each quantity plus Ts times its rate), so
+    the check holds for it too; ``trigger.mode = "never"``, the deliberately broken trigger,
+    fails it at the first sample eq21 would have fired.
+
+    Returns
+    -------
+    PropertyResult
+        ``margin`` = min over the samples without an event and the conditions of
+        1 - |quantity| / bound (dimensionless; < 0: eq21 should have fired there); vacuous
+        when every sample had an event (in the paper's setting the state conditions fire at
+        every sample).
+    """
+    from .trigger import eq21_bits
+
+    sc = traj.scenario.trigger
+    m_steps = traj.scenario.sim.inner_steps
+    bounds = [(float(sc.w[q]), float(sc.nu[q]), float(sc.s_A[q]), float(sc.s_B[q]),
+               float(sc.s_H[q])) for q in range(4)]
+    worst, first, where, checked = math.inf, None, "", 0
+    event_row = 0
+    for k in range(traj.steps):
+        n = k * m_steps
+        if n >= traj.t.size:
+            break
+        if traj.triggered[k] or k == 0:
+            event_row = n
+            continue
+        checked += 1
+        for q in range(4):
+            moved = (float(traj.x[n, 0, q] - traj.x[event_row, 0, q]),
+                     float(traj.x[n, 1, q] - traj.x[event_row, 1, q]),
+                     float(traj.xbar_h[n, q] - traj.xbar_h[event_row, q]))
+            values = (float(traj.e_pre[k, q]), float(traj.e_dot_pre[k, q]), *moved)
+            fired = eq21_bits(*values, *bounds[q])
+            for value, bound, label in zip(values, bounds[q],
+                                           ("e", "e_dot", "x_A", "x_B", "xbar_H"), strict=True):
+                r = 1.0 - abs(value) / bound if bound > 0 else -math.inf
+                r = r if math.isfinite(r) or r == -math.inf else -math.inf
+                if r < worst:
+                    worst, where = r, f"{label}[{q}] at t={float(traj.sample_t[k]):.3f}s"
+            if fired and first is None:
+                first = float(traj.sample_t[k])
+    events = int(np.count_nonzero(traj.triggered))
+    if not checked:
+        return PropertyResult(name="trigger_fires", held=True, margin=math.inf,
+                              first_violation_t=None, vacuous=True,
+                              detail=f"vacuous: an event at every sample ({events} of "
+                                     f"{traj.steps}); {_run_note(traj)}")
+    text = (f"worst {where}: margin {worst:.3g} over {checked} samples without an event "
+            f"({events} events); {_run_note(traj)}")
+    return PropertyResult(name="trigger_fires", held=first is None, margin=worst,
+                          first_violation_t=first, detail=text)
 
 
 # --------------------------------------------------------------------------- compensator (eq24, 25)

@@ -43,3 +43,34 @@ def test_trace_fires_first_when_the_error_crosses():
     fired = [t for t in np.arange(0, 6, 0.5)
              if reasons(np.array([0.05 * t, 0, 0, 0]), Z4, Z24, Z24, Z4, Z4, T)]
     assert fired[0] == pytest.approx(4.0)
+
+
+def test_trigger_fires_wherever_eq21_holds() -> None:
+    """``trigger_fires``: no sample without an event at which eq21's conditions hold. The
+    positive control is edsr_repaired on paper_drivable (49 samples without an event, none
+    due; its lookahead fires early, so an event taken out of it may not be due yet); the
+    negatives are the deliberately broken trigger (``trigger.mode = "never"``), which the audit
+    called a Theorem 1 counterexample with every hypothesis held, and an event that eq21's
+    state rows called for taken out of an EDSR run (a kernel that skips one)."""
+    import dataclasses
+
+    from edsr.properties import trigger_fires
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+    from verification.audit import audit_trajectory
+
+    good = simulate(load_scenario("paper_drivable"), "edsr_repaired", seed=0)
+    res = trigger_fires(good)
+    assert res.held and not res.vacuous and res.margin > 0
+    broken = simulate(load_scenario("paper_drivable", ["trigger.mode=never"]), "edsr", seed=0)
+    res = trigger_fires(broken)
+    assert not res.held and res.first_violation_t is not None and res.margin < 0
+    assert "eq21_events" in audit_trajectory(broken).violated
+    paper = simulate(load_scenario("paper_drivable"), "edsr", seed=0)  # eq21 without lookahead
+    assert trigger_fires(paper).vacuous  # an event at every sample: nothing to check
+    k = 5
+    assert "state_A" in paper.reasons[k]
+    triggered = paper.triggered.copy()
+    triggered[k] = False
+    res = trigger_fires(dataclasses.replace(paper, triggered=triggered))
+    assert not res.held and res.first_violation_t == paper.sample_t[k]

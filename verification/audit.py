@@ -54,6 +54,7 @@ from edsr.properties import (
     qp_feasibility,
     qp_solutions_valid,
     speed_error_uub,
+    trigger_fires,
     trigger_promise,
     uub_bound,
 )
@@ -398,6 +399,9 @@ def hypotheses(traj: Trajectory, *, strict_eq18: bool = False) -> tuple[Check, .
     return (
         initial_safe(traj),
         eq18_check,
+        _from_property(trigger_fires(traj), name="eq21_events",
+                       source="eq21 (an event at every sample where one of its conditions "
+                              "holds; the theorem's controller)"),
         _from_property(qp_feasibility(traj), name="qp_feasible",
                        source="Theorem 1 (eq20 feasible at every event)"),
         assumption1(traj),
@@ -558,8 +562,9 @@ def hypotheses_prime(traj: Trajectory, params: AuditParameters, *,
     compensator can meet against Assumption 1's attacks, docs/AUDIT.md point 3), plus the
     horizon. eq18 with the estimator matched at t0 (``estimator.init = "match"``)."""
     base = {c.name: c for c in hypotheses(traj, strict_eq18=strict_eq18)}
-    return (base["initial_safe"], base["eq18_error_bounds"], base["qp_feasible"],
-            base["assumption1"], base["eq2_qp_input"], horizon_covers_settling(traj, params))
+    return (base["initial_safe"], base["eq18_error_bounds"], base["eq21_events"],
+            base["qp_feasible"], base["assumption1"], base["eq2_qp_input"],
+            horizon_covers_settling(traj, params))
 
 
 def states_in_robust_box(traj: Trajectory) -> Check:

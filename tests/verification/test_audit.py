@@ -22,7 +22,7 @@ from verification.audit import (
 )
 from verification.errors import InvalidTrajectory
 
-HYPOTHESES = ("initial_safe", "eq18_error_bounds", "qp_feasible", "assumption1",
+HYPOTHESES = ("initial_safe", "eq18_error_bounds", "eq21_events", "qp_feasible", "assumption1",
               "eq2_applied_input", "eq2_qp_input")
 
 

@@ -32,8 +32,8 @@ def test_repaired_run_is_consistent_with_every_hypothesis_held() -> None:
     assert rep.theorem == "theorem1_prime"
     assert rep.verdict == "consistent"
     assert [h.name for h in rep.hypotheses] == [
-        "initial_safe", "eq18_error_bounds", "qp_feasible", "assumption1", "eq2_qp_input",
-        "horizon_covers_settling"]
+        "initial_safe", "eq18_error_bounds", "eq21_events", "qp_feasible", "assumption1",
+        "eq2_qp_input", "horizon_covers_settling"]
     assert all(h.held and not h.vacuous for h in rep.hypotheses)
     assert all(c.held and not c.vacuous for c in rep.conclusions)
     assert [c.name for c in rep.conclusions] == ["forward_invariance", "uub_compensator_error"]
@@ -64,7 +64,10 @@ def test_planted_speed_jump_is_a_counterexample() -> None:
 def test_planted_barrier_violation_is_a_counterexample() -> None:
     traj = _run()
     x = traj.x.copy()
-    late = traj.t >= 5.0
+    # from an event on (so that eq21, which compares with the state at the last event, has
+    # nothing to fire on: the planted bug is in the conclusion, not in the trigger)
+    k_event = int(np.flatnonzero(traj.triggered & (traj.sample_t >= 5.0))[0])
+    late = np.arange(traj.t.size) >= k_event * traj.scenario.sim.inner_steps
     x[late, 0, 1] = 6.5   # A above the road's upper edge (lane_hi_A < 0)
     rep = audit_trajectory(dataclasses.replace(traj, x=x))
     assert rep.verdict == "theorem_counterexample"
