@@ -19,6 +19,21 @@ from pathlib import Path
 from .errors import OutputPathError
 
 
+def named_dir(path: str | os.PathLike[str], option: str) -> str | os.PathLike[str]:
+    """``path``, unless it is empty: ``Path("")`` is the current directory, so a ``--report ""``
+    or ``--out ""`` turned into a Path before :func:`output_dir` wrote into the cwd.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` is ``""``; ``field`` is ``option``.
+    """
+    if not os.fspath(path):
+        raise OutputPathError(f"{option} '' is empty; give a directory (it is created if "
+                              "missing)", field=option)
+    return path
+
+
 def output_dir(path: str | os.PathLike[str], option: str) -> Path:
     """Create directory ``path`` (with its parents) for ``option``'s output and return it.
 
@@ -28,10 +43,7 @@ def output_dir(path: str | os.PathLike[str], option: str) -> Path:
         ``path`` is a file, cannot be created (a parent is a file, no permission, a read-only
         file system) or is not writable; ``field`` is ``option``.
     """
-    out = Path(path)
-    if not os.fspath(path):  # Path("") is the current directory: --report "" wrote into it
-        raise OutputPathError(f"{option} '' is empty; give a directory (it is created if "
-                              "missing)", field=option)
+    out = Path(named_dir(path, option))
     if out.exists() and not out.is_dir():
         raise OutputPathError(f"{option} {str(out)!r} is a file; give a directory (it is "
                               "created if missing)", field=option)

@@ -43,6 +43,7 @@ from .profiles import PROFILES, get_profile
 def report(scenario: str, controller: str, profile_name: str, out: str, seed: int,
            overrides: tuple[str, ...], workers: int, as_json: bool) -> int:
     """Write an HTML verification report of CONTROLLER on SCENARIO (default paper_drivable)."""
+    from edsr.outputs import named_dir
     from falsification.executors import check_workers
 
     from .evidence import gather
@@ -53,7 +54,7 @@ def report(scenario: str, controller: str, profile_name: str, out: str, seed: in
     check_workers(workers)  # before any work (the campaign is the report's third part)
     if seed < 0:
         raise InvalidReport(f"--seed must be >= 0, got --seed={seed}", field="--seed")
-    directory = Path(out)
+    directory = Path(named_dir(out, "--out"))  # Path("") is "."; --out '' wrote into the cwd
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:

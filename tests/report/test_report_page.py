@@ -143,6 +143,15 @@ def test_out_that_is_a_file_exits_2(tmp_path) -> None:
     assert res.exit_code == 2 and "--out" in res.stderr
 
 
+def test_an_empty_out_exits_2_and_writes_nothing_in_the_cwd(tmp_path, monkeypatch) -> None:
+    """``--out ''`` became Path('') = '.', so the report ran (exit 1) and wrote its page, run
+    file and evidence into the current directory, removing matching old files there first."""
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(report, ["--controller", "edsr", "--out", ""])
+    assert res.exit_code == 2 and "--out '' is empty" in res.stderr, res.output
+    assert not list(tmp_path.iterdir())
+
+
 def test_a_report_that_fails_midway_leaves_no_old_page(tmp_path, monkeypatch) -> None:
     """The old page survived a report killed or failing after it had removed and replaced the
     evidence the page links (the run file, the property cases, the counterexamples): a page
