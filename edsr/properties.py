@@ -192,7 +192,9 @@ def envelope_margin(scenario: Scenario) -> tuple[float, float] | None:
         return None
     if min(comp.boundary_layer) <= 0 or min(comp.rho_drift) < att.kappa_bar:
         return None
-    margin = tuple(math.exp(r) / att.eta_bar - 1.0 for r in comp.rho0)
+    # exp(rho0) / eta_bar in logs: rho0 = 800 overflowed math.exp (exit 3 in the audit)
+    margin = tuple(math.inf if att.eta_bar <= 0 or r - math.log(att.eta_bar) > EXP_MAX
+                   else math.exp(r - math.log(att.eta_bar)) - 1.0 for r in comp.rho0)
     if min(margin) <= 0:
         return None
     return (margin[0], margin[1])
@@ -319,6 +321,12 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
                               first_violation_t=None, vacuous=True,
                               detail=f"vacuous: {_run_note(traj)} before t_settle="
                                      f"{t_settle:.3f}s")
+    if not all(math.isfinite(b) for b in bound):  # e.g. alpha = 1e-309: B = 2 kappa_bar/alpha
+        return PropertyResult(name="speed_error_uub", held=True, margin=math.inf,
+                              first_violation_t=None, vacuous=True,
+                              detail=f"vacuous: the bound B={[float(b) for b in bound]} m/s "
+                                     f"is not finite, so nothing bounds the error; "
+                                     f"{_run_note(traj)}")
     if signal not in ("eps", "compensator"):
         raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
     err = traj.eps if signal == "eps" else compensator_error(traj)

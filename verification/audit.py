@@ -652,9 +652,11 @@ def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
     sc = traj.scenario
     ub = uub_bound(sc)
     att = sc.attack
-    env = tuple(att.eta_bar * math.exp(min(att.kappa_bar**2 / c - c * ub.t_settle_s**2 / 2,
-                                           EXP_MAX))
-                for c in sc.compensator.c)
+    with np.errstate(all="ignore"):  # kappa_bar = 1e160 or t_settle = 1e300 overflowed **2
+        power = np.array([att.kappa_bar * att.kappa_bar / c - c * ub.t_settle_s
+                          * ub.t_settle_s / 2.0 for c in sc.compensator.c])
+    power = np.where(np.isnan(power), EXP_MAX, np.minimum(power, EXP_MAX))  # inf - inf: no bound
+    env = tuple(float(att.eta_bar * math.exp(p)) for p in power)
     db = default_delta_bar(traj) if delta_bar is None else delta_bar
     if any(not (d >= 0) for d in db):
         raise InvalidTrajectory(f"delta_bar must be >= 0 for both CAVs, got delta_bar={db!r}")

@@ -75,6 +75,22 @@ def test_a_stopped_run_is_never_consistent():
     assert any("stopped" in n for n in cut.notes)
 
 
+@pytest.mark.parametrize(("overrides", "verdict"), [
+    # kappa_bar**2 overflowed a float power (exit 3): the envelope is capped at exp(EXP_MAX)
+    (["attack.kappa_bar=1e160"], "consistent"),
+    # B = 2 kappa_bar / alpha + w_v is inf: "margin inf but not vacuous" (exit 3); vacuous now
+    (["compensator.alpha=[1e-309, 1e-309]"], "inconclusive"),
+    # exp(rho0 = 800) overflowed math.exp in the envelope gain's margin (exit 3)
+    (["compensator.error=reference_model", "compensator.boundary_layer=[1.5, 1.5]",
+      "compensator.rho_drift=[0.5, 0.5]", "compensator.rho0=[800.0, 800.0]"],
+     "theorem_counterexample"),
+])
+def test_extreme_parameters_are_audited_not_an_internal_error(overrides, verdict):
+    """Scenarios that simulate accepts (exit 0 or 1) made the audit exit 3."""
+    traj = simulate(load_scenario("paper", [*SETTLED, *overrides]), "edsr", seed=0)
+    assert audit_trajectory(traj).verdict == verdict
+
+
 def test_a_vacuous_conclusion_does_not_hide_a_failed_one(clean):
     """The order of the rules: a conclusion that fails beats one that holds vacuously."""
     unsafe = audit_trajectory(dataclasses.replace(clean, termination="diverged"))
