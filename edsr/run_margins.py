@@ -38,7 +38,9 @@ def safety_margin(traj: Trajectory, *, names: tuple[str, ...] | None = None) -> 
 
     A run that diverged or whose state became non-finite (:attr:`Trajectory.diverged`) has
     margin -inf whatever its recorded barriers say: it is never safe (docs/MODEL_CHOICES.md,
-    "divergence"), and it ranks as the most falsifying outcome.
+    "divergence"), and it ranks as the most falsifying outcome. So has a run with a barrier
+    that is NaN somewhere (a 0/0 ellipse: ``edsr simulate`` calls it UNSAFE): Python's ``min``
+    skips a NaN that is not first, which made such a run's margin 2.0, safe.
 
     Units mix (b_ij is dimensionless, lane bounds in m, speed bounds in m/s); only the sign
     and the ordering within one constraint are meaningful.
@@ -47,7 +49,10 @@ def safety_margin(traj: Trajectory, *, names: tuple[str, ...] | None = None) -> 
         return -math.inf
     mins = barrier_minima(traj)
     keys = names if names is not None else tuple(mins)
-    return min(mins[k] for k in keys)
+    values = [mins[k] for k in keys]
+    if any(math.isnan(v) for v in values):
+        return -math.inf
+    return min(values)
 
 
 def uub_margin(traj: Trajectory, *, bound: float, t_settle: float) -> float:

@@ -30,6 +30,7 @@ import numpy as np
 from edsr.workers import too_many_workers
 
 from .errors import InvalidCampaign
+from .objectives import worst
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -59,7 +60,7 @@ def run_task(objective: Any, point: tuple[float, ...], seed: int) -> Outcome:
     try:
         if hasattr(objective, "parts"):
             parts = tuple(_number(v) for v in objective.parts(point, seed=seed))
-            value = min(parts, key=lambda v: (v == v, v))  # a NaN part makes the minimum NaN
+            value = worst(parts)  # a NaN part makes the minimum NaN
             return Outcome(robustness=value, parts=parts)
         value = _number(objective(point, seed=seed))
     except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure, no verdict

@@ -153,7 +153,9 @@ class SimulationObjective:
 
                 mins = barrier_minima(traj)
                 assert set(mins) == set(BARRIER_NAMES), "BARRIER_NAMES drifted from the model"
-                values += [mins[b] for b in BARRIER_NAMES]
+                # a NaN barrier (0/0) is unsafe, as edsr simulate and safety_margin say
+                values += [-math.inf if math.isnan(mins[b]) else mins[b]
+                           for b in BARRIER_NAMES]
             elif term.name == "feasible":
                 values.append(-1.0 if traj.termination in EARLY_TERMINATIONS else 1.0)
             else:
@@ -169,7 +171,13 @@ class SimulationObjective:
         return tuple(values)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
-        return min(self.parts(point, seed=seed))
+        return worst(self.parts(point, seed=seed))
+
+
+def worst(parts: Sequence[float]) -> float:
+    """The robustness of a point from its parts: their minimum, NaN if any part is NaN (a part
+    that could not be judged; Python's ``min`` skips a NaN that is not first)."""
+    return float(min(parts, key=lambda v: (v == v, v)))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -186,7 +194,7 @@ class MinObjective:
         return tuple(out)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:
-        return min(self.parts(point, seed=seed))
+        return worst(self.parts(point, seed=seed))
 
 
 def _simulator() -> tuple[Callable[..., Any], Callable[..., float], Callable[..., float]]:

@@ -78,3 +78,27 @@ def test_a_nan_barrier_is_never_safe():
     assert out["min_barrier"] is None
     assert "A-H" in out["unsafe_intervals"]
     assert proc.returncode == 1, proc.stderr
+
+
+def test_a_nan_barrier_is_unsafe_for_every_consumer():
+    """The same NaN barrier through the other doors: ``safety_margin`` (the gate's
+    ``safety_robustness``, forward invariance's margin) returned 2.0, and the falsifier's
+    ``safety`` objective, called directly, the minimum over the other parts (Python's ``min``
+    skips a NaN that is not first). Both are -inf now: never safe, as ``edsr simulate`` says."""
+    import math
+
+    from edsr.run_margins import safety_margin
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+    from falsification.objectives import make_objective
+    from falsification.spaces import get_space
+
+    sets = ["vehicles.A=[10.0, 4.0, 0.0, 1e-200]", "cav.v_min=1e-300"]
+    sc = load_scenario("paper", sets)
+    traj = simulate(sc, "edsr", seed=0)
+    assert safety_margin(traj) == -math.inf
+    space = get_space("eq30").bind(sc, controller="edsr")
+    objective = make_objective("safety", space=space, scenario=sc, controller="edsr")
+    parts = objective.parts_of(traj)
+    assert -math.inf in parts and not any(math.isnan(p) for p in parts)
+    assert safety_margin(simulate(load_scenario("paper"), "edsr", seed=0)) > 0  # the control
