@@ -120,7 +120,8 @@ def forward_invariance(traj: Trajectory, *, names: tuple[str, ...] | None = None
         keys = tuple(bars) if names is None else names
         start = {k: float(bars[k][0]) for k in keys}
         if any(not (v >= 0) for v in start.values()) and not traj.diverged:
-            bad = min(start, key=lambda k: start[k] if math.isfinite(start[k]) else -math.inf)
+            # the barrier that is below 0 or NaN (+inf, a pair far apart, is not the culprit)
+            bad = min(start, key=lambda k: -math.inf if math.isnan(start[k]) else start[k])
             return PropertyResult(name="forward_invariance", held=True, margin=math.inf,
                                   first_violation_t=None, vacuous=True,
                                   detail=f"vacuous: initial state outside the safe set "

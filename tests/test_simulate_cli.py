@@ -97,6 +97,9 @@ def test_a_nan_barrier_is_unsafe_for_every_consumer():
     sc = load_scenario("paper", sets)
     traj = simulate(sc, "edsr", seed=0)
     assert safety_margin(traj) == -math.inf
+    from edsr.properties import forward_invariance
+
+    assert "A-H=nan" in forward_invariance(traj).detail  # it named A-B=inf, a pair far apart
     space = get_space("eq30").bind(sc, controller="edsr")
     objective = make_objective("safety", space=space, scenario=sc, controller="edsr")
     parts = objective.parts_of(traj)
