@@ -104,9 +104,9 @@ def attack_limited_horizon_s(*, step_s: float, eta: float, kappa: float,
     The compensator must reach z >= |gamma|; each update of step h then moves eps by about
     h z, so no sampled implementation can keep |eps| below h |gamma(t)| / 2.
     """
-    if eta <= 0 or kappa <= 0:
+    if eta == 0 or kappa <= 0:  # a negative eta is the same attack, phase-shifted by pi
         return math.inf
-    return max(0.0, math.log(2 * bound / (step_s * eta)) / kappa)
+    return max(0.0, math.log(2 * bound / (step_s * abs(eta))) / kappa)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -135,38 +135,44 @@ class Prediction:
     survives: bool
 
 
-def _gamma(t: float, eta: float, kappa: float, omega: float, phase: float) -> float:
+def _gamma(t: float, eta: float, kappa: float, omega: float, phase: float,
+           onset: float = 0.0) -> float:
+    if t < onset:
+        return 0.0
     return eta * math.exp(kappa * t) * math.sin(omega * t + phase)
 
 
 def reduced_run(*, eps0: float, ts_s: float, inner_dt_s: float, evaluation: str,
                 horizon_s: float, eta: float, kappa: float, omega: float = 5.0,
-                phase: float = 0.0, c: float = 1.0, alpha: float = 1.0, c3: float = 1.0,
-                p: float = 1.0, u_bounds: tuple[float, float] = (-7.0, 3.3)
+                phase: float = 0.0, onset_s: float = 0.0, c: float = 1.0, alpha: float = 1.0,
+                rho0: float = 0.0, c3: float = 1.0, p: float = 1.0, alpha_u: float = 1.0,
+                u_bounds: tuple[float, float] = (-7.0, 3.3)
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float | None]:
     """Scalar speed loop: (t, eps, rho_hat) at the samples and the escape time (None if none)."""
     n = max(1, round(ts_s / inner_dt_s))
     dt = ts_s / n
-    eps, rho, t = eps0, 0.0, 0.0
-    ts, es, rs = [0.0], [eps0], [0.0]
+    eps, rho, t = eps0, rho0, 0.0
+    ts, es, rs = [0.0], [eps0], [rho0]
     t_esc = None
     k_samples = math.ceil(horizon_s / ts_s - 1e-9)
 
     def f(tt: float, e: float, r: float, us: float) -> tuple[float, float]:
         gh = e / (abs(e) + math.exp(-c * tt * tt)) * math.exp(r)
-        return us - gh + _gamma(tt, eta, kappa, omega, phase), alpha * abs(e)
+        return us - gh + _gamma(tt, eta, kappa, omega, phase, onset_s), alpha * abs(e)
 
     try:
         for kk in range(k_samples):
             t_k = kk * ts_s
-            us = min(max(clf_qp_input(eps, c3=c3, p=p), u_bounds[0]), u_bounds[1])
+            us = min(max(clf_qp_input(eps, c3=c3, p=p, alpha_u=alpha_u), u_bounds[0]),
+                     u_bounds[1])
             held = eps / (abs(eps) + math.exp(-c * t_k * t_k)) * math.exp(rho)
             rate = alpha * abs(eps)
             for m in range(n):
                 t = t_k + m * dt
                 if evaluation == "hold":
                     # piecewise-constant except the attack, integrated by the midpoint rule
-                    eps += dt * (us - held + _gamma(t + dt / 2, eta, kappa, omega, phase))
+                    eps += dt * (us - held + _gamma(t + dt / 2, eta, kappa, omega, phase,
+                                                    onset_s))
                     rho += dt * rate
                 else:
                     k1 = f(t, eps, rho, us)
@@ -199,16 +205,34 @@ def _chatter_time(t: np.ndarray, eps: np.ndarray) -> float | None:
 
 def predict(scenario: Scenario, *, cav: int = 1, bound: float = 1.0,
             t_settle_s: float = 5.0) -> Prediction:
-    """The reduced model's prediction for CAV ``cav`` (0 = A, 1 = B) of ``scenario``."""
+    """The reduced model's prediction for CAV ``cav`` (0 = A, 1 = B) of ``scenario``.
+
+    Raises
+    ------
+    ValueError
+        The scenario has what the reduced model does not: a piecewise attack, or a compensator
+        other than the paper's (``compensator.error``, ``boundary_layer``, ``rho_drift``).
+        Until 2026-12-24 a piecewise attack was read as no attack (``survives`` where the
+        simulator diverged), and rho0, the onset and qp.alpha_u were ignored.
+    """
     sim, att, comp = scenario.sim, scenario.attack, scenario.compensator
+    unsupported = [f"attack.kind={att.kind!r}"] if att.kind not in ("none", "sinusoid") else []
+    unsupported += [f"compensator.{name}={value!r}" for name, value, paper in (
+        ("error", comp.error, "v_d"), ("boundary_layer", comp.boundary_layer[cav], 0.0),
+        ("rho_drift", comp.rho_drift[cav], 0.0)) if value != paper]
+    if unsupported:
+        raise ValueError(f"the reduced speed-loop model has no {', '.join(unsupported)}: it "
+                         "models eq30's sinusoid (or no attack) and the paper's compensator; "
+                         "simulate the scenario instead")
     eps0 = scenario.vehicles.A[3] if cav == 0 else scenario.vehicles.B[3]
     eps0 -= scenario.cav.v_desired_mps
     eta = att.eta[cav] if att.kind == "sinusoid" else 0.0
     t, eps, rho, t_esc = reduced_run(
         eps0=eps0, ts_s=sim.ts_s, inner_dt_s=sim.inner_dt_s, evaluation=comp.evaluation,
         horizon_s=sim.t_final_s, eta=eta, kappa=att.kappa[cav], omega=att.omega[cav],
-        phase=att.phase[cav], c=comp.c[cav], alpha=comp.alpha[cav], c3=scenario.clf.c3,
-        p=scenario.qp.p[1 - cav], u_bounds=(scenario.cav.u_min, scenario.cav.u_max))
+        phase=att.phase[cav], onset_s=att.onset_s[cav], c=comp.c[cav], alpha=comp.alpha[cav],
+        rho0=comp.rho0[cav], c3=scenario.clf.c3, p=scenario.qp.p[1 - cav],
+        alpha_u=scenario.qp.alpha_u[cav], u_bounds=(scenario.cav.u_min, scenario.cav.u_max))
     step = sim.ts_s if comp.evaluation == "hold" else sim.inner_dt_s
     t_c = _chatter_time(t, eps) if comp.evaluation == "hold" else None
     formula = None

@@ -50,3 +50,27 @@ def test_continuous_compensator_survives_slow_attack():
 def test_prediction_agrees_with_simulator():
     cmp = compare_with_simulator((0.05, "hold", 15.0, 0.0, 0.0))
     assert cmp.agrees
+
+
+def test_the_reduced_model_reads_every_setting_it_models_and_refuses_the_rest() -> None:
+    """A negative eta gave an infinite attack-limited horizon; a piecewise attack was read as
+    none (``survives`` where the simulator diverges at 13.2 s); rho0, the attack's onset and
+    qp.alpha_u were ignored (rho0 = 5 gave the same prediction as 0)."""
+    assert attack_limited_horizon_s(step_s=0.001, eta=-5.0, kappa=0.5, bound=1.0) == \
+        pytest.approx(attack_limited_horizon_s(step_s=0.001, eta=5.0, kappa=0.5, bound=1.0))
+    base = scenario_for(0.05, "continuous", 15.0, 5.0, 0.1)
+    ref = predict(base)
+    assert predict(base.with_overrides(["compensator.rho0=[0.0, 5.0]"])).final_rho_hat != \
+        ref.final_rho_hat
+    assert predict(base.with_overrides(["qp.alpha_u=[1.0, 100.0]"])) != ref
+    late = predict(base.with_overrides(["attack.onset_s=[0.0, 100.0]"]))
+    calm = predict(scenario_for(0.05, "continuous", 15.0, 0.0, 0.1))
+    assert late.max_abs_eps_tail == pytest.approx(calm.max_abs_eps_tail)
+    piecewise = base.with_overrides([
+        "attack.kind=piecewise", "attack.knots_s=[0.0]", "attack.eta_values_A=[0.0]",
+        "attack.eta_values_B=[5.0]", "attack.kappa_values_A=[0.0]",
+        "attack.kappa_values_B=[0.5]"])
+    with pytest.raises(ValueError, match=r"attack\.kind='piecewise'"):
+        predict(piecewise)
+    with pytest.raises(ValueError, match=r"compensator\.error"):
+        predict(base.with_overrides(["compensator.error=reference_model"]))
