@@ -489,7 +489,8 @@ def trigger_fires(traj: Trajectory) -> PropertyResult:
                 r = r if math.isfinite(r) or r == -math.inf else -math.inf
                 if r < worst:
                     worst, where = r, f"{label}[{q}] at t={float(traj.sample_t[k]):.3f}s"
-            if fired and first is None:
+            unjudged = any(math.isnan(v) for v in values)  # a NaN is a violation, never a pass
+            if (fired or unjudged) and first is None:
                 first = float(traj.sample_t[k])
     events = int(np.count_nonzero(traj.triggered))
     if not checked:

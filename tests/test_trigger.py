@@ -62,6 +62,11 @@ def test_trigger_fires_wherever_eq21_holds() -> None:
     good = simulate(load_scenario("paper_drivable"), "edsr_repaired", seed=0)
     res = trigger_fires(good)
     assert res.held and not res.vacuous and res.margin > 0
+    k = int(np.flatnonzero(~good.triggered)[3])
+    e_pre = good.e_pre.copy()
+    e_pre[k, 1] = np.nan  # a value the trigger cannot have judged: a violation, not exit 3
+    res = trigger_fires(dataclasses.replace(good, e_pre=e_pre))
+    assert not res.held and res.first_violation_t == good.sample_t[k]
     broken = simulate(load_scenario("paper_drivable", ["trigger.mode=never"]), "edsr", seed=0)
     res = trigger_fires(broken)
     assert not res.held and res.first_violation_t is not None and res.margin < 0
