@@ -201,6 +201,9 @@ class _RunEvaluator:
         self.stopped = False
         #: Which unit coordinates wrap (periodic dimensions); optimizers may read it.
         self.periodic = c.space.periodic
+        names = getattr(objective, "part_names", None)
+        self.width: int | None = len(names) if names is not None else (
+            None if hasattr(objective, "parts") else 1)
 
     def __call__(self, batch: np.ndarray) -> np.ndarray:
         return self.evaluate_parts(batch)[0]
@@ -246,7 +249,10 @@ class _RunEvaluator:
             raise StopSearch
         outs = [self.cache[k] for k in keys]
         values = np.array([o.robustness for o in outs], dtype=float)
-        width = max(1, max(len(o.parts) for o in outs))
+        if self.width is None:  # a plug-in's parts without names: as many as the first batch's
+            self.width = max(1, max(len(o.parts) for o in outs))
+        width = self.width  # one width for the whole run: a batch of failures has no parts,
+        # and its rows of width 1 among rows of 14 crashed the bandits (exit 3)
         parts = np.array([o.parts if len(o.parts) == width else (o.robustness,) * width
                           for o in outs], dtype=float)
         return (np.where(np.isfinite(values), values, FAILED_PENALTY),

@@ -25,12 +25,10 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from edsr.workers import too_many_workers
 
 from .errors import InvalidCampaign
-from .objectives import worst
+from .objectives import as_robustness, worst
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -46,23 +44,14 @@ class Outcome:
     parts: tuple[float, ...] = ()
 
 
-def _number(value: Any) -> float:
-    """A robustness as a float; a string, a bool or bytes is refused (``float("-1")`` would
-    make "-1" a counterexample, and False a pass at 0.0)."""
-    if isinstance(value, str | bytes | bool | np.bool_):
-        raise TypeError(f"the objective returned {value!r} ({type(value).__name__}), not a "
-                        "number: return the robustness as a float")
-    return float(value)
-
-
 def run_task(objective: Any, point: tuple[float, ...], seed: int) -> Outcome:
     """Evaluate one point (runs in the worker)."""
     try:
         if hasattr(objective, "parts"):
-            parts = tuple(_number(v) for v in objective.parts(point, seed=seed))
+            parts = tuple(as_robustness(v) for v in objective.parts(point, seed=seed))
             value = worst(parts)  # a NaN part makes the minimum NaN
             return Outcome(robustness=value, parts=parts)
-        value = _number(objective(point, seed=seed))
+        value = as_robustness(objective(point, seed=seed))
     except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure, no verdict
         return Outcome(robustness=math.nan, status="error",
                        error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}")

@@ -34,6 +34,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
+
 from edsr.errors import InvalidScenario
 from edsr.plugins import check_plugin_result, load_object
 from edsr.recording import barrier_field
@@ -174,6 +176,16 @@ class SimulationObjective:
         return worst(self.parts(point, seed=seed))
 
 
+def as_robustness(value: Any) -> float:
+    """A plug-in's robustness as a float; a string, a bool or bytes is refused (``float("-1")``
+    would make "-1" a counterexample, and False a pass at 0.0): a TypeError, which the
+    executor turns into a failed simulation."""
+    if isinstance(value, str | bytes | bool | np.bool_):
+        raise TypeError(f"the objective returned {value!r} ({type(value).__name__}), not a "
+                        "number: return the robustness as a float")
+    return float(value)
+
+
 def worst(parts: Sequence[float]) -> float:
     """The robustness of a point from its parts: their minimum, NaN if any part is NaN (a part
     that could not be judged; Python's ``min`` skips a NaN that is not first)."""
@@ -186,11 +198,26 @@ class MinObjective:
 
     members: tuple[Any, ...]
 
+    @property
+    def part_names(self) -> tuple[str, ...] | None:
+        """The members' part names (a member without ``parts`` has one part, named by its
+        position), or None when a member has parts without names (their number is unknown)."""
+        names: list[str] = []
+        for i, p in enumerate(self.members):
+            if hasattr(p, "parts"):
+                own = getattr(p, "part_names", None)
+                if own is None:
+                    return None
+                names += list(own)
+            else:
+                names.append(f"term{i}")
+        return tuple(names)
+
     def parts(self, point: Sequence[float], *, seed: int) -> tuple[float, ...]:
         out: list[float] = []
-        for p in self.members:
-            out += (p.parts(point, seed=seed) if hasattr(p, "parts")
-                    else [float(p(point, seed=seed))])
+        for p in self.members:  # a plug-in's "-1" or False is no robustness, here as alone
+            out += ([as_robustness(v) for v in p.parts(point, seed=seed)]
+                    if hasattr(p, "parts") else [as_robustness(p(point, seed=seed))])
         return tuple(out)
 
     def __call__(self, point: Sequence[float], *, seed: int) -> float:

@@ -46,6 +46,31 @@ def returning_plugin(*, space, scenario, controller, value="-1", **_):  # type: 
     return lambda point, *, seed: got
 
 
+class _FlakyParts:
+    """Two parts, and a failure (an exception) wherever the first coordinate's unit value is
+    in (0.3, 0.7): a solver that fails on part of the box."""
+
+    simulated = False
+
+    def __init__(self, space):  # type: ignore[no-untyped-def]
+        self.space = space
+
+    def parts(self, point, *, seed):  # type: ignore[no-untyped-def]
+        u = [(x - lo) / (hi - lo) for x, lo, hi in zip(point, self.space.lows,
+                                                       self.space.highs, strict=False)]
+        if 0.3 < u[0] < 0.7:
+            raise RuntimeError("the solver failed here")
+        return (0.05 + abs(u[0] - 0.9) + abs(u[1] - 0.1), 1.0 + u[1])
+
+    def __call__(self, point, *, seed):  # type: ignore[no-untyped-def]
+        return min(self.parts(point, seed=seed))
+
+
+def flaky_parts_plugin(*, space, scenario, controller, **_):  # type: ignore[no-untyped-def]
+    """A plug-in objective with two parts that fails on a slab of the box."""
+    return _FlakyParts(space)
+
+
 def broken_factory(*, space, scenario, controller, **_):  # type: ignore[no-untyped-def]
     """A plug-in objective whose builder raises (not a TypeError)."""
     raise ValueError("the factory is broken")

@@ -45,13 +45,16 @@ def test_a_plugin_that_exits_is_a_failed_simulation(box_file: Path, tmp_path: Pa
     assert "SystemExit" in res.stderr
 
 
+@pytest.mark.parametrize("joined", ["", "safety+"])
 @pytest.mark.parametrize("value", ["-1", "true", "false"])
 def test_a_plugin_that_returns_no_number_is_a_failed_simulation(box_file: Path,
                                                                 tmp_path: Path,
-                                                                value: str) -> None:
-    """"-1" (a string) counted as a counterexample, and False as 0.0 (not falsified)."""
-    res = _cli(box_file, tmp_path / "o", "--controller", "edsr", "--objective",
-               f"{SUPPORT}:returning_plugin(value='{value}')")
+                                                                value: str, joined: str) -> None:
+    """"-1" (a string) counted as a counterexample, and False as 0.0 (not falsified); joined
+    to a built-in term with ``+`` it still did (the joined objective took float() of it)."""
+    space = ["--space", "eq30"] if joined else []  # box_file maps nothing to a scenario
+    res = _cli(box_file, tmp_path / "o", "--controller", "edsr", *space, "--objective",
+               f"{joined}{SUPPORT}:returning_plugin(value='{value}')")
     assert res.exit_code == 3, res.stdout
     data = json.loads(res.stdout)
     assert data["failed_sims"] == data["sims_total"] == 4 and data["falsified_runs"] == 0
@@ -89,3 +92,18 @@ def test_a_space_that_maps_nothing_is_bad_input_for_a_simulated_objective(
     ok = _cli(box_file, tmp_path / "p", "--controller", "baseline", "--objective",
               "falsification.synthetic:ball(radius=0.15)")
     assert ok.exit_code in (0, 1), ok.stdout
+
+
+@pytest.mark.parametrize("optimizer", ["bandit_gp", "bandit", "bandit_forest"])
+def test_failed_simulations_do_not_stop_the_bandits(box_file: Path, tmp_path: Path,
+                                                    optimizer: str) -> None:
+    """A batch of failures has no parts; its rows of width 1 among rows of width 2 made the
+    bandits' parts matrix ragged (exit 3, IndexError or "inhomogeneous shape") at the first
+    failed simulation, where random search counted it in failed_sims and went on."""
+    res = CliRunner().invoke(falsify, [
+        "--space", str(box_file), "--optimizer", optimizer, "--budget", "30", "--runs", "2",
+        "--controller", "edsr", "--objective", f"{SUPPORT}:flaky_parts_plugin",
+        "--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code in (0, 1), res.stderr
+    data = json.loads(res.stdout)
+    assert 0 < data["failed_sims"] < data["sims_total"]
