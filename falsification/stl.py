@@ -85,7 +85,11 @@ SIGNALS: dict[str, tuple[str, str]] = _signal_table()
 
 def signals(traj: Trajectory) -> dict[str, np.ndarray]:
     """Every signal of :data:`SIGNALS` on the integration grid ``traj.t`` (name -> (N,))."""
-    out = {barrier_field(k): v for k, v in traj.barriers().items()}
+    # a barrier that is NaN (a 0/0 ellipse) is violated there, as the safety objective and
+    # edsr simulate say: -inf, so that always(b >= 0) is its STL form here too (it was NaN,
+    # and the campaign "every simulation failed")
+    out = {barrier_field(k): np.where(np.isnan(v), -np.inf, v)
+           for k, v in traj.barriers().items()}
     eps = traj.eps
     for i, c in enumerate(CAVS):
         out[f"eps_{c}"] = eps[:, i]
@@ -377,7 +381,11 @@ def _window(a: np.ndarray, lo: int, hi: int, op: Any, empty: float) -> np.ndarra
     padded = np.concatenate([a[lo:], np.full(w, empty)])
     f = minimum_filter1d if op is np.minimum else maximum_filter1d
     filt = f(padded, size=w, origin=-(w // 2), mode="nearest")
-    out[: n - lo] = filt[: n - lo]
+    # a NaN in the window makes it NaN, as in the untimed operators (the filters skipped or
+    # kept it by position: [1, 2, nan, 3] gave 1.0 under always[0:10], NaN under always)
+    nan = maximum_filter1d(np.isnan(padded).astype(float), size=w, origin=-(w // 2),
+                           mode="nearest") > 0
+    out[: n - lo] = np.where(nan, np.nan, filt)[: n - lo]
     return out
 
 
@@ -385,8 +393,8 @@ def _until(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """rho(a U b)[n] = max_{m>=n} min(b[m], min_{n<=j<m} a[j]), by its backward recursion."""
     out = np.empty(len(a))
     nxt = -math.inf
-    for i in range(len(a) - 1, -1, -1):
-        nxt = max(b[i], min(a[i], nxt))
+    for i in range(len(a) - 1, -1, -1):  # numpy's min and max keep a NaN; Python's skip it
+        nxt = float(np.maximum(b[i], np.minimum(a[i], nxt)))
         out[i] = nxt
     return out
 

@@ -104,4 +104,7 @@ def test_a_nan_barrier_is_unsafe_for_every_consumer():
     objective = make_objective("safety", space=space, scenario=sc, controller="edsr")
     parts = objective.parts_of(traj)
     assert -math.inf in parts and not any(math.isnan(p) for p in parts)
+    from falsification.stl import parse_stl  # its STL form agrees (it was NaN: a failed sim)
+
+    assert parse_stl("always(b_A_H >= 0)").parts(traj) == (-math.inf,)
     assert safety_margin(simulate(load_scenario("paper"), "edsr", seed=0)) > 0  # the control

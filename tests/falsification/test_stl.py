@@ -270,3 +270,17 @@ def test_held_inputs_belong_to_the_sample_whose_rows_they_are() -> None:
     assert (sig["u_s_A"] == traj.u_s[k, 0]).all() and (sig["phi_H"] == traj.xi_h[k, 1]).all()
     got = parse_stl("always[0:0.15](u_s_A >= 0.33)").robustness(traj)
     assert got == pytest.approx(float(traj.u_s[:4, 0].min()) - 0.33)
+
+
+def test_a_nan_in_a_timed_window_is_nan_as_in_the_untimed_operators() -> None:
+    """scipy's window filters skipped or kept a NaN by its position, and ``until``'s Python
+    min/max skipped it: always[0:10] of [1, 2, nan, 3] was 1.0 where always is NaN."""
+    import math
+
+    from falsification.stl import _until, _window
+
+    a = np.array([1.0, 2.0, np.nan, 3.0, 4.0])
+    assert np.isnan(_window(a, 0, 10, np.minimum, math.inf)[0])
+    assert np.isnan(_window(a, 0, 10, np.maximum, -math.inf)[0])
+    assert _window(a, 0, 1, np.minimum, math.inf)[0] == 1.0  # a window without it
+    assert np.isnan(_until(np.array([1.0, np.nan, 1.0]), np.array([-1.0, -1.0, 2.0]))[0])
