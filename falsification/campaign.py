@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import statistics
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ThreadPoolExecutor
@@ -189,7 +190,9 @@ class _RunEvaluator:
     """
 
     def __init__(self, c: Campaign, run: int, objective: Any, sim_seed: int, executor: Executor,
-                 ledger: Ledger | None, progress: Progress | None, window: int = 1) -> None:
+                 ledger: Ledger | None, progress: Progress | None, window: int = 1,
+                 cancel: threading.Event | None = None) -> None:
+        self.cancel = cancel or threading.Event()  # set: the campaign was interrupted
         self.c, self.run, self.objective, self.sim_seed = c, run, objective, sim_seed
         self.executor, self.ledger, self.progress = executor, ledger, progress
         self.window = max(1, window)
@@ -212,7 +215,7 @@ class _RunEvaluator:
         """Robustness ``(k,)`` and per-conjunct robustness ``(k, m)`` of a ``(k, dim)`` batch
         (``m = 1`` when the objective has no parts); failed simulations give
         :data:`FAILED_PENALTY`."""
-        if self.stopped:
+        if self.stopped or self.cancel.is_set():
             raise StopSearch
         batch = np.atleast_2d(np.asarray(batch, dtype=float))
         wrap = np.asarray(self.periodic, dtype=bool)
@@ -230,6 +233,9 @@ class _RunEvaluator:
             seen.add(key)
             new.append(j)
         for i in range(0, len(new), self.window):
+            if self.cancel.is_set():  # interrupted: start nothing more
+                self.stopped = True
+                raise StopSearch
             chunk = new[i:i + self.window]
             for j, out in zip(chunk, self._simulate([points[j] for j in chunk],
                                                     [keys[j] for j in chunk]), strict=True):
@@ -288,9 +294,9 @@ class _RunEvaluator:
 
 def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: Ledger | None,
              sink: CounterexampleSink | None, progress: Progress | None,
-             window: int = 1) -> RunResult:
+             window: int = 1, cancel: threading.Event | None = None) -> RunResult:
     opt_seed, sim_seed = c.run_seeds(run)
-    ev = _RunEvaluator(c, run, objective, sim_seed, executor, ledger, progress, window)
+    ev = _RunEvaluator(c, run, objective, sim_seed, executor, ledger, progress, window, cancel)
     try:
         optimizer = get_optimizer(c.optimizer, c.optimizer_options)
         optimizer.minimize(ev, c.space.dim, budget=c.budget, seed=opt_seed)
@@ -364,14 +370,28 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
 
     window = 1 if isinstance(executor, SerialExecutor) else workers
 
+    cancel = threading.Event()
+
     def one(r: int) -> RunResult:
-        return _run_one(c, r, objective, executor, ledger, sink, progress, window)
+        return _run_one(c, r, objective, executor, ledger, sink, progress, window, cancel)
 
     if drivers == 1:
         results = [one(r) for r in range(c.runs)]
     else:
-        with ThreadPoolExecutor(drivers, thread_name_prefix="falsify-run") as pool:
-            results = list(pool.map(one, range(c.runs)))
+        pool = ThreadPoolExecutor(drivers, thread_name_prefix="falsify-run")
+        futures = [pool.submit(one, r) for r in range(c.runs)]
+        try:
+            results = [f.result() for f in futures]
+        except BaseException:
+            # Ctrl-C (or a failing run) in the main thread: the drivers stop at their next
+            # evaluation and runs not started never start; pool.map's exit joined every
+            # driver to its full budget (25 s and 4000 simulations after a Ctrl-C)
+            cancel.set()
+            for f in futures:
+                f.cancel()
+            pool.shutdown(wait=True)
+            raise
+        pool.shutdown(wait=True)
     hits = [r.sims_to_falsify for r in results if r.sims_to_falsify is not None]
     return CampaignResult(
         controller=c.controller, space=c.space.name, optimizer=c.optimizer,

@@ -16,6 +16,7 @@ import contextlib
 import math
 import multiprocessing
 import os
+import signal
 import threading
 import time
 import traceback
@@ -104,7 +105,10 @@ class SerialExecutor(Executor):
 
 def _exit_with_parent(parent_pid: int) -> None:
     """Worker initializer: leave when the campaign process dies (say, SIGKILLed), instead of
-    lingering as an orphan."""
+    lingering as an orphan; ignore SIGINT, which a terminal's Ctrl-C sends to the whole process
+    group: the campaign process stops the search and shuts the pool down (a worker's own
+    KeyboardInterrupt came back to a driver thread as the task's exception)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
         while os.getppid() == parent_pid:

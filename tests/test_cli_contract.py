@@ -364,21 +364,26 @@ def test_serial_executor_lets_ctrl_c_through() -> None:
     assert isinstance(SerialExecutor().submit(lambda: 1 / 0).exception(), ZeroDivisionError)
 
 
-def _interrupt_when(args: list[str], ready: str, cwd: Path) -> tuple[int, str]:
-    """Start ``python -m edsr ARGS``, send SIGINT once stderr shows ``ready``."""
+def _interrupt_when(args: list[str], ready: str, cwd: Path,
+                    group: bool = False) -> tuple[int, str]:
+    """Start ``python -m edsr ARGS``, send SIGINT once stderr shows ``ready`` (``group``: to
+    its whole process group, workers included, as a terminal's Ctrl-C does)."""
     env = {**os.environ, "EDSR_PROGRESS_S": "0", "PYTHONPATH": str(ROOT)}
     def default_sigint() -> None:  # as from a terminal, even when pytest runs in background
         signal.signal(signal.SIGINT, signal.SIG_DFL)
 
     with subprocess.Popen([sys.executable, "-m", "edsr", *args], stdout=subprocess.DEVNULL,
                           stderr=subprocess.PIPE, text=True, env=env, cwd=cwd,
-                          preexec_fn=default_sigint) as proc:
+                          preexec_fn=default_sigint, start_new_session=group) as proc:
         assert proc.stderr is not None
         seen = []
         for line in proc.stderr:
             seen.append(line)
             if ready in line:
-                proc.send_signal(signal.SIGINT)
+                if group:
+                    os.killpg(proc.pid, signal.SIGINT)
+                else:
+                    proc.send_signal(signal.SIGINT)
                 break
         try:
             _, err = proc.communicate(timeout=300)
@@ -399,6 +404,29 @@ def test_sigint_to_a_running_campaign_exits_130(tmp_path: Path) -> None:
          str(tmp_path / "o")], ready="falsify: 2/", cwd=tmp_path)
     assert code == 130, err
     assert "interrupted" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("group", [False, True])
+def test_sigint_stops_a_campaign_on_a_pool(tmp_path: Path, group: bool) -> None:
+    """With --workers 2 the runs are driven by threads, which the main thread's exit joined:
+    each ran on to its budget (4 x 1500 simulations, 37 s) before exit 130, and a Ctrl-C to
+    the process group also raised KeyboardInterrupt in the workers. The drivers now stop at
+    their next evaluation; here the budget (4 x 100 000) would take hours."""
+    space = tmp_path / "box.toml"
+    space.write_text(BOX)
+    out = tmp_path / "o"
+    code, err = _interrupt_when(
+        ["falsify", "--controller", "edsr", "--space", str(space), "--optimizer", "random",
+         "--budget", "100000", "--runs", "4", "--workers", "2", "--objective",
+         "falsification.synthetic:ball(radius=0.0001,delay_s=0.01)", "--out", str(out)],
+        ready="falsify: 8/", cwd=tmp_path, group=group)
+    assert code == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    import sqlite3
+
+    with sqlite3.connect(out / "ledger.sqlite") as db:
+        sims = db.execute("SELECT COUNT(*) FROM sims").fetchone()[0]
+    assert 8 <= sims < 4 * 100000
 
 
 def test_sigint_to_a_running_gate_exits_130(tmp_path: Path) -> None:
