@@ -76,24 +76,26 @@ SIGMA0_MAX = 1000.0
 
 
 def option(default: Any, *, low: float | None = None, high: float | None = None,
-           above: float | None = None, or_zero: bool = False) -> Any:
+           above: float | None = None, or_zero: bool = False,
+           below: float | None = None) -> Any:
     """An optimizer's dataclass field with the values it accepts, checked for every
-    ``--optimizer-option`` and ``[optimizer]`` value: ``low <= v <= high``, ``v > above`` (each
-    element of a tuple), and a float finite (``1e400`` is a Python literal for inf); ``or_zero``:
-    0 is accepted too (it means "the default")."""
+    ``--optimizer-option`` and ``[optimizer]`` value: ``low <= v <= high``, ``v > above``,
+    ``v < below`` (each element of a tuple), and a float finite (``1e400`` is a Python literal
+    for inf); ``or_zero``: 0 is accepted too (it means "the default")."""
     return dataclasses.field(default=default,
-                             metadata={"range": (low, high, above, or_zero)})
+                             metadata={"range": (low, high, above, or_zero, below)})
 
 
 def _in_range(value: Any, bounds: tuple[Any, ...]) -> bool:
-    low, high, above, or_zero = bounds
+    low, high, above, or_zero, below = bounds
     for v in value if isinstance(value, tuple) else (value,):
         if or_zero and v == 0:
             continue
         if isinstance(v, float) and not math.isfinite(v):
             return False
         if ((low is not None and v < low) or (high is not None and v > high)
-                or (above is not None and not v > above)):
+                or (above is not None and not v > above)
+                or (below is not None and not v < below)):
             return False
     return True
 
@@ -101,10 +103,12 @@ def _in_range(value: Any, bounds: tuple[Any, ...]) -> bool:
 def _accepted(bounds: tuple[Any, ...], real: bool) -> str:
     """``bounds`` in words: ">= 1", "in [0, 1]", "> 0", "0 or >= 2"; ``real``: "finite and >
     0" (a float option)."""
-    low, high, above, or_zero = bounds
+    low, high, above, or_zero, below = bounds
     parts = []
     if low is not None and high is not None:
         parts.append(f"in [{low:g}, {high:g}]")
+    elif low is not None and below is not None:
+        parts.append(f"in [{low:g}, {below:g})")
     elif low is not None:
         parts.append(f">= {low:g}")
     elif high is not None:

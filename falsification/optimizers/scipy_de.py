@@ -16,7 +16,9 @@ class DifferentialEvolution:
     converges. ``population`` is the total population (scipy's ``popsize`` times dim)."""
 
     population: int = option(20, low=5, high=MAX_POINTS_AT_ONCE)
-    mutation: tuple[float, float] = option((0.5, 1.0), low=0.0, high=2.0)
+    # scipy's differential_evolution takes a mutation in [0, 2) only (it raised at the first
+    # generation, after the ledger was written: exit 3, and the corrected command refused)
+    mutation: tuple[float, float] = option((0.5, 1.0), low=0.0, below=2.0)
     recombination: float = option(0.7, low=0.0, high=1.0)
 
     def minimize(self, evaluate: BatchEvaluate, dim: int, *, budget: int,

@@ -88,7 +88,7 @@ def _ranged_options() -> list[tuple[str, str, tuple, object]]:
 
 def _outside(bounds: tuple, default: object) -> list[str]:
     """Values just outside the accepted range, as option text (a tuple's first element)."""
-    low, high, above, or_zero = bounds
+    low, high, above, or_zero, below = bounds
     bad = []
     if low is not None:
         bad.append(low - 1 if not (or_zero and low - 1 == 0) else -1)
@@ -96,6 +96,8 @@ def _outside(bounds: tuple, default: object) -> list[str]:
         bad.append(high + 1)
     if above is not None:
         bad.append(above)
+    if below is not None:  # de's mutation: scipy takes [0, 2) and raised at 2 (exit 3)
+        bad.append(below)
     # 1e400 is a Python literal for inf: beta=1e400 or sigma0=1e400 ran, exit 0, with
     # mean - inf * sd (nan where sd = 0) choosing the points
     infinite = ["1e400", "-1e400"]
@@ -141,7 +143,7 @@ def test_a_tuple_option_needs_the_defaults_length_and_numbers(text: str) -> None
     with pytest.raises(InvalidCampaign, match="de's mutation is a tuple") as info:
         get_optimizer("de", [("mutation", text)])
     assert info.value.field == "--optimizer-option"
-    assert get_optimizer("de", [("mutation", "(0, 2)")]).mutation == (0.0, 2.0)
+    assert get_optimizer("de", [("mutation", "(0, 1.5)")]).mutation == (0.0, 1.5)
 
 
 def test_an_integer_too_large_for_a_float_option_is_refused() -> None:
