@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
@@ -29,10 +30,17 @@ class CounterexampleSink(Protocol):
               robustness: float) -> Path: ...
 
 
+def _robustness(value: float) -> float | None:
+    """A counterexample's robustness as JSON has it: a number, or null for -inf (the only
+    non-finite value a counterexample, robustness < 0, can have; json.dumps wrote -Infinity,
+    which is no JSON: a strict parser refused the file)."""
+    return float(value) if math.isfinite(value) else None
+
+
 def _record(point: Mapping[str, float], scenario: Scenario, controller: str, seed: int,
             robustness: float) -> dict[str, Any]:
     return {"kind": "edsr-falsification-counterexample", "controller": controller,
-            "seed": int(seed), "robustness": float(robustness),
+            "seed": int(seed), "robustness": _robustness(robustness),
             "point": {k: float(v) for k, v in point.items()}, "scenario": scenario.to_dict()}
 
 
@@ -52,7 +60,8 @@ class JsonSink:
         rec = _record(point, scenario, controller, seed, robustness)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         path = self.out_dir / (_stem(rec) + ".json")
-        write_text_atomically(path, json.dumps(rec, indent=1, sort_keys=True) + "\n")
+        write_text_atomically(path, json.dumps(rec, indent=1, sort_keys=True, allow_nan=False)
+                              + "\n")
         return path
 
 
@@ -73,7 +82,7 @@ class McapSink:
         path = side.with_suffix(".mcap")
         record_run(str(path), scenario, controller, seed=seed,
                    extra_metadata={"point": {k: float(v) for k, v in point.items()},
-                                   "robustness": float(robustness)})
+                                   "robustness": _robustness(robustness)})
         return path
 
 

@@ -109,6 +109,14 @@ def test_cli_minus_inf_exits_1(box_file: Path, tmp_path: Path) -> None:
     assert res.exit_code == 1, res.stderr
     assert json.loads(res.stdout)["falsified_runs"] == 1
     assert "best robustness -inf" in res.stderr
+    # the counterexample record is JSON (it held -Infinity, which a strict parser refuses):
+    # null, the only non-finite value a counterexample can have being -inf
+    (record,) = (tmp_path / "o").glob("cx_*.json")
+
+    def refuse(constant: str) -> float:
+        raise ValueError(f"{constant} is not JSON")
+
+    assert json.loads(record.read_text(), parse_constant=refuse)["robustness"] is None
 
 
 def test_space_whose_every_scenario_is_invalid_exits_3(tmp_path: Path) -> None:
