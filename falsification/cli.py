@@ -24,6 +24,7 @@ from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import load_scenario
 
 from .campaign import Campaign, CampaignResult, rank, run_campaign
+from .errors import InvalidCampaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import is_simulated, make_objective
@@ -177,6 +178,9 @@ def _campaign(args: dict[str, Any], *, optimizer_given: bool = True) -> Campaign
         raise click.BadParameter(f"unknown optimizer {optimizer!r}; use one of "
                                  f"{', '.join(OPTIMIZERS)} or pkg.module:Class",
                                  param_hint="--optimizer")
+    if args["spec"] is not None and not args["spec"].strip():  # it ran safety, exit 0
+        raise InvalidCampaign(f"--spec {args['spec']!r} is empty: give an STL formula, e.g. "
+                              "\"always(b_B_H >= 0)\", or leave --spec out", field="--spec")
     spec = args["spec"] if args["spec"] is not None else space.spec
     objective = args["objective"] if args["objective"] is not None else (
         "" if spec else "safety")

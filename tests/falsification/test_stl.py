@@ -148,6 +148,18 @@ def test_bad_stl_on_the_cli_exits_2(tmp_path: Path) -> None:
     assert "Traceback" not in res.output
 
 
+@pytest.mark.parametrize("text", ["", "   "])
+def test_an_empty_spec_on_the_cli_exits_2(tmp_path: Path, text: str) -> None:
+    """``--spec ""`` ran the safety objective, exit 0 (and cleared a space file's spec)."""
+    out = tmp_path / "x"
+    res = CliRunner().invoke(falsify, ["--controller", "edsr", "--spec", text, "--budget", "2",
+                                       "--out", str(out), "--json"])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "--spec" and "is empty" in err["message"]
+    assert not out.exists()
+
+
 def test_stl_bounds_that_are_fine_are_accepted() -> None:
     assert parse_stl("always[1:1](v_B >= 0)").horizon_s == 1.0
     assert parse_stl("eventually[0:2.5](v_B >= -1e300)").horizon_s == 2.5
