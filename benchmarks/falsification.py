@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import sys
 import time
@@ -38,8 +37,9 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
+from edsr.cli import json_safe
 from edsr.scenario import load_scenario
-from falsification.campaign import Campaign, run_campaign
+from falsification.campaign import Campaign, rank, run_campaign
 from falsification.optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS
 from falsification.spaces import get_space, space_from_dict
 
@@ -144,9 +144,10 @@ def measure(problem: Problem, optimizer: str, *, budget: int, runs: int,
             seed: int) -> dict[str, Any]:
     """FR, mean/median simulations to the first counterexample, best robustness."""
     r = run_campaign(problem.campaign(optimizer, budget=budget, runs=runs, seed=seed))
-    best = r.best_robustness
+    # the raw value (-inf for a counterexample at -inf, NaN when every simulation failed):
+    # pooled() ranks them, and the JSON output writes each as null (main)
     return {"fr": r.falsification_rate, "mean_sims": r.sims_mean, "median_sims": r.sims_median,
-            "best": best if math.isfinite(best) else None, "sims_total": r.sims_total,
+            "best": r.best_robustness, "sims_total": r.sims_total,
             "sims_to_falsify": [x.sims_to_falsify for x in r.run_results]}
 
 
@@ -155,10 +156,10 @@ def pooled(cells: list[dict[str, Any]]) -> dict[str, Any]:
     mean and median simulations over every falsified run, the lowest robustness."""
     per_run = [n for c in cells for n in c["sims_to_falsify"]]
     hits = sorted(n for n in per_run if n is not None)
-    bests = [c["best"] for c in cells if c["best"] is not None]
+    bests = [c["best"] for c in cells if c["best"] is not None]  # -inf first, NaN last
     return {"fr": len(hits) / len(per_run), "mean_sims": sum(hits) / len(hits) if hits else None,
             "median_sims": statistics.median(hits) if hits else None,
-            "best": min(bests) if bests else None,
+            "best": min(bests, key=rank) if bests else None,
             "sims_total": sum(c["sims_total"] for c in cells), "sims_to_falsify": per_run}
 
 
@@ -269,7 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     out = run_all(quick=args.quick, workers=args.workers, problems=problems,
                   optimizers=optimizers, runs=args.runs, seed=args.seed, seeds=seeds,
                   log=lambda msg: print(msg, file=sys.stderr, flush=True))
-    print(json.dumps(out) if args.json else json.dumps(out, indent=2))
+    out = json_safe(out)  # -inf and NaN as null: the output is JSON (allow_nan=False holds it)
+    print(json.dumps(out, allow_nan=False) if args.json
+          else json.dumps(out, indent=2, allow_nan=False))
     return 0
 
 

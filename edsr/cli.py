@@ -39,16 +39,17 @@ def emit_json(obj: Any) -> None:
     """Write one JSON object to stdout (NaN/inf become null: stdout stays valid JSON), with
     ``schema_version`` first."""
     out = {"schema_version": SCHEMA_VERSION, **obj}
-    click.echo(json.dumps(_json_safe(out), sort_keys=False))
+    click.echo(json.dumps(json_safe(out), sort_keys=False))
 
 
-def _json_safe(obj: Any) -> Any:
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every NaN and +-inf float replaced by None (JSON has neither)."""
     if isinstance(obj, float):
         return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
     if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
+        return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
+        return [json_safe(v) for v in obj]
     return obj
 
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -50,6 +51,30 @@ def test_seeds_pool_every_run() -> None:
     assert p["best"] == -2.0 and p["sims_total"] == 70
     none = pooled([dict(a, sims_to_falsify=[None, None], best=None)])
     assert none["fr"] == 0.0 and none["mean_sims"] is None and none["best"] is None
+    # a cell whose best is -inf (a counterexample at -inf) was dropped: measure() had already
+    # made it None, so the pooled best was the other cell's -0.3
+    from benchmarks.falsification import Problem, measure
+    from falsification.spaces import get_space
+
+    minus_inf = Problem(name="minus_inf", description="", controller="edsr", scenario="paper",
+                        space=lambda: get_space("eq30").to_dict(),
+                        objective="falsification.synthetic:step(value=-inf,above=0.5)")
+    cell = measure(minus_inf, "random", budget=20, runs=2, seed=0)
+    assert cell["best"] == -math.inf
+    assert pooled([cell, dict(b, best=-0.3)])["best"] == -math.inf
+    assert pooled([dict(a, best=math.nan), dict(b, best=-0.3)])["best"] == -0.3  # NaN last
+
+
+def test_the_json_output_is_json_with_an_infinite_best(capsys, monkeypatch) -> None:
+    """-inf and NaN are written as null (json.dumps wrote -Infinity, NaN: no JSON)."""
+    import benchmarks.falsification as bench
+
+    fake = {"problems": [{"name": "p", "results": {"random": {"best": -math.inf}}}],
+            "default_optimizer": "bandit_gp", "nan": math.nan}
+    monkeypatch.setattr(bench, "run_all", lambda **_k: fake)
+    assert main(["--json", "--quick"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["problems"][0]["results"]["random"]["best"] is None and out["nan"] is None
 
 
 def test_the_target_where_random_falsified_nothing() -> None:
