@@ -66,6 +66,19 @@ DAQP_NUMERICAL = Case(hdv=("hdv.policy=constant", "hdv.disturbance_bound=[0.0, 0
 LITERAL = Case(hdv=("hdv.policy=literal",),
                base=("sim.t_final_s=1.0", "sim.stop_on_completion=false"))
 
+#: F16 (EDSR, UUB with a feasible QP): an attack on A from 4.2 s growing as e^{0.5 t}; every QP
+#: usable, |eps_A| = 2.014 m/s > B = 2 at 4.993 s. Generated under the ``dev`` profile (a
+#: planted-bug sweep's control run, 2026-12-24); the derandomized ``ci`` profile never drew it.
+EDSR_UUB_FEASIBLE = Case(
+    attack=("attack.kind=sinusoid", "attack.eta=[0.544, 0.005]", "attack.kappa=[0.5, 0.0]",
+            "attack.omega=[0.26, 0.0]", "attack.phase=[0.0, 0.0]", "attack.onset_s=[4.2, 1.25]"),
+    hdv=("hdv.policy=constant", "hdv.disturbance_bound=[0.51, 0.473, 0.5, 0.001]"),
+    initial=("vehicles.A=[50.0, 4.001, 0.0098, 29.01]", "vehicles.B=[20.0, 0.004, 0.0001, 25.0]",
+             "vehicles.H=[10.0, 4.0, 0.0, 28.0]", "vehicles.U=[60.0, 0.0, 0.0001, 20.0]"),
+    perturbation=("cav.ellipse_a=[0.6, 0.6]", "cav.ellipse_b=[0.1, 0.1]",
+                  "cav.v_desired_mps=29.74"),
+    seed=1, fallback=("qp.on_infeasible=hold",))
+
 ALL = {"MINIMAL": MINIMAL, "BASELINE_UNSAFE": BASELINE_UNSAFE, "EDSR_UUB": EDSR_UUB,
        "BASELINE_INFEASIBLE": BASELINE_INFEASIBLE, "DAQP_NUMERICAL": DAQP_NUMERICAL,
-       "LITERAL": LITERAL}
+       "LITERAL": LITERAL, "EDSR_UUB_FEASIBLE": EDSR_UUB_FEASIBLE}

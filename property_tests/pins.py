@@ -172,6 +172,12 @@ PINS: tuple[Pin, ...] = (
       starts="80 of 100 solves unusable", t_s=1.0, margin=count(80)),
     P(finding="F7", case="EDSR_UUB", controller="edsr", check="forward_invariance",
       held=False, starts="lane_lo_B < 0", t_s=1.662, margin=around(-32.54, 0.5)),
+    # F16: EDSR's UUB fails with every QP usable: |eps_A| = 2.014 > 2 at 4.993 s, an attack on
+    # A growing from 4.2 s that eq24's gain has not caught up with by the end of the run
+    P(finding="F16", case="EDSR_UUB_FEASIBLE", controller="edsr", check="uub_while_feasible",
+      held=False, starts="|eps_A| reaches", t_s=4.993, margin=around(-0.01372, 0.05)),
+    P(finding="F16", case="EDSR_UUB_FEASIBLE", controller="edsr", check="qp_feasibility",
+      held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
     # F8: the baseline's QP infeasible from 4.15 s (17 solves); it stays safe to 5 s
     P(finding="F8", case="BASELINE_INFEASIBLE", controller="baseline", check="qp_feasibility",
       held=False, starts="17 of 100 solves unusable", t_s=4.15, margin=count(17)),

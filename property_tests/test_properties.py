@@ -33,8 +33,9 @@ CONTROLLERS = ("edsr", "baseline")
 HOLDS: tuple[tuple[str, str], ...] = (
     ("compensator_sanity", "edsr"), ("compensator_sanity", "baseline"),
     ("qp_solutions_valid", "edsr"), ("qp_solutions_valid", "baseline"),
-    # F1, F7: EDSR is safe, and its speed error bounded, up to the first infeasible QP
-    ("safe_until_infeasible", "edsr"), ("uub_while_feasible", "edsr"),
+    # F1, F7: EDSR is safe up to the first infeasible QP (its speed error bounded while the QP
+    # is feasible was listed here too until 2026-12-24: F16 is a case where it is not)
+    ("safe_until_infeasible", "edsr"),
     # F4: eq18 fails only on [t0, t0 + Ts), from the paper's initialisation h(t0) = 0
     ("trigger_promise_after_t0", "edsr"), ("trigger_promise_after_t0", "baseline"),
 )
@@ -58,6 +59,7 @@ def _check(prop: str, controller: str, case: Case) -> None:
 @example(case=E.EDSR_UUB)
 @example(case=E.BASELINE_INFEASIBLE)
 @example(case=E.DAQP_NUMERICAL)
+@example(case=E.EDSR_UUB_FEASIBLE)
 def test_property(prop: str, controller: str, case: Case) -> None:
     _check(prop, controller, case)
 
