@@ -137,7 +137,63 @@ MUTANTS: tuple[Mutant, ...] = (
       what="edsr_repaired's reference model v_ref' = -u^s",
       extra=("property_tests/test_repaired.py",)),
 )
-BY_NAME = {m.name: m for m in MUTANTS}
+#: Plants the gate missed until 2026-12-24 (found by a planted-bug sweep: each moved no run the
+#: gate pinned, because every case gave A and B the same compensator, QP weights and trigger
+#: boxes, or took no run through the option): the gate's asymmetric and option cases
+#: (ci/gate.toml) now catch each; ``test_mutants.py`` checks it, with the gate only.
+GATE_PLANTS: tuple[Mutant, ...] = (
+    M(name="alpha-a-b-swapped-fast", path="edsr/integrate.py",
+      old="prm[P_ALA], prm[P_ALB] = comp.alpha", new="prm[P_ALB], prm[P_ALA] = comp.alpha",
+      what="eq25's alpha of A and B swapped in the plant's parameters", kernels="fast"),
+    M(name="c-a-for-b-reference", path="edsr/controllers/event_qp.py",
+      old="gamma_hat(t, eps_b, rho_b, c[1], bl[1])",
+      new="gamma_hat(t, eps_b, rho_b, c[0], bl[1])",
+      what="eq24's c of A used for B", kernels="reference"),
+    M(name="robust-box-a-b-swapped", path="edsr/robust_set.py",
+      old="half[0:4], half[4:8], half[12:16] = tr.s_A, tr.s_B, tr.s_U",
+      new="half[0:4], half[4:8], half[12:16] = tr.s_B, tr.s_A, tr.s_U",
+      what="eq19's R(t_k) with A's and B's half-widths swapped"),
+    M(name="eq21-s-a-read-from-s-b", path="edsr/trigger.py",
+      old="if abs(d_a) >= s_a:", new="if abs(d_a) >= s_b:",
+      what="eq21's condition on A's move compared with B's box"),
+    M(name="alpha-u-a-b-swapped-fast", path="edsr/fast_loop.py",
+      old="w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]",
+      new="w = [qp.alpha_u[1], qp.steer_weight, qp.alpha_u[0], qp.steer_weight, *qp.p]",
+      what="eq20's input weights of A and B swapped", kernels="fast"),
+    M(name="boundary-layer-a-for-b-fast", path="edsr/integrate.py",
+      old="gb = gamma_hat_of(eb, tp[o + 3], y[Y_RHO_B], kc.bl_b)",
+      new="gb = gamma_hat_of(eb, tp[o + 3], y[Y_RHO_B], kc.bl_a)",
+      what="eq24's boundary layer of A used for B", kernels="fast"),
+    M(name="drift-a-for-b-reference", path="edsr/controllers/event_qp.py",
+      old="rho_hat_rate(eps_b, al[1], dr[1])", new="rho_hat_rate(eps_b, al[1], dr[0])",
+      what="eq25's drift of A used for B", kernels="reference"),
+    M(name="decay-c-a-for-b-fast", path="edsr/integrate.py",
+      old="out[n, o + 3] = eq24_decay(t, prm[P_CB])",
+      new="out[n, o + 3] = eq24_decay(t, prm[P_CA])",
+      what="eq24's exp(-c t^2) of B with A's c", kernels="fast"),
+    M(name="crossing-axes-other-cav", path="edsr/barriers.py",
+      old="a2, b2 = cav.ellipse_a[k] ** 2, cav.ellipse_b[k] ** 2",
+      new="a2, b2 = cav.ellipse_a[1 - k] ** 2, cav.ellipse_b[1 - k] ** 2",
+      what="the between-grid-point crossing check with the other CAV's ellipse"),
+    M(name="crossing-speed-end-of-step", path="edsr/barriers.py",
+      old="low = (qc - qb ** 2 / (4 * qa)) / vs ** 2",
+      new="low = (qc - qb ** 2 / (4 * qa)) / v[1:] ** 2",
+      what="the crossing check's b v^2 divided by the step's end speed, not the speed there"),
+    M(name="eq23-saturation-upper-dropped", path="edsr/compensator.py",
+      old="u = min(max(u, u_min), u_max)", new="u = max(u, u_min)",
+      what="qp.input_bounds=saturate_applied clips the applied input from below only"),
+    M(name="eq13-increment-sign", path="edsr/estimator.py",
+      old="return h_before + (xdot_h - fa_before)", new="return h_before - (xdot_h - fa_before)",
+      what="eq13's increments (estimator.h_update=increment) with the wrong sign"),
+    M(name="lookahead-w-read-from-nu", path="edsr/trigger.py",
+      old="ahead(moved[2], rates[2], ts), w, nu, s_a, s_b, s_h)",
+      new="ahead(moved[2], rates[2], ts), nu, nu, s_a, s_b, s_h)",
+      what="the one-sample-ahead trigger compares e with nu instead of w"),
+    M(name="drivable-steer-unclamped", path="edsr/hdv.py",
+      old="return min(max(steer, phi_lo), phi_hi)", new="return steer",
+      what="the drivable HDV's lane-keeping steering not clamped to phi_range"),
+)
+BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS)}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).
 NAMED = ("eq23-compensator-sign", "eq19-min-as-max", "eq21-nu-read-from-w", "eq13-reset-sign")
 

@@ -1,5 +1,7 @@
-"""The four plants issue 13 names are caught by the property suite on both kernels, and the
-strict gate catches a plant that moves no safety margin.
+"""The four plants issue 13 names are caught by the property suite on both kernels, the
+strict gate catches a plant that moves no safety margin, and the gate catches each of
+:data:`property_tests.mutants.GATE_PLANTS` (A/B swaps and option branches it missed until
+2026-12-24).
 
 Marker ``mutation``: deselected by default (each mutant costs a fresh numba compile, ~1-4 min
 on 2 shared cores), run by CI as its own step, ``python -m pytest -m mutation
@@ -17,6 +19,7 @@ import pytest
 
 from property_tests.mutants import (
     BY_NAME,
+    GATE_PLANTS,
     KERNELS,
     MUTANTS,
     NAMED,
@@ -27,7 +30,8 @@ from property_tests.mutants import (
 )
 
 
-@pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name) for m in MUTANTS])
+@pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name)
+                                    for m in (*MUTANTS, *GATE_PLANTS)])
 def test_every_plant_still_applies(mutant: Mutant, tmp_path: Path) -> None:
     """Each plant's old text occurs exactly once in today's source (else the table is stale)."""
     target = tmp_path / mutant.path
@@ -79,3 +83,21 @@ def test_the_strict_gate_catches_a_plant_that_moves_no_safety_margin() -> None:
     row = rows["eq14-heading-row"]
     assert row.caught_by_gate, "eq14-heading-row slipped through the gate"
     assert "reproduces" in row.first_failure
+
+
+@functools.lru_cache(maxsize=1)
+def _gate_plant_rows() -> dict[str, Outcome]:
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        rows = list(pool.map(lambda m: run_mutant(m, "fast", properties=False), GATE_PLANTS))
+    return {r.mutant: r for r in rows}
+
+
+@pytest.mark.mutation
+@pytest.mark.parametrize("name", [m.name for m in GATE_PLANTS])
+def test_the_gate_catches_the_plants_it_used_to_miss(name: str) -> None:
+    """Each moved no run the gate pinned: every case gave A and B the same compensator, QP
+    weights and trigger boxes, or took no run through the option. ci/gate.toml's asymmetric
+    and option cases move each (the gate's *-reference cases cover the reference kernel's
+    code); the unmutated tree's gate passes (test_the_strict_gate_catches_...)."""
+    row = _gate_plant_rows()[name]
+    assert row.caught_by_gate, f"{name} slipped through the gate"
