@@ -37,7 +37,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from edsr.cli import json_safe
+from edsr.outputs import json_safe
 from edsr.scenario import load_scenario
 from falsification.campaign import Campaign, rank, run_campaign
 from falsification.optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS

@@ -25,6 +25,7 @@ from typing import Any
 import click
 
 from .errors import EdsrError, RunFileError
+from .outputs import json_safe
 
 EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 #: 128 + SIGINT, what a shell reports for a command stopped by Ctrl-C.
@@ -40,17 +41,6 @@ def emit_json(obj: Any) -> None:
     ``schema_version`` first."""
     out = {"schema_version": SCHEMA_VERSION, **obj}
     click.echo(json.dumps(json_safe(out), sort_keys=False))
-
-
-def json_safe(obj: Any) -> Any:
-    """``obj`` with every NaN and +-inf float replaced by None (JSON has neither)."""
-    if isinstance(obj, float):
-        return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [json_safe(v) for v in obj]
-    return obj
 
 
 def emit_error(code: int, message: str, field: str | None) -> None:

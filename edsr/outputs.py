@@ -15,6 +15,7 @@ import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from .errors import OutputPathError
 
@@ -146,3 +147,16 @@ def write_text_atomically(path: str | os.PathLike[str], text: str) -> None:
     """``path.write_text(text)`` (UTF-8) through :func:`replaced_atomically`."""
     with replaced_atomically(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every NaN and +-inf float replaced by None (JSON has neither), through
+    dicts (keys as strings), lists and tuples: what every ``--json`` object and the
+    benchmark's output are written from."""
+    if isinstance(obj, float):
+        return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj

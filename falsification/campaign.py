@@ -26,7 +26,7 @@ import statistics
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -340,6 +340,18 @@ def _scenario_of(objective: Any, c: Campaign, point: tuple[float, ...]) -> Scena
     return c.space.scenario_at(point, c.scenario)
 
 
+def _result(future: Future[RunResult]) -> RunResult:
+    """``future.result()``, waking every 0.2 s: a SIGINT that the kernel delivered to another
+    thread sets Python's flag but does not interrupt the main thread's untimed lock wait, so
+    the Ctrl-C was never seen and the campaign hung (1 in ~5 group interrupts, measured); the
+    main thread runs the handler when it wakes."""
+    while True:
+        try:
+            return future.result(timeout=0.2)
+        except TimeoutError:
+            continue
+
+
 def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int = 1,
                  ledger: Ledger | None = None, sink: CounterexampleSink | None = None,
                  progress: Progress | None = None) -> CampaignResult:
@@ -381,7 +393,7 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
         pool = ThreadPoolExecutor(drivers, thread_name_prefix="falsify-run")
         futures = [pool.submit(one, r) for r in range(c.runs)]
         try:
-            results = [f.result() for f in futures]
+            results = [_result(f) for f in futures]
         except BaseException:
             # Ctrl-C (or a failing run) in the main thread: the drivers stop at their next
             # evaluation and runs not started never start; pool.map's exit joined every

@@ -135,13 +135,21 @@ class ResilientProcessPool(Executor):
                                    initializer=_exit_with_parent, initargs=(os.getpid(),))
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
-        with self._lock:
-            try:
-                return self._pool.submit(fn, *args, **kwargs)
-            except BrokenProcessPool:
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                self._pool = self._new()
-                return self._pool.submit(fn, *args, **kwargs)
+        # A worker is spawned inside submit, in this thread: with SIGINT blocked here it
+        # starts with SIGINT blocked (the mask survives fork and exec), so a Ctrl-C to the
+        # process group cannot interrupt its start-up imports (a KeyboardInterrupt traceback
+        # before _exit_with_parent ran). The main thread, which handles SIGINT, still gets it.
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            with self._lock:
+                try:
+                    return self._pool.submit(fn, *args, **kwargs)
+                except BrokenProcessPool:
+                    self._pool.shutdown(wait=False, cancel_futures=True)
+                    self._pool = self._new()
+                    return self._pool.submit(fn, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         with self._lock:
