@@ -307,9 +307,11 @@ def assumption1(traj: Trajectory) -> Check:
     sig = AttackSignal(spec)
     t = traj.t
     ts = np.union1d(stage_times(traj.scenario, float(traj.t_end)), t[np.isfinite(t)])
-    eta = np.array([[sig.eta_kappa(i, float(s))[0] for i in (0, 1)] for s in ts])
-    kap = np.array([[sig.eta_kappa(i, float(s))[1] for i in (0, 1)] for s in ts])
-    kap = np.where(eta != 0.0, kap, 0.0)
+    # (time, CAV, [eta, kappa]): eta_kappa once per stage time and CAV, not once per factor
+    factors = np.array([[sig.eta_kappa(i, float(s)) for i in (0, 1)] for s in ts],
+                       dtype=float).reshape(len(ts), 2, 2)
+    eta = factors[:, :, 0]
+    kap = np.where(eta != 0.0, factors[:, :, 1], 0.0)
     with np.errstate(all="ignore"):
         envelope = spec.eta_bar * np.exp(np.minimum(spec.kappa_bar * t, EXP_MAX))
         g = np.abs(traj.gamma)
