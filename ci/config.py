@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from edsr.controllers import CONTROLLERS
+from edsr.controllers import CONTROLLERS, scenario_for
 from edsr.errors import EdsrError
 from edsr.scenario import Scenario, load_scenario
 from edsr.tomlfile import read_toml
@@ -220,6 +220,7 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
     target = str(_resolve(root, scenario)) if looks_like_path else scenario
     try:
         resolved = load_scenario(target, overrides)
+        scenario_for(controller, resolved)   # edsr_repaired refuses a field it overrides
     except EdsrError as exc:
         raise GateConfigError(f"{src}: {where} scenario={scenario!r} with "
                               f"overrides={overrides!r} is invalid: {exc}") from None

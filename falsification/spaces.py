@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from edsr.controllers import scenario_for
 from edsr.errors import EdsrError, PluginError
 from edsr.plugins import check_plugin_result, load_callable
 from edsr.scenario import Scenario
@@ -235,10 +236,14 @@ class SearchSpace:
         bound = SearchSpace(name=self.name, dims=tuple(dims), overrides=overrides,
                             builder=self.builder, description=self.description, spec=self.spec,
                             optimizer=self.optimizer, optimizer_options=self.optimizer_options)
+        if controller is not None:   # the base scenario's own fields first (a --set, named)
+            scenario_for(controller, scenario)
         for label, u in (("centre", 0.5), ("lower corner", 0.0), ("upper corner", 1.0)):
             point = bound.from_unit([u] * bound.dim)
             try:
-                bound.scenario_at(point, scenario)
+                sc = bound.scenario_at(point, scenario)
+                if controller is not None:   # edsr_repaired refuses a field it overrides
+                    scenario_for(controller, sc)
             except EdsrError as exc:
                 raise InvalidSpace(f"{src} gives an invalid scenario at its {label} "
                                    f"{bound.as_dict(point)}: {exc}",

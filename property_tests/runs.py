@@ -55,14 +55,14 @@ CHECKS: dict[str, Callable[[Trajectory], PropertyResult]] = {
 @functools.lru_cache(maxsize=32)
 def trajectory(case: Case, controller: str) -> Trajectory:
     """The run of ``case`` (cached for the pinned examples; a 5 s run is ~1.5 MB)."""
-    return simulate(case.scenario(), controller, seed=case.seed)
+    return simulate(case.scenario(controller), controller, seed=case.seed)
 
 
 @functools.lru_cache(maxsize=256)
 def results(case: Case, controller: str) -> dict[str, PropertyResult]:
     """Every check of :data:`CHECKS` on the run of ``case`` (only the small results are
     cached, not the trajectory)."""
-    traj = simulate(case.scenario(), controller, seed=case.seed)
+    traj = simulate(case.scenario(controller), controller, seed=case.seed)
     return {name: check(traj) for name, check in CHECKS.items()}
 
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 
 from hypothesis import strategies as st
 
+from edsr.controllers import without_forced
 from edsr.scenario import Scenario, load_scenario
 
 #: Paper values the strategies are built around (scenarios/paper.toml).
@@ -378,13 +379,19 @@ class Case:
             raise ValueError(f"fallback must be one of {FALLBACKS}, got fallback={fallback!r}")
         return replace(self, fallback=(f"qp.on_infeasible={fallback}",))
 
-    def scenario(self) -> Scenario:
-        """The validated scenario of this case."""
-        return load_scenario(self.scenario_name, self.overrides)
+    def overrides_for(self, controller: object) -> tuple[str, ...]:
+        """:attr:`overrides` less those of a field ``controller`` forces (``edsr_repaired``
+        refuses ``qp.on_infeasible=hold``, say, which it replaces by its backup)."""
+        return self.overrides if controller is None else without_forced(controller,
+                                                                        self.overrides)
+
+    def scenario(self, controller: object = None) -> Scenario:
+        """The validated scenario of this case (for ``controller``: :meth:`overrides_for`)."""
+        return load_scenario(self.scenario_name, self.overrides_for(controller))
 
     def command(self, controller: str) -> str:
         """The ``edsr simulate`` command line that reruns this case."""
-        sets = " ".join(f"--set {shlex.quote(o)}" for o in self.overrides)
+        sets = " ".join(f"--set {shlex.quote(o)}" for o in self.overrides_for(controller))
         return (f"edsr simulate {shlex.quote(self.scenario_name)} --controller {controller} "
                 f"--seed {self.seed} {sets} --json")
 

@@ -59,7 +59,7 @@ F11 = ("F11/F12: an HDV that leaves its lane into B's (F11) or closes on A from 
 @functools.lru_cache(maxsize=512)
 def _results(case: Case) -> tuple[dict[str, PropertyResult], bool]:
     """Every check of :data:`CHECKS` on the case's run, and whether its HDV kept its lane."""
-    traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
+    traj = simulate(case.scenario(CONTROLLER), CONTROLLER, seed=case.seed)
     return {name: check(traj) for name, check in CHECKS.items()}, hdv_keeps_its_lane(traj)
 
 
@@ -100,7 +100,7 @@ F11_PIN = {"first_infeasible_s": 0.60, "first_unsafe_s": 1.794, "first_barrier":
 def _pinned(case: Case, pin: dict[str, Any]) -> tuple[Any, Any, Any]:
     """Simulate ``case`` and check its finding's numbers: the first unusable QP (within one
     sample), the first barrier to fail and when (within 0.05 s); (trajectory, qf, fi)."""
-    traj = simulate(case.scenario(), CONTROLLER, seed=case.seed)
+    traj = simulate(case.scenario(CONTROLLER), CONTROLLER, seed=case.seed)
     qf, fi = qp_feasibility(traj), forward_invariance(traj)
     assert qf.first_violation_t == pytest.approx(pin["first_infeasible_s"], abs=0.051)
     assert fi.first_violation_t == pytest.approx(pin["first_unsafe_s"], abs=0.05)
@@ -157,7 +157,7 @@ F12_MIN_BARRIER = ("A-U", 0.5757)
 def test_f12_counterexample_is_pinned() -> None:
     """F12 by its numbers (the HDV stays in its lane: y_H within 0.5 m of the lane centre):
     eq20 is infeasible and the backup keeps every barrier."""
-    traj = simulate(F12_CASE.scenario(), CONTROLLER, seed=F12_CASE.seed)
+    traj = simulate(F12_CASE.scenario(CONTROLLER), CONTROLLER, seed=F12_CASE.seed)
     qf, fi = qp_feasibility(traj), forward_invariance(traj)
     assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
     assert qf.first_violation_t == pytest.approx(F12_PIN["first_infeasible_s"], abs=0.051)

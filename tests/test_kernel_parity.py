@@ -113,7 +113,7 @@ def assert_same_run(fast: Trajectory, ref: Trajectory) -> dict[str, float]:
 @given(parity_cases())
 def test_kernels_agree_on_generated_runs(case_controller: tuple[Case, str]) -> None:
     case, controller = case_controller
-    sc = case.scenario()
+    sc = case.scenario(controller)
     fast = simulate(sc, controller, seed=case.seed)
     ref = simulate(sc.with_overrides(["sim.kernel=reference"]), controller, seed=case.seed)
     diffs = assert_same_run(fast, ref)
@@ -178,7 +178,8 @@ def test_the_oracles_hold_on_every_controller_and_kernel() -> None:
     oracle (eq5, eq23, eq24, eq25 all checked)."""
     for controller in ("edsr", "baseline", "edsr_repaired"):
         for kernel in ("fast", "reference"):
-            sc = Case(base=(*BASE, "sim.t_final_s=1.0", f"sim.kernel={kernel}")).scenario()
+            sc = Case(base=(*BASE, "sim.t_final_s=1.0",
+                            f"sim.kernel={kernel}")).scenario(controller)
             traj = simulate(sc, controller, seed=0)
             assert set(violations(traj)) == {"eq5", "eq23", "eq24", "eq25"}
             assert_equations_hold(traj)

@@ -95,3 +95,53 @@ def test_trigger_saves_solves_and_keeps_its_promise(seed: int) -> None:
     assert traj.qp_solves / traj.steps <= 0.65
     assert trigger_promise(traj).held
     assert _held_sample_excess(traj) < 1.0
+
+
+def test_repaired_refuses_a_field_it_would_override(tmp_path) -> None:
+    """``--set cbf.alpha_gain=3`` with edsr_repaired ran alpha 5 silently (until 2026-12-24)."""
+    from edsr.controllers import scenario_for
+    from edsr.errors import InvalidScenario
+
+    sc = load_scenario("paper_drivable", [*SHORT, "cbf.alpha_gain=3"])
+    with pytest.raises(InvalidScenario, match=r"forces cbf\.alpha_gain") as err:
+        simulate(sc, "edsr_repaired", seed=0)
+    assert err.value.field == "cbf.alpha_gain"
+    with pytest.raises(InvalidScenario, match=r"forces cbf\.alpha_gain"):
+        scenario_for("edsr_repaired", sc)
+    # the repair's own value (a recorded repaired scenario) and the paper's pass; edsr ignores it
+    for ok in (load_scenario("paper_drivable", SHORT),
+               load_scenario("paper_drivable", SHORT).with_overrides(REPAIR)):
+        assert scenario_for("edsr_repaired", ok) == ok.with_overrides(REPAIR)
+    assert scenario_for("edsr", sc) is sc
+
+
+def test_repaired_conflicts_are_bad_input_before_any_run(tmp_path) -> None:
+    from click.testing import CliRunner
+
+    from edsr.cli import main
+
+    runner = CliRunner()
+    sim = runner.invoke(main, ["simulate", "paper_drivable", "--controller", "edsr_repaired",
+                               "--set", "trigger.w=[1.0, 1.0, 1.0, 1.0]", "--set",
+                               "sim.t_final_s=0.2"])
+    assert sim.exit_code == 2 and "forces trigger.w" in sim.output
+    fal = runner.invoke(main, ["falsify", "paper_drivable", "--controller", "edsr_repaired",
+                               "--set", "qp.on_infeasible=hold", "--budget", "2",
+                               "--out", str(tmp_path / "f")])
+    assert fal.exit_code == 2 and "forces qp.on_infeasible" in fal.output
+    assert not (tmp_path / "f").exists() or not any((tmp_path / "f").iterdir())
+    space = tmp_path / "sp.toml"
+    space.write_text('name = "sp"\noverrides = ["cbf.alpha_gain={g}"]\n'
+                     '[dims.g]\nlow = 4.0\nhigh = 8.0\n')
+    fal = runner.invoke(main, ["falsify", "paper_drivable", "--controller", "edsr_repaired",
+                               "--space", str(space), "--budget", "2",
+                               "--out", str(tmp_path / "g")])
+    assert fal.exit_code == 2 and "forces cbf.alpha_gain" in fal.output
+    gate = tmp_path / "gate.toml"
+    gate.write_text('[[case]]\nname = "x"\nscenario = "paper_drivable"\n'
+                    'controller = "edsr_repaired"\noverrides = ["cbf.alpha_gain=3"]\n'
+                    'seeds = [0]\n')
+    (tmp_path / "ci").mkdir()
+    (tmp_path / "ci" / "baselines.json").write_text("{}")
+    res = runner.invoke(main, ["gate", "--config", str(gate), "--update"])
+    assert res.exit_code == 2 and "forces cbf.alpha_gain" in res.output

@@ -15,6 +15,7 @@ the fast kernel compiles (:data:`edsr.simulator.COMPILED_MEMBERS`) runs on the f
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -99,3 +100,27 @@ def make_controller(name: str, scenario: Scenario) -> Controller:
         )
     controller: Controller = load_object(CONTROLLERS[name])(scenario)
     return controller
+
+
+def scenario_for(name: str, scenario: Scenario) -> Scenario:
+    """The scenario the built-in controller ``name`` runs on: its ``adapt_scenario`` of
+    ``scenario`` (``edsr_repaired``'s options, refusing a field it would override with
+    InvalidScenario), else ``scenario``. Checks a campaign's or a gate case's scenarios before
+    any run; a plug-in controller (or an unknown name) is left to the simulation."""
+    path = CONTROLLERS.get(name, "")
+    if not path.startswith("edsr."):
+        return scenario
+    adapt = getattr(load_object(path), "adapt_scenario", None)
+    return scenario if adapt is None else adapt(scenario)
+
+
+def without_forced(controller: object, assignments: Iterable[str]) -> tuple[str, ...]:
+    """``assignments`` less those of a field ``controller`` forces (a built-in name, or a
+    controller class or factory; ``edsr_repaired``'s ``forced_fields``), which it would
+    refuse: for code that applies one list of overrides to every controller (the property
+    tests' ``qp.on_infeasible=hold``)."""
+    if isinstance(controller, str):
+        path = CONTROLLERS.get(controller, "")
+        controller = load_object(path) if path.startswith("edsr.") else object
+    forced = getattr(controller, "forced_fields", ())
+    return tuple(a for a in assignments if a.split("=", 1)[0].strip() not in forced)

@@ -9,9 +9,12 @@ safety argument; docs/MODEL_CHOICES.md has a row for each.
 
 from __future__ import annotations
 
+import functools
 import math
+from typing import Any
 
-from ..scenario import Scenario
+from ..errors import InvalidScenario
+from ..scenario import Scenario, load_scenario, parse_assignment
 from .event_qp import EdsrController
 
 #: Margin m of the envelope gain: exp(rho_hat(0)) = (1 + m) eta_bar (eta_bar = 5, the paper's).
@@ -83,10 +86,16 @@ REPAIR: tuple[str, ...] = (
 )
 
 
+#: The scenario fields :data:`REPAIR` sets (a scenario may leave them as the paper's or give
+#: the repair's value; any other value is refused, :func:`refuse_forced_conflicts`).
+FORCED_FIELDS: frozenset[str] = frozenset(parse_assignment(text)[0] for text in REPAIR)
+
+
 class EdsrRepairedController(EdsrController):
     """EDSR on the repaired scenario options (:data:`REPAIR`); never the paper's EDSR."""
 
     name = "edsr_repaired"
+    forced_fields = FORCED_FIELDS
     theorem = "theorem1_prime"   # docs/REPAIR.md; edsr audit checks its runs against it
 
     def __init__(self, scenario: Scenario) -> None:
@@ -94,5 +103,39 @@ class EdsrRepairedController(EdsrController):
 
     @staticmethod
     def adapt_scenario(scenario: Scenario) -> Scenario:
-        """The scenario the repaired controller runs on: ``scenario`` with :data:`REPAIR`."""
-        return scenario.with_overrides(REPAIR)
+        """The scenario the repaired controller runs on: ``scenario`` with :data:`REPAIR`.
+
+        Raises InvalidScenario when ``scenario`` gives a field that the repair forces a value
+        other than the paper's or the repair's own (a ``--set`` or a scenario file's): the run
+        would silently use the repair's value instead."""
+        repaired = scenario.with_overrides(REPAIR)
+        refuse_forced_conflicts(scenario, repaired)
+        return repaired
+
+
+def _value(data: dict[str, Any], key: str) -> Any:
+    for part in key.split("."):
+        data = data[part]
+    return data
+
+
+@functools.lru_cache(maxsize=1)
+def _paper() -> dict[str, Any]:
+    return load_scenario("paper").to_dict()
+
+
+def refuse_forced_conflicts(scenario: Scenario, repaired: Scenario) -> None:
+    """Refuse a scenario whose value of a field :data:`REPAIR` forces is neither the paper
+    scenario's (a field left as it is) nor the repair's (a scenario recorded by a repaired run,
+    which ``edsr replay`` reads back)."""
+    given = scenario.to_dict()
+    paper, forced_values = _paper(), repaired.to_dict()
+    for key in sorted(FORCED_FIELDS):
+        value = _value(given, key)
+        if value not in (_value(paper, key), _value(forced_values, key)):
+            forced = _value(forced_values, key)
+            raise InvalidScenario(
+                f"{key} = {value!r}: --controller edsr_repaired forces {key} = {forced!r} "
+                "(docs/REPAIR.md) and would ignore this value; drop it (the --set or the "
+                "scenario file's), or run --controller edsr with the repair's options "
+                "(edsr.controllers.repaired.REPAIR) and this one", field=key)

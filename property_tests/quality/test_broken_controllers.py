@@ -59,7 +59,8 @@ CHECKS: dict[str, Callable[[Trajectory], PropertyResult]] = {
 
 
 def _run(case: Case, controller: Factory, extra: tuple[str, ...], prop: str) -> PropertyResult:
-    sc = case.scenario().with_overrides(extra) if extra else case.scenario()
+    sc = case.scenario(controller)
+    sc = sc.with_overrides(extra) if extra else sc
     ctrl = controller if isinstance(controller, str) else controller(sc)
     return CHECKS[prop](simulate(sc, ctrl, seed=case.seed))
 
