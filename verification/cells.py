@@ -136,7 +136,12 @@ def _tiles(edges: tuple[Fraction, ...], lo: Fraction, hi: Fraction) -> bool:
 
 
 def check_cells(pb: CellProblem, cert: CellCertificate) -> tuple[bool, str]:
-    """Re-check a cell certificate exactly: (holds, what failed or the cell count)."""
+    """Re-check a cell certificate exactly: (holds, what failed or the cell count). Every
+    number of the problem and the certificate must be a Fraction: a float would make the
+    arithmetic a float's (F(1, 10) + (-0.1) is 0.0, an exact -5.6e-18)."""
+    bad = not_fractions(pb, cert)
+    if bad:
+        return False, f"{bad}: every number must be a fractions.Fraction"
     domain = ((cert.b_edges, F(0), 2 * pb.lane_width, "b_lo"),
               (cert.theta_edges, -pb.theta_bar, pb.theta_bar, "theta"),
               (cert.v_edges, pb.v_lo, pb.v_max, "v"))
@@ -160,6 +165,25 @@ def check_cells(pb: CellProblem, cert: CellCertificate) -> tuple[bool, str]:
                                    f"{[float(x) for x in cell[2]]}: no row-wise proof at "
                                    f"u*={float(u)}, phi*={float(phi)}")
     return True, f"{n_b * n_t * n_v} cells"
+
+
+def not_fractions(pb: CellProblem, cert: CellCertificate) -> str:
+    """The first number of ``pb`` or ``cert`` that is not a :class:`fractions.Fraction`
+    (named), or ''."""
+    for name in CellProblem.__dataclass_fields__:
+        if type(getattr(pb, name)) is not Fraction:
+            return f"the problem's {name} = {getattr(pb, name)!r}"
+    for name in ("b_edges", "theta_edges", "v_edges"):
+        edges = getattr(cert, name)
+        if not isinstance(edges, tuple) or any(type(x) is not Fraction for x in edges):
+            return f"the certificate's {name}"
+    flat = [x for row in cert.inputs for col in row for cell in col for x in cell] if all(
+        isinstance(r, tuple) and all(isinstance(c, tuple) and all(
+            isinstance(cell, tuple) and len(cell) == 2 for cell in c) for c in r)
+        for r in cert.inputs) else None
+    if flat is None or any(type(x) is not Fraction for x in flat):
+        return "the certificate's inputs (a pair (u*, phi*) per cell)"
+    return ""
 
 
 def _witness(pb: CellProblem, b: Iv, th: Iv, v: Iv) -> tuple[Fraction, Fraction]:

@@ -17,6 +17,7 @@ Verdicts (:class:`~verification.status.Status`):
 
 from __future__ import annotations
 
+import dataclasses
 import decimal
 import math
 import time
@@ -25,7 +26,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .cells import CellCertificate, CellProblem, check_cells
+from .cells import CellCertificate, CellProblem, check_cells, not_fractions
 from .certificates import (
     IdentityCertificate,
     LpCertificate,
@@ -137,10 +138,11 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
 
 
 def _monomial(m: object) -> bool:
-    """A tuple of (variable name, positive int power) pairs (the empty tuple is 1)."""
+    """A tuple of (variable name, positive int power) pairs, each variable once (the empty
+    tuple is 1)."""
     return isinstance(m, tuple) and all(
         isinstance(f, tuple) and len(f) == 2 and isinstance(f[0], str)
-        and type(f[1]) is int and f[1] > 0 for f in m)
+        and type(f[1]) is int and f[1] > 0 for f in m) and len({f[0] for f in m}) == len(m)
 
 
 def _gram_poly(basis: tuple[Monomial, ...], gram: tuple[tuple[Fraction, ...], ...]) -> Poly:
@@ -167,7 +169,7 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
         if bad:  # (k^(1/2))^2 = k made a false claim "verified" exactly
             raise MalformedCertificate(f"SOS block for {claim.name}: basis monomial {bad[0]!r} "
                                        "is not a product of variables to positive integer "
-                                       "powers")
+                                       "powers, or repeats a variable")
         if blk.hypothesis < -1 or blk.hypothesis >= n:
             raise MalformedCertificate(f"SOS block for {claim.name} names hypothesis "
                                        f"{blk.hypothesis}, the claim has {n}")
@@ -288,8 +290,22 @@ def check_pulse_refutation(claim: Claim, ref: PulseTrajectoryRefutation) -> Chec
     """
     t0 = time.perf_counter()
     params = claim.params
+    numbers = {f.name: getattr(ref, f.name) for f in dataclasses.fields(ref)
+               if f.name not in ("claim", "periods_sampled")}
+    floats = [k for k, v in numbers.items() if not isinstance(v, Fraction)]
+    if floats or type(ref.periods_sampled) is not int:
+        raise MalformedCertificate(f"pulse refutation for {claim.name}: "
+                                   f"{', '.join(floats) or 'periods_sampled'} must be "
+                                   "Fraction (an int for periods_sampled)")
     problems = []
-    if abs(ref.eta) > ref.eta_bar or abs(ref.kappa) > ref.kappa_bar:
+    # Assumption 1's bounds are the claim's: a refutation that states its own looser ones
+    # refutes nothing (eta 50, kappa 3 "refuted" t1_dominance_exists until 2026-12-24)
+    eta_bar, kappa_bar = params.get("eta_bar"), params.get("kappa_bar")
+    if ref.eta_bar != eta_bar or ref.kappa_bar != kappa_bar:
+        problems.append(f"Assumption 1 bounds differ from the claim's (eta_bar {eta_bar}, "
+                        f"kappa_bar {kappa_bar})")
+    if (eta_bar is None or kappa_bar is None or abs(ref.eta) > eta_bar
+            or abs(ref.kappa) > kappa_bar):
         problems.append("Assumption 1 bounds violated by eta or kappa")
     if ref.alpha != params.get("alpha") or ref.alpha <= 0:
         problems.append("alpha differs from the claim's alpha")
@@ -339,7 +355,12 @@ def check_cell_certificate(claim: Claim, cert: CellCertificate) -> CheckResult:
     library), re-checked exactly over the claim's own parameters: every cell of a grid that
     tiles the box has an input that meets every row there."""
     t0 = time.perf_counter()
-    holds, message = check_cells(CellProblem(**claim.params), cert)
+    pb = CellProblem(**claim.params)
+    bad = not_fractions(pb, cert)
+    if bad:
+        raise MalformedCertificate(f"cell certificate for {claim.name}: {bad} is not a "
+                                   "fractions.Fraction (the check is exact)")
+    holds, message = check_cells(pb, cert)
     return CheckResult(status=Status.VERIFIED if holds else Status.INCONCLUSIVE, exact=True,
                        check_s=time.perf_counter() - t0, message=message)
 

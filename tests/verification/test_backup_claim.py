@@ -134,3 +134,82 @@ def test_the_speeds_below_v_lo_are_not_certifiable() -> None:
     pb = cell_problem(backup_claim(params))
     holds, message = check_cells(pb, build_cells(pb, *CELL_GRID, claim="x"))
     assert not holds and "v [15.0," in message
+
+
+def _with_inputs(cert, pick):  # type: ignore[no-untyped-def]
+    return dataclasses.replace(cert, inputs=tuple(
+        tuple(tuple(pick(c) for c in col) for col in row) for row in cert.inputs))
+
+
+def test_the_checker_rejects_steering_off_either_lane_edge() -> None:
+    """Negative controls of each lane row: steering at phi_max everywhere breaks lane_hi
+    (dropping that row from cell_holds passed every test here until 2026-12-24, a probe by
+    helper 33), at phi_min everywhere lane_lo."""
+    claim = backup_claim(backup_parameters(Fraction(1, 10)))
+    pb = cell_problem(claim)
+    cert = build_cells(pb, 8, 4, 4, claim=claim.name)
+    assert check_cells(pb, cert)[0]
+    for phi in (pb.phi_max, pb.phi_min):
+        holds, message = check_cells(pb, _with_inputs(cert, lambda c, p=phi: (c[0], p)))
+        assert not holds and "no row-wise proof" in message
+
+
+def test_the_checker_takes_fractions_only() -> None:
+    """A float input went through Fraction arithmetic as a float: F(1, 10) + (-0.1) rounds to
+    0.0 >= 0, so a witness whose exact value (the float -0.1 is -0.1000...0555) misses the
+    speed row at v = 1/10 by 5.6e-18 was verified (a probe of 2026-12-24, helper 33)."""
+    from verification.errors import MalformedCertificate
+    from verification.spec import Claim
+
+    p = dict(lane_width=Fraction(4), alpha=Fraction(1), s_y=Fraction(0), s_theta=Fraction(0),
+             s_v=Fraction(0), v_min=Fraction(0), v_max=Fraction(10), u_min=Fraction(-1),
+             u_max=Fraction(-1, 10), phi_min=Fraction(-1), phi_max=Fraction(1),
+             theta_bar=Fraction(1, 10**6), v_lo=Fraction(1, 10))
+    claim: Claim = backup_claim(p)
+
+    def cert(u: object) -> object:
+        from verification.cells import CellCertificate
+        return CellCertificate(
+            claim=claim.name, b_edges=(Fraction(0), Fraction(4), Fraction(8)),
+            theta_edges=(-p["theta_bar"], p["theta_bar"]), v_edges=(Fraction(1, 10),
+                                                                      Fraction(10)),
+            inputs=((((u, Fraction(1, 100)),),), (((u, Fraction(-1, 100)),),)))
+
+    assert check(claim, cert(Fraction(-0.1))).status is Status.INCONCLUSIVE   # exact value
+    assert check(claim, cert(Fraction(-1, 10))).status is Status.VERIFIED     # on the row
+    with pytest.raises(MalformedCertificate, match="Fraction"):
+        check(claim, cert(-0.1))
+    holds, message = check_cells(cell_problem(claim), cert(-0.1))   # called directly
+    assert not holds and "Fraction" in message
+
+
+@pytest.mark.parametrize("lo, hi", [(-1, -1), (-1, 1), (Fraction(-1, 2), Fraction(1, 2)),
+                                    (0, 0), (Fraction(1, 3), Fraction(2, 3)), (1, 1),
+                                    (Fraction(-7, 10), Fraction(-1, 10)),
+                                    (Fraction(-1, 10**6), Fraction(1, 10**6))])
+def test_the_sin_and_cos_enclosures_are_rigorous(lo: Fraction, hi: Fraction) -> None:
+    """Each enclosure contains sin and cos over its interval (sampled, in 600-bit ball
+    arithmetic) and is tight (no test touched sin_iv, cos_iv or _taylor: a remainder of 0, or
+    cos's top without the 1 at 0, passed every test)."""
+    from flint import arb, ctx, fmpq
+
+    from verification.cells import cos_iv, sin_iv
+
+    lo, hi = Fraction(lo), Fraction(hi)
+    s, c = sin_iv(lo, hi), cos_iv(lo, hi)
+
+    def ab(x: Fraction) -> arb:
+        return arb(fmpq(x.numerator, x.denominator))
+
+    prec, ctx.prec = ctx.prec, 600
+    try:
+        for x in [lo + (hi - lo) * Fraction(i, 16) for i in range(17)] + (
+                [Fraction(0)] if lo <= 0 <= hi else []):
+            # the ball of sin x (cos x) lies inside the enclosure: the true value does
+            assert ab(s[0]) <= ab(x).sin().lower() and ab(x).sin().upper() <= ab(s[1])
+            assert ab(c[0]) <= ab(x).cos().lower() and ab(x).cos().upper() <= ab(c[1])
+        assert ab(s[1]) - ab(s[0]) <= ab(hi).sin() - ab(lo).sin() + arb("1e-12")   # tight
+    finally:
+        ctx.prec = prec
+    if lo != 0 or hi != 0:   # a remainder, even at a point (sin 0 = 0 and cos 0 = 1 exactly)
+        assert s[1] - s[0] > 0 and c[1] - c[0] > 0

@@ -62,3 +62,63 @@ def test_an_sos_certificate_proves_no_identity() -> None:
                           solve_s=0, backend="x")
     with pytest.raises(MalformedCertificate, match="identity"):
         check(false, cert)
+
+
+def test_a_basis_monomial_may_not_repeat_a_variable() -> None:
+    """(r, r) squared was r^3 through mono_mul's dict (r*r collapsed to r, then r^2 added): the
+    false claim r^3 >= 0 was verified exactly (a probe of 2026-12-24, helper 33)."""
+    from verification.spec import Claim, Variable
+
+    r = Poly.var("r")
+    cl = Claim(name="x", equation="-", statement="r^3 >= 0",
+               variables=(Variable(name="r", meaning="", domain=""),), target=r ** 3,
+               polynomialization="-")
+    block = SosBlock(hypothesis=-1, basis=((("r", 1), ("r", 1)),), gram=((F(1),),),
+                     float_gram=((1.0,),))
+    cert = SosCertificate(claim="x", order=2, blocks=(block,), residual=0.0, min_eig=1.0,
+                          solve_s=0.0, backend="x")
+    with pytest.raises(MalformedCertificate, match="repeats"):
+        check(cl, cert)
+
+
+def test_a_negative_lp_multiplier_verifies_nothing() -> None:
+    """The rule "every multiplier >= 0" had no negative control: dropping it from the checker
+    passed every test. -1 * (r >= 0) "proves" -r >= 0."""
+    from verification.spec import Claim, Hypothesis, Variable
+
+    r = Poly.var("r")
+    cl = Claim(name="x", equation="-", statement="r >= 0 => -r >= 0",
+               variables=(Variable(name="r", meaning="", domain=""),),
+               hypotheses=(Hypothesis(name="h", poly=r, source="-"),), target=-r,
+               polynomialization="-")
+    cert = LpCertificate(claim="x", degree=1, products=((0,),), multipliers=(F(-1),),
+                         float_multipliers=(-1.0,), residual=0.0, solve_s=0.0)
+    res = check(cl, cert)
+    assert res.status == Status.INCONCLUSIVE and not res.exact
+    ok = LpCertificate(claim="x", degree=1, products=((0,),), multipliers=(F(1),),
+                       float_multipliers=(1.0,), residual=0.0, solve_s=0.0)
+    assert check(dataclasses.replace(cl, target=r), ok).status == Status.VERIFIED
+
+
+def test_a_pulse_refutation_is_held_to_the_claims_assumption_1() -> None:
+    """The attack's bounds were read from the refutation itself: eta 50, kappa 3 with its own
+    eta_bar 100, kappa_bar 10 "refuted" t1_dominance_exists (claim: 5, 1/2)."""
+    from verification.refute import pulse_refutation
+
+    cl = claim_named("t1_dominance_exists")
+    good = pulse_refutation(cl)
+    assert check(cl, good).status == Status.REFUTED
+    bad = dataclasses.replace(good, eta=F(50), kappa=F(3), eta_bar=F(100), kappa_bar=F(10))
+    res = check(cl, bad)
+    assert res.status != Status.REFUTED and "Assumption 1" in res.message
+    mismatch = dataclasses.replace(good, eta_bar=F(100))
+    assert check(cl, mismatch).status != Status.REFUTED
+
+
+def test_a_pulse_refutation_needs_fraction_numbers() -> None:
+    from verification.refute import pulse_refutation
+
+    cl = claim_named("t1_dominance_exists")
+    good = pulse_refutation(cl)
+    with pytest.raises(MalformedCertificate, match="Fraction"):
+        check(cl, dataclasses.replace(good, height=float(good.height)))
