@@ -311,7 +311,9 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
     -------
     PropertyResult
         ``margin`` = min_i (B_i - max_{t >= t_settle} |eps_i|) in m/s; ``inf`` (vacuous) when
-        the run ended before t_settle.
+        the run ended before t_settle or B is not finite, or when a held ``eps`` bound is at
+        least max(v_max - v_d, v_d - v_min) for both CAVs, which every run inside eq2's speed
+        box meets.
     """
     ub = uub_bound(traj.scenario)
     bound = ub.bound_mps if bound_mps is None else bound_mps
@@ -338,6 +340,19 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         worst = excess.max(axis=0)
     i = int(np.argmax(worst))
     margin = float(-worst[i])
+    cav = traj.scenario.cav
+    box = max(cav.v_max - cav.v_desired_mps, cav.v_desired_mps - cav.v_min)
+    if margin >= 0 and signal == "eps" and all(b >= box for b in bound):
+        # e.g. compensator.alpha = 1e-300: B = 1e300 m/s, which every run inside eq2's speed
+        # box meets; it held "consistent" until 2026-12-24 (a probe by helper 33)
+        return PropertyResult(name="speed_error_uub", held=True, margin=math.inf,
+                              first_violation_t=None, vacuous=True,
+                              detail=f"vacuous: the bound B={[float(b) for b in bound]} m/s is "
+                                     f"at least {box:.4g} m/s, the largest |eps| inside eq2's "
+                                     f"speed box [{cav.v_min:g}, {cav.v_max:g}] m/s with v_d = "
+                                     f"{cav.v_desired_mps:g}, so only a run that leaves it "
+                                     f"could fail it (forward invariance checks that); "
+                                     f"{_run_note(traj)}")
     if margin >= 0:
         return PropertyResult(name="speed_error_uub", held=True, margin=margin,
                               first_violation_t=None,

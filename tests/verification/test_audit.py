@@ -76,10 +76,15 @@ def test_a_stopped_run_is_never_consistent():
 
 
 @pytest.mark.parametrize(("overrides", "verdict"), [
-    # kappa_bar**2 overflowed a float power (exit 3): the envelope is capped at exp(EXP_MAX)
-    (["attack.kappa_bar=1e160"], "consistent"),
+    # kappa_bar**2 overflowed a float power (exit 3): the envelope is capped at exp(EXP_MAX);
+    # B = 2 kappa_bar / alpha + w_v = 2e160 m/s is vacuous (it was "consistent" until the
+    # speed-box rule below, 2026-12-24)
+    (["attack.kappa_bar=1e160"], "inconclusive"),
     # B = 2 kappa_bar / alpha + w_v is inf: "margin inf but not vacuous" (exit 3); vacuous now
     (["compensator.alpha=[1e-309, 1e-309]"], "inconclusive"),
+    # B = 1e300 m/s: finite, so it "held" (consistent, exit 0) with |eps| at 5 m/s; a bound
+    # at least every speed error inside eq2's box is vacuous (a probe of 2026-12-24)
+    (["compensator.alpha=[1e-300, 1e-300]"], "inconclusive"),
     # exp(rho0 = 800) overflowed math.exp in the envelope gain's margin (exit 3)
     (["compensator.error=reference_model", "compensator.boundary_layer=[1.5, 1.5]",
       "compensator.rho_drift=[0.5, 0.5]", "compensator.rho0=[800.0, 800.0]"],
@@ -89,6 +94,25 @@ def test_extreme_parameters_are_audited_not_an_internal_error(overrides, verdict
     """Scenarios that simulate accepts (exit 0 or 1) made the audit exit 3."""
     traj = simulate(load_scenario("paper", [*SETTLED, *overrides]), "edsr", seed=0)
     assert audit_trajectory(traj).verdict == verdict
+
+
+def test_a_bound_the_speed_box_implies_is_vacuous_but_can_still_fail():
+    """Positive control of the speed-box rule: the paper's B = 2 m/s is checked (not vacuous,
+    test_consistent_run_checks_every_conclusion); B = 1e300 holds vacuously; and a bound the
+    box implies still fails a run whose speed error exceeds it (a run outside the box)."""
+    from edsr.properties import speed_error_uub
+
+    traj = simulate(load_scenario("paper", [*SETTLED, "compensator.alpha=[1e-300, 1e-300]"]),
+                    "edsr", seed=0)
+    res = speed_error_uub(traj)
+    assert res.held and res.vacuous and "speed box" in res.detail
+    tight = speed_error_uub(traj, bound_mps=(15.0, 15.0))   # = max(35 - 30, 30 - 15): vacuous
+    assert tight.held and tight.vacuous
+    assert not speed_error_uub(traj, bound_mps=(14.9, 14.9)).vacuous
+    fast = dataclasses.replace(traj, x=traj.x.copy())
+    fast.x[-1, 0, 3] = 1e6    # A at 1e6 m/s at the end: |eps| > B however large B is here
+    out = speed_error_uub(fast, bound_mps=(1e5, 1e5))
+    assert not out.held and not out.vacuous
 
 
 def test_a_vacuous_conclusion_does_not_hide_a_failed_one(clean):
