@@ -97,6 +97,13 @@ def _decode(obj: Any) -> Any:
     return obj
 
 
+def _not_strict(token: str) -> float:
+    # the writer stores "nan", "inf", "-inf" as strings; a bare NaN (a hand edit) was read
+    # as a float, and a NaN baseline compared "within tolerance" of any value
+    raise ValueError(f"{token} is not strict JSON (the gate writes \"nan\", \"inf\", "
+                     "\"-inf\" as strings)")
+
+
 def read_baselines(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a baselines file.
 
@@ -112,7 +119,7 @@ def read_baselines(path: str | os.PathLike[str]) -> dict[str, Any]:
     """
     p = Path(path)
     try:
-        data = json.loads(p.read_text())
+        data = json.loads(p.read_text(), parse_constant=_not_strict)
     except FileNotFoundError:
         raise BaselineError(f"baselines file {str(p)!r} does not exist; create it with "
                             "`edsr gate --update` and commit it", field=str(p)) from None
@@ -163,6 +170,8 @@ def _malformed(rec: Any) -> str | None:
     for k in _NUMBERS:
         if not _is_number(rec[k]):
             return f"has {k}={rec[k]!r}, not a number"
+    if math.isnan(rec["safety_robustness"]):   # outcome() maps NaN to -inf: never stored
+        return "has safety_robustness NaN, which the gate never stores (NaN is -inf)"
     for k in _COUNTS:
         if not isinstance(rec[k], int) or isinstance(rec[k], bool):
             return f"has {k}={rec[k]!r}, not an integer"

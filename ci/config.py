@@ -28,6 +28,9 @@ from edsr.workers import too_many_workers
 
 from .errors import GateConfigError
 
+#: The JUnit suite of the corpus replays (ci.junit), which no pinned case may be named.
+CORPUS_SUITE = "corpus"
+
 #: The committed configuration, next to this module.
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "gate.toml"
 
@@ -191,6 +194,10 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
     if not isinstance(name, str) or not _NAME.match(name):
         raise GateConfigError(f"{src}: {where} name must be a string of letters, digits and "
                               f"'_.+-', got name={name!r}; e.g. name = \"paper-edsr\"")
+    if name == CORPUS_SUITE:   # its JUnit suite would merge with the corpus replays'
+        raise GateConfigError(f"{src}: {where} name {name!r} is the corpus replays' JUnit "
+                              "suite; name the case otherwise, e.g. name = \"corpus-edsr\"",
+                              field="case.name")
     where = f"[[case]] {name!r}"
     _unknown(raw, _CASE_KEYS, where, src)
     scenario = raw.get("scenario")

@@ -536,12 +536,18 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     except EdsrError as exc:
         return check(GateStatus.FAIL, None, None, f"cannot be read: {exc}")
     rec = rf.trajectory
-    prefix = (not rf.complete) or rec.termination == Termination.STOPPED
-    n_rec = rec.t.shape[0] if prefix else None
     r_rec = _safety_margin_upto(rec, None)
     what = f"{rec.controller} seed {rec.seed}"
     if "example" in rf.extra:
         what = f"{rf.extra['example']}, {what}"
+    if not rf.intact or rec.termination == Termination.STOPPED:
+        # a prefix says nothing of the rest of the run: a counterexample cut before its unsafe
+        # instant passed as "reproduced, safe as recorded" until 2026-12-24
+        kind = "a salvaged prefix" if not rf.intact else "a stopped run"
+        return check(GateStatus.FAIL, r_rec, None,
+                     f"{what}: {kind} ({rec.t.shape[0]} grid points to t={rec.t[-1]:.3f}s), "
+                     "not a whole run; the corpus replays whole runs: re-record it with "
+                     "`edsr simulate --mcap` or remove it (docs/GATE.md)")
     try:
         new, cmp, _ = rerun(rf)
     except Exception as exc:  # an unknown controller or a crash is a regression of the corpus
@@ -560,7 +566,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
                      f"disturbance drawn for seed {rec.seed} differs from the recorded one from "
                      f"sample k={int(drawn[0])} (the seed or [hdv] section was edited, or the "
                      "random streams changed); re-record or remove the file (docs/GATE.md)")
-    r_new = _safety_margin_upto(new, n_rec)
+    r_new = _safety_margin_upto(new, None)
     allowed = tol.allowed(r_rec)
     where = (f"differs in {', '.join(cmp['mismatched']) or 'length'}"
              + (f", first state difference at t={cmp['first_diff_t']:.3f}s"

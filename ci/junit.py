@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
@@ -29,13 +30,21 @@ from typing import Any
 from edsr.errors import EdsrError
 from edsr.outputs import output_file, replaced_atomically
 
+from .config import CORPUS_SUITE
 from .gate import Check, GateReport, GateStatus
 
-CORPUS_SUITE = "corpus"
+#: Characters XML 1.0 does not allow (C0 controls but tab, newline, return; surrogates;
+#: U+FFFE, U+FFFF): a check named after a file called "cx\x01.mcap" made the file unparsable.
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
 
 
 class JunitWriteError(EdsrError, OSError):
     """``--junit PATH`` cannot be written; the message names the path and the reason."""
+
+
+def _xml(text: str) -> str:
+    """``text`` with every character XML 1.0 cannot hold written as its escape (``\\x01``)."""
+    return _NOT_XML.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)
 
 
 def _value(v: Any) -> str:
@@ -67,21 +76,21 @@ def to_xml(report: GateReport) -> bytes:
                       time=f"{report.wall_s:.3f}")
     for name, checks in suites.items():
         failed = sum(1 for c in checks if c.status == GateStatus.FAIL)
-        suite = ET.SubElement(root, "testsuite", name=name, tests=str(len(checks)),
+        suite = ET.SubElement(root, "testsuite", name=_xml(name), tests=str(len(checks)),
                               failures=str(failed), errors="0", skipped="0", time="0")
         props = ET.SubElement(suite, "properties")
-        ET.SubElement(props, "property", name="config", value=report.config)
-        ET.SubElement(props, "property", name="baselines", value=report.baselines)
+        ET.SubElement(props, "property", name="config", value=_xml(report.config))
+        ET.SubElement(props, "property", name="baselines", value=_xml(report.baselines))
         for c in checks:
-            case = ET.SubElement(suite, "testcase", name=c.name,
-                                 classname=f"edsr.gate.{name}", time="0")
+            case = ET.SubElement(suite, "testcase", name=_xml(c.name),
+                                 classname=_xml(f"edsr.gate.{name}"), time="0")
             if c.status == GateStatus.FAIL:
                 msg = (f"{c.case or CORPUS_SUITE} {c.metric or ''}: old={_value(c.old)} "
                        f"new={_value(c.new)}: {c.detail}")
-                fail = ET.SubElement(case, "failure", message=msg, type="regression")
-                fail.text = _lines(c)
+                fail = ET.SubElement(case, "failure", message=_xml(msg), type="regression")
+                fail.text = _xml(_lines(c))
             elif c.status != GateStatus.PASS:
-                ET.SubElement(case, "system-out").text = _lines(c)
+                ET.SubElement(case, "system-out").text = _xml(_lines(c))
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)
 

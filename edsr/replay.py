@@ -4,7 +4,9 @@ The library behind ``edsr replay`` (:mod:`edsr.replay_cli`, which only parses ar
 prints) and the CI gate's corpus replays (:func:`ci.gate.replay_check`): :func:`rerun` rebuilds
 the scenario, controller and seed from a loaded run file's metadata and re-simulates;
 :func:`compare_runs` compares every recorded integration point of the state (the 22 integrated
-values: A, B, H, U, xbar_H, rho_hat) and every other recorded signal bit for bit.
+values: A, B, H, U, xbar_H, rho_hat) and every other recorded signal bit for bit;
+:func:`derived_mismatches` checks that the file's derived messages (plots, Foxglove, events,
+log, ``/outcome``) are what the writer makes of its records.
 
 Example
 -------
@@ -122,6 +124,39 @@ def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool =
     }
 
 
+def derived_mismatches(rf: Any) -> list[str] | None:
+    """The topics of a run file's derived messages (the plotted and Foxglove channels, the
+    events, the log and ``/outcome``) that the writer would not write from its own records,
+    or None when they are not checked (a salvaged prefix, or a file of an older format).
+
+    The writer derives every such message from the trajectory, so re-rendering the recorded
+    trajectory (:class:`~edsr.runfile.McapRecorder` into a temporary directory) gives them
+    bit for bit; an edited display value, a "safe" written over an unsafe run's log, or a
+    dropped or added message there shows. Until 2026-12-24 replay compared only the records.
+    """
+    import os
+    import tempfile
+
+    from .runfile import McapRecorder
+    from .runfile.layout import FORMAT
+    from .runfile.reader import read_bytes, scan
+
+    if not rf.complete or rf.format != FORMAT:
+        return None
+    with tempfile.TemporaryDirectory(prefix="edsr-replay-") as tmp:
+        path = os.path.join(tmp, "rendered.mcap")
+        McapRecorder(path, extra_metadata=rf.extra).write(rf.trajectory)
+        sc = scan(read_bytes(path))
+    topics = {cid: ch.topic for cid, ch in sc.channels.items()}
+    rendered = [(topics[m.channel_id], m.log_time, m.publish_time, bytes(m.data))
+                for m in sc.messages if topics[m.channel_id] != "/replay/record"]
+    if rendered == list(rf.derived):
+        return []
+    differ = set(rendered).symmetric_difference(rf.derived)
+    bad = sorted({m[0] for m in differ})
+    return bad or ["message order"]
+
+
 def rerun(rf: Any, *, backend: str | None = None,
           tolerance: float = 1e-6) -> tuple[Any, dict[str, Any], bool]:
     """Re-simulate a loaded run file and compare it with its records.
@@ -146,4 +181,9 @@ def rerun(rf: Any, *, backend: str | None = None,
     prefix = (not rf.complete) or rec.termination == Termination.STOPPED
     cmp = compare_runs(rec, new, prefix=prefix, open_end=rf.complete and prefix,
                        tolerance=None if exact else tolerance)
+    derived = derived_mismatches(rf)
+    cmp["derived_checked"] = derived is not None
+    if derived:
+        cmp["mismatched"] += [f"derived:{t}" for t in derived]
+        cmp["reproduced"] = cmp["bit_exact"] = False
     return new, cmp, prefix

@@ -49,6 +49,7 @@ from ..trajectory import (
     Trajectory,
     signal_width,
 )
+from ..trajectory import min_barrier as trajectory_min_barrier
 from .layout import (
     ATTACHMENT,
     CHECKSUM_KEY,
@@ -61,6 +62,7 @@ from .layout import (
     SALVAGE_METADATA,
     SAMPLE_WIDTH,
     metadata_checksum,
+    num,
     scenario_of_toml,
     unb64,
 )
@@ -83,6 +85,10 @@ class RunFile:
     #: "verified": every CRC and the metadata checksum checked; "unchecked": an edsr-run/1
     #: file, written without CRCs
     integrity: str = "verified"
+    #: Every message but the lossless records, as (topic, log_time, publish_time, data) in file
+    #: order: what the writer derives from the trajectory for plotting and Foxglove, and the
+    #: ``/outcome``; :func:`edsr.replay.derived_mismatches` re-renders and compares them
+    derived: tuple[tuple[str, int, int, bytes], ...] = ()
 
     @property
     def intact(self) -> bool:
@@ -362,19 +368,27 @@ def decode(p: str, sc: Scan, *, allow_partial: bool) -> RunFile:
     except ValueError as exc:
         raise RunFileError(f"{p!r} has unreadable {EXTRA_METADATA} metadata: {exc}") from None
     topics = {cid: ch.topic for cid, ch in sc.channels.items()}
-    records, outcome = [], None
+    records, outcome, derived = [], None, []
     for m in sc.messages:
         topic = topics.get(m.channel_id)
         if topic == "/replay/record":
             records.append(m)
-        elif topic == "/outcome":
+            continue
+        if topic == "/outcome":
             outcome = m
+        derived.append((str(topic), m.log_time, m.publish_time, bytes(m.data)))
     meta = {m.name: dict(m.metadata) for m in sc.metadata}
     salvage_meta = meta.get(SALVAGE_METADATA)
     if not records:
         raise RunFileError(f"{p!r} holds no complete sample record ({sc.last_good()}): "
                            "nothing of the run survived; re-run it")
     partial = outcome is None
+    if partial and sc.footer and salvage_meta is None and ver.format == FORMAT:
+        # the writer ends every run it finishes with /outcome (a stopped one too), and only
+        # edsr salvage writes a finished file without it, marked edsr.salvage: a run cut to a
+        # prefix and re-sealed (a counterexample made "safe") replayed as reproduced
+        raise _altered(p, "it is finished (footer) but ends without the /outcome record and "
+                          f"no {SALVAGE_METADATA} record says it was salvaged")
     if partial and not allow_partial:
         raise RunFileError(f"{p!r} holds only part of a run ({sc.last_good()}, no /outcome "
                            "record): it was salvaged from a damaged file; read the prefix "
@@ -384,9 +398,27 @@ def decode(p: str, sc: Scan, *, allow_partial: bool) -> RunFile:
         traj = _rebuild(ver.scenario, run["controller"], int(run["seed"]), records, outcome)
     except (ValueError, KeyError, TypeError) as exc:
         raise RunFileError(f"{p!r} has inconsistent replay records: {exc}") from None
+    if outcome is not None:
+        wrong = outcome_mismatch(json.loads(outcome.data), traj)
+        if wrong:
+            raise _altered(p, f"its /outcome record does not describe its records ({wrong})")
     return RunFile(path=p, trajectory=traj, metadata=run, extra=extra, scenario_toml=ver.toml,
                    complete=not partial, salvage=salvage_meta, format=ver.format,
-                   integrity=ver.integrity)
+                   integrity=ver.integrity, derived=tuple(derived))
+
+
+def outcome_mismatch(o: dict[str, Any], traj: Trajectory) -> str:
+    """What of a ``/outcome`` record the rebuilt trajectory contradicts ('' if nothing): the
+    end time, the QP counts and the minimum barrier, which the writer takes from the run (the
+    counts of grid points and samples are checked while rebuilding)."""
+    t_end = float(traj.t[-1])
+    expect = {"t_s": t_end, "t_end": t_end, "qp_solves": traj.qp_solves,
+              "qp_infeasible": traj.qp_infeasible,
+              "min_barrier": num(trajectory_min_barrier(traj.barriers()))}
+    for key, value in expect.items():
+        if o.get(key) != value:
+            return f"{key} {o.get(key)!r}, the records give {value!r}"
+    return ""
 
 
 def _columns(block: np.ndarray, layout: tuple[tuple[str, tuple[int, ...]], ...]

@@ -26,6 +26,8 @@ HEAD = f'[gate]\nroot = "{ROOT}"\nbaselines = "{COMMITTED_BASELINES}"\n'
     (HEAD + GOOD_CASE + 'overrides = "attack.kappa=1"\n', "overrides="),
     (HEAD + GOOD_CASE.replace('name = "safe-edsr"', 'name = "has space"'), "name="),
     (HEAD + GOOD_CASE + GOOD_CASE, "used twice"),
+    # its JUnit suite merged with the corpus replays' (23 testcases under one suite)
+    (HEAD + GOOD_CASE.replace('name = "safe-edsr"', 'name = "corpus"'), "corpus replays"),
     (HEAD, "no [[case]]"),
     (HEAD + "workers = 0\n" + GOOD_CASE, "workers=0"),
     (HEAD + 'strict = "yes"\n' + GOOD_CASE, "strict='yes'"),
@@ -94,6 +96,9 @@ def test_gate_workers_above_four_per_cpu_are_refused(tmp_path: Path,
     (lambda r: r.pop("properties"), "lacks properties"),
     (lambda r: r.update(safety_robustness="1.2"), "safety_robustness='1.2', not a number"),
     (lambda r: r.update(steps=1.5), "steps=1.5, not an integer"),
+    # a NaN baseline compared "within 0.0001" of any value (a probe of 2026-12-24)
+    (lambda r: r.update(safety_robustness="nan"), "safety_robustness NaN"),
+    (lambda r: r.update(safety_robustness=float("nan")), "NaN is not strict JSON"),
     (lambda r: r["properties"]["forward_invariance"].update(held="yes"),
      "properties that are not"),
 ])

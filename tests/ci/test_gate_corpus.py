@@ -103,3 +103,20 @@ def test_an_unreadable_corpus_file_fails(tmp_path, corpus) -> None:
     assert "not an MCAP file" in corpus_checks["junk.mcap"]["detail"]
     assert corpus_checks["cut.mcap"]["status"] == "fail"
     assert "truncated" in corpus_checks["cut.mcap"]["detail"]
+
+
+def test_a_prefix_in_the_corpus_fails(tmp_path, corpus) -> None:
+    """A salvaged prefix was compared as a prefix and passed: a counterexample cut before its
+    unsafe instant was "reproduced bit-exactly, safe as recorded" under the strict gate. The
+    corpus replays whole runs; the whole run is the positive control above."""
+    from edsr.runfile import salvage
+
+    whole = _record(tmp_path / "whole.mcap", simulate(SCENARIO, "edsr", seed=0))
+    data = whole.read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
+    salvage(tmp_path / "cut.mcap", corpus / "prefix.mcap")
+    chk = replay_check(corpus / "prefix.mcap", TOL)
+    assert chk.status == "fail" and "salvaged prefix" in chk.detail
+    stopped = dataclasses.replace(simulate(SCENARIO, "edsr", seed=0), termination="stopped")
+    chk = replay_check(_record(corpus / "stopped.mcap", stopped), TOL)
+    assert chk.status == "fail" and "a stopped run" in chk.detail

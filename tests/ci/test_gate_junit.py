@@ -126,3 +126,23 @@ def test_summary_counts_each_status_per_case_then_the_corpus() -> None:
     # DISPLAY_ORDER: pass, improved, changed, fail
     assert rep.summary() == [("a", [2, 1, 0, 0]), ("b", [0, 0, 0, 1]),
                              ("corpus replays", [0, 0, 1, 0])]
+
+
+def test_characters_xml_cannot_hold_are_escaped() -> None:
+    """A corpus file named "cx\\x01.mcap" (or a detail holding ESC) made the JUnit file not
+    well-formed XML, which a CI server's publisher rejects; the gate still exited 0."""
+    import xml.etree.ElementTree as ET
+
+    checks = (
+        Check(name="corpus/cx\x01.mcap", status="fail", old=-1.0, new=None, kind="corpus",
+              metric="replay", detail="cannot be read: b\x1b[0m \ud800 \ufffe"),
+        Check(name="c[seed=0].safe", status="improved", old=False, new=True, case="c",
+              seed=0, metric="safe", detail="now \x0csafe"),
+    )
+    data = to_xml(GateReport(checks=checks, wall_s=0.1, config="g\x02.toml",
+                             baselines="b.json"))
+    ET.fromstring(data)   # well-formed
+    xml = JUnitXml.fromstring(data.decode())
+    assert set(_cases(xml)) == {"corpus/cx\\x01.mcap", "c[seed=0].safe"}
+    fail = _failures(xml)["corpus/cx\\x01.mcap"]
+    assert "b\\x1b[0m \\ud800 \\ufffe" in fail.message

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from click.testing import CliRunner
@@ -62,13 +64,15 @@ def invoke(*args: str) -> tuple[int, dict[str, object] | None, str]:
 
 
 def rewrite(src: Path, dst: Path, *, reseal: bool = True, attachment: str | None = None,
+            edit: Callable[[str, dict[str, Any]], dict[str, Any] | None] | None = None,
             **run_meta: str) -> None:
     """Copy a run file record by record, overriding fields of its edsr.run metadata (and the
     text of its scenario.toml attachment when ``attachment`` is given).
 
     ``reseal``: recompute the metadata checksum and write every CRC, as a writer that meant
     to record those values would (replay must then find the runs differ, exit 1); without
-    it the file is an altered one (integrity check fails, exit 2).
+    it the file is an altered one (integrity check fails, exit 2). ``edit(topic, message)``
+    returns a message's new JSON body, or None to drop it (every CRC still valid).
     """
     with open(src, "rb") as f, open(dst, "wb") as g:
         reader = make_reader(f)
@@ -92,6 +96,11 @@ def rewrite(src: Path, dst: Path, *, reseal: bool = True, attachment: str | None
         cids = {cid: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
                 for cid, c in summary.channels.items()}
         for _, channel, message in reader.iter_messages(log_time_order=False):
-            w.add_message(cids[channel.id], message.log_time, message.data,
-                          message.publish_time)
+            data = message.data
+            if edit is not None:
+                body = edit(channel.topic, json.loads(data))
+                if body is None:
+                    continue
+                data = json.dumps(body, separators=(",", ":")).encode()
+            w.add_message(cids[channel.id], message.log_time, data, message.publish_time)
         w.finish()

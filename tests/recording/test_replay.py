@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 from _recording_support import VARIANTS, invoke, record, rewrite
@@ -135,3 +136,77 @@ def test_the_json_error_names_the_file_or_flag_that_was_wrong(
         code, out, err = invoke("replay", *args, "--json")
         assert code == 2 and out is not None, err
         assert out["error"]["field"] == field, (args, out)
+
+
+def _unchanged(topic: str, body: dict[str, Any]) -> dict[str, Any] | None:
+    return body
+
+
+@pytest.mark.parametrize("what", ["outcome_t_end", "outcome_min_barrier", "outcome_solves"])
+def test_an_outcome_the_records_contradict_is_refused(recorded: tuple[Path, Trajectory],
+                                                       tmp_path: Path, what: str) -> None:
+    """/outcome's t_end, min_barrier and QP counts were taken as written (a probe by helper
+    34 set t_end 99 and min_barrier positive on an unsafe corpus file: reproduced, and load_run
+    returned t_end 99); each is now checked against the records: altered, exit 2."""
+    def edit(topic: str, body: dict[str, Any]) -> dict[str, Any]:
+        if topic == "/outcome":
+            key = {"outcome_t_end": "t_end", "outcome_min_barrier": "min_barrier",
+                   "outcome_solves": "qp_solves"}[what]
+            body[key] = 99.0 if key == "t_end" else (abs(body[key]) + 1.0 if key ==
+                                                     "min_barrier" else body[key] + 1)
+        return body
+
+    same, bad = tmp_path / "same.mcap", tmp_path / "bad.mcap"
+    rewrite(recorded[0], same, edit=_unchanged)   # the positive control: every record kept
+    code, out, _ = invoke("replay", str(same), "--json")
+    assert code == 0 and out is not None and out["reproduced"] and out["derived_checked"]
+    rewrite(recorded[0], bad, edit=edit)
+    code, out, err = invoke("replay", str(bad), "--json")
+    assert code == 2 and "/outcome record does not describe its records" in err
+
+
+def test_a_finished_file_cut_to_a_prefix_is_refused(recorded: tuple[Path, Trajectory],
+                                                     tmp_path: Path) -> None:
+    """Records after t = 0.5 s and /outcome dropped, the file sealed again: it replayed as a
+    bit-exact prefix (and a corpus counterexample cut before its unsafe instant passed the
+    strict gate). Only edsr salvage writes a finished file without /outcome, and marks it."""
+    def edit(topic: str, body: dict[str, Any]) -> dict[str, Any] | None:
+        if topic == "/outcome" or body.get("t_s", 0.0) > 0.5:
+            return None
+        return body
+
+    cut = tmp_path / "cut.mcap"
+    rewrite(recorded[0], cut, edit=edit)
+    code, _, err = invoke("replay", str(cut), "--json")
+    assert code == 2 and "no edsr.salvage record" in err
+
+
+@pytest.mark.parametrize("topic", ["/barriers", "/log", "/scene", "/events"])
+def test_an_edited_display_channel_is_not_reproduced(recorded: tuple[Path, Trajectory],
+                                                      tmp_path: Path, topic: str) -> None:
+    """Replay compared only the lossless records: a barrier plotted positive, a "safe" log
+    line or a dropped Foxglove scene message over the same records replayed as reproduced."""
+    seen = [0]
+
+    def edit(t: str, body: dict[str, Any]) -> dict[str, Any] | None:
+        if t != topic:
+            return body
+        seen[0] += 1
+        if seen[0] != 3:
+            return body
+        if topic == "/barriers":
+            body["min"] = abs(body["min"]) + 1.0
+        elif topic == "/log":
+            body["message"] = body["message"] + " (safe)"
+        elif topic == "/scene":
+            return None
+        else:
+            body["reasons"] = []
+        return body
+
+    bad = tmp_path / "display.mcap"
+    rewrite(recorded[0], bad, edit=edit)
+    assert seen[0] >= 3
+    code, out, _ = invoke("replay", str(bad), "--json")
+    assert code == 1 and out is not None and not out["reproduced"]
+    assert out["mismatched"] == [f"derived:{topic}"]
