@@ -133,8 +133,12 @@ def salvage(broken: str, output: str, as_json: bool) -> int:
         state = "was already complete" if rep.source_complete else (
             f"was damaged after byte {rep.recovered_bytes} of {rep.source_bytes}")
         last = "none" if rep.last_good_t is None else f"t={rep.last_good_t} s"
-        click.echo(f"{broken} {state}; wrote {output} with {rep.messages} messages "
-                   f"(last good timestamp {last}"
-                   f"{'' if rep.has_outcome else ', run incomplete: replay checks the prefix'})",
-                   err=True)
-    return EXIT_OK if rep.messages else EXIT_VIOLATED
+        if not rep.written:
+            click.echo(f"{broken} {state}; no sample record survived before it, so there is "
+                       f"no run to recover: nothing written to {output}; re-run the original "
+                       "command", err=True)
+        else:
+            incomplete = "" if rep.has_outcome else ", run incomplete: replay checks the prefix"
+            click.echo(f"{broken} {state}; wrote {output} with {rep.messages} messages "
+                       f"(last good timestamp {last}{incomplete})", err=True)
+    return EXIT_OK if rep.written else EXIT_VIOLATED

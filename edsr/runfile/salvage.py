@@ -35,6 +35,7 @@ class SalvageReport:
     source_bytes: int
     has_outcome: bool          # the whole run survived (load_run reads it without allow_partial)
     error: str | None          # why reading the source stopped
+    written: bool = True       # False: no sample record survived, so no file was written
 
 
 def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> SalvageReport:
@@ -72,6 +73,16 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
             f"{s!r} holds {len(sc.messages)} complete messages but no {RUN_METADATA} metadata "
             "record (it was altered, or this is not an edsr run file): nothing in it can be "
             "re-run; re-record the run")
+    topic_of = {cid: ch.topic for cid, ch in sc.channels.items()}
+    last = max((m.log_time for m in sc.messages), default=None)
+    if not any(topic_of.get(m.channel_id) == "/replay/record" for m in sc.messages):
+        # no run to replay or audit: a file would only be an MCAP that every reader refuses
+        # (until 2026-12-24 one of ~600 bytes was written, exit 1)
+        return SalvageReport(
+            source=s, output=d, source_complete=sc.footer, messages=0, messages_by_topic={},
+            chunks=sc.chunks, last_good_t=None if last is None else last / NS,
+            recovered_bytes=sc.good_bytes, source_bytes=len(data), has_outcome=False,
+            error=sc.error, written=False)
     try:
         fd, tmp = temporary_beside(d)
     except OutputPathError as exc:
@@ -90,7 +101,6 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
             for m in sc.metadata:
                 if m.name != SALVAGE_METADATA:
                     w.add_metadata(m.name, dict(m.metadata))
-            last = max((m.log_time for m in sc.messages), default=None)
             w.add_metadata(SALVAGE_METADATA, {
                 "source": os.path.basename(s), "source_complete": str(sc.footer).lower(),
                 "last_good_log_time_ns": "" if last is None else str(last),

@@ -45,6 +45,7 @@ def test_truncation_at_random_offsets(recorded: tuple[Path, Trajectory], tmp_pat
     cut, fixed = tmp_path / "cut.mcap", tmp_path / "fixed.mcap"
     recovered_before = -1
     for off in offsets:
+        fixed.unlink(missing_ok=True)
         cut.write_bytes(data[:off])
         with pytest.raises(RunFileError, match=r"truncated|not an MCAP") as info:
             load_run(cut)
@@ -59,15 +60,14 @@ def test_truncation_at_random_offsets(recorded: tuple[Path, Trajectory], tmp_pat
         assert not rep.source_complete
         assert rep.messages >= recovered_before  # more bytes never recover less
         recovered_before = rep.messages
+        if not rep.written:   # no sample record survived: nothing to recover, no file
+            assert rep.messages == 0 and not fixed.exists()
+            continue
         with open(fixed, "rb") as f:  # the repaired file is valid and indexed
             summary = make_reader(f).get_summary()
         assert summary is not None and summary.statistics is not None
         assert summary.statistics.message_count == rep.messages
-        try:
-            part = load_run(fixed, allow_partial=True)
-        except RunFileError as exc:
-            assert "no complete sample record" in str(exc) or "not an edsr run" in str(exc)
-            continue
+        part = load_run(fixed, allow_partial=True)   # every file written holds a run
         assert_prefix(part.trajectory, full)
         if rep.has_outcome:  # cut inside the summary section: the whole run survived
             assert_same_trajectory(load_run(fixed).trajectory, full)
@@ -90,6 +90,20 @@ def test_salvage_cli(recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
     assert code == 0 and out is not None and out["reproduced"] and out["prefix"]
     code, _, err = invoke("salvage", str(tmp_path / "none.mcap"), "-o", str(tmp_path / "o"))
     assert code == 2 and "does not exist" in err
+
+
+def test_salvage_with_no_sample_record_writes_nothing(recorded: tuple[Path, Trajectory],
+                                                      tmp_path: Path) -> None:
+    """A file cut before its first sample record: salvage wrote a ~600-byte MCAP (exit 1)
+    that every reader then refused as "not an edsr run file"; now it writes nothing."""
+    head = tmp_path / "head.mcap"
+    head.write_bytes(recorded[0].read_bytes()[:700])
+    fixed = tmp_path / "fixed.mcap"
+    code, out, err = invoke("salvage", str(head), "-o", str(fixed), "--json")
+    assert code == 1 and out is not None and out["written"] is False and out["messages"] == 0
+    assert not fixed.exists() and not list(tmp_path.glob("fixed.mcap.*.tmp"))
+    code, _, err = invoke("salvage", str(head), "-o", str(fixed))
+    assert code == 1 and "nothing written" in err and not fixed.exists()
 
 
 #: A run that takes several seconds of wall time: the readable Python kernel (no JIT warm-up
