@@ -192,6 +192,11 @@ GATE_PLANTS: tuple[Mutant, ...] = (
     M(name="drivable-steer-unclamped", path="edsr/hdv.py",
       old="return min(max(steer, phi_lo), phi_hi)", new="return steer",
       what="the drivable HDV's lane-keeping steering not clamped to phi_range"),
+    M(name="completion-tested-at-t0-fast", path="edsr/fast_loop.py",
+      old="if j[J_STOPC] == 1 and k > 0 and abs(y[Y_Y_B] - f[F_L]) <= f[F_SIGMA]:",
+      new="if j[J_STOPC] == 1 and k >= 0 and abs(y[Y_Y_B] - f[F_L]) <= f[F_SIGMA]:",
+      what="the lane change counted complete at t0, before any QP, when B starts in the lane",
+      kernels="fast"),
 )
 BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS)}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).

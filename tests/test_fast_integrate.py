@@ -54,3 +54,31 @@ def test_one_sample_bitwise(overrides: list[str], ctrl_cls: type) -> None:
     assert done == M
     np.testing.assert_array_equal(grid[k * M:(k + 1) * M], np.array(ref[:-1]))
     np.testing.assert_array_equal(yf, np.array(ref[-1]))
+
+
+@pytest.mark.parametrize("other", [
+    ["attack.knots_s=[0.0, 1.0]"],                     # same values, other knots
+    ["attack.eta_values_A=[0.5, 2.0]"],                # other values
+    ["compensator.c=[2.0, 2.0]"],                      # exp(-c t^2)
+    ["sim.inner_dt_s=0.0005"],                         # another time grid
+])
+def test_the_time_table_cache_tells_scenarios_apart(other: list[str]) -> None:
+    """The fast kernel keeps each run's time-only inputs (gamma, exp(-c t^2)) per process,
+    keyed by what they depend on. A planted key without the attack's knots (helper 35,
+    2026-12-24) passed the gate and every test: a run after one with other knots read its
+    gamma. Each run here, after another that filled the cache, equals the same run alone."""
+    import edsr.integrate as integ
+    from edsr.simulator import simulate
+
+    base = ["sim.t_final_s=1.5", "attack.kind=piecewise", "attack.knots_s=[0.0, 0.5]",
+            "attack.eta_values_A=[2.0, 0.5]", "attack.kappa_values_A=[0.1, 0.3]",
+            "attack.eta_values_B=[1.0, 1.0]", "attack.kappa_values_B=[0.2, 0.2]"]
+    first = load_scenario("paper_drivable", base)
+    then = first.with_overrides(other)
+    integ._TABLES.clear()
+    simulate(first, "edsr", seed=0)
+    after = simulate(then, "edsr", seed=0)
+    integ._TABLES.clear()
+    alone = simulate(then, "edsr", seed=0)
+    assert np.array_equal(after.gamma, alone.gamma) and np.array_equal(after.x, alone.x)
+    assert not np.array_equal(simulate(first, "edsr", seed=0).x, alone.x)   # they differ

@@ -15,6 +15,10 @@ SAMPLE_FIELDS = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "triggered",
                  "e_dot_pre", "min_margin")
 
 
+#: B starts inside its target lane (y_B = l): no completion before the first sample.
+IN_LANE = ["vehicles.B=[20.0, 4.0, 0.0, 25.0]", "vehicles.A=[60.0, 4.0, 0.0, 29.0]"]
+
+
 def _same_bits(a: object, b: object) -> None:
     for f in GRID_FIELDS + SAMPLE_FIELDS:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
@@ -31,6 +35,8 @@ def _same_bits(a: object, b: object) -> None:
     # a run ended by an infeasible QP with gamma_hat held over Ts: the end point's gamma_hat
     ["compensator.evaluation=hold"], ["compensator.evaluation=hold", "hdv.policy=drivable"],
     ["estimator.h_update=increment", *FULL],
+    # B starts in its target lane: completion is tested from the first sample k >= 1 on
+    IN_LANE,
 ])
 def test_fast_kernel_matches_reference_kernel(controller: str, overrides: list[str]) -> None:
     """Same (exact, active-set) backend on both kernels, which build the same vertex-form QP:
@@ -116,3 +122,15 @@ def test_default_backend_solves_inside_the_compiled_loop() -> None:
     python = simulate(load_scenario("paper", [*FULL, "qp.backend=quadprog"]), "edsr", seed=2)
     assert (python.solve_s[solved] > 0).all()
     np.testing.assert_allclose(inloop.x, python.x, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("kernel", ["fast", "reference"])
+def test_a_run_never_completes_before_its_first_sample(kernel: str) -> None:
+    """With B already in its target lane, a planted ``k >= 0`` in the fast kernel's completion
+    test (helper 35, 2026-12-24) made EDSR "complete" at t = 0 with no QP solved, where the
+    reference kernel solves one (infeasible); no gate case or test started B in the lane."""
+    sc = load_scenario("paper_drivable", [*IN_LANE, f"sim.kernel={kernel}"])
+    edsr = simulate(sc, "edsr", seed=0)
+    assert (edsr.termination, edsr.steps, edsr.qp_solves) == ("qp_infeasible", 1, 1)
+    repaired = simulate(sc, "edsr_repaired", seed=0)
+    assert repaired.completed and repaired.t_complete == sc.sim.ts_s and repaired.steps == 1
