@@ -240,7 +240,9 @@ def _check_nodes(node: Any, text: str) -> None:
         raise InvalidCampaign(f"--spec {text!r}: unknown signal {node.var!r}; signals are "
                               f"{', '.join(SIGNALS)}")
     if k.startswith("Timed"):
-        if (node.begin_unit or node.end_unit) not in ("", "s"):
+        # each bound's own unit: [0s:400ms] was read as [0:400] s (only the first was
+        # looked at), a false counterexample and a 400 s run
+        if node.begin_unit not in ("", "s") or node.end_unit not in ("", "s"):
             raise InvalidCampaign(f"--spec {text!r}: write time bounds in seconds, without a "
                                   "unit")
         lo, hi = _finite(node.begin), _finite(node.end)
@@ -286,11 +288,14 @@ class StlSpec:
         """Robustness at t = 0 of each top-level conjunct on ``traj``'s grid."""
         sig = signals(traj)
         dt = traj.scenario.sim.inner_dt_s  # the grid's step, also for a run of one point
-        return tuple(float(_eval(node, sig, dt)[0]) for node, _ in _parse(self.text))
+        with np.errstate(all="ignore"):   # sqrt(-1), 0/0: NaN by the semantics, not a warning
+            return tuple(float(_eval(node, sig, dt)[0]) for node, _ in _parse(self.text))
 
     def robustness(self, traj: Trajectory) -> float:
-        """Robustness of the whole requirement at t = 0 (the minimum of :meth:`parts`)."""
-        return min(self.parts(traj))
+        """Robustness of the whole requirement at t = 0: the minimum of :meth:`parts`, NaN if
+        one is (Python's ``min`` kept or dropped a NaN part by its position)."""
+        parts = self.parts(traj)
+        return math.nan if any(math.isnan(p) for p in parts) else min(parts)
 
 
 def _horizon(node: Any) -> float:
@@ -349,15 +354,17 @@ def _eval(node: Any, sig: Mapping[str, np.ndarray], dt: float) -> np.ndarray:
     if k == "Implies":
         return np.maximum(-kids(0), kids(1))
     if k == "Iff":
+        # (a -> b) and (b -> a), whose sign is the truth of a <-> b; rtamt's -|a - b| is never
+        # > 0, so two true sides read as violated (a false counterexample, until 2026-12-24)
         a, b = kids(0), kids(1)
-        return -np.abs(a - b)
+        return np.minimum(np.maximum(-a, b), np.maximum(a, -b))
     if k == "Always":
         return np.minimum.accumulate(kids(0)[::-1])[::-1]
     if k == "Eventually":
         return np.maximum.accumulate(kids(0)[::-1])[::-1]
     if k == "Until":
         return _until(kids(0), kids(1))
-    lo, hi = _steps(node.begin, dt), _steps(node.end, dt)
+    lo, hi = _first_step(node.begin, dt), _last_step(node.end, dt)
     if k == "TimedAlways":
         return _window(kids(0), lo, hi, np.minimum, math.inf)
     if k == "TimedEventually":
@@ -365,25 +372,41 @@ def _eval(node: Any, sig: Mapping[str, np.ndarray], dt: float) -> np.ndarray:
     return _timed_until(kids(0), kids(1), lo, hi)
 
 
-def _steps(v: Fraction, dt: float) -> int:
-    return round(float(v) / dt)
+#: Grid steps by which a bound may miss a grid point and still count as on it (float noise:
+#: 0.3 / 0.001 = 299.99999999999994).
+STEP_SLACK = 1e-6
+
+
+def _first_step(v: Fraction, dt: float) -> int:
+    """The first grid step at or after ``v`` s: a window [a:b] holds the grid points t with
+    a <= t <= b (rounding to the nearest, until 2026-12-24, put t = 0.448 in [0:0.4475])."""
+    return math.ceil(float(v) / dt - STEP_SLACK)
+
+
+def _last_step(v: Fraction, dt: float) -> int:
+    """The last grid step at or before ``v`` s."""
+    return math.floor(float(v) / dt + STEP_SLACK)
 
 
 def _window(a: np.ndarray, lo: int, hi: int, op: Any, empty: float) -> np.ndarray:
     """out[n] = op over a[n+lo .. n+hi] (indices past the end ignored; none: ``empty``)."""
     n = len(a)
     out = np.full(n, empty)
-    if lo >= n:
+    if lo >= n or hi < lo:   # hi < lo: a window between two grid points holds none of them
         return out
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
     w = hi - lo + 1
     padded = np.concatenate([a[lo:], np.full(w, empty)])
+    isnan = np.isnan(padded)
     f = minimum_filter1d if op is np.minimum else maximum_filter1d
-    filt = f(padded, size=w, origin=-(w // 2), mode="nearest")
+    # the filters are not NaN-safe (a NaN broke the running extremum of windows that do not
+    # hold it: [nan, 1, nan, -1, 1] gave 1 for min over [-1, 1]), so a NaN enters as the
+    # neutral value and the windows that hold one are made NaN after
+    filt = f(np.where(isnan, empty, padded), size=w, origin=-(w // 2), mode="nearest")
     # a NaN in the window makes it NaN, as in the untimed operators (the filters skipped or
     # kept it by position: [1, 2, nan, 3] gave 1.0 under always[0:10], NaN under always)
-    nan = maximum_filter1d(np.isnan(padded).astype(float), size=w, origin=-(w // 2),
+    nan = maximum_filter1d(isnan.astype(float), size=w, origin=-(w // 2),
                            mode="nearest") > 0
     out[: n - lo] = np.where(nan, np.nan, filt)[: n - lo]
     return out

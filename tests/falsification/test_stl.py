@@ -67,13 +67,23 @@ FORMULAS = [
     "not(always(gamma_A < 0.5)) -> eventually(u_applied_A - u_s_A > 0.1)",
     "always[20:30](v_A >= 0)",
     "eventually(phi_B * 2 + u_H / 3 >= 0.1) or (rho_hat_A == 1)",
-    "always((theta_B <= 0.2) <-> (gamma_hat_B > -1))",
+    # rtamt gives a <-> b the robustness -|a - b|, never > 0 (two true sides "violated"); the
+    # suite's is (a -> b) and (b -> a), which is what rtamt is asked here
+    ("always((theta_B <= 0.2) <-> (gamma_hat_B > -1))",
+     "always(((theta_B <= 0.2) -> (gamma_hat_B > -1)) and ((gamma_hat_B > -1) -> "
+     "(theta_B <= 0.2)))"),
+    "always[0.0:0.0995](v_B >= 28)",   # bounds off the grid: rtamt takes multiples only
 ]
 
 
 @pytest.mark.parametrize("text", FORMULAS)
-def test_agrees_with_rtamt_on_a_recorded_run(text: str, runs: list) -> None:  # type: ignore[type-arg]
-    """rtamt's own (slow) discrete-time evaluator is the oracle, on a 0.4 s prefix."""
+def test_agrees_with_rtamt_on_a_recorded_run(text: str | tuple[str, str],
+                                             runs: list) -> None:  # type: ignore[type-arg]
+    """rtamt's own (slow) discrete-time evaluator is the oracle, on a 0.4 s prefix (given the
+    formula, or where the suite departs from rtamt, the formula the suite means)."""
+    text, oracle = (text, text) if isinstance(text, str) else text
+    if oracle.startswith("always[0.0:0.0995]"):
+        oracle = "always[0.0:0.099](v_B >= 28)"   # the grid points 0 <= t <= 0.0995 s
     rtamt = import_rtamt()
     traj = runs[4]  # DAQP_NUMERICAL-baseline: a 5 s run
     n = 400
@@ -81,7 +91,7 @@ def test_agrees_with_rtamt_on_a_recorded_run(text: str, runs: list) -> None:  # 
     ref_spec = rtamt.StlDiscreteTimeSpecification()
     for name in SIGNALS:
         ref_spec.declare_var(name, "float")
-    ref_spec.spec = text
+    ref_spec.spec = oracle
     ref_spec.set_sampling_period(0.001, "s", 0.2)
     ref_spec.parse()
     ref = ref_spec.evaluate({"time": (np.arange(n) * 0.001).tolist(),
@@ -130,6 +140,9 @@ def test_signals_are_documented_and_all_present(runs: list) -> None:  # type: ig
     ("eventually[0:1e400](v_B >= 0)", "must be finite seconds with 0 <= a <= b"),
     ("always[-1:2](v_B >= 0)", "must be finite seconds with 0 <= a <= b"),
     ("always[2:1](v_B >= 0)", "must be finite seconds with 0 <= a <= b"),
+    # the second bound's unit was not looked at: [0s:400ms] ran as [0:400] s (helper 36)
+    ("always[0s:400ms](eps_A <= 0)", "write time bounds in seconds"),
+    ("always[0:500ms](eps_A <= 0)", "write time bounds in seconds"),
     ("always((v_B >= 1e400) and (x_B >= 0))", "the constant inf is not a finite number"),
     ("always(v_B >= -1e400)", "the constant -inf is not a finite number"),
 ])
@@ -296,3 +309,63 @@ def test_a_nan_in_a_timed_window_is_nan_as_in_the_untimed_operators() -> None:
     assert np.isnan(_window(a, 0, 10, np.maximum, -math.inf)[0])
     assert _window(a, 0, 1, np.minimum, math.inf)[0] == 1.0  # a window without it
     assert np.isnan(_until(np.array([1.0, np.nan, 1.0]), np.array([-1.0, -1.0, 2.0]))[0])
+
+
+def _one(text: str, sig: dict, dt: float = 0.001) -> float:  # type: ignore[type-arg]
+    from falsification.stl import _eval, _parse
+
+    return min(float(_eval(node, sig, dt)[0]) for node, _ in _parse(text))
+
+
+def test_iff_has_the_sign_of_its_truth(runs: list) -> None:  # type: ignore[type-arg]
+    """x_A >= 50 and x_B >= 20 over the run: both sides of the iff are true at every point,
+    and -|a - b| (rtamt's) said -33.6, a false counterexample end to end (helper 36)."""
+    traj = runs[4]
+    both_true = parse_stl("always((x_A >= 0) <-> (x_B >= 0))").robustness(traj)
+    assert both_true == pytest.approx(min(signals(traj)["x_B"].min(),
+                                          signals(traj)["x_A"].min()))
+    assert both_true > 0
+    assert parse_stl("always((x_A >= 0) <-> (x_B < 0))").robustness(traj) < 0
+    sig = {k: np.zeros(3) for k in SIGNALS}
+    sig["x_A"], sig["x_B"] = np.array([-1.0, 2.0, -3.0]), np.array([-4.0, 5.0, -6.0])
+    assert _one("(x_A >= 0) <-> (x_B >= 0)", sig) == 1.0   # both false: true by 1
+
+
+def test_a_nan_spoils_only_the_windows_that_hold_it() -> None:
+    """scipy's filters are not NaN-safe: [nan, 1, nan, -1, 1] gave +1 for the window
+    [-1, 1] (nested, the sign flipped against the equivalent flat formula)."""
+    a = np.array([math.nan, 1.0, math.nan, -1.0, 1.0])
+    out = _window(a, 0, 3, np.minimum, math.inf)
+    assert np.isnan(out[:3]).all() and out[3] == -1.0 and out[4] == 1.0
+    sig = {k: np.zeros(5) for k in SIGNALS}
+    sig["x_A"] = a
+    nested = _one("always[0.003:0.003](always[0:0.003](x_A >= 0))", sig)
+    assert nested == _one("always[0.003:0.006](x_A >= 0)", sig) == -1.0
+    rng = np.random.default_rng(5)
+    for _ in range(300):   # against brute force, NaN and +-inf included
+        b = rng.choice([math.nan, math.inf, -math.inf, 0.5, -0.5, 2.0], size=12)
+        lo, hi = sorted(rng.integers(0, 14, size=2))
+        for op, empty in ((np.minimum, math.inf), (np.maximum, -math.inf)):
+            ref = [op.reduce(b[i + lo:i + hi + 1]) if i + lo < 12 else empty
+                   for i in range(12)]
+            np.testing.assert_array_equal(_window(b, lo, hi, op, empty), np.array(ref))
+
+
+def test_a_window_holds_the_grid_points_between_its_bounds() -> None:
+    """Bounds were rounded to the nearest grid point: always[0:0.4475] read t = 0.448."""
+    sig = {k: np.zeros(600) for k in SIGNALS}
+    sig["eps_A"] = np.where(np.arange(600) >= 448, 1.0, -1.0)
+    for b in (0.4475, 0.4479, 0.447):
+        assert _one(f"always[0:{b}](eps_A <= 0)", sig) == 1.0
+        assert _one(f"eventually[0:{b}](eps_A > 0)", sig) == -1.0
+    assert _one("always[0:0.448](eps_A <= 0)", sig) == -1.0
+    assert _one("always[0.3:0.448](eps_A <= 0)", sig) == -1.0   # 0.3 / 0.001 = 299.99...
+    assert _one("always[0.4481:0.4489](eps_A <= 0)", sig) == math.inf   # no grid point
+    assert _one("eventually[0.4481:0.4489](eps_A > 0)", sig) == -math.inf
+
+
+def test_robustness_is_nan_whatever_the_order_of_the_parts(runs: list) -> None:  # type: ignore[type-arg]
+    traj = runs[4]
+    for text in ("always(x_A <= 0) and always(sqrt(eps_A) >= 0)",
+                 "always(sqrt(eps_A) >= 0) and always(x_A <= 0)"):
+        assert math.isnan(parse_stl(text).robustness(traj))
