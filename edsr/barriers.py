@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .jit import njit
 from .scenario import Scenario
 
 Array = np.ndarray
@@ -149,3 +150,11 @@ def all_barriers(x: Array, scenario: Scenario) -> dict[str, Array]:
         out[f"v_min_{i}"] = speed_lower(xi, cav.v_min)
         out[f"v_max_{i}"] = speed_upper(xi, cav.v_max)
     return out
+
+
+@njit(inline=True)
+def lane_change_complete(k: int, y_b: float, lane_width_m: float, sigma_m: float) -> bool:
+    """Section IV's end of the manoeuvre (both kernels): B within sigma of the fast lane's
+    centre l, tested from the first sample after t0 on (k >= 1: a run whose B starts in the
+    lane still solves its first QP; docs/MODEL_CHOICES.md, "termination")."""
+    return k > 0 and abs(y_b - lane_width_m) <= sigma_m

@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from . import cbf
+from .barriers import lane_change_complete
 from .clf import clf_lane_terms, clf_speed_terms
 from .compensator import gamma_hat, reference_speed, rho_hat_rate
 from .dynamics import unicycle_rates
@@ -130,7 +131,14 @@ from .qp.goldfarb_idnani import (
 )
 from .qp.problem import QpProblem, QpStatus, get_backend
 from .robust_set import robust_box
-from .safety_qp import backup_softens, eq19_margin, previous_picks, soft_problem, vertex_row
+from .safety_qp import (
+    backup_softens,
+    eq19_margin,
+    eq20_cost_and_box,
+    previous_picks,
+    soft_problem,
+    vertex_row,
+)
 from .scenario import Scenario
 from .trajectory import BACKUP_LABELS, SAMPLE_LABELS, SAMPLE_SIGNALS, Termination
 from .trigger import REASON_BITS, e_dot_rate, eq21_bits, lookahead_bits, reason_names
@@ -298,17 +306,6 @@ def _controller_params(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return f, j
 
 
-def qp_constant_parts(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                   np.ndarray]:
-    """P, q, lb, ub of the vertex-form eq20 (they do not change during a run)."""
-    qp, cav = scenario.qp, scenario.cav
-    w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]
-    P = np.diag(2.0 * np.asarray(w, dtype=float))
-    lb, ub = np.full(8, -np.inf), np.full(8, np.inf)
-    lb[[0, 2]], ub[[0, 2]] = cav.u_min, cav.u_max
-    lb[[1, 3]], ub[[1, 3]] = cav.phi_min, cav.phi_max
-    return P, np.zeros(8), lb, ub
-
 
 @njit(inline=True)
 def _hdv_inputs(k: int, y: np.ndarray, draws: np.ndarray, f: np.ndarray, j: np.ndarray,
@@ -349,7 +346,7 @@ def _prepare(k: int, lp: Any, c: Any, s: Any) -> int:
     y, mem, rec, draws, dist = lp.y, lp.mem, lp.rec, lp.draws, lp.dist
     f, j, spec, bprm, half, cols = c.f, c.j, c.spec, c.bprm, c.half, c.cols
     rows, G, hq, centre = s.rows, s.G, s.hq, s.centre
-    if j[J_STOPC] == 1 and k > 0 and abs(y[Y_Y_B] - f[F_L]) <= f[F_SIGMA]:
+    if j[J_STOPC] == 1 and lane_change_complete(k, y[Y_Y_B], f[F_L], f[F_SIGMA]):
         return C_COMPLETED
     lw = f[F_LW]
     xih = rec[k, R_XIH:R_XIH + 2]
@@ -671,7 +668,7 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
     x0 = np.array([veh.A, veh.B, veh.H, veh.U], dtype=float)
     _, half = robust_box(x0, x0[2], sc)
     cols, n_rows = qp_layout(sc)
-    P, q, lb, ub = qp_constant_parts(sc)
+    P, q, lb, ub = eq20_cost_and_box(sc)
     plant = make_plant(sc, compensates)
     draws, dist = _hdv_tables(sc, seed)
     y = np.array([*x0.ravel(), *veh.H, *sc.compensator.rho0], dtype=float)

@@ -108,7 +108,6 @@ class AssembledQp:
 def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
              xi_prev: np.ndarray) -> AssembledQp:
     """eq20 at one event from its CBF rows, the state x (4, 4) and the previous input."""
-    qp, cav = scenario.qp, scenario.cav
     exact = scenario.cbf.lg_sign == "exact"
     n = N_MAIN
     G_rows: list[np.ndarray] = []
@@ -136,13 +135,8 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
         row[N_XI + c.j - 1] = -1.0
         G_rows.append(row)
         h_vals.append(c.rhs)
-    w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]
-    P = np.diag(2.0 * np.asarray(w, dtype=float))
-    lb = np.full(n, -np.inf)
-    ub = np.full(n, np.inf)
-    lb[[0, 2]], ub[[0, 2]] = cav.u_min, cav.u_max
-    lb[[1, 3]], ub[[1, 3]] = cav.phi_min, cav.phi_max
-    problem = QpProblem(P=P, q=np.zeros(n), G=np.array(G_rows).reshape(-1, n),
+    P, q, lb, ub = eq20_cost_and_box(scenario)
+    problem = QpProblem(P=P, q=q, G=np.array(G_rows).reshape(-1, n),
                         h=np.array(h_vals), lb=lb, ub=ub)
     return AssembledQp(problem=problem, cbf_rows=tuple(r.name for r in rows),
                        n_cbf_inequalities=n_cbf,
@@ -161,6 +155,20 @@ def assemble(rows: Sequence[RobustRow], x: np.ndarray, scenario: Scenario,
 
 #: Weight of the soft rows' slack t in the backup QP's cost (w t^2; the inputs weigh ~1).
 BACKUP_SOFT_WEIGHT = 1e4
+
+
+def eq20_cost_and_box(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                   np.ndarray]:
+    """P, q, lb, ub of eq20 over (u_A, phi_A, u_B, phi_B, delta_1..4), both kernels: the cost
+    sum_i alpha_u_i (u_i^s)^2 + steer_weight phi_i^2 + sum_j p_j delta_j^2 (as 1/2 x'Px) and
+    eq2's input box on u^s, phi (``qp.input_bounds = "u_s"``; docs/MODEL_CHOICES.md)."""
+    qp, cav = scenario.qp, scenario.cav
+    w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]
+    P = np.diag(2.0 * np.asarray(w, dtype=float))
+    lb, ub = np.full(N_MAIN, -np.inf), np.full(N_MAIN, np.inf)
+    lb[[0, 2]], ub[[0, 2]] = cav.u_min, cav.u_max
+    lb[[1, 3]], ub[[1, 3]] = cav.phi_min, cav.phi_max
+    return P, np.zeros(N_MAIN), lb, ub
 
 
 def backup_softens(name: str, level: int) -> bool:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .attacks import AttackSignal
+from .barriers import lane_change_complete
 from .compensator import applied_input, reference_speed
 from .controllers.base import Command, Controller, Observation, SampleRecord, make_controller
 from .dynamics import unicycle_rates
@@ -271,9 +272,9 @@ def simulate_reference(scenario: Scenario, ctrl: Controller, *, seed: int = 0,
         t_k = k * ts
         if progress is not None:
             progress(k, window)
-        yb = y[Y_Y_B]
-        if sim.stop_on_completion and k > 0 and abs(yb - scenario.road.lane_width_m) <= \
-                sim.sigma_m:
+        if sim.stop_on_completion and lane_change_complete(k, y[Y_Y_B],
+                                                           scenario.road.lane_width_m,
+                                                           sim.sigma_m):
             termination, t_complete = Termination.COMPLETED, t_k
             break
         if stop_requested is not None and stop_requested():

@@ -6,22 +6,27 @@ import numpy as np
 import pytest
 
 from edsr import cbf
+from edsr.dynamics import unicycle_rates
+from edsr.estimator import adaptive_rates_of
 
 WHEELBASE = 2.8
 
 
 def model_rates(r: np.ndarray, xi: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """d r / dt under the QP's model: eq1 for A, B with input xi; eq14 + e_dot for H; U cruises."""
+    """d r / dt under the QP's model: eq1 for A, B with input xi; eq14 + e_dot for H; U cruises.
+
+    Built from the one implementation of each equation (``dynamics.unicycle_rates``,
+    ``estimator.adaptive_rates_of``), not retyped: the CBF rows restate eq1's drift and eq14's
+    x, y rows in their own (vectorised, interval) forms, and this test is what ties those
+    copies to the model the kernels integrate; a change of eq14 alone fails here."""
     out = np.zeros_like(r)
     for slot, (u, phi) in ((0, xi[0:2]), (4, xi[2:4])):
         th, v = r[slot + 2], r[slot + 3]
-        out[slot:slot + 4] = [v * np.cos(th) - v * np.sin(th) * phi,
-                              v * np.sin(th) + v * np.cos(th) * phi, v / WHEELBASE * phi, u]
-    th, v = r[10], r[11]
-    out[8] = v * np.cos(th) + h[0] + r[16]
-    out[9] = v * np.sin(th) + h[1] + r[17]
-    th, v = r[14], r[15]
-    out[12], out[13] = v * np.cos(th), v * np.sin(th)
+        out[slot:slot + 4] = unicycle_rates(v, th, u, phi, WHEELBASE)
+    fa = adaptive_rates_of(r[11], r[10], *h, WHEELBASE, True)
+    out[8], out[9] = fa[0] + r[16], fa[1] + r[17]
+    xdot, ydot, _, _ = unicycle_rates(r[15], r[14], 0.0, 0.0, WHEELBASE)
+    out[12], out[13] = xdot, ydot
     return out
 
 
