@@ -342,7 +342,8 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
     margin = float(-worst[i])
     cav = traj.scenario.cav
     box = max(cav.v_max - cav.v_desired_mps, cav.v_desired_mps - cav.v_min)
-    if margin >= 0 and signal == "eps" and all(b >= box for b in bound):
+    speed_error = signal == "eps" or traj.scenario.compensator.error != "reference_model"
+    if margin >= 0 and speed_error and all(b >= box for b in bound):
         # e.g. compensator.alpha = 1e-300: B = 1e300 m/s, which every run inside eq2's speed
         # box meets; it held "consistent" until 2026-12-24 (a probe by helper 33)
         return PropertyResult(name="speed_error_uub", held=True, margin=math.inf,

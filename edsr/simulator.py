@@ -157,10 +157,19 @@ def simulate(scenario: Scenario, controller: str | Controller = "edsr", *, seed:
     Trajectory
     """
     wall0 = time.perf_counter()
-    ctrl = make_controller(controller, scenario) if isinstance(controller, str) else controller
-    adapt = getattr(ctrl, "adapt_scenario", None)
-    if adapt is not None:   # a controller made of scenario options (edsr_repaired)
-        scenario = adapt(scenario)
+    try:
+        ctrl = make_controller(controller, scenario) if isinstance(controller, str) \
+            else controller
+        adapt = getattr(ctrl, "adapt_scenario", None)
+        if adapt is not None:   # a controller made of scenario options (edsr_repaired)
+            scenario = adapt(scenario)
+    except BaseException:
+        # refused before the run started: nothing was recorded, so the recorder's temporary
+        # file is removed (a report that went on left a 0-byte case009.mcap.XXXXXXXX.tmp)
+        close = getattr(recorder, "close", None)
+        if close is not None:
+            close()
+        raise
     stop_requested = getattr(recorder, "stop_requested", None)
     progress = getattr(recorder, "progress", None)
     if kernel_for(scenario, ctrl) == "fast":

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from edsr.controllers import make_controller
+from edsr.controllers import make_controller, scenario_for
 from edsr.errors import InvalidScenario
 from edsr.outputs import output_dir
 from edsr.properties import PROPERTIES, PropertyResult, UubBound, uub_bound
@@ -78,6 +78,9 @@ class PropertyEvidence:
     worst_trajectory: Trajectory
     worst_mcap: str
     worst_command: str
+    #: cases on which the property held only vacuously (nothing to check: a run that ended
+    #: before t_settle, a bound no run inside the speed box can break); counted in ``held``
+    vacuous: int = 0
 
     @property
     def violated(self) -> int:
@@ -142,11 +145,14 @@ def gather_run(scenario: Scenario, scenario_arg: str, overrides: Sequence[str], 
 # --------------------------------------------------------------------------- properties
 
 
-def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str]) -> list[Case]:
+def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str],
+                 controller: str | None = None) -> list[Case]:
     """``n`` cases of :func:`property_tests.strategies.cases`, derandomized (the same every time).
 
     Each case runs on the report's scenario with the report's ``--set`` overrides first, then
-    the property suite's :data:`~property_tests.strategies.BASE` and the drawn overrides.
+    the property suite's :data:`~property_tests.strategies.BASE` and the drawn overrides (less
+    those of a field ``controller`` forces: ``edsr_repaired`` runs its own fallback, backup,
+    where BASE says hold). Each is checked as ``controller`` will run it.
     """
     from hypothesis import HealthCheck, Phase, given, settings
 
@@ -164,7 +170,9 @@ def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str]) -> list
     out = [dataclasses.replace(c, scenario_name=scenario_arg) for c in drawn[:n]]
     for c in out:  # bad input before anything is simulated or written
         try:
-            c.scenario()
+            sc = c.scenario(controller)
+            if controller is not None:
+                scenario_for(controller, sc)
         except InvalidScenario as exc:
             raise InvalidScenario(
                 f"a property case of the report is not a valid scenario: {exc}. The cases "
@@ -176,7 +184,10 @@ def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str]) -> list
 
 
 def _record_case(case: Case, controller: str, path: Path) -> Trajectory:
-    return simulate(case.scenario(), controller, seed=case.seed, recorder=McapRecorder(path))
+    # the case as property_tests.runs.results judged it (edsr_repaired refused BASE's
+    # qp.on_infeasible=hold here, after every property case had been simulated)
+    return simulate(case.scenario(controller), controller, seed=case.seed,
+                    recorder=McapRecorder(path))
 
 
 def gather_properties(cases: Sequence[Case], controller: str, out: Path
@@ -199,6 +210,7 @@ def gather_properties(cases: Sequence[Case], controller: str, out: Path
         traj, rel = recorded[case]
         rows.append(PropertyEvidence(
             name=name, cases=len(cases), held=sum(v[name].held for v in verdicts),
+            vacuous=sum(v[name].held and v[name].vacuous for v in verdicts),
             margins=tuple(margins), worst=verdicts[k][name], worst_case=case,
             worst_trajectory=traj, worst_mcap=rel,
             worst_command=case.command(controller).replace(" --json", f" --mcap {rel} --json")))
@@ -304,6 +316,17 @@ def gather_audit(out: Path) -> Any:
 # --------------------------------------------------------------------------- all of it
 
 
+def page_scenario_arg(scenario_arg: str) -> str:
+    """The SCENARIO the page's commands name: a scenario file as an absolute path (they are run
+    from the page's directory), a built-in name as it is. A file is a file whatever its name
+    (``load_scenario`` reads ``myscen`` as one; only ``*.toml`` was resolved, and every command
+    on such a page exited 2 "unknown scenario")."""
+    if Path(scenario_arg).is_file() or scenario_arg.lower().endswith(".toml"):
+        return str(Path(scenario_arg).resolve())
+    return scenario_arg
+
+
+
 def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, seed: int = 0,
            overrides: Sequence[str] = (), workers: int = 1,
            progress: Progress | None = None) -> Evidence:
@@ -318,14 +341,13 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
 
     say = progress or (lambda _msg: None)
     overrides = tuple(overrides)
-    if scenario_arg.endswith(".toml") and Path(scenario_arg).is_file():
-        # the page's commands are run from its directory: a relative path would not be found
-        scenario_arg = str(Path(scenario_arg).resolve())
+    scenario_arg = page_scenario_arg(scenario_arg)
     scenario = load_scenario(scenario_arg, overrides)
     make_controller(controller, scenario)  # an unknown name is bad input, before any work
     # the property cases are built from the same overrides: a case they make invalid is bad
     # input too, found before anything is written
-    cases = sample_cases(profile.property_cases, scenario_arg=scenario_arg, overrides=overrides)
+    cases = sample_cases(profile.property_cases, scenario_arg=scenario_arg, overrides=overrides,
+                         controller=controller)
     output_dir(out, "--out")  # so is a directory that cannot be made, and nothing is left
     # the old page goes first: a report killed or failing midway leaves no page that links
     # evidence it has already removed or replaced (index.html is written last, atomically)

@@ -93,18 +93,26 @@ def _run(ev: Evidence) -> str:
 def _properties(ev: Evidence) -> str:
     props = ev.properties
     n = props[0].cases if props else 0
+    # BASE's hold, or the controller's own (edsr_repaired forces backup): as the cases ran
+    fallback = props[0].worst_trajectory.scenario.qp.on_infeasible if props else "hold"
     rows = []
     for p in props:
         t = p.worst.first_violation_t
-        rows.append((code(p.name), status(p.violated == 0, f"{p.held}/{p.cases} held",
-                                          f"{p.violated}/{p.cases} violated"),
+        if p.violated == 0 and p.vacuous:   # nothing (or not all) was checked: not green
+            held = (f"{p.held}/{p.cases} held, {p.vacuous} of them vacuously (nothing to "
+                    "check)")
+            verdict = f'<span class="dim">{esc(held)}</span>'   # grey: not a checked pass
+        else:
+            verdict = status(p.violated == 0, f"{p.held}/{p.cases} held",
+                             f"{p.violated}/{p.cases} violated")
+        rows.append((code(p.name), verdict,
                      num(p.worst.margin), "-" if t is None else f"{t:.3f}",
                      esc(p.worst.detail)))
     parts = [f'<section id="properties"><h2>Properties on {n} generated cases</h2>'
              f"<p>Cases drawn (derandomized) from <code>property_tests.strategies.cases()</code> "
              f"on {esc(ev.scenario_arg)} with the property suite's base settings "
-             "(qp.on_infeasible=hold, no stop at the lane change, 5 s), each judged by "
-             "<code>edsr.properties</code>.</p>",
+             f"(qp.on_infeasible={esc(fallback)}, no stop at the lane change, 5 s), each "
+             "judged by <code>edsr.properties</code>.</p>",
              table(("property", "verdict", "worst margin", "first violation [s]",
                     "worst case"), rows),
              figure(draw.margins([p.name for p in props], [p.margins for p in props]),

@@ -43,7 +43,8 @@ def verdicts(ev: Evidence) -> dict[str, Any]:
         "run": {"verdict": run_verdict(ev), "termination": ev.run.summary["termination"],
                 "t_end": ev.run.summary["t_end"], "min_barrier": ev.run.summary["min_barrier"]},
         "properties": {p.name: {"cases": p.cases, "held": p.held, "violated": p.violated,
-                                "worst_margin": p.worst.margin} for p in ev.properties},
+                                "vacuous": p.vacuous, "worst_margin": p.worst.margin}
+                       for p in ev.properties},
         "falsification": {"runs": res.runs, "falsified_runs": res.falsified_runs,
                           "falsification_rate": res.falsification_rate,
                           "best_robustness": res.best_robustness},
@@ -77,8 +78,10 @@ def sentence(ev: Evidence) -> str:
     name, value = _worst_barrier(s)
     head = {"unsafe": "is UNSAFE", "not_established": "is NOT shown safe",
             "consistent": "showed no violation"}[overall(ev)]
-    if run_verdict(ev) == "unsafe":
+    if run_verdict(ev) == "unsafe" and not s["min_barrier"] >= 0:
         run = f"its run leaves the safe set ({name} = {_fmt(value)})"
+    elif run_verdict(ev) == "unsafe":   # every barrier >= 0: unsafe because it diverged
+        run = f"its run diverges (never safe; min {name} = {_fmt(value)} before it did)"
     else:
         run = f"its run stays safe (min {name} = {_fmt(value)})"
     run += f" and ends {s['termination']} at t = {s['t_end']:.2f} s"

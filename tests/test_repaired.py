@@ -145,3 +145,15 @@ def test_repaired_conflicts_are_bad_input_before_any_run(tmp_path) -> None:
     (tmp_path / "ci" / "baselines.json").write_text("{}")
     res = runner.invoke(main, ["gate", "--config", str(gate), "--update"])
     assert res.exit_code == 2 and "forces cbf.alpha_gain" in res.output
+
+
+def test_a_refused_scenario_leaves_no_recorder_temporary(tmp_path) -> None:
+    """simulate(..., recorder=McapRecorder(path)) refused by edsr_repaired left a 0-byte
+    path.XXXXXXXX.tmp behind in a process that went on (the report's property cases)."""
+    from edsr.errors import InvalidScenario
+    from edsr.recording import McapRecorder
+
+    sc = load_scenario("paper_drivable", [*SHORT, "qp.on_infeasible=hold"])
+    with pytest.raises(InvalidScenario, match="forces qp"):
+        simulate(sc, "edsr_repaired", seed=0, recorder=McapRecorder(tmp_path / "r.mcap"))
+    assert not list(tmp_path.iterdir())

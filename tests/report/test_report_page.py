@@ -181,3 +181,32 @@ def test_property_cases_made_invalid_by_the_overrides_are_refused_before_any_wor
         "--set", "hdv.accel_script=[1.0]", "--set", "hdv.accel_script_knots_s=[0.0]"])
     assert res.exit_code == 2, res.output
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_the_repaired_controller_is_reported_on(tmp_path) -> None:
+    """edsr_repaired refuses a value of a field it forces, and the report's property cases
+    carry BASE's qp.on_infeasible=hold: `edsr report --controller edsr_repaired` exited 2
+    blaming the user's input, after simulating every case and leaving a 0-byte .tmp."""
+    from report.evidence import gather_properties, sample_cases
+
+    cases = sample_cases(2, scenario_arg="paper_drivable", overrides=(),
+                         controller="edsr_repaired")
+    rows = gather_properties(cases, "edsr_repaired", tmp_path)
+    assert rows and all(p.cases == 2 for p in rows)
+    assert {p.worst_trajectory.scenario.qp.on_infeasible for p in rows} == {"backup"}
+    assert not list(tmp_path.rglob("*.tmp"))
+    assert all("qp.on_infeasible=hold" not in p.worst_command for p in rows)
+
+
+def test_a_scenario_file_is_named_by_its_absolute_path(tmp_path, monkeypatch) -> None:
+    """A scenario file without the .toml suffix stayed relative on the page, whose commands
+    are run from its own directory: each exited 2 "unknown scenario 'myscen'"."""
+    from report.evidence import page_scenario_arg
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "myscen").write_text((Path(__file__).parents[2] / "scenarios" /
+                                      "paper_drivable.toml").read_text())
+    assert page_scenario_arg("myscen") == str(tmp_path / "myscen")
+    assert page_scenario_arg("paper_drivable") == "paper_drivable"
+    (tmp_path / "x.TOML").write_text("")
+    assert page_scenario_arg("x.TOML") == str(tmp_path / "x.TOML")

@@ -71,3 +71,35 @@ def test_the_sample_is_the_same_under_every_hypothesis_profile() -> None:
         settings.load_profile(before)
     assert first == again and len(set(first)) == 6
     assert all(c.scenario_name == "paper_drivable" for c in first)
+
+
+def test_a_diverged_run_with_every_barrier_positive_is_not_said_to_leave_the_safe_set(
+        edsr_report) -> None:
+    """compensator.alpha = 1000 diverges with every barrier >= 0: the sentence said "its run
+    leaves the safe set (b_A-U = 1.231)", quoting a positive barrier as the evidence."""
+    ev = _passing(edsr_report[0])
+    ev = dataclasses.replace(ev, run=dataclasses.replace(
+        ev.run, summary=ev.run.summary | {"min_barrier": 1.231, "diverged": True}))
+    assert overall(ev) == "unsafe"
+    text = sentence(ev)
+    assert "leaves the safe set" not in text and "its run diverges" in text
+    ev = dataclasses.replace(ev, run=dataclasses.replace(
+        ev.run, summary=ev.run.summary | {"min_barrier": -0.1, "diverged": False}))
+    assert "leaves the safe set" in sentence(ev)
+
+
+def test_vacuous_cases_are_counted_and_not_shown_as_a_checked_pass(edsr_report) -> None:
+    """A property held only vacuously on every case (B = 1e300 m/s) was "24/24 held" in green,
+    and the JSON could not tell it from a checked pass."""
+    from report.page import _properties
+
+    ev = _passing(edsr_report[0])
+    props = tuple(dataclasses.replace(p, vacuous=p.cases) if p.name == "speed_error_uub" else p
+                  for p in ev.properties)
+    ev = dataclasses.replace(ev, properties=props)
+    row = verdicts(ev)["properties"]["speed_error_uub"]
+    assert row["vacuous"] == row["cases"] == row["held"]
+    html = _properties(ev)
+    uub = html[html.index("<code>speed_error_uub</code>"):]
+    uub = uub[:uub.index("</tr>")]
+    assert 'class="good"' not in uub and "vacuously" in uub

@@ -358,3 +358,15 @@ def test_check_and_report_validate_themselves():
     c = Check(name="x", held=True, first_violation_t=None, source="")
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.held = False  # type: ignore[misc]
+
+
+def test_the_compensator_signal_of_the_paper_controllers_gets_the_speed_box_rule_too():
+    """The property registry checks UUB on the error eq24 is fed, which for edsr and baseline
+    is v - v_d itself; the speed-box vacuity was applied to signal="eps" only, so B = 41 m/s
+    (kappa_bar = 20) "held" 24/24 in the report while the audit called it vacuous."""
+    from edsr.properties import speed_error_uub
+
+    traj = simulate(load_scenario("paper", [*SETTLED, "attack.kappa_bar=20"]), "edsr", seed=0)
+    for signal in ("eps", "compensator"):
+        res = speed_error_uub(traj, signal=signal)
+        assert res.held and res.vacuous, (signal, res)
