@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from edsr.controllers import without_forced
 from edsr.jit import njit
 from edsr.qp.goldfarb_idnani import gi_factor, gi_solve, gi_workspace
 from edsr.qp.problem import BACKENDS, get_backend
@@ -137,7 +138,6 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     seeds = list(range(3 if quick else 10))
     ref_seeds = seeds[:1] if quick else seeds
     bench = load_scenario("paper", BENCH_OVERRIDES)
-    ref = load_scenario("paper", BENCH_OVERRIDES + REFERENCE_OVERRIDES)
     t0 = time.perf_counter()
     simulate(bench, "edsr", seed=0)
     first_run_s = time.perf_counter() - t0
@@ -150,12 +150,15 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     agreement: dict[str, bool] = {}
     detail: dict[str, list[Any]] = {}
     for ctrl in CONTROLLERS:
+        # edsr_repaired refuses BENCH_OVERRIDES' hold (it runs its own backup, as it always did)
+        bench_c = load_scenario("paper", without_forced(ctrl, BENCH_OVERRIDES))
+        ref_c = load_scenario("paper", without_forced(ctrl, BENCH_OVERRIDES + REFERENCE_OVERRIDES))
         fast_ms, ref_ms, fast_cpu, ref_cpu, rows = [], [], [], [], []
         for seed in ref_seeds:
-            tf, wall, cpu = _timed(simulate, bench, ctrl, seed=seed)
+            tf, wall, cpu = _timed(simulate, bench_c, ctrl, seed=seed)
             fast_ms.append(wall)
             fast_cpu.append(cpu)
-            tr, wall, cpu = _timed(simulate, ref, ctrl, seed=seed)
+            tr, wall, cpu = _timed(simulate, ref_c, ctrl, seed=seed)
             ref_ms.append(wall)
             ref_cpu.append(cpu)
             of, orf = _outcome(tf), _outcome(tr)
@@ -166,7 +169,7 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
                 f"({of['termination']} {of['steps']} vs {orf['termination']} {orf['steps']}, "
                 f"min b {of['min_barrier']:.6g} vs {orf['min_barrier']:.6g})")
         for seed in seeds[len(ref_seeds):]:
-            _, wall, cpu = _timed(simulate, bench, ctrl, seed=seed)
+            _, wall, cpu = _timed(simulate, bench_c, ctrl, seed=seed)
             fast_ms.append(wall)
             fast_cpu.append(cpu)
         run_ms["fast"][ctrl] = statistics.median(fast_ms)
@@ -184,7 +187,7 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
         "cpu": run_cpu_ms["fast"]["edsr_repaired"] / run_cpu_ms["fast"]["edsr"]}
     out["agreement"] = agreement
     out["agreement_count"] = {c: sum(r["same"] for r in detail[c]) for c in CONTROLLERS}
-    out["agreement_controls"] = _controls(bench, ref_seeds, detail, log)
+    out["agreement_controls"] = _controls(ref_seeds, detail, log)
     default = load_scenario("paper")
     default_ref = load_scenario("paper", REFERENCE_OVERRIDES)
     out["agreement_default"] = {
@@ -219,15 +222,18 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
     return out
 
 
-def _controls(bench: Any, seeds: list[int], detail: dict[str, list[Any]],
+def _controls(seeds: list[int], detail: dict[str, list[Any]],
               log: Callable[[str], None]) -> dict[str, dict[str, int]]:
     """Agreement counts of the one-difference pairs (module docstring)."""
-    x_a = list(bench.vehicles.A)
-    x_a[0] += PERTURB_M
-    moved = bench.replace(vehicles=dataclasses.replace(bench.vehicles, A=tuple(x_a)))
-    ref_exact = load_scenario("paper", (*BENCH_OVERRIDES, "sim.kernel=reference"))
     out: dict[str, dict[str, int]] = {}
     for ctrl in CONTROLLERS:
+        # edsr_repaired refuses BENCH_OVERRIDES' hold (it runs its own backup)
+        base = load_scenario("paper", without_forced(ctrl, BENCH_OVERRIDES))
+        a = base.vehicles.A
+        moved = base.replace(vehicles=dataclasses.replace(
+            base.vehicles, A=(a[0] + PERTURB_M, a[1], a[2], a[3])))
+        ref_exact = load_scenario("paper", without_forced(
+            ctrl, (*BENCH_OVERRIDES, "sim.kernel=reference")))
         counts = {"reference_exact_vs_cvxpy": 0, "fast_vs_reference_exact": 0,
                   "fast_vs_fast_perturbed": 0}
         for row, seed in zip(detail[ctrl], seeds, strict=True):
