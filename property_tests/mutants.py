@@ -156,10 +156,11 @@ GATE_PLANTS: tuple[Mutant, ...] = (
     M(name="eq21-s-a-read-from-s-b", path="edsr/trigger.py",
       old="if abs(d_a) >= s_a:", new="if abs(d_a) >= s_b:",
       what="eq21's condition on A's move compared with B's box"),
-    M(name="alpha-u-a-b-swapped-fast", path="edsr/fast_loop.py",
+    M(name="alpha-u-a-b-swapped", path="edsr/safety_qp.py",
       old="w = [qp.alpha_u[0], qp.steer_weight, qp.alpha_u[1], qp.steer_weight, *qp.p]",
       new="w = [qp.alpha_u[1], qp.steer_weight, qp.alpha_u[0], qp.steer_weight, *qp.p]",
-      what="eq20's input weights of A and B swapped", kernels="fast"),
+      what="eq20's input weights of A and B swapped (once in eq20_cost_and_box since "
+           "2026-12-24; it was the fast kernel's copy)"),
     M(name="boundary-layer-a-for-b-fast", path="edsr/integrate.py",
       old="gb = gamma_hat_of(eb, tp[o + 3], y[Y_RHO_B], kc.bl_b)",
       new="gb = gamma_hat_of(eb, tp[o + 3], y[Y_RHO_B], kc.bl_a)",
@@ -192,11 +193,11 @@ GATE_PLANTS: tuple[Mutant, ...] = (
     M(name="drivable-steer-unclamped", path="edsr/hdv.py",
       old="return min(max(steer, phi_lo), phi_hi)", new="return steer",
       what="the drivable HDV's lane-keeping steering not clamped to phi_range"),
-    M(name="completion-tested-at-t0-fast", path="edsr/fast_loop.py",
-      old="if j[J_STOPC] == 1 and k > 0 and abs(y[Y_Y_B] - f[F_L]) <= f[F_SIGMA]:",
-      new="if j[J_STOPC] == 1 and k >= 0 and abs(y[Y_Y_B] - f[F_L]) <= f[F_SIGMA]:",
-      what="the lane change counted complete at t0, before any QP, when B starts in the lane",
-      kernels="fast"),
+    M(name="completion-tested-at-t0", path="edsr/barriers.py",
+      old="return k > 0 and abs(y_b - lane_width_m) <= sigma_m",
+      new="return k >= 0 and abs(y_b - lane_width_m) <= sigma_m",
+      what="the lane change counted complete at t0, before any QP, when B starts in the lane "
+           "(the fast kernel's copy of the rule passed the gate and every test)"),
 )
 BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS)}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).
