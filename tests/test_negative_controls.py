@@ -1,0 +1,245 @@
+"""Negative controls of the checks themselves: each test fails when one line of a check is
+planted wrong (a probe of 2026-12-24, helper 38, planted 36 one-line bugs in the checks; these
+21 passed every test and the gate: the gate only sees a plant that moves a stored number, and
+code that only judges relies on tests like these).
+
+Each test names the plant it guards against. Most edit one value of a short run with
+``dataclasses.replace``: the check must read that value the way its docstring says.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import pytest
+
+from edsr import properties as P
+from edsr.scenario import load_scenario
+from edsr.simulator import simulate
+from edsr.trajectory import Trajectory
+
+
+@functools.lru_cache(maxsize=16)
+def _run(t: float = 1.0, sets: tuple[str, ...] = (), ctrl: str = "edsr",
+         scenario: str = "safe") -> Trajectory:
+    return simulate(load_scenario(scenario, [f"sim.t_final_s={t}", *sets]), ctrl, seed=0)
+
+
+@functools.lru_cache(maxsize=1)
+def _nan_at_t0() -> Trajectory:
+    """A at 1e-200 m/s beside H at t0: A-H is NaN, and the run does not diverge."""
+    return simulate(load_scenario("paper", ["vehicles.A=[10.0, 4.0, 0.0, 1e-200]",
+                                            "cav.v_min=1e-300"]), "edsr", seed=0)
+
+
+# -- edsr.properties ---------------------------------------------------------------------------
+def test_a_nan_barrier_mid_run_breaks_forward_invariance() -> None:
+    """Plant: ``~(bars[k] >= -tol)`` written ``bars[k] < -tol`` (the NaN guard dropped)."""
+    tr = _run(0.2, ("cav.v_min=1e-300",))
+    x = tr.x.copy()
+    x[7, 0, 3], x[7, 0, 0] = 1e-200, x[7, 1, 0]   # A stopped at B's x: b_AB is NaN there
+    tr = dataclasses.replace(tr, x=x)
+    assert math.isnan(tr.barriers()["A-B"][7]) and not tr.diverged
+    res = P.forward_invariance(tr)
+    assert not res.held and res.first_violation_t == pytest.approx(float(tr.t[7]))
+
+
+def test_uub_counts_the_grid_point_at_t_settle() -> None:
+    """Plant: the mask ``t >= t_settle`` written ``t > t_settle``."""
+    tr = _run(1.0)
+    k = 20 + int(np.argmax(np.abs(tr.eps[20:]).max(axis=1)))
+    e = float(np.abs(tr.eps[k:]).max())
+    res = P.speed_error_uub(tr, bound_mps=(e - 1e-6, e - 1e-6), t_settle_s=float(tr.t[k]))
+    assert not res.held and res.first_violation_t == pytest.approx(float(tr.t[k]))
+
+
+def test_uub_is_vacuous_only_when_every_cav_s_bound_is_past_the_speed_box() -> None:
+    """Plant: ``all(b >= box ...)`` written ``any(...)``: B's B = 1001 m/s threw away A's 2."""
+    tr = _run(1.0, ("compensator.alpha=[1.0, 0.001]",))
+    assert P.uub_bound(tr.scenario).bound_mps[0] < 15 < P.uub_bound(tr.scenario).bound_mps[1]
+    res = P.speed_error_uub(tr, t_settle_s=0.5)
+    assert not res.vacuous and math.isfinite(res.margin)
+
+
+def test_trigger_fires_judges_the_first_sample_after_t0() -> None:
+    """Plant: samples judged from k >= 2 (``or k <= 1``) instead of k >= 1."""
+    tr = _run(0.3, ("trigger.mode=never",), scenario="paper")
+    res = P.trigger_fires(tr)
+    assert not res.held and res.first_violation_t == pytest.approx(float(tr.sample_t[1]))
+
+
+def test_compensator_sanity_bounds_a_negative_gamma_hat() -> None:
+    """Plant: ``np.abs(gamma_hat) - cap`` written ``gamma_hat - cap``."""
+    tr = _run(0.5)
+    g = tr.gamma_hat.copy()
+    g[10, 0] = -2.0 * math.exp(tr.rho_hat[10, 0])
+    assert not P.compensator_sanity(dataclasses.replace(tr, gamma_hat=g)).held
+
+
+def _optimal(tr: Trajectory, i: int = 1) -> int:
+    return [k for k, s in enumerate(tr.qp_status) if s == "optimal"][i]
+
+
+def test_a_solution_steering_past_phi_max_for_one_cav_is_invalid() -> None:
+    """Plant: the steering box's margin taken as the max over the CAVs, not the min."""
+    tr = _run(0.5)
+    ph = tr.phi.copy()
+    ph[_optimal(tr), 1] = tr.scenario.cav.phi_max + 0.1
+    res = P.qp_solutions_valid(dataclasses.replace(tr, phi=ph))
+    assert not res.held and res.margin == pytest.approx(-0.1)
+
+
+def test_an_optimal_inaccurate_solve_is_feasible() -> None:
+    """Plant: only ``optimal`` counted usable (Theorem 1's hypothesis accepts inaccurate)."""
+    tr = _run(0.5)
+    st = list(tr.qp_status)
+    st[_optimal(tr)] = "optimal_inaccurate"
+    assert P.qp_feasibility(dataclasses.replace(tr, qp_status=tuple(st))).held
+
+
+def test_truncated_keeps_the_grid_point_at_its_end_time() -> None:
+    """Plant: the cut at ``side="left"`` (the point at t, where a violation may be, dropped)."""
+    tr = _run(0.5)
+    t = float(tr.t[40])
+    assert P.truncated(tr, t).t[-1] == t
+    x = tr.x.copy()
+    x[40, 0, 3] = tr.scenario.cav.v_max + 1.0
+    assert not P.forward_invariance(P.truncated(dataclasses.replace(tr, x=x), t)).held
+
+
+# -- edsr.barriers -------------------------------------------------------------------------------
+def test_a_crossing_that_ends_inside_the_ellipse_keeps_its_grid_values() -> None:
+    """Plant: ``& (b[1:] >= 0)`` dropped from ``inside``: a step whose end the grid sees inside
+    the ellipse was overwritten by the crossing's deeper minimum."""
+    from edsr.barriers import all_barriers, with_crossings
+
+    sc = load_scenario("paper")
+    x = np.zeros((2, 4, 4))
+    x[:, :, 3] = 10.0
+    x[:, 1, 0], x[:, 3, 0] = 500.0, 900.0
+    x[0, 2, 0], x[1, 2, 0] = 7.0, -5.0   # H passes through A's 6 m ellipse, ends inside it
+    grid = all_barriers(x, sc)["A-H"]
+    assert grid[1] < 0
+    assert with_crossings(all_barriers(x, sc), x, sc)["A-H"][1] == grid[1]
+
+
+# -- verification.audit --------------------------------------------------------------------------
+def test_the_audit_s_initial_safe_fails_on_a_nan_barrier() -> None:
+    """Plant: ``if not v >= 0`` written ``if v < 0``."""
+    from verification.audit import audit_trajectory
+
+    rep = audit_trajectory(_nan_at_t0())
+    assert not rep.check("initial_safe").held and "initial_safe" in rep.violated
+
+
+def test_assumption1_checks_kappa_against_kappa_bar() -> None:
+    """Plant: ``> spec.kappa_bar`` written ``> spec.eta_bar`` (kappa 0.6 > 0.5 passed)."""
+    from verification.audit import assumption1
+
+    res = assumption1(_run(1.0, ("attack.kappa=[0.6, 0.5]",), scenario="paper"))
+    assert not res.held
+
+
+def test_eq2_applied_input_checks_the_steering_alone() -> None:
+    """Plant: the steering term dropped from the first violation's time."""
+    from verification.audit import eq2_applied_input
+
+    tr = _run(0.5)
+    cav = tr.scenario.cav
+    ph = tr.phi.copy()
+    ph[5, 0] = cav.phi_max + 0.05
+    u = np.clip(tr.u_applied, cav.u_min, cav.u_max)
+    res = eq2_applied_input(dataclasses.replace(tr, phi=ph, u_applied=u))
+    assert not res.held and res.first_violation_t == pytest.approx(float(tr.sample_t[5]))
+
+
+def test_eq2_qp_input_tolerance_is_input_tol() -> None:
+    """Plant: the tolerance made 10 x INPUT_TOL (u_max + 5e-7 passed)."""
+    from verification.audit import INPUT_TOL, eq2_qp_input
+
+    tr = _run(0.5)
+    u = tr.u_s.copy()
+    u[5, 0] = tr.scenario.cav.u_max + 5 * INPUT_TOL
+    assert not eq2_qp_input(dataclasses.replace(tr, u_s=u)).held
+
+
+def test_a_horizon_that_ends_at_t_settle_covers_it() -> None:
+    """Plant: ``t_settle_s <= t_end`` written ``<`` (the boundary tie)."""
+    from verification.audit import audit_parameters, horizon_covers_settling
+
+    tr = _run(1.0, (), "edsr_repaired")
+    prm = dataclasses.replace(audit_parameters(tr), t_settle_s=float(tr.t_end))
+    assert horizon_covers_settling(tr, prm).held
+
+
+def test_a_non_finite_state_is_outside_the_robust_box() -> None:
+    """Plant: ``~(worst <= 1.0)`` written ``worst > 1.0`` (NaN states passed)."""
+    from verification.audit import states_in_robust_box
+
+    tr = _run(0.5, (), "edsr_repaired")
+    x = tr.x.copy()
+    x[30:, 0, 0] = np.nan
+    res = states_in_robust_box(dataclasses.replace(tr, x=x))
+    assert not res.held and res.first_violation_t == pytest.approx(float(tr.t[30]))
+
+
+# -- falsification.objectives --------------------------------------------------------------------
+def test_a_numpy_bool_is_no_robustness() -> None:
+    """Plant: ``np.bool_`` dropped from the refused types (np.True_ read as 1.0)."""
+    from falsification.objectives import as_robustness
+
+    for b in (np.True_, np.False_, True):
+        with pytest.raises(TypeError):
+            as_robustness(b)
+
+
+def test_worst_keeps_a_nan_part() -> None:
+    """Plant: ``min(parts, key=...)`` written ``min(parts)`` (Python's min drops a later NaN)."""
+    from falsification.objectives import worst
+
+    assert math.isnan(worst([0.5, math.nan])) and math.isnan(worst([math.nan, 0.5]))
+    assert worst([0.5, -math.inf]) == -math.inf
+
+
+# -- ci.gate, ci.baselines -----------------------------------------------------------------------
+def test_a_baseline_on_the_safety_boundary_that_becomes_unsafe_fails() -> None:
+    """Plant: ``r0 >= 0, r1 >= 0`` written ``> 0``: a baseline at exactly 0 (a vehicle at v_min)
+    "still unsafe, as in the baseline" when it went to -5e-5."""
+    from ci.baselines import outcome, stored
+    from ci.config import Tolerances
+    from ci.gate import compare_outcome
+
+    new = outcome(_run(0.3))
+    old = stored(new)
+    old["safety_robustness"] = 0.0
+    new["safety_robustness"] = -5e-5
+    rows = {c.metric: c for c in compare_outcome("c", 0, old, new, Tolerances())}
+    assert rows["safe"].status == "fail"
+
+
+def test_the_corpus_margin_of_a_nan_barrier_run_is_minus_infinity() -> None:
+    """Plant: the NaN -> -inf guard of the corpus replays' margin dropped (1e-200, safe)."""
+    from ci.gate import _safety_margin_upto
+
+    tr = _nan_at_t0()
+    assert not tr.diverged and _safety_margin_upto(tr, None) == -math.inf
+
+
+@pytest.mark.parametrize("edit", [
+    lambda r: r.update(qp_infeasible=True),                          # a bool is no count
+    lambda r: next(iter(r["properties"].values())).update(margin="0.5"),  # nor a str a margin
+])
+def test_a_malformed_baseline_record_is_named(edit) -> None:  # type: ignore[no-untyped-def]
+    """Plants: ``or isinstance(rec[k], bool)`` and ``and _is_number(margin)`` dropped."""
+    from ci.baselines import _malformed, read_baselines
+    from ci.config import load_config
+
+    cases = read_baselines(load_config().baselines)
+    rec = copy.deepcopy(next(iter(next(iter(cases.values()))["seeds"].values())))
+    assert _malformed(rec) is None
+    edit(rec)
+    assert _malformed(rec) is not None
