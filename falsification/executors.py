@@ -76,10 +76,18 @@ def evaluate_all(executor: Executor, tasks: Sequence[Task],
             retry.append(i)
             continue
         on_done(i, results[i])  # type: ignore[arg-type]
-    # One at a time: a task that kills its worker again then takes no innocent task with it.
+    # One at a time, in a worker no other task shares (the pool's isolated one when it has
+    # one): a task that kills its worker again then takes no innocent task with it. On the
+    # shared pool a retry that crashed broke the tasks other runs' threads had in flight, and
+    # theirs broke it: healthy points were recorded failed (20 of 33 "failed" in a probe of
+    # 2026-12-24, --workers 2), and --resume kept them.
+    isolated = getattr(executor, "submit_isolated", None)
     for i in sorted(retry):
         try:
-            results[i] = executor.submit(run_task, *tasks[i]).result()
+            if isolated is not None:
+                results[i] = isolated(run_task, *tasks[i])
+            else:
+                results[i] = executor.submit(run_task, *tasks[i]).result()
         except Exception as exc:
             results[i] = Outcome(robustness=math.nan, status="failed",
                                  error=f"worker died twice: {type(exc).__name__}: {exc}")
@@ -128,10 +136,15 @@ class ResilientProcessPool(Executor):
     def __init__(self, workers: int) -> None:
         self._workers = workers
         self._lock = threading.Lock()
-        self._pool = self._new()
+        self._pool = self._new(workers)
+        # retries: one task at a time, in a worker of their own (made on the first retry)
+        self._iso_lock = threading.Lock()
+        self._iso: ProcessPoolExecutor | None = None
+        self._closed = False
 
-    def _new(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("spawn"),
+    @staticmethod
+    def _new(workers: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=_exit_with_parent, initargs=(os.getpid(),))
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
@@ -146,14 +159,39 @@ class ResilientProcessPool(Executor):
                     return self._pool.submit(fn, *args, **kwargs)
                 except BrokenProcessPool:
                     self._pool.shutdown(wait=False, cancel_futures=True)
-                    self._pool = self._new()
+                    self._pool = self._new(self._workers)
                     return self._pool.submit(fn, *args, **kwargs)
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
+    def submit_isolated(self, fn: Callable[..., Any], /, *args: Any) -> Any:
+        """Run one task to its result in a one-worker pool that no other task shares, one
+        such task at a time across every calling thread (:func:`evaluate_all`'s retries).
+        A task that kills that worker takes nothing else with it; the pool is replaced."""
+        with self._iso_lock:
+            if self._closed:
+                raise BrokenProcessPool("the pool was shut down")
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})   # as submit
+            try:
+                if self._iso is None:
+                    self._iso = self._new(1)
+                fut = self._iso.submit(fn, *args)
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+            try:
+                return fut.result()
+            except BrokenProcessPool:
+                self._iso.shutdown(wait=False, cancel_futures=True)
+                self._iso = None
+                raise
+
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         with self._lock:
             self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+        self._closed = True
+        iso = self._iso
+        if iso is not None:   # not under _iso_lock: a retry may hold it, waiting on its task
+            iso.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
 @contextlib.contextmanager

@@ -80,9 +80,18 @@ class McapSink:
 
         side = self._json.write(point, scenario, controller, seed, robustness)
         path = side.with_suffix(".mcap")
-        record_run(str(path), scenario, controller, seed=seed,
-                   extra_metadata={"point": {k: float(v) for k, v in point.items()},
-                                   "robustness": _robustness(robustness)})
+        try:
+            record_run(str(path), scenario, controller, seed=seed,
+                       extra_metadata={"point": {k: float(v) for k, v in point.items()},
+                                       "robustness": _robustness(robustness)})
+        except BaseException:
+            # a Ctrl-C while recording: the recorder ends the run early ("stopped") and
+            # finishes the file under its final name, a prefix whose metadata claims the
+            # counterexample's robustness (a safe 72 of 164 samples, until 2026-12-24); the
+            # ledger has no row for it yet, and --resume records it again, whole
+            path.unlink(missing_ok=True)
+            side.unlink(missing_ok=True)
+            raise
         return path
 
 

@@ -98,3 +98,51 @@ def test_workers_above_four_per_cpu_are_refused_naming_the_limit(
                                        "--out", str(tmp_path / "o"), "--json"])
     assert res.exit_code == 2 and json.loads(res.stdout)["error"]["field"] == "--workers"
     assert not (tmp_path / "o").exists()
+
+
+def test_with_several_runs_in_flight_only_the_killing_tasks_fail(tmp_path: Path,
+                                                                 make_campaign) -> None:
+    """Runs share one pool: a retry that killed its worker broke the tasks of the other runs'
+    threads, and theirs broke it, so healthy points were recorded failed (20 of 33 in a probe
+    of 2026-12-24, --workers 2) and --resume kept them. Retries now run in a worker of their
+    own: the failed simulations are exactly the points that kill a worker (u0 > 0.9)."""
+    import json
+
+    from falsification.ledger import Ledger
+
+    spec = "falsification.synthetic:crash(above=0.9,radius=0,delay_s=0.05)"
+    c = make_campaign(spec, optimizer="random", budget=24, runs=4, seed=1)
+    ledger = Ledger(tmp_path / "ledger.sqlite")
+    try:
+        with open_executor(workers=2) as ex:
+            result = run_campaign(c, executor=ex, workers=2, ledger=ledger)
+        lows, highs = c.space.lows, c.space.highs
+        killing = failed = 0
+        for run in range(4):
+            for _, (key, out) in ledger.sims(run).items():
+                u0 = (json.loads(key)[0] - lows[0]) / (highs[0] - lows[0])
+                killing += u0 > 0.9
+                failed += out.status == "failed"
+                assert (out.status == "failed") == (u0 > 0.9), (run, u0, out)
+    finally:
+        ledger.close()
+    assert killing > 0 and result.failed_sims == failed == killing
+
+
+def test_a_counterexample_interrupted_while_recorded_leaves_no_file(tmp_path: Path,
+                                                                    monkeypatch) -> None:
+    """A Ctrl-C while the sink re-simulated a counterexample: the recorder ended the run early
+    and finished the file under the counterexample's name, a safe prefix whose metadata
+    claimed robustness -2.66. The files go; --resume records the run again, whole."""
+    import falsification.objectives as objectives
+    from edsr.scenario import load_scenario
+    from falsification.sinks import McapSink
+
+    def interrupted(path: str, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
+        Path(path).write_bytes(b"a prefix")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(objectives, "record_run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        McapSink(tmp_path).write({"eta_A": 1.0}, load_scenario("paper"), "edsr", 0, -2.66)
+    assert not list(tmp_path.iterdir())
