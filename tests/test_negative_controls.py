@@ -243,3 +243,189 @@ def test_a_malformed_baseline_record_is_named(edit) -> None:  # type: ignore[no-
     assert _malformed(rec) is None
     edit(rec)
     assert _malformed(rec) is not None
+
+
+# -- a second sweep (helper 41): trajectory, replay, the reader, STL, the report, sampled, JUnit --
+@functools.lru_cache(maxsize=4)
+def _short(ctrl: str = "edsr") -> Trajectory:
+    return simulate(load_scenario("paper", ["sim.t_final_s=0.2"]), ctrl, seed=0)
+
+
+@pytest.mark.parametrize("field, idx", [("rho_hat", (-1, 1)), ("xbar_h", (-1, 3))])
+def test_a_non_finite_estimator_or_gain_is_divergence(field: str, idx: tuple) -> None:  # type: ignore[type-arg]
+    """Plants: ``isfinite(rho_hat)`` / ``isfinite(xbar_h)`` dropped from ``diverged``."""
+    from edsr.run_margins import safety_margin
+
+    tr = _short()
+    a = getattr(tr, field).copy()
+    a[idx] = math.inf if field == "rho_hat" else math.nan
+    bad = dataclasses.replace(tr, **{field: a})
+    assert bad.diverged and safety_margin(bad) == -math.inf
+
+
+def test_unsafe_intervals_count_nan_and_reach_the_last_point() -> None:
+    """Plants: ``~(b >= 0)`` written ``b < 0``; the open interval's end one point short."""
+    from edsr.trajectory import unsafe_intervals
+
+    t = np.array([0.0, 1.0, 2.0])
+    assert [list(map(float, iv)) for iv in unsafe_intervals(t, np.array([1.0, np.nan, 1.0]))] \
+        == [[1.0, 1.0]]
+    assert [list(map(float, iv)) for iv in unsafe_intervals(t, np.array([1.0, -1.0, -1.0]))] \
+        == [[1.0, 2.0]]
+
+
+def test_the_summary_gives_each_cav_its_own_rho_hat_max() -> None:
+    """Plant: B's rho_hat maximum read from A's column."""
+    from edsr.trajectory import summary
+
+    tr = _short()
+    assert summary(tr)["rho_hat_max"] == pytest.approx(tr.rho_hat.max(axis=0).tolist())
+    assert summary(tr)["rho_hat_max"][0] != summary(tr)["rho_hat_max"][1]
+
+
+def test_compare_runs_sees_nan_t_complete_rho_hat_and_the_first_difference() -> None:
+    """Plants in edsr.replay.compare_runs: the NaN -> inf state difference, ``t_complete`` in
+    the same-end test, rho_hat at a stopped run's last point, the first difference's time, and
+    the end's test under a tolerance."""
+    from edsr.replay import compare_runs
+    from edsr.trajectory import Termination
+
+    tr = _short("baseline")
+    x = tr.x.copy()
+    x[-1, 1, 3] = np.nan
+    c = compare_runs(tr, dataclasses.replace(tr, x=x), prefix=False, tolerance=1e-6)
+    assert not c["reproduced"] and c["max_abs_state_diff"] == math.inf
+    c = compare_runs(tr, dataclasses.replace(tr, t_complete=0.15), prefix=False,
+                     tolerance=None)
+    assert not c["reproduced"] and c["mismatched"] == ["termination"]
+    rh = _short().rho_hat.copy()
+    rh[-1, 0] += 1.0
+    c = compare_runs(_short(), dataclasses.replace(_short(), rho_hat=rh), prefix=True,
+                     open_end=True, tolerance=1e-6)
+    assert not c["reproduced"] and c["max_abs_state_diff"] == pytest.approx(1.0)
+    x = tr.x.copy()
+    x[10, 0, 0] += 1e-3
+    x[40, 0, 0] += 1e-3
+    c = compare_runs(tr, dataclasses.replace(tr, x=x), prefix=False, tolerance=None)
+    assert c["first_diff_t"] == pytest.approx(float(tr.t[10]))
+    c = compare_runs(tr, dataclasses.replace(tr, termination=Termination.HORIZON),
+                     prefix=False, tolerance=1e-6)
+    assert not c["reproduced"] and "termination" in c["mismatched"]
+
+
+def test_derived_messages_are_compared_in_order_and_by_count(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Plant: the derived messages compared as sets (a duplicated or reordered one passed)."""
+    from edsr.recording import McapRecorder
+    from edsr.replay import derived_mismatches
+    from edsr.runfile import load_run
+
+    path = tmp_path / "r.mcap"
+    simulate(load_scenario("paper"), "edsr", seed=0, recorder=McapRecorder(path))
+    rf = load_run(path)
+    assert derived_mismatches(rf) == []
+    assert derived_mismatches(dataclasses.replace(rf, derived=rf.derived + rf.derived[-1:]))
+    assert derived_mismatches(dataclasses.replace(rf, derived=rf.derived[::-1]))
+
+
+@pytest.mark.parametrize("topic, key", [("/outcome", "qp_infeasible"), ("/outcome", "samples"),
+                                        ("/replay/record", "n0")])
+def test_a_resealed_file_whose_records_disagree_is_refused(tmp_path, topic: str,  # type: ignore[no-untyped-def]
+                                                           key: str) -> None:
+    """Plants in the reader: /outcome's qp_infeasible or samples count, or a record's n0,
+    no longer checked (a file rewritten with valid CRCs and checksum was then accepted)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent / "recording"))
+    from _recording_support import record, rewrite
+
+    from edsr.errors import RunFileError
+    from edsr.runfile import load_run
+
+    src, bad = tmp_path / "r.mcap", tmp_path / "bad.mcap"
+    record(src, "drivable_hold")
+
+    def edit(t: str, body: dict) -> dict:  # type: ignore[type-arg]
+        if t == topic and (topic == "/outcome" or body["k"] == 2):
+            body[key] += 1
+        return body
+
+    rewrite(src, bad, edit=edit)
+    load_run(src)
+    with pytest.raises(RunFileError):
+        load_run(bad)
+
+
+def test_timed_until_counts_its_right_side_at_the_window_start() -> None:
+    """Plant: ``if d >= lo`` written ``d > lo`` (until[0:b] ignored b holding at once)."""
+    from falsification.stl import _timed_until, parse_stl
+
+    assert _timed_until(np.array([-1.0, -1.0]), np.array([1.0, -1.0]), 0, 1).tolist() \
+        == [1.0, -1.0]
+    assert parse_stl("(v_B > 100) until[0:0.05] (y_B > -100)").robustness(_short()) == 100.0
+
+
+def test_the_report_reads_zero_as_safe_and_nan_as_the_worst_barrier() -> None:
+    """Plants in report.verdict: ``min_barrier >= 0`` written ``> 0``; a NaN barrier keyed
+    +inf (never the worst); ``not m >= 0`` written ``m < 0`` in the sentence (NaN: diverges)."""
+    from types import SimpleNamespace as NS
+
+    from report.verdict import _worst_barrier, run_verdict, sentence
+    from verification.audit import AuditVerdict
+
+    assert run_verdict(NS(run=NS(summary={"min_barrier": 0.0, "diverged": False}))) == "safe"
+    name, value = _worst_barrier({"min_barrier_by_pair": {"A-B": 1.0, "A-H": math.nan},
+                                  "min_barrier_other": {"lane_lo_A": 0.5}})
+    assert name == "b_A-H" and math.isnan(value)
+    summ = {"min_barrier": math.nan, "diverged": False, "termination": "horizon", "t_end": 2.0,
+            "min_barrier_by_pair": {"A-B": 1.0, "A-H": math.nan}, "min_barrier_other": {}}
+    ev = NS(run=NS(summary=summ), properties=(NS(name="forward_invariance", violated=0,
+                                                 cases=3),),
+            controller="edsr", scenario=NS(name="paper"), seed=0,
+            campaign=NS(result=NS(falsified_runs=0, runs=1, budget=4)),
+            audit=NS(verdict=AuditVerdict.CONSISTENT, violated=()))
+    assert "leaves the safe set (b_A-H = nan)" in sentence(ev)
+
+
+def test_the_sampled_data_analysis_boundaries() -> None:
+    """Plants in verification.sampled: spectral radius 1 stable (``<= 1``), an escape's tail
+    not infinite, a chatter run of 4 counted, ``survives`` at the bound itself, and
+    ``agrees`` without ``comparable``."""
+    from edsr.trajectory import Termination
+    from verification.sampled import (
+        DEFAULT_GRID,
+        Comparison,
+        LinearPart,
+        _chatter_time,
+        predict,
+        scenario_for,
+    )
+
+    lp = LinearPart(gain=0.5, ts_s=4.0, a_d=-1.0, b_d=4.0, spectral_radius=1.0,
+                    lyapunov_p=math.inf, lyapunov_p_continuous=1.0, ts_critical_s=4.0)
+    assert not lp.stable
+    escaping = [p for p in (predict(scenario_for(*g), cav=1, t_settle_s=1.0)
+                            for g in DEFAULT_GRID) if p.t_escape_s is not None]
+    assert escaping and all(p.max_abs_eps_tail == math.inf for p in escaping)
+    assert _chatter_time(np.arange(7.0), np.array([1.0, 1, -1, 1, -1, 1, 1])) is None
+    sc = scenario_for(0.05, "continuous", 15.0, 0.0, 0.0)
+    p = predict(sc, cav=1)
+    assert p.survives and predict(sc, cav=1, bound=p.max_abs_eps_tail).survives
+    c = Comparison(prediction=dataclasses.replace(p, survives=False),
+                   sim_termination=Termination.QP_INFEASIBLE, sim_t_end_s=0.05,
+                   sim_max_abs_eps_tail=math.inf, sim_survives=False)
+    assert not c.comparable and not c.agrees
+
+
+def test_a_junit_suite_counts_only_failed_checks_as_failures() -> None:
+    """Plant: a suite's ``failures`` counted every check that is not a pass (improved too)."""
+    import re
+
+    from ci.gate import Check, GateReport
+    from ci.junit import to_xml
+
+    rep = GateReport(checks=(Check(name="c[seed=0].t_complete", status="improved", old=2.0,
+                                   new=1.5, case="c", seed=0, metric="t_complete",
+                                   detail="faster"),),
+                     wall_s=1.0, config="gate.toml", baselines="b.json")
+    assert re.findall(rb'<testsuite [^>]*failures="(\d+)"', to_xml(rep)) == [b"0"]
