@@ -25,6 +25,10 @@ Measured, in one process, side by side:
   same termination, steps (completion step), QP solve and infeasibility counts, and min
   barrier within 1e-3 * max(1, |min barrier|) — on the benchmark runs; ``agreement_default``
   the same on the unmodified paper scenario (the ``edsr simulate`` default);
+  ``agreement_default_exact`` the same again against the reference kernel with quadprog
+  (:data:`EXACT_REFERENCE_OVERRIDES`), min barrier within :data:`EXACT_TOL`: the kernels
+  without cvxpy's tolerance, which on ``edsr_repaired``'s backup QPs (objective ~1e6) moves
+  A's steering by ~1e-3 rad where the exact optimum is 0;
 * ``agreement_count``: on how many of the seeds the two paths agree;
 * ``agreement_controls``: the same agreement count for pairs that differ in one thing only, to
   tell an implementation error from the runs' own sensitivity. ``reference_exact_vs_cvxpy``:
@@ -55,6 +59,11 @@ from edsr.trajectory import summary
 
 BENCH_OVERRIDES = ("qp.on_infeasible=hold", "sim.stop_on_completion=false")
 REFERENCE_OVERRIDES = ("qp.backend=cvxpy", "sim.kernel=reference")
+#: The kernel check without cvxpy's interior-point tolerance: the reference kernel with
+#: quadprog, an exact active-set solver written apart from the fast loop's goldfarb_idnani.
+EXACT_REFERENCE_OVERRIDES = ("qp.backend=quadprog", "sim.kernel=reference")
+#: Min-barrier tolerance against :data:`EXACT_REFERENCE_OVERRIDES` (relative if large).
+EXACT_TOL = 1e-9
 CONTROLLERS = ("edsr", "baseline", "edsr_repaired")
 MIN_BARRIER_TOL = 1e-3
 IN_LOOP_REPEATS = 200
@@ -69,13 +78,14 @@ def _outcome(traj: Any) -> dict[str, Any]:
             "min_barrier": s["min_barrier"]}
 
 
-def same_outcome(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Outcome agreement as the issue states it (min barrier within 1e-3, relative if large)."""
+def same_outcome(a: dict[str, Any], b: dict[str, Any], tol: float = MIN_BARRIER_TOL) -> bool:
+    """Outcome agreement as the issue states it (min barrier within ``tol``, default 1e-3,
+    relative if large)."""
     keys = ("termination", "steps", "qp_solves", "qp_infeasible", "qp_failures")
     if any(a[k] != b[k] for k in keys):
         return False
     ma, mb = a["min_barrier"], b["min_barrier"]
-    return bool(abs(ma - mb) <= MIN_BARRIER_TOL * max(1.0, abs(mb)))
+    return bool(abs(ma - mb) <= tol * max(1.0, abs(mb)))
 
 
 def qp_timings(log: Callable[[str], None], quick: bool) -> dict[str, float]:
@@ -195,6 +205,14 @@ def run_all(*, quick: bool = False, log: Callable[[str], None] = print) -> dict[
                             _outcome(simulate(default_ref, c, seed=s))) for s in seeds)
         for c in CONTROLLERS}
     log(f"agreement on the unmodified paper scenario: {out['agreement_default']}")
+    default_exact = load_scenario("paper", EXACT_REFERENCE_OVERRIDES)
+    out["agreement_default_exact"] = {
+        c: all(same_outcome(_outcome(simulate(default, c, seed=s)),
+                            _outcome(simulate(default_exact, c, seed=s)), EXACT_TOL)
+               for s in seeds)
+        for c in CONTROLLERS}
+    log("the same, against the reference kernel with quadprog (an exact QP), min barrier "
+        f"within {EXACT_TOL:g}: {out['agreement_default_exact']}")
     pairs = [(bench, s) for s in range(8 if quick else 24)]
     rps: dict[str, float] = {}
     from concurrent.futures import ProcessPoolExecutor

@@ -14,6 +14,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -39,7 +40,8 @@ _TOP_KEYS = ("gate", "tolerances", "corpus", "case")
 _GATE_KEYS = ("root", "baselines", "workers", "strict")
 _TOL_KEYS = ("safety_robustness_abs", "safety_robustness_rel")
 _CORPUS_KEYS = ("dirs",)
-_CASE_KEYS = ("name", "scenario", "controller", "seeds", "overrides", "description")
+_CASE_KEYS = ("name", "scenario", "controller", "seeds", "overrides", "description",
+              "kernel_parity_rel")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -93,6 +95,10 @@ class Case:
         ``KEY=VALUE`` scenario overrides, as ``edsr simulate --set``.
     description
         Why the case is pinned (free text).
+    kernel_parity_rel
+        For a reference-kernel case, the relative tolerance of its comparison with its fast
+        twin (:meth:`GateConfig.kernel_twin`; default None: the ``reproduces`` tolerance). Set
+        only where the run is known to amplify rounding, with the reason in ``description``.
     resolved
         The validated scenario (loaded when the config is read).
     """
@@ -103,6 +109,7 @@ class Case:
     seeds: tuple[int, ...]
     overrides: tuple[str, ...] = ()
     description: str = ""
+    kernel_parity_rel: float | None = None
     resolved: Scenario = field(compare=False, repr=False)
 
     def spec(self) -> dict[str, Any]:
@@ -151,6 +158,29 @@ class GateConfig:
         if not self.cases:
             raise GateConfigError(f"{self.path}: no [[case]] tables; add at least one pinned "
                                   "case (see docs/GATE.md)")
+
+        for c in self.cases:
+            if c.kernel_parity_rel is not None and self.kernel_twin(c) is None:
+                raise GateConfigError(
+                    f"{self.path}: [[case]] {c.name!r} sets kernel_parity_rel, which only a "
+                    "reference-kernel case with a fast twin (the same scenario, controller "
+                    "and overrides without sim.kernel=reference, a seed in common) has; "
+                    "remove it or add the twin", field=f"case.{c.name}.kernel_parity_rel")
+
+    def kernel_twin(self, case: Case) -> Case | None:
+        """The fast-kernel case ``case`` (on the reference kernel) must agree with: the same
+        controller and the same resolved scenario but for ``sim.kernel``; None when ``case``
+        runs the fast kernel or has no twin. The gate compares their seeds in common."""
+        sc = case.resolved
+        if sc.sim.kernel != "reference":
+            return None
+        for other in self.cases:
+            o = other.resolved
+            if (other.controller == case.controller and o.sim.kernel != "reference"
+                    and sc.replace(sim=dataclasses.replace(sc.sim, kernel=o.sim.kernel)) == o
+                    and set(case.seeds) & set(other.seeds)):
+                return other
+        return None
 
     def corpus_files(self) -> list[Path]:
         """Every ``*.mcap`` file of the corpus directories, sorted, each directory in turn."""
@@ -223,6 +253,12 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
         raise GateConfigError(f"{src}: {where} description must be a string, got "
                               f"description={description!r}; quote it",
                               field=f"case.{name}.description")
+    parity = raw.get("kernel_parity_rel")
+    if parity is not None and (isinstance(parity, bool) or not isinstance(parity, int | float)
+                               or not 0 < parity < 1):
+        raise GateConfigError(f"{src}: {where} kernel_parity_rel must be a number in (0, 1), "
+                              f"got kernel_parity_rel={parity!r}; e.g. kernel_parity_rel = 1e-3",
+                              field=f"case.{name}.kernel_parity_rel")
     looks_like_path = scenario.endswith(".toml") or "/" in scenario
     target = str(_resolve(root, scenario)) if looks_like_path else scenario
     try:
@@ -233,7 +269,8 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
                               f"overrides={overrides!r} is invalid: {exc}") from None
     return Case(name=name, scenario=scenario, controller=controller,
                 seeds=tuple(sorted(seeds)), overrides=tuple(overrides),
-                description=description, resolved=resolved)
+                description=description,
+                kernel_parity_rel=None if parity is None else float(parity), resolved=resolved)
 
 
 def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:

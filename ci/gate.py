@@ -419,10 +419,11 @@ REPRODUCE_REL = 1e-9
 REPRODUCE_ABS = 1e-12
 
 
-def _differences(old: Any, new: Any, where: str = "") -> list[str]:
+def _differences(old: Any, new: Any, where: str = "", *,
+                 rel: float = REPRODUCE_REL) -> list[str]:
     """``where: old -> new`` for every value of ``old`` (a stored baseline record: termination,
     steps, QP counts, every barrier's minimum, eps range, each property's margin) that ``new``
-    does not reproduce; floats within :data:`REPRODUCE_REL` (relative) or
+    does not reproduce; floats within ``rel`` (relative, default :data:`REPRODUCE_REL`) or
     :data:`REPRODUCE_ABS` (absolute) are the same value."""
     if isinstance(old, dict):
         if not isinstance(new, dict):
@@ -430,17 +431,17 @@ def _differences(old: Any, new: Any, where: str = "") -> list[str]:
         out: list[str] = []
         for k, v in old.items():
             key = f"{where}.{k}" if where else str(k)
-            out += (_differences(v, new[k], key) if k in new else [f"{key}: missing now"])
+            out += (_differences(v, new[k], key, rel=rel) if k in new
+                    else [f"{key}: missing now"])
         return out
     if isinstance(old, list | tuple):
         if not isinstance(new, list | tuple) or len(new) != len(old):
             return [f"{where}: {old!r} -> {new!r}"]
         return [d for i, (a, b) in enumerate(zip(old, new, strict=True))
-                for d in _differences(a, b, f"{where}[{i}]")]
+                for d in _differences(a, b, f"{where}[{i}]", rel=rel)]
     if isinstance(old, float) and isinstance(new, int | float) and not isinstance(new, bool):
         same = (old == new or (math.isnan(old) and math.isnan(new))
-                or abs(old - new) <= max(REPRODUCE_REL * max(abs(old), abs(new)),
-                                         REPRODUCE_ABS))
+                or abs(old - new) <= max(rel * max(abs(old), abs(new)), REPRODUCE_ABS))
         return [] if same else [f"{where}: {old:.10g} -> {new:.10g}"]
     same_type = isinstance(old, bool) == isinstance(new, bool)
     return [] if same_type and old == new else [f"{where}: {old!r} -> {new!r}"]
@@ -478,6 +479,42 @@ def compare_case(case: Case, baseline: dict[str, Any] | None,
                                 detail="no baseline for this seed; " + UPDATE_HINT))
         else:
             checks.extend(compare_outcome(case.name, seed, base, res, tol))
+    return checks
+
+
+def kernel_parity_checks(config: GateConfig,
+                         results: dict[str, dict[int, dict[str, Any] | RunFailure]]
+                         ) -> list[Check]:
+    """One ``kernel_parity`` check per seed of each reference-kernel case and its fast twin
+    (:meth:`ci.config.GateConfig.kernel_twin`): this run's two outcomes must be the same record
+    (:func:`_differences`, at the case's ``kernel_parity_rel`` or :data:`REPRODUCE_REL`;
+    termination, counts and verdicts exactly). The baselines check each kernel against itself
+    only; this is what catches a bug in code one kernel runs and the other does not, even on
+    the ``--update`` that would have stored it. A seed on which either run raised is left to
+    its ``run`` check."""
+    checks: list[Check] = []
+    for case in config.cases:
+        twin = config.kernel_twin(case)
+        if twin is None:
+            continue
+        rel = REPRODUCE_REL if case.kernel_parity_rel is None else case.kernel_parity_rel
+        for seed in sorted(set(case.seeds) & set(twin.seeds)):
+            fast, ref = results[twin.name][seed], results[case.name][seed]
+            if isinstance(fast, RunFailure) or isinstance(ref, RunFailure):
+                continue
+            diffs = _differences(stored(fast), stored(ref), rel=rel)
+            detail = (f"the same outcome as {twin.name!r} on the fast kernel (floats within "
+                      f"{rel:g} relative)" if not diffs else
+                      f"differs from {twin.name!r} on the fast kernel ({twin.name} -> "
+                      f"reference): {'; '.join(diffs[:4])}"
+                      + (f"; and {len(diffs) - 4} more" if len(diffs) > 4 else "")
+                      + "; a bug in code only one kernel runs, or a run that amplifies "
+                        "rounding (then set kernel_parity_rel, with the reason)")
+            checks.append(Check(name=f"{case.name}[seed={seed}].kernel_parity",
+                                status=GateStatus.FAIL if diffs else GateStatus.PASS,
+                                old=fast["safety_robustness"], new=ref["safety_robustness"],
+                                case=case.name, seed=seed, metric="kernel_parity",
+                                detail=detail))
     return checks
 
 
@@ -664,8 +701,10 @@ def run_gate(config: GateConfig, *, update: bool = False,
                for c in config.cases for s, r in results[c.name].items()
                if isinstance(r, RunFailure)]
     written = False
-    if update and crashed:
-        checks.extend(crashed)
+    parity = kernel_parity_checks(config, results)
+    apart = [c for c in parity if c.status == GateStatus.FAIL]
+    if update and (crashed or apart):
+        checks.extend(crashed + apart)   # nothing is written: a baseline must be one model
     elif update:
         write_baselines(config.baselines,
                         {c.name: {"spec": c.spec(), "seeds": results[c.name]}
@@ -675,6 +714,8 @@ def run_gate(config: GateConfig, *, update: bool = False,
     else:
         for c in config.cases:
             checks.extend(compare_case(c, old.get(c.name), results[c.name], config.tolerances))
+    if written or not update:
+        checks.extend(parity)
     corpus = config.corpus_files()
     for i, path in enumerate(corpus):
         say(f"{runs} pinned runs done; replaying corpus file {i + 1}/{len(corpus)}")

@@ -84,7 +84,7 @@ class Verdict:
     detail: str = ""
 
     def __post_init__(self) -> None:
-        if self.held and self.margin is not None and self.margin < 0:
+        if self.held and self.margin is not None and not self.margin >= 0:  # NaN too
             raise ValueError(f"{self.name}: a held verdict must have margin >= 0, got "
                              f"margin={self.margin!r}")
         if self.held and self.first_violation_t is not None:

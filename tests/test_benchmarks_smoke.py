@@ -23,3 +23,7 @@ def test_same_outcome_rule() -> None:
     assert not same_outcome(a, dict(a, steps=262))
     assert same_outcome(dict(a, min_barrier=0.5), dict(a, min_barrier=0.5009))
     assert not same_outcome(dict(a, min_barrier=0.5), dict(a, min_barrier=0.502))
+    # the exact-QP comparison's tolerance: 1e-9, so cvxpy's 1.6e-3 on edsr_repaired's seed 2
+    # (0.8648 vs 0.8632) would fail it, and the last bits of an exact solver pass
+    assert not same_outcome(dict(a, min_barrier=0.8648), dict(a, min_barrier=0.8632), 1e-9)
+    assert same_outcome(dict(a, min_barrier=0.8648), dict(a, min_barrier=0.8648 + 1e-13), 1e-9)

@@ -93,6 +93,8 @@ def test_the_audit_takes_vacuous_from_the_record_not_the_wording(monkeypatch) ->
     # audit read vacuity from either
     ({"held": True, "margin": math.inf}, "inf exactly when"),
     ({"held": True, "margin": 0.5, "vacuous": True}, "inf exactly when"),
+    # a NaN margin compares False with everything, so "held" with it would say nothing
+    ({"held": True, "margin": math.nan}, "margin >= 0"),
 ])
 def test_a_contradictory_verdict_is_refused(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):

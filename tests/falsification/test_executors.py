@@ -45,8 +45,11 @@ def test_dask_matches_serial(make_campaign, serial_results, monkeypatch) -> None
     from _falsification_support import ROOT
 
     monkeypatch.setenv("PYTHONPATH", str(ROOT))  # spawned dask workers import the checkout
+    # ":0", a free port: with None the scheduler's HTTP server still asks for 8787, and when
+    # another cluster holds it distributed's warning (an error under our filterwarnings)
+    # stops the cluster (seen with a dask cluster running beside the suite)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             open_executor(address=cluster.scheduler_address) as ex:
         assert _results(make_campaign, ex, 2) == serial_results
 
