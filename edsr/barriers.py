@@ -119,18 +119,53 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario, *,
             qb = 2 * (d[:-1, 0] * dd[:, 0] / a2 + d[:-1, 1] * dd[:, 1] / b2 - v[:-1] * dv)
             qc = d[:-1, 0] ** 2 / a2 + d[:-1, 1] ** 2 / b2 - v[:-1] ** 2
             s = -qb / (2 * qa)
-            inside = (qa > 0) & (s > 0) & (s < 1) & (b[:-1] >= 0) & (b[1:] >= 0)
-            if not inside.any():
-                continue
+            ends_safe = (b[:-1] >= 0) & (b[1:] >= 0)
             vs = v[:-1] + s * dv
             low = (qc - qb ** 2 / (4 * qa)) / vs ** 2
-        hit = np.flatnonzero(inside & (vs > 0) & (low < 0))
+            # squares that overflow (axes near 1e-150, steps near 1e154 m): scaled instead
+            big = ends_safe & ~(np.isfinite(qa) & np.isfinite(qc) & np.isfinite(qb ** 2))
+            hits = (qa > 0) & (s > 0) & (s < 1) & ends_safe & ~big & (vs > 0) & (low < 0)
+            if big.any():
+                low[big] = _scaled_pass(d[:-1][big], d[1:][big], v[:-1][big], v[1:][big],
+                                        cav.ellipse_a[k], cav.ellipse_b[k])
+                hits[big] = ~(low[big] >= 0)   # negative, or NaN: cannot be judged
+        hit = np.flatnonzero(hits)
         if not len(hit):
             continue
         marked = b.copy()
         at = hit + 1  # the step's end: the initial state stays the initial state
-        marked[at] = np.minimum(marked[at], low[hit])
+        marked[at] = np.where(np.isnan(low[hit]), np.nan, np.minimum(marked[at], low[hit]))
         out[f"{i}-{j}"] = marked
+    return out
+
+
+def _scaled_pass(d0: Array, d1: Array, v0: Array, v1: Array, a: float, b: float) -> Array:
+    """eq4's least value over steps whose squares overflow in :func:`with_crossings`: ``inf``
+    where the step does not reach the ellipse, the value (< 0) where it passes inside, NaN
+    where rounding cannot tell (the closest approach is known only to within the ellipse's
+    size). Lengths are divided by the step's largest (a power of two, exact) and the axes by
+    the larger axis, so no square overflows; the closest approach is compared with the
+    ellipse's size without squaring (``hypot``), so none underflows either.
+
+    ``d0``, ``d1``: (n, 2) relative positions at the step's ends (m); ``v0``, ``v1``: CAV speed
+    (m/s); ``a``, ``b``: eq4's axes (s)."""
+    c = max(a, b)
+    al, be = a / c, b / c
+    scale = np.maximum.reduce([np.abs(d0).max(axis=1), np.abs(d1).max(axis=1), c * v0, c * v1])
+    scale = np.exp2(np.ceil(np.log2(np.where(scale > 0, scale, 1.0))))
+    p0 = np.stack([d0[:, 0] / scale / al, d0[:, 1] / scale / be], axis=1)
+    pd = np.stack([(d1[:, 0] - d0[:, 0]) / scale / al, (d1[:, 1] - d0[:, 1]) / scale / be],
+                  axis=1)
+    w0, wd = c * v0 / scale, c * (v1 - v0) / scale   # the ellipse's size in the same unit
+    qa = (pd ** 2).sum(axis=1) - wd ** 2
+    qb = 2 * ((p0 * pd).sum(axis=1) - w0 * wd)
+    s = np.clip(-qb / (2 * qa), 0.0, 1.0)
+    r = np.hypot(*(p0 + s[:, None] * pd).T)
+    w = w0 + s * wd
+    err = 8 * np.finfo(float).eps * (np.hypot(*p0.T) + np.hypot(*pd.T))
+    out = np.where(r < w - err, (r / w) ** 2 - 1.0, np.where(r <= w + err, np.nan, np.inf))
+    out[~((qa > 0) & (w > 0))] = np.inf   # no minimum inside the step, or no ellipse
+    out[~np.isfinite(qa + qb)] = np.nan   # axes so unequal that even scaled squares overflow
     return out
 
 
@@ -138,10 +173,12 @@ def all_barriers(x: Array, scenario: Scenario) -> dict[str, Array]:
     """Every barrier of eq2-eq4 on stacked states ``x`` of shape ``(..., 4 vehicles, 4)``."""
     cav = scenario.cav
     out: dict[str, Array] = {}
-    for i, j in PAIRS:
-        k = VEHICLE_INDEX[i]
-        out[f"{i}-{j}"] = ellipse(x[..., k, :], x[..., VEHICLE_INDEX[j], :],
-                                  cav.ellipse_a[k], cav.ellipse_b[k])
+    # axes so small that (a v)^2 underflows: +inf far apart, NaN (unsafe) on the centre
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        for i, j in PAIRS:
+            k = VEHICLE_INDEX[i]
+            out[f"{i}-{j}"] = ellipse(x[..., k, :], x[..., VEHICLE_INDEX[j], :],
+                                      cav.ellipse_a[k], cav.ellipse_b[k])
     lw = scenario.road.lane_width_m
     for i in CAVS:
         xi = x[..., VEHICLE_INDEX[i], :]

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from .errors import InvalidScenario
+from .numerics import V_DIVERGE
 from .tomlfile import read_toml
 
 Pair = tuple[float, float]
@@ -128,6 +129,13 @@ class Cav(_Section):
 
     def __post_init__(self) -> None:
         self._positive("wheelbase_m", "ellipse_a", "ellipse_b", "v_min", "v_desired_mps")
+        for name in ("ellipse_a", "ellipse_b"):
+            if min(getattr(self, name)) < MIN_ELLIPSE_AXIS_S:
+                raise _fail(self.SECTION, name, getattr(self, name),
+                            f"must be >= {MIN_ELLIPSE_AXIS_S:g} s (far smaller axes make eq4's "
+                            "squares (dx / (a v))^2 overflow or underflow, and a pass through "
+                            "the ellipse cannot be told from a miss)",
+                            "give time headways in seconds, e.g. [0.6, 0.6]")
         self._finite("u_min", "u_max", "phi_min", "phi_max", "v_max")
         self._ordered("u_min", "u_max")
         self._ordered("phi_min", "phi_max")
@@ -156,7 +164,19 @@ class Vehicles(_Section):
             if getattr(self, name)[3] < 0:
                 raise _fail(self.SECTION, name, getattr(self, name),
                             "must have a speed (4th entry) >= 0", "give a non-negative speed")
+        for name in ("A", "B", "H", "U"):
+            if getattr(self, name)[3] > V_DIVERGE:
+                raise _fail(self.SECTION, name, getattr(self, name),
+                            f"must have a speed (4th entry) <= {V_DIVERGE:g} m/s (a CAV that "
+                            "fast is a diverged run, and a step of such a vehicle is too long "
+                            "to tell a pass through an ellipse from a miss)",
+                            "give a speed in m/s, e.g. 28.0")
 
+
+#: Smallest eq4 axis (``cav.ellipse_a``, ``cav.ellipse_b``, s): below ~1e-154 s, (a v)^2
+#: underflows at road speeds and eq4 becomes 0/0 on a vehicle's centre; 1e-100 s (3e-99 m at
+#: 30 m/s) keeps every square finite for separations up to ~1e50 m. The paper's are 0.6, 0.1.
+MIN_ELLIPSE_AXIS_S = 1e-100
 
 #: Largest weight of eq20's cost (``qp.alpha_u``, ``qp.p``, ``qp.steer_weight``): the Hessian
 #: holds 2 w, and products of two entries (a factorisation's) stay finite below ~6.7e153.

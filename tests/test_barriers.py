@@ -122,3 +122,54 @@ def test_a_crossing_in_the_first_step_does_not_make_forward_invariance_vacuous()
     assert traj.barriers()["B-U"][0] == all_barriers(traj.x[:1], sc)["B-U"][0]
     res = forward_invariance(traj)
     assert not res.held and not res.vacuous and res.margin < 0
+
+
+@pytest.mark.parametrize("override, field", [
+    ("cav.ellipse_a=[1e-160, 2e-160]", "ellipse_a"), ("cav.ellipse_b=[0.1, 1e-101]", "ellipse_b"),
+    ("vehicles.H=[-400.0, 4.0, 0.0, 1e160]", "H"), ("vehicles.A=[50.0, 4.0, 0.0, 2e6]", "A")])
+def test_inputs_whose_crossing_test_would_overflow_are_refused(override, field) -> None:
+    """The probe's two runs called safe while A went through H (exit 0): eq4 axes of 1e-160 s,
+    where dd^2 / a^2 overflowed and the crossing was dropped, and H at 1e160 m/s. Both are
+    bad input now (exit 2 naming the field); 1e-4 s axes and road speeds stay valid."""
+    from edsr.errors import InvalidScenario
+    from edsr.scenario import load_scenario
+
+    with pytest.raises(InvalidScenario, match=f"{field} must"):
+        load_scenario("safe", [override])
+    load_scenario("safe", ["cav.ellipse_a=[1e-100, 1e-4]", "vehicles.H=[-400.0, 4.0, 0.0, 1e6]"])
+
+
+def _overflowing_pass(dy: float) -> tuple:
+    """A grid where H passes A in one step of 2e157 m (squares overflow), ``dy`` m aside."""
+    import numpy as np
+
+    from edsr.barriers import VEHICLE_INDEX, all_barriers
+    from edsr.scenario import load_scenario
+
+    sc = load_scenario("paper")
+    x = np.zeros((3, 4, 4))
+    x[:, :, 3] = 29.0
+    x[:, :, 1] = [4.0, -10.0, 4.0 + dy, -20.0]
+    x[:, VEHICLE_INDEX["A"], 0] = 50.0
+    x[:, VEHICLE_INDEX["H"], 0] = [-1e157, 1e157, 3e157]
+    with np.errstate(all="ignore"):
+        bars = all_barriers(x, sc)
+    return sc, x, bars
+
+
+def test_a_pass_whose_squares_overflow_is_not_called_safe() -> None:
+    """A step so long that eq4's quadratic overflows (the crossing test's s was NaN and the
+    pass dropped): through the ellipse, the closest approach is known only to ~1e141 m of a
+    17 m ellipse, so the step is marked NaN (every verdict reads it as unsafe); a pass 1e150 m
+    aside is a clear miss and nothing is marked."""
+    import numpy as np
+
+    from edsr.barriers import with_crossings
+
+    sc, x, bars = _overflowing_pass(0.0)
+    assert (bars["A-H"] >= 0).all()
+    marked = with_crossings(bars, x, sc)
+    assert np.isnan(marked["A-H"][1]) and marked["A-H"][0] == bars["A-H"][0]
+    assert marked["A-H"][2] == bars["A-H"][2]
+    sc, x, bars = _overflowing_pass(1e150)
+    assert all((with_crossings(bars, x, sc)[k] == bars[k]).all() for k in bars)
