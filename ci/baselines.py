@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from edsr.outputs import write_text_atomically
-from edsr.properties import check_all
+from edsr.barriers import PAIRS, barrier_names
+from edsr.properties import PROPERTIES, check_all
 from edsr.run_margins import safety_margin
 from edsr.trajectory import Trajectory, summary
 
@@ -156,6 +157,10 @@ _NUMBERS = ("safety_robustness", "min_barrier", "t_end")
 _COUNTS = ("steps", "qp_solves", "qp_infeasible", "qp_failures")
 
 
+_PAIRS = tuple(f"{i}-{j}" for i, j in PAIRS)
+_OTHERS = tuple(n for n in barrier_names() if n not in _PAIRS)
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
@@ -177,11 +182,26 @@ def _malformed(rec: Any) -> str | None:
             return f"has {k}={rec[k]!r}, not an integer"
     if not isinstance(rec["completed"], bool) or not isinstance(rec["termination"], str):
         return "has a completed that is no boolean or a termination that is no string"
+    if rec["t_complete"] is not None and not _is_number(rec["t_complete"]):
+        return f"has t_complete={rec['t_complete']!r}, not a number or null"
+    for key, names in (("min_barrier_by_pair", _PAIRS), ("min_barrier_other", _OTHERS)):
+        m = rec[key]
+        if not isinstance(m, dict) or set(m) != set(names) or not all(
+                _is_number(v) for v in m.values()):
+            return f"has a {key} that is not {{{', '.join(names)}: number}}"
+    eps = rec["eps_range"]
+    if not isinstance(eps, dict) or set(eps) != {"A", "B"} or not all(
+            isinstance(r, list) and len(r) == 2 and all(map(_is_number, r))
+            for r in eps.values()):
+        return "has an eps_range that is not {A: [lo, hi], B: [lo, hi]} of numbers"
     props = rec["properties"]
     if not isinstance(props, dict) or not all(
             isinstance(v, dict) and isinstance(v.get("held"), bool) and _is_number(
                 v.get("margin")) for v in props.values()):
         return "has properties that are not {name: {held: bool, margin: number}}"
+    lacking = [name for name in PROPERTIES if name not in props]
+    if lacking:   # a record stripped of one passed every check of it, --strict too
+        return f"lacks the properties {', '.join(lacking)}"
     return None
 
 

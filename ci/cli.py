@@ -101,10 +101,12 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
         from .junit import junit_target, write_junit
 
         junit_target(junit_path)  # a bad path fails before the runs, not after
-    from edsr.outputs import output_dir
+    from edsr.outputs import output_dir, output_file, output_files
 
     if report_dir is not None:
-        output_dir(report_dir, "--report")
+        from report.html import PAGE_NAME
+
+        output_files(output_dir(report_dir, "--report"), (PAGE_NAME,), "--report")
     if update:  # where --update writes, checked before the runs
         from edsr.errors import OutputPathError
 
@@ -112,6 +114,7 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
 
         try:
             output_dir(cfg.baselines.parent, "gate.baselines")
+            output_file(cfg.baselines, "gate.baselines")
         except OutputPathError as exc:
             raise GateConfigError(f"{cfg.path}: [gate] baselines = {str(cfg.baselines)!r} "
                                   f"cannot be written by --update: {exc}",

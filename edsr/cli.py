@@ -363,12 +363,13 @@ def _print_summary(out: dict[str, Any]) -> None:
 def figures(scenario: str, out_dir: str, seed: int, overrides: tuple[str, ...],
             as_json: bool) -> int:
     """Write the paper's figures 2-11 for EDSR and the baseline as PNG."""
-    from .figures import write_figures
-    from .outputs import output_dir
+    from .figures import FIGURE_FILES, write_figures
+    from .outputs import output_dir, output_files
     from .scenario import load_scenario
 
     sc = load_scenario(scenario, overrides)
-    paths = write_figures(sc, output_dir(out_dir, "--out"), seed=seed)
+    out = output_files(output_dir(out_dir, "--out"), FIGURE_FILES, "--out")
+    paths = write_figures(sc, out, seed=seed)
     if as_json:
         emit_json({"scenario": sc.name, "seed": seed, "figures": [str(p) for p in paths]})
     else:

@@ -168,6 +168,14 @@ def _snapshots(traj: Trajectory, times: tuple[float, float], path: Path) -> None
     _save(fig, path)
 
 
+#: The files :func:`write_figures` writes, in order (checked before the runs by ``edsr figures``).
+FIGURE_FILES = ("fig02_edsr_snapshots.png", "fig03_edsr_attack.png",
+                "fig04_edsr_lateral_speed.png", "fig05_edsr_barriers.png",
+                "fig06_edsr_speed_error.png", "fig07_baseline_attack.png",
+                "fig08_baseline_snapshots.png", "fig09_baseline_lateral_speed.png",
+                "fig10_baseline_speed_error.png", "fig11_baseline_barriers.png")
+
+
 def write_figures(scenario: Scenario, out_dir: str | Path, *, seed: int = 0) -> list[Path]:
     """Simulate both controllers on ``scenario`` and write figures 2-11; returns the paths."""
     out = Path(out_dir)
@@ -186,6 +194,7 @@ def write_figures(scenario: Scenario, out_dir: str | Path, *, seed: int = 0) -> 
         ("fig10_baseline_speed_error.png", lambda p: _speed_error(base, p)),
         ("fig11_baseline_barriers.png", lambda p: _barriers(base, p)),
     ]
+    assert tuple(name for name, _ in plan) == FIGURE_FILES
     paths = []
     for name, draw in plan:
         path = out / name

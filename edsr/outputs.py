@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 import secrets
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -91,6 +91,21 @@ def output_file(path: str | os.PathLike[str], option: str) -> Path:
     raise OutputPathError(f"{option} {text!r}: {why}", field=option)
 
 
+def output_files(out_dir: Path, names: Iterable[str], option: str) -> Path:
+    """:func:`output_file` for each of the fixed ``names`` a command writes into ``out_dir``
+    (its figures, its page): a directory in the way of one is bad input found before the work,
+    not an ``IsADirectoryError`` after it. Returns ``out_dir``.
+
+    Raises
+    ------
+    OutputPathError
+        The message names ``option`` and the path; ``field`` is ``option``.
+    """
+    for name in names:
+        output_file(out_dir / name, option)
+    return out_dir
+
+
 def _no_file_name(text: str) -> bool:
     """``text`` names no file: empty, ``.``, ``..``, or ending in a separator."""
     return Path(text).name in ("", ".", "..") or text.endswith((os.sep, "/"))
@@ -138,7 +153,12 @@ def replaced_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
     os.close(fd)
     try:
         yield tmp
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:   # a directory took the name after the checks (exit 3 before)
+            raise OutputPathError(f"cannot write {os.fspath(path)!r} "
+                                  f"({exc.strerror or exc}); give a path that is a file you "
+                                  "can write, or remove what is in the way") from None
     finally:
         tmp.unlink(missing_ok=True)
 

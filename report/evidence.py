@@ -27,7 +27,7 @@ from typing import Any
 
 from edsr.controllers import make_controller, scenario_for
 from edsr.errors import InvalidScenario
-from edsr.outputs import output_dir
+from edsr.outputs import output_dir, output_files
 from edsr.properties import PROPERTIES, PropertyResult, UubBound, uub_bound
 from edsr.recording import McapRecorder, load_run
 from edsr.scenario import Scenario, load_scenario
@@ -348,7 +348,8 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
     # input too, found before anything is written
     cases = sample_cases(profile.property_cases, scenario_arg=scenario_arg, overrides=overrides,
                          controller=controller)
-    output_dir(out, "--out")  # so is a directory that cannot be made, and nothing is left
+    # so is a directory that cannot be made, or one in the way of a file it writes
+    output_files(output_dir(out, "--out"), (PAGE_NAME, RUN_FILE), "--out")
     # the old page goes first: a report killed or failing midway leaves no page that links
     # evidence it has already removed or replaced (index.html is written last, atomically)
     (out / PAGE_NAME).unlink(missing_ok=True)

@@ -218,6 +218,51 @@ def test_an_output_directory_that_cannot_be_made_is_exit_2_naming_the_option(
     assert "cannot create the directory" in out["error"]["message"], out
 
 
+@pytest.mark.parametrize(("args", "taken", "field"), [
+    (["figures", "safe", "--out"], "fig05_edsr_barriers.png", "--out"),
+    (["report", "safe", "--controller", "baseline", "--out"], "index.html", "--out"),
+    (["report", "safe", "--controller", "baseline", "--out"], "run.mcap", "--out"),
+    (["gate", "--report"], "index.html", "--report"),
+])
+def test_an_output_file_name_taken_by_a_directory_is_exit_2_before_the_work(
+        args: list[str], taken: str, field: str, tmp_path: Path) -> None:
+    """A directory where the command's fixed file name goes: exit 3 (IsADirectoryError)
+    after every simulation, and ``figures`` left fig02-fig04 written (a probe by helper 45).
+    Now bad input, named, before anything is simulated or written."""
+    out = tmp_path / "out"
+    (out / taken).mkdir(parents=True)
+    res = cli(*args, str(out), "--json")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    err = one_json(res)["error"]
+    assert err["field"] == field and taken in err["message"], err
+    assert sorted(p.name for p in out.iterdir()) == [taken]   # nothing written
+
+
+def test_gate_update_onto_a_directory_is_exit_2_before_the_runs(tmp_path: Path) -> None:
+    base = tmp_path / "b.json"
+    base.mkdir()
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text(f'[gate]\nbaselines = "{base}"\n[corpus]\ndirs = []\n[[case]]\n'
+                   'name = "safe-edsr"\nscenario = "safe"\ncontroller = "edsr"\nseeds = [0]\n')
+    res = cli("gate", "--config", str(cfg), "--update", "--json")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    err = one_json(res)["error"]
+    assert err["field"] == "gate.baselines" and "is a directory" in err["message"], err
+    assert "simulating" not in res.stderr
+
+
+def test_a_rename_onto_a_directory_is_an_output_error_not_an_internal_one(
+        tmp_path: Path) -> None:
+    """The safety net under every writer: a target that became a directory after the checks."""
+    from edsr.errors import OutputPathError
+    from edsr.outputs import write_text_atomically
+
+    (tmp_path / "x.json").mkdir()
+    with pytest.raises(OutputPathError, match="x.json"):
+        write_text_atomically(tmp_path / "x.json", "{}")
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]   # no temporary left
+
+
 @pytest.mark.parametrize("command", ["replay", "audit", "salvage"])
 def test_a_file_that_is_not_mcap_is_the_field_of_the_error(command: str, tmp_path: Path) -> None:
     """The field is the file, not the ``--mcap`` of the hint at the message's end."""

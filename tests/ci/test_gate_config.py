@@ -101,6 +101,16 @@ def test_gate_workers_above_four_per_cpu_are_refused(tmp_path: Path,
     (lambda r: r.update(safety_robustness=float("nan")), "NaN is not strict JSON"),
     (lambda r: r["properties"]["forward_invariance"].update(held="yes"),
      "properties that are not"),
+    # these were exit 3 after every run (TypeError, AttributeError in the comparison), or a
+    # hand-stripped record passed --strict (a probe by helper 45)
+    (lambda r: r["min_barrier_by_pair"].update({"A-B": "x"}), "min_barrier_by_pair"),
+    (lambda r: r.update(min_barrier_by_pair=[1, 2]), "min_barrier_by_pair"),
+    (lambda r: r.update(min_barrier_by_pair={}), "min_barrier_by_pair"),
+    (lambda r: r.update(min_barrier_other=5), "min_barrier_other"),
+    (lambda r: r["min_barrier_other"].pop("lane_lo_A"), "min_barrier_other"),
+    (lambda r: r.update(eps_range={"A": [0.0], "B": [0.0, 1.0]}), "eps_range"),
+    (lambda r: r.update(t_complete="soon"), "t_complete"),
+    (lambda r: r.update(properties={}), "lacks the properties"),
 ])
 def test_a_malformed_baseline_record_is_exit_2_before_any_run(tmp_path: Path, change,  # type: ignore[no-untyped-def]
                                                               needle: str) -> None:
