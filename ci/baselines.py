@@ -24,8 +24,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from edsr.outputs import write_text_atomically
 from edsr.barriers import PAIRS, barrier_names
+from edsr.outputs import write_text_atomically
 from edsr.properties import PROPERTIES, check_all
 from edsr.run_margins import safety_margin
 from edsr.trajectory import Trajectory, summary

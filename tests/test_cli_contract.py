@@ -258,7 +258,7 @@ def test_a_rename_onto_a_directory_is_an_output_error_not_an_internal_one(
     from edsr.outputs import write_text_atomically
 
     (tmp_path / "x.json").mkdir()
-    with pytest.raises(OutputPathError, match="x.json"):
+    with pytest.raises(OutputPathError, match=r"x\.json"):
         write_text_atomically(tmp_path / "x.json", "{}")
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]   # no temporary left
 
