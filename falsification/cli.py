@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from edsr.cli import EXIT_INTERNAL, EXIT_OK, EXIT_VIOLATED, ContractCommand, emit_json, guarded
-from edsr.outputs import output_dir
+from edsr.outputs import named_dir, output_dir
 from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import load_scenario
 
@@ -155,8 +155,11 @@ def _simulated(campaign: Campaign) -> bool:
 
 
 def _out_dir(args: dict[str, Any]) -> Path:
-    if args["out"]:
-        return Path(args["out"])
+    """The campaign directory: ``--out``, or a new ``falsify-out/<...>`` when it is not given.
+    An empty ``--out ''`` is bad input (:func:`edsr.outputs.named_dir`); it was taken for no
+    ``--out`` and the campaign ran into ./falsify-out/ (until 2026-12-24)."""
+    if args["out"] is not None:
+        return Path(named_dir(args["out"], "--out"))
     if args["resume"]:
         raise click.BadParameter("--resume needs the campaign directory: pass --out DIR",
                                  param_hint="--out")

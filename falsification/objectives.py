@@ -40,7 +40,7 @@ from edsr.errors import InvalidScenario
 from edsr.plugins import check_plugin_result, load_object
 from edsr.recording import barrier_field
 from edsr.scenario import MAX_GRID_POINTS, Scenario
-from edsr.trajectory import Termination
+from edsr.trajectory import Termination, Trajectory
 
 from .errors import InvalidCampaign, ObjectiveUnavailable
 from .spaces import SearchSpace
@@ -236,13 +236,14 @@ def _simulator() -> tuple[Callable[..., Any], Callable[..., float], Callable[...
 
 
 def record_run(path: str, scenario: Scenario, controller: str, *, seed: int,
-               extra_metadata: dict[str, Any]) -> None:
-    """Re-simulate one run into an MCAP run file (``edsr.recording.McapRecorder``)."""
+               extra_metadata: dict[str, Any]) -> Trajectory:
+    """Re-simulate one run into an MCAP run file (``edsr.recording.McapRecorder``) and return
+    its Trajectory (termination ``"stopped"`` when a signal ended the recording early)."""
     simulate, _, _ = _simulator()
     from edsr.recording import McapRecorder
 
-    simulate(scenario, controller, seed=seed,
-             recorder=McapRecorder(path, extra_metadata=extra_metadata))
+    return simulate(scenario, controller, seed=seed,
+                    recorder=McapRecorder(path, extra_metadata=extra_metadata))
 
 
 def is_simulated(objective: Any) -> bool:

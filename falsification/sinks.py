@@ -15,12 +15,14 @@ import hashlib
 import importlib
 import json
 import math
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
-from edsr.outputs import write_text_atomically
+from edsr.outputs import temporary_beside, write_text_atomically
 from edsr.scenario import Scenario
+from edsr.trajectory import Termination
 
 
 class CounterexampleSink(Protocol):
@@ -68,7 +70,15 @@ class JsonSink:
 class McapSink:
     """Re-simulates the counterexample into an MCAP run file (``edsr.recording.McapRecorder``)
     that ``edsr replay`` reproduces; the search point and robustness go into its ``edsr.extra``
-    metadata, and the JSON record is written beside it."""
+    metadata, and the JSON record is written beside it.
+
+    The run is recorded to a temporary ``cx_<controller>_<hash>.mcap.XXXXXXXX.tmp`` and renamed
+    to ``cx_<controller>_<hash>.mcap`` only once recording returned a run that was not
+    stopped; the JSON record is written (atomically) after it. A file under the
+    counterexample's name is therefore always the whole counterexample: a SIGTERM while
+    recording (the recorder finishes the file as ``"stopped"`` and re-delivers the signal,
+    which ends the process before any clean-up here) leaves only the temporary, and the ledger
+    has no row for the counterexample, so ``--resume`` records it again, whole."""
 
     def __init__(self, out_dir: str | Path) -> None:
         self.out_dir = Path(out_dir)
@@ -78,19 +88,27 @@ class McapSink:
               robustness: float) -> Path:
         from .objectives import record_run
 
-        side = self._json.write(point, scenario, controller, seed, robustness)
-        path = side.with_suffix(".mcap")
+        rec = _record(point, scenario, controller, seed, robustness)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        path = self.out_dir / (_stem(rec) + ".mcap")
+        fd, tmp = temporary_beside(path)
+        os.close(fd)
         try:
-            record_run(str(path), scenario, controller, seed=seed,
-                       extra_metadata={"point": {k: float(v) for k, v in point.items()},
-                                       "robustness": _robustness(robustness)})
+            traj = record_run(str(tmp), scenario, controller, seed=seed,
+                              extra_metadata={"point": {k: float(v) for k, v in point.items()},
+                                              "robustness": _robustness(robustness)})
+            if traj.termination == Termination.STOPPED:
+                # a signal whose handler returned (SIGTERM's default ends the process, a
+                # Ctrl-C raises): the recording is a prefix, never the counterexample, and
+                # the campaign is interrupted as on a Ctrl-C
+                raise KeyboardInterrupt
+            os.replace(tmp, path)
+            self._json.write(point, scenario, controller, seed, robustness)
         except BaseException:
-            # a Ctrl-C while recording: the recorder ends the run early ("stopped") and
-            # finishes the file under its final name, a prefix whose metadata claims the
-            # counterexample's robustness (a safe 72 of 164 samples, until 2026-12-24); the
-            # ledger has no row for it yet, and --resume records it again, whole
-            path.unlink(missing_ok=True)
-            side.unlink(missing_ok=True)
+            # a Ctrl-C while recording (KeyboardInterrupt from the recorder) or any failure:
+            # nothing under the counterexample's name; the ledger has no row for it yet, and
+            # --resume records it again, whole
+            tmp.unlink(missing_ok=True)
             raise
         return path
 

@@ -174,6 +174,10 @@ class Step:
     >= ``above``, ``1 + u0`` elsewhere: non-finite robustness on demand, for the ordering tests
     (``above=0`` gives ``value`` everywhere)."""
 
+    #: Not a simulation: its counterexamples are JSON records only (it lacked this until
+    #: 2026-12-24, and a campaign recorded MCAP "counterexamples" that were safe runs).
+    simulated: ClassVar[bool] = False
+
     low: float
     high: float
     value: float

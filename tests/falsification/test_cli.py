@@ -98,6 +98,22 @@ def test_existing_campaign_needs_resume(box_file: Path, tmp_path: Path) -> None:
     assert missing.exit_code == 2 and "ledger" in missing.stderr
 
 
+@pytest.mark.parametrize("extra", [[], ["--resume"]])
+def test_an_empty_out_is_exit_2_naming_out(extra: list[str], box_file: Path, tmp_path: Path,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--out ''`` is bad input (docs/CLI.md), as for the other commands' directories: it was
+    taken for "no --out", and the campaign ran into ./falsify-out/ (exit 0)."""
+    monkeypatch.chdir(tmp_path)
+    res = _run(["--controller", "edsr", "--space", str(box_file), "--objective",
+                "falsification.synthetic:safe", "--optimizer", "random", "--budget", "2",
+                "--out", "", "--json", *extra])
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    error = json.loads(res.stdout)["error"]
+    assert error["code"] == 2 and error["field"] == "--out" and "empty" in error["message"]
+    assert "Traceback" not in res.stderr
+    assert list(tmp_path.iterdir()) == []  # refused before anything was written
+
+
 def test_a_ledger_that_is_not_sqlite_is_exit_2_naming_out(tmp_path: Path) -> None:
     out = tmp_path / "broken"
     out.mkdir()

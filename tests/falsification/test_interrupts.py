@@ -1,0 +1,112 @@
+"""A SIGTERM while a counterexample is being recorded leaves no file under its name that is not
+the whole counterexample, and ``--resume`` records it again, whole.
+
+The recorder catches SIGTERM while it records, ends the run early (termination "stopped"),
+finishes the file and re-delivers the signal, which kills the process before the sink's
+clean-up runs: the sink recorded under the counterexample's name, so a safe 0.1 s prefix
+whose metadata claimed robustness -2.84 was left as ``cx_baseline_<hash>.mcap`` (with its JSON
+record), and the ledger had no counterexample row (until 2026-12-24).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from _falsification_support import ROOT, subprocess_env
+
+from falsification.objectives import simulator_available
+
+pytestmark = pytest.mark.skipif(not simulator_available(),
+                                reason="edsr.simulator / edsr.run_margins not available")
+
+#: Runs ``python -m edsr ARGS`` with a SIGTERM sent to itself at the first chunk a recorder
+#: writes: only the sink records, so it arrives while the counterexample is being recorded
+#: (deterministically, where a test polling for a ``cx_*`` file raced the recording).
+_TERM_WHILE_RECORDING = """
+import os, runpy, signal, sys
+from edsr.runfile import writer
+
+original = writer.McapRecorder.progress
+
+def progress(self, k_done, window):
+    if not self.stop_requested():
+        os.kill(os.getpid(), signal.SIGTERM)
+    original(self, k_done, window)
+
+writer.McapRecorder.progress = progress
+sys.argv = ["edsr", *sys.argv[1:]]
+runpy.run_module("edsr", run_name="__main__")
+"""
+
+CAMPAIGN = ["falsify", "safe", "--controller", "baseline", "--budget", "50", "--runs", "1",
+            "--seed", "5"]
+
+
+def _counterexample_files(out: Path) -> list[str]:
+    return sorted(p.name for p in out.iterdir()
+                  if p.name.startswith("cx_") and p.suffix in (".mcap", ".json"))
+
+
+def _ledger_counterexamples(out: Path) -> list[tuple[int, int, str]]:
+    with sqlite3.connect(out / "ledger.sqlite") as db:
+        return db.execute("SELECT run, sim, path FROM counterexamples").fetchall()
+
+
+@pytest.mark.slow
+def test_sigterm_while_a_counterexample_is_recorded_leaves_no_prefix(tmp_path: Path) -> None:
+    env = subprocess_env()
+    out = tmp_path / "c"
+    killed = subprocess.run([sys.executable, "-c", _TERM_WHILE_RECORDING, *CAMPAIGN,
+                             "--out", str(out)],
+                            capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert killed.returncode == -signal.SIGTERM, killed.stderr
+    assert _counterexample_files(out) == []   # a .tmp may stay; no cx_*.mcap / cx_*.json
+    assert _ledger_counterexamples(out) == []
+
+    res = subprocess.run([sys.executable, "-m", "edsr", "falsify", "--out", str(out),
+                          "--resume", "--json"],
+                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert res.returncode == 1, res.stderr
+    [path] = json.loads(res.stdout)["counterexamples"]
+    mcap = Path(path)
+    assert _counterexample_files(out) == sorted([mcap.name, mcap.with_suffix(".json").name])
+    assert [Path(p).name for _, _, p in _ledger_counterexamples(out)] == [mcap.name]
+    record = json.loads(mcap.with_suffix(".json").read_text())
+    assert record["robustness"] < 0
+
+    replay = subprocess.run([sys.executable, "-m", "edsr", "replay", str(mcap), "--json"],
+                            capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert replay.returncode in (0, 1), replay.stderr
+    report = json.loads(replay.stdout)
+    assert report["reproduced"] and report["complete_file"] and report["prefix"] is False, report
+    assert report["recorded_termination"] != "stopped"
+
+
+def test_a_recording_stopped_by_a_handler_that_returns_is_no_counterexample(
+        tmp_path: Path, paper, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A SIGTERM handler that returns (an embedding program's): the recorder finishes the run
+    as "stopped" and returns it; the sink publishes no prefix and interrupts the campaign."""
+    from edsr.runfile import writer
+    from falsification.sinks import McapSink
+
+    original = writer.McapRecorder.progress
+
+    def progress(self, k_done, window):  # type: ignore[no-untyped-def]
+        if not self.stop_requested():
+            signal.raise_signal(signal.SIGTERM)
+        original(self, k_done, window)
+
+    monkeypatch.setattr(writer.McapRecorder, "progress", progress)
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: None)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            McapSink(tmp_path).write({"eta_A": 1.0}, paper, "baseline", 0, -2.84)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert list(tmp_path.iterdir()) == []
