@@ -36,7 +36,7 @@ import numpy as np
 from edsr.scenario import Scenario
 
 from .errors import InvalidCampaign
-from .executors import Outcome, SerialExecutor, concurrency, evaluate_all
+from .executors import Outcome, SerialExecutor, concurrency, evaluate_all, executor_slots
 from .ledger import Ledger
 from .objectives import make_objective
 from .optimizers import DEFAULT_OPTIMIZER, StopSearch, get_optimizer
@@ -378,6 +378,7 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
                                controller=c.controller, stl=c.spec)
     if ledger is not None:
         ledger.check_config(c.fingerprint())
+    workers = executor_slots(executor, workers)
     drivers = min(c.runs, concurrency(executor, workers))
 
     window = 1 if isinstance(executor, SerialExecutor) else workers

@@ -244,6 +244,20 @@ def open_executor(*, workers: int = 1, address: str | None = None) -> Iterator[E
         ex.shutdown(wait=True, cancel_futures=True)
 
 
+def executor_slots(executor: Executor, workers: int) -> int:
+    """How many simulations ``executor`` runs at once: ``workers`` for the local executors, the
+    connected worker threads for a dask cluster's (``--workers`` is refused beside
+    ``--executor``, so it is 1 there, and a campaign drove 2 runs a window of 1 at a time on a
+    cluster of any size). Results do not depend on it (docs/FALSIFICATION.md, executors)."""
+    client = getattr(executor, "_client", None)   # distributed's ClientExecutor
+    if client is None:
+        return workers
+    try:
+        return max(1, sum(client.nthreads().values()))
+    except Exception:   # a cluster that cannot say: as before
+        return workers
+
+
 def concurrency(executor: Executor, workers: int) -> int:
     """How many runs a campaign should drive at once on ``executor``."""
     return 1 if isinstance(executor, SerialExecutor) else max(2, 2 * workers)

@@ -54,6 +54,22 @@ def test_dask_matches_serial(make_campaign, serial_results, monkeypatch) -> None
         assert _results(make_campaign, ex, 2) == serial_results
 
 
+def test_a_dask_executor_runs_as_many_runs_as_the_cluster_has_threads() -> None:
+    """With ``--executor`` (``--workers`` refused beside it, so 1) a campaign drove 2 runs and a
+    window of 1: 32 one-second tasks on 4 connected workers took 18.8 s (a probe by helper 42).
+    The concurrency is the cluster's worker threads now."""
+    distributed = pytest.importorskip("distributed")
+    from falsification.executors import executor_slots
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=2, processes=False,
+                                  dashboard_address=":0") as cluster, \
+            open_executor(address=cluster.scheduler_address) as ex:
+        assert executor_slots(ex, 1) == 4
+    assert executor_slots(SerialExecutor(), 1) == 1
+    with open_executor(workers=2) as pool:
+        assert executor_slots(pool, 2) == 2
+
+
 def test_a_worker_that_dies_once_costs_only_a_retry(tmp_path: Path, make_campaign) -> None:
     once = tmp_path / "crashed-once"
     spec = f"falsification.synthetic:crash(above=0.7,once={once},radius=0.1)"
