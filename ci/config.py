@@ -204,11 +204,13 @@ def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     return v
 
 
-def _unknown(table: dict[str, Any], allowed: tuple[str, ...], where: str, src: str) -> None:
+def _unknown(table: dict[str, Any], allowed: tuple[str, ...], where: str, src: str, *,
+             field: str | None = None) -> None:
     extra = sorted(set(table) - set(allowed))
     if extra:
         raise GateConfigError(f"{src}: {where} has no field {extra[0]!r}; its fields are "
-                              f"{', '.join(allowed)}")
+                              f"{', '.join(allowed)}",
+                              field=None if field is None else f"{field}.{extra[0]}")
 
 
 def _resolve(root: Path, text: str) -> Path:
@@ -223,31 +225,35 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
     name = raw.get("name")
     if not isinstance(name, str) or not _NAME.match(name):
         raise GateConfigError(f"{src}: {where} name must be a string of letters, digits and "
-                              f"'_.+-', got name={name!r}; e.g. name = \"paper-edsr\"")
+                              f"'_.+-', got name={name!r}; e.g. name = \"paper-edsr\"",
+                              field="case.name")
     if name == CORPUS_SUITE:   # its JUnit suite would merge with the corpus replays'
         raise GateConfigError(f"{src}: {where} name {name!r} is the corpus replays' JUnit "
                               "suite; name the case otherwise, e.g. name = \"corpus-edsr\"",
                               field="case.name")
     where = f"[[case]] {name!r}"
-    _unknown(raw, _CASE_KEYS, where, src)
+    _unknown(raw, _CASE_KEYS, where, src, field=f"case.{name}")
     scenario = raw.get("scenario")
     if not isinstance(scenario, str) or not scenario:
         raise GateConfigError(f"{src}: {where} scenario must be a built-in name or a TOML path, "
-                              f"got scenario={scenario!r}")
+                              f"got scenario={scenario!r}", field=f"case.{name}.scenario")
     controller = raw.get("controller")
     if not isinstance(controller, str) or controller not in CONTROLLERS:
         raise GateConfigError(f"{src}: {where} controller={controller!r} is not a registered "
-                              f"controller; use one of {', '.join(CONTROLLERS)}")
+                              f"controller; use one of {', '.join(CONTROLLERS)}",
+                              field=f"case.{name}.controller")
     seeds = raw.get("seeds")
     if (not isinstance(seeds, list) or not seeds
             or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)
             or len(set(seeds)) != len(seeds)):
         raise GateConfigError(f"{src}: {where} seeds must be a non-empty list of distinct "
-                              f"integers >= 0, got seeds={seeds!r}; e.g. seeds = [0, 1, 2]")
+                              f"integers >= 0, got seeds={seeds!r}; e.g. seeds = [0, 1, 2]",
+                              field=f"case.{name}.seeds")
     overrides = raw.get("overrides", [])
     if not isinstance(overrides, list) or any(not isinstance(o, str) for o in overrides):
         raise GateConfigError(f"{src}: {where} overrides must be a list of \"KEY=VALUE\" "
-                              f"strings, got overrides={overrides!r}")
+                              f"strings, got overrides={overrides!r}",
+                              field=f"case.{name}.overrides")
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise GateConfigError(f"{src}: {where} description must be a string, got "
@@ -266,7 +272,8 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
         scenario_for(controller, resolved)   # edsr_repaired refuses a field it overrides
     except EdsrError as exc:
         raise GateConfigError(f"{src}: {where} scenario={scenario!r} with "
-                              f"overrides={overrides!r} is invalid: {exc}") from None
+                              f"overrides={overrides!r} is invalid: {exc}",
+                              field=f"case.{name}.overrides") from None
     return Case(name=name, scenario=scenario, controller=controller,
                 seeds=tuple(sorted(seeds)), overrides=tuple(overrides),
                 description=description,

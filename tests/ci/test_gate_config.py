@@ -128,3 +128,21 @@ def test_a_malformed_baseline_record_is_exit_2_before_any_run(tmp_path: Path, ch
     error = json.loads(res.stdout)["error"]
     assert needle in error["message"] and error["field"] == str(base)
     assert "simulating" not in res.stderr
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ('seeds = "0"', "case.c.seeds"), ('controller = "nope"', "case.c.controller"),
+    ("overrides = [1]", "case.c.overrides"), ('overrides = ["attack.kappa=x"]', "case.c.overrides"),
+    ("extra = 1", "case.c.extra"), ('scenario = ""', "case.c.scenario")])
+def test_a_case_field_error_names_the_case_and_the_field(tmp_path: Path, line: str,
+                                                         field: str) -> None:
+    """The JSON error's field was bare ("seeds", "extra") for some keys and
+    ``case.<name>.description`` for another (a probe by helper 45): one form now."""
+    keys = {"name": '"c"', "scenario": '"safe"', "controller": '"edsr"', "seeds": "[0]"}
+    k, v = line.split(" = ", 1)
+    keys[k] = v
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text("[[case]]\n" + "".join(f"{a} = {b}\n" for a, b in keys.items()))
+    with pytest.raises(GateConfigError) as info:
+        load_config(cfg)
+    assert info.value.field == field, (info.value.field, str(info.value))
