@@ -201,8 +201,15 @@ def envelope_margin(scenario: Scenario) -> tuple[float, float] | None:
     return (margin[0], margin[1])
 
 
-def uub_bound(scenario: Scenario) -> UubBound:
+def uub_bound(scenario: Scenario, *, signal: str) -> UubBound:
     """Ultimate bound and settling time of the speed error, from the scenario's parameters.
+
+    ``signal`` is the error bounded (as :func:`speed_error_uub`'s): ``"eps"`` (v - v_d,
+    Theorem 1's conclusion) or ``"compensator"`` (the error eq24 is fed). The envelope
+    gain's proved bound (below) is of e_c = v - v_ref, which starts at 0; it is never given to
+    eps, which starts at v(t0) - v_d (until 2026-12-24 it was, whenever a scenario had the
+    repair's compensator options, and an EDSR run whose eps converged from -5 m/s was a
+    "theorem counterexample" at t = 0).
 
     What the paper's argument gives. Theorem 1's proof bounds
     ``V' = 2 eps (u^s - gamma_hat + gamma)`` with the CLF row of eq16,
@@ -248,8 +255,10 @@ def uub_bound(scenario: Scenario) -> UubBound:
     -------
     UubBound
     """
+    if signal not in ("eps", "compensator"):
+        raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
     att, cav, comp = scenario.attack, scenario.cav, scenario.compensator
-    margin = envelope_margin(scenario)
+    margin = envelope_margin(scenario) if signal == "compensator" else None
     if margin is not None:
         layer = tuple(max(b, 1.0) / m for b, m in zip(comp.boundary_layer, margin, strict=True))
         return UubBound(bound_mps=(layer[0], layer[1]), necessary_mps=(0.0, 0.0),
@@ -315,7 +324,9 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         least max(v_max - v_d, v_d - v_min) for both CAVs, which every run inside eq2's speed
         box meets.
     """
-    ub = uub_bound(traj.scenario)
+    if signal not in ("eps", "compensator"):
+        raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
+    ub = uub_bound(traj.scenario, signal=signal)
     bound = ub.bound_mps if bound_mps is None else bound_mps
     t_settle = ub.t_settle_s if t_settle_s is None else t_settle_s
     mask = traj.t >= t_settle

@@ -138,8 +138,8 @@ def gather_run(scenario: Scenario, scenario_arg: str, overrides: Sequence[str], 
     traj = simulate(scenario, controller, seed=seed, recorder=McapRecorder(path))
     cmd = (f"edsr simulate {shlex.quote(scenario_arg)} --controller {controller} --seed {seed}"
            f"{_sets(overrides)} --mcap {RUN_FILE} --json")
-    return RunEvidence(trajectory=traj, summary=summary(traj), uub=uub_bound(scenario),
-                       mcap=RUN_FILE, command=cmd)
+    return RunEvidence(trajectory=traj, summary=summary(traj),
+                       uub=uub_bound(scenario, signal="compensator"), mcap=RUN_FILE, command=cmd)
 
 
 # --------------------------------------------------------------------------- properties

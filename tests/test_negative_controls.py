@@ -60,7 +60,8 @@ def test_uub_counts_the_grid_point_at_t_settle() -> None:
 def test_uub_is_vacuous_only_when_every_cav_s_bound_is_past_the_speed_box() -> None:
     """Plant: ``all(b >= box ...)`` written ``any(...)``: B's B = 1001 m/s threw away A's 2."""
     tr = _run(1.0, ("compensator.alpha=[1.0, 0.001]",))
-    assert P.uub_bound(tr.scenario).bound_mps[0] < 15 < P.uub_bound(tr.scenario).bound_mps[1]
+    assert (P.uub_bound(tr.scenario, signal="eps").bound_mps[0] < 15
+            < P.uub_bound(tr.scenario, signal="eps").bound_mps[1])
     res = P.speed_error_uub(tr, t_settle_s=0.5)
     assert not res.vacuous and math.isfinite(res.margin)
 

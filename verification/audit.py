@@ -566,7 +566,31 @@ def hypotheses_prime(traj: Trajectory, params: AuditParameters, *,
     base = {c.name: c for c in hypotheses(traj, strict_eq18=strict_eq18)}
     return (base["initial_safe"], base["eq18_error_bounds"], base["eq21_events"],
             base["qp_feasible"], base["assumption1"], base["eq2_qp_input"],
-            horizon_covers_settling(traj, params))
+            envelope_gain(traj), horizon_covers_settling(traj, params))
+
+
+def envelope_gain(traj: Trajectory) -> Check:
+    """Theorem 1''s premise on the compensator against the declared attack class: e_c = v -
+    v_ref fed to eq24, a boundary layer, eq25's drift rho_drift_i >= kappa_bar and exp(rho0_i)
+    = (1 + m_i) eta_bar with m_i > 0 (:func:`edsr.properties.envelope_margin`). A scenario that
+    declares a wider class than the repair's forced rho0 and rho_drift cover (kappa_bar 0.55, or
+    eta_bar 10) breaks it; until 2026-12-24 the audit then judged the run by Theorem 1's
+    formulas instead, and a run the declared class 0.5 found in violation was consistent."""
+    sc = traj.scenario
+    att, comp = sc.attack, sc.compensator
+    margin = envelope_margin(sc)
+    detail = (f"m = [{margin[0]:.4g}, {margin[1]:.4g}] > 0 with rho_drift = "
+              f"{list(comp.rho_drift)} >= kappa_bar = {att.kappa_bar:g}"
+              if margin is not None else
+              f"does not hold: compensator.error = {comp.error!r}, boundary_layer = "
+              f"{list(comp.boundary_layer)}, rho_drift = {list(comp.rho_drift)} against "
+              f"kappa_bar = {att.kappa_bar:g}, rho0 = {list(comp.rho0)} against ln eta_bar = "
+              f"{math.log(att.eta_bar) if att.eta_bar > 0 else -math.inf:.4g}")
+    return Check(name="envelope_gain", held=margin is not None,
+                 first_violation_t=None if margin is not None else float(traj.t[0]),
+                 source="Theorem 1' (rho_drift >= kappa_bar, exp(rho0) = (1 + m) eta_bar, "
+                        "m > 0, eq24's boundary layer, e_c fed; docs/REPAIR.md)",
+                 detail=detail)
 
 
 def states_in_robust_box(traj: Trajectory) -> Check:
@@ -652,7 +676,9 @@ def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
                      strict_eq18: bool = False) -> AuditParameters:
     """The audit's numbers for this run's scenario (see :class:`AuditParameters`)."""
     sc = traj.scenario
-    ub = uub_bound(sc)
+    # Theorem 1 bounds eps = v - v_d, Theorem 1' the compensator's error e_c
+    ub = uub_bound(sc, signal="compensator" if theorem_of(traj.controller) == "theorem1_prime"
+                   else "eps")
     att = sc.attack
     with np.errstate(all="ignore"):  # kappa_bar = 1e160 or t_settle = 1e300 overflowed **2
         power = np.array([att.kappa_bar * att.kappa_bar / c - c * ub.t_settle_s

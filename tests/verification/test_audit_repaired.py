@@ -33,7 +33,7 @@ def test_repaired_run_is_consistent_with_every_hypothesis_held() -> None:
     assert rep.verdict == "consistent"
     assert [h.name for h in rep.hypotheses] == [
         "initial_safe", "eq18_error_bounds", "eq21_events", "qp_feasible", "assumption1",
-        "eq2_qp_input", "horizon_covers_settling"]
+        "eq2_qp_input", "envelope_gain", "horizon_covers_settling"]
     assert all(h.held and not h.vacuous for h in rep.hypotheses)
     assert all(c.held and not c.vacuous for c in rep.conclusions)
     assert [c.name for c in rep.conclusions] == ["forward_invariance", "uub_compensator_error"]
@@ -159,3 +159,42 @@ F14_POINT = ("attack.kind=sinusoid",
              "attack.phase=[1.2707364313524443, 5.916120824139093]",
              "attack.onset_s=[0.11219310381583414, 5.958151789142968]")
 F14_SEED = 3581274545
+
+
+@pytest.mark.parametrize("declared", ["attack.kappa_bar=0.55", "attack.eta_bar=10.0"])
+def test_a_declared_attack_class_beyond_the_envelope_is_an_assumption_violation(
+        declared: str) -> None:
+    """Theorem 1' needs rho_drift >= kappa_bar and exp(rho0) = (1 + m) eta_bar, m > 0; the
+    repair forces rho_drift = 0.5 and rho0 = ln 10. Declaring kappa_bar = 0.55 (or eta_bar =
+    10) broke that premise, and the audit judged the same run by Theorem 1's formulas instead
+    (B = 111 m/s): ``consistent`` where the declared class 0.5 gave assumption_violated (a
+    probe by helper 48). The premise is a hypothesis row now."""
+    over = ["attack.kappa=0.1", "sim.stop_on_completion=false"]
+    rep = audit_trajectory(simulate(load_scenario("paper_drivable", [*over, declared]),
+                                    "edsr_repaired"))
+    assert rep.verdict == "assumption_violated"
+    assert "envelope_gain" in rep.violated
+    ok = audit_trajectory(_run())
+    assert ok.check("envelope_gain").held and ok.verdict == "consistent"   # positive control
+
+
+def test_theorem1s_uub_of_eps_is_not_given_the_envelope_bound_of_e_c() -> None:
+    """EDSR run with the repair's compensator options (reference model, envelope gain): the
+    envelope branch (B = eps_bl/m from t0, t_settle = 0) bounds e_c = v - v_ref, which starts at
+    0; it was applied to eps = v - v_d, which starts at -5 m/s, and the audit reported a
+    theorem counterexample "first excess at t=0.000s" on a safe run whose eps converged
+    (-5 -> -0.8 m/s in 4 s; a probe by helper 48)."""
+    from edsr.properties import uub_bound
+
+    sc = load_scenario("paper", [
+        "hdv.policy=constant", "hdv.disturbance_hold=zero", "estimator.heading_model=zero",
+        "qp.backend=clarabel", "sim.t_final_s=4.0", "sim.stop_on_completion=false",
+        "vehicles.A=[50.0,4.0,0.0,30.0]", "vehicles.H=[-40.0,4.0,0.0,30.0]",
+        "vehicles.U=[200.0,0.0,0.0,30.0]", "attack.kind=none",
+        "compensator.error=reference_model", "compensator.rho0=[2.31,2.31]",
+        "compensator.rho_drift=[0.5,0.5]", "compensator.boundary_layer=[1.5,1.5]"])
+    assert uub_bound(sc, signal="compensator").t_settle_s == 0.0   # e_c's, proved
+    assert uub_bound(sc, signal="eps").t_settle_s > 0.0            # eps's: Theorem 1's
+    rep = audit_trajectory(simulate(sc, "edsr"))
+    assert rep.theorem == "theorem1" and rep.check("forward_invariance").held
+    assert rep.verdict != "theorem_counterexample", rep.check("uub").detail
