@@ -430,3 +430,92 @@ def test_a_junit_suite_counts_only_failed_checks_as_failures() -> None:
                                    detail="faster"),),
                      wall_s=1.0, config="gate.toml", baselines="b.json")
     assert re.findall(rb'<testsuite [^>]*failures="(\d+)"', to_xml(rep)) == [b"0"]
+
+
+# -- a probe of the audit's checks (helper 48, session 28): 7 one-line plants that passed ----
+#: eq18's bounds wide enough that the run keeps them (the paper's fire at every sample, F4)
+_WIDE_EQ18 = ("trigger.w=[1000.0, 1000.0, 1000.0, 1000.0]",
+              "trigger.nu=[1000.0, 1000.0, 1000.0, 1000.0]", "qp.on_infeasible=hold")
+
+def test_a_nan_e_breaks_the_trigger_promise() -> None:
+    """Plant: a non-finite ratio read as 1.0 (a NaN e, or e != 0 under a zero bound, passed)."""
+    tr = _run(0.5, _WIDE_EQ18)
+    assert P.trigger_promise(tr).held   # positive control
+    e = tr.e.copy()
+    e[40, 1] = math.nan
+    res = P.trigger_promise(dataclasses.replace(tr, e=e))
+    assert not res.held and res.first_violation_t == pytest.approx(float(tr.t[40]))
+
+
+def test_e_dot_20_percent_over_nu_breaks_the_trigger_promise() -> None:
+    """Plant: eq18's nu widened by half (``* (1.5 + rtol)``)."""
+    tr = _run(0.5, _WIDE_EQ18)
+    assert P.trigger_promise(tr).held   # positive control
+    e_dot = tr.e_dot.copy()
+    nu_v = tr.scenario.trigger.nu[3]
+    e_dot[40, 3] = 1.2 * nu_v
+    res = P.trigger_promise(dataclasses.replace(tr, e_dot=e_dot))
+    assert not res.held and res.margin == pytest.approx(-0.2)
+
+
+def test_a_nan_speed_error_after_t_settle_breaks_uub() -> None:
+    """Plant: a non-finite |eps| read as 0 (a NaN speed passed UUB)."""
+    tr = _run(0.5)
+    kw = {"t_settle_s": 0.0, "bound_mps": (14.0, 14.0), "signal": "eps"}
+    assert P.speed_error_uub(tr, **kw).held   # positive control
+    x = tr.x.copy()
+    x[40, 1, 3] = math.nan
+    res = P.speed_error_uub(dataclasses.replace(tr, x=x), **kw)
+    assert not res.held and res.first_violation_t is not None
+
+
+def test_uub_holds_each_cav_to_its_own_bound() -> None:
+    """Plant: ``eps - max(bound)``: B's B = 11 m/s (alpha_B = 0.1) let A's error of 3 m/s pass
+    A's B = 2 m/s."""
+    tr = _run(0.5, ("compensator.alpha=[1.0, 0.1]",))
+    bound = P.uub_bound(tr.scenario, signal="eps").bound_mps
+    assert bound[0] == pytest.approx(2.0) and bound[1] == pytest.approx(11.0)
+    x = tr.x.copy()
+    x[30:, 0, 3] = tr.scenario.cav.v_desired_mps + 3.0
+    res = P.speed_error_uub(dataclasses.replace(tr, x=x), t_settle_s=0.0, signal="eps")
+    assert not res.held and res.margin == pytest.approx(-1.0)
+
+
+def test_trigger_fires_reads_bs_box_for_b() -> None:
+    """Plant: B's move compared with A's box s_A (eq21 per CAV): with the trigger never
+    firing, B's 0.5 m box is left at the first sample; A's box and every other bound are 1e6."""
+    big = "[1e6, 1e6, 1e6, 1e6]"
+    tr = _run(0.3, ("trigger.mode=never", f"trigger.s_A={big}", f"trigger.s_H={big}",
+                    f"trigger.w={big}", f"trigger.nu={big}",
+                    "trigger.s_B=[0.5, 1e6, 1e6, 1e6]", "qp.on_infeasible=hold"))
+    res = P.trigger_fires(tr)
+    assert not res.held and res.first_violation_t == pytest.approx(0.05)
+    assert "x_B" in res.detail
+
+
+def test_assumption1_reads_each_stage_of_a_piecewise_attack() -> None:
+    """Plant: eta's slack widened to 1.5 eta_bar. eta_A = 6 > eta_bar = 5 on [1, 2) s with
+    kappa 0 stays under the gamma envelope 5 exp(0.5 t) there, so only the stage check can
+    see it."""
+    from verification.audit import assumption1
+
+    tr = _run(2.0, ("attack.kind=piecewise", "attack.knots_s=[0.0, 1.0]",
+                    "attack.eta_values_A=[0.0, 6.0]", "attack.eta_values_B=[0.0, 0.0]",
+                    "attack.kappa_values_A=[0.0, 0.0]", "attack.kappa_values_B=[0.0, 0.0]",
+                    "qp.on_infeasible=hold"))
+    res = assumption1(tr)
+    assert not res.held and res.first_violation_t == pytest.approx(1.0, abs=1e-3)
+    assert "|gamma_" not in res.detail   # the envelope alone did not catch it
+
+
+@pytest.mark.parametrize("field", ["u_s", "u_applied"])
+def test_an_input_1e_3_past_eq2_breaks_the_input_box(field: str) -> None:
+    """Plant: ``INPUT_TOL`` 1e-2 (a tolerance for solver round-off, 1e-7, became a margin)."""
+    from verification.audit import eq2_applied_input, eq2_qp_input
+
+    tr = _run(0.5, ("qp.input_bounds=saturate_applied",))
+    arr = np.array(getattr(tr, field), dtype=float)
+    arr[3, 1] = tr.scenario.cav.u_max + 1e-3
+    check = eq2_qp_input if field == "u_s" else eq2_applied_input
+    assert check(tr).held   # positive control: the run itself stays in the box
+    assert not check(dataclasses.replace(tr, **{field: arr})).held
