@@ -122,9 +122,14 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario, *,
             ends_safe = (b[:-1] >= 0) & (b[1:] >= 0)
             vs = v[:-1] + s * dv
             low = (qc - qb ** 2 / (4 * qa)) / vs ** 2
-            # squares that overflow (axes near 1e-150, steps near 1e154 m): scaled instead
+            # squares that overflow (axes near 1e-150, steps near 1e154 m), or a minimum
+            # that qc - qb^2 / (4 qa) cancels to rounding (a miss of a 3e-19 m ellipse by
+            # 1e-9 m came out -8e19): judged scaled instead
             big = ends_safe & ~(np.isfinite(qa) & np.isfinite(qc) & np.isfinite(qb ** 2))
-            hits = (qa > 0) & (s > 0) & (s < 1) & ends_safe & ~big & (vs > 0) & (low < 0)
+            cand = (qa > 0) & (s > 0) & (s < 1) & ends_safe & ~big & (vs > 0)
+            cancel = np.abs(low * vs ** 2) <= CANCEL_EPS * (np.abs(qc) + qb ** 2 / (4 * qa))
+            big |= cand & cancel
+            hits = cand & ~cancel & (low < 0)
             if big.any():
                 low[big] = _scaled_pass(d[:-1][big], d[1:][big], v[:-1][big], v[1:][big],
                                         cav.ellipse_a[k], cav.ellipse_b[k])
@@ -137,6 +142,11 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario, *,
         marked[at] = np.where(np.isnan(low[hit]), np.nan, np.minimum(marked[at], low[hit]))
         out[f"{i}-{j}"] = marked
     return out
+
+
+#: Relative rounding of eq4's minimum over a step, qc - qb^2 / (4 qa), below which its sign is
+#: not known (64 ulps of the larger term: the quadratic's coefficients carry a few each).
+CANCEL_EPS = 64 * float(np.finfo(float).eps)
 
 
 def _scaled_pass(d0: Array, d1: Array, v0: Array, v1: Array, a: float, b: float) -> Array:

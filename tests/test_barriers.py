@@ -173,3 +173,32 @@ def test_a_pass_whose_squares_overflow_is_not_called_safe() -> None:
     assert marked["A-H"][2] == bars["A-H"][2]
     sc, x, bars = _overflowing_pass(1e150)
     assert all((with_crossings(bars, x, sc)[k] == bars[k]).all() for k in bars)
+
+
+@pytest.mark.parametrize("off", [1e-9, 1e-8])
+@pytest.mark.parametrize("hx", [35.3, 35.37, 35.41, 35.45, 35.5])
+def test_a_clear_miss_of_a_tiny_ellipse_is_left_alone(off: float, hx: float) -> None:
+    """Axes of 1e-20 s (a 3e-19 m ellipse at 30 m/s), H 1e-9 m beside A's path: a miss by
+    3e9 ellipse sizes, resolved far above the positions' rounding (~1e-17 m), was marked a
+    crossing of -8.4e19 on some steps: qc - qb^2 / (4 qa) cancels there (a review by helper
+    49). Such steps are judged as the overflowing ones now; a pass through H's centre is
+    still not called safe."""
+    import numpy as np
+
+    from edsr.barriers import all_barriers, with_crossings
+    from edsr.scenario import load_scenario
+
+    sc = load_scenario("paper", ["cav.ellipse_a=[1e-20, 1e-20]", "cav.ellipse_b=[1e-20, 1e-20]"])
+    x = np.zeros((2, 4, 4))
+    x[:, :, 3] = 30.0
+    x[:, 1, :2] = (0.0, -1e3)
+    x[:, 3, :2] = (0.0, 1e3)
+    x[0, 0, :2], x[1, 0, :2] = (35.2, 4.0), (35.6, 4.0)
+    x[:, 2, :2] = (hx, 4.0 + off)
+    with np.errstate(all="ignore"):
+        bars = all_barriers(x, sc)
+    assert (with_crossings(bars, x, sc)["A-H"] == bars["A-H"]).all()
+    x[:, 2, :2] = (hx, 4.0)   # on A's path: a pass, or NaN where rounding cannot tell
+    with np.errstate(all="ignore"):
+        bars = all_barriers(x, sc)
+    assert not with_crossings(bars, x, sc)["A-H"][1] >= 0
