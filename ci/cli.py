@@ -104,9 +104,11 @@ def gate(config_path: str | None, update: bool, as_json: bool, junit_path: str |
     from edsr.outputs import output_dir, output_file, output_files
 
     if report_dir is not None:
+        from report.gate_page import RUNS_DIR
         from report.html import PAGE_NAME
 
-        output_files(output_dir(report_dir, "--report"), (PAGE_NAME,), "--report")
+        output_files(output_dir(report_dir, "--report"), (PAGE_NAME,), "--report",
+                     subdirs=(RUNS_DIR,))
     if update:  # where --update writes, checked before the runs
         from edsr.errors import OutputPathError
 

@@ -167,20 +167,27 @@ class GateConfig:
                     "and overrides without sim.kernel=reference, a seed in common) has; "
                     "remove it or add the twin", field=f"case.{c.name}.kernel_parity_rel")
 
-    def kernel_twin(self, case: Case) -> Case | None:
-        """The fast-kernel case ``case`` (on the reference kernel) must agree with: the same
-        controller and the same resolved scenario but for ``sim.kernel``; None when ``case``
-        runs the fast kernel or has no twin. The gate compares their seeds in common."""
-        sc = case.resolved
-        if sc.sim.kernel != "reference":
-            return None
+    def kernel_twins(self, case: Case) -> dict[int, Case]:
+        """For ``case`` on the reference kernel, ``{seed: the fast-kernel case it must agree
+        with on that seed}``: the first case with the same controller, that seed, and the same
+        resolved model but for ``sim.kernel`` (a scenario's ``name`` and ``description`` do not
+        count). Empty when ``case`` runs the fast kernel."""
+        if case.resolved.sim.kernel != "reference":
+            return {}
+        model = _model(case.resolved)
+        out: dict[int, Case] = {}
         for other in self.cases:
-            o = other.resolved
-            if (other.controller == case.controller and o.sim.kernel != "reference"
-                    and sc.replace(sim=dataclasses.replace(sc.sim, kernel=o.sim.kernel)) == o
-                    and set(case.seeds) & set(other.seeds)):
-                return other
-        return None
+            if (other.controller != case.controller or other.resolved.sim.kernel == "reference"
+                    or _model(other.resolved) != model):
+                continue
+            for seed in set(case.seeds) & set(other.seeds):
+                out.setdefault(seed, other)
+        return out
+
+    def kernel_twin(self, case: Case) -> Case | None:
+        """A fast twin of ``case`` for any of its seeds (:meth:`kernel_twins`), or None."""
+        twins = self.kernel_twins(case)
+        return twins[min(twins)] if twins else None
 
     def corpus_files(self) -> list[Path]:
         """Every ``*.mcap`` file of the corpus directories, sorted, each directory in turn."""
@@ -195,6 +202,12 @@ class GateConfig:
             return path.resolve().relative_to(self.root.resolve()).as_posix()
         except ValueError:
             return str(path)
+
+
+def _model(sc: Scenario) -> Scenario:
+    """What a run depends on: the scenario without its kernel, name and description."""
+    return dataclasses.replace(sc.replace(sim=dataclasses.replace(sc.sim, kernel="fast")),
+                               name="", description="")
 
 
 def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:

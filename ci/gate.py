@@ -179,9 +179,16 @@ class GateReport:
 
     def hint(self) -> str | None:
         """What to do next (None when everything simply passed)."""
-        if self.failed:
+        failed = [c for c in self.checks if c.status == GateStatus.FAIL]
+        if failed and all(c.metric == "kernel_parity" for c in failed):
+            return ("the two kernels disagree: a bug in code only one of them runs; fix it "
+                    "(`edsr gate --update` refuses to store two kernels apart), or, where the "
+                    "run amplifies rounding, set kernel_parity_rel with the reason (docs/GATE.md)")
+        if failed:
             return ("a regression: fix the change, or, if the new behaviour is intended and "
-                    "reviewed, " + UPDATE_HINT.removeprefix("if the change is intended, "))
+                    "reviewed, " + UPDATE_HINT.removeprefix("if the change is intended, ")
+                    + (" (a kernel_parity failure is never recorded: fix the kernel)"
+                       if any(c.metric == "kernel_parity" for c in failed) else ""))
         if self.improved or self.count(GateStatus.CHANGED):
             moved = self.improved + self.count(GateStatus.CHANGED)
             return f"{moved} check(s) moved without failing: " + UPDATE_HINT
@@ -485,21 +492,33 @@ def compare_case(case: Case, baseline: dict[str, Any] | None,
 def kernel_parity_checks(config: GateConfig,
                          results: dict[str, dict[int, dict[str, Any] | RunFailure]]
                          ) -> list[Check]:
-    """One ``kernel_parity`` check per seed of each reference-kernel case and its fast twin
-    (:meth:`ci.config.GateConfig.kernel_twin`): this run's two outcomes must be the same record
-    (:func:`_differences`, at the case's ``kernel_parity_rel`` or :data:`REPRODUCE_REL`;
-    termination, counts and verdicts exactly). The baselines check each kernel against itself
-    only; this is what catches a bug in code one kernel runs and the other does not, even on
-    the ``--update`` that would have stored it. A seed on which either run raised is left to
-    its ``run`` check."""
+    """One ``kernel_parity`` check per seed of each reference-kernel case: this run's outcome
+    must be the same record as the same seed's on a fast twin (:meth:`ci.config.GateConfig.
+    kernel_twins`; :func:`_differences`, at the case's ``kernel_parity_rel`` or
+    :data:`REPRODUCE_REL`; termination, counts and verdicts exactly). The baselines check each
+    kernel against itself only; this is what catches a bug in code one kernel runs and the
+    other does not, even on the ``--update`` that would have stored it. A seed no fast case
+    runs fails (there is nothing to compare it with); a seed on which either run raised is
+    left to its ``run`` check."""
     checks: list[Check] = []
     for case in config.cases:
-        twin = config.kernel_twin(case)
-        if twin is None:
+        if case.resolved.sim.kernel != "reference":
             continue
+        twins = config.kernel_twins(case)
         rel = REPRODUCE_REL if case.kernel_parity_rel is None else case.kernel_parity_rel
-        for seed in sorted(set(case.seeds) & set(twin.seeds)):
-            fast, ref = results[twin.name][seed], results[case.name][seed]
+        for seed in case.seeds:
+            name = f"{case.name}[seed={seed}].kernel_parity"
+            ref = results[case.name][seed]
+            twin = twins.get(seed)
+            if twin is None:
+                checks.append(Check(
+                    name=name, status=GateStatus.FAIL, case=case.name, seed=seed,
+                    metric="kernel_parity",
+                    detail=f"no fast-kernel case runs seed {seed} of this scenario and "
+                           "controller, so the kernels cannot be compared; add the same case "
+                           "without sim.kernel=reference (or this seed to it)"))
+                continue
+            fast = results[twin.name][seed]
             if isinstance(fast, RunFailure) or isinstance(ref, RunFailure):
                 continue
             diffs = _differences(stored(fast), stored(ref), rel=rel)
@@ -510,8 +529,7 @@ def kernel_parity_checks(config: GateConfig,
                       + (f"; and {len(diffs) - 4} more" if len(diffs) > 4 else "")
                       + "; a bug in code only one kernel runs, or a run that amplifies "
                         "rounding (then set kernel_parity_rel, with the reason)")
-            checks.append(Check(name=f"{case.name}[seed={seed}].kernel_parity",
-                                status=GateStatus.FAIL if diffs else GateStatus.PASS,
+            checks.append(Check(name=name, status=GateStatus.FAIL if diffs else GateStatus.PASS,
                                 old=fast["safety_robustness"], new=ref["safety_robustness"],
                                 case=case.name, seed=seed, metric="kernel_parity",
                                 detail=detail))

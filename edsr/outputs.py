@@ -91,10 +91,12 @@ def output_file(path: str | os.PathLike[str], option: str) -> Path:
     raise OutputPathError(f"{option} {text!r}: {why}", field=option)
 
 
-def output_files(out_dir: Path, names: Iterable[str], option: str) -> Path:
+def output_files(out_dir: Path, names: Iterable[str], option: str,
+                 subdirs: Iterable[str] = ()) -> Path:
     """:func:`output_file` for each of the fixed ``names`` a command writes into ``out_dir``
-    (its figures, its page): a directory in the way of one is bad input found before the work,
-    not an ``IsADirectoryError`` after it. Returns ``out_dir``.
+    (its figures, its page), and for each of its fixed ``subdirs`` that it is not a file: one
+    in the way is bad input found before the work, not an ``IsADirectoryError`` or
+    ``FileExistsError`` after it. Returns ``out_dir``.
 
     Raises
     ------
@@ -103,6 +105,12 @@ def output_files(out_dir: Path, names: Iterable[str], option: str) -> Path:
     """
     for name in names:
         output_file(out_dir / name, option)
+    for name in subdirs:
+        sub = out_dir / name
+        if sub.exists() and not sub.is_dir():
+            raise OutputPathError(f"{option} {str(out_dir)!r}: {str(sub)!r} is a file, where "
+                                  "the command writes a directory; remove it or give another "
+                                  "directory", field=option)
     return out_dir
 
 
@@ -158,7 +166,8 @@ def replaced_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
         except OSError as exc:   # a directory took the name after the checks (exit 3 before)
             raise OutputPathError(f"cannot write {os.fspath(path)!r} "
                                   f"({exc.strerror or exc}); give a path that is a file you "
-                                  "can write, or remove what is in the way") from None
+                                  "can write, or remove what is in the way",
+                                  field=os.fspath(path)) from None
     finally:
         tmp.unlink(missing_ok=True)
 

@@ -349,7 +349,8 @@ def gather(scenario_arg: str, *, controller: str, profile: Profile, out: Path, s
     cases = sample_cases(profile.property_cases, scenario_arg=scenario_arg, overrides=overrides,
                          controller=controller)
     # so is a directory that cannot be made, or one in the way of a file it writes
-    output_files(output_dir(out, "--out"), (PAGE_NAME, RUN_FILE), "--out")
+    output_files(output_dir(out, "--out"), (PAGE_NAME, RUN_FILE), "--out",
+                 subdirs=(PROPERTIES_DIR, FALSIFY_DIR))
     # the old page goes first: a report killed or failing midway leaves no page that links
     # evidence it has already removed or replaced (index.html is written last, atomically)
     (out / PAGE_NAME).unlink(missing_ok=True)

@@ -223,6 +223,10 @@ def test_an_output_directory_that_cannot_be_made_is_exit_2_naming_the_option(
     (["report", "safe", "--controller", "baseline", "--out"], "index.html", "--out"),
     (["report", "safe", "--controller", "baseline", "--out"], "run.mcap", "--out"),
     (["gate", "--report"], "index.html", "--report"),
+    # and a file where a command writes a directory (a review by helper 49: exit 3 after)
+    (["report", "safe", "--controller", "baseline", "--out"], "properties", "--out"),
+    (["report", "safe", "--controller", "baseline", "--out"], "falsify", "--out"),
+    (["gate", "--report"], "runs", "--report"),
 ])
 def test_an_output_file_name_taken_by_a_directory_is_exit_2_before_the_work(
         args: list[str], taken: str, field: str, tmp_path: Path) -> None:
@@ -230,7 +234,11 @@ def test_an_output_file_name_taken_by_a_directory_is_exit_2_before_the_work(
     after every simulation, and ``figures`` left fig02-fig04 written (a probe by helper 45).
     Now bad input, named, before anything is simulated or written."""
     out = tmp_path / "out"
-    (out / taken).mkdir(parents=True)
+    if "." in taken:
+        (out / taken).mkdir(parents=True)
+    else:   # a file where a directory goes
+        out.mkdir()
+        (out / taken).write_text("in the way\n")
     res = cli(*args, str(out), "--json")
     assert res.exit_code == 2, (res.stdout, res.stderr)
     err = one_json(res)["error"]
@@ -258,8 +266,9 @@ def test_a_rename_onto_a_directory_is_an_output_error_not_an_internal_one(
     from edsr.outputs import write_text_atomically
 
     (tmp_path / "x.json").mkdir()
-    with pytest.raises(OutputPathError, match=r"x\.json"):
+    with pytest.raises(OutputPathError, match=r"x\.json") as info:
         write_text_atomically(tmp_path / "x.json", "{}")
+    assert info.value.field == str(tmp_path / "x.json")
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]   # no temporary left
 
 

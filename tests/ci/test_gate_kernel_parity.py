@@ -88,3 +88,42 @@ def test_every_committed_reference_case_has_its_twin() -> None:
     ref = [c for c in cfg.cases if c.resolved.sim.kernel == "reference"]
     assert len(ref) >= 5
     assert all(cfg.kernel_twin(c) is not None for c in ref)
+
+
+def test_each_seed_is_compared_with_any_fast_case_that_ran_it(tmp_path) -> None:
+    """The twin was the first fast case sharing *any* seed, so a reference seed another fast
+    case ran went unchecked; a reference seed no fast case runs was silent (a review by
+    helper 49). Each seed now has its check, failing where there is nothing to compare."""
+    from ci.gate import kernel_parity_checks, run_cases
+
+    cases = [{"name": "a", "seeds": [0]} | {k: v for k, v in PAPER.items() if k != "seeds"},
+             {"name": "b", "seeds": [1]} | {k: v for k, v in PAPER.items() if k != "seeds"},
+             {"name": "r", "overrides": ["sim.kernel=reference"]} | PAPER | {"seeds": [0, 1, 2]}]
+    cfg = load_config(write_config(tmp_path / "gate.toml", cases, baselines=tmp_path / "b.json"))
+    checks = {c.name: c for c in kernel_parity_checks(cfg, run_cases(cfg.cases))}
+    assert set(checks) == {f"r[seed={s}].kernel_parity" for s in (0, 1, 2)}
+    assert checks["r[seed=0].kernel_parity"].status == "pass"
+    assert checks["r[seed=1].kernel_parity"].status == "pass"
+    lonely = checks["r[seed=2].kernel_parity"]
+    assert lonely.status == "fail" and "no fast-kernel case runs seed 2" in lonely.detail
+
+
+def test_a_twin_under_another_scenario_name_is_still_the_twin(tmp_path) -> None:
+    """Only the model is compared: a copy of paper.toml under another name is the same run."""
+    from ci.gate import kernel_parity_checks, run_cases
+
+    copy = tmp_path / "mine.toml"
+    copy.write_text('name = "mine"\ndescription = "a copy"\n')
+    cases = [TWINS[0], TWINS[1] | {"scenario": str(copy)}]
+    cfg = load_config(write_config(tmp_path / "gate.toml", cases, baselines=tmp_path / "b.json"))
+    checks = kernel_parity_checks(cfg, run_cases(cfg.cases))
+    assert [c.status for c in checks] == ["pass"]
+
+
+def test_the_hint_after_a_parity_failure_does_not_offer_update(tmp_path, monkeypatch) -> None:
+    cfg = write_config(tmp_path / "gate.toml", TWINS, baselines=tmp_path / "b.json")
+    assert run("--config", str(cfg), "--update").exit_code == 0
+    _plant_reference_only_bug(monkeypatch)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 1 and "kernels disagree" in rep["hint"], rep["hint"]
+    assert "record it with" not in rep["hint"]
