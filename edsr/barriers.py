@@ -121,12 +121,14 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario, *,
             s = -qb / (2 * qa)
             ends_safe = (b[:-1] >= 0) & (b[1:] >= 0)
             vs = v[:-1] + s * dv
-            low = (qc - qb ** 2 / (4 * qa)) / vs ** 2
             # squares that overflow (axes near 1e-150, steps near 1e154 m), or a minimum
             # that qc - qb^2 / (4 qa) cancels to rounding (a miss of a 3e-19 m ellipse by
             # 1e-9 m came out -8e19): judged scaled instead
             big = ends_safe & ~(np.isfinite(qa) & np.isfinite(qc) & np.isfinite(qb ** 2))
             cand = (qa > 0) & (s > 0) & (s < 1) & ends_safe & ~big & (vs > 0)
+            if not (cand.any() or big.any()):   # the usual run: no step dips toward the ellipse
+                continue
+            low = (qc - qb ** 2 / (4 * qa)) / vs ** 2
             cancel = np.abs(low * vs ** 2) <= CANCEL_EPS * (np.abs(qc) + qb ** 2 / (4 * qa))
             big |= cand & cancel
             hits = cand & ~cancel & (low < 0)

@@ -10,7 +10,7 @@ paper's.
 from __future__ import annotations
 
 import traceback
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -168,12 +168,21 @@ def _snapshots(traj: Trajectory, times: tuple[float, float], path: Path) -> None
     _save(fig, path)
 
 
+#: Figures 2-11: each file and how it is drawn from (EDSR's run, the baseline's run, path).
+_PLAN: tuple[tuple[str, Callable[[Trajectory, Trajectory, Path], None]], ...] = (
+    ("fig02_edsr_snapshots.png", lambda e, b, p: _snapshots(e, (0.0, e.t[-1]), p)),
+    ("fig03_edsr_attack.png", lambda e, b, p: _attack(e, p)),
+    ("fig04_edsr_lateral_speed.png", lambda e, b, p: _lateral_speed(e, p)),
+    ("fig05_edsr_barriers.png", lambda e, b, p: _barriers(e, p)),
+    ("fig06_edsr_speed_error.png", lambda e, b, p: _speed_error(e, p)),
+    ("fig07_baseline_attack.png", lambda e, b, p: _attack(b, p)),
+    ("fig08_baseline_snapshots.png", lambda e, b, p: _snapshots(b, (1.50, 3.69), p)),
+    ("fig09_baseline_lateral_speed.png", lambda e, b, p: _lateral_speed(b, p)),
+    ("fig10_baseline_speed_error.png", lambda e, b, p: _speed_error(b, p)),
+    ("fig11_baseline_barriers.png", lambda e, b, p: _barriers(b, p)),
+)
 #: The files :func:`write_figures` writes, in order (checked before the runs by ``edsr figures``).
-FIGURE_FILES = ("fig02_edsr_snapshots.png", "fig03_edsr_attack.png",
-                "fig04_edsr_lateral_speed.png", "fig05_edsr_barriers.png",
-                "fig06_edsr_speed_error.png", "fig07_baseline_attack.png",
-                "fig08_baseline_snapshots.png", "fig09_baseline_lateral_speed.png",
-                "fig10_baseline_speed_error.png", "fig11_baseline_barriers.png")
+FIGURE_FILES = tuple(name for name, _ in _PLAN)
 
 
 def write_figures(scenario: Scenario, out_dir: str | Path, *, seed: int = 0) -> list[Path]:
@@ -182,23 +191,10 @@ def write_figures(scenario: Scenario, out_dir: str | Path, *, seed: int = 0) -> 
     out.mkdir(parents=True, exist_ok=True)
     edsr = simulate(scenario, "edsr", seed=seed)
     base = simulate(scenario, "baseline", seed=seed)
-    plan = [
-        ("fig02_edsr_snapshots.png", lambda p: _snapshots(edsr, (0.0, edsr.t[-1]), p)),
-        ("fig03_edsr_attack.png", lambda p: _attack(edsr, p)),
-        ("fig04_edsr_lateral_speed.png", lambda p: _lateral_speed(edsr, p)),
-        ("fig05_edsr_barriers.png", lambda p: _barriers(edsr, p)),
-        ("fig06_edsr_speed_error.png", lambda p: _speed_error(edsr, p)),
-        ("fig07_baseline_attack.png", lambda p: _attack(base, p)),
-        ("fig08_baseline_snapshots.png", lambda p: _snapshots(base, (1.50, 3.69), p)),
-        ("fig09_baseline_lateral_speed.png", lambda p: _lateral_speed(base, p)),
-        ("fig10_baseline_speed_error.png", lambda p: _speed_error(base, p)),
-        ("fig11_baseline_barriers.png", lambda p: _barriers(base, p)),
-    ]
-    assert tuple(name for name, _ in plan) == FIGURE_FILES
     paths = []
-    for name, draw in plan:
+    for name, draw in _PLAN:
         path = out / name
         with drawable(name):
-            draw(path)
+            draw(edsr, base, path)
         paths.append(path)
     return paths

@@ -324,9 +324,7 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         least max(v_max - v_d, v_d - v_min) for both CAVs, which every run inside eq2's speed
         box meets.
     """
-    if signal not in ("eps", "compensator"):
-        raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
-    ub = uub_bound(traj.scenario, signal=signal)
+    ub = uub_bound(traj.scenario, signal=signal)   # which refuses an unknown signal
     bound = ub.bound_mps if bound_mps is None else bound_mps
     t_settle = ub.t_settle_s if t_settle_s is None else t_settle_s
     mask = traj.t >= t_settle
@@ -341,8 +339,6 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
                               detail=f"vacuous: the bound B={[float(b) for b in bound]} m/s "
                                      f"is not finite, so nothing bounds the error; "
                                      f"{_run_note(traj)}")
-    if signal not in ("eps", "compensator"):
-        raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
     err = traj.eps if signal == "eps" else compensator_error(traj)
     with np.errstate(all="ignore"):
         eps = np.abs(err[mask])

@@ -15,12 +15,11 @@ import hashlib
 import importlib
 import json
 import math
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
-from edsr.outputs import temporary_beside, write_text_atomically
+from edsr.outputs import replaced_atomically, write_text_atomically
 from edsr.scenario import Scenario
 from edsr.trajectory import Termination
 
@@ -91,9 +90,10 @@ class McapSink:
         rec = _record(point, scenario, controller, seed, robustness)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         path = self.out_dir / (_stem(rec) + ".mcap")
-        fd, tmp = temporary_beside(path)
-        os.close(fd)
-        try:
+        # a Ctrl-C while recording (KeyboardInterrupt from the recorder) or any failure leaves
+        # nothing under the counterexample's name; the ledger has no row for it yet, and
+        # --resume records it again, whole
+        with replaced_atomically(path) as tmp:
             traj = record_run(str(tmp), scenario, controller, seed=seed,
                               extra_metadata={"point": {k: float(v) for k, v in point.items()},
                                               "robustness": _robustness(robustness)})
@@ -102,14 +102,7 @@ class McapSink:
                 # Ctrl-C raises): the recording is a prefix, never the counterexample, and
                 # the campaign is interrupted as on a Ctrl-C
                 raise KeyboardInterrupt
-            os.replace(tmp, path)
-            self._json.write(point, scenario, controller, seed, robustness)
-        except BaseException:
-            # a Ctrl-C while recording (KeyboardInterrupt from the recorder) or any failure:
-            # nothing under the counterexample's name; the ledger has no row for it yet, and
-            # --resume records it again, whole
-            tmp.unlink(missing_ok=True)
-            raise
+        self._json.write(point, scenario, controller, seed, robustness)
         return path
 
 
