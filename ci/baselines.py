@@ -28,7 +28,7 @@ from edsr.barriers import PAIRS, barrier_names
 from edsr.outputs import write_text_atomically
 from edsr.properties import PROPERTIES, check_all
 from edsr.run_margins import safety_margin
-from edsr.trajectory import Trajectory, summary
+from edsr.trajectory import Termination, Trajectory, summary
 
 from .errors import BaselineError
 
@@ -155,6 +155,7 @@ def read_baselines(path: str | os.PathLike[str]) -> dict[str, Any]:
 #: Stored keys whose values are numbers (NaN and +-inf included), and the integer counts.
 _NUMBERS = ("safety_robustness", "min_barrier", "t_end")
 _COUNTS = ("steps", "qp_solves", "qp_infeasible", "qp_failures")
+_TERMINATIONS = Termination.values()
 
 
 _PAIRS = tuple(f"{i}-{j}" for i, j in PAIRS)
@@ -180,10 +181,14 @@ def _malformed(rec: Any) -> str | None:
     for k in _COUNTS:
         if not isinstance(rec[k], int) or isinstance(rec[k], bool):
             return f"has {k}={rec[k]!r}, not an integer"
-    if not isinstance(rec["completed"], bool) or not isinstance(rec["termination"], str):
-        return "has a completed that is no boolean or a termination that is no string"
-    if rec["t_complete"] is not None and not _is_number(rec["t_complete"]):
-        return f"has t_complete={rec['t_complete']!r}, not a number or null"
+    if not isinstance(rec["completed"], bool):
+        return f"has completed={rec['completed']!r}, not a boolean"
+    if rec["termination"] not in _TERMINATIONS:
+        return (f"has termination={rec['termination']!r}, not one of "
+                f"{', '.join(_TERMINATIONS)}")
+    if rec["t_complete"] is not None and not (_is_number(rec["t_complete"])
+                                              and math.isfinite(rec["t_complete"])):
+        return f"has t_complete={rec['t_complete']!r}, not a finite number or null"
     for key, names in (("min_barrier_by_pair", _PAIRS), ("min_barrier_other", _OTHERS)):
         m = rec[key]
         if not isinstance(m, dict) or set(m) != set(names) or not all(
@@ -199,6 +204,11 @@ def _malformed(rec: Any) -> str | None:
             isinstance(v, dict) and isinstance(v.get("held"), bool) and _is_number(
                 v.get("margin")) for v in props.values()):
         return "has properties that are not {name: {held: bool, margin: number}}"
+    for name, v in props.items():   # what edsr.verdict.Verdict allows: held => margin >= 0,
+        held, margin = v["held"], v["margin"]   # margin inf (vacuous) => held
+        if (held and not margin >= 0) or (margin == math.inf and not held):
+            return (f"has {name} {'held' if held else 'violated'} with margin {margin!r}, "
+                    "which no verdict has (held means margin >= 0, inf means vacuous, held)")
     lacking = [name for name in PROPERTIES if name not in props]
     if lacking:   # a record stripped of one passed every check of it, --strict too
         return f"lacks the properties {', '.join(lacking)}"

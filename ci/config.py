@@ -140,7 +140,8 @@ class GateConfig:
         fails too, so every pinned run and corpus file must reproduce its record
         (``edsr gate --strict`` sets it for one run).
     corpus_dirs
-        Directories whose ``*.mcap`` files are replayed.
+        Directories whose ``*.mcap`` files are replayed, each once (an entry that resolves to
+        a directory listed before it is dropped).
     cases
         The pinned cases, in the order they run and are reported.
     """
@@ -231,6 +232,18 @@ def _resolve(root: Path, text: str) -> Path:
     return p if p.is_absolute() else root / p
 
 
+def _culprit(target: str, overrides: list[str]) -> str:
+    """The case field to blame when ``target`` with ``overrides`` does not make a valid case:
+    ``overrides`` when the scenario alone loads, else ``scenario``."""
+    if not overrides:
+        return "scenario"
+    try:
+        load_scenario(target, [])
+    except EdsrError:
+        return "scenario"
+    return "overrides"
+
+
 def _case(raw: Any, i: int, root: Path, src: str) -> Case:
     where = f"[[case]] #{i + 1}"
     if not isinstance(raw, dict):
@@ -286,7 +299,7 @@ def _case(raw: Any, i: int, root: Path, src: str) -> Case:
     except EdsrError as exc:
         raise GateConfigError(f"{src}: {where} scenario={scenario!r} with "
                               f"overrides={overrides!r} is invalid: {exc}",
-                              field=f"case.{name}.overrides") from None
+                              field=f"case.{name}.{_culprit(target, overrides)}") from None
     return Case(name=name, scenario=scenario, controller=controller,
                 seeds=tuple(sorted(seeds)), overrides=tuple(overrides),
                 description=description,
@@ -322,7 +335,12 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
     root_text = gate.get("root", ".")
     if not isinstance(root_text, str):
         raise GateConfigError(f"{src}: [gate] root must be a path string, got root={root_text!r}")
-    root = _resolve(p.resolve().parent, root_text).resolve()
+    try:
+        root = _resolve(p.resolve().parent, root_text).resolve()
+    except (ValueError, OSError, RuntimeError) as exc:   # a NUL byte, a symlink loop (were exit 3)
+        raise GateConfigError(f"{src}: [gate] root={root_text!r} is not a usable path ({exc}); "
+                              "it is relative to the config file's directory",
+                              field="gate.root") from None
     if not root.is_dir():
         raise GateConfigError(f"{src}: [gate] root={root_text!r} resolves to {root}, which is "
                               "not a directory; it is relative to the config file's directory")
@@ -330,6 +348,9 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
     if not isinstance(base_text, str) or not base_text.endswith(".json"):
         raise GateConfigError(f"{src}: [gate] baselines must be a .json path, got "
                               f"baselines={base_text!r}")
+    if "\0" in base_text:   # --update's checks raised ValueError (exit 3)
+        raise GateConfigError(f"{src}: [gate] baselines={base_text!r} holds a NUL character, "
+                              "which no path can", field="gate.baselines")
     workers = gate.get("workers", 1)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise GateConfigError(f"{src}: [gate] workers must be an integer >= 1, got "
@@ -353,11 +374,18 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
     if not isinstance(dirs, list) or any(not isinstance(d, str) for d in dirs):
         raise GateConfigError(f"{src}: [corpus] dirs must be a list of directory paths, got "
                               f"dirs={dirs!r}")
-    corpus_dirs = tuple(_resolve(root, d) for d in dirs)
-    for text, d in zip(dirs, corpus_dirs, strict=True):
+    corpus_dirs: list[Path] = []
+    seen: set[Path] = set()
+    for text in dirs:
+        d = _resolve(root, text)
         if not d.is_dir():
             raise GateConfigError(f"{src}: [corpus] dirs entry {text!r} is not a directory "
                                   f"({d}); create it or remove the entry")
+        # "ci/corpus", "ci/corpus/", "./ci/corpus" (or a symlink to it) are one directory,
+        # replayed once: each file was replayed per spelling, under one testcase name
+        if d.resolve() not in seen:
+            seen.add(d.resolve())
+            corpus_dirs.append(d)
     raw_cases = data.get("case", [])
     if not isinstance(raw_cases, list):
         raise GateConfigError(f"{src}: case must be an array of tables ([[case]]), got "
@@ -369,4 +397,4 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> GateConfig:
         raise GateConfigError(f"{src}: [[case]] name={dup!r} is used twice; case names are the "
                               "keys of the baselines and must be unique")
     return GateConfig(path=p, root=root, baselines=_resolve(root, base_text), workers=workers,
-                      tolerances=tol, corpus_dirs=corpus_dirs, cases=cases, strict=strict)
+                      tolerances=tol, corpus_dirs=tuple(corpus_dirs), cases=cases, strict=strict)

@@ -685,7 +685,8 @@ def run_gate(config: GateConfig, *, update: bool = False,
         From :func:`ci.config.load_config`.
     update
         Rewrite ``config.baselines`` from this run instead of comparing (refused, with failing
-        checks, if a pinned run raised). Corpus files are replayed and judged either way.
+        checks, if a pinned run raised). Corpus files are replayed and judged either way,
+        ``strict`` included.
     progress
         Called with a one-line status as the gate moves on (for ``edsr gate``'s log lines).
     strict
@@ -739,8 +740,10 @@ def run_gate(config: GateConfig, *, update: bool = False,
         say(f"{runs} pinned runs done; replaying corpus file {i + 1}/{len(corpus)}")
         checks.append(replay_check(path, config.tolerances, name=config.relative(path)))
         runs += 1
-    if (config.strict if strict is None else strict) and not written:
-        checks = [_strictly(c) for c in checks]
+    if config.strict if strict is None else strict:
+        # once --update wrote the baselines, the pinned rows are the record just written; the
+        # corpus is judged as without --update (strict skipped it there until 2026-12-25)
+        checks = [_strictly(c) if not written or c.kind == "corpus" else c for c in checks]
     names = {c.name for c in config.cases}
     stale = () if written else tuple(n for n in old if n not in names)
     return GateReport(checks=tuple(checks), wall_s=time.perf_counter() - wall0,

@@ -1,9 +1,10 @@
 """The ``edsr`` command line: ``simulate`` and ``figures`` here, others from entry points.
 
-Exit codes (DESIGN.md): 0 ok; 1 a property was violated; 2 bad input; 3 internal error;
-130 interrupted (Ctrl-C). Every subcommand takes ``--json``: exactly one JSON object on stdout,
-carrying :data:`SCHEMA_VERSION`, also on an error (``{"schema_version", "error": {"code",
-"message", "field"}}``); human output (tables, summaries, progress) goes to stderr.
+Exit codes (DESIGN.md): 0 ok; 1 a property was violated; 2 bad input (also an output that
+cannot be written, stdout included); 3 internal error; 130 interrupted (Ctrl-C). Every
+subcommand takes ``--json``: exactly one JSON object on stdout, carrying
+:data:`SCHEMA_VERSION`, also on an error (``{"schema_version", "error": {"code", "message",
+"field"}}``); human output (tables, summaries, progress) goes to stderr.
 """
 
 from __future__ import annotations
@@ -38,14 +39,57 @@ SCHEMA_VERSION = 1
 
 def emit_json(obj: Any) -> None:
     """Write one JSON object to stdout (NaN/inf become null: stdout stays valid JSON), with
-    ``schema_version`` first."""
-    out = {"schema_version": SCHEMA_VERSION, **obj}
-    click.echo(json.dumps(json_safe(out), sort_keys=False))
+    ``schema_version`` first. A stdout that cannot be written (a full disk, a reader that has
+    gone) ends the command: exit 2, an output that cannot be written (docs/CLI.md), with one
+    line on stderr (:func:`_write_stdout`)."""
+    if not _write_stdout(_json_line(obj)):
+        sys.exit(EXIT_BAD_INPUT)
 
 
 def emit_error(code: int, message: str, field: str | None) -> None:
-    """The ``--json`` form of an error: one object on stdout (the message also goes to stderr)."""
-    emit_json({"error": {"code": code, "message": message, "field": field}})
+    """The ``--json`` form of an error: one object on stdout (the message also goes to stderr).
+    When stdout cannot be written, one line on stderr says so and the caller goes on to exit
+    with the error's ``code``."""
+    _write_stdout(_json_line({"error": {"code": code, "message": message, "field": field}}))
+
+
+def _json_line(obj: Any) -> str:
+    return json.dumps(json_safe({"schema_version": SCHEMA_VERSION, **obj}), sort_keys=False)
+
+
+def _write_stdout(line: str) -> bool:
+    """Write ``line`` to stdout and flush it; False when that fails (ENOSPC on ``> /dev/full``,
+    EPIPE as ``BrokenPipeError`` on ``| head -c0``), after one line on stderr naming stdout.
+
+    stdout is not written again (an error object after a failed result failed too, with a
+    second traceback, and exit 1, the code for "violated"), and it is pointed at os.devnull:
+    the interpreter's last flush would retry the buffered text and fail with a message of its
+    own."""
+    try:
+        click.echo(line)
+    except OSError as exc:
+        _abandon_stdout()
+        with contextlib.suppress(OSError):  # stderr gone too: nothing is left to tell
+            click.echo(f"error: cannot write the JSON object to stdout "
+                       f"({exc.strerror or exc}); it is lost: send it to a file with room, or "
+                       "to a reader that reads it whole", err=True)
+        return False
+    return True
+
+
+def _abandon_stdout() -> None:
+    """Point stdout at os.devnull: its descriptor when it has one, else ``sys.stdout``."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, sys.stdout.fileno())
+    except (AttributeError, OSError, ValueError):  # no descriptor (a test runner's buffer)
+        sys.stdout = _DEVNULL.setdefault("stdout", open(os.devnull, "w"))
+    finally:
+        os.close(null)
+
+
+#: The stand-in for a ``sys.stdout`` without a descriptor, kept open until the interpreter ends.
+_DEVNULL: dict[str, Any] = {}
 
 
 #: How messages name a field, most specific first: "[attack] kappa ...", "--set key 'a.b'",
@@ -66,8 +110,9 @@ _FIELD_PATTERNS = (
 )
 
 #: A run file named in a message (``RunFileError`` quotes its path first, whatever its name:
-#: ``x.mcap.1a2b3c4d.tmp``, or a ``.toml`` given by mistake, were named "t" and "--mcap").
-_RUN_FILE_PATTERN = re.compile(r"'(?P<f>[^']+)'")
+#: ``x.mcap.1a2b3c4d.tmp``, or a ``.toml`` given by mistake, were named "t" and "--mcap"); an
+#: empty path is named ``""``, as given (it was null, the value of an internal error).
+_RUN_FILE_PATTERN = re.compile(r"'(?P<f>[^']*)'")
 
 
 def field_of(exc: BaseException) -> str | None:

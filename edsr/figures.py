@@ -4,7 +4,9 @@ EDSR: fig 2 (snapshots at t0 and t_f), 3 (attack), 4 (lateral position and speed
 5 (barriers b_ij), 6 (speed errors). Baseline: fig 7 (attack), 8 (snapshots at 1.50 s and
 3.69 s, or the last time reached), 9 (lateral position and speed), 10 (speed errors),
 11 (barriers). Each title states how the run ended, so a short run is never mistaken for the
-paper's.
+paper's. Figures 5 and 11 draw the six eq4 barriers b_ij; their title gives the minimum of those
+and the worst of every eq2-eq4 constraint by name (``v_min_B = -3.09 < 0``), which the b_ij
+curves alone do not show.
 """
 
 from __future__ import annotations
@@ -105,6 +107,19 @@ def _lateral_speed(traj: Trajectory, path: Path) -> None:
     _save(fig, path)
 
 
+def _worst_constraint(bars: dict[str, np.ndarray]) -> str:
+    """The worst of every barrier of eq2-eq4 (the eq4 pairs, lanes and speeds), named: the
+    plotted b_ij alone can look safe while ``v_min_B`` is negative. A NaN is not >= 0."""
+    mins = {name: float(v.min()) for name, v in bars.items()}  # NaN if any value is
+    nan = [name for name, m in mins.items() if np.isnan(m)]
+    if nan:
+        return f"{nan[0]} = nan, not >= 0"
+    name = min(mins, key=mins.__getitem__)
+    if mins[name] < 0:
+        return f"{name} = {mins[name]:.3g} < 0"
+    return f"min {name} = {mins[name]:.3g} >= 0"
+
+
 def _barriers(traj: Trajectory, path: Path) -> None:
     plt = _plt()
     bars = traj.barriers()
@@ -114,8 +129,9 @@ def _barriers(traj: Trajectory, path: Path) -> None:
     ax.axhline(0.0, color="r", lw=0.8)
     lo = float(np.min([bars[f"{i}-{j}"].min() for i, j in PAIRS]))  # NaN if any is
     ax.set_yscale("symlog", linthresh=1.0)
-    ax.set(xlabel="t [s]", ylabel="b (symlog)",
-           title=f"safety constraints, min {lo:.3f} ({_outcome(traj)})")
+    ax.set(xlabel="t [s]", ylabel="b (symlog)")
+    ax.set_title(f"eq4 barriers b_ij: min {lo:.3g}; all eq2-eq4: {_worst_constraint(bars)}\n"
+                 f"({_outcome(traj)})", fontsize=10)
     ax.legend(ncol=3, fontsize=8)
     ax.grid(alpha=0.3)
     _save(fig, path)

@@ -10,12 +10,14 @@ mid-write leaves the previous file or none, never a truncated one.
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
+import stat
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from .errors import OutputPathError
 
@@ -45,7 +47,7 @@ def output_dir(path: str | os.PathLike[str], option: str) -> Path:
         file system) or is not writable; ``field`` is ``option``.
     """
     out = Path(named_dir(path, option))
-    if out.exists() and not out.is_dir():
+    if path_kind(out, option) not in ("missing", "dir"):
         raise OutputPathError(f"{option} {str(out)!r} is a file; give a directory (it is "
                               "created if missing)", field=option)
     try:
@@ -75,20 +77,69 @@ def output_file(path: str | os.PathLike[str], option: str) -> Path:
     parent = out.parent
     if _no_file_name(text):
         why = "has no file name; give the path of a file to write"
-    elif out.is_dir():
-        why = "is a directory; give the path of a file to write"
-    elif out.exists() and not out.is_file():  # /dev/null: the rename would replace the device
-        why = "is not a regular file (a device, a pipe); give the path of a file to write"
-    elif parent.exists() and not parent.is_dir():
-        why = f"{str(parent)!r} is a file, not a directory; give a path in an existing directory"
-    elif not parent.is_dir():
+    elif (parent_kind := path_kind(parent, option, shown=text)) == "missing":
         why = (f"the directory {str(parent)!r} does not exist; create it or give a path in an "
                "existing directory")
+    elif parent_kind != "dir":
+        why = f"{str(parent)!r} is a file, not a directory; give a path in an existing directory"
+    elif too_long := _name_too_long(out):
+        why = too_long
+    elif (kind := path_kind(out, option, shown=text)) == "dir":
+        why = "is a directory; give the path of a file to write"
+    elif kind == "other":  # /dev/null: the rename would replace the device
+        why = "is not a regular file (a device, a pipe); give the path of a file to write"
     elif not os.access(parent, os.W_OK | os.X_OK):
         why = f"the directory {str(parent)!r} is not writable; give a directory you can write to"
     else:
         return out
     raise OutputPathError(f"{option} {text!r}: {why}", field=option)
+
+
+#: The errors that make ``Path.exists`` false (pathlib's ``_IGNORED_ERRNOS``): no such file, a
+#: file where a directory was expected, a loop of links. Any other (ENAMETOOLONG: a name over
+#: NAME_MAX, EACCES: a directory that cannot be searched) it raises.
+_MISSING_ERRNOS = (errno.ENOENT, errno.ENOTDIR, errno.EBADF, errno.ELOOP)
+
+
+def path_kind(path: str | os.PathLike[str], option: str, *,
+              shown: str | None = None) -> Literal["missing", "dir", "file", "other"]:
+    """What ``path`` is, following links: nothing, a directory, a regular file, or another
+    kind (a device, a pipe). Unlike ``Path.exists`` and ``Path.is_dir``, which raise for a
+    name over the file system's NAME_MAX (it was exit 3), any error is bad input.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` cannot be examined (too long, no permission); the message names ``option``
+        and ``shown`` (default: ``path``); ``field`` is ``option``.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        if exc.errno in _MISSING_ERRNOS:
+            return "missing"
+        fix = ("give a shorter path" if exc.errno == errno.ENAMETOOLONG else
+               "give a path you can write to")
+        raise OutputPathError(f"{option} {shown or os.fspath(path)!r}: cannot be examined "
+                              f"({exc.strerror or exc}); {fix}", field=option) from None
+    return "dir" if stat.S_ISDIR(mode) else "file" if stat.S_ISREG(mode) else "other"
+
+
+def _name_too_long(out: Path) -> str | None:
+    """Why the temporary for ``out`` (:func:`_temporary_name`, longer than ``out``'s name)
+    cannot be created in ``out``'s existing directory, if its name is over that file
+    system's NAME_MAX: the write would fail after the work."""
+    pathconf = getattr(os, "pathconf", None)  # not on Windows
+    try:
+        name_max = pathconf(out.parent, "PC_NAME_MAX") if pathconf else -1
+    except (OSError, ValueError):
+        name_max = -1
+    longest = len(os.fsencode(_temporary_name(out.name)))
+    if 0 < name_max < longest:
+        return (f"the file name is {len(os.fsencode(out.name))} bytes and its temporary "
+                f"(NAME.XXXXXXXX.tmp) {longest}, over this file system's limit of {name_max} "
+                "bytes; give a shorter name")
+    return None
 
 
 def output_files(out_dir: Path, names: Iterable[str], option: str,
@@ -107,11 +158,17 @@ def output_files(out_dir: Path, names: Iterable[str], option: str,
         output_file(out_dir / name, option)
     for name in subdirs:
         sub = out_dir / name
-        if sub.exists() and not sub.is_dir():
+        if path_kind(sub, option) not in ("missing", "dir"):
             raise OutputPathError(f"{option} {str(out_dir)!r}: {str(sub)!r} is a file, where "
                                   "the command writes a directory; remove it or give another "
                                   "directory", field=option)
     return out_dir
+
+
+def _temporary_name(name: str) -> str:
+    """The name of a new temporary for file ``name``: ``NAME.XXXXXXXX.tmp`` (8 random hex
+    digits)."""
+    return f"{name}.{secrets.token_hex(4)}.tmp"
 
 
 def _no_file_name(text: str) -> bool:
@@ -141,7 +198,7 @@ def temporary_beside(path: str | os.PathLike[str]) -> tuple[int, Path]:
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(
         os, "O_CLOEXEC", 0)
     for _ in range(16):
-        tmp = target.with_name(f"{target.name}.{secrets.token_hex(4)}.tmp")
+        tmp = target.with_name(_temporary_name(target.name))
         try:
             return os.open(tmp, flags, 0o666), tmp
         except FileExistsError:

@@ -340,6 +340,10 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
                                      f"is not finite, so nothing bounds the error; "
                                      f"{_run_note(traj)}")
     err = traj.eps if signal == "eps" else compensator_error(traj)
+    # the details name the signal they bound: the compensator is fed eps itself unless it
+    # runs on the reference model's e_c (a plain EDSR run's "compensator" signal is eps)
+    label = ("e_c" if signal == "compensator"
+             and traj.scenario.compensator.error == "reference_model" else "eps")
     with np.errstate(all="ignore"):
         eps = np.abs(err[mask])
         eps = np.where(np.isfinite(eps), eps, np.inf)
@@ -364,14 +368,14 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
     if margin >= 0:
         return PropertyResult(name="speed_error_uub", held=True, margin=margin,
                               first_violation_t=None,
-                              detail=f"max |eps| after {t_settle:.2f}s = "
+                              detail=f"max |{label}| after {t_settle:.2f}s = "
                                      f"{eps.max(axis=0).round(3).tolist()} <= "
                                      f"{[round(b, 3) for b in bound]}; {_run_note(traj)}")
     tm = traj.t[mask]
     n = int(np.flatnonzero((excess > 0).any(axis=1))[0])
     return PropertyResult(name="speed_error_uub", held=False, margin=margin,
                           first_violation_t=float(tm[n]),
-                          detail=f"|eps_{'AB'[i]}| reaches {float(eps[:, i].max()):.4g} m/s > "
+                          detail=f"|{label}_{'AB'[i]}| reaches {float(eps[:, i].max()):.4g} m/s > "
                                  f"B={bound[i]:.3g} (first excess at t={float(tm[n]):.3f}s, "
                                  f"t_settle={t_settle:.2f}s); {_run_note(traj)}")
 
@@ -714,6 +718,11 @@ def uub_while_feasible(traj: Trajectory) -> PropertyResult:
     return _until_infeasible(traj, speed_error_uub, "uub_while_feasible")
 
 
+#: The error the registry's ``speed_error_uub`` bounds (:func:`claimed_speed_error_uub`): what
+#: a figure of that property draws its bound for (``uub_bound(scenario, signal=...)``).
+CLAIMED_UUB_SIGNAL = "compensator"
+
+
 def claimed_speed_error_uub(traj: Trajectory) -> PropertyResult:
     """The UUB conclusion of the theorem the run's controller claims: :func:`speed_error_uub`
     of the error its compensator is fed (``signal="compensator"``). That is eps = v - v_d for
@@ -721,7 +730,7 @@ def claimed_speed_error_uub(traj: Trajectory) -> PropertyResult:
     ``signal="eps"``) and e_c = v - v_ref for ``compensator.error = "reference_model"``
     (``edsr_repaired``, Theorem 1', docs/REPAIR.md), whose theorem bounds e_c and leaves
     v - v_d to the QP's soft CLF. The registry's ``speed_error_uub`` (gate, report)."""
-    return speed_error_uub(traj, signal="compensator")
+    return speed_error_uub(traj, signal=CLAIMED_UUB_SIGNAL)
 
 
 #: Every property by name, each ``f(traj) -> PropertyResult`` with default options.

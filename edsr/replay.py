@@ -76,7 +76,9 @@ def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool =
     -------
     dict
         ``reproduced``, ``bit_exact``, ``max_abs_state_diff``, ``first_diff_t``,
-        ``mismatched`` (names of signals whose bits differ) and the point counts.
+        ``mismatched`` (names of signals whose bits differ) and the point counts. ``bit_exact``
+        also requires every compared state row to be equal bit for bit (a backstop under the
+        per-signal comparison).
     """
     n_rec, n_new = recorded.t.shape[0], replayed.t.shape[0]
     k_rec, k_new = recorded.sample_t.shape[0], replayed.sample_t.shape[0]
@@ -111,7 +113,9 @@ def compare_runs(recorded: Any, replayed: Any, *, prefix: bool, open_end: bool =
         mismatched.append("termination")
     if not lengths_ok:
         mismatched.append("length")
-    bit_exact = lengths_ok and same_end and not mismatched
+    # the state rows as a backstop: whatever the per-signal slices above skip, a state bit
+    # that differs is never bit-exact
+    bit_exact = lengths_ok and same_end and not mismatched and not rows.size
     if tolerance is None:
         reproduced = bit_exact
     else:
@@ -137,15 +141,21 @@ def derived_mismatches(rf: Any) -> list[str] | None:
     import os
     import tempfile
 
+    from .errors import RunFileError
     from .runfile import McapRecorder
-    from .runfile.layout import FORMAT
+    from .runfile.layout import FORMAT, display_spacings
     from .runfile.reader import read_bytes, scan
 
     if not rf.complete or rf.format != FORMAT:
         return None
+    try:
+        display_dt_s, scene_dt_s = display_spacings(rf.metadata)
+    except ValueError as exc:
+        raise RunFileError(f"{rf.path!r}: {exc}; re-record the run") from None
     with tempfile.TemporaryDirectory(prefix="edsr-replay-") as tmp:
         path = os.path.join(tmp, "rendered.mcap")
-        McapRecorder(path, extra_metadata=rf.extra).write(rf.trajectory)
+        McapRecorder(path, extra_metadata=rf.extra, display_dt_s=display_dt_s,
+                     scene_dt_s=scene_dt_s).write(rf.trajectory)
         sc = scan(read_bytes(path))
     topics = {cid: ch.topic for cid, ch in sc.channels.items()}
     rendered = [(topics[m.channel_id], m.log_time, m.publish_time, bytes(m.data))

@@ -10,7 +10,7 @@ With ``--backend`` the QP backend is swapped and the states are compared within
 Argument parsing and printing only: the re-run and the comparison are :mod:`edsr.replay`.
 
 ``edsr salvage BROKEN.mcap -o FIXED.mcap`` copies every complete record into a valid, indexed
-file (exit 0; 1 if the source held no complete message).
+file (exit 0; 1 if the source held no complete sample record, or is empty).
 
 Example
 -------
@@ -133,7 +133,10 @@ def salvage(broken: str, output: str, as_json: bool) -> int:
         state = "was already complete" if rep.source_complete else (
             f"was damaged after byte {rep.recovered_bytes} of {rep.source_bytes}")
         last = "none" if rep.last_good_t is None else f"t={rep.last_good_t} s"
-        if not rep.written:
+        if not rep.written and rep.source_bytes == 0:
+            click.echo(f"{broken} is {rep.error}, so there is no run to recover: nothing "
+                       f"written to {output}; re-run the original command", err=True)
+        elif not rep.written:
             click.echo(f"{broken} {state}; no sample record survived before it, so there is "
                        f"no run to recover: nothing written to {output}; re-run the original "
                        "command", err=True)

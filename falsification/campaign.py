@@ -309,7 +309,7 @@ def _run_one(c: Campaign, run: int, objective: Any, executor: Executor, ledger: 
     path = None
     if first is not None and sink is not None:
         known = ledger.counterexample(run) if ledger else None
-        if known is not None and known[0] == first and Path(known[1]).exists():
+        if known is not None and known[0] == first and Path(known[1]).is_file():
             path = known[1]
         else:
             point = ev.points[first]

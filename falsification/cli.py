@@ -8,9 +8,12 @@ a terminal, a plain line at least every 10 s otherwise) go to stderr.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import math
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +22,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from edsr.cli import EXIT_INTERNAL, EXIT_OK, EXIT_VIOLATED, ContractCommand, emit_json, guarded
-from edsr.outputs import named_dir, output_dir
+from edsr.outputs import named_dir, output_dir, path_kind
 from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import load_scenario
 
@@ -85,24 +88,34 @@ def falsify(ctx: click.Context, **args: Any) -> int:
                                  param_hint="--workers")
     out = _out_dir(args)
     ledger_path = out / LEDGER_NAME
+    # path_kind, not Path.is_file: a name over NAME_MAX raised from there (exit 3)
+    ledger_kind = path_kind(ledger_path, "--out", shown=str(out))
     stored: dict[str, Any] = {}
     if args["resume"]:
-        if not ledger_path.is_file():
+        if ledger_kind != "file":
             raise click.BadParameter(f"{out} holds no campaign ledger ({LEDGER_NAME}); "
                                      "check the path, or drop --resume to start one",
                                      param_hint="--out")
         ledger = Ledger(ledger_path)
         try:
-            stored = ledger.get_meta("args") or {}
+            _check_state(ledger, out, resume=True)
+            stored = ledger.get_dict("args") or {}
         finally:
             ledger.close()
         for name in _CAMPAIGN_ARGS:
             source = ctx.get_parameter_source(name)
             if source == click.core.ParameterSource.DEFAULT and name in stored:
                 args[name] = (tuple(stored[name]) if name in _LIST_ARGS else stored[name])
-    elif ledger_path.exists():
+    elif ledger_kind != "file" and ledger_kind != "missing":
         raise click.BadParameter(f"{out} already holds a campaign; pass --resume to continue "
                                  "it or choose another --out", param_hint="--out")
+    elif ledger_kind == "file":
+        # a ledger killed before its config was stored holds no campaign: it is taken over
+        ledger = Ledger(ledger_path)
+        try:
+            _check_state(ledger, out, resume=False)
+        finally:
+            ledger.close()
     if not args["controller"]:
         raise click.UsageError("Missing option '--controller' (the controller to falsify, "
                                "e.g. --controller baseline).")
@@ -116,21 +129,63 @@ def falsify(ctx: click.Context, **args: Any) -> int:
     # The executor too (a bad or unreachable --executor) is checked before the ledger is made.
     with open_executor(workers=args["workers"], address=args["address"]) as executor:
         output_dir(out, "--out")
-        ledger = Ledger(ledger_path)
-        try:
-            ledger.check_config(campaign.fingerprint())  # a refused --resume changes nothing
-            ledger.set_meta("args", {k: list(v) if k in _LIST_ARGS else _portable(k, v)
-                                     for k, v in args.items() if k in _CAMPAIGN_ARGS})
-            sink = default_sink(out, simulated=simulated)
-            with _progress(campaign, enabled=True) as tick:
-                result = run_campaign(campaign, executor=executor, workers=args["workers"],
-                                      ledger=ledger, sink=sink, progress=tick)
-        finally:
-            ledger.close()
+        with _campaign_lock(out):
+            ledger = Ledger(ledger_path)
+            try:
+                # the check again, under the lock: two fresh starts at once both passed it
+                _check_state(ledger, out, resume=args["resume"])
+                # a refused --resume changes nothing; config and args are one transaction
+                ledger.start(campaign.fingerprint(),
+                             {k: list(v) if k in _LIST_ARGS else _portable(k, v)
+                              for k, v in args.items() if k in _CAMPAIGN_ARGS})
+                sink = default_sink(out, simulated=simulated)
+                with _progress(campaign, enabled=True) as tick:
+                    result = run_campaign(campaign, executor=executor,
+                                          workers=args["workers"], ledger=ledger, sink=sink,
+                                          progress=tick)
+            finally:
+                ledger.close()
     _report(result, args, out, time.perf_counter() - t0)
     if result.falsified_runs:
         return EXIT_VIOLATED
     return EXIT_INTERNAL if all_failed(result) else EXIT_OK
+
+
+#: The file a running campaign holds an exclusive lock on, in its directory.
+LOCK_NAME = ".lock"
+
+
+@contextlib.contextmanager
+def _campaign_lock(out: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``DIR/.lock`` while the campaign runs; exit 2 naming
+    ``--out`` when another process holds it. Two campaigns started at once both passed the
+    "already holds a campaign" check and ran into the same ledger (until 2026-12-25)."""
+    try:
+        handle = open(out / LOCK_NAME, "a")  # held for the whole campaign
+    except OSError as exc:
+        raise InvalidCampaign(f"--out {str(out)!r}: cannot open {LOCK_NAME} "
+                              f"({exc.strerror or exc})", field="--out") from None
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InvalidCampaign(f"--out {str(out)!r}: another campaign is running in {out}; "
+                                  "wait for it to end or choose another --out",
+                                  field="--out") from None
+        yield  # the lock goes with the file's closing, or with the process
+
+
+def _check_state(ledger: Ledger, out: Path, *, resume: bool) -> None:
+    """Refuse a ``--resume`` of a ledger that holds no campaign (killed after the file was
+    created, before its config was stored: the ``--resume`` asked for ``--controller``, or ran a
+    new campaign from the defaults), and a fresh start over a ledger that holds one."""
+    if ledger.has_campaign() == resume:
+        return
+    if resume:
+        raise InvalidCampaign(f"--out {str(out)!r}: the campaign in {out} was killed before it "
+                              "started; run it again without --resume", field="--out")
+    raise click.BadParameter(f"{out} already holds a campaign; pass --resume to continue it or "
+                             "choose another --out", param_hint="--out")
 
 
 def all_failed(result: CampaignResult) -> bool:
@@ -255,10 +310,10 @@ def _report(result: CampaignResult, args: dict[str, Any], out: Path, wall_s: flo
     data["out"] = str(out)
     data["executor"] = args["address"] or ("serial" if args["workers"] == 1 else
                                            f"process_pool({args['workers']})")
+    for line in summary_lines(result, wall_s):  # first: a stdout that fails ends the command
+        click.echo(line, err=True)
     if args["as_json"]:
         emit_json(data)
-    for line in summary_lines(result, wall_s):
-        click.echo(line, err=True)
 
 
 def summary_lines(result: CampaignResult, wall_s: float) -> list[str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sqlite3
 import threading
 from pathlib import Path
@@ -75,12 +76,47 @@ class Ledger:
             self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                              (key, json.dumps(value, sort_keys=True)))
 
+    def get_dict(self, key: str) -> dict[str, Any] | None:
+        """The ``key`` record, which must be a JSON object (hand-edited to ``[1, 2]``, it was
+        an internal error: ``TypeError``); None when there is none."""
+        value = self.get_meta(key)
+        if value is not None and not isinstance(value, dict):
+            raise self._not_a_ledger(f"its {key!r} record is not a JSON object")
+        return value
+
+    def has_campaign(self) -> bool:
+        """Whether a campaign was started here: its config is stored. A ledger killed before
+        that (the file and its tables only) holds no campaign."""
+        return self.get_dict("config") is not None
+
+    def start(self, config: dict[str, Any], args: dict[str, Any]) -> None:
+        """:meth:`check_config`, then store ``args``: the config and the arguments are
+        committed in one transaction, so a kill leaves both or neither."""
+        stored = self.get_dict("config")
+        if stored is not None:
+            self._compare(stored, config)
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                if stored is None:
+                    self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                                     ("config", json.dumps(config, sort_keys=True)))
+                self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                                 ("args", json.dumps(args, sort_keys=True)))
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
+
     def check_config(self, config: dict[str, Any]) -> None:
         """Store ``config`` on first use; afterwards refuse a different one, naming the key."""
-        stored = self.get_meta("config")
+        stored = self.get_dict("config")
         if stored is None:
             self.set_meta("config", config)
             return
+        self._compare(stored, config)
+
+    def _compare(self, stored: dict[str, Any], config: dict[str, Any]) -> None:
         fresh = json.loads(json.dumps(config, sort_keys=True))
         for key in sorted(set(stored) | set(fresh)):
             if key == "optimizer_options" and _options(stored.get(key)) == _options(
@@ -120,23 +156,36 @@ class Ledger:
         with self._lock:
             row = self._db.execute("SELECT sim, path FROM counterexamples WHERE run = ?",
                                    (run,)).fetchone()
-        return None if row is None else (int(row[0]), str(row[1]))
+        # a path in the campaign directory is stored relative to it (a copy of the directory
+        # reported the original's files); an absolute one (older ledgers, other sinks) as is
+        return None if row is None else (int(row[0]), str(self.path.parent / str(row[1])))
 
     def set_counterexample(self, run: int, sim: int, path: str) -> None:
+        rel = os.path.relpath(os.path.abspath(path), os.path.abspath(self.path.parent))
+        stored = path if rel == os.pardir or rel.startswith(os.pardir + os.sep) else rel
         with self._lock:
             self._db.execute("INSERT OR REPLACE INTO counterexamples VALUES (?, ?, ?)",
-                             (run, sim, path))
+                             (run, sim, stored))
 
 
 #: An ok simulation's ``error`` column holds its per-conjunct robustness, after this prefix.
 _PARTS = "parts:"
 
 
-def _outcome(r: float | None, status: str, error: str) -> Outcome:
+#: The statuses an :class:`~falsification.executors.Outcome` can have.
+_STATUSES = ("ok", "error", "failed")
+
+
+def _outcome(r: Any, status: Any, error: Any) -> Outcome:
+    """The stored columns as an Outcome; TypeError when one has the wrong type (a robustness
+    'abc' was an internal error, "must be real number, not str")."""
+    if (r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)))) \
+            or status not in _STATUSES or not isinstance(error, str):
+        raise TypeError("a column has the wrong type")
     parts: tuple[float, ...] = ()
     if error.startswith(_PARTS):
         parts, error = tuple(float(v) for v in json.loads(error[len(_PARTS):])), ""
-    return Outcome(robustness=math.nan if r is None else r, status=status, error=error,
+    return Outcome(robustness=math.nan if r is None else float(r), status=status, error=error,
                    parts=parts)
 
 

@@ -147,7 +147,7 @@ class SearchSpace:
                 parse_stl(self.spec)
             except EdsrError as exc:
                 why = str(exc).removeprefix("--spec ")  # the file's key, not the flag
-                raise InvalidSpace(f"spec (in {src}): {why}") from None
+                raise InvalidSpace(f"spec (in {src}): {why}", field="spec") from None
         if self.overrides and not self.builder:
             unused = [n for n in self.names if n not in used]
             if unused:
@@ -419,6 +419,9 @@ def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Searc
                      ("spec", requirement)):
         if not isinstance(val, str):
             raise InvalidSpace(f"{key} must be a string, got {key}={val!r} (in {source}); quote it")
+    if "spec" in data and not requirement.strip():  # it meant "no spec", where --spec "" exits 2
+        raise InvalidSpace(f"spec (in {source}) is empty: give an STL formula, e.g. "
+                           "\"always(b_B_H >= 0)\", or leave spec out", field="spec")
     raw_dims = data.get("dims")
     if not isinstance(raw_dims, Mapping) or not raw_dims:
         raise InvalidSpace(f"dims must be a non-empty table, got dims={raw_dims!r} (in {source}); "
@@ -457,7 +460,8 @@ def space_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Searc
                            builder=builder, description=desc, spec=requirement,
                            optimizer=optimizer, optimizer_options=options)
     except InvalidSpace as exc:
-        raise InvalidSpace(str(exc).replace(f"space {name!r}", source)) from None
+        raise InvalidSpace(str(exc).replace(f"space {name!r}", source),
+                           field=exc.field) from None
 
 
 def _optimizer_table(table: Any, source: str) -> tuple[str, tuple[tuple[str, str], ...]]:

@@ -2,7 +2,9 @@
 
 A requirement is written in ``rtamt``'s STL syntax (``always((b_B_H >= 0) and (v_max_A >= 0))``,
 ``always[10:15](abs(eps_B) <= 5)``, ``eventually[0:3](y_B >= 3.5)``). ``rtamt`` parses it (its
-grammar and error messages are the user's reference); the robustness is computed here, in
+grammar and error messages are the user's reference), as one boolean formula: not a file of
+statements, every character in the grammar, a formula wherever a formula is needed and a value
+wherever a value is (``_one_formula``, ``_check_types``); the robustness is computed here, in
 numpy, over rtamt's syntax tree, with rtamt's discrete-time semantics on the integration grid
 (every grid point of ``Trajectory.t``, spacing ``sim.inner_dt_s``, so a violation between QP
 samples counts). Why not rtamt's own evaluator: it is pure Python per sample, ~100 ms for a
@@ -142,24 +144,92 @@ def _parse(text: str) -> tuple[tuple[Any, str], ...]:
     spec = rtamt.StlDiscreteTimeSpecification()
     for name in SIGNALS:
         spec.declare_var(name, "float")
+    _one_formula(text, spec.ast)  # rtamt's parse drops an unknown character (stderr)
     spec.spec = text
     logging.disable(logging.WARNING)  # rtamt logs each undeclared name on the root logger
     try:
         spec.parse()
     except KeyError as exc:  # an undeclared name
-        raise InvalidCampaign(f"--spec {text!r}: unknown signal {exc.args[0]!r}; signals are "
-                              f"{', '.join(SIGNALS)}") from None
+        raise _refuse(text, f": unknown signal {exc.args[0]!r}; signals are "
+                      f"{', '.join(SIGNALS)}") from None
     except Exception as exc:  # rtamt raises RTAMTException (a bare Exception subclass)
         msg = " ".join(str(exc).replace("RTAMT Exception:", "").split())
         msg = msg.split(" expecting {")[0]  # the token list names grammar rules, not help
-        raise InvalidCampaign(f"--spec {text!r} does not parse: {msg}. Write rtamt STL over the "
-                              "signals listed in docs/FALSIFICATION.md, e.g. "
-                              "\"always((b_B_H >= 0) and (v_max_A >= 0))\"") from None
+        raise _refuse(text, f" does not parse: {msg}. {_EXAMPLE}") from None
     finally:
         logging.disable(logging.NOTSET)
-    root = spec.ast.specs[-1]
+    (root,) = spec.ast.specs  # _one_formula saw one statement, a formula
     _check_nodes(root, text)
+    _check_types(root, text)
     return tuple((node, _label(node)) for node in _conjuncts(root))
+
+
+def _one_formula(text: str, ast: Any) -> None:
+    """Lex and parse ``text`` with the lexer and parser of rtamt's ``ast``, every error fatal,
+    and refuse anything but a single formula.
+
+    rtamt reads a *file* of statements: two formulas side by side (or on two lines of a TOML
+    string) parsed and only the last was judged; ``out = phi``, ``input float v_B`` and
+    ``const float c = 5`` were accepted. antlr's lexer skips a character it does not know and
+    prints "token recognition error" on stderr, so ``v_B >= \u2212100`` (a typographic minus)
+    was judged as ``v_B >= 100``.
+
+    Raises
+    ------
+    InvalidCampaign
+        Naming ``--spec``, the character or the statement.
+    """
+    from antlr4 import CommonTokenStream, InputStream, Lexer
+    from antlr4.error.ErrorListener import ErrorListener
+
+    class Fatal(ErrorListener):
+        def syntaxError(self, recognizer: Any, offendingSymbol: Any, line: int, column: int,
+                        msg: str, e: Any) -> None:
+            if isinstance(recognizer, Lexer):
+                rows = text.split("\n")
+                ch = rows[line - 1][column:column + 1] if 0 < line <= len(rows) else ""
+                what = f"the character {ch!r} (U+{ord(ch):04X})" if ch else msg
+                raise _refuse(text, f" does not parse: {what} at {line}:{column} is not in "
+                              "rtamt's STL grammar; write it in ASCII (- for a minus sign)")
+            msg = " ".join(msg.split()).split(" expecting {")[0]  # rule names, not help
+            raise _refuse(text, f" does not parse: {line}:{column}: Syntax ERROR, {msg}. "
+                          f"{_EXAMPLE}")
+
+    lexer = ast.antrlLexerType(InputStream(text))
+    lexer.removeErrorListeners()
+    lexer.addErrorListener(Fatal())
+    parser = ast.antrlParserType(CommonTokenStream(lexer))
+    parser.removeErrorListeners()
+    parser.addErrorListener(Fatal())
+    spec = parser.specification_file().specification()
+
+    def source(ctx: Any) -> str:
+        return " ".join(text[ctx.start.start:ctx.stop.stop + 1].split())
+
+    for what, ctxs in (("a specification header", [spec.spec()] if spec.spec() else []),
+                       ("an import", spec.modimport()), ("a declaration", spec.declaration()),
+                       ("an annotation", spec.annotation())):
+        for ctx in ctxs:
+            raise _refuse(text, f": `{source(ctx)}` is {what}; a requirement is one formula "
+                          "over the signals, which are declared already")
+    formulas = spec.assertion()
+    for ctx in formulas:
+        if ctx.Identifier() is not None:
+            raise _refuse(text, f": `{source(ctx)}` is an assignment; a requirement is one "
+                          "formula, write it without a name")
+    if len(formulas) != 1:
+        raise _refuse(text, f" holds {len(formulas) or 'no'} formula"
+                      f"{'' if len(formulas) == 1 else 's'}; join them with `and` into "
+                      "one requirement (its conjuncts are its parts)")
+
+
+_EXAMPLE = ("Write rtamt STL over the signals listed in docs/FALSIFICATION.md, e.g. "
+            "\"always((b_B_H >= 0) and (v_max_A >= 0))\"")
+
+
+def _refuse(text: str, why: str) -> InvalidCampaign:
+    """The error for the requirement ``text``, ``why`` following its quoted text."""
+    return InvalidCampaign(f"--spec {text!r}{why}", field="--spec")
 
 
 def _kind(node: Any) -> str:
@@ -229,6 +299,47 @@ _SUPPORTED = {"Variable", "Constant", "Predicate", "Abs", "Sqrt", "Exp", "Neg",
               *_BINARY_TEXT, *_TEMPORAL}
 
 
+#: Node kinds whose value is a number (a signal's value), not a robustness; every other
+#: supported kind is a formula.
+_VALUES = frozenset({"Variable", "Constant", "Abs", "Sqrt", "Exp", "Addition", "Subtraction",
+                     "Multiplication", "Division"})
+
+
+def _operator(node: Any) -> str:
+    k = _kind(node)
+    if k == "Predicate":
+        return _CMP_TEXT[node.operator.name]
+    if k == "Neg":
+        return "not"
+    return _BINARY_TEXT.get(k) or _TEMPORAL.get(k) or k.lower()
+
+
+def _check_types(node: Any, text: str, parent: Any = None) -> None:
+    """A formula where a formula is needed (the root, the operands of the logical and
+    temporal operators), a value where a value is (the operands of a comparison and of the
+    arithmetic): ``always(v_B)`` scored the signal as robustness, and the chain
+    ``40 <= v_B <= 50``, parsed as ``(40 <= v_B) <= 50``, compared a robustness with 50."""
+    value = _kind(node) in _VALUES
+    wants_value = parent is not None and (_kind(parent) == "Predicate"
+                                          or _kind(parent) in _VALUES)
+    label = _label(node)
+    if parent is None and value:
+        raise _refuse(text, f": `{label}` is a value, not a requirement; compare it, e.g. "
+                      f"`{label} >= 0`")
+    if parent is not None and value and not wants_value:
+        raise _refuse(text, f": the operand `{label}` of {_operator(parent)} is a value, not a "
+                      f"formula; compare it, e.g. `({label} >= 0)`")
+    if wants_value and not value:
+        if _kind(parent) == _kind(node) == "Predicate":
+            raise _refuse(text, f": comparisons do not chain: write `(a <= x) and (x <= b)` for "
+                          f"a range (`{_label(parent)}` compares the robustness `{label}` "
+                          "with a number)")
+        raise _refuse(text, f": the operand `{label}` of {_operator(parent)} is a formula, not "
+                      "a value; arithmetic and comparisons take signals and constants")
+    for c in node.children:
+        _check_types(c, text, node)
+
+
 def _check_nodes(node: Any, text: str) -> None:
     k = _kind(node)
     if k not in _SUPPORTED:
@@ -237,14 +348,13 @@ def _check_nodes(node: Any, text: str) -> None:
             "use always, eventually, until (optionally timed [a:b] in s, future time), and, "
             "or, not, ->, <->, comparisons, + - * /, abs, sqrt, exp")
     if k == "Variable" and node.var not in SIGNALS:
-        raise InvalidCampaign(f"--spec {text!r}: unknown signal {node.var!r}; signals are "
-                              f"{', '.join(SIGNALS)}")
+        raise _refuse(text, f": unknown signal {node.var!r}; signals are "
+                      f"{', '.join(SIGNALS)}")
     if k.startswith("Timed"):
         # each bound's own unit: [0s:400ms] was read as [0:400] s (only the first was
         # looked at), a false counterexample and a 400 s run
         if node.begin_unit not in ("", "s") or node.end_unit not in ("", "s"):
-            raise InvalidCampaign(f"--spec {text!r}: write time bounds in seconds, without a "
-                                  "unit")
+            raise _refuse(text, ": write time bounds in seconds, without a unit")
         lo, hi = _finite(node.begin), _finite(node.end)
         if not (0 <= lo <= hi < math.inf):
             raise InvalidCampaign(
@@ -252,8 +362,8 @@ def _check_nodes(node: Any, text: str) -> None:
                 f"{_TEMPORAL[k]} must be finite seconds with 0 <= a <= b (future time: [a:b] "
                 "is from a s to b s ahead); drop the bounds for an unbounded operator")
     if k == "Constant" and not math.isfinite(_finite(node.val)):
-        raise InvalidCampaign(f"--spec {text!r}: the constant {_finite(node.val):g} is not a "
-                              "finite number; write a finite one")
+        raise _refuse(text, f": the constant {_finite(node.val):g} is not a "
+                      "finite number; write a finite one")
     for c in node.children:
         _check_nodes(c, text)
 
@@ -394,6 +504,9 @@ def _window(a: np.ndarray, lo: int, hi: int, op: Any, empty: float) -> np.ndarra
     out = np.full(n, empty)
     if lo >= n or hi < lo:   # hi < lo: a window between two grid points holds none of them
         return out
+    # no window reaches past the run's last point: the padding was hi - lo + 1 long whatever
+    # the run (always[0:1e300] failed every simulation, always[0:5000] took 166 MB)
+    hi = min(hi, n - 1)
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
     w = hi - lo + 1
@@ -414,10 +527,13 @@ def _window(a: np.ndarray, lo: int, hi: int, op: Any, empty: float) -> np.ndarra
 
 def _until(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """rho(a U b)[n] = max_{m>=n} min(b[m], min_{n<=j<m} a[j]), by its backward recursion."""
-    out = np.empty(len(a))
+    n = len(a)
+    out = np.empty(n)
     nxt = -math.inf
-    for i in range(len(a) - 1, -1, -1):  # numpy's min and max keep a NaN; Python's skip it
-        nxt = float(np.maximum(b[i], np.minimum(a[i], nxt)))
+    for i in range(n - 1, -1, -1):  # numpy's min and max keep a NaN; Python's skip it
+        # at the last sample a U b is b[i]: a[i] is in no window there (min(a, -inf) kept a
+        # NaN of a[i], so the last point read NaN)
+        nxt = float(np.maximum(b[i], np.minimum(a[i], nxt))) if i < n - 1 else float(b[i])
         out[i] = nxt
     return out
 
@@ -429,9 +545,9 @@ def _timed_until(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> np.ndarray:
     run = np.full(n, math.inf)  # min of a[n .. n+d-1]
     for d in range(min(hi, n - 1) + 1):
         if d >= lo:
-            bm = np.full(n, -math.inf)
-            bm[: n - d] = b[d:]
-            out = np.maximum(out, np.minimum(bm, run))
+            # rows n < N - d only: past the end there is no m (min(-inf, run) was NaN where
+            # run held a NaN, a window no m reaches)
+            out[: n - d] = np.maximum(out[: n - d], np.minimum(b[d:], run[: n - d]))
         ad = np.full(n, math.inf)
         ad[: n - d] = a[d:]
         run = np.minimum(run, ad)

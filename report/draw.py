@@ -222,22 +222,43 @@ def events(traj: Trajectory) -> bytes:
 
 
 def margins(names: Sequence[str], values: Sequence[Sequence[float]]) -> bytes:
-    """Each property's margin on every generated case (held >= 0, violated < 0)."""
+    """Each property's margin on every generated case (held >= 0, violated < 0).
+
+    A margin of -inf or NaN (a run that diverged: violated, and the worst case) has no place
+    on the axis: it is drawn as a red x pinned at the left limit, beyond every finite margin,
+    and counted beside it (until 2026-12-25 it was not drawn at all, while the table said
+    "4/4 violated, -inf"). A margin of +inf (vacuous) is counted at the right edge.
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(WIDTH_IN, 0.45 * len(names) + 1.2))
-    for j, vals in enumerate(values):
-        v = np.asarray(vals, dtype=float)
-        shown = np.where(np.isfinite(v), v, np.nan)
+    arrays = [np.asarray(vals, dtype=float) for vals in values]
+    finite = np.concatenate([v[np.isfinite(v)] for v in arrays] or [np.zeros(0)])
+    low = min(float(finite.min()) if finite.size else 0.0, 0.0)
+    left = low - max(abs(low), 1.0)   # on the violated side of 0, left of every finite margin
+    diverged = False
+    for j, v in enumerate(arrays):
         jitter = (np.arange(v.size) % 5 - 2) * 0.06
-        ok = shown >= 0
-        ax.plot(shown[ok], j + jitter[ok], "o", color="tab:green", ms=4, alpha=0.7)
-        ax.plot(shown[~ok], j + jitter[~ok], "x", color="red", ms=5)
+        shown = np.isfinite(v)
+        ok = shown & (v >= 0)
+        bad = shown & (v < 0)
+        lost = np.isneginf(v) | np.isnan(v)
+        ax.plot(v[ok], j + jitter[ok], "o", color="tab:green", ms=4, alpha=0.7)
+        ax.plot(v[bad], j + jitter[bad], "x", color="red", ms=5)
+        if lost.any():
+            diverged = True
+            ax.plot(np.full(int(lost.sum()), left), j + jitter[lost], "x", color="red", ms=5,
+                    clip_on=False)
+            ax.annotate(f"{int(lost.sum())} diverged (-inf/nan)", (left, j), xytext=(8, 0),
+                        textcoords="offset points", ha="left", va="center", fontsize=7,
+                        color="red")
         vac = np.isposinf(v).sum()
         if vac:
             ax.annotate(f"{vac} vacuous (inf)", (1.0, j), xycoords=("axes fraction", "data"),
                         ha="right", va="center", fontsize=7, color="tab:grey")
     ax.axvline(0.0, color="red", lw=0.8)
     ax.set_xscale("symlog", linthresh=0.1)
+    if diverged:
+        ax.set_xlim(left=left)
     ax.set_yticks(range(len(names)), names, fontsize=8)
     ax.set(xlabel="margin (symlog; < 0 = violated, units per property)",
            title="each property's margin on each generated case")

@@ -17,10 +17,11 @@ Every number comes with the command that reproduces it (:attr:`Evidence.commands
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import shlex
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,13 @@ from typing import Any
 from edsr.controllers import make_controller, scenario_for
 from edsr.errors import InvalidScenario
 from edsr.outputs import output_dir, output_files
-from edsr.properties import PROPERTIES, PropertyResult, UubBound, uub_bound
+from edsr.properties import (
+    CLAIMED_UUB_SIGNAL,
+    PROPERTIES,
+    PropertyResult,
+    UubBound,
+    uub_bound,
+)
 from edsr.recording import McapRecorder, load_run
 from edsr.scenario import Scenario, load_scenario
 from edsr.simulator import simulate
@@ -139,15 +146,50 @@ def gather_run(scenario: Scenario, scenario_arg: str, overrides: Sequence[str], 
     cmd = (f"edsr simulate {shlex.quote(scenario_arg)} --controller {controller} --seed {seed}"
            f"{_sets(overrides)} --mcap {RUN_FILE} --json")
     return RunEvidence(trajectory=traj, summary=summary(traj),
-                       uub=uub_bound(scenario, signal="compensator"), mcap=RUN_FILE, command=cmd)
+                       uub=uub_bound(scenario, signal=CLAIMED_UUB_SIGNAL), mcap=RUN_FILE,
+                       command=cmd)
 
 
 # --------------------------------------------------------------------------- properties
 
 
+@contextlib.contextmanager
+def _without_local_constants() -> Iterator[None]:
+    """Hypothesis without the constants of the local modules imported so far.
+
+    Since 6.131 Hypothesis sometimes draws a literal found in the source of the *local* modules
+    loaded (not site-packages, not the stdlib), so a derandomized sample depended on what else
+    the process had imported: the report's fourth case moved from seed 2023 to 670 once the
+    audit and the falsifier were imported, and pytest drew other cases than ``edsr report``
+    (found by helper 61, 2026-12-25). That pool is private (``providers._get_local_constants``
+    and its cache ``CONSTANTS_CACHE``); where it does not exist there is nothing to hold back,
+    and ``tests/report/test_verdict.py`` fails if a later Hypothesis moves it.
+    """
+    try:
+        from hypothesis.internal.conjecture import providers
+        from hypothesis.internal.constants_ast import Constants
+    except ImportError:   # a Hypothesis without local constants
+        yield
+        return
+    original = getattr(providers, "_get_local_constants", None)
+    cache = getattr(getattr(providers, "CONSTANTS_CACHE", None), "cache", None)
+    if original is None or cache is None:
+        yield
+        return
+    empty = Constants()
+    cache.clear()         # it holds the pool's values per kind of draw
+    providers._get_local_constants = lambda: empty
+    try:
+        yield
+    finally:
+        providers._get_local_constants = original
+        cache.clear()
+
+
 def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str],
                  controller: str | None = None) -> list[Case]:
-    """``n`` cases of :func:`property_tests.strategies.cases`, derandomized (the same every time).
+    """``n`` cases of :func:`property_tests.strategies.cases`, derandomized (the same every time,
+    whatever else the process imported: :func:`_without_local_constants`).
 
     Each case runs on the report's scenario with the report's ``--set`` overrides first, then
     the property suite's :data:`~property_tests.strategies.BASE` and the drawn overrides (less
@@ -166,7 +208,8 @@ def sample_cases(n: int, *, scenario_arg: str, overrides: Sequence[str],
     def collect(case: Case) -> None:
         drawn.append(case)
 
-    collect()
+    with _without_local_constants():
+        collect()
     out = [dataclasses.replace(c, scenario_name=scenario_arg) for c in drawn[:n]]
     for c in out:  # bad input before anything is simulated or written
         try:

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.figures import drawable
+from edsr.properties import CLAIMED_UUB_SIGNAL, uub_bound
 from edsr.trajectory import unsafe_intervals
 
 from . import draw
@@ -122,7 +123,10 @@ def _properties(ev: Evidence) -> str:
                      f"<p>{esc(p.worst.detail)}. Recorded as {link(p.worst_mcap)}; "
                      "re-run with:</p>"
                      f"<pre>{esc(p.worst_command)}</pre>")
-        parts.append(figure(draw.worst_case(p.name, p.worst_trajectory, ev.run.uub),
+        # the worst case's own bound and t_settle (its initial speeds are drawn), as the
+        # registry's speed_error_uub judged it, not the report's run's
+        uub = uub_bound(p.worst_trajectory.scenario, signal=CLAIMED_UUB_SIGNAL)
+        parts.append(figure(draw.worst_case(p.name, p.worst_trajectory, uub),
                             alt=f"{p.name} on its worst case"))
     parts.append("</section>")
     return "".join(parts)
@@ -179,12 +183,19 @@ def _certificates(ev: Evidence) -> str:
             f"<pre>{esc(ev.commands['certify'])}</pre>" + table(header, rows) + "</section>")
 
 
+def _held(check: Any) -> str:
+    """An audit check's verdict: a vacuous hold in grey, as in the properties' table (nothing
+    was checked, so it is not a green pass)."""
+    if check.held and check.vacuous:
+        return '<span class="dim">held (vacuous)</span>'
+    return status(check.held, "held", "violated")
+
+
 def _audit(ev: Evidence) -> str:
     a = ev.audit
     groups = (("hypothesis", a.hypotheses), ("proof", a.proof_conditions),
               ("conclusion", a.conclusions), ("implementation", a.implementation))
-    rows = [(esc(g), code(c.name), status(c.held, "held" + (" (vacuous)" if c.vacuous else ""),
-                                          "violated"),
+    rows = [(esc(g), code(c.name), _held(c),
              "-" if c.first_violation_t is None else f"{c.first_violation_t:.3f}",
              esc(c.source), esc(c.detail)) for g, checks in groups for c in checks]
     notes = "".join(f"<p class=\"dim\">note: {esc(n)}</p>" for n in a.notes)

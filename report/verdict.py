@@ -84,7 +84,7 @@ def sentence(ev: Evidence) -> str:
         run = f"its run diverges (never safe; min {name} = {_fmt(value)} before it did)"
     else:
         run = f"its run stays safe (min {name} = {_fmt(value)})"
-    run += f" and ends {s['termination']} at t = {s['t_end']:.2f} s"
+    run += f" and ends {s['termination']} at t = {_fmt(s['t_end'])} s"  # 0.002 s, not 0.00
     failed = [f"{p.name} on {p.violated}" for p in ev.properties if p.violated]
     n = ev.properties[0].cases if ev.properties else 0
     props = (f"{len(failed)} of {len(ev.properties)} properties fail on the {n} generated cases"

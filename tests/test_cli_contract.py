@@ -218,6 +218,19 @@ def test_an_output_directory_that_cannot_be_made_is_exit_2_naming_the_option(
     assert "cannot create the directory" in out["error"]["message"], out
 
 
+@pytest.mark.parametrize(("args", "field"), OUTPUT_OPTIONS)
+def test_an_output_directory_whose_name_is_too_long_is_exit_2_naming_the_option(
+        args: list[str], field: str, tmp_path: Path) -> None:
+    """A 300-byte directory name was exit 3 (ENAMETOOLONG from ``Path.exists``, which pathlib
+    does not ignore), until 2026-12-25; now bad input naming the option, before the work."""
+    res = cli(*args, str(tmp_path / ("d" * 300)), "--json", EDSR_PROGRESS_S="0")
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr and "simulating" not in res.stderr
+    err = one_json(res)["error"]
+    assert err["field"] == field and "too long" in err["message"], err
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize(("args", "taken", "field"), [
     (["figures", "safe", "--out"], "fig05_edsr_barriers.png", "--out"),
     (["report", "safe", "--controller", "baseline", "--out"], "index.html", "--out"),
@@ -553,3 +566,140 @@ def test_an_extra_argument_is_named_as_the_field() -> None:
     res = cli("replay", "a.mcap", "b.mcap", "--json")
     assert res.exit_code == 2
     assert json.loads(res.stdout)["error"]["field"] == "b.mcap"
+
+
+# -- stdout that cannot be written -----------------------------------------------------------
+#: ``report``'s JSON goes through the same emit_json (test_every_command_writes_stdout_only_
+#: through_emit_json); a run of it takes a minute, so it is left out of the subprocess runs.
+_STDOUT_COMMANDS = tuple(c for c in COMMANDS if c != "report")
+#: The checkout under test, not the installed one, from any working directory.
+_ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+
+
+def _stdout_args(command: str, run: Path, tmp_path: Path) -> list[str]:
+    """A quick, valid ``command`` line (its JSON is written after the work)."""
+    if command == "gate":
+        sys.path.insert(0, str(ROOT / "tests" / "ci"))
+        from _gate_support import write_config
+
+        cfg = write_config(tmp_path / "gate.toml", [{"name": "safe-edsr", "scenario": "safe",
+                                                      "controller": "edsr", "seeds": [0]}],
+                           baselines=tmp_path / "baselines.json")
+        assert cli("gate", "--config", str(cfg), "--update").exit_code == 0
+        return ["gate", "--config", str(cfg)]
+    space = tmp_path / "box.toml"
+    space.write_text(BOX)
+    return {"simulate": ["simulate", "safe"], "replay": ["replay", str(run)],
+            "salvage": ["salvage", str(run), "-o", str(tmp_path / "x.mcap")],
+            "audit": ["audit", str(run)], "certify": ["certify", "--claim", "eq27_chain_rule"],
+            "falsify": ["falsify", "--controller", "edsr", "--space", str(space), "--optimizer",
+                        "random", "--budget", "5", "--objective",
+                        "falsification.synthetic:ball(radius=0.3)", "--out",
+                        str(tmp_path / "f")],
+            "figures": ["figures", "safe", "--out", str(tmp_path / "fig")]}[command]
+
+
+def _assert_stdout_named_once(err: str) -> None:
+    """No traceback, nothing Python says at exit, and one stderr line naming stdout."""
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    named = [line for line in err.splitlines() if line.startswith("error:") and "stdout" in line]
+    assert len(named) == 1 and named[0].startswith("error: cannot write"), err
+
+
+@pytest.mark.parametrize("command", _STDOUT_COMMANDS)
+def test_a_full_stdout_is_exit_2_naming_stdout_in_every_command(
+        command: str, run_file: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    """``edsr simulate safe --json > /dev/full`` exited 1 ("violated") with two tracebacks:
+    the JSON's write failed (ENOSPC), the internal-error handler wrote its JSON error to the
+    same stdout and failed again (until 2026-12-25). An output that cannot be written is exit
+    2 (docs/CLI.md), here with one line on stderr naming stdout, which is not retried."""
+    args = _stdout_args(command, run_file[0], tmp_path)
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "edsr", *args, "--json"], cwd=tmp_path,
+                              stdout=full, stderr=subprocess.PIPE, text=True, timeout=300,
+                              env=_ENV)
+    assert proc.returncode == 2, proc.stderr
+    _assert_stdout_named_once(proc.stderr)
+    assert "No space left on device" in proc.stderr
+
+
+def test_a_closed_pipe_on_stdout_is_exit_2_naming_stdout(tmp_path: Path) -> None:
+    """``edsr simulate safe --json | head -c0``: the reader is gone before the JSON is
+    written. It was exit 1 (click's EPIPE handler), the code for "violated"."""
+    with open(tmp_path / "err", "w") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "edsr", "simulate", "safe", "--json"],
+                                cwd=tmp_path, stdout=subprocess.PIPE, stderr=err, env=_ENV)
+        assert proc.stdout is not None
+        proc.stdout.close()   # the reader exits before the run ends
+        code = proc.wait(timeout=300)
+    text = (tmp_path / "err").read_text()
+    assert code == 2, text
+    _assert_stdout_named_once(text)
+
+
+def test_an_error_with_a_full_stdout_keeps_its_code_and_message(tmp_path: Path) -> None:
+    """The JSON error object cannot be written either: the error's own exit code (2 here) and
+    message on stderr, one line naming stdout, no traceback."""
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "edsr", "simulate", "no-such-scenario",
+                               "--json"], cwd=tmp_path, stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=300, env=_ENV)
+    assert proc.returncode == 2, proc.stderr
+    assert "no-such-scenario" in proc.stderr
+    _assert_stdout_named_once(proc.stderr)
+
+
+def _stdout_writes(source: str, allowed: tuple[str, ...] = ()) -> list[str]:
+    """Every call in ``source`` that may write stdout other than through emit_json:
+    ``click.echo`` without ``err=True``, ``Console`` without ``stderr=True``, ``print``,
+    ``sys.stdout``; the functions named in ``allowed`` are skipped."""
+    import ast
+
+    def keyword_true(call: ast.Call, name: str) -> bool:
+        return any(k.arg == name and isinstance(k.value, ast.Constant) and k.value.value is True
+                   for k in call.keywords)
+
+    found: list[str] = []
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.name in allowed:
+            return
+        if isinstance(node, ast.Call):
+            f = node.func
+            name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+            if (name == "echo" and not keyword_true(node, "err")) \
+                    or (name == "Console" and not keyword_true(node, "stderr")) \
+                    or (isinstance(f, ast.Name) and f.id == "print"):
+                found.append(f"line {node.lineno}: {ast.unparse(node)[:60]}")
+        if isinstance(node, ast.Attribute) and node.attr == "stdout" \
+                and isinstance(node.value, ast.Name) and node.value.id == "sys":
+            found.append(f"line {node.lineno}: sys.stdout")
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(ast.parse(source))
+    return found
+
+
+def test_every_command_writes_stdout_only_through_emit_json() -> None:
+    """What item "a full stdout" relies on: each command's JSON reaches stdout through
+    edsr.cli.emit_json alone, so its handling of a write that fails covers every command."""
+    import inspect
+
+    import click
+
+    from edsr import cli as edsr_cli
+
+    # negative controls: the writes the check must catch
+    assert len(_stdout_writes("import click, sys\nclick.echo('x')\nprint(1)\nsys.stdout.write('')"
+                              "\nConsole()\n")) == 4
+    assert _stdout_writes("click.echo('x', err=True)\nConsole(stderr=True)\n") == []
+    ctx = click.Context(main)
+    for name in COMMANDS:
+        cmd = main.get_command(ctx, name)
+        assert cmd is not None and cmd.callback is not None, name
+        module = sys.modules[cmd.callback.__module__]
+        source = inspect.getsource(module)
+        assert "emit_json(" in source, name
+        allowed = ("emit_json", "_write_stdout", "_abandon_stdout") if module is edsr_cli else ()
+        assert _stdout_writes(source, allowed) == [], (name, module.__name__)

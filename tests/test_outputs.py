@@ -87,26 +87,43 @@ def test_a_path_with_no_file_name_is_bad_input(tmp_path: Path, name: str) -> Non
     assert list(tmp_path.iterdir()) == []
 
 
+#: Placeholders for file names the file system refuses: longer than NAME_MAX, and shorter but
+#: too long once the temporary's ``.XXXXXXXX.tmp`` is added (edsr.outputs.temporary_beside).
+TOO_LONG, TOO_LONG_FOR_THE_TEMPORARY = "<300 bytes>", "<NAME_MAX - 5 bytes>"
+_LONG_NAMED = [(*cmd, name) for cmd in (("simulate", "--mcap"), ("salvage", "any.mcap", "-o"),
+                                        ("replay", "any.mcap", "--rerecord"),
+                                        ("gate", "--junit"))
+               for name in (TOO_LONG, TOO_LONG_FOR_THE_TEMPORARY)]
+
+
 @pytest.mark.parametrize("args", [
     ("simulate", "--mcap", ""), ("simulate", "--mcap", "no-such-dir/x.mcap"),
     ("salvage", "any.mcap", "-o", ""), ("replay", "any.mcap", "--rerecord", ""),
-    ("gate", "--junit", ""), ("simulate", "--mcap", "/dev/null")])
+    ("gate", "--junit", ""), ("simulate", "--mcap", "/dev/null"), *_LONG_NAMED])
 def test_an_output_file_that_cannot_be_written_is_bad_input_before_any_work(
         tmp_path: Path, args: tuple[str, ...]) -> None:
     """``--mcap ""`` (and ``-o ""``, ``--rerecord ""``) ran the whole command, then ended in
     exit 3 (os.replace onto '') and left ./.tmp behind; a missing directory was named with
-    field null. Now each is exit 2, naming its option, before the run."""
+    field null. Now each is exit 2, naming its option, before the run. A name over NAME_MAX
+    was exit 3 (ENAMETOOLONG from ``Path.is_dir``), and one that only its temporary made too
+    long was exit 2 after the work (``gate --junit`` after every run), until 2026-12-25."""
     import json
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "edsr", *args, "--json"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=300)
+    name_max = os.pathconf(tmp_path, "PC_NAME_MAX")
+    value = {TOO_LONG: "a" * 295 + ".mcap",
+             TOO_LONG_FOR_THE_TEMPORARY: "a" * (name_max - 10) + ".mcap"}.get(args[-1], args[-1])
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}  # this
+    # checkout: from tmp_path, ``-m edsr`` found the installed one (until 2026-12-25)
+    proc = subprocess.run([sys.executable, "-m", "edsr", *args[:-1], value, "--json"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 2, proc.stderr
     err = json.loads(proc.stdout)["error"]
     option = args[-2]  # each case ends with the option and its value
     assert err["field"] == option and err["message"].startswith(option), err
     assert "Traceback" not in proc.stderr and list(tmp_path.iterdir()) == []
+    assert "simulating" not in proc.stderr   # the gate's progress line: no run was made
 
 
 def test_an_empty_output_directory_is_bad_input() -> None:

@@ -466,14 +466,15 @@ def proof_conditions(traj: Trajectory, params: AuditParameters) -> tuple[Check, 
         out.append(slack_bound(traj, i, params.delta_bar[i]))
     for i, name in enumerate(CAVS):
         t, eps, rho, gam = _finite_prefix(traj, i)
-        cut = "" if t.size == traj.t.size else f"; checked up to t={t[-1]:.3f}s (then non-finite)"
-        if t.size < 2:  # e.g. diverged in the first step: forward invariance fails instead
+        if t.size < 2:  # e.g. diverged in the first step (or NaN at t0, which raised
+            # IndexError on t[-1] until 2026-12-25): forward invariance fails instead
             out.extend(Check(name=f"{cond_name}_{name}", held=True, first_violation_t=None,
                              source="proof of Theorem 1", vacuous=True,
                              detail=f"vacuous: fewer than two finite grid points ("
                                     f"{traj.termination} at t={traj.t_end:.3f}s)")
                        for cond_name in PER_CAV_CONDITIONS)
             continue
+        cut = "" if t.size == traj.t.size else f"; checked up to t={t[-1]:.3f}s (then non-finite)"
         c_i, alpha_i, rho0 = sc.compensator.c[i], sc.compensator.alpha[i], sc.compensator.rho0[i]
         k, t1 = params.upsilon_radius_mps, params.t1_s
         tail = bool(t[-1] >= t1)
@@ -513,13 +514,30 @@ def proof_conditions(traj: Trajectory, params: AuditParameters) -> tuple[Check, 
 def theorem_of(controller: str) -> str:
     """The theorem a registered controller claims (its ``theorem`` attribute; Theorem 1 for
     any controller that does not declare one, or that is not registered)."""
-    from edsr.controllers import CONTROLLERS
-    from edsr.plugins import load_object
+    from edsr.controllers import declared_theorem
 
-    if controller not in CONTROLLERS:
-        return "theorem1"
-    theorem = getattr(load_object(CONTROLLERS[controller]), "theorem", "theorem1")
+    theorem = declared_theorem(controller)
     return theorem if theorem in THEOREMS else "theorem1"
+
+
+def _resolve_theorem(controller: str, recorded: str | None) -> tuple[str, str | None]:
+    """The theorem to audit against and a note when it was not known: the ``recorded`` one (a
+    run file's ``edsr.run`` ``theorem``, what the controller declared in the process that made
+    the run) if it is one of :data:`THEOREMS`, else :func:`theorem_of` the registry here."""
+    from edsr.controllers import CONTROLLERS
+
+    if recorded in THEOREMS:
+        return str(recorded), None
+    theorem = theorem_of(controller)
+    if recorded is not None:
+        return theorem, (f"the run records theorem {recorded!r}, not one of {THEOREMS}: "
+                         f"audited against {theorem}, the registry's for {controller!r}.")
+    if controller not in CONTROLLERS:
+        return theorem, (f"controller {controller!r} is not registered here and the run "
+                         "does not record the theorem it declares (a run file written before "
+                         f"2026-12-25): audited against {theorem}; register the controller "
+                         "(edsr.controllers.CONTROLLERS) to audit it against its own.")
+    return theorem, None
 
 
 def sampled_horizon_s(traj: Trajectory, params: AuditParameters) -> float:
@@ -673,12 +691,13 @@ def conclusions_prime(traj: Trajectory) -> tuple[Check, ...]:
 
 def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None = None,
                      upsilon_radius_mps: float | None = None,
-                     strict_eq18: bool = False) -> AuditParameters:
-    """The audit's numbers for this run's scenario (see :class:`AuditParameters`)."""
+                     strict_eq18: bool = False, theorem: str | None = None) -> AuditParameters:
+    """The audit's numbers for this run's scenario (see :class:`AuditParameters`) under
+    ``theorem`` (default :func:`theorem_of` the run's controller)."""
     sc = traj.scenario
+    theorem = theorem_of(traj.controller) if theorem is None else theorem
     # Theorem 1 bounds eps = v - v_d, Theorem 1' the compensator's error e_c
-    ub = uub_bound(sc, signal="compensator" if theorem_of(traj.controller) == "theorem1_prime"
-                   else "eps")
+    ub = uub_bound(sc, signal="compensator" if theorem == "theorem1_prime" else "eps")
     att = sc.attack
     with np.errstate(all="ignore"):  # kappa_bar = 1e160 or t_settle = 1e300 overflowed **2
         power = np.array([att.kappa_bar * att.kappa_bar / c - c * ub.t_settle_s
@@ -698,8 +717,8 @@ def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
 
 def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None = None,
                      upsilon_radius_mps: float | None = None,
-                     strict_eq18: bool = False) -> AuditReport:
-    """Audit Theorem 1 along one run.
+                     strict_eq18: bool = False, theorem: str | None = None) -> AuditReport:
+    """Audit Theorem 1 (or the theorem the run's controller declares) along one run.
 
     Parameters
     ----------
@@ -713,6 +732,12 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
     strict_eq18
         Also require eq18 at the pre-reset values of event samples (see
         :func:`edsr.properties.trigger_promise`).
+    theorem
+        The theorem the controller declared where the run was made (a run file's ``edsr.run``
+        ``theorem``, :attr:`edsr.runfile.RunFile.metadata`); preferred to the registry of this
+        process, which may not hold a plug-in controller. Default (and for a value not in
+        :data:`THEOREMS`, with a note): the registry's, :func:`theorem_of`; Theorem 1, with a
+        note, for a controller not registered here.
 
     Returns
     -------
@@ -725,9 +750,9 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         diverged in its first step, is audited: its proof conditions are vacuous and forward
         invariance fails, since a diverged run is never safe.)
     """
+    theorem, unknown = _resolve_theorem(traj.controller, theorem)
     params = audit_parameters(traj, delta_bar=delta_bar, upsilon_radius_mps=upsilon_radius_mps,
-                              strict_eq18=strict_eq18)
-    theorem = theorem_of(traj.controller)
+                              strict_eq18=strict_eq18, theorem=theorem)
     if theorem == "theorem1_prime":
         hyps = hypotheses_prime(traj, params, strict_eq18=strict_eq18)
         proof = proof_conditions_prime(traj, params)
@@ -765,7 +790,7 @@ def audit_trajectory(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
     if t_hyp is not None:
         early = tuple(c.name for c in concl
                       if c.first_violation_t is not None and c.first_violation_t < t_hyp)
-    notes: list[str] = []
+    notes: list[str] = [] if unknown is None else [unknown]
     if theorem == "theorem1_prime":
         notes.append("audited against Theorem 1' (edsr_repaired, docs/REPAIR.md), not the "
                      "paper's Theorem 1: its hypotheses drop eq2 on the applied input and add "

@@ -150,6 +150,10 @@ H_CHOICE = _h("choice |eps| >= sqrt(delta / c3)",
               lambda x, m: m.abs(x["eps"]) - m.sqrt(x["delta"] / _n(m, "c3")))
 H_RHO_NN = _h("rho_hat >= 0 (eq25, rho_hat(0) = 0)", lambda x, m: x["rho_hat"])
 H_T_NN = _h("t >= 0", lambda x, m: x["t"])
+H_ETA_BOX = _h("Assumption 1: eta_bar - |eta| >= 0",
+               lambda x, m: _n(m, "eta_bar") - m.abs(x["eta"]))
+H_K_BOX = _h("Assumption 1: kappa_bar - |k| >= 0",
+             lambda x, m: _n(m, "kappa_bar") - m.abs(x["k"]))
 H_OUTSIDE = _h("outside Upsilon: |eps| > kappa",
                lambda x, m: m.abs(x["eps"]) - _n(m, "kappa"), strict=True)
 H_ASSUMPTION1 = _h("Assumption 1: |gamma| <= eta_bar exp(kappa_bar t)",
@@ -319,7 +323,9 @@ def _claims() -> tuple[Claim, ...]:
                               "exp(kappa_bar^2/c) exp(-c t^2/2), which tends to 0. No relaxation.",
             parameters=params,
             original_variables=(O_T, O_ETA, O_K),
-            original_hypotheses=(H_T_NN,),
+            # eta and k within Assumption 1 are hypotheses, not only the search box: a point
+            # refutation outside them (eta = 1000, or k = 50) refuted this true claim
+            original_hypotheses=(H_T_NN, H_ETA_BOX, H_K_BOX),
             original_target=_h("envelope - exp(-c t^2)|eta| exp(k t) >= 0",
                                lambda x, m: _n(m, "eta_bar") * m.exp(m.num(kb**2 / c_))
                                * m.exp(-_n(m, "c") * x["t"] ** 2 / 2)

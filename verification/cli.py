@@ -161,7 +161,8 @@ def audit(run_file: str, as_json: bool, delta_bar: float | None, strict_eq18: bo
 
     run = load_run(run_file, allow_partial=partial)
     report = audit_trajectory(run.trajectory, strict_eq18=strict_eq18,
-                              delta_bar=None if delta_bar is None else (delta_bar, delta_bar))
+                              delta_bar=None if delta_bar is None else (delta_bar, delta_bar),
+                              theorem=run.metadata.get("theorem"))
     if as_json:
         out = report.to_json()
         out["run"]["path"] = run.path

@@ -91,6 +91,17 @@ CONTROLLERS: dict[str, str] = {
 }
 
 
+def declared_theorem(name: str) -> str | None:
+    """The theorem the registered controller ``name`` declares (its class's ``theorem``
+    attribute, e.g. ``"theorem1_prime"``), or None when it is not registered or declares none.
+    Run files record it (``edsr.run`` key ``theorem``), so ``edsr audit`` checks a plug-in's
+    run against the theorem of the process that made it."""
+    if name not in CONTROLLERS:
+        return None
+    theorem = getattr(load_object(CONTROLLERS[name]), "theorem", None)
+    return theorem if isinstance(theorem, str) else None
+
+
 def make_controller(name: str, scenario: Scenario) -> Controller:
     """Instantiate the registered controller ``name`` for a scenario."""
     if name not in CONTROLLERS:

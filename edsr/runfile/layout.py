@@ -130,8 +130,12 @@ def metadata_checksum(run: Mapping[str, str], extra: Mapping[str, str] | None) -
 
 
 def run_metadata(scenario: Scenario, controller: str, seed: int,
-                 extra: Mapping[str, str] | None) -> dict[str, str]:
-    """The ``edsr.run`` record: everything :func:`edsr.simulator.simulate` needs to re-run."""
+                 extra: Mapping[str, str] | None, *, display_dt_s: float,
+                 scene_dt_s: float, theorem: str | None = None) -> dict[str, str]:
+    """The ``edsr.run`` record: everything :func:`edsr.simulator.simulate` needs to re-run,
+    the display spacings the derived channels were written at (replay re-renders them) and,
+    when the controller declares one, the theorem it claims (``theorem``; absent from files
+    written before 2026-12-25 and for a controller that declares none)."""
     run = {
         "format": FORMAT,
         "scenario": json.dumps(scenario.to_dict()),
@@ -143,9 +147,37 @@ def run_metadata(scenario: Scenario, controller: str, seed: int,
         "mcap_version": importlib_metadata.version("mcap"),
         "numpy_version": np.__version__,
         "python_version": platform.python_version(),
+        "display_dt_s": repr(float(display_dt_s)),
+        "scene_dt_s": repr(float(scene_dt_s)),
     }
+    if theorem is not None:
+        run["theorem"] = theorem
     run[CHECKSUM_KEY] = metadata_checksum(run, extra)
     return run
+
+
+#: The display spacings a :class:`~edsr.runfile.McapRecorder` writes at unless told otherwise
+#: (s of simulated time), and those of a file whose ``edsr.run`` does not record them (every
+#: file written before 2026-12-25).
+DISPLAY_DT_S = 0.01
+SCENE_DT_S = 0.02
+
+
+def display_spacings(run: Mapping[str, str]) -> tuple[float, float]:
+    """``(display_dt_s, scene_dt_s)`` a run file's derived channels were written at, from its
+    ``edsr.run`` record (the defaults when it predates the keys); ValueError names a key
+    that is not a finite number > 0."""
+    out = []
+    for key, default in (("display_dt_s", DISPLAY_DT_S), ("scene_dt_s", SCENE_DT_S)):
+        text = run.get(key)
+        try:
+            value = default if text is None else float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"edsr.run {key} must be a finite number > 0, got {text!r}")
+        out.append(value)
+    return out[0], out[1]
 
 
 def barrier_field(name: str) -> str:

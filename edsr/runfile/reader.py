@@ -4,7 +4,8 @@
 the ``mcap`` package) and checks everything a CRC or the format lets it check: each chunk's
 CRC (required non-zero in edsr-run/2), each attachment's CRC, the data-section CRC in DataEnd
 and the summary CRC in the Footer, the trailing magic. It stops quietly at the first damage and
-reports it; :func:`load_run` then refuses the file (RunFileError, exit 2) and
+reports it, telling a file whose bytes run out (cut, or unfinished) from one with a record that
+fails its checks; :func:`load_run` then refuses the file (RunFileError, exit 2) and
 :func:`edsr.runfile.salvage` keeps what came before. Above the MCAP layer, :func:`verify`
 checks the ``edsr.run`` metadata's checksum and that the ``scenario.toml`` attachment is the
 metadata's scenario.
@@ -113,6 +114,10 @@ class Scan:
     data_crc: str = "unchecked"    # "ok", "absent" (written as 0) or "unchecked" (no DataEnd)
     summary_crc: str = "unchecked"  # the footer's: "ok", "absent" (0) or "unchecked" (no footer)
     error: str | None = None       # why reading stopped early (damage), None if it did not
+    #: reading stopped because the bytes ran out (a record cut, no footer yet): a truncated or
+    #: unfinished file. False when it stopped at a whole record that fails its checks (a CRC,
+    #: zstd, the format), or the file still ends in a footer: it was altered or damaged
+    cut: bool = False
     good_bytes: int = 0            # end of the last complete record
 
     def last_good(self) -> str:
@@ -120,6 +125,18 @@ class Scan:
             return "no complete message"
         t = max(m.log_time for m in self.messages) / NS
         return f"last good timestamp t={t!r} s"
+
+
+class _Cut(EOFError):
+    """The bytes end inside a record, or before the footer or the trailing magic."""
+
+
+def _ends_in_footer(data: bytes) -> bool:
+    """The last bytes are a Footer record (opcode, length 20) and the trailing magic: the file
+    is full length, whatever stopped the reading before."""
+    at = len(data) - len(MAGIC) - 29
+    return (at >= len(MAGIC) and data.endswith(MAGIC) and data[at] == Opcode.FOOTER
+            and struct.unpack_from("<Q", data, at + 1)[0] == 20)
 
 
 def _body(data: bytes, start: int, end: int) -> ReadDataStream:
@@ -140,25 +157,32 @@ def scan(data: bytes) -> Scan:
     try:
         while True:
             if pos + 9 > size:
-                raise EOFError(f"record header cut at byte {pos}" if pos < size
-                               else f"file ends at byte {pos} without a footer")
+                raise _Cut(f"record header cut at byte {pos}" if pos < size
+                           else f"file ends at byte {pos} without a footer")
             opcode = data[pos]
             (length,) = struct.unpack_from("<Q", data, pos + 1)
             start, end = pos + 9, pos + 9 + length
             if end > size:
-                raise EOFError(f"record at byte {pos} (opcode {opcode:#x}, {length} bytes) "
-                               f"is cut at byte {size}")
+                raise _Cut(f"record at byte {pos} (opcode {opcode:#x}, {length} bytes) "
+                           f"is cut at byte {size}")
             _record(out, data, opcode, pos, start, end)
             pos = end
             out.good_bytes = pos
             if out.footer:
                 if data[pos:] != MAGIC:
                     out.footer = False
+                    if MAGIC.startswith(data[pos:]):
+                        raise _Cut("the trailing magic is cut short")
                     raise ValueError("footer is not followed by exactly the trailing magic")
                 break
     except Exception as exc:
-        out.error = f"{type(exc).__name__}: {exc}"[:300]
+        name = "EOFError" if isinstance(exc, _Cut) else type(exc).__name__
+        out.error = f"{name}: {exc}"[:300]
         out.footer = False
+        # a flipped length can also run a record past the end: a file that still ends in its
+        # footer was not cut (until 2026-12-25 only an error naming a CRC counted as damage,
+        # and a chunk zstd rejects was "truncated or unfinished")
+        out.cut = isinstance(exc, _Cut) and not _ends_in_footer(data)
     return out
 
 
@@ -218,6 +242,8 @@ def _record(out: Scan, data: bytes, opcode: int, pos: int, start: int, end: int)
 def read_bytes(path: str | os.PathLike[str]) -> bytes:
     """The bytes of a run file (RunFileError when missing, unreadable or not MCAP)."""
     p = os.fspath(path)
+    if not p:  # open("") says "does not exist", which reads as a file that went missing
+        raise RunFileError("run file '' has no file name; give the path of an .mcap file")
     try:
         with open(p, "rb") as f:
             # the magic first: /dev/zero or a huge file that is not MCAP is never read whole
@@ -343,14 +369,15 @@ def load_run(path: str | os.PathLike[str], *, allow_partial: bool = False) -> Ru
     ------
     RunFileError
         The file is missing, not MCAP, truncated (the message names the last good
-        timestamp), fails a CRC or its metadata checksum, its attachment is not its scenario,
-        or it is not an edsr run file.
+        timestamp), holds a record that fails a CRC or does not decode (altered or damaged),
+        fails its metadata checksum, its attachment is not its scenario, or it is not an
+        edsr run file.
     """
     p = os.fspath(path)
     data = read_bytes(p)
     sc = scan(data)
     if not sc.footer:
-        if sc.error and ("CRC" in sc.error or "crc" in sc.error):
+        if not sc.cut:
             raise _altered(p, f"{sc.error} ({sc.last_good()})")
         raise RunFileError(
             f"{p!r} is truncated or unfinished ({sc.last_good()}; {sc.error or 'no footer'}). "

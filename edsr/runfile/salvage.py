@@ -38,6 +38,12 @@ class SalvageReport:
     written: bool = True       # False: no sample record survived, so no file was written
 
 
+#: :attr:`SalvageReport.error` of an empty source: McapRecorder creates its ``.tmp`` when it is
+#: constructed and writes the first chunk after two samples, so a recording killed in between
+#: leaves 0 bytes.
+EMPTY = "empty: the recording was killed before its first chunk"
+
+
 def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> SalvageReport:
     """Copy every complete record of a (possibly truncated) run file into a valid, indexed one.
 
@@ -58,12 +64,20 @@ def salvage(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Salvage
     ------
     RunFileError
         ``src`` is missing or not an MCAP file, its metadata does not check out (altered),
-        or ``dst`` cannot be written.
+        or ``dst`` cannot be written. An empty ``src`` is no error: the report says
+        :data:`EMPTY` and ``written`` False.
     """
     s, d = os.fspath(src), os.fspath(dst)
     if os.path.abspath(s) == os.path.abspath(d):
         raise RunFileError(f"salvage output {d!r} is the input; write to another file (-o)",
                            field="-o")
+    if os.path.isfile(s) and os.path.getsize(s) == 0:
+        # nothing survived, as for a file cut before its first record (until 2026-12-25 this
+        # was "not an MCAP file (bad magic bytes)", exit 2)
+        return SalvageReport(
+            source=s, output=d, source_complete=False, messages=0, messages_by_topic={},
+            chunks=0, last_good_t=None, recovered_bytes=0, source_bytes=0, has_outcome=False,
+            error=EMPTY, written=False)
     data = read_bytes(s)
     sc = scan(data)
     if any(m.name == RUN_METADATA for m in sc.metadata):

@@ -26,6 +26,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from ..barriers import barrier_names
+from ..controllers.base import declared_theorem
 from ..errors import OutputPathError, RunFileError
 from ..outputs import temporary_beside
 from ..trajectory import GRID_SIGNALS, SAMPLE_LABELS, SAMPLE_SIGNALS, Trajectory, signal_width
@@ -34,11 +35,13 @@ from . import foxglove as fox
 from .layout import (
     ATTACHMENT,
     CAVS,
+    DISPLAY_DT_S,
     EXTRA_METADATA,
     GRID_WIDTH,
     PROFILE,
     RUN_METADATA,
     SAMPLE_WIDTH,
+    SCENE_DT_S,
     VEHICLES,
     b64,
     barrier_field,
@@ -144,7 +147,7 @@ class McapRecorder:
 
     def __init__(self, path: str | os.PathLike[str], *,
                  extra_metadata: Mapping[str, Any] | None = None,
-                 display_dt_s: float = 0.01, scene_dt_s: float = 0.02,
+                 display_dt_s: float = DISPLAY_DT_S, scene_dt_s: float = SCENE_DT_S,
                  flush_every_s: float = 0.25) -> None:
         self.path = os.fspath(path)
         self.extra_metadata = dict(extra_metadata or {})
@@ -269,7 +272,11 @@ class McapRecorder:
         out = _Out(self._stream, traj, self.display_dt_s, self.scene_dt_s)
         extra = {str(k): json.dumps(v) for k, v in self.extra_metadata.items()}
         out.w.add_metadata(RUN_METADATA, run_metadata(sc, traj.controller, traj.seed,
-                                                      extra or None))
+                                                      extra or None,
+                                                      display_dt_s=self.display_dt_s,
+                                                      scene_dt_s=self.scene_dt_s,
+                                                      # the registry of the writing process
+                                                      theorem=declared_theorem(traj.controller)))
         if extra:
             out.w.add_metadata(EXTRA_METADATA, extra)
         out.w.add_attachment(create_time=0, log_time=0, name=ATTACHMENT,

@@ -68,6 +68,52 @@ def test_missing_or_broken_baselines_exit_2_and_say_update(tmp_path: Path,
     assert res.exit_code == 2 and "--update" in res.stderr
 
 
+def test_a_baselines_file_of_another_format_is_exit_2_naming_it(tmp_path: Path) -> None:
+    """A file of another format with no cases was read as empty baselines (every case "no
+    baseline", exit 1) when the format went unchecked."""
+    base = tmp_path / "baselines.json"
+    base.write_text('{"format": "edsr-gate-baselines/2", "cases": {}}')
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text(f'[gate]\nroot = "{ROOT}"\nbaselines = "{base}"\n' + GOOD_CASE)
+    code, out = run_json("--config", str(cfg))
+    assert code == 2, out
+    assert "'edsr-gate-baselines/2'" in out["error"]["message"]
+    assert "'edsr-gate-baselines/1'" in out["error"]["message"]
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ('root = "\\u0000"', "gate.root"), ('root = "loop"', "gate.root"),
+    ('baselines = "\\u0000.json"', "gate.baselines")])
+def test_a_gate_path_that_is_no_path_is_exit_2_naming_it(tmp_path: Path, line: str,
+                                                         field: str) -> None:
+    """``root = "\\u0000"`` was an internal error (ValueError: embedded null byte), exit 3, as
+    a root that is a symlink loop (RuntimeError) and, with ``--update``, such a baselines
+    path."""
+    (tmp_path / "loop").symlink_to("loop")
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text(f"[gate]\n{line}\n" + GOOD_CASE)
+    code, out = run_json("--config", str(cfg), "--update")
+    assert code == 2, out
+    key = field.split(".")[1]
+    assert out["error"]["field"] == field and f"{key}=" in out["error"]["message"]
+
+
+def test_a_corpus_directory_listed_twice_is_replayed_once(tmp_path: Path) -> None:
+    """``dirs = ["ci/corpus", "ci/corpus/", "./ci/corpus"]`` replayed each file three times,
+    under one testcase name each time (a probe by helper 54): the resolved directories are
+    deduplicated, the first spelling kept."""
+    d = tmp_path / "ci" / "corpus"
+    d.mkdir(parents=True)
+    (d / "a.mcap").write_bytes(b"")
+    (tmp_path / "alias").symlink_to(d)
+    cfg = tmp_path / "gate.toml"
+    cfg.write_text('[gate]\nroot = "."\n[corpus]\ndirs = ["ci/corpus", "ci/corpus/", '
+                   f'"./ci/corpus", "{d}", "alias"]\n' + GOOD_CASE)
+    loaded = load_config(cfg)
+    assert [p.resolve() for p in loaded.corpus_dirs] == [d.resolve()]
+    assert [p.resolve() for p in loaded.corpus_files()] == [(d / "a.mcap").resolve()]
+
+
 def test_update_into_a_baselines_path_that_cannot_be_written_is_exit_2(tmp_path: Path) -> None:
     """The baselines' directory below a regular file: exit 2 naming gate.baselines, before the
     runs (it was an internal error, exit 3, after them)."""
@@ -111,6 +157,18 @@ def test_gate_workers_above_four_per_cpu_are_refused(tmp_path: Path,
     (lambda r: r.update(eps_range={"A": [0.0], "B": [0.0, 1.0]}), "eps_range"),
     (lambda r: r.update(t_complete="soon"), "t_complete"),
     (lambda r: r.update(properties={}), "lacks the properties"),
+    # records the gate never writes (a probe by helper 54): a violated property stored as
+    # vacuous turned "now only vacuously judged" (a fail) into "improved"
+    (lambda r: r["properties"]["speed_error_uub"].update(held=False, margin="inf"),
+     "speed_error_uub violated with margin inf"),
+    (lambda r: r["properties"]["speed_error_uub"].update(held=True, margin="nan"),
+     "speed_error_uub held with margin nan"),
+    (lambda r: r["properties"]["speed_error_uub"].update(held=True, margin=-0.5),
+     "speed_error_uub held with margin -0.5"),
+    (lambda r: r.update(t_complete="nan"), "t_complete=nan"),
+    (lambda r: r.update(termination="bogus"), "termination='bogus'"),
+    (lambda r: r.update(t_end="x"), "t_end='x', not a number"),
+    (lambda r: r.update(qp_failures=1.5), "qp_failures=1.5, not an integer"),
 ])
 def test_a_malformed_baseline_record_is_exit_2_before_any_run(tmp_path: Path, change,  # type: ignore[no-untyped-def]
                                                               needle: str) -> None:
@@ -133,7 +191,10 @@ def test_a_malformed_baseline_record_is_exit_2_before_any_run(tmp_path: Path, ch
 @pytest.mark.parametrize(("line", "field"), [
     ('seeds = "0"', "case.c.seeds"), ('controller = "nope"', "case.c.controller"),
     ("overrides = [1]", "case.c.overrides"), ('overrides = ["attack.kappa=x"]', "case.c.overrides"),
-    ("extra = 1", "case.c.extra"), ('scenario = ""', "case.c.scenario")])
+    ("extra = 1", "case.c.extra"), ('scenario = ""', "case.c.scenario"),
+    # a scenario file that does not load was named case.c.overrides (a probe by helper 54)
+    ('scenario = "nope.toml"', "case.c.scenario"),
+    ('scenario = "no_such_scenario"', "case.c.scenario")])
 def test_a_case_field_error_names_the_case_and_the_field(tmp_path: Path, line: str,
                                                          field: str) -> None:
     """The JSON error's field was bare ("seeds", "extra") for some keys and

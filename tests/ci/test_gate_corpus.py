@@ -10,6 +10,7 @@ from _gate_support import (
     COMMITTED_BASELINES,
     FlippedCompensator,
     NoEllipseRows,
+    WeakCompensator,
     import_path,
     run_json,
     write_config,
@@ -120,3 +121,43 @@ def test_a_prefix_in_the_corpus_fails(tmp_path, corpus) -> None:
     stopped = dataclasses.replace(simulate(SCENARIO, "edsr", seed=0), termination="stopped")
     chk = replay_check(_record(corpus / "stopped.mcap", stopped), TOL)
     assert chk.status == "fail" and "a stopped run" in chk.detail
+
+
+def test_update_judges_the_corpus_strictly(tmp_path, corpus) -> None:
+    """With ``strict = true`` a corpus file that no longer reproduces failed the plain gate but
+    passed ``--update`` (strict mode was skipped for every check once baselines were written);
+    the corpus is replayed and judged under --update as without it (a probe by helper 54). A
+    file recorded with a 1 % weak compensator on ``safe``: as safe as recorded, ``changed``."""
+    sc = load_scenario("safe")
+    _record(corpus / "weak.mcap", simulate(sc, WeakCompensator(sc), seed=0))
+    cfg = write_config(tmp_path / "gate.toml",
+                       [{"name": "safe-edsr", "scenario": "safe", "controller": "edsr",
+                         "seeds": [0]}], baselines=tmp_path / "baselines.json", corpus=[corpus])
+    cfg.write_text(cfg.read_text().replace("[gate]\n", "[gate]\nstrict = true\n"))
+    code, rep = run_json("--config", str(cfg), "--update")
+    assert code == 1 and rep["verdict"] == "fail" and rep["updated"] is True
+    (chk,) = [c for c in rep["checks"] if c["kind"] == "corpus"]
+    assert chk["status"] == "fail" and chk["detail"].startswith("strict: changed, not reproduced")
+    # the pinned runs' rows are the baselines just written: nothing for strict mode to fail
+    assert {c["status"] for c in rep["checks"] if c["kind"] == "case"} == {"pass"}
+    code, rep = run_json("--config", str(cfg))   # the plain gate judges the file the same way
+    assert code == 1 and [c["status"] for c in rep["checks"] if c["kind"] == "corpus"] == ["fail"]
+    code, rep = run_json("--config", str(cfg), "--update", "--no-strict")
+    assert code == 0 and [c["status"] for c in rep["checks"]
+                          if c["kind"] == "corpus"] == ["changed"]
+
+
+def test_a_corpus_margin_drop_is_judged_at_the_tolerance(corpus) -> None:
+    """A file whose re-run is less safe by ``d`` fails at a tolerance of ``d / 2`` and is only
+    ``changed`` at ``2 d``: the tolerance is the one configured, not a multiple of it."""
+    # recorded with a compensator 1 % weak, replayed with edsr: 7e-6 less safe (seed 1)
+    _record(corpus / "cx.mcap", simulate(SCENARIO, WeakCompensator(SCENARIO), seed=1))
+    first = replay_check(corpus / "cx.mcap", TOL)
+    drop = first.old - first.new
+    assert drop > 0, first.detail
+    tight = replay_check(corpus / "cx.mcap", Tolerances(safety_robustness_abs=drop / 2,
+                                                        safety_robustness_rel=0.0))
+    loose = replay_check(corpus / "cx.mcap", Tolerances(safety_robustness_abs=2 * drop,
+                                                        safety_robustness_rel=0.0))
+    assert tight.status == "fail" and "worse than recorded" in tight.detail
+    assert loose.status == "changed", loose.detail

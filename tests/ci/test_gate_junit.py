@@ -111,6 +111,85 @@ def test_moved_checks_pass_with_their_values_in_system_out() -> None:
     assert cases["c[seed=0].safe"].is_passed and cases["corpus/x.mcap"].is_passed
     fail = _failures(xml)["c[seed=1].qp_infeasible"]
     assert fail.message == "c qp_infeasible: old=0 new=3: 3 infeasible QPs <&> 'quoted'"
+    assert "detail: 3 infeasible QPs <&> 'quoted'" in fail.text.splitlines()
+
+
+def test_each_suite_counts_its_own_testcases_and_failures() -> None:
+    """Two suites (a case, the corpus): each suite's tests and failures are its own, the root's
+    the sums, and each testcase's classname is edsr.gate.<suite>."""
+    import xml.etree.ElementTree as ET
+
+    checks = (
+        Check(name="a[seed=0].safe", status="fail", case="a", seed=0, metric="safe"),
+        Check(name="a[seed=0].completed", status="pass", case="a", seed=0, metric="completed"),
+        Check(name="a[seed=0].reproduces", status="changed", case="a", seed=0,
+              metric="reproduces"),
+        Check(name="corpus/x.mcap", status="pass", kind="corpus", metric="replay"),
+        Check(name="corpus/y.mcap", status="fail", kind="corpus", metric="replay"),
+        Check(name="corpus/z.mcap", status="fail", kind="corpus", metric="replay"),
+        Check(name="corpus/w.mcap", status="improved", kind="corpus", metric="replay"),
+    )
+    root = ET.fromstring(to_xml(GateReport(checks=checks, wall_s=0.1, config="g.toml",
+                                           baselines="b.json")))
+    suites = {s.get("name"): s for s in root.iter("testsuite")}
+    assert list(suites) == ["a", "corpus"]
+    for name, suite in suites.items():
+        cases = suite.findall("testcase")
+        assert int(suite.get("tests")) == len(cases) == (3 if name == "a" else 4)
+        assert int(suite.get("failures")) == sum(
+            1 for c in cases if c.find("failure") is not None) == (1 if name == "a" else 2)
+        assert {c.get("classname") for c in cases} == {f"edsr.gate.{name}"}
+    assert (root.get("tests"), root.get("failures")) == ("7", "3")
+
+
+def test_strict_failures_are_junit_failures(tmp_path: Path, monkeypatch) -> None:
+    """With --strict a run that moved (a 1 % weak compensator on ``safe``) fails; its
+    ``reproduces`` testcase carries the <failure>, and the root's count is the JSON's."""
+    from _gate_support import WeakCompensator, import_path
+
+    from edsr.controllers import CONTROLLERS
+
+    monkeypatch.setitem(CONTROLLERS, "edsr", import_path(WeakCompensator))
+    cfg = write_config(tmp_path / "gate.toml", [
+        {"name": "safe-edsr", "scenario": "safe", "controller": "edsr", "seeds": [0]}],
+        baselines=COMMITTED_BASELINES)
+    out = tmp_path / "gate.xml"
+    res = run("--config", str(cfg), "--json", "--strict", "--junit", str(out))
+    assert res.exit_code == 1, res.output
+    report = json.loads(res.stdout)
+    xml = JUnitXml.fromfile(str(out))
+    fails = _failures(xml)
+    assert "safe-edsr[seed=0].reproduces" in fails
+    assert fails["safe-edsr[seed=0].reproduces"].message.count("strict: changed") == 1
+    assert xml.failures == report["failed"] == len(fails) >= 1
+
+
+def test_a_write_that_fails_midway_leaves_the_old_file(tmp_path: Path, monkeypatch) -> None:
+    """The JUnit file is written to a temporary name and renamed: a write that fails half way
+    (a full disk) keeps the previous file whole, and is exit-2 material (JunitWriteError)."""
+    import errno
+
+    import pytest
+
+    from ci.junit import JunitWriteError, write_junit
+
+    out = tmp_path / "gate.xml"
+    out.write_bytes(b"<old/>")
+    real = Path.write_bytes
+
+    def half_then_full(self: Path, data: bytes) -> int:
+        real(self, data[: len(data) // 2])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", half_then_full)
+    rep = GateReport(checks=(Check(name="c[seed=0].safe", status="pass", case="c", seed=0,
+                                   metric="safe"),), wall_s=0.1, config="g.toml",
+                     baselines="b.json")
+    with pytest.raises(JunitWriteError, match="No space left"):
+        write_junit(rep, out)
+    monkeypatch.undo()
+    assert out.read_bytes() == b"<old/>"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gate.xml"]
 
 
 def test_summary_counts_each_status_per_case_then_the_corpus() -> None:

@@ -262,3 +262,132 @@ def test_reproduction_forgives_the_last_bit_of_a_cancellation_only() -> None:
     assert _differences(old, dict(old, z=REPRODUCE_ABS)) == []
     assert _differences(old, dict(old, b=1e-3 + 1e-9)) == ["b: 0.001 -> 0.001000001"]
     assert _differences(old, dict(old, z=1e-10)) == ["z: 0 -> 1e-10"]
+
+
+# ---------------------------------------------------------------- known answers, no simulation
+# (each catches a plant that no test caught: a probe by helper 54)
+
+
+def _record(robustness: float = 1.0, **props: tuple[bool, float]) -> dict:
+    """A whole :func:`ci.baselines.outcome` record: every property of PROPERTIES holds with
+    margin 0.5 but those given as ``name=(held, margin)``."""
+    from edsr.properties import PROPERTIES
+
+    margins = {name: props.get(name, (True, 0.5)) for name in PROPERTIES}
+    return {"termination": "completed", "completed": True, "t_complete": 1.0, "t_end": 1.0,
+            "steps": 100, "qp_solves": 10, "qp_infeasible": 0, "qp_failures": 0,
+            "min_barrier": robustness, "min_barrier_by_pair": {"A-B": robustness},
+            "min_barrier_other": {"v_max_A": 2.0}, "eps_range": {"A": [0.0, 1.0]},
+            "safety_robustness": robustness,
+            "properties": {name: {"held": h, "margin": m, "detail": "d"}
+                           for name, (h, m) in margins.items()}}
+
+
+def _rows(old: dict, new: dict, tol=None) -> dict:  # type: ignore[no-untyped-def]
+    """The rows of ``new`` against ``old`` stored as the baseline (no detail texts)."""
+    from ci.baselines import stored
+    from ci.config import Tolerances
+    from ci.gate import compare_outcome
+
+    return {c.metric: c for c in compare_outcome("c", 0, stored(old), new, tol or Tolerances())}
+
+
+@pytest.mark.parametrize("factor", [2.0, 0.5])
+def test_a_pinned_margin_drop_is_judged_at_the_tolerance(factor: float) -> None:
+    from ci.config import Tolerances
+
+    tol = Tolerances()
+    drop = factor * tol.safety_robustness_abs
+    row = _rows(_record(1.0), _record(1.0 - drop))["safety_robustness"]
+    assert row.status == ("fail" if factor > 1 else "pass"), row.detail
+    row = _rows(_record(1.0), _record(1.0 + drop))["safety_robustness"]
+    assert row.status == ("improved" if factor > 1 else "pass"), row.detail
+
+
+def _property_names() -> list[str]:
+    from edsr.properties import PROPERTIES
+
+    return list(PROPERTIES)
+
+
+@pytest.mark.parametrize("name", _property_names())
+def test_every_property_gets_a_row_and_held_to_violated_fails(name: str) -> None:
+    rows = _rows(_record(), _record(**{name: (False, -0.25)}))
+    assert {f"property:{n}" for n in _property_names()} <= set(rows)
+    assert rows[f"property:{name}"].status == "fail"
+    assert "held, now violated" in rows[f"property:{name}"].detail
+    assert [m for m, c in rows.items() if c.status == "fail"] == [f"property:{name}"]
+
+
+def test_a_relative_move_of_1e_8_is_reported_by_the_reproduce_check() -> None:
+    """REPRODUCE_REL forgives a last-bit difference (1e-9), not a move of 1e-8."""
+    old = _record(1.0)
+    moved = dict(_record(1.0), t_end=1.0 + 1e-8)
+    row = _rows(old, moved)["reproduces"]
+    assert row.status == "changed" and row.new == 1 and "t_end" in row.detail, row.detail
+    assert _rows(old, dict(_record(1.0), t_end=1.0 + 1e-10))["reproduces"].status == "pass"
+
+
+def test_a_minus_inf_baseline_gets_the_absolute_tolerance_and_a_finite_run_improves() -> None:
+    """A diverged baseline (-inf) scaled the relative tolerance by inf: any run was "within
+    tolerance" of it."""
+    from ci.config import Tolerances
+
+    tol = Tolerances()
+    assert tol.allowed(-math.inf) == tol.safety_robustness_abs
+    assert tol.allowed(-2e6) == tol.safety_robustness_rel * 2e6   # the relative one, scaled
+    row = _rows(_record(-math.inf), _record(-0.5))["safety_robustness"]
+    assert row.status == "improved", row.detail
+
+
+def test_a_changed_definition_fails_as_such() -> None:
+    """The stored spec is the scenario, controller and overrides: each one edited fails
+    ``<case>.definition``; the unedited spec does not."""
+    from ci.config import Case, Tolerances
+    from ci.gate import RunFailure, compare_case
+    from edsr.scenario import load_scenario
+
+    case = Case(name="c", scenario="safe", controller="edsr", seeds=(0,),
+                overrides=("sim.t_final_s=1.0",),
+                resolved=load_scenario("safe", ["sim.t_final_s=1.0"]))
+    results = {0: RunFailure(message="not run")}
+    spec = case.spec()
+
+    def definition(stored_spec: dict) -> list[str]:
+        checks = compare_case(case, {"spec": stored_spec, "seeds": {}}, results, Tolerances())
+        return [c.status for c in checks if c.metric == "definition"]
+
+    assert definition(spec) == []
+    assert definition(dict(spec, overrides=[])) == ["fail"]
+    assert definition(dict(spec, overrides=["sim.t_final_s=2.0"])) == ["fail"]
+    assert definition(dict(spec, scenario="unsafe")) == ["fail"]
+    assert definition(dict(spec, controller="baseline")) == ["fail"]
+
+
+def test_the_json_counts_add_up_to_the_checks() -> None:
+    from ci.gate import Check, GateReport
+
+    checks = tuple(Check(name=f"c[seed=0].m{i}", status=s, case="c", seed=0, metric=f"m{i}")
+                   for i, s in enumerate(["pass", "pass", "improved", "changed", "fail",
+                                          "improved"]))
+    d = GateReport(checks=checks, wall_s=0.1, config="g.toml", baselines="b.json").to_dict()
+    assert (d["passed"], d["improved"], d["changed"], d["failed"]) == (2, 2, 1, 1)
+    assert d["passed"] + d["failed"] + d["improved"] + d["changed"] == len(d["checks"])
+
+
+def test_strict_fails_an_improvement(tmp_path) -> None:
+    """A baseline less safe than the tree: ``improved`` (exit 0), and with ``--strict`` a
+    failure (exit 1) whose detail says so."""
+    import json
+
+    data = json.loads(COMMITTED_BASELINES.read_text())
+    data["cases"]["safe-edsr"]["seeds"]["0"]["safety_robustness"] -= 1.0
+    base = tmp_path / "baselines.json"
+    base.write_text(json.dumps(data))
+    cfg = write_config(tmp_path / "gate.toml", CASES[:1], baselines=base)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 0 and "safe-edsr[seed=0].safety_robustness" in by_status(rep, "improved")
+    code, rep = run_json("--config", str(cfg), "--strict")
+    assert code == 1
+    row = by_status(rep, "fail")["safe-edsr[seed=0].safety_robustness"]
+    assert row["detail"].startswith("strict: improved, not reproduced: ")

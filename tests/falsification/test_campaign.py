@@ -10,6 +10,7 @@ from _falsification_support import OPTIMIZER_NAMES
 
 from falsification.campaign import run_campaign
 from falsification.errors import InvalidCampaign
+from falsification.executors import Outcome
 from falsification.ledger import Ledger
 from falsification.sinks import JsonSink
 
@@ -96,3 +97,20 @@ def test_bad_objective_spec_is_named(make_campaign) -> None:
                         ("uub(bound=5,t_settle=-5)", "t_settle \\(s\\) >= 0")]:
         with pytest.raises(InvalidCampaign, match=field):
             run_campaign(make_campaign(spec, budget=5))
+
+
+def test_ledger_gives_back_the_parts_it_recorded(tmp_path: Path) -> None:
+    ledger = Ledger(tmp_path / "ledger.sqlite")
+    outcomes = {0: Outcome(robustness=-0.25, parts=(0.5, -0.25, float("inf"))),
+                1: Outcome(robustness=1.0, parts=(1.0, 2.0)),
+                2: Outcome(robustness=float("nan"), status="error", error="boom")}
+    for sim, out in outcomes.items():
+        ledger.record(0, sim, f"[{sim}]", out)
+    back = ledger.sims(0)
+    assert {s: p for s, (p, _) in back.items()} == {s: f"[{s}]" for s in outcomes}
+    for sim, out in outcomes.items():
+        got = back[sim][1]
+        assert got.parts == out.parts and got.status == out.status and got.error == out.error
+        assert got.robustness == out.robustness or (got.robustness != got.robustness
+                                                    and out.robustness != out.robustness)
+    ledger.close()

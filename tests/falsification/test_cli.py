@@ -145,22 +145,95 @@ def test_another_programs_database_is_not_taken_for_a_ledger(tmp_path: Path) -> 
     assert tables == [("foo",)]
 
 
-@pytest.mark.parametrize(("table", "column"), [("meta", "value"), ("sims", "error")])
+@pytest.mark.parametrize(("update", "value"), [
+    ("UPDATE meta SET value = ?", "{not json"),
+    ("UPDATE sims SET error = ?", "parts:[1,"),
+    ("UPDATE sims SET robustness = ? WHERE sim = 3", "abc"),
+    ("UPDATE meta SET value = ? WHERE key = 'config'", "[1,2]"),
+    ("UPDATE meta SET value = ? WHERE key = 'args'", "[1,2]"),
+    ("UPDATE sims SET status = ? WHERE sim = 2", 7)])
 def test_a_ledger_record_that_is_not_json_is_exit_2_naming_out(box_file: Path, tmp_path: Path,
-                                                               table: str, column: str) -> None:
-    """A hand-edited record (meta.args '{not json', a sims error 'parts:[1,') was exit 3."""
+                                                               update: str, value: object) -> None:
+    """A hand-edited record (meta.args '{not json', a sims error 'parts:[1,') was exit 3; so
+    were a robustness that is not a number and a config that is JSON but not an object
+    ("internal error: TypeError")."""
     import sqlite3
 
     args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5")
     assert _run(args).exit_code == 0
     db = sqlite3.connect(tmp_path / "r" / "ledger.sqlite")
-    db.execute(f"UPDATE {table} SET {column} = ?", ("{not json" if table == "meta" else
-                                                     "parts:[1,",))
+    db.execute(update, (value,))
     db.commit()
     db.close()
     res = _run([*args, "--resume"])
     assert res.exit_code == 2, res.stderr
-    assert json.loads(res.stdout)["error"]["field"] == "--out", res.stdout
+    error = json.loads(res.stdout)["error"]
+    assert error["field"] == "--out" and "not a campaign ledger" in error["message"], res.stdout
+
+
+def test_a_ledger_killed_before_its_config_was_stored_is_no_campaign(box_file: Path,
+                                                                     tmp_path: Path) -> None:
+    """A kill between the ledger's creation and its config left a directory that could be
+    neither started ("already holds a campaign") nor resumed ("Missing option
+    '--controller'"); a --resume with some arguments ran a new campaign from defaults."""
+    from falsification.ledger import Ledger
+
+    out = tmp_path / "r"
+    out.mkdir()
+    Ledger(out / "ledger.sqlite").close()  # schema only, as a kill just after it leaves it
+    for extra in ([], ["--controller", "edsr", "--budget", "5"]):
+        res = _run(["--out", str(out), "--resume", "--json", *extra])
+        assert res.exit_code == 2, res.stderr
+        error = json.loads(res.stdout)["error"]
+        assert error["field"] == "--out", error
+        assert (f"the campaign in {out} was killed before it started; run it again without "
+                "--resume") in error["message"]
+    args = _synthetic(box_file, out, "falsification.synthetic:safe", "--budget", "5")
+    res = _run(args)
+    assert res.exit_code == 0, res.stderr
+    assert json.loads(res.stdout)["sims_total"] == 5
+    assert _run(["--out", str(out), "--resume", "--json"]).exit_code == 0
+
+
+def test_a_tampered_ledger_point_is_refused(box_file: Path, tmp_path: Path) -> None:
+    import sqlite3
+
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5",
+                      "--optimizer", "random")
+    assert _run(args).exit_code == 0
+    db = sqlite3.connect(tmp_path / "r" / "ledger.sqlite")
+    db.execute("UPDATE sims SET point = ? WHERE run = 0 AND sim = 2", ("[0.5, 0.5, 0.5]",))
+    db.commit()
+    db.close()
+    res = _run([*args, "--resume"])
+    assert res.exit_code == 2, res.stderr
+    assert "simulation 2 was [0.5, 0.5, 0.5] in the ledger but is" in res.stderr, res.stderr
+
+
+def test_a_deleted_counterexample_is_written_again(box_file: Path, tmp_path: Path) -> None:
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:ball(radius=0.2)",
+                      "--optimizer", "random", "--budget", "100", "--runs", "3")
+    first = _run(args)
+    assert first.exit_code == 1, first.stderr
+    written = json.loads(first.stdout)["counterexamples"]
+    assert written
+    for path in (tmp_path / "r").glob("cx_*.json"):
+        path.unlink()
+    res = _run([*args, "--resume"])
+    assert res.exit_code == 1, res.stderr
+    reported = json.loads(res.stdout)["counterexamples"]
+    assert len(reported) == len(written)
+    assert all(Path(p).is_file() for p in reported)
+
+
+def test_a_resume_with_another_seed_is_refused_naming_seed(box_file: Path,
+                                                           tmp_path: Path) -> None:
+    args = _synthetic(box_file, tmp_path / "r", "falsification.synthetic:safe", "--budget", "5",
+                      "--optimizer", "random", "--seed", "7")
+    assert _run(args).exit_code == 0
+    res = _run([*args, "--resume", "--seed", "8"])
+    assert res.exit_code == 2, res.stderr
+    assert "different seed (7 there, 8 now)" in res.stderr, res.stderr
 
 
 def test_a_refused_resume_names_the_field_that_differs(box_file: Path, tmp_path: Path) -> None:
@@ -203,3 +276,45 @@ def test_a_resume_takes_the_same_options_in_another_order_or_spelling(box_file: 
     other = _run([*args, "--resume", "--optimizer-option", "faces=1", "--optimizer-option",
                   "beta=3"])
     assert other.exit_code == 2 and "optimizer_options" in other.stderr
+
+
+def test_a_campaign_directory_in_use_is_refused(box_file: Path, tmp_path: Path) -> None:
+    """Two campaigns started at once into one --out both passed the "already holds a campaign"
+    check and both ran into the same ledger (3 trials in 6); the campaign now holds an
+    exclusive lock on DIR/.lock, and a second start, fresh or --resume, exits 2."""
+    import fcntl
+
+    out = tmp_path / "r"
+    out.mkdir()
+    args = _synthetic(box_file, out, "falsification.synthetic:safe", "--budget", "5")
+    with open(out / ".lock", "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        res = _run(args)
+        assert res.exit_code == 2, res.stderr
+        error = json.loads(res.stdout)["error"]
+        assert error["field"] == "--out"
+        assert f"another campaign is running in {out}" in error["message"], error
+        fcntl.flock(held, fcntl.LOCK_UN)
+        assert _run(args).exit_code == 0
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        res = _run([*args, "--resume"])
+        assert res.exit_code == 2, res.stderr
+        assert "another campaign is running in" in json.loads(res.stdout)["error"]["message"]
+    assert _run([*args, "--resume"]).exit_code == 0
+
+
+def test_a_copied_campaign_reports_its_own_counterexamples(box_file: Path,
+                                                           tmp_path: Path) -> None:
+    """The ledger stored the counterexamples' paths as written: a --resume of a copy
+    (cp -r D D2) reported D's files."""
+    import shutil
+
+    args = _synthetic(box_file, tmp_path / "d", "falsification.synthetic:ball(radius=0.2)",
+                      "--optimizer", "random", "--budget", "100", "--runs", "3")
+    assert _run(args).exit_code == 1
+    shutil.copytree(tmp_path / "d", tmp_path / "d2")
+    res = _run(["--out", str(tmp_path / "d2"), "--resume", "--json"])
+    assert res.exit_code == 1, res.stderr
+    reported = json.loads(res.stdout)["counterexamples"]
+    assert reported and all(Path(p).parent == tmp_path / "d2" and Path(p).is_file()
+                            for p in reported), reported

@@ -73,6 +73,7 @@ FORMULAS = [
      "always(((theta_B <= 0.2) -> (gamma_hat_B > -1)) and ((gamma_hat_B > -1) -> "
      "(theta_B <= 0.2)))"),
     "always[0.0:0.0995](v_B >= 28)",   # bounds off the grid: rtamt takes multiples only
+    "eventually((v_B > 24.5) and (y_B > 0.3))",   # one part: eventually does not distribute
 ]
 
 
@@ -369,3 +370,240 @@ def test_robustness_is_nan_whatever_the_order_of_the_parts(runs: list) -> None: 
     for text in ("always(x_A <= 0) and always(sqrt(eps_A) >= 0)",
                  "always(sqrt(eps_A) >= 0) and always(x_A <= 0)"):
         assert math.isnan(parse_stl(text).robustness(traj))
+
+
+# -- one boolean formula, every character read (a probe by helper 53) ---------------------------
+NOT_ONE_FORMULA = [
+    # rtamt reads each of these as a file of statements and kept the last formula only: the
+    # first requirement was dropped without a word (exit 0 where it alone gives exit 1)
+    ("always(v_B <= 0) always(v_B >= -1)", "holds 2 formulas; join them with `and`"),
+    ("always(v_B <= 0)\nalways(v_B >= -1)", "holds 2 formulas; join them with `and`"),
+    ("out = always(v_B >= 0)", "`out = always(v_B >= 0)` is an assignment"),
+    ("input float v_B\nalways(v_B >= 0)", "`input float v_B` is a declaration"),
+    ("const float c = 5\nalways(v_B >= c)", "`const float c = 5` is a declaration"),
+]
+NOT_BOOLEAN = [
+    # a raw signal was scored as robustness: x_A "passes" by x_A metres
+    ("v_B", "`v_B` is a value, not a requirement"),
+    ("v_B + 1", "`(v_B + 1)` is a value, not a requirement"),
+    ("always(v_B)", "the operand `v_B` of always is a value, not a formula"),
+    ("not v_B", "the operand `v_B` of not is a value, not a formula"),
+    ("x_A >= 0 and y_B", "the operand `y_B` of and is a value, not a formula"),
+    ("(v_B > 0) until y_B", "the operand `y_B` of until is a value, not a formula"),
+    # parsed as ((0 <= v_B) <= 40): the robustness of a number against a robustness
+    ("always(0 <= v_B <= 40)", "comparisons do not chain: write `(a <= x) and (x <= b)`"),
+    ("(v_B >= 0) + 1 >= 0", "the operand `(v_B >= 0)` of + is a formula, not a value"),
+    ("abs(v_B >= 0) <= 1", "the operand `(v_B >= 0)` of abs is a formula, not a value"),
+]
+
+
+@pytest.mark.parametrize(("text", "needle"), NOT_ONE_FORMULA + NOT_BOOLEAN)
+def test_a_spec_is_one_boolean_formula_over_arithmetic_values(text: str, needle: str) -> None:
+    with pytest.raises(InvalidCampaign, match=re.escape(needle)) as info:
+        parse_stl(text)
+    assert repr(text) in str(info.value)
+
+
+def test_a_chained_comparison_gave_a_false_pass(runs: list) -> None:  # type: ignore[type-arg]
+    """``always(40 <= v_B <= 50)`` scored +60 on this run, where the range it means is broken
+    (-15.7): the chain is refused now, and the conjunction is what it means."""
+    traj = next(r for p, r in zip(CORPUS, runs, strict=True) if p.endswith("MINIMAL-edsr.mcap"))
+    assert parse_stl("always((40 <= v_B) and (v_B <= 50))").robustness(traj) < 0
+    with pytest.raises(InvalidCampaign, match="do not chain"):
+        parse_stl("always(40 <= v_B <= 50)")
+
+
+@pytest.mark.parametrize(("text", "char"), [
+    ("always(v_B >= \u2212100)", "'\u2212' (U+2212)"),   # a typographic minus, from a PDF
+    ("always(v_B >= 0 ?)", "'?' (U+003F)"),
+])
+def test_a_character_outside_the_grammar_is_refused_in_silence(
+        text: str, char: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """antlr's lexer dropped it with a "token recognition error" on stderr: v_B >= -100 was
+    judged as v_B >= 100 (a false counterexample, exit 1)."""
+    with pytest.raises(InvalidCampaign, match=re.escape(char)) as info:
+        parse_stl(text)
+    assert repr(text) in str(info.value) and "does not parse" in str(info.value)
+    out, err = capsys.readouterr()
+    assert "token recognition" not in out + err and not err.strip()
+
+
+def test_two_formulas_or_a_foreign_character_on_the_cli_exit_2(tmp_path: Path) -> None:
+    args = ["paper_drivable", "--controller", "baseline", "--optimizer", "random", "--budget",
+            "2", "--json"]
+    for text, needle in (("always(v_B <= 0) always(v_B >= -1)", "holds 2 formulas"),
+                         ("always(v_B >= \u2212100)", "U+2212")):
+        out = tmp_path / "o"
+        res = CliRunner().invoke(falsify, [*args, "--spec", text, "--out", str(out)])
+        assert res.exit_code == 2, res.output
+        err = json.loads(res.stdout)["error"]
+        assert err["field"] == "--spec" and needle in err["message"]
+        assert "token recognition" not in res.stderr and not out.exists()
+
+
+def test_a_space_file_spec_of_two_formulas_names_spec(tmp_path: Path) -> None:
+    """A TOML multi-line string holds two formulas naturally; the first was dropped."""
+    path = tmp_path / "sp.toml"
+    path.write_text('spec = """\nalways(v_B <= 0)\nalways(v_B >= -1)\n"""\n'
+                    'overrides = ["attack.eta=[{eta_A},0.0]"]\n[dims.eta_A]\nlow = 0.0\n'
+                    'high = 1.0\n')
+    res = CliRunner().invoke(falsify, ["paper_drivable", "--controller", "baseline", "--space",
+                                       str(path), "--budget", "2", "--json",
+                                       "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "spec" and "holds 2 formulas" in err["message"]
+
+
+@pytest.mark.parametrize(("text", "needle"), [
+    # the JSON error's field was the file's name (sp.toml), not its key
+    ("spec = 'always(v_B >= 0'\n", "does not parse"),
+    # spec = "" meant "no spec" (the safety objective, exit 0) where --spec "" is refused
+    ("spec = ''\n", "is empty"),
+    ("spec = '  '\n", "is empty"),
+])
+def test_a_bad_space_file_spec_is_exit_2_naming_spec(tmp_path: Path, text: str,
+                                                      needle: str) -> None:
+    path = tmp_path / "sp.toml"
+    path.write_text(text + 'overrides = ["attack.eta=[{eta_A},0.0]"]\n[dims.eta_A]\n'
+                    'low = 0.0\nhigh = 1.0\n')
+    out = tmp_path / "o"
+    res = CliRunner().invoke(falsify, ["paper_drivable", "--controller", "baseline", "--space",
+                                       str(path), "--budget", "2", "--json", "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "spec" and needle in err["message"] and "sp.toml" in err["message"]
+    assert not out.exists()
+
+
+# -- windows longer than the run ------------------------------------------------------------------
+def test_a_window_longer_than_the_run_costs_the_run() -> None:
+    """np.full(hi - lo + 1): always[0:1e300] beside --objective feasible failed every
+    simulation (exit 3, "Maximum allowed dimension exceeded"); always[0:5000] took 166 MB."""
+    a = np.array([3.0, -1.0, 2.0, math.nan, 5.0])
+    for hi in (10**303, 5_000_000, 4):
+        got = _window(a, 0, hi, np.minimum, math.inf)
+        assert np.isnan(got[:4]).all() and got[4] == 5.0
+        assert _window(a[:3], 1, hi, np.maximum, -math.inf).tolist() == [2.0, 2.0, -math.inf]
+    assert _window(a, 10**303, 10**304, np.minimum, math.inf).tolist() == [math.inf] * 5
+
+
+def test_a_huge_window_beside_another_term_is_judged_on_the_run(tmp_path: Path) -> None:
+    res = CliRunner().invoke(falsify, [
+        "paper_drivable", "--controller", "baseline", "--optimizer", "random", "--budget", "2",
+        "--json", "--objective", "feasible", "--spec", "always[0:1e300](v_B >= 0)",
+        "--out", str(tmp_path / "o")])
+    assert res.exit_code in (0, 1), res.output   # judged (the baseline's QP fails: -1)
+    data = json.loads(res.stdout)
+    assert data["failed_sims"] == 0 and data["first_error"] is None
+    assert data["best_robustness"] == -1.0
+
+
+# -- until at the last sample ---------------------------------------------------------------------
+def test_a_nan_left_of_until_at_the_last_sample_is_outside_every_window() -> None:
+    """At the last sample a U b is b: a NaN in a there is in no window (it was NaN)."""
+    from falsification.stl import _until
+
+    assert _until(np.array([1.0, np.nan]), np.array([-1.0, 2.0])).tolist() == [1.0, 2.0]
+    assert _until(np.array([np.nan]), np.array([-3.0])).tolist() == [-3.0]
+    got = _until(np.array([np.nan, 1.0]), np.array([-1.0, 2.0]))
+    assert np.isnan(got[0]) and got[1] == 2.0
+
+
+# -- signals and their sources (plants no test caught) ---------------------------------------------
+def test_every_signal_is_its_source_on_an_attacked_run() -> None:
+    """Each signal against the trajectory field it names, on a run where A and B differ and
+    the compensation differs from the attack (A's and B's columns swapped, or gamma read for
+    gamma_hat, passed every test)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("paper_drivable", ["attack.eta=[0.8,0.0]",
+                                                     "sim.t_final_s=1.0"]), "edsr", seed=0)
+    sig = signals(traj)
+    m = traj.scenario.sim.inner_steps
+    k = np.minimum(np.arange(len(traj.t)) // m, len(traj.sample_t) - 1)
+    want: dict[str, np.ndarray] = {}
+    for i, c in enumerate("AB"):
+        want[f"eps_{c}"] = traj.x[:, i, 3] - traj.scenario.cav.v_desired_mps
+        want[f"u_s_{c}"], want[f"phi_{c}"] = traj.u_s[k, i], traj.phi[k, i]
+        for name in ("gamma", "gamma_hat", "u_applied", "rho_hat"):
+            want[f"{name}_{c}"] = getattr(traj, name)[:, i]
+    for i, v in enumerate("ABHU"):
+        for j, s in enumerate(("x", "y", "theta", "v")):
+            want[f"{s}_{v}"] = traj.x[:, i, j]
+    want["u_H"], want["phi_H"] = traj.xi_h[k, 0], traj.xi_h[k, 1]
+    for b, arr in traj.barriers().items():
+        from edsr.recording import barrier_field
+
+        want[barrier_field(b)] = arr
+    assert set(want) == set(SIGNALS)
+    for name, ref in want.items():
+        np.testing.assert_array_equal(sig[name], ref, err_msg=name)
+    # the run tells the columns apart, and the compensation from the attack
+    for name in ("eps", "gamma", "gamma_hat", "u_applied", "rho_hat", "u_s", "phi"):
+        assert not np.array_equal(sig[f"{name}_A"], sig[f"{name}_B"]), name
+    assert not np.array_equal(traj.gamma_hat[:, 0], traj.gamma[:, 0])
+
+
+def test_eventually_of_a_conjunction_is_one_part(runs: list) -> None:  # type: ignore[type-arg]
+    """``eventually`` does not distribute over ``and``: split, eventually(p and q) read as
+    eventually(p) and eventually(q), a false pass where p and q never hold together."""
+    text = "eventually((v_B > 24.5) and (y_B > 0.3))"
+    spec = parse_stl(text)
+    assert spec.part_names == ("eventually(((v_B > 24.5) and (y_B > 0.3)))",)
+    traj = runs[4]   # B is fast early and far up late: never both
+    sig = signals(traj)
+    ref = float(np.max(np.minimum(sig["v_B"] - 24.5, sig["y_B"] - 0.3)))
+    assert spec.robustness(traj) == ref < 0
+    split = min(float(np.max(sig["v_B"] - 24.5)), float(np.max(sig["y_B"] - 0.3)))
+    assert split > 0   # split, it passed
+
+
+def test_a_nan_barrier_is_minus_infinity_in_stl() -> None:
+    """A 0/0 ellipse barrier is violated, as the safety objective says (NaN read +inf)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("paper", ["vehicles.A=[10.0, 4.0, 0.0, 1e-200]",
+                                            "cav.v_min=1e-300"]), "edsr", seed=0)
+    assert math.isnan(traj.barriers()["A-H"][0]) and not traj.diverged
+    assert signals(traj)["b_A_H"][0] == -math.inf
+    assert parse_stl(SAFETY_STL).robustness(traj) == -math.inf == safety_margin(traj)
+
+
+def test_a_horizon_between_samples_is_rounded_up_to_a_sample() -> None:
+    """always[0:0.0995] needs the run to reach 0.0995 s: 0.1 s with 0.05 s samples (rounded
+    down, 0.05 s, the window's last grid points were never simulated)."""
+    from edsr.scenario import load_scenario
+    from falsification.objectives import make_objective
+    from falsification.spaces import get_space
+
+    sc = load_scenario("paper_drivable")
+    space = get_space("eq30").bind(sc)
+    point = space.from_unit([0.0] * space.dim)
+    assert sc.sim.ts_s == 0.05
+    own = make_objective("", space=space, scenario=sc, controller="edsr",
+                         stl="always[0:0.0995](v_B >= 0)")
+    assert own.scenario_for(point).sim.t_final_s == pytest.approx(0.1)
+
+
+def test_a_nan_left_of_a_timed_until_past_the_run_is_outside_every_window() -> None:
+    """A candidate m past the run's end is no candidate: min(-inf, NaN) made it NaN when
+    a[N-1] is NaN, though no window a[n .. m-1] with m < N holds it (found by the probe's
+    brute-force checker, beside item 6)."""
+    from falsification.stl import _timed_until
+
+    got = _timed_until(np.array([1.0, 1.0, np.nan]), np.array([-1.0, 2.0, -1.0]), 1, 5)
+    assert got.tolist() == [1.0, -1.0, -math.inf]
+    assert np.isnan(_timed_until(np.array([np.nan, 1.0]), np.array([0.0, 2.0]), 1, 1)[0])
+
+
+def test_robustness_zero_is_a_pass_and_is_documented(runs: list) -> None:  # type: ignore[type-arg]
+    """Strict comparisons score as non-strict ones and ``!==`` is never negative; the docs say
+    so (a requirement of ``!==`` can never be falsified)."""
+    sig = {k: np.zeros(3) for k in SIGNALS}
+    assert _one("always(v_B > 0)", sig) == _one("always(v_B >= 0)", sig) == 0.0
+    assert parse_stl("always(v_B !== 25)").robustness(runs[4]) >= 0
+    section = DOC.read_text().split("## STL requirements", 1)[1].split("\n## ", 1)[0]
+    assert "**Robustness 0 is a pass.**" in section and "`a !== b`" in section

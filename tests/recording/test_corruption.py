@@ -245,3 +245,57 @@ def test_a_device_that_is_not_mcap_is_refused_without_reading_it(tmp_path: Path)
                 ("salvage", "/dev/zero", "-o", str(tmp_path / "s.mcap"))):
         code, _, err = invoke(*cmd)
         assert code == 2 and "not an MCAP file" in err, (cmd, code, err[-300:])
+
+
+def _chunk_records(raw: bytes) -> list[tuple[int, int, int]]:
+    """(record start, compressed records start, end) of every chunk of an MCAP byte string."""
+    import struct
+
+    from mcap.opcode import Opcode
+
+    from edsr.runfile.reader import MAGIC
+
+    out, pos = [], len(MAGIC)
+    while pos + 9 <= len(raw) and raw[pos] != Opcode.FOOTER:
+        (length,) = struct.unpack_from("<Q", raw, pos + 1)
+        if raw[pos] == Opcode.CHUNK:   # 3 x u64 and a u32 CRC, compression name, records
+            p = pos + 9 + 28
+            (name,) = struct.unpack_from("<I", raw, p)
+            p += 4 + name + 8
+            out.append((pos, p, pos + 9 + length))
+        pos += 9 + length
+    return out
+
+
+def test_a_chunk_that_does_not_decompress_is_damage_not_truncation(
+        original: tuple[bytes, Trajectory], tmp_path: Path) -> None:
+    """A bit flip in a complete file's compressed chunk that zstd rejects was "truncated or
+    unfinished (... ZstdError ...)": only a CRC error counted as altered. The file is full
+    length with its footer; so is one whose chunk length was flipped past the end."""
+    from edsr.runfile.reader import scan
+
+    raw, full = original
+    chunks = _chunk_records(raw)
+    assert len(chunks) > 2
+    _, start, end = chunks[1]
+    for off in range((start + end) // 2, end):   # the first flip zstd itself rejects
+        flipped = bytearray(raw)
+        flipped[off] ^= 0x10
+        error = scan(bytes(flipped)).error
+        if error and "Zstd" in error:
+            break
+    else:
+        raise AssertionError("no flip in the chunk made zstd fail")
+    long_chunk = bytearray(raw)
+    long_chunk[chunks[1][0] + 8] ^= 0x01   # the length's top byte: past the end of the file
+    assert "is cut at byte" in str(scan(bytes(long_chunk)).error)
+    for damaged in (bytes(flipped), bytes(long_chunk)):
+        path = _write(tmp_path / "damaged.mcap", damaged)
+        with pytest.raises(RunFileError, match="fails its integrity check"):
+            load_run(path)
+        code, _, err = invoke("replay", str(path), "--json")
+        assert code == 2 and "integrity" in err and "truncated" not in err, err
+        check_contract(damaged, full, tmp_path)
+    cut = _write(tmp_path / "cut.mcap", raw[:(start + end) // 2])   # the positive control
+    with pytest.raises(RunFileError, match="truncated or unfinished"):
+        load_run(cut)

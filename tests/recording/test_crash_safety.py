@@ -106,6 +106,27 @@ def test_salvage_with_no_sample_record_writes_nothing(recorded: tuple[Path, Traj
     assert code == 1 and "nothing written" in err and not fixed.exists()
 
 
+def test_salvage_of_an_empty_temporary_says_nothing_was_recorded(tmp_path: Path) -> None:
+    """A recording killed before its first chunk leaves the 0-byte ``PATH.XXXXXXXX.tmp`` that
+    McapRecorder creates when constructed; salvage called it "not an MCAP file (bad magic
+    bytes)" (exit 2), and docs/RUN_FILES.md said there was no .tmp yet. It is a recording of
+    which nothing survived: exit 1, nothing written, as for a file cut before its first record."""
+    rec = McapRecorder(tmp_path / "k.mcap")
+    empty = Path(rec.tmp_path)
+    assert empty.stat().st_size == 0
+    fixed = tmp_path / "fixed.mcap"
+    code, out, err = invoke("salvage", str(empty), "-o", str(fixed), "--json")
+    assert code == 1, err
+    assert out is not None and out["written"] is False and out["messages"] == 0
+    assert out["source_bytes"] == 0 and out["source_complete"] is False
+    assert "killed before its first chunk" in str(out["error"])
+    code, _, err = invoke("salvage", str(empty), "-o", str(fixed))
+    assert code == 1 and "empty" in err and "killed before its first chunk" in err, err
+    assert "nothing written" in err and not fixed.exists()
+    assert not list(tmp_path.glob("fixed.mcap.*.tmp"))
+    rec.close()
+
+
 #: A run that takes several seconds of wall time: the readable Python kernel (no JIT warm-up
 #: whose length varies), at half the paper's integration step.
 LONG_RUN = (*DRIVABLE_FULL, "sim.kernel=reference", "sim.inner_dt_s=0.0005")

@@ -8,7 +8,9 @@ the file itself carries.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
+import math
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -18,9 +20,10 @@ import pytest
 from mcap.reader import make_reader
 
 from edsr.runfile import McapRecorder, official_schema
-from edsr.runfile.layout import FOXGLOVE_TOPICS
+from edsr.runfile.layout import FOXGLOVE_TOPICS, ns
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
+from edsr.trajectory import Trajectory, min_barrier
 
 ROOT = Path(__file__).resolve().parents[2]
 #: A falsification counterexample (the CI gate's corpus) and a pinned property counterexample.
@@ -146,3 +149,39 @@ def test_the_log_never_calls_a_diverged_or_unsafe_run_safe(tmp_path: Path) -> No
     assert "diverged, not safe" in line["message"] and line["level"] == 4  # ERROR
     line = _last(COUNTEREXAMPLES[-1], "/log")  # BASELINE_UNSAFE: a barrier goes negative
     assert "UNSAFE" in line["message"] and line["level"] == 4
+
+
+def test_tf_rotation_is_the_heading_of_the_grid(recorded: tuple[Path, Trajectory]) -> None:
+    """Plant: /tf's rotation built from heading 0 (``_quat_z(0.0)``): every transform is the
+    quaternion of its vehicle's theta at the grid point, z = sin(theta/2), w = cos(theta/2)."""
+    path, traj = recorded
+    index = {ns(float(t)): n for n, t in enumerate(traj.t)}
+    turned = 0
+    with open(path, "rb") as f:
+        for _, _, m in make_reader(f).iter_messages(topics=["/tf"]):
+            n = index[m.log_time]
+            for i, tf in enumerate(json.loads(m.data)["transforms"]):
+                theta = float(traj.x[n, i, 2])
+                assert tf["rotation"] == {"x": 0.0, "y": 0.0,
+                                          "z": round(math.sin(0.5 * theta), 6),
+                                          "w": round(math.cos(0.5 * theta), 6)}, (n, i)
+                turned += tf["rotation"]["z"] != 0.0
+    assert turned > 10  # the vehicles do turn in this run
+
+
+def test_the_log_calls_a_slightly_negative_barrier_unsafe(recorded: tuple[Path, Trajectory],
+                                                          tmp_path: Path) -> None:
+    """Plant: the outcome line said UNSAFE only below -1 (``min_barrier < -1``): a run whose
+    barrier dips to -0.01 (here A's speed 0.01 m/s under v_min at one grid point) was "safe"."""
+    traj = recorded[1]
+    x = traj.x.copy()
+    x[300, 0, 3] = traj.scenario.cav.v_min - 0.01
+    run = dataclasses.replace(traj, x=x)
+    assert -1.0 <= min_barrier(run.barriers()) < 0.0 <= min_barrier(traj.barriers())
+    path = tmp_path / "dip.mcap"
+    McapRecorder(path).write(run)
+    line = _last(path, "/log")
+    assert "(UNSAFE)" in line["message"] and line["level"] == 4, line
+    McapRecorder(tmp_path / "safe.mcap").write(traj)   # the positive control
+    line = _last(tmp_path / "safe.mcap", "/log")
+    assert "(safe)" in line["message"] and line["level"] == 2, line

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
-from _recording_support import VARIANTS, invoke, record, rewrite
+from _recording_support import VARIANTS, invoke, record, rewrite, scenario
 
-from edsr.trajectory import Trajectory
+from edsr.replay import compare_runs
+from edsr.runfile import McapRecorder
+from edsr.runfile.writer import part_of
+from edsr.simulator import simulate
+from edsr.trajectory import Termination, Trajectory
 
 
 @pytest.mark.parametrize("seed", [0, 1, 7])
@@ -210,3 +216,105 @@ def test_an_edited_display_channel_is_not_reproduced(recorded: tuple[Path, Traje
     code, out, _ = invoke("replay", str(bad), "--json")
     assert code == 1 and out is not None and not out["reproduced"]
     assert out["mismatched"] == [f"derived:{topic}"]
+
+
+@pytest.mark.parametrize("option", [{"display_dt_s": 0.02}, {"scene_dt_s": 0.05},
+                                    {"display_dt_s": 0.005, "scene_dt_s": 0.03}])
+def test_a_file_recorded_at_other_display_spacings_reproduces(tmp_path: Path,
+                                                               option: dict[str, float]) -> None:
+    """Replay re-renders the display channels to compare them; it rendered them at the default
+    spacings, so an honest file recorded with ``display_dt_s`` or ``scene_dt_s`` (both offered by
+    McapRecorder, docs/RUN_FILES.md) was "not reproduced" (exit 1, derived:/barriers ...)."""
+    path = tmp_path / "spaced.mcap"
+    record(path, "drivable_hold", **option)
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 0, err
+    assert out is not None and out["reproduced"] is True and out["derived_checked"] is True
+    assert out["mismatched"] == []
+
+
+def test_a_recorded_display_spacing_that_is_not_a_number_is_exit_2(
+        recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    bad = tmp_path / "bad_spacing.mcap"
+    rewrite(recorded[0], bad, display_dt_s="zero")
+    code, _, err = invoke("replay", str(bad))
+    assert code == 2 and "display_dt_s" in err and "Traceback" not in err
+
+
+# -- negative controls of the comparison (a probe by helper 60: each plant passed every test) --
+def _changed_label(traj: Trajectory, name: str) -> Trajectory:
+    """``traj`` with the label ``name`` of its sample 3 changed."""
+    value = getattr(traj, name)
+    if name == "triggered":
+        new: Any = value.copy()
+        new[3] = not new[3]
+    else:
+        new = tuple(v + "_x" if k == 3 else v for k, v in enumerate(value))
+    return dataclasses.replace(traj, **{name: new})
+
+
+@pytest.mark.parametrize("name", ["qp_status", "reasons", "triggered", "qp_backup"])
+def test_compare_runs_names_a_changed_label(recorded: tuple[Path, Trajectory],
+                                            name: str) -> None:
+    """Plant: the labels left out of the comparison (``SAMPLE_LABELS[:0]``)."""
+    traj = recorded[1]
+    assert compare_runs(traj, traj, prefix=False, tolerance=None)["reproduced"]
+    c = compare_runs(traj, _changed_label(traj, name), prefix=False, tolerance=None)
+    assert not c["reproduced"] and not c["bit_exact"] and c["mismatched"] == [name]
+
+
+def test_a_recording_one_sample_short_is_not_a_whole_run(
+        recorded: tuple[Path, Trajectory]) -> None:
+    """Plant: ``n_rec == n_new and k_rec == k_new`` written ``<=`` (a shorter recording of a
+    run that was not stopped passed as the whole run)."""
+    traj = recorded[1]
+    short = part_of(traj, 0, traj.sample_t.shape[0] - 1)
+    assert short.termination == traj.termination and short.t_complete == traj.t_complete
+    c = compare_runs(short, traj, prefix=False, tolerance=None)
+    assert not c["reproduced"] and c["mismatched"] == ["length"]
+    assert compare_runs(short, traj, prefix=True, tolerance=None)["reproduced"]
+
+
+class _StopAfter(McapRecorder):
+    """Asks the run to stop at its 9th sample (as a SIGTERM would)."""
+
+    polls = 0
+
+    def stop_requested(self) -> bool:
+        self.polls += 1
+        return self.polls > 8
+
+
+def test_the_last_state_of_a_stopped_run_is_compared(recorded: tuple[Path, Trajectory],
+                                                     tmp_path: Path) -> None:
+    """Plant: at a stopped run's open end every grid signal skipped its last row (``n - 1 if
+    open_end``), not only those of PRE_SAMPLE: a changed final state reproduced bit-exactly."""
+    full = recorded[1]
+    sc = scenario("drivable_hold")
+    stopped = simulate(sc, "edsr", seed=0, recorder=_StopAfter(tmp_path / "stopped.mcap"))
+    assert stopped.termination == Termination.STOPPED
+    assert 0 < stopped.t.shape[0] < full.t.shape[0]
+    ok = compare_runs(stopped, full, prefix=True, open_end=True, tolerance=None)
+    assert ok["reproduced"] and ok["bit_exact"], ok
+    x = stopped.x.copy()
+    x[-1, 1, 0] = np.nextafter(x[-1, 1, 0], np.inf)
+    c = compare_runs(dataclasses.replace(stopped, x=x), full, prefix=True, open_end=True,
+                     tolerance=None)
+    assert not c["reproduced"] and not c["bit_exact"] and c["mismatched"] == ["x"]
+    assert c["first_diff_t"] == float(stopped.t[-1])
+
+
+def test_a_finished_file_of_part_of_a_run_is_not_a_prefix(recorded: tuple[Path, Trajectory],
+                                                          tmp_path: Path) -> None:
+    """Plant: ``rerun`` compared every file as a prefix (``prefix = True``): a file written
+    whole of the first K-5 samples, with the run's own (not stopped) termination, reproduced."""
+    traj = recorded[1]
+    part = part_of(traj, 0, traj.sample_t.shape[0] - 5)
+    part = dataclasses.replace(part, t_end=float(part.t[-1]))  # its /outcome describes it
+    assert part.termination == traj.termination != Termination.STOPPED
+    path = tmp_path / "part.mcap"
+    McapRecorder(path).write(part)
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 1, err
+    assert out is not None and out["prefix"] is False and out["reproduced"] is False
+    assert out["mismatched"] == ["length"]

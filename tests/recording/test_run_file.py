@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import tomllib
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from _recording_support import VARIANTS, assert_same_trajectory, record
 from mcap.reader import make_reader
@@ -18,6 +21,8 @@ from edsr.recording import (
     load_run,
     scenario_toml,
 )
+from edsr.runfile.layout import VEHICLES, ns
+from edsr.runfile.writer import part_of
 from edsr.scenario import load_scenario, scenario_from_dict
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
@@ -201,3 +206,99 @@ def test_barriers_channel_shows_a_crossing_at_a_window_boundary(tmp_path: Path) 
                  if ch.topic == "/barriers"]
     at = min(shown, key=lambda r: abs(r["t_s"] - 0.05))
     assert abs(at["t_s"] - 0.05) < 1e-9 and at["min"] < 0 and at["b_A_H"] < 0, at
+
+
+# -- negative controls of the writer (a probe by helper 60: each plant passed every test, and
+# replay's derived check cannot see them: its re-render uses the same writer) --
+def _messages(path: Path, prefix: str) -> list[tuple[str, int, dict[str, Any]]]:
+    """(topic, log_time, body) of every message on a topic starting with ``prefix``."""
+    with open(path, "rb") as f:
+        return [(ch.topic, m.log_time, json.loads(m.data))
+                for _, ch, m in make_reader(f).iter_messages(log_time_order=False)
+                if ch.topic.startswith(prefix)]
+
+
+def _grid_index(traj: Trajectory) -> dict[int, int]:
+    """Log time (ns) -> grid index of every grid point of a run."""
+    index = {ns(float(t)): n for n, t in enumerate(traj.t)}
+    assert len(index) == traj.t.shape[0]
+    return index
+
+
+def test_the_last_grid_point_is_shown(recorded: tuple[Path, Trajectory],
+                                      tmp_path: Path) -> None:
+    """Plant: the run's end point no longer forced into the display (``if False and N``); at a
+    spacing the end is not a multiple of, the plots and the 3D scene stopped short of it."""
+    traj = recorded[1]
+    path = tmp_path / "spaced.mcap"
+    McapRecorder(path, display_dt_s=0.007).write(traj)  # strides of 7 and 21 grid points
+    assert (traj.t.shape[0] - 1) % 7 and (traj.t.shape[0] - 1) % 21
+    end = ns(float(traj.t[-1]))
+    for topic in ("/barriers", "/scene", "/tf", "/vehicle/A"):
+        assert _messages(path, topic)[-1][1] == end, topic
+
+
+def test_vehicle_channels_are_the_grid_states_bit_for_bit(
+        recorded: tuple[Path, Trajectory]) -> None:
+    """Plant: ``x_m`` rounded to 3 digits on /vehicle/*: the plotted states are the exact
+    grid values, every field of every vehicle."""
+    path, traj = recorded
+    index = _grid_index(traj)
+    shown = _messages(path, "/vehicle/")
+    assert len(shown) > 4 * 50
+    for topic, log_time, body in shown:
+        n, i = index[log_time], VEHICLES.index(topic.removeprefix("/vehicle/"))
+        assert body.pop("t_s") == float(traj.t[n])
+        assert list(body) == ["x_m", "y_m", "theta_rad", "v_mps"], topic
+        got = np.array(list(body.values()), dtype=np.float64)
+        assert got.tobytes() == traj.x[n, i].tobytes(), (topic, n, body)
+
+
+def test_events_are_the_triggered_or_not_held_samples(recorded: tuple[Path, Trajectory],
+                                                      tmp_path: Path) -> None:
+    """Plant: /events written only for triggered samples (``if K and part.triggered[j]``).
+    The built-in controllers report every untriggered sample "held" (SampleRecord's
+    default), so the run is edited as a plug-in controller could report it: sample 4
+    untriggered and held (no event), sample 6 untriggered with an infeasible QP (an event)."""
+    traj = recorded[1]
+    trig = traj.triggered.copy()
+    status = list(traj.qp_status)
+    trig[4], status[4] = False, "held"
+    trig[6], status[6] = False, "infeasible"
+    run = dataclasses.replace(traj, triggered=trig, qp_status=tuple(status))
+    assert any(t and s != "held" for t, s in zip(trig, status, strict=True))
+    path = tmp_path / "events.mcap"
+    McapRecorder(path).write(run)
+    expected = {k for k in range(run.sample_t.shape[0]) if trig[k] or status[k] != "held"}
+    assert 6 in expected and 4 not in expected
+    assert {body["k"] for _, _, body in _messages(path, "/events")} == expected
+    assert_same_trajectory(load_run(path).trajectory, run)
+
+
+def test_rows_streamed_during_the_run_are_checked_at_write(recorded: tuple[Path, Trajectory],
+                                                           tmp_path: Path) -> None:
+    """Plant: ``_check_streamed`` returning at once: a kernel whose ``window()`` disagreed with
+    its Trajectory in one row left a file whose chunks are not the run that was written."""
+    traj = recorded[1]
+
+    def stream(path: Path, alter: bool) -> McapRecorder:
+        def window(k0: int, k1: int) -> Trajectory:
+            part = part_of(traj, k0, k1)
+            if alter and k0 == 0:
+                x = part.x.copy()
+                x[3, 0, 0] = np.nextafter(x[3, 0, 0], np.inf)
+                part = dataclasses.replace(part, x=x)
+            return part
+
+        rec = McapRecorder(path)
+        for k_done in range(traj.sample_t.shape[0] + 1):
+            rec.progress(k_done, window)
+        assert rec.chunks_streamed >= 2
+        return rec
+
+    stream(tmp_path / "good.mcap", alter=False).write(traj)   # the positive control
+    assert_same_trajectory(load_run(tmp_path / "good.mcap").trajectory, traj)
+    rec = stream(tmp_path / "bad.mcap", alter=True)
+    with pytest.raises(RuntimeError, match="differ from the finished run"):
+        rec.write(traj)
+    assert not (tmp_path / "bad.mcap").exists()

@@ -64,6 +64,79 @@ def parse(text: str) -> Parsed:
     return p.out
 
 
+@dataclass(frozen=True)
+class Cell:
+    """One table cell as a reader sees it: its text and the classes of the elements in it."""
+
+    text: str
+    classes: frozenset[str]
+
+
+class _RowParser(HTMLParser):
+    """The body rows of the tables inside the element ``id=section`` (and the classes of every
+    element by id)."""
+
+    def __init__(self, section: str) -> None:
+        super().__init__(convert_charrefs=True)
+        self.section, self.depth = section, 0   # depth > 0: inside the section
+        self.rows: list[list[Cell]] = []
+        self.classes: dict[str, frozenset[str]] = {}
+        self._cell: tuple[list[str], set[str]] | None = None
+        self._in_body = False
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        a = {k: v or "" for k, v in attrs}
+        if "id" in a:
+            self.classes[a["id"]] = frozenset(a.get("class", "").split())
+        if self.depth:
+            self.depth += tag not in _VOID
+        elif a.get("id") == self.section:
+            self.depth = 1
+            return
+        if not self.depth:
+            return
+        if tag == "tbody":
+            self._in_body = True
+        elif tag == "tr" and self._in_body:
+            self.rows.append([])
+        elif tag == "td" and self._in_body:
+            self._cell = ([], set())
+        elif self._cell is not None:
+            self._cell[1].update(a.get("class", "").split())
+
+    def handle_endtag(self, tag: str) -> None:
+        if not self.depth:
+            return
+        self.depth -= tag not in _VOID
+        if tag == "tbody":
+            self._in_body = False
+        elif tag == "td" and self._cell is not None:
+            self.rows[-1].append(Cell("".join(self._cell[0]).strip(),
+                                      frozenset(self._cell[1])))
+            self._cell = None
+
+    def handle_data(self, data: str) -> None:
+        if self._cell is not None:
+            self._cell[0].append(data)
+
+
+_VOID = {"img", "br", "meta", "hr", "input", "link"}
+
+
+def section_rows(text: str, section: str) -> list[list[Cell]]:
+    """The body rows of every table in the element ``id=section`` of the HTML ``text``."""
+    p = _RowParser(section)
+    p.feed(text)
+    return p.rows
+
+
+def classes_of(text: str, ident: str) -> frozenset[str]:
+    """The classes of the element ``id=ident`` of the HTML ``text``."""
+    p = _RowParser("")
+    p.feed(text)
+    return p.classes[ident]
+
+
 def page_problems(page: Path, sections: tuple[str, ...], *, figures: bool = True) -> list[str]:
     """Everything wrong with the page that can be seen without a browser (empty when fine);
     ``figures=False`` for a page that may have none (a passing gate's)."""

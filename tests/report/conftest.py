@@ -45,11 +45,35 @@ def baseline_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, dict
 
 
 @pytest.fixture(scope="session")
-def edsr_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
-    """EDSR on paper_drivable with the tiny profile, through the API (evidence, directory)."""
-    from report import gather, write_report
+def _edsr_gathered(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path, tuple[Any, ...]]:
+    """:func:`edsr_report` and the property cases its gather drew."""
+    from report import evidence, gather, write_report
+
+    drawn: list[Any] = []
+    sample = evidence.sample_cases
+
+    def keep(*args: Any, **kwargs: Any) -> list[Any]:
+        out = sample(*args, **kwargs)
+        drawn.extend(out)
+        return out
 
     out = tmp_path_factory.mktemp("report-edsr")
-    ev = gather("paper_drivable", controller="edsr", profile=TINY, out=out)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(evidence, "sample_cases", keep)
+        ev = gather("paper_drivable", controller="edsr", profile=TINY, out=out)
     write_report(ev, out)
-    return ev, out
+    return ev, out, tuple(drawn)
+
+
+@pytest.fixture(scope="session")
+def edsr_report(_edsr_gathered: tuple[Any, Path, tuple[Any, ...]]) -> tuple[Any, Path]:
+    """EDSR on paper_drivable with the tiny profile, through the API (evidence, directory)."""
+    return _edsr_gathered[:2]
+
+
+@pytest.fixture(scope="session")
+def edsr_report_cases(_edsr_gathered: tuple[Any, Path, tuple[Any, ...]]) -> tuple[Any, ...]:
+    """The property cases of :func:`edsr_report`, as its gather drew them. Drawing them again
+    need not give the same cases: Hypothesis seeds its draws with constants of the modules
+    imported so far, so a derandomized sample depends on what else the process has loaded."""
+    return _edsr_gathered[2]

@@ -103,3 +103,42 @@ def test_vacuous_cases_are_counted_and_not_shown_as_a_checked_pass(edsr_report) 
     uub = html[html.index("<code>speed_error_uub</code>"):]
     uub = uub[:uub.index("</tr>")]
     assert 'class="good"' not in uub and "vacuously" in uub
+
+
+def test_the_sentence_gives_a_short_run_its_end_time() -> None:
+    """A run that diverged at t = 0.002 s "ends diverged at t = 0.00 s" (``.2f``)."""
+    import math
+    from types import SimpleNamespace as NS
+
+    from verification.audit import AuditVerdict
+
+    def said(t_end: float) -> str:
+        summ = {"min_barrier": math.nan, "diverged": True, "termination": "diverged",
+                "t_end": t_end, "min_barrier_by_pair": {"A-B": math.nan},
+                "min_barrier_other": {}}
+        ev = NS(run=NS(summary=summ), properties=(NS(name="forward_invariance", violated=0,
+                                                     cases=3),),
+                controller="edsr", scenario=NS(name="paper"), seed=0,
+                campaign=NS(result=NS(falsified_runs=0, runs=1, budget=4)),
+                audit=NS(verdict=AuditVerdict.CONSISTENT, violated=()))
+        return sentence(ev)
+
+    assert "ends diverged at t = 0.002 s" in said(0.002)
+    assert "ends diverged at t = 2e-05 s" in said(2e-05)
+    assert "ends diverged at t = 5 s" in said(5.0)
+
+
+def test_the_sample_does_not_depend_on_what_else_is_imported(tmp_path, monkeypatch) -> None:
+    """Hypothesis (6.131 and later) sometimes draws a constant it found in the *local* modules
+    imported so far, so a derandomized sample changed once another module was loaded: the
+    report's fourth case moved from seed 2023 to 670 after importing the audit and the
+    falsifier (a probe by helper 61, 2026-12-25)."""
+    first = sample_cases(8, scenario_arg="paper_drivable", overrides=())
+    mod = tmp_path / "edsr_probe_constants_module.py"
+    mod.write_text("VALUES = (" + ", ".join(f"{1000 + 37 * k}, {k / 13.7:.17g}, {-k / 3.1:.17g}"
+                                           for k in range(1, 30)) + ")\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import edsr_probe_constants_module  # noqa: F401  (its constants are what matters)
+
+    again = sample_cases(8, scenario_arg="paper_drivable", overrides=())
+    assert first == again

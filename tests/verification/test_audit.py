@@ -370,3 +370,82 @@ def test_the_compensator_signal_of_the_paper_controllers_gets_the_speed_box_rule
     for signal in ("eps", "compensator"):
         res = speed_error_uub(traj, signal=signal)
         assert res.held and res.vacuous, (signal, res)
+
+
+def test_a_stopped_run_that_violates_a_hypothesis_is_assumption_violated(clean):
+    """A prefix (stopped, or salvaged) is never consistent, but a hypothesis it breaks is
+    broken: the verdict is assumption_violated, not inconclusive."""
+    u = clean.u_applied.copy()
+    u[222, 0] = clean.scenario.cav.u_max + 0.5
+    report = audit_trajectory(dataclasses.replace(clean, u_applied=u, termination="stopped"))
+    assert report.verdict == "assumption_violated"
+    assert report.violated == ("eq2_applied_input",)
+    assert any("stopped" in n for n in report.notes)
+
+
+def test_a_conclusion_failing_with_the_first_hypothesis_is_not_noted_as_earlier(clean):
+    """A barrier fails at 0.1 s and the QP is infeasible at the same sample: the conclusion
+    did not fail strictly before the first hypothesis violation, so no note says it did."""
+    x = clean.x.copy()
+    x[100:, 1, 1] = -clean.scenario.road.lane_width_m
+    status = list(clean.qp_status)
+    status[2] = "infeasible"
+    report = audit_trajectory(dataclasses.replace(clean, x=x, qp_status=tuple(status)))
+    fi, qp = report.check("forward_invariance"), report.check("qp_feasible")
+    assert fi.first_violation_t == qp.first_violation_t == pytest.approx(0.1)
+    assert report.conclusion_failed_first == ()
+    assert not any("before the first hypothesis violation" in n for n in report.notes)
+
+
+def test_a_vacuous_conclusion_is_noted_when_the_verdict_is_not_inconclusive(clean):
+    """UUB is vacuous on the 0.5 s run; when a hypothesis fails the verdict says nothing of
+    that, so a note does."""
+    u = clean.u_applied.copy()
+    u[222, 0] = clean.scenario.cav.u_max + 0.5
+    report = audit_trajectory(dataclasses.replace(clean, u_applied=u))
+    assert report.verdict == "assumption_violated"
+    assert any(n.startswith("uub held only vacuously") for n in report.notes), report.notes
+    assert not any("vacuously" in n for n in audit_trajectory(clean).notes)
+
+
+def test_a_nan_barrier_at_t0_is_not_initially_safe(clean):
+    x = clean.x.copy()
+    x[0, 0, 3] = np.nan  # A's speed unknown at t0: v_max_A and v_min_A are NaN
+    c = audit_trajectory(dataclasses.replace(clean, x=x)).check("initial_safe")
+    assert not c.held and c.first_violation_t == pytest.approx(0.0)
+    assert "v_max_A=nan" in c.detail
+
+
+def _one_step_attack(eta_b: float, kappa_b: float) -> list[str]:
+    """A piecewise attack on B felt only inside one integration step (see BETWEEN_GRID_POINTS):
+    the recorded gamma never leaves the envelope, so only the factors can fail."""
+    return ["attack.kind=piecewise", "attack.knots_s=[0.0, 0.1005, 0.1006]",
+            "attack.eta_values_A=[0.0, 0.0, 0.0]", f"attack.eta_values_B=[0.0, {eta_b}, 0.0]",
+            "attack.kappa_values_A=[0.0, 0.0, 0.0]",
+            f"attack.kappa_values_B=[0.0, {kappa_b}, 0.0]"]
+
+
+@pytest.mark.parametrize(("eta_b", "kappa_b", "held"), [
+    (5.05, 0.0, False),    # eta 1 % above eta_bar = 5
+    (5.0, 0.505, False),   # kappa 1 % above kappa_bar = 0.5
+    (5.0, 0.5, True),      # the control: at the bounds
+    (0.0, 50.0, True),     # kappa is irrelevant where eta = 0
+])
+def test_assumption1_bounds_the_factors_to_the_tolerance(eta_b, kappa_b, held):
+    traj = simulate(load_scenario("paper", [*SHORT, *_one_step_attack(eta_b, kappa_b)]),
+                    "baseline", seed=0)
+    c = audit_trajectory(traj).check("assumption1")
+    assert c.held == held, c.detail
+    if not held:
+        assert c.first_violation_t == pytest.approx(0.1005, abs=1e-3)
+    if eta_b == 0.0:
+        assert "max |kappa| = 0 " in c.detail
+
+
+def test_eq2_on_the_applied_steering(clean):
+    """The applied input is eq2's box on u and on the steering phi (at the samples)."""
+    phi = clean.phi.copy()
+    phi[2, 1] = clean.scenario.cav.phi_max + 0.1
+    c = audit_trajectory(dataclasses.replace(clean, phi=phi)).check("eq2_applied_input")
+    assert not c.held and c.first_violation_t == pytest.approx(clean.sample_t[2])
+    assert "steering outside" in c.detail

@@ -198,3 +198,30 @@ def test_theorem1s_uub_of_eps_is_not_given_the_envelope_bound_of_e_c() -> None:
     rep = audit_trajectory(simulate(sc, "edsr"))
     assert rep.theorem == "theorem1" and rep.check("forward_invariance").held
     assert rep.verdict != "theorem_counterexample", rep.check("uub").detail
+
+
+def test_the_uub_detail_names_the_signal_it_bounds() -> None:
+    """Theorem 1''s UUB row is of e_c = v - v_ref: its detail said "max |eps| after 0.00s =
+    [0.258, 0.68]", e_c's numbers under eps's name (|eps| reaches 11 m/s on this run; a probe
+    of `edsr audit`). The signal's own name, held or failed; Theorem 1's row keeps |eps|."""
+    from edsr.properties import compensator_error
+
+    traj = _run()
+    held = audit_trajectory(traj).check("uub_compensator_error")
+    ec = np.abs(compensator_error(traj)).max(axis=0).round(3).tolist()
+    assert held.held and held.detail.startswith(f"max |e_c| after 0.00s = {ec} <= ")
+    assert "|eps" not in held.detail
+    x = traj.x.copy()
+    x[traj.t >= 4.0, 1, 3] += 3.0
+    failed = audit_trajectory(dataclasses.replace(traj, x=x)).check("uub_compensator_error")
+    assert not failed.held and failed.detail.startswith("|e_c_B| reaches ")
+    from _audit_runs import SETTLED
+
+    paper = audit_trajectory(simulate(load_scenario("paper", list(SETTLED)), "edsr"))
+    assert paper.check("uub").detail.startswith("max |eps| after ")
+    # the compensator signal of a run whose compensator is fed eps is eps (the property
+    # suite's pins read "|eps_A| reaches" there; the first version of this fix said e_c)
+    from edsr.properties import speed_error_uub
+
+    plain = simulate(load_scenario("paper", list(SETTLED)), "edsr")
+    assert speed_error_uub(plain, signal="compensator").detail.startswith("max |eps| after ")
