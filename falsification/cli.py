@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import math
+import re
 import threading
 import time
 from collections.abc import Iterator
@@ -134,6 +135,7 @@ def falsify(ctx: click.Context, **args: Any) -> int:
             try:
                 # the check again, under the lock: two fresh starts at once both passed it
                 _check_state(ledger, out, resume=args["resume"])
+                _remove_stale_temporaries(out)
                 # a refused --resume changes nothing; config and args are one transaction
                 ledger.start(campaign.fingerprint(),
                              {k: list(v) if k in _LIST_ARGS else _portable(k, v)
@@ -173,6 +175,24 @@ def _campaign_lock(out: Path) -> Iterator[None]:
                                   "wait for it to end or choose another --out",
                                   field="--out") from None
         yield  # the lock goes with the file's closing, or with the process
+
+
+#: A counterexample's temporary (``edsr.outputs.temporary_beside``: NAME.XXXXXXXX.tmp).
+_CX_TEMPORARY = re.compile(r"cx_.+\.(?:mcap|json)\.[0-9a-f]{8}\.tmp")
+
+
+def _remove_stale_temporaries(out: Path) -> list[str]:
+    """Remove the counterexample temporaries a killed campaign left in ``out`` and return
+    their names. Safe only under :func:`_campaign_lock`: no other campaign can be writing
+    them then (a SIGTERM while a counterexample was recorded left its ``.tmp`` for good, and
+    ``--resume`` left it there, until 2026-12-25). Other files are left alone."""
+    removed = []
+    for path in sorted(out.iterdir()):
+        if _CX_TEMPORARY.fullmatch(path.name) and path.is_file():
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+                removed.append(path.name)
+    return removed
 
 
 def _check_state(ledger: Ledger, out: Path, *, resume: bool) -> None:

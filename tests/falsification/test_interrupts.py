@@ -53,6 +53,10 @@ def _counterexample_files(out: Path) -> list[str]:
                   if p.name.startswith("cx_") and p.suffix in (".mcap", ".json"))
 
 
+def _temporaries(out: Path) -> list[str]:
+    return sorted(p.name for p in out.iterdir() if p.name.endswith(".tmp"))
+
+
 def _ledger_counterexamples(out: Path) -> list[tuple[int, int, str]]:
     with sqlite3.connect(out / "ledger.sqlite") as db:
         return db.execute("SELECT run, sim, path FROM counterexamples").fetchall()
@@ -66,8 +70,11 @@ def test_sigterm_while_a_counterexample_is_recorded_leaves_no_prefix(tmp_path: P
                              "--out", str(out)],
                             capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
     assert killed.returncode == -signal.SIGTERM, killed.stderr
-    assert _counterexample_files(out) == []   # a .tmp may stay; no cx_*.mcap / cx_*.json
+    assert _counterexample_files(out) == []   # no cx_*.mcap / cx_*.json
     assert _ledger_counterexamples(out) == []
+    # the killed recording's temporary stays (SIGTERM's default action runs no clean-up) ...
+    assert _temporaries(out), sorted(p.name for p in out.iterdir())
+    (out / "notes.txt.0123abcd.tmp").write_text("not the campaign's")
 
     res = subprocess.run([sys.executable, "-m", "edsr", "falsify", "--out", str(out),
                           "--resume", "--json"],
@@ -77,6 +84,9 @@ def test_sigterm_while_a_counterexample_is_recorded_leaves_no_prefix(tmp_path: P
     mcap = Path(path)
     assert _counterexample_files(out) == sorted([mcap.name, mcap.with_suffix(".json").name])
     assert [Path(p).name for _, _, p in _ledger_counterexamples(out)] == [mcap.name]
+    # ... until the next campaign in DIR, which holds DIR/.lock, removes it (no other
+    # campaign can be writing it); a temporary of a name not the campaign's is left alone
+    assert _temporaries(out) == ["notes.txt.0123abcd.tmp"]
     record = json.loads(mcap.with_suffix(".json").read_text())
     assert record["robustness"] < 0
 
