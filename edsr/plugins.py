@@ -3,6 +3,8 @@
 QP backends, controllers, optimizers, objectives and space builders are registered as
 import paths and imported only when used (STYLE.md, rule 4); each registry keeps its own error
 message and calls :func:`load_object`. A reference typed by a user goes through
+:func:`load_reference`, whose error names it and says whose fault a failure is (a module or
+attribute that does not exist, or a plug-in module that does not import), and
 :func:`load_callable`, which also checks that it is callable with the arguments the registry
 will pass, and :func:`check_plugin_result` checks what it returned: a reference of the wrong
 kind (``--optimizer os:getcwd``) is bad input, named with what was expected, never a crash in
@@ -62,6 +64,56 @@ def describe(obj: Any) -> str:
     return f"a {type(obj).__name__} ({obj!r:.40})"
 
 
+def load_reference(path: str, *, role: str, expected: str) -> Any:
+    """The object a user's ``"package.module:attribute"`` names, or a :class:`PluginError`
+    that names ``path`` and says whose fault the failure is.
+
+    The reference's fault: it is not of that form, no module of that name exists, or the
+    module has no such attribute ("cannot be imported: ..., check the module path"). The
+    plug-in's fault: its module was found but did not import, because it raised (a
+    SyntaxError, any exception, ``sys.exit``) or imports a module that is not installed
+    ("... a fault of the plug-in, not of the reference").
+
+    Raises
+    ------
+    PluginError
+        ``field`` is ``role``.
+    """
+    module, sep, attr = path.partition(":")
+    if not (sep and module and attr):
+        raise PluginError(f"{role} {path!r} is not of the form package.module:attribute "
+                          f"(expected {expected})", field=role)
+    try:
+        obj: Any = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        missing = exc.name or ""
+        if missing and (module == missing or module.startswith(missing + ".")):
+            raise PluginError(f"{role} {path!r} cannot be imported: there is no module "
+                              f"{module!r} ({exc}); check the module path (expected "
+                              f"{expected})", field=role) from None
+        raise PluginError(f"{role} {path!r}: its module {module!r} imports {missing!r}, which is "
+                          f"not installed; a fault of the plug-in, not of the reference: "
+                          f"install {missing or 'it'} or fix {module}", field=role) from None
+    except (Exception, SystemExit) as exc:  # the plug-in's module ran and failed
+        raise PluginError(f"{role} {path!r}: its module {module!r} raised "
+                          f"{type(exc).__name__}: {exc} while being imported; a fault of the "
+                          f"plug-in, not of the reference: fix {module}", field=role) from None
+    parts = attr.split(".")
+    for i, part in enumerate(parts):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            owner = f"module {module!r}" if i == 0 else repr(f"{module}:{'.'.join(parts[:i])}")
+            raise PluginError(f"{role} {path!r} cannot be imported: {owner} has no attribute "
+                              f"{part!r}; check the attribute name (expected {expected})",
+                              field=role) from None
+        except Exception as exc:  # a module __getattr__ or a property that raised
+            raise PluginError(f"{role} {path!r}: reading {part!r} raised "
+                              f"{type(exc).__name__}: {exc}; a fault of the plug-in, not of the "
+                              "reference", field=role) from None
+    return obj
+
+
 def load_callable(path: str, *, role: str, expected: str, args: int = 0,
                   kwargs: tuple[str, ...] = ()) -> Callable[..., Any]:
     """Load ``path`` and check it can be called with ``args`` positional and ``kwargs`` keyword
@@ -82,11 +134,7 @@ def load_callable(path: str, *, role: str, expected: str, args: int = 0,
         It cannot be imported, is not callable, or does not take those arguments; the message
         names ``path`` and ``expected``, ``field`` is ``role``.
     """
-    try:
-        obj = load_object(path)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise PluginError(f"{role} {path!r} cannot be imported ({exc}); check the module path "
-                          f"(expected {expected})", field=role) from None
+    obj = load_reference(path, role=role, expected=expected)
     if not callable(obj):
         raise PluginError(f"{role} {path!r} is {describe(obj)}, which is not callable; "
                           f"expected {expected}", field=role)

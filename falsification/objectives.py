@@ -36,8 +36,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from edsr.errors import InvalidScenario
-from edsr.plugins import check_plugin_result, load_object
+from edsr.errors import InvalidScenario, PluginError
+from edsr.plugins import check_plugin_result, load_reference
 from edsr.recording import barrier_field
 from edsr.scenario import MAX_GRID_POINTS, Scenario
 from edsr.trajectory import Termination, Trajectory
@@ -310,6 +310,9 @@ def _number(raw: str) -> Any:
         return raw.strip("'\"")
 
 
+_FACTORY_EXPECTED = "a factory (*, space, scenario, controller, **params) -> callable"
+
+
 def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
                    controller: str, stl: str = "") -> Any:
     """Build the objective for a campaign from its spec (see the module docstring).
@@ -325,10 +328,9 @@ def make_objective(spec: str, *, space: SearchSpace, scenario: Scenario,
     for name, params in (parse_spec(spec) if spec or not stl else []):
         if ":" in name:
             try:
-                factory = load_object(name)
-            except (ImportError, AttributeError, ValueError) as exc:
-                raise InvalidCampaign(f"--objective {name!r} cannot be imported ({exc}); check "
-                                      "the module path") from None
+                factory = load_reference(name, role="--objective", expected=_FACTORY_EXPECTED)
+            except PluginError as exc:  # one error type for a bad objective spec
+                raise InvalidCampaign(str(exc), field="--objective") from None
             try:
                 made = factory(space=space, scenario=scenario, controller=controller, **params)
             except Exception as exc:  # the builder refused its parameters: bad input

@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from edsr.errors import EdsrError, PluginError
 from edsr.plugins import check_plugin_result, load_callable
 
 from ..errors import InvalidCampaign
@@ -138,7 +139,14 @@ def get_optimizer(name: str, options: Sequence[tuple[str, str]] = (), *,
                               else "optimizer.name")
     expected = "a class with a minimize(evaluate, dim, *, budget, seed) method"
     cls = load_callable(path, role="--optimizer", expected=expected)
-    opt: Optimizer = cls(**_options(name, cls, options, where))
+    kwargs = _options(name, cls, options, where)
+    try:
+        opt: Optimizer = cls(**kwargs)
+    except Exception as exc:  # a plug-in's constructor is broken: bad input, named
+        if isinstance(exc, EdsrError) or name in OPTIMIZERS:  # ours: its own error, or a bug
+            raise
+        raise PluginError(f"--optimizer {path!r} raised {type(exc).__name__}: {exc} when "
+                          f"constructed; expected {expected}", field="--optimizer") from None
     ok = callable(getattr(opt, "minimize", None))
     check_plugin_result(path, opt, ok, role="--optimizer", expected=expected)
     return opt

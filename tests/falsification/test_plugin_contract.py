@@ -107,3 +107,44 @@ def test_failed_simulations_do_not_stop_the_bandits(box_file: Path, tmp_path: Pa
     assert res.exit_code in (0, 1), res.stderr
     data = json.loads(res.stdout)
     assert 0 < data["failed_sims"] < data["sims_total"]
+
+
+@pytest.mark.parametrize("option", ["--optimizer", "--objective"])
+@pytest.mark.parametrize(("source", "why"), [
+    ("def f(:\n", "raised SyntaxError"),
+    ("raise RuntimeError('boom at import')\n", "raised RuntimeError: boom at import"),
+])
+def test_a_plugin_module_that_does_not_import_is_bad_input(box_file: Path, tmp_path: Path,
+                                                           monkeypatch: pytest.MonkeyPatch,
+                                                           option: str, source: str,
+                                                           why: str) -> None:
+    """An exception other than ImportError while importing the plug-in's module was an
+    internal error, exit 3, "internal error: SyntaxError: ...", naming no reference."""
+    (tmp_path / "pl_broken_mod.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    res = CliRunner().invoke(falsify, ["--space", str(box_file), "--controller", "edsr",
+                                       "--budget", "4", "--out", str(tmp_path / "o"), "--json",
+                                       option, "pl_broken_mod:f"]
+                             + (["--optimizer", "random"] if option == "--objective" else []))
+    assert res.exit_code == 2, res.stdout
+    err = json.loads(res.stdout)["error"]
+    assert f"{option} 'pl_broken_mod:f'" in err["message"] and why in err["message"], err
+    assert "fault of the plug-in" in err["message"] and err["field"] == option
+
+
+def test_an_optimizer_whose_constructor_raises_is_bad_input(box_file: Path, tmp_path: Path,
+                                                            monkeypatch: pytest.MonkeyPatch
+                                                            ) -> None:
+    """It was exit 3, "internal error: ValueError: init boom", naming no reference (a
+    builder or objective factory that raises was already bad input)."""
+    (tmp_path / "pl_init_raises.py").write_text(
+        "class Opt:\n    def __init__(self):\n        raise ValueError('init boom')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    res = CliRunner().invoke(falsify, ["--space", str(box_file), "--controller", "edsr",
+                                       "--objective", "falsification.synthetic:ball(radius=0.15)",
+                                       "--budget", "4", "--out", str(tmp_path / "o"), "--json",
+                                       "--optimizer", "pl_init_raises:Opt"])
+    assert res.exit_code == 2, res.stdout
+    err = json.loads(res.stdout)["error"]
+    assert "--optimizer 'pl_init_raises:Opt' raised ValueError: init boom" in err["message"], err
+    assert err["field"] == "--optimizer"
