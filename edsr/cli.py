@@ -342,12 +342,12 @@ def simulate(scenario: str, controller: str, seed: int, overrides: tuple[str, ..
     """Run the closed loop once. Exit 0 if every barrier stayed >= 0, else 1 (also when the
     run diverged)."""
     from .controllers import make_controller
-    from .scenario import load_scenario
+    from .scenario import distinct_assignments, load_scenario
     from .simulator import kernel_for
     from .simulator import simulate as run
     from .trajectory import summary
 
-    sc = load_scenario(scenario, overrides)
+    sc = load_scenario(scenario, distinct_assignments(overrides))
     ctrl = make_controller(controller, sc)
     recorder = None
     if mcap_path is not None:
@@ -410,9 +410,9 @@ def figures(scenario: str, out_dir: str, seed: int, overrides: tuple[str, ...],
     """Write the paper's figures 2-11 for EDSR and the baseline as PNG."""
     from .figures import FIGURE_FILES, write_figures
     from .outputs import output_dir, output_files
-    from .scenario import load_scenario
+    from .scenario import distinct_assignments, load_scenario
 
-    sc = load_scenario(scenario, overrides)
+    sc = load_scenario(scenario, distinct_assignments(overrides))
     out = output_files(output_dir(out_dir, "--out"), FIGURE_FILES, "--out")
     paths = write_figures(sc, out, seed=seed)
     if as_json:

@@ -545,7 +545,11 @@ class Scenario:
         return out
 
     def with_overrides(self, assignments: Iterable[str]) -> Scenario:
-        """Apply ``KEY=VALUE`` strings (``attack.kappa=0.3``) and re-validate."""
+        """Apply ``KEY=VALUE`` strings (``attack.kappa=0.3``) and re-validate.
+
+        Applied in order, so a later assignment of a key replaces an earlier one (code that
+        layers settings relies on it); a user's own list, ``--set`` on the command line, goes
+        through :func:`distinct_assignments` first, which refuses a key given twice."""
         data = self.to_dict()
         for text in assignments:
             key, value = parse_assignment(text)
@@ -579,6 +583,20 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     except tomllib.TOMLDecodeError:
         value = raw
     return key, value
+
+
+def distinct_assignments(assignments: Iterable[str]) -> tuple[str, ...]:
+    """``assignments`` (``--set`` of one command line), refusing a key given twice, which
+    :meth:`Scenario.with_overrides` would settle silently by taking the last."""
+    given: dict[str, str] = {}
+    for text in assignments:
+        key, _ = parse_assignment(text)
+        if key in given:
+            raise InvalidScenario(
+                f"--set key {key!r} is given twice ({given[key]!r}, then {text!r}); give each "
+                "field once", field=key)
+        given[key] = text
+    return tuple(given.values())
 
 
 def set_path(data: dict[str, Any], key: str, value: Any) -> None:
@@ -628,7 +646,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is str:
         if not isinstance(value, str):
             raise InvalidScenario(f"{where} must be a string, got {value!r}; quote it")
-        return value
+        return _utf8(value, where)
     if origin is tuple:
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
@@ -649,6 +667,18 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if isinstance(tp, types.UnionType):
         raise TypeError(f"unsupported field type {tp}")
     raise TypeError(f"unsupported field type {tp}")
+
+
+def _utf8(text: str, where: str, field: str | None = None) -> str:
+    """``text``, if it can be written as UTF-8 (a run file's scenario.toml, JSON): a byte of
+    the command line that is not UTF-8 arrives as a lone surrogate such as '\\udcff'."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise InvalidScenario(f"{where} is not valid UTF-8 text ({text!r} holds "
+                              f"{text[exc.start]!r} at index {exc.start}); give UTF-8 text",
+                              field=field) from None
+    return text
 
 
 _FIELD_TYPES: dict[type, tuple[dict[str, Any], frozenset[str]]] = {}
@@ -700,6 +730,7 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str = "<dict>") -> Sc
         if not isinstance(val, str):
             raise InvalidScenario(f"{key} must be a string, got {key}={val!r} (in {source}); "
                                   "quote it", field=key)
+        _utf8(val, f"{key} (in {source})", field=key)
     return Scenario(name=name, description=desc, **kwargs)
 
 

@@ -14,7 +14,7 @@ import math
 import re
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from edsr.cli import EXIT_INTERNAL, EXIT_OK, EXIT_VIOLATED, ContractCommand, emit_json, guarded
 from edsr.outputs import named_dir, output_dir, path_kind
 from edsr.progress import ProgressLine, stderr_is_terminal
-from edsr.scenario import load_scenario
+from edsr.scenario import distinct_assignments, load_scenario
 
 from .campaign import Campaign, CampaignResult, rank, run_campaign
 from .errors import InvalidCampaign
@@ -34,7 +34,7 @@ from .ledger import LEDGER_NAME, Ledger
 from .objectives import is_simulated, make_objective
 from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS, get_optimizer
 from .sinks import default_sink
-from .spaces import BUILTIN_SPACES, get_space
+from .spaces import BUILTIN_SPACES, SearchSpace, get_space
 
 #: Parameters a ``--resume`` takes from the ledger when they are not given again.
 _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "optimizer_options",
@@ -247,8 +247,11 @@ def _campaign(args: dict[str, Any], *, optimizer_given: bool = True) -> Campaign
     """The campaign the flags describe. The space file's ``[optimizer]`` table gives the
     optimizer when ``--optimizer`` is not given, and its options (before ``--optimizer-option``,
     which wins on the same key) when the campaign runs the optimizer it names."""
-    base = load_scenario(args["scenario"], overrides=args["overrides"])
-    space = get_space(args["space"]).bind(base, controller=args["controller"])
+    sets = distinct_assignments(args["overrides"])
+    base = load_scenario(args["scenario"], overrides=sets)
+    space = get_space(args["space"])
+    _refuse_sets_the_space_replaces(sets, space)
+    space = space.bind(base, controller=args["controller"])
     optimizer = args["optimizer"]
     if not optimizer_given and space.optimizer:
         optimizer = space.optimizer
@@ -278,6 +281,21 @@ def _campaign(args: dict[str, Any], *, optimizer_given: bool = True) -> Campaign
                     optimizer=optimizer, optimizer_options=tuple(options),
                     objective=objective, spec=spec,
                     budget=args["budget"], runs=args["runs"], seed=args["seed"])
+
+
+def _refuse_sets_the_space_replaces(sets: Sequence[str], space: SearchSpace) -> None:
+    """A ``--set`` of a field an overrides entry of the space also sets: the space's is
+    applied after the base scenario's at every point, so the ``--set`` would change no
+    simulation of the campaign (it did, silently, until 2026-12-25)."""
+    searched = {text.split("=", 1)[0].strip(): text for text in space.overrides}
+    for text in sets:
+        key = text.split("=", 1)[0].strip()
+        if key in searched:
+            raise InvalidCampaign(
+                f"--set {text.strip()!r}: space {space.name!r} sets {key} at every point "
+                f"(its overrides entry {searched[key]!r}), after the base scenario's --set, so "
+                f"the --set would change no simulation; drop it, or use a space that leaves "
+                f"{key} alone", field=key)
 
 
 class _progress:

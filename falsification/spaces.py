@@ -123,10 +123,16 @@ class SearchSpace:
             for key in _DIM_KEYS:
                 _check_bound(getattr(d, key), f"[dims.{d.name}] {key}", src)
         used: set[str] = set()
+        keys: dict[str, str] = {}
         for text in self.overrides:
             if not isinstance(text, str) or "=" not in text:
                 raise InvalidSpace(f"overrides entry {text!r} must be a 'section.field=VALUE' "
                                    f"string (in {src}); e.g. \"attack.eta=[{{eta_A}},{{eta_B}}]\"")
+            key = text.split("=", 1)[0].strip()
+            if key in keys:  # the later one would win at every point, silently
+                raise InvalidSpace(f"overrides entries {keys[key]!r} and {text!r} both set {key} "
+                                   f"(in {src}); keep one", field="overrides")
+            keys[key] = text
             for m in _RUN_PLACEHOLDER.finditer(text):
                 if m["field"] not in RUN_FIELDS:
                     raise InvalidSpace(f"overrides entry {text!r} uses {m[0]}: the nominal run "

@@ -391,7 +391,9 @@ class Case:
 
     def command(self, controller: str) -> str:
         """The ``edsr simulate`` command line that reruns this case."""
-        sets = " ".join(f"--set {shlex.quote(o)}" for o in self.overrides_for(controller))
+        # one assignment per key, the one that wins: the CLI refuses a key given twice
+        last = {o.split("=", 1)[0].strip(): o for o in self.overrides_for(controller)}
+        sets = " ".join(f"--set {shlex.quote(o)}" for o in last.values())
         return (f"edsr simulate {shlex.quote(self.scenario_name)} --controller {controller} "
                 f"--seed {self.seed} {sets} --json")
 

@@ -49,3 +49,17 @@ def test_minimal_case_is_the_paper_scenario_unattacked() -> None:
     paper = load_scenario("paper")
     assert sc.vehicles == paper.vehicles and sc.cav == paper.cav
     assert sc.attack.kind == "none" and sc.hdv.policy == "constant"
+
+
+@settings(max_examples=50)
+@given(case=S.cases(fallback=S.fallbacks()))
+def test_the_reproduce_command_sets_each_key_once_and_gives_the_case(case: S.Case) -> None:
+    """BASE's qp.on_infeasible=hold and a drawn fallback both went on the command line, which
+    `edsr simulate` refuses (a --set key given twice); the command keeps the one that wins."""
+    import shlex
+
+    from edsr.scenario import distinct_assignments
+
+    words = shlex.split(case.command("edsr"))
+    sets = [words[i + 1] for i, w in enumerate(words) if w == "--set"]
+    assert load_scenario("paper", distinct_assignments(sets)) == case.scenario()

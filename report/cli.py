@@ -44,12 +44,14 @@ def report(scenario: str, controller: str, profile_name: str, out: str, seed: in
            overrides: tuple[str, ...], workers: int, as_json: bool) -> int:
     """Write an HTML verification report of CONTROLLER on SCENARIO (default paper_drivable)."""
     from edsr.outputs import named_dir
+    from edsr.scenario import distinct_assignments
     from falsification.executors import check_workers
 
     from .evidence import gather
     from .page import PAGE_NAME, linked_files, write_report
     from .verdict import overall, sentence, verdicts
 
+    distinct_assignments(overrides)  # a key given twice: bad input, before any work
     profile = get_profile(profile_name)
     check_workers(workers)  # before any work (the campaign is the report's third part)
     if seed < 0:

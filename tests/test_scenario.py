@@ -136,3 +136,49 @@ def test_a_tiny_horizon_runs_one_sample_on_both_kernels(kernel):
                     "edsr", seed=0)
     assert traj.termination == "horizon" and abs(traj.t_end - 0.05) < 1e-12
     assert len(traj.t) == 51
+
+
+@pytest.mark.parametrize("overrides", [
+    ["sim.ts_s=0.1", "sim.ts_s=0.025"],
+    ["attack.kappa=0.3", " attack.kappa = [0.3, 0.3]"],   # the same key, spelt with spaces
+    ["description='a'", "description='a'"],
+])
+def test_an_override_given_twice_is_refused(overrides):
+    """The last one won silently: `--set sim.ts_s=0.1 --set sim.ts_s=0.025` ran at 0.025 s
+    and said nothing of the 0.1 the user also asked for. (Code that layers settings still
+    calls with_overrides, where the later one wins: property_tests' Case does.)"""
+    from edsr.scenario import distinct_assignments
+
+    key = overrides[0].split("=", 1)[0].strip()
+    with pytest.raises(InvalidScenario, match=rf"--set key '{key}' is given twice") as info:
+        distinct_assignments(overrides)
+    assert info.value.field == key
+    assert distinct_assignments(overrides[:1]) == tuple(overrides[:1])
+
+
+@pytest.mark.parametrize("command", ["simulate", "figures", "falsify", "report"])
+def test_every_command_refuses_a_set_key_given_twice(command, tmp_path):
+    from click.testing import CliRunner
+
+    from edsr.cli import main
+
+    args = [command, "--set", "sim.ts_s=0.1", "--set", "sim.ts_s=0.025", "--json"]
+    if command in ("figures", "report", "falsify"):
+        args += ["--out", str(tmp_path / "o")]
+    if command in ("falsify", "report"):
+        args += ["--controller", "edsr"]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2, res.output
+    assert '"field": "sim.ts_s"' in res.stdout and "is given twice" in res.stdout
+
+
+@pytest.mark.parametrize("override", ["description=x\udcff", "name=\udcffpaper",
+                                      "hdv.policy=drivable\udcff"])
+def test_a_string_that_is_not_utf8_is_refused(paper, override):
+    """A command-line byte that is not UTF-8 arrives as a lone surrogate (\\udcff); it was
+    accepted into the scenario, and `simulate --mcap` then failed writing the run file's
+    scenario.toml: exit 3, UnicodeEncodeError."""
+    key = override.split("=", 1)[0]
+    with pytest.raises(InvalidScenario, match="is not valid UTF-8 text") as info:
+        paper.with_overrides([override])
+    assert key.split(".")[-1] in str(info.value)

@@ -318,3 +318,18 @@ def test_a_copied_campaign_reports_its_own_counterexamples(box_file: Path,
     reported = json.loads(res.stdout)["counterexamples"]
     assert reported and all(Path(p).parent == tmp_path / "d2" and Path(p).is_file()
                             for p in reported), reported
+
+
+@pytest.mark.parametrize("given", ["attack.kappa=0.1", " attack.kappa = [0.1, 0.2]"])
+def test_a_set_of_a_field_the_space_searches_is_refused(tmp_path: Path, given: str) -> None:
+    """eq30's overrides set attack.kappa at every point, after the base scenario's --set: the
+    campaign ran with kappa drawn from the space and the user's kappa=0.1 in no simulation,
+    and said nothing."""
+    res = CliRunner().invoke(falsify, ["--controller", "edsr", "--space", "eq30", "--set",
+                                       given, "--budget", "1", "--out", str(tmp_path / "o"),
+                                       "--json"])
+    assert res.exit_code == 2, res.stdout
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "attack.kappa", err
+    assert "space 'eq30' sets attack.kappa at every point" in err["message"], err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())

@@ -134,6 +134,9 @@ BAD_FILES = [
     # a TOML date as an option's value: exit 3 (ast.literal_eval of its repr), ledger left
     ("overrides = ['attack.eta={a}']\n[dims.a]\nlow = 0\nhigh = 1\n[optimizer]\n"
      "name = 'random'\nbatch = 1979-05-27\n", "[optimizer] batch = datetime.date(1979, 5, 27)"),
+    # a key set twice: the second won at every point, and {a} counted as used searched nothing
+    ("overrides = ['attack.eta={a}', ' attack.eta = 1.0']\n[dims.a]\nlow = 0\nhigh = 1\n",
+     "overrides entries 'attack.eta={a}' and ' attack.eta = 1.0' both set attack.eta"),
 ]
 
 
