@@ -16,10 +16,11 @@ Infinite endpoints mean "unbounded": an interval is the set of reals between its
 product's bounds are therefore the min and max of the endpoint products with 0 * inf taken as 0
 (``[0, 1] * [-inf, inf]`` is ``[-inf, inf]``, ``[0, 1] * [1, inf]`` is ``[0, inf]``), a
 reciprocal of an unbounded endpoint is exactly 0, and an overflow is an infinite bound, never an
-exception. A NaN endpoint makes the whole result NaN. cos and sin of an interval reaching
-beyond :data:`TRIG_EXACT_RAD` in magnitude give [-1, 1]: there, multiples of the float pi no
-longer locate the extrema. Division is x * (1 / y), so it is
-loose (still enclosing) where 1 / y overflows or is subnormal, and sin, as cos(x - pi/2), is
+exception. A NaN endpoint makes the interval [nan, nan] and every result computed from it
+NaN (never a finite end, never an exception); lo > hi is refused (ValueError). cos and sin of
+an interval reaching beyond :data:`TRIG_EXACT_RAD` in magnitude give [-1, 1]: there, multiples
+of the float pi no longer locate the extrema. Division is x * (1 / y), so it is loose (still
+enclosing) where 1 / y overflows or is subnormal, and sin, as cos(x - pi/2), is
 wider than the exact range by about ulp(x - pi/2) absolute.
 
 Example
@@ -79,10 +80,22 @@ def _up(x: float, ulps: int = 1) -> float:
 
 @dataclass(frozen=True, slots=True)
 class Interval:
-    """The closed interval [lo, hi] (lo <= hi; NaN endpoints poison every result)."""
+    """The closed interval [lo, hi] (lo <= hi, else ValueError; a NaN end makes both NaN,
+    which poisons every result)."""
 
     lo: float
     hi: float
+
+    def __post_init__(self) -> None:
+        if self.lo != self.lo or self.hi != self.hi:  # one NaN end: the whole interval
+            object.__setattr__(self, "lo", math.nan)
+            object.__setattr__(self, "hi", math.nan)
+        elif not self.lo <= self.hi:
+            raise ValueError(f"Interval needs lo <= hi, got lo={self.lo!r}, hi={self.hi!r}")
+
+    @property
+    def is_nan(self) -> bool:
+        return self.lo != self.lo
 
     @staticmethod
     def of(v: Any) -> Interval:
@@ -121,17 +134,21 @@ class Interval:
         if other is self:
             return self.square()
         o = Interval.of(other)
+        if self.is_nan or o.is_nan:
+            return _NAN
         if (self.lo == self.hi == 0.0) or (o.lo == o.hi == 0.0):
             return Interval(0.0, 0.0)  # 0 * [-inf, inf] is 0 here, not NaN
         p = (_mul(self.lo, o.lo), _mul(self.lo, o.hi), _mul(self.hi, o.lo), _mul(self.hi, o.hi))
         if any(math.isnan(v) for v in p):  # min/max would drop a NaN depending on its place
-            return Interval(math.nan, math.nan)
+            return _NAN
         return Interval(_down(min(p)), _up(max(p)))
 
     __rmul__ = __mul__
 
     def __truediv__(self, other: Any) -> Interval:
         o = Interval.of(other)
+        if self.is_nan or o.is_nan:
+            return _NAN
         if o.lo <= 0.0 <= o.hi:
             return Interval(-math.inf, math.inf)
         return self * Interval(_recip(o.hi, up=False), _recip(o.lo, up=True))
@@ -140,6 +157,8 @@ class Interval:
         return Interval.of(other) / self
 
     def square(self) -> Interval:
+        if self.is_nan:
+            return _NAN
         a, b = abs(self.lo), abs(self.hi)
         lo = 0.0 if self.lo <= 0.0 <= self.hi else _pow(min(a, b), 2)
         return Interval(_down(lo) if lo > 0 else 0.0, _up(_pow(max(a, b), 2)))
@@ -162,11 +181,15 @@ class Interval:
 
     def _trig(self) -> Interval | None:
         """The result of cos and sin when no extremum search is done (NaN, or too large)."""
-        if math.isnan(self.lo) or math.isnan(self.hi):
-            return Interval(math.nan, math.nan)
+        if self.is_nan:
+            return _NAN
         if not (-TRIG_EXACT_RAD <= self.lo and self.hi <= TRIG_EXACT_RAD):
             return Interval(-1.0, 1.0)
         return None
+
+
+#: The result of every operation on a NaN operand (intervals are immutable: one object will do).
+_NAN = Interval(math.nan, math.nan)
 
 
 def _cos(lo: float, hi: float) -> Interval:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -108,3 +109,24 @@ def test_interval_runs_on_the_reference_kernel() -> None:
                    "edsr", seed=0)
     assert fast.termination == ref.termination and fast.steps == ref.steps
     np.testing.assert_array_equal(fast.x, ref.x)
+
+
+def test_interval_rows_are_nan_at_a_nan_state() -> None:
+    """A NaN coordinate makes every row that depends on it NaN, as the corner rows are (a NaN
+    speed used to raise ZeroDivisionError: (a v)^2 of [nan, nan] was [0, nan])."""
+    centre0, half, sc = _paper_box(["cbf.robust_min=interval"])
+    for d in range(cbf.N_R):
+        centre = centre0.copy()
+        centre[d] = math.nan
+        for name in cbf.constraint_names(sc):
+            if d in cbf.dependencies(name):
+                with np.errstate(invalid="ignore"):
+                    row = interval_row(name, centre, half, np.zeros(4), sc)
+                assert math.isnan(row.c), (d, name, row.c)
+
+
+def test_an_inverted_interval_is_refused() -> None:
+    """lo > hi is no set of reals; a swapped min/max would otherwise pass unnoticed."""
+    with pytest.raises(ValueError, match="lo <= hi"):
+        Interval(1.0, 0.0)
+    assert Interval(0.0, -0.0) == Interval(0.0, -0.0)  # equal ends of either sign are a point

@@ -315,3 +315,36 @@ def test_nan_poisons_wherever_it_is() -> None:
     for x in (Interval(1.0, math.nan), Interval(math.nan, 1.0)):
         res = x * Interval(1.0, 1.0)
         assert math.isnan(res.lo) and math.isnan(res.hi)
+
+
+#: Every operation of the module on a NaN operand (either endpoint, either side of a binary
+#: operation): the module promises a NaN result, never a finite interval or an exception.
+NAN_BOXES = [Interval(math.nan, math.nan), Interval(1.0, math.nan), Interval(math.nan, 1.0),
+             Interval(-1.0, math.nan), Interval(math.nan, -1.0), Interval(0.0, math.nan),
+             Interval(math.nan, 0.0)]
+PARTNERS = [Interval(0.0, 0.0), Interval(-1.0, 1.0), Interval(2.0, 3.0), Interval(-INF, INF),
+            Interval(0.0, INF), Interval(-0.0, -0.0)]
+
+
+def _is_nan(res: Interval) -> bool:
+    return math.isnan(res.lo) and math.isnan(res.hi)
+
+
+@pytest.mark.parametrize("nan_box", NAN_BOXES, ids=repr)
+def test_a_nan_endpoint_makes_every_result_nan(nan_box: Interval) -> None:
+    """These used to give a finite end or raise: the square dropped a NaN end ([1, nan].square()
+    was [1, 1], and so x * x and eq4's (a v)^2), [0, 0] * NaN was [0, 0], NaN / [-1, 1] was
+    [-inf, inf], -[1, nan] and [1, nan] + 1 kept a finite end, and 1 / [nan, nan].square()
+    raised ZeroDivisionError (interval_row at a NaN speed). cos and sin also need their NaN
+    check: without it [nan, nan].cos() is [-1, 1] (a plant no test caught)."""
+    for op, (f_iv, _) in UNARY.items():
+        assert _is_nan(f_iv(nan_box)), (op, nan_box, f_iv(nan_box))
+    for y in PARTNERS:
+        for op, (f_iv, _) in BINARY.items():
+            assert _is_nan(f_iv(nan_box, y)), (op, nan_box, y, f_iv(nan_box, y))
+            assert _is_nan(f_iv(y, nan_box)), (op, y, nan_box, f_iv(y, nan_box))
+    for c in (0.0, 1.0, -2.0):
+        for op, (f_iv, _) in SCALAR.items():
+            assert _is_nan(f_iv(c, nan_box)), (op, c, nan_box, f_iv(c, nan_box))
+    assert _is_nan(1.0 / nan_box.square())
+
