@@ -348,3 +348,41 @@ def test_a_nan_endpoint_makes_every_result_nan(nan_box: Interval) -> None:
             assert _is_nan(f_iv(c, nan_box)), (op, c, nan_box, f_iv(c, nan_box))
     assert _is_nan(1.0 / nan_box.square())
 
+
+def _boxes_around_extrema(offset: float) -> list[tuple[Interval, float]]:
+    """Boxes ending at one of the two floats around (k + offset) pi, at magnitudes 2^4 .. 2^52,
+    50 k each: (box, the extremum value (-1)^k inside it). There a multiple of the float pi
+    (or the ceil of lo / pi) one float off misses the extremum, and beyond 2^20 the extremum
+    is no longer flat to a few ulps within one ulp of its argument."""
+    out = []
+    with ctx.workprec(BITS):
+        pi = arb.pi()
+        for e in (4, 12, 19, 20, 21, 24, 30, 40, 47, 52):
+            k0 = int((arb(2.0**e) / pi).floor().unique_fmpz())
+            for k in [s * (k0 + j) for j in range(50) for s in (1, -1)]:
+                x = (arb(k) + offset) * pi
+                below = float(x.mid())
+                if not arb(below) < x.lower():
+                    below = math.nextafter(below, -INF)
+                above = math.nextafter(below, INF)
+                assert arb(below) < x.lower() and x.upper() < arb(above)
+                val = (-1.0) ** (k % 2)
+                for n in (1, 3, 64):
+                    out.append((Interval(below, _ulps_up(below, n)), val))
+                    out.append((Interval(_ulps_down(above, n), above), val))
+    return out
+
+
+@pytest.mark.parametrize(("op", "offset"), [("cos", 0.0), ("sin", 0.5)])
+def test_extrema_at_large_arguments_are_enclosed(op: str, offset: float) -> None:
+    """The extremum search on the hardest boxes, 1 to 64 floats wide and ending next to the
+    extremum, which the random boxes never are: the multiple of the float pi (and the ceil of
+    lo / pi) must land in the box. Beyond TRIG_EXACT_RAD the result is [-1, 1]; the search
+    itself was measured to stay exact on these boxes up to 2^52 (a threshold raised to 2^53
+    still passes: the 2^20 of the module is conservative, not needed for enclosure)."""
+    cases = _boxes_around_extrema(offset)
+    assert len(cases) == 6000
+    f_iv = UNARY[op][0]
+    for box, val in cases:
+        res = f_iv(box)
+        assert res.lo <= val <= res.hi, (op, box, val, res)
