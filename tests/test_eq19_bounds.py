@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from edsr import cbf
 from edsr.eq19_bounds import robust_arrays
 from edsr.robust_set import robust_box, robust_row
-from edsr.scenario import Scenario
+from edsr.scenario import Scenario, load_scenario
 
 SC = Scenario()
 NAMES = cbf.constraint_names(SC)
@@ -58,3 +58,42 @@ def test_nan_state_gives_nan_rows() -> None:
     centre, half = robust_box(x, x[2], SC)
     _, c, _, _ = robust_arrays(centre, half, np.zeros(4), SC)
     assert np.isnan(c[NAMES.index("A-B")])
+
+
+#: Scenarios with small class-K gains: alpha b is then small beside the eq4 drift terms.
+GAIN_SC = {k: load_scenario("paper", [f"cbf.alpha_gain={k}"]) for k in (1e-4, 1e-2, 1.0)}
+
+
+@st.composite
+def cancelling_boxes(draw: st.DrawFn) -> tuple[Scenario, np.ndarray, np.ndarray]:
+    """j drives exactly as i does (same heading and speed, no uncertainty in them), beside it
+    in y with no lateral uncertainty: eq4's drift terms -ddx v_i cos(theta_i) and ddx v_j
+    cos(theta_j) cancel, so L_f b + alpha b is a small sum of large terms. The reference sums
+    them in another order than the split; only the rounding margin keeps the fast row below."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    sc = GAIN_SC[draw(st.sampled_from(sorted(GAIN_SC)))]
+    x = np.array([[50, 4, 0, 29], [20, 0, 0, 25], [10, 4, 0, 28], [60, 0, 0, 20]], float)
+    x += rng.normal(size=x.shape) * [8, 2, 0.5, 6]
+    x[:, 3] = np.abs(x[:, 3]) + 1.0
+    i, j = draw(st.sampled_from([(0, 1), (0, 3), (1, 0), (1, 3)]))
+    x[j, 1:] = x[i, 1:]
+    x[j, 0] = x[i, 0] + draw(st.sampled_from([-8.0, -2.0, 0.5, 3.0, 10.0])) * rng.uniform(0.5, 1)
+    centre, half = robust_box(x, x[2], sc)
+    half[[4 * i + 1, 4 * i + 2, 4 * i + 3, 4 * j + 1, 4 * j + 2, 4 * j + 3]] = 0.0
+    return sc, centre, half
+
+
+@settings(max_examples=60, deadline=None)
+@given(box=cancelling_boxes())
+def test_fast_rows_never_looser_where_the_drift_terms_cancel(box: tuple) -> None:
+    """The rounding margin scales with the terms that formed a minimum, not with the minimum:
+    a margin taken from |t1 + t2 + t3| instead of |t1| + |t2| + |t3| passed the test above."""
+    sc, centre, half = box
+    names = cbf.constraint_names(sc)
+    b, c, gmin, gmax = robust_arrays(centre, half, np.zeros(4), sc)
+    for r, name in enumerate(names):
+        ref = robust_row(name, centre, half, np.zeros(4), sc)
+        assert b[r] == ref.b
+        assert c[r] <= ref.c, (name, c[r], ref.c)
+        assert np.all(gmin[r] <= ref.gmin) and np.all(gmax[r] >= ref.gmax), name
+        assert ref.c - c[r] <= 1e-11 * (1 + abs(ref.c)), (name, ref.c, c[r])
