@@ -79,6 +79,20 @@ EDSR_UUB_FEASIBLE = Case(
                   "cav.v_desired_mps=29.74"),
     seed=1, fallback=("qp.on_infeasible=hold",))
 
+#: F17 (EDSR unsafe with every QP feasible, no attack): a drivable HDV (the scenario's defaults,
+#: seed 0) and a perturbed start; eq24's relay (|gamma_hat_B| ~ 30) cancels the QP's braking
+#: u_B^s = -7 while B's eq19 row is active, and B-U < 0 at 4.869 s with all 100 solves optimal.
+#: Drawn by ``cases(fallback=fallbacks())`` under the ``ci`` profile in a probe (helper 72,
+#: 2026-12-25; the test's own ci draws never reached it), then simplified by hand.
+EDSR_UNSAFE_FEASIBLE = Case(
+    hdv=("hdv.policy=drivable",),
+    initial=("vehicles.B=[22.08, 0.112, 0.0105, 26.28]",
+             "vehicles.H=[10.25, 3.897, -0.0184, 28.9]",
+             "vehicles.U=[59.36, 0.117, 0.0178, 20.49]"),
+    perturbation=("cav.ellipse_a=[0.646, 0.658]", "cav.ellipse_b=[0.101, 0.11]",
+                  "cav.v_desired_mps=28.17"))
+
 ALL = {"MINIMAL": MINIMAL, "BASELINE_UNSAFE": BASELINE_UNSAFE, "EDSR_UUB": EDSR_UUB,
        "BASELINE_INFEASIBLE": BASELINE_INFEASIBLE, "DAQP_NUMERICAL": DAQP_NUMERICAL,
-       "LITERAL": LITERAL, "EDSR_UUB_FEASIBLE": EDSR_UUB_FEASIBLE}
+       "LITERAL": LITERAL, "EDSR_UUB_FEASIBLE": EDSR_UUB_FEASIBLE,
+       "EDSR_UNSAFE_FEASIBLE": EDSR_UNSAFE_FEASIBLE}

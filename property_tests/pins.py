@@ -178,6 +178,17 @@ PINS: tuple[Pin, ...] = (
       held=False, starts="|eps_A| reaches", t_s=4.993, margin=around(-0.01372, 0.05)),
     P(finding="F16", case="EDSR_UUB_FEASIBLE", controller="edsr", check="qp_feasibility",
       held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
+    # F17: EDSR leaves the safe set with every QP optimal and no attack: B-U < 0 at 4.869 s
+    # (eq24's relay cancels the QP's braking; the reference kernel: 4.865 s, -0.004928); the
+    # baseline on the same case stays safe
+    P(finding="F17", case="EDSR_UNSAFE_FEASIBLE", controller="edsr",
+      check="safe_until_infeasible", held=False, starts="B-U < 0", t_s=4.869,
+      margin=around(-0.004917)),
+    P(finding="F17", case="EDSR_UNSAFE_FEASIBLE", controller="edsr", check="qp_feasibility",
+      held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
+    P(finding="F17", case="EDSR_UNSAFE_FEASIBLE", controller="baseline",
+      check="forward_invariance", held=True, starts="min barrier A-U",
+      margin=around(0.6048, 0.05)),
     # F8: the baseline's QP infeasible from 4.15 s (17 solves); it stays safe to 5 s
     P(finding="F8", case="BASELINE_INFEASIBLE", controller="baseline", check="qp_feasibility",
       held=False, starts="17 of 100 solves unusable", t_s=4.15, margin=count(17)),

@@ -33,9 +33,9 @@ CONTROLLERS = ("edsr", "baseline")
 HOLDS: tuple[tuple[str, str], ...] = (
     ("compensator_sanity", "edsr"), ("compensator_sanity", "baseline"),
     ("qp_solutions_valid", "edsr"), ("qp_solutions_valid", "baseline"),
-    # F1, F7: EDSR is safe up to the first infeasible QP (its speed error bounded while the QP
-    # is feasible was listed here too until 2026-12-24: F16 is a case where it is not)
-    ("safe_until_infeasible", "edsr"),
+    # EDSR safe up to the first infeasible QP (F1, F7) was listed here until 2026-12-25: F17 is
+    # a generated case, every QP optimal, where it is not (and its speed error bounded while
+    # the QP is feasible until 2026-12-24: F16); both are pinned (pins.py)
     # F4: eq18 fails only on [t0, t0 + Ts), from the paper's initialisation h(t0) = 0
     ("trigger_promise_after_t0", "edsr"), ("trigger_promise_after_t0", "baseline"),
 )
@@ -60,6 +60,7 @@ def _check(prop: str, controller: str, case: Case) -> None:
 @example(case=E.BASELINE_INFEASIBLE)
 @example(case=E.DAQP_NUMERICAL)
 @example(case=E.EDSR_UUB_FEASIBLE)
+@example(case=E.EDSR_UNSAFE_FEASIBLE)
 def test_property(prop: str, controller: str, case: Case) -> None:
     _check(prop, controller, case)
 
