@@ -5,9 +5,10 @@ plant passed the property suite, the tests of its module and ``edsr gate``: the 
 ignoring ``clf.c3``, reading the HDV's lane centre from the road, mirroring an asymmetric
 ``hdv.phi_range`` or ``cav.phi_min``, firing the "never" trigger when ``trigger.lookahead`` is
 on, skipping backup level 1 on a backend other than goldfarb_idnani; and ``eq30_eta`` taking
-|eta|. Each has a pinned run here: code one kernel runs is checked by kernel parity (the
-reference kernel runs its own code), code both kernels share by an independent restatement
-of the paper's formula or bound.
+|eta|; and (helper 72, 2026-12-25) the fast kernel comparing the HDV estimate's move with B's
+box, which only a run whose events eq21's s_H decides can see. Each has a pinned run here:
+code one kernel runs is checked by kernel parity (the reference kernel runs its own code),
+code both kernels share by an independent restatement of the paper's formula or bound.
 """
 
 from __future__ import annotations
@@ -39,6 +40,15 @@ PARITY_RUNS = {
                                              "vehicles.H=[10.0, 1.5, 0.0, 28.0]")),
     "backup_on_quadprog_level_2": ("edsr_repaired", ("qp.backend=quadprog",
                                                      "vehicles.U=[56.0, 4.0, 0.0, 15.0]")),
+    # eq21 decided by the HDV estimate's move alone (every other box out of reach): events
+    # every ~4 samples. Generated cases fire at every sample (the paper's 1 cm boxes), and no
+    # gate case has s_H apart from s_B where it decides: the fast kernel reading B's box for
+    # H's condition passed the property suite and the gate (helper 72)
+    "trigger_by_the_hdv_box_alone": ("edsr", ("trigger.s_H=[6.0, 0.6, 0.1, 2.0]",
+                                              "trigger.s_A=[100.0, 100.0, 100.0, 100.0]",
+                                              "trigger.s_B=[100.0, 100.0, 100.0, 100.0]",
+                                              "trigger.w=[100.0, 100.0, 100.0, 100.0]",
+                                              "trigger.nu=[100.0, 100.0, 100.0, 100.0]")),
 }
 
 
