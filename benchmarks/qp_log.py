@@ -77,7 +77,21 @@ def build_fixture() -> list[QpProblem]:
     return out
 
 
-if __name__ == "__main__":
+def main(argv: list[str] | None = None) -> int:
+    """``python -m benchmarks.qp_log``: rebuild the committed fixture. It took no arguments and
+    ignored any: ``--help`` overwrote tests/qp/logged_qps.npz (exit 0)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="python -m benchmarks.qp_log",
+        description=f"Rebuild the QP conformance fixture {FIXTURE.relative_to(FIXTURE.parents[2])}"
+                    " from closed-loop runs of the paper scenario (overwrites it).")
+    ap.parse_args(argv)
     probs = build_fixture()
     save_fixture(probs)
     print(f"wrote {len(probs)} QPs to {FIXTURE}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
