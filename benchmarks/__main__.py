@@ -9,6 +9,8 @@ import argparse
 import json
 import sys
 
+from edsr.outputs import json_safe
+
 from .closed_loop import run_all
 
 
@@ -20,10 +22,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="fewer seeds and repeats (a smoke run, not for the record)")
     args = ap.parse_args(argv)
     out = run_all(quick=args.quick, log=lambda msg: print(msg, file=sys.stderr, flush=True))
-    if args.json:
-        print(json.dumps(out))
-    else:
-        print(json.dumps(out, indent=2))
+    # NaN and +-inf as null (a NaN min barrier of a 0/0 ellipse, say): json.dumps wrote NaN
+    # and Infinity, which is no JSON; allow_nan=False holds it
+    out = json_safe(out)
+    print(json.dumps(out, allow_nan=False) if args.json
+          else json.dumps(out, indent=2, allow_nan=False))
     return 0
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from benchmarks.closed_loop import qp_in_loop_us, qp_timings, same_outcome
 
 
@@ -27,3 +29,37 @@ def test_same_outcome_rule() -> None:
     # (0.8648 vs 0.8632) would fail it, and the last bits of an exact solver pass
     assert not same_outcome(dict(a, min_barrier=0.8648), dict(a, min_barrier=0.8632), 1e-9)
     assert same_outcome(dict(a, min_barrier=0.8648), dict(a, min_barrier=0.8648 + 1e-13), 1e-9)
+
+
+def test_the_benchmark_json_has_no_nan(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """``python -m benchmarks --json`` wrote NaN and Infinity (no JSON) for a run whose
+    min barrier is NaN (a 0/0 ellipse) or a ratio that is not finite; they are null now."""
+    import json
+
+    import benchmarks.__main__ as cli
+
+    fake = {"agreement_detail": {"edsr": [{"fast": {"min_barrier": math.nan}}]},
+            "ratio": {"edsr": math.inf}}
+    monkeypatch.setattr(cli, "run_all", lambda **_k: fake)
+    assert cli.main(["--json", "--quick"]) == 0
+    out = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(c))
+    assert out["agreement_detail"]["edsr"][0]["fast"]["min_barrier"] is None
+    assert out["ratio"]["edsr"] is None
+
+
+def test_qp_log_takes_arguments_and_help_writes_nothing(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """``python -m benchmarks.qp_log --help`` (or any argument) rebuilt and overwrote the
+    committed conformance fixture tests/qp/logged_qps.npz, exit 0."""
+    import benchmarks.qp_log as qp_log
+
+    def no_write(*_a, **_k):  # type: ignore[no-untyped-def]
+        raise AssertionError("rebuilt the fixture")
+
+    monkeypatch.setattr(qp_log, "build_fixture", no_write)
+    monkeypatch.setattr(qp_log, "save_fixture", no_write)
+    with pytest.raises(SystemExit) as exc:
+        qp_log.main(["--help"])
+    assert exc.value.code == 0 and "logged_qps" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        qp_log.main(["--bogus"])
+    assert exc.value.code == 2 and "--bogus" in capsys.readouterr().err
