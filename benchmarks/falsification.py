@@ -259,13 +259,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default=None,
                     help="run every cell on each seed and pool the runs: '0-6' or '0,3,5'")
     args = ap.parse_args(argv)
+    # "is not None": an empty --problems '' (or --optimizers, --seeds) ran the defaults, the
+    # whole benchmark without --quick, with exit 0
     try:
-        seeds = _seeds(args.seeds) if args.seeds else None
+        seeds = _seeds(args.seeds) if args.seeds is not None else None
     except ValueError:
         ap.error(f"--seeds {args.seeds!r}: give seeds as '0-6' or '0,3,5' (non-negative "
                  "integers)")
-    problems = args.problems.split(",") if args.problems else None
-    optimizers = args.optimizers.split(",") if args.optimizers else None
+    problems = args.problems.split(",") if args.problems is not None else None
+    optimizers = args.optimizers.split(",") if args.optimizers is not None else None
     _check_args(ap, problems, optimizers, args)
     out = run_all(quick=args.quick, workers=args.workers, problems=problems,
                   optimizers=optimizers, runs=args.runs, seed=args.seed, seeds=seeds,
@@ -278,20 +280,28 @@ def main(argv: list[str] | None = None) -> int:
 
 def _check_args(ap: argparse.ArgumentParser, problems: list[str] | None,
                 optimizers: list[str] | None, args: argparse.Namespace) -> None:
-    """Exit 2 (``ap.error``) on an unknown problem or optimizer, ``--runs`` below 1, a
-    negative ``--seed`` or ``--workers`` outside [1, the machine's limit]: each used to run
-    nothing and exit 0, fall back to the default, or end in a traceback."""
+    """Exit 2 (``ap.error``) on an unknown problem or optimizer, a ``pkg.module:Class``
+    optimizer that cannot be loaded, ``--runs`` below 1, a negative ``--seed`` or ``--workers``
+    outside [1, the machine's limit]: each used to run nothing and exit 0, fall back to the
+    default, or end in a traceback (exit 1, which says "a finding")."""
+    from edsr.errors import EdsrError
     from falsification.errors import InvalidCampaign
     from falsification.executors import check_workers
+    from falsification.optimizers import get_optimizer
 
     names = [p.name for p in PROBLEMS]
-    for name in problems or []:
+    for name in problems if problems is not None else []:
         if name not in names:
             ap.error(f"--problems {name!r} is unknown; problems are {', '.join(names)}")
-    for name in optimizers or []:
+    for name in optimizers if optimizers is not None else []:
         if name not in OPTIMIZERS and ":" not in name:
             ap.error(f"--optimizers {name!r} is unknown; optimizers are "
                      f"{', '.join(OPTIMIZERS)} (or pkg.module:Class)")
+        if name not in OPTIMIZERS:
+            try:
+                get_optimizer(name)  # loads the plug-in, as each cell would
+            except EdsrError as exc:
+                ap.error(f"--optimizers {name!r}: {exc}")
     if args.runs is not None and args.runs < 1:
         ap.error(f"--runs must be >= 1, got {args.runs}")
     if args.seed < 0:

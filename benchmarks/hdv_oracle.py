@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from benchmarks.falsification import BUDGET, PROBLEMS, RUNS, _seeds, measure, pooled
-from falsification.executors import run_task
+from falsification.errors import InvalidCampaign
+from falsification.executors import check_workers, run_task
 from falsification.objectives import make_objective
 
 PROBLEM = next(p for p in PROBLEMS if p.name == "baseline_hdv_narrow_drivable")
@@ -118,8 +119,16 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         ap.error(f"--seeds {args.seeds!r}: give seeds as '0-6' or '0,3,5' (non-negative "
                  "integers)")
-    if args.runs < 1 or args.workers < 1 or not 0 < args.width <= 1:
-        ap.error("--runs and --workers must be >= 1 and --width in (0, 1]")
+    # each field on its own, naming its value; --workers through falsify's check (>= 1, at
+    # most the machine's limit): --workers 500 started a pool of 500 processes
+    if args.runs < 1:
+        ap.error(f"--runs must be >= 1, got {args.runs}")
+    if not 0 < args.width <= 1:
+        ap.error(f"--width must be in (0, 1], got {args.width}")
+    try:
+        check_workers(args.workers)
+    except InvalidCampaign as exc:
+        ap.error(str(exc))
     jobs = [(s, r, args.width, args.rebisect) for s in seeds for r in range(args.runs)]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:

@@ -134,3 +134,44 @@ def test_hdv_oracle_runs_and_counts_every_simulation(capsys) -> None:  # type: i
     data = json.loads(capsys.readouterr().out)
     assert set(data) >= {"fr", "mean_sims", "median_sims", "sims_to_falsify"}
     assert len(data["sims_to_falsify"]) == 1 and data["rebisect"] is True
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    # a plug-in optimizer that cannot be imported: a traceback and exit 1 (a "finding")
+    (["--optimizers", "nosuch.module:Opt"], "--optimizers 'nosuch.module:Opt'"),
+    # empty lists ran the defaults (without --quick: the whole benchmark) with exit 0
+    (["--problems", ""], "--problems ''"),
+    (["--optimizers", ""], "--optimizers ''"),
+    (["--seeds", ""], "--seeds ''"),
+])
+def test_more_bad_arguments_exit_2_with_one_line(argv: list[str], needle: str, capsys,
+                                                 monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import benchmarks.falsification as bench
+
+    def no_run(**_k):  # type: ignore[no-untyped-def]
+        raise AssertionError("ran the benchmark")
+
+    monkeypatch.setattr(bench, "run_all", no_run)
+    with pytest.raises(SystemExit) as exc:
+        main(["--quick", "--json", *argv])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and needle in err and "Traceback" not in err
+
+
+def test_hdv_oracle_refuses_workers_above_the_machine_limit(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """--workers 500 started a pool of 500 processes (the benchmark refuses it, exit 2)."""
+    import benchmarks.hdv_oracle as oracle
+
+    def no_run(_job):  # type: ignore[no-untyped-def]
+        raise AssertionError("ran the study")
+
+    monkeypatch.setattr(oracle, "_job", no_run)
+    monkeypatch.setattr(oracle, "ProcessPoolExecutor", no_run)
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    for argv, needle in ((["--workers", "500"], "--workers 500"),
+                         (["--runs", "0"], "--runs must be >= 1, got 0"),
+                         (["--width", "nan"], "--width must be in (0, 1], got nan")):
+        with pytest.raises(SystemExit) as exc:
+            oracle.main(["--json", *argv])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and needle in err, (argv, err)
