@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import math
+import pickle
 import re
 import threading
 import time
@@ -126,7 +127,7 @@ def falsify(ctx: click.Context, **args: Any) -> int:
               or (args["resume"] and "optimizer" in stored))
     campaign = _campaign(args, optimizer_given=chosen)
     args["optimizer"] = campaign.optimizer
-    simulated = _simulated(campaign)
+    simulated = _simulated(campaign, pickled=args["workers"] > 1 and not args["address"])
     # The executor too (a bad or unreachable --executor) is checked before the ledger is made.
     with open_executor(workers=args["workers"], address=args["address"]) as executor:
         output_dir(out, "--out")
@@ -223,10 +224,24 @@ def _portable(name: str, value: Any) -> Any:
     return value
 
 
-def _simulated(campaign: Campaign) -> bool:
-    return is_simulated(make_objective(campaign.objective, space=campaign.space,
-                                       scenario=campaign.scenario,
-                                       controller=campaign.controller, stl=campaign.spec))
+def _simulated(campaign: Campaign, *, pickled: bool = False) -> bool:
+    """Whether the campaign's objective simulates; ``pickled``: also refuse (exit 2) an
+    objective that cannot be pickled, as ``--workers`` ships it to its processes (dask
+    ships with cloudpickle, which takes local functions). Every simulation of such a plug-in
+    was recorded "worker died twice" (no worker had died), exit 3 after the whole budget."""
+    objective = make_objective(campaign.objective, space=campaign.space,
+                               scenario=campaign.scenario, controller=campaign.controller,
+                               stl=campaign.spec)
+    if pickled:
+        try:
+            pickle.dumps(objective)
+        except Exception as exc:  # PicklingError, AttributeError, TypeError: all "cannot"
+            raise InvalidCampaign(
+                f"--objective {campaign.objective!r} cannot be pickled to worker processes "
+                f"({type(exc).__name__}: {exc}); make the plug-in return an instance of a "
+                "module-level class or a module-level function, or run with --workers 1",
+                field="--objective") from None
+    return is_simulated(objective)
 
 
 def _out_dir(args: dict[str, Any]) -> Path:

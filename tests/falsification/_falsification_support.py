@@ -81,3 +81,11 @@ class IdleOptimizer:
 
     def minimize(self, evaluate, dim, *, budget, seed):  # type: ignore[no-untyped-def]
         return None
+
+
+def closure_plugin(**_):  # type: ignore[no-untyped-def]
+    """A plug-in objective that is a local function: it cannot be pickled to a worker."""
+    def objective(point, *, seed):  # type: ignore[no-untyped-def]
+        return 1.0 + float(point[0]) ** 2
+
+    return objective

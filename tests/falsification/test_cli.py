@@ -333,3 +333,23 @@ def test_a_set_of_a_field_the_space_searches_is_refused(tmp_path: Path, given: s
     assert err["field"] == "attack.kappa", err
     assert "space 'eq30' sets attack.kappa at every point" in err["message"], err
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_a_plugin_objective_that_cannot_be_pickled_is_refused_with_workers(
+        box_file: Path, tmp_path: Path) -> None:
+    """A local-function objective ran serially, but with --workers 2 every simulation "failed"
+    ("worker died twice: AttributeError: Can't pickle local object ...", no worker had died):
+    exit 3 after the whole budget, and a ledger was left that refused the corrected command.
+    Now exit 2 naming --objective before anything is written; serially it still runs."""
+    spec = "_falsification_support:closure_plugin"
+    out = tmp_path / "pool"
+    res = CliRunner().invoke(falsify, [*_synthetic(box_file, out, spec, "--optimizer",
+                                                   "random", "--budget", "4"),
+                                       "--workers", "2", "--json"])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "--objective" and "cannot be pickled" in err["message"]
+    assert not out.exists()
+    serial = _run([*_synthetic(box_file, tmp_path / "serial", spec, "--optimizer", "random",
+                               "--budget", "4"), "--json"])
+    assert serial.exit_code == 0 and json.loads(serial.stdout)["failed_sims"] == 0
