@@ -17,6 +17,7 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   slack column (9 variables, :func:`_backup_rows`, a second in-loop solver), H's rows soft,
   then every pair row soft, as :func:`edsr.safety_qp.soft_problem` on the reference kernel;
   the level used is the record's ``qp_backup`` code (:data:`edsr.trajectory.BACKUP_LABELS`);
+  every Python-level solve goes through :func:`edsr.qp.checks.checked_solve`;
 * the QP of eq20 is written in **vertex form**: each robust row
   c + sum_k min(gmin_k xi_k, gmax_k xi_k) >= 0 becomes one linear row per choice of gmin/gmax
   on its uncertain columns (2, 4 or 8 rows), each by :func:`edsr.safety_qp.vertex_row` as
@@ -120,6 +121,7 @@ from .integrate import (
 from .jit import njit
 from .layout import Layout
 from .numerics import N_Y
+from .qp.checks import checked_solve
 from .qp.goldfarb_idnani import (
     GI_INFEASIBLE,
     GI_MAX_ITER,
@@ -223,6 +225,8 @@ FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2, "backup": 3}
 FALLBACK_BACKUP = FALLBACKS["backup"]
 #: :data:`edsr.trajectory.BACKUP_LABELS` index recorded when no backup level was usable.
 BACKUP_HELD = BACKUP_LABELS.index("held")
+#: ... and when a level's verdict was contradicted (:func:`edsr.qp.checks.checked_solve`).
+BACKUP_HELD_MISREPORTED = BACKUP_LABELS.index("held_misreported")
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -741,18 +745,20 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             break
         outcome = -2
         if code == C_SOLVE:
-            res = backend.solve(problem)
+            res = checked_solve(backend, problem)
             rec[k, R_STATUS] = status_index[res.status]
             solve_s[k] = res.solve_s
             if not res.status.usable and sc.qp.on_infeasible == "backup":
                 rec[k, R_BACKUP] = BACKUP_HELD
                 for level in (1, 2):
                     _backup_rows(level, s.G, s.hq, c.slack, s.Gb, s.hb)
-                    res = backend.solve(backup_problem)
+                    res = checked_solve(backend, backup_problem)
                     solve_s[k] += res.solve_s
                     if res.status.usable:
                         rec[k, R_BACKUP] = level
                         break
+                    if res.status.misreported:
+                        rec[k, R_BACKUP] = BACKUP_HELD_MISREPORTED
             if res.status.usable:
                 s.z[:] = res.z[:8]
                 outcome = 1

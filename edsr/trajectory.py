@@ -44,9 +44,10 @@ SAMPLE_LABELS = ("triggered", "reasons", "qp_status", "qp_backup")
 #: ``qp_backup`` values: how the ``qp.on_infeasible = "backup"`` fallback re-solved eq20 after
 #: an unusable solve ('' when eq20 was usable, not solved, or another fallback applied): with
 #: H's rows soft (level 1), with every pair row soft and only each CAV's own lane and speed
-#: rows hard (level 2), or neither usable (the last input held). docs/REPAIR.md, "The backup
-#: law".
-BACKUP_LABELS = ("", "soft_H", "soft_pairs", "held")
+#: rows hard (level 2), or neither usable (the last input held; ``held_misreported`` when a
+#: level's verdict was contradicted by :func:`edsr.qp.checks.checked_solve`, a solver defect).
+#: docs/REPAIR.md, "The backup law".
+BACKUP_LABELS = ("", "soft_H", "soft_pairs", "held", "held_misreported")
 #: Signals that measure the machine, not the model (never compared by replay).
 TIMING_SIGNALS = ("solve_s", "wall_s")
 RUN_FIELDS = ("scenario", "controller", "seed")

@@ -12,6 +12,7 @@ import numpy as np
 
 from .. import estimator, trigger
 from ..compensator import gamma_hat, reference_speed, rho_hat_rate
+from ..qp.checks import checked_solve
 from ..qp.problem import get_backend
 from ..robust_set import robust_rows
 from ..safety_qp import AssembledQp, assemble, backup_soft_mask, eq19_row_margin, soft_problem
@@ -85,7 +86,7 @@ class EventDrivenQp:
         x_model = obs.x.copy()
         rows = robust_rows(x_model, xbar, h, sc)
         qp = assemble(rows, x_model, sc, memory.xi)
-        res = self._backend.solve(qp.problem)
+        res = checked_solve(self._backend, qp.problem)
         stop = False
         backup = ""
         if res.status.usable:
@@ -114,14 +115,18 @@ class EventDrivenQp:
                 xi_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
         """``qp.on_infeasible = "backup"``: eq20 re-solved with a prioritised set of its CBF
         rows made soft (:func:`edsr.safety_qp.backup_softens`, :func:`soft_problem`), level 1
-        then level 2; the last input held if neither is usable. Returns (xi, delta, the
-        :data:`edsr.trajectory.BACKUP_LABELS` value)."""
+        then level 2; the last input held if neither is usable (``held_misreported`` when a
+        level's verdict was contradicted by :func:`edsr.qp.checks.checked_solve`). Returns
+        (xi, delta, the :data:`edsr.trajectory.BACKUP_LABELS` value)."""
+        held = "held"
         for level in (1, 2):
-            res = self._backend.solve(soft_problem(qp.problem,
-                                                   backup_soft_mask(qp.row_names, level)))
+            res = checked_solve(self._backend, soft_problem(
+                qp.problem, backup_soft_mask(qp.row_names, level)))
             if res.status.usable:
                 return res.z[:4].copy(), res.z[4:8].copy(), BACKUP_LABELS[level]
-        return xi_prev.copy(), np.full(4, np.nan), "held"
+            if res.status.misreported:
+                held = "held_misreported"
+        return xi_prev.copy(), np.full(4, np.nan), held
 
     def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
                      rho_b: float) -> tuple[float, float, float, float]:

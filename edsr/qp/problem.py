@@ -36,6 +36,10 @@ class QpStatus(enum.Enum):
     MAX_ITER = "max_iter"
     NUMERICAL_ERROR = "numerical_error"
     INVALID_INPUT = "invalid_input"
+    # verdicts an independent check contradicted (edsr.qp.checks; appended last: the fast
+    # loop records a status by its index in this enum)
+    MISREPORTED_INFEASIBLE = "misreported_infeasible"
+    MISREPORTED_OPTIMAL = "misreported_optimal"
 
     @property
     def usable(self) -> bool:
@@ -44,6 +48,11 @@ class QpStatus(enum.Enum):
     @property
     def infeasible(self) -> bool:
         return self in (QpStatus.INFEASIBLE, QpStatus.INFEASIBLE_INACCURATE)
+
+    @property
+    def misreported(self) -> bool:
+        """The backend's verdict was contradicted by an independent check (edsr.qp.checks)."""
+        return self in (QpStatus.MISREPORTED_INFEASIBLE, QpStatus.MISREPORTED_OPTIMAL)
 
     @property
     def message(self) -> str:
@@ -64,6 +73,12 @@ _MESSAGES = {
     QpStatus.INVALID_INPUT: "the QP data contain NaN or inf (the state has diverged, or with "
                             "cbf.robust_min='interval' a speed's interval reaches 0 and eq4's "
                             "enclosure is unbounded)",
+    QpStatus.MISREPORTED_INFEASIBLE: "the solver said infeasible, but a point satisfying every "
+                                     "row exactly (rational arithmetic) exists: a solver "
+                                     "defect; pick another [qp] backend",
+    QpStatus.MISREPORTED_OPTIMAL: "the solver said optimal, but its solution violates a row "
+                                  "or bound beyond edsr.qp.checks.PRIMAL_TOL: a solver "
+                                  "defect; pick another [qp] backend",
 }
 
 

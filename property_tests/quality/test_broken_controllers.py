@@ -94,7 +94,10 @@ BROKEN = [
                  id="compensator-sign-flipped"),
     pytest.param("baseline", ("trigger.mode=never",), "baseline", "forward_invariance",
                  ANY_HDV, id="trigger-never-fires"),
-    pytest.param("baseline", ("qp.backend='row-blind'",), "baseline", "qp_solutions_valid",
+    # since 2026-12-25 edsr.qp.checks.checked_solve refuses the row-blind answer
+    # (misreported_optimal, unusable), so it is never applied and qp_solutions_valid, whose
+    # own controls are in tests/test_negative_controls.py, has nothing to see
+    pytest.param("baseline", ("qp.backend='row-blind'",), "baseline", "qp_feasibility",
                  ANY_HDV, id="solver-ignores-rows"),
     # the robust margin is there for HDV uncertainty: search where the disturbance is largest
     pytest.param("baseline", ("cbf.robust=false",), "baseline", "hdv_pair_invariance",

@@ -1,0 +1,218 @@
+"""A backend's verdict is not taken on its word: every solve goes through
+:func:`edsr.qp.checks.checked_solve`, which re-checks it independently of the solver.
+
+* ``infeasible``: a phase-1 LP (scipy's HiGHS) looks for a point deep inside the feasible set,
+  and that point is checked against every row and bound in exact rational arithmetic. A point
+  that passes refutes the verdict, which is then recorded as ``misreported_infeasible``
+  (daqp 0.11 says ``infeasible`` on feasible eq20 and backup QPs of real runs).
+* ``optimal``: the solution must satisfy every row and bound within
+  :data:`edsr.qp.checks.PRIMAL_TOL` of the magnitudes forming it, else
+  ``misreported_optimal``.
+
+Run over every installed backend; none of these tests needs the cvxpy reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from benchmarks.qp_log import load_fixture
+from edsr.qp.checks import PRIMAL_TOL, checked_solve, exact_feasible, refute_infeasible
+from edsr.qp.problem import QpProblem, QpResult, QpStatus, failed, get_backend
+
+from .test_conformance import ILL_POSED, INSTALLED, _named, controller_qps, kkt_residuals
+
+HERE = Path(__file__).resolve().parent
+#: QPs that daqp 0.11 calls infeasible and goldfarb_idnani / quadprog / Clarabel solve: eq20
+#: (paper, edsr, seed 8, k = 3) and four backup QPs (9 variables, ``soft_problem``; paper,
+#: baseline, ``qp.on_infeasible = backup``, seed 0: 28 such solves in one run).
+DAQP_MISREPORTS = [*load_fixture(HERE / "daqp_false_infeasible.npz"),
+                   *load_fixture(HERE / "daqp_false_infeasible_backup.npz")]
+LOGGED = load_fixture()
+
+
+def _daqp_xfail(backend: str) -> list[pytest.MarkDecorator]:
+    return [pytest.mark.xfail(strict=True, reason="daqp 0.11 calls these feasible QPs "
+                              "infeasible")] if backend == "daqp" else []
+
+
+BACKENDS_DAQP_XFAIL = [pytest.param(b, marks=_daqp_xfail(b)) for b in INSTALLED]
+
+
+@dataclass
+class Lying:
+    """A backend that reports a fixed status (with the real solver's z when usable)."""
+
+    status: QpStatus
+    z: np.ndarray | None = None
+    name: str = "lying"
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        if self.status.usable:
+            z = self.z if self.z is not None else get_backend("goldfarb_idnani").solve(problem).z
+            return QpResult(status=self.status, z=z, objective=0.0, solve_s=0.0)
+        return failed(self.status, problem.n)
+
+
+# --- the checks themselves: positive and negative controls --------------------------------
+
+def test_exact_feasible_is_exact() -> None:
+    # z = 0.1 + 0.2 (a float a hair above 0.3) against z <= 0.3: a float comparison with any
+    # tolerance passes it, the rational check does not
+    p = QpProblem(P=np.eye(1), q=np.zeros(1), G=np.array([[1.0]]), h=np.array([0.3]),
+                  lb=np.array([-np.inf]), ub=np.array([np.inf]))
+    assert not exact_feasible(p, np.array([0.1 + 0.2]))
+    assert exact_feasible(p, np.array([0.3]))
+    assert not exact_feasible(p, np.array([np.nan]))
+
+
+@pytest.mark.parametrize("case", ["infeasible"])
+def test_truly_infeasible_is_not_refuted(case: str) -> None:
+    p, _ = _named()[case]
+    assert refute_infeasible(p) is None
+    for name in ("empty_box", "empty_rows"):
+        assert refute_infeasible(ILL_POSED[name][0]()) is None
+
+
+def test_feasible_is_refuted_with_an_exactly_feasible_point() -> None:
+    for p in DAQP_MISREPORTS:
+        z = refute_infeasible(p)
+        assert z is not None and exact_feasible(p, z)
+
+
+def test_a_false_infeasible_is_recorded_as_misreported() -> None:
+    p = DAQP_MISREPORTS[0]
+    for st in (QpStatus.INFEASIBLE, QpStatus.INFEASIBLE_INACCURATE):
+        r = checked_solve(Lying(st), p)
+        assert r.status is QpStatus.MISREPORTED_INFEASIBLE
+        assert not r.status.usable and not r.status.infeasible
+        assert np.isnan(r.z).all()
+    # the negative control: a true infeasible stays infeasible
+    assert checked_solve(Lying(QpStatus.INFEASIBLE), _named()["infeasible"][0]).status is \
+        QpStatus.INFEASIBLE
+
+
+def test_a_false_optimal_is_recorded_as_misreported() -> None:
+    p, z_star = _named()["tri"]
+    assert z_star is not None
+    assert checked_solve(Lying(QpStatus.OPTIMAL, z_star), p).status is QpStatus.OPTIMAL
+    bad = z_star + np.array([0.0, 1e-3])   # violates x1 + 2 x2 <= 6 by 2e-3
+    r = checked_solve(Lying(QpStatus.OPTIMAL, bad), p)
+    assert r.status is QpStatus.MISREPORTED_OPTIMAL and np.isnan(r.z).all()
+    r = checked_solve(Lying(QpStatus.OPTIMAL_INACCURATE, np.array([np.nan, 0.0])), p)
+    assert r.status is QpStatus.MISREPORTED_OPTIMAL
+    # within the tolerance: kept
+    ok = z_star + np.array([0.0, 0.1 * PRIMAL_TOL])
+    assert checked_solve(Lying(QpStatus.OPTIMAL, ok), p).status is QpStatus.OPTIMAL
+
+
+def test_misreport_values_are_not_counted_as_infeasible() -> None:
+    # Trajectory.qp_infeasible counts statuses starting with "infeasible"
+    for st in (QpStatus.MISREPORTED_INFEASIBLE, QpStatus.MISREPORTED_OPTIMAL):
+        assert not st.value.startswith("infeasible") and st.message
+
+
+# --- every installed backend, through the check ------------------------------------------
+
+@pytest.mark.parametrize("backend", BACKENDS_DAQP_XFAIL)
+def test_backend_infeasible_verdicts_are_not_refuted(backend: str) -> None:
+    """The raw backend on QPs of real runs: no 'infeasible' that a phase-1 point refutes."""
+    be = get_backend(backend)
+    refuted = [i for i, p in enumerate([*LOGGED, *DAQP_MISREPORTS])
+               if be.solve(p).status.infeasible and refute_infeasible(p) is not None]
+    assert not refuted, f"{backend} calls feasible QPs infeasible: {refuted}"
+
+
+@pytest.mark.skipif("daqp" not in INSTALLED, reason="daqp is not installed")
+def test_daqp_misreport_is_visible_through_the_check() -> None:
+    be = get_backend("daqp")
+    for p in DAQP_MISREPORTS:
+        assert be.solve(p).status is QpStatus.INFEASIBLE           # the solver's word
+        assert checked_solve(be, p).status is QpStatus.MISREPORTED_INFEASIBLE
+
+
+@pytest.mark.parametrize("backend", INSTALLED)
+@settings(max_examples=25, deadline=None)
+@given(p=controller_qps())
+def test_random_controller_qps_verdicts_hold(backend: str, p: QpProblem) -> None:
+    """Random QPs of the controller's shape: an 'infeasible' is not refuted, an 'optimal'
+    satisfies KKT (primal, dual with complementarity over the near-active rows, stationarity)
+    and its objective is the cost at its z."""
+    r = get_backend(backend).solve(p)
+    if r.status.infeasible:
+        assert refute_infeasible(p) is None, "infeasible, but a feasible point exists"
+    if r.status.usable:
+        assert checked_solve(Lying(r.status, r.z), p).status is r.status
+        viol, stat = kkt_residuals(p, r)
+        assert viol <= 1e-6 and stat <= 1e-5, (viol, stat)
+        f = float(0.5 * r.z @ p.P @ r.z + p.q @ r.z)
+        assert abs(r.objective - f) <= 1e-6 * (1 + abs(f)), (r.objective, f)
+    else:
+        assert np.isnan(r.z).all()
+
+
+@pytest.mark.parametrize("backend", INSTALLED)
+def test_logged_qps_kkt_and_objective(backend: str) -> None:
+    be = get_backend(backend)
+    for p in LOGGED:
+        r = be.solve(p)
+        if not r.status.usable:
+            continue
+        viol, stat = kkt_residuals(p, r)
+        assert viol <= 1e-6 and stat <= 1e-5, (viol, stat)
+        f = float(0.5 * r.z @ p.P @ r.z + p.q @ r.z)
+        assert abs(r.objective - f) <= 1e-6 * (1 + abs(f)), (r.objective, f)
+
+
+# --- the controllers solve through the check (both kernels) -------------------------------
+
+class AlwaysInfeasible:
+    """Says 'infeasible' on every QP (the paper's first QPs are feasible)."""
+
+    name = "always-infeasible"
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        return failed(QpStatus.INFEASIBLE, problem.n)
+
+
+class OffByOne:
+    """Says 'optimal' with goldfarb_idnani's z moved by 1 in u_A (outside a bound or a row)."""
+
+    name = "off-by-one"
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        r = get_backend("goldfarb_idnani").solve(problem)
+        if not r.status.usable:
+            return r
+        z = r.z.copy()
+        z[0] = problem.ub[0] + 1.0
+        return QpResult(status=r.status, z=z, objective=r.objective, solve_s=r.solve_s)
+
+
+@pytest.mark.parametrize("kernel", ["fast", "reference"])
+@pytest.mark.parametrize(("cls", "expected"), [
+    (AlwaysInfeasible, "misreported_infeasible"), (OffByOne, "misreported_optimal")])
+@pytest.mark.parametrize("fallback", ["hold", "backup"])
+def test_runs_record_a_misreport(monkeypatch: pytest.MonkeyPatch, kernel: str, cls: type,
+                                 expected: str, fallback: str) -> None:
+    from edsr.qp import problem as qp_problem
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    name = cls.name
+    monkeypatch.setitem(qp_problem.BACKENDS, name, f"{__name__}:{cls.__name__}")
+    monkeypatch.delitem(qp_problem._CACHE, name, raising=False)
+    sc = load_scenario("paper", [f"qp.backend={name}", f"sim.kernel={kernel}",
+                                 "sim.t_final_s=0.1", "hdv.policy=constant",
+                                 f"qp.on_infeasible={fallback}"])
+    traj = simulate(sc, "edsr")
+    assert traj.qp_status[0] == expected, traj.qp_status
+    assert traj.qp_infeasible == 0
+    # the backup QPs are checked too: both levels' verdicts were contradicted
+    assert traj.qp_backup[0] == ("held_misreported" if fallback == "backup" else ""), \
+        traj.qp_backup
