@@ -16,7 +16,7 @@ speed_error_uub          |eps_i| <= B_i for t >= t_settle (B_i from :func:`uub_b
 trigger_promise          |e| <= w and |e_dot| <= nu between events                   eq18, eq21
 trigger_fires            an event at every sample where eq21's conditions hold       eq21
 compensator_sanity       rho_hat non-decreasing, |gamma_hat| <= exp(rho_hat), finite eq24-25
-qp_solutions_valid       an ``optimal`` solve satisfies its own rows and input box    eq19-20
+qp_solutions_valid       a usable solve satisfies its own rows and input box         eq19-20
 qp_feasibility           every solve at an event is usable (Theorem 1's hypothesis)  Th1
 =======================  ==========================================================  =========
 
@@ -52,8 +52,9 @@ from .scenario import Scenario
 from .trajectory import GRID_SIGNALS, SAMPLE_LABELS, SAMPLE_SIGNALS, Termination, Trajectory
 from .verdict import Verdict
 
-#: qp_status values of a solve whose solution the controller applied as optimal.
-OPTIMAL_STATUSES = ("optimal",)
+#: qp_status values of a solve whose solution the controller applied (QpStatus.usable; until
+#: 2026-12-25 only "optimal", so an applied optimal_inaccurate solution was never checked).
+OPTIMAL_STATUSES = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -608,7 +609,8 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
 
 
 def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6) -> PropertyResult:
-    """Every solve reported ``optimal`` satisfies its own constraints: each robust CBF row
+    """Every solve reported ``optimal`` or ``optimal_inaccurate`` (the solutions the controller
+    applies) satisfies its own constraints: each robust CBF row
     (eq19, ``traj.min_margin``, the smallest left side at the applied input) is >= -tol, and
     the input lies in eq2's box [u_min, u_max] x [phi_min, phi_max] up to tol.
 

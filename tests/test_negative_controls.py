@@ -94,6 +94,20 @@ def test_a_solution_steering_past_phi_max_for_one_cav_is_invalid() -> None:
     assert not res.held and res.margin == pytest.approx(-0.1)
 
 
+def test_an_optimal_inaccurate_solution_is_checked_too() -> None:
+    """Plant: only ``optimal`` solves checked, though the controller applies
+    ``optimal_inaccurate`` ones as well (Clarabel's AlmostSolved; until 2026-12-25 such a
+    solution steering past phi_max held qp_solutions_valid)."""
+    tr = _run(0.5)
+    k = _optimal(tr)
+    st = list(tr.qp_status)
+    st[k] = "optimal_inaccurate"
+    ph = tr.phi.copy()
+    ph[k, 1] = tr.scenario.cav.phi_max + 0.1
+    res = P.qp_solutions_valid(dataclasses.replace(tr, phi=ph, qp_status=tuple(st)))
+    assert not res.held and res.margin == pytest.approx(-0.1)
+
+
 def test_an_optimal_inaccurate_solve_is_feasible() -> None:
     """Plant: only ``optimal`` counted usable (Theorem 1's hypothesis accepts inaccurate)."""
     tr = _run(0.5)
