@@ -21,6 +21,9 @@ STATUS_MAP = {
     "infeasible_inaccurate": QpStatus.INFEASIBLE_INACCURATE,
     "unbounded": QpStatus.UNBOUNDED,
     "unbounded_inaccurate": QpStatus.UNBOUNDED,
+    # eq20 cannot be unbounded (strictly convex in delta, u^s and phi boxed), so "probably
+    # infeasible"; edsr.qp.checks.checked_solve refutes it if a feasible point exists
+    "infeasible_or_unbounded": QpStatus.INFEASIBLE_INACCURATE,
     "user_limit": QpStatus.MAX_ITER,
     "solver_error": QpStatus.NUMERICAL_ERROR,
 }

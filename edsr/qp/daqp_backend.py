@@ -36,6 +36,8 @@ STATUS_MAP = {
     -4: QpStatus.MAX_ITER,            # EXIT_ITERLIMIT
     -5: QpStatus.NUMERICAL_ERROR,     # EXIT_NONCONVEX (P not positive semidefinite)
     -6: QpStatus.NUMERICAL_ERROR,     # EXIT_OVERDETERMINED_INITIAL
+    -7: QpStatus.MAX_ITER,            # EXIT_TIMELIMIT (newer daqp; a limit, not a failure)
+    -8: QpStatus.NUMERICAL_ERROR,     # EXIT_UNSUPPORTED (newer daqp)
 }
 
 #: DAQP reads bounds at or beyond this magnitude as infinite.
