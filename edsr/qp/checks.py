@@ -37,6 +37,8 @@ from .problem import QpBackend, QpProblem, QpResult, QpStatus, failed
 #: Largest violation of a row or bound a usable solution may have, relative to the magnitudes
 #: forming it (daqp's default primal tolerance is 1e-6 absolute on rows of size ~1-1e3).
 PRIMAL_TOL = 1e-6
+_U = 2.0 ** -53          # unit roundoff of float64
+_TINY = 2.0 ** -1000     # covers underflow of the products (each below 2^-1022 in error)
 
 
 def _rows(p: QpProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -52,23 +54,37 @@ def primal_ok(p: QpProblem, z: np.ndarray, tol: float = PRIMAL_TOL) -> bool:
     """z is finite and every row and bound holds within ``tol`` of its magnitudes."""
     if z.shape != (p.n,) or not np.isfinite(z).all():
         return False
-    A, b = _rows(p)
-    terms = A * z
-    slack = b - terms.sum(axis=1)
-    mag = np.abs(b) + np.abs(terms).sum(axis=1)
-    return bool((slack >= -tol * (1.0 + mag)).all())
+    G = p.G.reshape(-1, p.n)
+    az = np.abs(z)
+    if not (p.h - G @ z >= -tol * (1.0 + np.abs(p.h) + np.abs(G) @ az)).all():
+        return False
+    # an infinite bound gives slack inf >= -inf: holds
+    return bool((z - p.lb >= -tol * (1.0 + np.abs(p.lb) + az)).all()
+                and (p.ub - z >= -tol * (1.0 + np.abs(p.ub) + az)).all())
 
 
 def exact_feasible(p: QpProblem, z: np.ndarray) -> bool:
-    """Every row and finite bound holds at z in exact rational arithmetic (the floats' values)."""
+    """Every row and finite bound holds at z in exact arithmetic (the floats' values).
+
+    A row whose float slack exceeds the rounding bound of its dot product (Higham's gamma_k
+    times the sum of the magnitudes, doubled) holds exactly; only the others are re-evaluated
+    in rational arithmetic.
+    """
     if z.shape != (p.n,) or not np.isfinite(z).all():
         return False
     A, b = _rows(p)
+    terms = A * z
+    if not (np.isfinite(terms).all() and np.isfinite(b).all()):
+        return False
+    slack = b - terms.sum(axis=1)
+    k = A.shape[1] + 2
+    gamma = k * _U / (1.0 - k * _U)
+    bound = 2.0 * gamma * (np.abs(b) + np.abs(terms).sum(axis=1)) + _TINY
     zf = [Fraction(float(v)) for v in z]
-    for a, bc in zip(A, b, strict=True):
-        lhs = sum((Fraction(float(a_i)) * zf[i] for i, a_i in enumerate(a) if a_i != 0.0),
+    for c in np.flatnonzero(~(slack > bound)):
+        lhs = sum((Fraction(float(a_i)) * zf[i] for i, a_i in enumerate(A[c]) if a_i != 0.0),
                   Fraction(0))
-        if lhs > Fraction(float(bc)):
+        if lhs > Fraction(float(b[c])):
             return False
     return True
 
@@ -92,8 +108,8 @@ def refute_infeasible(p: QpProblem) -> np.ndarray | None:
     c[-1] = -1.0
     res = linprog(c, A_ub=np.hstack([A, nrm[:, None]]), b_ub=b,
                   bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
-    if res.status != 0 or res.x is None:
-        return None
+    if res.status != 0 or res.x is None or not res.x[-1] > -1e-9:
+        return None   # no point inside the feasible set, by the LP's own account
     z = np.asarray(res.x[:n], dtype=float)
     return z if exact_feasible(p, z) else None
 

@@ -136,6 +136,37 @@ def test_daqp_misreport_is_visible_through_the_check() -> None:
         assert checked_solve(be, p).status is QpStatus.MISREPORTED_INFEASIBLE
 
 
+def backup_shaped_qp(seed: int) -> QpProblem:
+    """A random QP of the backup law's shape (``safety_qp.soft_problem``: 9 variables, the
+    slack t >= 0 costing 1e4 t^2 on a -1 column of about half the rows), feasible by
+    construction: every row holds with slack at a point z0 inside the box."""
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(5, 53))
+    w = np.array([1.0, 1e-4, 1.0, 1e-4, 1.0, 1.0, 100.0, 1.0, 1e4])
+    lb = np.array([-7.0, -np.pi / 4, -7.0, -np.pi / 4, -np.inf, -np.inf, -np.inf, -np.inf, 0.0])
+    ub = np.array([3.3, np.pi / 4, 3.3, np.pi / 4, np.inf, np.inf, np.inf, np.inf, np.inf])
+    G = np.zeros((m, 9))
+    G[:, :4] = rng.normal(size=(m, 4)) * 10.0 ** rng.uniform(-1, 3, size=(m, 1))
+    G[:, 8] = np.where(rng.random(m) < 0.5, -1.0, 0.0)
+    z0 = np.concatenate([rng.uniform(lb[:4], ub[:4]), np.zeros(4), [rng.exponential(5.0)]])
+    h = G @ z0 + rng.exponential(1.0, size=m) * rng.choice([1e-3, 1.0, 1e2], size=m)
+    return QpProblem(P=np.diag(2 * w), q=np.zeros(9), G=G, h=h, lb=lb, ub=ub)
+
+
+@pytest.mark.parametrize("backend", BACKENDS_DAQP_XFAIL)
+def test_random_backup_shaped_qps_are_not_called_infeasible(backend: str) -> None:
+    """200 feasible backup-shaped QPs (daqp 0.11 calls 5 of them infeasible: seeds 84, 88,
+    98, 176, 191); every 'infeasible' here is refuted, and so is seen as a misreport."""
+    be = get_backend(backend)
+    wrong = []
+    for seed in range(200):
+        p = backup_shaped_qp(seed)
+        if be.solve(p).status.infeasible:
+            assert refute_infeasible(p) is not None   # the check sees what the test knows
+            wrong.append(seed)
+    assert not wrong, f"{backend} calls feasible QPs infeasible: seeds {wrong}"
+
+
 @pytest.mark.parametrize("backend", INSTALLED)
 @settings(max_examples=25, deadline=None)
 @given(p=controller_qps())
