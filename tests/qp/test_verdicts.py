@@ -79,6 +79,20 @@ def test_truly_infeasible_is_not_refuted(case: str) -> None:
         assert refute_infeasible(ILL_POSED[name][0]()) is None
 
 
+def _slab(lo: float, hi: float) -> QpProblem:
+    """lo <= z <= hi as two rows."""
+    return QpProblem(P=np.eye(1), q=np.zeros(1), G=np.array([[1.0], [-1.0]]),
+                     h=np.array([hi, -lo]), lb=np.array([-np.inf]), ub=np.array([np.inf]))
+
+
+def test_thin_sets_are_judged_exactly() -> None:
+    """Empty by 1e-12 (the LP's point is within its own tolerance of both rows): not refuted,
+    since that point fails the exact check; 1e-7 wide: refuted, however thin."""
+    assert refute_infeasible(_slab(0.3 + 1e-12, 0.3)) is None
+    z = refute_infeasible(_slab(0.3, 0.3 + 1e-7))
+    assert z is not None and 0.3 <= z[0] <= 0.3 + 1e-7
+
+
 def test_feasible_is_refuted_with_an_exactly_feasible_point() -> None:
     for p in DAQP_MISREPORTS:
         z = refute_infeasible(p)
