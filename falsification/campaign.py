@@ -35,7 +35,7 @@ import numpy as np
 
 from edsr.scenario import Scenario
 
-from .errors import InvalidCampaign
+from .errors import ClusterLost, InvalidCampaign
 from .executors import Outcome, SerialExecutor, concurrency, evaluate_all, executor_slots
 from .ledger import Ledger
 from .objectives import make_objective
@@ -237,8 +237,10 @@ class _RunEvaluator:
                 self.stopped = True
                 raise StopSearch
             chunk = new[i:i + self.window]
-            for j, out in zip(chunk, self._simulate([points[j] for j in chunk],
-                                                    [keys[j] for j in chunk]), strict=True):
+            done, lost = self._simulate([points[j] for j in chunk], [keys[j] for j in chunk])
+            for j, out in zip(chunk, done, strict=True):
+                if out is None:  # the cluster was lost with it in flight: the rest waits
+                    break        # for --resume, which asks the same points again
                 self.points.append(points[j])
                 self.outcomes.append(out)
                 self.cache[keys[j]] = out
@@ -248,6 +250,8 @@ class _RunEvaluator:
                 if out.robustness < 0:
                     self.stopped = True
                     raise StopSearch
+            if lost is not None:
+                raise lost
         self.repeats += len(keys) - len(new)
         if (len(self.points) >= self.c.budget or any(k not in self.cache for k in keys)
                 or self.repeats > REPEAT_LIMIT * self.c.budget):
@@ -264,8 +268,10 @@ class _RunEvaluator:
         return (np.where(np.isfinite(values), values, FAILED_PENALTY),
                 np.where(np.isfinite(parts), parts, FAILED_PENALTY))
 
-    def _simulate(self, points: list[tuple[float, ...]], keys: list[str]) -> list[Outcome]:
-        """Outcomes of simulations ``len(self.points) + i``, from the ledger where it has them."""
+    def _simulate(self, points: list[tuple[float, ...]], keys: list[str]
+                  ) -> tuple[list[Outcome | None], ClusterLost | None]:
+        """Outcomes of simulations ``len(self.points) + i``, from the ledger where it has them;
+        when the executor's cluster was lost, the error and None for each unfinished one."""
         n0 = len(self.points)
         outcomes: list[Outcome | None] = [None] * len(points)
         todo = []
@@ -283,9 +289,12 @@ class _RunEvaluator:
         def done(i: int, out: Outcome) -> None:
             outcomes[todo[i]] = out
 
-        evaluate_all(self.executor, [(self.objective, points[j], self.sim_seed) for j in todo],
-                     done)
-        return outcomes  # type: ignore[return-value]
+        try:
+            evaluate_all(self.executor,
+                         [(self.objective, points[j], self.sim_seed) for j in todo], done)
+        except ClusterLost as exc:  # the finished ones are kept (recorded by the caller)
+            return outcomes, exc
+        return outcomes, None
 
     def _tick(self, out: Outcome) -> None:
         if self.progress is not None:
@@ -371,6 +380,12 @@ def run_campaign(c: Campaign, *, executor: Executor | None = None, workers: int 
         Where each run's first counterexample is written.
     progress : callable, optional
         ``progress(run, sims_done_in_run, robustness)`` after each simulation.
+
+    Raises
+    ------
+    ClusterLost
+        The executor's dask cluster has had no worker for its grace period; the simulations
+        finished until then are in ``ledger`` (a ``--resume`` continues).
     """
     t0 = time.perf_counter()
     executor = executor or SerialExecutor()

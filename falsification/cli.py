@@ -1,7 +1,8 @@
 """``edsr falsify``: run a falsification campaign from the command line.
 
-Exit codes: 0 nothing falsified, 1 a counterexample was found, 2 bad input, 3 internal error
-or no simulation ran (every one failed: ``failed_sims == sims_total``), 130 interrupted. With
+Exit codes: 0 nothing falsified, 1 a counterexample was found, 2 bad input, 3 internal error,
+no simulation ran (every one failed: ``failed_sims == sims_total``) or the ``--executor``
+cluster has had no worker for its grace period (``--resume`` continues), 130 interrupted. With
 ``--json``, one JSON object on stdout and nothing else; the summary and the progress (a bar on
 a terminal, a plain line at least every 10 s otherwise) go to stderr.
 """
@@ -23,13 +24,21 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from edsr.cli import EXIT_INTERNAL, EXIT_OK, EXIT_VIOLATED, ContractCommand, emit_json, guarded
+from edsr.cli import (
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_VIOLATED,
+    ContractCommand,
+    emit_error,
+    emit_json,
+    guarded,
+)
 from edsr.outputs import named_dir, output_dir, path_kind
 from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import distinct_assignments, load_scenario
 
 from .campaign import Campaign, CampaignResult, rank, run_campaign
-from .errors import InvalidCampaign
+from .errors import ClusterLost, InvalidCampaign
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import is_simulated, make_objective
@@ -128,6 +137,7 @@ def falsify(ctx: click.Context, **args: Any) -> int:
     campaign = _campaign(args, optimizer_given=chosen)
     args["optimizer"] = campaign.optimizer
     simulated = _simulated(campaign, pickled=args["workers"] > 1 and not args["address"])
+    lost = ""
     # The executor too (a bad or unreachable --executor) is checked before the ledger is made.
     with open_executor(workers=args["workers"], address=args["address"]) as executor:
         output_dir(out, "--out")
@@ -143,15 +153,35 @@ def falsify(ctx: click.Context, **args: Any) -> int:
                               for k, v in args.items() if k in _CAMPAIGN_ARGS})
                 sink = default_sink(out, simulated=simulated)
                 with _progress(campaign, enabled=True) as tick:
-                    result = run_campaign(campaign, executor=executor,
-                                          workers=args["workers"], ledger=ledger, sink=sink,
-                                          progress=tick)
+                    try:
+                        result = run_campaign(campaign, executor=executor,
+                                              workers=args["workers"], ledger=ledger,
+                                              sink=sink, progress=tick)
+                    except ClusterLost as exc:
+                        lost = f"{exc}; {_kept(ledger.count())} in {out / LEDGER_NAME}"
             finally:
                 ledger.close()
+    if lost:
+        return _cluster_lost(lost, out, as_json=args["as_json"])
     _report(result, args, out, time.perf_counter() - t0)
     if result.falsified_runs:
         return EXIT_VIOLATED
     return EXIT_INTERNAL if all_failed(result) else EXIT_OK
+
+
+def _kept(sims: int) -> str:
+    return f"{sims} finished simulation{'' if sims == 1 else 's'} kept"
+
+
+def _cluster_lost(why: str, out: Path, *, as_json: bool) -> int:
+    """Exit 3 with one line: the dask cluster has had no worker for the grace period, what is
+    kept and what to do (the campaign waited in as_completed for ever until 2026-12-25)."""
+    message = (f"{why}; restart the cluster's workers, then run the same command with "
+               f"--resume --out {out}")
+    if as_json:
+        emit_error(EXIT_INTERNAL, message, "--executor")
+    click.echo(f"error: {message}", err=True)
+    return EXIT_INTERNAL
 
 
 #: The file a running campaign holds an exclusive lock on, in its directory.

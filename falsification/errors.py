@@ -15,3 +15,15 @@ class InvalidCampaign(EdsrError, ValueError):
 
 class ObjectiveUnavailable(EdsrError, RuntimeError):
     """The objective needs a module that is not installed or not written yet."""
+
+
+class ClusterLost(RuntimeError):
+    """The dask cluster has had no worker for the grace period
+    (:data:`falsification.executors.NO_WORKER_GRACE_S`): the campaign stops instead of waiting
+    for ever, keeping its finished simulations. Not an :class:`EdsrError`, which is bad
+    input (exit 2): the input was fine, the cluster is gone (``edsr falsify`` exits 3).
+    ``seconds``: how long it has had no worker."""
+
+    def __init__(self, message: str, *, seconds: float) -> None:
+        super().__init__(message)
+        self.seconds = seconds

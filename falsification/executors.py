@@ -7,7 +7,10 @@ connection) is retried once; if it fails again it is reported as a failed simula
 (robustness NaN) and the campaign goes on. An exception raised by the objective itself is
 deterministic, so it is reported at once, not retried.
 
-dask is optional and imported only here, only when ``--executor tcp://...`` asks for it.
+dask is optional and imported only here, only when ``--executor tcp://...`` asks for it. A
+dask cluster that has had no worker for :data:`NO_WORKER_GRACE_S` seconds (its nannies gave
+up restarting crashed workers, or every worker was stopped) stops the campaign with
+:class:`ClusterLost`: the tasks would wait for a worker for ever.
 """
 
 from __future__ import annotations
@@ -20,15 +23,22 @@ import signal
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Collection, Iterator, Sequence
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    as_completed,
+    wait,
+)
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
 from edsr.workers import too_many_workers
 
-from .errors import InvalidCampaign
+from .errors import ClusterLost, InvalidCampaign
 from .objectives import as_robustness, worst
 
 
@@ -64,11 +74,14 @@ Task = tuple[Any, tuple[float, ...], int]
 
 def evaluate_all(executor: Executor, tasks: Sequence[Task],
                  on_done: Callable[[int, Outcome], None]) -> list[Outcome]:
-    """Run ``tasks``; call ``on_done(i, outcome)`` as each finishes; return outcomes in order."""
+    """Run ``tasks``; call ``on_done(i, outcome)`` as each finishes; return outcomes in order.
+
+    Raises :class:`ClusterLost` when ``executor`` (a dask cluster's) has had no worker for
+    its grace period; the outcomes given to ``on_done`` until then are final."""
     results: list[Outcome | None] = [None] * len(tasks)
     retry: list[int] = []
     futures = {executor.submit(run_task, *t): i for i, t in enumerate(tasks)}
-    for fut in as_completed(futures):
+    for fut in _completed(executor, futures):
         i = futures[fut]
         try:
             results[i] = fut.result()
@@ -87,12 +100,37 @@ def evaluate_all(executor: Executor, tasks: Sequence[Task],
             if isolated is not None:
                 results[i] = isolated(run_task, *tasks[i])
             else:
-                results[i] = executor.submit(run_task, *tasks[i]).result()
+                fut = executor.submit(run_task, *tasks[i])
+                for _ in _completed(executor, [fut]):
+                    results[i] = fut.result()
+        except ClusterLost:
+            raise  # no worker to retry on: not a failure of this task
         except Exception as exc:
             results[i] = Outcome(robustness=math.nan, status="failed",
                                  error=f"worker died twice: {type(exc).__name__}: {exc}")
         on_done(i, results[i])  # type: ignore[arg-type]
     return results  # type: ignore[return-value]
+
+
+#: How often, in seconds, a wait for tasks on a dask cluster looks whether it has workers.
+_WAKE_S = 0.5
+
+
+def _completed(executor: Executor, futures: Collection[Future[Any]]) -> Iterator[Future[Any]]:
+    """``as_completed(futures)``; on an executor with ``check_cluster`` (:class:`DaskExecutor`)
+    it is called every :data:`_WAKE_S` while tasks are pending, and raises
+    :class:`ClusterLost` out of the wait (an untimed as_completed waited for ever on a cluster
+    that had lost every worker)."""
+    check = getattr(executor, "check_cluster", None)
+    if check is None:
+        yield from as_completed(futures)
+        return
+    pending = set(futures)
+    while pending:
+        done, pending = wait(pending, timeout=_WAKE_S, return_when=FIRST_COMPLETED)
+        yield from done
+        if pending:
+            check()
 
 
 class SerialExecutor(Executor):
@@ -194,6 +232,115 @@ class ResilientProcessPool(Executor):
             iso.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
+#: Seconds a dask cluster may have no worker before a campaign on it stops (exit 3): long
+#: enough for a nanny to restart a crashed worker or a cluster manager to replace one, short
+#: beside a CI job's limit. ``EDSR_NO_WORKER_GRACE_S`` overrides it (a number > 0): tests, and
+#: clusters that start workers on demand from a batch queue, which can take longer.
+NO_WORKER_GRACE_S = 60.0
+#: How often, in seconds, :class:`DaskExecutor` asks the scheduler how many workers it has.
+_POLL_S = 1.0
+
+
+def no_worker_grace_s() -> float:
+    """``EDSR_NO_WORKER_GRACE_S`` when it is a finite number > 0, else
+    :data:`NO_WORKER_GRACE_S` (as ``EDSR_PROGRESS_S`` is read)."""
+    try:
+        value = float(os.environ.get("EDSR_NO_WORKER_GRACE_S", NO_WORKER_GRACE_S))
+    except ValueError:
+        return NO_WORKER_GRACE_S
+    return value if math.isfinite(value) and value > 0 else NO_WORKER_GRACE_S
+
+
+class WorkerWatch:
+    """When a cluster last had a worker, from ``count()`` (its worker count) at each
+    :meth:`poll`; :meth:`check` raises :class:`ClusterLost` once it has had none for more
+    than ``grace_s`` seconds. A count that drops to 0 and comes back within the grace stops
+    nothing. A ``count`` that raises (a scheduler that cannot be asked) counts as no worker.
+
+    Example
+    -------
+    >>> workers, now = [2], [0.0]
+    >>> watch = WorkerWatch(lambda: workers[0], grace_s=60.0, clock=lambda: now[0],
+    ...                     where="tcp://h:8786")
+    >>> workers[0], now[0] = 0, 50.0   # none at 50 s (the last one seen at 0 s) ...
+    >>> watch.poll()
+    >>> workers[0], now[0] = 1, 59.0   # ... and one again before the grace is over
+    >>> watch.poll(); watch.check()
+    >>> workers[0], now[0] = 0, 130.0
+    >>> watch.poll(); watch.check()  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    falsification.errors.ClusterLost: the dask cluster at tcp://h:8786 has had no worker for 71...
+    """
+
+    def __init__(self, count: Callable[[], int], *, grace_s: float, where: str,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self._count, self.grace_s, self.where, self._clock = count, grace_s, where, clock
+        self._lock = threading.Lock()
+        self._seen = clock()   # the start counts as a worker seen: a cluster gets the grace
+        self._unanswered = False
+
+    def poll(self) -> None:
+        try:
+            alive = self._count() > 0
+            unanswered = False
+        except Exception:   # the scheduler cannot say (gone, or the client is closing)
+            alive, unanswered = False, True
+        with self._lock:
+            self._unanswered = unanswered
+            if alive:
+                self._seen = self._clock()
+
+    def check(self) -> None:
+        with self._lock:
+            seen, unanswered = self._seen, self._unanswered
+        gone = self._clock() - seen
+        if gone > self.grace_s:
+            why = ", its scheduler does not answer" if unanswered else ""
+            raise ClusterLost(
+                f"the dask cluster at {self.where} has had no worker for {gone:.1f} s (more "
+                f"than the {self.grace_s:g} s grace, EDSR_NO_WORKER_GRACE_S{why})",
+                seconds=gone)
+
+
+class DaskExecutor(Executor):
+    """dask.distributed's ``ClientExecutor`` that knows whether its cluster has workers.
+
+    A thread asks the scheduler for its worker count every :data:`_POLL_S` seconds (a
+    scheduler that does not answer counts as no worker); :func:`evaluate_all` calls
+    :meth:`check_cluster` while it waits, which raises :class:`ClusterLost` after
+    ``grace_s`` seconds without a worker.
+    """
+
+    def __init__(self, client: Any, address: str, *, grace_s: float) -> None:
+        self._client = client   # executor_slots reads the cluster's threads from it
+        self._executor = client.get_executor(pure=False)
+        self._watch = WorkerWatch(lambda: len(client.nthreads()), grace_s=grace_s,
+                                  where=address)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._poll, name="falsify-dask-watch",
+                                        daemon=True)
+        self._thread.start()
+
+    def _poll(self) -> None:
+        while not self._stop.wait(_POLL_S):
+            self._watch.poll()
+
+    def check_cluster(self) -> None:
+        self._watch.check()
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        return self._executor.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._stop.set()
+        # wait=False cancels the pending tasks; on a scheduler that is gone that may fail,
+        # and must not replace the error the campaign is ending with (the client's closing
+        # releases them anyway)
+        with contextlib.suppress(Exception):
+            self._executor.shutdown(wait=False)
+
+
 @contextlib.contextmanager
 def _dask_executor(address: str) -> Iterator[Executor]:
     try:
@@ -208,9 +355,11 @@ def _dask_executor(address: str) -> Iterator[Executor]:
         raise InvalidCampaign(f"--executor {address!r}: cannot reach a dask scheduler ({exc}); "
                               "check the address (tcp://host:8786) and that it is running"
                               ) from None
+    executor = DaskExecutor(client, address, grace_s=no_worker_grace_s())
     try:
-        yield client.get_executor(pure=False)
+        yield executor
     finally:
+        executor.shutdown()
         client.close()
 
 
@@ -249,7 +398,7 @@ def executor_slots(executor: Executor, workers: int) -> int:
     connected worker threads for a dask cluster's (``--workers`` is refused beside
     ``--executor``, so it is 1 there, and a campaign drove 2 runs a window of 1 at a time on a
     cluster of any size). Results do not depend on it (docs/FALSIFICATION.md, executors)."""
-    client = getattr(executor, "_client", None)   # distributed's ClientExecutor
+    client = getattr(executor, "_client", None)   # DaskExecutor's (or a ClientExecutor's)
     if client is None:
         return workers
     try:

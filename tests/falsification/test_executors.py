@@ -165,3 +165,175 @@ def test_a_counterexample_interrupted_while_recorded_leaves_no_file(tmp_path: Pa
     with pytest.raises(KeyboardInterrupt):
         McapSink(tmp_path).write({"eta_A": 1.0}, load_scenario("paper"), "edsr", 0, -2.66)
     assert not list(tmp_path.iterdir())
+
+
+def _falsify_on(cluster, box_file: Path, log: Path, out: Path, grace_s: str, *extra: str):
+    """``falsify`` in a child process on ``cluster``, 10 simulations of 0.2 s each, writing
+    each evaluated point to ``log``; returns the Popen."""
+    import subprocess
+    import sys
+
+    from _falsification_support import ROOT, subprocess_env
+
+    env = {**subprocess_env(), "EDSR_NO_WORKER_GRACE_S": grace_s}
+    return subprocess.Popen(
+        [sys.executable, "-m", "falsification", "paper", "--controller", "edsr", "--space",
+         str(box_file), "--objective",
+         f"falsification.synthetic:ball(radius=0.01,delay_s=0.2,log={log})",
+         "--optimizer", "random", "--budget", "10", "--executor", cluster.scheduler_address,
+         "--out", str(out), "--json", *extra],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_lines(log: Path, n: int, proc) -> None:  # type: ignore[no-untyped-def]
+    import time
+
+    while not log.exists() or len(log.read_text().splitlines()) < n:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+
+
+def _finish(proc, timeout_s: float = 120.0):  # type: ignore[no-untyped-def]
+    """``proc``'s (rc, stdout, stderr); a campaign still waiting after ``timeout_s`` is killed
+    and the test fails (before 2026-12-25 it waited for ever)."""
+    import subprocess
+
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, stderr = proc.communicate()
+        pytest.fail(f"the campaign was still waiting after {timeout_s} s:\n{stderr[-600:]}")
+    return proc.returncode, stdout, stderr
+
+
+def _reference(make_campaign):  # type: ignore[no-untyped-def]
+    return run_campaign(make_campaign("falsification.synthetic:ball(radius=0.01)",
+                                      budget=10)).run_results[0]
+
+
+def test_a_dask_cluster_without_workers_for_the_grace_period_stops_the_campaign(
+        tmp_path: Path, box_file: Path, make_campaign) -> None:
+    """A cluster that lost every worker (its nannies gave up after ~9 crashes, helper 73's
+    probe) left the campaign waiting in as_completed for ever, the progress line repeating
+    the same count: a CI job hung to its limit. After NO_WORKER_GRACE_S without a worker
+    (2 s here) it stops: exit 3, one line naming the cause, the time and the fix, the
+    finished simulations in the ledger; --resume on a cluster with workers again ends the
+    campaign as an uninterrupted run would."""
+    import json
+
+    distributed = pytest.importorskip("distributed")
+    from falsification.ledger import Ledger
+
+    log, out = tmp_path / "evaluated", tmp_path / "out"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", dashboard_address=":0") as cluster:
+        proc = _falsify_on(cluster, box_file, log, out, "2")
+        _wait_for_lines(log, 3, proc)
+        cluster.scale(0)
+        rc, stdout, stderr = _finish(proc)
+        assert rc == 3, stderr
+        error = json.loads(stdout)["error"]
+        assert error["code"] == 3 and error["field"] == "--executor"
+        said = [line for line in stderr.splitlines() if "no worker" in line]
+        assert len(said) == 1 and "--resume" in said[0] and " s" in said[0], stderr
+        assert "internal error" not in stderr and "Traceback" not in stderr
+        ledger = Ledger(out / "ledger.sqlite")
+        try:
+            kept = ledger.count()
+        finally:
+            ledger.close()
+        assert kept >= 3
+        cluster.scale(1)
+        cluster.wait_for_workers(1)
+        rc, stdout, stderr = _finish(_falsify_on(cluster, box_file, log, out, "2",
+                                                 "--resume"))
+    assert rc == 0, stderr
+    run, ref = json.loads(stdout)["runs_detail"][0], _reference(make_campaign)
+    assert (run["sims"], run["best_robustness"], run["best_point"]) == (
+        ref.sims, ref.best_robustness, ref.best_point)
+
+
+def test_a_dask_cluster_whose_workers_come_back_within_the_grace_period_goes_on(
+        tmp_path: Path, box_file: Path, make_campaign) -> None:
+    """No worker for a moment (a worker restarted) is not a lost cluster: the campaign waits
+    and ends as an uninterrupted run would."""
+    import json
+    import time
+
+    distributed = pytest.importorskip("distributed")
+
+    log, out = tmp_path / "evaluated", tmp_path / "out"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", dashboard_address=":0") as cluster, \
+            distributed.Client(cluster, set_as_default=False) as client:
+        proc = _falsify_on(cluster, box_file, log, out, "60")
+        _wait_for_lines(log, 3, proc)
+        cluster.scale(0)
+        while client.nthreads():
+            time.sleep(0.05)
+        time.sleep(3)  # several of the campaign's looks at the cluster see no worker
+        cluster.scale(1)
+        rc, stdout, stderr = _finish(proc)
+    assert rc == 0, stderr
+    run, ref = json.loads(stdout)["runs_detail"][0], _reference(make_campaign)
+    assert (run["sims"], run["best_robustness"], run["best_point"]) == (
+        ref.sims, ref.best_robustness, ref.best_point)
+
+
+def test_a_worker_count_back_within_the_grace_stops_nothing_and_none_for_longer_stops() -> None:
+    from falsification.errors import ClusterLost
+    from falsification.executors import WorkerWatch
+
+    workers, now = [1], [0.0]
+    watch = WorkerWatch(lambda: workers[0], grace_s=60.0, clock=lambda: now[0], where="c")
+    for t, n in [(10.0, 1), (69.0, 0), (69.5, 2), (129.0, 0)]:  # none from 10 s to 69.5 s
+        workers[0], now[0] = n, t
+        watch.poll()
+        watch.check()
+    now[0] = 130.0
+    with pytest.raises(ClusterLost, match=r"no worker for 60\.5 s") as info:
+        watch.check()
+    assert info.value.seconds == 60.5
+
+    def unanswered() -> int:
+        raise OSError("the scheduler is gone")
+
+    watch = WorkerWatch(unanswered, grace_s=5.0, clock=lambda: now[0], where="c")
+    now[0] = 136.0
+    watch.poll()
+    with pytest.raises(ClusterLost, match=r"no worker for 6\.0 s .*scheduler does not answer"):
+        watch.check()
+
+
+def test_evaluate_all_stops_waiting_when_the_cluster_is_lost() -> None:
+    """The first wait and a retry's wait both end in ClusterLost (not a task recorded
+    "worker died twice"); what finished before is handed to on_done."""
+    from concurrent.futures import Executor, Future
+
+    from falsification.errors import ClusterLost
+    from falsification.executors import Outcome, evaluate_all
+
+    class Lost(Executor):
+        def __init__(self, answered: int, crashed: int) -> None:
+            self.answered, self.crashed = answered, crashed
+
+        def submit(self, fn, /, *args, **kwargs):  # type: ignore[no-untyped-def]
+            fut: Future[Outcome] = Future()
+            if self.answered:
+                self.answered -= 1
+                fut.set_result(Outcome(robustness=1.0))
+            elif self.crashed:
+                self.crashed -= 1
+                fut.set_exception(OSError("worker lost"))
+            return fut   # the rest never finish: no worker
+
+        def check_cluster(self) -> None:
+            raise ClusterLost("no worker", seconds=61.0)
+
+    tasks = [(None, (0.0,), 0)] * 3
+    for answered, crashed in [(1, 0), (2, 1)]:
+        done: list[int] = []
+        with pytest.raises(ClusterLost):
+            evaluate_all(Lost(answered, crashed), tasks, lambda i, out, d=done: d.append(i))
+        assert sorted(done) == list(range(answered))
