@@ -283,4 +283,14 @@ def _cpus() -> int:
         (os.cpu_count() or 1)
 
 
+def main(argv: list[str] | None = None) -> int:
+    """``python -m benchmarks.closed_loop [--json] [--quick]``: the same as ``python -m
+    benchmarks``. It had no ``__main__`` block: any arguments, ``--help`` too, printed nothing
+    and exited 0."""
+    from .__main__ import main as run_benchmarks
 
+    return run_benchmarks(argv, prog="python -m benchmarks.closed_loop")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
