@@ -341,6 +341,29 @@ class DaskExecutor(Executor):
             self._executor.shutdown(wait=False)
 
 
+def _check_address(address: str) -> None:
+    """Refuse (exit 2, naming ``--executor``) an address ``distributed.Client`` cannot use:
+    an unknown scheme, no port or one that is not a number (it raised ValueError, which was an
+    internal error, exit 3, after a 20 s wait for the half-made client to close), and an
+    ``inproc://`` address of another process (only the process that made it can reach it)."""
+    from distributed.comm.addressing import get_address_host_port, parse_address
+    from distributed.comm.registry import get_backend
+
+    scheme, _, where = address.partition("://")
+    try:
+        if scheme == "inproc":   # inproc://HOST/PID/N
+            if where.split("/")[1:2] != [str(os.getpid())]:
+                raise ValueError("an inproc:// address is reachable only from the process "
+                                 "whose cluster made it (LocalCluster(processes=False)); "
+                                 "start the cluster with protocol='tcp'")
+            return
+        get_backend(parse_address(address)[0])
+        get_address_host_port(address)
+    except ValueError as exc:
+        raise InvalidCampaign(f"--executor {address!r}: {exc}; give the scheduler's address, "
+                              "such as tcp://host:8786", field="--executor") from None
+
+
 @contextlib.contextmanager
 def _dask_executor(address: str) -> Iterator[Executor]:
     try:
@@ -349,8 +372,12 @@ def _dask_executor(address: str) -> Iterator[Executor]:
         raise InvalidCampaign(f"--executor {address!r} needs dask.distributed, which is not "
                               "installed; pip install 'edsr-suite[dask]' or use --workers"
                               ) from None
+    _check_address(address)
     try:
         client = Client(address, timeout="10s", set_as_default=False)
+    except ValueError as exc:   # what _check_address did not foresee
+        raise InvalidCampaign(f"--executor {address!r}: {exc}; give the scheduler's address, "
+                              "such as tcp://host:8786", field="--executor") from None
     except (OSError, TimeoutError) as exc:
         raise InvalidCampaign(f"--executor {address!r}: cannot reach a dask scheduler ({exc}); "
                               "check the address (tcp://host:8786) and that it is running"

@@ -337,3 +337,25 @@ def test_evaluate_all_stops_waiting_when_the_cluster_is_lost() -> None:
         with pytest.raises(ClusterLost):
             evaluate_all(Lost(answered, crashed), tasks, lambda i, out, d=done: d.append(i))
         assert sorted(done) == list(range(answered))
+
+
+@pytest.mark.parametrize("address", ["foo://host:8786", "tcp://host", "tcp://host:port",
+                                     "inproc://192.0.2.2/8889/1"])
+def test_a_malformed_executor_address_is_bad_input(tmp_path: Path, address: str) -> None:
+    """An unknown scheme, no port, a port that is not a number, or another process's
+    in-process address: distributed raised ValueError from Client(), which was "internal
+    error: ValueError: ...", exit 3, after a 20 s wait for the half-made client to close."""
+    import json
+
+    pytest.importorskip("distributed")
+    from click.testing import CliRunner
+
+    from falsification.cli import falsify
+
+    res = CliRunner().invoke(falsify, ["--controller", "baseline", "--executor", address,
+                                       "--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 2, res.output
+    error = json.loads(res.stdout)["error"]
+    assert error["field"] == "--executor" and address in error["message"]
+    assert "internal error" not in res.output
+    assert not (tmp_path / "o").exists()
