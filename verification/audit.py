@@ -564,14 +564,31 @@ def sampled_horizon_s(traj: Trajectory, params: AuditParameters) -> float:
 
 def horizon_covers_settling(traj: Trajectory, params: AuditParameters) -> Check:
     """Theorem 1''s horizon hypothesis: t_settle <= t_end (UUB is checked, never vacuous) and
-    t_end <= :func:`sampled_horizon_s` (the discretized compensator can still track)."""
+    t_end <= :func:`sampled_horizon_s` (the discretized compensator can still track). With the
+    envelope gain it needs eq24 evaluated continuously (RK4 at h = ``sim.inner_dt_s``, the
+    claims ``repaired_rk4_layer_*``): with ``compensator.evaluation = "hold"`` it fails from
+    t0 (until 2026-12-25 such a run, whose held layer goes unstable near 3.6 s, was judged a
+    theorem counterexample)."""
+    source = ("Theorem 1' (t_settle <= T <= sampled_horizon_s: ln(2B/(h eta_bar))"
+              f"/kappa_bar, or with the envelope gain min_i (ln({RK4_STEP_BOUND:g} "
+              "eps_bl/h) - rho0)/(rho_drift + alpha B), eq24 evaluated continuously)")
+    sc = traj.scenario
+    if sc.compensator.evaluation == "hold" and envelope_margin(sc) is not None:
+        # H6's claims (repaired_rk4_layer_*) are about RK4 at h = inner_dt_s; held over a
+        # sample, eq24's layer is a forward-Euler step of Ts, which no claim covers (its own
+        # stability bound, Ts exp(rho_hat)/eps_bl <= 2, is passed within a few seconds)
+        return Check(name="horizon_covers_settling", held=False,
+                     first_violation_t=float(traj.t[0]), source=source,
+                     detail=f"compensator.evaluation = 'hold': gamma_hat and rho_hat' are held "
+                            f"over each sample (a step of Ts = {sc.sim.ts_s:g} s), and H6 covers "
+                            f"eq24's layer integrated by RK4 at h = {sc.sim.inner_dt_s:g} s only "
+                            "(evaluation = 'continuous'); run "
+                            f"{traj.termination} at t_end={traj.t_end:.3f}s")
     t_max = sampled_horizon_s(traj, params)
     ok = params.t_settle_s <= traj.t_end <= t_max
     return Check(name="horizon_covers_settling", held=bool(ok),
                  first_violation_t=None if ok else float(min(traj.t_end, t_max)),
-                 source="Theorem 1' (t_settle <= T <= sampled_horizon_s: ln(2B/(h eta_bar))"
-                        f"/kappa_bar, or with the envelope gain min_i (ln({RK4_STEP_BOUND:g} "
-                        "eps_bl/h) - rho0)/(rho_drift + alpha B))",
+                 source=source,
                  detail=f"run {traj.termination} at t_end={traj.t_end:.3f}s; required in "
                         f"[t_settle={params.t_settle_s:.3f}s, {t_max:.3f}s]")
 

@@ -225,3 +225,23 @@ def test_the_uub_detail_names_the_signal_it_bounds() -> None:
 
     plain = simulate(load_scenario("paper", list(SETTLED)), "edsr")
     assert speed_error_uub(plain, signal="compensator").detail.startswith("max |eps| after ")
+
+
+def test_a_held_compensator_is_outside_h6_not_a_counterexample() -> None:
+    """H6 (claims repaired_rk4_layer_*) is about eq24 integrated by RK4 at h = sim.inner_dt_s.
+    ``compensator.evaluation = hold`` (which edsr_repaired accepts) holds gamma_hat and rho_hat'
+    over each sample: a forward-Euler step of Ts = 0.05 s on the layer's slope
+    exp(rho_hat)/eps_bl, past its stability bound 2 from exp(rho_hat) = 60 (t = 3.6 s). On the
+    acceptance run e_c leaves B = 1.5 m/s at 4.94 s (4.22 m/s), and the audit called it a
+    ``theorem_counterexample`` with every hypothesis held (a probe by helper 75): the run is
+    outside H6, so it is an assumption violation (the same run evaluated continuously is
+    consistent: test_repaired_run_is_consistent_with_every_hypothesis_held)."""
+    traj = simulate(load_scenario("paper_drivable", ["attack.kappa=0.2",
+                                                     "compensator.evaluation=hold"]),
+                    "edsr_repaired", seed=0)
+    assert not audit_trajectory(traj).check("uub_compensator_error").held   # what it does
+    rep = audit_trajectory(traj)
+    assert rep.verdict == "assumption_violated"
+    assert "horizon_covers_settling" in rep.violated
+    assert rep.check("horizon_covers_settling").first_violation_t == pytest.approx(0.0)
+    assert "evaluation" in rep.check("horizon_covers_settling").detail
