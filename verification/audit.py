@@ -610,10 +610,14 @@ def envelope_gain(traj: Trajectory) -> Check:
     = (1 + m_i) eta_bar with m_i > 0 (:func:`edsr.properties.envelope_margin`). A scenario that
     declares a wider class than the repair's forced rho0 and rho_drift cover (kappa_bar 0.55, or
     eta_bar 10) breaks it; until 2026-12-24 the audit then judged the run by Theorem 1's
-    formulas instead, and a run the declared class 0.5 found in violation was consistent."""
+    formulas instead, and a run the declared class 0.5 found in violation was consistent.
+    The plant must receive eq23's u = u^s - gamma_hat whole (``qp.input_bounds = "u_s"``): with
+    ``saturate_applied`` e_c' = gamma - gamma_hat fails where it clips, and until 2026-12-25
+    the acceptance run with it was a theorem counterexample."""
     sc = traj.scenario
     att, comp = sc.attack, sc.compensator
     margin = envelope_margin(sc)
+    whole = sc.qp.input_bounds == "u_s"
     detail = (f"m = [{margin[0]:.4g}, {margin[1]:.4g}] > 0 with rho_drift = "
               f"{list(comp.rho_drift)} >= kappa_bar = {att.kappa_bar:g}"
               if margin is not None else
@@ -621,10 +625,18 @@ def envelope_gain(traj: Trajectory) -> Check:
               f"{list(comp.boundary_layer)}, rho_drift = {list(comp.rho_drift)} against "
               f"kappa_bar = {att.kappa_bar:g}, rho0 = {list(comp.rho0)} against ln eta_bar = "
               f"{math.log(att.eta_bar) if att.eta_bar > 0 else -math.inf:.4g}")
-    return Check(name="envelope_gain", held=margin is not None,
-                 first_violation_t=None if margin is not None else float(traj.t[0]),
+    if not whole:
+        # e_c' = gamma - gamma_hat (repaired_reference_error_dynamics) needs eq23's input
+        # whole; clipped to eq2's box, the compensation is cut where the attack is large
+        detail = (f"does not hold: qp.input_bounds = {sc.qp.input_bounds!r} clips eq23's "
+                  "u = u^s - gamma_hat to eq2's box, so e_c' = gamma - gamma_hat fails "
+                  "wherever it clips (Theorem 1' needs qp.input_bounds = 'u_s'); " + detail)
+    held = margin is not None and whole
+    return Check(name="envelope_gain", held=held,
+                 first_violation_t=None if held else float(traj.t[0]),
                  source="Theorem 1' (rho_drift >= kappa_bar, exp(rho0) = (1 + m) eta_bar, "
-                        "m > 0, eq24's boundary layer, e_c fed; docs/REPAIR.md)",
+                        "m > 0, eq24's boundary layer, e_c fed, eq23 applied unclipped; "
+                        "docs/REPAIR.md)",
                  detail=detail)
 
 

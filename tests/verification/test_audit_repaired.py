@@ -245,3 +245,22 @@ def test_a_held_compensator_is_outside_h6_not_a_counterexample() -> None:
     assert "horizon_covers_settling" in rep.violated
     assert rep.check("horizon_covers_settling").first_violation_t == pytest.approx(0.0)
     assert "evaluation" in rep.check("horizon_covers_settling").detail
+
+
+def test_a_clipped_compensation_is_outside_theorem1_prime_not_a_counterexample() -> None:
+    """Theorem 1''s argument for C2 is e_c' = gamma - gamma_hat (claim
+    repaired_reference_error_dynamics), which needs the plant to receive eq23's
+    u = u^s - gamma_hat whole. ``qp.input_bounds = saturate_applied`` (which edsr_repaired
+    accepts) clips it to eq2's box, so the compensation is cut where the attack is large: on
+    the acceptance run e_c_B reaches 6.04 m/s (B = 1.5) with every hypothesis held, and the
+    audit called it a ``theorem_counterexample`` (a probe by helper 75). The premise is now part
+    of ``envelope_gain``: an assumption violation."""
+    traj = simulate(load_scenario("paper_drivable", ["attack.kappa=0.2",
+                                                     "qp.input_bounds=saturate_applied"]),
+                    "edsr_repaired", seed=0)
+    rep = audit_trajectory(traj)
+    assert not rep.check("uub_compensator_error").held   # what the clipping does
+    assert rep.verdict == "assumption_violated"
+    assert rep.violated == ("envelope_gain",)
+    assert "saturate_applied" in rep.check("envelope_gain").detail
+    assert audit_trajectory(_run()).check("envelope_gain").held   # positive control
