@@ -264,3 +264,58 @@ def test_a_clipped_compensation_is_outside_theorem1_prime_not_a_counterexample()
     assert rep.violated == ("envelope_gain",)
     assert "saturate_applied" in rep.check("envelope_gain").detail
     assert audit_trajectory(_run()).check("envelope_gain").held   # positive control
+
+
+@pytest.mark.parametrize("field,value", [("rho_drift", (0.5, 0.4)), ("rho_drift", (0.4, 0.5)),
+                                         ("rho0", (2.302585092994046, 1.3862943611198906)),
+                                         ("rho0", (1.3862943611198906, 2.302585092994046)),
+                                         ("boundary_layer", (1.5, 0.0))])
+def test_the_envelope_premise_is_each_cavs(field: str, value: tuple[float, float]) -> None:
+    """envelope_gain needs rho_drift_i >= kappa_bar, exp(rho0_i) = (1 + m_i) eta_bar with
+    m_i > 0 and a boundary layer for *each* CAV. The repair sets both CAVs alike, so a plant
+    reading max() for min() (either CAV's drift, or either's margin, enough) passed every
+    test and the gate (a probe by helper 75); here one CAV breaks it (rho0 = ln 4: m = -0.2)."""
+    from edsr.properties import envelope_margin
+
+    traj = _run()
+    comp = dataclasses.replace(traj.scenario.compensator, **{field: value})
+    sc = traj.scenario.replace(compensator=comp)
+    assert envelope_margin(sc) is None
+    rep = audit_trajectory(dataclasses.replace(traj, scenario=sc))
+    assert not rep.check("envelope_gain").held and "envelope_gain" in rep.violated
+
+
+def test_the_sampled_horizon_is_the_shorter_cavs() -> None:
+    """H6's T_h = min_i (ln(2.5 eps_bl_i / h) - rho0_i) / (rho_drift_i + alpha_i B_i): with A's
+    layer at 1.0 m/s (B_A = 1.0) A's horizon is 10.83 s against B's 11.51 s. The repair sets
+    both CAVs alike, so a plant taking the max passed every test and the gate (a probe by
+    helper 75). The numbers are computed here from the formula, not by the audit."""
+    import math
+
+    from verification.audit import audit_parameters, sampled_horizon_s
+
+    traj = _run()
+    comp = dataclasses.replace(traj.scenario.compensator, boundary_layer=(1.0, 1.5))
+    t = dataclasses.replace(traj, scenario=traj.scenario.replace(compensator=comp))
+    h, rho0 = 1e-3, math.log(10.0)
+    expected = {"A": (math.log(2.5 * 1.0 / h) - rho0) / (0.5 + 0.01 * 1.0),
+                "B": (math.log(2.5 * 1.5 / h) - rho0) / (0.5 + 0.01 * 1.5)}
+    assert expected["A"] == pytest.approx(10.83, abs=0.01)
+    assert sampled_horizon_s(t, audit_parameters(t)) == pytest.approx(expected["A"], rel=1e-9)
+
+
+def test_the_rebuilt_e_c_is_what_the_compensator_was_fed() -> None:
+    """The audit rebuilds e_c = v - v_ref from the recorded u^s (edsr.properties.
+    compensator_error); the compensator's own input is in the recorded gamma_hat = z e_c /
+    (|e_c| + max(exp(-c t^2), eps_bl)), which inverts to |e_c| = L |gamma_hat| / (z - |gamma_hat|).
+    An off-by-one in the rebuild's v_ref (the first sample's u^s applied from t0) passed every
+    unit and property test (the gate's margins caught it; a probe by helper 75)."""
+    from edsr.properties import compensator_error
+
+    traj = _run()
+    comp = traj.scenario.compensator
+    z, gh = np.exp(traj.rho_hat), traj.gamma_hat
+    layer = np.maximum(np.exp(-np.outer(traj.t ** 2, comp.c)), comp.boundary_layer)
+    fed = np.sign(gh) * layer * np.abs(gh) / (z - np.abs(gh))
+    assert np.max(np.abs(fed)) > 0.2   # e_c is not trivially 0 on this run
+    assert np.max(np.abs(compensator_error(traj) - fed)) < 1e-9
