@@ -14,13 +14,13 @@ from edsr.outputs import json_safe
 from .closed_loop import run_all
 
 
-def main(argv: list[str] | None = None, *, prog: str = "python -m benchmarks") -> int:
-    """Run the benchmarks; one JSON object on stdout with ``--json``, a table otherwise.
-    ``prog``: the command's name in its usage (``python -m benchmarks.closed_loop`` too)."""
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks; one JSON object on stdout with ``--json``, a table otherwise."""
     ap = argparse.ArgumentParser(
-        prog=prog, description="QP, closed-loop and throughput timings of the fast path beside "
-        "the reference path, printed, never asserted; what is measured: "
-        "benchmarks/closed_loop.py and docs/PERFORMANCE.md.")
+        prog="python -m benchmarks",
+        description="QP, closed-loop and throughput timings of the fast path beside the "
+        "reference path, printed, never asserted; what is measured: benchmarks/closed_loop.py "
+        "and docs/PERFORMANCE.md.")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ap.add_argument("--quick", action="store_true",
                     help="fewer seeds and repeats (a smoke run, not for the record)")

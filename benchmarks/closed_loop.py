@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -283,14 +284,9 @@ def _cpus() -> int:
         (os.cpu_count() or 1)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m benchmarks.closed_loop [--json] [--quick]``: the same as ``python -m
-    benchmarks``. It had no ``__main__`` block: any arguments, ``--help`` too, printed nothing
-    and exited 0."""
-    from .__main__ import main as run_benchmarks
-
-    return run_benchmarks(argv, prog="python -m benchmarks.closed_loop")
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    # A library module (tests/test_layering.py: it may not import the command, benchmarks/
+    # __main__.py); run as a script it did nothing and exited 0, --help too, until 2026-12-25.
+    print("benchmarks.closed_loop is the benchmarks' library, not a command: run "
+          "python -m benchmarks [--json] [--quick]", file=sys.stderr)
+    raise SystemExit(2)

@@ -66,18 +66,17 @@ def test_qp_log_takes_arguments_and_help_writes_nothing(capsys, monkeypatch) -> 
     assert exc.value.code == 2 and "--bogus" in capsys.readouterr().err
 
 
-def test_closed_loop_takes_arguments_help_prints_usage_and_runs_nothing() -> None:
+def test_closed_loop_run_as_a_script_names_the_command_and_runs_nothing() -> None:
     """``python -m benchmarks.closed_loop --help`` printed nothing and exited 0, whatever the
-    arguments: a library module without a ``__main__`` block. It is the benchmark's entry
-    too now (as ``python -m benchmarks``): usage on --help, exit 2 on an unknown argument."""
+    arguments: a library module without a ``__main__`` block. It names the command (``python
+    -m benchmarks``) and exits 2 now, running nothing (a library may not import the command:
+    tests/test_layering.py)."""
     import subprocess
     import sys
 
     root = Path(__file__).resolve().parents[1]
-    help_ = subprocess.run([sys.executable, "-m", "benchmarks.closed_loop", "--help"], cwd=root,
-                           capture_output=True, text=True, timeout=300)
-    assert help_.returncode == 0 and "usage: python -m benchmarks.closed_loop" in help_.stdout
-    assert "--quick" in help_.stdout and "--json" in help_.stdout
-    bogus = subprocess.run([sys.executable, "-m", "benchmarks.closed_loop", "--bogus"],
-                           cwd=root, capture_output=True, text=True, timeout=300)
-    assert bogus.returncode == 2 and "--bogus" in bogus.stderr and not bogus.stdout
+    for args in (["--help"], ["--json"], []):
+        res = subprocess.run([sys.executable, "-m", "benchmarks.closed_loop", *args], cwd=root,
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 2 and not res.stdout, (args, res)
+        assert "run python -m benchmarks [--json] [--quick]" in res.stderr, (args, res.stderr)
