@@ -8,7 +8,8 @@ the inputs of eq2. :func:`audit_trajectory` checks each of these along a recorde
 
 ``hypotheses``
     what the theorem states or its setting assumes (initial state safe, eq18, QP feasibility,
-    Assumption 1 for the applied attack, eq2 on the applied input and on the QP's output).
+    Assumption 1 for the applied attack, eq2 on the applied input and on the QP's output, the
+    run's controller being the theorem's: :func:`theorem_setting`).
     These alone decide the verdict.
 ``proof_conditions``
     the extra conditions the proof needs but the theorem does not state (a bounded CLF slack,
@@ -38,6 +39,7 @@ Example
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -391,8 +393,10 @@ def _eq18_first(traj: Trajectory) -> str:
     return f"first on the grid at t={traj.t[n]:.3f}s: {', '.join(names)}"
 
 
-def hypotheses(traj: Trajectory, *, strict_eq18: bool = False) -> tuple[Check, ...]:
-    """Theorem 1's stated hypotheses and the setting's assumptions, in a fixed order."""
+def hypotheses(traj: Trajectory, *, strict_eq18: bool = False,
+               theorem: str = "theorem1") -> tuple[Check, ...]:
+    """Theorem 1's stated hypotheses and the setting's assumptions, in a fixed order
+    (``theorem`` selects the options :func:`theorem_setting` judges)."""
     eq18 = trigger_promise(traj, include_event_samples=strict_eq18)
     eq18_check = _from_property(eq18, name="eq18_error_bounds",
                                 source="eq18 (|e| <= w, |e_dot| <= nu between events; eq21)")
@@ -409,7 +413,92 @@ def hypotheses(traj: Trajectory, *, strict_eq18: bool = False) -> tuple[Check, .
         assumption1(traj),
         eq2_applied_input(traj),
         eq2_qp_input(traj),
+        theorem_setting(traj, theorem=theorem),
     )
+
+
+#: eq19's CBF families, one per constraint of eq2-eq4 (``cbf.enabled``): the theorem's QP has all.
+CBF_FAMILIES = ("speed", "lane", "ellipse")
+
+
+def _robust_rows(value: bool) -> str | None:
+    return None if value else "eq15's nominal rows at the measured state, not eq19's robust rows"
+
+
+def _every_family(value: tuple[str, ...]) -> str | None:
+    missing = [f for f in CBF_FAMILIES if f not in value]
+    return None if not missing else (f"eq19's rows for {', '.join(missing)} dropped, where the "
+                                      "QP carries one for every constraint of eq2-eq4")
+
+
+def _rk4(value: str) -> str | None:
+    return None if value == "rk4" else (
+        "not the integrator shown to converge (RK4, tests/test_simulator.py), nor the one "
+        "Theorem 1''s H6 claims are about (repaired_rk4_layer_*)")
+
+
+#: A judge of one option's value: None inside the setting, else why not.
+_Judge = Callable[[Any], "str | None"]
+
+
+def _printed(printed: Any, paper: str) -> _Judge:
+    def judge(value: Any) -> str | None:
+        return None if value == printed else f"the theorem's is {printed!r}: {paper}"
+    return judge
+
+
+def _zeros(paper: str) -> _Judge:
+    def judge(value: tuple[float, ...]) -> str | None:
+        return None if all(v == 0.0 for v in value) else f"the theorem's is 0: {paper}"
+    return judge
+
+
+#: The scenario options that replace part of the theorem's controller (eq15-eq25), the theorems
+#: they leave, and the judge of a value (None inside, else why not): the departures of
+#: docs/MODEL_CHOICES.md. Every other option is a parameter the paper leaves symbolic, an
+#: interpretation where it is silent, or an implementation (inside); ``trigger.mode`` and
+#: ``qp.on_infeasible`` are judged on the run (eq21_events, qp_feasible). Theorem 1' is about
+#: the repair's compensator, which its own premises judge (envelope_gain,
+#: horizon_covers_settling), so the compensator rows are Theorem 1's only.
+THEOREM_SETTING: tuple[tuple[str, tuple[str, ...], _Judge], ...] = (
+    ("cbf.robust", THEOREMS, _robust_rows),
+    ("cbf.enabled", THEOREMS, _every_family),
+    ("sim.integrator", THEOREMS, _rk4),
+    ("compensator.error", ("theorem1",), _printed("v_d", "eq24-eq25 fed eq22's eps = v - v_d")),
+    ("compensator.boundary_layer", ("theorem1",), _zeros("eq24 as printed")),
+    ("compensator.rho_drift", ("theorem1",), _zeros("eq25 as printed")),
+    ("compensator.evaluation", ("theorem1",),
+     _printed("continuous", "eq23-eq25 are continuous-time laws")),
+)
+
+
+def theorem_setting(traj: Trajectory, *, theorem: str = "theorem1") -> Check:
+    """The run's controller is the theorem's (eq15-eq25): no option of :data:`THEOREM_SETTING`
+    leaves it. Until 2026-12-25 such a run (the baseline without eq4's ellipse rows, B driven
+    into H) had every other hypothesis held, and a failed barrier was called a theorem
+    counterexample. Fails from t0, its detail naming each option outside and its value."""
+    if theorem not in THEOREMS:
+        raise ValueError(f"theorem must be one of {THEOREMS}, got theorem={theorem!r}")
+    sc = traj.scenario
+    outside, judged = [], []
+    for key, theorems, judge in THEOREM_SETTING:
+        if theorem not in theorems:
+            continue
+        section, name = key.split(".")
+        value = getattr(getattr(sc, section), name)
+        judged.append(key)
+        why = judge(value)
+        if why is not None:
+            outside.append(f"{key} = {value!r}: {why}")
+    held = not outside
+    detail = ("outside the theorem's controller: " + "; ".join(outside) if outside else
+              f"the theorem's controller: {', '.join(judged)} as the paper's "
+              "(docs/MODEL_CHOICES.md)")
+    return Check(name="theorem_setting", held=held,
+                 first_violation_t=None if held else float(traj.t[0]),
+                 source="the theorem's controller, eq15-eq25 (eq19's robust rows for every "
+                        "constraint of eq2-eq4, eq23-eq25 as printed for Theorem 1)",
+                 detail=detail)
 
 
 # --------------------------------------------------------------------------- proof conditions
@@ -597,11 +686,15 @@ def hypotheses_prime(traj: Trajectory, params: AuditParameters, *,
                      strict_eq18: bool = False) -> tuple[Check, ...]:
     """Theorem 1''s hypotheses: Theorem 1's except eq2 on the applied input (which no
     compensator can meet against Assumption 1's attacks, docs/AUDIT.md point 3), plus the
-    horizon. eq18 with the estimator matched at t0 (``estimator.init = "match"``)."""
-    base = {c.name: c for c in hypotheses(traj, strict_eq18=strict_eq18)}
+    horizon, and :func:`theorem_setting` on the CBF rows and the integrator (its compensator
+    options are judged by :func:`envelope_gain` and :func:`horizon_covers_settling`). eq18 with
+    the estimator matched at t0 (``estimator.init = "match"``)."""
+    base = {c.name: c for c in hypotheses(traj, strict_eq18=strict_eq18,
+                                          theorem="theorem1_prime")}
     return (base["initial_safe"], base["eq18_error_bounds"], base["eq21_events"],
             base["qp_feasible"], base["assumption1"], base["eq2_qp_input"],
-            envelope_gain(traj), horizon_covers_settling(traj, params))
+            envelope_gain(traj), horizon_covers_settling(traj, params),
+            base["theorem_setting"])
 
 
 def envelope_gain(traj: Trajectory) -> Check:

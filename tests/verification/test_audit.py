@@ -23,7 +23,7 @@ from verification.audit import (
 from verification.errors import InvalidTrajectory
 
 HYPOTHESES = ("initial_safe", "eq18_error_bounds", "eq21_events", "qp_feasible", "assumption1",
-              "eq2_applied_input", "eq2_qp_input")
+              "eq2_applied_input", "eq2_qp_input", "theorem_setting")
 
 
 def _failed(report: AuditReport) -> list[str]:
@@ -85,10 +85,12 @@ def test_a_stopped_run_is_never_consistent():
     # B = 1e300 m/s: finite, so it "held" (consistent, exit 0) with |eps| at 5 m/s; a bound
     # at least every speed error inside eq2's box is vacuous (a probe of 2026-12-24)
     (["compensator.alpha=[1e-300, 1e-300]"], "inconclusive"),
-    # exp(rho0 = 800) overflowed math.exp in the envelope gain's margin (exit 3)
+    # exp(rho0 = 800) overflowed math.exp in the envelope gain's margin (exit 3); the repair's
+    # compensator is not Theorem 1's (theorem_setting), which until 2026-12-25 called this
+    # run a theorem_counterexample
     (["compensator.error=reference_model", "compensator.boundary_layer=[1.5, 1.5]",
       "compensator.rho_drift=[0.5, 0.5]", "compensator.rho0=[800.0, 800.0]"],
-     "theorem_counterexample"),
+     "assumption_violated"),
 ])
 def test_extreme_parameters_are_audited_not_an_internal_error(overrides, verdict):
     """Scenarios that simulate accepts (exit 0 or 1) made the audit exit 3."""

@@ -33,7 +33,7 @@ def test_repaired_run_is_consistent_with_every_hypothesis_held() -> None:
     assert rep.verdict == "consistent"
     assert [h.name for h in rep.hypotheses] == [
         "initial_safe", "eq18_error_bounds", "eq21_events", "qp_feasible", "assumption1",
-        "eq2_qp_input", "envelope_gain", "horizon_covers_settling"]
+        "eq2_qp_input", "envelope_gain", "horizon_covers_settling", "theorem_setting"]
     assert all(h.held and not h.vacuous for h in rep.hypotheses)
     assert all(c.held and not c.vacuous for c in rep.conclusions)
     assert [c.name for c in rep.conclusions] == ["forward_invariance", "uub_compensator_error"]
@@ -198,6 +198,10 @@ def test_theorem1s_uub_of_eps_is_not_given_the_envelope_bound_of_e_c() -> None:
     rep = audit_trajectory(simulate(sc, "edsr"))
     assert rep.theorem == "theorem1" and rep.check("forward_invariance").held
     assert rep.verdict != "theorem_counterexample", rep.check("uub").detail
+    # the row this test is about; the verdict is an assumption violation since 2026-12-25,
+    # the repair's compensator being outside Theorem 1's controller (theorem_setting)
+    assert rep.check("uub").held and not rep.check("uub").vacuous, rep.check("uub").detail
+    assert rep.violated == ("theorem_setting",)
 
 
 def test_the_uub_detail_names_the_signal_it_bounds() -> None:
