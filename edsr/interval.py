@@ -138,9 +138,8 @@ class Interval:
             return _NAN
         if (self.lo == self.hi == 0.0) or (o.lo == o.hi == 0.0):
             return Interval(0.0, 0.0)  # 0 * [-inf, inf] is 0 here, not NaN
+        # no NaN among them: the operands have none, and _mul takes 0 * inf as 0
         p = (_mul(self.lo, o.lo), _mul(self.lo, o.hi), _mul(self.hi, o.lo), _mul(self.hi, o.hi))
-        if any(math.isnan(v) for v in p):  # min/max would drop a NaN depending on its place
-            return _NAN
         return Interval(_down(min(p)), _up(max(p)))
 
     __rmul__ = __mul__

@@ -28,13 +28,19 @@ from typing import IO
 DEFAULT_INTERVAL_S = 10.0
 
 
+def seconds_from_env(name: str, default: float, *, zero: bool) -> float:
+    """Environment variable ``name`` when it is a finite number >= 0 (> 0 unless ``zero``),
+    else ``default``."""
+    try:
+        value = float(os.environ.get(name, default))
+    except ValueError:
+        return default
+    return value if math.isfinite(value) and (value > 0 or (zero and value == 0)) else default
+
+
 def interval_from_env() -> float:
     """``EDSR_PROGRESS_S`` when it is a number >= 0, else :data:`DEFAULT_INTERVAL_S`."""
-    try:
-        value = float(os.environ.get("EDSR_PROGRESS_S", DEFAULT_INTERVAL_S))
-    except ValueError:
-        return DEFAULT_INTERVAL_S
-    return value if math.isfinite(value) and value >= 0 else DEFAULT_INTERVAL_S
+    return seconds_from_env("EDSR_PROGRESS_S", DEFAULT_INTERVAL_S, zero=True)
 
 
 def stderr_is_terminal() -> bool:

@@ -36,6 +36,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+from edsr.progress import seconds_from_env
 from edsr.workers import too_many_workers
 
 from .errors import ClusterLost, InvalidCampaign
@@ -244,11 +245,7 @@ _POLL_S = 1.0
 def no_worker_grace_s() -> float:
     """``EDSR_NO_WORKER_GRACE_S`` when it is a finite number > 0, else
     :data:`NO_WORKER_GRACE_S` (as ``EDSR_PROGRESS_S`` is read)."""
-    try:
-        value = float(os.environ.get("EDSR_NO_WORKER_GRACE_S", NO_WORKER_GRACE_S))
-    except ValueError:
-        return NO_WORKER_GRACE_S
-    return value if math.isfinite(value) and value > 0 else NO_WORKER_GRACE_S
+    return seconds_from_env("EDSR_NO_WORKER_GRACE_S", NO_WORKER_GRACE_S, zero=False)
 
 
 class WorkerWatch:
