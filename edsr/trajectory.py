@@ -8,7 +8,7 @@ Example
 -------
 >>> from edsr.simulator import simulate
 >>> from edsr.scenario import load_scenario
->>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.2"]), "baseline", seed=0)
+>>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.04"]), "baseline", seed=0)
 >>> traj.x.shape[1:], traj.termination == Termination.HORIZON, traj.termination.message
 ((4, 4), True, 'the run reached the horizon sim.t_final_s without completing')
 """

@@ -32,7 +32,7 @@ Example
 >>> from edsr.simulator import simulate
 >>> traj = simulate(load_scenario("paper", ["sim.t_final_s=0.2"]), "edsr")
 >>> report = audit_trajectory(traj)
->>> report.verdict, report.violated[0]
+>>> report.verdict.value, report.violated[0]
 ('assumption_violated', 'eq18_error_bounds')
 """
 
