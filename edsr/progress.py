@@ -28,6 +28,10 @@ from typing import IO
 DEFAULT_INTERVAL_S = 10.0
 
 
+#: Shortest time between two lines the heartbeat prints (s).
+HEARTBEAT_MIN_S = 1.0
+
+
 def seconds_from_env(name: str, default: float, *, zero: bool) -> float:
     """Environment variable ``name`` when it is a finite number >= 0 (> 0 unless ``zero``),
     else ``default``."""
@@ -84,13 +88,19 @@ class ProgressLine:
         """Set the status; print it if the interval has passed."""
         with self._lock:
             self.status = status
-        self.poll()
+        self._print_when_due(self.interval_s)
 
     def poll(self) -> None:
-        """Print the current status if the interval has passed."""
+        """Print the current status again if the interval, and at least
+        :data:`HEARTBEAT_MIN_S`, has passed (the heartbeat thread's call: at
+        ``EDSR_PROGRESS_S=0`` every update prints, but an unchanged status is not repeated
+        more than once a second)."""
+        self._print_when_due(max(self.interval_s, HEARTBEAT_MIN_S))
+
+    def _print_when_due(self, interval_s: float) -> None:
         with self._lock:
             now = self.clock()
-            if now - self._last < self.interval_s:
+            if now - self._last < interval_s:
                 return
             self._last = now
             stream = self.stream or sys.stderr

@@ -56,3 +56,19 @@ def test_the_heartbeat_thread_starts_and_stops() -> None:
     with ProgressLine("x", stream=out, interval_s=1e9) as line:
         assert line._thread is not None and line._thread.is_alive()
     assert not line._thread.is_alive() and out.getvalue() == ""
+
+
+def test_interval_zero_prints_every_update_but_the_heartbeat_not_more_than_once_a_second() -> None:
+    """``EDSR_PROGRESS_S=0`` asks for every status; until 2026-12-25 the heartbeat thread also
+    reprinted the unchanged status every 50 ms (20 identical lines a second in a CI log)."""
+    clock, out = FakeClock(), io.StringIO()
+    line = ProgressLine("falsify", stream=out, interval_s=0.0, clock=clock)
+    line.update("1 sims")
+    line.update("2 sims")
+    for k in range(1, 20):  # the heartbeat's polls over 0.95 s without an update
+        clock.now = 0.05 * k
+        line.poll()
+    assert out.getvalue().splitlines() == ["falsify: 1 sims (0 s)", "falsify: 2 sims (0 s)"]
+    clock.now = 1.0
+    line.poll()  # a slow step: the heartbeat still says what is going on once a second
+    assert out.getvalue().splitlines()[-1] == "falsify: 2 sims (1 s)"
