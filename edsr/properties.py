@@ -12,7 +12,7 @@ broken run (a NaN or an overflow is a violation, reported as data) and import no
 property                 claim                                                       paper
 =======================  ==========================================================  =========
 forward_invariance       every b_ij, lane and speed bound >= 0 on the grid           eq2-4
-speed_error_uub          |eps_i| <= B_i for t >= t_settle (B_i from :func:`uub_bound`) eq22, Th1
+speed_error_uub          |eps_i| <= B_i for t >= t_settle (:func:`run_uub_bound`)    eq22, Th1
 trigger_promise          |e| <= w and |e_dot| <= nu between events                   eq18, eq21
 trigger_fires            an event at every sample where eq21's conditions hold       eq21
 compensator_sanity       rho_hat non-decreasing, |gamma_hat| <= exp(rho_hat), finite eq24-25
@@ -165,6 +165,10 @@ class UubBound:
     ----------
     bound_mps
         (B_A, B_B): the engineering ultimate bound, m/s.
+    mismatch_mps
+        (A, B): the sampling-mismatch allowance in B_i, m/s: the declared s_i[3] for a
+        parameter-only bound, min(s_i[3], the run's drift) for a run's
+        (:func:`run_uub_bound`); 0 for the envelope gain's proved bound.
     necessary_mps
         (kappa_bar / alpha_A, kappa_bar / alpha_B): no smaller ultimate bound can hold against
         every attack of Assumption 1 (see :func:`uub_bound`).
@@ -175,6 +179,7 @@ class UubBound:
     """
 
     bound_mps: tuple[float, float]
+    mismatch_mps: tuple[float, float]
     necessary_mps: tuple[float, float]
     t_settle_s: float
     rationale: str
@@ -202,7 +207,52 @@ def envelope_margin(scenario: Scenario) -> tuple[float, float] | None:
     return (margin[0], margin[1])
 
 
-def uub_bound(scenario: Scenario, *, signal: str) -> UubBound:
+def declared_speed_mismatch(scenario: Scenario) -> tuple[float, float]:
+    """(s_A[3], s_B[3]), m/s: the speed drift of CAV i since the last event that eq21 lets
+    through, |v_i(t) - v_i(t_k)| < s_i[3] at every sample without an event. The cap of the
+    mismatch allowance of :func:`uub_bound`."""
+    tr = scenario.trigger
+    return (float(tr.s_A[3]), float(tr.s_B[3]))
+
+
+def realised_speed_mismatch(traj: Trajectory) -> tuple[float, float]:
+    """The sampling mismatch the run had: sup over the grid of |v_i(t) - v_i(t_k)|, (A, B), m/s.
+
+    t_k is the last event (a ``triggered`` sample: the QP was solved and eq21's reference
+    state reset) strictly before t, so the value at an event sample, the end of the interval
+    it closes (v is continuous; the event only resets eq21's reference), counts against the
+    previous event; the run's first row is its own reference (a run with no recorded event
+    drifts from v(t0)). A non-finite speed gives inf (the run diverged: no realised bound).
+    Computed from the recorded grid and events only, so both kernels and a run file loaded
+    with :func:`edsr.recording.load_run` give it alike.
+    """
+    v = traj.x[:, :2, 3]
+    n_rows = v.shape[0]
+    if n_rows == 0:
+        return (0.0, 0.0)
+    m = traj.scenario.sim.inner_steps
+    rows = np.flatnonzero(traj.triggered) * m
+    rows = rows[rows < n_rows]
+    last = np.searchsorted(rows, np.arange(n_rows), side="left") - 1
+    ref = (np.where((last >= 0)[:, None], v[rows[np.maximum(last, 0)]], v[0]) if rows.size
+           else v[0])
+    with np.errstate(invalid="ignore"):
+        drift = np.abs(v - ref)
+    drift = np.where(np.isfinite(drift), drift, np.inf)
+    worst = drift.max(axis=0)
+    return (float(worst[0]), float(worst[1]))
+
+
+def run_uub_bound(traj: Trajectory, *, signal: str) -> UubBound:
+    """:func:`uub_bound` of the run's scenario with the mismatch the run realised
+    (:func:`realised_speed_mismatch`): the bound every verdict uses (:func:`speed_error_uub`,
+    the audit, the gate, the report's figures)."""
+    return uub_bound(traj.scenario, signal=signal,
+                     realised_mismatch=realised_speed_mismatch(traj))
+
+
+def uub_bound(scenario: Scenario, *, signal: str,
+              realised_mismatch: tuple[float, float] | None = None) -> UubBound:
     """Ultimate bound and settling time of the speed error, from the scenario's parameters.
 
     ``signal`` is the error bounded (as :func:`speed_error_uub`'s): ``"eps"`` (v - v_d,
@@ -231,26 +281,46 @@ def uub_bound(scenario: Scenario, *, signal: str) -> UubBound:
     kappa_i is read as kappa_bar / alpha_i.
 
     The engineering bound. The error chatters between ~0 and a peak; a triangular profile
-    with mean kappa_bar / alpha_i peaks at twice the mean. We add the trigger's speed tolerance
-    w_v (the model mismatch the paper's design accepts in eq18):
+    with mean kappa_bar / alpha_i peaks at twice the mean. We add the sampling mismatch of
+    the event-driven implementation: u^s is computed at the event t_k from eps_i(t_k) and held,
+    so the CLF row of eq16 holds at t only up to eps_i(t) - eps_i(t_k) = v_i(t) - v_i(t_k),
+    which eq21 keeps below s_i[3] (its state condition, :func:`declared_speed_mismatch`). The
+    allowance is that mismatch as the run realised it, capped by the declaration:
 
-        B_i = 2 kappa_bar / alpha_i + w_v          (paper: 2 * 0.5 / 1 + 1 = 2 m/s)
+        m_i = min(s_i[3], sup_t |v_i(t) - v_i(t_k)|)   (``realised_mismatch``)
+        B_i = 2 kappa_bar / alpha_i + m_i                (declared: 2 * 0.5 / 1 + 1 = 2 m/s)
+
+    Without ``realised_mismatch`` (a caller with parameters only) m_i = s_i[3]; every verdict
+    passes the run's value (:func:`run_uub_bound`). Until 2026-12-25 the allowance was the
+    HDV speed-estimation tolerance w_v = ``trigger.w[3]`` (eq18a), which bounds x_H - xbar_H,
+    not the CAV's speed, and is not an input of a run whose events the 1 cm position boxes
+    decide: w_v = 7.5 instead of 1 made a bit-identical ``theorem_counterexample`` run
+    ``consistent`` (docs/AUDIT.md). A declaration can now add at most what the run drifted.
 
     (With the envelope gain and eq24's boundary layer of the repair, :func:`envelope_margin`,
     the bound is proved instead: B_i = max(eps_bl_i, 1) / m_i, t_settle = 0.)
 
     The settling time allows each CAV to reach v_d from its initial speed at the input bound
     and the compensator to catch up with the largest net disturbance eta_bar + max|u| at the
-    rate alpha_i B_i:
+    rate alpha_i B'_i, B'_i = 2 kappa_bar / alpha_i + r_i with r_i the run's mismatch
+    uncapped (``realised_mismatch``; s_i[3] without it), so that B'_i = B_i whenever the run
+    kept within its declaration and no declared value moves the window:
 
-        t_settle = max_i [ |eps_i(0)| / u_dir + ln(eta_bar + max(|u_min|, u_max)) / (alpha_i B_i) ]
+        t_settle = max_i [ |eps_i(0)| / u_dir + ln(eta_bar + max(|u_min|, u_max)) / (alpha_i B'_i) ]
 
-    with u_dir = u_max for eps_i(0) < 0 and |u_min| otherwise (paper: 5/3.3 + ln 12/2 = 2.76 s).
+    with u_dir = u_max for eps_i(0) < 0 and |u_min| otherwise (paper, declared: 5/3.3 +
+    ln 12/2 = 2.76 s). A smaller mismatch gives a smaller B and a later t_settle (the
+    compensator's guaranteed rate alpha_i B'_i is lower).
 
     Parameters
     ----------
     scenario
         The run's scenario.
+    signal
+        ``"eps"`` or ``"compensator"`` (above).
+    realised_mismatch
+        (A, B) m/s, >= 0 (inf allowed): the run's :func:`realised_speed_mismatch`; default
+        the declared s_i[3].
 
     Returns
     -------
@@ -258,32 +328,46 @@ def uub_bound(scenario: Scenario, *, signal: str) -> UubBound:
     """
     if signal not in ("eps", "compensator"):
         raise ValueError(f"signal must be 'eps' or 'compensator', got signal={signal!r}")
+    if realised_mismatch is not None and (
+            len(realised_mismatch) != 2 or not all(r >= 0 for r in realised_mismatch)):
+        raise ValueError(f"realised_mismatch must be two numbers >= 0 (m/s, CAVs A and B), "
+                         f"got realised_mismatch={realised_mismatch!r}")
     att, cav, comp = scenario.attack, scenario.cav, scenario.compensator
     margin = envelope_margin(scenario) if signal == "compensator" else None
     if margin is not None:
         layer = tuple(max(b, 1.0) / m for b, m in zip(comp.boundary_layer, margin, strict=True))
-        return UubBound(bound_mps=(layer[0], layer[1]), necessary_mps=(0.0, 0.0),
+        return UubBound(bound_mps=(layer[0], layer[1]), mismatch_mps=(0.0, 0.0),
+                        necessary_mps=(0.0, 0.0),
                         t_settle_s=0.0,
                         rationale="envelope gain with eq24's boundary layer: exp(rho_hat) >= "
                                   "(1 + m_i)|gamma| from t0 and B_i = max(eps_bl_i, 1) / m_i "
                                   "is forward invariant from e_c(t0) = 0, so t_settle = 0 "
                                   "(edsr.properties.uub_bound, docs/REPAIR.md)")
-    w_v = scenario.trigger.w[3]
+    declared = declared_speed_mismatch(scenario)
+    realised = declared if realised_mismatch is None else tuple(
+        float(r) for r in realised_mismatch)
+    mismatch = tuple(min(d, r) for d, r in zip(declared, realised, strict=True))
     u_abs = max(abs(cav.u_min), abs(cav.u_max))
     necessary = tuple(att.kappa_bar / a for a in comp.alpha)
-    bound = tuple(2.0 * n + w_v for n in necessary)
+    bound = tuple(2.0 * n + m for n, m in zip(necessary, mismatch, strict=True))
     t_settle = 0.0
     for i, v0 in enumerate((scenario.vehicles.A[3], scenario.vehicles.B[3])):
         eps0 = v0 - cav.v_desired_mps
         u_dir = cav.u_max if eps0 < 0 else abs(cav.u_min)
         reach = abs(eps0) / u_dir if u_dir > 0 else math.inf
-        catch = math.log(max(att.eta_bar + u_abs, 1.0)) / (comp.alpha[i] * bound[i])
+        # the catch-up rate with the run's mismatch uncapped: no declaration moves the window
+        # (a lower s_i[3] would otherwise delay it past an early excursion on the same run)
+        catch = (math.log(max(att.eta_bar + u_abs, 1.0))
+                 / (comp.alpha[i] * (2.0 * necessary[i] + realised[i])))
         t_settle = max(t_settle, reach + catch)
-    return UubBound(bound_mps=(bound[0], bound[1]), necessary_mps=(necessary[0], necessary[1]),
-                    t_settle_s=t_settle,
-                    rationale="B_i = 2 kappa_bar/alpha_i + w_v; t_settle = reach v_d at the "
-                              "input bound + ln(eta_bar + max|u|)/(alpha_i B_i) "
-                              "(edsr.properties.uub_bound)")
+    source = ("declared s_i[3]" if realised_mismatch is None
+              else "min(s_i[3], the run's drift since the last event)")
+    return UubBound(bound_mps=(bound[0], bound[1]), mismatch_mps=(mismatch[0], mismatch[1]),
+                    necessary_mps=(necessary[0], necessary[1]), t_settle_s=t_settle,
+                    rationale=f"B_i = 2 kappa_bar/alpha_i + m_i, m_i = {source} = "
+                              f"{[round(m, 4) for m in mismatch]} m/s; t_settle = reach v_d "
+                              "at the input bound + ln(eta_bar + max|u|)/(alpha_i B'_i), "
+                              "B'_i with the mismatch uncapped (edsr.properties.uub_bound)")
 
 
 def compensator_error(traj: Trajectory) -> np.ndarray:
@@ -311,7 +395,8 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
     traj
         The run.
     bound_mps, t_settle_s
-        Override the defaults of :func:`uub_bound` (derived from the scenario).
+        Override the defaults of :func:`run_uub_bound` (derived from the scenario and the
+        run's realised sampling mismatch).
     signal
         ``"eps"`` (v - v_d, eq22, Theorem 1's conclusion) or ``"compensator"``: the error
         eq24 is fed (:func:`compensator_error`; v - v_ref for ``edsr_repaired``, whose
@@ -325,7 +410,7 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         least max(v_max - v_d, v_d - v_min) for both CAVs, which every run inside eq2's speed
         box meets.
     """
-    ub = uub_bound(traj.scenario, signal=signal)   # which refuses an unknown signal
+    ub = run_uub_bound(traj, signal=signal)   # which refuses an unknown signal
     bound = ub.bound_mps if bound_mps is None else bound_mps
     t_settle = ub.t_settle_s if t_settle_s is None else t_settle_s
     mask = traj.t >= t_settle
@@ -352,6 +437,9 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
         worst = excess.max(axis=0)
     i = int(np.argmax(worst))
     margin = float(-worst[i])
+    # the part of B the run's sampling mismatch contributed (realised, capped by s_i[3])
+    allowance = ("" if bound_mps is not None or ub.necessary_mps == (0.0, 0.0) else
+                 f" (mismatch allowance {[round(m, 3) for m in ub.mismatch_mps]} m/s)")
     cav = traj.scenario.cav
     box = max(cav.v_max - cav.v_desired_mps, cav.v_desired_mps - cav.v_min)
     speed_error = signal == "eps" or traj.scenario.compensator.error != "reference_model"
@@ -371,14 +459,16 @@ def speed_error_uub(traj: Trajectory, *, bound_mps: tuple[float, float] | None =
                               first_violation_t=None,
                               detail=f"max |{label}| after {t_settle:.2f}s = "
                                      f"{eps.max(axis=0).round(3).tolist()} <= "
-                                     f"{[round(b, 3) for b in bound]}; {_run_note(traj)}")
+                                     f"{[round(b, 3) for b in bound]}{allowance}; "
+                                     f"{_run_note(traj)}")
     tm = traj.t[mask]
     n = int(np.flatnonzero((excess > 0).any(axis=1))[0])
     return PropertyResult(name="speed_error_uub", held=False, margin=margin,
                           first_violation_t=float(tm[n]),
                           detail=f"|{label}_{'AB'[i]}| reaches {float(eps[:, i].max()):.4g} m/s > "
-                                 f"B={bound[i]:.3g} (first excess at t={float(tm[n]):.3f}s, "
-                                 f"t_settle={t_settle:.2f}s); {_run_note(traj)}")
+                                 f"B={bound[i]:.3g}{allowance} (first excess at "
+                                 f"t={float(tm[n]):.3f}s, t_settle={t_settle:.2f}s); "
+                                 f"{_run_note(traj)}")
 
 
 # --------------------------------------------------------------------------- trigger (eq18, eq21)

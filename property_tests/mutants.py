@@ -198,6 +198,12 @@ GATE_PLANTS: tuple[Mutant, ...] = (
       new="return k >= 0 and abs(y_b - lane_width_m) <= sigma_m",
       what="the lane change counted complete at t0, before any QP, when B starts in the lane "
            "(the fast kernel's copy of the rule passed the gate and every test)"),
+    M(name="uub-allowance-declared", path="edsr/properties.py",
+      old="    mismatch = tuple(min(d, r) for d, r in zip(declared, realised, strict=True))",
+      new="    mismatch = declared",
+      what="the UUB bound's mismatch allowance is the declared s_i[3], not the run's drift "
+           "(a declaration inflates B on an unchanged run; the pins catch it too)",
+      extra=("tests/test_uub_mismatch.py",)),
 )
 BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS)}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).

@@ -111,8 +111,12 @@ PINS: tuple[Pin, ...] = (
       starts="B-U < 0", t_s=2.755, margin=around(-0.7048)),
     P(finding="F1", case="MINIMAL", controller="edsr", check="safe_until_infeasible",
       held=True, starts="min barrier", margin=(0.0, math.inf)),
+    # (the UUB pins' B is the run's, 2 kappa_bar/alpha + min(s_i[3], the run's drift since the
+    # last event), edsr.properties.run_uub_bound; until 2026-12-25 it was 2 m/s, with w_v,
+    # and these margins and times were: F1 1.976; brake 2.758 s, -0.7729; F3 2.758 s, -6.011;
+    # F7 4.612 s, -1.203; F16 4.993 s, -0.01372; F8 2.95 s, 1.979)
     P(finding="F1", case="MINIMAL", controller="edsr", check="speed_error_uub", held=True,
-      margin=around(1.976, 0.02)),
+      margin=around(1.0453, 0.02)),
     # eq19 is active at an optimal solve (min row value ~0, not > 0): the QP's own
     # constraint check of F1's run; a min taken as a max in eq19's margin lifts it
     P(finding="F1", case="MINIMAL", controller="edsr", check="qp_solutions_valid", held=True,
@@ -131,7 +135,7 @@ PINS: tuple[Pin, ...] = (
     P(finding="F1", case="MINIMAL", controller="edsr", check="forward_invariance", held=False,
       starts="B-U < 0", t_s=2.767, margin=around(-0.6244), fallback="brake"),
     P(finding="F1", case="MINIMAL", controller="edsr", check="speed_error_uub", held=False,
-      starts="|eps_A| reaches", t_s=2.758, margin=around(-0.7729), fallback="brake"),
+      starts="|eps_A| reaches", t_s=2.819, margin=around(-1.0748), fallback="brake"),
     P(finding="F1", case="MINIMAL", controller="edsr", check="safe_until_infeasible",
       held=True, starts="min barrier B-H", margin=around(0.2577, 0.1), fallback="brake"),
     # F2: the baseline under a constant admissible attack: v_A > 35 from 3.565 s, QP feasible
@@ -144,11 +148,11 @@ PINS: tuple[Pin, ...] = (
       held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
     P(finding="F2", case="BASELINE_UNSAFE", controller="edsr", check="forward_invariance",
       held=True, starts="min barrier B-U", margin=around(0.1195)),
-    # F3: the baseline's |eps_B| = 8.0 m/s > 2 right after t_settle = 2.76 s, no attack
+    # F3: the baseline's |eps_B| = 7.8 m/s > 1.27 right after t_settle = 3.47 s, no attack
     P(finding="F3", case="MINIMAL", controller="baseline", check="speed_error_uub",
-      held=False, starts="|eps_B| reaches", t_s=2.758, margin=around(-6.011)),
+      held=False, starts="|eps_B| reaches", t_s=3.471, margin=around(-6.536)),
     P(finding="F3", case="MINIMAL", controller="baseline", check="uub_while_feasible",
-      held=False, starts="|eps_B| reaches", t_s=2.758, margin=around(-6.011)),
+      held=False, starts="|eps_B| reaches", t_s=3.471, margin=around(-6.536)),
     P(finding="F3", case="MINIMAL", controller="baseline", check="forward_invariance",
       held=True, starts="min barrier A-U", margin=around(0.8801, 0.05)),
     # F4: e_dot_theta = -v/L_w = 100 x nu_theta from t0, both controllers
@@ -165,17 +169,18 @@ PINS: tuple[Pin, ...] = (
     # (thresholds nu; read from w instead it fires at 91)
     P(finding="F4", case="BASELINE_UNSAFE", controller="edsr", check="e_dot_events",
       held=True, starts="e_dot fired at 60 of 100 samples", margin=(60.0, 60.0)),
-    # F7: |eps_A| = 3.2 m/s > 2 at 4.61 s, after the QP turned infeasible at 1.0 s
+    # F7: |eps_A| = 3.2 m/s > 1.42 at 4.54 s, after the QP turned infeasible at 1.0 s
     P(finding="F7", case="EDSR_UUB", controller="edsr", check="speed_error_uub", held=False,
-      starts="|eps_A| reaches", t_s=4.612, margin=around(-1.203)),
+      starts="|eps_A| reaches", t_s=4.544, margin=around(-1.779)),
     P(finding="F7", case="EDSR_UUB", controller="edsr", check="qp_feasibility", held=False,
       starts="80 of 100 solves unusable", t_s=1.0, margin=count(80)),
     P(finding="F7", case="EDSR_UUB", controller="edsr", check="forward_invariance",
       held=False, starts="lane_lo_B < 0", t_s=1.662, margin=around(-32.54, 0.5)),
-    # F16: EDSR's UUB fails with every QP usable: |eps_A| = 2.014 > 2 at 4.993 s, an attack on
-    # A growing from 4.2 s that eq24's gain has not caught up with by the end of the run
+    # F16: EDSR's UUB fails with every QP usable: |eps_A| = 2.014 > 1.14 (at 1.14 first at
+    # 4.63 s), an attack on A growing from 4.2 s that eq24's gain has not caught up with by
+    # the end of the run
     P(finding="F16", case="EDSR_UUB_FEASIBLE", controller="edsr", check="uub_while_feasible",
-      held=False, starts="|eps_A| reaches", t_s=4.993, margin=around(-0.01372, 0.05)),
+      held=False, starts="|eps_A| reaches", t_s=4.63, margin=around(-0.8774, 0.05)),
     P(finding="F16", case="EDSR_UUB_FEASIBLE", controller="edsr", check="qp_feasibility",
       held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
     # F17: EDSR leaves the safe set with every QP optimal and no attack: B-U < 0 at 4.869 s
@@ -198,7 +203,7 @@ PINS: tuple[Pin, ...] = (
     P(finding="F8", case="BASELINE_INFEASIBLE", controller="edsr", check="qp_feasibility",
       held=True, starts="100 solves, all usable", margin=(0.0, 0.0)),
     P(finding="F8", case="BASELINE_INFEASIBLE", controller="edsr", check="uub_while_feasible",
-      held=True, starts="max |eps| after 2.95s", margin=around(1.979, 0.02)),
+      held=True, starts="max |eps| after 2.99s", margin=around(1.0456, 0.02)),
     # F9: the literal HDV policy: infeasible at the second sample (t = 0.05 s)
     P(finding="F9", case="LITERAL", controller="edsr", check="qp_feasibility", held=False,
       starts="1 of 2 solves unusable", t_s=0.05, t_tol_s=1e-6, margin=(-1.0, -1.0)),

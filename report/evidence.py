@@ -34,7 +34,7 @@ from edsr.properties import (
     PROPERTIES,
     PropertyResult,
     UubBound,
-    uub_bound,
+    run_uub_bound,
 )
 from edsr.recording import McapRecorder, load_run
 from edsr.scenario import Scenario, load_scenario
@@ -146,7 +146,7 @@ def gather_run(scenario: Scenario, scenario_arg: str, overrides: Sequence[str], 
     cmd = (f"edsr simulate {shlex.quote(scenario_arg)} --controller {controller} --seed {seed}"
            f"{_sets(overrides)} --mcap {RUN_FILE} --json")
     return RunEvidence(trajectory=traj, summary=summary(traj),
-                       uub=uub_bound(scenario, signal=CLAIMED_UUB_SIGNAL), mcap=RUN_FILE,
+                       uub=run_uub_bound(traj, signal=CLAIMED_UUB_SIGNAL), mcap=RUN_FILE,
                        command=cmd)
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from edsr.figures import drawable
-from edsr.properties import CLAIMED_UUB_SIGNAL, uub_bound
+from edsr.properties import CLAIMED_UUB_SIGNAL, run_uub_bound
 from edsr.trajectory import unsafe_intervals
 
 from . import draw
@@ -123,9 +123,10 @@ def _properties(ev: Evidence) -> str:
                      f"<p>{esc(p.worst.detail)}. Recorded as {link(p.worst_mcap)}; "
                      "re-run with:</p>"
                      f"<pre>{esc(p.worst_command)}</pre>")
-        # the worst case's own bound and t_settle (its initial speeds are drawn), as the
-        # registry's speed_error_uub judged it, not the report's run's
-        uub = uub_bound(p.worst_trajectory.scenario, signal=CLAIMED_UUB_SIGNAL)
+        # the worst case's own bound and t_settle (its initial speeds are drawn, its
+        # sampling mismatch is its own), as the registry's speed_error_uub judged it, not
+        # the report's run's
+        uub = run_uub_bound(p.worst_trajectory, signal=CLAIMED_UUB_SIGNAL)
         parts.append(figure(draw.worst_case(p.name, p.worst_trajectory, uub),
                             alt=f"{p.name} on its worst case"))
     parts.append("</section>")

@@ -19,7 +19,8 @@ the inputs of eq2. :func:`audit_trajectory` checks each of these along a recorde
     whether or not the proof's extra conditions held (they say where the proof breaks).
 ``conclusions``
     forward invariance (:func:`edsr.properties.forward_invariance`) and UUB
-    (:func:`edsr.properties.speed_error_uub`, with the bound of :func:`edsr.properties.uub_bound`).
+    (:func:`edsr.properties.speed_error_uub`, with the bound of
+    :func:`edsr.properties.run_uub_bound`: the run's realised sampling mismatch).
 
 Verdict: ``assumption_violated`` when any hypothesis failed (``violated`` names them, earliest
 first), else ``theorem_counterexample`` when a conclusion failed, else ``inconclusive`` when a
@@ -55,10 +56,10 @@ from edsr.properties import (
     forward_invariance,
     qp_feasibility,
     qp_solutions_valid,
+    run_uub_bound,
     speed_error_uub,
     trigger_fires,
     trigger_promise,
-    uub_bound,
 )
 from edsr.trajectory import Termination, Trajectory
 from edsr.verdict import MessageEnum, Verdict
@@ -152,10 +153,14 @@ class AuditParameters:
         attack's rate kappa (1/s) as a speed error, we take kappa_bar.
     t1_s
         The time from which the dominance conditions are required: the UUB settling time of
-        :func:`edsr.properties.uub_bound` (UUB is checked from there, so that is where the
+        :func:`edsr.properties.run_uub_bound` (UUB is checked from there, so that is where the
         proof needs them).
     uub_bound_mps, t_settle_s
-        The UUB conclusion's bound (A, B) and settling time (:func:`edsr.properties.uub_bound`).
+        The UUB conclusion's bound (A, B) and settling time
+        (:func:`edsr.properties.run_uub_bound`, with the run's realised sampling mismatch).
+    uub_mismatch_mps
+        The sampling-mismatch allowance inside that bound, (A, B): min(s_i[3], the run's
+        drift since the last event) (0 for the envelope gain's proved bound).
     attack_envelope
         eta_bar exp(kappa_bar^2 / c_i) exp(-c_i t1^2 / 2), (A, B): the SOS-verified bound on
         exp(-c t^2)|gamma| at t >= t1 (claim ``attack_term_vanishes``).
@@ -167,6 +172,7 @@ class AuditParameters:
     upsilon_radius_mps: float
     t1_s: float
     uub_bound_mps: tuple[float, float]
+    uub_mismatch_mps: tuple[float, float]
     t_settle_s: float
     attack_envelope: tuple[float, float]
     strict_eq18: bool
@@ -174,6 +180,7 @@ class AuditParameters:
     def to_json(self) -> dict[str, Any]:
         return {"delta_bar": list(self.delta_bar), "upsilon_radius_mps": self.upsilon_radius_mps,
                 "t1_s": self.t1_s, "uub_bound_mps": list(self.uub_bound_mps),
+                "uub_mismatch_mps": list(self.uub_mismatch_mps),
                 "t_settle_s": self.t_settle_s, "attack_envelope": list(self.attack_envelope),
                 "strict_eq18": self.strict_eq18}
 
@@ -819,7 +826,9 @@ def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
     sc = traj.scenario
     theorem = theorem_of(traj.controller) if theorem is None else theorem
     # Theorem 1 bounds eps = v - v_d, Theorem 1' the compensator's error e_c
-    ub = uub_bound(sc, signal="compensator" if theorem == "theorem1_prime" else "eps")
+    # with the sampling mismatch this run realised (edsr.properties.run_uub_bound): the
+    # bound speed_error_uub judges the conclusion by, not one a declaration can inflate
+    ub = run_uub_bound(traj, signal="compensator" if theorem == "theorem1_prime" else "eps")
     att = sc.attack
     with np.errstate(all="ignore"):  # kappa_bar = 1e160 or t_settle = 1e300 overflowed **2
         power = np.array([att.kappa_bar * att.kappa_bar / c - c * ub.t_settle_s
@@ -833,7 +842,8 @@ def audit_parameters(traj: Trajectory, *, delta_bar: tuple[float, float] | None 
         delta_bar=(float(db[0]), float(db[1])),
         upsilon_radius_mps=float(att.kappa_bar if upsilon_radius_mps is None
                                  else upsilon_radius_mps),
-        t1_s=ub.t_settle_s, uub_bound_mps=ub.bound_mps, t_settle_s=ub.t_settle_s,
+        t1_s=ub.t_settle_s, uub_bound_mps=ub.bound_mps, uub_mismatch_mps=ub.mismatch_mps,
+        t_settle_s=ub.t_settle_s,
         attack_envelope=(env[0], env[1]), strict_eq18=strict_eq18)
 
 

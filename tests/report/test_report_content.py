@@ -21,7 +21,7 @@ from typing import Any
 import pytest
 from _report_support import Cell, classes_of, page_problems, parse, section_rows
 
-from edsr.properties import PROPERTIES, PropertyResult, speed_error_uub, uub_bound
+from edsr.properties import PROPERTIES, PropertyResult, run_uub_bound, speed_error_uub
 from report import draw, evidence, page
 from report.html import esc, num
 from report.page import SECTIONS
@@ -143,7 +143,7 @@ def test_the_uub_worst_case_is_drawn_with_its_own_bound(edsr_report, no_figures,
     p = next(p for p in ev.properties if p.name == "speed_error_uub")
     traj, uub = drawn["speed_error_uub"]
     assert traj is p.worst_trajectory
-    assert uub == uub_bound(p.worst_trajectory.scenario, signal="compensator")
+    assert uub == run_uub_bound(p.worst_trajectory, signal="compensator")
     assert uub.t_settle_s != ev.run.uub.t_settle_s  # the fixture tells the two apart
     # the bound drawn is the one the property judged the case by
     assert PROPERTIES["speed_error_uub"](traj) == speed_error_uub(traj, signal="compensator")

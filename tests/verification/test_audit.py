@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from _audit_runs import SETTLED, SHORT
 
-from edsr.properties import check_all
+from edsr.properties import check_all, realised_speed_mismatch, uub_bound
 from edsr.scenario import load_scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
@@ -166,14 +166,17 @@ def test_uub_failure_with_hypotheses_held_is_a_counterexample(clean):
     veh = dataclasses.replace(sc.vehicles, A=(*sc.vehicles.A[:3], vd), B=(*sc.vehicles.B[:3], vd))
     sc2 = dataclasses.replace(sc, vehicles=veh,
                               compensator=dataclasses.replace(sc.compensator, alpha=(20.0, 20.0)))
-    report0 = audit_trajectory(dataclasses.replace(clean, scenario=sc2))
-    t_settle = report0.parameters.t_settle_s
+    # the settling time with the declared mismatch allowance s_i[3] is the earliest any run
+    # of sc2 gets (the run's realised allowance is smaller, so its B is, so its t_settle is
+    # later): edit from there
+    t_settle = uub_bound(sc2, signal="eps").t_settle_s
     assert t_settle < 0.3
     x = clean.x.copy()
     x[clean.t >= t_settle, :2, 3] = vd  # both CAVs on target once settled ...
     n0 = int(np.searchsorted(clean.t, 0.4))
     x[n0:, 1, 3] = vd + 3.0  # ... until B runs 3 m/s fast
     report = audit_trajectory(dataclasses.replace(clean, scenario=sc2, x=x))
+    assert t_settle <= report.parameters.t_settle_s < 0.4
     assert report.verdict == "theorem_counterexample", _failed(report)
     uub = report.check("uub")
     assert not uub.held and uub.first_violation_t == pytest.approx(clean.t[n0])
@@ -336,7 +339,12 @@ def test_parameters_are_stated(clean):
     assert p.delta_bar == default_delta_bar(clean) == (0.25, 0.25)  # c3 alpha_u / (4 p)
     assert p.upsilon_radius_mps == clean.scenario.attack.kappa_bar
     assert p.t1_s == p.t_settle_s
-    assert p.uub_bound_mps == (2.0, 2.0)
+    # B = 2 kappa_bar/alpha + the run's drift since the last event (< s_i[3] = 1 m/s): 2 m/s
+    # with the declared allowance, which a declaration could inflate (docs/AUDIT.md)
+    drift = realised_speed_mismatch(clean)
+    assert p.uub_mismatch_mps == drift and max(drift) < 1.0
+    assert p.uub_bound_mps == (1.0 + drift[0], 1.0 + drift[1])
+    assert audit_trajectory(clean).to_json()["parameters"]["uub_mismatch_mps"] == list(drift)
     custom = audit_trajectory(clean, delta_bar=(100.0, 100.0))
     assert custom.check("slack_bound_B").held
     with pytest.raises(InvalidTrajectory, match="delta_bar"):

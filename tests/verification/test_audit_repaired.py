@@ -87,15 +87,16 @@ def test_envelope_gain_settles_at_t0_so_a_short_run_is_audited_in_full() -> None
 
 def test_a_run_shorter_than_t_settle_is_not_consistent() -> None:
     """Without the envelope gain (the previous repair: eq25 alone, alpha = 2, no boundary
-    layer) t_settle = 2.34 s: UUB would hold only vacuously on a 1 s run, so Theorem 1''s
-    horizon hypothesis fails instead."""
+    layer) t_settle = 2.37 s (2.34 s with the declared mismatch allowance; this run's is
+    smaller, so B is and t_settle is later): UUB would hold only vacuously on a 1 s run, so
+    Theorem 1''s horizon hypothesis fails instead."""
     traj = simulate(load_scenario("paper_drivable", ["sim.t_final_s=1.0"]), "edsr_repaired")
     comp = dataclasses.replace(traj.scenario.compensator, rho_drift=(0.0, 0.0),
                                boundary_layer=(0.0, 0.0), alpha=(2.0, 2.0),
                                rho0=(1.6094379124341003, 1.6094379124341003))
     old = dataclasses.replace(traj, scenario=traj.scenario.replace(compensator=comp))
     rep = audit_trajectory(old)
-    assert rep.parameters.t_settle_s == pytest.approx(2.34, abs=0.01)
+    assert rep.parameters.t_settle_s == pytest.approx(2.37, abs=0.01)
     assert rep.verdict == "assumption_violated"
     assert "horizon_covers_settling" in rep.violated
 
