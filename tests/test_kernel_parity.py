@@ -150,6 +150,47 @@ def test_kernels_agree_on_every_backup_level(extra: tuple[str, ...], label: str)
                                                  for s in fast.qp_status]
 
 
+#: A run whose backup holds an input that is not zero (BACKUP_RUNS' ``held`` run holds from
+#: t0, where the last input is xi = 0, so an input "held" as zeros looked the same there):
+#: baseline, paper scenario, 1 s, B at 17 m/s decelerated by the attack (eta_B = 10,
+#: -cos 5t) with the repair's v-box s_v = 1 m/s and alpha = 5, so that at 0.25 s
+#: v_B = 15.33 m/s < v_lo = 15.34 m/s (docs/REPAIR.md): B's own speed rows contradict, level
+#: 2 is infeasible and the input of 0.20 s (u_B = u_max, phi_B = 0.18 rad) is held; eq20 is
+#: solved before and after it, and soft_H runs at other samples.
+HELD_AFTER_A_SOLVE = ("qp.on_infeasible=backup", "sim.t_final_s=1.0",
+                      "sim.stop_on_completion=false", "vehicles.B=[20.0, 0.0, 0.0, 17.0]",
+                      "attack.eta=[2.0, 10.0]", "attack.phase=[0.0, -1.5707963267948966]",
+                      "cbf.alpha_gain=5.0", "trigger.s_B=[3.0, 0.3, 0.05, 1.0]")
+
+
+@pytest.mark.parametrize("backend", ["goldfarb_idnani", "quadprog"])
+def test_the_backup_holds_the_last_input_on_both_kernels(backend: str) -> None:
+    """Both kernels (the fast one solving in its compiled loop for goldfarb_idnani, through
+    the backend from Python for quadprog) hold the input in force when no backup level is
+    usable, label that sample ``held`` and agree on the whole run. Negative controls, each
+    failing this test: the held input replaced by zeros on the reference kernel or on the fast
+    kernel's Python path, or that path labelling a held sample with the last level it tried
+    (each passed ``-k backup`` and ``edsr gate``); zeros in the fast kernel's ``_advance``
+    (only the gate caught it)."""
+    sc = load_scenario("paper", [*HELD_AFTER_A_SOLVE, f"qp.backend={backend}"])
+    fast = simulate(sc, "baseline", seed=0)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "baseline", seed=0)
+    assert_same_run(fast, ref)
+    for traj in (fast, ref):
+        assert set(traj.qp_backup) == {"", "soft_H", "held"}, traj.qp_backup
+        assert [bool(b) for b in traj.qp_backup] == [s.startswith("infeasible")
+                                                     for s in traj.qp_status]
+        held = [k for k, b in enumerate(traj.qp_backup) if b == "held"]
+        assert held == [5], held
+        for k in held:
+            assert traj.triggered[k] and traj.qp_status[k - 1] == "optimal"
+            applied = np.r_[traj.u_s[k], traj.phi[k]]
+            previous = np.r_[traj.u_s[k - 1], traj.phi[k - 1]]
+            np.testing.assert_array_equal(applied, previous)
+            assert np.abs(previous).max() > 1.0   # not the zeros of t0
+            assert np.isnan(traj.delta[k]).all()
+
+
 def test_report_parity_figures() -> None:
     """Prints the generated-case count and the largest difference per signal (``-s``)."""
     if not COUNT[0]:
