@@ -113,8 +113,9 @@ class Trajectory:
     reasons: tuple[str, ...]     # (K,) comma-joined trigger reasons ('' when none)
     qp_status: tuple[str, ...]   # (K,) QpStatus value, or 'held'
     qp_backup: tuple[str, ...]   # (K,) a BACKUP_LABELS value: the backup level used
-    solve_s: np.ndarray      # (K,) QP wall time; NaN where not timed per solve (the fast
-    #                          kernel's in-loop solver), 0 where no QP was solved
+    solve_s: np.ndarray      # (K,) QP wall time (eq20's plus the backup levels' solves);
+    #                          NaN where not timed per solve (the fast kernel's in-loop
+    #                          solver), 0 where no QP was solved
     e_pre: np.ndarray        # (K, 4) e at t_k before the reset (what the trigger saw)
     e_dot_pre: np.ndarray    # (K, 4)
     min_margin: np.ndarray   # (K,) min eq19 row margin at the applied input (NaN: no solve;

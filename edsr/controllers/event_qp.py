@@ -89,11 +89,13 @@ class EventDrivenQp:
         res = checked_solve(self._backend, qp.problem)
         stop = False
         backup = ""
+        solve_s = res.solve_s
         if res.status.usable:
             xi = res.z[:4].copy()
             delta = res.z[4:8].copy()
         elif sc.qp.on_infeasible == "backup":
-            xi, delta, backup = self._backup(qp, memory.xi)
+            xi, delta, backup, backup_s = self._backup(qp, memory.xi)
+            solve_s += backup_s
         else:
             delta = np.full(4, np.nan)
             fallback = sc.qp.on_infeasible
@@ -107,26 +109,29 @@ class EventDrivenQp:
         mem = replace(memory, x_event=obs.x.copy(), xbar_event=xbar.copy(), h=h, xi=xi,
                       n_events=memory.n_events + 1)
         rec = SampleRecord(triggered=True, reasons=reasons, status=res.status.value,
-                           solve_s=res.solve_s, delta=delta, e=e, e_dot=e_dot,
+                           solve_s=solve_s, delta=delta, e=e, e_dot=e_dot,
                            min_margin=margin, stop=stop, backup=backup)
         return cmd, mem, rec
 
     def _backup(self, qp: AssembledQp,
-                xi_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
+                xi_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, str, float]:
         """``qp.on_infeasible = "backup"``: eq20 re-solved with a prioritised set of its CBF
         rows made soft (:func:`edsr.safety_qp.backup_softens`, :func:`soft_problem`), level 1
         then level 2; the last input held if neither is usable (``held_misreported`` when a
         level's verdict was contradicted by :func:`edsr.qp.checks.checked_solve`). Returns
-        (xi, delta, the :data:`edsr.trajectory.BACKUP_LABELS` value)."""
+        (xi, delta, the :data:`edsr.trajectory.BACKUP_LABELS` value, the levels' solve time in
+        s, which the sample's ``solve_s`` adds to eq20's, as the fast kernel does)."""
         held = "held"
+        solve_s = 0.0
         for level in (1, 2):
             res = checked_solve(self._backend, soft_problem(
                 qp.problem, backup_soft_mask(qp.row_names, level)))
+            solve_s += res.solve_s
             if res.status.usable:
-                return res.z[:4].copy(), res.z[4:8].copy(), BACKUP_LABELS[level]
+                return res.z[:4].copy(), res.z[4:8].copy(), BACKUP_LABELS[level], solve_s
             if res.status.misreported:
                 held = "held_misreported"
-        return xi_prev.copy(), np.full(4, np.nan), held
+        return xi_prev.copy(), np.full(4, np.nan), held, solve_s
 
     def compensation(self, t: float, eps_a: float, eps_b: float, rho_a: float,
                      rho_b: float) -> tuple[float, float, float, float]:

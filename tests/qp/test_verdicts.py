@@ -261,3 +261,33 @@ def test_runs_record_a_misreport(monkeypatch: pytest.MonkeyPatch, kernel: str, c
     # the backup QPs are checked too: both levels' verdicts were contradicted
     assert traj.qp_backup[0] == ("held_misreported" if fallback == "backup" else ""), \
         traj.qp_backup
+
+
+class OneSecond:
+    """goldfarb_idnani's result, timed as 1 s per solve (a wall time a test can count)."""
+
+    name = "one-second"
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        r = get_backend("goldfarb_idnani").solve(problem)
+        return QpResult(status=r.status, z=r.z, objective=r.objective, solve_s=1.0)
+
+
+@pytest.mark.parametrize("kernel", ["fast", "reference"])
+def test_a_backup_sample_times_every_solve(monkeypatch: pytest.MonkeyPatch,
+                                           kernel: str) -> None:
+    """A sample's solve_s is the wall time of every QP it solved: eq20 and each backup level
+    (the reference kernel recorded eq20's alone, the fast kernel's Python path the sum)."""
+    from edsr.qp import problem as qp_problem
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    monkeypatch.setitem(qp_problem.BACKENDS, OneSecond.name, f"{__name__}:OneSecond")
+    monkeypatch.delitem(qp_problem._CACHE, OneSecond.name, raising=False)
+    sc = load_scenario("paper", [f"qp.backend={OneSecond.name}", f"sim.kernel={kernel}",
+                                 "sim.t_final_s=0.3", "sim.stop_on_completion=false",
+                                 "qp.on_infeasible=backup"])
+    traj = simulate(sc, "edsr")
+    assert "soft_H" in traj.qp_backup, traj.qp_backup   # eq20 infeasible at 0.05 s
+    solves = [{"": 1.0, "soft_H": 2.0, "soft_pairs": 3.0}[b] for b in traj.qp_backup]
+    np.testing.assert_array_equal(traj.solve_s, solves)
