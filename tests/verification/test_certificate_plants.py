@@ -1,0 +1,121 @@
+"""Negative controls of the exact certificate checks that no other test had (a probe by helper
+82, 2026-12-25): one-line plants in verification/exact.py and verification/checker.py passed
+every test of tests/verification until these were written. Each test has its positive control
+beside it, so a checker that refuses everything fails too."""
+from __future__ import annotations
+
+from fractions import Fraction as F
+
+import pytest
+
+from verification.certificates import LpCertificate, SosBlock, SosCertificate
+from verification.checker import check
+from verification.errors import MalformedCertificate
+from verification.exact import is_psd
+from verification.poly import Poly
+from verification.spec import Claim, Hypothesis, Variable
+from verification.status import Status
+
+_r = Poly.var("r")
+_R = (Variable(name="r", meaning="r", domain="real"),)
+
+
+def _claim(target: Poly, *hyps: Poly) -> Claim:
+    return Claim(name="plant", equation="-", statement="-", variables=_R,
+                 hypotheses=tuple(Hypothesis(name=f"h{i}", poly=h, source="-")
+                                  for i, h in enumerate(hyps)),
+                 target=target, polynomialization="already polynomial")
+
+
+def _sos(*blocks: tuple[int, tuple, tuple]) -> SosCertificate:
+    return SosCertificate(claim="plant", order=1, residual=0.0, min_eig=0.0, solve_s=0.0,
+                          backend="hand", blocks=tuple(
+        SosBlock(hypothesis=h, basis=basis, gram=gram,
+                 float_gram=tuple(tuple(float(x) for x in row) for row in gram))
+        for h, basis, gram in blocks))
+
+
+def _lp(products: tuple, multipliers: tuple) -> LpCertificate:
+    return LpCertificate(claim="plant", degree=1, products=products, multipliers=multipliers,
+                         float_multipliers=tuple(float(x) for x in multipliers), residual=0.0,
+                         solve_s=0.0)
+
+
+def test_exact_psd_refuses_a_negative_pivot_of_any_size() -> None:
+    # plant: ``d < 0`` -> ``d < -1`` (every other test's negative pivot was <= -1)
+    assert is_psd([[F(1), F(1)], [F(1), F(1)]])  # the control: singular, PSD
+    assert not is_psd([[F(1), F(1)], [F(1), 1 - F(1, 10**9)]])  # eigenvalue ~ -5e-10
+    assert not is_psd([[F(-1, 2)]])
+
+
+def test_exact_psd_carries_the_off_diagonal_updates() -> None:
+    # plant: the Schur-complement update of row i only at j = i: this matrix (det -1/2) has
+    # its negative eigenvalue only through the updated entry m[2][1]
+    assert is_psd([[F(1), F(1), F(1)], [F(1), F(2), F(0)], [F(1), F(0), F(2)]])  # D = 1, 1, 0
+    assert not is_psd([[F(1), F(1), F(1)], [F(1), F(2), F(0)], [F(1), F(0), F(3, 2)]])
+
+
+def test_sigma0_gram_that_is_not_psd_is_refused() -> None:
+    # plant: PSD test over cert.blocks[1:] (sigma_0 is block 0): -r^2 = r * (-1) * r "proved"
+    # -r^2 >= 0 exactly
+    assert check(_claim(_r * _r), _sos((-1, ((("r", 1),),), ((F(1),),)))).status \
+        is Status.VERIFIED
+    res = check(_claim(-_r * _r), _sos((-1, ((("r", 1),),), ((F(-1),),))))
+    assert res.status is Status.INCONCLUSIVE and not res.exact
+
+
+def test_sos_identity_is_checked_on_every_monomial() -> None:
+    # plant: the identity compared only on the target's monomials; sigma_0 = (1 + r/2)^2 +
+    # 3 r^2 / 4 = 1 + r + r^2 agrees with the target r on r and "proved" r >= 0
+    basis = ((), (("r", 1),))
+    gram = ((F(1), F(1, 2)), (F(1, 2), F(1)))
+    assert check(_claim(1 + _r + _r * _r), _sos((-1, basis, gram))).status is Status.VERIFIED
+    res = check(_claim(_r), _sos((-1, basis, gram)))
+    assert res.status is Status.INCONCLUSIVE and not res.exact
+
+
+def test_lp_identity_is_checked_on_every_monomial() -> None:
+    # plant: the identity compared only on the target's monomials; 1 * (1 + r) agrees with
+    # the target r on r and "proved" r >= -1 => r >= 0 (false at r = -1/2)
+    cert = _lp(((0,),), (F(1),))
+    assert check(_claim(1 + _r, 1 + _r), cert).status is Status.VERIFIED
+    res = check(_claim(_r, 1 + _r), cert)
+    assert res.status is Status.INCONCLUSIVE and not res.exact
+
+
+def test_float_identity_is_checked_on_every_monomial() -> None:
+    # plant: the float residual taken over the target's monomials only; floats 1 * (1 + r)
+    # for the target r were numerically_certified (the exact multipliers are floats here, so
+    # only the numerical fallback decides)
+    cert = LpCertificate(claim="plant", degree=1, products=((0,),), multipliers=(1.0,),
+                         float_multipliers=(1.0,), residual=0.0, solve_s=0.0)
+    assert check(_claim(1 + _r, 1 + _r), cert).status is Status.NUMERICALLY_CERTIFIED
+    assert check(_claim(_r, 1 + _r), cert).status is Status.INCONCLUSIVE
+
+
+@pytest.mark.parametrize("index", [-1, 1])
+def test_lp_product_index_outside_the_hypotheses_is_malformed(index: int) -> None:
+    # plant: ``i < 0`` dropped from the index check (-1 silently meant the last hypothesis)
+    with pytest.raises(MalformedCertificate, match="hypothesis indices"):
+        check(_claim(1 + _r, 1 + _r), _lp(((index,),), (F(1),)))
+
+
+def test_sos_block_hypothesis_below_minus_one_is_malformed() -> None:
+    # plant: ``< -1`` -> ``< -2`` (-2 silently meant hypothesis n - 2)
+    cert = _sos((-2, ((),), ((F(1),),)))
+    with pytest.raises(MalformedCertificate, match="names hypothesis -2"):
+        check(_claim(1 + _r, 1 + _r, 1 + _r), cert)
+
+
+@pytest.mark.parametrize("drop, extra", [("t", {}), (None, {"z": F(0)})])
+def test_a_refuting_point_must_give_exactly_the_original_variables(drop, extra) -> None:
+    # plant: ``set(point) != names`` -> ``not set(point) <= names`` (a point missing a
+    # variable was evaluated as far as it went)
+    from verification.certificates import PointRefutation
+    from verification.claims import claim_named
+
+    cl = claim_named("vdot_nonpositive_outside_upsilon")
+    point = {v.name: F(1) for v in cl.original_variables if v.name != drop} | extra
+    with pytest.raises(MalformedCertificate, match="original variables"):
+        check(cl, PointRefutation(claim=cl.name, point=tuple(point.items())))
+
