@@ -81,7 +81,15 @@ def solve_lp(claim: Claim, *, degree: int) -> LpResult:
     LpResult
         ``found`` with an exact (or, failing that, float-rounded) certificate, or
         ``infeasible``/``failed`` with the solver's message.
+
+    Raises
+    ------
+    ValueError
+        ``degree`` is not an int >= 0.
     """
+    if type(degree) is not int or degree < 0:
+        raise ValueError(f"degree must be an int >= 0 (factors per Handelman product), got "
+                         f"degree={degree!r}")
     from scipy.optimize import linprog
 
     t0 = time.perf_counter()

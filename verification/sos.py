@@ -201,9 +201,18 @@ def solve_sos(claim: Claim, *, order: int, backend: str = "clarabel") -> SosResu
     SosResult
         ``found`` with a certificate holding the rational and the float Gram matrices, or
         ``infeasible``/``failed``.
+
+    Raises
+    ------
+    ValueError
+        ``backend`` is not one of :data:`BACKENDS`, or ``order`` is not an int >= 0.
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown SOS backend {backend!r}; choose one of {sorted(BACKENDS)}")
+    if type(order) is not int or order < 0:
+        # order -1 was solved with an empty sigma_0 basis and reported "infeasible"
+        raise ValueError(f"order must be an int >= 0 (the degree of sigma_0's basis), got "
+                         f"order={order!r}")
     t0 = time.perf_counter()
     blocks = _bases(claim, order)
     status, grams, msg = _solve_sdp(claim, blocks, backend, center=True)

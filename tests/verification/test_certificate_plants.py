@@ -119,3 +119,24 @@ def test_a_refuting_point_must_give_exactly_the_original_variables(drop, extra) 
     with pytest.raises(MalformedCertificate, match="original variables"):
         check(cl, PointRefutation(claim=cl.name, point=tuple(point.items())))
 
+
+@pytest.mark.parametrize("value", [-1, 1.5, True, None])
+def test_solve_lp_refuses_a_degree_that_is_not_a_non_negative_int(value) -> None:
+    # degree=-1 failed inside scipy ("c must be a 1-D array"), 1.5 in itertools: neither
+    # message named the argument
+    from verification.claims import claim_named
+    from verification.lp import solve_lp
+
+    with pytest.raises(ValueError, match=f"degree={value!r}"):
+        solve_lp(claim_named("eq16_speed_clf"), degree=value)
+
+
+@pytest.mark.parametrize("value", [-1, 1.5, True, None])
+def test_solve_sos_refuses_an_order_that_is_not_a_non_negative_int(value) -> None:
+    # order=-1 was solved (an empty sigma_0 basis) and reported "infeasible", a solver outcome
+    # for a bad argument
+    from verification.claims import claim_named
+    from verification.sos import solve_sos
+
+    with pytest.raises(ValueError, match=f"order={value!r}"):
+        solve_sos(claim_named("eq16_speed_clf"), order=value)
