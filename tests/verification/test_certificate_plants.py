@@ -140,3 +140,19 @@ def test_solve_sos_refuses_an_order_that_is_not_a_non_negative_int(value) -> Non
 
     with pytest.raises(ValueError, match=f"order={value!r}"):
         solve_sos(claim_named("eq16_speed_clf"), order=value)
+
+
+def test_a_pulse_whose_gap_exponent_falls_refutes_nothing() -> None:
+    # plant: the all-periods gap argument dropped; with ramps of 13/50 s the exponent
+    # log 2 + x0 + k slope (x0 = 11/100, slope = -1/50) is > 0 at the 12 sampled plateau
+    # starts but < 0 from k = 40 on: the samples alone "refuted" the existence of t1
+    import dataclasses
+
+    from verification.claims import claim_named
+    from verification.refute import pulse_refutation
+
+    cl = claim_named("t1_dominance_exists")
+    good = pulse_refutation(cl)
+    assert check(cl, good).status is Status.REFUTED
+    res = check(cl, dataclasses.replace(good, ramp=F(13, 50)))
+    assert res.status is Status.INCONCLUSIVE and "gap argument fails" in res.message
