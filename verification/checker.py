@@ -177,6 +177,10 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
         if len(blk.gram) != size or any(len(row) != size for row in blk.gram):
             raise MalformedCertificate(f"SOS block for {claim.name}: Gram matrix is not "
                                        f"{size}x{size}")
+        if len(blk.float_gram) != size or any(len(row) != size for row in blk.float_gram):
+            # () raised IndexError; a 2x1 one was broadcast into a 2x2 by (fg + fg.T) / 2
+            raise MalformedCertificate(f"SOS block for {claim.name}: float Gram matrix is not "
+                                       f"{size}x{size}")
     exact_ok = all(isinstance(x, Fraction) for blk in cert.blocks for row in blk.gram
                    for x in row)
     if exact_ok:

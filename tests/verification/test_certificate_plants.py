@@ -156,3 +156,15 @@ def test_a_pulse_whose_gap_exponent_falls_refutes_nothing() -> None:
     assert check(cl, good).status is Status.REFUTED
     res = check(cl, dataclasses.replace(good, ramp=F(13, 50)))
     assert res.status is Status.INCONCLUSIVE and "gap argument fails" in res.message
+
+
+@pytest.mark.parametrize("float_gram", [(), ((1.0,), (2.0,)), ((1.0, 0.0), (0.0, 1.0))])
+def test_a_float_gram_of_the_wrong_shape_is_malformed(float_gram) -> None:
+    # () raised IndexError (an internal error); a 2x1 float Gram for a 1x1 basis was
+    # broadcast by (fg + fg.T) / 2 into a 2x2 matrix whose eigenvalue became min_eig
+    block = SosBlock(hypothesis=-1, basis=((("r", 1),),), gram=((F(1),),),
+                     float_gram=float_gram)
+    cert = SosCertificate(claim="plant", order=1, blocks=(block,), residual=0.0, min_eig=0.0,
+                          solve_s=0.0, backend="hand")
+    with pytest.raises(MalformedCertificate, match="float Gram"):
+        check(_claim(_r * _r), cert)
