@@ -241,10 +241,19 @@ def check_point_refutation(claim: Claim, ref: PointRefutation, *,
     tol = decimal_tolerance(digits)
     # every + - * / at ``digits`` too: in the default 28-digit context a hypothesis margin of
     # -1e-50 came out +1e-40 and a true claim was "refuted"
-    with decimal.localcontext(decimal_context(digits)):
-        x = {k: m.num(val) for k, val in point.items()}
-        margins = {h.name: h.margin(x, m) for h in claim.original_hypotheses}
-        target = claim.original_target.margin(x, m)
+    try:
+        with decimal.localcontext(decimal_context(digits)):
+            x = {k: m.num(val) for k, val in point.items()}
+            margins = {h.name: h.margin(x, m) for h in claim.original_hypotheses}
+            target = claim.original_target.margin(x, m)
+    except (ArithmeticError, ValueError) as exc:
+        # sqrt(delta) at delta < 0 (InvalidOperation), exp of a huge number (Overflow): the
+        # point is outside the original expressions' domain, so it refutes nothing (the
+        # exception reached check()'s caller as an internal error)
+        return CheckResult(status=Status.INCONCLUSIVE, exact=False,
+                           check_s=time.perf_counter() - t0,
+                           message=f"the original expressions cannot be evaluated at the "
+                                   f"point ({type(exc).__name__}): it refutes nothing")
     hyps_ok = all(mv > tol for mv in margins.values())
     viol = target < -tol
     detail: dict[str, object] = {

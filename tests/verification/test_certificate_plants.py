@@ -168,3 +168,16 @@ def test_a_float_gram_of_the_wrong_shape_is_malformed(float_gram) -> None:
                           solve_s=0.0, backend="hand")
     with pytest.raises(MalformedCertificate, match="float Gram"):
         check(_claim(_r * _r), cert)
+
+
+@pytest.mark.parametrize("over", [{"delta": F(-1)}, {"rho_hat": F(10**7)}])
+def test_a_point_outside_the_original_expressions_domain_refutes_nothing(over) -> None:
+    # sqrt(delta) at delta = -1 raised decimal.InvalidOperation, exp(10^7) decimal.Overflow,
+    # out of check() (an internal error for a point that is simply no counterexample)
+    from verification.certificates import PointRefutation
+    from verification.claims import claim_named
+
+    cl = claim_named("vdot_nonpositive_outside_upsilon")
+    point = {v.name: F(1) for v in cl.original_variables} | over
+    res = check(cl, PointRefutation(claim=cl.name, point=tuple(point.items())))
+    assert res.status is Status.INCONCLUSIVE and "cannot be evaluated" in res.message
