@@ -181,3 +181,132 @@ def test_a_point_outside_the_original_expressions_domain_refutes_nothing(over) -
     point = {v.name: F(1) for v in cl.original_variables} | over
     res = check(cl, PointRefutation(claim=cl.name, point=tuple(point.items())))
     assert res.status is Status.INCONCLUSIVE and "cannot be evaluated" in res.message
+
+
+def test_a_certificate_for_another_claim_is_malformed() -> None:
+    # plant: check() without its claim-name test (a certificate is checked only against the
+    # claim it was made for)
+    import dataclasses
+
+    cert = _lp(((0,),), (F(1),))
+    assert check(_claim(1 + _r, 1 + _r), cert).status is Status.VERIFIED
+    with pytest.raises(MalformedCertificate, match="not for claim 'plant'"):
+        check(_claim(1 + _r, 1 + _r), dataclasses.replace(cert, claim="other"))
+
+
+# -- the pipeline (verification.certify) checks what the producers hand it --------------------
+# plants: certify_claim taking a producer's certificate or refutation without check() (status
+# set to verified / refuted) passed every test: the producers only ever handed it good ones.
+# Here each producer is replaced by one that hands over a slightly wrong one.
+
+
+def _no_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    import verification.refute
+
+    monkeypatch.setattr(verification.refute, "search_point", lambda claim, seed=0: None)
+
+
+def _tamper_lp(cert: LpCertificate) -> LpCertificate:
+    import dataclasses
+
+    j = next(i for i, lam in enumerate(cert.multipliers) if lam)
+    mult, fl = list(cert.multipliers), list(cert.float_multipliers)
+    mult[j] += F(1, 10**9)
+    fl[j] += 1e-3
+    return dataclasses.replace(cert, multipliers=tuple(mult), float_multipliers=tuple(fl))
+
+
+def test_certify_checks_the_lp_certificate_it_is_handed(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dataclasses
+
+    import verification.lp
+    from verification.certify import certify_claim
+    from verification.claims import claim_named
+
+    claim = claim_named("eq16_speed_clf")
+    _no_search(monkeypatch)
+    opts = {"lp_degrees": (1, 2), "sos_orders": (), "cross_check": False}
+    control = certify_claim(claim, **opts)
+    assert (control.status, control.kind) == (Status.VERIFIED, "lp")
+    real = verification.lp.solve_lp
+
+    def wrong(claim: Claim, *, degree: int) -> verification.lp.LpResult:
+        res = real(claim, degree=degree)
+        return res if res.certificate is None else dataclasses.replace(
+            res, certificate=_tamper_lp(res.certificate))
+
+    monkeypatch.setattr(verification.lp, "solve_lp", wrong)
+    res = certify_claim(claim, **opts)
+    # and a certificate that does not check ends nothing: the next degree is tried (plant:
+    # an inconclusive check accepted as the LP's answer)
+    assert res.status is Status.INCONCLUSIVE and "LP degree 2: found" in res.message
+
+
+def test_certify_checks_the_sos_certificate_it_is_handed(monkeypatch: pytest.MonkeyPatch
+                                                         ) -> None:
+    import dataclasses
+
+    import verification.sos
+    from verification.certify import certify_claim
+    from verification.claims import claim_named
+
+    claim = claim_named("attack_term_vanishes")
+    _no_search(monkeypatch)
+    opts = {"lp_degrees": (), "sos_orders": (2,), "cross_check": False,
+            "backends": verification.sos.installed_backends()[:1]}
+    real = verification.sos.solve_sos
+    results = []
+
+    def wrong(claim: Claim, *, order: int, backend: str) -> verification.sos.SosResult:
+        res = real(claim, order=order, backend=backend)
+        results.append(res)
+        assert res.certificate is not None
+        blk = res.certificate.blocks[0]
+        gram = [list(row) for row in blk.gram]
+        gram[0][0] += F(1, 10**9)
+        bad = dataclasses.replace(blk, gram=tuple(tuple(r) for r in gram),
+                                  float_gram=((blk.float_gram[0][0] + 1e-3,
+                                               *blk.float_gram[0][1:]), *blk.float_gram[1:]))
+        return dataclasses.replace(res, certificate=dataclasses.replace(
+            res.certificate, blocks=(bad, *res.certificate.blocks[1:])))
+
+    monkeypatch.setattr(verification.sos, "solve_sos", wrong)
+    assert certify_claim(claim, **opts).status is Status.INCONCLUSIVE
+    # the control: the untampered certificate of the same solve verifies
+    assert check(claim, results[0].certificate).status is Status.VERIFIED
+
+
+def test_certify_checks_the_refuting_point_it_is_handed(monkeypatch: pytest.MonkeyPatch) -> None:
+    import verification.refute
+    from verification.certificates import PointRefutation
+    from verification.certify import certify_claim
+    from verification.claims import claim_named
+
+    claim = claim_named("vdot_nonpositive_outside_upsilon")
+    good = verification.refute.search_point(claim, seed=0)
+    assert good is not None
+    # the found point with delta raised by 1: eq16's margin and the choice |eps| >= sqrt(delta)
+    # are no longer met
+    bad = PointRefutation(claim=claim.name, point=tuple(
+        (k, v + 1 if k == "delta" else v) for k, v in good.point))
+    assert verification.refute.check_point_refutation(claim, bad).status is Status.INCONCLUSIVE
+    opts = {"lp_degrees": (), "sos_orders": (), "cross_check": False}
+    monkeypatch.setattr(verification.refute, "search_point", lambda claim, seed=0: good)
+    assert certify_claim(claim, **opts).status is Status.REFUTED          # the control
+    monkeypatch.setattr(verification.refute, "search_point", lambda claim, seed=0: bad)
+    assert certify_claim(claim, **opts).status is Status.INCONCLUSIVE
+
+
+def test_certify_checks_the_pulse_train_it_is_handed(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dataclasses
+
+    import verification.refute
+    from verification.certify import certify_claim
+    from verification.claims import claim_named
+
+    claim = claim_named("t1_dominance_exists")
+    real = verification.refute.pulse_refutation
+    assert certify_claim(claim, cross_check=False).status is Status.REFUTED   # the control
+    monkeypatch.setattr(verification.refute, "pulse_refutation",
+                        lambda claim: dataclasses.replace(real(claim), ramp=F(13, 50)))
+    assert certify_claim(claim, cross_check=False).status is Status.INCONCLUSIVE
