@@ -310,3 +310,18 @@ def test_certify_checks_the_pulse_train_it_is_handed(monkeypatch: pytest.MonkeyP
     monkeypatch.setattr(verification.refute, "pulse_refutation",
                         lambda claim: dataclasses.replace(real(claim), ramp=F(13, 50)))
     assert certify_claim(claim, cross_check=False).status is Status.INCONCLUSIVE
+
+
+def test_certify_expands_a_false_identity_and_does_not_verify_it() -> None:
+    # plant: certify_claim reporting an identity claim verified without check(): every
+    # identity of the proof is true, so nothing noticed
+    import dataclasses
+
+    from verification.certify import certify_claim
+    from verification.claims import claim_named
+
+    cl = claim_named("eq29_expansion")
+    assert certify_claim(cl, cross_check=False).status is Status.VERIFIED    # the control
+    false = dataclasses.replace(cl, target=cl.target + Poly.var("eps"))
+    res = certify_claim(false, cross_check=False)
+    assert (res.status, res.kind) == (Status.INCONCLUSIVE, "identity")
