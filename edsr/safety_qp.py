@@ -65,13 +65,21 @@ def vertex_row(c: float, gmin: Quad, gmax: Quad,
     return -g0, -g1, -g2, -g3, c
 
 
+#: ``lg_sign = 'previous'``: a previous input within this of 0 (m/s^2, rad) counts as 0. The
+#: QP returns an inactive input as 0 up to its rounding, whose sign differs between the
+#: kernels (-1.7e-18 rad on one, 0.0 on the other): read as a sign, it picked the other vertex
+#: and the two kernels' runs parted by 1e-4 rad one sample later.
+PREVIOUS_ZERO = 1e-9
+
+
 @njit(inline=True)
 def previous_picks(xi_prev: Quad) -> int:
     """``lg_sign = 'previous'``: the :func:`vertex_row` picks, gmax where the previous input is
-    negative (or NaN), gmin where it is >= 0. Both kernels."""
+    negative (below -:data:`PREVIOUS_ZERO`) or NaN, gmin where it is >= -PREVIOUS_ZERO (0 up
+    to rounding counts as 0). Both kernels."""
     picks = 0
     for k in range(4):
-        if not xi_prev[k] >= 0:
+        if not xi_prev[k] >= -PREVIOUS_ZERO:
             picks |= 1 << k
     return picks
 

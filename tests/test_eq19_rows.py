@@ -39,3 +39,11 @@ def test_previous_picks_gmax_where_the_input_was_negative() -> None:
     assert previous_picks((1.0, -1.0, 0.0, -0.5)) == 0b1010
     assert previous_picks((math.nan, 1.0, 1.0, 1.0)) == 0b0001
     assert vertex_row(2.0, GMIN, GMAX, 0b1010) == (1.0, -1.5, 2.0, -3.0, 2.0)
+
+
+def test_previous_picks_reads_a_rounding_level_input_as_zero() -> None:
+    """An input zero up to the QP's rounding picks as 0 does: the fast kernel's steering of
+    -1.7e-18 rad where the reference's was 0.0 took the other vertex, and the kernels' runs
+    parted by 1e-4 rad the next sample (property_tests/test_options.py, helper 83)."""
+    assert previous_picks((-1.7e-18, -1e-12, 0.0, -0.0)) == previous_picks((0.0,) * 4) == 0
+    assert previous_picks((-1e-6, 1e-6, -1.0, 0.0)) == 0b0101
