@@ -30,7 +30,7 @@ jobs:
       - name: Safety regression gate
         run: .venv/bin/python -m edsr gate --junit artifacts/junit-gate.xml
       - name: Planted bugs are caught on both kernels (property_tests/mutants.py; ~10-20 min)
-        run: .venv/bin/python -m pytest -q -m mutation property_tests/test_mutants.py
+        run: .venv/bin/python -m pytest -q -m mutation property_tests/test_mutants.py property_tests/test_options.py
       - name: Falsification smoke (the baseline falls at once; exit 1 = counterexample found)
         if: always()
         run: >-

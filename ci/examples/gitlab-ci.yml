@@ -23,7 +23,7 @@ edsr-suite:
     - python3 -m venv .venv && .venv/bin/python -m pip install -e '.[test]' && .venv/bin/python -m pytest -q --junitxml=artifacts/junit-pytest.xml
     - .venv/bin/python -m ruff check .
     - .venv/bin/python -m edsr gate --junit artifacts/junit-gate.xml
-    - .venv/bin/python -m pytest -q -m mutation property_tests/test_mutants.py
+    - .venv/bin/python -m pytest -q -m mutation property_tests/test_mutants.py property_tests/test_options.py
   after_script:
     # falsification smoke: the baseline falls at once (exit 1 = counterexample found)
     - >-
