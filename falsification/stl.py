@@ -236,6 +236,19 @@ def _kind(node: Any) -> str:
     return type(node).__name__
 
 
+#: Operands of each kind of node with fewer than two (the rest have two).
+_ARITY = {"Variable": 0, "Constant": 0, "Abs": 1, "Sqrt": 1, "Exp": 1, "Neg": 1, "Always": 1,
+          "Eventually": 1, "TimedAlways": 1, "TimedEventually": 1}
+
+
+def _operands(node: Any) -> list[Any]:
+    """The operands of ``node``. rtamt 0.4's ``Addition`` and ``Neg`` add their operands to
+    ``children`` twice (once in the base class, once in their own constructor), so a walk
+    over ``children`` doubled at each of them: 16 chained ``+`` or nested ``not`` took
+    minutes to parse (2^16 visits), 24 hours."""
+    return list(node.children[:_ARITY.get(_kind(node), 2)])
+
+
 def _conjuncts(node: Any) -> list[Any]:
     if _kind(node) == "Conjunction":
         return _conjuncts(node.children[0]) + _conjuncts(node.children[1])
@@ -254,7 +267,7 @@ def _with_child(node: Any, child: Any) -> Any:
 
 def _label(node: Any) -> str:
     k = _kind(node)
-    kids = [_label(c) for c in node.children]
+    kids = [_label(c) for c in _operands(node)]
     if k == "Variable":
         return str(node.var)
     if k == "Constant":
@@ -322,21 +335,22 @@ def _check_types(node: Any, text: str, parent: Any = None) -> None:
     value = _kind(node) in _VALUES
     wants_value = parent is not None and (_kind(parent) == "Predicate"
                                           or _kind(parent) in _VALUES)
-    label = _label(node)
     if parent is None and value:
-        raise _refuse(text, f": `{label}` is a value, not a requirement; compare it, e.g. "
-                      f"`{label} >= 0`")
+        raise _refuse(text, f": `{_label(node)}` is a value, not a requirement; compare it, "
+                      f"e.g. `{_label(node)} >= 0`")
     if parent is not None and value and not wants_value:
+        label = _label(node)
         raise _refuse(text, f": the operand `{label}` of {_operator(parent)} is a value, not a "
                       f"formula; compare it, e.g. `({label} >= 0)`")
     if wants_value and not value:
+        label = _label(node)
         if _kind(parent) == _kind(node) == "Predicate":
             raise _refuse(text, f": comparisons do not chain: write `(a <= x) and (x <= b)` for "
                           f"a range (`{_label(parent)}` compares the robustness `{label}` "
                           "with a number)")
         raise _refuse(text, f": the operand `{label}` of {_operator(parent)} is a formula, not "
                       "a value; arithmetic and comparisons take signals and constants")
-    for c in node.children:
+    for c in _operands(node):
         _check_types(c, text, node)
 
 
@@ -364,7 +378,7 @@ def _check_nodes(node: Any, text: str) -> None:
     if k == "Constant" and not math.isfinite(_finite(node.val)):
         raise _refuse(text, f": the constant {_finite(node.val):g} is not a "
                       "finite number; write a finite one")
-    for c in node.children:
+    for c in _operands(node):
         _check_nodes(c, text)
 
 
@@ -410,7 +424,7 @@ class StlSpec:
 
 def _horizon(node: Any) -> float:
     k = _kind(node)
-    inner = max((_horizon(c) for c in node.children), default=0.0)
+    inner = max((_horizon(c) for c in _operands(node)), default=0.0)
     if k in ("Always", "Eventually", "Until"):
         return math.inf
     if k.startswith("Timed"):

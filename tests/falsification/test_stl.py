@@ -7,6 +7,7 @@ import json
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -607,3 +608,34 @@ def test_robustness_zero_is_a_pass_and_is_documented(runs: list) -> None:  # typ
     assert parse_stl("always(v_B !== 25)").robustness(runs[4]) >= 0
     section = DOC.read_text().split("## STL requirements", 1)[1].split("\n## ", 1)[0]
     assert "**Robustness 0 is a pass.**" in section and "`a !== b`" in section
+
+
+# -- rtamt's doubled operands (a probe by helper 81) -----------------------------------------------
+@pytest.mark.parametrize(("text", "nodes", "value"), [
+    ("v_B" + " + v_B" * 12 + " >= 0", 27, 13.0),        # 13 signals, 12 sums, 0, >=
+    ("not " * 12 + "(v_B >= 0)", 15, 1.0),                # 12 nots, v_B, 0, >=
+    ("always(" + " + ".join(f"abs(eps_A - {i})" for i in range(12)) + " <= 100)", 62,
+     100.0 - sum(abs(1 - i) for i in range(12))),
+])
+def test_parsing_visits_each_operand_once(text: str, nodes: int, value: float,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """rtamt 0.4's ``Addition`` and ``Neg`` list their operands twice in ``children``; the
+    checks and labels walked ``children``, so each ``+`` or ``not`` doubled the walk: 16 of
+    them took 23 s to parse, 18 52 s (2^N visits; a requirement with 24 terms would parse for
+    hours, before any simulation). Counted, not timed: the type check visits each node once."""
+    import falsification.stl as stl
+
+    calls = 0
+    real = stl._check_types
+
+    def counting(*a: Any, **k: Any) -> None:
+        nonlocal calls
+        calls += 1
+        real(*a, **k)
+
+    monkeypatch.setattr(stl, "_check_types", counting)
+    stl._parse.cache_clear()
+    parse_stl(text)
+    assert calls == nodes
+    sig = {k: np.full(2, 1.0) for k in SIGNALS}   # v_B = eps_A = 1
+    assert _one(text, sig) == value
