@@ -38,7 +38,7 @@ from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import distinct_assignments, load_scenario
 
 from .campaign import Campaign, CampaignResult, rank, run_campaign
-from .errors import ClusterLost, InvalidCampaign
+from .errors import ClusterLost, InvalidCampaign, InvalidSpace
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
 from .objectives import is_simulated, make_objective
@@ -136,7 +136,14 @@ def falsify(ctx: click.Context, **args: Any) -> int:
               or (args["resume"] and "optimizer" in stored))
     campaign = _campaign(args, optimizer_given=chosen)
     args["optimizer"] = campaign.optimizer
-    simulated = _simulated(campaign, pickled=args["workers"] > 1 and not args["address"])
+    try:
+        simulated = _simulated(campaign, pickled=args["workers"] > 1 and not args["address"])
+    except InvalidCampaign as exc:
+        if exc.field != "--spec" or args["spec"] is not None:
+            raise
+        # the space file's spec: name its key, as its parse errors do (spaces.py)
+        why = str(exc).removeprefix("--spec ")
+        raise InvalidSpace(f"spec (in {args['space']}): {why}", field="spec") from None
     lost = ""
     # The executor too (a bad or unreachable --executor) is checked before the ledger is made.
     with open_executor(workers=args["workers"], address=args["address"]) as executor:

@@ -36,7 +36,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from edsr.errors import InvalidScenario, PluginError
+from edsr.errors import EdsrError, InvalidScenario, PluginError
 from edsr.plugins import check_plugin_result, load_reference
 from edsr.recording import barrier_field
 from edsr.scenario import MAX_GRID_POINTS, Scenario
@@ -105,6 +105,29 @@ class SimulationObjective:
                 f"--spec {self.stl!r} looks {parse_stl(self.stl).horizon_s:g} s ahead, which "
                 f"sets the run's horizon sim.t_final_s, but {why}; shorten the requirement's "
                 "time bounds", field="--spec") from None
+        if self.stl:
+            self._check_windows()
+
+    def _check_windows(self) -> None:
+        """Refuse a requirement whose timed window reads no grid point of the runs
+        (:meth:`falsification.stl.StlSpec.check_grid`) at the centre and at both corners of
+        the space (a space may set the grid or the horizon, ``long_horizon`` does): it would
+        be +inf or -inf whatever the run."""
+        spec = parse_stl(self.stl)
+        first: InvalidCampaign | None = None
+        for u in (0.5, 0.0, 1.0):
+            try:
+                sc = self._with_own_horizon(self.space.scenario_at(
+                    self.space.from_unit([u] * self.space.dim), self.scenario))
+            except EdsrError:   # bind checked these points; a plug-in space may refuse one
+                continue
+            try:
+                spec.check_grid(sc.sim.inner_dt_s, sc.sim.t_final_s)
+                return
+            except InvalidCampaign as exc:
+                first = first or exc
+        if first is not None:
+            raise first
 
     @property
     def part_names(self) -> tuple[str, ...]:

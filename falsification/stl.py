@@ -415,11 +415,59 @@ class StlSpec:
         with np.errstate(all="ignore"):   # sqrt(-1), 0/0: NaN by the semantics, not a warning
             return tuple(float(_eval(node, sig, dt)[0]) for node, _ in _parse(self.text))
 
+    def check_grid(self, dt_s: float, t_final_s: float) -> None:
+        """Refuse a timed operator that reads no grid point of a run on ``[0, t_final_s]``
+        with step ``dt_s``, at any time it is evaluated: its window ``[a:b]`` lies between
+        two grid points, or starts after the run's end (the sum of the lower bounds of the
+        operators around it, plus its own). Over no point ``always`` is +inf and
+        ``eventually`` -inf whatever the run, so the requirement could never be falsified,
+        or every run was a counterexample (``eventually[20:30](v_A >= 0)`` beside another
+        objective term, on a 15 s run: exit 1 at the first simulation).
+
+        Raises
+        ------
+        InvalidCampaign
+            Naming ``--spec``, the operator and its bounds.
+        """
+        last = _last_step(t_final_s, dt_s)
+        for node, _ in _parse(self.text):
+            _check_reach(node, 0, dt_s, t_final_s, last, self.text)
+
     def robustness(self, traj: Trajectory) -> float:
         """Robustness of the whole requirement at t = 0: the minimum of :meth:`parts`, NaN if
         one is (Python's ``min`` kept or dropped a NaN part by its position)."""
         parts = self.parts(traj)
         return math.nan if any(math.isnan(p) for p in parts) else min(parts)
+
+
+def _check_reach(node: Any, start: int, dt: float, t_final: float, last: int,
+                 text: str) -> None:
+    """:meth:`StlSpec.check_grid` below ``node``, which is first evaluated at grid step
+    ``start``."""
+    k = _kind(node)
+    kids = _operands(node)
+    if not k.startswith("Timed"):
+        for c in kids:
+            _check_reach(c, start, dt, t_final, last, text)
+        return
+    lo, hi = _first_step(node.begin, dt), _last_step(node.end, dt)
+    op = f"{_TEMPORAL[k]}[{_fmt(node.begin)}:{_fmt(node.end)}]"
+    empty = "+inf (never falsified)" if k == "TimedAlways" else "-inf (falsified by every run)"
+    if hi < lo:
+        raise _refuse(text, f": the window of {op} holds no grid point (the grid's step is "
+                      f"sim.inner_dt_s = {dt:g} s), so it is {empty}; widen it to hold one, "
+                      f"e.g. [{_fmt(node.begin)}:{lo * dt:g}]")
+    if start + lo > last:
+        raise _refuse(text, f": {op} reads t >= {(start + lo) * dt:g} s at the earliest, "
+                      f"after the runs end (sim.t_final_s = {t_final:g} s: an objective term "
+                      f"beside the requirement keeps the scenario's horizon), so it is {empty}; "
+                      "shorten its bounds, give the requirement alone (it then sets the "
+                      "horizon), or --set sim.t_final_s")
+    if k == "TimedUntil":
+        _check_reach(kids[0], start, dt, t_final, last, text)
+        _check_reach(kids[1], start + lo, dt, t_final, last, text)
+    else:
+        _check_reach(kids[0], start + lo, dt, t_final, last, text)
 
 
 def _horizon(node: Any) -> float:
@@ -501,13 +549,13 @@ def _eval(node: Any, sig: Mapping[str, np.ndarray], dt: float) -> np.ndarray:
 STEP_SLACK = 1e-6
 
 
-def _first_step(v: Fraction, dt: float) -> int:
+def _first_step(v: Fraction | float, dt: float) -> int:
     """The first grid step at or after ``v`` s: a window [a:b] holds the grid points t with
     a <= t <= b (rounding to the nearest, until 2026-12-24, put t = 0.448 in [0:0.4475])."""
     return math.ceil(float(v) / dt - STEP_SLACK)
 
 
-def _last_step(v: Fraction, dt: float) -> int:
+def _last_step(v: Fraction | float, dt: float) -> int:
     """The last grid step at or before ``v`` s."""
     return math.floor(float(v) / dt + STEP_SLACK)
 

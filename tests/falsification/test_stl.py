@@ -639,3 +639,59 @@ def test_parsing_visits_each_operand_once(text: str, nodes: int, value: float,
     assert calls == nodes
     sig = {k: np.full(2, 1.0) for k in SIGNALS}   # v_B = eps_A = 1
     assert _one(text, sig) == value
+
+
+# -- windows that read no grid point of any run (a probe by helper 81) ----------------------------
+@pytest.mark.parametrize(("objective", "spec", "needle"), [
+    # a 15 s run (paper_drivable) beside another term: eventually over nothing is -inf, every
+    # run was a counterexample at the first simulation (exit 1; v_A is ~30 m/s throughout)
+    ("feasible", "eventually[20:30](v_A >= 0)", "eventually[20:30] reads t >= 20 s"),
+    ("safety", "always[1:2](always[14.5:16](v_A <= 0))", "always[14.5:16] reads t >= 15.5 s"),
+    ("feasible", "(v_A >= 0) until[16:17] (v_A >= 0)", "until[16:17] reads t >= 16 s"),
+    # between two grid points of the 1 ms grid: the same, whatever the horizon
+    ("", "eventually[0.0001:0.0002](v_A >= 0)", "the window of eventually[0.0001:0.0002] "
+                                                "holds no grid point"),
+    ("safety", "always[0:2](always[1.0004:1.0009](v_A <= 0))", "holds no grid point"),
+])
+def test_a_window_no_run_reaches_is_bad_input(tmp_path: Path, objective: str, spec: str,
+                                              needle: str) -> None:
+    out = tmp_path / "o"
+    res = CliRunner().invoke(falsify, ["paper_drivable", "--controller", "edsr", "--optimizer",
+                                       "random", "--budget", "1", "--objective", objective,
+                                       "--spec", spec, "--out", str(out), "--json"])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "--spec" and needle in err["message"] and repr(spec) in err["message"]
+    assert not out.exists()
+
+
+def test_a_window_some_run_reaches_is_accepted() -> None:
+    """The controls: a late window the requirement's own horizon covers, one a space's longer
+    runs reach (long_horizon: up to 4 x 15 s), and a window of one grid point."""
+    from edsr.scenario import load_scenario
+    from falsification.objectives import make_objective
+    from falsification.spaces import get_space
+
+    sc = load_scenario("paper_drivable")
+    for objective, space, spec in (("", "eq30", "eventually[20:30](v_A >= 0)"),
+                                   ("safety", "long_horizon", "always[20:30](v_A >= 0)"),
+                                   ("safety", "eq30", "always[0:15](v_A >= 0)"),
+                                   ("safety", "eq30", "eventually[0.0004:0.001](v_A >= 0)")):
+        make_objective(objective, space=get_space(space).bind(sc), scenario=sc,
+                       controller="edsr", stl=spec)
+
+
+def test_a_space_file_spec_no_run_reaches_names_spec(tmp_path: Path) -> None:
+    """A space file's spec refused when the objective is made named --spec (the flag the
+    user did not give); it names the file's key, as its parse errors do."""
+    path = tmp_path / "sp.toml"
+    path.write_text("spec = 'always[0.0002:0.0005](v_B >= 0)'\n"
+                    'overrides = ["attack.eta=[{eta_A},0.0]"]\n[dims.eta_A]\nlow = 0.0\n'
+                    "high = 1.0\n")
+    res = CliRunner().invoke(falsify, ["paper_drivable", "--controller", "baseline", "--space",
+                                       str(path), "--budget", "1", "--json",
+                                       "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2, res.output
+    err = json.loads(res.stdout)["error"]
+    assert err["field"] == "spec" and "holds no grid point" in err["message"]
+    assert "sp.toml" in err["message"]
