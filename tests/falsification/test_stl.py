@@ -695,3 +695,38 @@ def test_a_space_file_spec_no_run_reaches_names_spec(tmp_path: Path) -> None:
     err = json.loads(res.stdout)["error"]
     assert err["field"] == "spec" and "holds no grid point" in err["message"]
     assert "sp.toml" in err["message"]
+
+
+# -- operators against hand computations and rtamt on a 4-point signal (helper 81) -----------------
+# planted and escaped every test before: exp read as the identity, / as *, and untimed until
+# requiring its left side at the instant the right one holds (min(a, max(b, next)))
+HAND = [
+    # x_A = [1, -1, 0, 2], x_B = [-2, 3, -5, 4], v_B = [4, 1, 9, 16]
+    ("exp(x_A) >= 1", math.e - 1),
+    ("x_B / v_B >= -1", 0.5),                            # -2 / 4 + 1 (as * it is -7)
+    ("sqrt(v_B) <= 3", 1.0),
+    ("(x_A >= 0) until (x_B >= 0)", 1.0),                # m = 1: min(x_B[1] 3, x_A[0] 1)
+    ("(x_A >= 0) until[1:2] (x_B >= 0)", 1.0),
+    ("(x_A >= 0) until[2:3] (x_B >= 0)", -1.0),          # m = 2: min(-5, 1, -1); m = 3: -1
+    ("eventually[1:2](x_B >= 0)", 3.0),
+    ("always[1:3](x_A <= 1)", -1.0),
+    ("not(always(x_A >= -1)) -> (v_B / 2 == 2)", 0.0),
+]
+
+
+@pytest.mark.parametrize(("text", "value"), HAND)
+def test_each_operator_against_a_hand_computation_and_rtamt(text: str, value: float) -> None:
+    sig = {k: np.zeros(4) for k in SIGNALS}
+    sig["x_A"] = np.array([1.0, -1.0, 0.0, 2.0])
+    sig["x_B"] = np.array([-2.0, 3.0, -5.0, 4.0])
+    sig["v_B"] = np.array([4.0, 1.0, 9.0, 16.0])
+    assert _one(text, sig, dt=1.0) == pytest.approx(value, abs=1e-12)
+    rtamt = import_rtamt()
+    ref = rtamt.StlDiscreteTimeSpecification()
+    for name in SIGNALS:
+        ref.declare_var(name, "float")
+    ref.spec = text
+    ref.set_sampling_period(1, "s", 0.1)
+    ref.parse()
+    got = ref.evaluate({"time": [0, 1, 2, 3], **{k: v.tolist() for k, v in sig.items()}})
+    assert got[0][1] == pytest.approx(value, abs=1e-12)
