@@ -730,3 +730,20 @@ def test_each_operator_against_a_hand_computation_and_rtamt(text: str, value: fl
     ref.parse()
     got = ref.evaluate({"time": [0, 1, 2, 3], **{k: v.tolist() for k, v in sig.items()}})
     assert got[0][1] == pytest.approx(value, abs=1e-12)
+
+
+def test_window_bounds_are_read_on_the_runs_own_grid_step() -> None:
+    """Windows are converted with the run's sim.inner_dt_s: every other test used the 1 ms
+    grid, so a step fixed at 1 ms passed them all (planted by helper 81)."""
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("paper_drivable", ["sim.inner_dt_s=0.005",
+                                                     "sim.t_final_s=0.3"]), "baseline", seed=0)
+    t, y = traj.t, signals(traj)["y_B"]
+    inside = (t >= 0.1 - 1e-9) & (t <= 0.2 + 1e-9)
+    assert np.diff(t).min() == pytest.approx(0.005) and inside.sum() == 21
+    assert parse_stl("always[0.1:0.2](y_B <= 100)").robustness(traj) == float(
+        np.min(100 - y[inside]))
+    assert parse_stl("eventually[0.1:0.2](y_B >= 0)").robustness(traj) == float(
+        np.max(y[inside]))
