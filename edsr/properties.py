@@ -764,10 +764,19 @@ def qp_feasibility(traj: Trajectory) -> PropertyResult:
                               first_violation_t=None,
                               detail=f"{traj.qp_solves} solves, all usable")
     t0 = float(traj.sample_t[bad[0]])
+    counts: dict[str, int] = {}
+    for k in bad:
+        counts[traj.qp_status[k]] = counts.get(traj.qp_status[k], 0) + 1
+    by_status = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
+    # a misreport is a solver's verdict that edsr.qp.checks contradicted: the solve is
+    # unusable (the controller applied no eq20 solution), but the hypothesis may have held
+    why = ("; misreported_*: the solver's verdict was contradicted by edsr.qp.checks (a "
+           "solver defect; at a misreported_infeasible one eq20 was feasible)"
+           if any(s.startswith("misreported") for s in counts) else "")
     return PropertyResult(name="qp_feasibility", held=False, margin=-float(len(bad)),
                           first_violation_t=t0,
                           detail=f"{len(bad)} of {traj.qp_solves} solves unusable, first at "
-                                 f"t={t0:.3f}s ({traj.qp_status[bad[0]]})")
+                                 f"t={t0:.3f}s ({traj.qp_status[bad[0]]}); {by_status}{why}")
 
 
 # --------------------------------------------------------------------------- variants that hold

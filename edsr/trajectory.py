@@ -70,7 +70,10 @@ class Termination(MessageEnum):
     HORIZON = "horizon", "the run reached the horizon sim.t_final_s without completing"
     QP_INFEASIBLE = "qp_infeasible", (
         "eq20's QP had no usable solution and qp.on_infeasible stopped the run (the paper's "
-        "premature termination); Theorem 1's feasibility hypothesis failed")
+        "premature termination); Theorem 1's feasibility hypothesis failed, unless the "
+        "stopping status is misreported_infeasible or misreported_optimal: a solver verdict "
+        "edsr.qp.checks contradicted (a misreported_infeasible QP was feasible), a solver "
+        "defect; pick another [qp] backend")
     DIVERGED = "diverged", ("a speed, rho_hat or state blew up or became non-finite: the run "
                             "is never safe (docs/MODEL_CHOICES.md, divergence)")
     STOPPED = "stopped", ("the run was interrupted (a signal) before its end: only its prefix "
@@ -167,6 +170,17 @@ class Trajectory:
         return sum(1 for s in self.qp_status if s not in ("held", "optimal",
                                                           "optimal_inaccurate"))
 
+    @property
+    def qp_status_counts(self) -> dict[str, int]:
+        """How many solves ended in each status (``QpStatus`` values, 'held' samples left
+        out), keys sorted: what ``qp_infeasible`` and ``qp_failures`` add up, by status, so
+        that a ``misreported_*`` verdict (:mod:`edsr.qp.checks`) is seen by name."""
+        counts: dict[str, int] = {}
+        for s in self.qp_status:
+            if s != "held":
+                counts[s] = counts.get(s, 0) + 1
+        return dict(sorted(counts.items()))
+
     def barriers(self, *, before: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Every barrier of eq2-eq4 on the grid (name -> (N,)), with an eq4 ellipse crossed
         between two grid points marked at the later one (:func:`edsr.barriers.with_crossings`).
@@ -219,6 +233,7 @@ def summary(traj: Trajectory) -> dict[str, Any]:
         "qp_solves": traj.qp_solves,
         "qp_infeasible": traj.qp_infeasible,
         "qp_failures": traj.qp_failures,
+        "qp_status_counts": traj.qp_status_counts,
         "min_barrier": min_barrier(bars),
         "min_barrier_by_pair": {p: float(bars[p].min()) for p in pairs},
         "min_barrier_other": {k: float(v.min()) for k, v in bars.items() if k not in pairs},

@@ -291,3 +291,65 @@ def test_a_backup_sample_times_every_solve(monkeypatch: pytest.MonkeyPatch,
     assert "soft_H" in traj.qp_backup, traj.qp_backup   # eq20 infeasible at 0.05 s
     solves = [{"": 1.0, "soft_H": 2.0, "soft_pairs": 3.0}[b] for b in traj.qp_backup]
     np.testing.assert_array_equal(traj.solve_s, solves)
+
+
+def _misreporting(monkeypatch: pytest.MonkeyPatch, cls: type) -> str:
+    from edsr.qp import problem as qp_problem
+
+    monkeypatch.setitem(qp_problem.BACKENDS, cls.name, f"{__name__}:{cls.__name__}")
+    monkeypatch.delitem(qp_problem._CACHE, cls.name, raising=False)
+    return str(cls.name)
+
+
+@pytest.mark.parametrize(("cls", "expected"), [
+    (AlwaysInfeasible, "misreported_infeasible"), (OffByOne, "misreported_optimal")])
+def test_a_run_stopped_by_a_misreport_says_so(monkeypatch: pytest.MonkeyPatch, cls: type,
+                                              expected: str) -> None:
+    """Until 2026-12-25 ``edsr simulate`` of a run that a misreported verdict stopped said
+    "qp_infeasible at t=0.00 s, ..., 1 QP solves, 0 infeasible" and "Theorem 1's feasibility
+    hypothesis failed", naming no misreport (a misreported_infeasible QP is feasible), and
+    the JSON counted statuses only as qp_infeasible and qp_failures."""
+    import json
+
+    from click.testing import CliRunner
+
+    from edsr.cli import main
+
+    name = _misreporting(monkeypatch, cls)
+    args = ["simulate", "paper", "--set", f"qp.backend={name}", "--set", "sim.t_final_s=0.1",
+            "--set", "hdv.policy=constant"]
+    res = CliRunner().invoke(main, args)
+    text = " ".join(res.stderr.split())
+    assert res.exit_code == 0, res.output
+    assert "1 QP solves, 0 infeasible, 1 unusable (1 " + expected + ")" in text, text
+    assert "unless" in text and "misreported_infeasible" in text, text  # the message's caveat
+    res = CliRunner().invoke(main, [*args, "--json"])
+    out = json.loads(res.stdout)
+    assert out["termination"] == "qp_infeasible" and out["qp_failures"] == 1
+    assert out["qp_status_counts"] == {expected: 1}
+
+
+def test_the_feasibility_row_counts_each_status(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Until 2026-12-25 qp_feasibility (the audit's qp_feasible row) named only the first
+    unusable solve's status: 14 infeasible solves and a misreported one read "15 of 41 solves
+    unusable, first at t=0.050s (infeasible)", and nothing said that at one of them eq20 was
+    feasible and the solver wrong."""
+    import dataclasses
+
+    from edsr.properties import qp_feasibility
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("safe", ["sim.t_final_s=0.5"]), "edsr")
+    fired = [k for k, t in enumerate(traj.triggered) if t]
+    st = list(traj.qp_status)
+    st[fired[1]], st[fired[2]], st[fired[3]] = ("infeasible", "misreported_infeasible",
+                                                "infeasible")
+    res = qp_feasibility(dataclasses.replace(traj, qp_status=tuple(st)))
+    assert not res.held and res.margin == -3.0
+    assert res.detail.startswith(f"3 of {traj.qp_solves} solves unusable, first at"), res.detail
+    assert "(infeasible); 2 infeasible, 1 misreported_infeasible" in res.detail, res.detail
+    assert "eq20 was feasible" in res.detail, res.detail
+    st[fired[2]] = "infeasible"   # the control: no misreport, no word of one
+    res = qp_feasibility(dataclasses.replace(traj, qp_status=tuple(st)))
+    assert res.detail.endswith("(infeasible); 3 infeasible"), res.detail
