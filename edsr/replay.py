@@ -143,19 +143,20 @@ def derived_mismatches(rf: Any) -> list[str] | None:
 
     from .errors import RunFileError
     from .runfile import McapRecorder
-    from .runfile.layout import FORMAT, display_spacings
+    from .runfile.layout import FORMAT, display_spacings, events_version
     from .runfile.reader import read_bytes, scan
 
     if not rf.complete or rf.format != FORMAT:
         return None
     try:
         display_dt_s, scene_dt_s = display_spacings(rf.metadata)
+        events = events_version(rf.metadata)
     except ValueError as exc:
         raise RunFileError(f"{rf.path!r}: {exc}; re-record the run") from None
     with tempfile.TemporaryDirectory(prefix="edsr-replay-") as tmp:
         path = os.path.join(tmp, "rendered.mcap")
         McapRecorder(path, extra_metadata=rf.extra, display_dt_s=display_dt_s,
-                     scene_dt_s=scene_dt_s).write(rf.trajectory)
+                     scene_dt_s=scene_dt_s, events_version=events).write(rf.trajectory)
         sc = scan(read_bytes(path))
     topics = {cid: ch.topic for cid, ch in sc.channels.items()}
     rendered = [(topics[m.channel_id], m.log_time, m.publish_time, bytes(m.data))

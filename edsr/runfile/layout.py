@@ -131,7 +131,8 @@ def metadata_checksum(run: Mapping[str, str], extra: Mapping[str, str] | None) -
 
 def run_metadata(scenario: Scenario, controller: str, seed: int,
                  extra: Mapping[str, str] | None, *, display_dt_s: float,
-                 scene_dt_s: float, theorem: str | None = None) -> dict[str, str]:
+                 scene_dt_s: float, theorem: str | None = None,
+                 events: int = 1) -> dict[str, str]:
     """The ``edsr.run`` record: everything :func:`edsr.simulator.simulate` needs to re-run,
     the display spacings the derived channels were written at (replay re-renders them) and,
     when the controller declares one, the theorem it claims (``theorem``; absent from files
@@ -152,6 +153,8 @@ def run_metadata(scenario: Scenario, controller: str, seed: int,
     }
     if theorem is not None:
         run["theorem"] = theorem
+    if events != 1:   # absent: the rendering of every file written before the key existed
+        run[EVENTS_KEY] = str(events)
     run[CHECKSUM_KEY] = metadata_checksum(run, extra)
     return run
 
@@ -161,6 +164,31 @@ def run_metadata(scenario: Scenario, controller: str, seed: int,
 #: file written before 2026-12-25).
 DISPLAY_DT_S = 0.01
 SCENE_DT_S = 0.02
+
+
+#: ``edsr.run`` key of the version of the /events, /log and /outcome messages (absent: 1).
+EVENTS_KEY = "events"
+#: The version a :class:`~edsr.runfile.McapRecorder` writes: 2 since 2026-12-25, when /events
+#: gained ``qp_backup``, the /log trigger line "; backup LEVEL" (when a backup level ran) and
+#: /outcome ``qp_failures`` (a ``misreported_*`` solve is unusable but not ``infeasible``).
+#: 1: the messages of every file written before. Replay re-renders a file's derived messages
+#: at the version it records (:func:`events_version`), so they stay bit-exact.
+EVENTS_VERSION = 2
+EVENTS_VERSIONS = (1, 2)
+
+
+def events_version(run: Mapping[str, str]) -> int:
+    """The version of a run file's /events, /log and /outcome messages, from its ``edsr.run``
+    record (1 when it predates the key); ValueError names a version this package cannot
+    render."""
+    text = run.get(EVENTS_KEY)
+    if text is None:
+        return 1
+    if text not in tuple(map(str, EVENTS_VERSIONS)):
+        raise ValueError(f"edsr.run {EVENTS_KEY} must be one of "
+                         f"{', '.join(map(str, EVENTS_VERSIONS))}, got {text!r} (a file of a "
+                         "newer edsr-suite, or an altered one)")
+    return int(text)
 
 
 def display_spacings(run: Mapping[str, str]) -> tuple[float, float]:
@@ -208,12 +236,21 @@ _STR = {"type": "string"}
 _BOOL = {"type": "boolean"}
 
 
+_BACKUP = {"type": "string",
+           "description": "backup level of qp.on_infeasible = backup after an unusable eq20 "
+                          "(soft_H, soft_pairs, held, held_misreported; '' none)"}
+_FAILURES = ("unusable solves of any kind: infeasible, a solver failure, or a verdict "
+             "edsr.qp.checks contradicted (misreported_infeasible, misreported_optimal)")
+
+
 def _vec4(desc: str) -> dict[str, Any]:
     return _obj({k: _NUM for k in STATE_FIELDS}, desc=desc)
 
 
-def channel_schemas(barrier_names: tuple[str, ...]) -> dict[str, tuple[str, dict[str, Any]]]:
-    """Topic -> (schema name, JSON schema) for every channel of a run file."""
+def channel_schemas(barrier_names: tuple[str, ...], *, events_version: int = EVENTS_VERSION
+                    ) -> dict[str, tuple[str, dict[str, Any]]]:
+    """Topic -> (schema name, JSON schema) for every channel of a run file; ``events_version``:
+    the version of /events and /outcome (:data:`EVENTS_VERSION`)."""
     from .foxglove import official_schema
 
     vehicle = _obj({"t_s": _NUM, **{k: _NUM for k in STATE_FIELDS}},
@@ -242,11 +279,15 @@ def channel_schemas(barrier_names: tuple[str, ...]) -> dict[str, tuple[str, dict
                                               "(the fast kernel's in-loop solver)"},
                    "delta": _obj({f"delta_{j}": _NUM_OR_NULL for j in range(1, 5)},
                                  desc="CLF slacks of eq16 (null when no solve)"),
-                   "min_margin": _NUM_OR_NULL},
+                   "min_margin": _NUM_OR_NULL,
+                   **({"qp_backup": _BACKUP} if events_version >= 2 else {})},
                   title="edsr.TriggerEvent", desc="One QP solve at an event time (eq21).")
     outcome = _obj({"t_s": _NUM, "termination": _STR, "t_complete": _NUM_OR_NULL,
                     "t_end": _NUM, "wall_s": _NUM, "grid_points": _INT, "samples": _INT,
-                    "qp_solves": _INT, "qp_infeasible": _INT, "min_barrier": _NUM},
+                    "qp_solves": _INT, "qp_infeasible": _INT,
+                    **({"qp_failures": {"type": "integer", "description": _FAILURES}}
+                       if events_version >= 2 else {}),
+                    "min_barrier": _NUM},
                    title="edsr.Outcome", desc="How the run ended; written last.")
     record = _obj({"k": _INT, "t_s": _NUM, "n0": _INT, "rows": _INT,
                    "grid": {"type": "string", "contentEncoding": "base64",

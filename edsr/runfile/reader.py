@@ -442,6 +442,8 @@ def outcome_mismatch(o: dict[str, Any], traj: Trajectory) -> str:
     expect = {"t_s": t_end, "t_end": t_end, "qp_solves": traj.qp_solves,
               "qp_infeasible": traj.qp_infeasible,
               "min_barrier": num(trajectory_min_barrier(traj.barriers()))}
+    if "qp_failures" in o:   # /outcome version 2 (edsr.runfile.layout.EVENTS_VERSION)
+        expect["qp_failures"] = traj.qp_failures
     for key, value in expect.items():
         if o.get(key) != value:
             return f"{key} {o.get(key)!r}, the records give {value!r}"

@@ -36,6 +36,8 @@ from .layout import (
     ATTACHMENT,
     CAVS,
     DISPLAY_DT_S,
+    EVENTS_VERSION,
+    EVENTS_VERSIONS,
     EXTRA_METADATA,
     GRID_WIDTH,
     PROFILE,
@@ -136,6 +138,10 @@ class McapRecorder:
     flush_every_s
         Simulated time between chunks written during the run: a process killed mid-run
         leaves every chunk before the last flush for :func:`edsr.runfile.salvage`.
+    events_version
+        The version of the /events, /log and /outcome messages
+        (:data:`edsr.runfile.layout.EVENTS_VERSION`, recorded in ``edsr.run``): an older one
+        only to re-render a file written before (what replay does).
 
     Notes
     -----
@@ -148,8 +154,12 @@ class McapRecorder:
     def __init__(self, path: str | os.PathLike[str], *,
                  extra_metadata: Mapping[str, Any] | None = None,
                  display_dt_s: float = DISPLAY_DT_S, scene_dt_s: float = SCENE_DT_S,
-                 flush_every_s: float = 0.25) -> None:
+                 flush_every_s: float = 0.25, events_version: int = EVENTS_VERSION) -> None:
         self.path = os.fspath(path)
+        if events_version not in EVENTS_VERSIONS:
+            raise RunFileError(f"McapRecorder events_version must be one of {EVENTS_VERSIONS}, "
+                               f"got events_version={events_version!r}")
+        self.events_version = events_version
         self.extra_metadata = dict(extra_metadata or {})
         for name, v in (("display_dt_s", display_dt_s), ("scene_dt_s", scene_dt_s),
                         ("flush_every_s", flush_every_s)):
@@ -269,19 +279,20 @@ class McapRecorder:
             return self._out
         assert self._stream is not None
         sc = traj.scenario
-        out = _Out(self._stream, traj, self.display_dt_s, self.scene_dt_s)
+        out = _Out(self._stream, traj, self.display_dt_s, self.scene_dt_s, self.events_version)
         extra = {str(k): json.dumps(v) for k, v in self.extra_metadata.items()}
         out.w.add_metadata(RUN_METADATA, run_metadata(sc, traj.controller, traj.seed,
                                                       extra or None,
                                                       display_dt_s=self.display_dt_s,
                                                       scene_dt_s=self.scene_dt_s,
                                                       # the registry of the writing process
-                                                      theorem=declared_theorem(traj.controller)))
+                                                      theorem=declared_theorem(traj.controller),
+                                                      events=self.events_version))
         if extra:
             out.w.add_metadata(EXTRA_METADATA, extra)
         out.w.add_attachment(create_time=0, log_time=0, name=ATTACHMENT,
                              media_type="application/toml", data=scenario_toml(sc).encode())
-        out.channels(channel_schemas(barrier_names()))
+        out.channels(channel_schemas(barrier_names(), events_version=self.events_version))
         self._out = out
         return out
 
@@ -399,7 +410,8 @@ class _Out:
     """Writer plus the channel ids and JSON encoding of one run file."""
 
     def __init__(self, stream: IO[bytes], traj: Trajectory, display_dt_s: float,
-                 scene_dt_s: float) -> None:
+                 scene_dt_s: float, events_version: int) -> None:
+        self.events_version = events_version
         # chunks are closed by the recorder (one per flush), or at 4 MiB within a flush
         self.w = Writer(stream, compression=CompressionType.ZSTD, chunk_size=4 * 1024 * 1024,
                         enable_crcs=True, enable_data_crcs=True)
@@ -439,14 +451,20 @@ class _Out:
         status = part.qp_status[j]
         margin = num(float(part.min_margin[j]))
         log_k = ns(t_k)
-        self.msg("/events", log_k, {
+        event = {
             "t_s": t_k, "k": k, "reasons": reasons, "qp_status": status,
             "solve_s": num(float(part.solve_s[j])),
             "delta": {f"delta_{i + 1}": num(v) for i, v in enumerate(d)},
             "min_margin": margin,
-        })
+        }
+        # version 2: the backup level that ran after an unusable eq20 (what was applied)
+        backup = part.qp_backup[j] if self.events_version >= 2 else ""
+        if self.events_version >= 2:
+            event["qp_backup"] = backup
+        self.msg("/events", log_k, event)
         level = fox.LOG_INFO if status in ("held", "optimal") else fox.LOG_WARNING
-        text = (f"t={t_k:.2f} s k={k}: QP {status}; trigger {','.join(reasons) or 'none'}; "
+        text = (f"t={t_k:.2f} s k={k}: QP {status}; " + (f"backup {backup}; " if backup else "")
+                + f"trigger {','.join(reasons) or 'none'}; "
                 f"min eq19 margin {'n/a' if margin is None else f'{margin:.4g}'}")
         self.msg("/log", log_k, fox.log(t_k, level, "edsr.trigger", text))
 
@@ -465,12 +483,15 @@ def _outcome(out: _Out, traj: Trajectory) -> None:
     bars = traj.barriers()
     t_end = float(traj.t[-1])
     min_barrier = trajectory_min_barrier(bars)
-    out.msg("/outcome", ns(t_end), {
+    record = {
         "t_s": t_end, "termination": traj.termination, "t_complete": traj.t_complete,
         "t_end": traj.t_end, "wall_s": traj.wall_s, "grid_points": int(traj.t.shape[0]),
         "samples": int(traj.sample_t.shape[0]), "qp_solves": traj.qp_solves,
-        "qp_infeasible": traj.qp_infeasible, "min_barrier": min_barrier,
-    })
+        "qp_infeasible": traj.qp_infeasible,
+        **({"qp_failures": traj.qp_failures} if out.events_version >= 2 else {}),
+        "min_barrier": min_barrier,
+    }
+    out.msg("/outcome", ns(t_end), record)
     # a diverged run is never called safe, whatever its barriers were before it diverged
     verdict = ("UNSAFE" if not min_barrier >= 0 else
                "diverged, not safe" if traj.diverged else "safe")

@@ -185,3 +185,79 @@ def test_the_log_calls_a_slightly_negative_barrier_unsafe(recorded: tuple[Path, 
     McapRecorder(tmp_path / "safe.mcap").write(traj)   # the positive control
     line = _last(tmp_path / "safe.mcap", "/log")
     assert "(safe)" in line["message"] and line["level"] == 2, line
+
+
+def _messages(path: Path, *topics: str) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {t: [] for t in topics}
+    with open(path, "rb") as f:
+        for _, ch, m in make_reader(f).iter_messages(topics=list(topics)):
+            out[ch.topic].append(json.loads(m.data))
+    return out
+
+
+def test_events_log_and_outcome_show_misreports_and_the_backup_level(
+        recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    """Until 2026-12-25 /events and /log had no backup level (a sample whose eq20 was
+    infeasible and whose soft_H solution was applied, or whose backup levels a solver
+    misreported, ``held_misreported``, read "QP infeasible" and nothing more), and /outcome
+    counted only ``infeasible*`` statuses (a run stopped by a ``misreported_infeasible`` said
+    ``qp_infeasible: 0`` and nothing else). Each message now carries what replay's record has;
+    a file written before (no ``events`` key in edsr.run) is re-rendered as it was written."""
+    from edsr.runfile.layout import EVENTS_VERSION, events_version
+    from edsr.runfile.reader import load_run
+
+    traj = recorded[1]
+    status, backup = list(traj.qp_status), list(traj.qp_backup)
+    fired = [k for k, t in enumerate(traj.triggered) if t]
+    plan = {fired[1]: ("misreported_infeasible", "held_misreported"),
+            fired[2]: ("infeasible", "soft_H"), fired[3]: ("misreported_optimal", "held")}
+    for k, (s, b) in plan.items():
+        status[k], backup[k] = s, b
+    run = dataclasses.replace(traj, qp_status=tuple(status), qp_backup=tuple(backup))
+    path = tmp_path / "misreported.mcap"
+    McapRecorder(path).write(run)
+    validate_file(path)  # the new fields are in each channel's schema
+    msgs = _messages(path, "/events", "/log", "/outcome")
+    events = {e["k"]: e for e in msgs["/events"]}
+    logs = [m["message"] for m in msgs["/log"] if m["name"] == "edsr.trigger"]
+    for k, e in events.items():
+        assert e["qp_status"] == status[k] and e["qp_backup"] == backup[k], (k, e)
+    for k, (s, b) in plan.items():
+        line = next(t for t in logs if t.startswith(f"t={traj.sample_t[k]:.2f} s k={k}:"))
+        assert f"QP {s}; backup {b};" in line, line
+    assert all("backup" not in t for t in logs if "QP optimal;" in t)
+    outcome = msgs["/outcome"][-1]
+    assert outcome["qp_infeasible"] == run.qp_infeasible
+    assert outcome["qp_failures"] == run.qp_failures >= traj.qp_failures + 2
+    rf = load_run(path)
+    assert events_version(rf.metadata) == EVENTS_VERSION == 2
+    # the earlier rendering, as files written before 2026-12-25 have it
+    old = tmp_path / "v1.mcap"
+    McapRecorder(old, events_version=1).write(run)
+    validate_file(old)
+    msgs = _messages(old, "/events", "/outcome")
+    assert all("qp_backup" not in e for e in msgs["/events"])
+    assert "qp_failures" not in msgs["/outcome"][-1]
+    assert "events" not in load_run(old).metadata
+
+
+def test_derived_messages_of_older_files_are_re_rendered_as_written(tmp_path: Path) -> None:
+    """The rendering version is read from the file: a corpus file (written before the backup
+    level was in /events) re-renders bit for bit; the same file stamped ``events = 2``
+    (checksum resealed) does not, and an unknown version is refused by name."""
+    from _recording_support import rewrite
+
+    from edsr.errors import RunFileError
+    from edsr.replay import derived_mismatches
+    from edsr.runfile.reader import load_run
+
+    src = COUNTEREXAMPLES[-1]
+    assert "events" not in load_run(src).metadata
+    assert derived_mismatches(load_run(src)) == []
+    stamped = tmp_path / "stamped.mcap"
+    rewrite(src, stamped, events="2")
+    assert {"/events", "/outcome"} <= set(derived_mismatches(load_run(stamped)) or [])
+    bad = tmp_path / "bad.mcap"
+    rewrite(src, bad, events="7")
+    with pytest.raises(RunFileError, match="events"):
+        derived_mismatches(load_run(bad))
