@@ -372,21 +372,11 @@ def _safe(out: dict[str, Any]) -> bool:
     return bool(out["min_barrier"] >= 0 and not out["diverged"])
 
 
-def _unusable(out: dict[str, Any]) -> str:
-    """', N unusable (k status, ...)' when solves other than infeasible ones were unusable
-    (a solver failure, or a verdict edsr.qp.checks contradicted), else ''."""
-    if out["qp_failures"] == out["qp_infeasible"]:
-        return ""
-    usable = ("optimal", "optimal_inaccurate")
-    parts = [f"{n} {s}" for s, n in out["qp_status_counts"].items() if s not in usable]
-    return f", {out['qp_failures']} unusable ({', '.join(parts)})"
-
-
 def _print_summary(out: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from .trajectory import Termination
+    from .trajectory import Termination, unusable_note
 
     con = Console(stderr=True)
     verdict = ("[green]safe[/green]" if _safe(out) else
@@ -394,7 +384,7 @@ def _print_summary(out: dict[str, Any]) -> None:
     con.print(f"[bold]{out['controller']}[/bold] on {out['scenario']} (seed {out['seed']}): "
               f"{out['termination']} at t={out['t_end']:.2f} s, {verdict}, "
               f"{out['qp_solves']} QP solves, {out['qp_infeasible']} infeasible"
-              + _unusable(out))
+              + unusable_note(out))
     con.print(f"{out['termination']}: {Termination(out['termination']).message}")
     tab = Table("barrier", "min", "unsafe intervals [s]")
     for k, v in out["min_barrier_by_pair"].items():

@@ -246,6 +246,17 @@ def summary(traj: Trajectory) -> dict[str, Any]:
     }
 
 
+def unusable_note(out: dict[str, Any]) -> str:
+    """``", N unusable (k status, ...)"`` for a :func:`summary` whose unusable solves are not
+    all ``infeasible*`` (a solver failure, or a verdict :mod:`edsr.qp.checks` contradicted,
+    ``misreported_*``), else ''; what follows "M infeasible" in a human summary."""
+    if out["qp_failures"] == out["qp_infeasible"]:
+        return ""
+    parts = [f"{n} {s}" for s, n in out["qp_status_counts"].items()
+             if s not in ("optimal", "optimal_inaccurate")]
+    return f", {out['qp_failures']} unusable ({', '.join(parts)})"
+
+
 def _check_declarations() -> None:
     declared = [*RUN_FIELDS, *(n for n, _ in GRID_SIGNALS), *(n for n, _ in SAMPLE_SIGNALS),
                 *SAMPLE_LABELS, *OUTCOME_FIELDS]

@@ -14,7 +14,7 @@ from typing import Any
 
 from edsr.figures import drawable
 from edsr.properties import CLAIMED_UUB_SIGNAL, run_uub_bound
-from edsr.trajectory import unsafe_intervals
+from edsr.trajectory import unsafe_intervals, unusable_note
 
 from . import draw
 from .evidence import Evidence
@@ -72,7 +72,8 @@ def _run(ev: Evidence) -> str:
     return (f'<section id="run"><h2>The run</h2>'
             f"<p>{status(run_verdict(ev) == 'safe', 'safe', 'UNSAFE')}: "
             f"{esc(s['termination'])} at t = {s['t_end']:.3f} s, {s['steps']} samples, "
-            f"{s['qp_solves']} QP solves, {s['qp_infeasible']} infeasible, min barrier "
+            f"{s['qp_solves']} QP solves, {s['qp_infeasible']} infeasible"
+            f"{esc(unusable_note(s))}, min barrier "
             f"{num(s['min_barrier'])}. Recorded as {link(ev.run.mcap)} "
             f"(<code>edsr replay {esc(ev.run.mcap)}</code> re-simulates it bit-exactly).</p>"
             f"<pre>{esc(ev.run.command)}</pre>"

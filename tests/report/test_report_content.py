@@ -295,3 +295,27 @@ def test_the_parser_sees_unescaped_markup() -> None:
     """Negative control of the check above: markup that is not escaped is seen as markup."""
     assert "script" in parse("<p><script>x</script></p>").tags
     assert "script" not in parse(f"<p>{esc('<script>x</script>&')}</p>").tags
+
+
+def test_the_run_paragraph_names_misreported_solves(tmp_path: Path) -> None:
+    """Until 2026-12-25 the page's run paragraph said "N QP solves, M infeasible" only: the
+    solves a solver misreported (``misreported_*``, counted by qp_failures, not by
+    qp_infeasible) were not mentioned; they are now, as in ``edsr simulate``'s summary."""
+    from types import SimpleNamespace
+
+    from edsr.scenario import load_scenario
+    from edsr.trajectory import summary
+    from report.evidence import gather_run
+    from report.page import _run
+
+    run = gather_run(load_scenario("safe", ["sim.t_final_s=0.3"]), "safe",
+                     ["sim.t_final_s=0.3"], "edsr", 0, tmp_path)
+    page = _run(SimpleNamespace(run=run))  # type: ignore[arg-type]
+    assert f"{run.summary['qp_solves']} QP solves, 0 infeasible, min barrier" in page
+    traj = run.trajectory
+    st = list(traj.qp_status)
+    st[1], st[2] = "misreported_infeasible", "infeasible"
+    bad = dataclasses.replace(traj, qp_status=tuple(st))
+    page = _run(SimpleNamespace(run=dataclasses.replace(run, trajectory=bad,
+                                                        summary=summary(bad))))
+    assert "1 infeasible, 2 unusable (1 infeasible, 1 misreported_infeasible), min" in page
