@@ -301,9 +301,9 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
     Returns
     -------
     list of Check
-        ``safety_robustness``, ``safe``, ``completed``, ``qp_infeasible``, one
-        ``property:<name>`` per property, and ``reproduces`` (every stored value, within
-        :data:`REPRODUCE_REL`).
+        ``safety_robustness``, ``safe``, ``completed``, ``qp_infeasible``, ``qp_failures``
+        (when both records have it), one ``property:<name>`` per property, and
+        ``reproduces`` (every stored value, within :data:`REPRODUCE_REL`).
     """
     label = f"{case}[seed={seed}]"
 
@@ -358,14 +358,29 @@ def compare_outcome(case: str, seed: int, old: dict[str, Any], new: dict[str, An
                             if old["termination"] == new["termination"] else how))
 
     q0, q1 = old["qp_infeasible"], new["qp_infeasible"]
+    # unusable solves of any kind (a solver failure, a misreported verdict): a record without
+    # them (hand-written) is judged on qp_infeasible alone
+    f0, f1 = old.get("qp_failures"), new.get("qp_failures")
     if q1 > q0:
         checks.append(check("qp_infeasible", GateStatus.FAIL, q0, q1,
                             f"{q1} infeasible QPs, baseline {q0} ({new['qp_solves']} solves)"))
+    elif q1 < q0 and f0 is not None and f1 is not None and f1 >= f0:
+        # not an improvement: as many solves are unusable, under another status
+        # (misreported_infeasible, max_iter, ...); the qp_failures row judges them
+        checks.append(check("qp_infeasible", GateStatus.PASS, q0, q1,
+                            f"{q1} infeasible QPs, baseline {q0}, but as many unusable solves "
+                            f"or more ({f1}, baseline {f0}): their status moved"))
     elif q1 < q0:
         checks.append(check("qp_infeasible", GateStatus.IMPROVED, q0, q1,
                             f"{q1} infeasible QPs, baseline {q0} ({new['qp_solves']} solves)"))
     else:
         checks.append(check("qp_infeasible", GateStatus.PASS, q0, q1, f"{q1} infeasible QPs"))
+    if f0 is not None and f1 is not None:
+        how = (f"{f1} unusable solves, baseline {f0} ({new['qp_solves']} solves; infeasible, "
+               "a solver failure, or a verdict edsr.qp.checks contradicted)")
+        checks.append(check("qp_failures", GateStatus.FAIL if f1 > f0 else
+                            GateStatus.IMPROVED if f1 < f0 else GateStatus.PASS, f0, f1,
+                            how if f1 != f0 else f"{f1} unusable solves"))
 
     for name in (*PROPERTIES, *(k for k in new["properties"] if k not in PROPERTIES)):
         if name not in new["properties"]:

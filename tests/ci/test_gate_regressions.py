@@ -391,3 +391,25 @@ def test_strict_fails_an_improvement(tmp_path) -> None:
     assert code == 1
     row = by_status(rep, "fail")["safe-edsr[seed=0].safety_robustness"]
     assert row["detail"].startswith("strict: improved, not reproduced: ")
+
+
+def test_more_unusable_solves_fail_and_a_relabelled_infeasible_is_no_improvement() -> None:
+    """Until 2026-12-25 the gate counted only ``infeasible*`` solves: a run with three more
+    unusable ones (a solver misreporting, ``misreported_optimal``, or failing, ``max_iter``)
+    passed every safety row (``reproduces`` changed: a failure only with strict), and a run
+    whose three infeasible solves became ``misreported_infeasible`` (still unusable) was
+    reported ``improved``."""
+    old = dict(_record(), qp_infeasible=3, qp_failures=3)
+    rows = _rows(old, dict(_record(), qp_infeasible=3, qp_failures=6))
+    assert rows["qp_failures"].status == "fail", rows["qp_failures"].detail
+    assert "6 unusable solves, baseline 3" in rows["qp_failures"].detail
+    assert rows["qp_infeasible"].status == "pass"
+    rows = _rows(old, dict(_record(), qp_infeasible=0, qp_failures=3))
+    assert rows["qp_infeasible"].status == "pass", rows["qp_infeasible"].detail
+    assert "as many unusable" in rows["qp_infeasible"].detail
+    assert rows["qp_failures"].status == "pass"
+    # the positive controls: fewer unusable solves improve; the same record passes
+    rows = _rows(old, dict(_record(), qp_infeasible=1, qp_failures=1))
+    assert rows["qp_infeasible"].status == rows["qp_failures"].status == "improved"
+    rows = _rows(old, dict(old))
+    assert rows["qp_infeasible"].status == rows["qp_failures"].status == "pass"
