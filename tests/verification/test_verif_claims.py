@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from verification.claims import CLAIMS, claim_named, gamma_hat_original
+from verification.claims import CLAIMS, P, claim_named, gamma_hat_original
 from verification.conditions import CONDITIONS
 from verification.expected import EXPECTED
 from verification.precision import FLOAT
@@ -34,7 +34,8 @@ def _to_poly(x):
     """The polynomialization map of the eq29-style claims (sign trick)."""
     sign = 1.0 if x["eps"] >= 0 else -1.0
     return {"r": abs(x["eps"]), "w": sign * x.get("u_s", 0.0), "q": sign * x["gamma"],
-            "g": abs(x["gamma"]), "s": math.exp(-x["t"] ** 2), "z": math.exp(x["rho_hat"]),
+            "g": abs(x["gamma"]), "s": math.exp(-float(P["c"]) * x["t"] ** 2),
+            "z": math.exp(x["rho_hat"]),
             "delta": x["delta"]}
 
 
