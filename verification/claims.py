@@ -220,6 +220,7 @@ def _claims() -> tuple[Claim, ...]:
             statement="V = (v - v_d)^2 gives dV/dt = 2 (v - v_d) dv/dt",
             variables=V_SPEED, relation="==",
             target=lyap.diff("v") * vdot - 2 * (v - vd) * vdot,
+            sides=(lyap.diff("v") * vdot, 2 * (v - vd) * vdot),
             polynomialization="V is a polynomial in v; along an absolutely continuous v(t) the "
                               "chain rule gives dV/dt = (dV/dv) dv/dt; dV/dv is checked by exact "
                               "formal differentiation.",
@@ -230,6 +231,7 @@ def _claims() -> tuple[Claim, ...]:
             statement="2 eps dv/dt = 2 eps u_bar = 2 eps (u_s - gamma_hat + gamma)",
             variables=V_EQ27, relation="==",
             target=2 * eps * (u_applied + gm) - 2 * eps * (u_s - gh + gm),
+            sides=(2 * eps * (u_applied + gm), 2 * eps * (u_s - gh + gm)),
             polynomialization="eq5 dv/dt = u + gamma and eq23 u = u_s - gamma_hat substituted "
                               "as polynomial definitions; exact expansion.",
             parameters=params,
@@ -239,6 +241,7 @@ def _claims() -> tuple[Claim, ...]:
             statement="2 eps (u_s - gamma_hat + gamma) = 2 eps u_s - 2 eps gamma_hat + 2 eps gamma",
             variables=V_EQ27, relation="==",
             target=2 * eps * (u_s - gh + gm) - (2 * eps * u_s - 2 * eps * gh + 2 * eps * gm),
+            sides=(2 * eps * (u_s - gh + gm), 2 * eps * u_s - 2 * eps * gh + 2 * eps * gm),
             polynomialization="distributivity; exact expansion.", parameters=params,
         ),
         Claim(
@@ -294,7 +297,7 @@ def _claims() -> tuple[Claim, ...]:
             statement="2|eps||gamma| - 2|eps|^2 e^rho/(|eps|+s) <= "
                       "2|eps| (|eps||gamma| + s|gamma| - |eps| e^rho)/(|eps|+s)",
             variables=(V_R, V_G, V_S, V_Z), relation="==",
-            target=line3 - line4,
+            target=line3 - line4, sides=(line3, line4),
             polynomialization="both sides multiplied by r + s > 0 (s = exp(-c t^2) > 0); the "
                               "paper's <= is in fact an equality, checked by exact expansion.",
             parameters=params,
@@ -619,6 +622,7 @@ def _repaired_claims() -> tuple[Claim, ...]:
                        *V_EC[1:]),
             relation="==",
             target=((u_s - gh + gm) - u_s) - (gm - gh),
+            sides=((u_s - gh + gm) - u_s, gm - gh),
             polynomialization="eq5, eq23 and v_ref' = u_s substituted as definitions; exact "
                               "expansion.",
             parameters=params,
@@ -633,7 +637,7 @@ def _repaired_claims() -> tuple[Claim, ...]:
                        Variable(name="fa0", meaning="f_a(x_H(t0), 0), same component",
                                 domain="real")),
             relation="==",
-            target=xdot - (fa0 + (xdot - fa0)),
+            target=xdot - (fa0 + (xdot - fa0)), sides=(xdot, fa0 + (xdot - fa0)),
             polynomialization="eq14 written as f_a(x, h) = f_a(x, 0) + h component by "
                               "component; exact expansion.",
             parameters=params,
@@ -643,6 +647,7 @@ def _repaired_claims() -> tuple[Claim, ...]:
             statement="V_c = e_c^2 gives dV_c/dt = 2 e_c (gamma - gamma_hat)",
             variables=V_EC, relation="==",
             target=(ec**2).diff("ec") * (gm - gh) - 2 * ec * (gm - gh),
+            sides=((ec**2).diff("ec") * (gm - gh), 2 * ec * (gm - gh)),
             polynomialization="chain rule with e_c' = gamma - gamma_hat "
                               "(repaired_reference_error_dynamics); exact differentiation.",
             parameters=params,

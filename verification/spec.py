@@ -101,6 +101,12 @@ class Claim:
     cells : str or None
         The claim is proved cell by cell over a box of states with exact intervals
         (:mod:`verification.cells`; ``"backup_level2"``): no polynomial form.
+    sides : (Poly, Poly) or None
+        Identity claims only: the two sides (lhs, rhs) as the paper writes them. The target of an
+        identity is the zero polynomial once expanded, so only the sides can be compared with
+        the paper's expressions (tests/verification/test_claim_translations.py, which also
+        checks ``target == lhs - rhs`` for every claim). Not used by any verdict: the checker
+        decides the target, so a planted ``replace(claim, target=...)`` keeps its meaning.
     note : str
         What is wrong with the step as stated, if anything, and what would repair it.
     """
@@ -121,6 +127,7 @@ class Claim:
     condition: str | None = None
     refuter: str | None = None
     cells: str | None = None
+    sides: tuple[Poly, Poly] | None = None
     note: str = ""
 
     def __post_init__(self) -> None:
@@ -131,6 +138,9 @@ class Claim:
             if not isinstance(value, Fraction):
                 raise MalformedClaim(f"claim {self.name}: parameter {pname}={value!r} must be a "
                                      "Fraction (exact), e.g. Fraction(1, 2)")
+        if self.sides is not None and self.relation != "==":
+            raise MalformedClaim(f"claim {self.name}: sides= is for identities "
+                                 "(relation='==') only")
         declared = {v.name for v in self.variables}
         used = set(self.target.variables())
         for h in self.hypotheses:
