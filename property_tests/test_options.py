@@ -11,8 +11,11 @@ them, what must hold whatever the option, because the model says so, not the pap
 * :func:`events_as_eq21_says`: an event fires exactly where the trigger says: at t0, at every
   sample under ``every_sample``, never after t0 under ``never``, and under ``event`` exactly
   the reasons eq21 gives on the recorded pre-reset values (restated here from eq21, not
-  :func:`edsr.trigger.eq21_bits`; ``lookahead`` through :func:`edsr.trigger.lookahead_reasons`,
-  the reference's own rule), both ways: no missed event and no spurious one;
+  :func:`edsr.trigger.eq21_bits`; under ``trigger.lookahead`` restated too, from
+  docs/MODEL_CHOICES.md: :func:`lookahead_eq21`, not :mod:`edsr.trigger`'s
+  ``lookahead_bits``, which both kernels call), both ways: no missed event and no spurious
+  one; :func:`test_lookahead_rule_at_its_bounds` holds the reference's
+  :func:`edsr.trigger.lookahead_reasons` to the restated rule at each bound exactly;
 * :func:`held_between_events`: between events the QP's input, the adaptive terms h and the
   recorded status ('held', no slack, no eq19 margin) stay as the last event left them; an
   unusable solve applies its fallback (hold: the previous input, brake: u_min and phi = 0,
@@ -63,6 +66,7 @@ from hypothesis import strategies as st
 from edsr.barriers import PAIRS
 from edsr.properties import compensator_sanity, forward_invariance, qp_feasibility
 from edsr.run_margins import safety_margin
+from edsr.scenario import Scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Termination, Trajectory, summary
 from edsr.trigger import lookahead_reasons
@@ -94,6 +98,13 @@ SKIPPING = Case(base=(*BASE, f"sim.t_final_s={HORIZON_S!r}", "trigger.s_A=[3.0, 
                 initial=("vehicles.B=[20.0, 2.0, 0.0, 25.0]",))
 
 
+#: :data:`SKIPPING` under ``trigger.lookahead`` (U's box as wide as the others along the
+#: road): the rule of :func:`lookahead_eq21` on a run that skips samples (an explicit example,
+#: so every profile checks it; ``edsr_repaired`` brings its own lookahead boxes).
+SKIPPING_LOOKAHEAD = dataclasses.replace(
+    SKIPPING, base=(*SKIPPING.base, "trigger.lookahead=true", "trigger.s_U=[2.1, 0.3, 0.05, 1.0]"))
+
+
 # --------------------------------------------------------------------------- checks
 
 
@@ -121,6 +132,46 @@ def _eq21(e: float, e_dot: float, moved: tuple[float, float, float], bounds: tup
     return {n for n, v, b in zip(names, values, bounds, strict=True) if abs(v) >= b * scale}
 
 
+def lookahead_eq21(e: np.ndarray, e_dot: np.ndarray, x: np.ndarray, x_event: np.ndarray,
+                   xbar: np.ndarray, xbar_event: np.ndarray, xi: np.ndarray, h: np.ndarray,
+                   *, ts: float, wheelbase: float, paper_heading: bool,
+                   bounds: dict[str, np.ndarray]) -> set[str]:
+    """``trigger.lookahead``'s rule, restated here (an oracle; written from
+    docs/MODEL_CHOICES.md, "eq21 between two checks", and the paper's eq1, eq14, eq21, not
+    from :mod:`edsr.trigger`): each of eq21's conditions, and U's move against s_U, fires when
+    its quantity extrapolated one sample ahead to first order reaches its bound,
+    |q| + Ts |q'| >= bound, component by component. The rates q' are the QP's model at the
+    sample: eq1 with v' = u^s under the input in force ``xi`` = (u_A, phi_A, u_B, phi_B) for A
+    and B, eq1 without input (constant velocity) for U, eq14's f_a(xbar) with the adaptive
+    terms ``h`` for the HDV estimate; e's rate is e_dot, and e_dot's is J e_dot with J the
+    Jacobian of eq1's drift position rows (v cos theta, v sin theta) at the HDV's true state
+    (heading and speed rows: none). ``x`` is (4, 4) [A, B, H, U] now, ``x_event`` at the last
+    event; ``bounds`` maps w, nu, s_A, s_B, s_H, s_U to 4-vectors."""
+    def eq1(state: np.ndarray, u: float, phi: float) -> np.ndarray:
+        th, v = state[2], state[3]
+        return np.array([v * math.cos(th) - v * math.sin(th) * phi,
+                         v * math.sin(th) + v * math.cos(th) * phi,
+                         v / wheelbase * phi, u])
+
+    th_bar, v_bar = xbar[2], xbar[3]
+    f_a = np.array([v_bar * math.cos(th_bar), v_bar * math.sin(th_bar),
+                    v_bar / wheelbase if paper_heading else 0.0, 0.0]) + h
+    th_h, v_h = x[2, 2], x[2, 3]
+    e_dot_rate = np.array([math.cos(th_h) * e_dot[3] - v_h * math.sin(th_h) * e_dot[2],
+                           math.sin(th_h) * e_dot[3] + v_h * math.cos(th_h) * e_dot[2],
+                           0.0, 0.0])
+    watched = {  # reason: (quantity, its rate, its bound)
+        "e": (e, e_dot, bounds["w"]),
+        "e_dot": (e_dot, e_dot_rate, bounds["nu"]),
+        "state_A": (x[0] - x_event[0], eq1(x[0], xi[0], xi[1]), bounds["s_A"]),
+        "state_B": (x[1] - x_event[1], eq1(x[1], xi[2], xi[3]), bounds["s_B"]),
+        "estimate_H": (xbar - xbar_event, f_a, bounds["s_H"]),
+        "state_U": (x[3] - x_event[3], eq1(x[3], 0.0, 0.0), bounds["s_U"]),
+    }
+    return {name for name, (q, rate, bound) in watched.items()
+            if np.any(np.abs(q) + ts * np.abs(rate) >= bound)}
+
+
 def _expected(traj: Trajectory, k: int, event_row: int, event_k: int,
               scale: float) -> set[str]:
     """The reasons the trigger should give at sample k >= 1 (``event`` mode), thresholds
@@ -130,23 +181,23 @@ def _expected(traj: Trajectory, k: int, event_row: int, event_k: int,
     n = k * sc.sim.inner_steps
     xbar_pre = traj.x[n, 2] - traj.e_pre[k]      # the estimate before this sample's reset
     if tr.lookahead:
-        def sc4(v: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
-            return (v[0] * scale, v[1] * scale, v[2] * scale, v[3] * scale)
-
-        scaled = dataclasses.replace(tr, s_A=sc4(tr.s_A), s_B=sc4(tr.s_B), s_H=sc4(tr.s_H),
-                                     s_U=sc4(tr.s_U), w=sc4(tr.w), nu=sc4(tr.nu))
         xi = np.array([traj.u_s[k - 1, 0], traj.phi[k - 1, 0], traj.u_s[k - 1, 1],
                        traj.phi[k - 1, 1]])
-        return set(lookahead_reasons(traj.e_pre[k], traj.e_dot_pre[k], traj.x[n],
-                                     traj.x[event_row], xbar_pre, traj.xbar_h[event_row], xi,
-                                     traj.h[k - 1], dataclasses.replace(sc, trigger=scaled)))
+        bounds = {name: np.asarray(getattr(tr, name)) * scale
+                  for name in ("w", "nu", "s_A", "s_B", "s_H", "s_U")}
+        return lookahead_eq21(traj.e_pre[k], traj.e_dot_pre[k], traj.x[n], traj.x[event_row],
+                              xbar_pre, traj.xbar_h[event_row], xi, traj.h[k - 1],
+                              ts=sc.sim.ts_s, wheelbase=sc.cav.wheelbase_m,
+                              paper_heading=sc.estimator.heading_model == "paper",
+                              bounds=bounds)
     out: set[str] = set()
     for q in range(4):
         moved = (float(traj.x[n, 0, q] - traj.x[event_row, 0, q]),
                  float(traj.x[n, 1, q] - traj.x[event_row, 1, q]),
                  float(xbar_pre[q] - traj.xbar_h[event_row, q]))
-        bounds = (tr.w[q], tr.nu[q], tr.s_A[q], tr.s_B[q], tr.s_H[q])
-        out |= _eq21(float(traj.e_pre[k, q]), float(traj.e_dot_pre[k, q]), moved, bounds, scale)
+        bounds4 = (tr.w[q], tr.nu[q], tr.s_A[q], tr.s_B[q], tr.s_H[q])
+        out |= _eq21(float(traj.e_pre[k, q]), float(traj.e_dot_pre[k, q]), moved, bounds4,
+                     scale)
     del event_k
     return out
 
@@ -325,6 +376,8 @@ def _case_and_controller() -> st.SearchStrategy[tuple[Case, str]]:
 @given(cc=_case_and_controller())
 @example(cc=(SKIPPING, "edsr"))
 @example(cc=(SKIPPING, "baseline"))
+@example(cc=(SKIPPING_LOOKAHEAD, "edsr"))
+@example(cc=(SKIPPING_LOOKAHEAD, "edsr_repaired"))
 def test_invariants_hold_whatever_the_option(cc: tuple[Case, str]) -> None:
     case, controller = cc
     traj = simulate(case.scenario(controller), controller, seed=case.seed)
@@ -553,6 +606,79 @@ def test_a_kernel_difference_is_noticed(skipping_run: Trajectory) -> None:
         "phi"]
 
 
+#: The lookahead trigger at its bounds (:func:`test_lookahead_rule_at_its_bounds`): every box
+#: distinct, so a condition read against another's bound is noticed; Ts = 0.05 s and the
+#: speeds below make every sum exact in binary floating point.
+LOOKAHEAD_TRIGGER = ("trigger.lookahead=true", "trigger.w=[0.25, 0.125, 0.0625, 0.5]",
+                     "trigger.nu=[1.5, 0.75, 0.375, 2.5]",
+                     "trigger.s_A=[4.5, 0.625, 0.3125, 3.5]",
+                     "trigger.s_B=[5.5, 0.875, 0.4375, 4.5]",
+                     "trigger.s_H=[6.5, 1.125, 0.5625, 5.5]",
+                     "trigger.s_U=[2.5, 0.375, 0.1875, 1.5]")
+#: (reason, the index of its quantity: 0 e, 1 e_dot, 2 A, 3 B, 4 the HDV estimate, 5 U)
+LOOKAHEAD_QUANTITIES = (("e", 0), ("e_dot", 1), ("state_A", 2), ("state_B", 3),
+                        ("estimate_H", 4), ("state_U", 5))
+
+
+LookaheadInputs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                        np.ndarray, np.ndarray, np.ndarray]
+
+
+def _lookahead_inputs(which: int, q: int, value: float, speed: float) -> LookaheadInputs:
+    """Everything at rest and at the last event's state but quantity ``which``'s component q
+    at ``value``; with ``speed`` > 0 (q = 0 only) the vehicle of a state quantity drives along
+    the road at ``speed`` (its estimate: vbar), so that its rate is ``speed`` in x."""
+    e, e_dot = np.zeros(4), np.zeros(4)
+    x, x_event = np.zeros((4, 4)), np.zeros((4, 4))
+    xbar, xbar_event = np.zeros(4), np.zeros(4)
+    if which == 0:
+        e[q] = value
+    elif which == 1:
+        e_dot[q] = value
+    elif which == 4:
+        xbar[q] = value
+        xbar[3] += speed
+        xbar_event[3] = xbar[3] if q != 3 else 0.0
+    else:
+        row = {2: 0, 3: 1, 5: 3}[which]
+        x[row, q] = value
+        x[row, 3] += speed
+        x_event[row, 3] = x[row, 3] if q != 3 else 0.0
+    return e, e_dot, x, x_event, xbar, xbar_event, np.zeros(4), np.zeros(4)
+
+
+def _both_rules(args: LookaheadInputs, sc: Scenario) -> tuple[set[str], set[str]]:
+    tr = sc.trigger
+    bounds = {n: np.asarray(getattr(tr, n)) for n in ("w", "nu", "s_A", "s_B", "s_H", "s_U")}
+    oracle = lookahead_eq21(*args, ts=sc.sim.ts_s, wheelbase=sc.cav.wheelbase_m,
+                            paper_heading=sc.estimator.heading_model == "paper", bounds=bounds)
+    return oracle, set(lookahead_reasons(*args, sc))
+
+
+@pytest.mark.parametrize("reason,which", LOOKAHEAD_QUANTITIES)
+def test_lookahead_rule_at_its_bounds(reason: str, which: int) -> None:
+    """:func:`edsr.trigger.lookahead_reasons` against the restated rule (both kernels call the
+    same :func:`edsr.trigger.lookahead_bits`, so parity cannot see a bug there) on hand-built
+    states: each quantity, in each component, exactly at its bound fires its reason alone
+    (eq21's >=) and a hair below fires nothing; and, moving along the road, a quantity one
+    sample's motion short of its bound fires (|q| + Ts |q'| = bound) where one 5 % of a
+    sample's motion shorter does not."""
+    sc = Case(base=(*BASE, *LOOKAHEAD_TRIGGER)).scenario("edsr")
+    ts = sc.sim.ts_s
+    bound = np.asarray(getattr(sc.trigger, ("w", "nu", "s_A", "s_B", "s_H", "s_U")[which]))
+    for q in range(4):
+        for value, want in ((bound[q], {reason}), (-bound[q], {reason}),
+                            (float(np.nextafter(bound[q], 0.0)), set())):
+            got = _both_rules(_lookahead_inputs(which, q, value, 0.0), sc)
+            assert got == (want, want), (q, value, got)
+    if which in (0, 1):
+        return   # e's rate is e_dot (its own test), e_dot's drift J e_dot is 0 at rest
+    speed = 20.0                          # m/s: Ts * speed = 1 m exactly
+    for moved, want in ((bound[0] - ts * speed, {reason}), (bound[0] - 1.05 * ts * speed, set())):
+        got = _both_rules(_lookahead_inputs(which, 0, moved, speed), sc)
+        assert got == (want, want), (moved, got)
+
+
 # --------------------------------------------------------------------------- planted bugs
 
 #: Bugs in option paths that the main property subset (``mutants.SUITES["fast"]``) lets
@@ -570,6 +696,17 @@ OPTION_PLANTS = (
            old="xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, f[F_UMIN], 0.0",
            new="xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, 0.0, 0.0",
            what="qp.on_infeasible=brake brakes A only (fast kernel)", kernels="fast"),
+    Mutant(name="lookahead-horizon-two-samples", path="edsr/trigger.py",
+           old="return abs(dev) + ts * abs(rate)", new="return abs(dev) + 2.0 * ts * abs(rate)",
+           what="trigger.lookahead extrapolates two samples ahead, not one (both kernels)"),
+    Mutant(name="lookahead-u-read-from-s-b", path="edsr/trigger.py",
+           old="if ahead(moved[3], rates[3], ts) >= s_u:",
+           new="if ahead(moved[3], rates[3], ts) >= s_b:",
+           what="trigger.lookahead compares U's move with B's box (both kernels)"),
+    Mutant(name="lookahead-u-strict", path="edsr/trigger.py",
+           old="if ahead(moved[3], rates[3], ts) >= s_u:",
+           new="if ahead(moved[3], rates[3], ts) > s_u:",
+           what="trigger.lookahead's U condition strict, eq21's are >= (both kernels)"),
 )
 
 
