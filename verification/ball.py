@@ -195,7 +195,7 @@ def recheck_pulse(claim: Claim, trajectory: Mapping[str, str], *, periods: int =
     try:
         p, d, h, al, eta, kap = (Fraction(trajectory[k]) for k in (
             "period_s", "ramp_s", "height_mps", "alpha", "eta", "kappa"))
-    except (KeyError, ValueError, ZeroDivisionError) as exc:
+    except (KeyError, TypeError, ValueError, ZeroDivisionError) as exc:
         return BallResult(verdict="contradicted", bits=0,
                           message=f"unreadable pulse-train parameters: {exc!r}")
     params = claim.params

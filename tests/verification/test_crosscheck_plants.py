@@ -225,3 +225,14 @@ def test_sos_status_map() -> None:
 
     for status, want in _cvxpy_statuses().items():
         assert STATUS_MAP.get(status, "failed") == want, status
+
+
+@pytest.mark.parametrize("trajectory", [{"period_s": None}, ["period_s"]], ids=["none", "list"])
+def test_an_unreadable_pulse_train_disagrees_without_a_traceback(trajectory: object) -> None:
+    # found with the plants: a None parameter or a non-mapping trajectory raised TypeError out
+    # of cross_check (an internal error), where an unreadable point already disagreed
+    c = claim_named("t1_dominance_exists")
+    rec = trajectory if isinstance(trajectory, list) else {**_pulse(), **trajectory}
+    res = cross_check(c, _report(c, Status.REFUTED, "refutation", {"trajectory": rec}))
+    assert res.value is CrossCheck.DISAGREES and res.ball is not None
+    assert res.ball.verdict == "contradicted" and "unreadable" in res.ball.message
