@@ -400,7 +400,10 @@ SAMPLES = ("u_s", "phi", "delta", "h", "xi_h", "disturbance", "e_pre", "e_dot_pr
 DISCRETE = ("termination", "t_complete", "t_end", "reasons", "qp_status", "qp_backup")
 
 
-#: Tolerance where ``cbf.lg_sign = previous`` meets backup level 2 (``soft_pairs``): that QP
+#: Tolerance where a run uses backup level 2 (``soft_pairs``), first seen with
+#: ``cbf.lg_sign = previous``; a random (not ``ci``) run on 2026-12-25 found it with the default
+#: ``lg_sign`` too (edsr, backup level 2 from k = 0, wide eq21 boxes, ``cbf.alpha_gain = 2``: the
+#: kernels' x apart by 2.9e-7 at 0.52 s, same statuses, levels and events). That QP
 #: (one vertex row per constraint, every pair row soft on one slack at 1e4 t^2, phi at
 #: steer_weight 1e-4) fixes phi_A to ~1e-6 only; the kernels' solutions of it, from states
 #: 1.8e-14 apart, differ by 8.2e-7 rad (:data:`PREVIOUS_SOFT_PAIRS`, pinned below). A
@@ -413,8 +416,7 @@ def kernel_differences(fast: Trajectory, ref: Trajectory) -> list[str]:
     out = [name for name in DISCRETE if getattr(fast, name) != getattr(ref, name)]
     if not np.array_equal(fast.triggered, ref.triggered):
         out.append("triggered")
-    tol = LOOSE if (fast.scenario.cbf.lg_sign == "previous"
-                    and "soft_pairs" in fast.qp_backup) else RTOL
+    tol = LOOSE if "soft_pairs" in fast.qp_backup else RTOL
     for name in GRID + SAMPLES:
         a, b = getattr(fast, name), getattr(ref, name)
         if a.shape != b.shape or not np.allclose(a, b, rtol=tol, atol=tol, equal_nan=True):

@@ -11,7 +11,9 @@ forward invariance of each CAV's own lane and speed barriers over the whole run 
 feasibility, and so forward invariance of every barrier over the whole run, do not. The
 counterexamples are HDVs the CBF rows cannot escape: one that leaves its lane into B's (F11:
 B-H fails, the HDV drives into B) and one that closes on A from behind faster than A may brake
-(F12: eq20 infeasible, the backup keeps every barrier), each pinned by its numbers below.
+(F12: eq20 infeasible, the backup keeps every barrier; F18: the same, and A-H fails), each
+pinned by its numbers below. While the HDV keeps its lane, every barrier but H's pair rows
+(soft in the backup) holds.
 """
 
 from __future__ import annotations
@@ -150,6 +152,19 @@ F12_CASE = Case(
 #: behind A at 28.2), each re-solved with H's rows soft (level 1), and no barrier fails (min A-U
 #: 0.576, A-H 1.24). Before the trigger (cbf.alpha_gain = 1): 16 unusable from 4.20 s (A-H
 #: against lane_hi_A); holding the last input then, lane_hi_B < 0 from 4.998 s.
+#: F18 (docs/FINDINGS.md): a lane-keeping HDV closing on A from behind, where the backup's
+#: soft H rows let A-H fail (found by a random Hypothesis run on 2026-12-25; F12's "no guarantee").
+F18_CASE = Case(
+    attack=("attack.kind=none",),
+    hdv=("hdv.policy=drivable", "hdv.u_range=[0.0, 0.297]", "hdv.drivable_noise=0.1",
+         "hdv.disturbance_bound=[0.0, 0.0, 0.0, 0.0]"),
+    initial=("vehicles.A=[45.23, 4.0, 0.0, 27.0]", "vehicles.B=[20.0, 0.0, 0.0, 25.0]",
+             "vehicles.H=[11.51, 4.0, 0.0, 30.0]", "vehicles.U=[60.0, 0.0, 0.0, 20.0]"),
+    perturbation=("cav.ellipse_a=[0.646, 0.597]", "cav.ellipse_b=[0.09, 0.1]",
+                  "cav.v_desired_mps=29.22"),
+    seed=1, base=("qp.on_infeasible=hold", "sim.stop_on_completion=false", "sim.t_final_s=5.0"))
+#: Every barrier except H's pair rows, which the backup's level 1 makes soft.
+HARD_BARRIERS = (*OWN_BARRIERS, "A-B", "A-U", "B-A", "B-U")
 F12_PIN = {"first_infeasible_s": 4.55, "infeasible": 9}
 F12_MIN_BARRIER = ("A-U", 0.5757)
 
@@ -167,6 +182,24 @@ def test_f12_counterexample_is_pinned() -> None:
     assert fi.held
     assert fi.detail.startswith(f"min barrier {name}=")
     assert float(traj.barriers()[name].min()) == pytest.approx(value, abs=0.01)
+
+
+def test_f18_counterexample_is_pinned() -> None:
+    """F18 by its numbers: no attack, the HDV in its lane (y_H within 0.5 m of 4 m) at
+    ~30.7 m/s behind A; eq20 unusable from 3.10 s (37 of 99 solves), each re-solved with H's
+    rows soft; A brakes from ~28 to 18.5 m/s and H reaches A's ellipse: A-H < 0 from 4.708 s,
+    worst -0.511 at 5 s. Every hard barrier holds (min of them > 0)."""
+    traj = simulate(F18_CASE.scenario(CONTROLLER), CONTROLLER, seed=F18_CASE.seed)
+    assert float(np.max(np.abs(traj.x[:, 2, 1] - 4.0))) < 0.5
+    qf, fi = qp_feasibility(traj), forward_invariance(traj)
+    assert qf.first_violation_t == pytest.approx(3.10, abs=0.051)
+    assert traj.qp_infeasible == 37
+    _backup_used_on_every_infeasible_solve(traj, "soft_H")
+    assert not fi.held and fi.detail.startswith("A-H < 0 first")
+    assert fi.first_violation_t == pytest.approx(4.708, abs=0.011)
+    assert float(traj.barriers()["A-H"].min()) == pytest.approx(-0.511, abs=0.01)
+    assert float(traj.x[-1, 0, 3]) == pytest.approx(18.47, abs=0.05)
+    assert forward_invariance(traj, names=HARD_BARRIERS).held
 
 
 def _params() -> list[object]:
@@ -196,10 +229,17 @@ def hdv_keeps_its_lane(traj: Trajectory) -> bool:
 
 @given(case=cases())
 @example(case=F12_CASE)
-def test_repaired_forward_invariance_while_the_hdv_keeps_its_lane(case: Case) -> None:
-    """Forward invariance of every barrier over the whole run when the HDV stays in its lane.
-    F11's HDVs drive out of it into B (B-H < 0; every unsafe run of a random 400 was one); an
-    HDV inside its lane that closes from behind (F12) makes eq20 infeasible, and the backup
-    keeps every barrier there."""
+@example(case=F18_CASE)
+def test_repaired_hard_barriers_hold_while_the_hdv_keeps_its_lane(case: Case) -> None:
+    """Forward invariance, over the whole run, of every barrier the backup keeps hard (all but
+    H's pair rows A-H and B-H, which level 1 makes soft) when the HDV stays in its lane. F11's
+    HDVs drive out of it into B (B-H < 0); an HDV inside its lane that closes from behind makes
+    eq20 infeasible: on F12_CASE the backup's input happened to keep A-H, on F18_CASE it did
+    not (A-H < 0 at 4.708 s). Until 2026-12-25 this test claimed every barrier, A-H and B-H
+    included; a random (not ``ci``) Hypothesis run found F18_CASE."""
     assume(_results(case)[1])
-    _assert_held("forward_invariance", case)
+    result = forward_invariance(
+        simulate(case.scenario(CONTROLLER), CONTROLLER, seed=case.seed), names=HARD_BARRIERS)
+    note(f"{CONTROLLER}: {result}")
+    assert result.held, (f"a hard barrier failed for {CONTROLLER}: {result.detail}\n"
+                         f"reproduce: {case.command(CONTROLLER)}")
