@@ -376,7 +376,7 @@ def _print_summary(out: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from .trajectory import Termination, unusable_note
+    from .trajectory import Termination, misreport_note, unusable_note
 
     con = Console(stderr=True)
     verdict = ("[green]safe[/green]" if _safe(out) else
@@ -386,6 +386,8 @@ def _print_summary(out: dict[str, Any]) -> None:
               f"{out['qp_solves']} QP solves, {out['qp_infeasible']} infeasible"
               + unusable_note(out))
     con.print(f"{out['termination']}: {Termination(out['termination']).message}")
+    if note := misreport_note(out):
+        con.print(note)
     tab = Table("barrier", "min", "unsafe intervals [s]")
     for k, v in out["min_barrier_by_pair"].items():
         iv = out["unsafe_intervals"].get(k, [])

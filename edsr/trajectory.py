@@ -70,10 +70,8 @@ class Termination(MessageEnum):
     HORIZON = "horizon", "the run reached the horizon sim.t_final_s without completing"
     QP_INFEASIBLE = "qp_infeasible", (
         "eq20's QP had no usable solution and qp.on_infeasible stopped the run (the paper's "
-        "premature termination); Theorem 1's feasibility hypothesis failed, unless the "
-        "stopping status is misreported_infeasible or misreported_optimal: a solver verdict "
-        "edsr.qp.checks contradicted (a misreported_infeasible QP was feasible), a solver "
-        "defect; pick another [qp] backend")
+        "premature termination); Theorem 1's feasibility hypothesis failed (unless the "
+        "solve that stopped it was misreported, which the summary then says)")
     DIVERGED = "diverged", ("a speed, rho_hat or state blew up or became non-finite: the run "
                             "is never safe (docs/MODEL_CHOICES.md, divergence)")
     STOPPED = "stopped", ("the run was interrupted (a signal) before its end: only its prefix "
@@ -255,6 +253,20 @@ def unusable_note(out: dict[str, Any]) -> str:
     parts = [f"{n} {s}" for s, n in out["qp_status_counts"].items()
              if s not in ("optimal", "optimal_inaccurate")]
     return f", {out['qp_failures']} unusable ({', '.join(parts)})"
+
+
+def misreport_note(out: dict[str, Any]) -> str:
+    """For a :func:`summary` of a run that eq20 stopped (``qp_infeasible``) with solves whose
+    verdict :mod:`edsr.qp.checks` contradicted (``misreported_*``): a sentence saying the
+    stop may be the solver's defect, not the model's; else ''. (Until 2026-12-25 the
+    termination's message said so on every such stop, a true infeasible QP included.)"""
+    wrong = {s: n for s, n in out["qp_status_counts"].items() if s.startswith("misreported_")}
+    if out["termination"] != Termination.QP_INFEASIBLE.value or not wrong:
+        return ""
+    counts = ", ".join(f"{n} {s}" for s, n in wrong.items())
+    return (f"{counts}: a solver verdict edsr.qp.checks contradicted (a misreported_infeasible "
+            "QP was feasible); if the stopping solve is one, the stop is a solver defect, not "
+            "a failed feasibility hypothesis: pick another [qp] backend")
 
 
 def _check_declarations() -> None:

@@ -322,11 +322,25 @@ def test_a_run_stopped_by_a_misreport_says_so(monkeypatch: pytest.MonkeyPatch, c
     text = " ".join(res.stderr.split())
     assert res.exit_code == 0, res.output
     assert "1 QP solves, 0 infeasible, 1 unusable (1 " + expected + ")" in text, text
-    assert "unless" in text and "misreported_infeasible" in text, text  # the message's caveat
+    assert f"1 {expected}: a solver verdict edsr.qp.checks contradicted" in text, text
     res = CliRunner().invoke(main, [*args, "--json"])
     out = json.loads(res.stdout)
     assert out["termination"] == "qp_infeasible" and out["qp_failures"] == 1
     assert out["qp_status_counts"] == {expected: 1}
+
+
+def test_a_true_infeasible_stop_names_no_misreport() -> None:
+    """The paper scenario's stop (goldfarb_idnani's infeasible, which edsr.qp.checks did not
+    refute) says the feasibility hypothesis failed, with no misreport caveat (until
+    2026-12-25 the termination's message carried one on every stop)."""
+    from click.testing import CliRunner
+
+    from edsr.cli import main
+
+    res = CliRunner().invoke(main, ["simulate", "paper", "--set", "sim.t_final_s=0.1"])
+    text = " ".join(res.stderr.split())
+    assert res.exit_code == 0 and "Theorem 1's feasibility hypothesis failed" in text, text
+    assert "misreported_" not in text and "contradicted" not in text, text
 
 
 def test_the_feasibility_row_counts_each_status(monkeypatch: pytest.MonkeyPatch) -> None:
