@@ -205,6 +205,34 @@ GATE_PLANTS: tuple[Mutant, ...] = (
            "(a declaration inflates B on an unchanged run; the pins catch it too)",
       extra=("tests/test_uub_mismatch.py",)),
 )
+
+#: Bugs in option paths that the main property subset (``SUITES["fast"]``) lets through, each
+#: caught by ``property_tests/test_options.py`` (its ``test_option_plants_are_caught``, marker
+#: ``mutation``; measured: docs/FINDINGS.md, "Quality").
+OPTION_PLANTS = (
+    M(name="eq21-s-a-read-from-s-b", path="edsr/trigger.py",
+      old="if abs(d_a) >= s_a:", new="if abs(d_a) >= s_b:",
+      what="eq21's condition on A's move compared with B's box (both kernels)"),
+    M(name="saturation-clips-u-s", path="edsr/compensator.py",
+      old="u = min(max(u, u_min), u_max)", new="u = min(max(u_s, u_min), u_max)",
+      what="qp.input_bounds=saturate_applied clips u^s and drops the compensator "
+           "(both kernels)"),
+    M(name="brake-fallback-b-coasts-fast", path="edsr/fast_loop.py",
+      old="xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, f[F_UMIN], 0.0",
+      new="xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, 0.0, 0.0",
+      what="qp.on_infeasible=brake brakes A only (fast kernel)", kernels="fast"),
+    M(name="lookahead-horizon-two-samples", path="edsr/trigger.py",
+      old="return abs(dev) + ts * abs(rate)", new="return abs(dev) + 2.0 * ts * abs(rate)",
+      what="trigger.lookahead extrapolates two samples ahead, not one (both kernels)"),
+    M(name="lookahead-u-read-from-s-b", path="edsr/trigger.py",
+      old="if ahead(moved[3], rates[3], ts) >= s_u:",
+      new="if ahead(moved[3], rates[3], ts) >= s_b:",
+      what="trigger.lookahead compares U's move with B's box (both kernels)"),
+    M(name="lookahead-u-strict", path="edsr/trigger.py",
+      old="if ahead(moved[3], rates[3], ts) >= s_u:",
+      new="if ahead(moved[3], rates[3], ts) > s_u:",
+      what="trigger.lookahead's U condition strict, eq21's are >= (both kernels)"),
+)
 BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS)}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).
 NAMED = ("eq23-compensator-sign", "eq19-min-as-max", "eq21-nu-read-from-w", "eq13-reset-sign")
@@ -244,12 +272,12 @@ def _first_failure(output: str) -> str:
     return ""
 
 
-def run_properties(tree: Path, kernel: str, cache: Path,
-                   extra: tuple[str, ...] = ()) -> tuple[bool, str]:
-    """Run the kernel's :data:`SUITES` subset (and ``extra``) in ``tree``: (caught, first
-    failing test)."""
+def run_properties(tree: Path, kernel: str, cache: Path, extra: tuple[str, ...] = (), *,
+                   suite: tuple[str, ...] | None = None) -> tuple[bool, str]:
+    """Run the kernel's :data:`SUITES` subset, or ``suite`` in its place (and ``extra``), in
+    ``tree``: (caught, first failing test)."""
     cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-           "-m", "not mutation", *SUITES[kernel], *extra]
+           "-m", "not mutation", *(SUITES[kernel] if suite is None else suite), *extra]
     proc = subprocess.run(cmd, cwd=tree, env=_env(tree, kernel, cache), capture_output=True,
                           text=True, check=False)
     if proc.returncode not in (0, 1):   # collection/usage error, no tests: never a catch

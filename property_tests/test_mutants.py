@@ -23,6 +23,7 @@ from property_tests.mutants import (
     KERNELS,
     MUTANTS,
     NAMED,
+    OPTION_PLANTS,
     ROOT,
     Mutant,
     Outcome,
@@ -31,7 +32,7 @@ from property_tests.mutants import (
 
 
 @pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name)
-                                    for m in (*MUTANTS, *GATE_PLANTS)])
+                                    for m in (*MUTANTS, *GATE_PLANTS, *OPTION_PLANTS)])
 def test_every_plant_still_applies(mutant: Mutant, tmp_path: Path) -> None:
     """Each plant's old text occurs exactly once in today's source (else the table is stale)."""
     target = tmp_path / mutant.path

@@ -53,8 +53,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -70,7 +68,7 @@ from edsr.scenario import Scenario
 from edsr.simulator import simulate
 from edsr.trajectory import Termination, Trajectory, summary
 from edsr.trigger import lookahead_reasons
-from property_tests.mutants import ROOT, Mutant, copy_tree
+from property_tests.mutants import OPTION_PLANTS, Mutant, copy_tree, run_properties
 from property_tests.option_strategies import HORIZON_S, option_cases
 from property_tests.strategies import BASE, Case
 
@@ -526,18 +524,14 @@ def _no_event(traj: Trajectory) -> int:
 def _bent(traj: Trajectory, how: str) -> Trajectory:
     k = _no_event(traj)
     r = dataclasses.replace
-    if how == "spurious_event":
+    if how in ("spurious_event", "missed_event"):
+        # an event added at the first sample without one, or the first event after t0 dropped
+        on = how == "spurious_event"
+        j = k if on else int(np.flatnonzero(traj.triggered[1:])[0]) + 1
         trig = traj.triggered.copy()
-        trig[k] = True
+        trig[j] = on
         reasons = list(traj.reasons)
-        reasons[k] = "state_A"
-        return r(traj, triggered=trig, reasons=tuple(reasons))
-    if how == "missed_event":
-        j = int(np.flatnonzero(traj.triggered[1:])[0]) + 1
-        trig = traj.triggered.copy()
-        trig[j] = False
-        reasons = list(traj.reasons)
-        reasons[j] = ""
+        reasons[j] = "state_A" if on else ""
         return r(traj, triggered=trig, reasons=tuple(reasons))
     if how == "input_moves_between_events":
         u = traj.u_s.copy()
@@ -683,33 +677,7 @@ def test_lookahead_rule_at_its_bounds(reason: str, which: int) -> None:
 
 # --------------------------------------------------------------------------- planted bugs
 
-#: Bugs in option paths that the main property subset (``mutants.SUITES["fast"]``) lets
-#: through, each caught by this module (measured: docs/FINDINGS.md, "Quality"). Marker
-#: ``mutation``: each costs a fresh numba compile.
-OPTION_PLANTS = (
-    Mutant(name="eq21-s-a-read-from-s-b", path="edsr/trigger.py",
-           old="if abs(d_a) >= s_a:", new="if abs(d_a) >= s_b:",
-           what="eq21's condition on A's move compared with B's box (both kernels)"),
-    Mutant(name="saturation-clips-u-s", path="edsr/compensator.py",
-           old="u = min(max(u, u_min), u_max)", new="u = min(max(u_s, u_min), u_max)",
-           what="qp.input_bounds=saturate_applied clips u^s and drops the compensator "
-                "(both kernels)"),
-    Mutant(name="brake-fallback-b-coasts-fast", path="edsr/fast_loop.py",
-           old="xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, f[F_UMIN], 0.0",
-           new="xi[0], xi[1], xi[2], xi[3] = f[F_UMIN], 0.0, 0.0, 0.0",
-           what="qp.on_infeasible=brake brakes A only (fast kernel)", kernels="fast"),
-    Mutant(name="lookahead-horizon-two-samples", path="edsr/trigger.py",
-           old="return abs(dev) + ts * abs(rate)", new="return abs(dev) + 2.0 * ts * abs(rate)",
-           what="trigger.lookahead extrapolates two samples ahead, not one (both kernels)"),
-    Mutant(name="lookahead-u-read-from-s-b", path="edsr/trigger.py",
-           old="if ahead(moved[3], rates[3], ts) >= s_u:",
-           new="if ahead(moved[3], rates[3], ts) >= s_b:",
-           what="trigger.lookahead compares U's move with B's box (both kernels)"),
-    Mutant(name="lookahead-u-strict", path="edsr/trigger.py",
-           old="if ahead(moved[3], rates[3], ts) >= s_u:",
-           new="if ahead(moved[3], rates[3], ts) > s_u:",
-           what="trigger.lookahead's U condition strict, eq21's are >= (both kernels)"),
-)
+THIS_MODULE = "property_tests/test_options.py"
 
 
 def run_this_module(mutant: Mutant | None) -> tuple[bool, str]:
@@ -719,18 +687,7 @@ def run_this_module(mutant: Mutant | None) -> tuple[bool, str]:
         tree = copy_tree(Path(tmp))
         if mutant is not None:
             mutant.apply(tree)
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba"),
-                   HYPOTHESIS_PROFILE="ci", EDSR_TEST_KERNEL="fast",
-                   PYTHONPATH=str(tree) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-        env.pop("CI", None)
-        proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p",
-                               "no:cacheprovider", "-m", "not mutation",
-                               "property_tests/test_options.py"], cwd=tree, env=env,
-                              capture_output=True, text=True, check=False)
-    if proc.returncode not in (0, 1):
-        raise RuntimeError(f"pytest exit {proc.returncode}: {proc.stdout[-300:]}")
-    first = next((ln for ln in proc.stdout.splitlines() if ln.startswith("FAILED ")), "")
-    return proc.returncode == 1, first[:200]
+        return run_properties(tree, "fast", Path(tmp) / "numba", suite=(THIS_MODULE,))
 
 
 @pytest.mark.mutation
@@ -740,12 +697,3 @@ def test_option_plants_are_caught(mutant: Mutant | None) -> None:
     """Each plant fails this module; the unmutated copy passes it (the positive control)."""
     caught, first = run_this_module(mutant)
     assert caught == (mutant is not None), first
-
-
-@pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name) for m in OPTION_PLANTS])
-def test_every_option_plant_still_applies(mutant: Mutant, tmp_path: Path) -> None:
-    target = tmp_path / mutant.path
-    target.parent.mkdir(parents=True)
-    target.write_text((ROOT / mutant.path).read_text())
-    mutant.apply(tmp_path)
-    assert mutant.new in target.read_text()

@@ -442,17 +442,23 @@ def test_two_formulas_or_a_foreign_character_on_the_cli_exit_2(tmp_path: Path) -
         assert "token recognition" not in res.stderr and not out.exists()
 
 
-def test_a_space_file_spec_of_two_formulas_names_spec(tmp_path: Path) -> None:
-    """A TOML multi-line string holds two formulas naturally; the first was dropped."""
+def _space_file_spec_error(tmp_path: Path, spec_line: str, budget: int) -> dict[str, str]:
+    """``edsr falsify --space`` of a one-dimension space file whose first line is
+    ``spec_line``: its exit must be 2; returns the JSON error."""
     path = tmp_path / "sp.toml"
-    path.write_text('spec = """\nalways(v_B <= 0)\nalways(v_B >= -1)\n"""\n'
-                    'overrides = ["attack.eta=[{eta_A},0.0]"]\n[dims.eta_A]\nlow = 0.0\n'
-                    'high = 1.0\n')
+    path.write_text(spec_line + 'overrides = ["attack.eta=[{eta_A},0.0]"]\n[dims.eta_A]\n'
+                    "low = 0.0\nhigh = 1.0\n")
     res = CliRunner().invoke(falsify, ["paper_drivable", "--controller", "baseline", "--space",
-                                       str(path), "--budget", "2", "--json",
+                                       str(path), "--budget", str(budget), "--json",
                                        "--out", str(tmp_path / "o")])
     assert res.exit_code == 2, res.output
-    err = json.loads(res.stdout)["error"]
+    return dict(json.loads(res.stdout)["error"])
+
+
+def test_a_space_file_spec_of_two_formulas_names_spec(tmp_path: Path) -> None:
+    """A TOML multi-line string holds two formulas naturally; the first was dropped."""
+    err = _space_file_spec_error(
+        tmp_path, 'spec = """\nalways(v_B <= 0)\nalways(v_B >= -1)\n"""\n', budget=2)
     assert err["field"] == "spec" and "holds 2 formulas" in err["message"]
 
 
@@ -684,15 +690,8 @@ def test_a_window_some_run_reaches_is_accepted() -> None:
 def test_a_space_file_spec_no_run_reaches_names_spec(tmp_path: Path) -> None:
     """A space file's spec refused when the objective is made named --spec (the flag the
     user did not give); it names the file's key, as its parse errors do."""
-    path = tmp_path / "sp.toml"
-    path.write_text("spec = 'always[0.0002:0.0005](v_B >= 0)'\n"
-                    'overrides = ["attack.eta=[{eta_A},0.0]"]\n[dims.eta_A]\nlow = 0.0\n'
-                    "high = 1.0\n")
-    res = CliRunner().invoke(falsify, ["paper_drivable", "--controller", "baseline", "--space",
-                                       str(path), "--budget", "1", "--json",
-                                       "--out", str(tmp_path / "o")])
-    assert res.exit_code == 2, res.output
-    err = json.loads(res.stdout)["error"]
+    err = _space_file_spec_error(
+        tmp_path, "spec = 'always[0.0002:0.0005](v_B >= 0)'\n", budget=1)
     assert err["field"] == "spec" and "holds no grid point" in err["message"]
     assert "sp.toml" in err["message"]
 
