@@ -200,6 +200,17 @@ def test_f18_counterexample_is_pinned() -> None:
     assert float(traj.barriers()["A-H"].min()) == pytest.approx(-0.511, abs=0.01)
     assert float(traj.x[-1, 0, 3]) == pytest.approx(18.47, abs=0.05)
     assert forward_invariance(traj, names=HARD_BARRIERS).held
+    # the cause (docs/FINDINGS.md F18): eq20 itself starts braking A at 2.45 s, on usable
+    # solves (A 28.43 -> 26.44 m/s by the first unusable one), and the backup never
+    # accelerates A
+    u_a = traj.u_s[:, 0]
+    first_brake = int(np.flatnonzero(u_a < 0)[0])
+    assert float(traj.sample_t[first_brake]) == pytest.approx(2.45, abs=1e-6)
+    assert traj.qp_status[first_brake] == "optimal" and not traj.qp_backup[first_brake]
+    at = {t: round(t / float(traj.t[1] - traj.t[0])) for t in (2.45, 3.10)}
+    assert float(traj.x[at[2.45], 0, 3]) == pytest.approx(28.43, abs=0.05)
+    assert float(traj.x[at[3.10], 0, 3]) == pytest.approx(26.44, abs=0.05)
+    assert float(u_a[[k for k, b in enumerate(traj.qp_backup) if b]].max()) <= 1e-9
 
 
 def _params() -> list[object]:
