@@ -62,6 +62,7 @@ from .layout import (
     RUN_METADATA,
     SALVAGE_METADATA,
     SAMPLE_WIDTH,
+    events_version,
     metadata_checksum,
     num,
     scenario_of_toml,
@@ -370,8 +371,8 @@ def load_run(path: str | os.PathLike[str], *, allow_partial: bool = False) -> Ru
     RunFileError
         The file is missing, not MCAP, truncated (the message names the last good
         timestamp), holds a record that fails a CRC or does not decode (altered or damaged),
-        fails its metadata checksum, its attachment is not its scenario, or it is not an
-        edsr run file.
+        fails its metadata checksum, its attachment is not its scenario, it records an
+        ``events`` version this package does not know, or it is not an edsr run file.
     """
     p = os.fspath(path)
     data = read_bytes(p)
@@ -390,6 +391,15 @@ def decode(p: str, sc: Scan, *, allow_partial: bool) -> RunFile:
     """The RunFile of a scan (metadata verified, trajectory rebuilt)."""
     ver = verify(p, sc)
     run = ver.run
+    try:
+        # /outcome is read by this version below, and audit and replay trust what is read:
+        # until 2026-12-25 only replay's re-rendering of a complete file checked it (salvage
+        # copies bytes and needs no version, so verify does not check it)
+        events_version(run)
+    except ValueError as exc:
+        raise RunFileError(f"{p!r}: {exc}; read it with the edsr-suite that wrote it "
+                           f"(package_version {run.get('package_version')!r}), or re-record "
+                           "the run") from None
     try:
         extra = {k: json.loads(v) for k, v in ver.extra.items()}
     except ValueError as exc:

@@ -261,3 +261,38 @@ def test_derived_messages_of_older_files_are_re_rendered_as_written(tmp_path: Pa
     rewrite(src, bad, events="7")
     with pytest.raises(RunFileError, match="events"):
         derived_mismatches(load_run(bad))
+
+
+def test_every_reader_refuses_an_unknown_events_version(
+        recorded: tuple[Path, Trajectory], tmp_path: Path) -> None:
+    """Until 2026-12-25 only replay's re-rendering of a complete file read ``events``:
+    ``edsr audit`` gave a verdict (exit 1) on a file stamped ``events = 99`` with its checksum
+    resealed (as a newer edsr-suite would write it), and ``edsr replay`` of a salvaged prefix
+    so stamped said ``reproduced`` (exit 0). The reader parses /outcome by that version, so
+    every reader now refuses it, exit 2 naming ``events`` and the fix."""
+    from _recording_support import invoke, rewrite
+
+    from edsr.errors import RunFileError
+    from edsr.runfile import salvage
+    from edsr.runfile.reader import load_run
+
+    whole = tmp_path / "v99.mcap"
+    rewrite(recorded[0], whole, events="99")
+    data = recorded[0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    fixed = tmp_path / "fixed.mcap"
+    assert salvage(cut, fixed).written
+    prefix = tmp_path / "prefix_v99.mcap"
+    rewrite(fixed, prefix, events="99")
+    assert load_run(fixed, allow_partial=True).complete is False  # a prefix before stamping
+    for path in (whole, prefix):
+        with pytest.raises(RunFileError, match="events must be one of 1, 2, got '99'"):
+            load_run(path, allow_partial=True)
+        for args in (("audit", "--partial"), ("replay",)):
+            code, out, err = invoke(*args, str(path), "--json")
+            assert code == 2, (args, path.name, out)
+            assert out is not None and "error" in out, out
+            msg = out["error"]["message"]
+            assert "edsr.run events" in msg and "re-record the run" in msg, msg
+            assert "Traceback" not in err
