@@ -23,7 +23,11 @@ from edsr.trajectory import Trajectory, unsafe_intervals
 WIDTH_IN = 9.0
 DPI = 90
 COLORS = {"A": "tab:green", "B": "tab:olive", "H": "goldenrod", "U": "grey"}
-STATUS_COLORS = {"optimal": "tab:green", "optimal_inaccurate": "tab:olive", "held": "lightgrey"}
+#: Colour of each QP status on the events figure; every other status (a true failure:
+#: infeasible, max_iter, ...) is red. A ``misreported_*`` verdict (one edsr.qp.checks
+#: contradicted) is purple: until 2026-12-25 it was red, drawn as a true infeasible solve.
+STATUS_COLORS = {"optimal": "tab:green", "optimal_inaccurate": "tab:olive", "held": "lightgrey",
+                 "misreported_infeasible": "tab:purple", "misreported_optimal": "tab:purple"}
 
 
 def _plt() -> Any:

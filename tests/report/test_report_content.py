@@ -173,6 +173,58 @@ def test_a_diverged_case_is_drawn_in_the_margins_figure(monkeypatch: pytest.Monk
     assert "2 diverged (-inf/nan)" in texts and "1 vacuous (inf)" in texts
 
 
+def test_misreported_solves_are_drawn_in_their_own_legended_colour(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Until 2026-12-25 the events figure drew every status outside STATUS_COLORS in red: a
+    ``misreported_infeasible`` or ``misreported_optimal`` solve (a verdict edsr.qp.checks
+    contradicted) looked like a true ``infeasible`` one. Each status is now one colour on the
+    QP status row, the legend entry of that status has it, and the misreported ones share
+    none with a true failure or a usable solve."""
+    from matplotlib.colors import to_rgba
+
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    traj = simulate(load_scenario("safe", ["sim.t_final_s=0.3"]), "edsr", seed=0)
+    fired = [k for k, f in enumerate(traj.triggered) if f]
+    plan = ["infeasible", "misreported_infeasible", "misreported_optimal", "max_iter",
+            "optimal_inaccurate"]
+    assert len(fired) > len(plan)
+    st = list(traj.qp_status)
+    for k, status in zip(fired[1:], plan, strict=False):
+        st[k] = status
+    run = dataclasses.replace(traj, qp_status=tuple(st))
+    seen: list[Any] = []
+    png = draw._png
+
+    def keep(fig: Any) -> bytes:
+        ax = fig.axes[0]
+        marks: dict[str, set[tuple[float, ...]]] = {}
+        for line in ax.lines:
+            if line.get_marker() == "s":   # the QP status row
+                (t,), (y,) = line.get_xdata(), line.get_ydata()
+                assert y == 0
+                k = list(run.sample_t).index(t)
+                marks.setdefault(run.qp_status[k], set()).add(to_rgba(line.get_color()))
+        legend = ax.get_legend()
+        named = {t.get_text(): to_rgba(h.get_color())
+                 for t, h in zip(legend.get_texts(), legend.legend_handles, strict=True)}
+        seen.append((marks, named))
+        return png(fig)
+
+    monkeypatch.setattr(draw, "_png", keep)
+    draw.events(run)
+    marks, named = seen[0]
+    assert set(plan) | {"optimal"} <= set(marks), marks
+    for status, colours in marks.items():
+        assert len(colours) == 1, (status, colours)
+        assert named[status] == next(iter(colours)), (status, named)  # the legend names it
+    failure = {named[s] for s in ("infeasible", "max_iter")}
+    usable = {named[s] for s in ("optimal", "optimal_inaccurate")}
+    for status in ("misreported_infeasible", "misreported_optimal"):
+        assert named[status] not in failure | usable, (status, named)
+
+
 # --------------------------------------------------------------------------- the other sections
 
 
