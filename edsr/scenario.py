@@ -381,10 +381,16 @@ class Attack(_Section):
 class Trigger(_Section):
     """Event trigger (eq18, eq21): state-deviation bounds s_i, error bounds w and nu.
 
-    ``lookahead`` (not the paper's): the state conditions of eq21 fire one sample early, when
-    |x_i - x_i(t_k)| + Ts |x_i'| >= s_i with x_i' the QP's model rate at the sample (A, B, the
-    HDV estimate, and U, which eq21 does not watch), so that, to first order, every state stays
-    inside R(t_k) until the next check (docs/REPAIR.md).
+    ``lookahead`` (not the paper's; only with ``mode = "event"``): every condition of eq21,
+    component-wise, is checked on its quantity extrapolated one sample ahead to first order
+    (:func:`edsr.trigger.ahead`, |dev| + Ts |rate|), so it fires up to one sample before
+    eq21 as printed, and whenever eq21 does: |e_j| + Ts |e_dot_j| >= w_j,
+    |e_dot_j| + Ts |(J e_dot)_j| >= nu_j (:func:`edsr.trigger.e_dot_rate`: nonzero for x and
+    y only), and |x_i - x_i(t_k)| + Ts |x_i'| >= s_i with x_i' the QP's model rate at the
+    sample: eq1 under the input in force (u^s, phi of the last solve, no attack) for A and B,
+    eq14's f_a(xbar) for the HDV estimate, and eq1 with zero inputs for U, which eq21 does
+    not watch (reason ``state_U``, bound s_U). So, to first order, every state stays inside
+    R(t_k), and e, e_dot inside w, nu, until the next check (docs/REPAIR.md).
     """
 
     SECTION: ClassVar[str] = "trigger"

@@ -80,9 +80,20 @@ def ahead(dev: float, rate: float, ts: float) -> float:
 @njit(inline=True)
 def e_dot_rate(ed_x: float, ed_y: float, ed_th: float, ed_v: float, v_h: float, th_h: float,
                q: int) -> float:
-    """First-order drift of e_dot_q between samples (``trigger.lookahead``): with the inputs
-    held, d/dt (f(x_H) - f_a(xbar)) ~ J e_dot, J the Jacobian of eq1's position rows at the
-    HDV's state: a heading or speed error turns into a position-rate error within a sample."""
+    """First-order drift of e_dot_q over a sample (``trigger.lookahead``): (J e_dot)_q, with
+    J the Jacobian in (theta, v) of eq14's position rows v cos(theta), v sin(theta) (eq1's at
+    zero steering) at the HDV's true heading and speed ``th_h``, ``v_h``:
+    x: cos(th_h) e_dot_v - v_h sin(th_h) e_dot_theta, y: sin(th_h) e_dot_v +
+    v_h cos(th_h) e_dot_theta. A heading or speed error turns into a position-rate error
+    within a sample.
+
+    It is d/dt e_dot_q, e_dot = xdot_H - f_a(xbar_H), with the HDV's input and disturbance
+    and h held, to first order only: it leaves out the terms in the HDV's steering phi_H
+    (eq1's position rows carry v phi) and the change of the Jacobian between x_H and xbar_H
+    (of order |e|). Heading and speed rows: 0. For speed that is exact (u_H, d_v and h_v held);
+    for heading it is not: theta_H' changes at phi_H v_H' / L_w, and eq14's heading row (with
+    ``estimator.heading_model = "paper"``) at h_v / L_w, both left out (no trig computed).
+    """
     if q == 0:
         return math.cos(th_h) * ed_v - v_h * math.sin(th_h) * ed_th
     if q == 1:
