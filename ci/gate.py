@@ -754,7 +754,7 @@ def run_gate(config: GateConfig, *, update: bool = False,
     for i, path in enumerate(corpus):
         say(f"{runs} pinned runs done; replaying corpus file {i + 1}/{len(corpus)}")
         checks.append(replay_check(path, config.tolerances, name=config.relative(path)))
-        runs += 1
+    runs += len(corpus)  # GateReport.runs: the pinned runs and the corpus replays
     if config.strict if strict is None else strict:
         # once --update wrote the baselines, the pinned rows are the record just written; the
         # corpus is judged as without --update (strict skipped it there until 2026-12-25)

@@ -161,3 +161,26 @@ def test_a_corpus_margin_drop_is_judged_at_the_tolerance(corpus) -> None:
                                                         safety_robustness_rel=0.0))
     assert tight.status == "fail" and "worse than recorded" in tight.detail
     assert loose.status == "changed", loose.detail
+
+
+def test_the_progress_line_counts_the_pinned_runs_apart_from_the_corpus(tmp_path, corpus) -> None:
+    """While the corpus replays, the log line says how many pinned runs are done (docs/GATE.md:
+    `gate: 104 pinned runs done; replaying corpus file 3/14`). It counted the corpus files
+    replayed so far as pinned runs too (149 pinned runs gave `156 pinned runs done; replaying
+    corpus file 8/16`)."""
+    from ci.config import load_config
+    from ci.gate import run_gate
+
+    short = load_scenario("safe", ["sim.t_final_s=0.2"])
+    for seed in (0, 1, 2):
+        _record(corpus / f"run{seed}.mcap", simulate(short, "edsr", seed=seed))
+    cfg = write_config(tmp_path / "gate.toml",
+                       [{"name": "safe-edsr", "scenario": "safe", "controller": "edsr",
+                         "seeds": [0]}], baselines=COMMITTED_BASELINES, corpus=[corpus])
+    lines: list[str] = []
+    report = run_gate(load_config(cfg), progress=lines.append)
+    assert lines == ["simulating 1 pinned runs of 1 cases",
+                     "1 pinned runs done; replaying corpus file 1/3",
+                     "1 pinned runs done; replaying corpus file 2/3",
+                     "1 pinned runs done; replaying corpus file 3/3"]
+    assert report.runs == 4  # the JSON's "runs": pinned runs and corpus replays
