@@ -151,37 +151,107 @@ def guarded(fn: Callable[..., int | None]) -> Callable[..., None]:
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> None:
         as_json = bool(kwargs.get("as_json"))
-        try:
-            with _noting_sigint() as sigint:
-                code = fn(*args, **kwargs)
-            if sigint.seen:  # a library swallowed the KeyboardInterrupt (numba while compiling)
-                raise KeyboardInterrupt
-        except EdsrError as exc:
-            if as_json:
-                emit_error(EXIT_BAD_INPUT, str(exc), field_of(exc))
-            click.echo(f"error: {exc}", err=True)
-            sys.exit(EXIT_BAD_INPUT)
-        except KeyboardInterrupt:
-            interrupted(as_json)
-        except click.ClickException as exc:  # raised by the command body: a usage error
-            if as_json:
-                emit_error(exc.exit_code, exc.format_message(), field_of(exc))
-                exc.edsr_reported = True  # type: ignore[attr-defined]
-            raise
-        except (click.exceptions.Exit, click.exceptions.Abort, SystemExit):
-            raise
-        except Exception as exc:  # an internal error is a bug: say so, keep the trace optional
-            if as_json:
-                emit_error(EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}", None)
-            click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
-            if os.environ.get("EDSR_DEBUG"):
-                traceback.print_exc()
-            else:
-                click.echo("(set EDSR_DEBUG=1 for the traceback)", err=True)
-            sys.exit(EXIT_INTERNAL)
-        sys.exit(code or EXIT_OK)
+        with _guarded_stderr() as stderr:
+            try:
+                _run_guarded(fn, as_json, args, kwargs)
+            except SystemExit as done:
+                if stderr.lost and not as_json and done.code in (None, EXIT_OK, EXIT_VIOLATED):
+                    # the human output (on stderr) is lost: exit 2 whatever the verdict, as for
+                    # a stdout that cannot be written (an error's own code stands); there is
+                    # nowhere left to say so
+                    sys.exit(EXIT_BAD_INPUT)
+                raise
 
     return wrapper
+
+
+def _run_guarded(fn: Callable[..., int | None], as_json: bool, args: Any, kwargs: Any) -> None:
+    """Run the command body; every outcome leaves as ``SystemExit`` with its exit code."""
+    try:
+        with _noting_sigint() as sigint:
+            code = fn(*args, **kwargs)
+        if sigint.seen:  # a library swallowed the KeyboardInterrupt (numba while compiling)
+            raise KeyboardInterrupt
+    except EdsrError as exc:
+        if as_json:
+            emit_error(EXIT_BAD_INPUT, str(exc), field_of(exc))
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    except KeyboardInterrupt:
+        interrupted(as_json)
+    except click.ClickException as exc:  # raised by the command body: a usage error
+        if as_json:
+            emit_error(exc.exit_code, exc.format_message(), field_of(exc))
+            exc.edsr_reported = True  # type: ignore[attr-defined]
+        raise
+    except (click.exceptions.Exit, click.exceptions.Abort, SystemExit):
+        raise
+    except Exception as exc:  # an internal error is a bug: say so, keep the trace optional
+        if as_json:
+            emit_error(EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}", None)
+        click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
+        if os.environ.get("EDSR_DEBUG"):
+            traceback.print_exc()
+        else:
+            click.echo("(set EDSR_DEBUG=1 for the traceback)", err=True)
+        sys.exit(EXIT_INTERNAL)
+    sys.exit(code or EXIT_OK)
+
+
+class _StderrState:
+    lost = False
+
+
+class _GuardedStderr:
+    """``sys.stderr`` for a command's duration: a write or flush that fails (ENOSPC on
+    ``2>/dev/full``, EPIPE on ``2>&1 | head -c1``) is noted, fd 2 is pointed at os.devnull and
+    the command goes on, so that its files are still written and its exit code says what
+    happened: rich's EPIPE handler exited 1 and any other failure ended the interpreter on the
+    OSError (exit 1, the code for "violated", on a safe run)."""
+
+    def __init__(self, inner: Any, state: _StderrState) -> None:
+        self._inner, self._state = inner, state
+
+    def _lose(self) -> None:
+        self._state.lost = True
+        with contextlib.suppress(AttributeError, OSError, ValueError):
+            null = os.open(os.devnull, os.O_WRONLY)
+            try:
+                os.dup2(null, self._inner.fileno())
+            finally:
+                os.close(null)
+
+    def write(self, text: str) -> int:
+        if not self._state.lost:
+            try:
+                return int(self._inner.write(text))
+            except OSError:
+                self._lose()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._state.lost:
+            try:
+                self._inner.flush()
+            except OSError:
+                self._lose()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
+
+
+@contextlib.contextmanager
+def _guarded_stderr() -> Iterator[_StderrState]:
+    state = _StderrState()
+    inner = sys.stderr
+    if inner is None or isinstance(inner, _GuardedStderr):  # closed (2>&-), or already guarded
+        yield state
+        return
+    sys.stderr = _GuardedStderr(inner, state)
+    try:
+        yield state
+    finally:
+        sys.stderr = inner
 
 
 class _SigintSeen:

@@ -637,6 +637,45 @@ def test_a_closed_pipe_on_stdout_is_exit_2_naming_stdout(tmp_path: Path) -> None
     _assert_stdout_named_once(text)
 
 
+@pytest.mark.parametrize("command", _STDOUT_COMMANDS)
+def test_a_full_stderr_is_exit_2_when_it_held_the_output(
+        command: str, run_file: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    """Without ``--json`` the summary on stderr is the command's output. ``edsr simulate safe
+    2>/dev/full`` exited 1, the code for "violated", on a safe run (rich's write failed, the
+    internal-error handler's failed too, and the interpreter ended on the OSError), as did
+    ``... 2>&1 | head -c1`` (rich's EPIPE handler exits 1). An output that cannot be written
+    is exit 2 (docs/CLI.md), whatever the verdict; nothing goes to stdout."""
+    args = _stdout_args(command, run_file[0], tmp_path)
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "edsr", *args], cwd=tmp_path,
+                              stdout=subprocess.PIPE, stderr=full, text=True, timeout=300,
+                              env=_ENV)
+    assert (proc.returncode, proc.stdout) == (2, "")
+
+
+@pytest.mark.parametrize(("scenario", "code"), [("safe", 0), ("unsafe", 1)])
+def test_with_json_a_full_stderr_keeps_the_verdict(scenario: str, code: int,
+                                                   tmp_path: Path) -> None:
+    """With ``--json`` the output is the object on stdout, written whole: a stderr that
+    cannot take the warnings or progress changes nothing, the exit code is the verdict's."""
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "edsr", "simulate", scenario, "--json"],
+                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=full, text=True,
+                              timeout=300, env=_ENV)
+    assert proc.returncode == code
+    assert json.loads(proc.stdout)["scenario"] == scenario
+
+
+def test_a_closed_pipe_on_stderr_is_exit_2(tmp_path: Path) -> None:
+    """``edsr simulate unsafe 2>&1 | head -c1``: the reader of the summary is gone. It was exit
+    1 on a safe run as on an unsafe one (rich's EPIPE handler)."""
+    proc = subprocess.Popen([sys.executable, "-m", "edsr", "simulate", "safe"], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_ENV)
+    assert proc.stderr is not None
+    proc.stderr.close()   # the reader exits before the run ends
+    assert proc.wait(timeout=300) == 2
+
+
 def test_an_error_with_a_full_stdout_keeps_its_code_and_message(tmp_path: Path) -> None:
     """The JSON error object cannot be written either: the error's own exit code (2 here) and
     message on stderr, one line naming stdout, no traceback."""
