@@ -80,6 +80,54 @@ def test_a_drifted_synopsis_is_caught() -> None:
         == ([], ["--frobnicate"])
 
 
+def synopsis_shape(synopsis: str) -> dict[str, tuple[bool, bool]]:
+    """``{option: (optional, repeatable)}``: optional inside ``[...]``, repeatable with ``...``
+    after the brackets or inside them (``[--set KEY=VALUE]...``, ``[--set ...]``)."""
+    shape: dict[str, tuple[bool, bool]] = {}
+    for m in re.finditer(r"\[[^\[\]]*\](?:\.\.\.)?|" + _OPTION.pattern, synopsis):
+        token = m.group(0)
+        if token.startswith("["):
+            shape.update(dict.fromkeys(_OPTION.findall(token), (True, "..." in token)))
+        else:
+            shape[token] = (False, False)
+    return shape
+
+
+#: Required in use though not to click: a ``--resume`` takes it from the ledger (docs/CLI.md).
+_REQUIRED_IN_THE_BODY = {("falsify", "--controller")}
+
+
+def shape_mismatches(name: str, cmd: click.Command, synopsis: str) -> list[str]:
+    shape = synopsis_shape(synopsis)
+    wrong = []
+    for p in cmd.params:
+        named = [o for o in (*p.opts, *getattr(p, "secondary_opts", ())) if o in shape]
+        if not isinstance(p, click.Option) or not named:
+            continue
+        optional, repeatable = shape[named[0]]
+        required = p.required or (name, p.opts[0]) in _REQUIRED_IN_THE_BODY
+        if optional == required or repeatable != p.multiple:
+            wrong.append(f"{named[0]}: the doc has optional={optional} repeatable={repeatable}"
+                         f", the command required={required} multiple={p.multiple}")
+    return wrong
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_cli_md_synopsis_marks_required_and_repeatable_options(name: str) -> None:
+    assert shape_mismatches(name, COMMANDS[name], cli_md_synopses(CLI_MD)[name]) == []
+
+
+def test_a_wrongly_bracketed_option_is_caught() -> None:
+    synopsis = cli_md_synopses(CLI_MD)["certify"]
+    assert shape_mismatches("certify", COMMANDS["certify"],
+                            synopsis.replace("[--claim NAME]...", "[--claim NAME]")) == [
+        "--claim: the doc has optional=True repeatable=False, the command required=False "
+        "multiple=True"]
+    synopsis = cli_md_synopses(CLI_MD)["figures"]
+    assert len(shape_mismatches("figures", COMMANDS["figures"],
+                                synopsis.replace("--out DIR", "[--out DIR]"))) == 1
+
+
 def _code_block_after(text: str, heading: str) -> str:
     """The first fenced block after ``heading``, its continuation lines joined."""
     rest = text[text.index(heading):]
