@@ -71,8 +71,9 @@ def _table(reports: list, expected: dict) -> None:
               help="SOS backend(s) to try in order; default: every installed one.")
 @click.option("--smt-timeout", "smt_timeout_s", type=FiniteFloat(above=0.0, max=SMT_TIMEOUT_MAX_S),
               default=None, metavar="S",
-              help="z3's time limit per claim in seconds (default 10, at most 4294967 = 2^32 "
-                   "ms, z3's limit); a claim that reaches it gets cross_check 'timeout'.")
+              help=f"z3's time limit per claim in seconds (default 10, at most "
+                   f"{SMT_TIMEOUT_MAX_S:.10g} = 2^32 - 1 ms, z3's limit); a claim that reaches "
+                   "it gets cross_check 'timeout'.")
 @guarded
 def certify(as_json: bool, names: tuple[str, ...], backends: tuple[str, ...],
             smt_timeout_s: float | None) -> int:

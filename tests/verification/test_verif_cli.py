@@ -38,3 +38,13 @@ def test_certify_everything_matches_pins():
     assert sum(n.startswith("repaired_") for n in names) == 14
     values = [c["cross_check"] for c in claims]
     assert values.count("agrees") == 24 and values.count("not_applicable") == 5, values
+
+
+def test_the_smt_timeout_help_gives_the_maximum_it_enforces():
+    """The help said "at most 4294967 = 2^32 ms" while 4294967.295 (2^32 - 1 ms, z3's limit,
+    docs/AUDIT.md) is accepted and 4294967.296 refused."""
+    from verification.smt import TIMEOUT_MAX_S
+
+    opt = next(p for p in certify.params if p.name == "smt_timeout_s")
+    assert f"at most {TIMEOUT_MAX_S:.10g}" in (opt.help or "")
+    assert TIMEOUT_MAX_S == (2**32 - 1) / 1000
