@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -96,6 +97,37 @@ def test_replay_salvage_audit_outputs_match_their_schemas(
     out = one_json(res)
     assert invalid("audit", out) == []
     assert invalid("audit", {**out, "verdict": "fine"})  # negative control: not a verdict
+
+
+def _doc_keys(doc: str, start: str, end: str = "\n\n") -> set[str]:
+    """The backticked names of ``doc`` from ``start`` to the next ``end``."""
+    text = (ROOT / "docs" / doc).read_text()
+    part = text[text.index(start):]
+    spans = re.findall(r"`([a-z_, \n]+)`", part[:part.index(end)])  # `a`, or `a, b, c`
+    return {k.strip() for span in spans for k in span.split(",") if k.strip()}
+
+
+def test_the_docs_list_every_key_of_simulate_replay_and_salvage(
+        run_file: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    """docs/CLI.md's simulate table, docs/RUN_FILES.md's replay key list and docs/CLI.md's
+    salvage list name exactly the keys the commands print (RUN_FILES.md lacked
+    `derived_checked` and `rerecorded`)."""
+    path, sim = run_file
+    text = (ROOT / "docs" / "CLI.md").read_text()
+    section = text[text.index("## `edsr simulate"):text.index("## `edsr figures")]
+    table = {k for row in re.findall(r"^\| ([^|]*) \|", section, re.M)
+             for k in re.findall(r"`([a-z_]+)`", row)}
+    assert table == set(sim) - {"schema_version"}  # the run was recorded: "mcap" is there
+    replay = one_json(cli("replay", str(path), "--json"))
+    listed = _doc_keys("RUN_FILES.md", "JSON keys: `reproduced`")
+    values = {"bit_exact", "tolerance", "verified", "unchecked", "termination", "length"}
+    assert set(replay) - {"schema_version"} - listed == set()
+    assert listed - values - set(replay) == set()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    salvage = one_json(cli("salvage", str(cut), "-o", str(tmp_path / "fixed.mcap"), "--json"))
+    listed = _doc_keys("CLI.md", "into a new, indexed file; keys", ". Exit 0")
+    assert listed == set(salvage) - {"schema_version"}
 
 
 def test_certify_output_matches_its_schema() -> None:
