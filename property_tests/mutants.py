@@ -18,7 +18,9 @@ caught_by_gate, kernel, seconds); ``--only NAME`` restricts it, ``--kernel`` pic
 kernels, ``--control`` adds the unmutated tree (which nothing may catch), ``--no-gate`` and
 ``--no-properties`` leave out one column.
 ``property_tests/test_mutants.py`` (marker ``mutation``, run by CI as its own step) keeps
-the four named plants of issue 13 caught. Figures: docs/FINDINGS.md, "Quality".
+the four named plants of issue 13 caught, :data:`GATE_PLANTS` caught by the gate and
+:data:`SHARED_PLANTS` by their own unit tests (``extra``, run alone there: ``suite=()``).
+Figures: docs/FINDINGS.md, "Quality".
 """
 
 from __future__ import annotations
@@ -233,7 +235,54 @@ OPTION_PLANTS = (
       new="if ahead(moved[3], rates[3], ts) > s_u:",
       what="trigger.lookahead's U condition strict, eq21's are >= (both kernels)"),
 )
-BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS)}
+#: Plants in model code both kernels share (helper h85, session 31) that the property subset
+#: (``SUITES``) misses or catches only at run level, by one pin; each ``extra`` is the one unit
+#: test that restates the equation (added for it), and ``test_mutants.py``'s
+#: ``test_shared_plants_are_caught`` runs that test alone (marker ``mutation``). Kernel parity
+#: cannot see these: the fast kernel calls or inlines the same function.
+EQ19_ROWS, CLF_TERMS = "tests/test_eq19_rows.py", "tests/test_clf.py"
+BACKUP_QP = f"{EQ19_ROWS}::test_the_backup_qp_prices_its_slack_at_1e4_t_squared"
+ROBUST_BOX = "tests/test_robust_box.py::test_the_half_widths_are_eq19_s_i_plus_eq18_bounds"
+SHARED_PLANTS = (
+    M(name="backup-soft-weight-10x-smaller", path="edsr/safety_qp.py",
+      old="BACKUP_SOFT_WEIGHT = 1e4", new="BACKUP_SOFT_WEIGHT = 1e3",
+      what="the backup QP's slack weight 1e3, docs/MODEL_CHOICES.md says 1e4 t^2",
+      extra=(BACKUP_QP,)),
+    M(name="backup-soft-weight-factor-2-dropped", path="edsr/safety_qp.py",
+      old="P[n, n] = 2.0 * BACKUP_SOFT_WEIGHT", new="P[n, n] = BACKUP_SOFT_WEIGHT",
+      what="the backup QP's slack cost W t^2 / 2 (P's factor 2 dropped)", extra=(BACKUP_QP,)),
+    M(name="backup-slack-column-sign-reference", path="edsr/safety_qp.py",
+      old="G[:, n] = np.where(soft, -1.0, 0.0)", new="G[:, n] = np.where(soft, 1.0, 0.0)",
+      what="the backup QP's soft rows G xi + t <= h: tightened, not relaxed (the fast kernel "
+           "has its own slack column)", kernels="reference", extra=(BACKUP_QP,)),
+    M(name="eq19-margin-nan-upper-unchecked", path="edsr/safety_qp.py",
+      old="if lo != lo or hi != hi:", new="if lo != lo:",
+      what="eq19's margin finite where only the gmax term is undefined (0 * inf)",
+      extra=(f"{EQ19_ROWS}::test_eq19_margin_is_nan_where_only_the_upper_bound_is_undefined",)),
+    M(name="eq20-p-reversed", path="edsr/safety_qp.py",
+      old="qp.alpha_u[1], qp.steer_weight, *qp.p]",
+      new="qp.alpha_u[1], qp.steer_weight, *qp.p[::-1]]",
+      what="eq20's slack weights p_j in reverse order",
+      extra=(f"{EQ19_ROWS}::test_eq20_cost_weighs_each_input_and_slack_by_its_own_weight",)),
+    M(name="eq16-lane-lf-factor-2-dropped", path="edsr/clf.py",
+      old="return err * err, 2.0 * err * v * math.sin(th), 0.0,",
+      new="return err * err, err * v * math.sin(th), 0.0,",
+      what="eq16's lane CLF L_f V = (y - l) v sin(theta), without its factor 2",
+      extra=(f"{CLF_TERMS}::test_clf_terms_are_the_time_derivative_along_eq1",)),
+    M(name="eq16-lane-lg-phi-v-dropped", path="edsr/clf.py",
+      old="0.0, 2.0 * err * v * math.cos(th)", new="0.0, 2.0 * err * math.cos(th)",
+      what="eq16's lane CLF L_g V along phi without the speed v",
+      extra=(f"{CLF_TERMS}::test_clf_terms_are_the_time_derivative_along_eq1",)),
+    M(name="robust-box-s-h-dropped", path="edsr/robust_set.py",
+      old="half[8:10] += np.asarray(tr.w[:2])", new="half[8:10] = np.asarray(tr.w[:2])",
+      what="eq19's R(t_k): H's position half-width w alone, s_H dropped", extra=(ROBUST_BOX,)),
+    M(name="robust-box-nu-halved", path="edsr/robust_set.py",
+      old="half[16:20] = tr.nu", new="half[16:20] = 0.5 * np.asarray(tr.nu)",
+      what="eq19's R(t_k): e_dot's half-width nu / 2 (eq18 says nu)", extra=(ROBUST_BOX,)),
+)
+#: The tests the shared plants' control runs: every ``extra`` of :data:`SHARED_PLANTS`, once.
+SHARED_TESTS = tuple(dict.fromkeys(t for m in SHARED_PLANTS for t in m.extra))
+BY_NAME = {m.name: m for m in (*MUTANTS, *GATE_PLANTS, *SHARED_PLANTS)}
 #: The four plants issue 13 names (property_tests/test_mutants.py runs these).
 NAMED = ("eq23-compensator-sign", "eq19-min-as-max", "eq21-nu-read-from-w", "eq13-reset-sign")
 
@@ -304,8 +353,10 @@ def run_gate(tree: Path, cache: Path) -> tuple[bool, str]:
 
 
 def run_mutant(mutant: Mutant | None, kernel: str, *, gate: bool = True,
-               properties: bool = True) -> Outcome:
-    """Plant ``mutant`` (None: the unmutated control) in a fresh copy and run the checks."""
+               properties: bool = True, suite: tuple[str, ...] | None = None) -> Outcome:
+    """Plant ``mutant`` (None: the unmutated control) in a fresh copy and run the checks
+    (``suite``: these tests in place of the kernel's :data:`SUITES` subset; the mutant's
+    ``extra`` still run)."""
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {KERNELS}, got kernel={kernel!r}")
     start = time.perf_counter()
@@ -318,7 +369,8 @@ def run_mutant(mutant: Mutant | None, kernel: str, *, gate: bool = True,
         notes = []
         if properties:
             caught_p, note = run_properties(tree, kernel, cache,
-                                            () if mutant is None else mutant.extra)
+                                            () if mutant is None else mutant.extra,
+                                            suite=suite)
             notes.append(note)
         if gate and kernel == "fast":
             caught_g, note = run_gate(tree, cache)

@@ -1,7 +1,8 @@
 """The four plants issue 13 names are caught by the property suite on both kernels, the
-strict gate catches a plant that moves no safety margin, and the gate catches each of
+strict gate catches a plant that moves no safety margin, the gate catches each of
 :data:`property_tests.mutants.GATE_PLANTS` (A/B swaps and option branches it missed until
-2026-12-24).
+2026-12-24), and each of :data:`property_tests.mutants.SHARED_PLANTS` (model code both
+kernels share) fails the unit test named in its ``extra``.
 
 Marker ``mutation``: deselected by default (each mutant costs a fresh numba compile, ~1-4 min
 on 2 shared cores), run by CI as its own step, ``python -m pytest -m mutation
@@ -25,6 +26,8 @@ from property_tests.mutants import (
     NAMED,
     OPTION_PLANTS,
     ROOT,
+    SHARED_PLANTS,
+    SHARED_TESTS,
     Mutant,
     Outcome,
     run_mutant,
@@ -32,7 +35,8 @@ from property_tests.mutants import (
 
 
 @pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name)
-                                    for m in (*MUTANTS, *GATE_PLANTS, *OPTION_PLANTS)])
+                                    for m in (*MUTANTS, *GATE_PLANTS, *OPTION_PLANTS,
+                                              *SHARED_PLANTS)])
 def test_every_plant_still_applies(mutant: Mutant, tmp_path: Path) -> None:
     """Each plant's old text occurs exactly once in today's source (else the table is stale)."""
     target = tmp_path / mutant.path
@@ -102,3 +106,31 @@ def test_the_gate_catches_the_plants_it_used_to_miss(name: str) -> None:
     code); the unmutated tree's gate passes (test_the_strict_gate_catches_...)."""
     row = _gate_plant_rows()[name]
     assert row.caught_by_gate, f"{name} slipped through the gate"
+
+
+@pytest.mark.parametrize("mutant", [pytest.param(m, id=m.name) for m in SHARED_PLANTS])
+def test_every_shared_plant_names_a_test_that_exists(mutant: Mutant) -> None:
+    """A shared plant runs its ``extra`` alone (no ``SUITES`` subset), so an empty one would
+    run the whole test suite and a renamed test would fail only in the mutation step: each
+    names a test function of an existing file."""
+    assert mutant.extra, f"{mutant.name} names no test"
+    for node in mutant.extra:
+        file, _, func = node.partition("::")
+        assert func, f"{mutant.name}: {node!r} is a whole file, name its test function"
+        assert f"def {func.partition('[')[0]}(" in (ROOT / file).read_text(), node
+
+
+@pytest.mark.mutation
+@pytest.mark.parametrize("mutant", [pytest.param(None, id="control"),
+                                    *(pytest.param(m, id=m.name) for m in SHARED_PLANTS)])
+def test_shared_plants_are_caught(mutant: Mutant | None) -> None:
+    """Each plant in code both kernels share (kernel parity cannot see it; the fast property
+    subset misses four and catches the others by one pin at run level, the gate misses
+    ``eq19-margin-nan-upper-unchecked``) fails its own unit test, run alone in the planted copy
+    (4-13 s each, measured); the unmutated copy passes all of them (the positive control)."""
+    if mutant is None:
+        row = run_mutant(None, "fast", gate=False, suite=SHARED_TESTS)
+    else:
+        row = run_mutant(mutant, "fast", gate=False, suite=())
+    assert row.caught_by_properties == (mutant is not None), (
+        row.first_failure or f"{row.mutant} slipped through {mutant and mutant.extra}")
