@@ -255,6 +255,12 @@ SHARED_PLANTS = (
       old="G[:, n] = np.where(soft, -1.0, 0.0)", new="G[:, n] = np.where(soft, 1.0, 0.0)",
       what="the backup QP's soft rows G xi + t <= h: tightened, not relaxed (the fast kernel "
            "has its own slack column)", kernels="reference", extra=(BACKUP_QP,)),
+    M(name="backup-level-1-softens-every-pair", path="edsr/safety_qp.py",
+      old='return level == 2 or name.endswith("-H")',
+      new='return level >= 1 or name.endswith("-H")',
+      what="the backup's level 1 softens every pair row, not only H's (docs/REPAIR.md)",
+      extra=("tests/verification/test_backup_claim.py::"
+             "test_backup_levels_soften_the_documented_rows",)),
     M(name="eq19-margin-nan-upper-unchecked", path="edsr/safety_qp.py",
       old="if lo != lo or hi != hi:", new="if lo != lo:",
       what="eq19's margin finite where only the gmax term is undefined (0 * inf)",

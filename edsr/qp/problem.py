@@ -104,13 +104,6 @@ class QpProblem:
                     and np.isfinite(self.G).all() and np.isfinite(self.h).all()
                     and not np.isnan(self.lb).any() and not np.isnan(self.ub).any())
 
-    def violation(self, z: np.ndarray) -> float:
-        """Largest constraint violation of z (0 when feasible)."""
-        parts = [np.zeros(1), self.lb - z, z - self.ub]
-        if self.G.shape[0]:
-            parts.append(self.G @ z - self.h)
-        return float(max(np.max(np.nan_to_num(p, nan=np.inf, neginf=0.0)) for p in parts))
-
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class QpResult:

@@ -1,8 +1,7 @@
 """The QP data class both kernels hand their backends (``edsr.qp.problem.QpProblem``).
 
-``violation`` is the largest excess over the rows G z <= h and the box lb <= z <= ub, each side
-counted (plant: the upper bound's part dropped); ``is_finite`` refuses NaN anywhere and inf
-outside the box.
+``is_finite`` refuses NaN anywhere and inf outside the box. (``QpProblem.violation``, which no
+code called, is gone: solutions are judged by ``edsr.qp.checks``.)
 """
 
 from __future__ import annotations
@@ -17,16 +16,6 @@ def _problem(**kw: np.ndarray) -> QpProblem:
                 lb=np.array([-1.0, -np.inf]), ub=np.array([0.5, np.inf]))
     base.update(kw)
     return QpProblem(**base)
-
-
-def test_violation_counts_the_rows_and_both_sides_of_the_box() -> None:
-    p = _problem()
-    assert p.violation(np.array([0.25, 0.5])) == 0.0
-    assert p.violation(np.array([0.75, -2.0])) == 0.25     # above ub[0]
-    assert p.violation(np.array([-1.5, 0.0])) == 0.5       # below lb[0]
-    assert p.violation(np.array([0.5, 1.5])) == 1.0        # the row: 2 > 1
-    assert p.violation(np.array([0.0, 1e300])) == 1e300    # an unbounded column's row
-    assert p.violation(np.array([np.nan, 0.0])) == np.inf  # NaN is no solution
 
 
 def test_is_finite_refuses_nan_anywhere_and_inf_outside_the_box() -> None:
