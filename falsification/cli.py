@@ -215,8 +215,10 @@ def _campaign_lock(out: Path) -> Iterator[None]:
         yield  # the lock goes with the file's closing, or with the process
 
 
-#: A counterexample's temporary (``edsr.outputs.temporary_beside``: NAME.XXXXXXXX.tmp).
-_CX_TEMPORARY = re.compile(r"cx_.+\.(?:mcap|json)\.[0-9a-f]{8}\.tmp")
+#: A counterexample's temporary (``edsr.outputs.temporary_beside``: NAME.XXXXXXXX.tmp), or
+#: the recorder's inside the sink's (NAME.XXXXXXXX.tmp.YYYYYYYY.tmp, what a SIGKILL while
+#: recording leaves: McapRecorder writes its PATH as PATH.YYYYYYYY.tmp).
+_CX_TEMPORARY = re.compile(r"cx_.+\.(?:mcap|json)(?:\.[0-9a-f]{8}\.tmp){1,2}")
 
 
 def _remove_stale_temporaries(out: Path) -> list[str]:

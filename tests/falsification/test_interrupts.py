@@ -120,3 +120,38 @@ def test_a_recording_stopped_by_a_handler_that_returns_is_no_counterexample(
     finally:
         signal.signal(signal.SIGTERM, previous)
     assert list(tmp_path.iterdir()) == []
+
+
+#: As :data:`_TERM_WHILE_RECORDING`, with a SIGKILL (the OOM killer, ``kill -9``, a batch
+#: system's time limit): nothing runs after it, so the recorder's own temporary inside the
+#: sink's is left too.
+_KILL_WHILE_RECORDING = _TERM_WHILE_RECORDING.replace("signal.SIGTERM", "signal.SIGKILL")
+
+
+@pytest.mark.slow
+def test_sigkill_while_recording_leaves_temporaries_the_next_campaign_removes(
+        tmp_path: Path) -> None:
+    """A SIGKILL while a counterexample is recorded leaves the sink's temporary
+    ``cx_*.mcap.XXXXXXXX.tmp`` and, inside it, the recorder's ``cx_*.mcap.XXXXXXXX.tmp.
+    YYYYYYYY.tmp`` (McapRecorder writes PATH.YYYYYYYY.tmp for its PATH). The next campaign in
+    DIR removes both, as docs/FALSIFICATION.md says: until 2026-12-25 the second name did not
+    match the clean-up's pattern and stayed after every ``--resume``."""
+    env = subprocess_env()
+    out = tmp_path / "c"
+    killed = subprocess.run([sys.executable, "-c", _KILL_WHILE_RECORDING, *CAMPAIGN,
+                             "--out", str(out)],
+                            capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    assert _counterexample_files(out) == []
+    left = _temporaries(out)
+    assert any(name.count(".tmp") == 2 for name in left), left   # the recorder's, nested
+    (out / "notes.txt.0123abcd.tmp").write_text("not the campaign's")
+
+    res = subprocess.run([sys.executable, "-m", "edsr", "falsify", "--out", str(out),
+                          "--resume", "--json"],
+                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert res.returncode == 1, res.stderr
+    [path] = json.loads(res.stdout)["counterexamples"]
+    mcap = Path(path)
+    assert _counterexample_files(out) == sorted([mcap.name, mcap.with_suffix(".json").name])
+    assert _temporaries(out) == ["notes.txt.0123abcd.tmp"]
