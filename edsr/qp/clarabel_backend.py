@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
@@ -66,6 +67,11 @@ class ClarabelBackend:
     Equilibration is off: Clarabel would keep the scaling of the problem a solver was built
     with, making a result depend on the solver's history; without it a solve depends on its
     problem only, so runs stay reproducible whatever ran before them in the process.
+    The solvers are kept per thread: one instance serves every simulation of a process
+    (:func:`edsr.qp.problem.get_backend`), and a dask worker of several threads runs
+    simulations side by side; with one solver for all, clarabel refused the second thread's
+    update (``RuntimeError: Already borrowed``), or a thread solved the data another had just
+    written (until 2026-12-25, ``tests/qp/test_threads.py``).
     Statuses are mapped by :data:`STATUS_MAP`.
     """
 
@@ -79,7 +85,14 @@ class ClarabelBackend:
         self._settings.presolve_enable = False
         self._settings.input_sparse_dropzeros = False
         self._settings.equilibrate_enable = False
-        self._solvers: dict[tuple[Any, ...], Any] = {}
+        self._local = threading.local()   # .solvers: this thread's, by problem structure
+
+    def thread_solvers(self) -> dict[tuple[Any, ...], Any]:
+        """This thread's solvers, by problem structure (n, rows, finite bounds)."""
+        solvers: dict[tuple[Any, ...], Any] | None = getattr(self._local, "solvers", None)
+        if solvers is None:
+            solvers = self._local.solvers = {}
+        return solvers
 
     def solve(self, problem: QpProblem) -> QpResult:
         if not problem.is_finite():
@@ -89,7 +102,8 @@ class ClarabelBackend:
         key = (n, A.shape[0], np.isfinite(problem.lb).tobytes(),
                np.isfinite(problem.ub).tobytes())
         t0 = time.perf_counter()
-        solver = self._solvers.get(key)
+        solvers = self.thread_solvers()
+        solver = solvers.get(key)
         # dense patterns in CSC order: P's upper triangle column by column, A column-major
         p_data = problem.P.T[np.tril_indices(n)] if n else np.zeros(0)
         a_data = A.T.ravel()
@@ -104,7 +118,7 @@ class ClarabelBackend:
             cl = self._clarabel
             solver = cl.DefaultSolver(P, problem.q, Ac, b, [cl.NonnegativeConeT(m)],
                                       self._settings)
-            self._solvers[key] = solver
+            solvers[key] = solver
         else:
             solver.update(P=p_data, q=problem.q, A=a_data, b=b)
         sol = solver.solve()

@@ -117,7 +117,7 @@ def test_clarabel_statuses(native: str) -> None:
     z = np.array([1.25, 1.5])
     sol = SimpleNamespace(status=getattr(clarabel.SolverStatus, native), x=z, obj_val=-1.0,
                           iterations=3)
-    be._solvers[(2, 5, np.isfinite(TRI.lb).tobytes(), np.isfinite(TRI.ub).tobytes())] = \
+    be.thread_solvers()[(2, 5, np.isfinite(TRI.lb).tobytes(), np.isfinite(TRI.ub).tobytes())] = \
         SimpleNamespace(update=lambda **k: None, solve=lambda: sol)
     _check(CLARABEL[native], be.solve(TRI), z)
 

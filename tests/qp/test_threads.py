@@ -1,0 +1,80 @@
+"""A backend instance is shared by every simulation of a process (``get_backend`` caches one per
+name), and a dask worker with more than one thread, or ``simulate_many(executor=
+ThreadPoolExecutor(...))``, runs simulations in threads of one process: every solve must give
+the answer it gives alone, bit for bit, whatever another thread solves meanwhile.
+
+Until 2026-12-25 the clarabel backend kept one ``clarabel.DefaultSolver`` per problem shape and
+fed it each problem with ``update`` then ``solve``: two threads used the same solver, and
+clarabel refused the second (``RuntimeError: Already borrowed``, from its Rust borrow check), or
+one thread solved the data another had just written. A falsification campaign on a dask
+cluster of 2-thread workers with ``--set qp.backend=clarabel`` recorded 33 of 34 simulations
+failed where the serial campaign had none (helper 92).
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from benchmarks.qp_log import load_fixture
+from edsr.errors import UnknownName
+from edsr.qp.problem import BACKENDS, QpProblem, QpResult, get_backend, load_object
+
+#: Problems from the committed fixture (the paper scenario's logged QPs, one shape).
+PROBLEMS = load_fixture()[::8]
+ROUNDS = 6
+
+
+def _installed() -> list[str]:
+    names = []
+    for name in BACKENDS:
+        if name == "cvxpy":   # builds a new problem per solve, and is ~100x slower
+            continue
+        try:
+            get_backend(name)
+        except UnknownName:
+            continue
+        names.append(name)
+    return names
+
+
+def _fresh(name: str) -> object:
+    """A new instance of the backend ``name``: what a process's first solve uses."""
+    return load_object(BACKENDS[name])()
+
+
+def _same(a: QpResult, b: QpResult) -> bool:
+    return a.status == b.status and np.array_equal(a.z, b.z, equal_nan=True)
+
+
+@pytest.mark.parametrize("name", _installed())
+def test_concurrent_solves_on_a_shared_backend_give_each_problem_its_own_answer(
+        name: str) -> None:
+    alone = [_fresh(name).solve(p) for p in PROBLEMS]   # type: ignore[attr-defined]
+    shared = _fresh(name)
+    errors: list[BaseException] = []
+    wrong: list[tuple[int, int]] = []
+    start = threading.Barrier(2)
+
+    def solve_all(order: list[int], who: int) -> None:
+        try:
+            start.wait()
+            for _ in range(ROUNDS):
+                for i in order:
+                    problem: QpProblem = PROBLEMS[i]
+                    if not _same(shared.solve(problem), alone[i]):   # type: ignore[attr-defined]
+                        wrong.append((who, i))
+        except BaseException as exc:   # an exception in a thread would be lost
+            errors.append(exc)
+
+    n = len(PROBLEMS)
+    threads = [threading.Thread(target=solve_all, args=(list(range(n)), 0)),
+               threading.Thread(target=solve_all, args=(list(reversed(range(n))), 1))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, f"{name}: {errors[0]!r}"
+    assert not wrong, f"{name}: {len(wrong)} solves gave another answer than alone, {wrong[:5]}"
