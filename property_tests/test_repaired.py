@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import assume, example, given, note
+from hypothesis import Phase, assume, event, example, given, note, settings
+from hypothesis import strategies as st
 
 from edsr.properties import (
     PropertyResult,
@@ -35,7 +36,19 @@ from edsr.properties import (
 )
 from edsr.simulator import simulate
 from edsr.trajectory import Trajectory
-from property_tests.strategies import Case, cases
+from property_tests.strategies import (
+    PAPER_STATES,
+    STATE_BOX,
+    Case,
+    _grid,
+    _list,
+    attacks,
+    cases,
+    drivable_hdv,
+    initial_states,
+    perturbations,
+    seeds,
+)
 
 CONTROLLER = "edsr_repaired"
 #: Each CAV's own barriers (eq2 speed, eq3 lane): the rows the backup's level 2 keeps.
@@ -238,7 +251,51 @@ def hdv_keeps_its_lane(traj: Trajectory) -> bool:
     return bool(np.all((y_h >= lane / 2) & (y_h <= 1.5 * lane)))
 
 
-@given(case=cases())
+def _state_in(name: str, dx: tuple[float, float], dv: tuple[float, float]
+              ) -> st.SearchStrategy[str]:
+    """``vehicles.<name>`` with x and v offsets (from the paper's state) drawn in ``dx``,
+    ``dv`` (inside :data:`STATE_BOX`), y and heading as :func:`initial_states` draws them."""
+    x0 = PAPER_STATES[name]
+    half = STATE_BOX
+    if not all(-h <= lo <= hi <= h for (lo, hi), h in ((dx, half[0]), (dv, half[3]))):
+        raise ValueError(f"dx={dx!r}, dv={dv!r} must lie inside STATE_BOX={half!r}")
+    return st.tuples(_grid(x0[0] + dx[0], x0[0] + dx[1], 0.01),
+                     _grid(x0[1] - half[1], x0[1] + half[1]),
+                     _grid(x0[2] - half[2], x0[2] + half[2], 0.0001),
+                     _grid(x0[3] + dv[0], x0[3] + dv[1], 0.01)).map(
+        lambda v: f"vehicles.{name}={_list(v)}")
+
+
+def closing_hdv_cases() -> st.SearchStrategy[Case]:
+    """An HDV that keeps its lane and closes on A from behind, F12's and F18's kind: a
+    lane-keeping (drivable) HDV that only speeds up (u_H in [0, u_max]), starting at the near,
+    fast corner of :data:`STATE_BOX` (x_H 12-15 m at 29.5-30 m/s) behind A at its near, slow
+    corner (x_A 45-47 m at 27-27.5 m/s); B, U, the attack (Assumption 1), the perturbations
+    and the seed as :func:`cases` draws them. Every value is inside the suite's bounds, so
+    every initial state is safe (:func:`initial_states`). eq20 turns infeasible with the HDV
+    in its lane on many of them, where :func:`cases` reaches that on none of its 100 ci
+    examples (its HDVs that make eq20 infeasible leave their lane, F11)."""
+    others = initial_states().map(
+        lambda states: tuple(s for s in states if not s.startswith(("vehicles.A=",
+                                                                      "vehicles.H="))))
+    initial = st.tuples(others, _state_in("A", (-5.0, -3.0), (-2.0, -1.5)),
+                        _state_in("H", (2.0, 5.0), (1.5, 2.0))).map(
+        lambda v: (*v[0], v[1], v[2]))
+    return st.builds(Case, attack=attacks(), hdv=drivable_hdv(u_range=(0.0, 1.7)),
+                     initial=initial, perturbation=perturbations(), seed=seeds())
+
+
+#: The cases of :func:`test_repaired_hard_barriers_hold_while_the_hdv_keeps_its_lane`: an
+#: in-lane HDV closing on A (:func:`closing_hdv_cases`), where the backup runs, or any case of
+#: :func:`cases`. With :func:`cases` alone no generated ci example reached the backup with the
+#: HDV in its lane (measured 2026-12-25, the whole suite collected as CI does: 0 of the 100
+#: that passed the assume, 146 rejected), so only the explicit F12_CASE and F18_CASE checked
+#: what the test is about; with both, 25 of the 100 (44 rejected; 30 of 100 when only this
+#: module is collected: Hypothesis mixes constants of the imported modules into its draws).
+HARD_BARRIER_CASES: st.SearchStrategy[Case] = st.one_of(closing_hdv_cases(), cases())
+
+
+@given(case=HARD_BARRIER_CASES)
 @example(case=F12_CASE)
 @example(case=F18_CASE)
 def test_repaired_hard_barriers_hold_while_the_hdv_keeps_its_lane(case: Case) -> None:
@@ -249,8 +306,37 @@ def test_repaired_hard_barriers_hold_while_the_hdv_keeps_its_lane(case: Case) ->
     not (A-H < 0 at 4.708 s). Until 2026-12-25 this test claimed every barrier, A-H and B-H
     included; a random (not ``ci``) Hypothesis run found F18_CASE."""
     assume(_results(case)[1])
-    result = forward_invariance(
-        simulate(case.scenario(CONTROLLER), CONTROLLER, seed=case.seed), names=HARD_BARRIERS)
+    traj = simulate(case.scenario(CONTROLLER), CONTROLLER, seed=case.seed)
+    event("eq20 infeasible: the backup ran" if any(traj.qp_backup) else "eq20 feasible")
+    result = forward_invariance(traj, names=HARD_BARRIERS)
     note(f"{CONTROLLER}: {result}")
+    assert not result.vacuous, result.detail   # every drawn initial state is safe
     assert result.held, (f"a hard barrier failed for {CONTROLLER}: {result.detail}\n"
                          f"reproduce: {case.command(CONTROLLER)}")
+
+
+#: Draws of :data:`HARD_BARRIER_CASES` the guard below simulates, and how many of them must
+#: reach the backup with the HDV in its lane.
+GUARD_DRAWS, GUARD_MIN_REACHED = 40, 3
+
+
+def test_the_hard_barrier_cases_reach_the_backup_with_the_hdv_in_its_lane() -> None:
+    """The hard-barrier test is about the backup: on a run whose eq20 stays feasible the CBF
+    rows keep every barrier, which ``safe_until_infeasible`` already checks. Its cases must
+    reach runs where eq20 turns infeasible (the backup re-solves it) and the HDV keeps its
+    lane (the test assumes the rest away): at least GUARD_MIN_REACHED of GUARD_DRAWS draws
+    (9 of 40 measured, 2026-12-25; 0 of 40 with :func:`cases` alone)."""
+    reached: list[bool] = []
+
+    @settings(max_examples=GUARD_DRAWS, database=None, derandomize=True, deadline=None,
+              phases=(Phase.generate,))
+    @given(case=HARD_BARRIER_CASES)
+    def draw(case: Case) -> None:
+        traj = simulate(case.scenario(CONTROLLER), CONTROLLER, seed=case.seed)
+        reached.append(hdv_keeps_its_lane(traj) and any(traj.qp_backup))
+
+    draw()
+    assert len(reached) >= GUARD_DRAWS // 2
+    assert sum(reached) >= GUARD_MIN_REACHED, (
+        f"{sum(reached)} of {len(reached)} draws of HARD_BARRIER_CASES made eq20 infeasible "
+        f"with the HDV in its lane")
