@@ -7,11 +7,20 @@ explicit ``@example``; an unexpected failure is reported unshrunk with its ``eds
 command), no database. ``deep``: thousands of examples with shrinking, for campaigns.
 
 Budget (ci; one closed-loop run costs ~10-70 ms on the fast kernel, ~0.3-2 s for the
-broken subclass controllers, which run on the reference kernel): the main suite shares runs
-between properties (see ``property_tests/runs.py``), so it costs about
-2 controllers x (CI_EXAMPLES + explicit examples) runs of 5 s horizon; each quality test at most
-``QUALITY_EXAMPLES`` runs of 4 s. ``HYPOTHESIS_PROFILE=ci pytest property_tests`` stays well
-under 10 minutes on 2 cores.
+broken subclass controllers, which run on the reference kernel): every item of the main
+suite draws its own CI_EXAMPLES cases (Hypothesis seeds each parametrization by its node id;
+only the explicit examples' runs are shared, ``property_tests/runs.py``), so
+``test_properties.py`` costs about 7 items x CI_EXAMPLES runs of 5 s horizon (~90 s on one
+core, 2026-12-25); each quality test at most ``QUALITY_EXAMPLES`` runs of 3 s.
+``HYPOTHESIS_PROFILE=ci pytest property_tests`` stays well under 10 minutes on 2 cores.
+
+Derandomized is not fixed forever: besides the test's source and node id, Hypothesis (6.155.2
+here; ``hypothesis>=6.100`` is not pinned) mixes constants of every imported local module that
+is not a test file (``edsr``, ``property_tests/strategies.py`` ...) into its draws, so the ci
+cases change with a literal edited in those modules and with which modules the process has
+imported (a ``-k`` run of one module draws other cases than the full suite, measured
+2026-12-25). The findings' explicit examples do not depend on it; numbers of "the 100 ci
+cases" in the docs are of one such state.
 """
 
 from __future__ import annotations
@@ -21,7 +30,7 @@ import os
 from hypothesis import HealthCheck, Phase, settings
 from hypothesis.database import DirectoryBasedExampleDatabase
 
-#: Examples per property test under ci (shared across properties: see runs.py).
+#: Examples per property test item under ci (each item draws its own: see runs.py).
 CI_EXAMPLES = 100
 #: Budget of each quality test's search for a falsifying example under ci.
 QUALITY_EXAMPLES = 15

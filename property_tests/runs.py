@@ -1,8 +1,12 @@
 """One cached run per (case, controller): every check of a run is computed from one simulation.
 
-Under the ``ci`` profile (derandomized) Hypothesis draws the same cases for every
-parametrization of one test function, so the properties of ``test_properties.py`` share their
-simulations through this cache instead of paying for one run per property. :data:`CHECKS` is
+The cache serves a case that several items draw: the explicit examples, which every
+parametrization of ``test_properties.py`` runs, and the rare generated case two items share.
+Generated cases are not shared: Hypothesis' pytest plugin gives each parametrization its own
+digest (the item's node id), so even under the derandomized ``ci`` profile every item draws
+its own cases (measured 2026-12-25: two items of ``test_property`` for edsr, 214 lookups,
+203 misses; until then this docstring said every parametrization drew the same cases).
+:data:`CHECKS` is
 :data:`edsr.properties.PROPERTIES` plus the variants that hold for the paper's controllers
 where the whole property does not (docs/FINDINGS.md).
 """

@@ -8,9 +8,10 @@ is feasible", "the trigger promise from one sample after t0"). A property that f
 finding (docs/FINDINGS.md), pinned by its numbers in ``test_pins.py``
 (:data:`property_tests.pins.PINS`: which property, barrier, when, by how much), not by a
 strict xfail, which would still hold if the controller failed differently;
-:func:`test_every_property_is_held_or_pinned` keeps the two lists complete. All items share
-one simulation per (case, controller) (:mod:`property_tests.runs`): under the derandomized ci
-profile every parametrization draws the same cases.
+:func:`test_every_property_is_held_or_pinned` keeps the two lists complete. Each item draws
+its own generated cases (Hypothesis' pytest plugin seeds every parametrization by its node id,
+also under the derandomized ci profile), so the items check different cases; they share the
+runs of the explicit examples (:mod:`property_tests.runs`).
 
 Generated cases draw ``qp.on_infeasible`` from every fallback (terminate, hold, brake;
 :func:`property_tests.strategies.fallbacks`) and keep running to 5 s otherwise.
