@@ -68,8 +68,11 @@ def vertex_row(c: float, gmin: Quad, gmax: Quad,
 #: ``lg_sign = 'previous'``: a previous input within this of 0 (m/s^2, rad) counts as 0. The
 #: QP returns an inactive input as 0 up to its rounding, whose sign differs between the
 #: kernels (-1.7e-18 rad on one, 0.0 on the other): read as a sign, it picked the other vertex
-#: and the two kernels' runs parted by 1e-4 rad one sample later.
-PREVIOUS_ZERO = 1e-9
+#: and the two kernels' runs parted by 1e-4 rad one sample later. 1e-5, not 1e-9 (until
+#: 2026-12-25): the backup's level-2 QP fixes phi to ~1e-6 only, and -6.8e-7 rad on one kernel
+#: against +2.5e-6 on the other parted u^s by 0.043 (property_tests/test_options.py,
+#: PREVIOUS_SOFT_PAIRS_SIGN).
+PREVIOUS_ZERO = 1e-5
 
 
 @njit(inline=True)

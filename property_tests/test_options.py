@@ -470,9 +470,33 @@ PREVIOUS_SOFT_PAIRS = Case(
     fallback=("qp.on_infeasible=backup",))
 
 
+#: A neighbour of :data:`PREVIOUS_SOFT_PAIRS` that ``_parity_cases()`` can draw (helper 94,
+#: 2026-12-25: B's attack omega 1.6 and phase 0.16, eq19 robust over R(t_k)'s corners): backup
+#: level 2 fixes phi_A to ~1e-6 only, the fast kernel's +2.5e-6 rad and the reference's
+#: -6.8e-7 were read by lg_sign = previous as opposite signs (PREVIOUS_ZERO was 1e-9), the
+#: kernels took different vertex rows, and u^s parted by 0.043. PREVIOUS_ZERO is 1e-5 since.
+PREVIOUS_SOFT_PAIRS_SIGN = dataclasses.replace(
+    PREVIOUS_SOFT_PAIRS,
+    attack=("attack.kind=sinusoid", "attack.eta=[1.444, 0.693]", "attack.kappa=[0.422, -0.067]",
+            "attack.omega=[10.3, 1.6]", "attack.phase=[0.168, 0.16]",
+            "attack.onset_s=[0.5, 0.0]"),
+    base=(*PREVIOUS_SOFT_PAIRS.base, "cbf.robust=true", "cbf.robust_min=corners"))
+
+
+def test_previous_reads_the_soft_qps_precision_as_zero() -> None:
+    """On :data:`PREVIOUS_SOFT_PAIRS_SIGN` the kernels agree within LOOSE."""
+    sc = PREVIOUS_SOFT_PAIRS_SIGN.scenario("baseline")
+    fast = simulate(sc, "baseline", seed=PREVIOUS_SOFT_PAIRS_SIGN.seed)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "baseline",
+                   seed=PREVIOUS_SOFT_PAIRS_SIGN.seed)
+    assert set(fast.qp_backup) == {"soft_pairs"}
+    assert kernel_differences(fast, ref) == []
+
+
 def test_previous_with_soft_pairs_is_where_parity_is_loose() -> None:
     """Pins :data:`LOOSE`'s case by its numbers: same discrete run, same state at 0.4 s (to
-    1e-13), backup level 2's phi_A 8.2e-7 rad apart there, u^s 6.2e-5 apart by 0.6 s; with
+    1e-13), backup level 2's phi_A 8.2e-7 rad apart there, u^s 7.9e-6 apart by 0.6 s (6.2e-5
+    while PREVIOUS_ZERO was 1e-9: a later sign read differently); with
     ``cbf.lg_sign = exact`` the same case agrees within RTOL."""
     sc = PREVIOUS_SOFT_PAIRS.scenario("baseline")
     fast = simulate(sc, "baseline", seed=PREVIOUS_SOFT_PAIRS.seed)
@@ -484,7 +508,7 @@ def test_previous_with_soft_pairs_is_where_parity_is_loose() -> None:
     assert np.abs(fast.x[n] - ref.x[n]).max() < 1e-13
     dphi = np.abs(fast.phi - ref.phi).max(axis=1)
     assert dphi[:8].max() < 1e-9 and 5e-7 < dphi[8] < 1e-6
-    assert 1e-5 < np.abs(fast.u_s - ref.u_s).max() < 1e-3
+    assert 1e-6 < np.abs(fast.u_s - ref.u_s).max() < 1e-3
     exact = sc.with_overrides(["cbf.lg_sign=exact"])
     fe = simulate(exact, "baseline", seed=PREVIOUS_SOFT_PAIRS.seed)
     re_ = simulate(exact.with_overrides(["sim.kernel=reference"]), "baseline",

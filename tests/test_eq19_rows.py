@@ -56,7 +56,10 @@ def test_previous_picks_reads_a_rounding_level_input_as_zero() -> None:
     -1.7e-18 rad where the reference's was 0.0 took the other vertex, and the kernels' runs
     parted by 1e-4 rad the next sample (property_tests/test_options.py, helper 83)."""
     assert previous_picks((-1.7e-18, -1e-12, 0.0, -0.0)) == previous_picks((0.0,) * 4) == 0
-    assert previous_picks((-1e-6, 1e-6, -1.0, 0.0)) == 0b0101
+    # the backup's level-2 QP fixes phi to ~1e-6 only: -6.8e-7 against the other kernel's
+    # +2.5e-6 took the other vertex (PREVIOUS_SOFT_PAIRS_SIGN), so below 1e-5 is 0 too
+    assert previous_picks((-6.8e-7, -9.9e-6, 2.5e-6, 0.0)) == 0
+    assert previous_picks((-1.1e-5, 1e-6, -1.0, 0.0)) == 0b0101
 
 
 def test_eq19_margin_is_nan_where_only_the_upper_bound_is_undefined() -> None:
