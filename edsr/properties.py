@@ -575,7 +575,9 @@ def trigger_fires(traj: Trajectory) -> PropertyResult:
     -------
     PropertyResult
         ``margin`` = min over the samples without an event and the conditions of
-        1 - |quantity| / bound (dimensionless; < 0: eq21 should have fired there); vacuous
+        1 - |quantity| / bound (dimensionless; <= 0: eq21 should have fired there, and a
+        violation exactly at a bound, 0, is reported as -5e-324, so that the margin of a
+        violated verdict is < 0 as :class:`edsr.verdict.Verdict` says); vacuous
         when every sample had an event (in the paper's setting the state conditions fire at
         every sample).
     """
@@ -618,11 +620,20 @@ def trigger_fires(traj: Trajectory) -> PropertyResult:
                                      f"{traj.steps}); {_run_note(traj)}")
     text = (f"worst {where}: margin {worst:.3g} over {checked} samples without an event "
             f"({events} events); {_run_note(traj)}")
-    return PropertyResult(name="trigger_fires", held=first is None, margin=worst,
+    # eq21 fires at |q| >= bound, where 1 - |q| / bound is 0: a violation with margin 0
+    # (held=False, margin 0.0 until 2026-12-25) reads as a pass to whoever reads the sign
+    margin = worst if first is None or worst < 0 else -math.ulp(0.0)
+    return PropertyResult(name="trigger_fires", held=first is None, margin=margin,
                           first_violation_t=first, detail=text)
 
 
 # --------------------------------------------------------------------------- compensator (eq24, 25)
+
+
+#: Relative slack of :func:`compensator_sanity` on |gamma_hat| <= exp(rho_hat): 4 units in
+#: the last place (the controller's exp and numpy's differ by at most 1, measured on 2e6
+#: arguments in [-700, 709], 2026-12-25).
+GAIN_ROUNDING = 4 * float(np.finfo(float).eps)
 
 
 def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult:
@@ -640,7 +651,12 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
     traj
         The run.
     tol
-        Absolute slack on both inequalities.
+        Absolute slack on both inequalities. |gamma_hat| may also exceed exp(rho_hat) by
+        :data:`GAIN_ROUNDING` of exp(rho_hat): once eq24's factor is exactly 1 (exp(-c t^2)
+        underflowed) |gamma_hat| is the controller's exp(rho_hat), and that exp and numpy's,
+        which computes the cap here, differ in the last bit (at ~5 % of arguments on an
+        AVX-512 CPU); an absolute 1e-9 alone called a correct run with rho_hat >= 16 (a last
+        bit > 1e-9) insane.
 
     Returns
     -------
@@ -674,7 +690,7 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
     m_ratio = float(ratio.min())
     margin = min(m_rate, m_ratio)
     dec = np.flatnonzero((np.diff(traj.rho_hat, axis=0) < -tol).any(axis=1))
-    exc = np.flatnonzero((over > tol).any(axis=1))
+    exc = np.flatnonzero((over > tol + GAIN_ROUNDING * cap).any(axis=1))
     if not dec.size and not exc.size:
         return PropertyResult(name="compensator_sanity", held=True, margin=max(margin, 0.0),
                               first_violation_t=None,
