@@ -9,7 +9,8 @@ Verdicts (:class:`~verification.status.Status`):
 - ``verified``: the identity holds exactly over the rationals and every multiplier is exactly
   non-negative (LP) or every Gram matrix is exactly PSD by LDL^T (SOS);
 - ``numerically_certified``: the exact check failed, but the solver's float numbers satisfy the
-  identity within ``residual_tol`` and PSD within ``eig_tol``;
+  identity within ``residual_tol`` and PSD within ``eig_tol``, both times
+  :func:`target_scale` (min(1, the target's largest coefficient));
 - ``refuted``: a point in the original variables satisfies every original hypothesis and
   violates the original target, each by more than the decimal tolerance, at 60 digits;
 - ``inconclusive``: anything else.
@@ -40,10 +41,25 @@ from .precision import DIGITS, decimal_backend, decimal_context, decimal_toleran
 from .spec import Claim
 from .status import Status
 
-#: Largest coefficient of the float identity residual accepted as ``numerically_certified``.
+#: Largest coefficient of the float identity residual accepted as ``numerically_certified``,
+#: times :func:`target_scale`.
 RESIDUAL_TOL = 1e-6
-#: Most negative float eigenvalue / multiplier accepted as ``numerically_certified``.
+#: Most negative float eigenvalue / multiplier accepted as ``numerically_certified``, times
+#: :func:`target_scale`.
 EIG_TOL = 1e-8
+
+
+def target_scale(target: Poly) -> float:
+    """min(1, largest |coefficient| of the target): the factor of both numerical tolerances.
+
+    Scaling a claim's target (and its certificate) by s scales the residual and the
+    multipliers by s, so an absolute tolerance certified any claim whose coefficients are all
+    below it, whatever the certificate (r >= 0 => -1e-7 r >= 0, false at every r > 0, was
+    ``numerically_certified`` with every multiplier 0 until 2026-12-25). Capped at 1, so a
+    claim with large coefficients is held to the absolute tolerances as before.
+    """
+    big = max((abs(c) for _, c in target.terms), default=Fraction(0))
+    return float(min(Fraction(1), big)) if big else 1.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -125,10 +141,11 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
         _add_float(acc, pr, float(lam_f))
     resid = _float_residual(claim.target, acc)
     min_lam = float(np.min(cert.float_multipliers)) if cert.float_multipliers else 0.0
+    scale = target_scale(claim.target)
     if exact_ok:
         status, msg = Status.VERIFIED, (f"exact Handelman identity with "
                                         f"{sum(1 for x in cert.multipliers if x)} products")
-    elif math.isfinite(resid) and resid <= residual_tol and min_lam >= -eig_tol:
+    elif math.isfinite(resid) and resid <= residual_tol * scale and min_lam >= -eig_tol * scale:
         status, msg = Status.NUMERICALLY_CERTIFIED, "exact identity failed; float one holds"
     else:
         status, msg = Status.INCONCLUSIVE, (f"certificate does not check: float residual "
@@ -207,9 +224,10 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
                     key = mono_mul(m, mm)
                     acc[key] = acc.get(key, 0.0) + float(fg[a, b]) * float(c)
     resid = _float_residual(claim.target, acc)
+    scale = target_scale(claim.target)
     if exact_ok:
         status, msg = Status.VERIFIED, "exact Putinar identity, Gram matrices PSD by exact LDL^T"
-    elif math.isfinite(resid) and resid <= residual_tol and min_eig >= -eig_tol:
+    elif math.isfinite(resid) and resid <= residual_tol * scale and min_eig >= -eig_tol * scale:
         status, msg = Status.NUMERICALLY_CERTIFIED, (f"exact check failed; float residual "
                                                      f"{resid:.2g}, min eigenvalue {min_eig:.2g}")
     else:
