@@ -714,11 +714,19 @@ def compensator_sanity(traj: Trajectory, *, tol: float = 1e-9) -> PropertyResult
 # --------------------------------------------------------------------------- QP (eq19, eq20)
 
 
-def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6) -> PropertyResult:
+#: Absolute slack on eq2's input box (m/s^2 for u^s, rad for phi): solver round-off (the
+#: backends put an active bound within ~1e-12 of it). One value for :func:`qp_solutions_valid`
+#: and the audit's eq2 checks (``verification.audit.INPUT_TOL``); until 2026-12-25 this
+#: property allowed 1e-6 and the audit 1e-7 on the same u^s.
+INPUT_BOX_TOL = 1e-7
+
+
+def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6,
+                       box_tol: float = INPUT_BOX_TOL) -> PropertyResult:
     """Every solve reported ``optimal`` or ``optimal_inaccurate`` (the solutions the controller
     applies) satisfies its own constraints: each robust CBF row
     (eq19, ``traj.min_margin``, the smallest left side at the applied input) is >= -tol, and
-    the input lies in eq2's box [u_min, u_max] x [phi_min, phi_max] up to tol.
+    the input lies in eq2's box [u_min, u_max] x [phi_min, phi_max] up to ``box_tol``.
 
     A failure here is a solver or assembly bug (or a status map that calls a bad answer
     optimal), not a control-theoretic finding.
@@ -728,7 +736,9 @@ def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6) -> PropertyResult
     traj
         The run.
     tol
-        Absolute slack on the row values and the box.
+        Absolute slack on the row values.
+    box_tol
+        Absolute slack on the box (:data:`INPUT_BOX_TOL`, as the audit's eq2 checks).
 
     Returns
     -------
@@ -752,11 +762,13 @@ def qp_solutions_valid(traj: Trajectory, *, tol: float = 1e-6) -> PropertyResult
     margin = float(per.min())
     times = traj.sample_t[idx]
     n_opt = int(np.count_nonzero(idx))
-    if margin >= -tol:
+    # NaN (a NaN input) is a violation of the box, never a pass
+    bad_at = ~(rows >= -tol) | ~(box >= -box_tol)
+    if not bad_at.any():
         return PropertyResult(name="qp_solutions_valid", held=True, margin=max(margin, 0.0),
                               first_violation_t=None,
                               detail=f"{n_opt} optimal solves, min row/box value {margin:.3g}")
-    bad = int(np.flatnonzero(per < -tol)[0])
+    bad = int(np.flatnonzero(bad_at)[0])
     which = "a CBF row" if rows[bad] < -tol else "the input box"
     return PropertyResult(name="qp_solutions_valid", held=False, margin=margin,
                           first_violation_t=float(times[bad]),

@@ -107,3 +107,25 @@ def test_every_property_violated_at_its_boundary_has_a_negative_margin() -> None
     beyond.append(P.compensator_sanity(dataclasses.replace(tr, rho_hat=rho)))
     for res in beyond:
         assert not res.held and res.margin < 0, res
+
+
+# -- eq2's input box: one tolerance for qp_solutions_valid and the audit -----------------------
+
+def test_qp_solutions_valid_and_the_audit_judge_eq2_s_box_alike() -> None:
+    """Defect: qp_solutions_valid allowed u^s past eq2's box by 1e-6 while the audit's
+    eq2_qp_input (the theorem's hypothesis on the same u^s) allowed 1e-7: u_max + 5e-7 at an
+    optimal solve held qp_solutions_valid and violated eq2_qp_input, so an audit said
+    assumption_violated on a run whose solutions the property suite called valid."""
+    from verification.audit import eq2_qp_input
+
+    tr = _run()
+    k = next(k for k, s in enumerate(tr.qp_status) if s == "optimal")
+    cav = tr.scenario.cav
+    for field, bound in (("u_s", cav.u_max), ("phi", cav.phi_min)):
+        sign = 1.0 if bound == cav.u_max else -1.0
+        for over, held in ((0.9e-7, True), (1.1e-7, False), (5e-7, False)):
+            arr = np.array(getattr(tr, field), dtype=float)
+            arr[k, 0] = bound + sign * over
+            t2 = dataclasses.replace(tr, **{field: arr})
+            assert P.qp_solutions_valid(t2).held is held, (field, over)
+            assert eq2_qp_input(t2).held is held, (field, over)

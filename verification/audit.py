@@ -49,6 +49,7 @@ import numpy as np
 from edsr.attacks import EXP_MAX, AttackSignal
 from edsr.controllers.repaired import RK4_STEP_BOUND
 from edsr.properties import (
+    INPUT_BOX_TOL,
     PropertyResult,
     compensator_error,
     compensator_sanity,
@@ -96,8 +97,10 @@ CAVS = ("A", "B")
 SPEED_SLACK_COLUMN = {"A": 1, "B": 0}
 #: Relative slack on the attack envelope and on recorded-vs-specified gamma (float rounding).
 _RTOL = 1e-9
-#: Absolute slack on eq2's input box (the QP solver's feasibility tolerance is ~1e-8).
-INPUT_TOL = 1e-7
+#: Absolute slack on eq2's input box (the QP solver's feasibility tolerance is ~1e-8): the
+#: property suite's, :data:`edsr.properties.INPUT_BOX_TOL`, so that qp_solutions_valid and
+#: eq2_qp_input judge the same u^s alike (until 2026-12-25 that property allowed 1e-6).
+INPUT_TOL = INPUT_BOX_TOL
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
