@@ -23,8 +23,9 @@ Measured, in one process, side by side:
   or 2 worker processes;
 * ``agreement``: per controller, whether both paths give the same outcome on seeds 0-9 —
   same termination, steps (completion step), QP solve and infeasibility counts, and min
-  barrier within 1e-3 * max(1, |min barrier|) — on the benchmark runs; ``agreement_default``
-  the same on the unmodified paper scenario (the ``edsr simulate`` default);
+  barrier within 1e-3 * max(1, |min barrier|) and of the same sign — on the benchmark runs;
+  ``agreement_default`` the same on the unmodified paper scenario (the ``edsr simulate``
+  default);
   ``agreement_default_exact`` the same again against the reference kernel with quadprog
   (:data:`EXACT_REFERENCE_OVERRIDES`), min barrier within :data:`EXACT_TOL`: the kernels
   without cvxpy's tolerance, which on ``edsr_repaired``'s backup QPs (objective ~1e6) moves
@@ -81,12 +82,13 @@ def _outcome(traj: Any) -> dict[str, Any]:
 
 def same_outcome(a: dict[str, Any], b: dict[str, Any], tol: float = MIN_BARRIER_TOL) -> bool:
     """Outcome agreement as the issue states it (min barrier within ``tol``, default 1e-3,
-    relative if large)."""
+    relative if large, and on the same side of 0: a run safe on one path and unsafe on the
+    other, +4e-4 against -4e-4, agreed until 2026-12-25)."""
     keys = ("termination", "steps", "qp_solves", "qp_infeasible", "qp_failures")
     if any(a[k] != b[k] for k in keys):
         return False
     ma, mb = a["min_barrier"], b["min_barrier"]
-    return bool(abs(ma - mb) <= tol * max(1.0, abs(mb)))
+    return bool((ma >= 0) == (mb >= 0) and abs(ma - mb) <= tol * max(1.0, abs(mb)))
 
 
 def qp_timings(log: Callable[[str], None], quick: bool) -> dict[str, float]:

@@ -30,6 +30,11 @@ def test_same_outcome_rule() -> None:
     # (0.8648 vs 0.8632) would fail it, and the last bits of an exact solver pass
     assert not same_outcome(dict(a, min_barrier=0.8648), dict(a, min_barrier=0.8632), 1e-9)
     assert same_outcome(dict(a, min_barrier=0.8648), dict(a, min_barrier=0.8648 + 1e-13), 1e-9)
+    # safe on one path and unsafe on the other is no agreement, however close (a tolerance
+    # audit, 2026-12-25: +4e-4 and -4e-4 agreed within 1e-3); 0 is safe on both sides
+    assert not same_outcome(dict(a, min_barrier=4e-4), dict(a, min_barrier=-4e-4))
+    assert not same_outcome(dict(a, min_barrier=-1e-15), dict(a, min_barrier=0.0), 1e-9)
+    assert same_outcome(dict(a, min_barrier=0.0), dict(a, min_barrier=4e-4))
 
 
 def test_the_benchmark_json_has_no_nan(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
