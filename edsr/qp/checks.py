@@ -5,8 +5,11 @@ Goldfarb-Idnani path of :mod:`edsr.fast_loop` is checked by ``tests/qp`` instead
 backend's result unless an independent check contradicts it:
 
 * a usable result (``optimal``, ``optimal_inaccurate``) whose z violates a row or a bound by
-  more than :data:`PRIMAL_TOL` of the magnitudes forming it (|h_c| + sum |G_ci z_i|), or is
-  not finite, becomes ``misreported_optimal`` (no solution);
+  more than :data:`PRIMAL_TOL` times 1 + the magnitudes forming it (1 + |h_c| + sum |G_ci
+  z_i|: absolute on a row of terms below 1, relative above), or is not finite, becomes
+  ``misreported_optimal`` (no solution). This admits more than the property suite does
+  (:func:`edsr.properties.qp_solutions_valid`: 1e-6 on an eq19 row, 1e-7 on eq2's box), so
+  a solver's last digits past a bound are applied and then reported there;
 * an ``infeasible`` (or ``infeasible_inaccurate``) result is refuted by a point that satisfies
   every row and bound in exact rational arithmetic (:func:`refute_infeasible`: a phase-1 LP,
   scipy's HiGHS, for the point deepest inside the feasible set, then :func:`exact_feasible`);
@@ -34,8 +37,9 @@ import numpy as np
 
 from .problem import QpBackend, QpProblem, QpResult, QpStatus, failed
 
-#: Largest violation of a row or bound a usable solution may have, relative to the magnitudes
-#: forming it (daqp's default primal tolerance is 1e-6 absolute on rows of size ~1-1e3).
+#: Largest violation of a row or bound a usable solution may have, relative to 1 + the
+#: magnitudes forming it (daqp's default primal tolerance is 1e-6 absolute on rows of size
+#: ~1-1e3).
 PRIMAL_TOL = 1e-6
 _U = 2.0 ** -53          # unit roundoff of float64
 _TINY = 2.0 ** -1000     # covers underflow of the products (each below 2^-1022 in error)
