@@ -304,6 +304,18 @@ def test_a_pinned_margin_drop_is_judged_at_the_tolerance(factor: float) -> None:
     assert row.status == ("improved" if factor > 1 else "pass"), row.detail
 
 
+def test_a_drop_within_the_tolerance_that_crosses_0_fails_safe() -> None:
+    """The boundary of the gate's two safety rows (a tolerance audit, 2026-12-25): a drop
+    inside safety_robustness's 1e-4 passes that row, but a margin that goes below 0 fails
+    ``safe``, and a margin of exactly 0 is safe (as in edsr.properties and edsr simulate)."""
+    rows = _rows(_record(5e-5), _record(-4e-5))
+    assert rows["safety_robustness"].status == "pass" and rows["safe"].status == "fail"
+    rows = _rows(_record(5e-5), _record(0.0))
+    assert rows["safety_robustness"].status == "pass" and rows["safe"].status == "pass"
+    rows = _rows(_record(0.0), _record(-5e-324))
+    assert rows["safe"].status == "fail"
+
+
 def _property_names() -> list[str]:
     from edsr.properties import PROPERTIES
 
