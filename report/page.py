@@ -15,6 +15,7 @@ from typing import Any
 from edsr.figures import drawable
 from edsr.properties import CLAIMED_UUB_SIGNAL, run_uub_bound
 from edsr.trajectory import unsafe_intervals, unusable_note
+from falsification.cli import all_failed
 
 from . import draw
 from .evidence import Evidence
@@ -134,27 +135,44 @@ def _properties(ev: Evidence) -> str:
     return "".join(parts)
 
 
+def _run_verdict(r: Any) -> str:
+    """A campaign run's verdict; one whose every simulation failed searched nothing (red, as
+    ``edsr falsify`` exits 3 when every simulation of the campaign failed), not a green "not
+    falsified"."""
+    if not r.falsified and r.failed_sims >= r.sims:
+        return status(False, "", f"no simulation ran ({r.failed_sims} failed)")
+    return status(not r.falsified, "not falsified",
+                  f"falsified at simulation {r.sims_to_falsify}")
+
+
 def _falsification(ev: Evidence) -> str:
     c = ev.campaign
     res = c.result
-    rows = [(str(r.run), str(r.sims), status(not r.falsified, "not falsified",
-                                             f"falsified at simulation {r.sims_to_falsify}"),
-             num(r.best_robustness),
+    rows = [(str(r.run), str(r.sims), _run_verdict(r), num(r.best_robustness),
+             str(r.failed_sims),
              link(f"falsify/{Path(r.counterexample).name}") if r.counterexample else "-")
             for r in res.run_results]
-    what = ("best counterexample" if c.best_is_counterexample
-            else "least robust point (no run was falsified: not a counterexample)")
+    if c.best_is_counterexample:
+        what = "best counterexample"
+    elif all_failed(res):   # no robustness anywhere: the point is no least robust one
+        what = ("point of a failed simulation (every simulation failed: no robustness, so "
+                "neither a counterexample nor the closest point to one)")
+    else:
+        what = "least robust point (no run was falsified: not a counterexample)"
     mean = "-" if res.sims_mean is None else f"{res.sims_mean:.3g}"
+    error = (f' <span class="bad">first error: {esc(res.first_error)}</span>'
+             if res.failed_sims and res.first_error else "")
     return (f'<section id="falsification"><h2>Falsification</h2>'
             f"<p>FR = {res.falsified_runs}/{res.runs} = {res.falsification_rate:.2f}; "
             f"simulations to falsify: mean {mean}; best robustness "
             f"{num(res.best_robustness)}; {res.sims_total} simulations, {res.failed_sims} "
-            f"failed. Objective <code>{esc(res.objective)}</code> (negative = falsified).</p>"
+            f"failed.{error} Objective <code>{esc(res.objective)}</code> (negative = "
+            "falsified).</p>"
             f"<pre>{esc(c.command)}</pre>"
             + figure(draw.campaign(c.robustness, objective=res.objective),
                      alt="robustness against simulations for each run")
-            + table(("run", "simulations", "verdict", "best robustness", "counterexample"),
-                    rows)
+            + table(("run", "simulations", "verdict", "best robustness", "failed",
+                     "counterexample"), rows)
             + f"<h3>The {esc(what)}: run {c.best_run}, robustness {num(c.best_robustness)}</h3>"
             f"<p>{link(c.best_mcap)} (<code>edsr replay {esc(c.best_mcap)}</code>).</p>"
             + figure(draw.barriers(c.best_trajectory, title=f"{what}: every barrier "
@@ -178,8 +196,10 @@ def _certificates(ev: Evidence) -> str:
                esc(cl["kind"]),
                status(ok, "as pinned", f"pinned {pinned[0]}/{pinned[1]}" if pinned
                       else "not pinned")]
-        if has_cross:
-            row.insert(4, esc(cl.get("cross_check", "-")))
+        if has_cross:   # disagrees: edsr certify exits 1
+            cross = cl.get("cross_check")
+            row.insert(4, "-" if cross is None else
+                       status(False, "", cross) if cross == "disagrees" else esc(cross))
         rows.append(row)
     return (f'<section id="certificates"><h2>Certificates of Theorem 1\'s proof</h2>'
             f"<pre>{esc(ev.commands['certify'])}</pre>" + table(header, rows) + "</section>")

@@ -7,7 +7,11 @@ Overall verdict:
     generated case, or the falsifier found a counterexample (objective ``safety``).
 ``not_established``
     no safety counterexample, but something the safety argument needs did not hold: a property
-    failed on the sample, or the audit of the run is not ``consistent``.
+    failed on the sample, the audit of the run is not ``consistent``, a certificate is not as
+    pinned or its cross-check disagrees (``edsr certify`` exits 1), or every simulation of the
+    campaign failed, so it searched nothing (``edsr falsify`` exits 3). Until 2026-12-25 the
+    last two were "consistent": the certificates did not count, and a campaign that ran no
+    simulation "found no counterexample".
 ``consistent``
     every part held. This is evidence on the sampled cases, not a proof.
 """
@@ -17,6 +21,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from falsification.cli import all_failed
 from verification.audit import AuditVerdict
 
 from .evidence import Evidence
@@ -35,6 +40,14 @@ def run_verdict(ev: Evidence) -> str:
     return "safe" if s["min_barrier"] >= 0 and not s.get("diverged", False) else "unsafe"
 
 
+def certificate_findings(ev: Evidence) -> tuple[list[str], list[str]]:
+    """The claims ``edsr certify`` exits 1 for: (not as pinned, cross-check ``disagrees``)."""
+    unpinned = [c["name"] for c in ev.claims
+                if ev.claims_expected.get(c["name"]) != (c["status"], c["kind"])]
+    disagree = [c["name"] for c in ev.claims if c.get("cross_check") == "disagrees"]
+    return unpinned, disagree
+
+
 def verdicts(ev: Evidence) -> dict[str, Any]:
     """Every part's verdict as plain data (the ``--json`` object's ``verdicts``)."""
     res = ev.campaign.result
@@ -47,10 +60,11 @@ def verdicts(ev: Evidence) -> dict[str, Any]:
                        for p in ev.properties},
         "falsification": {"runs": res.runs, "falsified_runs": res.falsified_runs,
                           "falsification_rate": res.falsification_rate,
-                          "best_robustness": res.best_robustness},
+                          "best_robustness": res.best_robustness,
+                          "sims_total": res.sims_total, "failed_sims": res.failed_sims},
         "certificates": {c["name"]: c["status"] for c in ev.claims},
-        "certificates_as_pinned": all(
-            ev.claims_expected.get(c["name"]) == (c["status"], c["kind"]) for c in ev.claims),
+        "certificates_as_pinned": not certificate_findings(ev)[0],
+        "certificates_disagree": certificate_findings(ev)[1],
         "audit": ev.audit.verdict,
     }
 
@@ -61,6 +75,8 @@ def overall(ev: Evidence) -> str:
     if run_verdict(ev) == "unsafe" or fi.violated or ev.campaign.result.falsified_runs:
         return "unsafe"
     if any(p.violated for p in ev.properties) or ev.audit.verdict != AuditVerdict.CONSISTENT:
+        return "not_established"
+    if any(certificate_findings(ev)) or all_failed(ev.campaign.result):
         return "not_established"
     return "consistent"
 
@@ -90,11 +106,23 @@ def sentence(ev: Evidence) -> str:
     props = (f"{len(failed)} of {len(ev.properties)} properties fail on the {n} generated cases"
              + (f" ({', '.join(failed)})" if failed else ""))
     res = ev.campaign.result
-    fals = (f"the falsifier found a counterexample in {res.falsified_runs}/{res.runs} runs"
-            if res.falsified_runs else
-            f"the falsifier found no counterexample in {res.runs} runs x {res.budget} "
-            "simulations")
+    error = f": {res.first_error}" if res.first_error else ""
+    if res.falsified_runs:
+        fals = f"the falsifier found a counterexample in {res.falsified_runs}/{res.runs} runs"
+    elif all_failed(res):   # edsr falsify exits 3: it searched nothing
+        fals = f"the falsifier ran no simulation (all {res.sims_total} failed{error})"
+    else:
+        fals = (f"the falsifier found no counterexample in {res.runs} runs x {res.budget} "
+                "simulations")
+    if res.failed_sims and not all_failed(res):
+        fals += f" ({res.failed_sims} of {res.sims_total} failed{error})"
+    unpinned, disagree = certificate_findings(ev)
+    certs = [f"{len(unpinned)} of {len(ev.claims)} certificates not as pinned "
+             f"({', '.join(unpinned)})"] if unpinned else []
+    certs += [f"the cross-check disagrees on {len(disagree)} ({', '.join(disagree)})"] \
+        if disagree else []
+    cert = ", ".join(certs) or f"the {len(ev.claims)} certificates are as pinned"
     first = f", {ev.audit.violated[0]} first" if ev.audit.violated else ""
     audit = f"the audit of the run says {ev.audit.verdict}{first}"
     return (f"{ev.controller} on {ev.scenario.name} (seed {ev.seed}) {head}: {run}; {props}; "
-            f"{fals}; {audit}.")
+            f"{fals}; {cert}; {audit}.")

@@ -397,7 +397,9 @@ def test_the_report_reads_zero_as_safe_and_nan_as_the_worst_barrier() -> None:
     ev = NS(run=NS(summary=summ), properties=(NS(name="forward_invariance", violated=0,
                                                  cases=3),),
             controller="edsr", scenario=NS(name="paper"), seed=0,
-            campaign=NS(result=NS(falsified_runs=0, runs=1, budget=4)),
+            campaign=NS(result=NS(falsified_runs=0, runs=1, budget=4, sims_total=4,
+                                  failed_sims=0, first_error=None)),
+            claims=(), claims_expected={},
             audit=NS(verdict=AuditVerdict.CONSISTENT, violated=()))
     assert "leaves the safe set (b_A-H = nan)" in sentence(ev)
 

@@ -371,3 +371,45 @@ def test_the_run_paragraph_names_misreported_solves(tmp_path: Path) -> None:
     page = _run(SimpleNamespace(run=dataclasses.replace(run, trajectory=bad,
                                                         summary=summary(bad))))
     assert "1 infeasible, 2 unusable (1 infeasible, 1 misreported_infeasible), min" in page
+
+
+def test_a_falsification_run_whose_every_simulation_failed_is_not_a_green_pass(
+        edsr_report, no_figures) -> None:
+    """A run whose every simulation failed (no robustness) was a green "not falsified" with
+    best robustness nan, and the heading called its point "the least robust point"; each row
+    now gives its failed count, and a run that searched nothing is red "no simulation ran"."""
+    ev, _ = edsr_report
+    res = ev.campaign.result
+    first, *rest = res.run_results
+    dead = dataclasses.replace(first, failed_sims=first.sims, best_robustness=math.nan,
+                               first_error="RuntimeError: planted")
+    some = [dataclasses.replace(r, failed_sims=1) for r in rest]
+    result = dataclasses.replace(res, run_results=(dead, *some),
+                                 failed_sims=first.sims + len(some),
+                                 first_error="RuntimeError: planted")
+    ev = dataclasses.replace(ev, campaign=dataclasses.replace(ev.campaign, result=result))
+    text = page._falsification(ev)
+    rows = section_rows(text, "falsification")
+    assert (_cls(rows[0][2]), rows[0][2].text) == ("bad", f"no simulation ran ({first.sims} "
+                                                          "failed)")
+    assert [r[2].text for r in rows[1:]] == ["not falsified"] * len(some)
+    assert [r[4].text for r in rows] == [str(first.sims)] + ["1"] * len(some)  # failed
+    assert "first error: RuntimeError: planted" in "".join(parse(text).text)
+    # every simulation of every run failed: the drawn point is no least robust point
+    every = dataclasses.replace(result, run_results=tuple(
+        dataclasses.replace(r, failed_sims=r.sims, best_robustness=math.nan)
+        for r in result.run_results), failed_sims=result.sims_total)
+    text = page._falsification(dataclasses.replace(ev, campaign=dataclasses.replace(
+        ev.campaign, result=every, best_robustness=math.nan)))
+    said = "".join(parse(text).text)
+    assert "least robust point" not in said and "every simulation failed" in said
+
+
+def test_a_disagreeing_cross_check_is_red(edsr_report) -> None:
+    """``cross_check = disagrees`` (``edsr certify`` exits 1) was plain text in the row."""
+    ev, _ = edsr_report
+    claims = (ev.claims[0] | {"cross_check": "disagrees"}, *ev.claims[1:])
+    rows = section_rows(page._certificates(dataclasses.replace(ev, claims=claims)),
+                        "certificates")
+    assert (_cls(rows[0][4]), rows[0][4].text) == ("bad", "disagrees")
+    assert all("bad" not in r[4].classes for r in rows[1:])

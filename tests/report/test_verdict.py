@@ -119,7 +119,9 @@ def test_the_sentence_gives_a_short_run_its_end_time() -> None:
         ev = NS(run=NS(summary=summ), properties=(NS(name="forward_invariance", violated=0,
                                                      cases=3),),
                 controller="edsr", scenario=NS(name="paper"), seed=0,
-                campaign=NS(result=NS(falsified_runs=0, runs=1, budget=4)),
+                campaign=NS(result=NS(falsified_runs=0, runs=1, budget=4, sims_total=4,
+                                      failed_sims=0, first_error=None)),
+                claims=(), claims_expected={},
                 audit=NS(verdict=AuditVerdict.CONSISTENT, violated=()))
         return sentence(ev)
 
@@ -142,3 +144,80 @@ def test_the_sample_does_not_depend_on_what_else_is_imported(tmp_path, monkeypat
 
     again = sample_cases(8, scenario_arg="paper_drivable", overrides=())
     assert first == again
+
+
+def _failed_campaign(ev, failed_per_run):
+    """``ev``'s campaign with ``failed_per_run[r]`` of run r's simulations failed (NaN
+    robustness, as :func:`falsification.campaign.failed` counts them)."""
+    import math
+
+    res = ev.campaign.result
+    runs = tuple(dataclasses.replace(
+        r, failed_sims=n, first_error="RuntimeError: planted" if n else None,
+        best_robustness=math.nan if n == r.sims else r.best_robustness)
+        for r, n in zip(res.run_results, failed_per_run, strict=True))
+    failed = sum(failed_per_run)
+    everything = failed == res.sims_total
+    result = dataclasses.replace(
+        res, run_results=runs, failed_sims=failed, falsified_runs=0,
+        first_error="RuntimeError: planted" if failed else None,
+        best_robustness=math.nan if everything else res.best_robustness)
+    return dataclasses.replace(ev, campaign=dataclasses.replace(ev.campaign, result=result))
+
+
+def test_a_campaign_whose_every_simulation_failed_found_nothing_because_it_searched_nothing(
+        edsr_report) -> None:
+    """Every simulation of the campaign failed (the objective raised): ``edsr falsify`` exits 3
+    ("no simulation ran", falsification.cli.all_failed), but the report said "the falsifier
+    found no counterexample in 4 runs x 16 simulations", drew each run as a green "not
+    falsified" and could call the whole subject consistent (exit 0)."""
+    from falsification.cli import all_failed
+
+    ev = _passing(edsr_report[0])
+    runs = ev.campaign.result.run_results
+    ev = _failed_campaign(ev, [r.sims for r in runs])
+    assert all_failed(ev.campaign.result)  # edsr falsify's exit-3 case
+    assert overall(ev) == "not_established"
+    text = sentence(ev)
+    assert "found no counterexample" not in text, text
+    assert "the falsifier ran no simulation" in text and "RuntimeError: planted" in text, text
+    fals = verdicts(ev)["falsification"]
+    assert fals["failed_sims"] == fals["sims_total"] == ev.campaign.result.sims_total
+
+
+def test_a_campaign_with_some_failed_simulations_says_how_many(edsr_report) -> None:
+    """``edsr falsify`` warns "N of M simulations failed"; the sentence said nothing of it."""
+    ev = _passing(edsr_report[0])
+    res = ev.campaign.result
+    ev = _failed_campaign(ev, [1] + [0] * (len(res.run_results) - 1))
+    assert overall(ev) == "consistent"  # as edsr falsify: a warning, exit 0
+    assert (f"the falsifier found no counterexample in {res.runs} runs x {res.budget} "
+            f"simulations (1 of {res.sims_total} failed: RuntimeError: planted)") \
+        in sentence(ev)
+    assert verdicts(ev)["falsification"]["failed_sims"] == 1
+
+
+@pytest.mark.parametrize("plant", ["moved_pin", "unpinned", "disagrees"])
+def test_certificates_that_edsr_certify_fails_are_not_consistent(edsr_report, plant) -> None:
+    """``edsr certify`` exits 1 when a claim is not as pinned or its cross-check disagrees; the
+    report's verdict ignored the certificates (and the sentence had no clause for them), so it
+    said "consistent" (exit 0) over a changed proof step."""
+    good = _passing(edsr_report[0])
+    ev, name = good, good.claims[0]["name"]
+    if plant == "moved_pin":
+        ev = dataclasses.replace(ev, claims_expected=ev.claims_expected
+                                 | {name: ("refuted", "refutation")})
+        said = f"1 of {len(ev.claims)} certificates not as pinned ({name})"
+    elif plant == "unpinned":
+        ev = dataclasses.replace(ev, claims_expected={k: v for k, v in
+                                                      ev.claims_expected.items() if k != name})
+        said = f"1 of {len(ev.claims)} certificates not as pinned ({name})"
+    else:
+        ev = dataclasses.replace(ev, claims=(ev.claims[0] | {"cross_check": "disagrees"},
+                                             *ev.claims[1:]))
+        said = f"the cross-check disagrees on 1 ({name})"
+    assert overall(ev) == "not_established"
+    assert verdicts(ev)["overall"] == "not_established"
+    assert said in sentence(ev), sentence(ev)
+    assert "is NOT shown safe" in sentence(ev)
+    assert f"the {len(good.claims)} certificates are as pinned" in sentence(good)
