@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from edsr.figures import drawable
-from edsr.properties import CLAIMED_UUB_SIGNAL, run_uub_bound
-from edsr.trajectory import unsafe_intervals, unusable_note
+from edsr.properties import CLAIMED_UUB_SIGNAL, PROPERTIES, run_uub_bound
+from edsr.trajectory import misreport_note, unsafe_intervals, unusable_note
 from falsification.cli import all_failed
 
 from . import draw
@@ -62,14 +62,28 @@ def _header(ev: Evidence) -> str:
             f"<h3>Versions</h3>{vers}</header>")
 
 
+def _unit(barrier: str) -> str:
+    """The unit of a barrier of :func:`edsr.barriers.all_barriers`: eq4's b_ij = (r/w)^2 - 1
+    is a ratio, eq3's lane bounds are lateral distances, eq2's speed bounds speeds."""
+    if "-" in barrier:
+        return "1 (dimensionless)"
+    return "m" if barrier.startswith("lane_") else "m/s"
+
+
 def _run(ev: Evidence) -> str:
     s, traj = ev.run.summary, ev.run.trajectory
     bars = traj.barriers()
     rows = [(code(draw.label(k)), status(float(bars[k].min()) >= 0, num(float(bars[k].min())),
-                                         num(float(bars[k].min()))),
+                                         num(float(bars[k].min()))), esc(_unit(k)),
              esc(", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in unsafe_intervals(traj.t, bars[k]))))
             for k in draw.barrier_names(traj)]
     ub = ev.run.uub
+    # a run that ends before t_settle (or a bound that is not finite) checks nothing of the
+    # UUB: the registry's speed_error_uub says so, as the audit does
+    uub_check = PROPERTIES["speed_error_uub"](traj)
+    empty = (f"; on this run the bound held only vacuously, nothing was checked "
+             f"({uub_check.detail})" if uub_check.vacuous else "")
+    note = misreport_note(s)
     return (f'<section id="run"><h2>The run</h2>'
             f"<p>{status(run_verdict(ev) == 'safe', 'safe', 'UNSAFE')}: "
             f"{esc(s['termination'])} at t = {s['t_end']:.3f} s, {s['steps']} samples, "
@@ -77,6 +91,7 @@ def _run(ev: Evidence) -> str:
             f"{esc(unusable_note(s))}, min barrier "
             f"{num(s['min_barrier'])}. Recorded as {link(ev.run.mcap)} "
             f"(<code>edsr replay {esc(ev.run.mcap)}</code> re-simulates it bit-exactly).</p>"
+            + (f'<p class="bad">{esc(note)}</p>' if note else "") +
             f"<pre>{esc(ev.run.command)}</pre>"
             + figure(draw.paths(traj), alt="paths of A, B, H and U in the road plane",
                      caption="Paths of the four vehicles; dashed: the lane divider.")
@@ -87,9 +102,10 @@ def _run(ev: Evidence) -> str:
                                                                 "eq2. Red: b < 0.")
             + figure(draw.speed_errors(traj, ub), alt="speed errors against the UUB bound",
                      caption=esc(f"UUB bound B = {[round(b, 3) for b in ub.bound_mps]} m/s "
-                                 f"from t_settle = {ub.t_settle_s:.2f} s: {ub.rationale}."))
+                                 f"from t_settle = {ub.t_settle_s:.2f} s: {ub.rationale}"
+                                 f"{empty}."))
             + figure(draw.events(traj), alt="trigger events and QP status")
-            + table(("barrier", "min", "unsafe intervals [s]"), rows)
+            + table(("barrier", "min", "unit", "unsafe intervals [s]"), rows)
             + "</section>")
 
 

@@ -413,3 +413,69 @@ def test_a_disagreeing_cross_check_is_red(edsr_report) -> None:
                         "certificates")
     assert (_cls(rows[0][4]), rows[0][4].text) == ("bad", "disagrees")
     assert all("bad" not in r[4].classes for r in rows[1:])
+
+
+def test_the_run_table_states_each_barriers_unit(edsr_report, no_figures) -> None:
+    """The minima of eq4 (dimensionless), eq3 (m) and eq2 (m/s) were in one "min" column with
+    no unit."""
+    ev, _ = edsr_report
+    rows = section_rows(page._run(ev), "run")
+    units = {r[0].text: r[2].text for r in rows}
+    assert units["b_B-H"] == "1 (dimensionless)"
+    assert units["lane_lo_A"] == "m" and units["v_max_B"] == "m/s"
+    assert len(units) == len(rows) and set(units.values()) == {"1 (dimensionless)", "m", "m/s"}
+
+
+def _captions(text: str) -> list[str]:
+    import re
+
+    return [parse(c).text[0] if parse(c).text else "" for c in
+            re.findall(r"<figcaption>(.*?)</figcaption>", text, flags=re.S)]
+
+
+def test_a_run_that_ends_before_t_settle_says_its_uub_window_is_empty(edsr_report,
+                                                                      no_figures) -> None:
+    """The fixture's run ends (qp_infeasible, 1.75 s) before t_settle (2.68 s): the caption
+    gave the bound "from t_settle = 2.68 s" and the figure shaded an empty window, with nothing
+    saying the run never reached it (the audit says uub held only vacuously)."""
+    ev, _ = edsr_report
+    traj = ev.run.trajectory
+    assert traj.t_end < ev.run.uub.t_settle_s
+    said = " ".join(_captions(page._run(ev)))
+    assert ("on this run the bound held only vacuously, nothing was checked (vacuous: run "
+            f"qp_infeasible at t_end={traj.t_end:.3f}s before t_settle="
+            f"{ev.run.uub.t_settle_s:.3f}s)") in said, said
+    # a run that reaches t_settle: the worst UUB case of the sample (5 s)
+    uub = next(p for p in ev.properties if p.name == "speed_error_uub")
+    bound = run_uub_bound(uub.worst_trajectory, signal="compensator")
+    assert uub.worst_trajectory.t_end > bound.t_settle_s
+    later = dataclasses.replace(ev, run=dataclasses.replace(
+        ev.run, trajectory=uub.worst_trajectory, uub=bound))
+    assert "nothing was checked" not in " ".join(_captions(page._run(later)))
+
+
+def test_a_stop_a_misreport_may_have_caused_is_said_as_edsr_simulate_says_it(
+        tmp_path: Path) -> None:
+    """``edsr simulate`` adds :func:`edsr.trajectory.misreport_note` to a qp_infeasible stop
+    with misreported solves (the stop may be a solver defect); the page's run paragraph did
+    not."""
+    from types import SimpleNamespace
+
+    from edsr.scenario import load_scenario
+    from edsr.trajectory import Termination, misreport_note, summary
+    from report.evidence import gather_run
+
+    run = gather_run(load_scenario("safe", ["sim.t_final_s=0.3"]), "safe",
+                     ["sim.t_final_s=0.3"], "edsr", 0, tmp_path)
+    st = list(run.trajectory.qp_status)
+    st[-1] = "misreported_infeasible"
+    bad = dataclasses.replace(run.trajectory, qp_status=tuple(st),
+                              termination=Termination.QP_INFEASIBLE)
+    s = summary(bad)
+    assert misreport_note(s)
+    with pytest.MonkeyPatch.context() as mp:
+        for name in FIGURES:
+            mp.setattr(draw, name, lambda *_a, **_k: PNG)
+        text = page._run(SimpleNamespace(run=dataclasses.replace(run, trajectory=bad,
+                                                                 summary=s)))
+    assert esc(misreport_note(s)) in text
