@@ -237,9 +237,10 @@ OPTION_PLANTS = (
 )
 #: Plants in model code both kernels share (helper h85, session 31) that the property subset
 #: (``SUITES``) misses or catches only at run level, by one pin; each ``extra`` is the one unit
-#: test that restates the equation (added for it), and ``test_mutants.py``'s
-#: ``test_shared_plants_are_caught`` runs that test alone (marker ``mutation``). Kernel parity
-#: cannot see these: the fast kernel calls or inlines the same function.
+#: test that restates the equation (added for it; the tenth's predates it), and
+#: ``test_mutants.py``'s ``test_shared_plants_are_caught`` runs that test alone (marker
+#: ``mutation``). Kernel parity cannot see these: the fast kernel calls or inlines the same
+#: function.
 EQ19_ROWS, CLF_TERMS = "tests/test_eq19_rows.py", "tests/test_clf.py"
 BACKUP_QP = f"{EQ19_ROWS}::test_the_backup_qp_prices_its_slack_at_1e4_t_squared"
 ROBUST_BOX = "tests/test_robust_box.py::test_the_half_widths_are_eq19_s_i_plus_eq18_bounds"

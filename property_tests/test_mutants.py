@@ -124,10 +124,12 @@ def test_every_shared_plant_names_a_test_that_exists(mutant: Mutant) -> None:
 @pytest.mark.parametrize("mutant", [pytest.param(None, id="control"),
                                     *(pytest.param(m, id=m.name) for m in SHARED_PLANTS)])
 def test_shared_plants_are_caught(mutant: Mutant | None) -> None:
-    """Each plant in code both kernels share (kernel parity cannot see it; the fast property
-    subset misses four and catches the others by one pin at run level, the gate misses
-    ``eq19-margin-nan-upper-unchecked``) fails its own unit test, run alone in the planted copy
-    (4-13 s each, measured); the unmutated copy passes all of them (the positive control)."""
+    """Each plant in code both kernels share (kernel parity cannot see it; of the nine
+    measured, the fast property subset misses four and catches the others by one pin at run
+    level; the gate misses ``eq19-margin-nan-upper-unchecked`` and the tenth,
+    ``backup-level-1-softens-every-pair``: docs/FINDINGS.md, "Quality") fails its own unit
+    test, run alone in the planted copy (4-13 s each, measured); the unmutated copy passes all
+    of them (the positive control)."""
     if mutant is None:
         row = run_mutant(None, "fast", gate=False, suite=SHARED_TESTS)
     else:
