@@ -129,3 +129,16 @@ def test_qp_solutions_valid_and_the_audit_judge_eq2_s_box_alike() -> None:
             t2 = dataclasses.replace(tr, **{field: arr})
             assert P.qp_solutions_valid(t2).held is held, (field, over)
             assert eq2_qp_input(t2).held is held, (field, over)
+
+
+def test_compensator_sanity_s_rounding_slack_is_a_few_ulps_not_more() -> None:
+    """The negative control above is 1e-12 relative, 1000 times GAIN_ROUNDING (4 eps): a slack
+    of 1e-12 relative (4.9e-4 m/s^2 on this cap) passed every test of it (review, helper 96,
+    2026-12-25). Here the boundary itself: 2 eps over the cap holds, 8 eps does not (the cap's
+    relative ulp lies in [eps/2, eps], so 8 eps is >= 8 ulps, 4 eps is 4-8)."""
+    eps = float(np.finfo(float).eps)
+    assert P.GAIN_ROUNDING == 4 * eps
+    for rho in (20.0, 16.3, 40.0):
+        inside = P.compensator_sanity(_saturated(rho, 1.0 + 2 * eps))
+        assert inside.held, (rho, inside.detail)
+        assert not P.compensator_sanity(_saturated(rho, 1.0 + 8 * eps)).held, rho

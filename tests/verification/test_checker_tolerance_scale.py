@@ -41,3 +41,20 @@ def test_a_false_claim_with_small_coefficients_is_not_numerically_certified() ->
     assert check(true, _lp(1e-7 * (1 + 1e-12))).status is Status.NUMERICALLY_CERTIFIED
     assert check(_claim(r, r), _lp(1.0 - 0.9e-6)).status is Status.NUMERICALLY_CERTIFIED
     assert check(_claim(r, r), _lp(1.0 - 1.1e-6)).status is Status.INCONCLUSIVE
+
+
+def test_the_small_scale_tolerance_is_the_unit_one_times_the_target_s_scale() -> None:
+    """The controls above leave the small-scale tolerance itself unchecked: a scale 1000 times
+    too large (min(1, 1000 big)) passed them all, since the false claim's residual 1e-7 is
+    10^6 times 1e-13 (review, helper 96, 2026-12-25). At the target's scale 1e-7 the residual
+    may be 1e-13: 0.9e-13 is numerically_certified, 1.1e-13 is not."""
+    from verification.checker import RESIDUAL_TOL, check, target_scale
+    from verification.poly import Poly
+    from verification.status import Status
+
+    r = Poly.var("r")
+    true = _claim(r * F(1, 10**7), r)
+    assert target_scale(true.target) == 1e-7
+    bound = RESIDUAL_TOL * 1e-7
+    assert check(true, _lp(1e-7 - 0.9 * bound)).status is Status.NUMERICALLY_CERTIFIED
+    assert check(true, _lp(1e-7 - 1.1 * bound)).status is Status.INCONCLUSIVE
