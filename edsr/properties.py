@@ -618,11 +618,12 @@ def trigger_fires(traj: Trajectory) -> PropertyResult:
                               first_violation_t=None, vacuous=True,
                               detail=f"vacuous: an event at every sample ({events} of "
                                      f"{traj.steps}); {_run_note(traj)}")
-    text = (f"worst {where}: margin {worst:.3g} over {checked} samples without an event "
-            f"({events} events); {_run_note(traj)}")
     # eq21 fires at |q| >= bound, where 1 - |q| / bound is 0: a violation with margin 0
     # (held=False, margin 0.0 until 2026-12-25) reads as a pass to whoever reads the sign
     margin = worst if first is None or worst < 0 else -math.ulp(0.0)
+    at_bound = " (at the bound, where eq21 fires: a violation)" if margin != worst else ""
+    text = (f"worst {where}: margin {worst:.3g}{at_bound} over {checked} samples without an "
+            f"event ({events} events); {_run_note(traj)}")
     return PropertyResult(name="trigger_fires", held=first is None, margin=margin,
                           first_violation_t=first, detail=text)
 
@@ -630,8 +631,9 @@ def trigger_fires(traj: Trajectory) -> PropertyResult:
 # --------------------------------------------------------------------------- compensator (eq24, 25)
 
 
-#: Relative slack of :func:`compensator_sanity` on |gamma_hat| <= exp(rho_hat): 4 units in
-#: the last place (the controller's exp and numpy's differ by at most 1, measured on 2e6
+#: Relative slack of :func:`compensator_sanity` on |gamma_hat| <= exp(rho_hat): 4 machine
+#: epsilons of exp(rho_hat), 4 to 8 units in its last place (the controller's exp and numpy's
+#: differ by at most 1 ulp, measured on 2e6
 #: arguments in [-700, 709], 2026-12-25).
 GAIN_ROUNDING = 4 * float(np.finfo(float).eps)
 

@@ -699,7 +699,7 @@ def test_with_json_a_full_stderr_keeps_the_verdict(scenario: str, code: int,
 
 
 def test_a_closed_pipe_on_stderr_is_exit_2(tmp_path: Path) -> None:
-    """``edsr simulate unsafe 2>&1 | head -c1``: the reader of the summary is gone. It was exit
+    """``edsr simulate safe 2>&1 | head -c1``: the reader of the summary is gone. It was exit
     1 on a safe run as on an unsafe one (rich's EPIPE handler)."""
     proc = subprocess.Popen([sys.executable, "-m", "edsr", "simulate", "safe"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_ENV)
