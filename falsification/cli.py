@@ -46,7 +46,9 @@ from .optimizers import DEFAULT_OPTIMIZER, OPTIMIZERS, get_optimizer
 from .sinks import default_sink
 from .spaces import BUILTIN_SPACES, SearchSpace, get_space
 
-#: Parameters a ``--resume`` takes from the ledger when they are not given again.
+#: Parameters a ``--resume`` takes from the ledger when they are not given again (the
+#: campaign's inputs; ``workers`` and ``address`` are not stored: the results do not depend
+#: on them). docs/FALSIFICATION.md's ``--resume`` row lists them (tests/test_docs_contract.py).
 _CAMPAIGN_ARGS = ("scenario", "controller", "space", "optimizer", "optimizer_options",
                   "objective", "spec", "budget", "runs", "seed", "overrides")
 
@@ -86,7 +88,10 @@ _LIST_ARGS = ("overrides", "optimizer_options")
               help="Override a field of the base scenario, e.g. --set hdv.policy=drivable.")
 @click.option("--out", default=None, type=click.Path(file_okay=False),
               help="Campaign directory (ledger and counterexamples); default falsify-out/<...>.")
-@click.option("--resume", is_flag=True, help="Continue the campaign in --out.")
+@click.option("--resume", is_flag=True,
+              help="Continue the campaign in --out; the flags of its inputs not given "
+                   "again come from its ledger (not --workers or --executor: give "
+                   "them again, or it runs serially).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 @click.pass_context
 @guarded

@@ -216,3 +216,36 @@ def test_every_scenario_key_the_docs_name_is_a_field() -> None:
 def test_a_misspelt_key_is_caught() -> None:
     assert unknown_keys({"X.md": {"cbf.robust_mn", "qp.on_infeasible"}}) == \
         {"X.md": ["cbf.robust_mn"]}
+
+
+def resume_takes(text: str) -> set[str]:
+    """The flags FALSIFICATION.md's ``--resume`` row says a resume takes from the ledger
+    (the backticked names after "taken from its ledger:", up to the sentence's end)."""
+    row = re.search(r"^\| `--resume` \|[^\n]*$", text, re.M)
+    assert row, "FALSIFICATION.md has no --resume row"
+    listed = re.search(r"taken from its ledger: ([^.]*)\.", row[0])
+    assert listed, "the --resume row does not list what it takes from the ledger"
+    return set(re.findall(r"`([^`]+)`", listed[1]))
+
+
+def test_the_resume_row_names_exactly_the_flags_resume_takes_from_the_ledger() -> None:
+    """The row said "flags not given again are taken from it", but --workers and --executor
+    are not stored (a bare --resume ran serially). It must list the stored ones, exactly, and
+    say those two are not."""
+    from falsification.cli import _CAMPAIGN_ARGS
+
+    flag = {p.name: (p.opts[0] if isinstance(p, click.Option) else str(p.name).upper())
+            for p in COMMANDS["falsify"].params}
+    text = (DOCS / "FALSIFICATION.md").read_text()
+    assert resume_takes(text) == {flag[name] for name in _CAMPAIGN_ARGS}
+    assert not {"--workers", "--executor"} & {flag[name] for name in _CAMPAIGN_ARGS}
+    row = re.search(r"^\| `--resume` \|[^\n]*$", text, re.M)
+    assert row and "`--workers` and `--executor` are not stored" in row[0]
+
+
+def test_a_resume_row_missing_a_stored_flag_is_caught() -> None:
+    text = (DOCS / "FALSIFICATION.md").read_text()
+    row = re.search(r"^\| `--resume` \|[^\n]*$", text, re.M)
+    assert row and "--seed" in resume_takes(text)
+    dropped = text.replace(row[0], row[0].replace("`--seed`, ", ""))
+    assert resume_takes(dropped) == resume_takes(text) - {"--seed"}

@@ -353,3 +353,20 @@ def test_a_plugin_objective_that_cannot_be_pickled_is_refused_with_workers(
     serial = _run([*_synthetic(box_file, tmp_path / "serial", spec, "--optimizer", "random",
                                "--budget", "4"), "--json"])
     assert serial.exit_code == 0 and json.loads(serial.stdout)["failed_sims"] == 0
+
+
+def test_a_resume_does_not_take_workers_from_the_ledger(box_file: Path, tmp_path: Path) -> None:
+    """--workers and --executor are execution settings, not stored (docs/FALSIFICATION.md's
+    --resume row): a bare --resume of a --workers 2 campaign runs serially, with the same
+    figures, and one given --workers 2 again runs on the pool."""
+    args = _synthetic(box_file, tmp_path / "w", "falsification.synthetic:ball(radius=0.05)",
+                      "--optimizer", "random", "--budget", "8", "--runs", "2")
+    first = _run([*args, "--workers", "2"])
+    assert first.exit_code in (0, 1), first.stderr
+    bare = _run(["--out", str(tmp_path / "w"), "--resume", "--json"])
+    again = _run(["--out", str(tmp_path / "w"), "--resume", "--json", "--workers", "2"])
+    data = [json.loads(r.stdout) for r in (first, bare, again)]
+    assert [d["executor"] for d in data] == ["process_pool(2)", "serial", "process_pool(2)"]
+    figures = [(d["falsified_runs"], d["sims_total"], d["best_robustness"], d["runs_detail"])
+               for d in data]
+    assert figures[0] == figures[1] == figures[2]
