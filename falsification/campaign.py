@@ -161,6 +161,13 @@ class CampaignResult:
         return _finite(out)
 
 
+def all_failed(result: CampaignResult) -> bool:
+    """No simulation gave a robustness, or none ran at all (an optimizer that evaluated no
+    point): the campaign searched nothing (``edsr falsify`` exits 3, not "safe"; the report
+    says so too)."""
+    return result.failed_sims == result.sims_total
+
+
 def _finite(v: Any) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return None

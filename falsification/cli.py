@@ -37,7 +37,7 @@ from edsr.outputs import named_dir, output_dir, path_kind
 from edsr.progress import ProgressLine, stderr_is_terminal
 from edsr.scenario import distinct_assignments, load_scenario
 
-from .campaign import Campaign, CampaignResult, rank, run_campaign
+from .campaign import Campaign, CampaignResult, all_failed, rank, run_campaign
 from .errors import ClusterLost, InvalidCampaign, InvalidSpace
 from .executors import open_executor
 from .ledger import LEDGER_NAME, Ledger
@@ -251,12 +251,6 @@ def _check_state(ledger: Ledger, out: Path, *, resume: bool) -> None:
                               "started; run it again without --resume", field="--out")
     raise click.BadParameter(f"{out} already holds a campaign; pass --resume to continue it or "
                              "choose another --out", param_hint="--out")
-
-
-def all_failed(result: CampaignResult) -> bool:
-    """No simulation gave a robustness, or none ran at all (an optimizer that evaluated no
-    point): the campaign searched nothing (exit 3, not "safe")."""
-    return result.failed_sims == result.sims_total
 
 
 def _portable(name: str, value: Any) -> Any:

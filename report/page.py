@@ -15,7 +15,7 @@ from typing import Any
 from edsr.figures import drawable
 from edsr.properties import CLAIMED_UUB_SIGNAL, PROPERTIES, run_uub_bound
 from edsr.trajectory import misreport_note, unsafe_intervals, unusable_note
-from falsification.cli import all_failed
+from falsification.campaign import all_failed
 
 from . import draw
 from .evidence import Evidence

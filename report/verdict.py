@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from falsification.cli import all_failed
+from falsification.campaign import all_failed
 from verification.audit import AuditVerdict
 
 from .evidence import Evidence

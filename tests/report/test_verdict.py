@@ -168,7 +168,7 @@ def _failed_campaign(ev, failed_per_run):
 def test_a_campaign_whose_every_simulation_failed_found_nothing_because_it_searched_nothing(
         edsr_report) -> None:
     """Every simulation of the campaign failed (the objective raised): ``edsr falsify`` exits 3
-    ("no simulation ran", falsification.cli.all_failed), but the report said "the falsifier
+    ("no simulation ran", falsification.campaign.all_failed), but the report said "the falsifier
     found no counterexample in 4 runs x 16 simulations", drew each run as a green "not
     falsified" and could call the whole subject consistent (exit 0)."""
     from falsification.cli import all_failed
