@@ -35,6 +35,7 @@ def test_every_part_passing_is_consistent(edsr_report) -> None:
 @pytest.mark.parametrize(("plant", "expected"), [
     ("run_unsafe", "unsafe"), ("forward_invariance", "unsafe"), ("falsified", "unsafe"),
     ("trigger_promise", "not_established"), ("audit", "not_established"),
+    ("audit_inconclusive", "not_established"), ("audit_counterexample", "not_established"),
 ])
 def test_one_failing_part_decides(edsr_report, plant, expected) -> None:
     ev = _passing(edsr_report[0])
@@ -47,6 +48,10 @@ def test_one_failing_part_decides(edsr_report, plant, expected) -> None:
     elif plant == "audit":
         ev = dataclasses.replace(ev, audit=SimpleNamespace(verdict="assumption_violated",
                                                            violated=("eq18_error_bounds",)))
+    elif plant.startswith("audit_"):   # every audit verdict but consistent (helper 98's plant:
+        verdict = {"audit_inconclusive": "inconclusive",   # inconclusive passed as consistent)
+                   "audit_counterexample": "theorem_counterexample"}[plant]
+        ev = dataclasses.replace(ev, audit=SimpleNamespace(verdict=verdict, violated=()))
     else:
         ev = dataclasses.replace(ev, properties=tuple(
             dataclasses.replace(p, held=p.cases - 1) if p.name == plant else p
@@ -86,6 +91,21 @@ def test_a_diverged_run_with_every_barrier_positive_is_not_said_to_leave_the_saf
     ev = dataclasses.replace(ev, run=dataclasses.replace(
         ev.run, summary=ev.run.summary | {"min_barrier": -0.1, "diverged": False}))
     assert "leaves the safe set" in sentence(ev)
+
+
+def test_a_run_whose_least_barrier_is_exactly_zero_is_safe(edsr_report) -> None:
+    """The safe set is b >= 0 (run_verdict's docstring, edsr.properties.forward_invariance):
+    a run that touches its boundary (min barrier 0.0) stays in it. A ``> 0`` in run_verdict
+    (a planted bug, helper 98) called such a run unsafe and no test noticed."""
+    ev = _passing(edsr_report[0])
+    ev = dataclasses.replace(ev, run=dataclasses.replace(
+        ev.run, summary=ev.run.summary | {"min_barrier": 0.0, "diverged": False}))
+    assert verdicts(ev)["run"]["verdict"] == "safe"
+    assert overall(ev) == "consistent"
+    assert "its run stays safe" in sentence(ev)
+    ev = dataclasses.replace(ev, run=dataclasses.replace(
+        ev.run, summary=ev.run.summary | {"min_barrier": -5e-324}))
+    assert overall(ev) == "unsafe"
 
 
 def test_vacuous_cases_are_counted_and_not_shown_as_a_checked_pass(edsr_report) -> None:
