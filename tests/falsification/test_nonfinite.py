@@ -46,6 +46,24 @@ def test_minus_inf_falsifies_at_once(make_campaign) -> None:  # type: ignore[no-
     assert res.failed_sims == 0
 
 
+@pytest.mark.parametrize("value", ["0.0", "-0.0"])
+def test_robustness_exactly_zero_does_not_falsify(make_campaign, value: str) -> None:  # type: ignore[no-untyped-def]
+    """A value falsifies when ``robustness < 0`` (rank's docstring; b >= 0 is safe): a run
+    whose every simulation gives exactly 0 runs its whole budget and finds nothing. A ``<= 0``
+    where the evaluator stops its run, or where the run picks its first counterexample
+    (helper 98's plants), passed every test here; the least negative float falsifies at
+    once."""
+    res = run_campaign(make_campaign(step(value, 0.0), budget=20, runs=2))
+    assert res.falsified_runs == 0 and res.falsification_rate == 0.0
+    assert res.sims_mean is None and res.counterexamples == ()
+    assert [(r.sims, r.falsified, r.sims_to_falsify) for r in res.run_results] == [
+        (20, False, None)] * 2
+    assert res.best_robustness == 0.0 and res.failed_sims == 0
+    res = run_campaign(make_campaign(step("-5e-324", 0.0), budget=20, runs=2))
+    assert res.falsified_runs == 2
+    assert [(r.sims, r.sims_to_falsify) for r in res.run_results] == [(1, 1)] * 2
+
+
 def test_minus_inf_region_is_found_and_is_the_best(make_campaign) -> None:  # type: ignore[no-untyped-def]
     res = run_campaign(make_campaign(step("-inf", 0.8), budget=200, runs=3))
     assert res.falsified_runs == 3 and res.best_robustness == -math.inf
