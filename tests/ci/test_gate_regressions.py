@@ -425,3 +425,25 @@ def test_more_unusable_solves_fail_and_a_relabelled_infeasible_is_no_improvement
     assert rows["qp_infeasible"].status == rows["qp_failures"].status == "improved"
     rows = _rows(old, dict(old))
     assert rows["qp_infeasible"].status == rows["qp_failures"].status == "pass"
+
+
+def test_baseline_cases_the_config_does_not_list_are_named_stale(tmp_path) -> None:
+    """``stale_baselines`` (and the human output's note) name the stored cases the config does
+    not list, which nothing checks; a baselines file of exactly the config's cases has none.
+    Helper 98's plant ``n in names`` for ``n not in names`` in run_gate (it named the checked
+    cases as unchecked) passed every test in tests/ci."""
+    import json
+
+    data = json.loads(COMMITTED_BASELINES.read_text())
+    cfg = write_config(tmp_path / "gate.toml", CASES[:1], baselines=COMMITTED_BASELINES)
+    code, rep = run_json("--config", str(cfg))
+    others = [n for n in data["cases"] if n != "safe-edsr"]
+    assert code == 0 and others and rep["stale_baselines"] == others
+    text = run("--config", str(cfg)).stderr   # the human report is on stderr
+    assert f"the baselines also hold {len(others)} case(s)" in text and "not checked" in text
+    data["cases"] = {"safe-edsr": data["cases"]["safe-edsr"]}
+    only = tmp_path / "only.json"
+    only.write_text(json.dumps(data))
+    cfg = write_config(tmp_path / "only.toml", CASES[:1], baselines=only)
+    code, rep = run_json("--config", str(cfg))
+    assert code == 0 and rep["stale_baselines"] == []
