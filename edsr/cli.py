@@ -79,11 +79,18 @@ def _write_stdout(line: str) -> bool:
 
 def _abandon_stdout() -> None:
     """Point stdout at os.devnull: its descriptor when it has one, else ``sys.stdout``."""
+    if not _devnull_onto(sys.stdout):  # no descriptor (a test runner's buffer)
+        sys.stdout = _DEVNULL.setdefault("stdout", open(os.devnull, "w"))
+
+
+def _devnull_onto(stream: Any) -> bool:
+    """Point ``stream``'s file descriptor at os.devnull; False when it has none."""
     null = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(null, sys.stdout.fileno())
-    except (AttributeError, OSError, ValueError):  # no descriptor (a test runner's buffer)
-        sys.stdout = _DEVNULL.setdefault("stdout", open(os.devnull, "w"))
+        os.dup2(null, stream.fileno())
+        return True
+    except (AttributeError, OSError, ValueError):
+        return False
     finally:
         os.close(null)
 
@@ -214,12 +221,8 @@ class _GuardedStderr:
 
     def _lose(self) -> None:
         self._state.lost = True
-        with contextlib.suppress(AttributeError, OSError, ValueError):
-            null = os.open(os.devnull, os.O_WRONLY)
-            try:
-                os.dup2(null, self._inner.fileno())
-            finally:
-                os.close(null)
+        with contextlib.suppress(OSError):   # no descriptor left to open: nothing to do
+            _devnull_onto(self._inner)
 
     def write(self, text: str) -> int:
         if not self._state.lost:

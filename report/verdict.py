@@ -51,6 +51,7 @@ def certificate_findings(ev: Evidence) -> tuple[list[str], list[str]]:
 def verdicts(ev: Evidence) -> dict[str, Any]:
     """Every part's verdict as plain data (the ``--json`` object's ``verdicts``)."""
     res = ev.campaign.result
+    unpinned, disagree = certificate_findings(ev)
     return {
         "overall": overall(ev),
         "run": {"verdict": run_verdict(ev), "termination": ev.run.summary["termination"],
@@ -63,8 +64,8 @@ def verdicts(ev: Evidence) -> dict[str, Any]:
                           "best_robustness": res.best_robustness,
                           "sims_total": res.sims_total, "failed_sims": res.failed_sims},
         "certificates": {c["name"]: c["status"] for c in ev.claims},
-        "certificates_as_pinned": not certificate_findings(ev)[0],
-        "certificates_disagree": certificate_findings(ev)[1],
+        "certificates_as_pinned": not unpinned,
+        "certificates_disagree": disagree,
         "audit": ev.audit.verdict,
     }
 

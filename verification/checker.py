@@ -62,6 +62,16 @@ def target_scale(target: Poly) -> float:
     return float(min(Fraction(1), big)) if big else 1.0
 
 
+def _float_holds(target: Poly, resid: float, most_negative: float, residual_tol: float,
+                 eig_tol: float) -> bool:
+    """The float identity holds (``numerically_certified``): its residual within
+    ``residual_tol`` and its most negative multiplier or eigenvalue within ``eig_tol``, both
+    times :func:`target_scale`."""
+    scale = target_scale(target)
+    return math.isfinite(resid) and resid <= residual_tol * scale \
+        and most_negative >= -eig_tol * scale
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CheckResult:
     """What the checker concluded about one certificate or refutation."""
@@ -141,11 +151,10 @@ def check_lp(claim: Claim, cert: LpCertificate, *, residual_tol: float = RESIDUA
         _add_float(acc, pr, float(lam_f))
     resid = _float_residual(claim.target, acc)
     min_lam = float(np.min(cert.float_multipliers)) if cert.float_multipliers else 0.0
-    scale = target_scale(claim.target)
     if exact_ok:
         status, msg = Status.VERIFIED, (f"exact Handelman identity with "
                                         f"{sum(1 for x in cert.multipliers if x)} products")
-    elif math.isfinite(resid) and resid <= residual_tol * scale and min_lam >= -eig_tol * scale:
+    elif _float_holds(claim.target, resid, min_lam, residual_tol, eig_tol):
         status, msg = Status.NUMERICALLY_CERTIFIED, "exact identity failed; float one holds"
     else:
         status, msg = Status.INCONCLUSIVE, (f"certificate does not check: float residual "
@@ -224,10 +233,9 @@ def check_sos(claim: Claim, cert: SosCertificate, *, residual_tol: float = RESID
                     key = mono_mul(m, mm)
                     acc[key] = acc.get(key, 0.0) + float(fg[a, b]) * float(c)
     resid = _float_residual(claim.target, acc)
-    scale = target_scale(claim.target)
     if exact_ok:
         status, msg = Status.VERIFIED, "exact Putinar identity, Gram matrices PSD by exact LDL^T"
-    elif math.isfinite(resid) and resid <= residual_tol * scale and min_eig >= -eig_tol * scale:
+    elif _float_holds(claim.target, resid, min_eig, residual_tol, eig_tol):
         status, msg = Status.NUMERICALLY_CERTIFIED, (f"exact check failed; float residual "
                                                      f"{resid:.2g}, min eigenvalue {min_eig:.2g}")
     else:

@@ -57,6 +57,35 @@ def _temporaries(out: Path) -> list[str]:
     return sorted(p.name for p in out.iterdir() if p.name.endswith(".tmp"))
 
 
+def _killed_while_recording(script: str, sig: signal.Signals, out: Path,
+                            env: dict[str, str]) -> None:
+    """Run :data:`CAMPAIGN` into ``out`` under ``script``, which sends ``sig`` while the first
+    counterexample is recorded: the process dies of it and publishes no counterexample file."""
+    killed = subprocess.run([sys.executable, "-c", script, *CAMPAIGN, "--out", str(out)],
+                            capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert killed.returncode == -sig, killed.stderr
+    assert _counterexample_files(out) == []   # no cx_*.mcap / cx_*.json
+
+
+def _resumed(out: Path, env: dict[str, str]) -> Path:
+    """``edsr falsify --out out --resume``, beside a temporary not of the campaign's: it
+    records the counterexample whole (its .mcap and .json the only cx_* files), removes the
+    campaign's temporaries and leaves the other one. Returns the counterexample's .mcap."""
+    (out / "notes.txt.0123abcd.tmp").write_text("not the campaign's")
+    res = subprocess.run([sys.executable, "-m", "edsr", "falsify", "--out", str(out),
+                          "--resume", "--json"],
+                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert res.returncode == 1, res.stderr
+    [path] = json.loads(res.stdout)["counterexamples"]
+    mcap = Path(path)
+    assert _counterexample_files(out) == sorted([mcap.name, mcap.with_suffix(".json").name])
+    # the next campaign in DIR, which holds DIR/.lock, removes the killed one's temporaries
+    # (no other campaign can be writing them); a temporary of a name not the campaign's is
+    # left alone
+    assert _temporaries(out) == ["notes.txt.0123abcd.tmp"]
+    return mcap
+
+
 def _ledger_counterexamples(out: Path) -> list[tuple[int, int, str]]:
     with sqlite3.connect(out / "ledger.sqlite") as db:
         return db.execute("SELECT run, sim, path FROM counterexamples").fetchall()
@@ -66,27 +95,12 @@ def _ledger_counterexamples(out: Path) -> list[tuple[int, int, str]]:
 def test_sigterm_while_a_counterexample_is_recorded_leaves_no_prefix(tmp_path: Path) -> None:
     env = subprocess_env()
     out = tmp_path / "c"
-    killed = subprocess.run([sys.executable, "-c", _TERM_WHILE_RECORDING, *CAMPAIGN,
-                             "--out", str(out)],
-                            capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
-    assert killed.returncode == -signal.SIGTERM, killed.stderr
-    assert _counterexample_files(out) == []   # no cx_*.mcap / cx_*.json
+    _killed_while_recording(_TERM_WHILE_RECORDING, signal.SIGTERM, out, env)
     assert _ledger_counterexamples(out) == []
     # the killed recording's temporary stays (SIGTERM's default action runs no clean-up) ...
     assert _temporaries(out), sorted(p.name for p in out.iterdir())
-    (out / "notes.txt.0123abcd.tmp").write_text("not the campaign's")
-
-    res = subprocess.run([sys.executable, "-m", "edsr", "falsify", "--out", str(out),
-                          "--resume", "--json"],
-                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
-    assert res.returncode == 1, res.stderr
-    [path] = json.loads(res.stdout)["counterexamples"]
-    mcap = Path(path)
-    assert _counterexample_files(out) == sorted([mcap.name, mcap.with_suffix(".json").name])
+    mcap = _resumed(out, env)   # ... until the next campaign in DIR removes it
     assert [Path(p).name for _, _, p in _ledger_counterexamples(out)] == [mcap.name]
-    # ... until the next campaign in DIR, which holds DIR/.lock, removes it (no other
-    # campaign can be writing it); a temporary of a name not the campaign's is left alone
-    assert _temporaries(out) == ["notes.txt.0123abcd.tmp"]
     record = json.loads(mcap.with_suffix(".json").read_text())
     assert record["robustness"] < 0
 
@@ -138,20 +152,7 @@ def test_sigkill_while_recording_leaves_temporaries_the_next_campaign_removes(
     match the clean-up's pattern and stayed after every ``--resume``."""
     env = subprocess_env()
     out = tmp_path / "c"
-    killed = subprocess.run([sys.executable, "-c", _KILL_WHILE_RECORDING, *CAMPAIGN,
-                             "--out", str(out)],
-                            capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
-    assert killed.returncode == -signal.SIGKILL, killed.stderr
-    assert _counterexample_files(out) == []
+    _killed_while_recording(_KILL_WHILE_RECORDING, signal.SIGKILL, out, env)
     left = _temporaries(out)
     assert any(name.count(".tmp") == 2 for name in left), left   # the recorder's, nested
-    (out / "notes.txt.0123abcd.tmp").write_text("not the campaign's")
-
-    res = subprocess.run([sys.executable, "-m", "edsr", "falsify", "--out", str(out),
-                          "--resume", "--json"],
-                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
-    assert res.returncode == 1, res.stderr
-    [path] = json.loads(res.stdout)["counterexamples"]
-    mcap = Path(path)
-    assert _counterexample_files(out) == sorted([mcap.name, mcap.with_suffix(".json").name])
-    assert _temporaries(out) == ["notes.txt.0123abcd.tmp"]
+    _resumed(out, env)

@@ -19,25 +19,13 @@ import numpy as np
 import pytest
 
 from benchmarks.qp_log import load_fixture
-from edsr.errors import UnknownName
-from edsr.qp.problem import BACKENDS, QpProblem, QpResult, get_backend, load_object
+from edsr.qp.problem import BACKENDS, QpProblem, QpResult, load_object
+
+from .test_conformance import FAST
 
 #: Problems from the committed fixture (the paper scenario's logged QPs, one shape).
 PROBLEMS = load_fixture()[::8]
 ROUNDS = 6
-
-
-def _installed() -> list[str]:
-    names = []
-    for name in BACKENDS:
-        if name == "cvxpy":   # builds a new problem per solve, and is ~100x slower
-            continue
-        try:
-            get_backend(name)
-        except UnknownName:
-            continue
-        names.append(name)
-    return names
 
 
 def _fresh(name: str) -> object:
@@ -49,7 +37,7 @@ def _same(a: QpResult, b: QpResult) -> bool:
     return a.status == b.status and np.array_equal(a.z, b.z, equal_nan=True)
 
 
-@pytest.mark.parametrize("name", _installed())
+@pytest.mark.parametrize("name", FAST)   # cvxpy: a new problem per solve, ~100x slower
 def test_concurrent_solves_on_a_shared_backend_give_each_problem_its_own_answer(
         name: str) -> None:
     alone = [_fresh(name).solve(p) for p in PROBLEMS]   # type: ignore[attr-defined]
