@@ -7,7 +7,9 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   (:func:`_run_samples` calls :func:`edsr.qp.goldfarb_idnani.gi_solve`), so a run is one numba
   call (one per sample when a recorder may ask the run to stop); any other backend is called
   from Python once per triggered sample, between compiled calls. The in-loop solves are not
-  timed one by one (``solve_s`` is NaN for them);
+  timed one by one (``solve_s`` is NaN for them); their unusable verdicts are logged
+  (:data:`VerdictLog`) and checked after each call as every Python-level one is
+  (:func:`_check_logged`, :func:`edsr.qp.checks.wrongly_infeasible`);
 * per sample, :func:`_advance` applies the QP outcome of sample k
   (fallback of ``qp.on_infeasible``, the eq19 margin), integrates the plant over the sample
   (:func:`edsr.integrate.integrate_sample`), then prepares sample k+1: completion test, the HDV
@@ -121,7 +123,7 @@ from .integrate import (
 from .jit import njit
 from .layout import Layout
 from .numerics import N_Y
-from .qp.checks import checked_solve
+from .qp.checks import checked_solve, wrongly_infeasible
 from .qp.goldfarb_idnani import (
     GI_INFEASIBLE,
     GI_MAX_ITER,
@@ -221,6 +223,13 @@ Scratch = namedtuple("Scratch", ["rows", "G", "hq", "z", "centre", "comp", "held
                                  "Gb", "hb"])
 #: and the in-loop Goldfarb-Idnani solver's factor and workspace.
 Solver = namedtuple("Solver", ["J0", "z0", "work", "active", "aux", "z_full", "lb", "ub"])
+#: The in-loop solves whose verdict was unusable, kept for :func:`_check_logged` (up to
+#: :data:`VERDICT_LOG` of them between compiled calls): sample ``k``, the ``status`` of eq20
+#: and of backup levels 1 and 2 (:data:`STATUS_CODES` indices, -1 for a level not solved),
+#: eq20's rows ``G``, ``h`` at that sample, and the count ``n``.
+VerdictLog = namedtuple("VerdictLog", ["k", "status", "G", "h", "n"])
+#: Unusable in-loop verdicts logged before the compiled loop returns to have them checked.
+VERDICT_LOG = 8
 FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2, "backup": 3}
 FALLBACK_BACKUP = FALLBACKS["backup"]
 #: :data:`edsr.trajectory.BACKUP_LABELS` index recorded when no backup level was usable.
@@ -596,7 +605,7 @@ def _gi_status(gi: Any, G: np.ndarray, hq: np.ndarray) -> int:
 
 @njit
 def _run_samples(k: int, code: int, k_end: int, gi: Any, gib: Any, lp: Any, c: Any, s: Any,
-                 plant: Any, out: np.ndarray) -> None:
+                 plant: Any, log: Any, out: np.ndarray) -> None:
     """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
     :func:`edsr.qp.goldfarb_idnani.gi_solve` (``gi``: :class:`Solver`; ``gib`` the backup
     QP's, 9 variables): no Python between samples.
@@ -604,22 +613,32 @@ def _run_samples(k: int, code: int, k_end: int, gi: Any, gib: Any, lp: Any, c: A
     ``code`` is what :func:`_prepare` returned for sample k. On return out[0] is the code of
     what happens next and out[1] the next sample index (C_COMPLETED at sample out[1]; a
     prepared sample out[1] when the run reached ``k_end``; C_STOP, C_DIVERGED or C_HORIZON
-    after sample out[1] - 1).
+    after sample out[1] - 1). Every unusable eq20 verdict is logged in ``log``
+    (:data:`VerdictLog`); the call returns early, at a prepared sample, when the log is full.
     """
     G, hq, z, rec = s.G, s.hq, s.z, lp.rec
     while True:
-        if code == C_COMPLETED or k >= k_end:
+        if code == C_COMPLETED or k >= k_end or log.n[0] == VERDICT_LOG:
             break
         outcome = -2
         if code == C_SOLVE:
             st = _gi_status(gi, G, hq)
             rec[k, R_STATUS] = st
             outcome = 1 if st == S_OPTIMAL else -1
+            if outcome == -1:
+                i = log.n[0]
+                log.n[0] = i + 1
+                log.k[i] = k
+                log.status[i, 0], log.status[i, 1], log.status[i, 2] = st, -1, -1
+                log.G[i, :, :] = G
+                log.h[i, :] = hq
             if outcome == -1 and c.j[J_FALLBACK] == FALLBACK_BACKUP:
                 rec[k, R_BACKUP] = BACKUP_HELD
                 for level in range(1, 3):
                     _backup_rows(level, G, hq, c.slack, s.Gb, s.hb)
-                    if _gi_status(gib, s.Gb, s.hb) == S_OPTIMAL:
+                    stb = _gi_status(gib, s.Gb, s.hb)
+                    log.status[log.n[0] - 1, level] = stb
+                    if stb == S_OPTIMAL:
                         rec[k, R_BACKUP] = level
                         outcome = 2
                         break
@@ -712,6 +731,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
             raise ValueError("the backup QP's P is not positive definite; see [qp] steer_weight")
         gib = Solver(J0b, z0b, *gi_workspace(9, s.G.shape[0]), np.empty(9), lbb, ubb)
         out = np.zeros(2, dtype=np.int64)
+        n_rows = s.G.shape[0]
+        log = VerdictLog(np.zeros(VERDICT_LOG, dtype=np.int64),
+                         np.zeros((VERDICT_LOG, 3), dtype=np.int64),
+                         np.zeros((VERDICT_LOG, n_rows, 8)), np.zeros((VERDICT_LOG, n_rows)),
+                         np.zeros(1, dtype=np.int64))
         ends = {C_STOP: Termination.QP_INFEASIBLE, C_DIVERGED: Termination.DIVERGED,
                 C_HORIZON: Termination.HORIZON}
         while True:
@@ -728,7 +752,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
                 break
             k_end = (K + 1 if stop_requested is None and progress is None
                      else k + STOP_POLL_SAMPLES)
-            _run_samples(k, code, k_end, gi, gib, lp, c, s, plant, out)
+            _run_samples(k, code, k_end, gi, gib, lp, c, s, plant, log, out)
+            _check_logged(log, problem, backup_problem, c.slack, rec)
             code, k_next = int(out[0]), int(out[1])
             solve_s[k:k_next][rec[k:k_next, R_STATUS] != HELD] = math.nan
             k = k_next
@@ -775,6 +800,39 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         if code == C_HORIZON:
             break
     return _finish(sc, lp, s, plant, solve_s, k, termination, t_complete)
+
+
+S_MISREPORTED_INFEASIBLE = STATUS_CODES.index(QpStatus.MISREPORTED_INFEASIBLE)
+
+
+def _check_logged(log: Any, problem: QpProblem, backup_problem: QpProblem, slack: np.ndarray,
+                  rec: np.ndarray) -> None:
+    """The in-loop verdicts of ``log`` re-checked as :func:`edsr.qp.checks.checked_solve`
+    checks every Python-level solve, then the log emptied: an ``infeasible`` eq20 (or backup
+    level) that :func:`edsr.qp.checks.wrongly_infeasible` contradicts is recorded as
+    ``misreported_infeasible`` (``qp_backup = held_misreported`` when no level was usable).
+
+    The trajectory does not change: a misreported and an infeasible verdict are both unusable,
+    so the loop did the same with either. The in-loop ``optimal`` solutions are not re-checked
+    per solve (the run's ``qp_solutions_valid`` judges each applied input against its rows).
+    """
+    for i in range(int(log.n[0])):
+        k = int(log.k[i])
+        G, h = log.G[i].copy(), log.h[i].copy()
+        if log.status[i, 0] == S_INFEASIBLE and wrongly_infeasible(
+                dataclasses.replace(problem, G=G, h=h)):
+            rec[k, R_STATUS] = S_MISREPORTED_INFEASIBLE
+        misreported = False
+        for level in (1, 2):
+            if log.status[i, level] != S_INFEASIBLE:
+                continue
+            Gb, hb = np.empty_like(backup_problem.G), np.empty_like(backup_problem.h)
+            _backup_rows(level, G, h, slack, Gb, hb)
+            if wrongly_infeasible(dataclasses.replace(backup_problem, G=Gb, h=hb)):
+                misreported = True
+        if misreported and rec[k, R_BACKUP] == BACKUP_HELD:
+            rec[k, R_BACKUP] = BACKUP_HELD_MISREPORTED
+    log.n[0] = 0
 
 
 def _finish(sc: Scenario, lp: Any, s: Any, plant: Any, solve_s: np.ndarray, k: int,

@@ -1,8 +1,10 @@
 """Independent checks of a QP backend's verdict, so that no verdict is taken on a solver's word.
 
 :func:`checked_solve` is how the controllers call a backend (both kernels; the compiled
-Goldfarb-Idnani path of :mod:`edsr.fast_loop` is checked by ``tests/qp`` instead). It keeps the
-backend's result unless an independent check contradicts it:
+Goldfarb-Idnani path of :mod:`edsr.fast_loop` has its infeasible verdicts checked by
+:func:`wrongly_infeasible` after each compiled call, its optimal ones by the run's
+``qp_solutions_valid`` and ``tests/qp``). It keeps the backend's result unless an independent
+check contradicts it:
 
 * a usable result (``optimal``, ``optimal_inaccurate``) whose z violates a row or a bound by
   more than :data:`PRIMAL_TOL` times 1 + the magnitudes forming it (1 + |h_c| + sum |G_ci
@@ -10,11 +12,14 @@ backend's result unless an independent check contradicts it:
   ``misreported_optimal`` (no solution). This admits more than the property suite does
   (:func:`edsr.properties.qp_solutions_valid`: 1e-6 on an eq19 row, 1e-7 on eq2's box), so
   a solver's last digits past a bound are applied and then reported there;
-* an ``infeasible`` (or ``infeasible_inaccurate``) result is refuted by a point that satisfies
-  every row and bound in exact rational arithmetic (:func:`refute_infeasible`: a phase-1 LP,
-  scipy's HiGHS, for the point deepest inside the feasible set, then :func:`exact_feasible`);
-  it becomes ``misreported_infeasible``. An unrefuted ``infeasible`` is not thereby certified:
-  a feasible set without interior (a row tight against a bound) cannot be refuted this way.
+* an ``infeasible`` (or ``infeasible_inaccurate``) result is first proved, if it can be, by a
+  Farkas certificate checked with rounding bounds or in exact rational arithmetic
+  (:func:`certify_infeasible`, ~0.1 ms); one that is not proved is refuted by a point that
+  satisfies every row and bound in exact rational arithmetic (:func:`refute_infeasible`: a
+  phase-1 LP, scipy's HiGHS, for the point deepest inside the feasible set, then
+  :func:`exact_feasible`, 2-6 ms); it becomes ``misreported_infeasible``
+  (:func:`wrongly_infeasible`). A verdict neither proved nor refuted stays ``infeasible``: a
+  feasible set without interior (a row tight against a bound) cannot be refuted this way.
 
 Stationarity and complementarity are not re-checked per solve (they cost an NNLS per solve and
 do not bear on safety: the rows do); ``tests/qp`` checks them on every installed backend.
@@ -31,6 +36,7 @@ Example
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 
 import numpy as np
@@ -93,6 +99,98 @@ def exact_feasible(p: QpProblem, z: np.ndarray) -> bool:
     return True
 
 
+#: Gap, relative to the magnitudes forming it, by which a Farkas combination must prove
+#: infeasibility in float arithmetic (:func:`certify_infeasible`); below it the check is exact.
+#: The rounding error of those sums is below gamma_N * magnitudes (N the rows plus columns,
+#: ~1e-13 for N < 1000), so a gap of 1e-9 is a proof with room to spare.
+FARKAS_GAP = 1e-9
+
+
+def _box_min(c: np.ndarray, err: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Per coordinate, min of c' z over c' in [c - err, c + err] and z in [lb, ub] (-inf when
+    a bound it needs is infinite; 0 where c and err are exactly 0)."""
+    lo_c, hi_c = c - err, c + err
+    with np.errstate(invalid="ignore"):
+        corners = np.stack([lo_c * lb, lo_c * ub, hi_c * lb, hi_c * ub])
+    corners = np.where(np.isnan(corners), -np.inf, corners)   # 0 * inf: a bound is needed
+    out = corners.min(axis=0)
+    return np.where((c == 0.0) & (err == 0.0), 0.0, out)
+
+
+def _farkas_exact(G: np.ndarray, h: np.ndarray, y: np.ndarray, lb: np.ndarray,
+                  ub: np.ndarray) -> bool:
+    """sum_r y_r G_r z <= sum_r y_r h_r has no solution in the box, in rational arithmetic,
+    for the floats y or for y / max(y) rounded to nearby simple fractions (which cancels a
+    free column exactly where the floats miss by an ulp; any y >= 0 is a valid multiplier)."""
+    rows = np.flatnonzero(y)
+    top = Fraction(float(y.max()))
+    return any(_farkas_holds(G, h, rows, yf, lb, ub) for yf in (
+        [Fraction(float(y[r])) for r in rows],
+        [(Fraction(float(y[r])) / top).limit_denominator(1 << 20) for r in rows]))
+
+
+def _farkas_holds(G: np.ndarray, h: np.ndarray, rows: np.ndarray, yf: list[Fraction],
+                  lb: np.ndarray, ub: np.ndarray) -> bool:
+    if any(v < 0 for v in yf) or not any(yf):
+        return False
+    rhs = sum((yr * Fraction(float(h[r])) for yr, r in zip(yf, rows, strict=True)),
+              Fraction(0))
+    lower = Fraction(0)
+    for i in range(G.shape[1]):
+        ci = sum((yr * Fraction(float(G[r, i])) for yr, r in zip(yf, rows, strict=True)
+                  if G[r, i] != 0.0), Fraction(0))
+        if ci == 0:
+            continue
+        bound = lb[i] if ci > 0 else ub[i]
+        if not math.isfinite(bound):
+            return False
+        lower += ci * Fraction(float(bound))
+    return lower > rhs
+
+
+def certify_infeasible(p: QpProblem) -> np.ndarray | None:
+    """Multipliers y >= 0 on the rows of ``p`` proving that no z in the box satisfies G z <= h
+    (a Farkas certificate: min over the box of (G^T y)^T z > h^T y), or None.
+
+    The multipliers come from an NNLS fit of the Farkas system over every row and finite bound
+    (scipy's nnls, no QP or LP solver); they are only a candidate: the proof is the inequality,
+    checked in float arithmetic with rounding bounds and a gap of :data:`FARKAS_GAP`, else in
+    exact rational arithmetic. A certified problem cannot be refuted, so
+    :func:`checked_solve` skips the phase-1 LP of :func:`refute_infeasible` for it (~0.2 ms
+    against 2-6 ms).
+    """
+    from scipy.optimize import nnls
+
+    if not p.is_finite():
+        return None
+    A, b = _rows(p)
+    m, n = p.G.shape[0], p.n
+    scale = np.abs(A).max(axis=1, initial=0.0)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    M = np.vstack([(A / scale[:, None]).T, (b / scale)[None, :]])
+    d = np.zeros(n + 1)
+    d[-1] = -1.0
+    try:
+        w, _ = nnls(M, d)
+    except (ValueError, RuntimeError):
+        return None
+    w = np.where(w > 1e-12 * w.max(initial=0.0), w, 0.0)   # NNLS's round-off weights
+    y = w[:m] / scale[:m]
+    if not (np.isfinite(y).all() and (y > 0.0).any()):
+        return None
+    G, h = p.G.reshape(-1, n), p.h
+    k = int(np.count_nonzero(y)) + n + 2
+    gamma = k * _U / (1.0 - k * _U)
+    c = y @ G
+    err = gamma * (y @ np.abs(G))
+    terms = _box_min(c, err, p.lb, p.ub)
+    rhs = float(y @ h)
+    mags = float(np.abs(terms).sum() + np.abs(y * h).sum()) if np.isfinite(terms).all() else 0.0
+    if np.isfinite(terms).all() and terms.sum() - rhs > FARKAS_GAP * mags + _TINY:
+        return y
+    return y if _farkas_exact(G, h, y, p.lb, p.ub) else None
+
+
 def refute_infeasible(p: QpProblem) -> np.ndarray | None:
     """A point satisfying every constraint of ``p`` exactly, or None if none is found.
 
@@ -118,11 +216,19 @@ def refute_infeasible(p: QpProblem) -> np.ndarray | None:
     return z if exact_feasible(p, z) else None
 
 
+def wrongly_infeasible(p: QpProblem) -> bool:
+    """An ``infeasible`` verdict on ``p`` is contradicted: no Farkas certificate proves it
+    (:func:`certify_infeasible`) and a feasible point refutes it (:func:`refute_infeasible`).
+    The check of every infeasible verdict, by :func:`checked_solve` and by the fast kernel's
+    in-loop solves (:func:`edsr.fast_loop._check_logged`)."""
+    return certify_infeasible(p) is None and refute_infeasible(p) is not None
+
+
 def checked_solve(backend: QpBackend, problem: QpProblem) -> QpResult:
     """``backend.solve(problem)``, its verdict re-checked (module docstring)."""
     r = backend.solve(problem)
     if r.status.usable and not primal_ok(problem, r.z):
         return failed(QpStatus.MISREPORTED_OPTIMAL, problem.n, r.solve_s)
-    if r.status.infeasible and refute_infeasible(problem) is not None:
+    if r.status.infeasible and wrongly_infeasible(problem):
         return failed(QpStatus.MISREPORTED_INFEASIBLE, problem.n, r.solve_s)
     return r

@@ -367,3 +367,80 @@ def test_the_feasibility_row_counts_each_status(monkeypatch: pytest.MonkeyPatch)
     st[fired[2]] = "infeasible"   # the control: no misreport, no word of one
     res = qp_feasibility(dataclasses.replace(traj, qp_status=tuple(st)))
     assert res.detail.endswith("(infeasible); 3 infeasible"), res.detail
+
+
+def _spy_refute(monkeypatch: pytest.MonkeyPatch, module: object, refuted: bool) -> list:
+    """Replace ``module.wrongly_infeasible`` (the check of an infeasible verdict) by a spy
+    that records each problem it is asked about and answers ``refuted``."""
+    seen: list[QpProblem] = []
+
+    def spy(p: QpProblem) -> bool:
+        seen.append(p)
+        return refuted
+
+    monkeypatch.setattr(module, "wrongly_infeasible", spy, raising=False)
+    return seen
+
+
+#: (qp.on_infeasible, extra overrides): the backup's runs reach level 1, level 2 and neither
+#: (tests/test_kernel_parity.py's BACKUP_RUNS).
+IN_LOOP_RUNS = (("terminate", ()), ("hold", ()), ("backup", ()),
+                ("backup", ("vehicles.U=[56.0, 4.0, 0.0, 15.0]",)),
+                ("backup", ("vehicles.B=[20.0, 0.0, -1.2, 25.0]",)))
+
+
+@pytest.mark.parametrize(("fallback", "extra"), IN_LOOP_RUNS,
+                         ids=["terminate", "hold", "soft_H", "soft_pairs", "held"])
+def test_in_loop_infeasible_verdicts_are_checked(monkeypatch: pytest.MonkeyPatch,
+                                                 fallback: str, extra: tuple[str, ...]) -> None:
+    """The fast kernel's in-loop goldfarb_idnani verdicts go through the same check as every
+    Python-level solve: each unusable eq20 (and, with the backup, each infeasible level) is
+    handed to wrongly_infeasible, and a refuted one is recorded as misreported_infeasible.
+    Until 2026-12-25 they were taken on the solver's word (the headline "qp_infeasible at
+    t=0.05 s" of ``edsr simulate paper`` included). More than VERDICT_LOG unusable samples
+    (hold: every sample from 0.05 s) exercise the early return of a full log."""
+    from edsr import fast_loop
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    sc = load_scenario("paper", ["sim.kernel=fast", "sim.t_final_s=1.0",
+                                 "sim.stop_on_completion=false",
+                                 f"qp.on_infeasible={fallback}", *extra])
+    plain = simulate(sc, "edsr")
+    unusable = [k for k, st in enumerate(plain.qp_status) if st == "infeasible"]
+    assert unusable and (fallback == "terminate" or len(unusable) > fast_loop.VERDICT_LOG)
+    seen = _spy_refute(monkeypatch, fast_loop, refuted=True)
+    traj = simulate(sc, "edsr")
+    levels = sum(b == "soft_pairs" for b in plain.qp_backup) + 2 * sum(
+        b == "held" for b in plain.qp_backup)
+    assert len(seen) == len(unusable) + levels
+    assert [traj.qp_status[k] for k in unusable] == ["misreported_infeasible"] * len(unusable)
+    assert traj.qp_infeasible == 0
+    assert [b if b != "held" else "held_misreported" for b in plain.qp_backup] \
+        == list(traj.qp_backup)
+    # the trajectory is the same: a misreported verdict is as unusable as an infeasible one
+    np.testing.assert_array_equal(traj.x, plain.x)
+
+
+def test_in_loop_check_sees_the_reference_kernels_problem(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    """The problem the fast kernel's check refutes is eq20 at that sample: the same feasible
+    set as the one the reference kernel's checked_solve hands to wrongly_infeasible (rows as
+    G z <= h, box lb..ub), here the paper's stop at 0.05 s."""
+    from edsr import fast_loop
+    from edsr.qp import checks
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    over = ["sim.t_final_s=0.2"]
+    fast = _spy_refute(monkeypatch, fast_loop, refuted=False)
+    simulate(load_scenario("paper", [*over, "sim.kernel=fast"]), "edsr")
+    ref = _spy_refute(monkeypatch, checks, refuted=False)
+    simulate(load_scenario("paper", [*over, "sim.kernel=reference"]), "edsr")
+    assert len(fast) == len(ref) == 1
+    a, b = fast[0], ref[0]
+    np.testing.assert_array_equal(a.lb, b.lb)
+    np.testing.assert_array_equal(a.ub, b.ub)
+    ra = {tuple(np.round(np.append(g, h), 9)) for g, h in zip(a.G, a.h, strict=True)}
+    rb = {tuple(np.round(np.append(g, h), 9)) for g, h in zip(b.G, b.h, strict=True)}
+    assert ra - {tuple([0.0] * a.n + [1.0])} == rb - {tuple([0.0] * b.n + [1.0])}

@@ -1,0 +1,118 @@
+"""Farkas certificates of infeasible QPs (:func:`edsr.qp.checks.certify_infeasible`).
+
+A certificate is a proof: it must never be given for a feasible problem (negative controls:
+random feasible QPs, thin sets, the daqp misreports), and it is given for the QPs that
+really are infeasible (positive controls: a row against the box, two rows against each
+other, the paper's eq20 at 0.05 s and every infeasible QP of a 15 s ``hold`` run).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from scipy.optimize import linprog
+
+from edsr.qp import checks
+from edsr.qp.checks import certify_infeasible, refute_infeasible, wrongly_infeasible
+from edsr.qp.problem import QpProblem
+
+from .test_conformance import ILL_POSED, _named, controller_qps
+from .test_verdicts import DAQP_MISREPORTS, _slab
+
+
+def _highs_infeasible(p: QpProblem) -> bool:
+    res = linprog(np.zeros(p.n), A_ub=p.G, b_ub=p.h, bounds=list(zip(p.lb, p.ub, strict=True)),
+                  method="highs")
+    return bool(res.status == 2)
+
+
+def _proves(p: QpProblem, y: np.ndarray) -> bool:
+    """The certificate's inequality in rational arithmetic (the exact path, whatever path
+    certify_infeasible took)."""
+    return bool((y >= 0).all() and checks._farkas_exact(p.G, p.h, y, p.lb, p.ub))
+
+
+def test_an_infeasible_row_against_the_box_is_certified() -> None:
+    p, _ = _named()["infeasible"]
+    y = certify_infeasible(p)
+    assert y is not None and _proves(p, y)
+    p = ILL_POSED["empty_rows"][0]()
+    y = certify_infeasible(p)
+    assert y is not None and _proves(p, y)
+
+
+def test_thin_sets_are_not_certified() -> None:
+    """A slab of width 0 and one of width 1e-12 the other way round: the first is feasible
+    (z = 0.3 exactly: lower == rhs, not >), the second is empty by 1e-12 and certified."""
+    assert certify_infeasible(_slab(0.3, 0.3)) is None
+    assert certify_infeasible(_slab(0.3, 0.3 + 1e-15)) is None
+    y = certify_infeasible(_slab(0.3 + 1e-12, 0.3))
+    assert y is not None and _proves(_slab(0.3 + 1e-12, 0.3), y)
+
+
+def test_feasible_misreports_are_not_certified() -> None:
+    for p in DAQP_MISREPORTS:
+        assert certify_infeasible(p) is None
+        assert wrongly_infeasible(p)
+
+
+@settings(max_examples=150, deadline=None)
+@given(p=controller_qps())
+def test_a_certificate_is_given_only_for_infeasible_qps(p: QpProblem) -> None:
+    """Random vertex-form eq20s, about 1 in 4 infeasible: every certified one is infeasible
+    by HiGHS and cannot be refuted; an uncertified one is left to the phase-1 LP, which
+    refutes exactly the feasible ones (an infeasible QP whose NNLS multipliers miss a free
+    column by an ulp is not certified: slower, never wrong)."""
+    y = certify_infeasible(p)
+    if y is not None:
+        assert _proves(p, y)
+        assert _highs_infeasible(p)
+        assert refute_infeasible(p) is None
+    else:
+        assert wrongly_infeasible(p) == (not _highs_infeasible(p))
+
+
+
+def test_every_infeasible_qp_of_a_hold_run_is_certified(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    """The paper scenario with ``qp.on_infeasible = hold`` for 15 s: 230 in-loop infeasible
+    verdicts, each certified (none needs the phase-1 LP), each certificate exact."""
+    from edsr import fast_loop
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    seen: list[QpProblem] = []
+    monkeypatch.setattr(fast_loop, "wrongly_infeasible", lambda p: seen.append(p) or False)
+    simulate(load_scenario("paper", ["qp.on_infeasible=hold", "sim.stop_on_completion=false"]),
+             "edsr")
+    assert len(seen) > 100
+    for p in seen:
+        y = certify_infeasible(p)
+        assert y is not None and _proves(p, y)
+
+
+def test_the_float_path_agrees_with_the_exact_one() -> None:
+    """The float path (a gap of FARKAS_GAP over rounding bounds) certifies nothing that the
+    exact check rejects: with the float path disabled the same problems are certified."""
+    problems = [_named()["infeasible"][0], ILL_POSED["empty_rows"][0](),
+                _slab(0.3 + 1e-12, 0.3), _slab(1.0, 0.0)]
+    fast = [certify_infeasible(p) is not None for p in problems]
+    gap = checks.FARKAS_GAP
+    try:
+        checks.FARKAS_GAP = np.inf
+        exact = [certify_infeasible(p) is not None for p in problems]
+    finally:
+        checks.FARKAS_GAP = gap
+    assert fast == exact == [True] * 4
+
+
+def test_the_exact_check_rejects_a_combination_that_only_touches() -> None:
+    """The inequality must be strict: on the slab 0.3 <= z <= 0.3 (feasible at z = 0.3) the
+    multipliers (1, 1) give 0 z <= 0, which every z satisfies; and a free column left with a
+    non-zero coefficient (multipliers (1, 0.5)) proves nothing."""
+    p = _slab(0.3, 0.3)
+    assert not checks._farkas_exact(p.G, p.h, np.array([1.0, 1.0]), p.lb, p.ub)
+    assert not checks._farkas_exact(p.G, p.h, np.array([1.0, 0.5]), p.lb, p.ub)
+    q = _slab(0.3 + 2.0 ** -50, 0.3)     # empty by one ulp: (1, 1) gives 0 z <= -ulp
+    assert checks._farkas_exact(q.G, q.h, np.array([1.0, 1.0]), q.lb, q.ub)
