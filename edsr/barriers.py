@@ -201,6 +201,21 @@ def all_barriers(x: Array, scenario: Scenario) -> dict[str, Array]:
     return out
 
 
+def barrier_unit(name: str) -> str:
+    """The unit of a barrier of :func:`all_barriers` (``"B-H"`` or ``"b_B-H"``, ``lane_lo_A``,
+    ``v_max_B``): eq4's b_ij = (r/w)^2 - 1 is a ratio, eq3's lane bounds are lateral
+    distances, eq2's speed bounds speeds."""
+    pair = name.removeprefix("b_")
+    if any(pair == f"{i}-{j}" for i, j in PAIRS):
+        return "1 (dimensionless)"
+    for prefix, unit in (("lane_lo_", "m"), ("lane_hi_", "m"), ("v_min_", "m/s"),
+                         ("v_max_", "m/s")):
+        if name.startswith(prefix) and name.removeprefix(prefix) in CAVS:
+            return unit
+    raise ValueError(f"no barrier is called {name!r}: a barrier is b_i-j (eq4), lane_lo_i, "
+                     "lane_hi_i (eq3) or v_min_i, v_max_i (eq2)")
+
+
 @njit(inline=True)
 def lane_change_complete(k: int, y_b: float, lane_width_m: float, sigma_m: float) -> bool:
     """Section IV's end of the manoeuvre (both kernels): B within sigma of the fast lane's

@@ -876,6 +876,22 @@ PROPERTIES: dict[str, Callable[[Trajectory], PropertyResult]] = {
     "qp_feasibility": qp_feasibility,
 }
 
+#: The unit of each property's ``margin`` (as each function's docstring gives it), for a
+#: reader comparing margins (``edsr report``'s properties table). ``forward_invariance``'s is
+#: that of the barrier that set it (:func:`edsr.barriers.barrier_unit`).
+MARGIN_UNITS: dict[str, str] = {
+    "forward_invariance": "the worst barrier's (b_ij dimensionless, lane_* m, v_* m/s)",
+    "speed_error_uub": "m/s",
+    "trigger_promise": "1 (dimensionless: 1 - |e|/w or 1 - |e_dot|/nu of eq18)",
+    "compensator_sanity": "mixed: 1/s (rho_hat's rate) or 1 (1 - |gamma_hat|/exp(rho_hat)), "
+                          "the smaller",
+    "qp_solutions_valid": "mixed (eq19's rows: a barrier's unit per s; eq2's box: m/s^2)",
+    "qp_feasibility": "solves (-N: N solves unusable)",
+}
+if set(MARGIN_UNITS) != set(PROPERTIES):   # a property added without its unit
+    raise AssertionError(f"MARGIN_UNITS {sorted(MARGIN_UNITS)} != PROPERTIES "
+                         f"{sorted(PROPERTIES)}")
+
 
 def check_all(traj: Trajectory) -> dict[str, PropertyResult]:
     """Every property of :data:`PROPERTIES` on one run, with default options."""

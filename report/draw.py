@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from edsr.barriers import PAIRS, VEHICLE_INDEX
+from edsr.barriers import PAIRS, VEHICLE_INDEX, barrier_unit
 from edsr.properties import UubBound, compensator_error
 from edsr.trajectory import Trajectory, unsafe_intervals
 
@@ -110,6 +110,12 @@ def label(name: str) -> str:
     return f"b_{name}" if "-" in name else name
 
 
+def unit_words(name: str) -> str:
+    """A barrier's unit as a reader's words: ``dimensionless`` (eq4's b_ij), ``m``, ``m/s``."""
+    unit = barrier_unit(name)
+    return "dimensionless" if unit.startswith("1 ") else unit
+
+
 def barriers(traj: Trajectory, *, before: Trajectory | None = None,
              before_minima: Mapping[str, float] | None = None, title: str = "") -> bytes:
     """One panel per barrier over time, the unsafe intervals (b < 0) shaded red.
@@ -148,7 +154,9 @@ def barriers(traj: Trajectory, *, before: Trajectory | None = None,
         ax.plot(traj.t, b, color="tab:blue", lw=1.2, label="now" if old or before_minima
                 else None)
         lo = float(np.nanmin(b)) if np.isfinite(b).any() else -math.inf
-        ax.set_title(f"{label(name)}  min {lo:.3g}", fontsize=8,
+        unit = unit_words(name)
+        unit = "(dimensionless)" if unit == "dimensionless" else unit
+        ax.set_title(f"{label(name)}  min {lo:.3g} {unit}", fontsize=8,
                      color="red" if lo < 0 else "black")
         ax.tick_params(labelsize=7)
         _symlog_if_huge(ax, b, 100.0)
@@ -309,7 +317,7 @@ def worst_case(prop: str, traj: Trajectory, uub: UubBound) -> bytes:
         ax.plot(traj.t, bars[worst], ls="--", lw=0.9, label=f"{label(worst)} (the worst)")
         ax.axhline(0.0, color="red", lw=0.8)
         _symlog_if_huge(ax, low, 100.0)
-        ax.set(ylabel="barrier")
+        ax.set(ylabel=f"barrier [{unit_words(worst)} for {label(worst)}]")
     ax.set(xlabel="t [s]", title=f"{prop} on its worst case ({_end(traj)})")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)

@@ -48,6 +48,9 @@ pre{white-space:pre-wrap;background:#f4f4f4;padding:8px;border-radius:4px}
 figure{margin:10px 0}img{max-width:100%;height:auto;display:block}
 figcaption{font-size:0.85em;color:#555}
 .bad{color:#c62828;font-weight:600}.good{color:#2e7d32}.dim{color:#777}
+dl.legend{font-size:0.85em;margin:6px 0 12px}
+dl.legend dt{font-weight:600;float:left;clear:left;margin-right:6px}
+dl.legend dd{margin:0 0 3px 0;overflow-wrap:anywhere}
 """
 
 
@@ -98,6 +101,12 @@ def link(href: str, text: str | None = None) -> str:
 
 def code(text: str) -> str:
     return f"<code>{esc(text)}</code>"
+
+
+def legend(words: Iterable[tuple[str, str]]) -> str:
+    """What each verdict word of a section means: ``(word, meaning)`` as a definition list."""
+    items = "".join(f"<dt>{esc(w)}</dt><dd>{esc(m)}</dd>" for w, m in words)
+    return f'<dl class="legend">{items}</dl>'
 
 
 def status(ok: bool, good: str, bad: str) -> str:

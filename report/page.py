@@ -9,18 +9,75 @@ files the page links (``files``).
 
 from __future__ import annotations
 
+import math
+import re
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from edsr.barriers import barrier_unit
 from edsr.figures import drawable
-from edsr.properties import CLAIMED_UUB_SIGNAL, PROPERTIES, run_uub_bound
-from edsr.trajectory import misreport_note, unsafe_intervals, unusable_note
+from edsr.properties import CLAIMED_UUB_SIGNAL, MARGIN_UNITS, PROPERTIES, run_uub_bound
+from edsr.run_margins import barrier_minima
+from edsr.trajectory import (
+    BACKUP_LABELS,
+    Termination,
+    Trajectory,
+    misreport_note,
+    unsafe_intervals,
+    unusable_note,
+)
 from falsification.campaign import all_failed
+from verification.audit import AuditVerdict
+from verification.crosscheck import CrossCheck
+from verification.status import Status
 
 from . import draw
 from .evidence import Evidence
-from .html import PAGE_NAME, code, esc, figure, link, num, status, table, versions, write_page
-from .verdict import overall, run_verdict, sentence
+from .html import (
+    PAGE_NAME,
+    code,
+    esc,
+    figure,
+    legend,
+    link,
+    num,
+    status,
+    table,
+    versions,
+    write_page,
+)
+from .verdict import HEADLINES, OVERALL_MEANING, overall, run_verdict, sentence
+
+PROPERTY_WORDS = (
+    ("held", "the property's check passed on that case (margin >= 0)"),
+    ("violated", "it failed on that case (margin < 0); first violation: when, on the worst case"),
+    ("vacuously", "held with nothing to check (a run that ended before t_settle, a bound no run "
+                  "inside the speed box can break): grey, not a checked pass"),
+    ("worst margin", "the smallest margin over the cases, in the margin unit column's unit; its "
+                     "case is drawn and recorded below"),
+)
+FALSIFICATION_WORDS = (
+    ("FR", "falsification rate: the fraction of the independent runs that found a "
+           "counterexample within their budget of simulations"),
+    ("robustness", "the objective's value on one simulation; negative = a counterexample"),
+    ("not falsified", "the run spent its whole budget without a negative robustness: no "
+                      "counterexample found, which is not a proof of safety"),
+    ("falsified at simulation N", "the run's N-th simulation was a counterexample, recorded "
+                                  "under falsify/"),
+)
+PINNED_WORDS = (
+    ("as pinned", "the claim's status and kind are those recorded in "
+                  "verification.expected.EXPECTED: a refuted claim that is as pinned is a known "
+                  "gap of the paper's proof (docs/FINDINGS.md), not a new finding; 'pinned X/Y' "
+                  "in red: the certificate changed"),
+)
+AUDIT_WORDS = (
+    ("held", "the check held at every sample of the run"),
+    ("violated", "it failed; first violation: the first time it did"),
+    ("held (vacuous)", "nothing to check on this run (e.g. it ended before t_settle): grey, not "
+                       "a checked pass"),
+)
 
 SECTIONS = ("header", "run", "properties", "falsification", "certificates", "audit", "files")
 
@@ -51,6 +108,8 @@ def _header(ev: Evidence) -> str:
             f"{esc(ev.scenario.name)}</h1>"
             f'<p class="verdict v-{overall(ev)}" id="verdict">{esc(sentence(ev))}</p>'
             f"<nav>{nav}</nav>"
+            + legend((w, f"the sentence's '{h}': {OVERALL_MEANING[w]}")
+                     for w, h in HEADLINES.items()) +
             f"<p>Profile <b>{esc(ev.profile.name)}</b>: {ev.profile.property_cases} generated "
             f"property cases, a campaign of {ev.profile.campaign_runs} runs x "
             f"{ev.profile.campaign_budget} simulations ({esc(ev.profile.optimizer)} search on "
@@ -62,12 +121,48 @@ def _header(ev: Evidence) -> str:
             f"<h3>Versions</h3>{vers}</header>")
 
 
-def _unit(barrier: str) -> str:
-    """The unit of a barrier of :func:`edsr.barriers.all_barriers`: eq4's b_ij = (r/w)^2 - 1
-    is a ratio, eq3's lane bounds are lateral distances, eq2's speed bounds speeds."""
-    if "-" in barrier:
-        return "1 (dimensionless)"
-    return "m" if barrier.startswith("lane_") else "m/s"
+_unit = barrier_unit
+
+#: What each level of ``qp.on_infeasible = backup`` applied (docs/REPAIR.md, "The backup law").
+BACKUP_WORDS = {"soft_H": "level 1, H's rows soft",
+                "soft_pairs": "level 2, every pair row soft",
+                "held": "neither level usable: the last input held",
+                "held_misreported": "the last input held, a level's solver verdict "
+                                    "contradicted by edsr.qp.checks"}
+if tuple(BACKUP_WORDS) != BACKUP_LABELS[1:]:   # a backup level added without its words
+    raise AssertionError(f"BACKUP_WORDS {tuple(BACKUP_WORDS)} != {BACKUP_LABELS[1:]}")
+#: Terminations after which the run's barriers cover the whole run asked for: "safe" in green.
+#: Any other (eq20 stopped it, a signal interrupted it) is safe only up to where it stopped.
+WHOLE_RUN = (Termination.COMPLETED.value, Termination.HORIZON.value)
+
+
+def worst_barrier(traj: Trajectory) -> str:
+    """The barrier with the smallest minimum over the run (a NaN one first)."""
+    mins = barrier_minima(traj)
+    return min(mins, key=lambda k: -math.inf if math.isnan(mins[k]) else mins[k])
+
+
+def _in_unit(name: str) -> str:
+    unit = draw.unit_words(name)
+    return f"({unit})" if unit == "dimensionless" else unit
+
+
+def fallback_note(traj: Trajectory) -> str:
+    """What the run did on an unusable eq20 (``qp.on_infeasible``) and, for ``backup``, which
+    of its levels ran how often (the run file's per-sample ``qp_backup``)."""
+    mode = traj.scenario.qp.on_infeasible
+    head = f"On an unusable eq20 (qp.on_infeasible = {mode}"
+    if mode == "terminate":
+        return f"{head}): the run stops there."
+    if mode == "hold":
+        return f"{head}): the last input is held; {traj.qp_failures} times on this run."
+    if mode == "brake":
+        return f"{head}): u^s = u_min, phi = 0 applied; {traj.qp_failures} times on this run."
+    ran = Counter(b for b in traj.qp_backup if b)
+    if not ran:
+        return f"{head}, docs/REPAIR.md): the backup never ran."
+    levels = ", ".join(f"{ran[b]} {b} ({BACKUP_WORDS[b]})" for b in BACKUP_WORDS if ran[b])
+    return f"{head}, docs/REPAIR.md): the backup ran at {sum(ran.values())} samples: {levels}."
 
 
 def _run(ev: Evidence) -> str:
@@ -84,12 +179,20 @@ def _run(ev: Evidence) -> str:
     empty = (f"; on this run the bound held only vacuously, nothing was checked "
              f"({uub_check.detail})" if uub_check.vacuous else "")
     note = misreport_note(s)
+    term = s["termination"]
+    if run_verdict(ev) == "safe" and term not in WHOLE_RUN:   # safe only up to the stop
+        said = f'<span class="dim">{esc(f"safe until it stopped early ({term})")}</span>'
+    else:
+        said = status(run_verdict(ev) == "safe", "safe", "UNSAFE")
+    worst = worst_barrier(traj)
     return (f'<section id="run"><h2>The run</h2>'
-            f"<p>{status(run_verdict(ev) == 'safe', 'safe', 'UNSAFE')}: "
-            f"{esc(s['termination'])} at t = {s['t_end']:.3f} s, {s['steps']} samples, "
+            f"<p>{said}: "
+            f"{esc(term)} at t = {s['t_end']:.3f} s ({esc(Termination(term).message)}), "
+            f"{s['steps']} samples, "
             f"{s['qp_solves']} QP solves, {s['qp_infeasible']} infeasible"
-            f"{esc(unusable_note(s))}, min barrier "
-            f"{num(s['min_barrier'])}. Recorded as {link(ev.run.mcap)} "
+            f"{esc(unusable_note(s))}, min barrier {esc(draw.label(worst))} = "
+            f"{num(s['min_barrier'])} {esc(_in_unit(worst))}. "
+            f"{esc(fallback_note(traj))} Recorded as {link(ev.run.mcap)} "
             f"(<code>edsr replay {esc(ev.run.mcap)}</code> re-simulates it bit-exactly).</p>"
             + (f'<p class="bad">{esc(note)}</p>' if note else "") +
             f"<pre>{esc(ev.run.command)}</pre>"
@@ -109,6 +212,23 @@ def _run(ev: Evidence) -> str:
             + "</section>")
 
 
+def margin_unit(p: Any) -> str:
+    """The unit of a property's worst margin: :data:`edsr.properties.MARGIN_UNITS`, and for
+    ``forward_invariance`` that of the barrier that set it on the worst case."""
+    if p.name == "forward_invariance":
+        worst = worst_barrier(p.worst_trajectory)
+        return f"{barrier_unit(worst)}, of {draw.label(worst)}"
+    return MARGIN_UNITS[p.name]
+
+
+def _short_unit(p: Any) -> str:
+    """A margin unit short enough for the margins figure's row labels."""
+    if p.name == "forward_invariance":   # each case's own worst barrier: any of the three
+        return "b_ij: 1, lane: m, v: m/s"
+    head = re.split(r" \(|:", MARGIN_UNITS[p.name])[0]
+    return "dimensionless" if head == "1" else head
+
+
 def _properties(ev: Evidence) -> str:
     props = ev.properties
     n = props[0].cases if props else 0
@@ -125,17 +245,21 @@ def _properties(ev: Evidence) -> str:
             verdict = status(p.violated == 0, f"{p.held}/{p.cases} held",
                              f"{p.violated}/{p.cases} violated")
         rows.append((code(p.name), verdict,
-                     num(p.worst.margin), "-" if t is None else f"{t:.3f}",
+                     num(p.worst.margin), esc(margin_unit(p)), "-" if t is None else f"{t:.3f}",
                      esc(p.worst.detail)))
     parts = [f'<section id="properties"><h2>Properties on {n} generated cases</h2>'
              f"<p>Cases drawn (derandomized) from <code>property_tests.strategies.cases()</code> "
              f"on {esc(ev.scenario_arg)} with the property suite's base settings "
              f"(qp.on_infeasible={esc(fallback)}, no stop at the lane change, 5 s), each "
              "judged by <code>edsr.properties</code>.</p>",
-             table(("property", "verdict", "worst margin", "first violation [s]",
-                    "worst case"), rows),
-             figure(draw.margins([p.name for p in props], [p.margins for p in props]),
-                    alt="margins of every property on every case")]
+             table(("property", "verdict", "worst margin", "margin unit",
+                    "first violation [s]", "worst case"), rows),
+             legend(PROPERTY_WORDS),
+             figure(draw.margins([f"{p.name} [{_short_unit(p)}]" for p in props],
+                                 [p.margins for p in props]),
+                    alt="margins of every property on every case, each in its own unit",
+                    caption="Each row in its property's unit (the table's margin unit): "
+                            "compare margins of one property only; < 0 is violated.")]
     for p in props:
         parts.append(f'<h3 id="worst-{esc(p.name)}">{esc(p.name)}: worst case</h3>'
                      f"<p>{esc(p.worst.detail)}. Recorded as {link(p.worst_mcap)}; "
@@ -176,6 +300,11 @@ def _falsification(ev: Evidence) -> str:
     else:
         what = "least robust point (no run was falsified: not a counterexample)"
     mean = "-" if res.sims_mean is None else f"{res.sims_mean:.3g}"
+    best = worst_barrier(c.best_trajectory)
+    safety = res.objective == "safety"   # the objective is the run's safety margin
+    safety_unit = (": a run's robustness is its smallest barrier value "
+                   "(edsr.run_margins.safety_margin), in that barrier's unit" if safety else "")
+    unit = f" (min {esc(draw.label(best))}, {esc(draw.unit_words(best))})" if safety else ""
     error = (f' <span class="bad">first error: {esc(res.first_error)}</span>'
              if res.failed_sims and res.first_error else "")
     return (f'<section id="falsification"><h2>Falsification</h2>'
@@ -183,13 +312,15 @@ def _falsification(ev: Evidence) -> str:
             f"simulations to falsify: mean {mean}; best robustness "
             f"{num(res.best_robustness)}; {res.sims_total} simulations, {res.failed_sims} "
             f"failed.{error} Objective <code>{esc(res.objective)}</code> (negative = "
-            "falsified).</p>"
+            f"falsified){safety_unit}.</p>"
             f"<pre>{esc(c.command)}</pre>"
             + figure(draw.campaign(c.robustness, objective=res.objective),
                      alt="robustness against simulations for each run")
             + table(("run", "simulations", "verdict", "best robustness", "failed",
                      "counterexample"), rows)
-            + f"<h3>The {esc(what)}: run {c.best_run}, robustness {num(c.best_robustness)}</h3>"
+            + legend(FALSIFICATION_WORDS)
+            + f"<h3>The {esc(what)}: run {c.best_run}, robustness {num(c.best_robustness)}"
+            f"{unit}</h3>"
             f"<p>{link(c.best_mcap)} (<code>edsr replay {esc(c.best_mcap)}</code>).</p>"
             + figure(draw.barriers(c.best_trajectory, title=f"{what}: every barrier "
                                                              f"(run {c.best_run})"),
@@ -218,7 +349,11 @@ def _certificates(ev: Evidence) -> str:
                        status(False, "", cross) if cross == "disagrees" else esc(cross))
         rows.append(row)
     return (f'<section id="certificates"><h2>Certificates of Theorem 1\'s proof</h2>'
-            f"<pre>{esc(ev.commands['certify'])}</pre>" + table(header, rows) + "</section>")
+            f"<pre>{esc(ev.commands['certify'])}</pre>" + table(header, rows)
+            + legend([(s.value, s.message) for s in Status]
+                     + ([(c.value, c.message) for c in CrossCheck] if has_cross else [])
+                     + list(PINNED_WORDS))
+            + "</section>")
 
 
 def _held(check: Any) -> str:
@@ -246,6 +381,7 @@ def _audit(ev: Evidence) -> str:
             + notes
             + table(("group", "check", "held", "first violation [s]", "source", "detail"),
                     rows)
+            + legend([(v.value, v.message) for v in AuditVerdict] + list(AUDIT_WORDS))
             + "</section>")
 
 

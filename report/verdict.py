@@ -26,7 +26,21 @@ from verification.audit import AuditVerdict
 
 from .evidence import Evidence
 
-OVERALL = ("unsafe", "not_established", "consistent")
+#: Each overall verdict and what it means (the page's header explains the one it shows).
+OVERALL_MEANING = {
+    "unsafe": "a safety counterexample exists: the run left the safe set (a barrier < 0, or it "
+              "diverged), forward invariance failed on a generated case, or the falsifier found "
+              "a counterexample",
+    "not_established": "no safety counterexample, but something the safety argument needs did "
+                       "not hold: a property failed on the sample, the audit is not consistent, "
+                       "a certificate is not as pinned or its cross-check disagrees, or every "
+                       "simulation of the campaign failed",
+    "consistent": "every part held: evidence on the sampled cases, not a proof",
+}
+OVERALL = tuple(OVERALL_MEANING)
+#: How :func:`sentence` words each overall verdict.
+HEADLINES = {"unsafe": "is UNSAFE", "not_established": "is NOT shown safe",
+             "consistent": "showed no violation"}
 
 
 def _fmt(v: float) -> str:
@@ -93,8 +107,7 @@ def sentence(ev: Evidence) -> str:
     """The verdict in one sentence, each clause backed by a section of the page."""
     s = ev.run.summary
     name, value = _worst_barrier(s)
-    head = {"unsafe": "is UNSAFE", "not_established": "is NOT shown safe",
-            "consistent": "showed no violation"}[overall(ev)]
+    head = HEADLINES[overall(ev)]
     if run_verdict(ev) == "unsafe" and not s["min_barrier"] >= 0:
         run = f"its run leaves the safe set ({name} = {_fmt(value)})"
     elif run_verdict(ev) == "unsafe":   # every barrier >= 0: unsafe because it diverged

@@ -112,7 +112,7 @@ def test_each_property_row_is_its_evidence(edsr_report) -> None:
     rows = section_rows(_page(directory), "properties")
     assert [r[0].text for r in rows] == [p.name for p in ev.properties]
     for p, row in zip(ev.properties, rows, strict=True):
-        verdict, margin, first = row[1], row[2], row[3]
+        verdict, margin, first = row[1], row[2], row[4]
         if p.violated:
             assert (_cls(verdict), verdict.text) == ("bad", f"{p.violated}/{p.cases} violated")
         elif p.vacuous:
