@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
+
+from edsr.warning_filters import ignoring
 
 from .certificates import SosBlock, SosCertificate
 from .exact import project_affine, rationalize
@@ -130,9 +131,9 @@ def _solve_sdp(claim: Claim, blocks: list[tuple[int, tuple[Monomial, ...]]], bac
         objective = cp.Maximize(lam)
     prob = cp.Problem(objective, cons)
     try:
-        with warnings.catch_warnings():
-            # "solution may be inaccurate" is reported through the status, not as a warning
-            warnings.simplefilter("ignore", UserWarning)
+        # cvxpy's "Solution may be inaccurate" (attributed to this module) is reported through
+        # the status, not as a warning; not with catch_warnings(), which threads corrupt
+        with ignoring(UserWarning, module=__name__):
             prob.solve(solver=BACKENDS[backend], **_SOLVER_OPTS[backend])
     except cp.error.SolverError as exc:
         return "failed", None, f"{backend}: {exc}"

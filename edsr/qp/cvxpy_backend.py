@@ -7,10 +7,10 @@ default tolerance the steering inputs, whose weight is 1e-4, are solver noise (~
 from __future__ import annotations
 
 import time
-import warnings
 
 import numpy as np
 
+from ..warning_filters import ignoring
 from .clarabel_backend import ACCURATE_TOLERANCES
 from .problem import QpProblem, QpResult, QpStatus, failed
 
@@ -58,8 +58,9 @@ class CvxpyBackend:
         t0 = time.perf_counter()
         try:
             opts = ACCURATE_TOLERANCES if self._solver == "CLARABEL" else {}
-            with warnings.catch_warnings():  # "may be inaccurate": the status says so
-                warnings.simplefilter("ignore", UserWarning)
+            # cvxpy's "Solution may be inaccurate" (attributed to this module): the status says
+            # so. Not catch_warnings(), which threads solving side by side corrupt
+            with ignoring(UserWarning, module=__name__):
                 prob.solve(solver=self._solver, **opts)
         except cp.error.SolverError:
             return failed(QpStatus.NUMERICAL_ERROR, problem.n, time.perf_counter() - t0)
