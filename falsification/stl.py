@@ -35,6 +35,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
@@ -44,6 +45,7 @@ import numpy as np
 
 from edsr.recording import barrier_field
 from edsr.trajectory import Trajectory
+from edsr.warning_filters import ignoring
 
 from .errors import InvalidCampaign
 
@@ -123,11 +125,10 @@ def signals(traj: Trajectory) -> dict[str, np.ndarray]:
 
 # -- parsing -------------------------------------------------------------------------------------
 def import_rtamt() -> Any:
-    """rtamt, imported without its antlr4 runtime's ``typing.io`` DeprecationWarning."""
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
+    """rtamt, imported without its antlr4 runtime's ``typing.io`` DeprecationWarning (that
+    warning only: not with ``warnings.catch_warnings()``, which two threads importing at once
+    corrupt, leaving "ignore DeprecationWarning" in the process's filters)."""
+    with ignoring(DeprecationWarning, message=r"typing\.io is deprecated"):
         try:
             import rtamt
         except ImportError as exc:  # pragma: no cover - rtamt is a runtime dependency
@@ -135,6 +136,17 @@ def import_rtamt() -> Any:
                                   ) from None
         import rtamt.syntax.ast.parser.stl.specification_parser  # the antlr4 import
     return rtamt
+
+
+class _ThisThreadOnly(logging.Filter):
+    """Drops the records logged by the thread that made it, passes every other thread's."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._thread = threading.get_ident()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return threading.get_ident() != self._thread
 
 
 @functools.lru_cache(maxsize=64)
@@ -146,7 +158,11 @@ def _parse(text: str) -> tuple[tuple[Any, str], ...]:
         spec.declare_var(name, "float")
     _one_formula(text, spec.ast)  # rtamt's parse drops an unknown character (stderr)
     spec.spec = text
-    logging.disable(logging.WARNING)  # rtamt logs each undeclared name on the root logger
+    # rtamt logs each undeclared name on the root logger: drop this thread's root records
+    # only (logging.disable is process-wide: it dropped other threads' records meanwhile, and
+    # logging.disable(NOTSET) after it undid the process's own level)
+    quiet = _ThisThreadOnly()
+    logging.root.addFilter(quiet)
     try:
         spec.parse()
     except KeyError as exc:  # an undeclared name
@@ -157,7 +173,7 @@ def _parse(text: str) -> tuple[tuple[Any, str], ...]:
         msg = msg.split(" expecting {")[0]  # the token list names grammar rules, not help
         raise _refuse(text, f" does not parse: {msg}. {_EXAMPLE}") from None
     finally:
-        logging.disable(logging.NOTSET)
+        logging.root.removeFilter(quiet)
     (root,) = spec.ast.specs  # _one_formula saw one statement, a formula
     _check_nodes(root, text)
     _check_types(root, text)

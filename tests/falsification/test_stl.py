@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import glob
 import json
+import logging
 import math
 import re
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -746,3 +748,79 @@ def test_window_bounds_are_read_on_the_runs_own_grid_step() -> None:
         np.min(100 - y[inside]))
     assert parse_stl("eventually[0.1:0.2](y_B >= 0)").robustness(traj) == float(
         np.max(y[inside]))
+
+
+# -- parsing from several threads (a dask worker of several threads; helper 100) ---------------
+_FIRST_PARSE_IN_THREADS = """
+import logging, sys, threading, warnings
+from concurrent.futures import ThreadPoolExecutor
+from falsification.stl import parse_stl
+logging.disable(logging.DEBUG)   # the process's own setting, which a parse must keep
+before = list(warnings.filters)
+start = threading.Barrier(2)
+def parse(_):
+    start.wait()
+    return parse_stl("always(b_A_B >= 0) and eventually[0:1](v_A > 1)").part_names
+with ThreadPoolExecutor(2) as pool:
+    names = set(pool.map(parse, range(2)))
+print(len(names), list(warnings.filters) == before, logging.root.manager.disable)
+"""
+
+
+def test_first_parses_in_two_threads_leave_warning_filters_and_logging_as_they_were() -> None:
+    """A fresh worker process whose first two simulations start together parses the spec in
+    both threads at once (``StlSpec`` pickles as its text). Until 2026-12-25 each parse
+    silenced antlr4's import-time DeprecationWarning with ``warnings.catch_warnings()``: the
+    two threads restored each other's filter lists, and "ignore DeprecationWarning" stayed at
+    the head of the process's filters (8 of 8 runs under ``-W error::DeprecationWarning``);
+    and each parse ended with ``logging.disable(NOTSET)``, undoing the process's own level."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c",
+                          _FIRST_PARSE_IN_THREADS], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[2], timeout=120, check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["1", "True", str(logging.DEBUG)], out.stdout
+
+
+def test_parsing_in_one_thread_drops_no_log_record_of_another() -> None:
+    """Until 2026-12-25 a parse silenced rtamt's log lines with ``logging.disable(WARNING)``,
+    which is process-wide: while one thread parsed, every other thread's warnings (a dask
+    worker's own) were dropped."""
+    other = logging.getLogger("tests.falsification.other_thread")
+    handled = 0
+
+    class Count(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            nonlocal handled
+            handled += 1
+
+    handler = Count()
+    other.addHandler(handler)
+    other.propagate = False
+    emitted = 0
+    done = threading.Event()
+    errors: list[BaseException] = []
+
+    def parse_many() -> None:
+        try:
+            for i in range(60):   # each a new text: a cache miss, a parse by rtamt
+                parse_stl(f"always(v_A >= {i}.5) and eventually[0:1](b_A_B > 0.{i})")
+        except BaseException as exc:
+            errors.append(exc)
+        finally:
+            done.set()
+
+    try:
+        parser = threading.Thread(target=parse_many)
+        parser.start()
+        while not done.is_set():
+            other.warning("a record of another thread")
+            emitted += 1
+        parser.join()
+    finally:
+        other.removeHandler(handler)
+        other.propagate = True
+    assert not errors, repr(errors[0])
+    assert emitted > 0 and handled == emitted, f"{emitted - handled} of {emitted} lost"
