@@ -449,7 +449,7 @@ def _print_summary(out: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from .trajectory import Termination, misreport_note, unusable_note
+    from .trajectory import Termination, backup_note, misreport_note, unusable_note
 
     con = Console(stderr=True)
     verdict = ("[green]safe[/green]" if _safe(out) else
@@ -457,7 +457,7 @@ def _print_summary(out: dict[str, Any]) -> None:
     con.print(f"[bold]{out['controller']}[/bold] on {out['scenario']} (seed {out['seed']}): "
               f"{out['termination']} at t={out['t_end']:.2f} s, {verdict}, "
               f"{out['qp_solves']} QP solves, {out['qp_infeasible']} infeasible"
-              + unusable_note(out))
+              + unusable_note(out) + backup_note(out))
     con.print(f"{out['termination']}: {Termination(out['termination']).message}")
     if note := misreport_note(out):
         con.print(note)

@@ -179,6 +179,12 @@ class Trajectory:
                 counts[s] = counts.get(s, 0) + 1
         return dict(sorted(counts.items()))
 
+    @property
+    def qp_backup_counts(self) -> dict[str, int]:
+        """At how many samples each level of the ``qp.on_infeasible = "backup"`` fallback ran
+        (:data:`BACKUP_LABELS` order, levels that never ran left out; {} without the backup)."""
+        return {b: n for b in BACKUP_LABELS[1:] if (n := self.qp_backup.count(b))}
+
     def barriers(self, *, before: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Every barrier of eq2-eq4 on the grid (name -> (N,)), with an eq4 ellipse crossed
         between two grid points marked at the later one (:func:`edsr.barriers.with_crossings`).
@@ -232,6 +238,7 @@ def summary(traj: Trajectory) -> dict[str, Any]:
         "qp_infeasible": traj.qp_infeasible,
         "qp_failures": traj.qp_failures,
         "qp_status_counts": traj.qp_status_counts,
+        "qp_backup_counts": traj.qp_backup_counts,
         "min_barrier": min_barrier(bars),
         "min_barrier_by_pair": {p: float(bars[p].min()) for p in pairs},
         "min_barrier_other": {k: float(v.min()) for k, v in bars.items() if k not in pairs},
@@ -253,6 +260,17 @@ def unusable_note(out: dict[str, Any]) -> str:
     parts = [f"{n} {s}" for s, n in out["qp_status_counts"].items()
              if s not in ("optimal", "optimal_inaccurate")]
     return f", {out['qp_failures']} unusable ({', '.join(parts)})"
+
+
+def backup_note(out: dict[str, Any]) -> str:
+    """``", backup at N samples (k level, ...)"`` for a :func:`summary` of a run whose
+    ``qp.on_infeasible = "backup"`` fallback ran, else ''; what follows the solve counts in a
+    human summary."""
+    ran = out["qp_backup_counts"]
+    if not ran:
+        return ""
+    levels = ", ".join(f"{n} {b}" for b, n in ran.items())
+    return f", backup at {sum(ran.values())} samples ({levels})"
 
 
 def misreport_note(out: dict[str, Any]) -> str:

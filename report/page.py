@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import re
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -158,10 +157,10 @@ def fallback_note(traj: Trajectory) -> str:
         return f"{head}): the last input is held; {traj.qp_failures} times on this run."
     if mode == "brake":
         return f"{head}): u^s = u_min, phi = 0 applied; {traj.qp_failures} times on this run."
-    ran = Counter(b for b in traj.qp_backup if b)
+    ran = traj.qp_backup_counts
     if not ran:
         return f"{head}, docs/REPAIR.md): the backup never ran."
-    levels = ", ".join(f"{ran[b]} {b} ({BACKUP_WORDS[b]})" for b in BACKUP_WORDS if ran[b])
+    levels = ", ".join(f"{ran[b]} {b} ({BACKUP_WORDS[b]})" for b in BACKUP_WORDS if b in ran)
     return f"{head}, docs/REPAIR.md): the backup ran at {sum(ran.values())} samples: {levels}."
 
 

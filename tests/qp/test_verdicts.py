@@ -444,3 +444,35 @@ def test_in_loop_check_sees_the_reference_kernels_problem(monkeypatch: pytest.Mo
     ra = {tuple(np.round(np.append(g, h), 9)) for g, h in zip(a.G, a.h, strict=True)}
     rb = {tuple(np.round(np.append(g, h), 9)) for g, h in zip(b.G, b.h, strict=True)}
     assert ra - {tuple([0.0] * a.n + [1.0])} == rb - {tuple([0.0] * b.n + [1.0])}
+
+
+def test_the_summary_says_which_backup_level_ran() -> None:
+    """``edsr simulate`` of a backup run names the levels and their counts, in the JSON
+    (``qp_backup_counts``, the run's per-sample ``qp_backup`` counted) and in the human
+    summary; a run without the backup has ``{}`` and no such words. Until 2026-12-25 only the
+    run file and the report said which level ran."""
+    import json
+    from collections import Counter
+
+    from click.testing import CliRunner
+
+    from edsr.cli import main
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+    from edsr.trajectory import BACKUP_LABELS
+
+    over = ["sim.t_final_s=1.0", "sim.stop_on_completion=false", "qp.on_infeasible=backup",
+            "vehicles.B=[20.0, 0.0, -1.2, 25.0]"]   # held (test_kernel_parity)
+    traj = simulate(load_scenario("paper", over), "edsr")
+    ran = Counter(b for b in traj.qp_backup if b)
+    assert ran, ran
+    args = ["simulate", "paper", *(a for o in over for a in ("--set", o))]
+    out = json.loads(CliRunner().invoke(main, [*args, "--json"]).stdout)
+    assert out["qp_backup_counts"] == dict(ran)
+    assert list(out["qp_backup_counts"]) == [b for b in BACKUP_LABELS if b in ran]
+    text = " ".join(CliRunner().invoke(main, args).stderr.split())
+    levels = ", ".join(f"{n} {b}" for b, n in out["qp_backup_counts"].items())
+    assert f"backup at {sum(ran.values())} samples ({levels})" in text, text
+    plain = CliRunner().invoke(main, ["simulate", "paper", "--json"])
+    assert json.loads(plain.stdout)["qp_backup_counts"] == {}
+    assert "backup at" not in CliRunner().invoke(main, ["simulate", "paper"]).stderr
