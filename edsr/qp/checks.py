@@ -49,6 +49,7 @@ from .problem import QpBackend, QpProblem, QpResult, QpStatus, failed
 PRIMAL_TOL = 1e-6
 _U = 2.0 ** -53          # unit roundoff of float64
 _TINY = 2.0 ** -1000     # covers underflow of the products (each below 2^-1022 in error)
+_SUB = 2.0 ** -1074      # smallest subnormal: a product's absolute error on underflow
 
 
 def _rows(p: QpProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -108,7 +109,8 @@ FARKAS_GAP = 1e-9
 
 def _box_min(c: np.ndarray, err: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     """Per coordinate, min of c' z over c' in [c - err, c + err] and z in [lb, ub] (-inf when
-    a bound it needs is infinite; 0 where c and err are exactly 0)."""
+    a bound it needs is infinite; 0 where c and err are exactly 0, which the caller gives only
+    for a column no used row touches: err has an absolute floor on the others)."""
     lo_c, hi_c = c - err, c + err
     with np.errstate(invalid="ignore"):
         corners = np.stack([lo_c * lb, lo_c * ub, hi_c * lb, hi_c * ub])
@@ -182,7 +184,11 @@ def certify_infeasible(p: QpProblem) -> np.ndarray | None:
     k = int(np.count_nonzero(y)) + n + 2
     gamma = k * _U / (1.0 - k * _U)
     c = y @ G
-    err = gamma * (y @ np.abs(G))
+    # Higham's bound on c's rounding, plus an absolute k * 2^-1074 on every column a used row
+    # touches: a product (or gamma times their sum) lost to underflow must not read as an
+    # exact 0, which _box_min takes for a column that needs no bound.
+    touched = (G[y > 0.0] != 0.0).any(axis=0)
+    err = gamma * (y @ np.abs(G)) + np.where(touched, k * _SUB, 0.0)
     terms = _box_min(c, err, p.lb, p.ub)
     rhs = float(y @ h)
     mags = float(np.abs(terms).sum() + np.abs(y * h).sum()) if np.isfinite(terms).all() else 0.0

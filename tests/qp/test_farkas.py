@@ -116,3 +116,19 @@ def test_the_exact_check_rejects_a_combination_that_only_touches() -> None:
     assert not checks._farkas_exact(p.G, p.h, np.array([1.0, 0.5]), p.lb, p.ub)
     q = _slab(0.3 + 2.0 ** -50, 0.3)     # empty by one ulp: (1, 1) gives 0 z <= -ulp
     assert checks._farkas_exact(q.G, q.h, np.array([1.0, 1.0]), q.lb, q.ub)
+
+
+def test_a_coefficient_lost_to_underflow_is_not_taken_for_zero() -> None:
+    """z1 + 2^-1074 z2 <= -3 with z1 >= 0 and z2 free is feasible (z = (0, -2^1076) in
+    rationals: -4 <= -3). The NNLS multiplier 1/3 makes the float product (1/3) 2^-1074
+    round to 0 and its rounding bound gamma * that underflow to 0 too: the float path must
+    not read that column as exactly cancelled (a min of 0 over a free column), since the true
+    coefficient 2^-1074 / 3 leaves it unbounded below."""
+    from fractions import Fraction
+
+    tiny = 2.0 ** -1074
+    p = QpProblem(P=np.eye(2), q=np.zeros(2), G=np.array([[1.0, tiny]]), h=np.array([-3.0]),
+                  lb=np.array([0.0, -np.inf]), ub=np.array([np.inf, np.inf]))
+    z = (Fraction(0), Fraction(-(2 ** 1076)))
+    assert z[0] + Fraction(tiny) * z[1] <= -3 and z[0] >= 0    # feasible, exactly
+    assert certify_infeasible(p) is None
