@@ -406,6 +406,18 @@ def _vec4(row: list[float]) -> dict[str, float]:
     return {"x_m": row[0], "y_m": row[1], "theta_rad": row[2], "v_mps": row[3]}
 
 
+#: The largest display stride (grid points between two shown ones): far more points than a run
+#: has (``edsr.scenario.MAX_GRID_POINTS``), so any stride above it shows the first point only,
+#: as this one does, and it fits numpy's int64. An inner step of 1e-300 s made the stride
+#: round(0.01 / 1e-300) ~ 1e298 (OverflowError in ``nn % stride``), 5e-324 s made it inf.
+STRIDE_MAX = 2**62
+
+
+def _stride(ratio: float) -> int:
+    """round(ratio), at least 1 and at most :data:`STRIDE_MAX` (inf included)."""
+    return STRIDE_MAX if not ratio < STRIDE_MAX else max(1, round(ratio))
+
+
 class _Out:
     """Writer plus the channel ids and JSON encoding of one run file."""
 
@@ -420,8 +432,10 @@ class _Out:
         self._dumps = json.JSONEncoder(allow_nan=False, separators=(",", ":")).encode
         sc = traj.scenario
         dt = sc.sim.inner_dt_s
-        self.stride = max(1, round(display_dt_s / dt))
-        self.scene_stride = max(self.stride, self.stride * round(scene_dt_s / (self.stride * dt)))
+        self.stride = _stride(display_dt_s / dt)
+        self.scene_stride = max(self.stride,
+                                self.stride * _stride(scene_dt_s / (self.stride * dt)))
+        self.scene_stride = min(self.scene_stride, STRIDE_MAX)
         self.scene = fox.SceneBuilder(sc)
         self.last_state: np.ndarray | None = None  # the last grid row shown a window ago
 

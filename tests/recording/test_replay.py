@@ -318,3 +318,43 @@ def test_a_finished_file_of_part_of_a_run_is_not_a_prefix(recorded: tuple[Path, 
     assert code == 1, err
     assert out is not None and out["prefix"] is False and out["reproduced"] is False
     assert out["mismatched"] == ["length"]
+
+
+@pytest.mark.parametrize("kernel", ["fast", "reference"])
+@pytest.mark.parametrize("dt", ["1e-300", "5e-324"])
+def test_a_run_of_a_tiny_inner_step_records_and_replays(tmp_path: Path, kernel: str,
+                                                        dt: str) -> None:
+    """An accepted inner step of 1e-300 s made the display strides round(0.01 / dt) ~ 1e298,
+    too large for numpy's int64 (OverflowError), and 5e-324 s made 0.01 / dt inf: ``simulate
+    --mcap`` was exit 3 after the run, with the file left as its temporary (a probe by helper
+    101, 2026-12-25)."""
+    path = tmp_path / "tiny.mcap"
+    code, out, err = invoke("simulate", "--set", f"sim.inner_dt_s={dt}", "--set",
+                            f"sim.ts_s={dt}", "--set", f"sim.t_final_s={dt}", "--set",
+                            f"sim.kernel={kernel}", "--mcap", str(path), "--json")
+    assert code == 0, err
+    assert out is not None and out["termination"] == "horizon" and path.is_file()
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 0, err
+    assert out is not None and out["reproduced"] is True and out["mismatched"] == []
+
+
+def test_a_run_of_the_longest_horizon_records_and_replays(tmp_path: Path) -> None:
+    """The scenario's horizon limit (``edsr.scenario.MAX_HORIZON_S``) is one a run file can
+    time: a run that lasts it (no divergence: no attack, inputs boxed near 0) records and
+    replays (a run of 2e10 s was exit 3 after the run, struct.error on the log time)."""
+    from edsr.scenario import MAX_HORIZON_S
+
+    path = tmp_path / "long.mcap"
+    code, out, err = invoke(
+        "simulate", "--controller", "baseline", "--set", "attack.kind=none", "--set",
+        "hdv.policy=constant", "--set", "hdv.disturbance_hold=zero", "--set",
+        "cav.u_min=-1e-12", "--set", "cav.u_max=1e-12", "--set", "qp.on_infeasible=hold",
+        "--set", f"sim.ts_s={MAX_HORIZON_S / 2}", "--set", f"sim.inner_dt_s={MAX_HORIZON_S / 20}",
+        "--set", f"sim.t_final_s={MAX_HORIZON_S}", "--mcap", str(path), "--json")
+    assert code in (0, 1), err
+    assert out is not None and out["termination"] == "horizon"
+    assert out["t_end"] == MAX_HORIZON_S and path.is_file()
+    code, out, err = invoke("replay", str(path), "--json")
+    assert code == 0, err
+    assert out is not None and out["reproduced"] is True and out["mismatched"] == []
