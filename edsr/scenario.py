@@ -182,6 +182,11 @@ MIN_ELLIPSE_AXIS_S = 1e-100
 #: holds 2 w, and products of two entries (a factorisation's) stay finite below ~6.7e153.
 QP_WEIGHT_MAX = 1e150
 
+#: Longest run (s), the horizon rounded up to whole sampling periods: a run file stamps each
+#: message with a uint64 log time in nanoseconds, which ends at 2^64 ns ~ 1.8e10 s; a run
+#: past it was simulated and then failed to record (exit 3). The paper's lasts 15 s.
+MAX_HORIZON_S = 1e10
+
 #: Most integration steps of one run (t_final_s / inner_dt_s): 1e7 steps of the 12 states
 #: take ~1 GB per recorded array; the paper's run takes 15 000.
 MAX_GRID_POINTS = 10_000_000
@@ -227,6 +232,14 @@ class Sim(_Section):
             raise _fail(self.SECTION, name, getattr(self, name),
                         f"gives t_final_s/inner_dt_s = {grid:.3g} integration steps, more than "
                         f"{MAX_GRID_POINTS:.0e}", "shorten t_final_s or lengthen inner_dt_s")
+        end = self.n_samples * self.ts_s
+        if end > MAX_HORIZON_S:  # a run file could not time its messages
+            name = "ts_s" if self.ts_s > self.t_final_s else "t_final_s"
+            raise _fail(self.SECTION, name, getattr(self, name),
+                        f"gives a run of {end:.3g} s, longer than {MAX_HORIZON_S:.0e} s (a run "
+                        "file's log times are uint64 nanoseconds, at most ~1.8e10 s)",
+                        f"keep the horizon ({self.n_samples} sample(s) of ts_s) within "
+                        f"{MAX_HORIZON_S:.0e} s")
 
     @property
     def inner_steps(self) -> int:

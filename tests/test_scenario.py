@@ -182,3 +182,18 @@ def test_a_string_that_is_not_utf8_is_refused(paper, override):
     with pytest.raises(InvalidScenario, match="is not valid UTF-8 text") as info:
         paper.with_overrides([override])
     assert key.split(".")[-1] in str(info.value)
+
+
+@pytest.mark.parametrize(("overrides", "field"), [
+    (["sim.ts_s=1e10", "sim.inner_dt_s=1e9", "sim.t_final_s=2e10"], "t_final_s"),
+    # one sample longer than the horizon: the run lasts ts_s
+    (["sim.ts_s=2e10", "sim.inner_dt_s=1e10", "sim.t_final_s=1.0"], "ts_s"),
+])
+def test_a_run_longer_than_a_run_file_can_time_is_refused(paper, overrides, field):
+    """A run file stamps every message with a uint64 log time in ns, so no run past
+    2^64 ns ~ 1.8e10 s can be recorded: such a horizon was accepted, and ``simulate --mcap``
+    (or a falsifier's counterexample) failed after the run, struct.error, exit 3 (a probe by
+    helper 101, 2026-12-25)."""
+    with pytest.raises(InvalidScenario, match=f"{field} .*1e\\+10 s"):
+        paper.with_overrides(overrides)
+
