@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from edsr.compensator import gamma_hat
 from edsr.scenario import Scenario, load_scenario
 from edsr.trajectory import Termination
 
@@ -157,7 +158,7 @@ def reduced_run(*, eps0: float, ts_s: float, inner_dt_s: float, evaluation: str,
     k_samples = math.ceil(horizon_s / ts_s - 1e-9)
 
     def f(tt: float, e: float, r: float, us: float) -> tuple[float, float]:
-        gh = e / (abs(e) + math.exp(-c * tt * tt)) * math.exp(r)
+        gh = gamma_hat(tt, e, r, c, 0.0)   # eq24, its limit 0 at e = 0 included
         return us - gh + _gamma(tt, eta, kappa, omega, phase, onset_s), alpha * abs(e)
 
     try:
@@ -165,7 +166,7 @@ def reduced_run(*, eps0: float, ts_s: float, inner_dt_s: float, evaluation: str,
             t_k = kk * ts_s
             us = min(max(clf_qp_input(eps, c3=c3, p=p, alpha_u=alpha_u), u_bounds[0]),
                      u_bounds[1])
-            held = eps / (abs(eps) + math.exp(-c * t_k * t_k)) * math.exp(rho)
+            held = gamma_hat(t_k, eps, rho, c, 0.0)
             rate = alpha * abs(eps)
             for m in range(n):
                 t = t_k + m * dt

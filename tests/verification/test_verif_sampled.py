@@ -74,3 +74,19 @@ def test_the_reduced_model_reads_every_setting_it_models_and_refuses_the_rest() 
         predict(piecewise)
     with pytest.raises(ValueError, match=r"compensator\.error"):
         predict(base.with_overrides(["compensator.error=reference_model"]))
+
+
+@pytest.mark.parametrize("evaluation", ["hold", "continuous"])
+def test_a_speed_error_of_exactly_zero_does_not_escape(evaluation):
+    """eq24 is 0/0 at eps = 0 once exp(-c t^2) has underflowed (t > sqrt(745 / c): 0.86 s at
+    c = 1000); its limit there is 0 (edsr.compensator.gamma_hat_of, MODEL_CHOICES "eq24 where
+    eps = 0"). The reduced model computed the quotient, caught the ZeroDivisionError as an
+    escape, and predicted a blow-up at 0.864 s for a CAV at v_d with no attack, which the
+    simulator runs to the horizon with eps = 0 (a probe by helper 101, 2026-12-25)."""
+    from verification.sampled import reduced_run
+
+    t, eps, rho, t_esc = reduced_run(eps0=0.0, ts_s=0.05, inner_dt_s=0.01,
+                                     evaluation=evaluation, horizon_s=2.0, eta=0.0, kappa=0.0,
+                                     c=1000.0)
+    assert t_esc is None
+    assert t[-1] == pytest.approx(2.0) and not eps.any() and not rho.any()
