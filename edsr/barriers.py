@@ -111,9 +111,9 @@ def with_crossings(bars: dict[str, Array], x: Array, scenario: Scenario, *,
         k = VEHICLE_INDEX[i]
         b = bars[f"{i}-{j}"]
         a2, b2 = cav.ellipse_a[k] ** 2, cav.ellipse_b[k] ** 2
-        d = x[:, VEHICLE_INDEX[j], :2] - x[:, k, :2]
         v = x[:, k, 3]
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"):   # positions 1.7e308 m apart: d is inf, judged below
+            d = x[:, VEHICLE_INDEX[j], :2] - x[:, k, :2]
             dd, dv = d[1:] - d[:-1], v[1:] - v[:-1]
             qa = dd[:, 0] ** 2 / a2 + dd[:, 1] ** 2 / b2 - dv ** 2
             qb = 2 * (d[:-1, 0] * dd[:, 0] / a2 + d[:-1, 1] * dd[:, 1] / b2 - v[:-1] * dv)

@@ -108,3 +108,31 @@ def test_a_nan_barrier_is_unsafe_for_every_consumer():
 
     assert parse_stl("always(b_A_H >= 0)").parts(traj) == (-math.inf,)
     assert safety_margin(simulate(load_scenario("paper"), "edsr", seed=0)) > 0  # the control
+
+
+@pytest.mark.parametrize(("kernel", "sets", "code"), [
+    # positions at +-1.7e308 m: their difference overflows (with_crossings' subtraction)
+    ("fast", ("vehicles.A=[1.7e308, 4.0, 0.0, 29.0]", "vehicles.H=[-1.7e308, 4.0, 0.0, 28.0]"),
+     1),
+    ("reference", ("vehicles.A=[1.7e308, 4.0, 0.0, 29.0]",
+                   "vehicles.H=[-1.7e308, 4.0, 0.0, 28.0]"), 1),
+    # H hurled ~1e298 m: eq19's ellipse rows of the reference kernel overflow
+    ("reference", ("hdv.disturbance_bound=1e300",), 1),
+    # eq16's rate 1e300: the reference kernel's Goldfarb-Idnani objective overflows
+    ("reference", ("clf.c3=1e300",), 0),   # (from the sixth sample on)
+])
+def test_an_overflow_is_a_value_not_numpy_noise_on_stderr(kernel, sets, code):
+    """An accepted extreme input whose barriers or eq19 rows overflow to inf or NaN: the
+    verdict judges those values (a NaN barrier is unsafe), and stderr carries no numpy
+    RuntimeWarning with its source line, on either kernel (the fast kernel computes the same
+    values in compiled code, silently). Until 2026-12-25 ``simulate`` printed 'RuntimeWarning:
+    overflow encountered in multiply' and the line of code, up to 30 such lines a run (a probe
+    by helper 101)."""
+    args = ["simulate", "--json", "--set", "sim.t_final_s=0.3", "--set",
+            "qp.on_infeasible=hold", "--set", f"sim.kernel={kernel}"]
+    for s in sets:
+        args += ["--set", s]
+    proc = run(*args)
+    assert proc.returncode == code, proc.stderr
+    assert "Warning" not in proc.stderr, proc.stderr
+    json.loads(proc.stdout)

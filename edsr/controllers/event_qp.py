@@ -84,8 +84,12 @@ class EventDrivenQp:
         else:
             xbar, h = estimator.reset(x_h, obs.xdot_h, obs.xbar_h, memory.h, sc.estimator, lw)
         x_model = obs.x.copy()
-        rows = robust_rows(x_model, xbar, h, sc)
-        qp = assemble(rows, x_model, sc, memory.xi)
+        # a state far off the road (an HDV hurled 1e298 m) makes eq19's rows inf or NaN: those
+        # are the values, which the QP's checks (edsr.qp.checks) and the verdict judge, as on
+        # the fast kernel, whose compiled rows give them without numpy's warnings on stderr
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            rows = robust_rows(x_model, xbar, h, sc)
+            qp = assemble(rows, x_model, sc, memory.xi)
         res = checked_solve(self._backend, qp.problem)
         stop = False
         backup = ""

@@ -334,5 +334,6 @@ class GoldfarbIdnaniBackend:
         status = STATUS_MAP[code]
         if not status.usable:
             return failed(status, n, dt)
-        return QpResult(status=status, z=z, objective=float(0.5 * z @ P @ z + problem.q @ z),
-                        solve_s=dt)
+        with np.errstate(over="ignore", invalid="ignore"):  # clf.c3 = 1e300: an inf objective
+            objective = float(0.5 * z @ P @ z + problem.q @ z)
+        return QpResult(status=status, z=z, objective=objective, solve_s=dt)
