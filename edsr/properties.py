@@ -243,6 +243,16 @@ def realised_speed_mismatch(traj: Trajectory) -> tuple[float, float]:
     return (float(worst[0]), float(worst[1]))
 
 
+def speed_resolution(scenario: Scenario) -> float:
+    """The rounding of a speed the run integrates, m/s: one unit roundoff of the largest
+    speed the scenario names (v_max, v_d, A's and B's initial speed) per grid point, the
+    worst case of the roundings that the grid's additions accumulate. The floor of the
+    ultimate bound (:func:`uub_bound`): no smaller one is met in floating point."""
+    sim, cav, veh = scenario.sim, scenario.cav, scenario.vehicles
+    scale = max(cav.v_max, cav.v_desired_mps, abs(veh.A[3]), abs(veh.B[3]))
+    return (sim.n_samples * sim.inner_steps + 1) * float(np.finfo(float).eps) * scale
+
+
 def run_uub_bound(traj: Trajectory, *, signal: str) -> UubBound:
     """:func:`uub_bound` of the run's scenario with the mismatch the run realised
     (:func:`realised_speed_mismatch`): the bound every verdict uses (:func:`speed_error_uub`,
@@ -300,6 +310,13 @@ def uub_bound(scenario: Scenario, *, signal: str,
     (With the envelope gain and eq24's boundary layer of the repair, :func:`envelope_margin`,
     the bound is proved instead: B_i = max(eps_bl_i, 1) / m_i, t_settle = 0.)
 
+    Either B_i is at least :func:`speed_resolution`, the rounding of the speeds the run
+    integrates (~1e-10 m/s on the paper's 15 s): the errors are differences of ~30 m/s
+    speeds, so a bound below it (B = 1.5 / m_i with eta_bar = 1e-20, m_i ~ 1e21) cannot be
+    met in floating point, and a run whose error is 0 in exact arithmetic (9.9e-14 m/s after
+    0.3 s) was a ``theorem_counterexample`` until 2026-12-25. Every bound of the paper's and
+    the repair's scenarios is far above it, so none of them moved.
+
     The settling time allows each CAV to reach v_d from its initial speed at the input bound
     and the compensator to catch up with the largest net disturbance eta_bar + max|u| at the
     rate alpha_i B'_i, B'_i = 2 kappa_bar / alpha_i + r_i with r_i the run's mismatch
@@ -333,9 +350,11 @@ def uub_bound(scenario: Scenario, *, signal: str,
         raise ValueError(f"realised_mismatch must be two numbers >= 0 (m/s, CAVs A and B), "
                          f"got realised_mismatch={realised_mismatch!r}")
     att, cav, comp = scenario.attack, scenario.cav, scenario.compensator
+    floor = speed_resolution(scenario)
     margin = envelope_margin(scenario) if signal == "compensator" else None
     if margin is not None:
-        layer = tuple(max(b, 1.0) / m for b, m in zip(comp.boundary_layer, margin, strict=True))
+        layer = tuple(max(max(b, 1.0) / m, floor)
+                      for b, m in zip(comp.boundary_layer, margin, strict=True))
         return UubBound(bound_mps=(layer[0], layer[1]), mismatch_mps=(0.0, 0.0),
                         necessary_mps=(0.0, 0.0),
                         t_settle_s=0.0,
@@ -349,7 +368,7 @@ def uub_bound(scenario: Scenario, *, signal: str,
     mismatch = tuple(min(d, r) for d, r in zip(declared, realised, strict=True))
     u_abs = max(abs(cav.u_min), abs(cav.u_max))
     necessary = tuple(att.kappa_bar / a for a in comp.alpha)
-    bound = tuple(2.0 * n + m for n, m in zip(necessary, mismatch, strict=True))
+    bound = tuple(max(2.0 * n + m, floor) for n, m in zip(necessary, mismatch, strict=True))
     t_settle = 0.0
     for i, v0 in enumerate((scenario.vehicles.A[3], scenario.vehicles.B[3])):
         eps0 = v0 - cav.v_desired_mps

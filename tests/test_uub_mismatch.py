@@ -17,6 +17,7 @@ by (1) (docs/AUDIT.md, "The UUB bound's mismatch allowance").
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -217,3 +218,32 @@ def test_a_realised_mismatch_must_be_a_nonnegative_number(paper: Trajectory,
                                                           bad: tuple[float, float]) -> None:
     with pytest.raises(ValueError, match="realised_mismatch"):
         uub_bound(paper.scenario, signal="eps", realised_mismatch=bad)
+
+
+@pytest.mark.parametrize("eta_bar", ["1e-20", "5e-324"])
+def test_a_proved_bound_below_rounding_is_not_a_counterexample(eta_bar: str) -> None:
+    """With eta_bar = 1e-20 (accepted) and no attack, the repair's envelope margin is
+    m = exp(rho0)/eta_bar - 1 ~ 1e21 (inf at 5e-324), so the proved bound B = 1.5/m is 1.5e-21
+    (0): below the rounding of e_c = v - v_ref, a difference of two ~30 m/s speeds, which
+    reached 9.9e-14 m/s in 0.3 s. The audit called this run, whose e_c is 0 in exact
+    arithmetic, a ``theorem_counterexample`` (a probe by helper 101, 2026-12-25). B is now
+    at least the resolution of the speeds the run integrates (:func:`uub_bound`)."""
+    tr = simulate(load_scenario("paper", ["sim.t_final_s=0.3", "attack.kind=none",
+                                          f"attack.eta_bar={eta_bar}", "hdv.policy=drivable"]),
+                  "edsr_repaired", seed=0)
+    res = speed_error_uub(tr, signal="compensator")
+    assert res.held and res.margin >= 0, res
+    assert 0 < min(run_uub_bound(tr, signal="compensator").bound_mps) < 1e-9
+    assert audit_trajectory(tr).verdict != "theorem_counterexample"
+
+
+def test_a_speed_error_above_the_rounding_floor_still_fails() -> None:
+    """The floor is the rounding of the run's speeds (~1e-11 m/s here), not a tolerance: an
+    error of 1e-6 m/s against the proved B ~ 1.5e-21 is still a violation."""
+    tr = simulate(load_scenario("paper", ["sim.t_final_s=0.3", "attack.kind=none",
+                                          "attack.eta_bar=1e-20", "hdv.policy=drivable"]),
+                  "edsr_repaired", seed=0)
+    x = tr.x.copy()
+    x[100:, 1, 3] += 1e-6
+    res = speed_error_uub(dataclasses.replace(tr, x=x), signal="compensator")
+    assert not res.held and res.margin < 0, res
