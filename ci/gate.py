@@ -589,7 +589,8 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     Returns
     -------
     Check
-        ``pass`` (bit-exact), ``fail`` (unreadable, inconsistent, or safety worse than recorded),
+        ``pass`` (bit-exact), ``fail`` (unreadable, inconsistent, safety worse than recorded,
+        or recorded safe and now unsafe, by any amount),
         ``improved`` (safer than recorded) or ``changed`` (moved, as safe as recorded).
     """
     from edsr.recording import load_run
@@ -647,6 +648,9 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     if math.isnan(r_new) or r_new < r_rec - allowed:
         return check(GateStatus.FAIL, r_rec, r_new, f"{head}: worse than recorded (tolerance "
                                            f"{allowed:.2g})")
+    if r_rec >= 0 > r_new:  # as the pinned runs' `safe` row: crossing 0 is never noise
+        return check(GateStatus.FAIL, r_rec, r_new, f"{head}: was safe as recorded, now unsafe "
+                                           f"(a drop inside the tolerance {allowed:.2g})")
     if r_new > r_rec + allowed:
         fixed = " - the counterexample no longer fails" if r_rec < 0 <= r_new else ""
         return check(GateStatus.IMPROVED, r_rec, r_new,

@@ -189,3 +189,16 @@ def test_a_corpus_replay_with_a_nan_barrier_fails(monkeypatch: pytest.MonkeyPatc
     chk = _replayed(monkeypatch, -0.5, math.nan)
     assert chk.status == GateStatus.FAIL and chk.new == -math.inf, chk.detail
 
+
+def test_a_corpus_file_recorded_safe_that_replays_unsafe_fails(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """As the pinned runs' ``safe`` row: a margin that goes below 0 fails even when the drop is
+    inside the tolerance (5e-5 -> -4e-5 is a drop of 9e-5 < 1e-4). It was ``changed``, "as
+    safe as recorded", a pass without strict mode; and a margin of exactly 0 is still safe."""
+    chk = _replayed(monkeypatch, 5e-5, -4e-5)
+    assert chk.status == GateStatus.FAIL, chk.detail
+    assert "was safe" in chk.detail and "now unsafe" in chk.detail
+    assert _replayed(monkeypatch, 5e-5, 0.0).status == GateStatus.CHANGED
+    assert _replayed(monkeypatch, 0.0, -5e-324).status == GateStatus.FAIL
+    # an unsafe recording that stays unsafe within the tolerance is only changed
+    assert _replayed(monkeypatch, -4e-5, -5e-5).status == GateStatus.CHANGED
