@@ -651,7 +651,7 @@ def replay_check(path: Path, tol: Tolerances, *, name: str | None = None) -> Che
     if r_rec >= 0 > r_new:  # as the pinned runs' `safe` row: crossing 0 is never noise
         return check(GateStatus.FAIL, r_rec, r_new, f"{head}: was safe as recorded, now unsafe "
                                            f"(a drop inside the tolerance {allowed:.2g})")
-    if r_new > r_rec + allowed:
+    if r_new > r_rec + allowed or r_rec < 0 <= r_new:  # crossing 0 upwards too: safe now
         fixed = " - the counterexample no longer fails" if r_rec < 0 <= r_new else ""
         return check(GateStatus.IMPROVED, r_rec, r_new,
                      f"{head}: safer than recorded{fixed}; re-record or retire the file "

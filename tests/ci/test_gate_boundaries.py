@@ -202,3 +202,15 @@ def test_a_corpus_file_recorded_safe_that_replays_unsafe_fails(
     assert _replayed(monkeypatch, 0.0, -5e-324).status == GateStatus.FAIL
     # an unsafe recording that stays unsafe within the tolerance is only changed
     assert _replayed(monkeypatch, -4e-5, -5e-5).status == GateStatus.CHANGED
+
+
+def test_a_counterexample_that_replays_safe_inside_the_tolerance_improves(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The other way across 0 (as the pinned runs' ``safe`` row, ``improved``): a file recorded
+    unsafe at -4e-5 whose re-run is safe at 5e-5 no longer fails; it was ``changed``, "as safe
+    as recorded"."""
+    chk = _replayed(monkeypatch, -4e-5, 5e-5)
+    assert chk.status == GateStatus.IMPROVED, chk.detail
+    assert "the counterexample no longer fails" in chk.detail
+    assert _replayed(monkeypatch, -4e-5, 0.0).status == GateStatus.IMPROVED
+    assert _replayed(monkeypatch, -4e-5, -1e-5).status == GateStatus.CHANGED
