@@ -698,6 +698,24 @@ def test_with_json_a_full_stderr_keeps_the_verdict(scenario: str, code: int,
     assert json.loads(proc.stdout)["scenario"] == scenario
 
 
+@pytest.mark.parametrize(("command", "code"), [("certify", 0), ("falsify", 1)])
+def test_with_json_a_full_stderr_keeps_the_verdict_of_a_command_that_prints_there(
+        command: str, code: int, run_file: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    """``falsify`` and ``certify`` print their summary on stderr with ``--json`` too
+    (docs/CLI.md), so their stderr is lost where ``simulate --json``'s never is: the exit
+    code is still the verdict's (certify 0; falsify 1, the ball is found), not 2. Dropping
+    ``not as_json`` from ``edsr.cli.guarded``'s lost-stderr rule passed the simulate-only test
+    above."""
+    args = _stdout_args(command, run_file[0], tmp_path)
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "edsr", *args, "--json"], cwd=tmp_path,
+                              stdout=subprocess.PIPE, stderr=full, text=True, timeout=300,
+                              env=_ENV)
+    out = json.loads(proc.stdout)
+    assert proc.returncode == code, out
+    assert (out["falsified_runs"] > 0) if command == "falsify" else len(out["claims"]) == 1
+
+
 def test_a_closed_pipe_on_stderr_is_exit_2(tmp_path: Path) -> None:
     """``edsr simulate safe 2>&1 | head -c1``: the reader of the summary is gone. It was exit
     1 on a safe run as on an unsafe one (rich's EPIPE handler)."""
