@@ -7,9 +7,11 @@ Same model, same order of operations as :func:`edsr.simulator.simulate_reference
   (:func:`_run_samples` calls :func:`edsr.qp.goldfarb_idnani.gi_solve`), so a run is one numba
   call (one per sample when a recorder may ask the run to stop); any other backend is called
   from Python once per triggered sample, between compiled calls. The in-loop solves are not
-  timed one by one (``solve_s`` is NaN for them); their unusable verdicts are logged
-  (:data:`VerdictLog`) and checked after each call as every Python-level one is
-  (:func:`_check_logged`, :func:`edsr.qp.checks.wrongly_infeasible`);
+  timed one by one (``solve_s`` is NaN for them); an infeasible verdict is proved in the loop
+  when it can be (:func:`_proved_in_loop`: the solver's Farkas combination through
+  :func:`edsr.qp.checks.farkas_float`), else logged (:data:`VerdictLog`) and checked after the
+  call as every Python-level one is (:func:`_check_logged`,
+  :func:`edsr.qp.checks.wrongly_infeasible`);
 * per sample, :func:`_advance` applies the QP outcome of sample k
   (fallback of ``qp.on_infeasible``, the eq19 margin), integrates the plant over the sample
   (:func:`edsr.integrate.integrate_sample`), then prepares sample k+1: completion test, the HDV
@@ -123,13 +125,14 @@ from .integrate import (
 from .jit import njit
 from .layout import Layout
 from .numerics import N_Y
-from .qp.checks import checked_solve, wrongly_infeasible
+from .qp.checks import FARKAS_GAP, checked_solve, farkas_float, wrongly_infeasible
 from .qp.goldfarb_idnani import (
     GI_INFEASIBLE,
     GI_MAX_ITER,
     GI_OPTIMAL,
     GoldfarbIdnaniBackend,
     gi_factor,
+    gi_farkas_rows,
     gi_solve,
     gi_workspace,
 )
@@ -223,13 +226,24 @@ Scratch = namedtuple("Scratch", ["rows", "G", "hq", "z", "centre", "comp", "held
                                  "Gb", "hb"])
 #: and the in-loop Goldfarb-Idnani solver's factor and workspace.
 Solver = namedtuple("Solver", ["J0", "z0", "work", "active", "aux", "z_full", "lb", "ub"])
-#: The in-loop solves whose verdict was unusable, kept for :func:`_check_logged` (up to
-#: :data:`VERDICT_LOG` of them between compiled calls): sample ``k``, the ``status`` of eq20
-#: and of backup levels 1 and 2 (:data:`STATUS_CODES` indices, -1 for a level not solved),
-#: eq20's rows ``G``, ``h`` at that sample, and the count ``n``.
-VerdictLog = namedtuple("VerdictLog", ["k", "status", "G", "h", "n"])
-#: Unusable in-loop verdicts logged before the compiled loop returns to have them checked.
+#: The in-loop samples with an ``infeasible`` verdict that the loop could not prove itself
+#: (:func:`_proved_in_loop`), kept for :func:`_check_logged` (up to :data:`VERDICT_LOG` of
+#: them between compiled calls): sample ``k``, the ``status`` of eq20 and of backup levels 1
+#: and 2 (:data:`STATUS_CODES` indices; -1 a level not solved, :data:`PROVED` an infeasible
+#: verdict proved in the loop), eq20's rows ``G``, ``h`` at that sample, the count ``n``,
+#: the multipliers' scratch ``y`` and ``prove`` (1: prove in the loop, 0: leave every
+#: infeasible verdict to Python, :data:`PROVE_IN_LOOP`).
+VerdictLog = namedtuple("VerdictLog", ["k", "status", "G", "h", "n", "y", "prove"])
+#: Samples logged before the compiled loop returns to have them checked.
 VERDICT_LOG = 8
+#: A logged status: infeasible, and proved so in the loop by the solver's own Farkas
+#: combination (:func:`edsr.qp.goldfarb_idnani.gi_farkas_rows`) passing
+#: :func:`edsr.qp.checks.farkas_float`.
+PROVED = -2
+#: Whether the loop proves its infeasible verdicts itself (True) or hands every one to
+#: Python's :func:`edsr.qp.checks.wrongly_infeasible` (False; the tests' way to exercise that
+#: path on runs whose verdicts the loop would prove). Same statuses either way.
+PROVE_IN_LOOP = True
 FALLBACKS = {"terminate": 0, "hold": 1, "brake": 2, "backup": 3}
 FALLBACK_BACKUP = FALLBACKS["backup"]
 #: :data:`edsr.trajectory.BACKUP_LABELS` index recorded when no backup level was usable.
@@ -604,6 +618,18 @@ def _gi_status(gi: Any, G: np.ndarray, hq: np.ndarray) -> int:
 
 
 @njit
+def _proved_in_loop(st: int, gi: Any, G: np.ndarray, hq: np.ndarray, log: Any) -> int:
+    """``st``, or :data:`PROVED` for an infeasible verdict whose Farkas combination from the
+    solver (:func:`edsr.qp.goldfarb_idnani.gi_farkas_rows`) passes the float check
+    :func:`edsr.qp.checks.farkas_float`: then no feasible point exists to refute it."""
+    if st != S_INFEASIBLE or log.prove[0] == 0:
+        return st
+    y = log.y[:G.shape[0]]
+    gi_farkas_rows(G.shape[0], gi.work, gi.active, gi.aux, y)
+    return PROVED if farkas_float(G, hq, y, gi.lb, gi.ub, FARKAS_GAP) else st
+
+
+@njit
 def _run_samples(k: int, code: int, k_end: int, gi: Any, gib: Any, lp: Any, c: Any, s: Any,
                  plant: Any, log: Any, out: np.ndarray) -> None:
     """Samples k, k+1, ... up to ``k_end`` with the QP solved in the loop by
@@ -627,21 +653,26 @@ def _run_samples(k: int, code: int, k_end: int, gi: Any, gib: Any, lp: Any, c: A
             outcome = 1 if st == S_OPTIMAL else -1
             if outcome == -1:
                 i = log.n[0]
-                log.n[0] = i + 1
                 log.k[i] = k
-                log.status[i, 0], log.status[i, 1], log.status[i, 2] = st, -1, -1
-                log.G[i, :, :] = G
-                log.h[i, :] = hq
+                log.status[i, 0] = _proved_in_loop(st, gi, G, hq, log)
+                log.status[i, 1], log.status[i, 2] = -1, -1
             if outcome == -1 and c.j[J_FALLBACK] == FALLBACK_BACKUP:
                 rec[k, R_BACKUP] = BACKUP_HELD
                 for level in range(1, 3):
                     _backup_rows(level, G, hq, c.slack, s.Gb, s.hb)
                     stb = _gi_status(gib, s.Gb, s.hb)
-                    log.status[log.n[0] - 1, level] = stb
+                    log.status[log.n[0], level] = _proved_in_loop(stb, gib, s.Gb, s.hb, log)
                     if stb == S_OPTIMAL:
                         rec[k, R_BACKUP] = level
                         outcome = 2
                         break
+            if outcome != 1 and (log.status[log.n[0], 0] == S_INFEASIBLE
+                                 or log.status[log.n[0], 1] == S_INFEASIBLE
+                                 or log.status[log.n[0], 2] == S_INFEASIBLE):
+                i = log.n[0]    # a verdict the loop did not prove: Python checks it
+                log.G[i, :, :] = G
+                log.h[i, :] = hq
+                log.n[0] = i + 1
             if outcome >= 1:
                 zs = gi.z_full if outcome == 1 else gib.z_full
                 for i in range(8):
@@ -732,10 +763,11 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         gib = Solver(J0b, z0b, *gi_workspace(9, s.G.shape[0]), np.empty(9), lbb, ubb)
         out = np.zeros(2, dtype=np.int64)
         n_rows = s.G.shape[0]
-        log = VerdictLog(np.zeros(VERDICT_LOG, dtype=np.int64),
-                         np.zeros((VERDICT_LOG, 3), dtype=np.int64),
+        log = VerdictLog(np.zeros(VERDICT_LOG + 1, dtype=np.int64),
+                         np.full((VERDICT_LOG + 1, 3), -1, dtype=np.int64),
                          np.zeros((VERDICT_LOG, n_rows, 8)), np.zeros((VERDICT_LOG, n_rows)),
-                         np.zeros(1, dtype=np.int64))
+                         np.zeros(1, dtype=np.int64), np.zeros(n_rows),
+                         np.array([int(PROVE_IN_LOOP)], dtype=np.int64))
         ends = {C_STOP: Termination.QP_INFEASIBLE, C_DIVERGED: Termination.DIVERGED,
                 C_HORIZON: Termination.HORIZON}
         while True:

@@ -1,9 +1,10 @@
 """Independent checks of a QP backend's verdict, so that no verdict is taken on a solver's word.
 
 :func:`checked_solve` is how the controllers call a backend (both kernels; the compiled
-Goldfarb-Idnani path of :mod:`edsr.fast_loop` has its infeasible verdicts checked by
-:func:`wrongly_infeasible` after each compiled call, its optimal ones by the run's
-``qp_solutions_valid`` and ``tests/qp``). It keeps the backend's result unless an independent
+Goldfarb-Idnani path of :mod:`edsr.fast_loop` proves its infeasible verdicts in the loop with
+:func:`farkas_float` where it can and has the others checked by :func:`wrongly_infeasible`
+after each compiled call; its optimal ones are judged by the run's ``qp_solutions_valid`` and
+``tests/qp``). It keeps the backend's result unless an independent
 check contradicts it:
 
 * a usable result (``optimal``, ``optimal_inaccurate``) whose z violates a row or a bound by
@@ -41,6 +42,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from ..jit import njit
 from .problem import QpBackend, QpProblem, QpResult, QpStatus, failed
 
 #: Largest violation of a row or bound a usable solution may have, relative to 1 + the
@@ -107,16 +109,57 @@ def exact_feasible(p: QpProblem, z: np.ndarray) -> bool:
 FARKAS_GAP = 1e-9
 
 
-def _box_min(c: np.ndarray, err: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
-    """Per coordinate, min of c' z over c' in [c - err, c + err] and z in [lb, ub] (-inf when
-    a bound it needs is infinite; 0 where c and err are exactly 0, which the caller gives only
-    for a column no used row touches: err has an absolute floor on the others)."""
-    lo_c, hi_c = c - err, c + err
-    with np.errstate(invalid="ignore"):
-        corners = np.stack([lo_c * lb, lo_c * ub, hi_c * lb, hi_c * ub])
-    corners = np.where(np.isnan(corners), -np.inf, corners)   # 0 * inf: a bound is needed
-    out = corners.min(axis=0)
-    return np.where((c == 0.0) & (err == 0.0), 0.0, out)
+@njit
+def farkas_float(G: np.ndarray, h: np.ndarray, y: np.ndarray, lb: np.ndarray,
+                 ub: np.ndarray, gap: float) -> bool:
+    """The multipliers y (>= 0, finite) prove in float arithmetic that no z in [lb, ub]
+    satisfies G z <= h: min over the box of (G^T y)' z exceeds h' y by more than ``gap``
+    times the magnitudes forming them, each column's coefficient c_i taken as the interval
+    [c_i - e_i, c_i + e_i] with Higham's bound e_i = gamma_k sum_r y_r |G_ri| plus k 2^-1074
+    (a product lost to underflow must not read as an exact 0) on every column a used row
+    touches; an untouched column contributes exactly 0. A column whose interval needs an
+    infinite bound (a free slack with a non-zero coefficient) fails the check (the exact one,
+    :func:`_farkas_exact`, may still hold). Compiled, so that the fast kernel checks its
+    in-loop solver's proofs without leaving the loop (:mod:`edsr.fast_loop`)."""
+    m, n = G.shape[0], G.shape[1]
+    k = 0
+    for r in range(m):
+        if not (y[r] >= 0.0 and math.isfinite(y[r])):
+            return False
+        if y[r] > 0.0:
+            k += 1
+    if k == 0:
+        return False
+    k += n + 2
+    gamma = k * _U / (1.0 - k * _U)
+    total, mags, rhs = 0.0, 0.0, 0.0
+    for i in range(n):
+        c, a, touched = 0.0, 0.0, False
+        for r in range(m):
+            if y[r] > 0.0 and G[r, i] != 0.0:
+                c += y[r] * G[r, i]
+                a += y[r] * abs(G[r, i])
+                touched = True
+        if not touched:
+            continue
+        err = gamma * a + k * _SUB
+        low = math.inf
+        for cc in (c - err, c + err):
+            for zb in (lb[i], ub[i]):
+                t = cc * zb
+                if math.isnan(t):          # 0 * inf: the bound is needed
+                    return False
+                low = min(low, t)
+        if not math.isfinite(low):
+            return False
+        total += low
+        mags += abs(low)
+    for r in range(m):
+        if y[r] > 0.0:
+            t = y[r] * h[r]
+            rhs += t
+            mags += abs(t)
+    return total - rhs > gap * mags + _TINY
 
 
 def _farkas_exact(G: np.ndarray, h: np.ndarray, y: np.ndarray, lb: np.ndarray,
@@ -156,10 +199,10 @@ def certify_infeasible(p: QpProblem) -> np.ndarray | None:
 
     The multipliers come from an NNLS fit of the Farkas system over every row and finite bound
     (scipy's nnls, no QP or LP solver); they are only a candidate: the proof is the inequality,
-    checked in float arithmetic with rounding bounds and a gap of :data:`FARKAS_GAP`, else in
-    exact rational arithmetic. A certified problem cannot be refuted, so
-    :func:`checked_solve` skips the phase-1 LP of :func:`refute_infeasible` for it (~0.2 ms
-    against 2-6 ms).
+    checked in float arithmetic with rounding bounds and a gap of :data:`FARKAS_GAP`
+    (:func:`farkas_float`), else in exact rational arithmetic. A certified problem cannot be
+    refuted, so :func:`checked_solve` skips the phase-1 LP of :func:`refute_infeasible` for
+    it (~0.1 ms against 2-6 ms).
     """
     from scipy.optimize import nnls
 
@@ -180,19 +223,9 @@ def certify_infeasible(p: QpProblem) -> np.ndarray | None:
     y = w[:m] / scale[:m]
     if not (np.isfinite(y).all() and (y > 0.0).any()):
         return None
-    G, h = p.G.reshape(-1, n), p.h
-    k = int(np.count_nonzero(y)) + n + 2
-    gamma = k * _U / (1.0 - k * _U)
-    c = y @ G
-    # Higham's bound on c's rounding, plus an absolute k * 2^-1074 on every column a used row
-    # touches: a product (or gamma times their sum) lost to underflow must not read as an
-    # exact 0, which _box_min takes for a column that needs no bound.
-    touched = (G[y > 0.0] != 0.0).any(axis=0)
-    err = gamma * (y @ np.abs(G)) + np.where(touched, k * _SUB, 0.0)
-    terms = _box_min(c, err, p.lb, p.ub)
-    rhs = float(y @ h)
-    mags = float(np.abs(terms).sum() + np.abs(y * h).sum()) if np.isfinite(terms).all() else 0.0
-    if np.isfinite(terms).all() and terms.sum() - rhs > FARKAS_GAP * mags + _TINY:
+    G, h = np.ascontiguousarray(p.G.reshape(-1, n), dtype=float), np.asarray(p.h, dtype=float)
+    lb, ub = np.asarray(p.lb, dtype=float), np.asarray(p.ub, dtype=float)
+    if farkas_float(G, h, y, lb, ub, FARKAS_GAP):
         return y
     return y if _farkas_exact(G, h, y, p.lb, p.ub) else None
 

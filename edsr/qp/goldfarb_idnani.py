@@ -245,6 +245,8 @@ def gi_solve(J0: np.ndarray, z0: np.ndarray, G: np.ndarray, h: np.ndarray, lb: n
             dependent = d2norm <= (DEPENDENT_REL * DEPENDENT_REL) * dnorm
             if dependent:
                 if l_drop < 0:
+                    # n_p = N r with every r <= 0: (gi_farkas_rows) reads p and nact here
+                    aux[2 * n_con], aux[2 * n_con + 1] = p, nact
                     return GI_INFEASIBLE
                 t = t1
                 full = False
@@ -303,10 +305,44 @@ def gi_workspace(n: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``work`` (2n + 4, n + 1): J (rows 0:n), R (rows n:2n, upper triangular, nact x nact), then
     d = J'n_p, the primal step, the dual step and the multipliers (n + 1: the active ones and
     the constraint being added). ``active``: indices of the active constraints. ``aux``
-    (2 (m + 2n)): 1 / ||n_c|| of every constraint, then an is-active flag per constraint.
+    (2 (m + 2n) + 2): 1 / ||n_c|| of every constraint, then an is-active flag per constraint,
+    then, after a GI_INFEASIBLE, the constraint p that could not be added and nact.
     """
     return (np.zeros((2 * n + 4, n + 1)), np.zeros(n + 1, dtype=np.int64),
-            np.zeros(2 * (m + 2 * n)))
+            np.zeros(2 * (m + 2 * n) + 2))
+
+
+@njit
+def gi_farkas_rows(m: int, work: np.ndarray, active: np.ndarray, aux: np.ndarray,
+                   y: np.ndarray) -> None:
+    """After :func:`gi_solve` returned GI_INFEASIBLE on m rows: the multipliers y (length m,
+    >= 0) of the rows G z <= h in the solver's proof, or zeros where it used none.
+
+    At that exit the constraint p is linearly dependent on the active ones, n_p = sum_a r_a
+    n_(active a), with no r_a > 0, so 1 * (n_p' z >= b_p) plus -r_a * each active one is a
+    Farkas combination; its bound constraints are left out (the box absorbs them when the
+    certificate is checked, :func:`edsr.qp.checks.farkas_float`), and so are multipliers below
+    1e-12 of the largest (round-off, which would leave a free column a non-zero coefficient;
+    any y >= 0 is a valid combination to test). Only a candidate: nothing is taken on the
+    solver's word until that check holds.
+    """
+    n = work.shape[1] - 1
+    n_con = m + 2 * n
+    p, nact = int(aux[2 * n_con]), int(aux[2 * n_con + 1])
+    r = work[2 * n + 2]
+    for c in range(m):
+        y[c] = 0.0
+    if p < m:
+        y[p] = 1.0
+    top = 1.0 if p < m else 0.0
+    for a in range(nact):
+        c = active[a]
+        if c < m:
+            y[c] = -r[a]
+            top = max(top, y[c])
+    for c in range(m):   # round-off multipliers (a free column's row at 1e-17) dropped
+        if y[c] <= 1e-12 * top:
+            y[c] = 0.0
 
 
 class GoldfarbIdnaniBackend:

@@ -77,15 +77,9 @@ def test_a_certificate_is_given_only_for_infeasible_qps(p: QpProblem) -> None:
 def test_every_infeasible_qp_of_a_hold_run_is_certified(monkeypatch: pytest.MonkeyPatch
                                                           ) -> None:
     """The paper scenario with ``qp.on_infeasible = hold`` for 15 s: 230 in-loop infeasible
-    verdicts, each certified (none needs the phase-1 LP), each certificate exact."""
-    from edsr import fast_loop
-    from edsr.scenario import load_scenario
-    from edsr.simulator import simulate
-
-    seen: list[QpProblem] = []
-    monkeypatch.setattr(fast_loop, "wrongly_infeasible", lambda p: seen.append(p) or False)
-    simulate(load_scenario("paper", ["qp.on_infeasible=hold", "sim.stop_on_completion=false"]),
-             "edsr")
+    verdicts, each certified from scratch (NNLS multipliers, not the solver's), each
+    certificate exact."""
+    seen = _hold_run_problems(monkeypatch)
     assert len(seen) > 100
     for p in seen:
         y = certify_infeasible(p)
@@ -132,3 +126,113 @@ def test_a_coefficient_lost_to_underflow_is_not_taken_for_zero() -> None:
     z = (Fraction(0), Fraction(-(2 ** 1076)))
     assert z[0] + Fraction(tiny) * z[1] <= -3 and z[0] >= 0    # feasible, exactly
     assert certify_infeasible(p) is None
+
+
+def _hold_run_problems(monkeypatch: pytest.MonkeyPatch) -> list[QpProblem]:
+    """The eq20 QPs of the 15 s hold run whose in-loop verdict was infeasible (every one
+    handed to Python: PROVE_IN_LOOP off)."""
+    from edsr import fast_loop
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    seen: list[QpProblem] = []
+    with monkeypatch.context() as mp:
+        mp.setattr(fast_loop, "PROVE_IN_LOOP", False)
+        mp.setattr(fast_loop, "wrongly_infeasible", lambda p: seen.append(p) or False)
+        simulate(load_scenario("paper", ["qp.on_infeasible=hold",
+                                         "sim.stop_on_completion=false"]), "edsr")
+    return seen
+
+
+def test_the_solvers_own_farkas_rows_are_exact_certificates(monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    """What the fast kernel proves in its loop: goldfarb_idnani's infeasible exit leaves a
+    Farkas combination (gi_farkas_rows) that passes the float check (farkas_float) on every
+    infeasible QP of the hold run, and each is an exact certificate too (_farkas_exact)."""
+    from edsr.qp.goldfarb_idnani import gi_factor, gi_farkas_rows, gi_solve, gi_workspace
+
+    problems = _hold_run_problems(monkeypatch)
+    assert len(problems) > 100
+    for p in problems:
+        J0, z0 = np.empty((p.n, p.n)), np.empty(p.n)
+        assert gi_factor(p.P, p.q, J0, z0) == 0
+        work, active, aux = gi_workspace(p.n, p.G.shape[0])
+        G, h = np.ascontiguousarray(p.G), np.ascontiguousarray(p.h)
+        assert gi_solve(J0, z0, G, h, p.lb, p.ub, np.empty(p.n), work, active, aux) == 1
+        y = np.empty(p.G.shape[0])
+        gi_farkas_rows(p.G.shape[0], work, active, aux, y)
+        assert checks.farkas_float(G, h, y, p.lb, p.ub, checks.FARKAS_GAP)
+        assert _proves(p, y)
+
+
+@pytest.mark.parametrize("extra", [("qp.on_infeasible=hold",),
+                                   ("qp.on_infeasible=backup",
+                                    "vehicles.U=[56.0, 4.0, 0.0, 15.0]"),
+                                   ("qp.on_infeasible=backup",
+                                    "vehicles.B=[20.0, 0.0, -1.2, 25.0]")],
+                         ids=["hold", "soft_pairs", "held"])
+def test_in_loop_proofs_give_the_statuses_python_gives(monkeypatch: pytest.MonkeyPatch,
+                                                       extra: tuple[str, ...]) -> None:
+    """The loop proving its infeasible verdicts itself changes nothing but where the check
+    runs: the same statuses, backup labels and states as with every verdict checked by
+    Python; on the hold run the loop proves all of them (Python is asked about none)."""
+    from edsr import fast_loop
+    from edsr.scenario import load_scenario
+    from edsr.simulator import simulate
+
+    sc = load_scenario("paper", ["sim.t_final_s=1.0", "sim.stop_on_completion=false", *extra])
+    asked: list[QpProblem] = []
+    real = fast_loop.wrongly_infeasible
+    monkeypatch.setattr(fast_loop, "wrongly_infeasible", lambda p: asked.append(p) or real(p))
+    proved = simulate(sc, "edsr")
+    n_proved = len(asked)
+    monkeypatch.setattr(fast_loop, "PROVE_IN_LOOP", False)
+    python = simulate(sc, "edsr")
+    assert proved.qp_status == python.qp_status and proved.qp_backup == python.qp_backup
+    np.testing.assert_array_equal(proved.x, python.x)
+    assert len(asked) - n_proved > n_proved    # Python checked more with the loop's off
+    if extra == ("qp.on_infeasible=hold",):
+        assert n_proved == 0
+
+
+def _loop_solver(p: QpProblem) -> tuple[object, object]:
+    """The fast kernel's in-loop solver bundle and verdict log for ``p``."""
+    from edsr import fast_loop
+    from edsr.qp.goldfarb_idnani import gi_factor, gi_workspace
+
+    J0, z0 = np.empty((p.n, p.n)), np.empty(p.n)
+    assert gi_factor(p.P, p.q, J0, z0) == 0
+    gi = fast_loop.Solver(J0, z0, *gi_workspace(p.n, p.G.shape[0]), np.empty(p.n),
+                          np.ascontiguousarray(p.lb), np.ascontiguousarray(p.ub))
+    m = p.G.shape[0]
+    log = fast_loop.VerdictLog(np.zeros(2, dtype=np.int64), np.zeros((2, 3), dtype=np.int64),
+                               np.zeros((1, m, p.n)), np.zeros((1, m)),
+                               np.zeros(1, dtype=np.int64), np.zeros(m),
+                               np.ones(1, dtype=np.int64))
+    return gi, log
+
+
+@pytest.mark.parametrize("case", ["infeasible", "feasible"])
+def test_the_loop_proves_only_what_is_infeasible(case: str) -> None:
+    """_proved_in_loop marks PROVED an infeasible verdict on an infeasible QP (two rows
+    against each other, solved by the in-loop solver), and never one on a feasible QP, even
+    when handed the status 'infeasible' (a misreport) with whatever the solver's workspace
+    then holds: the proof is the check, not the status. (Two rows cancelling on a free
+    column, ``_named()["infeasible"]``, are proved by Python's exact check, not the loop's
+    float one.)"""
+    from edsr import fast_loop
+
+    # u >= 10 against u <= 3.3, the shape of eq20's rows against its input box
+    p = QpProblem(P=np.eye(2), q=np.zeros(2), G=np.array([[-1.0, 0.0], [0.0, 1.0]]),
+                  h=np.array([-10.0 if case == "infeasible" else -1.0, 5.0]),
+                  lb=np.array([-7.0, -np.inf]), ub=np.array([3.3, np.inf]))
+    gi, log = _loop_solver(p)
+    G, h = np.ascontiguousarray(p.G), np.ascontiguousarray(p.h)
+    st = fast_loop._gi_status(gi, G, h)
+    if case == "infeasible":
+        assert st == fast_loop.S_INFEASIBLE
+        assert fast_loop._proved_in_loop(st, gi, G, h, log) == fast_loop.PROVED
+    else:
+        assert st == fast_loop.S_OPTIMAL
+        lie = fast_loop.S_INFEASIBLE
+        assert fast_loop._proved_in_loop(lie, gi, G, h, log) == lie

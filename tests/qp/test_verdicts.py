@@ -409,6 +409,7 @@ def test_in_loop_infeasible_verdicts_are_checked(monkeypatch: pytest.MonkeyPatch
     plain = simulate(sc, "edsr")
     unusable = [k for k, st in enumerate(plain.qp_status) if st == "infeasible"]
     assert unusable and (fallback == "terminate" or len(unusable) > fast_loop.VERDICT_LOG)
+    monkeypatch.setattr(fast_loop, "PROVE_IN_LOOP", False)   # every verdict to Python
     seen = _spy_refute(monkeypatch, fast_loop, refuted=True)
     traj = simulate(sc, "edsr")
     levels = sum(b == "soft_pairs" for b in plain.qp_backup) + 2 * sum(
@@ -433,6 +434,7 @@ def test_in_loop_check_sees_the_reference_kernels_problem(monkeypatch: pytest.Mo
     from edsr.simulator import simulate
 
     over = ["sim.t_final_s=0.2"]
+    monkeypatch.setattr(fast_loop, "PROVE_IN_LOOP", False)
     fast = _spy_refute(monkeypatch, fast_loop, refuted=False)
     simulate(load_scenario("paper", [*over, "sim.kernel=fast"]), "edsr")
     ref = _spy_refute(monkeypatch, checks, refuted=False)
