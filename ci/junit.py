@@ -2,11 +2,13 @@
 
 One ``<testsuite>`` per pinned case (in config order) and one ``corpus`` suite; one
 ``<testcase>`` per :class:`ci.gate.Check`, named by the check's name, with ``classname``
-``edsr.gate.<suite>``. A ``fail`` check carries a ``<failure>`` whose message names the case,
-metric, old and new values, and whose text repeats them one per line with the detail. Checks
-that passed while moving (``improved``, ``changed``) pass, with the same lines in
-``<system-out>`` so a reviewer sees them. Written with :mod:`xml.etree.ElementTree`, to a
-temporary name renamed when complete.
+``edsr.gate.<suite>``. The structure is the one Jenkins' xUnit plug-in validates against
+(its junit-10.xsd): ``<testsuites>`` carries name, time, tests, failures and errors, each
+``<testsuite>`` also skipped (always 0). A ``fail`` check carries a ``<failure>`` whose
+message names the case, metric, old and new values, and whose text repeats them one per
+line with the detail. Checks that passed while moving (``improved``, ``changed``) pass, with
+the same lines in ``<system-out>`` so a reviewer sees them. Written with
+:mod:`xml.etree.ElementTree`, to a temporary name renamed when complete.
 
 Example
 -------
@@ -71,9 +73,11 @@ def to_xml(report: GateReport) -> bytes:
     suites: dict[str, list[Check]] = {}
     for c in report.checks:
         suites.setdefault(_suite_of(c), []).append(c)
+    # <testsuites> takes name, time, tests, failures and errors only (junit-10.xsd of Jenkins'
+    # xUnit plug-in, which rejects a report with any other attribute there): no skipped.
+    wall_s = report.wall_s if math.isfinite(report.wall_s) and report.wall_s >= 0 else 0.0
     root = ET.Element("testsuites", name="edsr gate", tests=str(len(report.checks)),
-                      failures=str(report.failed), errors="0", skipped="0",
-                      time=f"{report.wall_s:.3f}")
+                      failures=str(report.failed), errors="0", time=f"{wall_s:.3f}")
     for name, checks in suites.items():
         failed = sum(1 for c in checks if c.status == GateStatus.FAIL)
         suite = ET.SubElement(root, "testsuite", name=_xml(name), tests=str(len(checks)),

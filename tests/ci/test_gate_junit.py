@@ -225,3 +225,99 @@ def test_characters_xml_cannot_hold_are_escaped() -> None:
     assert set(_cases(xml)) == {"corpus/cx\\x01.mcap", "c[seed=0].safe"}
     fail = _failures(xml)["corpus/cx\\x01.mcap"]
     assert "b\\x1b[0m \\ud800 \\ufffe" in fail.message
+
+
+# The structure Jenkins' xUnit plug-in accepts: the rules of its junit-10.xsd
+# (https://github.com/jenkinsci/xunit-plugin, src/main/resources/org/jenkinsci/plugins/xunit/
+# types/model/xsd/junit-10.xsd), transcribed here as the intersection of two published versions
+# (the attributes both allow, the requirements either makes); the plug-in validates every report
+# against it and rejects one that does not conform. Licence of the schema: MIT License,
+# Copyright (c) 2014, Gregory Boissinot. "Permission is hereby granted, free of charge, to any
+# person obtaining a copy of this software and associated documentation files (the
+# "Software"), to deal in the Software without restriction, including without limitation the
+# rights to use, copy, modify, merge, publish, distribute, sublicense, and/or sell copies of the
+# Software, and to permit persons to whom the Software is furnished to do so, subject to the
+# following conditions: The above copyright notice and this permission notice shall be
+# included in all copies or substantial portions of the Software. THE SOFTWARE IS PROVIDED
+# "AS IS", WITHOUT WARRANTY OF ANY KIND, EXPRESS OR IMPLIED, INCLUDING BUT NOT LIMITED TO THE
+# WARRANTIES OF MERCHANTABILITY, FITNESS FOR A PARTICULAR PURPOSE AND NONINFRINGEMENT. IN NO
+# EVENT SHALL THE AUTHORS OR COPYRIGHT HOLDERS BE LIABLE FOR ANY CLAIM, DAMAGES OR OTHER
+# LIABILITY, WHETHER IN AN ACTION OF CONTRACT, TORT OR OTHERWISE, ARISING FROM, OUT OF OR IN
+# CONNECTION WITH THE SOFTWARE OR THE USE OR OTHER DEALINGS IN THE SOFTWARE."
+_XSD_ATTRS = {  # element: (allowed attributes, required attributes)
+    "testsuites": ({"name", "time", "tests", "failures", "errors"}, set()),
+    "testsuite": ({"name", "tests", "failures", "errors", "group", "time", "skipped",
+                   "timestamp", "hostname", "id", "package", "file", "log", "url"},
+                  {"name", "tests", "failures", "errors"}),
+    "properties": (set(), set()),
+    "property": ({"name", "value"}, {"name", "value"}),
+    "testcase": ({"name", "time", "classname", "group"}, {"name"}),
+    "failure": ({"type", "message"}, set()),
+    "error": ({"type", "message"}, set()),
+    "skipped": ({"type", "message"}, set()),
+    "system-out": (set(), set()),
+    "system-err": (set(), set()),
+}
+_XSD_CHILDREN = {
+    "testsuites": {"testsuite"},
+    "testsuite": {"testsuite", "properties", "testcase", "system-out", "system-err"},
+    "properties": {"property"},
+    "testcase": {"skipped", "error", "failure", "rerunFailure", "rerunError", "system-out",
+                 "system-err"},
+}
+#: junit-10.xsd's SUREFIRE_TIME, the type of testsuite's and testsuites' ``time``.
+_SUREFIRE_TIME = r"(([0-9]{0,3},)*[0-9]{3}|[0-9]{0,3})*(\.[0-9]*)?"
+
+
+def _xsd_violations(data: bytes) -> list[str]:
+    """Where ``data`` breaks junit-10.xsd's rules (above), and where a count disagrees with
+    the elements it counts; empty when it conforms."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(data)
+    out = [] if root.tag == "testsuites" else [f"root is <{root.tag}>"]
+    for el in root.iter():
+        allowed, required = _XSD_ATTRS.get(el.tag, (set(), set()))
+        if el.tag not in _XSD_ATTRS:
+            out.append(f"<{el.tag}> is not in the schema")
+        out += [f"<{el.tag}> has undeclared attribute {a!r}" for a in sorted(set(el.attrib)
+                                                                               - allowed)]
+        out += [f"<{el.tag}> lacks required {a!r}" for a in sorted(required - set(el.attrib))]
+        kids = {k.tag for k in el}
+        out += [f"<{el.tag}> may not hold <{k}>" for k in sorted(kids - _XSD_CHILDREN.get(
+            el.tag, set()))]
+        if el.tag in ("testsuites", "testsuite") and "time" in el.attrib and not re.fullmatch(
+                _SUREFIRE_TIME, el.get("time", "")):
+            out.append(f"<{el.tag}> time={el.get('time')!r} is no SUREFIRE_TIME")
+    for suite in [root, *root.iter("testsuite")]:
+        cases = list(suite.iter("testcase"))
+        for attr, tag in (("tests", None), ("failures", "failure"), ("errors", "error"),
+                          ("skipped", "skipped")):
+            want = len(cases) if tag is None else sum(c.find(tag) is not None for c in cases)
+            if attr in suite.attrib and suite.get(attr) != str(want):
+                out.append(f"<{suite.tag} name={suite.get('name')!r}> {attr}="
+                           f"{suite.get(attr)!r}, counted {want}")
+    return out
+
+
+def test_the_junit_file_conforms_to_the_xunit_plugins_junit_schema() -> None:
+    """Jenkins' xUnit plug-in validates a report against junit-10.xsd; <testsuites> declares
+    name, time, tests, failures and errors only, and the gate also wrote skipped="0" there,
+    so the plug-in rejected every gate report. A wall time that is not finite (a clock
+    stepped back) gave time="nan", no SUREFIRE_TIME either."""
+    checks = (
+        Check(name="a[seed=0].safe", status="fail", old=True, new=False, case="a", seed=0,
+              metric="safe", detail="now unsafe"),
+        Check(name="a[seed=0].completed", status="improved", case="a", seed=0,
+              metric="completed"),
+        Check(name="corpus/x.mcap", status="pass", kind="corpus", metric="replay"),
+    )
+    for wall_s in (12.3456, 1234.5, 0.0, float("nan")):
+        data = to_xml(GateReport(checks=checks, wall_s=wall_s, config="g.toml",
+                                 baselines="b.json"))
+        assert _xsd_violations(data) == [], wall_s
+    assert _xsd_violations(b'<testsuites skipped="0"><testsuite name="a" tests="1" '
+                           b'failures="0" errors="0"/></testsuites>') == [
+        "<testsuites> has undeclared attribute 'skipped'",
+        "<testsuite name='a'> tests='1', counted 0"]   # the checker can fail
