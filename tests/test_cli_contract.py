@@ -37,6 +37,14 @@ def invalid(name: str, obj: Any) -> list[str]:
     return [f"{'/'.join(map(str, e.path))}: {e.message}" for e in validator.iter_errors(obj)]
 
 
+def undeclared(name: str, obj: dict[str, Any]) -> set[str]:
+    """Top-level keys of ``obj`` that the schema of command ``name`` does not declare: the
+    schemas allow added keys ("at least"), so a key a command prints and its schema never
+    names is documented nowhere a consumer's validator looks (simulate's `qp_backup_counts`,
+    falsify's `spec`, audit's `implementation`, `parameters` and `notes` were)."""
+    return set(obj) - set(schema(name)["properties"])
+
+
 def cli(*args: str, **env: str) -> Result:
     return CliRunner(env=env or None).invoke(main, list(args))
 
@@ -72,6 +80,8 @@ def test_simulate_output_matches_its_schema(run_file: tuple[Path, dict[str, Any]
     out = run_file[1]
     assert out["schema_version"] == SCHEMA_VERSION
     assert invalid("simulate", out) == []
+    assert undeclared("simulate", out) == set()
+    assert undeclared("simulate", {**out, "new_key": 1}) == {"new_key"}  # it can fail
     # negative controls: a missing documented key and a wrong type are caught
     assert invalid("simulate", {k: v for k, v in out.items() if k != "min_barrier"})
     assert invalid("simulate", {**out, "qp_solves": "12"})
@@ -86,16 +96,19 @@ def test_replay_salvage_audit_outputs_match_their_schemas(
     res = cli("replay", str(path), "--json")
     assert res.exit_code == 0, res.stderr
     assert invalid("replay", one_json(res)) == []
+    assert undeclared("replay", one_json(res)) == set()
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: 2 * len(data) // 3])
     res = cli("salvage", str(cut), "-o", str(tmp_path / "fixed.mcap"), "--json")
     assert res.exit_code in (0, 1), res.stderr
     assert invalid("salvage", one_json(res)) == []
+    assert undeclared("salvage", one_json(res)) == set()
     res = cli("audit", str(path), "--json")
     assert res.exit_code in (0, 1), res.stderr
     out = one_json(res)
     assert invalid("audit", out) == []
+    assert undeclared("audit", out) == set()
     assert invalid("audit", {**out, "verdict": "fine"})  # negative control: not a verdict
 
 
@@ -135,6 +148,7 @@ def test_certify_output_matches_its_schema() -> None:
     assert res.exit_code in (0, 1), res.stderr
     out = one_json(res)
     assert invalid("certify", out) == []
+    assert undeclared("certify", out) == set()
     bad = {**out, "claims": [{**out["claims"][0], "status": "probably"}]}
     assert invalid("certify", bad)
 
@@ -153,6 +167,7 @@ def test_falsify_outputs_match_their_schema(tmp_path: Path) -> None:
         assert res.exit_code in (0, 1), res.stderr
         out = one_json(res)
         assert invalid("falsify", out) == [], out
+        assert undeclared("falsify", out) == set()
     assert invalid("falsify", {**out, "failed_sims": None})
 
 
@@ -168,6 +183,7 @@ def test_gate_output_matches_its_schema_and_logs_progress(tmp_path: Path) -> Non
     assert res.exit_code == 0, res.stderr
     out = one_json(res)
     assert invalid("gate", out) == []
+    assert undeclared("gate", out) == set()
     assert invalid("gate", {**out, "verdict": "ok"})
     assert "gate: simulating 1 pinned runs of 1 cases" in res.stderr  # stderr is not a TTY
 
@@ -177,6 +193,7 @@ def test_figures_output_matches_its_schema(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.stderr
     out = one_json(res)
     assert invalid("figures", out) == []
+    assert undeclared("figures", out) == set()
     assert all(Path(p).is_file() for p in out["figures"])
 
 
