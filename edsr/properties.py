@@ -243,14 +243,26 @@ def realised_speed_mismatch(traj: Trajectory) -> tuple[float, float]:
     return (float(worst[0]), float(worst[1]))
 
 
-def speed_resolution(scenario: Scenario) -> float:
+def speed_resolution(scenario: Scenario, *, speed_mps: float = 0.0) -> float:
     """The rounding of a speed the run integrates, m/s: one unit roundoff of the largest
-    speed the scenario names (v_max, v_d, A's and B's initial speed) per grid point, the
-    worst case of the roundings that the grid's additions accumulate. The floor of the
-    ultimate bound (:func:`uub_bound`): no smaller one is met in floating point."""
+    speed the run has (``speed_mps``, the run's largest finite |v| of A and B, given by
+    :func:`run_uub_bound`) or starts from and aims at (v_d, A's and B's initial speed) per
+    grid point, the worst case of the roundings that the grid's additions accumulate. The
+    floor of the ultimate bound (:func:`uub_bound`): no smaller one is met in floating point.
+
+    A declared limit such as ``cav.v_max`` is not a speed the run integrates and does not
+    count (until 2026-12-25 it did: ``cav.v_max = 1e13`` made the floor 8.9 m/s on the
+    paper's 4 s and hid a 7.8 m/s excess over B = 1.27 m/s)."""
     sim, cav, veh = scenario.sim, scenario.cav, scenario.vehicles
-    scale = max(cav.v_max, cav.v_desired_mps, abs(veh.A[3]), abs(veh.B[3]))
+    scale = max(cav.v_desired_mps, abs(veh.A[3]), abs(veh.B[3]), speed_mps)
     return (sim.n_samples * sim.inner_steps + 1) * float(np.finfo(float).eps) * scale
+
+
+def _run_speed(traj: Trajectory) -> float:
+    """The largest finite |v| of A and B on the run's grid, m/s (0 for an empty run)."""
+    v = np.abs(traj.x[:, :2, 3])
+    v = v[np.isfinite(v)]
+    return float(v.max()) if v.size else 0.0
 
 
 def run_uub_bound(traj: Trajectory, *, signal: str) -> UubBound:
@@ -258,11 +270,13 @@ def run_uub_bound(traj: Trajectory, *, signal: str) -> UubBound:
     (:func:`realised_speed_mismatch`): the bound every verdict uses (:func:`speed_error_uub`,
     the audit, the gate, the report's figures)."""
     return uub_bound(traj.scenario, signal=signal,
-                     realised_mismatch=realised_speed_mismatch(traj))
+                     realised_mismatch=realised_speed_mismatch(traj),
+                     run_speed_mps=_run_speed(traj))
 
 
 def uub_bound(scenario: Scenario, *, signal: str,
-              realised_mismatch: tuple[float, float] | None = None) -> UubBound:
+              realised_mismatch: tuple[float, float] | None = None,
+              run_speed_mps: float = 0.0) -> UubBound:
     """Ultimate bound and settling time of the speed error, from the scenario's parameters.
 
     ``signal`` is the error bounded (as :func:`speed_error_uub`'s): ``"eps"`` (v - v_d,
@@ -311,11 +325,12 @@ def uub_bound(scenario: Scenario, *, signal: str,
     the bound is proved instead: B_i = max(eps_bl_i, 1) / m_i, t_settle = 0.)
 
     Either B_i is at least :func:`speed_resolution`, the rounding of the speeds the run
-    integrates (~1e-10 m/s on the paper's 15 s): the errors are differences of ~30 m/s
-    speeds, so a bound below it (B = 1.5 / m_i with eta_bar = 1e-20, m_i ~ 1e21) cannot be
-    met in floating point, and a run whose error is 0 in exact arithmetic (9.9e-14 m/s after
-    0.3 s) was a ``theorem_counterexample`` until 2026-12-25. Every bound of the paper's and
-    the repair's scenarios is far above it, so none of them moved.
+    integrates (~1e-10 m/s on the paper's 15 s; a declared limit such as v_max is no such
+    speed): the errors are differences of ~30 m/s speeds, so a bound below it (B = 1.5 / m_i
+    with eta_bar = 1e-20, m_i ~ 1e21) cannot be met in floating point, and a run whose error is
+    0 in exact arithmetic (9.9e-14 m/s after 0.3 s) was a ``theorem_counterexample`` until
+    2026-12-25. Every bound of the paper's and the repair's scenarios is far above it, so none
+    of them moved.
 
     The settling time allows each CAV to reach v_d from its initial speed at the input bound
     and the compensator to catch up with the largest net disturbance eta_bar + max|u| at the
@@ -338,6 +353,10 @@ def uub_bound(scenario: Scenario, *, signal: str,
     realised_mismatch
         (A, B) m/s, >= 0 (inf allowed): the run's :func:`realised_speed_mismatch`; default
         the declared s_i[3].
+    run_speed_mps
+        The run's largest finite |v| of A and B, m/s (:func:`run_uub_bound` gives it): a
+        scale of :func:`speed_resolution`, the floor of B_i; default 0 (the scenario's
+        initial and desired speeds only).
 
     Returns
     -------
@@ -350,7 +369,7 @@ def uub_bound(scenario: Scenario, *, signal: str,
         raise ValueError(f"realised_mismatch must be two numbers >= 0 (m/s, CAVs A and B), "
                          f"got realised_mismatch={realised_mismatch!r}")
     att, cav, comp = scenario.attack, scenario.cav, scenario.compensator
-    floor = speed_resolution(scenario)
+    floor = speed_resolution(scenario, speed_mps=run_speed_mps)
     margin = envelope_margin(scenario) if signal == "compensator" else None
     if margin is not None:
         layer = tuple(max(max(b, 1.0) / m, floor)

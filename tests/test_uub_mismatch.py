@@ -247,3 +247,19 @@ def test_a_speed_error_above_the_rounding_floor_still_fails() -> None:
     x[100:, 1, 3] += 1e-6
     res = speed_error_uub(dataclasses.replace(tr, x=x), signal="compensator")
     assert not res.held and res.margin < 0, res
+
+
+def test_a_declared_speed_limit_does_not_raise_the_rounding_floor() -> None:
+    """The floor is the rounding of the speeds the run integrates, not of a limit it declares.
+    Until 2026-12-25 (helper 104) it scaled with ``cav.v_max``: with eq2's speed rows off (so
+    v_max is no input of the run, which stays bit-identical) ``cav.v_max=1e13`` raised the
+    floor to 8.9 m/s and the baseline's |eps_B| = 7.8 m/s, a violation of B = 1.27 m/s at
+    v_max = 35, held."""
+    off = ('cbf.enabled=["lane", "ellipse"]',)
+    low, high = _run(*off), _run(*off, "cav.v_max=1e13")
+    assert np.array_equal(low.x, high.x)
+    assert run_uub_bound(high, signal="eps") == run_uub_bound(low, signal="eps")
+    res = speed_error_uub(high)
+    assert not res.held and res.margin == speed_error_uub(low).margin < -6, res
+    uub = [c for c in audit_trajectory(high).conclusions if c.name == "uub"]
+    assert len(uub) == 1 and not uub[0].held and not uub[0].vacuous
