@@ -27,6 +27,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any, cast
 
+#: The start of cvxpy's "Solution may be inaccurate. Try another solver, ..." (as a ``message=``
+#: of :func:`ignoring`): the one cvxpy warning its callers here silence, since the status says
+#: so. Its other warnings ("too many subexpressions", the DPP and infeasible-or-unbounded
+#: notes), attributed to the same caller's frame, stay visible.
+CVXPY_INACCURATE = r"Solution may be inaccurate"
+
 _LOCK = threading.Lock()
 #: filter entry -> [blocks inside, whether this module added the entry and so removes it].
 _HOLDERS: dict[tuple[Any, ...], list[Any]] = {}

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from edsr.warning_filters import ignoring
+from edsr.warning_filters import CVXPY_INACCURATE, ignoring
 
 from .certificates import SosBlock, SosCertificate
 from .exact import project_affine, rationalize
@@ -131,9 +131,9 @@ def _solve_sdp(claim: Claim, blocks: list[tuple[int, tuple[Monomial, ...]]], bac
         objective = cp.Maximize(lam)
     prob = cp.Problem(objective, cons)
     try:
-        # cvxpy's "Solution may be inaccurate" (attributed to this module) is reported through
-        # the status, not as a warning; not with catch_warnings(), which threads corrupt
-        with ignoring(UserWarning, module=__name__):
+        # cvxpy's "Solution may be inaccurate" (attributed to this module), that warning only,
+        # is reported through the status; not with catch_warnings(), which threads corrupt
+        with ignoring(UserWarning, module=__name__, message=CVXPY_INACCURATE):
             prob.solve(solver=BACKENDS[backend], **_SOLVER_OPTS[backend])
     except cp.error.SolverError as exc:
         return "failed", None, f"{backend}: {exc}"

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from ..warning_filters import ignoring
+from ..warning_filters import CVXPY_INACCURATE, ignoring
 from .clarabel_backend import ACCURATE_TOLERANCES
 from .problem import QpProblem, QpResult, QpStatus, failed
 
@@ -58,9 +58,10 @@ class CvxpyBackend:
         t0 = time.perf_counter()
         try:
             opts = ACCURATE_TOLERANCES if self._solver == "CLARABEL" else {}
-            # cvxpy's "Solution may be inaccurate" (attributed to this module): the status says
-            # so. Not catch_warnings(), which threads solving side by side corrupt
-            with ignoring(UserWarning, module=__name__):
+            # cvxpy's "Solution may be inaccurate" (attributed to this module), that warning
+            # only: the status says so. Not catch_warnings(), which threads solving side by
+            # side corrupt
+            with ignoring(UserWarning, module=__name__, message=CVXPY_INACCURATE):
                 prob.solve(solver=self._solver, **opts)
         except cp.error.SolverError:
             return failed(QpStatus.NUMERICAL_ERROR, problem.n, time.perf_counter() - t0)
