@@ -90,6 +90,20 @@ def test_simulate_output_matches_its_schema(run_file: tuple[Path, dict[str, Any]
     assert invalid("simulate", {**out, "kernel": "fast"}) == []
 
 
+def test_every_key_simulate_prints_is_described_by_its_schema(
+        run_file: tuple[Path, dict[str, Any]]) -> None:
+    """"At least" lets a key through unvalidated, so a new key must be added to the schema
+    (docs/schemas/simulate.schema.json) to be checked at all: qp_backup_counts (c98f8b9) was
+    printed but not described until 2026-12-25 (helper 104)."""
+    out = run_file[1]
+    assert set(out) - set(schema("simulate")["properties"]) == set()
+    assert invalid("simulate", {**out, "qp_backup_counts": {"level1": 0}})
+    assert invalid("simulate", {**out, "qp_backup_counts": {"level3": 1}})
+    from edsr.trajectory import BACKUP_LABELS
+    names = schema("simulate")["properties"]["qp_backup_counts"]["propertyNames"]["enum"]
+    assert names == list(BACKUP_LABELS[1:])   # one list, the schema's copy guarded
+
+
 def test_replay_salvage_audit_outputs_match_their_schemas(
         run_file: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
     path = run_file[0]
