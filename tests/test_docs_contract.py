@@ -249,3 +249,21 @@ def test_a_resume_row_missing_a_stored_flag_is_caught() -> None:
     assert row and "--seed" in resume_takes(text)
     dropped = text.replace(row[0], row[0].replace("`--seed`, ", ""))
     assert resume_takes(dropped) == resume_takes(text) - {"--seed"}
+
+
+def test_no_schema_declares_a_key_twice() -> None:
+    """A JSON object with a key twice parses (the last one wins), so a schema could carry two
+    descriptions of one key and the first silently stop counting (two patches once each
+    added ``qp_backup_counts`` to simulate's schema, 2026-12-25)."""
+    import json
+
+    def unique(pairs: list[tuple[str, object]]) -> dict[str, object]:
+        keys = [k for k, _ in pairs]
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        assert not dup, f"duplicate keys {dup}"
+        return dict(pairs)
+
+    schemas = sorted((ROOT / "docs" / "schemas").glob("*.json"))
+    assert schemas
+    for path in schemas:
+        json.loads(path.read_text(), object_pairs_hook=unique)
