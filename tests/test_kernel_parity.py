@@ -243,3 +243,59 @@ def test_a_planted_shared_equation_bug_is_caught(law: str) -> None:
         bent = dataclasses.replace(traj, rho_hat=rho)
     with pytest.raises(AssertionError, match=law):
         assert_equations_hold(bent)
+
+
+#: Options whose glue code meets only when both are set: the generated cases above draw one
+#: kernel option per run, so code that runs only under two of them at once is never
+#: compared there. Each pair with the planted one-line bug it catches, which passed the
+#: generated cases and ``edsr gate`` (helper 106, 2026-12-25).
+OPTION_PAIRS = (
+    # gamma_hat held over Ts from eps against the reference model (simulator.simulate_reference,
+    # ``ref_now``; planted: eps against v_d instead, on the reference kernel only)
+    ("compensator.evaluation=hold", "compensator.error=reference_model"),
+)
+
+
+@pytest.mark.parametrize("pair", OPTION_PAIRS, ids=["+".join(p) for p in OPTION_PAIRS])
+def test_kernels_agree_on_option_pairs(pair: tuple[str, ...]) -> None:
+    """Both kernels give the same 1 s run of EDSR (every signal, every label) with two
+    kernel options at once (drivable HDV, last input held through infeasible QPs)."""
+    sc = load_scenario("paper_drivable", ["qp.on_infeasible=hold", "sim.t_final_s=1.0",
+                                          *pair])
+    fast = simulate(sc, "edsr", seed=0)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr", seed=0)
+    assert_same_run(fast, ref)
+
+
+def test_kernels_agree_on_a_whole_lookahead_run() -> None:
+    """The trigger's lookahead (``trigger.lookahead``, edsr_repaired's), written once per
+    kernel (``trigger.lookahead_reasons``, ``fast_loop._lookahead_mask``), on a whole run
+    (6.2 s, completed): the gate's ``saturate_applied-edsr_repaired`` case. Its predicted
+    rates under the input in force first decide an event at 4.7 s (sample 94), beyond the
+    generated cases' 0.6 s and unlike the gate's reference twins: A's rate taken from B's
+    input on either kernel (planted, helper 106) passed them all, and the gate missed it in
+    the reference kernel's copy."""
+    sc = load_scenario("paper_drivable", ["qp.input_bounds=saturate_applied"])
+    fast = simulate(sc, "edsr_repaired", seed=0)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr_repaired", seed=0)
+    assert fast.termination == "completed"
+    assert_same_run(fast, ref)
+
+
+def test_kernels_brake_alike_on_an_infeasible_qp() -> None:
+    """``qp.on_infeasible = brake`` on a run that reaches it (drivable HDV, EDSR, first
+    infeasible eq20 at 1.75 s, past the generated cases' 0.6 s): both kernels apply
+    u^s = u_min, phi = 0 to both CAVs there and agree on the whole run. Negative control:
+    B's steering kept instead of zeroed on the reference kernel (planted, helper 106) passed
+    the generated cases and ``edsr gate`` (whose brake cases run the fast kernel only)."""
+    sc = load_scenario("paper_drivable", ["qp.on_infeasible=brake", "sim.t_final_s=2.0",
+                                          "sim.stop_on_completion=false"])
+    fast = simulate(sc, "edsr", seed=0)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr", seed=0)
+    assert_same_run(fast, ref)
+    for traj in (fast, ref):
+        braked = [k for k, s in enumerate(traj.qp_status) if s.startswith("infeasible")]
+        assert braked, traj.qp_status
+        for k in braked:
+            np.testing.assert_array_equal(traj.u_s[k], [sc.cav.u_min] * 2)
+            np.testing.assert_array_equal(traj.phi[k], [0.0, 0.0])
