@@ -299,3 +299,19 @@ def test_kernels_brake_alike_on_an_infeasible_qp() -> None:
         for k in braked:
             np.testing.assert_array_equal(traj.u_s[k], [sc.cav.u_min] * 2)
             np.testing.assert_array_equal(traj.phi[k], [0.0, 0.0])
+
+
+def test_kernels_agree_on_a_diverged_run() -> None:
+    """A run that diverges in its first step (attack amplitude 1e300, issue 11) ends alike on
+    both kernels: ``diverged``, the grid stopping at the last finite point (t_end 0), every
+    signal equal. Negative control: the reference kernel appending the diverged state to its
+    grid anyway (``simulate_reference``'s end-point test dropped; planted, helper 106) passed
+    the generated cases, whose short runs never diverge, and ``edsr gate``."""
+    sc = load_scenario("paper_drivable", ["qp.on_infeasible=hold", "sim.t_final_s=1.0",
+                                          "attack.eta=[1e300, 1e300]"])
+    fast = simulate(sc, "edsr", seed=0)
+    ref = simulate(sc.with_overrides(["sim.kernel=reference"]), "edsr", seed=0)
+    for traj in (fast, ref):
+        assert traj.diverged and traj.termination == "diverged"
+        assert np.isfinite(traj.x).all()
+    assert_same_run(fast, ref)
