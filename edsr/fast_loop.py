@@ -156,6 +156,7 @@ S_OPTIMAL, S_INFEASIBLE, S_MAX_ITER, S_NUMERICAL, S_INVALID = (
     STATUS_CODES.index(QpStatus.OPTIMAL), STATUS_CODES.index(QpStatus.INFEASIBLE),
     STATUS_CODES.index(QpStatus.MAX_ITER), STATUS_CODES.index(QpStatus.NUMERICAL_ERROR),
     STATUS_CODES.index(QpStatus.INVALID_INPUT))
+S_MISREPORTED_INFEASIBLE = STATUS_CODES.index(QpStatus.MISREPORTED_INFEASIBLE)
 #: Samples per compiled call when a recorder may ask the run to stop (polled in between, so
 #: every sample, as on the reference kernel; a call costs a few microseconds).
 STOP_POLL_SAMPLES = 1
@@ -763,8 +764,8 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         gib = Solver(J0b, z0b, *gi_workspace(9, s.G.shape[0]), np.empty(9), lbb, ubb)
         out = np.zeros(2, dtype=np.int64)
         n_rows = s.G.shape[0]
-        log = VerdictLog(np.zeros(VERDICT_LOG + 1, dtype=np.int64),
-                         np.full((VERDICT_LOG + 1, 3), -1, dtype=np.int64),
+        log = VerdictLog(np.zeros(VERDICT_LOG, dtype=np.int64),
+                         np.zeros((VERDICT_LOG, 3), dtype=np.int64),
                          np.zeros((VERDICT_LOG, n_rows, 8)), np.zeros((VERDICT_LOG, n_rows)),
                          np.zeros(1, dtype=np.int64), np.zeros(n_rows),
                          np.array([int(PROVE_IN_LOOP)], dtype=np.int64))
@@ -832,9 +833,6 @@ def simulate_fast(scenario: Scenario, compensates: bool, *, seed: int = 0,
         if code == C_HORIZON:
             break
     return _finish(sc, lp, s, plant, solve_s, k, termination, t_complete)
-
-
-S_MISREPORTED_INFEASIBLE = STATUS_CODES.index(QpStatus.MISREPORTED_INFEASIBLE)
 
 
 def _check_logged(log: Any, problem: QpProblem, backup_problem: QpProblem, slack: np.ndarray,

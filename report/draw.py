@@ -116,6 +116,12 @@ def unit_words(name: str) -> str:
     return "dimensionless" if unit.startswith("1 ") else unit
 
 
+def unit_after(name: str) -> str:
+    """:func:`unit_words` as it follows a value: ``(dimensionless)``, ``m``, ``m/s``."""
+    unit = unit_words(name)
+    return f"({unit})" if unit == "dimensionless" else unit
+
+
 def barriers(traj: Trajectory, *, before: Trajectory | None = None,
              before_minima: Mapping[str, float] | None = None, title: str = "") -> bytes:
     """One panel per barrier over time, the unsafe intervals (b < 0) shaded red.
@@ -154,9 +160,7 @@ def barriers(traj: Trajectory, *, before: Trajectory | None = None,
         ax.plot(traj.t, b, color="tab:blue", lw=1.2, label="now" if old or before_minima
                 else None)
         lo = float(np.nanmin(b)) if np.isfinite(b).any() else -math.inf
-        unit = unit_words(name)
-        unit = "(dimensionless)" if unit == "dimensionless" else unit
-        ax.set_title(f"{label(name)}  min {lo:.3g} {unit}", fontsize=8,
+        ax.set_title(f"{label(name)}  min {lo:.3g} {unit_after(name)}", fontsize=8,
                      color="red" if lo < 0 else "black")
         ax.tick_params(labelsize=7)
         _symlog_if_huge(ax, b, 100.0)

@@ -9,7 +9,6 @@ files the page links (``files``).
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any
@@ -46,7 +45,7 @@ from .html import (
     versions,
     write_page,
 )
-from .verdict import HEADLINES, OVERALL_MEANING, overall, run_verdict, sentence
+from .verdict import HEADLINES, OVERALL_MEANING, lowest, overall, run_verdict, sentence
 
 PROPERTY_WORDS = (
     ("held", "the property's check passed on that case (margin >= 0)"),
@@ -120,8 +119,6 @@ def _header(ev: Evidence) -> str:
             f"<h3>Versions</h3>{vers}</header>")
 
 
-_unit = barrier_unit
-
 #: What each level of ``qp.on_infeasible = backup`` applied (docs/REPAIR.md, "The backup law").
 BACKUP_WORDS = {"soft_H": "level 1, H's rows soft",
                 "soft_pairs": "level 2, every pair row soft",
@@ -137,13 +134,7 @@ WHOLE_RUN = (Termination.COMPLETED.value, Termination.HORIZON.value)
 
 def worst_barrier(traj: Trajectory) -> str:
     """The barrier with the smallest minimum over the run (a NaN one first)."""
-    mins = barrier_minima(traj)
-    return min(mins, key=lambda k: -math.inf if math.isnan(mins[k]) else mins[k])
-
-
-def _in_unit(name: str) -> str:
-    unit = draw.unit_words(name)
-    return f"({unit})" if unit == "dimensionless" else unit
+    return lowest(barrier_minima(traj))
 
 
 def fallback_note(traj: Trajectory) -> str:
@@ -168,7 +159,7 @@ def _run(ev: Evidence) -> str:
     s, traj = ev.run.summary, ev.run.trajectory
     bars = traj.barriers()
     rows = [(code(draw.label(k)), status(float(bars[k].min()) >= 0, num(float(bars[k].min())),
-                                         num(float(bars[k].min()))), esc(_unit(k)),
+                                         num(float(bars[k].min()))), esc(barrier_unit(k)),
              esc(", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in unsafe_intervals(traj.t, bars[k]))))
             for k in draw.barrier_names(traj)]
     ub = ev.run.uub
@@ -190,7 +181,7 @@ def _run(ev: Evidence) -> str:
             f"{s['steps']} samples, "
             f"{s['qp_solves']} QP solves, {s['qp_infeasible']} infeasible"
             f"{esc(unusable_note(s))}, min barrier {esc(draw.label(worst))} = "
-            f"{num(s['min_barrier'])} {esc(_in_unit(worst))}. "
+            f"{num(s['min_barrier'])} {esc(draw.unit_after(worst))}. "
             f"{esc(fallback_note(traj))} Recorded as {link(ev.run.mcap)} "
             f"(<code>edsr replay {esc(ev.run.mcap)}</code> re-simulates it bit-exactly).</p>"
             + (f'<p class="bad">{esc(note)}</p>' if note else "") +

@@ -96,10 +96,16 @@ def overall(ev: Evidence) -> str:
     return "consistent"
 
 
+def lowest(mins: dict[str, float]) -> str:
+    """The barrier of ``mins`` (name -> minimum) with the smallest minimum, a NaN one first
+    (a NaN barrier is not >= 0: the worst)."""
+    return min(mins, key=lambda k: mins[k] if mins[k] == mins[k] else -math.inf)
+
+
 def _worst_barrier(summary: dict[str, Any]) -> tuple[str, float]:
     mins = {f"b_{k}": v for k, v in summary["min_barrier_by_pair"].items()}
     mins |= summary["min_barrier_other"]
-    name = min(mins, key=lambda k: mins[k] if mins[k] == mins[k] else -math.inf)
+    name = lowest(mins)
     return name, mins[name]
 
 

@@ -369,7 +369,7 @@ def test_the_feasibility_row_counts_each_status(monkeypatch: pytest.MonkeyPatch)
     assert res.detail.endswith("(infeasible); 3 infeasible"), res.detail
 
 
-def _spy_refute(monkeypatch: pytest.MonkeyPatch, module: object, refuted: bool) -> list:
+def _spy_check(monkeypatch: pytest.MonkeyPatch, module: object, refuted: bool) -> list:
     """Replace ``module.wrongly_infeasible`` (the check of an infeasible verdict) by a spy
     that records each problem it is asked about and answers ``refuted``."""
     seen: list[QpProblem] = []
@@ -410,7 +410,7 @@ def test_in_loop_infeasible_verdicts_are_checked(monkeypatch: pytest.MonkeyPatch
     unusable = [k for k, st in enumerate(plain.qp_status) if st == "infeasible"]
     assert unusable and (fallback == "terminate" or len(unusable) > fast_loop.VERDICT_LOG)
     monkeypatch.setattr(fast_loop, "PROVE_IN_LOOP", False)   # every verdict to Python
-    seen = _spy_refute(monkeypatch, fast_loop, refuted=True)
+    seen = _spy_check(monkeypatch, fast_loop, refuted=True)
     traj = simulate(sc, "edsr")
     levels = sum(b == "soft_pairs" for b in plain.qp_backup) + 2 * sum(
         b == "held" for b in plain.qp_backup)
@@ -435,9 +435,9 @@ def test_in_loop_check_sees_the_reference_kernels_problem(monkeypatch: pytest.Mo
 
     over = ["sim.t_final_s=0.2"]
     monkeypatch.setattr(fast_loop, "PROVE_IN_LOOP", False)
-    fast = _spy_refute(monkeypatch, fast_loop, refuted=False)
+    fast = _spy_check(monkeypatch, fast_loop, refuted=False)
     simulate(load_scenario("paper", [*over, "sim.kernel=fast"]), "edsr")
-    ref = _spy_refute(monkeypatch, checks, refuted=False)
+    ref = _spy_check(monkeypatch, checks, refuted=False)
     simulate(load_scenario("paper", [*over, "sim.kernel=reference"]), "edsr")
     assert len(fast) == len(ref) == 1
     a, b = fast[0], ref[0]
